@@ -1,0 +1,62 @@
+# The paper's split on one host: a workstation that plans and a robot capped
+# like a Khepera III's KoreBot II (128 MB).  `docker compose up` runs the
+# forklift job; `docker compose --profile sbcl up robot-sbcl` runs it against
+# the real SHOP2 under SBCL, with SHOP2's sources mounted from the host.
+services:
+  workstation:
+    build:
+      context: .
+      target: base
+    image: khepera-shop:latest
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
+    expose:
+      - "7777"
+
+  robot:
+    image: khepera-shop:latest
+    depends_on:
+      - workstation
+    command:
+      - robot
+      - --map
+      - forklift
+      - --workstation
+      - workstation:7777
+      - --task
+      - (unload robot1 block1 node11)
+      - --mem-limit
+      - 128M
+    mem_limit: 128m
+    memswap_limit: 128m
+
+  workstation-sbcl:
+    profiles: ["sbcl"]
+    build:
+      context: .
+      target: sbcl
+    image: khepera-shop-sbcl:latest
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "sbcl", "--shop2-home", "/opt/shop2"]
+    environment:
+      SHOP2_HOME: /opt/shop2
+    volumes:
+      - ${SHOP2_HOME:-../shared/third_party/shop2}:/opt/shop2:ro
+    expose:
+      - "7777"
+
+  robot-sbcl:
+    profiles: ["sbcl"]
+    image: khepera-shop:latest
+    depends_on:
+      - workstation-sbcl
+    command:
+      - robot
+      - --map
+      - forklift
+      - --workstation
+      - workstation-sbcl:7777
+      - --task
+      - (unload robot1 block1 node11)
+      - --mem-limit
+      - 128M
+    mem_limit: 128m
+    memswap_limit: 128m
