@@ -1,0 +1,5 @@
+"""``python -m robot``."""
+
+from .cli import main
+
+raise SystemExit(main())

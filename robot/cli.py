@@ -1,0 +1,98 @@
+"""``python -m robot``: run the robot process.
+
+    python -m robot --map forklift --workstation 127.0.0.1:7777 \\
+        --task "(unload robot1 block1 node11)" [--mem-limit 64M]
+
+Each ``--task`` is a job; each job ends with a summary on stdout listing the
+plan steps and the POBs executed, one per line, in order.  Progress goes to
+stderr (a live view on a terminal, plain lines otherwise).  Exit status: 0
+when every job is done, 1 when one failed, 2 for bad input.
+
+The memory cap is applied before anything heavy is imported, like the
+KoreBot II's 128 MB bound the whole robot program.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+
+from .caps import DEFAULT_MEM_LIMIT_BYTES, apply_memory_cap, format_mib, parse_size, peak_rss_bytes
+from .errors import ResourceCapError, RobotError
+
+__all__ = ["main", "build_parser"]
+
+#: Thread stacks are address space too; the default 8 MiB each would eat a
+#: tight cap (asyncio resolves host names in worker threads).
+THREAD_STACK_BYTES = 512 * 1024
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="robot",
+        description="A Khepera III forklift robot (INTERRAP) that asks a workstation's SHOP2 planner for plans.",
+    )
+    p.add_argument("--map", default="forklift", help="bundled map name or a map .json file (default: forklift)")
+    p.add_argument("--workstation", metavar="HOST:PORT", help="the planning workstation to ask for plans")
+    p.add_argument("--task", action="append", default=[], metavar='"(unload robot1 block1 node11)"',
+                   help="a task to carry out; repeat for several jobs")
+    p.add_argument("--robot-id", default="robot1", help="which robot of the map this process is (default: robot1)")
+    p.add_argument("--mem-limit", default=None, metavar="SIZE",
+                   help="address-space cap, e.g. 64M (default 128M like a KoreBot II; 'none' to disable)")
+    p.add_argument("--library", type=Path, metavar="FILE", help="plan library file (kept across runs)")
+    p.add_argument("--library-size", type=int, default=32, help="most plans the library keeps (default: 32)")
+    p.add_argument("--no-validate", action="store_true", help="reuse library plans without re-checking them")
+    p.add_argument("--onboard-fallback", action="store_true",
+                   help="plan on board when the workstation cannot be reached")
+    p.add_argument("--listen", metavar="HOST:PORT",
+                   help="accept CLAMR messages from peers (tasks, REQUEST-QUEST-WHEN, signals); port 0 picks one")
+    p.add_argument("--serve", action="store_true", help="after the --task jobs, keep doing jobs peers send")
+    p.add_argument("--idle-exit", type=float, default=None, metavar="S",
+                   help="with --serve: stop after S seconds with nothing to do or wait for")
+    p.add_argument("--view", choices=("auto", "live", "plain", "quiet"), default="auto",
+                   help="progress on stderr: live view on a terminal, plain lines otherwise (default: auto)")
+    p.add_argument("--realtime", type=float, nargs="?", const=1.0, default=None, metavar="FACTOR",
+                   help="pace the simulation at FACTOR x real time (default: as fast as possible)")
+    p.add_argument("--noise-seed", type=int, default=None, help="turn on seeded sensor noise and wheel slip")
+    p.add_argument("--render", type=Path, metavar="FILE.png", help="draw the map and the driven trajectory")
+    p.add_argument("--give-up-after", type=float, default=20.0, metavar="S",
+                   help="keep retrying the workstation for S seconds (default: 20)")
+    p.add_argument("--reply-timeout", type=float, default=30.0, metavar="S",
+                   help="longest wait for a plan (default: 30)")
+    return p
+
+
+def _mem_limit(text: str | None) -> int | None:
+    if text is None:
+        return DEFAULT_MEM_LIMIT_BYTES
+    if text.strip().lower() in ("none", "off", "0"):
+        return None
+    return parse_size(text)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if not args.task and not args.serve:
+        print("robot: error: expected at least one --task (or --serve), found none", file=sys.stderr)
+        return 2
+    try:
+        limit = _mem_limit(args.mem_limit)
+        threading.stack_size(THREAD_STACK_BYTES)
+        cap = apply_memory_cap(limit)
+    except ResourceCapError as exc:
+        print(f"robot: error: {exc}", file=sys.stderr)
+        return 2
+    from .process import run_process  # heavy imports happen under the cap
+
+    try:
+        return run_process(args, cap)
+    except MemoryError:
+        print(f"robot: error: out of memory under the {format_mib(cap.soft_bytes)} cap "
+              f"(peak RSS {format_mib(peak_rss_bytes())})", file=sys.stderr)
+        return 3
+    except RobotError as exc:
+        print(f"robot: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,268 @@
+"""The Cooperative Planning Layer: what other agents may ask of this robot.
+
+INTERRAP's top layer plans with other agents.  Ours is modest but real: it
+answers the speech acts a peer can send over CLAMR.
+
+- ``REQUEST :action TASK :params (:task (...))``: acknowledged, queued as a
+  job, answered with ``INFORM :action TASK`` (or FAILURE) when done.
+- ``OFFER :action TASK``: accepted (ACK-LEDGE, then done like a request)
+  when the task is for this robot, names things on its map and the queue
+  has room; otherwise declined with ``INFORM FAILURE`` and the reason.
+- ``REQUEST-QUEST-WHEN :signal S :action TASK``: acknowledged, kept until
+  ``INFORM :action SIGNAL :params (:name S)`` arrives, then queued.
+- ``QUERY :action STATUS``: where the robot is, what it holds, how busy.
+- ``INFORM :action BLOCKLOC :params (:block B :node N)``: a peer saw a box;
+  the world model changes and a running plan is re-checked.
+- ``REQUEST :action SHUTDOWN``: finish the current job, then stop.
+
+Anything else that expects an answer gets ``INFORM FAILURE`` saying what is
+supported.  Nothing received is evaluated: tasks are checked symbol by
+symbol against the map before they are queued.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from clamr import (
+    AnyMessage,
+    Message,
+    Performative,
+    acknowledge,
+    inform_failure,
+    inform_status,
+    to_plain,
+)
+from clamr.model import Message as _Message
+
+from ..comms.peer import Incoming, Peer
+from ..errors import CommsError, LplError
+from ..lpl.executor import JobReport
+from ..lpl.terms import Atom, format_atom, normalise_atom
+from ..lpl.world_model import WorldModel
+from .jobs import Job, JobOrigin
+
+__all__ = ["CooperativePlanningLayer", "CplStatus"]
+
+MAX_QUEUED_JOBS = 8
+
+
+@dataclass
+class CplStatus:
+    """Live figures the STATUS answer reports."""
+
+    busy: bool = False
+    jobs_done: int = 0
+    jobs_failed: int = 0
+    library_size: int = 0
+
+
+@dataclass
+class _Waiting:
+    origin: JobOrigin
+    tasks: tuple[Atom, ...]
+
+
+class CooperativePlanningLayer:
+    """Dispatches peers' messages; owns the job queue the agent drains."""
+
+    def __init__(
+        self,
+        robot_id: str,
+        world: WorldModel,
+        on_world_change: Callable[[], None] | None = None,
+        notify: Callable[[str], None] | None = None,
+    ) -> None:
+        self.robot = robot_id.upper()
+        self.world = world
+        self.on_world_change = on_world_change or (lambda: None)
+        self.notify = notify or (lambda text: None)
+        self.jobs: asyncio.Queue[Job] = asyncio.Queue()
+        self.waiting: dict[str, list[_Waiting]] = {}
+        self.status = CplStatus()
+        self.shutdown_requested = asyncio.Event()
+        self._ids = itertools.count(1)
+
+    def next_id(self) -> str:
+        digits = "".join(ch for ch in self.robot if ch.isdigit()) or "0"
+        return f"c{digits}-{next(self._ids)}"
+
+    # -- inbound ------------------------------------------------------------
+
+    async def handle(self, incoming: Incoming) -> None:
+        """React to one message from a peer."""
+        message, peer = incoming.message, incoming.peer
+        if not isinstance(message, _Message):
+            await self._refuse(peer, message, "complex messages (SEQUENCE, CONDITIONAL) are not accepted by the robot")
+            return
+        perf, action = message.performative, message.action_name
+        try:
+            if perf is Performative.REQUEST and action == "TASK":
+                await self._accept(peer, message, "request")
+            elif perf is Performative.OFFER and action == "TASK":
+                await self._offer(peer, message)
+            elif perf is Performative.REQUEST_QUEST_WHEN and action == "TASK":
+                await self._when(peer, message)
+            elif perf is Performative.INFORM and action == "SIGNAL":
+                self._signal(message)
+            elif perf is Performative.INFORM and action == "BLOCKLOC":
+                self._blockloc(message)
+            elif perf is Performative.QUERY and action == "STATUS":
+                await peer.send(inform_status(message, self._status(), id=self.next_id(), sender=self.robot.lower()))
+            elif perf is Performative.REQUEST and action == "SHUTDOWN":
+                await peer.send(acknowledge(message, id=self.next_id(), sender=self.robot.lower()))
+                self.shutdown_requested.set()
+            elif message.id is not None and perf in (
+                Performative.REQUEST, Performative.QUERY, Performative.OFFER, Performative.REQUEST_QUEST_WHEN
+            ):
+                await self._refuse(
+                    peer, message,
+                    f"expected REQUEST/OFFER/REQUEST-QUEST-WHEN :action TASK, QUERY :action STATUS or "
+                    f"REQUEST :action SHUTDOWN, found {perf.value} :action {action}",
+                )
+            # Other INFORMs without a request behind them are news we do not use.
+        except LplError as exc:
+            await self._refuse(peer, message, str(exc))
+        except CommsError as exc:
+            self.notify(f"could not answer {peer.name}: {exc}")
+
+    async def _refuse(self, peer: Peer, message: AnyMessage, reason: str) -> None:
+        if getattr(message, "id", None) is None:
+            self.notify(f"ignored a message from {peer.name}: {reason}")
+            return
+        try:
+            await peer.send(inform_failure(message, reason=reason, id=self.next_id(), sender=self.robot.lower()))
+        except CommsError as exc:
+            self.notify(f"could not answer {peer.name}: {exc}")
+
+    def _tasks_of(self, message: Message, check: bool = True) -> tuple[Atom, ...]:
+        raw = message.param("tasks")
+        if raw is None:
+            one = message.param("task")
+            raw = (one,) if one is not None else None
+        if not isinstance(raw, tuple) or not raw:
+            raise LplError("expected :task (head args...) or :tasks ((head args...) ...), found none")
+        tasks: list[Atom] = []
+        for item in raw:
+            plain = to_plain(item)
+            if not isinstance(plain, tuple) or any(isinstance(p, tuple) for p in plain):
+                raise LplError(f"expected a flat task atom, found {plain!r:.80}")
+            task = normalise_atom(plain, "task")
+            if check:
+                self.world.check_task(task)
+            tasks.append(task)
+        return tuple(tasks)
+
+    async def _accept(self, peer: Peer, message: Message, how: str) -> None:
+        tasks = self._tasks_of(message)
+        if self.jobs.qsize() >= MAX_QUEUED_JOBS:
+            raise LplError(f"expected room in the job queue, found {MAX_QUEUED_JOBS} jobs waiting")
+        await peer.send(acknowledge(message, id=self.next_id(), sender=self.robot.lower()))
+        self.jobs.put_nowait(Job(tasks, JobOrigin(peer, message, how)))
+
+    async def _offer(self, peer: Peer, message: Message) -> None:
+        tasks = self._tasks_of(message, check=False)
+        for task in tasks:
+            if len(task) < 2 or task[1] != self.robot:
+                raise LplError(f"declined: task {format_atom(task)} is not for {self.robot.lower()}")
+        await self._accept(peer, message, "offer")
+
+    async def _when(self, peer: Peer, message: Message) -> None:
+        tasks = self._tasks_of(message)
+        assert message.signal is not None
+        await peer.send(acknowledge(message, id=self.next_id(), sender=self.robot.lower()))
+        name = message.signal.upper
+        self.waiting.setdefault(name, []).append(_Waiting(JobOrigin(peer, message, "request-when"), tasks))
+        self.notify(f"waiting for signal {name.lower()} to start {' '.join(format_atom(t) for t in tasks)}")
+
+    def _signal(self, message: Message) -> None:
+        name = message.param("name")
+        if name is None:
+            return
+        key = str(to_plain(name)).upper()
+        for waiting in self.waiting.pop(key, []):
+            self.notify(f"signal {key.lower()} arrived")
+            self.jobs.put_nowait(Job(waiting.tasks, waiting.origin))
+
+    def _blockloc(self, message: Message) -> None:
+        block, node = message.param("block"), message.param("node")
+        if block is None or node is None:
+            return
+        block_s, node_s = str(to_plain(block)), str(to_plain(node))
+        from ..lpl.routing import MapIndex
+
+        index = MapIndex(self.world.map)
+        if not index.has_node(node_s):
+            self.notify(f"ignored BLOCKLOC for unknown node {node_s}")
+            return
+        self.world.observe_box(block_s, index.node_id(node_s))
+        self.notify(f"{block_s.lower()} is at {node_s.lower()} (told by {message.sender})")
+        self.on_world_change()
+
+    def _status(self) -> dict[str, object]:
+        w = self.world
+        return {
+            "robot": self.robot.lower(),
+            "at": w.pose.node,
+            "heading": w.pose.heading,
+            "holding": w.holding.lower(),
+            "busy": "t" if self.status.busy else "nil",
+            "queued": self.jobs.qsize(),
+            "waiting": sum(len(v) for v in self.waiting.values()),
+            "jobs-done": self.status.jobs_done,
+            "jobs-failed": self.status.jobs_failed,
+            "library": self.status.library_size,
+        }
+
+    # -- outbound -----------------------------------------------------------
+
+    async def report_done(self, job: Job, report: JobReport) -> None:
+        """Answer the peer that asked for ``job``."""
+        if job.origin is None:
+            return
+        peer, message = job.origin.peer, job.origin.message
+        # An accepted OFFER is closed by its ACK-LEDGE; the result is news in
+        # the same conversation.  A REQUEST is closed by this INFORM.
+        answered = job.origin.how == "offer"
+        envelope: dict[str, object] = {
+            "id": self.next_id(),
+            "sender": self.robot.lower(),
+            "receiver": message.sender,
+            "in_reply_to": None if answered else message.id,
+            "conversation_id": message.id if answered else message.conversation_id,
+        }
+        try:
+            if report.ok:
+                params: dict[str, object] = {
+                    "status": _sym("done"),
+                    "steps": len(report.steps_done),
+                    "pobs": len(report.pobs),
+                    "at": _sym(report.final_pose.node if report.final_pose else "unknown"),
+                }
+                await peer.send(_Message(Performative.INFORM, action="TASK", params=params, **envelope))  # type: ignore[arg-type]
+            else:
+                reason = (report.failure or "failed").replace("\n", " ")
+                await peer.send(_Message(Performative.INFORM, action="FAILURE", params={"reason": reason}, **envelope))  # type: ignore[arg-type]
+        except CommsError as exc:
+            self.notify(f"could not tell {peer.name} the job ended: {exc}")
+
+    async def offer(self, peer: Peer, task: Atom, timeout_s: float = 10.0) -> bool:
+        """Offer a task to another robot; True when it accepts (ACK-LEDGE)."""
+        from clamr import offer_task
+
+        message = offer_task(tuple(p.lower() for p in task), id=self.next_id(), sender=self.robot.lower())
+        try:
+            answer = await peer.request(message, timeout_s, first_answer=True)
+        except CommsError as exc:
+            self.notify(f"offer of {format_atom(task)} to {peer.name} got no answer: {exc}")
+            return False
+        return answer.performative is Performative.ACK_LEDGE
+
+
+def _sym(text: str) -> object:
+    from clamr import Symbol
+
+    return Symbol(text)

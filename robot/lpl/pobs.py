@@ -1,0 +1,40 @@
+"""POB orders: what the LPL hands the BBL.
+
+A POB order names one of the five Patterns of Behaviour (paper, Sec. 4) and
+carries what the LPL expects it to achieve (the node it should end on, the
+heading after it, the box it handles), so a failure or a surprise can be
+compared with the plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+__all__ = ["PobName", "POB_NAMES", "PobOrder", "FOLLOW_LINE", "PICKUP", "PUTDOWN"]
+
+PobName = Literal["FOLLOW_LINE", "TURN_LEFT", "TURN_RIGHT", "PICKUP", "PUTDOWN"]
+POB_NAMES: tuple[PobName, ...] = ("FOLLOW_LINE", "TURN_LEFT", "TURN_RIGHT", "PICKUP", "PUTDOWN")
+FOLLOW_LINE: PobName = "FOLLOW_LINE"
+PICKUP: PobName = "PICKUP"
+PUTDOWN: PobName = "PUTDOWN"
+
+
+@dataclass(frozen=True)
+class PobOrder:
+    """One POB, with the pose the LPL expects before and after it.
+
+    ``node`` is where the POB starts and ``end_node`` where it should end (they
+    differ only for FOLLOW_LINE); ``heading`` is the heading after it.
+    ``step_index`` points back at the plan step it came from.
+    """
+
+    name: PobName
+    node: str
+    end_node: str
+    heading: str
+    step_index: int
+    block: str | None = None
+
+    def __str__(self) -> str:
+        return self.name

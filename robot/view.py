@@ -1,0 +1,238 @@
+"""What a person watching the robot process sees.
+
+On a terminal: a rich live view (the map with the robot and the boxes, the
+current plan step and POB, the messages in and out, a progress bar over the
+plan).  Anywhere else (a pipe, a log file, CI): plain timestamped lines.
+Both go to stderr, so stdout carries only the end-of-job summaries.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from typing import IO, TYPE_CHECKING, Protocol
+
+import warehouse_maps as wm
+
+from .comms.log import MessageRecord
+from .errors import LplError
+from .lpl.executor import JobEvent
+from .lpl.layer import LocalPlanningLayer
+from .lpl.translate import StepPobs
+from .world import World
+
+if TYPE_CHECKING:
+    from rich.console import Console, RenderableType
+
+__all__ = ["View", "PlainView", "LiveView", "QuietView", "make_view", "ascii_map"]
+
+_ARROWS = {"north": "^", "east": ">", "south": "v", "west": "<"}
+
+
+class View(Protocol):
+    def start(self) -> None: ...
+    def stop(self) -> None: ...
+    def on_event(self, event: JobEvent) -> None: ...
+    def on_message(self, record: MessageRecord) -> None: ...
+    def note(self, text: str) -> None: ...
+
+
+class QuietView:
+    """No progress output at all (``--quiet``)."""
+
+    def start(self) -> None: ...
+    def stop(self) -> None: ...
+    def on_event(self, event: JobEvent) -> None: ...
+    def on_message(self, record: MessageRecord) -> None: ...
+    def note(self, text: str) -> None: ...
+
+
+class PlainView:
+    """One line per event, prefixed with the robot's simulated clock."""
+
+    def __init__(self, world: World, stream: IO[str] | None = None, verbose_pobs: bool = True) -> None:
+        self.world = world
+        self.stream = stream or sys.stderr
+        self.verbose_pobs = verbose_pobs
+
+    def _line(self, text: str) -> None:
+        print(f"[{self.world.time_s:7.2f} s] {text}", file=self.stream, flush=True)
+
+    def start(self) -> None: ...
+    def stop(self) -> None: ...
+
+    def on_event(self, event: JobEvent) -> None:
+        if event.kind == "step" and isinstance(event.data, StepPobs):
+            self._line(f"step {event.step_index + 1}/{event.step_total} {event.text}: {len(event.data.pobs)} POBs")
+        elif event.kind == "pob" and self.verbose_pobs:
+            self._line(f"POB {event.text}")
+        elif event.kind in ("plan", "replan", "note", "done"):
+            self._line(event.text)
+
+    def on_message(self, record: MessageRecord) -> None:
+        arrow = "->" if record.direction == "out" else "<-"
+        self._line(f"{arrow} {record.peer}: {record.text}")
+
+    def note(self, text: str) -> None:
+        self._line(text)
+
+
+def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[str]:
+    """The map as text: nodes 'o' (places '#'), tracks, boxes 'B', the robot as an arrow."""
+    xs = sorted({round(n.x_m, 3) for n in warehouse.nodes.values()})
+    ys = sorted({round(n.y_m, 3) for n in warehouse.nodes.values()}, reverse=True)
+    col = {x: i * 4 for i, x in enumerate(xs)}
+    row = {y: i * 2 for i, y in enumerate(ys)}
+    grid = [[" "] * (len(xs) * 4 - 3) for _ in range(len(ys) * 2 - 1)]
+    for t in warehouse.tracks:
+        a, b = warehouse.node(t.a), warehouse.node(t.b)
+        ca, ra = col[round(a.x_m, 3)], row[round(a.y_m, 3)]
+        cb, rb = col[round(b.x_m, 3)], row[round(b.y_m, 3)]
+        if ra == rb:
+            for c in range(min(ca, cb) + 1, max(ca, cb)):
+                grid[ra][c] = "-"
+        else:
+            for r in range(min(ra, rb) + 1, max(ra, rb)):
+                grid[r][ca] = "|"
+    boxes: set[str] = set()
+    if world is not None:
+        for box in world.box_positions():
+            on = world.box_place(box)
+            if on:
+                boxes.add(on)
+    for node in warehouse.nodes.values():
+        mark = "B" if node.id in boxes else ("#" if node.id in warehouse.places else "o")
+        grid[row[round(node.y_m, 3)]][col[round(node.x_m, 3)]] = mark
+    if world is not None:
+        near, _ = world.nearest_node()
+        here = warehouse.node(near)
+        grid[row[round(here.y_m, 3)]][col[round(here.x_m, 3)]] = _ARROWS[world.pose().compass]
+    return ["".join(r) for r in grid]
+
+
+class LiveView:
+    """A rich Live panel, refreshed at most ten times a second."""
+
+    def __init__(
+        self,
+        world: World,
+        warehouse: wm.WarehouseMap,
+        robot_id: str,
+        lpl: LocalPlanningLayer | None = None,
+        console: Console | None = None,
+    ) -> None:
+        from rich.console import Console
+
+        self.lpl = lpl
+        self.world = world
+        self.map = warehouse
+        self.robot_id = robot_id
+        self.console = console or Console(stderr=True)
+        self.messages: deque[str] = deque(maxlen=6)
+        self.notes: deque[str] = deque(maxlen=3)
+        self.step = "-"
+        self.pob = "-"
+        self.plan_total = 0
+        self.steps_done = 0
+        self.pobs_done = 0
+        self.pobs_total = 0
+        self._live: object | None = None
+        self._last = 0.0
+
+    def _render(self) -> RenderableType:
+        from rich.console import Group
+        from rich.panel import Panel
+        from rich.progress_bar import ProgressBar
+        from rich.table import Table
+        from rich.text import Text
+
+        pose = self.world.pose()
+        info = Table.grid(padding=(0, 1))
+        info.add_row("time", f"{self.world.time_s:.1f} s simulated")
+        info.add_row("pose", f"x {_num(pose.x_m)} m  y {_num(pose.y_m)} m  facing {pose.compass}")
+        info.add_row("step", self.step)
+        info.add_row("POB", self.pob)
+        info.add_row("plan", f"{self.steps_done}/{self.plan_total} steps, {self.pobs_done} POBs done")
+        total = max(1, self.pobs_total)
+        info.add_row("progress", ProgressBar(total=total, completed=min(self.pobs_done, total), width=40))
+        body = Group(
+            Text("\n".join(ascii_map(self.map, self.world)), style="bold"),
+            info,
+            Text("messages:", style="dim"),
+            *[Text(m, overflow="ellipsis", no_wrap=True) for m in self.messages],
+            *[Text(n, style="yellow") for n in self.notes],
+        )
+        return Panel(body, title=f"{self.robot_id} on {self.map.name}")
+
+    def start(self) -> None:
+        from rich.live import Live
+
+        live = Live(self._render(), console=self.console, auto_refresh=False, transient=True)
+        live.start()
+        self._live = live
+
+    def stop(self) -> None:
+        if self._live is not None:
+            self._refresh(force=True)
+            self._live.stop()  # type: ignore[attr-defined]
+            self._live = None
+
+    def _refresh(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if self._live is not None and (force or now - self._last > 0.1):
+            self._last = now
+            self._live.update(self._render(), refresh=True)  # type: ignore[attr-defined]
+
+    def on_event(self, event: JobEvent) -> None:
+        if self._live is None:
+            self.start()  # the next job began after a summary stopped the view
+        if event.kind == "plan":
+            self.plan_total, self.steps_done = event.step_total, 0
+            outcome = event.data
+            try:
+                planned = self.lpl.translate(outcome.steps) if self.lpl is not None else []
+                self.pobs_total = self.pobs_done + sum(len(s.pobs) for s in planned)
+            except LplError:  # a plan that will not translate: the runner reports it
+                self.pobs_total = self.pobs_done
+        elif event.kind == "step":
+            self.step = f"{event.step_index + 1}/{event.step_total} {event.text}"
+            self.steps_done = event.step_index
+        elif event.kind == "pob":
+            self.pob = event.text
+        elif event.kind == "pob-done":
+            self.pobs_done += 1
+        elif event.kind in ("note", "replan", "done"):
+            self.notes.append(event.text)
+            if event.kind == "done":
+                self.steps_done = self.plan_total
+        self._refresh(force=event.kind in ("done", "plan"))
+
+    def on_message(self, record: MessageRecord) -> None:
+        arrow = "->" if record.direction == "out" else "<-"
+        self.messages.append(f"{arrow} {record.text}")
+        self._refresh(force=True)
+
+    def note(self, text: str) -> None:
+        self.notes.append(text)
+        self._refresh()
+
+
+def _num(value: float) -> str:
+    text = f"{value:.2f}"
+    return "0.00" if text == "-0.00" else text
+
+
+def make_view(
+    world: World,
+    warehouse: wm.WarehouseMap,
+    robot_id: str,
+    mode: str = "auto",
+    lpl: LocalPlanningLayer | None = None,
+) -> View:
+    """``auto``: live on a terminal, plain otherwise; or force ``live``/``plain``/``quiet``."""
+    if mode == "quiet":
+        return QuietView()
+    if mode == "live" or (mode == "auto" and sys.stderr.isatty()):
+        return LiveView(world, warehouse, robot_id, lpl)
+    return PlainView(world)

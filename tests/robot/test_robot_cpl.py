@@ -1,0 +1,132 @@
+"""The Cooperative Planning Layer answers peers' speech acts (real loopback sockets)."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Awaitable, Callable
+
+from clamr import Message, Performative, Sequence, Symbol, decode, encode, from_plain, offer_task, request
+
+from robot.agent import AgentConfig, RobotAgent
+
+
+class Client:
+    def __init__(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self.reader, self.writer = reader, writer
+
+    async def send(self, message: object) -> None:
+        self.writer.write(encode(message))  # type: ignore[arg-type]
+        await self.writer.drain()
+
+    async def receive(self) -> Message:
+        line = await asyncio.wait_for(self.reader.readline(), 60)
+        got = decode(line)
+        assert isinstance(got, Message)
+        return got
+
+
+def with_robot(body: Callable[[RobotAgent, Client], Awaitable[None]]) -> None:
+    async def scenario() -> None:
+        agent = RobotAgent(AgentConfig(listen="127.0.0.1:0", onboard_fallback=True))
+        bound = await agent.start()
+        assert bound is not None
+        reader, writer = await asyncio.open_connection(*bound)
+        serving = asyncio.ensure_future(agent.serve(lambda outcome: None, idle_exit_s=30))
+        try:
+            await body(agent, Client(reader, writer))
+        finally:
+            agent.cpl.shutdown_requested.set()
+            await asyncio.wait_for(serving, 60)
+            writer.close()
+            await agent.close()
+
+    asyncio.run(asyncio.wait_for(scenario(), 120))
+
+
+def test_request_task_is_acknowledged_done_and_answered() -> None:
+    async def body(agent: RobotAgent, c: Client) -> None:
+        await c.send(request("TASK", {"task": ("unload", "robot1", "block1", "node11")}, id="p-1", sender="robot2"))
+        ack = await c.receive()
+        assert ack.performative is Performative.ACK_LEDGE and ack.in_reply_to == Symbol("p-1")
+        done = await c.receive()
+        assert done.action_name == "TASK" and done.in_reply_to == Symbol("p-1")
+        assert done.param("pobs") == 19 and done.param("at") == Symbol("node11")
+        assert agent.world.box_place("block1") == "node11"
+
+    with_robot(body)
+
+
+def test_offer_for_this_robot_is_accepted() -> None:
+    async def body(agent: RobotAgent, c: Client) -> None:
+        await c.send(offer_task(("unload", "robot1", "block1", "node12"), id="o-1", sender="robot2"))
+        assert (await c.receive()).performative is Performative.ACK_LEDGE
+        done = await c.receive()  # news in the offer's conversation: the ACK closed the offer
+        assert done.action_name == "TASK" and done.param("status") == Symbol("done")
+        assert done.in_reply_to is None and done.conversation_id == Symbol("o-1")
+        assert agent.world.box_place("block1") == "node12"
+
+    with_robot(body)
+
+
+def test_refusals_say_what_was_expected() -> None:
+    async def body(agent: RobotAgent, c: Client) -> None:
+        await c.send(request("TASK", {"task": ("unload", "robot1", "block1", "node99")}, id="b-1", sender="p"))
+        bad = await c.receive()
+        assert bad.is_failure and "NODE99 is not a robot, node or box" in str(bad.param("reason"))
+        await c.send(request("TASK", {}, id="b-2", sender="p"))
+        assert "expected :task" in str((await c.receive()).param("reason"))
+        await c.send(request("DANCE", id="b-3", sender="p"))
+        unsupported = await c.receive()
+        assert unsupported.is_failure and "expected REQUEST/OFFER/REQUEST-QUEST-WHEN :action TASK" in str(
+            unsupported.param("reason"))
+        await c.send(Sequence((request("TASK", {"task": ("unload", "robot1", "block1", "node11")}, id="x-1"),),
+                              id="seq-1", sender="p"))
+        seq = await c.receive()
+        assert seq.is_failure and "complex messages" in str(seq.param("reason"))
+        assert agent.cpl.jobs.qsize() == 0 and agent.outcomes == []
+
+    with_robot(body)
+
+
+def test_blockloc_news_changes_the_world_model() -> None:
+    async def body(agent: RobotAgent, c: Client) -> None:
+        await c.send(Message(Performative.INFORM, action="BLOCKLOC", sender="ramp1",
+                             params={"block": from_plain("block1"), "node": from_plain("node7")}))
+        await c.send(Message(Performative.QUERY, action="STATUS", id="q-1", sender="ramp1"))
+        status = await c.receive()
+        assert status.action_name == "STATUS"
+        assert agent.lpl.world.cargo == {"BLOCK1": "node7"}
+        assert agent.runner.world_version == 1
+
+    with_robot(body)
+
+
+def test_one_robot_offers_a_task_to_another() -> None:
+    """robot1's CPL offers work to robot2 (on the larger map); robot2 accepts and does it."""
+    from robot.comms import MessageLog, Peer
+
+    async def scenario() -> None:
+        robot2 = RobotAgent(AgentConfig(map_name="warehouse", robot_id="robot2", listen="127.0.0.1:0",
+                                        onboard_fallback=True))
+        robot1 = RobotAgent(AgentConfig(map_name="warehouse", robot_id="robot1", onboard_fallback=True))
+        bound = await robot2.start()
+        assert bound is not None
+        serving = asyncio.ensure_future(robot2.serve(lambda outcome: None, idle_exit_s=30))
+        reader, writer = await asyncio.open_connection(*bound)
+        inbox: asyncio.Queue[object] = asyncio.Queue()
+        link = Peer(reader, writer, "robot2", MessageLog(), inbox)  # type: ignore[arg-type]
+        link.start()
+        try:
+            assert await robot1.cpl.offer(link, ("UNLOAD", "ROBOT2", "BLOCK2", "N64")) is True
+            assert await robot1.cpl.offer(link, ("UNLOAD", "ROBOT1", "BLOCK2", "N64")) is False  # not robot2's
+            news = await asyncio.wait_for(inbox.get(), 60)
+            assert news.message.action_name == "TASK"  # type: ignore[attr-defined]
+            assert robot2.world.box_place("block2") == "n64"
+        finally:
+            robot2.cpl.shutdown_requested.set()
+            await asyncio.wait_for(serving, 60)
+            await link.close()
+            await robot2.close()
+            await robot1.close()
+
+    asyncio.run(asyncio.wait_for(scenario(), 120))

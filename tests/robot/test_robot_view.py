@@ -1,0 +1,85 @@
+"""The live view and its plain-line fallback show the job as it happens."""
+
+from __future__ import annotations
+
+import asyncio
+import io
+
+import warehouse_maps as wm
+from rich.console import Console
+
+from robot.agent import AgentConfig, RobotAgent
+from robot.comms.log import MessageRecord
+from robot.view import LiveView, PlainView, ascii_map, make_view
+from robot.world import World
+
+TASK = ("UNLOAD", "ROBOT1", "BLOCK1", "NODE11")
+
+
+def run_job_with(view_factory: object) -> RobotAgent:
+    """A real job, planned on board (no workstation needed), watched by a view."""
+    views: list[object] = []
+
+    async def scenario() -> RobotAgent:
+        agent = RobotAgent(AgentConfig(onboard_fallback=True), on_event=lambda e: views[0].on_event(e))  # type: ignore[attr-defined]
+        views.append(view_factory(agent))  # type: ignore[operator]
+        views[0].start()  # type: ignore[attr-defined]
+        await agent.start()
+        try:
+            assert (await agent.run_job([TASK])).report.ok
+        finally:
+            views[0].stop()  # type: ignore[attr-defined]
+            await agent.close()
+        return agent
+
+    return asyncio.run(scenario())
+
+
+def test_plain_view_prints_one_line_per_step_and_pob() -> None:
+    out = io.StringIO()
+    run_job_with(lambda agent: PlainView(agent.world, out))
+    lines = out.getvalue().splitlines()
+    assert any("plan of 4 steps from the onboard" in line for line in lines)
+    assert sum("] POB " in line for line in lines) == 19
+    assert [line.split("] ", 1)[1] for line in lines if "] step " in line] == [
+        "step 1/4 (!MOVE ROBOT1 NODE1 NODE6): 7 POBs",
+        "step 2/4 (!PICKUP ROBOT1 BLOCK1): 2 POBs",
+        "step 3/4 (!MOVE ROBOT1 NODE6 NODE11): 8 POBs",
+        "step 4/4 (!PUTDOWN ROBOT1 BLOCK1 NODE11): 2 POBs",
+    ]
+    assert lines[-1].endswith("job done")
+
+
+def test_live_view_draws_map_progress_and_messages() -> None:
+    buffer = io.StringIO()
+    console = Console(file=buffer, force_terminal=True, width=120, record=True)
+    holder: list[LiveView] = []
+
+    def factory(agent: RobotAgent) -> LiveView:
+        view = LiveView(agent.world, agent.map, "robot1", agent.lpl, console=console)
+        holder.append(view)
+        return view
+
+    run_job_with(factory)
+    view = holder[0]
+    view.on_message(MessageRecord("out", "workstation", "(REQUEST :id r1-1 :action PLAN)", "REQUEST", "PLAN", 0.0))
+    assert view.pobs_total == 19 and view.pobs_done == 19
+    text = console.export_text()
+    assert "robot1 on forklift" in text
+    assert "4/4 (!PUTDOWN ROBOT1 BLOCK1 NODE11)" in text
+    assert "PUTDOWN" in text
+
+
+def test_make_view_degrades_when_not_a_tty() -> None:
+    m = wm.load_map("forklift")
+    world = World(m, robot_id="robot1")
+    assert isinstance(make_view(world, m, "robot1", "auto"), PlainView)  # pytest captures stderr
+    assert isinstance(make_view(world, m, "robot1", "live"), LiveView)
+
+
+def test_ascii_map_marks_robot_places_and_boxes() -> None:
+    m = wm.load_map("forklift")
+    rows = ascii_map(m, World(m, robot_id="robot1"))
+    text = "\n".join(rows)
+    assert text.count("B") == 1 and text.count("^") == 1
+    assert rows[-1].startswith("^")  # node1, bottom left, facing north
