@@ -1,0 +1,5 @@
+"""``python -m clamr``."""
+
+from .cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,288 @@
+"""The asyncio helpers over real loopback TCP."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Awaitable, Callable, Coroutine
+from typing import Any, TypeVar
+
+import pytest
+
+import clamr
+from clamr import ClamrConnectionClosed, ClamrTimeout, ConnectionClosed, Message, ProtocolViolation, RemoteProtocolError
+from clamr.aio import ClamrClient, ClamrServer, ClamrStream, serve
+
+T = TypeVar("T")
+STEPS = [("!MOVE", "ROBOT1", "NODE1", "NODE6"), ("!PICKUP", "ROBOT1", "BLOCK1")]
+
+
+def run(coro: Coroutine[Any, Any, T]) -> T:
+    async def bounded() -> T:
+        return await asyncio.wait_for(coro, 20.0)
+
+    return asyncio.run(bounded())
+
+
+async def start(handler: Callable[[ClamrStream], Awaitable[None]], **kwargs: Any) -> tuple[ClamrServer, int]:
+    server = await serve(handler, "127.0.0.1", 0, **kwargs)
+    return server, server.port
+
+
+async def planner(stream: ClamrStream) -> None:
+    """A tiny workstation: ACK every REQUEST PLAN, then INFORM its plan; answer the rest with FAILURE."""
+    n = 0
+    async for event in stream:
+        if isinstance(event, ProtocolViolation):
+            await stream.send(clamr.inform_failure(None, reason=str(event), sender="workstation"))
+            continue
+        assert isinstance(event, Message)
+        n += 1
+        if event.action_name == "PLAN":
+            await stream.send(clamr.acknowledge(event, id=f"ws-{n}a"))
+            delay = event.param("delay", 0)
+            await asyncio.sleep(float(delay))  # type: ignore[arg-type]
+            await stream.send(clamr.inform_plan(event, STEPS, id=f"ws-{n}b"))
+        elif clamr.states.request_kind(event) is not None:
+            await stream.send(clamr.inform_failure(event, reason=f"cannot {event.action_name}", id=f"ws-{n}f"))
+
+
+def plan_request(**extra: Any) -> Message:
+    return clamr.request_plan(domain="forklift", problem="example", state=[("at", "robot1", "node1")],
+                              tasks=[("unload", "robot1", "block1", "node11")], **extra)
+
+
+def test_request_returns_the_final_reply_correlated_by_id() -> None:
+    async def main() -> None:
+        server, port = await start(planner)
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port, sender="robot1", receiver="workstation",
+                                                 id_prefix="r1") as client:
+                replies = await client.exchange(plan_request())
+                assert [r.performative.value for r in replies] == ["ACK-LEDGE", "INFORM"]
+                assert replies[1].in_reply_to == clamr.Symbol("r1-1")
+                assert replies[1].receiver == clamr.Symbol("robot1")
+                assert clamr.plan_steps(replies[1]) == STEPS
+                # Three at once, answered out of order (the slow one first in, last out).
+                slow, fast1, fast2 = await asyncio.gather(
+                    client.request(plan_request(delay=0.3)), client.request(plan_request()),
+                    client.request(plan_request()),
+                )
+                assert [r.in_reply_to for r in (slow, fast1, fast2)] == [clamr.Symbol(f"r1-{i}") for i in (2, 3, 4)]
+                assert not client.connection.awaiting
+
+    run(main())
+
+
+def test_failures_are_returned_or_raised() -> None:
+    async def main() -> None:
+        server, port = await start(planner)
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port) as client:
+                reply = await client.request(clamr.request("DANCE"))
+                assert reply.is_failure and reply.params["reason"] == "cannot DANCE"
+                with pytest.raises(clamr.RequestFailed, match="cannot DANCE") as info:
+                    await client.request(clamr.request("DANCE"), raise_on_failure=True)
+                assert isinstance(info.value.reply, Message)
+                with pytest.raises(ValueError, match="expected a request"):
+                    await client.exchange(Message("INFORM"))
+
+    run(main())
+
+
+def test_a_request_times_out_and_the_connection_stays_usable() -> None:
+    async def ack_only(stream: ClamrStream) -> None:
+        async for event in stream:
+            if isinstance(event, Message) and event.action_name == "SLOW":
+                await stream.send(clamr.acknowledge(event))
+            elif isinstance(event, Message):
+                await stream.send(clamr.acknowledge(event))
+                await stream.send(Message("INFORM", in_reply_to=event.id, action="DONE"))
+
+    async def main() -> None:
+        server, port = await start(ack_only)
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port) as client:
+                with pytest.raises(ClamrTimeout, match=r"final reply to c-1 within 0.2 s, found 1 replies"):
+                    await client.request(clamr.request("SLOW"), timeout=0.2)
+                done = await client.request(clamr.request("QUICK"))
+                assert done.action_name == "DONE"
+
+    run(main())
+
+
+def test_a_peer_breaking_the_order_fails_the_request_with_the_reason() -> None:
+    async def rude(stream: ClamrStream) -> None:
+        async for event in stream:
+            if isinstance(event, Message):
+                # INFORM before ACK-LEDGE: write raw bytes, our own Connection would refuse it.
+                stream.writer.write(clamr.encode(Message("INFORM", in_reply_to=event.id, action="DONE")))
+
+    async def main() -> None:
+        server, port = await start(rude)
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port) as client:
+                with pytest.raises(RemoteProtocolError, match="OUT_OF_ORDER.*expects ACK-LEDGE or FAILURE"):
+                    await client.request(clamr.request("X"))
+
+    run(main())
+
+
+def test_unsolicited_messages_go_to_incoming() -> None:
+    async def chatty(stream: ClamrStream) -> None:
+        await stream.send(clamr.signal("block-arrived", sender="ramp"))
+        stream.writer.write(b"(garbage\n")
+        await stream.send(clamr.query_status(id="ws-1"))
+        async for event in stream:
+            pass
+
+    async def main() -> None:
+        server, port = await start(chatty)
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port, sender="robot1") as client:
+                sig = await client.next_incoming(timeout=5)
+                assert isinstance(sig, Message) and sig.action_name == "SIGNAL"
+                bad = await client.next_incoming(timeout=5)
+                assert isinstance(bad, ProtocolViolation) and bad.kind is clamr.ViolationKind.MALFORMED
+                query = await client.next_incoming(timeout=5)
+                assert isinstance(query, Message) and query.id == clamr.Symbol("ws-1")
+                sent = await client.send(clamr.inform_status(query, {"at": "node1"}))
+                assert sent.sender == clamr.Symbol("robot1")
+                assert not client.connection.owed
+                with pytest.raises(ClamrTimeout):
+                    await client.next_incoming(timeout=0.05)
+
+    run(main())
+
+
+def test_keepalive_holds_an_idle_connection_open_past_the_read_timeout() -> None:
+    outcome: list[str] = []
+
+    async def watch(stream: ClamrStream) -> None:
+        try:
+            async for _ in stream:
+                pass
+            outcome.append("closed")
+        except ClamrTimeout as exc:
+            outcome.append(f"timeout: {exc}")
+
+    async def main() -> None:
+        server, port = await start(watch, read_timeout_s=0.5)
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port, keepalive_s=0.05):
+                await asyncio.sleep(1.2)  # idle, but keep-alives flow
+            await asyncio.sleep(0.2)
+            assert outcome == ["closed"]
+            async with await ClamrClient.connect("127.0.0.1", port, keepalive_s=None):
+                await asyncio.sleep(1.2)  # idle and silent: the server gives up
+            await asyncio.sleep(0.2)
+            assert outcome[1] == "timeout: expected data within 0.5 s, found silence"
+
+    run(main())
+
+
+def test_close_fails_pending_requests_both_ways() -> None:
+    async def hang_up(stream: ClamrStream) -> None:
+        await stream.next_event()
+        await stream.aclose()
+
+    async def silent(stream: ClamrStream) -> None:
+        async for _ in stream:
+            pass
+
+    async def main() -> None:
+        server, port = await start(hang_up)
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port) as client:
+                with pytest.raises(ClamrConnectionClosed, match="closed by the peer"):
+                    await client.request(clamr.request("X"))
+                with pytest.raises(ClamrConnectionClosed):
+                    await client.request(clamr.request("Y"))
+                assert isinstance(await client.next_incoming(timeout=1), ConnectionClosed)
+        server, port = await start(silent)
+        async with server:
+            client = await ClamrClient.connect("127.0.0.1", port)
+            pending = asyncio.ensure_future(client.request(clamr.request("X")))
+            await asyncio.sleep(0.1)
+            await client.aclose()
+            await client.aclose()  # idempotent
+            with pytest.raises(ClamrConnectionClosed, match="closed by us"):
+                await pending
+            with pytest.raises(ClamrConnectionClosed):
+                await client.stream.send(Message("INFORM"))
+
+    run(main())
+
+
+def test_concurrent_writers_never_interleave_lines() -> None:
+    big = "x" * 100_000
+
+    async def flood(stream: ClamrStream) -> None:
+        await asyncio.gather(*(stream.send(Message("INFORM", id=i, params={"s": big})) for i in range(40)))
+        await stream.aclose()
+
+    async def main() -> None:
+        server, port = await start(flood)
+        async with server:
+            reader, writer = await asyncio.open_connection("127.0.0.1", port)
+            data = await reader.read()
+            writer.close()
+            await writer.wait_closed()
+        lines = data.split(b"\n")
+        assert lines[-1] == b"" and len(lines) == 41
+        ids = sorted(clamr.decode(line).id for line in lines[:-1])  # type: ignore[type-var]
+        assert ids == list(range(40))
+
+    run(main())
+
+
+def test_server_reports_bad_frames_and_keeps_serving() -> None:
+    async def main() -> None:
+        server, port = await start(planner, max_line_bytes=1000)
+        async with server:
+            reader, writer = await asyncio.open_connection("127.0.0.1", port)
+            writer.write(b"x" * 5000 + b"\n" + b"#.(evil)\n" + clamr.encode(plan_request(id="r9")))
+            got = [clamr.decode(await reader.readline()) for _ in range(4)]
+            writer.close()
+            await writer.wait_closed()
+        reasons = [m.params.get("reason", "") for m in got if isinstance(m, Message)]
+        assert "LINE_TOO_LONG" in str(reasons[0]) and "reader macros" in str(reasons[1])
+        assert [m.performative.value for m in got[2:]] == ["ACK-LEDGE", "INFORM"]  # type: ignore[union-attr]
+
+    run(main())
+
+
+def test_server_close_ends_every_connection_and_survives_bad_handlers(caplog: pytest.LogCaptureFixture) -> None:
+    async def broken(stream: ClamrStream) -> None:
+        event = await stream.next_event()
+        if isinstance(event, Message) and event.action_name == "CRASH":
+            raise RuntimeError("handler bug")
+        await asyncio.sleep(3600)
+
+    async def main() -> None:
+        server, port = await start(broken)
+        crash = await ClamrClient.connect("127.0.0.1", port)
+        with pytest.raises(ClamrConnectionClosed):
+            await crash.request(clamr.request("CRASH"))
+        await crash.aclose()
+        idle = await ClamrClient.connect("127.0.0.1", port)
+        await idle.send(Message("INFORM"))
+        await asyncio.sleep(0.1)
+        assert server.connections == 1 and server.host == "127.0.0.1"
+        await server.aclose()
+        assert server.connections == 0
+        assert isinstance(await idle.next_incoming(timeout=5), ConnectionClosed)
+        await idle.aclose()
+
+    with caplog.at_level("ERROR", logger="clamr.aio"):
+        run(main())
+    assert "handler bug" in caplog.text
+
+
+def test_connect_failures_are_errors() -> None:
+    async def main() -> None:
+        server, port = await start(planner)
+        await server.aclose()
+        with pytest.raises(OSError):
+            await ClamrClient.connect("127.0.0.1", port)
+
+    run(main())

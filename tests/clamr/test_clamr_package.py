@@ -1,0 +1,42 @@
+"""Package-level checks: the documented examples run, the public names exist, no imports of ours."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import clamr
+
+ROOT = Path(__file__).resolve().parents[2]
+MODULES = ["symbols", "values", "model", "codec", "constructors", "connection", "framing", "states", "pretty"]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples_run(name: str) -> None:
+    module = importlib.import_module(f"clamr.{name}")
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0
+
+
+def test_public_names_are_exported() -> None:
+    for name in clamr.__all__:
+        assert hasattr(clamr, name), name
+    assert len(set(clamr.__all__)) == len(clamr.__all__)
+
+
+def test_clamr_imports_nothing_else_of_ours_and_no_hypothesis() -> None:
+    code = (
+        "import sys, clamr, clamr.aio, clamr.cli, clamr.pretty;"
+        "ours = {'shop', 'workstation', 'robot', 'warehouse_maps'};"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ours | {'hypothesis'});"
+        "print(bad)"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60, check=True)
+    assert out.stdout.strip() == "[]"
