@@ -99,9 +99,11 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
         view.stop()
         await agent.close()
         if args.render:
-            from .render import render_png
+            from .world.render import render_png
 
-            render_png(args.render, agent.map, agent.world, f"{agent.map.name}: {len(agent.outcomes)} jobs")
+            jobs = len(agent.outcomes)
+            render_png(agent.world, args.render, title=f"{agent.map.name}: {jobs} job{'s' * (jobs != 1)}, "
+                       f"{agent.world.time_s:.1f} s simulated; the path driven in green")
             print(f"rendered {args.render}", file=sys.stderr)
     print(f"robot: {len(agent.outcomes)} jobs, {failures} failed; peak RSS {format_mib(peak_rss_bytes())}", flush=True)
     return 1 if failures else 0

@@ -8,6 +8,7 @@ Both go to stderr, so stdout carries only the end-of-job summaries.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections import deque
@@ -25,7 +26,7 @@ from .world import World
 if TYPE_CHECKING:
     from rich.console import Console, RenderableType
 
-__all__ = ["View", "PlainView", "LiveView", "QuietView", "make_view", "ascii_map"]
+__all__ = ["View", "PlainView", "LiveView", "QuietView", "make_view", "ascii_map", "LEGEND"]
 
 _ARROWS = {"north": "^", "east": ">", "south": "v", "west": "<"}
 
@@ -78,23 +79,67 @@ class PlainView:
         self._line(text)
 
 
+_FILL = {"shelf": "█", "ramp": "▒"}
+LEGEND = "^>v< robot  o node  # node with a cargo place  B box on it  █ shelf  ▒ ramp"
+
+
+def _cell_m(coords: list[float], per_gap: int) -> float:
+    """Grid cell size: the smallest gap between node coordinates, split in ``per_gap`` cells."""
+    gaps = [b - a for a, b in zip(coords, coords[1:]) if b - a > 1e-9]
+    return (min(gaps) if gaps else 0.5) / per_gap
+
+
+def _open_range(lo: float, hi: float) -> range:
+    """The whole cell indices strictly between ``lo`` and ``hi`` (in cells)."""
+    return range(math.floor(lo + 1e-9) + 1, math.ceil(hi - 1e-9))
+
+
 def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[str]:
-    """The map as text: nodes 'o' (places '#'), tracks, boxes 'B', the robot as an arrow."""
-    xs = sorted({round(n.x_m, 3) for n in warehouse.nodes.values()})
-    ys = sorted({round(n.y_m, 3) for n in warehouse.nodes.values()}, reverse=True)
-    col = {x: i * 4 for i, x in enumerate(xs)}
-    row = {y: i * 2 for i, y in enumerate(ys)}
-    grid = [[" "] * (len(xs) * 4 - 3) for _ in range(len(ys) * 2 - 1)]
+    """The map as text, north up: nodes 'o' (places '#'), tracks, shelves and the ramp,
+    boxes 'B' beside the place they rest on, and the robot as an arrow where it really is.
+
+    One column is a quarter of the smallest gap between node columns, one row
+    half of the smallest gap between node rows, so tracks read as ``o---o``.
+    """
+    xs = sorted({round(n.x_m, 6) for n in warehouse.nodes.values()})
+    ys = sorted({round(n.y_m, 6) for n in warehouse.nodes.values()})
+    dx, dy = _cell_m(xs, 4), _cell_m(ys, 2)
+
+    def ci(x: float) -> float:   # column, in cells from the westmost node
+        return (x - xs[0]) / dx
+
+    def rj(y: float) -> float:   # row, in cells from the northmost node
+        return (ys[-1] - y) / dy
+
+    stock = [o for o in warehouse.obstacles if o.kind in _FILL]
+    cols = [0, round(ci(xs[-1]))]
+    rows = [0, round(rj(ys[0]))]
+    for o in stock:
+        col_span, row_span = _open_range(ci(o.min_x_m), ci(o.max_x_m)), _open_range(rj(o.max_y_m), rj(o.min_y_m))
+        if col_span and row_span:
+            cols += [col_span[0], col_span[-1]]
+            rows += [row_span[0], row_span[-1]]
+    c0, r0 = min(cols), min(rows)
+    grid = [[" "] * (max(cols) - c0 + 1) for _ in range(max(rows) - r0 + 1)]
+
+    def put(col: float, row: float, mark: str) -> None:
+        c, r = round(col) - c0, round(row) - r0
+        if 0 <= r < len(grid) and 0 <= c < len(grid[0]):
+            grid[r][c] = mark
+
+    for o in stock:
+        for c in _open_range(ci(o.min_x_m), ci(o.max_x_m)):
+            for r in _open_range(rj(o.max_y_m), rj(o.min_y_m)):
+                put(c, r, _FILL[o.kind])
     for t in warehouse.tracks:
         a, b = warehouse.node(t.a), warehouse.node(t.b)
-        ca, ra = col[round(a.x_m, 3)], row[round(a.y_m, 3)]
-        cb, rb = col[round(b.x_m, 3)], row[round(b.y_m, 3)]
+        ca, ra, cb, rb = round(ci(a.x_m)), round(rj(a.y_m)), round(ci(b.x_m)), round(rj(b.y_m))
         if ra == rb:
             for c in range(min(ca, cb) + 1, max(ca, cb)):
-                grid[ra][c] = "-"
+                put(c, ra, "-")
         else:
             for r in range(min(ra, rb) + 1, max(ra, rb)):
-                grid[r][ca] = "|"
+                put(ca, r, "|")
     boxes: set[str] = set()
     if world is not None:
         for box in world.box_positions():
@@ -102,13 +147,14 @@ def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[st
             if on:
                 boxes.add(on)
     for node in warehouse.nodes.values():
-        mark = "B" if node.id in boxes else ("#" if node.id in warehouse.places else "o")
-        grid[row[round(node.y_m, 3)]][col[round(node.x_m, 3)]] = mark
+        put(ci(node.x_m), rj(node.y_m), "#" if node.id in warehouse.places else "o")
+    for node_id in boxes:   # one cell from the node towards its place's side: where the box sits
+        node, (ux, uy) = warehouse.node(node_id), wm.HEADING_VECTORS[warehouse.places[node_id].side]
+        put(ci(node.x_m) + ux, rj(node.y_m) - uy, "B")
     if world is not None:
-        near, _ = world.nearest_node()
-        here = warehouse.node(near)
-        grid[row[round(here.y_m, 3)]][col[round(here.x_m, 3)]] = _ARROWS[world.pose().compass]
-    return ["".join(r) for r in grid]
+        pose = world.pose()
+        put(ci(pose.x_m), rj(pose.y_m), _ARROWS[pose.compass])
+    return ["".join(r).rstrip() for r in grid]
 
 
 class LiveView:
@@ -150,7 +196,10 @@ class LiveView:
         pose = self.world.pose()
         info = Table.grid(padding=(0, 1))
         info.add_row("time", f"{self.world.time_s:.1f} s simulated")
-        info.add_row("pose", f"x {_num(pose.x_m)} m  y {_num(pose.y_m)} m  facing {pose.compass}")
+        near, off_m = self.world.nearest_node()
+        at = f"at {near}" if off_m < 0.02 else f"near {near}"
+        info.add_row("pose", f"x {_num(pose.x_m)} m  y {_num(pose.y_m)} m  facing {pose.compass}, {at}")
+        info.add_row("gripper", f"holding {self.world.held_box()}" if self.world.held_box() else "empty")
         info.add_row("step", self.step)
         info.add_row("POB", self.pob)
         info.add_row("plan", f"{self.steps_done}/{self.plan_total} steps, {self.pobs_done} POBs done")
@@ -158,6 +207,7 @@ class LiveView:
         info.add_row("progress", ProgressBar(total=total, completed=min(self.pobs_done, total), width=40))
         body = Group(
             Text("\n".join(ascii_map(self.map, self.world)), style="bold"),
+            Text(LEGEND, style="dim"),
             info,
             Text("messages:", style="dim"),
             *[Text(m, overflow="ellipsis", no_wrap=True) for m in self.messages],
@@ -168,7 +218,8 @@ class LiveView:
     def start(self) -> None:
         from rich.live import Live
 
-        live = Live(self._render(), console=self.console, auto_refresh=False, transient=True)
+        # Not transient: the last frame stays above the job's summary.
+        live = Live(self._render(), console=self.console, auto_refresh=False)
         live.start()
         self._live = live
 

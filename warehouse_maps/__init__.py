@@ -33,11 +33,13 @@ from .model import (
     Track,
     WarehouseMap,
 )
-from .validate import validate_map
+from .validate import MAX_PLACE_GAP_M, MIN_NODE_ROOM_M, validate_map
 
 __all__ = [
     "HEADINGS",
     "HEADING_VECTORS",
+    "MAX_PLACE_GAP_M",
+    "MIN_NODE_ROOM_M",
     "Cargo",
     "DanglingNodeError",
     "DisconnectedMapError",

@@ -20,11 +20,17 @@ from .errors import (
 from .geometry import point_in_rect, ray_gap_to_rect, segment_hits_rect
 from .model import HEADING_VECTORS, WarehouseMap
 
-__all__ = ["validate_map", "MAX_PLACE_GAP_M"]
+__all__ = ["validate_map", "MAX_PLACE_GAP_M", "MIN_NODE_ROOM_M"]
 
 #: How far a shelf face may be from its place's node: a Khepera III (130 mm)
 #: with its gripper reaches a box a little ahead; farther is a map mistake.
 MAX_PLACE_GAP_M = 0.5
+
+#: Room a robot needs straight ahead of a node along every axis: a Khepera III
+#: standing on the node, carrying a box in its gripper, reaches 0.11 m ahead.
+#: The robot's line follower relies on this to stop on a node whatever lies
+#: beyond it (a box on the place is fine: the carried box rides over it).
+MIN_NODE_ROOM_M = 0.15
 
 _EPS = 1e-9
 
@@ -37,6 +43,7 @@ def validate_map(warehouse: WarehouseMap) -> None:
     _check_tracks(warehouse, src)
     _check_dangling(warehouse, src)
     _check_places(warehouse, src)
+    _check_node_room(warehouse, src)
     _check_connected(warehouse, src)
 
 
@@ -152,6 +159,19 @@ def _check_places(warehouse: WarehouseMap, src: str) -> None:
                 raise PlaceError(
                     src, f"place at {place.node}: {other.id} stands between the node and {obstacle.id}"
                 )
+
+
+def _check_node_room(warehouse: WarehouseMap, src: str) -> None:
+    for node in warehouse.nodes.values():
+        for side, (dx, dy) in HEADING_VECTORS.items():
+            for obstacle in warehouse.obstacles:
+                gap = ray_gap_to_rect(node.x_m, node.y_m, dx, dy, obstacle)
+                if gap is not None and gap < MIN_NODE_ROOM_M:
+                    raise ObstructedNodeError(
+                        src,
+                        f"node {node.id}: {obstacle.kind} {obstacle.id} is {gap:.3f} m away facing {side}; "
+                        f"expected at least {MIN_NODE_ROOM_M} m of room for a robot carrying a box",
+                    )
 
 
 def _check_connected(warehouse: WarehouseMap, src: str) -> None:

@@ -113,17 +113,27 @@ class FollowLine(Pob):
         return None
 
     def _needed_range_m(self) -> float:
-        """Free space needed ahead: the stop range, less once the node is nearer than that.
+        """Free space the front sensors must see: room to drive on, measured against the stop.
 
-        A carried box sticks out in front of the body (and the sensors do not
-        see it), so holding one adds its overhang.
+        Cruising, the robot keeps ``STOP_RANGE_M`` clear in front of whatever
+        leads: the body, or the carried box, which sticks out beyond it where
+        the sensors cannot see (so holding one adds its overhang).
+
+        Once the node marker has given the stopping point, only what lies
+        between the body and that point (plus ``NODE_MARGIN_M``) is in the
+        way: the robot stops there whatever is beyond.  Typically that is a
+        box on the node's cargo place straight ahead.  The carried box needs
+        no extra room then: it is lifted, so cargo on the floor passes under
+        it, and the maps keep shelves, ramps and walls at least
+        ``warehouse_maps.MIN_NODE_ROOM_M`` from every node, beyond its reach.
         """
-        needed = self.STOP_RANGE_M
-        if self.target_m is not None:
-            needed = min(needed, self.target_m - self.odo.distance_m() + self.NODE_MARGIN_M)
+        cruising = self.STOP_RANGE_M
         if self.robot.gripper().holding:
-            needed += _HELD_OVERHANG_M
-        return needed
+            cruising += _HELD_OVERHANG_M
+        if self.target_m is None:
+            return cruising
+        to_stop = self.target_m - self.odo.distance_m() + self.NODE_MARGIN_M
+        return min(cruising, to_stop)
 
     def _reactive_stop(self) -> bool:
         """True while the robot must stay halted for something close ahead."""

@@ -9,19 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from warehouse_maps import WarehouseMap
+from warehouse_maps import HEADING_VECTORS, HEADINGS, WarehouseMap
 
 from robot.errors import MapGeometryError, UnknownNodeError
 
+# The compass is the map's: re-exported for the simulator's modules.
 __all__ = ["HEADINGS", "HEADING_VECTORS", "Rect", "FloorPlan", "floor_plan_of"]
-
-HEADINGS = ("north", "east", "south", "west")
-HEADING_VECTORS: dict[str, tuple[float, float]] = {
-    "north": (0.0, 1.0),
-    "east": (1.0, 0.0),
-    "south": (0.0, -1.0),
-    "west": (-1.0, 0.0),
-}
 
 
 @dataclass(frozen=True)

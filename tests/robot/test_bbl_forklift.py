@@ -10,6 +10,7 @@ step, 1 % wheel-diameter error, 3 mm range noise).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -129,6 +130,36 @@ def test_pickup_lifts_the_real_box_and_carries_it(seed: int | None) -> None:
     bx, by = world.box_positions()["block1"]
     assert math.hypot(bx - before[0], by - before[1]) > 0.4
     assert math.hypot(bx - 1.0, by - 1.0) < 0.12
+
+
+def _with_cargo(*boxes: tuple[str, str]) -> wm.WarehouseMap:
+    """The forklift map with other boxes on other places (``(box, place)`` pairs)."""
+    return dataclasses.replace(FORKLIFT, cargo=tuple(wm.Cargo(box, place) for box, place in boxes))
+
+
+@pytest.mark.parametrize("seed", (None, *SEEDS))
+@pytest.mark.parametrize("carrying", (False, True), ids=("empty", "carrying"))
+def test_follow_line_into_a_node_whose_occupied_place_lies_straight_ahead(carrying: bool, seed: int | None) -> None:
+    """node6 -> node5 heading north: node5's place (shelf2, north side) holds block2.
+
+    The box sits on the place beyond the node: the robot stops on the node
+    before it, so the reactive stop must not fire -- also when it carries
+    block1, whose lifted body rides over floor cargo.
+    """
+    cargo = (("block1", "node6"), ("block2", "node5")) if carrying else (("block2", "node5"),)
+    world = World(_with_cargo(*cargo), start=("node6", "west" if carrying else "north"),
+                  config=WorldConfig(noise=NoiseConfig.off() if seed is None else NoiseConfig.typical(seed)))
+    block2 = world.box_positions()["block2"]
+    events: list[Event] = []
+    pobs = ["PICKUP", "TURN_RIGHT", "FOLLOW_LINE"] if carrying else ["FOLLOW_LINE"]
+    result = BehaviourLayer(world.interface, listener=events.append).run(pobs)
+    assert result.ok, f"{result.failed_pob}: {result.failure}"
+    assert not any(isinstance(e, ReactiveStop) for e in events)
+    assert _at(world, "node5") and _heading_error_deg(world, "north") <= HEADING_TOLERANCE_DEG
+    assert world.held_box() == ("block1" if carrying else None)
+    bx, by = world.box_positions()["block2"]
+    assert math.hypot(bx - block2[0], by - block2[1]) < 1e-3    # not pushed
+    assert world.box_place("block2") == "node5"
 
 
 @pytest.mark.parametrize("seed", (None, *SEEDS))

@@ -125,11 +125,12 @@ from pathlib import Path
 from robot.lpl.library import PlanLibrary
 lib = PlanLibrary(Path(sys.argv[1]), capacity=64)
 i = 0
-print("ready", flush=True)
 while True:
     i += 1
     lib.store("forklift", [("UNLOAD", "ROBOT1", "BLOCK1", f"NODE{i}")], [("AT", "ROBOT1", "NODE1")] * 1,
               [("!MOVE", "ROBOT1", "NODE1", f"NODE{i}")] * 50)
+    if i == 1:
+        print("stored", flush=True)
 """
 
 
@@ -138,8 +139,10 @@ def test_killing_a_writer_never_leaves_a_corrupt_library(tmp_path: Path) -> None
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
     for attempt in range(6):
         proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(path)], stdout=subprocess.PIPE, env=env)
-        assert proc.stdout is not None and proc.stdout.readline().strip() == b"ready"
-        time.sleep(0.05 + 0.03 * attempt)
+        # Killed at whatever point of a write it has reached after the first one (how far it
+        # gets in the pause does not matter: every point must leave a readable library).
+        assert proc.stdout is not None and proc.stdout.readline().strip() == b"stored"
+        time.sleep(0.01 * attempt)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         lib = PlanLibrary(path, capacity=64)

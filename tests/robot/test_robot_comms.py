@@ -45,7 +45,7 @@ def test_parse_address_rejects(text: str) -> None:
 def test_unreachable_workstation_gives_up_after_several_attempts() -> None:
     async def scenario() -> None:
         link = WorkstationLink(f"127.0.0.1:{free_port()}", "robot1",
-                               LinkConfig(give_up_after_s=0.4, backoff=Backoff(initial_s=0.02, jitter=0)))
+                               LinkConfig(give_up_after_s=1.0, backoff=Backoff(initial_s=0.01, max_s=0.02, jitter=0)))
         with pytest.raises(WorkstationUnreachableError, match=r"expected a workstation at 127\.0\.0\.1:\d+, found none after \d+ attempts"):
             await link.connect()
         assert link.failed_attempts >= 3

@@ -82,4 +82,22 @@ def test_ascii_map_marks_robot_places_and_boxes() -> None:
     rows = ascii_map(m, World(m, robot_id="robot1"))
     text = "\n".join(rows)
     assert text.count("B") == 1 and text.count("^") == 1
-    assert rows[-1].startswith("^")  # node1, bottom left, facing north
+    r = next(i for i, row in enumerate(rows) if "^" in row)
+    c = rows[r].index("^")
+    # node1 (bottom left, facing north): the track up to node2 (a place) above it, the ramp east of it
+    assert rows[r - 1][c] == "|" and rows[r - 2][c] == "#"
+    assert "▒" in rows[r][c:] and "▒" in rows[-1]
+    assert "█" in rows[1]  # shelf1 between node11 and node3
+
+
+def test_ascii_map_draws_the_robot_where_it_really_is_between_nodes() -> None:
+    m = wm.load_map("forklift")
+    world = World(m, start=("node1", "north"))
+    at_node1 = ascii_map(m, world)
+    world.interface.set_wheel_speeds(0.2, 0.2)
+    while world.pose().y_m < 0.25:   # half way to node2
+        world.step()
+    halfway = ascii_map(m, world)
+    r1 = next(i for i, row in enumerate(at_node1) if "^" in row)
+    r2 = next(i for i, row in enumerate(halfway) if "^" in row)
+    assert r2 == r1 - 1 and at_node1[r1 - 1] != halfway[r1 - 1]

@@ -143,3 +143,12 @@ def test_errors_share_one_base_and_carry_source_and_fault(tmp_path: Path) -> Non
         wm.load_map(path)
     assert info.value.source == str(path)
     assert "shelf1" in info.value.fault
+
+
+def test_node_without_room_for_a_carrying_robot(tmp_path: Path) -> None:
+    data = good()
+    # shelf1's south face 0.10 m from node3 (node3-node11 is no track, so none is crossed)
+    data["obstacles"][1]["min"] = [-0.2, 1.1]
+    with pytest.raises(wm.ObstructedNodeError,
+                       match=r"node node3: shelf shelf1 is 0\.100 m away facing north; expected at least 0\.15 m"):
+        wm.load_map(write(tmp_path, data))
