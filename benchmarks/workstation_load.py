@@ -1,0 +1,222 @@
+"""Load benchmark of the workstation: 1, 10 and 100 robots asking for plans at once.
+
+Starts ``python -m workstation`` (a real child process) for each backend that
+can run here, connects N concurrent robot connections over loopback, and has
+each send ``REQUEST PLAN`` back to back for a bounded time. Reports p50/p99
+latency (ACK to INFORM is not split: the time is request sent -> INFORM
+received), plans per second, the server's resident memory (server process,
+and with its planner children) and failures by reason. The paper's
+fork-per-request SBCL path (start SBCL, load compiled SHOP2, plan, print:
+``--planner sbcl --sbcl-mode fasl``) runs in the same process as the baseline.
+
+    python benchmarks/workstation_load.py                 # 10 s per cell
+    python benchmarks/workstation_load.py --duration 2    # quick
+    python benchmarks/workstation_load.py --duration 60 --connections 100 --backends embedded
+
+Goals (issue 5): embedded p50 < 2 ms for the forklift request; sbcl-pool at
+least 50x faster than fork-per-request SBCL; no failures below the
+concurrency limit (the queue is sized above the connection count).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+import clamr  # noqa: E402
+import psutil  # noqa: E402
+
+from workstation import start_workstation_process  # noqa: E402
+from workstation.registry import _strip_comments  # noqa: E402
+from workstation.sbcl_image import sbcl_available  # noqa: E402
+from workstation.sexpr import read_all  # noqa: E402
+from workstation.stats import percentile  # noqa: E402
+
+EXAMPLES = REPO.parent / "shared" / "third_party" / "shop2" / "examples"
+FORKLIFT = dict(domain="forklift", problem="example",
+                state=[("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
+                       ("at", "robot1", "node1")],
+                tasks=[("unload", "robot1", "block1", "node11")])
+
+
+def cut_form(text: str, head: str) -> str:
+    clean = _strip_comments(text)
+    start = clean.lower().index("(" + head)
+    depth = 0
+    for i in range(start, len(clean)):
+        if clean[i] == "(":
+            depth += 1
+        elif clean[i] == ")":
+            depth -= 1
+            if depth == 0:
+                return clean[start : i + 1]
+    raise ValueError(f"unbalanced {head} form")
+
+
+def make_registry(directory: Path) -> dict[str, dict[str, Any]]:
+    """Domains for the run and the problems to send: forklift, and Depots pfile1 when SHOP2's examples exist."""
+    shutil.copy(REPO / "shop" / "domains" / "forklift.lisp", directory / "forklift.lisp")
+    problems: dict[str, dict[str, Any]] = {"forklift": FORKLIFT}
+    if (EXAMPLES / "depots").is_dir():
+        (directory / "depot.lisp").write_text(cut_form((EXAMPLES / "depots" / "depots.lisp").read_text(), "defdomain"))
+        (form,) = read_all(cut_form((EXAMPLES / "depots" / "pfile1.lisp").read_text(), "defproblem"))
+        assert isinstance(form, tuple)
+        problems["depot-pfile1"] = dict(domain="depot", problem="pfile1", state=list(form[3]), tasks=list(form[4]))  # type: ignore[arg-type]
+    return problems
+
+
+@dataclass
+class Cell:
+    backend: str
+    problem: str
+    connections: int
+    seconds: float = 0.0
+    latencies_ms: list[float] = field(default_factory=list)
+    failures: Counter[str] = field(default_factory=Counter)
+    server_rss_mb: float = 0.0
+    tree_rss_mb: float = 0.0
+    tree_rss_start_mb: float = 0.0
+
+    @property
+    def plans_per_s(self) -> float:
+        return len(self.latencies_ms) / self.seconds if self.seconds else 0.0
+
+    def p(self, q: float) -> float:
+        return percentile(sorted(self.latencies_ms), q)
+
+
+async def robot(host: str, port: int, index: int, params: dict[str, Any], deadline: float, cell: Cell,
+                max_requests: int | None) -> None:
+    reader, writer = await asyncio.open_connection(host, port, limit=16 * 1024 * 1024)
+    sent = 0
+    try:
+        while time.perf_counter() < deadline and (max_requests is None or sent < max_requests):
+            sent += 1
+            request = clamr.request_plan(id=f"b{index}-{sent}", sender=f"robot{index}", receiver="workstation", **params)
+            started = time.perf_counter()
+            writer.write(clamr.encode(request))
+            await writer.drain()
+            while True:
+                message = clamr.decode(await asyncio.wait_for(reader.readline(), 300))
+                if isinstance(message, clamr.Message) and message.performative is not clamr.Performative.ACK_LEDGE:
+                    break
+            elapsed_ms = (time.perf_counter() - started) * 1000.0
+            if message.is_failure:
+                cell.failures[str(message.param("code"))] += 1
+            else:
+                cell.latencies_ms.append(elapsed_ms)
+    finally:
+        writer.close()
+
+
+def tree_rss_mb(pid: int) -> tuple[float, float]:
+    process = psutil.Process(pid)
+    own = process.memory_info().rss
+    children = sum(c.memory_info().rss for c in process.children(recursive=True) if c.is_running())
+    return own / 2**20, (own + children) / 2**20
+
+
+async def drive(host: str, port: int, pid: int, cell: Cell, params: dict[str, Any], duration_s: float,
+                max_requests: int | None) -> None:
+    # One warm-up request per connection slot so first-call costs are not measured.
+    warm = Cell(cell.backend, cell.problem, 1)
+    await robot(host, port, 10_000, params, time.perf_counter() + 60, warm, max_requests=2)
+    _, cell.tree_rss_start_mb = tree_rss_mb(pid)
+    started = time.perf_counter()
+    deadline = started + duration_s
+    await asyncio.gather(*(robot(host, port, i, params, deadline, cell, max_requests) for i in range(cell.connections)))
+    cell.seconds = time.perf_counter() - started
+    cell.server_rss_mb, cell.tree_rss_mb = tree_rss_mb(pid)
+
+
+def run_backend(label: str, cli_args: list[str], registry: Path, problems: dict[str, dict[str, Any]],
+                connections: list[int], duration_s: float, max_requests: int | None) -> list[Cell]:
+    cells = []
+    args = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
+            "--timeout", "120", "--quiet", *cli_args]
+    with start_workstation_process(args) as ws:
+        for problem, params in problems.items():
+            for n in connections:
+                cell = Cell(label, problem, n)
+                asyncio.run(drive(ws.host, ws.port, ws.process.pid, cell, params, duration_s, max_requests))
+                cells.append(cell)
+                print(row(cell), flush=True)
+    return cells
+
+
+HEADER = f"{'backend':<22} {'problem':<13} {'conns':>5} {'plans':>7} {'plans/s':>9} {'p50 ms':>9} {'p99 ms':>9} {'fail':>5} {'RSS MB':>8} {'+kids MB':>9} {'(start)':>8}"
+
+
+def row(cell: Cell) -> str:
+    failures = sum(cell.failures.values())
+    return (f"{cell.backend:<22} {cell.problem:<13} {cell.connections:>5} {len(cell.latencies_ms):>7} "
+            f"{cell.plans_per_s:>9.1f} {cell.p(0.5):>9.2f} {cell.p(0.99):>9.2f} {failures:>5} "
+            f"{cell.server_rss_mb:>8.1f} {cell.tree_rss_mb:>9.1f} {cell.tree_rss_start_mb:>8.1f}" + (f"  {dict(cell.failures)}" if failures else ""))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration", type=float, default=10.0, help="seconds per (backend, problem, connections) cell")
+    parser.add_argument("--connections", default="1,10,100", help="comma-separated connection counts")
+    parser.add_argument("--backends", default="embedded,fork,sbcl,sbcl-pool", help="comma-separated backends")
+    parser.add_argument("--problems", default="forklift,depot-pfile1", help="comma-separated problems")
+    parser.add_argument("--pool-size", type=int, default=2, help="sbcl-pool processes / embedded workers (default 2)")
+    parser.add_argument("--baseline-requests", type=int, default=20, help="requests for the paper's fork-per-request baseline")
+    args = parser.parse_args(argv)
+    connections = [int(c) for c in args.connections.split(",")]
+    wanted = args.backends.split(",")
+    sbcl_ok, why = sbcl_available()
+    print(f"workstation load benchmark: {args.duration:g} s per cell, connections {connections}, "
+          f"{psutil.cpu_count()} CPUs, load average {psutil.getloadavg()[0]:.2f}")
+    if not sbcl_ok:
+        print(f"SBCL backends skipped: {why}")
+    with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
+        registry = Path(tmp)
+        all_problems = make_registry(registry)
+        problems = {k: v for k, v in all_problems.items() if k in args.problems.split(",")}
+        print(HEADER)
+        cells: list[Cell] = []
+        baseline: Cell | None = None
+        if sbcl_ok:
+            # The paper's path: one SBCL per request that loads compiled SHOP2, plans and prints.
+            baseline_cells = run_backend("sbcl-fork-fasl (paper)", ["--planner", "sbcl", "--sbcl-mode", "fasl",
+                                         "--concurrency", "1"], registry, {"forklift": all_problems["forklift"]}, [1],
+                                         duration_s=600.0, max_requests=args.baseline_requests)
+            baseline = baseline_cells[0]
+            cells += baseline_cells
+        for backend in wanted:
+            if backend.startswith("sbcl") and not sbcl_ok:
+                continue
+            extra = ["--planner", backend]
+            if backend in ("sbcl-pool", "embedded"):
+                extra += ["--concurrency", str(args.pool_size)]
+            cells += run_backend(backend, extra, registry, problems, connections, args.duration, None)
+    print()
+    if baseline is not None and baseline.latencies_ms:
+        base = baseline.p(0.5)
+        print(f"baseline (paper's fork-per-request SBCL, forklift, 1 connection): p50 {base:.1f} ms")
+        for cell in cells:
+            if cell.problem == "forklift" and cell.connections == 1 and cell is not baseline and cell.latencies_ms:
+                print(f"  {cell.backend:<10} p50 {cell.p(0.5):8.2f} ms  -> {base / cell.p(0.5):7.1f}x faster than the baseline")
+    embedded = [c for c in cells if c.backend == "embedded" and c.problem == "forklift" and c.connections == 1]
+    if embedded and embedded[0].latencies_ms:
+        print(f"embedded forklift p50 {embedded[0].p(0.5):.2f} ms (goal < 2 ms)")
+    total_failures = sum(sum(c.failures.values()) for c in cells)
+    print(f"failures over the run: {total_failures}")
+    return 0 if total_failures == 0 else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,335 @@
+"""The server over real loopback sockets, with the default (embedded) planner.
+
+Every test starts a real workstation in this process, connects real TCP
+clients and plans with our shop planner in real worker processes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+from pathlib import Path
+from typing import Any, Awaitable, Callable
+
+import clamr
+import psutil
+import pytest
+
+from workstation import WorkstationConfig, running_workstation
+from ws_testkit import FORKLIFT_PLAN, FORKLIFT_STATE, ITEMS, Robot, failure_code, make_registry, steps_of
+
+
+def run(coro: Awaitable[Any]) -> Any:
+    return asyncio.run(asyncio.wait_for(coro, 120))  # type: ignore[arg-type]
+
+
+@pytest.fixture
+def domains(tmp_path: Path) -> Path:
+    return make_registry(tmp_path / "domains", "endless.lisp", "choices.lisp")
+
+
+def config(domains: Path, **kw: Any) -> WorkstationConfig:
+    kw.setdefault("concurrency", 2)
+    return WorkstationConfig(domains_dir=domains, **kw)
+
+
+def test_the_papers_exchange_ack_then_four_step_plan(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            ack, answer = await robot.ask_plan()
+            assert ack.sender == clamr.Symbol("workstation") and ack.receiver == clamr.Symbol("robot1")
+            assert answer.performative is clamr.Performative.INFORM and answer.action == clamr.PLAN
+            assert answer.param("steps") == 4
+            assert steps_of(answer) == FORKLIFT_PLAN
+            assert answer.param("cost") == 4.0
+            assert answer.param("backend") == clamr.Symbol("embedded")
+            assert answer.param("elapsed-ms") > 0
+            await robot.close()
+
+    run(body())
+
+
+def test_many_robots_at_once_all_get_the_right_plan(domains: Path) -> None:
+    async def one_robot(host: str, port: int, index: int) -> list[Any]:
+        robot = await Robot.connect(host, port, name=f"robot{index}")
+        plans = []
+        for _ in range(3):
+            _, answer = await robot.ask_plan()
+            plans.append(steps_of(answer))
+        await robot.close()
+        return plans
+
+    async def body() -> None:
+        async with running_workstation(config(domains)) as ws:
+            results = await asyncio.gather(*(one_robot(ws.host, ws.port, i) for i in range(8)))
+            assert all(plan == FORKLIFT_PLAN for plans in results for plan in plans)
+            assert ws.server.stats.served == 24 and ws.server.stats.failures == 0
+
+    run(body())
+
+
+def test_a_slow_plan_does_not_block_other_robots(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, timeout_s=5.0)) as ws:
+            slow = await Robot.connect(ws.host, ws.port, "slow")
+            await slow.send(slow.plan_request(domain="endless", state=ITEMS, tasks=[("search-forever",)]))
+            await slow.receive()  # ACK
+            fast = await Robot.connect(ws.host, ws.port, "fast")
+            _, answer = await fast.ask_plan(timeout_s=4.0)
+            assert steps_of(answer) == FORKLIFT_PLAN
+            await slow.close()
+            await fast.close()
+
+    run(body())
+
+
+@pytest.mark.parametrize(
+    ("line", "code"),
+    [
+        (b'(REQUEST :sender robot1 :id b1 :action PLAN :params (:domain nosuch :problem p :state () :tasks ((t))))\n', "unknown-domain"),
+        (b'(REQUEST :sender robot1 :id b2 :action PLAN :params (:domain forklift :problem p :state ((at "robot1" node1)) :tasks ((unload a b c))))\n', "bad-request"),
+        (b'(REQUEST :sender robot1 :id b3 :action PLAN :params (:domain forklift :problem p :state ((at robot1 node1))))\n', "bad-request"),
+        (b'(REQUEST :sender robot1 :id b4 :action PLAN :params (:domain forklift :problem p :state (at) :tasks ((unload a b c))))\n', "bad-request"),
+        (b'(REQUEST :sender robot1 :id b5 :action PLAN :params (:domain forklift :problem p :state () :tasks ((:eval (quit)))))\n', "bad-request"),
+    ],
+)
+def test_bad_requests_get_a_failure_and_the_connection_stays_up(domains: Path, line: bytes, code: str) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            await robot.send_raw(line)
+            ack = await robot.receive()
+            assert ack.performative is clamr.Performative.ACK_LEDGE
+            failure = await robot.receive()
+            assert failure_code(failure) == code
+            assert "expected" in str(failure.param("reason"))
+            _, answer = await robot.ask_plan()
+            assert steps_of(answer) == FORKLIFT_PLAN
+            await robot.close()
+
+    run(body())
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        b"(REQUEST :sender robot1 :id x1 :action PLAN :params (:domain #.(run-program) :tasks ()))\n",
+        b"(REQUEST :sender robot1 :id x2 :action PLAN :params (:domain forklift :tasks ((unload |evil sym| b c))))\n",
+        b"(REQUEST :sender robot1 :id x3 :action PLAN :params (:domain forklift :tasks ((unload cl-user::x b c))))\n",
+        b"this is not CLAMR\n",
+    ],
+)
+def test_lisp_reader_tricks_never_reach_a_file(domains: Path, tmp_path: Path, line: bytes) -> None:
+    workdir = tmp_path / "work"
+
+    async def body() -> None:
+        async with running_workstation(config(domains, workdir=workdir, keep_files=True)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            await robot.send_raw(line)
+            failure = await robot.receive()
+            assert failure_code(failure) == "bad-request"
+            await robot.close()
+        assert not list(workdir.glob("*.lisp"))
+
+    run(body())
+
+
+def test_no_plan_is_a_failure_saying_so(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan(state=[("at", "robot1", "node1"), ("holding", "robot1", "nothing")])
+            assert failure_code(answer) == "no-plan"
+            assert "no plan for (unload robot1 block1 node11)" in str(answer.param("reason"))
+            await robot.close()
+
+    run(body())
+
+
+def test_query_status_reports_counters_and_latency(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            await robot.ask_plan()
+            await robot.ask_plan(domain="nosuch")
+            await robot.send(clamr.query_status(id="q1", sender="robot1"))
+            status = await robot.receive()
+            assert status.action == clamr.STATUS and status.in_reply_to == clamr.Symbol("q1")
+            assert status.param("backend") == clamr.Symbol("embedded")
+            assert status.param("served") == 2 and status.param("failures") == 1
+            assert status.param("in-flight") == 0
+            assert status.param("uptime-s") > 0
+            assert status.param("latency-p50-ms") > 0
+            assert status.param("latency-p99-ms") >= status.param("latency-p50-ms")
+            assert clamr.Symbol("forklift") in status.param("domains")
+            await robot.close()
+
+    run(body())
+
+
+def test_a_full_queue_answers_busy_at_once(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, concurrency=1, queue_limit=1, timeout_s=3.0)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            hang = dict(domain="endless", state=ITEMS, tasks=[("search-forever",)])
+            first, second, third = (robot.plan_request(**hang) for _ in range(3))
+            for message in (first, second, third):
+                await robot.send(message)
+            replies: dict[Any, list[clamr.Message]] = {}
+            # Third: ACK then busy, well before the 3 s limit of the first.
+            while third.id not in replies or len(replies[third.id]) < 2:
+                reply = await robot.receive(timeout_s=2.5)
+                replies.setdefault(reply.in_reply_to, []).append(reply)
+            assert failure_code(replies[third.id][1]) == "busy"
+            assert "retry" in str(replies[third.id][1].param("reason"))
+            # The first two run in turn and time out.
+            for _ in range(2):
+                reply = await robot.receive(timeout_s=10)
+                assert failure_code(reply) == "timeout"
+            await robot.close()
+
+    run(body())
+
+
+def test_a_time_limit_really_stops_the_embedded_planner(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, concurrency=1, timeout_s=0.5)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan(domain="endless", state=ITEMS, tasks=[("search-forever",)])
+            assert failure_code(answer) == "timeout"
+            # The only worker is free again (stopped or replaced): the next plan comes at once.
+            _, answer = await robot.ask_plan(timeout_s=10)
+            assert steps_of(answer) == FORKLIFT_PLAN
+            await robot.close()
+
+    run(body())
+
+
+def test_a_worker_that_dies_mid_plan_is_reported_and_replaced(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, concurrency=1, timeout_s=20.0)) as ws:
+            pool = ws.server.backend.pool  # type: ignore[attr-defined]
+            (pid,) = pool.pids()
+            robot = await Robot.connect(ws.host, ws.port)
+            await robot.send(robot.plan_request(domain="endless", state=ITEMS, tasks=[("search-forever",)]))
+            await robot.receive()  # ACK: the worker is planning now
+            await asyncio.sleep(0.3)
+            os.kill(pid, signal.SIGKILL)
+            answer = await robot.receive(timeout_s=10)
+            assert failure_code(answer) == "planner-crashed"
+            assert "dead" in str(answer.param("reason"))
+            _, answer = await robot.ask_plan(timeout_s=30)
+            assert steps_of(answer) == FORKLIFT_PLAN
+            assert pid not in pool.pids()
+            assert not psutil.pid_exists(pid)  # killed and reaped, not a zombie
+            await robot.close()
+
+    run(body())
+
+
+def test_message_rate_is_capped_per_connection(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, rate_per_s=0.5, rate_burst=2)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            for i in range(4):
+                await robot.send(clamr.query_status(id=f"q{i}", sender="robot1"))
+            answers = [await robot.receive() for _ in range(4)]
+            assert [a.action for a in answers[:2]] == [clamr.STATUS, clamr.STATUS]
+            assert [failure_code(a) for a in answers[2:]] == ["limit", "limit"]
+            assert answers[2].in_reply_to == clamr.Symbol("q2")
+            other = await Robot.connect(ws.host, ws.port, "robot2")  # the cap is per connection
+            await other.send(clamr.query_status(id="q9", sender="robot2"))
+            assert (await other.receive()).action == clamr.STATUS
+            await robot.close()
+            await other.close()
+
+    run(body())
+
+
+def test_an_oversized_line_is_refused_and_the_next_one_served(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, max_line_bytes=2000)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            big = robot.plan_request(state=FORKLIFT_STATE + [("junk", f"j{i}") for i in range(400)])
+            await robot.send(big)
+            failure = await robot.receive()
+            assert failure_code(failure) == "limit"
+            assert "at most 2000 bytes" in str(failure.param("reason"))
+            _, answer = await robot.ask_plan()
+            assert steps_of(answer) == FORKLIFT_PLAN
+            await robot.close()
+
+    run(body())
+
+
+def test_problem_files_are_named_after_the_request_and_kept_when_asked(domains: Path, tmp_path: Path) -> None:
+    kept, cleaned = tmp_path / "kept", tmp_path / "cleaned"
+
+    async def body() -> None:
+        async with running_workstation(config(domains, workdir=kept, keep_files=True)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            await robot.ask_plan()
+            await robot.close()
+        async with running_workstation(config(domains, workdir=cleaned)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            await robot.ask_plan()
+            await robot.close()
+
+    run(body())
+    (path,) = kept.glob("*.lisp")
+    assert path.name == "000001-robot1-robot1-1.lisp"
+    assert path.read_text().splitlines()[1] == "(defproblem example forklift"
+    assert list(cleaned.iterdir()) == []
+
+
+def test_the_temporary_work_directory_is_removed_at_close(domains: Path) -> None:
+    async def body() -> Path:
+        async with running_workstation(config(domains)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            await robot.ask_plan()
+            await robot.close()
+            workdir = ws.server.workdir
+            assert workdir.is_dir()
+        return workdir
+
+    assert not run(body()).exists()
+
+
+def test_in_flight_requests_are_failed_at_shutdown_and_workers_reaped(domains: Path) -> None:
+    async def body() -> None:
+        cfg = config(domains, concurrency=1, timeout_s=30.0, shutdown_grace_s=0.5)
+        ctx = running_workstation(cfg)
+        ws = await ctx.__aenter__()
+        pids = ws.server.backend.pool.pids()  # type: ignore[attr-defined]
+        robot = await Robot.connect(ws.host, ws.port)
+        await robot.send(robot.plan_request(domain="endless", state=ITEMS, tasks=[("search-forever",)]))
+        await robot.receive()  # ACK
+        closing = asyncio.ensure_future(ctx.__aexit__(None, None, None))
+        answer = await robot.receive(timeout_s=10)
+        assert failure_code(answer) == "shutting-down"
+        await closing
+        assert not any(psutil.pid_exists(pid) for pid in pids)
+        assert psutil.Process().children(recursive=True) == []
+        await robot.close()
+
+    run(body())
+
+
+def test_workers_are_recycled_after_a_number_of_requests(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, concurrency=1)) as ws:
+            pool = ws.server.backend.pool  # type: ignore[attr-defined]
+            pool.max_requests_per_worker = 2
+            robot = await Robot.connect(ws.host, ws.port)
+            seen = set()
+            for _ in range(5):
+                seen.update(pool.pids())
+                _, answer = await robot.ask_plan(timeout_s=30)
+                assert steps_of(answer) == FORKLIFT_PLAN
+            assert len(seen) >= 2 and pool.replaced >= 1
+            await robot.close()
+        assert psutil.Process().children(recursive=True) == []
+
+    run(body())

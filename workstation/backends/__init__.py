@@ -1,0 +1,34 @@
+"""Planner backends, chosen by name with :func:`make_backend`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from workstation.backends.base import Backend, PlanJob, PlanOutcome
+from workstation.config import WorkstationConfig
+from workstation.sbcl_image import SbclSettings
+
+__all__ = ["Backend", "PlanJob", "PlanOutcome", "make_backend"]
+
+
+def make_backend(config: WorkstationConfig, preload: Sequence[Path] = ()) -> Backend:
+    """The backend ``config.planner`` names, configured from ``config``."""
+    settings = SbclSettings(sbcl=config.sbcl, shop2_home=config.shop2_home, cache_dir=config.cache_dir,
+                            dynamic_space_mb=config.dynamic_space_mb, control_stack=config.control_stack)
+    cap = config.max_planner_output_bytes
+    if config.planner == "embedded":
+        from workstation.backends.embedded import EmbeddedBackend
+
+        return EmbeddedBackend(config.concurrency, preload=preload, max_output_bytes=cap)
+    if config.planner == "fork":
+        from workstation.backends.fork import DEFAULT_SHOP_COMMAND, ForkBackend
+
+        return ForkBackend(config.concurrency or 2, config.fork_command or DEFAULT_SHOP_COMMAND, max_output_bytes=cap)
+    if config.planner == "sbcl":
+        from workstation.backends.sbcl_fork import SbclForkBackend
+
+        return SbclForkBackend(config.concurrency or 2, settings, mode=config.sbcl_mode)
+    from workstation.backends.sbcl_pool import SbclPoolBackend
+
+    return SbclPoolBackend(config.concurrency or 2, settings, max_output_bytes=cap, preload=preload)

@@ -1,0 +1,63 @@
+"""``sbcl``: the real SHOP2 under SBCL, one fresh process per request, as in the paper.
+
+The paper's workstation wrote the problem to a file, forked SHOP2 on it and
+parsed its standard output. We do the same; the only change is that SHOP2
+is compiled once into a cached core (``mode="core"``), or loaded from its
+compiled files on every fork exactly as the paper did (``mode="fasl"``, the
+benchmark's baseline).
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
+from workstation.backends.processes import run_bounded
+from workstation.errors import PlannerCrashed, PlannerOutputError
+from workstation.sbcl_image import SbclSettings, Shop2Image, prepare_image
+from workstation.shop2_output import parse_shop2_output
+
+__all__ = ["SbclForkBackend", "interpret_run_once"]
+
+MAX_OUTPUT_BYTES = 16 * 1024 * 1024
+
+
+def interpret_run_once(returncode: int, stdout: str, stderr: str, problem: str) -> PlanOutcome:
+    """Turn one SHOP2 process's exit code and output into an outcome or an error."""
+    if returncode == 2 or "SHOP2 ERROR:" in stderr:
+        message = stderr.split("SHOP2 ERROR:", 1)[-1].strip() or "no message"
+        raise PlannerCrashed(f"SHOP2 stopped with an error: {message[:500]}")
+    if returncode not in (0, 1):
+        raise PlannerCrashed(f"expected SHOP2 to exit 0 or 1, found exit {returncode}; stderr: {stderr.strip()[-300:] or 'empty'}")
+    try:
+        output = parse_shop2_output(stdout)
+    except PlannerOutputError:
+        raise
+    run = output.run_for(problem)
+    if (returncode == 0) != run.found:
+        raise PlannerOutputError(f"expected exit 0 with a plan or 1 without, found exit {returncode} and {len(run.plans)} plans")
+    totals = run.totals
+    return outcome_from_plans(run.plans, run.cost, totals.expansions if totals else None,
+                              totals.inferences if totals else None)
+
+
+class SbclForkBackend(Backend):
+    """Fork SBCL + SHOP2 for every request."""
+
+    name = "sbcl"
+
+    def __init__(self, concurrency: int = 2, settings: SbclSettings = SbclSettings(), mode: str = "core") -> None:
+        super().__init__(concurrency)
+        self.settings = settings
+        self.mode = mode
+        self.image: Shop2Image | None = None
+
+    async def start(self) -> None:
+        self.image = await asyncio.to_thread(prepare_image, self.settings)
+
+    async def plan(self, job: PlanJob) -> PlanOutcome:
+        assert self.image is not None, "start() first"
+        argv = self.image.run_once_command(job.domain.path, job.problem_file, job.request.problem, self.mode)
+        env = self.image.loader_env() if self.mode == "fasl" else None
+        result = await run_bounded(argv, job.timeout_s, MAX_OUTPUT_BYTES, env=env, cwd=str(job.problem_file.parent))
+        return interpret_run_once(result.returncode, result.stdout, result.stderr, job.request.problem)

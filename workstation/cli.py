@@ -1,0 +1,99 @@
+"""``python -m workstation``: run the planning server until SIGINT or SIGTERM.
+
+The first line on stdout is ``listening on HOST:PORT`` (the real port when
+``--port 0``), flushed at once so scripts can read it. Request lines go to
+stderr. Exit status 0 after a clean shutdown, 2 when it cannot start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import shlex
+import signal
+import sys
+from pathlib import Path
+
+from workstation.config import PLANNERS, WorkstationConfig
+from workstation.errors import WorkstationError
+from workstation.server import WorkstationServer
+
+__all__ = ["main", "build_parser", "config_from_args"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="workstation", description="CLAMR planning server for robots (SHOP2 HTN planning).")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=5150, help="TCP port; 0 picks a free one (default 5150)")
+    p.add_argument("--planner", choices=PLANNERS, default="embedded", help="planner backend (default embedded)")
+    p.add_argument("--domains", type=Path, help="directory of .lisp domain files (default: the shipped domains)")
+    p.add_argument("--workdir", type=Path, help="where problem files are written (default: a temporary directory)")
+    p.add_argument("--keep-files", action="store_true", help="keep each request's problem file")
+    p.add_argument("--timeout", type=float, default=30.0, help="per-request planning time limit, seconds (default 30)")
+    p.add_argument("--concurrency", type=int, help="planner slots (default: 2, or up to 4 embedded workers)")
+    p.add_argument("--pool-size", type=int, help="sbcl-pool: number of warm SBCL processes (same as --concurrency)")
+    p.add_argument("--queue", type=int, default=32, help="requests that may wait for a slot before 'busy' (default 32)")
+    p.add_argument("--max-line-bytes", type=int, default=1024 * 1024, help="longest message accepted (default 1 MiB)")
+    p.add_argument("--rate", type=float, default=50.0, help="messages per second per connection (default 50)")
+    p.add_argument("--burst", type=int, default=100, help="message burst per connection (default 100)")
+    p.add_argument("--idle-timeout", type=float, default=600.0, help="close connections silent this long (s)")
+    p.add_argument("--shutdown-grace", type=float, default=5.0, help="seconds in-flight plans get at shutdown")
+    p.add_argument("--shop2-home", help="SHOP2 source tree (default $SHOP2_HOME, else ../shared/third_party/shop2)")
+    p.add_argument("--sbcl", help="SBCL executable (default: sbcl on PATH)")
+    p.add_argument("--sbcl-mode", choices=("core", "fasl"), default="core",
+                   help="sbcl: start from a cached core (default) or load compiled files per fork, as the paper did")
+    p.add_argument("--cache-dir", help="where compiled SHOP2 is cached (default ~/.cache/khepera-workstation)")
+    p.add_argument("--dynamic-space-mb", type=int, default=4096, help="SBCL heap, MB (default 4096)")
+    p.add_argument("--control-stack", default="256MB", help="SBCL control stack (default 256MB)")
+    p.add_argument("--fork-command", help="fork: planner command line (default: python -m shop)")
+    p.add_argument("--quiet", action="store_true", help="do not log requests")
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
+    return WorkstationConfig(
+        host=args.host, port=args.port, planner=args.planner, domains_dir=args.domains, workdir=args.workdir,
+        keep_files=args.keep_files, timeout_s=args.timeout, concurrency=args.pool_size or args.concurrency,
+        queue_limit=args.queue, max_line_bytes=args.max_line_bytes, rate_per_s=args.rate, rate_burst=args.burst,
+        idle_timeout_s=args.idle_timeout, shutdown_grace_s=args.shutdown_grace, shop2_home=args.shop2_home,
+        sbcl=args.sbcl, sbcl_mode=args.sbcl_mode, cache_dir=args.cache_dir, dynamic_space_mb=args.dynamic_space_mb,
+        control_stack=args.control_stack,
+        fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
+    )
+
+
+async def _serve(config: WorkstationConfig, quiet: bool) -> int:
+    server = WorkstationServer(config)
+    server.log.enabled = not quiet
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    try:
+        host, port = await server.start()
+    except WorkstationError as exc:
+        print(f"workstation: {exc}", file=sys.stderr, flush=True)
+        return 2
+    print(f"listening on {host}:{port}", flush=True)
+    server.log.notice(f"planner {server.backend.name}, domains {', '.join(server.registry.names()) or 'none'} "
+                      f"from {server.registry.directory}; problem files in {server.workdir}")
+    try:
+        await stop.wait()
+    finally:
+        server.log.notice("shutting down")
+        await server.close()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with contextlib.suppress(Exception):
+                loop.remove_signal_handler(sig)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        config = config_from_args(args)
+        return asyncio.run(_serve(config, args.quiet))
+    except WorkstationError as exc:
+        print(f"workstation: {exc}", file=sys.stderr, flush=True)
+        return 2

@@ -1,0 +1,69 @@
+"""The workstation's settings, shared by the CLI, the test helpers and the server."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from workstation.errors import SetupError
+
+__all__ = ["WorkstationConfig", "PLANNERS"]
+
+PLANNERS = ("embedded", "fork", "sbcl", "sbcl-pool")
+
+
+@dataclass(frozen=True)
+class WorkstationConfig:
+    """Every knob of the server. Defaults suit one workstation serving a few robots."""
+
+    host: str = "127.0.0.1"
+    port: int = 0
+    planner: str = "embedded"
+    #: Directory of .lisp domain files; None: shop/domains (else workstation/domains).
+    domains_dir: Path | None = None
+    #: Where problem files are written; None: a temporary directory removed at exit.
+    workdir: Path | None = None
+    #: Keep each request's problem file after answering (default: delete it).
+    keep_files: bool = False
+    #: Per-request planning time limit, seconds.
+    timeout_s: float = 30.0
+    #: Planner slots (processes); None: the backend's default.
+    concurrency: int | None = None
+    #: Requests allowed to wait for a slot before new ones are refused as busy.
+    queue_limit: int = 32
+    #: Longest CLAMR line accepted, bytes.
+    max_line_bytes: int = 1024 * 1024
+    #: Messages per second per connection (token bucket) and the burst allowed.
+    rate_per_s: float = 50.0
+    rate_burst: int = 100
+    #: Requests one connection may have in flight at once.
+    max_in_flight_per_connection: int = 16
+    #: A connection that sends nothing for this long is closed.
+    idle_timeout_s: float = 600.0
+    #: A peer that does not read its answers for this long is disconnected.
+    write_timeout_s: float = 30.0
+    #: On shutdown, how long in-flight requests may finish before they are failed.
+    shutdown_grace_s: float = 5.0
+    #: SBCL backends.
+    shop2_home: str | None = None
+    sbcl: str | None = None
+    sbcl_mode: str = "core"
+    cache_dir: str | None = None
+    dynamic_space_mb: int = 4096
+    control_stack: str = "256MB"
+    #: fork backend: the planner command (default: python -m shop).
+    fork_command: tuple[str, ...] | None = None
+    #: Cap on a planner's stdout for one request, bytes.
+    max_planner_output_bytes: int = 16 * 1024 * 1024
+    #: Name the workstation uses as :sender.
+    name: str = "workstation"
+
+    def __post_init__(self) -> None:
+        if self.planner not in PLANNERS:
+            raise SetupError(f"expected --planner to be one of {', '.join(PLANNERS)}, found {self.planner!r}")
+        if self.timeout_s <= 0:
+            raise SetupError(f"expected a positive timeout, found {self.timeout_s}")
+        if self.concurrency is not None and self.concurrency < 1:
+            raise SetupError(f"expected a concurrency of at least 1, found {self.concurrency}")
+        if self.sbcl_mode not in ("core", "fasl"):
+            raise SetupError(f"expected --sbcl-mode core or fasl, found {self.sbcl_mode!r}")

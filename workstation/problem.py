@@ -1,0 +1,237 @@
+"""Validate a robot's PLAN request and write it as a SHOP2 problem file.
+
+The writer escapes nothing because it accepts nothing that would need
+escaping: every symbol must match :data:`SYMBOL_PATTERN` (letters, digits,
+``-``, ``_`` and ``.``, starting with a letter; a task head may start with
+``!`` or ``!!``), every number :data:`NUMBER_PATTERN`, and the only keywords
+allowed are the task-list markers SHOP2 defines. So no ``#.``, quote, bar,
+colon-qualified symbol, string or comment can reach the Lisp reader, and the
+file is always one well-formed ``defproblem`` form.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Union
+
+from workstation.errors import LimitError, RequestError
+
+__all__ = [
+    "SYMBOL_PATTERN",
+    "NUMBER_PATTERN",
+    "TASK_KEYWORDS",
+    "Term",
+    "Limits",
+    "PlanRequest",
+    "validate_symbol",
+    "make_plan_request",
+    "render_problem",
+    "write_problem",
+]
+
+SYMBOL_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
+TASK_HEAD_PATTERN = re.compile(r"!{0,2}[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
+NUMBER_PATTERN = re.compile(r"-?\d{1,15}(\.\d{1,15})?\Z")
+TASK_KEYWORDS = frozenset({":ordered", ":unordered", ":task", ":immediate"})
+
+#: A validated term: a symbol or number (as its text) or a list of terms.
+Term = Union[str, tuple["Term", ...]]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Caps on what one request may hold, so a robot cannot exhaust the planner."""
+
+    max_facts: int = 50_000
+    max_tasks: int = 2_000
+    max_atoms: int = 500_000
+    max_depth: int = 8
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """A validated PLAN request: every piece is safe to print into Lisp."""
+
+    domain: str
+    problem: str
+    state: tuple[Term, ...]
+    tasks: tuple[Term, ...]
+
+    @property
+    def task_summary(self) -> str:
+        """A short human-readable rendering of the tasks, for the request log."""
+        text = " ".join(_render(t) for t in self.tasks)
+        return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _atom_text(value: object) -> str | None:
+    """The text of a symbol-like or number value, or None if it is a list."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        return repr(value) if isinstance(value, float) else str(value)
+    if isinstance(value, str):
+        return value
+    name = getattr(value, "name", None)
+    if isinstance(name, str) and not isinstance(value, (list, tuple)):
+        return name
+    return None
+
+
+def validate_symbol(value: object, what: str, pattern: re.Pattern[str] = SYMBOL_PATTERN) -> str:
+    """Return ``value`` as a symbol's text, or raise saying what was wrong."""
+    text = _atom_text(value)
+    if text is None or not pattern.match(text):
+        raise RequestError(
+            f"expected {what} to be a symbol of letters, digits, '-', '_' or '.' "
+            f"starting with a letter (at most 64 characters), found {_show(value)}"
+        )
+    return text
+
+
+def _show(value: object) -> str:
+    text = repr(value) if not isinstance(value, (list, tuple)) else "a list"
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class _Counter:
+    def __init__(self, limits: Limits) -> None:
+        self.atoms = 0
+        self.limits = limits
+
+    def tick(self) -> None:
+        self.atoms += 1
+        if self.atoms > self.limits.max_atoms:
+            raise LimitError(f"expected at most {self.limits.max_atoms} atoms in a request, found more")
+
+
+def _term(value: object, what: str, depth: int, counter: _Counter, keywords: frozenset[str]) -> Term:
+    if depth > counter.limits.max_depth:
+        raise LimitError(f"expected {what} nested at most {counter.limits.max_depth} lists deep, found deeper")
+    counter.tick()
+    if isinstance(value, (list, tuple)):
+        return tuple(_term(v, what, depth + 1, counter, keywords) for v in value)
+    text = _atom_text(value)
+    if text is not None and NUMBER_PATTERN.match(text):
+        return text
+    if text is not None and text.lower() in keywords:
+        return text.lower()
+    return validate_symbol(value, f"every symbol in {what}")
+
+
+def _fact(value: object, index: int, counter: _Counter) -> Term:
+    what = f"state fact {index}"
+    if not isinstance(value, (list, tuple)) or not value:
+        raise RequestError(f"expected {what} to be a non-empty list such as (at robot1 node1), found {_show(value)}")
+    head = validate_symbol(value[0], f"the predicate of {what}")
+    counter.tick()
+    return (head,) + tuple(_term(v, what, 1, counter, frozenset()) for v in value[1:])
+
+
+def _task(value: object, what: str, counter: _Counter, depth: int = 0) -> Term:
+    if depth > counter.limits.max_depth:
+        raise LimitError(f"expected {what} nested at most {counter.limits.max_depth} lists deep, found deeper")
+    if not isinstance(value, (list, tuple)) or not value:
+        raise RequestError(f"expected {what} to be a non-empty list such as (unload robot1 block1 node11), found {_show(value)}")
+    counter.tick()
+    head_text = _atom_text(value[0])
+    if head_text is not None and head_text.lower() in (":ordered", ":unordered"):
+        return (head_text.lower(),) + tuple(_task(v, what, counter, depth + 1) for v in value[1:])
+    rest = list(value)
+    prefix: list[Term] = []
+    if head_text is not None and head_text.lower() == ":task":
+        prefix.append(":task")
+        rest = rest[1:]
+        if rest and (_atom_text(rest[0]) or "").lower() == ":immediate":
+            prefix.append(":immediate")
+            rest = rest[1:]
+        if not rest:
+            raise RequestError(f"expected a task name after :task in {what}, found nothing")
+    head = validate_symbol(rest[0], f"the task name of {what}", TASK_HEAD_PATTERN)
+    args = tuple(_term(v, what, depth + 1, counter, frozenset()) for v in rest[1:])
+    return tuple(prefix) + (head,) + args
+
+
+def make_plan_request(
+    domain: object,
+    problem: object,
+    state: object,
+    tasks: object,
+    limits: Limits = Limits(),
+) -> PlanRequest:
+    """Check the parameters of a REQUEST PLAN and return a :class:`PlanRequest`.
+
+    ``state`` and ``tasks`` are sequences of lists of symbols/numbers, in any of
+    the shapes a CLAMR codec produces (``str`` or objects with a ``name``).
+    Raises :class:`RequestError` (or its :class:`LimitError`) on the first
+    problem, naming the part of the request that is wrong.
+    """
+    domain_name = validate_symbol(domain, ":domain")
+    problem_name = validate_symbol(problem if problem is not None else "problem", ":problem")
+    if not isinstance(state, (list, tuple)):
+        raise RequestError(f"expected :state to be a list of facts, found {_show(state)}")
+    if not isinstance(tasks, (list, tuple)):
+        raise RequestError(f"expected :tasks to be a list of tasks, found {_show(tasks)}")
+    if len(state) > limits.max_facts:
+        raise LimitError(f"expected at most {limits.max_facts} facts in :state, found {len(state)}")
+    if not tasks:
+        raise RequestError("expected at least one task in :tasks, found none")
+    if len(tasks) > limits.max_tasks:
+        raise LimitError(f"expected at most {limits.max_tasks} tasks in :tasks, found {len(tasks)}")
+    counter = _Counter(limits)
+    facts = tuple(_fact(f, i, counter) for i, f in enumerate(state, 1))
+    if (
+        isinstance(tasks[0], (list, tuple)) is False
+        and (_atom_text(tasks[0]) or "").lower() in (":ordered", ":unordered")
+    ):
+        # A whole task list given as (:unordered t1 t2 ...).
+        task_terms: tuple[Term, ...] = (_task(tuple(tasks), ":tasks", counter),)
+    else:
+        task_terms = tuple(_task(t, f"task {i}", counter) for i, t in enumerate(tasks, 1))
+    return PlanRequest(domain=domain_name, problem=problem_name, state=facts, tasks=task_terms)
+
+
+def _render(term: Term) -> str:
+    if isinstance(term, tuple):
+        return "(" + " ".join(_render(t) for t in term) + ")"
+    return term
+
+
+def _render_lines(terms: Iterable[Term], indent: str) -> str:
+    inner = ("\n" + indent + " ").join(_render(t) for t in terms)
+    return "(" + inner + ")"
+
+
+def render_problem(request: PlanRequest) -> str:
+    """The ``defproblem`` text for ``request``; only validated pieces go in."""
+    if len(request.tasks) == 1 and isinstance(request.tasks[0], tuple) and request.tasks[0][:1] in (
+        (":ordered",),
+        (":unordered",),
+    ):
+        tasks_text = _render(request.tasks[0])
+    else:
+        tasks_text = _render_lines(request.tasks, "  ")
+    return (
+        f";;; Written by the workstation from a robot's REQUEST PLAN.\n"
+        f"(defproblem {request.problem} {request.domain}\n"
+        f"  {_render_lines(request.state, '  ')}\n"
+        f"  {tasks_text})\n"
+    )
+
+
+def write_problem(request: PlanRequest, directory: Path, stem: str, text: str | None = None) -> Path:
+    """Write the problem file for ``request`` under ``directory`` as ``stem.lisp``.
+
+    Written to a temporary name and renamed, so a planner never sees half a file.
+    """
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]{1,120}", stem) or stem.startswith("."):
+        raise RequestError(f"expected a plain file name for the problem file, found {stem!r}")
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"{stem}.lisp"
+    temporary = directory / f".{stem}.lisp.tmp"
+    temporary.write_text(render_problem(request) if text is None else text, encoding="ascii")
+    os.replace(temporary, path)
+    return path

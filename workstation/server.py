@@ -1,0 +1,407 @@
+"""The asyncio CLAMR server: one :class:`RobotConnection` per TCP connection.
+
+Shaped after hypercorn: the server accepts; each connection object owns its
+socket, feeds received bytes into a sans-I/O :class:`clamr.Connection`,
+times out idle reads, serialises writes through a lock, and always ends in
+``finally: close``. Planning runs in tasks so a robot can ask for several
+plans, or for the status, while one is being made.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import re
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import clamr
+from clamr import Keyword, Message, Performative, ProtocolViolation, Symbol
+
+from workstation.backends import Backend, PlanJob, PlanOutcome, make_backend
+from workstation.config import WorkstationConfig
+from workstation.errors import LimitError, RequestError, WorkstationError
+from workstation.limits import Dispatcher, TokenBucket
+from workstation.problem import PlanRequest, make_plan_request, write_problem, render_problem
+from workstation.registry import DomainRegistry
+from workstation.reqlog import RequestLog
+from workstation.sexpr import LispString
+from workstation.stats import Stats
+
+__all__ = ["WorkstationServer", "RobotConnection", "to_request_value", "plan_to_wire"]
+
+READ_CHUNK_BYTES = 65536
+
+
+def to_request_value(value: object) -> object:
+    """A CLAMR value as the problem writer's plain data; strings are refused.
+
+    Symbols become their names, keywords ``:name``; a CLAMR string has no
+    place in a planning problem, so it is reported instead of passed on.
+    """
+    if isinstance(value, Symbol):
+        return value.name
+    if isinstance(value, Keyword):
+        return ":" + value.name
+    if isinstance(value, tuple):
+        return tuple(to_request_value(v) for v in value)
+    if isinstance(value, str):
+        raise RequestError(f"expected symbols, numbers and lists in a PLAN request, found the string {value[:40]!r}")
+    return value
+
+
+def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
+    """Plan steps as CLAMR values: symbols lower case (as in the paper's exchange)."""
+    def convert(item: Any) -> Any:
+        if isinstance(item, tuple):
+            return tuple(convert(i) for i in item)
+        if isinstance(item, LispString):
+            return str(item)
+        if isinstance(item, str):
+            return Symbol(item.lower())
+        return item
+
+    return [convert(step) for step in steps]
+
+
+class RobotConnection:
+    """One robot's TCP connection: read loop, request tasks, serialised writes."""
+
+    _ids = itertools.count(1)
+
+    def __init__(self, server: WorkstationServer, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self.server = server
+        self.config = server.config
+        self.reader = reader
+        self.writer = writer
+        self.protocol = clamr.Connection(max_line_bytes=self.config.max_line_bytes)
+        self.write_lock = asyncio.Lock()
+        self.bucket = TokenBucket(self.config.rate_per_s, self.config.rate_burst)
+        self.tasks: set[asyncio.Task[None]] = set()
+        peer = writer.get_extra_info("peername")
+        self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
+        self.closed = False
+
+    def next_id(self) -> str:
+        return f"ws-{next(self.server.message_ids)}"
+
+    async def send(self, message: clamr.AnyMessage) -> None:
+        """Encode and write one message; writes never interleave."""
+        async with self.write_lock:
+            if self.closed:
+                return
+            try:
+                data = self.protocol.send(message)
+            except clamr.LocalProtocolError as exc:
+                # Our own answer is illegal now (e.g. too long): say so instead.
+                fallback = clamr.inform_failure(
+                    getattr(message, "in_reply_to", None),
+                    reason=f"planner-output: the answer could not be sent: {exc}",
+                    id=self.next_id(), sender=self.config.name, code="planner-output",
+                )
+                data = self.protocol.send(fallback)
+            self.writer.write(data)
+            try:
+                await asyncio.wait_for(self.writer.drain(), self.config.write_timeout_s)
+            except (asyncio.TimeoutError, ConnectionError):
+                self.closed = True
+                self.writer.transport.abort()
+
+    async def fail(self, to: Message | None, code: str, detail: str) -> None:
+        await self.send(clamr.inform_failure(to, reason=f"{code}: {detail}", id=self.next_id(),
+                                             sender=self.config.name, code=code))
+
+    async def run(self) -> None:
+        """Serve until the robot closes, idles out, or the server shuts down."""
+        self.server.stats.connections += 1
+        try:
+            while not self.closed:
+                try:
+                    data = await asyncio.wait_for(self.reader.read(READ_CHUNK_BYTES), self.config.idle_timeout_s)
+                except asyncio.TimeoutError:
+                    break
+                except ConnectionError:
+                    break
+                self.protocol.receive_data(data)
+                for event in self.protocol.events():
+                    await self.handle(event)
+                if not data:
+                    break
+        finally:
+            await self.close()
+
+    async def handle(self, event: object) -> None:
+        if isinstance(event, clamr.ConnectionClosed):
+            return
+        if isinstance(event, ProtocolViolation):
+            to = event.message if isinstance(event.message, Message) and event.message.id is not None else None
+            code = "limit" if event.kind.name in ("LINE_TOO_LONG", "TOO_DEEP") else "bad-request"
+            with contextlib.suppress(clamr.LocalProtocolError):
+                await self.fail(to if to is not None and self._owes(to) else None, code,
+                                f"line {event.line_number}: {event.reason}")
+            return
+        if not isinstance(event, Message):
+            await self.fail(None, "unsupported", f"expected a simple speech act, found a {type(event).__name__}; "
+                            "send the messages one by one")
+            return
+        if not self.bucket.allow():
+            await self._refuse(event, "limit", f"expected at most {self.config.rate_per_s:g} messages a second "
+                               f"(burst {self.config.rate_burst}), found more; slow down")
+            return
+        if event.performative is Performative.REQUEST and event.action is not None and event.action.is_("plan"):
+            if len(self.tasks) >= self.config.max_in_flight_per_connection:
+                await self._refuse(event, "busy", f"expected at most {self.config.max_in_flight_per_connection} "
+                                   "requests in flight on one connection, found more; wait for answers")
+                return
+            await self.send(clamr.acknowledge(event, id=self.next_id(), sender=self.config.name))
+            task = asyncio.ensure_future(self.server.answer_plan(self, event))
+            self.tasks.add(task)
+            task.add_done_callback(self.tasks.discard)
+            self.server._plan_tasks.add(task)
+            task.add_done_callback(self.server._plan_tasks.discard)
+            return
+        if event.performative is Performative.QUERY and event.action is not None and event.action.is_("status"):
+            await self.send(clamr.inform_status(event, self.server.status(), id=self.next_id(), sender=self.config.name))
+            return
+        if event.performative is Performative.INFORM or event.performative is Performative.ACK_LEDGE:
+            return  # nothing is owed for these
+        await self._refuse(event, "unsupported", f"expected REQUEST PLAN or QUERY STATUS, found "
+                           f"{event.performative.value} {event.action.name if event.action else ''}".rstrip())
+
+    def _owes(self, message: Message) -> bool:
+        return message.id is not None and message.id in self.protocol.owed
+
+    async def _refuse(self, message: Message, code: str, detail: str) -> None:
+        await self.fail(message if self._owes(message) else None, code, detail)
+
+    def abort(self) -> None:
+        """Drop the connection now (at server shutdown, after answers were sent)."""
+        with contextlib.suppress(Exception):
+            self.writer.transport.abort()
+
+    async def close(self) -> None:
+        for task in list(self.tasks):
+            with contextlib.suppress(BaseException):
+                await task
+        async with self.write_lock:
+            self.closed = True
+            with contextlib.suppress(Exception):
+                self.writer.close()
+        with contextlib.suppress(Exception):
+            await asyncio.wait_for(self.writer.wait_closed(), 2.0)
+        self.server.stats.connections -= 1
+
+
+class WorkstationServer:
+    """Listens, hands each connection to a :class:`RobotConnection`, plans through a backend."""
+
+    def __init__(self, config: WorkstationConfig = WorkstationConfig(), backend: Backend | None = None) -> None:
+        self.config = config
+        self.registry = DomainRegistry(config.domains_dir)
+        self.backend = backend or make_backend(config, preload=[e.path for e in self._domain_files()])
+        concurrency = self.backend.concurrency
+        self.dispatcher = Dispatcher(concurrency, config.queue_limit)
+        self.stats = Stats()
+        self.log = RequestLog()
+        self.message_ids = itertools.count(1)
+        self.problem_seq = itertools.count(1)
+        self._own_workdir = config.workdir is None
+        self.workdir = Path(tempfile.mkdtemp(prefix="workstation-")) if config.workdir is None else Path(config.workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self._server: asyncio.base_events.Server | None = None
+        self._connections: set[asyncio.Task[Any]] = set()
+        self._robots: set[RobotConnection] = set()
+        self._plan_tasks: set[asyncio.Task[None]] = set()
+        self.shutting_down = False
+        self.host = config.host
+        self.port = config.port
+
+    def _domain_files(self) -> list[Any]:
+        seen: dict[Path, Any] = {}
+        for name in self.registry.names():
+            entry = self.registry.lookup(name)
+            seen.setdefault(entry.path, entry)
+        return list(seen.values())
+
+    async def start(self) -> tuple[str, int]:
+        """Start the backend, then listen. Returns the bound host and port."""
+        try:
+            await self.backend.start()
+            self._server = await asyncio.start_server(self._accept, self.config.host, self.config.port,
+                                                      limit=self.config.max_line_bytes + 1)
+        except BaseException:
+            await self.backend.close()
+            self._remove_workdir()
+            raise
+        sock = self._server.sockets[0].getsockname()
+        self.host, self.port = sock[0], sock[1]
+        return self.host, self.port
+
+    async def _accept(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        if self.shutting_down:
+            writer.close()
+            return
+        task = asyncio.current_task()
+        assert task is not None
+        robot = RobotConnection(self, reader, writer)
+        self._connections.add(task)
+        self._robots.add(robot)
+        try:
+            await robot.run()
+        finally:
+            self._connections.discard(task)
+            self._robots.discard(robot)
+
+    async def serve_forever(self) -> None:
+        assert self._server is not None, "start() first"
+        await self._server.serve_forever()
+
+    def status(self) -> dict[str, object]:
+        """The QUERY STATUS answer."""
+        p = self.stats.latency_percentiles()
+        return {
+            "uptime-s": round(self.stats.uptime_s, 3),
+            "backend": self.backend.name,
+            "served": self.stats.served,
+            "failures": self.stats.failures,
+            "in-flight": self.dispatcher.running,
+            "queued": self.dispatcher.queued,
+            "connections": self.stats.connections,
+            "latency-p50-ms": p["p50"],
+            "latency-p90-ms": p["p90"],
+            "latency-p99-ms": p["p99"],
+            "domains": tuple(self.registry.names()),
+        }
+
+    def _stem(self, message: Message, seq: int) -> str:
+        parts = [f"{seq:06d}"]
+        for value in (message.sender, message.id):
+            text = str(value) if value is not None else ""
+            if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", text):
+                parts.append(text.lower())
+        return "-".join(parts)
+
+    async def answer_plan(self, conn: RobotConnection, message: Message) -> None:
+        """Validate, write the problem file, plan, answer. Every path answers once."""
+        started = time.perf_counter()
+        request: PlanRequest | None = None
+        path: Path | None = None
+        self.stats.in_flight += 1
+        try:
+            try:
+                if self.shutting_down:
+                    raise _ShuttingDown()
+                params = message.params
+                request = make_plan_request(
+                    to_request_value(params.get("domain")) if params.get("domain") is not None else None,
+                    to_request_value(params.get("problem")) if params.get("problem") is not None else None,
+                    to_request_value(params.get("state", ())),
+                    to_request_value(params.get("tasks", ())),
+                )
+                entry = self.registry.lookup(request.domain)
+                text = render_problem(request)
+                path = write_problem(request, self.workdir, self._stem(message, next(self.problem_seq)), text)
+                job = PlanJob(request=request, domain=entry, problem_file=path, problem_text=text,
+                              timeout_s=self.config.timeout_s, label=path.stem)
+                outcome: PlanOutcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
+            except _ShuttingDown:
+                await self._finish(conn, message, request, started, "shutting-down",
+                                   "the workstation is shutting down; ask another or retry after it restarts")
+                return
+            except asyncio.CancelledError:
+                await self._finish(conn, message, request, started, "shutting-down",
+                                   "the workstation shut down before the plan was ready; retry after it restarts")
+                raise
+            except clamr.ClamrError as exc:
+                await self._finish(conn, message, request, started, "bad-request", str(exc))
+                return
+            except WorkstationError as exc:
+                await self._finish(conn, message, request, started, exc.reason, str(exc))
+                return
+            if not outcome.found:
+                tasks = request.task_summary if request else "the tasks"
+                await self._finish(conn, message, request, started, "no-plan",
+                                   f"the planner found no plan for {tasks} from the given state; "
+                                   "check the state facts and the task", outcome=outcome)
+                return
+            await self._finish(conn, message, request, started, None, "", outcome=outcome)
+        finally:
+            self.stats.in_flight -= 1
+            if path is not None and not self.config.keep_files:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+
+    async def _plan_with_deadline(self, job: PlanJob) -> PlanOutcome:
+        # Backends enforce the time limit themselves; this outer bound is a safety net.
+        from workstation.errors import PlannerTimeout
+
+        try:
+            return await asyncio.wait_for(self.backend.plan(job), job.timeout_s + 10.0)
+        except asyncio.TimeoutError:
+            raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found none (abandoned)") from None
+
+    async def _finish(self, conn: RobotConnection, message: Message, request: PlanRequest | None, started: float,
+                      code: str | None, detail: str, outcome: PlanOutcome | None = None) -> None:
+        elapsed_ms = (time.perf_counter() - started) * 1000.0
+        if code is None and outcome is not None:
+            try:
+                reply: clamr.AnyMessage = clamr.inform_plan(
+                    message, plan_to_wire(outcome.steps), id=conn.next_id(), sender=self.config.name,
+                    cost=float(outcome.cost) if outcome.cost is not None else float(len(outcome.steps)),
+                    backend=self.backend.name, elapsed_ms=round(elapsed_ms, 3),
+                )
+            except clamr.ClamrError as exc:
+                code, detail = "planner-output", f"the plan holds something CLAMR cannot carry: {exc}"
+        if code is not None:
+            reply = clamr.inform_failure(message, reason=f"{code}: {detail}", id=conn.next_id(),
+                                         sender=self.config.name, code=code, backend=self.backend.name)
+        self.stats.record(elapsed_ms, code)
+        self.log.request(robot=str(message.sender or conn.peer), request_id=str(message.id),
+                         tasks=request.task_summary if request else "?", backend=self.backend.name,
+                         steps=len(outcome.steps) if outcome is not None and code is None else None,
+                         elapsed_ms=elapsed_ms, failure=code, detail=detail)
+        await conn.send(reply)
+
+    def _remove_workdir(self) -> None:
+        if self._own_workdir:
+            shutil.rmtree(self.workdir, ignore_errors=True)
+
+    async def close(self) -> None:
+        """Stop listening, let in-flight requests finish (up to the grace), fail the rest, reap."""
+        if self.shutting_down:
+            return
+        self.shutting_down = True
+        if self._server is not None:
+            self._server.close()
+        connections = list(self._connections)
+        # Wait for plans in progress, bounded by the grace period, then fail the rest.
+        deadline = time.monotonic() + self.config.shutdown_grace_s
+        while self._plan_tasks and time.monotonic() < deadline:
+            await asyncio.wait(list(self._plan_tasks), timeout=max(0.0, deadline - time.monotonic()))
+        pending = list(self._plan_tasks)
+        for task in pending:
+            task.cancel()
+        for task in pending:
+            with contextlib.suppress(BaseException):
+                await asyncio.wait_for(task, 3.0)
+        # Closing the backend kills and reaps its processes, so cancelled plans end too.
+        await self.backend.close()
+        # End each connection by closing its socket, so its read loop finishes normally.
+        for robot in list(self._robots):
+            robot.abort()
+        if connections:
+            _, stuck = await asyncio.wait(connections, timeout=3.0)
+            for task in stuck:
+                task.cancel()
+        if self._server is not None:
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(self._server.wait_closed(), 3.0)
+        self._remove_workdir()
+
+
+class _ShuttingDown(Exception):
+    pass
