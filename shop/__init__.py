@@ -1,0 +1,42 @@
+"""A pure-Python planner for the SHOP2 language that finds SHOP2's plans.
+
+Read real SHOP2 domain and problem files (:func:`read_domain`,
+:func:`read_problems`, :func:`read_file`), plan (:func:`find_plans`), check a
+plan (:func:`validate_plan`) and print it as SHOP2 does
+(:func:`format_plans_lisp`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import (PlanningError, PlanValidationError, ShopDomainError, ShopError,
+                     ShopEvalError, ShopSyntaxError)
+from .lisp_eval import register_function
+from .loader import Library, read_domain, read_file, read_library, read_problems
+from .model import Axiom, Domain, Method, Operator, Problem
+from .plan import Plan, PlanResult, PlanStats, TreeNode
+from .planner import find_plans
+from .printer import format_plan_steps, format_plans_lisp, format_step
+from .reader import parse_sexpr
+from .terms import Dotted, LispString, SingleFloat, format_term
+from .validate import validate_plan
+
+__all__ = [
+    "Axiom", "Domain", "Dotted", "Library", "LispString", "Method", "Operator", "Plan",
+    "PlanResult", "PlanStats", "PlanValidationError", "PlanningError", "Problem",
+    "ShopDomainError", "ShopError", "ShopEvalError", "ShopSyntaxError", "SingleFloat",
+    "TreeNode", "domain_path", "find_plans", "format_plan_steps", "format_plans_lisp",
+    "format_step", "format_term", "parse_sexpr", "read_domain", "read_file", "read_library",
+    "read_problems", "register_function", "validate_plan",
+]
+
+_DOMAINS_DIR = Path(__file__).resolve().parent / "domains"
+
+
+def domain_path(name: str) -> Path:
+    """Path of a domain file shipped with the package (``forklift``, ``forklift-example``)."""
+    path = _DOMAINS_DIR / f"{name}.lisp"
+    if not path.is_file():
+        raise ShopError(f"no shipped domain file {name}.lisp in {_DOMAINS_DIR}")
+    return path

@@ -1,0 +1,113 @@
+"""``python -m shop DOMAIN PROBLEM [PROBLEM-NAME]``: plan from SHOP2 files.
+
+Exit status: 0 a plan was found, 1 no plan (it says so on stderr), 2 bad input
+(``file:line:column: message`` on stderr) or a planning error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+from .errors import PlanningError, ShopError, ShopSyntaxError
+from .loader import Library, load_source
+from .planner import WHICH_VALUES, find_plans
+from .printer import format_plans_lisp, format_step, wrap_sexpr
+from .terms import format_term
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="shop", description="Plan with a SHOP2 domain and problem file.")
+    p.add_argument("domain", help="file defining the domain (may also hold the problems)")
+    p.add_argument("problem", help="file defining the problem(s); may be the domain file")
+    p.add_argument("name", nargs="?", help="problem name (default: the only or last problem)")
+    p.add_argument("--which", default="first", choices=WHICH_VALUES)
+    p.add_argument("--optimize-cost", nargs="?", const="t", default=None, metavar="BOUND",
+                   help="branch and bound on plan cost (optionally only plans with cost <= BOUND)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="SECONDS")
+    p.add_argument("--tree", action="store_true", help="also print the plan tree")
+    p.add_argument("--stats", action="store_true", help="print expansions, inferences and time on stderr")
+    p.add_argument("--format", choices=("lisp", "steps", "json"), default="lisp")
+    p.add_argument("--with-costs", action="store_true", help="lisp format: each step followed by its cost")
+    p.add_argument("--no-check", action="store_true",
+                   help="read the domain as SHOP2 does, without the static checks (undefined tasks, arity)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        lib = Library()
+        check = not args.no_check
+        load_source(args.domain, lib, check=check)
+        if args.problem != args.domain:
+            load_source(args.problem, lib, check=check)
+        if not lib.problems:
+            raise ShopSyntaxError("no problem (defproblem/make-problem) found", args.problem)
+        if args.name:
+            pname = args.name.upper()
+            if pname not in lib.problems:
+                raise ShopSyntaxError(f"no problem named {pname}; found {', '.join(lib.problems)}",
+                                      args.problem)
+        else:
+            pname = list(lib.problems)[-1]
+        problem = lib.problems[pname]
+        dname = problem.domain_name if problem.domain_name in lib.domains else lib.last_domain
+        if dname is None:
+            raise ShopSyntaxError("no domain (defdomain) found", args.domain)
+        domain = lib.domains[dname]
+        opt: bool | float = False
+        if args.optimize_cost is not None:
+            opt = True if args.optimize_cost.lower() in ("t", "true", "") else float(args.optimize_cost)
+        result = find_plans(domain, problem, which=args.which, optimize_cost=opt,
+                            time_limit_s=args.time_limit)
+    except ShopSyntaxError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except (PlanningError, ShopError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.stats:
+        s = result.stats
+        print(f"plans: {len(result.plans)}  expansions: {s.expansions}  inferences: {s.inferences}  "
+              f"seconds: {s.seconds:.4f}" + ("  (time limit reached)" if result.timed_out else ""),
+              file=sys.stderr)
+    if args.format == "json":
+        doc = {
+            "problem": pname, "domain": domain.name,
+            "plans": [{"steps": [format_step(s) for s in p.steps],
+                       "full_steps": [format_step(s) for s in p.full_steps],
+                       "cost": p.cost,
+                       **({"tree": [n.to_json() for n in p.tree]} if args.tree else {})}
+                      for p in result.plans],
+            "stats": {"expansions": result.stats.expansions, "inferences": result.stats.inferences,
+                      "seconds": result.stats.seconds},
+            "timed_out": result.timed_out,
+        }
+        print(json.dumps(doc, indent=1))
+    elif args.format == "steps":
+        for p in result.plans[:1] if args.which == "first" else result.plans:
+            for step in p.steps:
+                print(format_step(step))
+            if args.which != "first":
+                print()
+        if args.tree and result.plans:
+            print("plan tree: " + " ".join(n.to_sexpr() for n in result.plans[0].tree), file=sys.stderr)
+    else:
+        print(format_plans_lisp(result.plans, with_costs=args.with_costs))
+        if args.tree:
+            print("Plan trees:")
+            print(wrap_sexpr("(" + " ".join("(" + " ".join(n.to_sexpr() for n in p.tree) + ")"
+                                            for p in result.plans) + ")", 80))
+    if not result.plans:
+        why = " (time limit reached)" if result.timed_out else ""
+        print(f"no plan found for problem {pname}{why}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,72 @@
+"""Exception hierarchy of the shop package.
+
+Errors are split by whose fault they are: bad input text (ShopSyntaxError and its
+subclass ShopDomainError, both carrying file, line and column), a domain that
+asks for a Lisp function we do not run (ShopEvalError), an error SHOP2 itself
+would raise while planning (PlanningError), and a plan that does not replay
+(PlanValidationError).  "No plan" is not an error.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "ShopError",
+    "ShopSyntaxError",
+    "ShopDomainError",
+    "ShopEvalError",
+    "PlanningError",
+    "PlanValidationError",
+]
+
+
+class ShopError(Exception):
+    """Base class of every error raised by the shop package."""
+
+
+class ShopSyntaxError(ShopError):
+    """Input text that is not what the reader expected.
+
+    The message starts with ``file:line:column:`` so that editors and the CLI can
+    point at the fault.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        filename: str | None = None,
+        line: int | None = None,
+        column: int | None = None,
+    ) -> None:
+        self.reason = message
+        self.filename = filename if filename is not None else "<string>"
+        self.line = line
+        self.column = column
+        where = self.filename
+        if line is not None:
+            where += f":{line}"
+            if column is not None:
+                where += f":{column}"
+        super().__init__(f"{where}: {message}")
+
+
+class ShopDomainError(ShopSyntaxError):
+    """A domain or problem that reads as Lisp but is not valid SHOP2."""
+
+
+class ShopEvalError(ShopError):
+    """A ``call``/``eval`` form that the whitelist cannot evaluate."""
+
+
+class PlanningError(ShopError):
+    """An error during planning that SHOP2 would also stop with."""
+
+
+class PlanValidationError(ShopError):
+    """A plan step whose operator does not apply in the replayed state."""
+
+    def __init__(self, message: str, index: int, step: Any) -> None:
+        self.index = index
+        self.step = step
+        super().__init__(f"step {index + 1} {step!r}: {message}")

@@ -1,0 +1,421 @@
+"""From forms to a model: find SHOP2 definitions in Lisp programs and check them.
+
+Example files are Lisp programs: a ``defdomain`` may sit inside a ``defun`` or a
+``let``, problems may be built with ``make-problem`` and quoted lists, files may
+start with ``in-package``.  We walk every form looking for the defining forms,
+wherever they are, and never evaluate anything else.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+from .errors import ShopDomainError, ShopSyntaxError
+from .model import (Axiom, Domain, Method, MethodBranch, Operator, Problem, INOP,
+                    process_task_list)
+from .reader import SourceText, read_all
+from .terms import Dotted, LispString, SingleFloat, format_term, is_var, term_variables
+
+__all__ = ["Library", "read_library", "read_domain", "read_problems", "read_file", "load_source"]
+
+_gensym = itertools.count(1)
+
+_LENIENT_HINT = (" (SHOP2 itself fails only if planning reaches this call; "
+                 "read with check=False or --no-check to accept it)")
+
+_DEFINERS = {"DEFDOMAIN", "DEFPROBLEM", "MAKE-PROBLEM", "DEF-PROBLEM-SET", "MAKE-PROBLEM-SET"}
+
+
+@dataclass
+class Library:
+    """Everything defined by a set of files: domains, problems, problem sets."""
+
+    domains: dict[str, Domain] = field(default_factory=dict)
+    problems: dict[str, Problem] = field(default_factory=dict)
+    problem_sets: dict[str, list[str]] = field(default_factory=dict)
+    defuns: set[str] = field(default_factory=set)
+    last_domain: str | None = None
+
+
+def _source_of(source: str | os.PathLike[str]) -> tuple[str, str]:
+    if isinstance(source, os.PathLike) or (isinstance(source, str) and "(" not in source):
+        path = Path(source)
+        try:
+            return path.read_text(encoding="utf-8", errors="replace"), str(path)
+        except OSError as exc:
+            raise ShopSyntaxError(f"cannot read file: {exc.strerror}", str(path)) from exc
+    return str(source), "<string>"
+
+
+def load_source(source: str | os.PathLike[str], library: Library | None = None,
+                check: bool = True) -> Library:
+    text, filename = _source_of(source)
+    src = read_all(text, filename)
+    lib = library if library is not None else Library()
+    for form in src.forms:
+        _walk(form, src, lib, check)
+    return lib
+
+
+def read_library(sources: Iterable[str | os.PathLike[str]], check: bool = True) -> Library:
+    lib = Library()
+    for s in sources:
+        load_source(s, lib, check)
+    return lib
+
+
+def read_file(source: str | os.PathLike[str], check: bool = True) -> tuple[Domain | None, dict[str, Problem]]:
+    """A file holding a domain and/or problems: (last domain or None, problems)."""
+    lib = load_source(source, check=check)
+    dom = lib.domains.get(lib.last_domain) if lib.last_domain else None
+    return dom, lib.problems
+
+
+def read_domain(source: str | os.PathLike[str], name: str | None = None, check: bool = True) -> Domain:
+    """The domain defined in SOURCE (the last one, or the one called NAME)."""
+    text, filename = _source_of(source)
+    lib = load_source(source, check=check)
+    if not lib.domains:
+        raise ShopSyntaxError("no defdomain form found", filename, 1, 1)
+    if name is not None:
+        try:
+            return lib.domains[name.upper()]
+        except KeyError:
+            raise ShopSyntaxError(f"no domain named {name.upper()}; found {', '.join(lib.domains)}",
+                                  filename) from None
+    assert lib.last_domain is not None
+    return lib.domains[lib.last_domain]
+
+
+def read_problems(source: str | os.PathLike[str]) -> dict[str, Problem]:
+    """Problems defined in SOURCE, by upper-case name, in file order."""
+    return load_source(source, check=False).problems
+
+
+# -- walking programs ----------------------------------------------------------------
+
+def _unquote(x: Any) -> Any:
+    while type(x) is tuple and len(x) == 2 and x[0] in ("QUOTE", "QUASIQUOTE"):
+        x = x[1]
+    return x
+
+
+def _walk(form: Any, src: SourceText, lib: Library, check: bool) -> None:
+    stack = [form]
+    while stack:
+        f = stack.pop()
+        if type(f) is not tuple or not f:
+            continue
+        head = f[0]
+        if head == "QUOTE":
+            continue
+        if head in _DEFINERS:
+            _define(f, src, lib, check)
+            continue
+        if head == "DEFUN" and len(f) > 1 and type(f[1]) is str:
+            lib.defuns.add(f[1])
+        for sub in reversed(f[1:]):
+            if type(sub) is tuple:
+                stack.append(sub)
+
+
+def _define(f: tuple[Any, ...], src: SourceText, lib: Library, check: bool) -> None:
+    head = f[0]
+    if head == "DEFDOMAIN":
+        dom = _parse_domain(f, src, check)
+        lib.domains[dom.name] = dom
+        lib.last_domain = dom.name
+    elif head == "DEFPROBLEM":
+        args = f[1:]
+        if len(args) not in (3, 4):
+            raise src.error(f"defproblem takes a name, an optional domain, a state and tasks; "
+                            f"found {len(args)} arguments", f, cls=ShopDomainError)
+        name = _name(args[0], src, f)
+        dname = _name(args[1], src, f) if len(args) == 4 else None
+        _add_problem(lib, src, f, name, dname, args[-2], args[-1])
+    elif head == "MAKE-PROBLEM":
+        margs = tuple(_unquote(a) for a in f[1:])
+        if len(margs) not in (3, 4):
+            raise src.error(f"make-problem takes a name, an optional domain, a state and tasks; "
+                            f"found {len(margs)} arguments", f, cls=ShopDomainError)
+        name = _name(margs[0], src, f)
+        dname = _name(margs[1], src, f) if len(margs) == 4 else None
+        _add_problem(lib, src, f, name, dname, margs[-2], margs[-1])
+    elif head in ("DEF-PROBLEM-SET", "MAKE-PROBLEM-SET"):
+        if len(f) != 3:
+            raise src.error("def-problem-set takes a name and a list of problems", f, cls=ShopDomainError)
+        names = _unquote(f[2])
+        lib.problem_sets[_name(_unquote(f[1]), src, f)] = [str(n) for n in names]
+
+
+def _name(x: Any, src: SourceText, f: Any) -> str:
+    x = _unquote(x)
+    if type(x) is tuple and x:
+        x = x[0]
+    if type(x) is not str:
+        raise src.error(f"expected a name, found {format_term(x)}", f, cls=ShopDomainError)
+    return x
+
+
+def _add_problem(lib: Library, src: SourceText, f: Any, name: str, dom: str | None,
+                 state: Any, tasks: Any) -> None:
+    state = _unquote(state)
+    tasks = _unquote(tasks)
+    if type(state) is not tuple:
+        raise src.error(f"problem {name}: the state must be a list of atoms, found {format_term(state)}",
+                        f, cls=ShopDomainError)
+    for atom in state:
+        if type(atom) is not tuple or not atom or type(atom[0]) is not str:
+            raise src.error(f"problem {name}: a state fact must be a list headed by a symbol, "
+                            f"found {format_term(atom)}", atom if type(atom) is tuple else f,
+                            default=src.where(f), cls=ShopDomainError)
+    if type(tasks) is not tuple:
+        raise src.error(f"problem {name}: the tasks must be a list, found {format_term(tasks)}",
+                        f, cls=ShopDomainError)
+    lib.problems[name] = Problem(name, dom, tuple(state), process_task_list(tasks), src.filename)
+
+
+# -- domains -----------------------------------------------------------------------------
+
+def _parse_domain(f: tuple[Any, ...], src: SourceText, check: bool) -> Domain:
+    if len(f) != 3:
+        raise src.error(f"defdomain takes a name and a list of items; found {len(f) - 1} arguments",
+                        f, cls=ShopDomainError)
+    name = _name(f[1], src, f)
+    items = f[2]
+    if type(items) is not tuple:
+        raise src.error("defdomain: expected a list of :operator/:method/:- items", f, cls=ShopDomainError)
+    dom = Domain(name, source=src.filename)
+    dom.operators[INOP] = Operator((INOP,), (), (), (), 0)
+    for item in items:
+        if type(item) is not tuple or not item:
+            raise src.error(f"domain {name}: expected an :operator, :method or :- item, found "
+                            f"{format_term(item)}", f, cls=ShopDomainError)
+        kind = item[0]
+        if kind == ":OPERATOR":
+            op = _parse_operator(item, src)
+            if op.name in dom.operators and op.name != INOP:
+                raise src.error(f"there is more than one operator named {op.name}", item,
+                                cls=ShopDomainError)
+            dom.operators[op.name] = op
+        elif kind == ":METHOD":
+            m = _parse_method(item, src)
+            dom.methods.setdefault(m.name, []).append(m)
+        elif kind == ":-":
+            ax = _parse_axiom(item, src)
+            dom.axioms.setdefault(str(ax.head[0]), []).append(ax)
+        elif kind == ":INCLUDE":
+            raise src.error(":include is not supported; put the items in the domain", item,
+                            cls=ShopDomainError)
+        else:
+            raise src.error(f"expected :operator, :method or :- in domain {name}, found {format_term(kind)}",
+                            item, cls=ShopDomainError)
+    if check:
+        _check_domain(dom, items, src)
+    return dom
+
+
+def _head(item: tuple[Any, ...], src: SourceText, what: str) -> tuple[Any, ...]:
+    if len(item) < 2 or type(item[1]) is not tuple or not item[1] or type(item[1][0]) is not str:
+        raise src.error(f"{what}: expected a head like (name ?arg ...), found "
+                        f"{format_term(item[1]) if len(item) > 1 else 'nothing'}", item,
+                        cls=ShopDomainError)
+    return item[1]
+
+
+def _uniquify_anonymous(x: Any) -> Any:
+    t = type(x)
+    if t is str and x.startswith("?_"):
+        return f"{x}#A{next(_gensym)}"
+    if t is tuple:
+        return tuple(_uniquify_anonymous(e) for e in x)
+    if t is Dotted:
+        return Dotted(_uniquify_anonymous(x.items), _uniquify_anonymous(x.tail))
+    return x
+
+
+def process_pre(pre: Any) -> Any:
+    """Give FORALL's variables fresh names, as SHOP2 does when it reads a domain."""
+    if type(pre) is not tuple or not pre:
+        return pre
+    head = pre[0]
+    if type(head) is tuple:
+        return tuple(process_pre(p) for p in pre)
+    if head == "FORALL" and len(pre) == 4 and type(pre[1]) is tuple:
+        ren = {v: f"{v}#F{next(_gensym)}" for v in pre[1] if is_var(v)}
+        from .prover import walk
+        return ("FORALL", tuple(ren.get(v, v) for v in pre[1]),
+                process_pre(walk(pre[2], ren)), process_pre(walk(pre[3], ren)))
+    if head in ("OR", "IMPLY", ":FIRST", "AND", "NOT"):
+        return (head,) + tuple(process_pre(p) for p in pre[1:])
+    return pre
+
+
+def _parse_operator(item: tuple[Any, ...], src: SourceText) -> Operator:
+    head = _head(item, src, ":operator")
+    name = head[0]
+    if not name.startswith("!"):
+        raise src.error(f"operator name must start with '!': found {name}", head, default=src.where(item),
+                        cls=ShopDomainError)
+    orig = item
+    item = _uniquify_anonymous(item)
+    head = item[1]
+    n = len(item)
+    one = SingleFloat(1.0)
+    if n == 4:
+        pre, dels, adds, cost = (), item[2], item[3], one
+    elif n == 5 and type(item[4]) in (int, float, SingleFloat):
+        pre, dels, adds, cost = (), item[2], item[3], item[4]
+    elif n == 5:
+        pre, dels, adds, cost = item[2], item[3], item[4], one
+    elif n == 6:
+        pre, dels, adds, cost = item[2], item[3], item[4], item[5]
+    else:
+        raise src.error(f"operator {name}: expected (:operator head precondition deletes adds [cost]), "
+                        f"found {n - 1} parts", orig, cls=ShopDomainError)
+    return Operator(head, process_pre(pre), process_pre(dels), process_pre(adds), cost)
+
+
+def _contains_symbol(x: Any, sym: str) -> bool:
+    if x == sym:
+        return True
+    if type(x) is tuple:
+        return any(_contains_symbol(e, sym) for e in x)
+    if type(x) is Dotted:
+        return _contains_symbol(x.items, sym) or _contains_symbol(x.tail, sym)
+    return False
+
+
+def _parse_method(item: tuple[Any, ...], src: SourceText) -> Method:
+    head = _head(item, src, ":method")
+    name = head[0]
+    if name.startswith("!"):
+        raise src.error(f"method name must not start with '!' (that marks an operator): {name}",
+                        head, cls=ShopDomainError)
+    orig = item
+    item = _uniquify_anonymous(item)
+    tail = list(item[2:])
+    branches: list[MethodBranch] = []
+    counter = 0
+    while tail:
+        if type(tail[0]) is str and not is_var(tail[0]):
+            label = tail.pop(0)
+        else:
+            label = f"{name}{counter}--"
+        if len(tail) < 2:
+            raise src.error(f"method {name}: branch {counter + 1} needs a precondition and a task list",
+                            orig, cls=ShopDomainError)
+        pre = tail.pop(0)
+        net = tail.pop(0)
+        evaluate = False
+        if type(net) is tuple and net and net[0] in ("QUOTE", "QUASIQUOTE"):
+            net = net[1]
+        elif _contains_symbol(net, "CALL"):
+            evaluate = True
+        if type(net) is not tuple:
+            raise src.error(f"method {name}: expected a task list, found {format_term(net)}",
+                            orig, cls=ShopDomainError)
+        branches.append(MethodBranch(label, process_pre(pre), process_task_list(net), evaluate))
+        counter += 1
+    return Method(head, branches)
+
+
+def _parse_axiom(item: tuple[Any, ...], src: SourceText) -> Axiom:
+    head = _head(item, src, ":-")
+    item = _uniquify_anonymous(item)
+    head = item[1]
+    tail = list(item[2:])
+    branches: list[tuple[str, Any]] = []
+    counter = 0
+    while tail:
+        counter += 1
+        if type(tail[0]) is tuple:
+            branches.append((f"{head[0]}{counter}--", process_pre(tail.pop(0))))
+        else:
+            label = tail.pop(0)
+            if not tail:
+                raise src.error(f"axiom {head[0]}: branch {label} has no body", item, cls=ShopDomainError)
+            branches.append((str(label), process_pre(tail.pop(0))))
+    if not branches:
+        branches.append((f"{head[0]}1--", ()))
+    return Axiom(head, branches)
+
+
+# -- static checks ---------------------------------------------------------------------
+
+def _net_tasks(net: Any) -> list[Any]:
+    if type(net) is not tuple or not net:
+        return []
+    if net[0] == ":TASK":
+        return [net]
+    if net[0] in (":ORDERED", ":UNORDERED"):
+        out: list[Any] = []
+        for sub in net[1:]:
+            out.extend(_net_tasks(sub))
+        return out
+    return []
+
+
+def _check_domain(dom: Domain, items: tuple[Any, ...], src: SourceText) -> None:
+    """Reject what SHOP2 would only stumble on while planning, with a position."""
+    method_items = [it for it in items if type(it) is tuple and it and it[0] == ":METHOD"]
+    methods = [m for ms in dom.methods.values() for m in ms]
+    for item, m in zip(method_items, methods):
+        for b in m.branches:
+            for t in _net_tasks(b.tasks):
+                body = t[2:] if len(t) > 1 and t[1] == ":IMMEDIATE" else t[1:]
+                if not body or type(body[0]) is not str or is_var(body[0]):
+                    continue
+                tname = body[0]
+                where = _find_node(item, tname) or item
+                if tname.startswith("!"):
+                    op = dom.operators.get(tname)
+                    if op is None:
+                        raise src.error(f"method {m.name} calls operator {tname}, which no :operator defines"
+                                        f"{_LENIENT_HINT}",
+                                        where, default=src.where(item), cls=ShopDomainError)
+                    if len(body) != len(op.head):
+                        raise src.error(f"method {m.name} calls operator {tname} with {len(body) - 1} "
+                                        f"arguments; it takes {op.arity}", where,
+                                        default=src.where(item), cls=ShopDomainError)
+                elif tname not in dom.methods:
+                    hint = ""
+                    if "!" + tname in dom.operators:
+                        hint = f" (did you mean the operator !{tname}?)"
+                    raise src.error(f"method {m.name} calls task {tname}, which no method or operator "
+                                    f"defines{hint}{_LENIENT_HINT}", where, default=src.where(item), cls=ShopDomainError)
+    op_items = [it for it in items if type(it) is tuple and it and it[0] == ":OPERATOR"]
+    for item in op_items:
+        op = dom.operators.get(item[1][0]) if type(item[1]) is tuple else None
+        if op is None:
+            continue
+        known = set(term_variables((op.head, op.pre)))
+        adds = op.adds
+        if type(adds) is not tuple:
+            continue
+        for a in adds:
+            if type(a) is not tuple or not a or a[0] in ("FORALL", ":PROTECTION"):
+                continue
+            for v in term_variables(a):
+                if v not in known and not v.startswith("?_"):
+                    raise src.error(f"operator {op.name}: variable {v} in the add list is bound neither by "
+                                    f"the head nor by the precondition", _find_node(item, v) or item,
+                                    default=src.where(item), cls=ShopDomainError)
+
+
+def _find_node(tree: Any, sym: str) -> Any:
+    """The innermost list of TREE that holds SYM directly (for its position)."""
+    if type(tree) is not tuple:
+        return None
+    for e in tree:
+        if type(e) is tuple:
+            r = _find_node(e, sym)
+            if r is not None:
+                return r
+    if sym in tree:
+        return tree
+    return None

@@ -1,0 +1,123 @@
+"""The domain and problem model: what a SHOP2 file means, independent of syntax.
+
+Task networks keep SHOP2's own shape so that the planner can follow SHOP2's
+task-selection rules exactly: a primitive or compound task is
+``(':TASK', [':IMMEDIATE',] name, *args)``, and lists are
+``(':ORDERED', *subnets)`` / ``(':UNORDERED', *subnets)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from .terms import term_variables
+
+__all__ = ["Operator", "MethodBranch", "Method", "Axiom", "Domain", "Problem", "process_task_list"]
+
+ORDERED = ":ORDERED"
+UNORDERED = ":UNORDERED"
+TASK = ":TASK"
+IMMEDIATE = ":IMMEDIATE"
+INOP = "!!INOP"
+
+
+@dataclass
+class Operator:
+    """A primitive task: head, precondition, delete list, add list and cost."""
+
+    head: tuple[Any, ...]
+    pre: Any
+    dels: Any
+    adds: Any
+    cost: Any
+    variables: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return str(self.head[0])
+
+    @property
+    def arity(self) -> int:
+        return len(self.head) - 1
+
+    def __post_init__(self) -> None:
+        self.variables = term_variables((self.head, self.pre, self.dels, self.adds, self.cost))
+
+
+@dataclass
+class MethodBranch:
+    label: str
+    pre: Any
+    tasks: Any  # processed task net
+    evaluate: bool  # the net holds CALL forms that are evaluated when the branch is used
+
+
+@dataclass
+class Method:
+    """One ``:method`` form; its branches act as if-then-else."""
+
+    head: tuple[Any, ...]
+    branches: list[MethodBranch]
+    variables: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return str(self.head[0])
+
+    def __post_init__(self) -> None:
+        self.variables = term_variables(
+            (self.head, tuple((b.pre, b.tasks) for b in self.branches)))
+
+
+@dataclass
+class Axiom:
+    """One ``(:- head ...)`` form; its branches are tried in order."""
+
+    head: tuple[Any, ...]
+    branches: list[tuple[str, Any]]
+    variables: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.variables = term_variables((self.head, tuple(b for _, b in self.branches)))
+
+
+@dataclass
+class Domain:
+    """Operators, methods (in file order per task) and axioms of a domain."""
+
+    name: str
+    operators: dict[str, Operator] = field(default_factory=dict)
+    methods: dict[str, list[Method]] = field(default_factory=dict)
+    axioms: dict[str, list[Axiom]] = field(default_factory=dict)
+    functions: dict[str, Callable[..., Any]] = field(default_factory=dict)
+    source: str | None = None
+
+    def register_function(self, name: str, fn: Callable[..., Any]) -> None:
+        """Let ``call``/``eval`` in this domain use FN under NAME (case-insensitive)."""
+        self.functions[name.upper()] = fn
+
+
+@dataclass
+class Problem:
+    """A named initial state and task network."""
+
+    name: str
+    domain_name: str | None
+    state: tuple[tuple[Any, ...], ...]
+    tasks: Any  # processed task net
+    source: str | None = None
+
+
+def process_task_list(tasks: Any) -> Any:
+    """Normalise a task list the way SHOP2 does before planning."""
+    if tasks == ():
+        return (ORDERED, (TASK, INOP))
+    first = tasks[0] if type(tasks) is tuple else None
+    if first in (ORDERED, UNORDERED):
+        return (first,) + tuple(process_task_list(t) for t in tasks[1:])
+    if first == TASK:
+        return tasks
+    if type(first) is not tuple:
+        return (TASK,) + tuple(tasks)
+    return (ORDERED,) + tuple(process_task_list(t) for t in tasks)

@@ -1,0 +1,341 @@
+"""Hand-written reader for the Lisp syntax of SHOP2 files.
+
+Turns text into nested tuples (see :mod:`shop.terms`) and remembers where each
+list started, so later stages can report file, line and column.  It reads only
+data: nothing is evaluated.  One regular expression tokenises the whole text;
+the parser is an explicit stack, so deeply nested input does not recurse.
+"""
+
+from __future__ import annotations
+
+import bisect
+import re
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+from .errors import ShopSyntaxError
+from .terms import Dotted, LispString, SingleFloat
+
+__all__ = ["SourceText", "read_all", "parse_sexpr", "Position"]
+
+_TOKEN = re.compile(
+    r"""
+    (?P<ws>\s+)
+  | (?P<comment>;[^\n]*)
+  | (?P<block>\#\|)
+  | (?P<open>\()
+  | (?P<close>\))
+  | (?P<string>"(?:[^"\\]|\\.)*")
+  | (?P<badstring>")
+  | (?P<quote>')
+  | (?P<bquote>`)
+  | (?P<unquote>,@?)
+  | (?P<function>\#')
+  | (?P<feature>\#[+-])
+  | (?P<char>\#\\(?:[A-Za-z]+|.))
+  | (?P<atom>(?:[^\s()"';`,|]|\|[^|]*\|)+)
+  | (?P<bar>\|)
+    """,
+    re.VERBOSE | re.DOTALL,
+)
+
+_INT = re.compile(r"[+-]?\d+\.?\Z")
+_RATIO = re.compile(r"[+-]?\d+/\d+\Z")
+_FLOAT = re.compile(r"[+-]?(?:\d+\.\d*|\.\d+|\d+)(?:([eEsSfFdDlL])([+-]?\d+))?\Z")
+
+Position = tuple[int, int]
+
+
+@dataclass
+class SourceText:
+    """Forms read from one text, with the start position of every list."""
+
+    filename: str
+    text: str
+    forms: list[Any] = field(default_factory=list)
+    positions: dict[int, Position] = field(default_factory=dict)
+    form_positions: list[Position] = field(default_factory=list)
+    _lines: list[int] = field(default_factory=list)
+
+    def position_of_offset(self, offset: int) -> Position:
+        if not self._lines:
+            self._lines = [m.start() for m in re.finditer("\n", self.text)]
+        line = bisect.bisect_left(self._lines, offset)
+        start = self._lines[line - 1] + 1 if line > 0 else 0
+        return line + 1, offset - start + 1
+
+    def where(self, node: Any, default: Position | None = None) -> Position | None:
+        return self.positions.get(id(node), default)
+
+    def error(self, message: str, node: Any = None, default: Position | None = None,
+              cls: type[ShopSyntaxError] = ShopSyntaxError) -> ShopSyntaxError:
+        pos = self.where(node, default) if node is not None else default
+        line, col = pos if pos else (None, None)
+        return cls(message, self.filename, line, col)
+
+
+def _atom(tok: str) -> Any:
+    c = tok[0]
+    if c.isdigit() or c in "+-." and len(tok) > 1:
+        if _INT.match(tok):
+            return int(tok.rstrip("."))
+        if _RATIO.match(tok):
+            return Fraction(tok)
+        m = _FLOAT.match(tok)
+        if m and ("." in tok or m.group(1)):
+            marker = (m.group(1) or "e").lower()
+            text = tok
+            if m.group(1):
+                text = tok[: m.start(1)] + "e" + m.group(2)
+            if marker in "dl":
+                return float(text)
+            return SingleFloat(float(text))
+    if "|" in tok:
+        out = []
+        parts = tok.split("|")
+        for i, part in enumerate(parts):
+            out.append(part if i % 2 else part.upper())
+        name = "".join(out)
+    else:
+        name = tok.upper()
+    # drop a package prefix (shop2::foo, cl-user:bar) but keep keywords (:foo)
+    if ":" in name[1:]:
+        idx = name.rfind(":")
+        if name[0] != ":":
+            name = name[idx + 1 :]
+    if name == "NIL":
+        return ()
+    return name
+
+
+_FEATURES = {"SBCL", "COMMON-LISP", "ANSI-CL", "X86-64", "UNIX", "LINUX", "ASDF", "ASDF3", "SHOP2"}
+
+
+def _feature_true(expr: Any) -> bool:
+    if isinstance(expr, str):
+        return expr.lstrip(":") in _FEATURES
+    if isinstance(expr, tuple) and expr:
+        op = expr[0].lstrip(":") if isinstance(expr[0], str) else ""
+        if op == "AND":
+            return all(_feature_true(e) for e in expr[1:])
+        if op == "OR":
+            return any(_feature_true(e) for e in expr[1:])
+        if op == "NOT":
+            return not _feature_true(expr[1])
+    return False
+
+
+_PREFIX = {"quote": "QUOTE", "bquote": "QUASIQUOTE", "function": "FUNCTION"}
+
+
+def read_all(text: str, filename: str = "<string>") -> SourceText:
+    """Read every top-level form of TEXT."""
+    src = SourceText(filename, text)
+    positions = src.positions
+    # stack entries: [items, start_offset, dot_tail_marker, prefix_list]
+    stack: list[list[Any]] = []
+    top: list[Any] = []
+    top_pos: list[Position] = []
+    pending: list[tuple[str, int]] = []  # reader macros waiting for their next form
+    pending_depth: list[int] = []
+    pos = 0
+    n = len(text)
+    match = _TOKEN.match
+
+    def deliver(value: Any, offset: int) -> None:
+        # apply pending reader macros that belong to the current depth
+        while pending and pending_depth[-1] == len(stack):
+            kind, off = pending.pop()
+            pending_depth.pop()
+            if kind == "feature+":
+                if isinstance(value, _FeatureHolder):
+                    continue
+                continue
+            if kind.startswith("feat"):
+                continue
+            if kind == "unquote":
+                value = ("UNQUOTE", value)
+            elif kind == "unquote-splicing":
+                value = ("UNQUOTE-SPLICING", value)
+            else:
+                value = (_PREFIX[kind], value)
+            offset = off
+        if stack:
+            frame = stack[-1]
+            if frame[2] == 1:
+                frame[2] = 2
+                frame[3] = value
+            elif frame[2] == 2:
+                raise src.error("more than one form after '.' in a dotted list",
+                                default=src.position_of_offset(offset))
+            else:
+                frame[0].append(value)
+        else:
+            top.append(value)
+            top_pos.append(src.position_of_offset(offset))
+
+    # feature expressions: '#+' reads the feature, then the next form is kept or dropped
+    feature_state: list[tuple[int, bool | None, int]] = []  # (depth, keep?, offset)
+
+    def emit(value: Any, offset: int) -> None:
+        # handle #+/#- : first form delivered is the feature expression
+        if feature_state and feature_state[-1][0] == len(stack):
+            depth, keep, off = feature_state[-1]
+            if keep is None:
+                feature_state[-1] = (depth, _feature_true(value) ^ (text[off + 1] == "-"), off)
+                return
+            feature_state.pop()
+            if not keep:
+                return
+            emit(value, offset)
+            return
+        deliver(value, offset)
+
+    while pos < n:
+        m = match(text, pos)
+        if m is None:
+            raise src.error(f"unreadable character {text[pos]!r}", default=src.position_of_offset(pos))
+        kind = m.lastgroup
+        start = pos
+        pos = m.end()
+        if kind == "ws" or kind == "comment":
+            continue
+        if kind == "block":
+            depth = 1
+            i = pos
+            while depth:
+                j = text.find("|#", i)
+                k = text.find("#|", i)
+                if j < 0:
+                    raise src.error("unterminated #| comment", default=src.position_of_offset(start))
+                if 0 <= k < j:
+                    depth += 1
+                    i = k + 2
+                else:
+                    depth -= 1
+                    i = j + 2
+            pos = i
+            continue
+        if kind == "open":
+            stack.append([[], start, 0, None])
+            continue
+        if kind == "close":
+            if not stack:
+                raise src.error("unbalanced parentheses: ')' without a matching '('",
+                                default=src.position_of_offset(start))
+            items, off, dot, tail = stack.pop()
+            if dot == 1:
+                raise src.error("nothing after '.' in a dotted list", default=src.position_of_offset(start))
+            if dot == 2:
+                if type(tail) is tuple:
+                    value: Any = tuple(items) + tail
+                else:
+                    value = Dotted(tuple(items), tail)
+            else:
+                value = tuple(items)
+            if value != ():
+                positions[id(value)] = src.position_of_offset(off)
+            emit(value, off)
+            continue
+        if kind == "string":
+            body = m.group()[1:-1]
+            emit(LispString(re.sub(r"\\(.)", r"\1", body)), start)
+            continue
+        if kind == "badstring":
+            raise src.error("unterminated string", default=src.position_of_offset(start))
+        if kind in ("quote", "bquote", "function"):
+            pending.append((kind, start))
+            pending_depth.append(len(stack))
+            continue
+        if kind == "unquote":
+            pending.append(("unquote-splicing" if m.group().endswith("@") else "unquote", start))
+            pending_depth.append(len(stack))
+            continue
+        if kind == "feature":
+            feature_state.append((len(stack), None, start))
+            continue
+        if kind == "char":
+            emit(LispString(m.group()[2:]), start)
+            continue
+        if kind == "bar":
+            raise src.error("unterminated |symbol|", default=src.position_of_offset(start))
+        tok = m.group()
+        if tok == "." and stack:
+            frame = stack[-1]
+            if not frame[0] or frame[2]:
+                raise src.error("misplaced '.'", default=src.position_of_offset(start))
+            frame[2] = 1
+            continue
+        emit(_atom(tok), start)
+    if stack:
+        hint = _unclosed_item(src)
+        if hint is not None:
+            raise hint
+        line, col = src.position_of_offset(stack[-1][1])
+        raise ShopSyntaxError(
+            f"unbalanced parentheses: '(' opened here is never closed (end of input reached)",
+            filename, line, col)
+    if pending:
+        raise src.error("quote at end of input", default=src.position_of_offset(pending[-1][1]))
+    src.forms = top
+    src.form_positions = top_pos
+    return src
+
+
+_ITEM_HEADS = (":OPERATOR", ":METHOD", ":-")
+
+
+def _unclosed_item(src: SourceText) -> ShopSyntaxError | None:
+    """Find the domain item that swallowed its successors (for a helpful position)."""
+    text = src.text
+    depth = 0
+    pos = 0
+    items: list[tuple[int, int]] = []  # (depth, offset) of item openers
+    open_at: int | None = None
+    while pos < len(text):
+        m = _TOKEN.match(text, pos)
+        if m is None:
+            break
+        kind = m.lastgroup
+        start, pos = pos, m.end()
+        if kind == "block":
+            end = text.find("|#", pos)
+            pos = len(text) if end < 0 else end + 2
+            continue
+        if kind == "open":
+            depth += 1
+            open_at = start
+            continue
+        if kind == "close":
+            depth -= 1
+            open_at = None
+            continue
+        if kind == "atom" and open_at is not None:
+            if m.group().upper() in _ITEM_HEADS:
+                items.append((depth, open_at))
+        open_at = None if kind not in ("ws", "comment") else open_at
+    by_head: dict[int, int] = {}
+    for i in range(1, len(items)):
+        d0, off0 = items[i - 1]
+        d1, off1 = items[i]
+        if d1 > d0:
+            line, col = src.position_of_offset(off0)
+            nl, nc = src.position_of_offset(off1)
+            return ShopSyntaxError(
+                f"unbalanced parentheses: the item opened here is not closed before the next item "
+                f"at line {nl}, column {nc}", src.filename, line, col)
+    _ = by_head
+    return None
+
+
+class _FeatureHolder:  # pragma: no cover - marker type
+    pass
+
+
+def parse_sexpr(text: str) -> Any:
+    """Read exactly one s-expression from TEXT."""
+    src = read_all(text)
+    if len(src.forms) != 1:
+        raise ShopSyntaxError(f"expected one s-expression, found {len(src.forms)}")
+    return src.forms[0]

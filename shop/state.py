@@ -1,0 +1,143 @@
+"""The world state: facts indexed by predicate and by argument, undo by trail.
+
+SHOP2's default state keeps, per predicate, a list to whose front new facts are
+pushed; deleting keeps the order of the rest, and undoing a deletion pushes the
+fact back to the front.  Which fact is enumerated first decides which plan is
+found first, so we keep exactly that order: each predicate (and each
+``(predicate, position, value)`` index bucket) is an insertion-ordered dict, and
+SHOP2's list order is that dict read backwards.  All buckets share one notion
+of "last inserted", so a bucket read backwards lists its facts in the same
+relative order as the whole predicate.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Iterator
+
+__all__ = ["State"]
+
+Atom = tuple[Any, ...]
+
+_ADD = 0
+_DEL = 1
+
+
+def _keys(atom: Atom) -> list[tuple[Any, ...]]:
+    """Index keys of ATOM: (pred, i, arg) and, for list arguments, (pred, i, j, element)."""
+    pred = atom[0]
+    keys: list[tuple[Any, ...]] = []
+    for i in range(1, len(atom)):
+        a = atom[i]
+        keys.append((pred, i, a))
+        if type(a) is tuple:
+            for j, e in enumerate(a):
+                if type(e) is not tuple:
+                    keys.append((pred, i, j, e))
+    return keys
+
+
+class State:
+    """A mutable set of ground atoms with SHOP2's enumeration order."""
+
+    __slots__ = ("by_pred", "index", "trail")
+
+    def __init__(self, atoms: Iterable[Atom] = ()) -> None:
+        self.by_pred: dict[Any, dict[Atom, None]] = {}
+        self.index: dict[tuple[Any, int, Any], dict[Atom, None]] = {}
+        self.trail: list[tuple[int, Atom]] = []
+        for atom in atoms:
+            self._insert(atom)
+
+    # -- raw operations (no trail) -------------------------------------------
+    def _insert(self, atom: Atom) -> None:
+        pred = atom[0]
+        d = self.by_pred.get(pred)
+        if d is None:
+            d = self.by_pred[pred] = {}
+        if atom in d:
+            # SHOP2 would push a duplicate to the front; moving it keeps the
+            # first-enumerated position identical
+            del d[atom]
+        d[atom] = None
+        index = self.index
+        for key in _keys(atom):
+            b = index.get(key)
+            if b is None:
+                b = index[key] = {}
+            elif atom in b:
+                del b[atom]
+            b[atom] = None
+
+    def _remove(self, atom: Atom) -> None:
+        pred = atom[0]
+        del self.by_pred[pred][atom]
+        index = self.index
+        for key in _keys(atom):
+            del index[key][atom]
+
+    # -- planner operations ------------------------------------------------------
+    def __contains__(self, atom: Atom) -> bool:
+        d = self.by_pred.get(atom[0])
+        return d is not None and atom in d
+
+    def add(self, atom: Atom) -> None:
+        """Add ATOM unless present, recording the change for undo."""
+        d = self.by_pred.get(atom[0])
+        if d is not None and atom in d:
+            return
+        self.trail.append((_ADD, atom))
+        self._insert(atom)
+
+    def delete(self, atom: Atom) -> None:
+        """Delete ATOM if present, recording the change for undo."""
+        d = self.by_pred.get(atom[0])
+        if d is None or atom not in d:
+            return
+        self.trail.append((_DEL, atom))
+        self._remove(atom)
+
+    def tag(self) -> int:
+        return len(self.trail)
+
+    def retract(self, tag: int) -> None:
+        """Undo every change made since TAG, most recent first."""
+        trail = self.trail
+        while len(trail) > tag:
+            kind, atom = trail.pop()
+            if kind == _ADD:
+                self._remove(atom)
+            else:
+                self._insert(atom)
+
+    # -- enumeration --------------------------------------------------------------
+    def candidates(self, pred: Any, bound: list[tuple[Any, ...]]) -> dict[Atom, None] | None:
+        """The smallest bucket holding every fact of PRED with the BOUND index keys."""
+        best = self.by_pred.get(pred)
+        if best is None:
+            return None
+        if bound:
+            index = self.index
+            for key in bound:
+                b = index.get(key)
+                if b is None or not b:
+                    return None
+                if len(b) < len(best):
+                    best = b
+        return best
+
+    def atoms(self) -> list[Atom]:
+        """All facts, each predicate's facts in SHOP2's order."""
+        out: list[Atom] = []
+        for d in self.by_pred.values():
+            out.extend(reversed(list(d)))
+        return out
+
+    def atoms_in_order(self, pred: Any) -> Iterator[Atom]:
+        d = self.by_pred.get(pred)
+        return reversed(list(d)) if d else iter(())
+
+    def copy(self) -> "State":
+        s = State()
+        s.by_pred = {k: dict(v) for k, v in self.by_pred.items()}
+        s.index = {k: dict(v) for k, v in self.index.items()}
+        return s

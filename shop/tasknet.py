@@ -1,0 +1,229 @@
+"""SHOP2's task-network bookkeeping, as pure functions over nested tuples.
+
+The planner keeps two views of the pending work, exactly as SHOP2 does: the
+network (``:ordered``/``:unordered`` nesting) and the list of *top tasks* (those
+with no pending predecessor).  SHOP2 finds tasks in both by structural equality,
+so two equal tasks are interchangeable; we follow the same rules so that the
+same task is chosen and the same successors become ready.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .model import IMMEDIATE, INOP, ORDERED, TASK, UNORDERED
+
+__all__ = [
+    "get_top_tasks",
+    "remove_first",
+    "replace_task_top_list",
+    "replace_task_main_list",
+    "delete_task_top_list",
+    "force_immediate_reduction",
+    "get_immediate",
+    "task_name",
+    "task_body",
+]
+
+Net = Any
+
+
+def task_name(task: tuple[Any, ...]) -> Any:
+    return task[2] if task[1] == IMMEDIATE else task[1]
+
+
+def task_body(task: tuple[Any, ...]) -> tuple[Any, ...]:
+    return task[2:] if task[1] == IMMEDIATE else task[1:]
+
+
+def get_top_tasks(net: Net) -> list[Any]:
+    if net == () or net is None:
+        return []
+    kind = net[0]
+    if kind == UNORDERED:
+        out: list[Any] = []
+        for sub in net[1:]:
+            out.extend(get_top_tasks(sub))
+        return out
+    if kind == ORDERED:
+        return get_top_tasks(net[1]) if len(net) > 1 else []
+    if kind == TASK:
+        return [net]
+    raise ValueError(f"bad task network {net!r}")
+
+
+def remove_first(lst: list[Any], item: Any) -> list[Any]:
+    for i, x in enumerate(lst):
+        if x == item:
+            return lst[:i] + lst[i + 1:]
+    return list(lst)
+
+
+def replace_task_top_list(top: list[Any], task: Any, reduction: Net) -> list[Any]:
+    return remove_first(top, task) + get_top_tasks(reduction)
+
+
+def _wrap(container: tuple[Any, ...], root: bool) -> Net:
+    """A container with one child is the child (except at the root).
+
+    SHOP2 keeps such wrappers, and a recursive method then nests them one level
+    deeper per step; the task-network rules treat ``(:ordered X)`` and
+    ``(:unordered X)`` exactly like ``X``, so dropping them keeps the same
+    choices while the network stays shallow.
+    """
+    if not root and len(container) == 2:
+        return container[1]
+    return container
+
+
+def replace_task_main_list(net: Net, task: Any, reduction: Net, root: bool = True) -> tuple[Net, bool]:
+    if task is None or net == () or net is None:
+        return net, False
+    if net == task:
+        return reduction, True
+    kind = net[0]
+    if kind == UNORDERED:
+        for idx in range(1, len(net)):
+            sub = net[idx]
+            if sub[0] == TASK:
+                if sub != task:
+                    continue
+                new = reduction
+            else:
+                if sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK and sub[1] != task:
+                    continue
+                new, f = replace_task_main_list(sub, task, reduction, False)
+                if not f:
+                    continue
+            return _wrap(net[:idx] + (new,) + net[idx + 1:], root), True
+        return net, False
+    if kind == ORDERED:
+        if len(net) < 2:
+            return net, False
+        new, found = replace_task_main_list(net[1], task, reduction, False)
+        return _wrap((ORDERED, new) + net[2:], root), found
+    return net, False
+
+
+def _find_next(task: Any, net: Net) -> tuple[list[Any], bool, bool]:
+    """SHOP2's FIND-NEXT-MAIN-LIST: (tasks that become ready, found?, go-next?)."""
+    if net == () or net is None:
+        return [], False, True
+    kind = net[0]
+    if kind == UNORDERED:
+        for sub in net[1:]:
+            if sub == task:
+                return [], True, len(net) <= 2
+            if sub[0] == TASK:
+                continue
+            if sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK and sub[1] != task:
+                continue
+            ans, found, go_next = _find_next(task, sub)
+            if found:
+                return ans, True, bool(go_next and len(net) <= 2)
+        return [], False, True
+    if kind == ORDERED:
+        second = net[1] if len(net) > 1 else ()
+        if second == task:
+            if len(net) <= 2:
+                return [], True, True
+            return get_top_tasks(net[2]), True, False
+        ans, found, go_next = _find_next(task, second)
+        if found:
+            if go_next:
+                if len(net) <= 2:
+                    return ans, True, True
+                return get_top_tasks(net[2]), True, False
+            return ans, True, False
+        return [], False, False
+    return [], False, True
+
+
+def _delete(net: Net, task: Any, deleted: bool, root: bool = True) -> tuple[Net, Any]:
+    """SHOP2's DELETE-TASK-MAIN-LIST, without mutation: (new net, result)."""
+    if net == () or net is None:
+        return net, None
+    kind = net[0]
+    if kind == UNORDERED:
+        out = [UNORDERED]
+        for sub in net[1:]:
+            if sub[0] == TASK:
+                if not deleted and sub == task:
+                    deleted = True
+                else:
+                    out.append(sub)
+                continue
+            if deleted or (sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK and sub[1] != task):
+                out.append(sub)
+                continue
+            new, cur = _delete(sub, task, deleted, False)
+            deleted = bool(deleted or cur)
+            if (new is None or len(new) <= 1) or cur == TASK:
+                continue
+            out.append(new)
+        return _wrap(tuple(out), root), deleted
+    if kind == ORDERED:
+        if len(net) < 2:
+            return net, deleted
+        new, cur = _delete(net[1], task, deleted, False)
+        deleted = bool(deleted or cur)
+        if (new is None or len(new) <= 1) or cur == TASK:
+            return _wrap((ORDERED,) + net[2:], root), deleted
+        return _wrap((ORDERED, new) + net[2:], root), deleted
+    if kind == TASK:
+        if not deleted and net == task:
+            return net, TASK
+        return net, None
+    return net, None
+
+
+def delete_task_top_list(top: list[Any], net: Net, task: Any) -> tuple[list[Any], Net]:
+    ready, _found, _go = _find_next(task, net)
+    new_top = remove_first(top, task) + ready
+    new_net, _ = _delete(net, task, False)
+    if new_top and new_top[0] is None:
+        new_top = new_top[1:]
+    return new_top, new_net
+
+
+def _already_immediate(r: Net) -> bool:
+    if r == () or r is None:
+        return False
+    kind = r[0]
+    if kind == TASK:
+        return len(r) > 1 and r[1] == IMMEDIATE
+    if kind == ORDERED:
+        return len(r) > 1 and _already_immediate(r[1])
+    if kind == UNORDERED:
+        return any(_already_immediate(x) for x in r[1:])
+    return False
+
+
+def force_immediate_reduction(r: Net) -> list[Net]:
+    """The reductions of R with their first task(s) made :immediate."""
+    if r == () or r is None:
+        return []
+    if _already_immediate(r):
+        return [r]
+    kind = r[0]
+    if kind == TASK:
+        return [(TASK, IMMEDIATE) + r[1:]]
+    if kind == ORDERED:
+        if len(r) < 2:
+            return []
+        return [(ORDERED, term) + r[2:] for term in force_immediate_reduction(r[1])]
+    if kind == UNORDERED:
+        items = r[1:]
+        out: list[Net] = []
+        for i, item in enumerate(items):
+            for forced in force_immediate_reduction(item):
+                out.append((UNORDERED,) + items[:i] + (forced,) + items[i + 1:])
+        return out
+    return []
+
+
+def get_immediate(top: list[Any]) -> Any:
+    for t in top:
+        if t[1] == IMMEDIATE or t[1] == INOP:
+            return t
+    return None

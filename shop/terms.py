@@ -1,0 +1,196 @@
+"""Lisp data as Python values.
+
+Symbols are upper-case ``str``; variables are symbols starting with ``?``; lists
+are tuples (NIL is the empty tuple); dotted lists are :class:`Dotted`; strings
+are :class:`LispString`; numbers are ``int``, ``Fraction``, ``float`` (Lisp
+double-float) or :class:`SingleFloat` (Lisp single-float, the reader's default,
+so arithmetic rounds like SBCL's).
+"""
+
+from __future__ import annotations
+
+import struct
+from decimal import ROUND_HALF_UP, Decimal, localcontext
+from fractions import Fraction
+from typing import Any, Union
+
+__all__ = [
+    "Dotted",
+    "LispString",
+    "SingleFloat",
+    "Term",
+    "is_var",
+    "is_ground",
+    "format_term",
+    "term_variables",
+]
+
+Term = Any  # str | int | float | Fraction | tuple[Term, ...] | Dotted | LispString
+
+_PACK = struct.Struct("<f")
+
+
+def _round_single(x: float) -> float:
+    try:
+        return float(_PACK.unpack(_PACK.pack(x))[0])
+    except OverflowError:
+        return float("inf") if x > 0 else float("-inf")
+
+
+class SingleFloat(float):
+    """A Lisp single-float: a double rounded to 32 bits, printed as SBCL does."""
+
+    __slots__ = ()
+
+    def __new__(cls, value: Any = 0.0) -> "SingleFloat":
+        return super().__new__(cls, _round_single(float(value)))
+
+    def __repr__(self) -> str:
+        return format_single(float(self))
+
+    __str__ = __repr__
+
+
+def format_single(x: float) -> str:
+    """Shortest decimal that reads back as the same single-float, SBCL style.
+
+    When two shortest decimals are equally close (the float lies exactly half
+    way), SBCL prints the one farther from zero; so do we.
+    """
+    if x != x or x in (float("inf"), float("-inf")):
+        return repr(x)
+    if x == 0.0:
+        return "0.0" if str(x)[0] != "-" else "-0.0"
+    exact = Decimal(x)
+    digits = ""
+    for prec in range(1, 12):
+        with localcontext() as ctx:
+            ctx.prec = prec
+            ctx.rounding = ROUND_HALF_UP
+            cand = +exact
+        if _round_single(float(cand)) == x:
+            digits = f"{cand:e}"
+            break
+    mant, exp_s = digits.split("e")
+    exp = int(exp_s)
+    neg = mant.startswith("-")
+    mant = mant.lstrip("-").replace(".", "")
+    mant = mant.rstrip("0") or "0"
+    point = exp + 1
+    if 1e-3 <= abs(x) < 1e7:
+        if point <= 0:
+            body = "0." + "0" * (-point) + mant
+        elif point >= len(mant):
+            body = mant + "0" * (point - len(mant)) + ".0"
+        else:
+            body = mant[:point] + "." + mant[point:]
+    else:
+        m = mant[0] + "." + (mant[1:] or "0")
+        body = f"{m}e{point - 1}"
+    return ("-" if neg else "") + body
+
+
+def format_double(x: float) -> str:
+    """A Lisp double-float as SBCL prints it (with a d0 exponent marker)."""
+    r = repr(x)
+    if "e" in r:
+        m, e = r.split("e")
+        if "." not in m:
+            m += ".0"
+        return f"{m}d{int(e)}"
+    return r + "d0"
+
+
+class LispString(str):
+    """A Lisp string literal (as opposed to a symbol, which is a plain str)."""
+
+    __slots__ = ()
+
+
+class Dotted:
+    """An improper list ``(a b . tail)``; only appears in patterns."""
+
+    __slots__ = ("items", "tail")
+
+    def __init__(self, items: tuple[Any, ...], tail: Any) -> None:
+        self.items = items
+        self.tail = tail
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Dotted) and self.items == other.items and self.tail == other.tail
+
+    def __hash__(self) -> int:
+        return hash(("Dotted", self.items, self.tail))
+
+    def __repr__(self) -> str:
+        return format_term(self)
+
+
+def is_var(x: Any) -> bool:
+    """A SHOP2 variable: a symbol whose name starts with '?'."""
+    return type(x) is str and x[:1] == "?"
+
+
+def is_ground(x: Any) -> bool:
+    t = type(x)
+    if t is str:
+        return bool(x[:1] != "?")
+    if t is tuple:
+        return all(is_ground(e) for e in x)
+    if t is Dotted:
+        return is_ground(x.items) and is_ground(x.tail)
+    return True
+
+
+def term_variables(x: Any, out: list[str] | None = None) -> list[str]:
+    """Variables of a term in first-occurrence order."""
+    if out is None:
+        out = []
+    t = type(x)
+    if t is str:
+        if x[:1] == "?" and x not in out:
+            out.append(x)
+    elif t is tuple:
+        for e in x:
+            term_variables(e, out)
+    elif t is Dotted:
+        term_variables(x.items, out)
+        term_variables(x.tail, out)
+    return out
+
+
+def _escape(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def format_term(x: Any) -> str:
+    """Print a term the way the Lisp printer does (upper case, ``NIL`` for ())."""
+    t = type(x)
+    if t is str:
+        return str(x)
+    if t is tuple:
+        if not x:
+            return "NIL"
+        if len(x) == 2 and x[0] == "QUOTE":
+            return "'" + format_term(x[1])
+        if len(x) == 2 and x[0] == "FUNCTION":
+            return "#'" + format_term(x[1])
+        return "(" + " ".join(format_term(e) for e in x) + ")"
+    if t is Dotted:
+        return "(" + " ".join(format_term(e) for e in x.items) + " . " + format_term(x.tail) + ")"
+    if t is LispString:
+        return _escape(x)
+    if t is bool:
+        return "T" if x else "NIL"
+    if t is int:
+        return str(x)
+    if t is SingleFloat:
+        return repr(x)
+    if t is float:
+        return format_double(x)
+    if t is Fraction:
+        return f"{x.numerator}/{x.denominator}"
+    return str(x)
+
+
+Number = Union[int, float, Fraction]
