@@ -56,8 +56,8 @@ def test_an_allocation_beyond_the_cap_fails_inside_the_process() -> None:
 
 
 def test_a_cap_below_what_is_already_mapped_is_refused_with_a_reason() -> None:
-    probe = "from robot.caps import apply_memory_cap\napply_memory_cap(16 << 20)\n"
+    # 1 MiB is below what any CPython process has mapped once it runs code.
+    probe = "from robot.caps import apply_memory_cap\napply_memory_cap(1 << 20)\n"
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False)
-    if done.returncode == 0:
-        pytest.skip("this interpreter maps less than 16 MiB; nothing to refuse")
+    assert done.returncode != 0, done.stdout + done.stderr
     assert "expected a memory limit above what this process already maps" in done.stderr
