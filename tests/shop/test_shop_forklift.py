@@ -131,3 +131,22 @@ def test_printing_matches_recorded_shop2_printouts(which: str, costs: bool, name
         prob = probs["P1"]
     plans = shop.find_plans(dom, prob, which=which).plans
     assert shop.format_plans_lisp(plans, with_costs=costs) + "\n" == (PRINTOUTS / name).read_text()
+
+
+def test_cli_search_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    both = tmp_path / "costs.lisp"
+    both.write_text("(defdomain d ((:operator (!expensive) () () () 10) (:operator (!cheap) () () () 1)"
+                    " (:method (m) () ((!expensive))) (:method (m) () ((!cheap) (!cheap)))))"
+                    "(defproblem p d () ((m)))")
+    assert main([str(both), str(both), "--which", "all", "--format", "json"]) == 0
+    assert [p["steps"] for p in json.loads(capsys.readouterr().out)["plans"]] == [
+        ["(!EXPENSIVE)"], ["(!CHEAP)", "(!CHEAP)"]]
+    assert main([str(both), str(both), "--optimize-cost", "--format", "steps"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["(!CHEAP)", "(!CHEAP)"]
+    assert main([str(both), str(both), "--optimize-cost", "1"]) == 1
+    assert capsys.readouterr().out.strip() == "NIL"
+    loop = tmp_path / "loop.lisp"
+    loop.write_text("(defdomain l ((:operator (!t) () () ()) (:method (f) () ((!t) (f)))))"
+                    "(defproblem p l () ((f)))")
+    assert main([str(loop), str(loop), "--time-limit", "0.2"]) == 1
+    assert "time limit" in capsys.readouterr().err
