@@ -21,22 +21,40 @@ import logging
 import socket
 from collections.abc import AsyncIterator, Awaitable, Callable
 from types import TracebackType
-from typing import Final
+from typing import Final, Literal
 
 from .codec import DEFAULT_MAX_DEPTH
 from .connection import Connection, ConnectionClosed, Event, NeedData, ProtocolViolation
 from .errors import ClamrConnectionClosed, ClamrTimeout, RemoteProtocolError, RequestFailed
 from .framing import DEFAULT_MAX_LINE_BYTES
-from .model import AnyMessage, Id, Message
+from .model import AnyMessage, Conditional, Id, Message, Sequence
 from .states import request_kind
 from .symbols import Symbol
 
-__all__ = ["ClamrStream", "ClamrClient", "ClamrServer", "serve", "open_client", "DEFAULT_READ_CHUNK_BYTES"]
+__all__ = [
+    "ClamrStream",
+    "ClamrClient",
+    "ClamrServer",
+    "serve",
+    "open_client",
+    "Direction",
+    "Observer",
+    "DEFAULT_READ_CHUNK_BYTES",
+]
 
 _log = logging.getLogger("clamr.aio")
 
 #: Bytes asked of the socket per read.
 DEFAULT_READ_CHUNK_BYTES: Final = 64 * 1024
+
+#: Which way a message crossed the wire, as told to an :data:`Observer`.
+Direction = Literal["in", "out"]
+
+#: Called with every message sent (``"out"``, once the Connection accepted
+#: it, before the bytes are written) and received (``"in"``, before anyone
+#: acts on it); violations and keep-alives are not messages and are not
+#: reported.  For message logs and live views.
+Observer = Callable[[Direction, AnyMessage], None]
 
 
 def _enable_tcp_keepalive(writer: asyncio.StreamWriter) -> None:
@@ -54,6 +72,12 @@ class ClamrStream:
     any bytes, including keep-alive blank lines, count as activity.
     ``send()`` serialises writes with a lock so concurrent tasks never
     interleave lines.  Use ``async with`` or call :meth:`aclose`.
+
+    ``write_timeout_s`` bounds how long one write may wait for a peer that
+    does not read; past it, or on any write error, the connection is
+    dropped (:meth:`abort`) and ``send`` raises
+    :class:`~clamr.ClamrConnectionClosed`.  ``observer`` (settable later)
+    sees every message in and out.
     """
 
     def __init__(
@@ -62,13 +86,17 @@ class ClamrStream:
         writer: asyncio.StreamWriter,
         *,
         read_timeout_s: float | None = None,
+        write_timeout_s: float | None = None,
         max_line_bytes: int = DEFAULT_MAX_LINE_BYTES,
         max_depth: int = DEFAULT_MAX_DEPTH,
         read_chunk_bytes: int = DEFAULT_READ_CHUNK_BYTES,
+        observer: Observer | None = None,
     ) -> None:
         self.reader = reader
         self.writer = writer
         self.read_timeout_s = read_timeout_s
+        self.write_timeout_s = write_timeout_s
+        self.observer = observer
         self.connection = Connection(max_line_bytes=max_line_bytes, max_depth=max_depth)
         self._chunk = read_chunk_bytes
         self._write_lock = asyncio.Lock()
@@ -90,6 +118,8 @@ class ClamrStream:
         while True:
             event = conn.next_event()
             if not isinstance(event, NeedData):
+                if self.observer is not None and isinstance(event, (Message, Sequence, Conditional)):
+                    self.observer("in", event)
                 return event
             try:
                 if self.read_timeout_s is None:
@@ -118,6 +148,8 @@ class ClamrStream:
             if self._closed:
                 raise ClamrConnectionClosed("expected an open connection to send on, found it closed")
             data = self.connection.send(message)
+            if self.observer is not None:
+                self.observer("out", message)
             await self._write(data)
 
     async def send_keepalive(self) -> None:
@@ -129,10 +161,30 @@ class ClamrStream:
     async def _write(self, data: bytes) -> None:
         try:
             self.writer.write(data)
-            await self.writer.drain()
+            if self.write_timeout_s is None:
+                await self.writer.drain()
+            else:
+                await asyncio.wait_for(self.writer.drain(), self.write_timeout_s)
+        except asyncio.TimeoutError:
+            self.abort()
+            raise ClamrConnectionClosed(
+                f"expected the peer to read within {self.write_timeout_s} s, found it stalled; dropped it"
+            ) from None
         except (ConnectionError, OSError) as exc:
+            self.abort()
             raise ClamrConnectionClosed(f"expected to write to the peer, found {exc!r}") from exc
         self.last_write_time = asyncio.get_running_loop().time()
+
+    def abort(self) -> None:
+        """Drop the connection at once, unsent bytes and all (the peer sees a reset or EOF).
+
+        For a peer that stopped reading, or a server that must end every
+        connection now; a reader blocked in :meth:`next_event` gets
+        :class:`ConnectionClosed`.
+        """
+        self._closed = True
+        with contextlib.suppress(Exception):
+            self.writer.transport.abort()
 
     async def aclose(self) -> None:
         """Close our side (idempotent); waits briefly for the transport to finish."""
@@ -167,6 +219,7 @@ class ClamrServer:
     def __init__(self) -> None:
         self.server: asyncio.base_events.Server | None = None
         self._tasks: set[asyncio.Task[None]] = set()
+        self._streams: set[ClamrStream] = set()
 
     @property
     def sockets(self) -> tuple[socket.socket, ...]:
@@ -187,13 +240,25 @@ class ClamrServer:
         """Connections being served right now."""
         return len(self._tasks)
 
+    @property
+    def streams(self) -> tuple[ClamrStream, ...]:
+        """The streams of the connections being served right now (e.g. to :meth:`ClamrStream.abort` them)."""
+        return tuple(self._streams)
+
     async def serve_forever(self) -> None:
         assert self.server is not None
         await self.server.serve_forever()
 
-    async def aclose(self) -> None:
+    def close(self) -> None:
+        """Stop accepting connections; the ones being served go on (see :meth:`aclose`)."""
         if self.server is not None:
             self.server.close()
+
+    async def aclose(self, *, grace_s: float = 0.0) -> None:
+        """Stop listening, give the handlers ``grace_s`` to finish on their own, cancel the rest, wait."""
+        self.close()
+        if grace_s > 0 and self._tasks:
+            await asyncio.wait(list(self._tasks), timeout=grace_s)
         tasks = list(self._tasks)
         for task in tasks:
             task.cancel()
@@ -217,6 +282,7 @@ async def serve(
     port: int = 0,
     *,
     read_timeout_s: float | None = 300.0,
+    write_timeout_s: float | None = None,
     max_line_bytes: int = DEFAULT_MAX_LINE_BYTES,
     max_depth: int = DEFAULT_MAX_DEPTH,
 ) -> ClamrServer:
@@ -233,8 +299,10 @@ async def serve(
         assert task is not None
         srv._tasks.add(task)  # noqa: SLF001
         stream = ClamrStream(
-            reader, writer, read_timeout_s=read_timeout_s, max_line_bytes=max_line_bytes, max_depth=max_depth
+            reader, writer, read_timeout_s=read_timeout_s, write_timeout_s=write_timeout_s,
+            max_line_bytes=max_line_bytes, max_depth=max_depth,
         )
+        srv._streams.add(stream)  # noqa: SLF001
         try:
             await handler(stream)
         except asyncio.CancelledError:
@@ -246,6 +314,7 @@ async def serve(
         finally:
             with contextlib.suppress(asyncio.CancelledError):
                 await stream.aclose()
+            srv._streams.discard(stream)  # noqa: SLF001
             srv._tasks.discard(task)  # noqa: SLF001
 
     srv.server = await asyncio.start_server(on_connect, host, port, limit=max_line_bytes + 2)
@@ -264,9 +333,15 @@ class ClamrClient:
     Replies are correlated by ``:in-reply-to``; the state machine decides
     which reply is final (the INFORM after an ACK-LEDGE, an INFORM FAILURE,
     ...).  Messages the peer sends that answer nothing of ours (signals,
-    its own requests, violations) go to :meth:`next_incoming`.  Requests
+    its own requests, violations, the final ``ConnectionClosed``) go to
+    :meth:`next_incoming`, or, when ``on_incoming`` is given, to that
+    callback instead (called in the read loop; it must not block).  Requests
     without an id get ``<id_prefix>-<n>``; missing ``sender``/``receiver``
     are filled from the client's defaults.
+
+    The client works over any :class:`ClamrStream`, so a server handler can
+    wrap the stream it is given to ask its peer things too (CLAMR peers are
+    symmetric).
     """
 
     def __init__(
@@ -277,8 +352,10 @@ class ClamrClient:
         receiver: str | Symbol | None = None,
         id_prefix: str = "c",
         keepalive_s: float | None = 30.0,
+        on_incoming: Callable[[Event], None] | None = None,
     ) -> None:
         self.stream = stream
+        self.on_incoming = on_incoming
         self.sender = Symbol(sender) if isinstance(sender, str) else sender
         self.receiver = Symbol(receiver) if isinstance(receiver, str) else receiver
         self.id_prefix = id_prefix
@@ -305,6 +382,9 @@ class ClamrClient:
         connect_timeout_s: float = 10.0,
         max_line_bytes: int = DEFAULT_MAX_LINE_BYTES,
         max_depth: int = DEFAULT_MAX_DEPTH,
+        write_timeout_s: float | None = None,
+        observer: Observer | None = None,
+        on_incoming: Callable[[Event], None] | None = None,
     ) -> ClamrClient:
         """Open a TCP connection and wrap it."""
         try:
@@ -313,12 +393,23 @@ class ClamrClient:
             )
         except asyncio.TimeoutError:
             raise ClamrTimeout(f"expected to connect to {host}:{port} within {connect_timeout_s} s") from None
-        stream = ClamrStream(reader, writer, read_timeout_s=None, max_line_bytes=max_line_bytes, max_depth=max_depth)
-        return cls(stream, sender=sender, receiver=receiver, id_prefix=id_prefix, keepalive_s=keepalive_s)
+        stream = ClamrStream(reader, writer, read_timeout_s=None, write_timeout_s=write_timeout_s,
+                             max_line_bytes=max_line_bytes, max_depth=max_depth, observer=observer)
+        return cls(stream, sender=sender, receiver=receiver, id_prefix=id_prefix, keepalive_s=keepalive_s,
+                   on_incoming=on_incoming)
 
     @property
     def connection(self) -> Connection:
         return self.stream.connection
+
+    @property
+    def closed(self) -> bool:
+        """True once we closed, the stream was dropped, or the peer's side ended."""
+        return self._closed or self.stream.closed or self._reader_task.done()
+
+    async def wait_closed(self) -> None:
+        """Wait until the connection ends (the read loop is over); never raises."""
+        await asyncio.wait({self._reader_task})
 
     def next_id(self) -> Symbol:
         """A fresh id ``<prefix>-<n>``."""
@@ -405,14 +496,20 @@ class ClamrClient:
                     if pending is not None and not pending.future.done():
                         pending.future.set_exception(RemoteProtocolError(str(event)))
                         continue
-                await self.incoming.put(event)
+                self._deliver(event)
                 if isinstance(event, ConnectionClosed):
                     break
         except Exception as exc:  # the stream broke: wake everyone up with the reason
-            await self.incoming.put(ConnectionClosed())
+            self._deliver(ConnectionClosed())
             self._fail_all(ClamrConnectionClosed(f"expected the connection to stay open, found {exc!r}"))
             return
         self._fail_all(ClamrConnectionClosed("expected a reply, found the connection closed by the peer"))
+
+    def _deliver(self, event: Event) -> None:
+        if self.on_incoming is not None:
+            self.on_incoming(event)
+        else:
+            self.incoming.put_nowait(event)
 
     def _fail_all(self, exc: Exception) -> None:
         for pending in self._pending.values():

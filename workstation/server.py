@@ -1,10 +1,11 @@
 """The asyncio CLAMR server: one :class:`RobotConnection` per TCP connection.
 
-Shaped after hypercorn: the server accepts; each connection object owns its
-socket, feeds received bytes into a sans-I/O :class:`clamr.Connection`,
-times out idle reads, serialises writes through a lock, and always ends in
-``finally: close``. Planning runs in tasks so a robot can ask for several
-plans, or for the status, while one is being made.
+Shaped after hypercorn: :func:`clamr.aio.serve` accepts and gives each
+connection a :class:`clamr.aio.ClamrStream` (sans-I/O
+:class:`clamr.Connection` underneath, idle read timeout, serialised writes
+with a write timeout, ``finally: close``); a :class:`RobotConnection` turns
+its events into answers. Planning runs in tasks so a robot can ask for
+several plans, or for the status, while one is being made.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 
 import clamr
 from clamr import Keyword, Message, Performative, ProtocolViolation, Symbol
+from clamr.aio import ClamrServer, ClamrStream, serve
 
 from workstation.backends import Backend, PlanJob, PlanOutcome, make_backend
 from workstation.config import WorkstationConfig
@@ -33,8 +35,6 @@ from workstation.sexpr import LispString
 from workstation.stats import Stats
 
 __all__ = ["WorkstationServer", "RobotConnection", "to_request_value", "plan_to_wire"]
-
-READ_CHUNK_BYTES = 65536
 
 
 def to_request_value(value: object) -> object:
@@ -69,47 +69,38 @@ def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
 
 
 class RobotConnection:
-    """One robot's TCP connection: read loop, request tasks, serialised writes."""
+    """One robot's connection: dispatch its messages, run plan requests as tasks.
 
-    _ids = itertools.count(1)
+    The stream (read timeout, serialised writes, close) is a
+    :class:`clamr.aio.ClamrStream` handed over by :func:`clamr.aio.serve`.
+    """
 
-    def __init__(self, server: WorkstationServer, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+    def __init__(self, server: WorkstationServer, stream: ClamrStream) -> None:
         self.server = server
         self.config = server.config
-        self.reader = reader
-        self.writer = writer
-        self.protocol = clamr.Connection(max_line_bytes=self.config.max_line_bytes)
-        self.write_lock = asyncio.Lock()
+        self.stream = stream
         self.bucket = TokenBucket(self.config.rate_per_s, self.config.rate_burst)
         self.tasks: set[asyncio.Task[None]] = set()
-        peer = writer.get_extra_info("peername")
+        peer = stream.peername
         self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
-        self.closed = False
 
     def next_id(self) -> str:
         return f"ws-{next(self.server.message_ids)}"
 
     async def send(self, message: clamr.AnyMessage) -> None:
-        """Encode and write one message; writes never interleave."""
-        async with self.write_lock:
-            if self.closed:
-                return
+        """Encode and write one message; a connection that is gone or stalled is dropped quietly."""
+        try:
             try:
-                data = self.protocol.send(message)
+                await self.stream.send(message)
             except clamr.LocalProtocolError as exc:
                 # Our own answer is illegal now (e.g. too long): say so instead.
-                fallback = clamr.inform_failure(
+                await self.stream.send(clamr.inform_failure(
                     getattr(message, "in_reply_to", None),
                     reason=f"planner-output: the answer could not be sent: {exc}",
                     id=self.next_id(), sender=self.config.name, code="planner-output",
-                )
-                data = self.protocol.send(fallback)
-            self.writer.write(data)
-            try:
-                await asyncio.wait_for(self.writer.drain(), self.config.write_timeout_s)
-            except (asyncio.TimeoutError, ConnectionError):
-                self.closed = True
-                self.writer.transport.abort()
+                ))
+        except clamr.ClamrConnectionClosed:
+            pass
 
     async def fail(self, to: Message | None, code: str, detail: str) -> None:
         await self.send(clamr.inform_failure(to, reason=f"{code}: {detail}", id=self.next_id(),
@@ -119,24 +110,21 @@ class RobotConnection:
         """Serve until the robot closes, idles out, or the server shuts down."""
         self.server.stats.connections += 1
         try:
-            while not self.closed:
+            while True:
                 try:
-                    data = await asyncio.wait_for(self.reader.read(READ_CHUNK_BYTES), self.config.idle_timeout_s)
-                except asyncio.TimeoutError:
+                    event = await self.stream.next_event()
+                except clamr.ClamrTimeout:
                     break
-                except ConnectionError:
+                if isinstance(event, clamr.ConnectionClosed):
                     break
-                self.protocol.receive_data(data)
-                for event in self.protocol.events():
-                    await self.handle(event)
-                if not data:
-                    break
+                await self.handle(event)
         finally:
-            await self.close()
+            for task in list(self.tasks):
+                with contextlib.suppress(BaseException):
+                    await task
+            self.server.stats.connections -= 1
 
     async def handle(self, event: object) -> None:
-        if isinstance(event, clamr.ConnectionClosed):
-            return
         if isinstance(event, ProtocolViolation):
             to = event.message if isinstance(event.message, Message) and event.message.id is not None else None
             code = "limit" if event.kind.name in ("LINE_TOO_LONG", "TOO_DEEP") else "bad-request"
@@ -173,27 +161,10 @@ class RobotConnection:
                            f"{event.performative.value} {event.action.name if event.action else ''}".rstrip())
 
     def _owes(self, message: Message) -> bool:
-        return message.id is not None and message.id in self.protocol.owed
+        return message.id is not None and message.id in self.stream.connection.owed
 
     async def _refuse(self, message: Message, code: str, detail: str) -> None:
         await self.fail(message if self._owes(message) else None, code, detail)
-
-    def abort(self) -> None:
-        """Drop the connection now (at server shutdown, after answers were sent)."""
-        with contextlib.suppress(Exception):
-            self.writer.transport.abort()
-
-    async def close(self) -> None:
-        for task in list(self.tasks):
-            with contextlib.suppress(BaseException):
-                await task
-        async with self.write_lock:
-            self.closed = True
-            with contextlib.suppress(Exception):
-                self.writer.close()
-        with contextlib.suppress(Exception):
-            await asyncio.wait_for(self.writer.wait_closed(), 2.0)
-        self.server.stats.connections -= 1
 
 
 class WorkstationServer:
@@ -212,9 +183,7 @@ class WorkstationServer:
         self._own_workdir = config.workdir is None
         self.workdir = Path(tempfile.mkdtemp(prefix="workstation-")) if config.workdir is None else Path(config.workdir)
         self.workdir.mkdir(parents=True, exist_ok=True)
-        self._server: asyncio.base_events.Server | None = None
-        self._connections: set[asyncio.Task[Any]] = set()
-        self._robots: set[RobotConnection] = set()
+        self._server: ClamrServer | None = None
         self._plan_tasks: set[asyncio.Task[None]] = set()
         self.shutting_down = False
         self.host = config.host
@@ -231,30 +200,21 @@ class WorkstationServer:
         """Start the backend, then listen. Returns the bound host and port."""
         try:
             await self.backend.start()
-            self._server = await asyncio.start_server(self._accept, self.config.host, self.config.port,
-                                                      limit=self.config.max_line_bytes + 1)
+            self._server = await serve(self._accept, self.config.host, self.config.port,
+                                       read_timeout_s=self.config.idle_timeout_s,
+                                       write_timeout_s=self.config.write_timeout_s,
+                                       max_line_bytes=self.config.max_line_bytes)
         except BaseException:
             await self.backend.close()
             self._remove_workdir()
             raise
-        sock = self._server.sockets[0].getsockname()
-        self.host, self.port = sock[0], sock[1]
+        self.host, self.port = self._server.host, self._server.port
         return self.host, self.port
 
-    async def _accept(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+    async def _accept(self, stream: ClamrStream) -> None:
         if self.shutting_down:
-            writer.close()
-            return
-        task = asyncio.current_task()
-        assert task is not None
-        robot = RobotConnection(self, reader, writer)
-        self._connections.add(task)
-        self._robots.add(robot)
-        try:
-            await robot.run()
-        finally:
-            self._connections.discard(task)
-            self._robots.discard(robot)
+            return  # serve() closes the stream
+        await RobotConnection(self, stream).run()
 
     async def serve_forever(self) -> None:
         assert self._server is not None, "start() first"
@@ -377,7 +337,6 @@ class WorkstationServer:
         self.shutting_down = True
         if self._server is not None:
             self._server.close()
-        connections = list(self._connections)
         # Wait for plans in progress, bounded by the grace period, then fail the rest.
         deadline = time.monotonic() + self.config.shutdown_grace_s
         while self._plan_tasks and time.monotonic() < deadline:
@@ -390,16 +349,12 @@ class WorkstationServer:
                 await asyncio.wait_for(task, 3.0)
         # Closing the backend kills and reaps its processes, so cancelled plans end too.
         await self.backend.close()
-        # End each connection by closing its socket, so its read loop finishes normally.
-        for robot in list(self._robots):
-            robot.abort()
-        if connections:
-            _, stuck = await asyncio.wait(connections, timeout=3.0)
-            for task in stuck:
-                task.cancel()
+        # End each connection by dropping its socket, so its read loop finishes normally.
         if self._server is not None:
+            for stream in self._server.streams:
+                stream.abort()
             with contextlib.suppress(Exception):
-                await asyncio.wait_for(self._server.wait_closed(), 3.0)
+                await asyncio.wait_for(self._server.aclose(grace_s=3.0), 6.0)
         self._remove_workdir()
 
 

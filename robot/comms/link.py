@@ -95,8 +95,7 @@ class WorkstationLink:
                     await asyncio.sleep(delay)
                     continue
                 self.connects += 1
-                self.peer = Peer(reader, writer, f"workstation {self.address}", self.log, self.inbox)
-                self.peer.start()
+                self.peer = Peer.over(reader, writer, f"workstation {self.address}", self.log, self.inbox)
                 return self.peer
             raise WorkstationUnreachableError(
                 f"expected a workstation at {self.address}, found none after {self.failed_attempts} "

@@ -1,13 +1,17 @@
 """The robot's own CLAMR listener, for peers (other robots, a ramp sensor, a person with nc).
 
-Every message a peer sends lands in the robot's inbox, with the peer to
-answer; the CPL decides what to do with it.
+The listening and per-connection bookkeeping are :func:`clamr.aio.serve`'s;
+each connection becomes a :class:`Peer` named ``peerN``, and every message
+it sends lands in the robot's inbox, with the peer to answer; the CPL
+decides what to do with it.
 """
 
 from __future__ import annotations
 
 import asyncio
 import itertools
+
+from clamr.aio import ClamrServer, ClamrStream, serve
 
 from .log import MessageLog
 from .peer import Incoming, Peer
@@ -24,32 +28,26 @@ class PeerServer:
         self.log = log
         self.inbox = inbox
         self.peers: list[Peer] = []
-        self._server: asyncio.base_events.Server | None = None
+        self._server: ClamrServer | None = None
         self._n = itertools.count(1)
 
     async def start(self) -> tuple[str, int]:
         """Start listening; returns the bound (host, port) (port 0 picks a free one)."""
-        self._server = await asyncio.start_server(self._accept, self.host, self.port)
-        sock = self._server.sockets[0].getsockname()
-        self.host, self.port = sock[0], sock[1]
+        # Peers may stay quiet for as long as they like: no read timeout.
+        self._server = await serve(self._accept, self.host, self.port, read_timeout_s=None)
+        self.host, self.port = self._server.host, self._server.port
         return self.host, self.port
 
-    async def _accept(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        peer = Peer(reader, writer, f"peer{next(self._n)}", self.log, self.inbox)
+    async def _accept(self, stream: ClamrStream) -> None:
+        peer = Peer(stream, f"peer{next(self._n)}", self.log, self.inbox)
         self.peers.append(peer)
-        peer.start()
         try:
             await peer.wait_closed()
-        except asyncio.CancelledError:
-            pass
         finally:
-            if peer in self.peers:
-                self.peers.remove(peer)
+            self.peers.remove(peer)
+            await peer.close()
 
     async def close(self) -> None:
         if self._server is not None:
-            self._server.close()
-            for peer in list(self.peers):
-                await peer.close()
-            await self._server.wait_closed()
+            await self._server.aclose()
             self._server = None

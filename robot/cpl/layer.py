@@ -255,7 +255,7 @@ class CooperativePlanningLayer:
 
         message = offer_task(tuple(p.lower() for p in task), id=self.next_id(), sender=self.robot.lower())
         try:
-            answer = await peer.request(message, timeout_s, first_answer=True)
+            answer = await peer.request(message, timeout_s)  # an ACK-LEDGE closes an OFFER
         except CommsError as exc:
             self.notify(f"offer of {format_atom(task)} to {peer.name} got no answer: {exc}")
             return False

@@ -286,3 +286,165 @@ def test_connect_failures_are_errors() -> None:
             await ClamrClient.connect("127.0.0.1", port)
 
     run(main())
+
+
+def test_observer_sees_every_message_in_and_out_but_no_violations_or_keepalives() -> None:
+    async def noisy(stream: ClamrStream) -> None:
+        stream.writer.write(b"\n(garbage\n")  # a keep-alive and a bad frame: not messages
+        await stream.send(clamr.signal("ramp-free", sender="ramp"))
+        await planner(stream)
+
+    async def main() -> None:
+        server, port = await start(noisy)
+        seen: list[tuple[str, str, str | None]] = []
+
+        def observe(direction: str, message: clamr.AnyMessage) -> None:
+            assert isinstance(message, Message)
+            seen.append((direction, message.performative.value, message.action_name))
+
+        async with server:
+            async with await ClamrClient.connect("127.0.0.1", port, observer=observe) as client:
+                assert isinstance(await client.next_incoming(timeout=5), ProtocolViolation)
+                await client.request(plan_request())
+        assert seen == [("in", "INFORM", "SIGNAL"), ("out", "REQUEST", "PLAN"), ("in", "ACK-LEDGE", None),
+                        ("in", "INFORM", "PLAN")]
+
+    run(main())
+
+
+def test_a_peer_that_stops_reading_is_dropped_after_the_write_timeout() -> None:
+    outcome: list[str] = []
+    big = "x" * 500_000
+
+    async def pusher(stream: ClamrStream) -> None:
+        try:
+            for i in range(200):  # bounded: the socket buffers fill long before this
+                await stream.send(Message("INFORM", id=i, params={"s": big}))
+            outcome.append("never blocked")
+        except ClamrConnectionClosed as exc:
+            outcome.append(str(exc))
+        outcome.append(f"closed={stream.closed}")
+
+    async def main() -> None:
+        server, port = await start(pusher, write_timeout_s=0.3)
+        async with server:
+            reader, writer = await asyncio.open_connection("127.0.0.1", port)
+            for _ in range(100):  # never read; wait for the server to give up
+                if outcome:
+                    break
+                await asyncio.sleep(0.1)
+            writer.close()
+        assert outcome[0] == "expected the peer to read within 0.3 s, found it stalled; dropped it"
+        assert outcome[1] == "closed=True"
+
+    run(main())
+
+
+def test_abort_wakes_a_blocked_reader_and_server_lists_its_streams() -> None:
+    ended: list[object] = []
+
+    async def waiter(stream: ClamrStream) -> None:
+        ended.append(await stream.next_event())
+
+    async def main() -> None:
+        server, port = await start(waiter)
+        async with server:
+            client = await ClamrClient.connect("127.0.0.1", port, keepalive_s=None)
+            for _ in range(50):
+                if server.streams:
+                    break
+                await asyncio.sleep(0.02)
+            (stream,) = server.streams
+            stream.abort()
+            assert stream.closed
+            assert isinstance(await client.next_incoming(timeout=5), ConnectionClosed)
+            assert client.closed
+            await client.aclose()
+            for _ in range(50):
+                if not server.streams:
+                    break
+                await asyncio.sleep(0.02)
+            assert server.streams == () and server.connections == 0
+        assert len(ended) == 1 and isinstance(ended[0], ConnectionClosed)
+
+    run(main())
+
+
+def test_close_stops_listening_and_aclose_grace_lets_handlers_finish() -> None:
+    outcome: list[str] = []
+
+    async def tracked(stream: ClamrStream) -> None:
+        try:
+            await planner(stream)
+            outcome.append("finished")
+        except asyncio.CancelledError:
+            outcome.append("cancelled")
+            raise
+
+    async def main() -> None:
+        server, port = await start(tracked)
+        client = await ClamrClient.connect("127.0.0.1", port)
+        server.close()
+        with pytest.raises(OSError):
+            await ClamrClient.connect("127.0.0.1", port)
+        assert clamr.plan_steps(await client.request(plan_request())) == STEPS  # still served
+
+        async def hang_up_soon() -> None:
+            await asyncio.sleep(0.2)
+            await client.aclose()
+
+        await asyncio.gather(server.aclose(grace_s=10), hang_up_soon())
+        assert outcome == ["finished"]
+        server, port = await start(tracked)
+        client = await ClamrClient.connect("127.0.0.1", port)
+        await client.request(plan_request())
+        await server.aclose(grace_s=0.1)  # the client stays: its handler is cancelled
+        assert outcome == ["finished", "cancelled"]
+        await client.aclose()
+
+    run(main())
+
+
+def test_on_incoming_callback_and_a_client_over_a_server_stream() -> None:
+    """CLAMR peers are symmetric: the server side wraps its stream in a ClamrClient to ask the robot."""
+    server_got: list[object] = []
+    answers: list[Message] = []
+
+    async def asker(stream: ClamrStream) -> None:
+        peer = ClamrClient(stream, sender="workstation", id_prefix="ws", keepalive_s=None,
+                           on_incoming=server_got.append)
+        try:
+            answers.append(await peer.request(clamr.query_status(), timeout=5))
+            await peer.wait_closed()
+            assert peer.closed
+        finally:
+            await peer.aclose()
+
+    async def main() -> None:
+        server, port = await start(asker)
+        client_got: asyncio.Queue[object] = asyncio.Queue()
+        async with server:
+            client = await ClamrClient.connect("127.0.0.1", port, sender="robot1", on_incoming=client_got.put_nowait)
+            query = await asyncio.wait_for(client_got.get(), 5)
+            assert isinstance(query, Message) and query.id == clamr.Symbol("ws-1")
+            assert query.sender == clamr.Symbol("workstation")
+            await client.send(clamr.inform_status(query, {"at": "node1"}))
+            await client.send(clamr.signal("ramp-free"))
+            assert client.incoming.empty()  # the callback took everything
+            for _ in range(50):
+                if server_got:
+                    break
+                await asyncio.sleep(0.02)
+            assert not client.closed
+            await client.aclose()
+            assert client.closed
+            for _ in range(50):
+                if len(server_got) == 2:
+                    break
+                await asyncio.sleep(0.02)
+        assert answers[0].action_name == "STATUS" and answers[0].param("at") == clamr.Symbol("node1")
+        signal, closed = server_got
+        assert isinstance(signal, Message) and signal.action_name == "SIGNAL"
+        assert isinstance(closed, ConnectionClosed)
+
+    run(main())

@@ -114,8 +114,7 @@ def test_one_robot_offers_a_task_to_another() -> None:
         serving = asyncio.ensure_future(robot2.serve(lambda outcome: None, idle_exit_s=30))
         reader, writer = await asyncio.open_connection(*bound)
         inbox: asyncio.Queue[object] = asyncio.Queue()
-        link = Peer(reader, writer, "robot2", MessageLog(), inbox)  # type: ignore[arg-type]
-        link.start()
+        link = Peer.over(reader, writer, "robot2", MessageLog(), inbox)  # type: ignore[arg-type]
         try:
             assert await robot1.cpl.offer(link, ("UNLOAD", "ROBOT2", "BLOCK2", "N64")) is True
             assert await robot1.cpl.offer(link, ("UNLOAD", "ROBOT1", "BLOCK2", "N64")) is False  # not robot2's
