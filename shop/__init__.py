@@ -3,7 +3,9 @@
 Read real SHOP2 domain and problem files (:func:`read_domain`,
 :func:`read_problems`, :func:`read_file`), plan (:func:`find_plans`), check a
 plan (:func:`validate_plan`) and print it as SHOP2 does
-(:func:`format_plans_lisp`).
+(:func:`format_plans_lisp`).  The Lisp reader is public too: :func:`parse_sexpr`
+reads one s-expression, :func:`read_form` one form at an offset of a larger
+text (SHOP2's printout, a log), returning where it ends.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from .model import Axiom, Domain, Method, Operator, Problem
 from .plan import Plan, PlanResult, PlanStats, TreeNode
 from .planner import find_plans
 from .printer import format_plan_steps, format_plans_lisp, format_step
-from .reader import parse_sexpr
+from .reader import parse_sexpr, read_form
 from .terms import Dotted, LispString, SingleFloat, format_term
 from .validate import validate_plan
 
@@ -27,7 +29,7 @@ __all__ = [
     "PlanResult", "PlanStats", "PlanValidationError", "PlanningError", "Problem",
     "ShopDomainError", "ShopError", "ShopEvalError", "ShopSyntaxError", "SingleFloat",
     "TreeNode", "domain_path", "find_plans", "format_plan_steps", "format_plans_lisp",
-    "format_step", "format_term", "parse_sexpr", "read_domain", "read_file", "read_library",
+    "format_step", "format_term", "parse_sexpr", "read_domain", "read_file", "read_form", "read_library",
     "read_problems", "register_function", "validate_plan",
 ]
 

@@ -12,12 +12,12 @@ import bisect
 import re
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any
+from typing import Any, Callable, Literal
 
 from .errors import ShopSyntaxError
 from .terms import Dotted, LispString, SingleFloat
 
-__all__ = ["SourceText", "read_all", "parse_sexpr", "Position"]
+__all__ = ["SourceText", "read_all", "read_form", "parse_sexpr", "Position"]
 
 _TOKEN = re.compile(
     r"""
@@ -131,6 +131,17 @@ _PREFIX = {"quote": "QUOTE", "bquote": "QUASIQUOTE", "function": "FUNCTION"}
 
 def read_all(text: str, filename: str = "<string>") -> SourceText:
     """Read every top-level form of TEXT."""
+    return _read(text, filename, 0, False, _atom)[0]
+
+
+def _read(text: str, filename: str, pos: int, one: bool,
+          atom: Callable[[str], Any]) -> tuple[SourceText, int]:
+    """The reader loop: the forms from offset POS on, and where it stopped.
+
+    With ONE, the first complete top-level form ends the loop (by lowering its
+    bound ``n``), so the text after that form is never tokenised: it may be
+    anything, e.g. the rest of a planner's log.
+    """
     src = SourceText(filename, text)
     positions = src.positions
     # stack entries: [items, start_offset, dot_tail_marker, prefix_list]
@@ -139,11 +150,11 @@ def read_all(text: str, filename: str = "<string>") -> SourceText:
     top_pos: list[Position] = []
     pending: list[tuple[str, int]] = []  # reader macros waiting for their next form
     pending_depth: list[int] = []
-    pos = 0
     n = len(text)
     match = _TOKEN.match
 
     def deliver(value: Any, offset: int) -> None:
+        nonlocal n
         # apply pending reader macros that belong to the current depth
         while pending and pending_depth[-1] == len(stack):
             kind, off = pending.pop()
@@ -174,6 +185,8 @@ def read_all(text: str, filename: str = "<string>") -> SourceText:
         else:
             top.append(value)
             top_pos.append(src.position_of_offset(offset))
+            if one:
+                n = 0  # the form is complete: stop before the next token
 
     # feature expressions: '#+' reads the feature, then the next form is kept or dropped
     feature_state: list[tuple[int, bool | None, int]] = []  # (depth, keep?, offset)
@@ -267,7 +280,14 @@ def read_all(text: str, filename: str = "<string>") -> SourceText:
                 raise src.error("misplaced '.'", default=src.position_of_offset(start))
             frame[2] = 1
             continue
-        emit(_atom(tok), start)
+        try:
+            value = atom(tok)
+        except ZeroDivisionError:
+            raise src.error(f"expected a ratio with a non-zero denominator, found {tok}",
+                            default=src.position_of_offset(start)) from None
+        emit(value, start)
+    if one and not top:
+        raise _no_form(src, stack, pending, pos)
     if stack:
         hint = _unclosed_item(src)
         if hint is not None:
@@ -280,7 +300,7 @@ def read_all(text: str, filename: str = "<string>") -> SourceText:
         raise src.error("quote at end of input", default=src.position_of_offset(pending[-1][1]))
     src.forms = top
     src.form_positions = top_pos
-    return src
+    return src, pos
 
 
 _ITEM_HEADS = (":OPERATOR", ":METHOD", ":-")
@@ -339,3 +359,80 @@ def parse_sexpr(text: str) -> Any:
     if len(src.forms) != 1:
         raise ShopSyntaxError(f"expected one s-expression, found {len(src.forms)}")
     return src.forms[0]
+
+
+_NOT_GIVEN: Any = object()
+
+
+def read_form(text: str, start: int = 0, filename: str = "<string>", *, upcase: bool = True,
+              float_format: Literal["single", "double"] = "single",
+              eof: Any = _NOT_GIVEN) -> tuple[Any, int]:
+    """Read the one form of TEXT that begins at offset START; return it and its end offset.
+
+    For reading Lisp data embedded in a larger text (a plan list after
+    ``Plans:`` in SHOP2's standard output, one form after another from a
+    file) without copying or tokenising the rest: the text after the form is
+    never looked at, and ``text[end:]`` is what follows it.  Errors are
+    :class:`ShopSyntaxError` with FILENAME, line and column counted in the
+    whole TEXT, as :func:`read_all` gives them.
+
+    The options follow the Common Lisp reader's settings:
+
+    * ``upcase=False`` is ``readtable-case :preserve``: symbols keep their
+      letters as written, and so ``NIL`` is returned as the symbol ``"NIL"``
+      (not ``()``), leaving its meaning to the caller.
+    * ``float_format="double"`` is ``*read-default-float-format*``
+      ``double-float``: ``1.5`` and ``1.5e3`` become ``float`` rather than
+      :class:`SingleFloat` (explicit ``f``/``s`` markers stay single).
+    * ``eof``: returned (with ``len(text)``) when only blanks and comments
+      are left after START; without it, that raises :class:`ShopSyntaxError`.
+    """
+    if not 0 <= start <= len(text):
+        raise ValueError(f"expected a start offset from 0 to {len(text)}, found {start}")
+    atom = _atom if upcase and float_format == "single" else _atom_reader(upcase, float_format)
+    try:
+        src, end = _read(text, filename, start, True, atom)
+    except _NoForm:
+        if eof is _NOT_GIVEN:
+            raise
+        return eof, len(text)
+    return src.forms[0], end
+
+
+class _NoForm(ShopSyntaxError):
+    """Only blanks and comments from the start offset to the end of the text."""
+
+
+def _no_form(src: SourceText, stack: list[list[Any]], pending: list[tuple[str, int]],
+             pos: int) -> ShopSyntaxError:
+    """The error for a one-form read that reached the end of the text."""
+    if stack:
+        return src.error("unbalanced parentheses: expected ) to close this list, found end of input",
+                         default=src.position_of_offset(stack[-1][1]))
+    if pending:
+        return src.error("quote at end of input", default=src.position_of_offset(pending[-1][1]))
+    return src.error("expected a form, found end of input", default=src.position_of_offset(pos),
+                     cls=_NoForm)
+
+
+def _atom_reader(upcase: bool, float_format: str) -> Callable[[str], Any]:
+    """:func:`_atom` with the symbol case and default float format of :func:`read_form`."""
+    double = float_format == "double"
+    if not double and float_format != "single":
+        raise ValueError(f"expected float_format 'single' or 'double', found {float_format!r}")
+
+    def atom(tok: str) -> Any:
+        value = _atom(tok)
+        kind = type(value)
+        if kind is SingleFloat:
+            marker = _FLOAT.match(tok).group(1)  # type: ignore[union-attr]
+            if double and marker in (None, "e", "E"):
+                return float(tok)
+        elif not upcase and (kind is str or kind is tuple):  # a symbol, or NIL read as ()
+            name = tok.replace("|", "")
+            if ":" in name[1:] and name[0] != ":":
+                name = name[name.rfind(":") + 1 :]
+            return name
+        return value
+
+    return atom

@@ -20,18 +20,29 @@ The plan list is pretty-printed, so it wraps over lines; with ``:long-plans``
 every step is followed by its cost; ``Plans: NIL`` (and a zero in the Plans
 column) is SHOP2's "no plan". The same parser reads our own ``shop`` CLI's
 ``--format lisp`` output, which prints the same list.
+
+The Lisp text is read by shop's reader (:func:`shop.read_form`), with symbols
+kept as printed (``NIL`` too, as a symbol) and floats as doubles, and then made
+plain for CLAMR: numbers are ``int`` or ``float``, strings
+:class:`shop.LispString`, lists tuples.
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Union
+
+from shop import Dotted, LispString, ShopSyntaxError, read_form
 
 from workstation.errors import PlannerOutputError
-from workstation.sexpr import SExpr, SExprSyntaxError, read_from
 
-__all__ = ["Step", "Plan", "Totals", "ProblemRun", "Shop2Output", "parse_shop2_output", "parse_plan_list", "parse_planner_stdout"]
+__all__ = ["LispString", "SExpr", "Step", "Plan", "Totals", "ProblemRun", "Shop2Output", "parse_shop2_output",
+           "parse_plan_list", "parse_planner_stdout", "read_lisp", "read_forms"]
 
+#: Lisp data as read from a planner: symbols as ``str`` (case as printed), numbers, strings, lists.
+SExpr = Union[str, int, float, LispString, tuple["SExpr", ...]]
 Step = tuple[SExpr, ...]
 
 _DEFINING = re.compile(r"^Defining (domain|problem) (\S+?)\s*\.\.\.\s*$", re.MULTILINE)
@@ -139,6 +150,50 @@ def _parse_totals(text: str, start: int) -> tuple[Totals, int]:
     return totals, newline + 1 + len(row)
 
 
+def _plain(value: object, source: str) -> SExpr:
+    """Shop's reader data as CLAMR can carry it: single-floats and ratios become ``float``."""
+    if isinstance(value, tuple):
+        return tuple(_plain(item, source) for item in value)
+    if isinstance(value, (float, Fraction)):
+        return float(value)
+    if isinstance(value, (str, int)):
+        return value
+    if isinstance(value, Dotted):
+        raise PlannerOutputError(f"expected proper lists in {source}, found the dotted list {value!r}")
+    raise PlannerOutputError(f"expected symbols, numbers, strings and lists in {source}, found {value!r}")
+
+
+def read_lisp(text: str, start: int = 0, source: str = "planner stdout") -> tuple[SExpr, int]:
+    """Read the one form of ``text`` that begins at ``start``; return it and its end offset.
+
+    Raises :class:`PlannerOutputError` (saying file, line and column in the
+    whole text) when the text there is not a well-formed form.
+    """
+    try:
+        value, end = read_form(text, start, source, upcase=False, float_format="double")
+    except ShopSyntaxError as exc:
+        raise PlannerOutputError(str(exc)) from exc
+    return _plain(value, source), end
+
+
+def read_forms(text: str, source: str = "<text>") -> list[SExpr]:
+    """Every top-level form of ``text``, read as :func:`read_lisp` reads one.
+
+    For the Lisp files the workstation exchanges with SHOP2: the problem files
+    it writes and SHOP2's printed plans (tests and benchmarks read both back).
+    """
+    forms: list[SExpr] = []
+    pos = 0
+    while True:
+        try:
+            value, pos = read_form(text, pos, source, upcase=False, float_format="double", eof=None)
+        except ShopSyntaxError as exc:
+            raise PlannerOutputError(str(exc)) from exc
+        if value is None:
+            return forms
+        forms.append(_plain(value, source))
+
+
 def _is_step(value: SExpr) -> bool:
     return isinstance(value, tuple) and bool(value) and isinstance(value[0], str)
 
@@ -210,8 +265,8 @@ def parse_shop2_output(text: str) -> Shop2Output:
         if totals_match:
             totals, _ = _parse_totals(text, totals_match.start())
         try:
-            value, _end = read_from(text, mark.end(), source="planner stdout")
-        except SExprSyntaxError as exc:
+            value, _end = read_lisp(text, mark.end())
+        except PlannerOutputError as exc:
             raise PlannerOutputError(f"expected a list of plans after 'Plans:': {exc}") from exc
         plans = parse_plan_list(value)
         if totals is not None and totals.plans != len(plans):
@@ -238,14 +293,13 @@ def parse_planner_stdout(text: str) -> ProblemRun:
     """
     if _PLANS.search(text):
         return parse_shop2_output(text).runs[-1]
-    stripped = text.strip()
-    if not stripped:
+    if not text.strip():
         raise PlannerOutputError("expected the planner to print a list of plans, found no output")
     try:
-        value, end = read_from(stripped, 0, source="planner stdout")
-    except SExprSyntaxError as exc:
+        value, end = read_lisp(text)
+    except PlannerOutputError as exc:
         raise PlannerOutputError(f"expected a list of plans on the planner's stdout: {exc}") from exc
-    if stripped[end:].strip():
-        raise PlannerOutputError(f"expected only a list of plans on the planner's stdout, found more: {stripped[end:end + 80].strip()!r}")
+    if text[end:].strip():
+        raise PlannerOutputError(f"expected only a list of plans on the planner's stdout, found more: {text[end:end + 80].strip()!r}")
     plans = parse_plan_list(value)
     return ProblemRun(problem="", which="FIRST", verbose="PLANS", totals=None, plans=plans)

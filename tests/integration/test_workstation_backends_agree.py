@@ -22,7 +22,7 @@ import pytest
 from workstation import WorkstationConfig, running_workstation
 from workstation.registry import _strip_comments
 from workstation.sbcl_image import sbcl_available
-from workstation.sexpr import read_all
+from workstation.shop2_output import read_forms as read_all
 
 REPO = Path(__file__).resolve().parents[2]
 THIRD_PARTY = REPO.parent / "shared" / "third_party"

@@ -6,7 +6,7 @@ from fractions import Fraction
 
 import pytest
 
-from shop import LispString, ShopSyntaxError, SingleFloat, format_term, parse_sexpr
+from shop import LispString, ShopSyntaxError, SingleFloat, format_term, parse_sexpr, read_form
 from shop.reader import read_all
 from shop.terms import Dotted
 
@@ -62,6 +62,7 @@ def test_positions_of_lists_are_recorded() -> None:
         ('(a "oops)', 1, 4, "unterminated string"),
         ("(a #| never", 1, 4, "unterminated #|"),
         ("(a . )", 1, 6, "after '.'"),
+        ("(a\n  (b 1/0))", 2, 6, "non-zero denominator, found 1/0"),
     ],
 )
 def test_reader_errors_say_where_and_what(text: str, line: int, column: int, words: str) -> None:
@@ -71,3 +72,56 @@ def test_reader_errors_say_where_and_what(text: str, line: int, column: int, wor
     assert (err.filename, err.line, err.column) == ("bad.lisp", line, column)
     assert words in str(err)
     assert str(err).startswith(f"bad.lisp:{line}:{column}:")
+
+
+def test_read_form_reads_one_form_at_an_offset_and_says_where_it_ends() -> None:
+    text = "Totals: 1 2\nPlans:\n((!Move r1 n1) (!go b))\nrest of the log: #<junk (("
+    start = text.index("Plans:") + len("Plans:")
+    form, end = read_form(text, start, "stdout")
+    assert form == (("!MOVE", "R1", "N1"), ("!GO", "B"))
+    assert text[end:] == "\nrest of the log: #<junk (("  # the rest is never read
+    assert read_form(text, end + 1) == ("REST", end + 5)  # a symbol ends at the blank
+
+
+def test_read_form_reads_like_read_all_by_default() -> None:
+    text = "; head\n(x nil 2.5 1d0 3/4 \"s\" 'q #+sbcl y #-sbcl z)  (second)"
+    form, end = read_form(text)
+    assert form == read_all(text).forms[0]
+    assert type(form[2]) is SingleFloat and type(form[3]) is float and type(form[5]) is LispString
+    assert read_form(text, end)[0] == ("SECOND",)
+
+
+def test_read_form_can_keep_symbols_as_written_and_read_double_floats() -> None:
+    form, _ = read_form("(Move ?r nil NIL :Kw |a b| 4.0200005 1e3 1f0 7)", upcase=False, float_format="double")
+    assert form[:6] == ("Move", "?r", "nil", "NIL", ":Kw", "a b")
+    assert type(form[6]) is float and form[6] == 4.0200005  # no rounding to 32 bits
+    assert type(form[7]) is float and type(form[8]) is SingleFloat and form[9] == 7
+
+
+def test_read_form_gives_eof_after_the_last_form_or_raises_with_a_position() -> None:
+    text = "(a) ; done\n  "
+    form, end = read_form(text)
+    assert read_form(text, end, eof=None) == (None, len(text))
+    with pytest.raises(ShopSyntaxError) as info:
+        read_form(text, end, "f.lisp")
+    assert (info.value.line, info.value.column) == (2, 3)
+    assert "expected a form, found end of input" in str(info.value)
+    with pytest.raises(ValueError, match="start offset"):
+        read_form(text, len(text) + 1)
+
+
+@pytest.mark.parametrize(
+    "text, line, column, words",
+    [
+        ("Plans:\n(((!A) 1.0 (oops\n", 2, 12, "expected ) to close this list"),
+        ("Plans:\n  )", 2, 3, "without a matching"),
+        ('Plans:\n("oops', 2, 2, "unterminated string"),
+        ("Plans:\n'", 2, 1, "quote at end of input"),
+    ],
+)
+def test_read_form_errors_count_lines_and_columns_in_the_whole_text(
+        text: str, line: int, column: int, words: str) -> None:
+    with pytest.raises(ShopSyntaxError) as info:
+        read_form(text, len("Plans:"), "stdout")
+    assert (info.value.filename, info.value.line, info.value.column) == ("stdout", line, column)
+    assert words in str(info.value)

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from workstation.errors import LimitError, RequestError
 from workstation.problem import NUMBER_PATTERN, Limits, make_plan_request, render_problem, write_problem
-from workstation.sexpr import read_all
+from workstation.shop2_output import read_forms as read_all
 
 STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"), ("at", "robot1", "node1")]
 TASKS = [("unload", "robot1", "block1", "node11")]
@@ -133,3 +133,15 @@ def _number_or(text: str) -> object:
     if not NUMBER_PATTERN.match(text):
         return text  # e.g. 'A0', 'NaN' and 'inf' are symbols to Lisp
     return float(text) if "." in text else int(text)
+
+
+@pytest.mark.xfail(strict=True, raises=UnicodeEncodeError,
+                   reason="product defect (workstation/problem.py NUMBER_PATTERN): '\\d' matches any Unicode digit, "
+                   "so non-ASCII digits pass as numbers and write_problem fails with UnicodeEncodeError "
+                   "instead of a RequestError")
+@pytest.mark.parametrize("digits", ["\u0661\u0662", "\uff11", "\u0967"])
+def test_non_ascii_digits_are_refused_not_written(tmp_path: Path, digits: str) -> None:
+    with pytest.raises(RequestError):
+        request = make_plan_request("dom", "prob", [("weight", "box1", digits)], [("t",)])
+        write_problem(request, tmp_path, "digits")
+    assert list(tmp_path.iterdir()) == []

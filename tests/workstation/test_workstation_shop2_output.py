@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from workstation.errors import PlannerOutputError
-from workstation.shop2_output import parse_planner_stdout, parse_shop2_output
+from workstation.shop2_output import LispString, parse_planner_stdout, parse_shop2_output, read_forms, read_lisp
 
 SAMPLES = Path(__file__).parent / "data" / "shop2-stdout"
 FORKLIFT_PLAN = (
@@ -127,3 +127,27 @@ def test_a_broken_totals_row_is_refused() -> None:
     text = sample("forklift-plans.out").replace("15     0.", "fifteen 0.")
     with pytest.raises(PlannerOutputError, match="Totals row"):
         parse_shop2_output(text)
+
+
+def test_numbers_come_back_as_clamr_can_carry_them_and_symbols_as_printed() -> None:
+    run = parse_planner_stdout("(((!SET A 4.0200005 3/4 2 NIL \"s\") 1.5))\n")
+    (step,) = run.plans[0].steps
+    assert step == ("!SET", "A", 4.0200005, 0.75, 2, "NIL", LispString("s"))
+    assert [type(v) for v in step[2:]] == [float, float, int, str, LispString]  # no SingleFloat, no Fraction
+    assert run.cost == 1.5
+    assert read_lisp("x (!Move r1)", 1) == (("!Move", "r1"), 12)
+
+
+def test_syntax_errors_are_planner_output_errors_with_the_line_and_column_of_the_whole_text() -> None:
+    text = "Defining domain D...\nPlans:\n(((!A) 1.0\n   (!B\n"
+    with pytest.raises(PlannerOutputError, match=r"planner stdout:4:4: .*expected \) to close this list"):
+        parse_shop2_output(text)
+    with pytest.raises(PlannerOutputError, match="dotted list"):
+        parse_planner_stdout("(((!A . B)))")
+
+
+def test_read_forms_reads_every_form_of_a_file_as_written() -> None:
+    assert read_forms("; plan\n(!go alpha) (!go Beta)\n; end\n") == [("!go", "alpha"), ("!go", "Beta")]
+    assert read_forms("  ") == []
+    with pytest.raises(PlannerOutputError, match="f.lisp:1:5: unterminated string"):
+        read_forms('(a) "b', "f.lisp")
