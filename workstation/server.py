@@ -31,7 +31,7 @@ from workstation.limits import Dispatcher, TokenBucket
 from workstation.problem import PlanRequest, make_plan_request, write_problem, render_problem
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
-from workstation.sexpr import LispString
+from shop import LispString
 from workstation.stats import Stats
 
 __all__ = ["WorkstationServer", "RobotConnection", "to_request_value", "plan_to_wire"]
