@@ -41,7 +41,7 @@ import psutil  # noqa: E402
 from workstation import start_workstation_process  # noqa: E402
 from workstation.registry import _strip_comments  # noqa: E402
 from workstation.sbcl_image import sbcl_available  # noqa: E402
-from workstation.sexpr import read_all  # noqa: E402
+from workstation.shop2_output import read_forms as read_all  # noqa: E402
 from workstation.stats import percentile  # noqa: E402
 
 EXAMPLES = REPO.parent / "shared" / "third_party" / "shop2" / "examples"
