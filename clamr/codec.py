@@ -203,7 +203,8 @@ def _read_exact(text: str, max_depth: int) -> tuple[Value, ...]:
             stack.append(current)
         elif kind == 3:
             if not stack:
-                raise DecodeError("unbalanced parentheses: ')' without '('", "MALFORMED", m.start() + 1)
+                raise DecodeError("unbalanced parentheses: ')' without '(': expected a '(' before it, found none",
+                                  "MALFORMED", m.start() + 1)
             done = tuple(stack.pop())
             if stack:
                 current = stack[-1]
@@ -222,10 +223,12 @@ def _read_exact(text: str, max_depth: int) -> tuple[Value, ...]:
         elif kind == 4:
             current.append(_string(m.group(4), m.start() + 1))
         else:
-            raise DecodeError("unterminated string: '\"' without its closing '\"'", "MALFORMED", m.start() + 1)
+            raise DecodeError("unterminated string: expected '\"' to close it, found the end of the text",
+                              "MALFORMED", m.start() + 1)
     if stack:
         raise DecodeError(
-            f"unbalanced parentheses: {len(stack)} '(' not closed at end of line", "MALFORMED", len(text) + 1
+            f"unbalanced parentheses: {len(stack)} '(' not closed: expected ')', found the end of the line",
+            "MALFORMED", len(text) + 1
         )
     if result is None:
         raise DecodeError("expected a message, found an empty line", "MALFORMED", 1)

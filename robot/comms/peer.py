@@ -20,6 +20,7 @@ from clamr import (
     Conditional,
     LocalProtocolError,
     Message,
+    ProtocolViolation,
     RemoteProtocolError,
     Sequence,
 )
@@ -34,18 +35,22 @@ __all__ = ["Peer", "Incoming"]
 
 @dataclass(frozen=True)
 class Incoming:
-    """A message the peer sent on its own initiative, with the peer to answer."""
+    """A message the peer sent on its own initiative, with the peer to answer.
 
-    message: AnyMessage
+    A line the peer got wrong arrives as the :class:`ProtocolViolation` the
+    connection made of it, so that the CPL can answer it with an error.
+    """
+
+    message: AnyMessage | ProtocolViolation
     peer: "Peer"
 
 
 class Peer:
     """A connected CLAMR peer: send messages, await replies, collect the rest in the inbox.
 
-    Reading starts at once.  Protocol violations from the peer are dropped
-    here (the :class:`clamr.Connection` has already refused them); only
-    messages reach the inbox.
+    Reading starts at once.  Messages and protocol violations from the peer
+    (lines the :class:`clamr.Connection` refused) reach the inbox; a bad line
+    is answered there, never silently dropped.
     """
 
     def __init__(
@@ -81,7 +86,7 @@ class Peer:
         self.log.note(direction, self.name, message)
 
     def _incoming(self, event: Event) -> None:
-        if self.inbox is not None and isinstance(event, (Message, Sequence, Conditional)):
+        if self.inbox is not None and isinstance(event, (Message, Sequence, Conditional, ProtocolViolation)):
             self.inbox.put_nowait(Incoming(event, self))
 
     async def send(self, message: AnyMessage) -> None:

@@ -31,6 +31,7 @@ from clamr import (
     AnyMessage,
     Message,
     Performative,
+    ProtocolViolation,
     acknowledge,
     inform_failure,
     inform_status,
@@ -95,6 +96,9 @@ class CooperativePlanningLayer:
     async def handle(self, incoming: Incoming) -> None:
         """React to one message from a peer."""
         message, peer = incoming.message, incoming.peer
+        if isinstance(message, ProtocolViolation):
+            await self._refuse_line(peer, message)
+            return
         if not isinstance(message, _Message):
             await self._refuse(peer, message, "complex messages (SEQUENCE, CONDITIONAL) are not accepted by the robot")
             return
@@ -135,6 +139,23 @@ class CooperativePlanningLayer:
             return
         try:
             await peer.send(inform_failure(message, reason=reason, id=self.next_id(), sender=self.robot.lower()))
+        except CommsError as exc:
+            self.notify(f"could not answer {peer.name}: {exc}")
+
+    async def _refuse_line(self, peer: Peer, violation: ProtocolViolation) -> None:
+        """Answer a line the peer got wrong with an error, as the workstation does.
+
+        The failure replies to the request only when that request is still
+        owed an answer; otherwise it is unsolicited, so it can never itself
+        break a conversation rule and start an exchange of errors.
+        """
+        bad = violation.message
+        owed = peer.client.connection.owed
+        to = bad if isinstance(bad, _Message) and bad.id is not None and bad.id in owed else None
+        reason = f"bad-request: line {violation.line_number}: {violation.reason}"
+        try:
+            await peer.send(inform_failure(to, reason=reason, id=self.next_id(), sender=self.robot.lower(),
+                                           code="bad-request"))
         except CommsError as exc:
             self.notify(f"could not answer {peer.name}: {exc}")
 

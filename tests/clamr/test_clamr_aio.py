@@ -23,6 +23,13 @@ def run(coro: Coroutine[Any, Any, T]) -> T:
     return asyncio.run(bounded())
 
 
+async def eventually(condition: Callable[[], bool], timeout_s: float = 20.0) -> None:
+    """Wait until ``condition`` holds (bounded), instead of a fixed sleep that flakes on a busy machine."""
+    deadline = asyncio.get_running_loop().time() + timeout_s
+    while not condition() and asyncio.get_running_loop().time() < deadline:
+        await asyncio.sleep(0.01)
+
+
 async def start(handler: Callable[[ClamrStream], Awaitable[None]], **kwargs: Any) -> tuple[ClamrServer, int]:
     server = await serve(handler, "127.0.0.1", 0, **kwargs)
     return server, server.port
@@ -170,11 +177,11 @@ def test_keepalive_holds_an_idle_connection_open_past_the_read_timeout() -> None
         async with server:
             async with await ClamrClient.connect("127.0.0.1", port, keepalive_s=0.05):
                 await asyncio.sleep(1.2)  # idle, but keep-alives flow
-            await asyncio.sleep(0.2)
+            await eventually(lambda: len(outcome) >= 1)
             assert outcome == ["closed"]
             async with await ClamrClient.connect("127.0.0.1", port, keepalive_s=None):
                 await asyncio.sleep(1.2)  # idle and silent: the server gives up
-            await asyncio.sleep(0.2)
+            await eventually(lambda: len(outcome) >= 2)
             assert outcome[1] == "timeout: expected data within 0.5 s, found silence"
 
     run(main())
@@ -266,7 +273,7 @@ def test_server_close_ends_every_connection_and_survives_bad_handlers(caplog: py
         await crash.aclose()
         idle = await ClamrClient.connect("127.0.0.1", port)
         await idle.send(Message("INFORM"))
-        await asyncio.sleep(0.1)
+        await eventually(lambda: server.connections == 1)
         assert server.connections == 1 and server.host == "127.0.0.1"
         await server.aclose()
         assert server.connections == 0

@@ -88,6 +88,32 @@ def test_refusals_say_what_was_expected() -> None:
     with_robot(body)
 
 
+def test_malformed_lines_from_a_peer_get_an_error_and_the_connection_stays_up() -> None:
+    lines = [
+        b"this is not CLAMR\n",
+        b"(REQUEST :sender p :id m-1 :action TASK :params (:task #.(sb-ext:quit)))\n",
+        b"(REQUEST :sender p :id m-2 :action TASK :params (:task (unload robot1 a|b node11)))\n",
+        b"(REQUEST :sender p :id m-3 :action TASK :params (:task (unload robot1 foo:bar node11)))\n",
+        b"(REQUEST :sender p :id m-4 :action TASK :params (:task (unload robot1 block1 node11))\n",
+        b"(" * 300 + b")" * 300 + b"\n",
+    ]
+
+    async def body(agent: RobotAgent, c: Client) -> None:
+        for number, line in enumerate(lines, 1):
+            c.writer.write(line)
+            await c.writer.drain()
+            answer = await c.receive()
+            assert answer.is_failure and answer.param("code") == Symbol("bad-request"), encode(answer)
+            assert f"line {number}:" in str(answer.param("reason")) and "found" in str(answer.param("reason"))
+            assert answer.in_reply_to is None  # nothing decoded, so nothing to reply to
+        await c.send(Message(Performative.QUERY, action="STATUS", id="q-1", sender="p"))
+        status = await c.receive()
+        assert status.action_name == "STATUS" and status.in_reply_to == Symbol("q-1")
+        assert agent.cpl.jobs.qsize() == 0 and agent.outcomes == []
+
+    with_robot(body)
+
+
 def test_blockloc_news_changes_the_world_model() -> None:
     async def body(agent: RobotAgent, c: Client) -> None:
         await c.send(Message(Performative.INFORM, action="BLOCKLOC", sender="ramp1",

@@ -10,6 +10,7 @@ import warehouse_maps as wm
 
 from robot.errors import UnknownNodeError
 from robot.world import NoiseConfig, Rect, RobotInterface, World, WorldConfig
+from robot.world.sensors import ground_positions
 from robot.world.khepera import (
     BODY_RADIUS_M,
     ENCODER_COUNTS_PER_TURN,
@@ -164,14 +165,22 @@ def test_same_seed_same_run_different_seed_different_run(forklift: wm.WarehouseM
 
 
 def test_noise_off_is_exact_and_noise_on_perturbs_readings(forklift: wm.WarehouseMap) -> None:
-    quiet = World(forklift, start=("node1", "north")).interface
+    quiet_world = World(forklift, start=("node1", "north"))
+    quiet = quiet_world.interface
     noisy = World(forklift, start=("node1", "north"), config=WorldConfig(noise=NoiseConfig.typical(1))).interface
-    assert quiet.ground()[0] == quiet.ground()[0]
+    # Without noise a reading is exactly the floor's reflectance under each ground sensor, tick after tick.
+    exact = tuple(quiet_world.floor.reflectance(*p) for p in ground_positions(*quiet_world.robot.pose))
+    quiet_values = set()
+    for _ in range(5):
+        quiet_values.add(quiet.ground())
+        quiet.wait_tick()
+    assert quiet_values == {exact}
     values = set()
     for _ in range(5):
         values.add(noisy.ground())
         noisy.wait_tick()
     assert len(values) == 5
+    assert exact not in values
 
 
 def test_interface_exposes_no_ground_truth(forklift: wm.WarehouseMap) -> None:

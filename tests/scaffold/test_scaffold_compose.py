@@ -52,7 +52,8 @@ def test_sbcl_profile_mounts_shop2_read_only() -> None:
 
 def test_dockerfile_targets_exist_for_every_built_service() -> None:
     dockerfile = (ROOT / "Dockerfile").read_text()
-    for service in compose()["services"].values():
-        build = service.get("build")
-        if build:
-            assert f" AS {build['target']}" in dockerfile
+    targets = [service["build"]["target"] for service in compose()["services"].values() if service.get("build")]
+    # Without a built service the loop below would check nothing: base and sbcl images are both built here.
+    assert {"base", "sbcl"} <= set(targets)
+    for target in targets:
+        assert f" AS {target}" in dockerfile

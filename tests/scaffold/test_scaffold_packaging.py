@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import importlib
+import importlib.resources
+import json
+import os
 import subprocess
 import sys
+import warnings
 from importlib.metadata import distribution, entry_points
+from pathlib import Path
 
 import pytest
 
 DIST = "khepera-shop"
+REPO = Path(__file__).resolve().parents[2]
 PACKAGES = ["clamr", "shop", "workstation", "robot", "warehouse_maps"]
 SCRIPTS = {
     "shop": "shop.cli:main",
@@ -50,10 +56,39 @@ def test_each_package_runs_as_a_module(name: str) -> None:
     assert "usage" in done.stdout.lower()
 
 
+def wheel_package_data(root: Path) -> dict[str, set[str]]:
+    """The data files setuptools would copy into a wheel, per package, from ``root/pyproject.toml``.
+
+    Runs setuptools' own ``build_py`` file selection in-process (no build, no files
+    written), so it is exact for ``[tool.setuptools.package-data]`` and fast.
+    """
+    from setuptools.config.pyprojecttoml import apply_configuration
+    from setuptools.dist import Distribution
+
+    here = os.getcwd()
+    os.chdir(root)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            dist = Distribution()
+            apply_configuration(dist, str(root / "pyproject.toml"))
+            # Only the declared package data: MANIFEST/VCS discovery would need an egg-info build.
+            dist.include_package_data = False
+            build_py = dist.get_command_obj("build_py")
+            build_py.ensure_finalized()
+            return {package: set(files) for package, _src, _build, files in build_py.data_files}
+    finally:
+        os.chdir(here)
+
+
 def test_map_files_ship_as_package_data() -> None:
-    dist = distribution(DIST)
-    files = [str(f) for f in dist.files or []]
-    # An editable install lists no data files; the loader must still find them.
+    # An editable install lists no data files, so ask setuptools what a built wheel would hold.
+    on_disk = {f"maps/{p.name}" for p in (REPO / "warehouse_maps" / "maps").glob("*.json")}
+    assert "maps/forklift.json" in on_disk
+    shipped = wheel_package_data(REPO)
+    assert on_disk <= shipped.get("warehouse_maps", set()), f"map files not in the wheel: {on_disk - shipped.get('warehouse_maps', set())}"
+    # The loader finds them as package resources, not by a path into the source tree.
     maps = importlib.import_module("warehouse_maps")
     assert "forklift" in maps.available_maps()
-    assert any(f.endswith("forklift.json") for f in files) or maps.available_maps()
+    resource = importlib.resources.files("warehouse_maps").joinpath("maps", "forklift.json")
+    assert resource.is_file() and json.loads(resource.read_text(encoding="utf-8"))

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 import clamr
 import psutil
@@ -38,6 +39,23 @@ class LineClient:
     def close(self) -> None:
         self.file.close()
         self.sock.close()
+
+
+def eventually(condition: Callable[[], bool], timeout_s: float = 20.0) -> bool:
+    """Poll ``condition`` until it holds or ``timeout_s`` passes (no fixed sleeps that flake under load)."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+def _alive(process: psutil.Process) -> bool:
+    try:
+        return process.is_running() and process.status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
 
 
 def plan_request(id: str, **kw: object) -> clamr.Message:
@@ -72,17 +90,15 @@ def test_a_signal_fails_in_flight_requests_reaps_children_and_removes_temp_files
         client = LineClient(ws.host, ws.port)
         client.send(plan_request("r1-1", domain="endless", state=ITEMS, tasks=[("search-forever",)]))
         assert client.receive().performative is clamr.Performative.ACK_LEDGE
-        time.sleep(0.3)
         workdir = Path(re.search(r"problem files in (\S+)", ws.stderr_text()).group(1))  # type: ignore[union-attr]
-        assert list(workdir.glob("*.lisp"))  # the in-flight problem file
+        assert eventually(lambda: bool(list(workdir.glob("*.lisp"))))  # the in-flight problem file
         ws.process.send_signal(sig)
         answer = client.receive()
         assert answer.is_failure and answer.param("code") == clamr.Symbol("shutting-down")
         assert ws.process.wait(30) == 0
         client.close()
     assert not workdir.exists()
-    time.sleep(0.2)
-    assert not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children)
+    assert eventually(lambda: not any(_alive(c) for c in children))
 
 
 def test_a_bad_setup_exits_2_with_a_message_and_prints_no_listening_line(tmp_path: Path) -> None:
