@@ -23,10 +23,12 @@ __all__ = [
     "SYMBOL_PATTERN",
     "NUMBER_PATTERN",
     "TASK_KEYWORDS",
+    "LISP_CONSTANTS",
     "Term",
     "Limits",
     "PlanRequest",
     "validate_symbol",
+    "validate_name",
     "make_plan_request",
     "render_problem",
     "write_problem",
@@ -34,7 +36,11 @@ __all__ = [
 
 SYMBOL_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
 TASK_HEAD_PATTERN = re.compile(r"!{0,2}[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
-NUMBER_PATTERN = re.compile(r"-?\d{1,15}(\.\d{1,15})?\Z")
+# ASCII digits only: ``\d`` would admit any Unicode digit, which Lisp does not read as a number.
+NUMBER_PATTERN = re.compile(r"-?[0-9]{1,15}(\.[0-9]{1,15})?\Z")
+#: Lisp constants: as a name they would not mean a symbol of the robot's world
+#: (NIL is the empty list), so they are refused where a name is expected.
+LISP_CONSTANTS = frozenset({"nil", "t"})
 TASK_KEYWORDS = frozenset({":ordered", ":unordered", ":task", ":immediate"})
 
 #: A validated term: a symbol or number (as its text) or a list of terms.
@@ -92,6 +98,21 @@ def validate_symbol(value: object, what: str, pattern: re.Pattern[str] = SYMBOL_
     return text
 
 
+def validate_name(value: object, what: str, pattern: re.Pattern[str] = SYMBOL_PATTERN) -> str:
+    """Like :func:`validate_symbol`, for what names a thing: a domain, problem, predicate or task.
+
+    NIL and T are fine as arguments (they match themselves), but a fact
+    ``(nil a)`` or a problem named ``nil`` would not mean what the robot meant.
+    """
+    text = validate_symbol(value, what, pattern)
+    if text.lower() in LISP_CONSTANTS:
+        raise RequestError(
+            f"expected {what} to be a name, found {text!r}, which Lisp reads as a constant "
+            f"(NIL and T may not name a domain, problem, predicate or task)"
+        )
+    return text
+
+
 def _show(value: object) -> str:
     text = repr(value) if not isinstance(value, (list, tuple)) else "a list"
     return text if len(text) <= 60 else text[:57] + "..."
@@ -126,7 +147,7 @@ def _fact(value: object, index: int, counter: _Counter) -> Term:
     what = f"state fact {index}"
     if not isinstance(value, (list, tuple)) or not value:
         raise RequestError(f"expected {what} to be a non-empty list such as (at robot1 node1), found {_show(value)}")
-    head = validate_symbol(value[0], f"the predicate of {what}")
+    head = validate_name(value[0], f"the predicate of {what}")
     counter.tick()
     return (head,) + tuple(_term(v, what, 1, counter, frozenset()) for v in value[1:])
 
@@ -150,7 +171,7 @@ def _task(value: object, what: str, counter: _Counter, depth: int = 0) -> Term:
             rest = rest[1:]
         if not rest:
             raise RequestError(f"expected a task name after :task in {what}, found nothing")
-    head = validate_symbol(rest[0], f"the task name of {what}", TASK_HEAD_PATTERN)
+    head = validate_name(rest[0], f"the task name of {what}", TASK_HEAD_PATTERN)
     args = tuple(_term(v, what, depth + 1, counter, frozenset()) for v in rest[1:])
     return tuple(prefix) + (head,) + args
 
@@ -169,8 +190,8 @@ def make_plan_request(
     Raises :class:`RequestError` (or its :class:`LimitError`) on the first
     problem, naming the part of the request that is wrong.
     """
-    domain_name = validate_symbol(domain, ":domain")
-    problem_name = validate_symbol(problem if problem is not None else "problem", ":problem")
+    domain_name = validate_name(domain, ":domain")
+    problem_name = validate_name(problem if problem is not None else "problem", ":problem")
     if not isinstance(state, (list, tuple)):
         raise RequestError(f"expected :state to be a list of facts, found {_show(state)}")
     if not isinstance(tasks, (list, tuple)):

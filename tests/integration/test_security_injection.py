@@ -277,12 +277,10 @@ def test_deeply_nested_facts_are_a_limit(peer: Peer, workdir: Path, depth: int) 
                                     f"(:domain forklift :state ({STATE}) :tasks nil)", f"(:domain nil :tasks ({TASK}))"])
 def test_nil_where_a_list_or_name_is_expected_is_refused(peer: Peer, workdir: Path, params: str) -> None:
     line = f"(REQUEST :sender robot1 :id nil1 :action PLAN :params {params})\n".encode()
-    answer = attack(peer, workdir, line, "nil1", "unknown-domain" if ":domain nil" in params else "bad-request")
+    answer = attack(peer, workdir, line, "nil1", "bad-request")
     assert str(answer.in_reply_to) == "nil1"
 
 
-@pytest.mark.xfail(strict=True, reason="product defect (workstation/problem.py): NIL and T, Lisp constants, are "
-                   "accepted as problem names, predicates and task names and written into the problem file")
 @pytest.mark.parametrize("where", ["problem", "predicate", "task", "t-task", "t-problem"])
 def test_lisp_constants_are_not_accepted_as_names(peer: Peer, workdir: Path, where: str) -> None:
     rid = f"const-{where}"

@@ -102,7 +102,9 @@ _terms = st.recursive(_atoms, lambda inner: st.tuples(inner, inner) | st.tuples(
 
 
 @given(
-    facts=st.lists(st.tuples(st.from_regex(r"[a-z][a-z0-9-]{0,8}", fullmatch=True), _terms), max_size=6),
+    # NIL and T may not name a predicate (test_lisp_constants_may_not_name_things).
+    facts=st.lists(st.tuples(st.from_regex(r"[a-z][a-z0-9-]{0,8}", fullmatch=True).filter(lambda p: p not in ("t", "nil")),
+                             _terms), max_size=6),
     args=st.lists(_atoms, max_size=4),
 )
 def test_any_accepted_request_reads_back_as_exactly_one_defproblem_with_the_same_data(facts: list, args: list) -> None:
@@ -122,7 +124,7 @@ def _canonical(value: object) -> object:
 @given(st.text(min_size=1, max_size=12))
 def test_arbitrary_text_is_either_refused_or_a_plain_symbol(text: str) -> None:
     try:
-        request = make_plan_request("dom", "prob", [("p", text)], [("t",)])
+        request = make_plan_request("dom", "prob", [("p", text)], [("carry",)])
     except RequestError:
         return
     (form,) = read_all(render_problem(request))
@@ -135,13 +137,23 @@ def _number_or(text: str) -> object:
     return float(text) if "." in text else int(text)
 
 
-@pytest.mark.xfail(strict=True, raises=UnicodeEncodeError,
-                   reason="product defect (workstation/problem.py NUMBER_PATTERN): '\\d' matches any Unicode digit, "
-                   "so non-ASCII digits pass as numbers and write_problem fails with UnicodeEncodeError "
-                   "instead of a RequestError")
 @pytest.mark.parametrize("digits", ["\u0661\u0662", "\uff11", "\u0967"])
 def test_non_ascii_digits_are_refused_not_written(tmp_path: Path, digits: str) -> None:
     with pytest.raises(RequestError):
-        request = make_plan_request("dom", "prob", [("weight", "box1", digits)], [("t",)])
+        request = make_plan_request("dom", "prob", [("weight", "box1", digits)], [("carry", "box1")])
         write_problem(request, tmp_path, "digits")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("constant", ["nil", "NIL", "t", "T"])
+def test_lisp_constants_may_not_name_things_but_may_be_arguments(constant: str) -> None:
+    for domain, problem, facts, tasks in [
+        (constant, "prob", [], [("carry",)]),
+        ("dom", constant, [], [("carry",)]),
+        ("dom", "prob", [(constant, "a")], [("carry",)]),
+        ("dom", "prob", [], [(constant, "a")]),
+    ]:
+        with pytest.raises(RequestError, match="Lisp reads as a constant"):
+            make_plan_request(domain, problem, facts, tasks)
+    request = make_plan_request("dom", "prob", [("holding", "robot1", constant)], [("carry", constant)])
+    assert request.state == (("holding", "robot1", constant),)
