@@ -93,7 +93,8 @@ class RobotAgent:
             self.notify,
         )
         self.runner = JobRunner(self.lpl, self.bbl, on_event, config.realtime_factor)
-        self.cpl = CooperativePlanningLayer(config.robot_id, self.lpl.world, self._world_changed, self.notify)
+        self.cpl = CooperativePlanningLayer(config.robot_id, self.lpl.world, self._world_changed, self.notify,
+                                            config.domain)
         self.server: PeerServer | None = None
         self.outcomes: list[JobOutcome] = []
         self._dispatcher: asyncio.Task[None] | None = None

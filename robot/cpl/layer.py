@@ -16,8 +16,12 @@ answers the speech acts a peer can send over CLAMR.
 - ``REQUEST :action SHUTDOWN``: finish the current job, then stop.
 
 Anything else that expects an answer gets ``INFORM FAILURE`` saying what is
-supported.  Nothing received is evaluated: tasks are checked symbol by
-symbol against the map before they are queued.
+supported.  Nothing received is evaluated: a task must be a list whose head
+is a symbol naming a task of the domain and whose arguments are symbols
+(:mod:`robot.cpl.tasks`; a string, ``nil`` or ``t`` as the head is refused,
+and so is a message with both ``:task`` and ``:tasks``, with code
+``bad-request``), and its symbols are checked against the map, all before
+it is acknowledged or queued.
 """
 
 from __future__ import annotations
@@ -40,11 +44,13 @@ from clamr import (
 from clamr.model import Message as _Message
 
 from ..comms.peer import Incoming, Peer
-from ..errors import CommsError, LplError
+from ..errors import BadTaskError, CommsError, LplError
 from ..lpl.executor import JobReport
-from ..lpl.terms import Atom, format_atom, normalise_atom
+from ..lpl.onboard import domain_task_names
+from ..lpl.terms import Atom, format_atom
 from ..lpl.world_model import WorldModel
 from .jobs import Job, JobOrigin
+from .tasks import read_tasks
 
 __all__ = ["CooperativePlanningLayer", "CplStatus"]
 
@@ -76,8 +82,12 @@ class CooperativePlanningLayer:
         world: WorldModel,
         on_world_change: Callable[[], None] | None = None,
         notify: Callable[[str], None] | None = None,
+        domain: str = "forklift",
     ) -> None:
         self.robot = robot_id.upper()
+        self.domain = domain
+        self._task_names: frozenset[str] | None = None
+        self._task_names_read = False
         self.world = world
         self.on_world_change = on_world_change or (lambda: None)
         self.notify = notify or (lambda text: None)
@@ -128,17 +138,21 @@ class CooperativePlanningLayer:
                     f"REQUEST :action SHUTDOWN, found {perf.value} :action {action}",
                 )
             # Other INFORMs without a request behind them are news we do not use.
+        except BadTaskError as exc:
+            await self._refuse(peer, message, f"bad-request: {exc}", code="bad-request")
         except LplError as exc:
             await self._refuse(peer, message, str(exc))
         except CommsError as exc:
             self.notify(f"could not answer {peer.name}: {exc}")
 
-    async def _refuse(self, peer: Peer, message: AnyMessage, reason: str) -> None:
+    async def _refuse(self, peer: Peer, message: AnyMessage, reason: str, code: str | None = None) -> None:
         if getattr(message, "id", None) is None:
             self.notify(f"ignored a message from {peer.name}: {reason}")
             return
+        extra = {"code": code} if code is not None else {}
         try:
-            await peer.send(inform_failure(message, reason=reason, id=self.next_id(), sender=self.robot.lower()))
+            await peer.send(inform_failure(message, reason=reason, id=self.next_id(), sender=self.robot.lower(),
+                                           **extra))
         except CommsError as exc:
             self.notify(f"could not answer {peer.name}: {exc}")
 
@@ -160,22 +174,15 @@ class CooperativePlanningLayer:
             self.notify(f"could not answer {peer.name}: {exc}")
 
     def _tasks_of(self, message: Message, check: bool = True) -> tuple[Atom, ...]:
-        raw = message.param("tasks")
-        if raw is None:
-            one = message.param("task")
-            raw = (one,) if one is not None else None
-        if not isinstance(raw, tuple) or not raw:
-            raise LplError("expected :task (head args...) or :tasks ((head args...) ...), found none")
-        tasks: list[Atom] = []
-        for item in raw:
-            plain = to_plain(item)
-            if not isinstance(plain, tuple) or any(isinstance(p, tuple) for p in plain):
-                raise LplError(f"expected a flat task atom, found {plain!r:.80}")
-            task = normalise_atom(plain, "task")
-            if check:
+        """The message's tasks, their shape and heads checked (tasks.read_tasks), then the map."""
+        if not self._task_names_read:
+            # Read once, on the first task a peer sends: a robot nobody talks to never imports shop.
+            self._task_names, self._task_names_read = domain_task_names(self.domain), True
+        tasks = read_tasks(message, self.domain, self._task_names)
+        if check:
+            for task in tasks:
                 self.world.check_task(task)
-            tasks.append(task)
-        return tuple(tasks)
+        return tasks
 
     async def _accept(self, peer: Peer, message: Message, how: str) -> None:
         tasks = self._tasks_of(message)

@@ -17,7 +17,7 @@ from typing import Any
 from ..errors import NoPlanError
 from .terms import Atom, Step, format_atom
 
-__all__ = ["ShopValidator", "OnboardPlanner", "problem_text"]
+__all__ = ["ShopValidator", "OnboardPlanner", "problem_text", "domain_task_names"]
 
 
 def problem_text(domain: str, name: str, state: Sequence[Atom], tasks: Sequence[Atom]) -> str:
@@ -32,6 +32,26 @@ def _domain(name: str) -> Any:
     import shop
 
     return shop.read_domain(shop.domain_path(name.lower()))
+
+
+@lru_cache(maxsize=8)
+def domain_task_names(name: str) -> frozenset[str] | None:
+    """The upper-case names a task of domain ``name`` may start with, or None.
+
+    A task names one of the domain's methods (a compound task such as
+    ``UNLOAD``) or operators (a primitive task such as ``!MOVE``); SHOP2's
+    internal ``!!INOP`` is not something a peer may ask for.  None when
+    ``shop`` ships no such domain: the robot then cannot tell, and leaves the
+    judgement to the planner.
+    """
+    import shop
+
+    try:
+        domain = _domain(name)
+    except shop.ShopError:
+        return None
+    names = {str(n).upper() for n in (*domain.methods, *domain.operators)}
+    return frozenset(names - {"!!INOP"})
 
 
 def _problem(domain: str, state: Sequence[Atom], tasks: Sequence[Atom]) -> Any:

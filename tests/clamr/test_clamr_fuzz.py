@@ -194,7 +194,8 @@ def test_deep_and_unbalanced_nesting(opens: int, closes: int, unit: str) -> None
         clamr.decode(text)
     except DecodeError as exc:
         assert exc.kind in ("TOO_DEEP", "MALFORMED", "UNKNOWN_SPEECH_ACT")
-        if opens + 3 > clamr.DEFAULT_MAX_DEPTH:
+        # (INFORM and (:x make two levels; each unit opens one or two more.
+        if 2 + opens * unit.count("(") > clamr.DEFAULT_MAX_DEPTH:
             assert exc.kind == "TOO_DEEP"
 
 

@@ -67,17 +67,15 @@ def test_second_process_reuses_the_persisted_library(ws_address: str, tmp_path: 
     assert pobs_of(second.stdout) == FIG9
 
 
-def test_library_serves_even_when_the_workstation_is_gone(ws_address: str, tmp_path: Path) -> None:
+def test_library_serves_even_when_the_workstation_is_gone(ws_address: str, dead: str, tmp_path: Path) -> None:
     lib = tmp_path / "lib.json"
     assert run_robot("--workstation", ws_address, "--task", TASK, "--library", str(lib)).returncode == 0
-    dead = _dead_address()
     offline = run_robot("--workstation", dead, "--task", TASK, "--library", str(lib), "--give-up-after", "0.5")
     assert offline.returncode == 0, offline.stderr
     assert "from the library" in offline.stdout
 
 
-def test_onboard_fallback_when_the_workstation_is_unreachable() -> None:
-    dead = _dead_address()
+def test_onboard_fallback_when_the_workstation_is_unreachable(dead: str) -> None:
     without = run_robot("--workstation", dead, "--task", TASK, "--give-up-after", "0.3")
     assert without.returncode == 1
     assert "failure: no plan for (UNLOAD ROBOT1 BLOCK1 NODE11)" in without.stdout
@@ -167,8 +165,15 @@ def _atom(*parts: str) -> tuple[object, ...]:
     return from_plain(parts)  # type: ignore[return-value]
 
 
-def _dead_address() -> str:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    return f"127.0.0.1:{port}"
+@pytest.fixture
+def dead() -> Iterator[str]:
+    """A loopback address that refuses connections for the whole test.
+
+    A port probed free and released could be taken by another test's server
+    before the robot dials it; this socket binds port 0, reads the real port
+    back and holds it without listening, so every connect is refused and no
+    one else can bind it until the test ends.
+    """
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        yield f"127.0.0.1:{held.getsockname()[1]}"

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import itertools
 import socket
+from collections.abc import Callable, Iterator
 
 import pytest
 
@@ -22,10 +24,32 @@ REQUEST = PlanRequest(
 )
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+@contextlib.contextmanager
+def reserved_port() -> Iterator[int]:
+    """A loopback port that refuses connections and stays ours for the whole block.
+
+    Probing for a free port and releasing it races with every other test
+    binding port 0.  Instead this binds port 0 (the kernel picks, we read the
+    real port back) with SO_REUSEADDR and never listens: a connect is
+    refused, another process's bind without SO_REUSEADDR fails and bind(0)
+    is not handed this port, yet the server under test (asyncio's
+    start_server sets SO_REUSEADDR) can listen on it, and listen again after
+    a restart, while the placeholder holds it.
+    """
+    with socket.socket() as held:
+        held.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        held.bind(("127.0.0.1", 0))
+        yield int(held.getsockname()[1])
+
+
+async def wait_until(condition: Callable[[], bool], what: str, timeout_s: float = 30.0) -> None:
+    """Poll ``condition`` every 10 ms; fail saying ``what`` was expected after ``timeout_s``."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    while not condition():
+        if loop.time() > deadline:
+            raise AssertionError(f"expected {what} within {timeout_s:g} s, found it still false")
+        await asyncio.sleep(0.01)
 
 
 def test_backoff_grows_caps_and_is_seeded() -> None:
@@ -43,25 +67,25 @@ def test_parse_address_rejects(text: str) -> None:
 
 
 def test_unreachable_workstation_gives_up_after_several_attempts() -> None:
-    async def scenario() -> None:
-        link = WorkstationLink(f"127.0.0.1:{free_port()}", "robot1",
+    async def scenario(port: int) -> None:
+        link = WorkstationLink(f"127.0.0.1:{port}", "robot1",
                                LinkConfig(give_up_after_s=1.0, backoff=Backoff(initial_s=0.01, max_s=0.02, jitter=0)))
         with pytest.raises(WorkstationUnreachableError, match=r"expected a workstation at 127\.0\.0\.1:\d+, found none after \d+ attempts"):
             await link.connect()
         assert link.failed_attempts >= 3
 
-    asyncio.run(scenario())
+    with reserved_port() as port:
+        asyncio.run(scenario(port))
 
 
 def test_robot_started_before_the_workstation_connects_when_it_comes_up() -> None:
-    port = free_port()
-
-    async def scenario() -> None:
+    async def scenario(port: int) -> None:
         link = WorkstationLink(f"127.0.0.1:{port}", "robot1",
                                LinkConfig(give_up_after_s=20, backoff=Backoff(initial_s=0.05, max_s=0.2)))
         planner = WorkstationPlanner(link)
         asking = asyncio.ensure_future(planner.plan(REQUEST))
-        await asyncio.sleep(0.5)
+        # The robot is refused and keeps retrying: two failed attempts, and still asking.
+        await wait_until(lambda: link.failed_attempts >= 2 or asking.done(), "two refused connection attempts")
         assert not asking.done()
         async with running_workstation(WorkstationConfig(planner="embedded", port=port)):
             steps = await asyncio.wait_for(asking, 30)
@@ -69,13 +93,12 @@ def test_robot_started_before_the_workstation_connects_when_it_comes_up() -> Non
         assert link.failed_attempts >= 1 and link.connects == 1
         await link.close()
 
-    asyncio.run(scenario())
+    with reserved_port() as port:
+        asyncio.run(scenario(port))
 
 
 def test_reconnects_after_the_workstation_restarts() -> None:
-    port = free_port()
-
-    async def scenario() -> None:
+    async def scenario(port: int) -> None:
         log = MessageLog()
         link = WorkstationLink(f"127.0.0.1:{port}", "robot1",
                                LinkConfig(give_up_after_s=20, backoff=Backoff(initial_s=0.05, max_s=0.2)), log)
@@ -89,4 +112,5 @@ def test_reconnects_after_the_workstation_restarts() -> None:
         assert len(ids) >= 2 and len(set(ids)) == len(ids)  # fresh ids, never reused
         await link.close()
 
-    asyncio.run(scenario())
+    with reserved_port() as port:
+        asyncio.run(scenario(port))

@@ -114,6 +114,74 @@ def test_malformed_lines_from_a_peer_get_an_error_and_the_connection_stays_up() 
     with_robot(body)
 
 
+EXPECTED_TASK = "a task is a list whose head is a symbol naming a task of domain forklift"
+
+
+def test_tasks_whose_head_is_not_a_task_name_are_refused_before_anything_runs() -> None:
+    """A string, nil or t as the head, or a task that is not a list: INFORM FAILURE bad-request, no ACK."""
+    cases = [
+        ('REQUEST', ':task ("unload" robot1 block1 node11)', 'found the string "unload" as the head'),
+        ('REQUEST', ':task (nil robot1 block1 node11)', "found the constant nil as the head"),
+        ('REQUEST', ':task (T robot1 block1 node11)', "found the constant T as the head"),
+        ('REQUEST', ':task (:unload robot1 block1 node11)', "found the keyword :unload as the head"),
+        ('REQUEST', ':task ((unload) robot1 block1 node11)', "found the list (unload) as the head"),
+        ('REQUEST', ':task (dance robot1 block1 node11)', "which is not a task of domain forklift"),
+        ('REQUEST', ':task unload', "found the symbol unload, which is not a list"),
+        ('REQUEST', ':task nil', "found the constant nil, which is not a list"),
+        ('REQUEST', ':task "(unload robot1 block1 node11)"',
+         'found the string "(unload robot1 block1 node11)", which is not a list'),
+        ('REQUEST', ':task ()', "found the empty list ()"),
+        ('REQUEST', ':tasks ((unload robot1 block1 node11) ("load" robot1 block1 node7))',
+         'found the string "load" as the head'),
+        ('REQUEST', ':tasks (unload robot1 block1 node11)', "found the symbol unload, which is not a list"),
+        ('REQUEST', ':task (unload robot1 "block1" node11)', 'to be symbols like robot1 or node11, found the string'),
+        ('OFFER', ':task ("unload" robot1 block1 node12)', 'found the string "unload" as the head'),
+        ('REQUEST-QUEST-WHEN :signal go', ':task ("unload" robot1 block1 node11)',
+         'found the string "unload" as the head'),
+    ]
+
+    async def body(agent: RobotAgent, c: Client) -> None:
+        for number, (performative, params, found) in enumerate(cases, 1):
+            line = f"({performative} :sender p :id h-{number} :action TASK :params ({params}))\n"
+            c.writer.write(line.encode())
+            await c.writer.drain()
+            answer = await c.receive()  # the refusal itself: no ACK-LEDGE comes first
+            reason = str(answer.param("reason"))
+            assert answer.is_failure and answer.in_reply_to == Symbol(f"h-{number}"), (line, encode(answer))
+            assert answer.param("code") == Symbol("bad-request"), (line, reason)
+            assert reason.startswith("bad-request: expected"), (line, reason)
+            assert found in reason, (line, reason)
+            if "arguments" not in reason and ":tasks is a list" not in reason:
+                assert EXPECTED_TASK in reason and "(!move, !pickup, !putdown, goto, load, unload)" in reason, reason
+        await c.send(Message(Performative.QUERY, action="STATUS", id="q-1", sender="p"))
+        status = await c.receive()
+        assert status.param("queued") == 0 and status.param("waiting") == 0 and status.param("busy") == Symbol("nil")
+        assert agent.cpl.jobs.qsize() == 0 and agent.cpl.waiting == {} and agent.outcomes == []
+        assert agent.log.plan_requests_sent == 0
+
+    with_robot(body)
+
+
+def test_a_request_with_both_task_and_tasks_is_refused_as_ambiguous() -> None:
+    async def body(agent: RobotAgent, c: Client) -> None:
+        both = {"task": ("unload", "robot1", "block1", "node11"), "tasks": (("unload", "robot1", "block1", "node12"),)}
+        await c.send(request("TASK", both, id="a-1", sender="p"))
+        answer = await c.receive()
+        reason = str(answer.param("reason"))
+        assert answer.is_failure and answer.in_reply_to == Symbol("a-1") and answer.param("code") == Symbol(
+            "bad-request"), encode(answer)
+        assert "expected :task (head args...) or :tasks ((head args...) ...), not both" in reason, reason
+        assert "found :task (unload robot1 block1 node11) and :tasks ((unload robot1 block1 node12))" in reason, reason
+        await c.send(Message(Performative.OFFER, action="TASK", id="a-2", sender="p",
+                             params={k: from_plain(v) for k, v in both.items()}))
+        offered = await c.receive()
+        assert offered.is_failure and "not both" in str(offered.param("reason")), encode(offered)
+        assert agent.cpl.jobs.qsize() == 0 and agent.outcomes == []
+        assert agent.world.box_place("block1") == "node6"  # nothing ran
+
+    with_robot(body)
+
+
 def test_blockloc_news_changes_the_world_model() -> None:
     async def body(agent: RobotAgent, c: Client) -> None:
         await c.send(Message(Performative.INFORM, action="BLOCKLOC", sender="ramp1",
