@@ -4,7 +4,7 @@ Starts ``python -m workstation`` (a real child process) for each backend that
 can run here, connects N concurrent robot connections over loopback, and has
 each send ``REQUEST PLAN`` back to back for a bounded time. Reports p50/p99
 latency (ACK to INFORM is not split: the time is request sent -> INFORM
-received), plans per second, the server's resident memory (server process,
+received and decoded; the request is encoded before the clock starts), plans per second, the server's resident memory (server process,
 and with its planner children) and failures by reason. The paper's
 fork-per-request SBCL path (start SBCL, load compiled SHOP2, plan, print:
 ``--planner sbcl --sbcl-mode fasl``) runs in the same process as the baseline.
@@ -105,13 +105,15 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
         while time.perf_counter() < deadline and (max_requests is None or sent < max_requests):
             sent += 1
             request = clamr.request_plan(id=f"b{index}-{sent}", sender=f"robot{index}", receiver="workstation", **params)
+            data = clamr.encode(request)  # building the request is the robot's work, not the workstation's
             started = time.perf_counter()
-            writer.write(clamr.encode(request))
-            await writer.drain()
-            while True:
-                message = clamr.decode(await asyncio.wait_for(reader.readline(), 300))
-                if isinstance(message, clamr.Message) and message.performative is not clamr.Performative.ACK_LEDGE:
-                    break
+            async with asyncio.timeout(300):  # one timer per request (wait_for would start a task per line)
+                writer.write(data)
+                await writer.drain()
+                while True:
+                    message = clamr.decode(await reader.readline())
+                    if isinstance(message, clamr.Message) and message.performative is not clamr.Performative.ACK_LEDGE:
+                        break
             elapsed_ms = (time.perf_counter() - started) * 1000.0
             if message.is_failure:
                 cell.failures[str(message.param("code"))] += 1

@@ -12,6 +12,7 @@ from __future__ import annotations
 __all__ = [
     "WorkstationError",
     "RequestError",
+    "PlanRejected",
     "UnknownDomainError",
     "LimitError",
     "BusyError",
@@ -32,6 +33,15 @@ class WorkstationError(Exception):
 
 class RequestError(WorkstationError):
     """The robot's request is malformed: wrong shape, bad symbol, too big."""
+
+    reason = "bad-request"
+
+
+class PlanRejected(RequestError):
+    """The planner refused the problem itself: a task the domain does not
+    define, or one called with the wrong number of arguments. The robot's
+    request was well formed but asks for something the domain cannot mean,
+    so it is answered as a bad request, not counted as a planner crash."""
 
     reason = "bad-request"
 

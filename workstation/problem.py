@@ -36,6 +36,7 @@ __all__ = [
 
 SYMBOL_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
 TASK_HEAD_PATTERN = re.compile(r"!{0,2}[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
+_STEM_PATTERN = re.compile(r"[A-Za-z0-9_.\-]{1,120}\Z")
 # ASCII digits only: ``\d`` would admit any Unicode digit, which Lisp does not read as a number.
 NUMBER_PATTERN = re.compile(r"-?[0-9]{1,15}(\.[0-9]{1,15})?\Z")
 #: Lisp constants: as a name they would not mean a symbol of the robot's world
@@ -248,11 +249,20 @@ def write_problem(request: PlanRequest, directory: Path, stem: str, text: str | 
 
     Written to a temporary name and renamed, so a planner never sees half a file.
     """
-    if not re.fullmatch(r"[A-Za-z0-9_.\-]{1,120}", stem) or stem.startswith("."):
+    if not _STEM_PATTERN.match(stem) or stem.startswith("."):
         raise RequestError(f"expected a plain file name for the problem file, found {stem!r}")
-    directory.mkdir(parents=True, exist_ok=True)
+    if not directory.is_dir():
+        directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{stem}.lisp"
     temporary = directory / f".{stem}.lisp.tmp"
-    temporary.write_text(render_problem(request) if text is None else text, encoding="ascii")
+    data = (render_problem(request) if text is None else text).encode("ascii")
+    # Plain os calls: no text-file wrapper and no fsync; the file only has to outlive the plan.
+    fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+    finally:
+        os.close(fd)
     os.replace(temporary, path)
     return path

@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import itertools
+import logging
 import re
 import shutil
 import tempfile
@@ -34,6 +35,8 @@ from workstation.reqlog import RequestLog
 from shop import LispString
 from workstation.stats import Stats
 
+log = logging.getLogger(__name__)
+
 __all__ = ["WorkstationServer", "RobotConnection", "to_request_value", "plan_to_wire"]
 
 
@@ -54,6 +57,21 @@ def to_request_value(value: object) -> object:
     return value
 
 
+#: Plan symbols already made wire symbols (immutable, so shared): plans repeat the same few names.
+_WIRE_SYMBOLS: dict[str, Symbol] = {}
+_WIRE_SYMBOLS_MAX = 4096
+
+
+def _wire_symbol(name: str) -> Symbol:
+    symbol = _WIRE_SYMBOLS.get(name)
+    if symbol is None:
+        symbol = Symbol(name.lower())  # validates; a name CLAMR cannot carry raises here, uncached
+        if len(_WIRE_SYMBOLS) >= _WIRE_SYMBOLS_MAX:
+            _WIRE_SYMBOLS.clear()
+        _WIRE_SYMBOLS[name] = symbol
+    return symbol
+
+
 def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
     """Plan steps as CLAMR values: symbols lower case (as in the paper's exchange)."""
     def convert(item: Any) -> Any:
@@ -62,7 +80,7 @@ def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
         if isinstance(item, LispString):
             return str(item)
         if isinstance(item, str):
-            return Symbol(item.lower())
+            return _wire_symbol(item)
         return item
 
     return [convert(step) for step in steps]
@@ -282,6 +300,17 @@ class WorkstationServer:
             except WorkstationError as exc:
                 await self._finish(conn, message, request, started, exc.reason, str(exc))
                 return
+            except OSError as exc:  # the work directory is gone, the disk is full ...
+                await self._finish(conn, message, request, started, "internal-error",
+                                   f"expected to write the problem file under {self.workdir}, found: {exc}; "
+                                   "the workstation's operator must fix its work directory")
+                return
+            except Exception as exc:  # an acknowledged request is always answered
+                log.exception("request %s failed inside the workstation", message.id)
+                await self._finish(conn, message, request, started, "internal-error",
+                                   f"expected to plan, found a fault inside the workstation "
+                                   f"({type(exc).__name__}: {exc}); it has been logged")
+                return
             if not outcome.found:
                 tasks = request.task_summary if request else "the tasks"
                 await self._finish(conn, message, request, started, "no-plan",
@@ -300,8 +329,9 @@ class WorkstationServer:
         from workstation.errors import PlannerTimeout
 
         try:
-            return await asyncio.wait_for(self.backend.plan(job), job.timeout_s + 10.0)
-        except asyncio.TimeoutError:
+            async with asyncio.timeout(job.timeout_s + 10.0):  # no extra task per request, unlike wait_for
+                return await self.backend.plan(job)
+        except TimeoutError:
             raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found none (abandoned)") from None
 
     async def _finish(self, conn: RobotConnection, message: Message, request: PlanRequest | None, started: float,
@@ -320,11 +350,12 @@ class WorkstationServer:
             reply = clamr.inform_failure(message, reason=f"{code}: {detail}", id=conn.next_id(),
                                          sender=self.config.name, code=code, backend=self.backend.name)
         self.stats.record(elapsed_ms, code)
-        self.log.request(robot=str(message.sender or conn.peer), request_id=str(message.id),
-                         tasks=request.task_summary if request else "?", backend=self.backend.name,
-                         steps=len(outcome.steps) if outcome is not None and code is None else None,
-                         elapsed_ms=elapsed_ms, failure=code, detail=detail)
-        await conn.send(reply)
+        await conn.send(reply)  # the robot first, the log line after
+        if self.log.enabled:
+            self.log.request(robot=str(message.sender or conn.peer), request_id=str(message.id),
+                             tasks=request.task_summary if request else "?", backend=self.backend.name,
+                             steps=len(outcome.steps) if outcome is not None and code is None else None,
+                             elapsed_ms=elapsed_ms, failure=code, detail=detail)
 
     def _remove_workdir(self) -> None:
         if self._own_workdir:

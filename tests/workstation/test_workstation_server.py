@@ -88,7 +88,7 @@ def test_a_slow_plan_does_not_block_other_robots(domains: Path) -> None:
 @pytest.mark.parametrize(
     ("line", "code"),
     [
-        (b'(REQUEST :sender robot1 :id b1 :action PLAN :params (:domain nosuch :problem p :state () :tasks ((t))))\n', "unknown-domain"),
+        (b'(REQUEST :sender robot1 :id b1 :action PLAN :params (:domain nosuch :problem p :state () :tasks ((carry))))\n', "unknown-domain"),
         (b'(REQUEST :sender robot1 :id b2 :action PLAN :params (:domain forklift :problem p :state ((at "robot1" node1)) :tasks ((unload a b c))))\n', "bad-request"),
         (b'(REQUEST :sender robot1 :id b3 :action PLAN :params (:domain forklift :problem p :state ((at robot1 node1))))\n', "bad-request"),
         (b'(REQUEST :sender robot1 :id b4 :action PLAN :params (:domain forklift :problem p :state (at) :tasks ((unload a b c))))\n', "bad-request"),
@@ -132,6 +132,29 @@ def test_lisp_reader_tricks_never_reach_a_file(domains: Path, tmp_path: Path, li
             assert failure_code(failure) == "bad-request"
             await robot.close()
         assert not list(workdir.glob("*.lisp"))
+
+    run(body())
+
+
+def test_a_problem_file_that_cannot_be_written_is_still_answered(domains: Path, tmp_path: Path) -> None:
+    workdir = tmp_path / "work"
+
+    async def body() -> None:
+        async with running_workstation(config(domains, workdir=workdir)) as ws:
+            workdir.rmdir()
+            workdir.write_text("a file where the work directory was")
+            robot = await Robot.connect(ws.host, ws.port)
+            try:
+                _, answer = await robot.ask_plan(timeout_s=10)
+            except asyncio.TimeoutError:
+                pytest.fail("expected an INFORM FAILURE, found no answer after the ACK-LEDGE")
+            assert answer.is_failure and "expected" in str(answer.param("reason"))
+            assert failure_code(answer) == "internal-error"
+            # The connection is still up and the server still answers.
+            await robot.send(clamr.query_status(id="q-after", sender="robot1"))
+            status = await robot.receive(10)
+            assert status.action_name == "STATUS" and status.in_reply_to == clamr.Symbol("q-after")
+            await robot.close()
 
     run(body())
 
@@ -331,5 +354,26 @@ def test_workers_are_recycled_after_a_number_of_requests(domains: Path) -> None:
             assert len(seen) >= 2 and pool.replaced >= 1
             await robot.close()
         assert psutil.Process().children(recursive=True) == []
+
+    run(body())
+
+
+@pytest.mark.parametrize("planner", ["embedded", "fork"])
+@pytest.mark.parametrize("task, words", [
+    (("nosuch", "robot1"), "No method for task NOSUCH"),
+    (("unload", "robot1", "block1"), "arity mismatch"),
+])
+def test_a_task_the_domain_cannot_mean_is_a_bad_request_not_a_crash(
+        domains: Path, planner: str, task: tuple[str, ...], words: str) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, planner=planner)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan(tasks=[task], timeout_s=60)
+            assert failure_code(answer) == "bad-request", clamr.encode_text(answer)
+            assert words in str(answer.param("reason"))
+            _, answer = await robot.ask_plan(timeout_s=60)
+            assert steps_of(answer) == FORKLIFT_PLAN
+            assert ws.server.stats.failure_reasons == {"bad-request": 1}
+            await robot.close()
 
     run(body())

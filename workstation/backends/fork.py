@@ -16,7 +16,7 @@ from typing import Sequence
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
 from workstation.backends.processes import run_bounded
-from workstation.errors import PlannerCrashed, PlannerOutputError
+from workstation.errors import PlanRejected, PlannerCrashed, PlannerOutputError
 from workstation.shop2_output import parse_planner_stdout
 
 __all__ = ["ForkBackend", "DEFAULT_SHOP_COMMAND"]
@@ -42,8 +42,8 @@ class ForkBackend(Backend):
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
         result = await run_bounded(argv, job.timeout_s, self.max_output_bytes, env=env,
                                    cwd=str(job.problem_file.parent))
-        if result.returncode == 2:
-            raise PlannerCrashed(f"the planner rejected the input: {result.stderr.strip()[-500:] or 'no message'}")
+        if result.returncode == 2:  # our CLI's "bad input": the problem's fault, as in the embedded backend
+            raise PlanRejected(f"the planner refused the problem: {result.stderr.strip()[-500:] or 'no message'}")
         if result.returncode not in (0, 1):
             raise PlannerCrashed(f"expected the planner to exit 0, 1 or 2, found exit {result.returncode}; "
                                  f"stderr: {result.stderr.strip()[-300:] or 'empty'}")

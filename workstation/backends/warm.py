@@ -10,7 +10,7 @@ the problem text::
 and the worker answers with what it prints for the plan (SHOP2's printout, or
 the same ``Plans:`` section from our planner), closed by a sentinel line::
 
-    ;;WS-END <token> PLAN|NOPLAN|ERROR|TIMEOUT
+    ;;WS-END <token> PLAN|NOPLAN|ERROR|REJECTED|TIMEOUT
 
 An ``ERROR`` answer is preceded by ``;;WS-ERROR <message>``. A worker that
 does not answer in time, dies, or floods its output is killed, reaped and
@@ -129,11 +129,13 @@ class WarmWorker:
             raise SetupError(f"expected request fields without tabs or newlines, found {fields!r}")
         self.alive = False  # until the answer proves otherwise
         try:
-            self.process.stdin.write(("\t".join(fields) + "\n").encode("utf-8") + payload)
-            await self.process.stdin.drain()
             lines: list[str] = []
-            end = await asyncio.wait_for(self._read_until(lambda l: l.startswith(END_PREFIX), lines), timeout_s)
-        except asyncio.TimeoutError:
+            # asyncio.timeout, not wait_for: no extra task and loop pass per request.
+            async with asyncio.timeout(timeout_s):
+                self.process.stdin.write(("\t".join(fields) + "\n").encode("utf-8") + payload)
+                await self.process.stdin.drain()
+                end = await self._read_until(lambda l: l.startswith(END_PREFIX), lines)
+        except TimeoutError:
             raise PlannerTimeout(f"expected a plan within {timeout_s:g} s, found the planner still running "
                                  f"(process {self.pid} killed and replaced)") from None
         except (BrokenPipeError, ConnectionResetError):
