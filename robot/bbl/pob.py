@@ -17,6 +17,7 @@ event sink for reactive stops; never the simulator.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Callable, ClassVar
 
 from robot.bbl.status import Event, FailureReason, PobFailure, Status
@@ -27,7 +28,7 @@ __all__ = ["Pob", "EventSink"]
 EventSink = Callable[[Event], None]
 
 
-class Pob:
+class Pob(ABC):
     name: ClassVar[str] = "POB"
     timeout_s: ClassVar[float] = 60.0   # robot-clock limit; a POB running longer fails TIMEOUT
 
@@ -54,8 +55,9 @@ class Pob:
         """Failure conditions checked on every tick."""
         return None
 
+    @abstractmethod
     def update(self) -> Status:
-        raise NotImplementedError
+        """The procedure: one tick of work, returning RUNNING, SUCCESS or FAILURE."""
 
     def terminate(self, status: Status) -> None:
         """Called once with the final status; the default stops the wheels."""
