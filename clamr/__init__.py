@@ -61,12 +61,12 @@ from .symbols import (
     check_symbol,
     is_valid_symbol,
 )
-from .values import MAX_INT_DIGITS, Params, PlainValue, Value, fact, facts, from_plain, to_plain
+from .values import MAX_INT_DIGITS, Params, PlainValue, Text, Value, fact, facts, from_plain, to_plain
 
 __all__ = [
     # model
     "Performative", "Message", "Sequence", "Conditional", "AnyMessage", "Id", "FAILURE",
-    "Symbol", "Keyword", "Params", "Value", "PlainValue",
+    "Symbol", "Keyword", "Params", "Text", "Value", "PlainValue",
     "SYMBOL_PATTERN", "KEYWORD_PATTERN", "MAX_SYMBOL_CHARS", "MAX_INT_DIGITS",
     "check_symbol", "is_valid_symbol", "from_plain", "to_plain", "fact", "facts",
     # constructors

@@ -122,11 +122,10 @@ class ClamrStream:
                     self.observer("in", event)
                 return event
             try:
-                if self.read_timeout_s is None:
+                # asyncio.timeout, not wait_for: no extra task and loop pass per read.
+                async with asyncio.timeout(self.read_timeout_s):
                     data = await self.reader.read(self._chunk)
-                else:
-                    data = await asyncio.wait_for(self.reader.read(self._chunk), self.read_timeout_s)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 raise ClamrTimeout(f"expected data within {self.read_timeout_s} s, found silence") from None
             except (ConnectionError, OSError):
                 data = b""
@@ -161,11 +160,9 @@ class ClamrStream:
     async def _write(self, data: bytes) -> None:
         try:
             self.writer.write(data)
-            if self.write_timeout_s is None:
+            async with asyncio.timeout(self.write_timeout_s):
                 await self.writer.drain()
-            else:
-                await asyncio.wait_for(self.writer.drain(), self.write_timeout_s)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             self.abort()
             raise ClamrConnectionClosed(
                 f"expected the peer to read within {self.write_timeout_s} s, found it stalled; dropped it"
@@ -444,8 +441,9 @@ class ClamrClient:
         try:
             await self.stream.send(message)
             try:
-                await asyncio.wait_for(asyncio.shield(pending.future), timeout)
-            except asyncio.TimeoutError:
+                async with asyncio.timeout(timeout):  # the future is ours alone: no shield, no extra task
+                    await pending.future
+            except TimeoutError:
                 raise ClamrTimeout(
                     f"expected the final reply to {message.id} within {timeout} s, found "
                     f"{len(pending.replies)} replies so far"

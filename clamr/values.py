@@ -27,6 +27,7 @@ __all__ = [
     "coerce_value",
     "from_plain",
     "to_plain",
+    "Text",
     "fact",
     "facts",
     "normalize_key",
@@ -91,6 +92,16 @@ def coerce_value(value: object, _depth: int = 0) -> Value:
     return value  # type: ignore[return-value]  # check_value proved it is a Value
 
 
+class Text(str):
+    """A CLAMR *string* inside plain data, where a bare ``str`` means a symbol's name.
+
+    A planner's plan may hold Lisp strings (SHOP2 steps can carry ``"fragile"``);
+    wrapping them as ``Text`` lets :func:`from_plain` send them as strings.
+    """
+
+    __slots__ = ()
+
+
 #: Names already turned into symbols by from_plain (immutable, so shared); bounded.
 _PLAIN_CACHE: Final[dict[str, Value]] = {}
 _PLAIN_CACHE_MAX: Final = 4096
@@ -100,14 +111,17 @@ def from_plain(value: object, _depth: int = 0) -> Value:
     """Convert the planner's plain form to a value.
 
     ``str`` becomes a :class:`Symbol` (``':name'`` a :class:`Keyword`),
-    lists and tuples become tuples, numbers stay.  Already-built Symbols,
-    Keywords and values pass through.  There is no plain form of a CLAMR
-    *string*; build those with :class:`Params` directly.
+    :class:`Text` a CLAMR string, lists and tuples become tuples, numbers
+    stay.  Already-built Symbols and Keywords pass through.
 
     >>> from_plain(('!MOVE', 'ROBOT1', 'NODE1', 'NODE6'))
     (Symbol('!MOVE'), Symbol('ROBOT1'), Symbol('NODE1'), Symbol('NODE6'))
     """
     if isinstance(value, str):
+        if type(value) is Text:
+            text = str(value)
+            check_value(text, _depth)
+            return text
         hit = _PLAIN_CACHE.get(value)
         if hit is not None:
             return hit

@@ -32,6 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-files", action="store_true", help="keep each request's problem file")
     p.add_argument("--timeout", type=float, default=30.0, help="per-request planning time limit, seconds (default 30)")
     p.add_argument("--concurrency", type=int, help="planner slots (default: 2, or up to 4 embedded workers)")
+    p.add_argument("--inline-ms", type=float, default=20.0,
+                   help="embedded: ms a request may plan in the server's own thread before it goes to a "
+                        "worker process; 0: always a worker (default 20)")
     p.add_argument("--pool-size", type=int, help="sbcl-pool: number of warm SBCL processes (same as --concurrency)")
     p.add_argument("--queue", type=int, default=32, help="requests that may wait for a slot before 'busy' (default 32)")
     p.add_argument("--max-line-bytes", type=int, default=1024 * 1024, help="longest message accepted (default 1 MiB)")
@@ -58,7 +61,7 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         queue_limit=args.queue, max_line_bytes=args.max_line_bytes, rate_per_s=args.rate, rate_burst=args.burst,
         idle_timeout_s=args.idle_timeout, shutdown_grace_s=args.shutdown_grace, shop2_home=args.shop2_home,
         sbcl=args.sbcl, sbcl_mode=args.sbcl_mode, cache_dir=args.cache_dir, dynamic_space_mb=args.dynamic_space_mb,
-        control_stack=args.control_stack,
+        control_stack=args.control_stack, inline_budget_ms=args.inline_ms,
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
     )
 

@@ -29,6 +29,9 @@ class WorkstationConfig:
     timeout_s: float = 30.0
     #: Planner slots (processes); None: the backend's default.
     concurrency: int | None = None
+    #: embedded: planning time a request may take in the server's own planning thread before
+    #: it goes to a worker process, milliseconds; 0: every request goes to a worker.
+    inline_budget_ms: float = 20.0
     #: Requests allowed to wait for a slot before new ones are refused as busy.
     queue_limit: int = 32
     #: Longest CLAMR line accepted, bytes.
@@ -65,5 +68,7 @@ class WorkstationConfig:
             raise SetupError(f"expected a positive timeout, found {self.timeout_s}")
         if self.concurrency is not None and self.concurrency < 1:
             raise SetupError(f"expected a concurrency of at least 1, found {self.concurrency}")
+        if self.inline_budget_ms < 0:
+            raise SetupError(f"expected --inline-ms to be 0 or more, found {self.inline_budget_ms:g}")
         if self.sbcl_mode not in ("core", "fasl"):
             raise SetupError(f"expected --sbcl-mode core or fasl, found {self.sbcl_mode!r}")

@@ -3,19 +3,38 @@
 A robot names a domain; it never uploads one. The registry maps a domain's
 name (as written in its ``defdomain`` form, case-insensitive) to the file
 that defines it, so the planner loads only files the operator put there.
+
+Each file is read with our own SHOP2 reader (nothing in it is executed), so
+the registry also knows every task a domain can decompose and its arity.
+The server checks a robot's tasks against that before any planner runs:
+a task the domain does not define is the robot's mistake, and every backend
+reports it the same way (SHOP2 itself would stop with a Lisp error, which
+says nothing a robot can act on). A file our reader cannot read is still
+registered by its ``defdomain`` names, without the task check, and the
+planner reports what is wrong with it.
 """
 
 from __future__ import annotations
 
+import logging
+import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterable, Mapping
 
-from workstation.errors import SetupError, UnknownDomainError
+import shop
 
-__all__ = ["DomainRegistry", "DomainEntry", "default_domains_dir", "domain_names_in"]
+from workstation.errors import RequestError, SetupError, UnknownDomainError
+
+__all__ = ["DomainRegistry", "DomainEntry", "TaskSignatures", "default_domains_dir", "domain_names_in"]
+
+log = logging.getLogger(__name__)
 
 _DEFDOMAIN = re.compile(r"\(\s*defdomain\s+(?:\(\s*)?([^\s()]+)", re.IGNORECASE)
+#: What may precede a task's name in a task list (see :mod:`workstation.problem`).
+_TASK_PREFIXES = (":task", ":immediate")
+_TASK_LISTS = (":ordered", ":unordered")
 
 
 def _strip_comments(text: str) -> str:
@@ -43,7 +62,7 @@ def _strip_comments(text: str) -> str:
 
 
 def domain_names_in(path: Path) -> list[str]:
-    """Names of the domains a Lisp file defines, in file order, lower case."""
+    """Names of the domains a Lisp file defines, in file order, lower case (text scan, no reader)."""
     text = _strip_comments(path.read_text(encoding="utf-8", errors="replace"))
     return [m.group(1).lower() for m in _DEFDOMAIN.finditer(text)]
 
@@ -58,37 +77,143 @@ def default_domains_dir() -> Path:
 
 
 @dataclass(frozen=True)
+class TaskSignatures:
+    """The tasks one domain defines: lower-case name -> the argument counts its heads take.
+
+    An empty set of counts means "any": a head written with ``&rest`` or a
+    dotted tail takes a variable number of arguments.
+    """
+
+    methods: Mapping[str, frozenset[int]]
+    operators: Mapping[str, frozenset[int]]
+
+    def arities(self, name: str) -> frozenset[int] | None:
+        found = self.methods.get(name)
+        return found if found is not None else self.operators.get(name)
+
+    def describe(self) -> str:
+        compound = ", ".join(sorted(self.methods)) or "none"
+        primitive = ", ".join(sorted(n for n in self.operators if not n.startswith("!!"))) or "none"
+        return f"compound tasks: {compound}; primitive: {primitive}"
+
+
+def _arities(heads: Iterable[tuple[object, ...]]) -> frozenset[int]:
+    counts: set[int] = set()
+    for head in heads:
+        if any(isinstance(part, str) and part.upper() in ("&REST", "&OPTIONAL", ".") for part in head):
+            return frozenset()  # variable arity: no count to check
+        counts.add(len(head) - 1)
+    return frozenset(counts)
+
+
+def _signatures(domain: shop.Domain) -> TaskSignatures:
+    methods = {name.lower(): _arities(m.head for m in ms) for name, ms in domain.methods.items()}
+    operators = {name.lower(): _arities([op.head]) for name, op in domain.operators.items()}
+    return TaskSignatures(methods=methods, operators=operators)
+
+
+@dataclass(frozen=True)
 class DomainEntry:
-    """One registered domain: its name and the file that defines it."""
+    """One registered domain: its name, the file that defines it, and its tasks when known."""
 
     name: str
     path: Path
+    tasks: TaskSignatures | None = field(default=None, compare=False)
+
+    def check_tasks(self, tasks: Iterable[object]) -> None:
+        """Raise :class:`RequestError` for the first task this domain cannot mean.
+
+        ``tasks`` are validated task terms (:class:`workstation.problem.PlanRequest`),
+        possibly nested in ``:ordered``/``:unordered`` lists and prefixed by
+        ``:task``/``:immediate``.
+        """
+        if self.tasks is None:
+            return
+        for index, task in enumerate(tasks, 1):
+            self._check(task, f"task {index}")
+
+    def _check(self, task: object, what: str) -> None:
+        assert self.tasks is not None
+        if not isinstance(task, tuple) or not task:
+            return  # make_plan_request has refused these already
+        if task[0] in _TASK_LISTS:
+            for inner in task[1:]:
+                self._check(inner, what)
+            return
+        body = task
+        while body and body[0] in _TASK_PREFIXES:
+            body = body[1:]
+        name = str(body[0]).lower()
+        arities = self.tasks.arities(name)
+        if arities is None:
+            raise RequestError(f"expected {what} to be a task domain {self.name} defines "
+                               f"({self.tasks.describe()}), found {name}")
+        given = len(body) - 1
+        if arities and given not in arities:
+            wanted = " or ".join(str(n) for n in sorted(arities))
+            raise RequestError(f"expected {what} ({name}) to have {wanted} argument{'s' if wanted != '1' else ''} "
+                               f"as domain {self.name} defines it, found {given}")
+
+
+def _read_entries(path: Path) -> list[DomainEntry]:
+    """The domains one file defines, with their tasks; names only if our reader cannot read it."""
+    try:
+        library = shop.read_library([path], check=False)
+    except shop.ShopError as exc:
+        log.warning("%s: registered by its defdomain names only, without the task check: %s", path, exc)
+        return [DomainEntry(name, path) for name in domain_names_in(path)]
+    return [DomainEntry(d.name.lower(), path, _signatures(d)) for d in library.domains.values()]
 
 
 class DomainRegistry:
-    """Domains found in one directory, rescanned when the directory changes."""
+    """Domains found in one directory, re-read when the directory or one of its files changes.
+
+    The check per lookup is a ``stat`` of the directory (a file added,
+    removed or renamed into place) and of each registered file (edited in
+    place); the directory is listed and files are read only when one changed.
+    """
 
     def __init__(self, directory: Path | None = None) -> None:
         self.directory = (directory or default_domains_dir()).resolve()
         if not self.directory.is_dir():
             raise SetupError(f"expected a directory of .lisp domain files, found no directory {self.directory}")
-        self._stamp: tuple[tuple[str, float], ...] | None = None
+        self._dir_stamp: int | None = None
+        self._files: dict[Path, tuple[int, int]] = {}
         self._entries: dict[str, DomainEntry] = {}
         self._scan()
 
-    def _current_stamp(self) -> tuple[tuple[str, float], ...]:
-        return tuple(sorted((p.name, p.stat().st_mtime) for p in self.directory.glob("*.lisp")))
+    @staticmethod
+    def _file_stamp(path: Path) -> tuple[int, int]:
+        st = os.stat(path)
+        return st.st_mtime_ns, st.st_size
+
+    def _stale(self) -> bool:
+        try:
+            if os.stat(self.directory).st_mtime_ns != self._dir_stamp:
+                return True
+            return any(self._file_stamp(p) != stamp for p, stamp in self._files.items())
+        except OSError:
+            return True
 
     def _scan(self) -> None:
-        stamp = self._current_stamp()
-        if stamp == self._stamp:
+        if self._dir_stamp is not None and not self._stale():
             return
+        try:
+            dir_stamp = os.stat(self.directory).st_mtime_ns
+        except OSError as exc:
+            raise SetupError(f"expected the domain directory {self.directory} to be readable, found: {exc}") from exc
+        files: dict[Path, tuple[int, int]] = {}
         entries: dict[str, DomainEntry] = {}
         for path in sorted(self.directory.glob("*.lisp")):
-            for name in domain_names_in(path):
-                entries.setdefault(name, DomainEntry(name, path))
-        self._entries = entries
-        self._stamp = stamp
+            try:
+                files[path] = self._file_stamp(path)
+                found = _read_entries(path)
+            except OSError as exc:
+                log.warning("%s: not registered: %s", path, exc)
+                continue
+            for entry in found:
+                entries.setdefault(entry.name, entry)
+        self._entries, self._files, self._dir_stamp = entries, files, dir_stamp
 
     def names(self) -> list[str]:
         """Every registered domain name, sorted."""

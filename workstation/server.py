@@ -78,7 +78,7 @@ def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
         if isinstance(item, tuple):
             return tuple(convert(i) for i in item)
         if isinstance(item, LispString):
-            return str(item)
+            return clamr.Text(item)  # sent as a CLAMR string, not taken for a symbol's name
         if isinstance(item, str):
             return _wire_symbol(item)
         return item
@@ -253,6 +253,7 @@ class WorkstationServer:
             "latency-p90-ms": p["p90"],
             "latency-p99-ms": p["p99"],
             "domains": tuple(self.registry.names()),
+            **self.backend.status(),
         }
 
     def _stem(self, message: Message, seq: int) -> str:
@@ -281,6 +282,7 @@ class WorkstationServer:
                     to_request_value(params.get("tasks", ())),
                 )
                 entry = self.registry.lookup(request.domain)
+                entry.check_tasks(request.tasks)  # the same answer from every backend, before any planner runs
                 text = render_problem(request)
                 path = write_problem(request, self.workdir, self._stem(message, next(self.problem_seq)), text)
                 job = PlanJob(request=request, domain=entry, problem_file=path, problem_text=text,

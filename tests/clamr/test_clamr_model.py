@@ -205,3 +205,14 @@ def test_constructors_cover_every_common_message() -> None:
         clamr.plan_steps(Message("INFORM", action="PLAN", params={"plan": (Symbol("x"),)}))
     seq = Sequence((r,), id="s1", sender="ws", receiver="robot1")
     assert clamr.acknowledge(seq, id="r1-3").receiver == Symbol("ws")
+
+
+def test_text_in_plain_data_is_a_clamr_string_and_a_bare_str_a_symbol() -> None:
+    step = clamr.from_plain(("!label", "box1", clamr.Text("fragile goods")))
+    assert step == (clamr.Symbol("!label"), clamr.Symbol("box1"), "fragile goods")
+    assert type(step[2]) is str  # the plain str form of a CLAMR string, not the marker
+    line = clamr.encode(clamr.inform_plan("r1", [("!label", "box1", clamr.Text("fragile goods"))]))
+    assert b'(!label box1 "fragile goods")' in line
+    assert clamr.plan_steps(clamr.decode(line)) == [("!LABEL", "BOX1", "fragile goods")]
+    with pytest.raises(clamr.ValidationError, match="expected a string without CR or LF"):
+        clamr.from_plain(clamr.Text("line\nbreak"))

@@ -17,7 +17,7 @@ import psutil
 import pytest
 
 from workstation import WorkstationConfig, running_workstation
-from ws_testkit import FORKLIFT_PLAN, FORKLIFT_STATE, ITEMS, Robot, failure_code, make_registry, steps_of
+from ws_testkit import FORKLIFT_PLAN, FORKLIFT_STATE, ITEMS, Robot, failure_code, make_registry, needs_sbcl, steps_of
 
 
 def run(coro: Awaitable[Any]) -> Any:
@@ -187,6 +187,7 @@ def test_query_status_reports_counters_and_latency(domains: Path) -> None:
             assert status.param("latency-p50-ms") > 0
             assert status.param("latency-p99-ms") >= status.param("latency-p50-ms")
             assert clamr.Symbol("forklift") in status.param("domains")
+            assert status.param("in-server-plans") == 1 and status.param("passed-to-workers") == 0
             await robot.close()
 
     run(body())
@@ -342,7 +343,8 @@ def test_in_flight_requests_are_failed_at_shutdown_and_workers_reaped(domains: P
 
 def test_workers_are_recycled_after_a_number_of_requests(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains, concurrency=1)) as ws:
+        # No in-process path: every request must reach a worker for the recycling to show.
+        async with running_workstation(config(domains, concurrency=1, inline_budget_ms=0)) as ws:
             pool = ws.server.backend.pool  # type: ignore[attr-defined]
             pool.max_requests_per_worker = 2
             robot = await Robot.connect(ws.host, ws.port)
@@ -358,19 +360,24 @@ def test_workers_are_recycled_after_a_number_of_requests(domains: Path) -> None:
     run(body())
 
 
-@pytest.mark.parametrize("planner", ["embedded", "fork"])
+@pytest.mark.parametrize("planner", ["embedded", "fork", pytest.param("sbcl", marks=needs_sbcl),
+                                     pytest.param("sbcl-pool", marks=needs_sbcl)])
 @pytest.mark.parametrize("task, words", [
-    (("nosuch", "robot1"), "No method for task NOSUCH"),
-    (("unload", "robot1", "block1"), "arity mismatch"),
+    (("nosuch", "robot1"), "expected task 1 to be a task domain forklift defines "
+                           "(compound tasks: goto, load, unload; primitive: !move, !pickup, !putdown), found nosuch"),
+    (("unload", "robot1", "block1"), "expected task 1 (unload) to have 3 arguments as domain forklift defines it, found 2"),
+    ((":ordered", ("goto", "robot1", "node6"), ("!move", "robot1")),
+     "expected task 1 (!move) to have 3 arguments as domain forklift defines it, found 1"),
 ])
-def test_a_task_the_domain_cannot_mean_is_a_bad_request_not_a_crash(
-        domains: Path, planner: str, task: tuple[str, ...], words: str) -> None:
+def test_a_task_the_domain_cannot_mean_is_a_bad_request_from_every_backend(
+        domains: Path, planner: str, task: tuple[Any, ...], words: str) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains, planner=planner)) as ws:
+        async with running_workstation(config(domains, planner=planner, keep_files=True)) as ws:
             robot = await Robot.connect(ws.host, ws.port)
             _, answer = await robot.ask_plan(tasks=[task], timeout_s=60)
             assert failure_code(answer) == "bad-request", clamr.encode_text(answer)
             assert words in str(answer.param("reason"))
+            assert list(ws.server.workdir.glob("*.lisp")) == []  # refused before any problem file or planner
             _, answer = await robot.ask_plan(timeout_s=60)
             assert steps_of(answer) == FORKLIFT_PLAN
             assert ws.server.stats.failure_reasons == {"bad-request": 1}

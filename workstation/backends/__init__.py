@@ -20,7 +20,8 @@ def make_backend(config: WorkstationConfig, preload: Sequence[Path] = ()) -> Bac
     if config.planner == "embedded":
         from workstation.backends.embedded import EmbeddedBackend
 
-        return EmbeddedBackend(config.concurrency, preload=preload, max_output_bytes=cap)
+        return EmbeddedBackend(config.concurrency, preload=preload, max_output_bytes=cap,
+                               inline_budget_s=config.inline_budget_ms / 1000.0)
     if config.planner == "fork":
         from workstation.backends.fork import DEFAULT_SHOP_COMMAND, ForkBackend
 

@@ -69,5 +69,9 @@ class Backend(abc.ABC):
     async def plan(self, job: PlanJob) -> PlanOutcome:
         """Plan ``job``; raise PlannerError (timeout, crash, bad output) on failure."""
 
+    def status(self) -> dict[str, object]:
+        """Backend-specific figures for QUERY STATUS (none by default)."""
+        return {}
+
     async def close(self) -> None:
         """Stop every process this backend started and wait for it to exit."""

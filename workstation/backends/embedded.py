@@ -1,31 +1,41 @@
-"""``embedded`` (the default): our ``shop`` planner, in warm worker processes.
+"""``embedded`` (the default): our ``shop`` planner, in the server for small plans, else in warm workers.
 
-The planner is ours and pure Python; running it in the server's own thread
-would let one slow plan stall every robot, and a thread cannot be stopped.
-So each worker is a separate Python process (started once, domains kept
-parsed) that is asked to stop cooperatively at the time limit and killed
-and replaced if it has not answered shortly after.
+A request is first offered to :class:`~workstation.backends.inline.InlinePlanner`,
+one thread of the server that plans for a budget of a few milliseconds: the
+forklift plan and most robot requests finish there without a process hop.
+Whatever the budget cannot finish (or the thread is taken) goes to a pool of
+worker processes (started once, domains kept parsed) that are asked to stop
+cooperatively at the time limit and killed and replaced if they have not
+answered shortly after; a thread cannot be killed, a process can. Both
+places read and classify through :mod:`workstation.shop_run`, and a plan
+reaches the server through the same conversions from either, so the robot
+cannot tell which one made it.
 """
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any, Sequence
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
+from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
 from workstation.backends.warm import WarmWorker, WorkerPool
 from workstation.errors import PlanRejected, PlannerCrashed, PlannerOutputError, PlannerTimeout, SetupError
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
+from workstation.shop_run import JSON_PREFIX, STATS_PREFIX, DomainCache, ShopRun, plain_costs, printout_lines
 
 __all__ = ["EmbeddedBackend", "default_worker_count"]
 
 #: Extra time a worker gets past the time limit to stop by itself before it is killed.
 STOP_GRACE_S = 0.5
+#: The least time a request passed on from the thread still gets in a worker.
+MIN_WORKER_TIME_S = 0.05
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
-JSON_PREFIX = ";;WS-JSON "
 
 
 def _as_tuple(value: Any) -> SExpr:
@@ -52,21 +62,67 @@ def _compact_outcome(line: str) -> PlanOutcome:
     return outcome_from_plans((plan,), plan.cost, expansions, inferences)
 
 
+def _printout_outcome(status: str, text: str) -> PlanOutcome:
+    """A ``Plans:`` printout (plus our ``;;WS-STATS`` line) as an outcome, read like SHOP2's."""
+    expansions = inferences = None
+    for line in text.splitlines():
+        if line.startswith(STATS_PREFIX):
+            parts = line.split()
+            expansions, inferences = int(parts[1]), int(parts[2])
+    run = parse_shop2_output(text).runs[-1]
+    if (status == "PLAN") != run.found:
+        raise PlannerOutputError(f"expected the plan list to agree with {status}, found {len(run.plans)} plans")
+    return outcome_from_plans(run.plans, run.cost, expansions, inferences)
+
+
+def _failure(status: str, error: str, timeout_s: float) -> Exception:
+    if status == "TIMEOUT":
+        return PlannerTimeout(f"expected a plan within {timeout_s:g} s, found the search still going (stopped)")
+    if status == "ERROR":
+        return PlannerCrashed(f"the planner stopped with an error: {error[:500] or 'no message'}")
+    if status == "REJECTED":
+        return PlanRejected(f"the planner refused the problem: {error[:500] or 'no message'}")
+    return PlannerOutputError(f"expected PLAN, NOPLAN, TIMEOUT, ERROR or REJECTED from the planner, found {status!r}")
+
+
+def _run_outcome(run: ShopRun, timeout_s: float) -> PlanOutcome:
+    """An in-process run as the outcome a worker's answer for it would give, conversion for conversion."""
+    if run.status == "PLAN" and run.plan is not None:
+        costs = plain_costs(run.plan)
+        if costs is not None:  # what the worker's JSON line carries, without the round trip
+            plan = Plan(steps=run.plan.full_steps, step_costs=tuple(costs))  # type: ignore[arg-type]
+            return outcome_from_plans((plan,), plan.cost, run.expansions, run.inferences)
+        return _printout_outcome(run.status, "\n".join(printout_lines(run)))
+    if run.status == "NOPLAN":
+        return _printout_outcome(run.status, "\n".join(printout_lines(run)))
+    raise _failure(run.status, run.error, timeout_s)
+
+
 def default_worker_count() -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
 
 class EmbeddedBackend(Backend):
-    """Our shop planner in ``workers`` warm processes."""
+    """Our shop planner: one in-process thread for small plans, ``workers`` warm processes for the rest.
+
+    ``inline_budget_s`` is the thread's budget per request; 0 sends every
+    request to the workers.
+    """
 
     name = "embedded"
 
     def __init__(self, workers: int | None = None, preload: Sequence[Path] = (),
-                 max_output_bytes: int = 16 * 1024 * 1024) -> None:
-        super().__init__(workers or default_worker_count())
+                 max_output_bytes: int = 16 * 1024 * 1024, inline_budget_s: float = DEFAULT_BUDGET_S) -> None:
+        if inline_budget_s < 0:
+            raise SetupError(f"expected an in-process planning budget of 0 s or more, found {inline_budget_s:g}")
+        # ``workers`` requests are planned at once, each in the thread (one at most) or in a worker.
+        self.workers = workers or default_worker_count()
+        super().__init__(self.workers)
         self.preload = list(preload)
         self.max_output_bytes = max_output_bytes
+        self.inline_budget_s = inline_budget_s
         self.pool: WorkerPool | None = None
+        self.inline: InlinePlanner | None = None
 
     def _worker(self) -> WarmWorker:
         env = dict(os.environ)
@@ -75,39 +131,50 @@ class EmbeddedBackend(Backend):
                           max_output_bytes=self.max_output_bytes)
 
     async def start(self) -> None:
-        self.pool = WorkerPool(self._worker, self.concurrency, name=self.name)
+        self.pool = WorkerPool(self._worker, self.workers, name=self.name)
         await self.pool.start()
-        for _ in range(self.concurrency):
+        for _ in range(self.workers):
             for path in self.preload:
                 reply = await self.pool.use(lambda w: w.request([str(path), "-", "60"], "", 60.0, verb="LOAD"))
                 if reply.status != "LOADED":
                     raise SetupError(f"expected our planner to read domain file {path}, found: {reply.error or reply.status}")
+        if self.inline_budget_s > 0:
+            domains = DomainCache()
+            for path in self.preload:  # the workers have read these files already: they are readable
+                await asyncio.to_thread(domains.get, str(path))
+            self.inline = InlinePlanner(domains, self.inline_budget_s)
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
-        fields = [str(job.domain.path), job.request.problem, f"{job.timeout_s:g}"]
-        reply = await self.pool.use(lambda w: w.request(fields, job.problem_text, job.timeout_s + STOP_GRACE_S))
-        if reply.status == "TIMEOUT":
-            raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found the search still going (stopped)")
-        if reply.status == "ERROR":
-            raise PlannerCrashed(f"the planner stopped with an error: {reply.error[:500] or 'no message'}")
-        if reply.status == "REJECTED":
-            raise PlanRejected(f"the planner refused the problem: {reply.error[:500] or 'no message'}")
+        timeout_s = job.timeout_s
+        if self.inline is not None and self.inline.available:
+            started = time.monotonic()
+            run = await self.inline.try_plan(str(job.domain.path), job.request.problem, job.problem_text)
+            if run is not None:
+                return _run_outcome(run, job.timeout_s)
+            # Not small after all: the rest of the time limit goes to a worker, which can be stopped for certain.
+            timeout_s = max(MIN_WORKER_TIME_S, job.timeout_s - (time.monotonic() - started))
+        return await self._plan_in_worker(job, timeout_s)
+
+    async def _plan_in_worker(self, job: PlanJob, timeout_s: float) -> PlanOutcome:
+        assert self.pool is not None
+        fields = [str(job.domain.path), job.request.problem, f"{timeout_s:g}"]
+        reply = await self.pool.use(lambda w: w.request(fields, job.problem_text, timeout_s + STOP_GRACE_S))
         if reply.status not in ("PLAN", "NOPLAN"):
-            raise PlannerOutputError(
-                f"expected PLAN, NOPLAN, TIMEOUT, ERROR or REJECTED from the worker, found {reply.status!r}")
+            raise _failure(reply.status, reply.error, job.timeout_s)
         if reply.status == "PLAN" and reply.text.startswith(JSON_PREFIX) and "\n" not in reply.text:
             return _compact_outcome(reply.text)  # the usual case: no Lisp reader on the hot path
-        expansions = inferences = None
-        for line in reply.text.splitlines():
-            if line.startswith(";;WS-STATS "):
-                parts = line.split()
-                expansions, inferences = int(parts[1]), int(parts[2])
-        run = parse_shop2_output(reply.text).runs[-1]
-        if (reply.status == "PLAN") != run.found:
-            raise PlannerOutputError(f"expected the plan list to agree with {reply.status}, found {len(run.plans)} plans")
-        return outcome_from_plans(run.plans, run.cost, expansions, inferences)
+        return _printout_outcome(reply.status, reply.text)
+
+    def status(self) -> dict[str, object]:
+        if self.inline is None:
+            return {"in-server-plans": 0}
+        return {"in-server-plans": self.inline.planned, "passed-to-workers": self.inline.passed_on,
+                "interrupted": self.inline.interrupted}
 
     async def close(self) -> None:
+        if self.inline is not None:
+            self.inline.close()
+            await asyncio.to_thread(self.inline.join, 2.0)
         if self.pool is not None:
             await self.pool.close()

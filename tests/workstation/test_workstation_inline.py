@@ -1,0 +1,184 @@
+"""The embedded backend's in-process path: small plans in the server's thread, the rest in workers.
+
+Real server, real sockets, real worker processes. Each test checks where a
+plan was made (the thread's and the pool's own counters) as well as what the
+robot got, so a test fails if either path silently stops being used.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import clamr
+from workstation import WorkstationConfig, running_workstation
+from workstation.backends.embedded import EmbeddedBackend, _printout_outcome, _compact_outcome, _run_outcome
+from workstation.errors import SetupError
+from workstation.shop_run import JSON_PREFIX, DomainCache, run_problem
+from workstation.shop_worker import answer_lines
+from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_registry, steps_of
+
+CHAIN = [("next", f"n{i}", f"n{i + 1}") for i in range(2000)]
+
+
+def run(coro: Any) -> Any:
+    return asyncio.run(asyncio.wait_for(coro, 120))
+
+
+@pytest.fixture
+def domains(tmp_path: Path) -> Path:
+    return make_registry(tmp_path / "domains", "inline.lisp", "endless.lisp")
+
+
+def config(domains: Path, **kw: Any) -> WorkstationConfig:
+    kw.setdefault("concurrency", 1)
+    return WorkstationConfig(domains_dir=domains, **kw)
+
+
+def served_by_workers(ws: Any) -> int:
+    return sum(w.served for w in ws.server.backend.pool._all)  # noqa: SLF001
+
+
+def test_a_small_plan_is_made_in_the_server_without_a_worker(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains)) as ws:
+            backend = ws.server.backend
+            assert isinstance(backend, EmbeddedBackend) and backend.inline is not None
+            before = served_by_workers(ws)
+            robot = await Robot.connect(ws.host, ws.port)
+            for _ in range(3):
+                _, answer = await robot.ask_plan()
+                assert steps_of(answer) == FORKLIFT_PLAN
+                assert answer.param("backend").name == "embedded"
+            assert backend.inline.planned == 3 and backend.inline.passed_on == 0
+            assert served_by_workers(ws) == before  # no worker saw these requests
+            await robot.close()
+
+    run(body())
+
+
+def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, inline_budget_ms=5)) as ws:
+            backend = ws.server.backend
+            before = served_by_workers(ws)
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan(domain="inline", state=CHAIN, tasks=[("walk", "n0")])
+            steps = steps_of(answer)
+            assert len(steps) == 2000 and steps[0] == ("!STEP", "N0", "N1") and steps[-1] == ("!STEP", "N1999", "N2000")
+            assert backend.inline.passed_on == 1 and backend.inline.planned == 0
+            assert served_by_workers(ws) == before + 1
+            # The thread is free again for the next small plan.
+            _, answer = await robot.ask_plan()
+            assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 1
+            await robot.close()
+
+    run(body())
+
+
+def test_a_proof_that_never_reaches_a_time_check_is_interrupted_and_given_to_a_worker(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, concurrency=2, inline_budget_ms=5, timeout_s=30)) as ws:
+            backend = ws.server.backend
+            slow = await Robot.connect(ws.host, ws.port, "slow")
+            fast = await Robot.connect(ws.host, ws.port, "fast")
+            await slow.send(slow.plan_request(domain="inline", state=ITEMS, tasks=[("ponder",)]))
+            await slow.receive()  # ACK
+            await asyncio.sleep(0.3)  # long past the budget: the proof is in a worker now
+            assert backend.inline.interrupted == 1 and backend.inline.passed_on == 1 and backend.inline.available
+            # Another robot's small plan is made in the thread at once, while the worker still proves.
+            started = time.monotonic()
+            _, answer = await fast.ask_plan()
+            assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 1
+            assert time.monotonic() - started < 1.0
+            answer = await slow.receive(timeout_s=60)
+            assert steps_of(answer) == [("!NOOP",)]  # the worker finished the proof; the second branch applies
+            await slow.close()
+            await fast.close()
+
+    run(body())
+
+
+def test_the_time_limit_still_stops_a_plan_passed_on_to_a_worker(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, timeout_s=0.5)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            started = time.monotonic()
+            _, answer = await robot.ask_plan(domain="inline", state=ITEMS, tasks=[("ponder",)])
+            assert failure_code(answer) == "timeout"
+            assert time.monotonic() - started < 0.5 + 0.5 + 1.0  # limit, the worker's grace, slack
+            assert ws.server.backend.inline.passed_on == 1
+            _, answer = await robot.ask_plan()
+            assert steps_of(answer) == FORKLIFT_PLAN
+            await robot.close()
+
+    run(body())
+
+
+def test_a_proof_too_deep_for_the_thread_is_made_by_a_worker(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan(domain="inline", state=CHAIN, tasks=[("check-reach", "n0", "n2000")])
+            assert steps_of(answer) == [("!NOOP",)]
+            assert ws.server.backend.inline.passed_on == 1
+            await robot.close()
+
+    run(body())
+
+
+def test_with_no_budget_every_request_goes_to_a_worker(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, inline_budget_ms=0)) as ws:
+            assert ws.server.backend.inline is None
+            before = served_by_workers(ws)
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan()
+            assert steps_of(answer) == FORKLIFT_PLAN
+            assert served_by_workers(ws) == before + 1
+            await robot.close()
+
+    run(body())
+
+
+def test_a_negative_budget_is_a_setup_error() -> None:
+    with pytest.raises(SetupError, match="expected --inline-ms to be 0 or more, found -1"):
+        WorkstationConfig(inline_budget_ms=-1)
+
+
+@pytest.mark.parametrize("task", ["(handle box1)", "(simple box1)"])
+def test_a_plan_made_in_the_thread_converts_exactly_as_one_from_a_worker(task: str) -> None:
+    """Floats, strings, NIL and fractional costs (printout) and a plain plan (JSON line) alike."""
+    text = f"(defproblem p convert () ({task}))"
+    made = run_problem(DomainCache(), str(DATA / "convert.lisp"), "p", text, 10.0)
+    assert made.status == "PLAN"
+    sent = "\n".join(answer_lines(made))  # what a worker would write for this run
+    from_worker = _compact_outcome(sent) if sent.startswith(JSON_PREFIX) else _printout_outcome("PLAN", sent)
+    assert _run_outcome(made, 10.0) == from_worker
+    assert [type(a) for a in _run_outcome(made, 10.0).steps[0]] == [type(a) for a in from_worker.steps[0]]
+
+
+def test_the_robot_gets_the_same_plan_from_the_thread_and_from_a_worker(tmp_path: Path) -> None:
+    domains = make_registry(tmp_path / "domains", "convert.lisp")
+
+    async def plans(budget_ms: float) -> list[tuple[Any, Any]]:
+        async with running_workstation(config(domains, inline_budget_ms=budget_ms)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            answers = []
+            for task in (("handle", "box1"), ("simple", "box1")):
+                _, answer = await robot.ask_plan(domain="convert", state=[], tasks=[task])
+                answers.append((answer.param("plan"), answer.param("cost")))
+            inline = ws.server.backend.inline
+            assert (inline.planned if inline else 0) == (2 if budget_ms else 0)
+            await robot.close()
+            return answers
+
+    in_thread, in_worker = run(plans(20)), run(plans(0))
+    assert in_thread == in_worker
+    weigh, label, tag, _ = in_thread[0][0]
+    assert weigh[2] == 2.5 and label[2] == "fragile" and type(label[2]) is str  # a CLAMR string, not a symbol
+    assert tag[2] == clamr.Symbol("nil") and tag[3] == 7 and in_thread[0][1] == 4.5

@@ -1,0 +1,168 @@
+"""One planning request to our ``shop`` planner, shared by the worker process and the in-process path.
+
+The ``embedded`` backend plans in two places (see
+:mod:`workstation.backends.embedded`): in a thread of the server for a short
+budget, and in warm worker processes (:mod:`workstation.shop_worker`). Both
+must read the same domain the same way, classify failures the same way and
+turn a plan into exactly the same answer, so that where a plan was made never
+shows in what the robot gets. That shared part lives here; it does no I/O of
+its own beyond reading domain files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import shop
+
+__all__ = ["DomainCache", "ShopRun", "run_problem", "compact_plan_line", "printout_lines", "JSON_PREFIX",
+           "STATS_PREFIX"]
+
+JSON_PREFIX = ";;WS-JSON "
+STATS_PREFIX = ";;WS-STATS "
+
+#: Symbols that read back as themselves: upper case, no reader syntax, cannot be taken for a number.
+_PLAIN_SYMBOL = re.compile(r"[A-Z!][A-Z0-9!_.*+/<>=?$%&^~-]*\Z")
+#: Costs up to this size are exact in a double, so ``float(cost)`` is what the printout would read back.
+_EXACT_COST = 2.0 ** 52
+
+
+class DomainCache:
+    """Every domain of a file, parsed once and re-read when the file's modification time changes.
+
+    Thread-safe: the in-process path reads from a planning thread while the
+    event loop preloads. ``on_load`` runs after each fresh read (the worker
+    uses it to move the long-lived domains out of the garbage collector's way).
+    """
+
+    def __init__(self, on_load: Callable[[], None] | None = None) -> None:
+        self._files: dict[str, tuple[int, shop.Library]] = {}
+        self._lock = threading.Lock()
+        self._on_load = on_load
+
+    def _library(self, path: str) -> shop.Library:
+        stamp = os.stat(path).st_mtime_ns
+        cached = self._files.get(path)
+        if cached is not None and cached[0] == stamp:
+            return cached[1]
+        with self._lock:
+            cached = self._files.get(path)
+            if cached is None or cached[0] != stamp:
+                cached = (stamp, shop.read_library([Path(path)]))
+                self._files[path] = cached
+                if self._on_load is not None:
+                    self._on_load()
+        return cached[1]
+
+    def get(self, path: str, name: str | None = None) -> shop.Domain:
+        """Domain ``name`` of file ``path`` (the file's last domain without a name)."""
+        library = self._library(path)
+        key = name.upper() if name else library.last_domain
+        domain = library.domains.get(key) if key else None
+        if domain is None:
+            found = ", ".join(library.domains) or "no defdomain form"
+            raise shop.ShopSyntaxError(f"expected domain {key or 'a defdomain form'} in this file, found {found}",
+                                       path, 1, 1)
+        return domain
+
+
+@dataclass(frozen=True)
+class ShopRun:
+    """What one planning run came to.
+
+    ``status`` is ``PLAN``, ``NOPLAN``, ``TIMEOUT`` (the time limit or a cancel
+    stopped the search), ``REJECTED`` (the problem's fault: a syntax error, a
+    task the domain cannot mean) or ``ERROR`` (anything else; ``error`` says what).
+    """
+
+    status: str
+    plan: shop.Plan | None = None
+    expansions: int = 0
+    inferences: int = 0
+    error: str = ""
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())[:2000]
+
+
+def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text: str, time_limit_s: float,
+                cancel: threading.Event | None = None) -> ShopRun:
+    """Plan problem ``problem_name`` of ``text`` in the domain it names; never raises for a bad problem.
+
+    ``RecursionError`` is the exception: the caller decides whether a deeper
+    stack elsewhere is worth a try.
+    """
+    try:
+        problems = shop.read_problems(text)
+        problem = problems.get(problem_name.upper())
+        if problem is None:
+            return ShopRun("ERROR", error=f"expected problem {problem_name.upper()} in the problem file, "
+                                          f"found {sorted(problems)}")
+        domain = domains.get(domain_file, problem.domain_name)
+        # No plan tree: nobody asks for it, and recording it costs time on every expansion.
+        result = shop.find_plans(domain, problem, which="first", time_limit_s=time_limit_s, cancel=cancel,
+                                 plan_tree=False)
+    except RecursionError:
+        raise
+    except (shop.PlanningError, shop.ShopSyntaxError) as exc:  # the problem's fault, not the planner's
+        return ShopRun("REJECTED", error=_one_line(str(exc)))
+    except Exception as exc:  # reported to the robot, never raised
+        return ShopRun("ERROR", error=f"{type(exc).__name__}: {_one_line(str(exc))}")
+    stats = result.stats
+    if result.plans:
+        return ShopRun("PLAN", result.plans[0], stats.expansions, stats.inferences)
+    return ShopRun("TIMEOUT" if result.timed_out else "NOPLAN", None, stats.expansions, stats.inferences)
+
+
+def _plain_term(term: Any) -> bool:
+    """True if ``term`` prints and reads back unchanged as JSON (symbols, integers, non-empty lists)."""
+    kind = type(term)
+    if kind is str:
+        return _PLAIN_SYMBOL.match(term) is not None
+    if kind is int:
+        return True
+    if kind is tuple:
+        return bool(term) and all(_plain_term(t) for t in term)
+    return False
+
+
+def plain_costs(plan: shop.Plan) -> list[float] | None:
+    """The plan's step costs as floats, or None when only the Lisp printout is exact."""
+    if not plan.full_steps:
+        return None  # an empty plan is rare; the printout gives it exactly the cost the other backends report
+    costs: list[float] = []
+    for cost in plan.costs:
+        if type(cost) is bool or not isinstance(cost, (int, float)):
+            return None
+        value = float(cost)
+        if not value.is_integer() or abs(value) > _EXACT_COST:
+            return None
+        costs.append(value)
+    if len(costs) != len(plan.full_steps) or not all(_plain_term(s) for s in plan.full_steps):
+        return None
+    return costs
+
+
+def compact_plan_line(run: ShopRun) -> str | None:
+    """The one-line ``;;WS-JSON`` form of a plan made of plain symbols and integers, else None."""
+    if run.plan is None:
+        return None
+    costs = plain_costs(run.plan)
+    if costs is None:
+        return None
+    return JSON_PREFIX + json.dumps({"steps": run.plan.full_steps, "costs": costs, "expansions": run.expansions,
+                                     "inferences": run.inferences}, separators=(",", ":"))
+
+
+def printout_lines(run: ShopRun) -> list[str]:
+    """The plan in SHOP2's printed form, as every other backend's answer is parsed."""
+    plans = [run.plan] if run.plan is not None else []
+    return ["Plans:", shop.format_plans_lisp(plans, with_costs=True) if plans else "NIL",
+            f"{STATS_PREFIX}{run.expansions} {run.inferences}"]
