@@ -4,8 +4,12 @@ Starts ``python -m workstation`` (a real child process) for each backend that
 can run here, connects N concurrent robot connections over loopback, and has
 each send ``REQUEST PLAN`` back to back for a bounded time. Reports p50/p99
 latency (ACK to INFORM is not split: the time is request sent -> INFORM
-received and decoded; the request is encoded before the clock starts), plans per second, the server's resident memory (server process,
-and with its planner children) and failures by reason. The paper's
+received and decoded; the request is encoded before the clock starts), plans
+per second, the server's resident memory (server process, and with its
+planner children), failures by reason and, for the embedded backend, the
+share of plans made in the server's own thread (``in-srv``). The backend
+``embedded-workers`` is the embedded backend with ``--inline-ms 0`` (every
+plan in a worker process), to compare the two paths in one run. The paper's
 fork-per-request SBCL path (start SBCL, load compiled SHOP2, plan, print:
 ``--planner sbcl --sbcl-mode fasl``) runs in the same process as the baseline.
 
@@ -88,6 +92,8 @@ class Cell:
     server_rss_mb: float = 0.0
     tree_rss_mb: float = 0.0
     tree_rss_start_mb: float = 0.0
+    #: embedded: share of the cell's plans made in the server's own thread (None for other backends).
+    in_server_share: float | None = None
 
     @property
     def plans_per_s(self) -> float:
@@ -130,17 +136,34 @@ def tree_rss_mb(pid: int) -> tuple[float, float]:
     return own / 2**20, (own + children) / 2**20
 
 
+async def in_server_plans(host: str, port: int) -> int | None:
+    """The embedded backend's count of plans made in the server's thread (QUERY STATUS), else None."""
+    reader, writer = await asyncio.open_connection(host, port)
+    try:
+        writer.write(clamr.encode(clamr.query_status(id="bench-status", sender="bench")))
+        await writer.drain()
+        answer = clamr.decode(await asyncio.wait_for(reader.readline(), 30))
+        value = answer.param("in-server-plans") if isinstance(answer, clamr.Message) else None
+        return int(value) if isinstance(value, int) else None
+    finally:
+        writer.close()
+
+
 async def drive(host: str, port: int, pid: int, cell: Cell, params: dict[str, Any], duration_s: float,
                 max_requests: int | None) -> None:
     # One warm-up request per connection slot so first-call costs are not measured.
     warm = Cell(cell.backend, cell.problem, 1)
     await robot(host, port, 10_000, params, time.perf_counter() + 60, warm, max_requests=2)
     _, cell.tree_rss_start_mb = tree_rss_mb(pid)
+    inline_before = await in_server_plans(host, port)
     started = time.perf_counter()
     deadline = started + duration_s
     await asyncio.gather(*(robot(host, port, i, params, deadline, cell, max_requests) for i in range(cell.connections)))
     cell.seconds = time.perf_counter() - started
     cell.server_rss_mb, cell.tree_rss_mb = tree_rss_mb(pid)
+    inline_after = await in_server_plans(host, port)
+    if inline_before is not None and inline_after is not None and cell.latencies_ms:
+        cell.in_server_share = (inline_after - inline_before) / len(cell.latencies_ms)
 
 
 def run_backend(label: str, cli_args: list[str], registry: Path, problems: dict[str, dict[str, Any]],
@@ -158,14 +181,16 @@ def run_backend(label: str, cli_args: list[str], registry: Path, problems: dict[
     return cells
 
 
-HEADER = f"{'backend':<22} {'problem':<13} {'conns':>5} {'plans':>7} {'plans/s':>9} {'p50 ms':>9} {'p99 ms':>9} {'fail':>5} {'RSS MB':>8} {'+kids MB':>9} {'(start)':>8}"
+HEADER = f"{'backend':<22} {'problem':<13} {'conns':>5} {'plans':>7} {'plans/s':>9} {'p50 ms':>9} {'p99 ms':>9} {'fail':>5} {'RSS MB':>8} {'+kids MB':>9} {'(start)':>8} {'in-srv':>6}"
 
 
 def row(cell: Cell) -> str:
     failures = sum(cell.failures.values())
     return (f"{cell.backend:<22} {cell.problem:<13} {cell.connections:>5} {len(cell.latencies_ms):>7} "
             f"{cell.plans_per_s:>9.1f} {cell.p(0.5):>9.2f} {cell.p(0.99):>9.2f} {failures:>5} "
-            f"{cell.server_rss_mb:>8.1f} {cell.tree_rss_mb:>9.1f} {cell.tree_rss_start_mb:>8.1f}" + (f"  {dict(cell.failures)}" if failures else ""))
+            f"{cell.server_rss_mb:>8.1f} {cell.tree_rss_mb:>9.1f} {cell.tree_rss_start_mb:>8.1f} "
+            f"{'' if cell.in_server_share is None else format(cell.in_server_share, '.0%'):>6}"
+            + (f"  {dict(cell.failures)}" if failures else ""))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -202,7 +227,9 @@ def main(argv: list[str] | None = None) -> int:
             if backend.startswith("sbcl") and not sbcl_ok:
                 continue
             extra = ["--planner", backend]
-            if backend in ("sbcl-pool", "embedded"):
+            if backend == "embedded-workers":
+                extra = ["--planner", "embedded", "--inline-ms", "0"]
+            if backend in ("sbcl-pool", "embedded", "embedded-workers"):
                 extra += ["--concurrency", str(args.pool_size)]
             cells += run_backend(backend, extra, registry, problems, connections, args.duration, None)
     print()
@@ -215,6 +242,13 @@ def main(argv: list[str] | None = None) -> int:
     embedded = [c for c in cells if c.backend == "embedded" and c.problem == "forklift" and c.connections == 1]
     if embedded and embedded[0].latencies_ms:
         print(f"embedded forklift p50 {embedded[0].p(0.5):.2f} ms (goal < 2 ms)")
+    for cell in cells:
+        twin = [c for c in cells if c.backend == "embedded-workers" and c.problem == cell.problem
+                and c.connections == cell.connections and c.latencies_ms]
+        if cell.backend == "embedded" and twin and cell.latencies_ms:
+            print(f"  {cell.problem} x{cell.connections}: in-server path p50 {cell.p(0.5):.2f} ms vs workers only "
+                  f"{twin[0].p(0.5):.2f} ms (ratio {cell.p(0.5) / twin[0].p(0.5):.2f}); plans/s "
+                  f"{cell.plans_per_s:.0f} vs {twin[0].plans_per_s:.0f}")
     total_failures = sum(sum(c.failures.values()) for c in cells)
     print(f"failures over the run: {total_failures}")
     return 0 if total_failures == 0 else 1

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import threading
 import time
+from fractions import Fraction
 from typing import Any, Iterator
 
 from .errors import PlanningError
 from .lisp_eval import BUILTINS, evaluate
 from .model import Domain, Method, Operator, Problem, INOP
 from .plan import Plan, PlanResult, PlanStats, TreeNode
-from .prover import Env, Prover, is_ground_term as is_ground, unify, walk
+from .prover import Env, Prover, goal_spec, is_ground_term as is_ground, unify, walk
 from .state import State
 from .tasknet import (delete_task_top_list, force_immediate_reduction, get_immediate,
                       get_top_tasks, replace_task_main_list, replace_task_top_list,
@@ -30,6 +31,181 @@ WHICH_VALUES = ("first", "all", "shallowest", "all-shallowest")
 
 _ONE = SingleFloat(1.0)
 _ADD = BUILTINS["+"]
+_NUMBER_TYPES = (int, float, SingleFloat, Fraction)
+_NO_DELTA: tuple[tuple[str, Any], ...] = ()
+
+
+def _add_cost(a: Any, b: Any) -> Any:
+    """Lisp ``(+ a b)`` for plan costs, with the common cases done directly.
+
+    Costs are nearly always integers or single-floats (SHOP2's default cost
+    is 1.0); for those the result is what the general ``+`` computes: an
+    integer sum, or the double sum rounded to a single-float.
+    """
+    ta = type(a)
+    tb = type(b)
+    if ta is int:
+        if tb is int:
+            return a + b
+        if tb is SingleFloat:
+            return SingleFloat(a + float(b))
+    elif ta is SingleFloat and (tb is SingleFloat or tb is int):
+        return SingleFloat(float(a) + b)
+    return _ADD(a, b)
+
+
+def _simple_params(head: Any) -> tuple[str, ...] | None:
+    """The head's arguments if they are distinct variables, else None.
+
+    Then unifying the head with a ground task only binds each parameter to
+    its argument, which the fast paths below do with one ``zip``.
+    """
+    if type(head) is not tuple or not head or type(head[0]) is not str:
+        return None
+    params = head[1:]
+    for v in params:
+        if type(v) is not str or v[:1] != "?":
+            return None
+    if len(set(params)) != len(params):
+        return None
+    return params
+
+
+def _plain_effects(effects: Any) -> bool:
+    """True if EFFECTS is a list of atoms headed by fixed predicates (no
+    FORALL, no :PROTECTION, no FAIL), so that substituting variables keeps
+    every entry an ordinary atom."""
+    if type(effects) is not tuple:
+        return False
+    for e in effects:
+        if type(e) is not tuple or not e:
+            return False
+        head = e[0]
+        if type(head) is not str or head[:1] == "?" or head in ("FORALL", ":PROTECTION"):
+            return False
+    return True
+
+
+def _flat(atoms: Any) -> bool:
+    """True if every atom of ATOMS holds only symbols and numbers.
+
+    Substituting into such an atom is one ``map(env.get, atom, atom)``
+    when ENV's values are final (no value is a bound variable): ENV's keys
+    are variables, so every other symbol or number maps to itself.  Strings
+    are excluded: a Lisp string equal to a variable's name would be looked up.
+    """
+    for atom in atoms:
+        for a in atom:
+            t = type(a)
+            if t is not str and t not in _NUMBER_TYPES:
+                return False
+    return True
+
+
+def _free_variables(spec: tuple[Any, ...], params: tuple[str, ...]) -> list[str]:
+    """The goal's variables that the head's parameters do not bind."""
+    bound = set(params)
+    return [v for v in spec[2] if v not in bound]
+
+
+class _OpPlan:
+    """What applying an operator to a ground task needs, computed once.
+
+    For a ground task and a head of distinct variables, renaming the
+    operator apart is unnecessary (the task has no variables to clash with)
+    and the satisfier's variables are the precondition's minus the head's;
+    both were the bulk of the per-step cost when redone on every step.
+    """
+
+    __slots__ = ("name", "params", "spec", "free", "plain", "flat", "cost")
+
+    def __init__(self, op: Operator, params: tuple[str, ...], spec: tuple[Any, ...] | None) -> None:
+        self.name = op.head[0]
+        self.params = params
+        self.spec = spec
+        self.free = _free_variables(spec, params) if spec is not None else []
+        self.plain = _plain_effects(op.dels) and _plain_effects(op.adds)
+        self.flat = self.plain and _flat((op.head,)) and _flat(op.dels) and _flat(op.adds)
+        # a literal number is its own value (evaluate returns it unchanged)
+        self.cost = op.cost if type(op.cost) in _NUMBER_TYPES else None
+
+
+class _MethodPlan:
+    """A method's data for reducing a ground task, computed once (see :class:`_OpPlan`).
+
+    ``branches`` holds, per branch: label, precondition spec (None for an
+    empty precondition), the variables its satisfiers bind, the task net and
+    whether the net has CALL forms to evaluate.
+    """
+
+    __slots__ = ("name", "params", "branches")
+
+    def __init__(self, m: Method, params: tuple[str, ...],
+                 branches: list[tuple[str, tuple[Any, ...] | None, list[str], Any, bool]]) -> None:
+        self.name = m.head[0]
+        self.params = params
+        self.branches = branches
+
+
+def _op_plan(op: Operator) -> _OpPlan | None:
+    """OP's :class:`_OpPlan`, made on first use and kept on the operator
+    (operators are not changed once read); None if OP has no fast path."""
+    try:
+        return op.__dict__["_shop_plan"]  # type: ignore[no-any-return]
+    except KeyError:
+        pass
+    plan: _OpPlan | None = None
+    params = _simple_params(op.head)
+    pre = op.pre
+    if params is not None and type(pre) is tuple:
+        try:
+            spec = goal_spec(pre) if pre != () else None
+        except Exception:  # a malformed goal: the general path reports it where SHOP2 would
+            pass
+        else:
+            if spec is None or not spec[6]:
+                plan = _OpPlan(op, params, spec)
+    op.__dict__["_shop_plan"] = plan
+    return plan
+
+
+def _method_plan(m: Method) -> _MethodPlan | None:
+    """M's :class:`_MethodPlan`, made on first use and kept on the method."""
+    try:
+        return m.__dict__["_shop_plan"]  # type: ignore[no-any-return]
+    except KeyError:
+        pass
+    plan: _MethodPlan | None = None
+    params = _simple_params(m.head)
+    if params is not None:
+        branches: list[tuple[str, tuple[Any, ...] | None, list[str], Any, bool]] = []
+        for b in m.branches:
+            if type(b.pre) is not tuple:
+                break
+            try:
+                spec = goal_spec(b.pre) if b.pre != () else None
+            except Exception:  # the general path reports it when it reaches the branch
+                break
+            free = _free_variables(spec, params) if spec is not None else []
+            branches.append((b.label, spec, free, b.tasks, b.evaluate))
+        else:
+            plan = _MethodPlan(m, params, branches)
+    m.__dict__["_shop_plan"] = plan
+    return plan
+
+
+def _initial_state(problem: Problem) -> State:
+    """A fresh copy of PROBLEM's initial state.
+
+    The indexed state is built once per problem and kept on it; each run
+    gets a copy (cheaper than re-indexing), so no run can change what the
+    next one starts from.
+    """
+    cached = problem.__dict__.get("_shop_state")
+    if cached is None or cached[0] is not problem.state:
+        cached = (problem.state, State(problem.state))
+        problem.__dict__["_shop_state"] = cached
+    return cached[1].copy()
 
 
 class _Node:
@@ -66,7 +242,7 @@ class Planner:
         self.cancel = cancel
         self.depth_cutoff = depth_cutoff
         self.record_tree = record_tree
-        self.state = State(problem.state)
+        self.state = _initial_state(problem)
         self.prover = Prover(domain, self.state)
         self.plans: list[tuple[Plan, Any]] = []
         self.optimal_cost: Any = None
@@ -125,7 +301,7 @@ class Planner:
                     self.timed_out = True
                     break
             g = self._visit(child)
-            if self._done():
+            if self.plans and self._done():
                 break
             if g is not None:
                 stack.append(g)
@@ -142,13 +318,14 @@ class Planner:
             return None
         if self.depth_cutoff is not None and node.depth >= self.depth_cutoff:
             return None
+        task = get_immediate(top)
+        if task is not None:
+            # only this task may be planned next: its own generator is the node's
+            return self._task_children(node, task)
         return self._children(node)
 
     def _children(self, node: _Node) -> Iterator[_Node]:
-        task = get_immediate(node.top)
-        if task is not None:
-            yield from self._task_children(node, task)
-            return
+        """The children of a node without an immediate task: every top task's, in order."""
         for task in node.top:
             if task is None:
                 break
@@ -157,9 +334,8 @@ class Planner:
     def _task_children(self, node: _Node, task: Any) -> Iterator[_Node]:
         name = task_name(task)
         if type(name) is str and name[:1] == "!":
-            yield from self._primitive(node, task, name)
-        else:
-            yield from self._compound(node, task, name)
+            return self._primitive(node, task, name)
+        return self._compound(node, task, name)
 
     # -- primitive tasks ------------------------------------------------------------
     def _primitive(self, node: _Node, task: Any, name: str) -> Iterator[_Node]:
@@ -171,7 +347,7 @@ class Planner:
             return
         step, tag, prot, cost, delta = applied
         top, net = delete_task_top_list(node.top, node.net, task)
-        new_cost = _ADD(node.cost, cost)
+        new_cost = _add_cost(node.cost, cost)
         if self.optimize is not False and not self._acceptable(new_cost):
             self.state.retract(tag)
             return
@@ -192,13 +368,18 @@ class Planner:
     def apply_operator(self, op: Operator, body: tuple[Any, ...], tenv: Env,
                        prot: tuple[Any, ...]) -> tuple[Any, int, tuple[Any, ...], Any, list[tuple[str, Any]]] | None:
         """Apply OP to the task BODY; on success the state is changed (undo with the tag)."""
-        if tenv:
+        ground = is_ground(body)
+        if tenv and not ground:
             body = walk(body, tenv)
+            ground = is_ground(body)
         if len(body) != len(op.head):
             raise PlanningError(
                 f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
                 f"operator {format_term(op.head)} takes {op.arity}")
-        ground = is_ground(body)
+        if ground:
+            fast = _op_plan(op)
+            if fast is not None and body[0] == fast.name and type(body[0]) is str:
+                return self._apply_ground(op, fast, body, prot)
         if ground:
             head, pre, dels, adds, costf = op.head, op.pre, op.dels, op.adds, op.cost
         else:
@@ -215,11 +396,76 @@ class Planner:
                 return None
             for var, val in sats[0].items():
                 unify(var, val, env, trail)
+        return self._apply_effects(head, dels, adds, costf, env, body, ground, prot)
+
+    def _apply_ground(self, op: Operator, fast: _OpPlan, body: tuple[Any, ...],
+                      prot: tuple[Any, ...]) -> tuple[Any, int, tuple[Any, ...], Any, Any] | None:
+        """:meth:`apply_operator` for a ground task and a head of distinct variables.
+
+        Binds exactly what unifying the head and then the first satisfier
+        would bind (the satisfier's values are final, so plain assignment is
+        that unification), then applies the effects as the general path does.
+        """
+        env: Env = dict(zip(fast.params, body[1:]))
+        spec = fast.spec
+        if spec is not None:
+            local = self.prover.solve_once(spec[1], env)
+            if local is None:
+                return None
+            for v in fast.free:
+                val = walk(v, local)
+                if val != v:
+                    env[v] = val
+        if not fast.plain or fast.cost is None:
+            return self._apply_effects(op.head, op.dels, op.adds, op.cost, env, body, True, prot)
+        state = self.state
+        tag = state.tag()
+        dels = op.dels
+        adds = op.adds
+        if fast.flat:
+            # ENV's values are final here: the head's are the ground task's
+            # arguments, the satisfier's were walked
+            get = env.get
+            head = op.head
+            step = tuple(map(get, head, head))
+            if dels:
+                dels = [tuple(map(get, d, d)) for d in dels]
+            if adds:
+                adds = [tuple(map(get, a, a)) for a in adds]
+        else:
+            step = walk(op.head, env)
+            dels = walk(dels, env)
+            adds = walk(adds, env)
+        if dels:
+            # SHOP2's TEMPDEL: each atom once, the latest first
+            for d in reversed(dict.fromkeys(dels)):
+                state.delete(d)
+        if adds:
+            for a in reversed(dict.fromkeys(adds)):
+                if not is_ground(a):
+                    state.retract(tag)
+                    raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
+                state.add(a)
+        if prot:
+            prover = self.prover
+            for p, _count in prot:
+                if not prover.satisfiable(p):
+                    state.retract(tag)
+                    return None
+        if not is_ground(step):
+            step = self._rename_free(step)
+        return step, tag, prot, fast.cost, _NO_DELTA
+
+    def _apply_effects(self, head: Any, dels: Any, adds: Any, costf: Any, env: Env,
+                       body: tuple[Any, ...], ground: bool,
+                       prot: tuple[Any, ...]) -> tuple[Any, int, tuple[Any, ...], Any, Any] | None:
+        """The effects half of :meth:`apply_operator`, once ENV holds the bindings."""
+        prover = self.prover
         dels = walk(dels, env)
         adds = walk(adds, env)
         step = walk(head, env)
         cost_value = prover.eval(walk(costf, env))
-        cost = cost_value if type(cost_value) in (int, float, SingleFloat) or _is_fraction(cost_value) else 1
+        cost = cost_value if type(cost_value) in _NUMBER_TYPES else 1
         tempdel = self._effects(dels)
         tempadd = self._effects(adds)
         state = self.state
@@ -298,14 +544,19 @@ class Planner:
                 for var, _val in delta:
                     del tenv[var]
 
-    def apply_method(self, m: Method, body: tuple[Any, ...], tenv: Env) -> list[tuple[str, Any, list[tuple[str, Any]]]]:
-        if tenv:
+    def apply_method(self, m: Method, body: tuple[Any, ...], tenv: Env) -> list[tuple[str, Any, Any]]:
+        ground = is_ground(body)
+        if tenv and not ground:
             body = walk(body, tenv)
+            ground = is_ground(body)
         if len(body) != len(m.head):
             raise PlanningError(
                 f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
                 f"method {format_term(m.head)} takes {len(m.head) - 1}")
-        ground = is_ground(body)
+        if ground:
+            fast = _method_plan(m)
+            if fast is not None and body[0] == fast.name and type(body[0]) is str:
+                return self._reduce_ground(fast, body)
         if ground:
             head = m.head
             branches = [(b.label, b.pre, b.tasks, b.evaluate) for b in m.branches]
@@ -346,6 +597,36 @@ class Planner:
                     seen.add(key)
                     answers.append((label, red, delta))
             return answers
+        return []
+
+    def _reduce_ground(self, fast: _MethodPlan, body: tuple[Any, ...]) -> list[tuple[str, Any, Any]]:
+        """:meth:`apply_method` for a ground task and a head of distinct variables.
+
+        The same branches, satisfiers and reductions in the same order; only
+        the head unification (a ``zip``) and the satisfier set-up are cheaper.
+        A ground task binds no task variable, so every delta is empty.
+        """
+        env: Env = dict(zip(fast.params, body[1:]))
+        prover = self.prover
+        for label, spec, free, tasks, evaluate_calls in fast.branches:
+            rows = prover.satisfier_rows(spec, env, False, free) if spec is not None else [()]
+            if not rows:
+                continue
+            reductions: list[Any] = []
+            for row in rows:
+                e2 = dict(env)
+                e2.update(zip(free, row))
+                tail = walk(tasks, e2)
+                if evaluate_calls:
+                    tail = _eval_calls(tail, prover)
+                if not is_ground(tail):
+                    tail = self._rename_free(tail)
+                reductions.extend(force_immediate_reduction(tail))
+            if len(reductions) > 1:
+                # each reduction once, first occurrence kept (hashing them is
+                # only worth it when there is more than one)
+                reductions = list(dict.fromkeys(reductions))
+            return [(label, red, _NO_DELTA) for red in reductions]
         return []
 
     # -- plans ------------------------------------------------------------------------
@@ -426,11 +707,6 @@ class Planner:
                 tn.children = children
                 open_nodes = list(zip(subs, children)) + open_nodes
         return roots
-
-
-def _is_fraction(x: Any) -> bool:
-    from fractions import Fraction
-    return type(x) is Fraction
 
 
 def _all_tasks(net: Any) -> list[Any]:

@@ -22,14 +22,19 @@ from .model import Axiom, Domain
 from .state import State
 from .terms import Dotted, format_term
 
-__all__ = ["Prover", "walk", "unify", "goal_variables", "Env"]
+__all__ = ["Prover", "walk", "unify", "goal_variables", "goal_spec", "Env"]
 
 Env = dict[str, Any]
 _MISSING = object()
 
 
 def walk(t: Any, env: Env) -> Any:
-    """T with every bound variable replaced by its value, recursively."""
+    """T with every bound variable replaced by its value, recursively.
+
+    Symbols and numbers inside a list are handled in the loop rather than by
+    a recursive call: they are most of what a term holds, and a call per
+    element was the planner's largest single cost.
+    """
     tt = type(t)
     if tt is str:
         if t[:1] == "?":
@@ -39,7 +44,22 @@ def walk(t: Any, env: Env) -> Any:
             return walk(v, env)
         return t
     if tt is tuple:
-        return tuple([walk(e, env) for e in t])
+        out = []
+        for e in t:
+            te = type(e)
+            if te is str:
+                if e[:1] == "?":
+                    v = env.get(e, _MISSING)
+                    if v is not _MISSING:
+                        tv = type(v)
+                        if tv is tuple or tv is Dotted or (tv is str and v[:1] == "?"):
+                            e = walk(v, env)
+                        else:
+                            e = v  # a constant: walking it would return it unchanged
+            elif te is tuple or te is Dotted:
+                e = walk(e, env)
+            out.append(e)
+        return tuple(out)
     if tt is Dotted:
         items = tuple([walk(e, env) for e in t.items])
         tail = walk(t.tail, env)
@@ -189,6 +209,125 @@ def goal_variables(expr: Any, out: list[str] | None = None) -> list[str]:
     return out
 
 
+def _prepare(goal: tuple[Any, ...], env: Env) -> tuple[list[Any], list[tuple[Any, ...]], bool, bool]:
+    """An atomic goal's arguments under ENV, for matching it against facts.
+
+    Returns ``(args, bound, ground, simple)``: ``args`` is the goal with its
+    variables dereferenced (lists walked), ``bound`` the index keys the bound
+    arguments select, ``ground`` whether nothing is left unbound, ``simple``
+    whether no argument is a list that still holds variables (such arguments
+    need full matching rather than a comparison per position).
+    """
+    pred = goal[0]
+    args: list[Any] = [pred]
+    bound: list[tuple[Any, ...]] = []
+    ground = True
+    simple = True
+    get = env.get
+    for k in range(1, len(goal)):
+        a = goal[k]
+        ta = type(a)
+        if ta is str:
+            if a[:1] == "?":
+                # dereference (inline: this loop runs for every argument of every goal)
+                v = get(a, _MISSING)
+                while v is not _MISSING:
+                    a = v
+                    if type(a) is not str or a[:1] != "?":
+                        break
+                    v = get(a, _MISSING)
+                ta = type(a)
+                if ta is str and a[:1] == "?":
+                    ground = False
+                    args.append(a)
+                    continue
+                if ta is tuple or ta is Dotted:
+                    if not is_ground_term(a):
+                        ground = False
+                        simple = False
+                        args.append(a)
+                        continue
+            bound.append((pred, k, a))
+        elif ta is tuple or ta is Dotted:
+            a = walk(a, env)
+            if is_ground_term(a):
+                bound.append((pred, k, a))
+            else:
+                ground = False
+                simple = False
+                if ta is tuple:
+                    for j, e in enumerate(a):
+                        te = type(e)
+                        if te is not tuple and te is not Dotted and not (te is str and e[:1] == "?"):
+                            bound.append((pred, k, j, e))
+        else:
+            bound.append((pred, k, a))
+        args.append(a)
+    return args, bound, ground, simple
+
+
+def _simple_args(goal: tuple[Any, ...], env: Env) -> tuple[list[Any], bool] | None:
+    """:func:`_prepare` for the plain-recursion search: ``(args, ground)``.
+
+    None if some argument is a list that still holds variables (the general
+    matcher handles that goal).  The index keys are not built here: a ground
+    goal needs none, and :func:`_bound_keys` makes them for the others.
+    """
+    args: list[Any] = [goal[0]]
+    ground = True
+    get = env.get
+    for k in range(1, len(goal)):
+        a = goal[k]
+        ta = type(a)
+        if ta is str:
+            if a[:1] == "?":
+                v = get(a, _MISSING)
+                while v is not _MISSING:
+                    a = v
+                    if type(a) is not str or a[:1] != "?":
+                        break
+                    v = get(a, _MISSING)
+                ta = type(a)
+                if ta is str:
+                    if a[:1] == "?":
+                        ground = False
+                elif (ta is tuple or ta is Dotted) and not is_ground_term(a):
+                    return None
+        elif ta is tuple or ta is Dotted:
+            a = walk(a, env)
+            if not is_ground_term(a):
+                return None
+        args.append(a)
+    return args, ground
+
+
+def _bound_keys(args: list[Any]) -> list[tuple[Any, ...]]:
+    """The index keys of the bound arguments of a simple goal (as :func:`_prepare` gives)."""
+    pred = args[0]
+    return [(pred, k, args[k]) for k in range(1, len(args))
+            if not (type(args[k]) is str and args[k][:1] == "?")]
+
+
+def _bind_fact(args: list[Any], fact: tuple[Any, ...], n: int, env: Env, trail: list[str]) -> bool:
+    """Match the simple goal ARGS against FACT, binding unbound variables.
+
+    A failed match may leave bindings on TRAIL; the caller undoes them.
+    """
+    for k in range(1, n):
+        a = args[k]
+        f = fact[k]
+        if type(a) is str and a[:1] == "?":
+            v = env.get(a, _MISSING)
+            if v is _MISSING:
+                env[a] = f
+                trail.append(a)
+            elif not (v == f and type(v) is type(f)):
+                return False
+        elif not (a == f and type(a) is type(f)):
+            return False
+    return True
+
+
 class _Cut:
     __slots__ = ("committed",)
 
@@ -205,6 +344,34 @@ def to_goal_list(goals: Any) -> tuple[Any, ...]:
     if type(goals[0]) is tuple:
         return goals
     return (goals,)
+
+
+def goal_spec(goals: Any) -> tuple[Any, ...]:
+    """What solving GOALS needs to know of its shape, worked out once per goal.
+
+    ``(goals, goal list, variables, :first?, sort key, sort predicate, sorting?)``:
+    a ``:first`` or ``:sort-by`` wrapper is taken off and the rest read as a
+    goal list.  Raises :class:`PlanningError` for a goal that is not a list.
+    """
+    sort_key: Any = None
+    sort_cmp: Any = None
+    sorting = False
+    mode_first = False
+    sought = goals
+    if type(goals) is tuple and goals:
+        head = goals[0]
+        if head == ":FIRST":
+            sought = goals[1:]
+            mode_first = True
+        elif head == ":SORT-BY":
+            sorting = True
+            sort_key = goals[1]
+            if len(goals) == 3:
+                sought = goals[2]
+            else:
+                sort_cmp = goals[2]
+                sought = goals[3]
+    return (goals, to_goal_list(sought), goal_variables(sought), mode_first, sort_key, sort_cmp, sorting)
 
 
 _ONCE = (None,)
@@ -238,25 +405,57 @@ class Prover:
         cached = self._spec_cache.get(id(goals))
         if cached is None or cached[0] is not goals:
             cached = self._spec(goals)
-        _g, glist, variables, mode_first, sort_key, sort_cmp, sorting = cached
-        just_one = just_one or mode_first
-        local: Env = dict(env) if env else {}
+        variables = cached[2]
         if env:
             variables = [v for v in variables if type(_deref(v, env)) is str and _deref(v, env)[:1] == "?"]
+        return self.satisfiers_of(cached, env, just_one, variables)
+
+    def satisfiers_of(self, spec: tuple[Any, ...], env: Env | None, just_one: bool,
+                      variables: list[str]) -> list[Env]:
+        """:meth:`find_satisfiers` for a goal whose spec (see :func:`goal_spec`) and
+        sought VARIABLES (those ENV leaves unbound) the caller already knows.
+
+        The planner works these out once per operator and method branch, so a
+        search node does not recompute them from the goal's structure.
+        """
+        if spec[6]:
+            return self._sorted_satisfiers(spec, env, just_one, variables)
+        return [dict(zip(variables, r)) for r in self.satisfier_rows(spec, env, just_one, variables)]
+
+    def satisfier_rows(self, spec: tuple[Any, ...], env: Env | None, just_one: bool,
+                       variables: list[str]) -> list[tuple[Any, ...]]:
+        """:meth:`satisfiers_of` as value tuples, one value per VARIABLES entry."""
+        if spec[6]:
+            return [tuple([s[v] for v in variables])
+                    for s in self._sorted_satisfiers(spec, env, just_one, variables)]
+        return self._rows(spec[1], env, just_one or spec[3], variables)
+
+    def _rows(self, glist: tuple[Any, ...], env: Env | None, just_one: bool,
+              variables: list[str]) -> list[tuple[Any, ...]]:
+        """The distinct values of VARIABLES over the solutions of GLIST, in SHOP2's order."""
+        local: Env = dict(env) if env else {}
         results: list[tuple[Any, ...]] = []
         if just_one:
-            for _ in self.solve(glist, 0, local, [], True):
+            if self._first(glist, 0, local, []):
                 results.append(tuple([walk(v, local) for v in variables]))
-                break
         else:
             seen: set[tuple[Any, ...]] = set()
-            for _ in self.solve(glist, 0, local, [], False):
+
+            def record() -> None:
                 key = tuple([walk(v, local) for v in variables])
                 if key not in seen:
                     seen.add(key)
                     results.append(key)
-        out = [dict(zip(variables, r)) for r in results]
-        if sorting and out:
+
+            self._every(glist, 0, local, [], record)
+        return results
+
+    def _sorted_satisfiers(self, spec: tuple[Any, ...], env: Env | None, just_one: bool,
+                           variables: list[str]) -> list[Env]:
+        """Satisfiers of a ``:sort-by`` goal, ordered by its key."""
+        _g, glist, _all, mode_first, sort_key, sort_cmp, _sorting = spec
+        out = [dict(zip(variables, r)) for r in self._rows(glist, env, just_one or mode_first, variables)]
+        if out:
             if env:
                 out_env = [{**env, **o} for o in out]
                 order = self._sort(out_env, sort_key, sort_cmp)
@@ -265,35 +464,26 @@ class Prover:
                 out = self._sort(out, sort_key, sort_cmp)
         return out
 
+    def solve_once(self, glist: tuple[Any, ...], env: Env) -> Env | None:
+        """A copy of ENV extended by the first solution of GLIST, or None.
+
+        The one-satisfier case of :meth:`satisfiers_of` without building the
+        satisfier map: the caller reads the bindings it needs from the copy.
+        """
+        local = dict(env)
+        if self._first(glist, 0, local, []):
+            return local
+        return None
+
     def _spec(self, goals: Any) -> tuple[Any, ...]:
-        sort_key: Any = None
-        sort_cmp: Any = None
-        sorting = False
-        mode_first = False
-        sought = goals
-        if type(goals) is tuple and goals:
-            head = goals[0]
-            if head == ":FIRST":
-                sought = goals[1:]
-                mode_first = True
-            elif head == ":SORT-BY":
-                sorting = True
-                sort_key = goals[1]
-                if len(goals) == 3:
-                    sought = goals[2]
-                else:
-                    sort_cmp = goals[2]
-                    sought = goals[3]
-        spec = (goals, to_goal_list(sought), goal_variables(sought), mode_first, sort_key, sort_cmp, sorting)
+        spec = goal_spec(goals)
         if len(self._spec_cache) > 200000:
             self._spec_cache.clear()
         self._spec_cache[id(goals)] = spec
         return spec
 
     def satisfiable(self, goals: Any) -> bool:
-        for _ in self.solve(to_goal_list(goals), 0, {}, [], True):
-            return True
-        return False
+        return self._first(to_goal_list(goals), 0, {}, [])
 
     def eval(self, form: Any) -> Any:
         return evaluate(form, self.functions)
@@ -316,6 +506,93 @@ class Prover:
 
         pairs = sorted(zip(keys, sats), key=functools.cmp_to_key(cmp))
         return [s for _, s in pairs]
+
+    # -- the search without generators, for plain atoms ---------------------------------
+    # Most goals are atoms of predicates without axioms.  For a goal list of
+    # such atoms the two functions below do what iterating :meth:`solve` does
+    # (same facts in the same order, same bindings, same inference count) by
+    # plain recursion, which costs far less than a generator per goal; any
+    # other goal is handed to :meth:`solve` for the rest of the list.
+
+    def _first(self, goals: tuple[Any, ...], i: int, env: Env, trail: list[str]) -> bool:
+        """Whether GOALS[i:] has a solution; if so ENV holds its bindings.
+
+        The first solution of ``solve(goals, i, env, trail, True)``.  On
+        failure every binding made is undone.
+        """
+        if i >= len(goals):
+            return True
+        goal = goals[i]
+        if type(goal) is not tuple or not goal or type(goal[0]) is not str or goal[0] in _KEYWORDS:
+            for _ in self.solve(goals, i, env, trail, True):
+                return True
+            return False
+        pred = goal[0]
+        self.inferences += 1
+        prepared = None if self.axioms.get(pred) else _simple_args(goal, env)
+        if prepared is None:
+            for _ in self._conjunct(goal, goals, i, env, trail, True):
+                return True
+            return False
+        args, ground = prepared
+        if ground:
+            d = self.state.by_pred.get(pred)
+            return d is not None and tuple(args) in d and self._first(goals, i + 1, env, trail)
+        bucket = self.state.candidates(pred, _bound_keys(args))
+        if not bucket:
+            return False
+        n = len(goal)
+        nxt = i + 1
+        for fact in reversed(bucket):
+            if len(fact) != n:
+                continue
+            mark = len(trail)
+            if _bind_fact(args, fact, n, env, trail) and self._first(goals, nxt, env, trail):
+                return True
+            while len(trail) > mark:
+                del env[trail.pop()]
+        return False
+
+    def _every(self, goals: tuple[Any, ...], i: int, env: Env, trail: list[str],
+               emit: Callable[[], None]) -> None:
+        """Call EMIT once per solution of GOALS[i:], with ENV holding its bindings.
+
+        The solutions of ``solve(goals, i, env, trail, False)``, in its order.
+        """
+        if i >= len(goals):
+            emit()
+            return
+        goal = goals[i]
+        if type(goal) is not tuple or not goal or type(goal[0]) is not str or goal[0] in _KEYWORDS:
+            for _ in self.solve(goals, i, env, trail, False):
+                emit()
+            return
+        pred = goal[0]
+        self.inferences += 1
+        prepared = None if self.axioms.get(pred) else _simple_args(goal, env)
+        if prepared is None:
+            for _ in self._conjunct(goal, goals, i, env, trail, False):
+                emit()
+            return
+        args, ground = prepared
+        nxt = i + 1
+        if ground:
+            d = self.state.by_pred.get(pred)
+            if d is not None and tuple(args) in d:
+                self._every(goals, nxt, env, trail, emit)
+            return
+        bucket = self.state.candidates(pred, _bound_keys(args))
+        if not bucket:
+            return
+        n = len(goal)
+        for fact in bucket:
+            if len(fact) != n:
+                continue
+            mark = len(trail)
+            if _bind_fact(args, fact, n, env, trail):
+                self._every(goals, nxt, env, trail, emit)
+            while len(trail) > mark:
+                del env[trail.pop()]
 
     # -- the search ----------------------------------------------------------------
     def solve(self, goals: tuple[Any, ...], i: int, env: Env, trail: list[str], first: bool) -> Iterator[None]:
@@ -345,51 +622,27 @@ class Prover:
         pred = goal[0]
         state = self.state
         n = len(goal)
-        args: list[Any] = [None] * n
-        bound: list[tuple[Any, ...]] = []
-        ground = True
-        simple = True
-        for k in range(1, n):
-            a = goal[k]
-            ta = type(a)
-            if ta is str:
-                if a[:1] == "?":
-                    a = _deref(a, env)
-                    ta = type(a)
-                    if ta is str and a[:1] == "?":
-                        ground = False
-                        args[k] = a
-                        continue
-                    if ta is tuple or ta is Dotted:
-                        if not is_ground_term(a):
-                            ground = False
-                            simple = False
-                            args[k] = a
-                            continue
-                bound.append((pred, k, a))
-            elif ta is tuple or ta is Dotted:
-                a = walk(a, env)
-                if is_ground_term(a):
-                    bound.append((pred, k, a))
-                else:
-                    ground = False
-                    simple = False
-                    if ta is tuple:
-                        for j, e in enumerate(a):
-                            te = type(e)
-                            if te is not tuple and te is not Dotted and not (te is str and e[:1] == "?"):
-                                bound.append((pred, k, j, e))
-            else:
-                bound.append((pred, k, a))
-            args[k] = a
-        bucket: Any = None
-        if ground:
-            atom = (pred,) + tuple(args[1:])
-            if atom in state:
-                bucket = (atom,)
-        else:
-            bucket = state.candidates(pred, bound)
+        args, bound, ground, simple = _prepare(goal, env)
         nxt = i + 1
+        if ground:
+            # the goal itself is the only candidate, and it matches binding nothing
+            d = state.by_pred.get(pred)
+            if d is not None and tuple(args) in d:
+                if nxt >= len(goals):
+                    yield None
+                else:
+                    mark = len(trail)
+                    yield from self.solve(goals, nxt, env, trail, first)
+                    if len(trail) > mark:
+                        _undo(env, trail, mark)
+            axioms = self.axioms.get(pred)
+            if axioms:
+                wgoal = walk(goal, env)
+                seq = axioms if first else reversed(axioms)
+                for ax in seq:
+                    yield from self._axiom(ax, wgoal, goals, nxt, env, trail, first)
+            return
+        bucket = state.candidates(pred, bound)
         last = nxt >= len(goals) and not self.axioms.get(pred)
         if bucket:
             facts = reversed(bucket) if first else iter(bucket)
@@ -572,10 +825,7 @@ class Prover:
             if len(goal) != 2:
                 raise PlanningError(f"Too many arguments provided to NOT: {format_term(goal)}")
             mark = len(trail)
-            holds = False
-            for _ in self.solve(goal[1:], 0, env, trail, True):
-                holds = True
-                break
+            holds = self._first(goal[1:], 0, env, trail)
             while len(trail) > mark:
                 del env[trail.pop()]
             if holds:

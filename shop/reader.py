@@ -131,7 +131,88 @@ _PREFIX = {"quote": "QUOTE", "bquote": "QUASIQUOTE", "function": "FUNCTION"}
 
 def read_all(text: str, filename: str = "<string>") -> SourceText:
     """Read every top-level form of TEXT."""
+    src = _read_plain(text, filename)
+    if src is not None:
+        return src
     return _read(text, filename, 0, False, _atom)[0]
+
+
+# Text without strings, quotes, reader macros (#...), |symbols| or escapes
+# is only parentheses, atoms and line comments: the common case of a problem
+# written by the planning server, which _read_plain reads without the
+# general tokeniser's per-token dispatch.
+_NOT_PLAIN = re.compile(r"""["'`,#|\\]""")
+_PLAIN_TOKENS = re.compile(r"[()]|[^\s()]+")
+_LINE_COMMENT = re.compile(r";[^\n]*")
+_ATOM_CACHE: dict[str, Any] = {}  # token -> value (all immutable)
+_NO_ATOM = object()
+
+
+def _read_plain(text: str, filename: str) -> SourceText | None:
+    """:func:`read_all` for plain text (see ``_NOT_PLAIN``), or None.
+
+    None also for anything the general reader treats specially or reports
+    (a dot, an atom outside a list, unbalanced parentheses, a bad ratio), so
+    that the general reader handles it with its own results and messages.
+    Lists get the same recorded positions as the general reader gives them.
+    """
+    source = text
+    if ";" in text:
+        # Blank the comments out, keeping every offset (a comment never holds
+        # its newline).  A ';' inside a string, |symbol|, #| comment or after
+        # an escape is blanked wrongly, but the '"', '|', '#' or '\\' that
+        # opened it stays and sends the text to the general reader.
+        text = _LINE_COMMENT.sub(lambda m: " " * len(m.group()), text)
+    if _NOT_PLAIN.search(text) is not None:
+        return None
+    src = SourceText(filename, source)
+    positions = src.positions
+    lines = [m.start() for m in re.finditer("\n", text)]
+    src._lines = lines
+    find = text.find
+    bisect_left = bisect.bisect_left
+    cache = _ATOM_CACHE
+    top: list[Any] = []
+    top_pos: list[Position] = []
+    stack: list[tuple[list[Any], int]] = []
+    items: list[Any] = top
+    opened = 0  # offset after the last '(' matched to a token
+    for tok in _PLAIN_TOKENS.findall(text):
+        if tok == "(":
+            off = find("(", opened)
+            opened = off + 1
+            stack.append((items, off))
+            items = []
+        elif tok == ")":
+            if not stack:
+                return None
+            value = tuple(items)
+            items, off = stack.pop()
+            line = bisect_left(lines, off)
+            pos = (line + 1, off - (lines[line - 1] + 1 if line > 0 else 0) + 1)
+            if value:
+                positions[id(value)] = pos
+            items.append(value)
+            if not stack:
+                top_pos.append(pos)
+        else:
+            if not stack or tok == ".":
+                return None
+            value = cache.get(tok, _NO_ATOM)
+            if value is _NO_ATOM:
+                try:
+                    value = _atom(tok)
+                except ZeroDivisionError:
+                    return None
+                if len(cache) > 50000:
+                    cache.clear()
+                cache[tok] = value
+            items.append(value)
+    if stack:
+        return None
+    src.forms = top
+    src.form_positions = top_pos
+    return src
 
 
 def _read(text: str, filename: str, pos: int, one: bool,

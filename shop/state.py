@@ -54,26 +54,46 @@ class State:
         d = self.by_pred.get(pred)
         if d is None:
             d = self.by_pred[pred] = {}
-        if atom in d:
+        elif atom in d:
             # SHOP2 would push a duplicate to the front; moving it keeps the
             # first-enumerated position identical
             del d[atom]
         d[atom] = None
-        index = self.index
-        for key in _keys(atom):
+        index: dict[tuple[Any, ...], dict[Atom, None]] = self.index
+        # the keys of _keys(atom), inline: this runs for every effect applied or undone
+        for i in range(1, len(atom)):
+            a = atom[i]
+            key: tuple[Any, ...] = (pred, i, a)
             b = index.get(key)
             if b is None:
-                b = index[key] = {}
-            elif atom in b:
-                del b[atom]
-            b[atom] = None
+                index[key] = {atom: None}
+            else:
+                if atom in b:
+                    del b[atom]
+                b[atom] = None
+            if type(a) is tuple:
+                for j, e in enumerate(a):
+                    if type(e) is not tuple:
+                        key = (pred, i, j, e)
+                        b = index.get(key)
+                        if b is None:
+                            index[key] = {atom: None}
+                        else:
+                            if atom in b:
+                                del b[atom]
+                            b[atom] = None
 
     def _remove(self, atom: Atom) -> None:
         pred = atom[0]
         del self.by_pred[pred][atom]
-        index = self.index
-        for key in _keys(atom):
-            del index[key][atom]
+        index: dict[tuple[Any, ...], dict[Atom, None]] = self.index
+        for i in range(1, len(atom)):
+            a = atom[i]
+            del index[(pred, i, a)][atom]
+            if type(a) is tuple:
+                for j, e in enumerate(a):
+                    if type(e) is not tuple:
+                        del index[(pred, i, j, e)][atom]
 
     # -- planner operations ------------------------------------------------------
     def __contains__(self, atom: Atom) -> bool:

@@ -53,10 +53,11 @@ def get_top_tasks(net: Net) -> list[Any]:
 
 
 def remove_first(lst: list[Any], item: Any) -> list[Any]:
-    for i, x in enumerate(lst):
-        if x == item:
-            return lst[:i] + lst[i + 1:]
-    return list(lst)
+    try:
+        i = lst.index(item)  # the first x equal to ITEM
+    except ValueError:
+        return list(lst)
+    return lst[:i] + lst[i + 1:]
 
 
 def replace_task_top_list(top: list[Any], task: Any, reduction: Net) -> list[Any]:

@@ -32,9 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-files", action="store_true", help="keep each request's problem file")
     p.add_argument("--timeout", type=float, default=30.0, help="per-request planning time limit, seconds (default 30)")
     p.add_argument("--concurrency", type=int, help="planner slots (default: 2, or up to 4 embedded workers)")
-    p.add_argument("--inline-ms", type=float, default=20.0,
-                   help="embedded: ms a request may plan in the server's own thread before it goes to a "
-                        "worker process; 0: always a worker (default 20)")
+    p.add_argument("--inline-ms", type=float, default=5.0,
+                   help="embedded: ms a request may plan in the server itself before it goes to a "
+                        "worker process; 0: always a worker (default 5)")
     p.add_argument("--pool-size", type=int, help="sbcl-pool: number of warm SBCL processes (same as --concurrency)")
     p.add_argument("--queue", type=int, default=32, help="requests that may wait for a slot before 'busy' (default 32)")
     p.add_argument("--max-line-bytes", type=int, default=1024 * 1024, help="longest message accepted (default 1 MiB)")

@@ -29,9 +29,9 @@ class WorkstationConfig:
     timeout_s: float = 30.0
     #: Planner slots (processes); None: the backend's default.
     concurrency: int | None = None
-    #: embedded: planning time a request may take in the server's own planning thread before
-    #: it goes to a worker process, milliseconds; 0: every request goes to a worker.
-    inline_budget_ms: float = 20.0
+    #: embedded: planning time a request may take in the server itself (holding up the other
+    #: connections meanwhile) before it goes to a worker process, ms; 0: always a worker.
+    inline_budget_ms: float = 5.0
     #: Requests allowed to wait for a slot before new ones are refused as busy.
     queue_limit: int = 32
     #: Longest CLAMR line accepted, bytes.

@@ -60,6 +60,14 @@ class DomainCache:
                     self._on_load()
         return cached[1]
 
+    def fresh(self, path: str) -> bool:
+        """True if ``path`` is parsed and unchanged since (a ``stat``; never reads the file)."""
+        cached = self._files.get(path)
+        try:
+            return cached is not None and cached[0] == os.stat(path).st_mtime_ns
+        except OSError:
+            return False
+
     def get(self, path: str, name: str | None = None) -> shop.Domain:
         """Domain ``name`` of file ``path`` (the file's last domain without a name)."""
         library = self._library(path)

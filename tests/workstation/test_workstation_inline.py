@@ -1,13 +1,15 @@
-"""The embedded backend's in-process path: small plans in the server's thread, the rest in workers.
+"""The embedded backend's in-server path: small plans in the event loop, the rest in workers.
 
 Real server, real sockets, real worker processes. Each test checks where a
-plan was made (the thread's and the pool's own counters) as well as what the
+plan was made (the in-server planner's and the pool's own counters) as well as what the
 robot got, so a test fails if either path silently stops being used.
 """
 
 from __future__ import annotations
 
 import asyncio
+import os
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -17,6 +19,7 @@ import pytest
 import clamr
 from workstation import WorkstationConfig, running_workstation
 from workstation.backends.embedded import EmbeddedBackend, _printout_outcome, _compact_outcome, _run_outcome
+from workstation.backends.inline import InlinePlanner
 from workstation.errors import SetupError
 from workstation.shop_run import JSON_PREFIX, DomainCache, run_problem
 from workstation.shop_worker import answer_lines
@@ -72,7 +75,7 @@ def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> Non
             assert len(steps) == 2000 and steps[0] == ("!STEP", "N0", "N1") and steps[-1] == ("!STEP", "N1999", "N2000")
             assert backend.inline.passed_on == 1 and backend.inline.planned == 0
             assert served_by_workers(ws) == before + 1
-            # The thread is free again for the next small plan.
+            # The next small plan is made in the server again.
             _, answer = await robot.ask_plan()
             assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 1
             await robot.close()
@@ -89,8 +92,8 @@ def test_a_proof_that_never_reaches_a_time_check_is_interrupted_and_given_to_a_w
             await slow.send(slow.plan_request(domain="inline", state=ITEMS, tasks=[("ponder",)]))
             await slow.receive()  # ACK
             await asyncio.sleep(0.3)  # long past the budget: the proof is in a worker now
-            assert backend.inline.interrupted == 1 and backend.inline.passed_on == 1 and backend.inline.available
-            # Another robot's small plan is made in the thread at once, while the worker still proves.
+            assert backend.inline.interrupted == 1 and backend.inline.passed_on == 1
+            # Another robot's small plan is made in the server at once, while the worker still proves.
             started = time.monotonic()
             _, answer = await fast.ask_plan()
             assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 1
@@ -119,7 +122,7 @@ def test_the_time_limit_still_stops_a_plan_passed_on_to_a_worker(domains: Path) 
     run(body())
 
 
-def test_a_proof_too_deep_for_the_thread_is_made_by_a_worker(domains: Path) -> None:
+def test_a_proof_too_deep_for_the_servers_stack_is_made_by_a_worker(domains: Path) -> None:
     async def body() -> None:
         async with running_workstation(config(domains)) as ws:
             robot = await Robot.connect(ws.host, ws.port)
@@ -151,7 +154,7 @@ def test_a_negative_budget_is_a_setup_error() -> None:
 
 
 @pytest.mark.parametrize("task", ["(handle box1)", "(simple box1)"])
-def test_a_plan_made_in_the_thread_converts_exactly_as_one_from_a_worker(task: str) -> None:
+def test_a_plan_made_in_the_server_converts_exactly_as_one_from_a_worker(task: str) -> None:
     """Floats, strings, NIL and fractional costs (printout) and a plain plan (JSON line) alike."""
     text = f"(defproblem p convert () ({task}))"
     made = run_problem(DomainCache(), str(DATA / "convert.lisp"), "p", text, 10.0)
@@ -162,7 +165,7 @@ def test_a_plan_made_in_the_thread_converts_exactly_as_one_from_a_worker(task: s
     assert [type(a) for a in _run_outcome(made, 10.0).steps[0]] == [type(a) for a in from_worker.steps[0]]
 
 
-def test_the_robot_gets_the_same_plan_from_the_thread_and_from_a_worker(tmp_path: Path) -> None:
+def test_the_robot_gets_the_same_plan_from_the_server_and_from_a_worker(tmp_path: Path) -> None:
     domains = make_registry(tmp_path / "domains", "convert.lisp")
 
     async def plans(budget_ms: float) -> list[tuple[Any, Any]]:
@@ -177,8 +180,61 @@ def test_the_robot_gets_the_same_plan_from_the_thread_and_from_a_worker(tmp_path
             await robot.close()
             return answers
 
-    in_thread, in_worker = run(plans(20)), run(plans(0))
-    assert in_thread == in_worker
-    weigh, label, tag, _ = in_thread[0][0]
+    in_server, in_worker = run(plans(5)), run(plans(0))
+    assert in_server == in_worker
+    weigh, label, tag, _ = in_server[0][0]
     assert weigh[2] == 2.5 and label[2] == "fragile" and type(label[2]) is str  # a CLAMR string, not a symbol
-    assert tag[2] == clamr.Symbol("nil") and tag[3] == 7 and in_thread[0][1] == 4.5
+    assert tag[2] == clamr.Symbol("nil") and tag[3] == 7 and in_server[0][1] == 4.5
+
+
+def test_a_domain_file_changed_on_disk_is_read_beside_the_loop_not_in_its_budget(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, inline_budget_ms=5)) as ws:
+            backend = ws.server.backend
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan()
+            assert backend.inline.planned == 1
+            path = domains / "forklift.lisp"
+            later = path.stat().st_mtime_ns + 10**9
+            os.utime(path, ns=(later, later))
+            before = served_by_workers(ws)
+            _, answer = await robot.ask_plan()  # the server's copy is stale: a worker (which re-reads) plans
+            assert steps_of(answer) == FORKLIFT_PLAN and served_by_workers(ws) == before + 1
+            assert backend.inline.planned == 1 and backend.inline.passed_on == 0
+            for _ in range(100):
+                if backend.inline.domains.fresh(str(path.resolve())):
+                    break
+                await asyncio.sleep(0.02)
+            _, answer = await robot.ask_plan()
+            assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 2
+            await robot.close()
+
+    run(body())
+
+
+def test_an_interrupt_racing_the_end_of_a_run_never_escapes_or_lands_later() -> None:
+    """Deadlines set to fall inside the run's last moments, thousands of times.
+
+    A tiny switch interval lets the watchdog act mid-run; the interrupt then
+    lands in the planner, in the code that ends the run, or just after: all
+    must be absorbed, and nothing may land once ``plan_now`` has returned.
+    """
+    domain_file = str(DATA / "forklift.lisp")
+    text = (DATA / "forklift-problem.lisp").read_text()
+    domains = DomainCache()
+    domains.get(domain_file)
+    planner = InlinePlanner(domains, budget_s=0.0001, interrupt_after_s=0.00005)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.00005)
+    try:
+        for _ in range(1500):
+            planner.plan_now(domain_file, "example", text)
+            turns = 0
+            while turns < 200:  # an interrupt landing late would be raised here
+                turns += 1
+    finally:
+        sys.setswitchinterval(interval)
+        planner.close()
+    assert planner.planned + planner.passed_on == 1500
+    assert planner.interrupted >= 1 and planner.passed_on >= 1
+    assert planner.join(5.0)

@@ -1,15 +1,15 @@
 """``embedded`` (the default): our ``shop`` planner, in the server for small plans, else in warm workers.
 
-A request is first offered to :class:`~workstation.backends.inline.InlinePlanner`,
-one thread of the server that plans for a budget of a few milliseconds: the
-forklift plan and most robot requests finish there without a process hop.
-Whatever the budget cannot finish (or the thread is taken) goes to a pool of
-worker processes (started once, domains kept parsed) that are asked to stop
-cooperatively at the time limit and killed and replaced if they have not
-answered shortly after; a thread cannot be killed, a process can. Both
-places read and classify through :mod:`workstation.shop_run`, and a plan
-reaches the server through the same conversions from either, so the robot
-cannot tell which one made it.
+A request is first planned on the spot by
+:class:`~workstation.backends.inline.InlinePlanner`, in the event loop, for a
+budget of a few milliseconds: the forklift plan and most robot requests
+finish there without crossing a process (or even a thread) boundary, whose
+wake-ups cost as much as the plan. Whatever the budget cannot finish goes to
+a pool of worker processes (started once, domains kept parsed) that are
+asked to stop cooperatively at the time limit and killed and replaced if
+they have not answered shortly after. Both places read and classify through
+:mod:`workstation.shop_run`, and a plan reaches the server through the same
+conversions from either, so the robot cannot tell which one made it.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ __all__ = ["EmbeddedBackend", "default_worker_count"]
 
 #: Extra time a worker gets past the time limit to stop by itself before it is killed.
 STOP_GRACE_S = 0.5
-#: The least time a request passed on from the thread still gets in a worker.
+#: The least time a request passed on from the server still gets in a worker.
 MIN_WORKER_TIME_S = 0.05
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
 
@@ -103,10 +103,10 @@ def default_worker_count() -> int:
 
 
 class EmbeddedBackend(Backend):
-    """Our shop planner: one in-process thread for small plans, ``workers`` warm processes for the rest.
+    """Our shop planner: in the server within a budget for small plans, ``workers`` warm processes for the rest.
 
-    ``inline_budget_s`` is the thread's budget per request; 0 sends every
-    request to the workers.
+    ``inline_budget_s`` is the in-server budget per request (the longest one
+    request can hold up the others); 0 sends every request to the workers.
     """
 
     name = "embedded"
@@ -115,7 +115,7 @@ class EmbeddedBackend(Backend):
                  max_output_bytes: int = 16 * 1024 * 1024, inline_budget_s: float = DEFAULT_BUDGET_S) -> None:
         if inline_budget_s < 0:
             raise SetupError(f"expected an in-process planning budget of 0 s or more, found {inline_budget_s:g}")
-        # ``workers`` requests are planned at once, each in the thread (one at most) or in a worker.
+        # ``workers`` requests are planned at once; one planned in the server holds a slot too.
         self.workers = workers or default_worker_count()
         super().__init__(self.workers)
         self.preload = list(preload)
@@ -123,6 +123,7 @@ class EmbeddedBackend(Backend):
         self.inline_budget_s = inline_budget_s
         self.pool: WorkerPool | None = None
         self.inline: InlinePlanner | None = None
+        self._reading: set[str] = set()  # domain files being read for the in-server planner
 
     def _worker(self) -> WarmWorker:
         env = dict(os.environ)
@@ -147,14 +148,29 @@ class EmbeddedBackend(Backend):
     async def plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         timeout_s = job.timeout_s
-        if self.inline is not None and self.inline.available:
+        if self.inline is not None and self.inline.available and self._domain_ready(str(job.domain.path)):
             started = time.monotonic()
-            run = await self.inline.try_plan(str(job.domain.path), job.request.problem, job.problem_text)
+            run = self.inline.plan_now(str(job.domain.path), job.request.problem, job.problem_text)
             if run is not None:
                 return _run_outcome(run, job.timeout_s)
             # Not small after all: the rest of the time limit goes to a worker, which can be stopped for certain.
             timeout_s = max(MIN_WORKER_TIME_S, job.timeout_s - (time.monotonic() - started))
         return await self._plan_in_worker(job, timeout_s)
+
+    def _domain_ready(self, path: str) -> bool:
+        """True if the in-server planner has ``path`` parsed; else read it in a thread, and use a worker now.
+
+        Reading a large domain file is not planning: it must not stall the
+        loop or eat the budget (and be interrupted, again on every request).
+        """
+        assert self.inline is not None
+        if self.inline.domains.fresh(path):
+            return True
+        if path not in self._reading:
+            self._reading.add(path)
+            task = asyncio.ensure_future(asyncio.to_thread(self.inline.domains.get, path))
+            task.add_done_callback(lambda t: (self._reading.discard(path), t.cancelled() or t.exception()))
+        return False
 
     async def _plan_in_worker(self, job: PlanJob, timeout_s: float) -> PlanOutcome:
         assert self.pool is not None
