@@ -160,8 +160,11 @@ class ClamrStream:
     async def _write(self, data: bytes) -> None:
         try:
             self.writer.write(data)
-            async with asyncio.timeout(self.write_timeout_s):
-                await self.writer.drain()
+            transport = self.writer.transport
+            # Usually the kernel took it all: nothing to wait for, and no timer to arm.
+            if transport.is_closing() or transport.get_write_buffer_size() > 0:
+                async with asyncio.timeout(self.write_timeout_s):
+                    await self.writer.drain()
         except TimeoutError:
             self.abort()
             raise ClamrConnectionClosed(
