@@ -37,6 +37,11 @@ def domains(tmp_path: Path) -> Path:
     return make_registry(tmp_path / "domains", "inline.lisp", "endless.lisp")
 
 
+#: A budget no small plan can overrun, however loaded the test machine: where a test says a
+#: plan is made in the server, a slow moment must not send it to a worker instead.
+AMPLE_MS = 1000.0
+
+
 def config(domains: Path, **kw: Any) -> WorkstationConfig:
     kw.setdefault("concurrency", 1)
     return WorkstationConfig(domains_dir=domains, **kw)
@@ -48,7 +53,7 @@ def served_by_workers(ws: Any) -> int:
 
 def test_a_small_plan_is_made_in_the_server_without_a_worker(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains)) as ws:
+        async with running_workstation(config(domains, inline_budget_ms=AMPLE_MS)) as ws:
             backend = ws.server.backend
             assert isinstance(backend, EmbeddedBackend) and backend.inline is not None
             before = served_by_workers(ws)
@@ -66,7 +71,7 @@ def test_a_small_plan_is_made_in_the_server_without_a_worker(domains: Path) -> N
 
 def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains, inline_budget_ms=5)) as ws:
+        async with running_workstation(config(domains, inline_budget_ms=20)) as ws:  # the walk takes >100 ms
             backend = ws.server.backend
             before = served_by_workers(ws)
             robot = await Robot.connect(ws.host, ws.port)
@@ -85,7 +90,7 @@ def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> Non
 
 def test_a_proof_that_never_reaches_a_time_check_is_interrupted_and_given_to_a_worker(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains, concurrency=2, inline_budget_ms=5, timeout_s=30)) as ws:
+        async with running_workstation(config(domains, concurrency=2, inline_budget_ms=50, timeout_s=30)) as ws:
             backend = ws.server.backend
             slow = await Robot.connect(ws.host, ws.port, "slow")
             fast = await Robot.connect(ws.host, ws.port, "fast")
@@ -180,7 +185,7 @@ def test_the_robot_gets_the_same_plan_from_the_server_and_from_a_worker(tmp_path
             await robot.close()
             return answers
 
-    in_server, in_worker = run(plans(5)), run(plans(0))
+    in_server, in_worker = run(plans(AMPLE_MS)), run(plans(0))
     assert in_server == in_worker
     weigh, label, tag, _ = in_server[0][0]
     assert weigh[2] == 2.5 and label[2] == "fragile" and type(label[2]) is str  # a CLAMR string, not a symbol
@@ -189,7 +194,7 @@ def test_the_robot_gets_the_same_plan_from_the_server_and_from_a_worker(tmp_path
 
 def test_a_domain_file_changed_on_disk_is_read_beside_the_loop_not_in_its_budget(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains, inline_budget_ms=5)) as ws:
+        async with running_workstation(config(domains, inline_budget_ms=AMPLE_MS)) as ws:
             backend = ws.server.backend
             robot = await Robot.connect(ws.host, ws.port)
             _, answer = await robot.ask_plan()

@@ -173,7 +173,8 @@ def test_no_plan_is_a_failure_saying_so(domains: Path) -> None:
 
 def test_query_status_reports_counters_and_latency(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains)) as ws:
+        # A budget no forklift plan overruns on a loaded machine: the counters below are exact.
+        async with running_workstation(config(domains, inline_budget_ms=1000)) as ws:
             robot = await Robot.connect(ws.host, ws.port)
             await robot.ask_plan()
             await robot.ask_plan(domain="nosuch")

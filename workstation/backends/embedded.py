@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import os
 import sys
 import time
@@ -36,6 +37,7 @@ STOP_GRACE_S = 0.5
 #: The least time a request passed on from the server still gets in a worker.
 MIN_WORKER_TIME_S = 0.05
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
+log = logging.getLogger(__name__)
 
 
 def _as_tuple(value: Any) -> SExpr:
@@ -90,7 +92,7 @@ def _run_outcome(run: ShopRun, timeout_s: float) -> PlanOutcome:
     if run.status == "PLAN" and run.plan is not None:
         costs = plain_costs(run.plan)
         if costs is not None:  # what the worker's JSON line carries, without the round trip
-            plan = Plan(steps=run.plan.full_steps, step_costs=tuple(costs))  # type: ignore[arg-type]
+            plan = Plan(steps=run.plan.full_steps, step_costs=tuple(costs))
             return outcome_from_plans((plan,), plan.cost, run.expansions, run.inferences)
         return _printout_outcome(run.status, "\n".join(printout_lines(run)))
     if run.status == "NOPLAN":
@@ -169,8 +171,14 @@ class EmbeddedBackend(Backend):
         if path not in self._reading:
             self._reading.add(path)
             task = asyncio.ensure_future(asyncio.to_thread(self.inline.domains.get, path))
-            task.add_done_callback(lambda t: (self._reading.discard(path), t.cancelled() or t.exception()))
+            task.add_done_callback(lambda t: self._read_done(path, t))
         return False
+
+    def _read_done(self, path: str, task: "asyncio.Future[Any]") -> None:
+        self._reading.discard(path)
+        if not task.cancelled() and task.exception() is not None:
+            # The workers report what is wrong with the file; the next request tries again.
+            log.debug("could not read %s for the in-server planner: %s", path, task.exception())
 
     async def _plan_in_worker(self, job: PlanJob, timeout_s: float) -> PlanOutcome:
         assert self.pool is not None

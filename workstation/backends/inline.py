@@ -24,21 +24,21 @@ is the longest any robot can delay another. It is kept so:
 The exception is only ever raised while a run is inside the planner (a lock
 guards the decision), and one still pending when the run ends is given a
 place to land before the planner returns, so it cannot land anywhere else
-in the server.
+in the server. Garbage collection is off during a run (a few milliseconds),
+so no finalizer or weakref callback of some other object runs inside it
+and takes the interrupt instead.
 """
 
 from __future__ import annotations
 
 import ctypes
-import logging
+import gc
 import threading
 import time
 
 from workstation.shop_run import DomainCache, ShopRun, run_problem
 
 __all__ = ["InlinePlanner", "DEFAULT_BUDGET_S"]
-
-log = logging.getLogger(__name__)
 
 #: Planning time a request may take in the loop before it goes to a worker.
 DEFAULT_BUDGET_S = 0.005
@@ -98,6 +98,10 @@ class InlinePlanner:
         """
         result: ShopRun | None = None
         step = "start"
+        # No garbage collection meanwhile: it runs finalizers and weakref callbacks of
+        # unrelated objects (asyncio's, say), and an interrupt must land only in the planner.
+        collecting = gc.isenabled()
+        gc.disable()
         while True:
             try:
                 if step == "start":
@@ -113,7 +117,11 @@ class InlinePlanner:
                 continue
             except BaseException:
                 self._end_run()
+                if collecting:
+                    gc.enable()
                 raise
+        if collecting:
+            gc.enable()  # no interrupt can come any more: _end_run has let the last one land
         if result is None or result.status == "TIMEOUT":
             self.passed_on += 1
             return None
