@@ -147,6 +147,23 @@ class _MethodPlan:
         self.branches = branches
 
 
+def _task_for(body: tuple[Any, ...], tenv: Env, head: tuple[Any, ...],
+              what: str) -> tuple[tuple[Any, ...], bool]:
+    """BODY with the task bindings TENV applied, and whether it is ground; checked against HEAD's arity.
+
+    What an operator and a method both do first with the task they are given.
+    """
+    ground = is_ground(body)
+    if tenv and not ground:
+        body = walk(body, tenv)
+        ground = is_ground(body)
+    if len(body) != len(head):
+        raise PlanningError(
+            f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
+            f"{what} {format_term(head)} takes {len(head) - 1}")
+    return body, ground
+
+
 def _op_plan(op: Operator) -> _OpPlan | None:
     """OP's :class:`_OpPlan`, made on first use and kept on the operator
     (operators are not changed once read); None if OP has no fast path."""
@@ -368,14 +385,7 @@ class Planner:
     def apply_operator(self, op: Operator, body: tuple[Any, ...], tenv: Env,
                        prot: tuple[Any, ...]) -> tuple[Any, int, tuple[Any, ...], Any, list[tuple[str, Any]]] | None:
         """Apply OP to the task BODY; on success the state is changed (undo with the tag)."""
-        ground = is_ground(body)
-        if tenv and not ground:
-            body = walk(body, tenv)
-            ground = is_ground(body)
-        if len(body) != len(op.head):
-            raise PlanningError(
-                f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
-                f"operator {format_term(op.head)} takes {op.arity}")
+        body, ground = _task_for(body, tenv, op.head, "operator")
         if ground:
             fast = _op_plan(op)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
@@ -545,14 +555,7 @@ class Planner:
                     del tenv[var]
 
     def apply_method(self, m: Method, body: tuple[Any, ...], tenv: Env) -> list[tuple[str, Any, Any]]:
-        ground = is_ground(body)
-        if tenv and not ground:
-            body = walk(body, tenv)
-            ground = is_ground(body)
-        if len(body) != len(m.head):
-            raise PlanningError(
-                f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
-                f"method {format_term(m.head)} takes {len(m.head) - 1}")
+        body, ground = _task_for(body, tenv, m.head, "method")
         if ground:
             fast = _method_plan(m)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
