@@ -21,9 +21,9 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "shop"))
 
 import pyparsing as pp  # noqa: E402
+from shop_suites import EXAMPLES  # noqa: E402
 
 from shop.reader import _atom, read_all  # noqa: E402
-from shop_suites import EXAMPLES  # noqa: E402
 
 FILES = [
     EXAMPLES / "logistic" / "Log_ran_problems_60.lisp",

@@ -17,16 +17,18 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "shop"))
 
+from shop_suites import EXAMPLES  # noqa: E402
+
 import shop  # noqa: E402
 from shop.reader import read_all  # noqa: E402
-from shop_suites import EXAMPLES  # noqa: E402
 
 FORKLIFT_PROBLEM = """(defproblem example forklift
   ((free node11) (blockloc block1 node6) (holding robot1 nothing) (at robot1 node1))

@@ -13,7 +13,6 @@ peak memory.  Times are CPU seconds by default (fair on a shared machine);
 from __future__ import annotations
 
 import argparse
-import os
 import resource
 import shutil
 import statistics
@@ -27,9 +26,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "shop"))
 
+from shop_suites import THIRD_PARTY, Case, cases  # noqa: E402
+
 import shop  # noqa: E402
 from shop.loader import Library, load_source  # noqa: E402
-from shop_suites import THIRD_PARTY, Case, cases  # noqa: E402
 
 ORACLE_DIR = THIRD_PARTY / "oracle"
 DEFAULT_SUITES = ("blocks", "logistic", "depots")

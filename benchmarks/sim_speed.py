@@ -26,9 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-FIG9 = ("FOLLOW_LINE FOLLOW_LINE TURN_RIGHT FOLLOW_LINE FOLLOW_LINE TURN_RIGHT FOLLOW_LINE TURN_RIGHT "
-        "PICKUP TURN_RIGHT FOLLOW_LINE TURN_LEFT FOLLOW_LINE TURN_RIGHT FOLLOW_LINE TURN_LEFT "
-        "FOLLOW_LINE TURN_LEFT PUTDOWN").split()
+FIG9 = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
 SPEED_GOAL = 100.0
 RSS_GOAL_MIB = 48.0
 
@@ -36,7 +34,6 @@ RSS_GOAL_MIB = 48.0
 def run_once(seed: int | None) -> tuple[float, float, int, bool]:
     """One Fig. 9 run: (simulated s, wall s, physics steps, success)."""
     import warehouse_maps as wm
-
     from robot.bbl import BehaviourLayer
     from robot.world import NoiseConfig, World, WorldConfig
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import shutil
-import statistics
 import sys
 import tempfile
 import time
@@ -39,9 +38,9 @@ from typing import Any
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-import clamr  # noqa: E402
 import psutil  # noqa: E402
 
+import clamr  # noqa: E402
 from workstation import start_workstation_process  # noqa: E402
 from workstation.registry import _strip_comments  # noqa: E402
 from workstation.sbcl_image import sbcl_available  # noqa: E402

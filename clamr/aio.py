@@ -391,7 +391,7 @@ class ClamrClient:
             reader, writer = await asyncio.wait_for(
                 asyncio.open_connection(host, port, limit=max_line_bytes + 2), connect_timeout_s
             )
-        except asyncio.TimeoutError:
+        except TimeoutError:
             raise ClamrTimeout(f"expected to connect to {host}:{port} within {connect_timeout_s} s") from None
         stream = ClamrStream(reader, writer, read_timeout_s=None, write_timeout_s=write_timeout_s,
                              max_line_bytes=max_line_bytes, max_depth=max_depth, observer=observer)
@@ -476,7 +476,7 @@ class ClamrClient:
         """The next message from the peer that was not a reply to our requests."""
         try:
             return await asyncio.wait_for(self.incoming.get(), timeout)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             raise ClamrTimeout(f"expected a message from the peer within {timeout} s, found none") from None
 
     async def _read_loop(self) -> None:

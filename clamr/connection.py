@@ -16,7 +16,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from enum import Enum
 from types import MappingProxyType
-from typing import Final, TypeAlias, Union
+from typing import Final, TypeAlias
 
 from .codec import DEFAULT_MAX_DEPTH, decode, encode
 from .errors import DecodeError, LocalProtocolError
@@ -24,7 +24,6 @@ from .framing import DEFAULT_MAX_LINE_BYTES, LineBuffer, Overlong, TooDeep, Trun
 from .model import AnyMessage, Conditional, Id, Message, Sequence
 from .states import (
     ObligationState,
-    ReplyKind,
     RequestKind,
     TransitionError,
     reply_kind,
@@ -114,7 +113,7 @@ class NeedData:
 #: Returned by :meth:`Connection.next_event` when it needs more bytes.
 NEED_DATA: Final = NeedData()
 
-Event: TypeAlias = Union[Message, Sequence, Conditional, ProtocolViolation, ConnectionClosed]
+Event: TypeAlias = Message | Sequence | Conditional | ProtocolViolation | ConnectionClosed
 
 
 @dataclass(frozen=True, slots=True)

@@ -377,4 +377,4 @@ def plan_steps(message: Message) -> list[tuple[PlainValue, ...]] | None:
     return out
 
 
-from .codec import encode_text  # noqa: E402  (used in doctests above)
+from .codec import encode_text  # noqa: E402, F401  (used in the doctests above)

@@ -12,7 +12,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from enum import Enum
-from typing import Final, TypeAlias, Union
+from typing import Final, TypeAlias
 
 from .errors import ValidationError
 from .symbols import Symbol
@@ -65,7 +65,7 @@ COMPLEX_HEADS: Final = ("SEQUENCE", "CONDITIONAL")
 #: The action of an ``INFORM`` that reports a failure.
 FAILURE: Final = Symbol("FAILURE")
 
-Id: TypeAlias = Union[Symbol, int]
+Id: TypeAlias = Symbol | int
 
 #: Envelope keywords of a simple message, in canonical (encoding) order.
 ENVELOPE_ORDER: Final = (
@@ -116,9 +116,9 @@ def _params(value: ParamsLike) -> Params:
 _NO_PARAMS: Final = Params()
 
 
-SymbolLike: TypeAlias = Union[Symbol, str, None]
-IdLike: TypeAlias = Union[Symbol, int, str, None]
-ParamsLike: TypeAlias = Union[Params, Mapping[str, object], Iterable[tuple[str, object]], None]
+SymbolLike: TypeAlias = Symbol | str | None
+IdLike: TypeAlias = Symbol | int | str | None
+ParamsLike: TypeAlias = Params | Mapping[str, object] | Iterable[tuple[str, object]] | None
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -346,4 +346,4 @@ class Conditional:
         return None
 
 
-AnyMessage: TypeAlias = Union[Message, Sequence, Conditional]
+AnyMessage: TypeAlias = Message | Sequence | Conditional

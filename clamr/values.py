@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Iterator, Mapping
-from typing import Final, TypeAlias, Union
+from typing import Final, TypeAlias
 
 from .errors import ValidationError
 from .symbols import KEYWORD_PATTERN, Keyword, Symbol
@@ -33,8 +33,8 @@ __all__ = [
     "normalize_key",
 ]
 
-Value: TypeAlias = Union[Symbol, Keyword, int, float, str, tuple["Value", ...]]
-PlainValue: TypeAlias = Union[str, int, float, tuple["PlainValue", ...], list["PlainValue"]]
+Value: TypeAlias = Symbol | Keyword | int | float | str | tuple["Value", ...]
+PlainValue: TypeAlias = str | int | float | tuple["PlainValue", ...] | list["PlainValue"]
 
 #: Integers on the wire have at most this many digits (no bignum bombs).
 MAX_INT_DIGITS: Final = 60

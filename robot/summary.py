@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .lpl.executor import JobReport
-from .lpl.terms import format_atom
 from warehouse_maps import WarehouseMap
 
+from .lpl.executor import JobReport
+from .lpl.terms import format_atom
 from .world import World
 
 __all__ = ["format_summary", "POBS_HEADER"]

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import (PlanningError, PlanValidationError, ShopDomainError, ShopError,
-                     ShopEvalError, ShopSyntaxError)
+from .errors import PlanningError, PlanValidationError, ShopDomainError, ShopError, ShopEvalError, ShopSyntaxError
 from .lisp_eval import register_function
 from .loader import Library, read_domain, read_file, read_library, read_problems
 from .model import Axiom, Domain, Method, Operator, Problem

@@ -9,13 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from .errors import PlanningError, ShopError, ShopSyntaxError
 from .loader import Library, load_source
 from .planner import WHICH_VALUES, find_plans
 from .printer import format_plans_lisp, format_step, wrap_sexpr
-from .terms import format_term
 
 __all__ = ["main"]
 

@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import itertools
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from .errors import ShopDomainError, ShopSyntaxError
-from .model import (Axiom, Domain, Method, MethodBranch, Operator, Problem, INOP,
-                    process_task_list)
+from .model import INOP, Axiom, Domain, Method, MethodBranch, Operator, Problem, process_task_list
 from .reader import SourceText, read_all
-from .terms import Dotted, LispString, SingleFloat, format_term, is_var, term_variables
+from .terms import Dotted, SingleFloat, format_term, is_var, term_variables
 
 __all__ = ["Library", "read_library", "read_domain", "read_problems", "read_file", "load_source"]
 

@@ -8,8 +8,9 @@ task-selection rules exactly: a primitive or compound task is
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from .terms import term_variables
 

@@ -26,7 +26,7 @@ class TreeNode:
     task: Step
     method: str | None = None
     branch: str | None = None
-    children: list["TreeNode"] = field(default_factory=list)
+    children: list[TreeNode] = field(default_factory=list)
     step: Step | None = None
     step_index: int | None = None
 

@@ -11,18 +11,27 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Iterator
 from fractions import Fraction
-from typing import Any, Iterator
+from typing import Any
 
 from .errors import PlanningError
-from .lisp_eval import BUILTINS, evaluate
-from .model import Domain, Method, Operator, Problem, INOP
+from .lisp_eval import BUILTINS
+from .model import INOP, Domain, Method, Operator, Problem
 from .plan import Plan, PlanResult, PlanStats, TreeNode
-from .prover import Env, Prover, goal_spec, is_ground_term as is_ground, unify, walk
+from .prover import Env, Prover, goal_spec, unify, walk
+from .prover import is_ground_term as is_ground
 from .state import State
-from .tasknet import (delete_task_top_list, force_immediate_reduction, get_immediate,
-                      get_top_tasks, replace_task_main_list, replace_task_top_list,
-                      task_body, task_name)
+from .tasknet import (
+    delete_task_top_list,
+    force_immediate_reduction,
+    get_immediate,
+    get_top_tasks,
+    replace_task_main_list,
+    replace_task_top_list,
+    task_body,
+    task_name,
+)
 from .terms import SingleFloat, format_term, term_variables
 
 __all__ = ["find_plans", "Planner", "WHICH_VALUES"]

@@ -14,7 +14,8 @@ it is asked for; :meth:`Prover.find_satisfiers` adds the de-duplication.
 from __future__ import annotations
 
 import functools
-from typing import Any, Callable, Iterator
+from collections.abc import Callable, Iterator
+from typing import Any
 
 from .errors import PlanningError, ShopEvalError
 from .lisp_eval import evaluate, lisp_equal, make_predicate, truthy

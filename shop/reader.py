@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import bisect
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Callable, Literal
+from typing import Any, Literal
 
 from .errors import ShopSyntaxError
 from .terms import Dotted, LispString, SingleFloat
@@ -375,7 +376,7 @@ def _read(text: str, filename: str, pos: int, one: bool,
             raise hint
         line, col = src.position_of_offset(stack[-1][1])
         raise ShopSyntaxError(
-            f"unbalanced parentheses: '(' opened here is never closed (end of input reached)",
+            "unbalanced parentheses: '(' opened here is never closed (end of input reached)",
             filename, line, col)
     if pending:
         raise src.error("quote at end of input", default=src.position_of_offset(pending[-1][1]))

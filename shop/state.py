@@ -12,7 +12,8 @@ relative order as the whole predicate.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Iterator
+from collections.abc import Iterable, Iterator
+from typing import Any
 
 __all__ = ["State"]
 
@@ -156,7 +157,7 @@ class State:
         d = self.by_pred.get(pred)
         return reversed(list(d)) if d else iter(())
 
-    def copy(self) -> "State":
+    def copy(self) -> State:
         s = State()
         s.by_pred = {k: dict(v) for k, v in self.by_pred.items()}
         s.index = {k: dict(v) for k, v in self.index.items()}

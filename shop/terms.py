@@ -42,7 +42,7 @@ class SingleFloat(float):
 
     __slots__ = ()
 
-    def __new__(cls, value: Any = 0.0) -> "SingleFloat":
+    def __new__(cls, value: Any = 0.0) -> SingleFloat:
         return super().__new__(cls, _round_single(float(value)))
 
     def __repr__(self) -> str:

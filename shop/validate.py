@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
-from .errors import PlanValidationError, PlanningError
+from .errors import PlanningError, PlanValidationError
 from .model import Domain, Problem
 from .plan import Plan
 from .planner import Planner

@@ -19,12 +19,11 @@ from __future__ import annotations
 import logging
 import os
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Mapping
 
 import shop
-
 from workstation.errors import RequestError, SetupError, UnknownDomainError
 
 __all__ = ["DomainRegistry", "DomainEntry", "TaskSignatures", "default_domains_dir", "domain_names_in"]

@@ -24,15 +24,14 @@ from typing import Any
 import clamr
 from clamr import Keyword, Message, Performative, ProtocolViolation, Symbol
 from clamr.aio import ClamrServer, ClamrStream, serve
-
+from shop import LispString
 from workstation.backends import Backend, PlanJob, PlanOutcome, make_backend
 from workstation.config import WorkstationConfig
-from workstation.errors import LimitError, RequestError, WorkstationError
+from workstation.errors import RequestError, WorkstationError
 from workstation.limits import Dispatcher, TokenBucket
-from workstation.problem import PlanRequest, make_plan_request, write_problem, render_problem
+from workstation.problem import PlanRequest, make_plan_request, render_problem, write_problem
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
-from shop import LispString
 from workstation.stats import Stats
 
 log = logging.getLogger(__name__)

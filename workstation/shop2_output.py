@@ -35,7 +35,6 @@ from fractions import Fraction
 from typing import Union
 
 from shop import Dotted, LispString, ShopSyntaxError, read_form
-
 from workstation.errors import PlannerOutputError
 
 __all__ = ["LispString", "SExpr", "Step", "Plan", "Totals", "ProblemRun", "Shop2Output", "parse_shop2_output",

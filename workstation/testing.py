@@ -14,9 +14,9 @@ import subprocess
 import sys
 import tempfile
 import threading
+from collections.abc import AsyncIterator, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import AsyncIterator, Iterator, Sequence
 
 from workstation.config import WorkstationConfig
 from workstation.errors import SetupError

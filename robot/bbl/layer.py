@@ -14,12 +14,11 @@ reading the events ``tick`` returns) or in one call (``run``).
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Callable, Iterable
 
 from robot.bbl.pob import Pob
 from robot.bbl.registry import POBS, canonical_name
-from robot.bbl.turn import Turn
 from robot.bbl.status import (
     Event,
     FailureReason,
@@ -31,6 +30,7 @@ from robot.bbl.status import (
     QueueStarted,
     Status,
 )
+from robot.bbl.turn import Turn
 from robot.errors import PobFailedError, QueueBusyError
 from robot.world.interface import RobotInterface
 

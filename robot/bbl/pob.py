@@ -18,7 +18,8 @@ event sink for reactive stops; never the simulator.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Callable, ClassVar
+from collections.abc import Callable
+from typing import ClassVar
 
 from robot.bbl.status import Event, FailureReason, PobFailure, Status
 from robot.world.interface import RobotInterface

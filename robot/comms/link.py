@@ -87,7 +87,7 @@ class WorkstationLink:
                     reader, writer = await asyncio.wait_for(
                         asyncio.open_connection(self.host, self.port), self.config.connect_timeout_s
                     )
-                except (OSError, asyncio.TimeoutError) as exc:
+                except (TimeoutError, OSError) as exc:
                     self.failed_attempts += 1
                     last_error = str(exc) or type(exc).__name__
                     if loop.time() + delay > deadline:

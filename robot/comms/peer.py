@@ -42,7 +42,7 @@ class Incoming:
     """
 
     message: AnyMessage | ProtocolViolation
-    peer: "Peer"
+    peer: Peer
 
 
 class Peer:

@@ -65,7 +65,7 @@ class LibraryEntry:
         }
 
     @classmethod
-    def from_json(cls, raw: Any) -> "LibraryEntry":
+    def from_json(cls, raw: Any) -> LibraryEntry:
         if not isinstance(raw, dict):
             raise CorruptDocument(f"expected a library entry object, found {type(raw).__name__}")
         try:

@@ -37,7 +37,7 @@ class WorldModel:
     cargo: dict[str, str] = field(default_factory=dict)  # BLOCK -> map node id
 
     @classmethod
-    def from_map(cls, warehouse: WarehouseMap, robot_id: str) -> "WorldModel":
+    def from_map(cls, warehouse: WarehouseMap, robot_id: str) -> WorldModel:
         """Beliefs at the start: the robot's start pose and the map's cargo."""
         start = warehouse.robot(robot_id)
         cargo = {box.id.upper(): box.place for box in warehouse.cargo}

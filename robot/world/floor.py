@@ -72,7 +72,7 @@ class Floor:
         self._index()
 
     @classmethod
-    def from_plan(cls, plan: FloorPlan) -> "Floor":
+    def from_plan(cls, plan: FloorPlan) -> Floor:
         half_w = plan.track_width_m / 2
         if not 0 < half_w < NODE_MARKER_HALF_M:
             raise MapGeometryError(

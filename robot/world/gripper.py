@@ -46,13 +46,13 @@ class GripperReading:
 
 
 class Gripper:
-    def __init__(self, space: pymunk.Space, robot: KheperaBody, boxes: "list[Box]") -> None:
+    def __init__(self, space: pymunk.Space, robot: KheperaBody, boxes: list[Box]) -> None:
         self._space = space
         self._robot = robot
         self._boxes = boxes
         self.fingers = "open"
         self._timer_s = 0.0
-        self.held: "Box | None" = None
+        self.held: Box | None = None
         self._joints: list[pymunk.Constraint] = []
 
     def close(self) -> None:
@@ -100,7 +100,7 @@ class Gripper:
                 self._attach(box)
                 return
 
-    def _attach(self, box: "Box") -> None:
+    def _attach(self, box: Box) -> None:
         rb = self._robot.body
         box.lift()
         box.shape.filter = pymunk.ShapeFilter(categories=CAT_HELD, mask=CAT_OBSTACLE)

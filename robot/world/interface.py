@@ -32,7 +32,7 @@ US_FRONT = 2        # the ultrasonic sensor looking straight ahead
 class RobotInterface:
     """Sensor reads and actuator commands of one simulated robot."""
 
-    def __init__(self, world: "World") -> None:
+    def __init__(self, world: World) -> None:
         self._world = world
         self._ground_tick = -1
         self._ground: tuple[float, float] = (0.0, 0.0)

@@ -9,9 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from warehouse_maps import HEADING_VECTORS, HEADINGS, WarehouseMap
-
 from robot.errors import MapGeometryError, UnknownNodeError
+from warehouse_maps import HEADING_VECTORS, HEADINGS, WarehouseMap
 
 # The compass is the map's: re-exported for the simulator's modules.
 __all__ = ["HEADINGS", "HEADING_VECTORS", "Rect", "FloorPlan", "floor_plan_of"]

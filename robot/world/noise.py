@@ -24,11 +24,11 @@ class NoiseConfig:
     wheel_scale_sigma: float = 0.0   # per-run relative wheel diameter error (calibration)
 
     @classmethod
-    def off(cls) -> "NoiseConfig":
+    def off(cls) -> NoiseConfig:
         return cls()
 
     @classmethod
-    def typical(cls, seed: int) -> "NoiseConfig":
+    def typical(cls, seed: int) -> NoiseConfig:
         """Noise levels of a worn lab robot: a few percent on every channel."""
         return cls(seed=seed, ground_sigma=0.03, range_sigma_m=0.003, slip_sigma=0.03, wheel_scale_sigma=0.01)
 

@@ -15,8 +15,9 @@ Reads ground truth, so it is no part of the robot.  Needs Pillow (the
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 from robot.world.khepera import BODY_RADIUS_M, BOX_SIDE_M, NODE_MARKER_HALF_M
 
@@ -40,7 +41,7 @@ _ToPixels = Callable[[float, float], tuple[float, float]]
 
 
 def render_png(
-    world: "World",
+    world: World,
     path: str | Path,
     px_per_m: float = 400.0,
     margin_m: float = 0.05,
@@ -94,7 +95,7 @@ def render_png(
     return out
 
 
-def _draw_path(draw: "ImageDraw.ImageDraw", world: "World", px: _ToPixels) -> None:
+def _draw_path(draw: ImageDraw.ImageDraw, world: World, px: _ToPixels) -> None:
     points = [px(x, y) for _t, x, y, _a in world.trajectory]
     if len(points) > 1:
         draw.line(points, fill=TRAJECTORY_RGB, width=2)
@@ -103,7 +104,7 @@ def _draw_path(draw: "ImageDraw.ImageDraw", world: "World", px: _ToPixels) -> No
         draw.ellipse([sx - 5, sy - 5, sx + 5, sy + 5], outline=TRAJECTORY_RGB, width=2)
 
 
-def _draw_robot(draw: "ImageDraw.ImageDraw", world: "World", px: _ToPixels, px_per_m: float) -> None:
+def _draw_robot(draw: ImageDraw.ImageDraw, world: World, px: _ToPixels, px_per_m: float) -> None:
     pose = world.pose()
     cx, cy = px(pose.x_m, pose.y_m)
     rad = BODY_RADIUS_M * px_per_m

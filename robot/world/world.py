@@ -15,11 +15,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import pymunk
-from warehouse_maps import WarehouseMap
 
 from robot.errors import MapGeometryError, UnknownNodeError
 from robot.world.body import CAT_OBSTACLE, KheperaBody
@@ -30,6 +29,7 @@ from robot.world.interface import RobotInterface
 from robot.world.khepera import BOX_SIDE_M, PLACE_BOX_OFFSET_M
 from robot.world.mapview import HEADING_VECTORS, FloorPlan, Rect, floor_plan_of
 from robot.world.noise import Noise, NoiseConfig
+from warehouse_maps import WarehouseMap
 
 __all__ = ["World", "WorldConfig", "Pose", "HEADING_ANGLES_RAD", "heading_name"]
 

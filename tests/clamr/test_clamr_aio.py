@@ -61,21 +61,20 @@ def plan_request(**extra: Any) -> Message:
 def test_request_returns_the_final_reply_correlated_by_id() -> None:
     async def main() -> None:
         server, port = await start(planner)
-        async with server:
-            async with await ClamrClient.connect("127.0.0.1", port, sender="robot1", receiver="workstation",
-                                                 id_prefix="r1") as client:
-                replies = await client.exchange(plan_request())
-                assert [r.performative.value for r in replies] == ["ACK-LEDGE", "INFORM"]
-                assert replies[1].in_reply_to == clamr.Symbol("r1-1")
-                assert replies[1].receiver == clamr.Symbol("robot1")
-                assert clamr.plan_steps(replies[1]) == STEPS
-                # Three at once, answered out of order (the slow one first in, last out).
-                slow, fast1, fast2 = await asyncio.gather(
-                    client.request(plan_request(delay=0.3)), client.request(plan_request()),
-                    client.request(plan_request()),
-                )
-                assert [r.in_reply_to for r in (slow, fast1, fast2)] == [clamr.Symbol(f"r1-{i}") for i in (2, 3, 4)]
-                assert not client.connection.awaiting
+        async with server, await ClamrClient.connect("127.0.0.1", port, sender="robot1", receiver="workstation",
+                                             id_prefix="r1") as client:
+            replies = await client.exchange(plan_request())
+            assert [r.performative.value for r in replies] == ["ACK-LEDGE", "INFORM"]
+            assert replies[1].in_reply_to == clamr.Symbol("r1-1")
+            assert replies[1].receiver == clamr.Symbol("robot1")
+            assert clamr.plan_steps(replies[1]) == STEPS
+            # Three at once, answered out of order (the slow one first in, last out).
+            slow, fast1, fast2 = await asyncio.gather(
+                client.request(plan_request(delay=0.3)), client.request(plan_request()),
+                client.request(plan_request()),
+            )
+            assert [r.in_reply_to for r in (slow, fast1, fast2)] == [clamr.Symbol(f"r1-{i}") for i in (2, 3, 4)]
+            assert not client.connection.awaiting
 
     run(main())
 
@@ -83,15 +82,14 @@ def test_request_returns_the_final_reply_correlated_by_id() -> None:
 def test_failures_are_returned_or_raised() -> None:
     async def main() -> None:
         server, port = await start(planner)
-        async with server:
-            async with await ClamrClient.connect("127.0.0.1", port) as client:
-                reply = await client.request(clamr.request("DANCE"))
-                assert reply.is_failure and reply.params["reason"] == "cannot DANCE"
-                with pytest.raises(clamr.RequestFailed, match="cannot DANCE") as info:
-                    await client.request(clamr.request("DANCE"), raise_on_failure=True)
-                assert isinstance(info.value.reply, Message)
-                with pytest.raises(ValueError, match="expected a request"):
-                    await client.exchange(Message("INFORM"))
+        async with server, await ClamrClient.connect("127.0.0.1", port) as client:
+            reply = await client.request(clamr.request("DANCE"))
+            assert reply.is_failure and reply.params["reason"] == "cannot DANCE"
+            with pytest.raises(clamr.RequestFailed, match="cannot DANCE") as info:
+                await client.request(clamr.request("DANCE"), raise_on_failure=True)
+            assert isinstance(info.value.reply, Message)
+            with pytest.raises(ValueError, match="expected a request"):
+                await client.exchange(Message("INFORM"))
 
     run(main())
 
@@ -107,12 +105,11 @@ def test_a_request_times_out_and_the_connection_stays_usable() -> None:
 
     async def main() -> None:
         server, port = await start(ack_only)
-        async with server:
-            async with await ClamrClient.connect("127.0.0.1", port) as client:
-                with pytest.raises(ClamrTimeout, match=r"final reply to c-1 within 0.2 s, found 1 replies"):
-                    await client.request(clamr.request("SLOW"), timeout=0.2)
-                done = await client.request(clamr.request("QUICK"))
-                assert done.action_name == "DONE"
+        async with server, await ClamrClient.connect("127.0.0.1", port) as client:
+            with pytest.raises(ClamrTimeout, match=r"final reply to c-1 within 0.2 s, found 1 replies"):
+                await client.request(clamr.request("SLOW"), timeout=0.2)
+            done = await client.request(clamr.request("QUICK"))
+            assert done.action_name == "DONE"
 
     run(main())
 
@@ -126,10 +123,9 @@ def test_a_peer_breaking_the_order_fails_the_request_with_the_reason() -> None:
 
     async def main() -> None:
         server, port = await start(rude)
-        async with server:
-            async with await ClamrClient.connect("127.0.0.1", port) as client:
-                with pytest.raises(RemoteProtocolError, match="OUT_OF_ORDER.*expects ACK-LEDGE or FAILURE"):
-                    await client.request(clamr.request("X"))
+        async with server, await ClamrClient.connect("127.0.0.1", port) as client:
+            with pytest.raises(RemoteProtocolError, match="OUT_OF_ORDER.*expects ACK-LEDGE or FAILURE"):
+                await client.request(clamr.request("X"))
 
     run(main())
 
@@ -144,19 +140,18 @@ def test_unsolicited_messages_go_to_incoming() -> None:
 
     async def main() -> None:
         server, port = await start(chatty)
-        async with server:
-            async with await ClamrClient.connect("127.0.0.1", port, sender="robot1") as client:
-                sig = await client.next_incoming(timeout=5)
-                assert isinstance(sig, Message) and sig.action_name == "SIGNAL"
-                bad = await client.next_incoming(timeout=5)
-                assert isinstance(bad, ProtocolViolation) and bad.kind is clamr.ViolationKind.MALFORMED
-                query = await client.next_incoming(timeout=5)
-                assert isinstance(query, Message) and query.id == clamr.Symbol("ws-1")
-                sent = await client.send(clamr.inform_status(query, {"at": "node1"}))
-                assert sent.sender == clamr.Symbol("robot1")
-                assert not client.connection.owed
-                with pytest.raises(ClamrTimeout):
-                    await client.next_incoming(timeout=0.05)
+        async with server, await ClamrClient.connect("127.0.0.1", port, sender="robot1") as client:
+            sig = await client.next_incoming(timeout=5)
+            assert isinstance(sig, Message) and sig.action_name == "SIGNAL"
+            bad = await client.next_incoming(timeout=5)
+            assert isinstance(bad, ProtocolViolation) and bad.kind is clamr.ViolationKind.MALFORMED
+            query = await client.next_incoming(timeout=5)
+            assert isinstance(query, Message) and query.id == clamr.Symbol("ws-1")
+            sent = await client.send(clamr.inform_status(query, {"at": "node1"}))
+            assert sent.sender == clamr.Symbol("robot1")
+            assert not client.connection.owed
+            with pytest.raises(ClamrTimeout):
+                await client.next_incoming(timeout=0.05)
 
     run(main())
 
@@ -198,13 +193,12 @@ def test_close_fails_pending_requests_both_ways() -> None:
 
     async def main() -> None:
         server, port = await start(hang_up)
-        async with server:
-            async with await ClamrClient.connect("127.0.0.1", port) as client:
-                with pytest.raises(ClamrConnectionClosed, match="closed by the peer"):
-                    await client.request(clamr.request("X"))
-                with pytest.raises(ClamrConnectionClosed):
-                    await client.request(clamr.request("Y"))
-                assert isinstance(await client.next_incoming(timeout=1), ConnectionClosed)
+        async with server, await ClamrClient.connect("127.0.0.1", port) as client:
+            with pytest.raises(ClamrConnectionClosed, match="closed by the peer"):
+                await client.request(clamr.request("X"))
+            with pytest.raises(ClamrConnectionClosed):
+                await client.request(clamr.request("Y"))
+            assert isinstance(await client.next_incoming(timeout=1), ConnectionClosed)
         server, port = await start(silent)
         async with server:
             client = await ClamrClient.connect("127.0.0.1", port)
@@ -309,10 +303,9 @@ def test_observer_sees_every_message_in_and_out_but_no_violations_or_keepalives(
             assert isinstance(message, Message)
             seen.append((direction, message.performative.value, message.action_name))
 
-        async with server:
-            async with await ClamrClient.connect("127.0.0.1", port, observer=observe) as client:
-                assert isinstance(await client.next_incoming(timeout=5), ProtocolViolation)
-                await client.request(plan_request())
+        async with server, await ClamrClient.connect("127.0.0.1", port, observer=observe) as client:
+            assert isinstance(await client.next_incoming(timeout=5), ProtocolViolation)
+            await client.request(plan_request())
         assert seen == [("in", "INFORM", "SIGNAL"), ("out", "REQUEST", "PLAN"), ("in", "ACK-LEDGE", None),
                         ("in", "INFORM", "PLAN")]
 

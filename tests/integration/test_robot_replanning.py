@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import asyncio
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pymunk
-import warehouse_maps as wm
 
+import warehouse_maps as wm
 from clamr import Message, Performative, encode
 from robot.agent import AgentConfig, RobotAgent
 from robot.lpl.executor import JobEvent, JobReport

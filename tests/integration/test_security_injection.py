@@ -20,14 +20,15 @@ from __future__ import annotations
 
 import re
 import socket
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
-import clamr
 import pytest
 
+import clamr
 from workstation.problem import NUMBER_PATTERN, SYMBOL_PATTERN, TASK_KEYWORDS
-from workstation.shop2_output import LispString, read_forms as read_all
+from workstation.shop2_output import LispString
+from workstation.shop2_output import read_forms as read_all
 from workstation.testing import WorkstationProcess, start_workstation_process
 
 STATE = "(free node11) (blockloc block1 node6) (holding robot1 nothing) (at robot1 node1)"
@@ -46,7 +47,7 @@ def request(*, id: str = "x1", sender: str = "robot1", domain: str = "forklift",
             state: str = STATE, tasks: str = TASK) -> bytes:
     """One REQUEST PLAN line with any part replaced by raw text."""
     return (f"(REQUEST :sender {sender} :receiver workstation :id {id} :action PLAN :params "
-            f"(:domain {domain} :problem {problem} :state ({state}) :tasks ({tasks})))\n").encode("utf-8")
+            f"(:domain {domain} :problem {problem} :state ({state}) :tasks ({tasks})))\n").encode()
 
 
 class Peer:

@@ -16,9 +16,9 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-import clamr
 import pytest
 
+import clamr
 from workstation import WorkstationConfig, running_workstation
 from workstation.registry import _strip_comments
 from workstation.sbcl_image import sbcl_available

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-import warehouse_maps as wm
 
+import warehouse_maps as wm
 from robot.bbl import BehaviourLayer
 from robot.world import World
 

@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import pytest
-import warehouse_maps as wm
 
+import warehouse_maps as wm
 from robot.bbl import (
     BehaviourLayer,
     Event,
@@ -35,9 +34,7 @@ HEADINGS = ("north", "east", "south", "west")   # clockwise
 FIG9_PAPER = ["FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT",
               "FOLLOW LINE", "TURN RIGHT", "PICKUP", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT",
               "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT", "FOLLOW LINE", "TURN LEFT", "PUT DOWN"]
-FIG9_DESIGN = ("FOLLOW_LINE FOLLOW_LINE TURN_RIGHT FOLLOW_LINE FOLLOW_LINE TURN_RIGHT FOLLOW_LINE TURN_RIGHT "
-               "PICKUP TURN_RIGHT FOLLOW_LINE TURN_LEFT FOLLOW_LINE TURN_RIGHT FOLLOW_LINE TURN_LEFT "
-               "FOLLOW_LINE TURN_LEFT PUTDOWN").split()
+FIG9_DESIGN = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
 
 FORKLIFT = wm.load_map("forklift")
 DIRECTED_TRACKS = [(t.a, t.b) for t in FORKLIFT.tracks] + [(t.b, t.a) for t in FORKLIFT.tracks]

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-import warehouse_maps as wm
 
+import warehouse_maps as wm
 from robot.bbl import FailureReason, Pob, PobFailure, Status
 from robot.world import RobotInterface, World
 

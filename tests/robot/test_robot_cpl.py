@@ -6,7 +6,6 @@ import asyncio
 from collections.abc import Awaitable, Callable
 
 from clamr import Message, Performative, Sequence, Symbol, decode, encode, from_plain, offer_task, request
-
 from robot.agent import AgentConfig, RobotAgent
 
 

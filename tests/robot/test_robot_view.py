@@ -5,9 +5,9 @@ from __future__ import annotations
 import asyncio
 import io
 
-import warehouse_maps as wm
 from rich.console import Console
 
+import warehouse_maps as wm
 from robot.agent import AgentConfig, RobotAgent
 from robot.comms.log import MessageRecord
 from robot.view import LiveView, PlainView, ascii_map, make_view

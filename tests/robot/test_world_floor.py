@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 import pytest
-import warehouse_maps as wm
 
+import warehouse_maps as wm
 from robot.errors import MapGeometryError
 from robot.world import Rect, World
 from robot.world.floor import Floor, place_stub_length_m

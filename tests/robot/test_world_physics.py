@@ -6,17 +6,17 @@ import math
 from pathlib import Path
 
 import pytest
-import warehouse_maps as wm
 
+import warehouse_maps as wm
 from robot.errors import UnknownNodeError
 from robot.world import NoiseConfig, Rect, RobotInterface, World, WorldConfig
-from robot.world.sensors import ground_positions
 from robot.world.khepera import (
     BODY_RADIUS_M,
     ENCODER_COUNTS_PER_TURN,
     TOP_SPEED_MPS,
     WHEEL_DIAMETER_M,
 )
+from robot.world.sensors import ground_positions
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ ORACLE = THIRD_PARTY / "oracle" / "run-shop2.sh"
 HAVE_SBCL = shutil.which("sbcl") is not None and ORACLE.exists()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _domain(path: Path) -> shop.Domain:
     return shop.read_domain(path)
 

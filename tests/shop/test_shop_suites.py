@@ -37,7 +37,7 @@ def _test_compare(x1: Any, x2: Any) -> Any:
     return "T" if v1 > v2 else ()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _library(domain_file: Path, problem_file: Path, strict: bool) -> Library:
     lib = Library()
     load_source(domain_file, lib, check=strict)

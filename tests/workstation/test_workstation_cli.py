@@ -8,15 +8,15 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
-import clamr
 import psutil
 import pytest
-
-from workstation import start_workstation_process
 from ws_testkit import FORKLIFT_STATE, FORKLIFT_TASKS, ITEMS, REPO, make_registry
+
+import clamr
+from workstation import start_workstation_process
 
 
 class LineClient:

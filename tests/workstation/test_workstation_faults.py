@@ -10,13 +10,12 @@ from __future__ import annotations
 import asyncio
 import sys
 from pathlib import Path
-from typing import Any
 
 import psutil
 import pytest
+from ws_testkit import DATA, FORKLIFT_PLAN, Robot, failure_code, make_registry, steps_of
 
 from workstation import WorkstationConfig, running_workstation
-from ws_testkit import DATA, FORKLIFT_PLAN, Robot, failure_code, make_registry, steps_of
 
 PLANNER = DATA / "planners" / "misbehaving_planner.py"
 

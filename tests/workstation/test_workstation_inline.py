@@ -15,15 +15,15 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_registry, steps_of
 
 import clamr
 from workstation import WorkstationConfig, running_workstation
-from workstation.backends.embedded import EmbeddedBackend, _printout_outcome, _compact_outcome, _run_outcome
+from workstation.backends.embedded import EmbeddedBackend, _compact_outcome, _printout_outcome, _run_outcome
 from workstation.backends.inline import InlinePlanner
 from workstation.errors import SetupError
 from workstation.shop_run import JSON_PREFIX, DomainCache, run_problem
 from workstation.shop_worker import answer_lines
-from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_registry, steps_of
 
 CHAIN = [("next", f"n{i}", f"n{i + 1}") for i in range(2000)]
 

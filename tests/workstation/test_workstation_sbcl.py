@@ -14,12 +14,21 @@ from typing import Any
 
 import psutil
 import pytest
+from ws_testkit import (
+    FORKLIFT_PLAN,
+    ITEMS,
+    SHOP_DOMAINS,
+    Robot,
+    failure_code,
+    make_registry,
+    needs_sbcl,
+    steps_of,
+)
 
 from workstation import WorkstationConfig, running_workstation
 from workstation.errors import SetupError
 from workstation.sbcl_image import SbclSettings, find_shop2_home, prepare_image
 from workstation.shop2_output import parse_shop2_output
-from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, SHOP_DOMAINS, Robot, failure_code, make_registry, needs_sbcl, steps_of
 
 pytestmark = [pytest.mark.sbcl, needs_sbcl]
 

@@ -9,15 +9,16 @@ from __future__ import annotations
 import asyncio
 import os
 import signal
+from collections.abc import Awaitable
 from pathlib import Path
-from typing import Any, Awaitable, Callable
+from typing import Any
 
-import clamr
 import psutil
 import pytest
-
-from workstation import WorkstationConfig, running_workstation
 from ws_testkit import FORKLIFT_PLAN, FORKLIFT_STATE, ITEMS, Robot, failure_code, make_registry, needs_sbcl, steps_of
+
+import clamr
+from workstation import WorkstationConfig, running_workstation
 
 
 def run(coro: Awaitable[Any]) -> Any:
@@ -146,7 +147,7 @@ def test_a_problem_file_that_cannot_be_written_is_still_answered(domains: Path, 
             robot = await Robot.connect(ws.host, ws.port)
             try:
                 _, answer = await robot.ask_plan(timeout_s=10)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 pytest.fail("expected an INFORM FAILURE, found no answer after the ACK-LEDGE")
             assert answer.is_failure and "expected" in str(answer.param("reason"))
             assert failure_code(answer) == "internal-error"

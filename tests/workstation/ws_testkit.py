@@ -8,9 +8,9 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-import clamr
 import pytest
 
+import clamr
 from workstation.sbcl_image import sbcl_available
 
 HERE = Path(__file__).resolve().parent

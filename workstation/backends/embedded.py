@@ -20,13 +20,14 @@ import logging
 import os
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
 from workstation.backends.warm import WarmWorker, WorkerPool
-from workstation.errors import PlanRejected, PlannerCrashed, PlannerOutputError, PlannerTimeout, SetupError
+from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, PlanRejected, SetupError
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
 from workstation.shop_run import JSON_PREFIX, STATS_PREFIX, DomainCache, ShopRun, plain_costs, printout_lines
 
@@ -174,7 +175,7 @@ class EmbeddedBackend(Backend):
             task.add_done_callback(lambda t: self._read_done(path, t))
         return False
 
-    def _read_done(self, path: str, task: "asyncio.Future[Any]") -> None:
+    def _read_done(self, path: str, task: asyncio.Future[Any]) -> None:
         self._reading.discard(path)
         if not task.cancelled() and task.exception() is not None:
             # The workers report what is wrong with the file; the next request tries again.

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
 from workstation.backends.processes import run_bounded
-from workstation.errors import PlanRejected, PlannerCrashed, PlannerOutputError
+from workstation.errors import PlannerCrashed, PlannerOutputError, PlanRejected
 from workstation.shop2_output import parse_planner_stdout
 
 __all__ = ["ForkBackend", "DEFAULT_SHOP_COMMAND"]

@@ -13,8 +13,8 @@ import collections
 import contextlib
 import os
 import signal
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 from workstation.errors import PlannerOutputError, PlannerTimeout
 
@@ -65,7 +65,7 @@ async def reap(process: asyncio.subprocess.Process, drain_timeout_s: float = 5.0
     if process.stdout is not None:
         try:
             await asyncio.wait_for(_discard_until_eof(process.stdout), drain_timeout_s)
-        except (asyncio.TimeoutError, RuntimeError):
+        except (TimeoutError, RuntimeError):
             # Someone outside the process group still holds the pipe: close our end.
             transport = getattr(process, "_transport", None)
             if transport is not None:
@@ -146,7 +146,7 @@ async def run_bounded(argv: Sequence[str], timeout_s: float, max_output_bytes: i
         try:
             out = await asyncio.wait_for(_read_capped(process.stdout, max_output_bytes, "stdout"), timeout_s)
             await asyncio.wait_for(process.wait(), max(0.5, timeout_s))
-        except asyncio.TimeoutError:
+        except TimeoutError:
             raise PlannerTimeout(f"expected the planner to finish within {timeout_s:g} s, found it still running (killed)") from None
         with contextlib.suppress(asyncio.TimeoutError):
             await asyncio.wait_for(asyncio.shield(stderr.task), 1.0)

@@ -10,8 +10,8 @@ request, and is replaced when it hangs, dies or floods its output.
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply

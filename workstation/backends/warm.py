@@ -23,8 +23,8 @@ import asyncio
 import contextlib
 import logging
 import secrets
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Awaitable, Callable, Mapping, Sequence
 
 from workstation.backends.processes import StderrTail, reap, spawn
 from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, SetupError
