@@ -19,7 +19,7 @@ from .errors import PlanningError
 from .lisp_eval import BUILTINS
 from .model import INOP, Domain, Method, Operator, Problem
 from .plan import Plan, PlanResult, PlanStats, TreeNode
-from .prover import Env, Prover, goal_spec, unify, walk
+from .prover import DeadlineReached, Env, Prover, goal_spec, unify, walk
 from .prover import is_ground_term as is_ground
 from .state import State
 from .tasknet import (
@@ -313,24 +313,32 @@ class Planner:
         if g is not None:
             stack.append(g)
         cancel = self.cancel
+        # The prover checks the deadline too, inside a proof, where one node's
+        # precondition may take any time at all.
+        self.prover.set_deadline(deadline, cancel)
         check = 0
-        while stack:
-            child = next(stack[-1], None)
-            if child is None:
-                stack.pop()
-                continue
-            check += 1
-            if check >= 32:
-                check = 0
-                if (deadline is not None and time.monotonic() >= deadline) or (
-                        cancel is not None and cancel.is_set()):
-                    self.timed_out = True
+        try:
+            while stack:
+                child = next(stack[-1], None)
+                if child is None:
+                    stack.pop()
+                    continue
+                check += 1
+                if check >= 32:
+                    check = 0
+                    if (deadline is not None and time.monotonic() >= deadline) or (
+                            cancel is not None and cancel.is_set()):
+                        self.timed_out = True
+                        break
+                g = self._visit(child)
+                if self.plans and self._done():
                     break
-            g = self._visit(child)
-            if self.plans and self._done():
-                break
-            if g is not None:
-                stack.append(g)
+                if g is not None:
+                    stack.append(g)
+        except DeadlineReached:
+            self.timed_out = True
+        finally:
+            self.prover.set_deadline(None)
         if self.optimize is not False and self.optimize is not True:
             self.plans = [(p, u) for p, u in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)

@@ -14,6 +14,9 @@ it is asked for; :meth:`Prover.find_satisfiers` adds the de-duplication.
 from __future__ import annotations
 
 import functools
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -23,10 +26,24 @@ from .model import Axiom, Domain
 from .state import State
 from .terms import Dotted, format_term
 
-__all__ = ["Prover", "walk", "unify", "goal_variables", "goal_spec", "Env"]
+__all__ = ["Prover", "DeadlineReached", "walk", "unify", "goal_variables", "goal_spec", "Env"]
 
 Env = dict[str, Any]
 _MISSING = object()
+
+#: Units of work (inferences, evaluations, facts scanned / 32) between two looks at the clock.
+CHECK_EVERY = 256
+#: Where the countdown starts when there is no deadline: never reached.
+_NEVER = sys.maxsize
+
+
+class DeadlineReached(Exception):
+    """The run's deadline passed (or it was cancelled) in the middle of a proof.
+
+    Raised by the prover itself at one of its checks, so it only ever leaves
+    the prover's own frames; :meth:`shop.planner.Planner.run` turns it into a
+    timed-out result.
+    """
 
 
 def walk(t: Any, env: Env) -> Any:
@@ -391,9 +408,38 @@ class Prover:
         self.axioms = domain.axioms
         self.functions = domain.functions
         self.inferences = 0
+        #: ``inferences`` value at which the next deadline check is due; work other than
+        #: inferences (long fact scans, evaluations) brings it closer.
+        self._check_at = _NEVER
+        self._deadline: float | None = None
+        self._cancel: threading.Event | None = None
         self._rename_counter = 0
         self._spec_cache: dict[int, tuple[Any, ...]] = {}
         self._and_args: dict[int, tuple[Any, Any]] = {}
+
+    # -- stopping cooperatively ---------------------------------------------------
+    def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
+        """Stop proofs (raising :class:`DeadlineReached`) once ``time.monotonic()`` passes
+        DEADLINE or CANCEL is set; both None: never."""
+        self._deadline = deadline
+        self._cancel = cancel
+        self._check_at = _NEVER if deadline is None and cancel is None else self.inferences + CHECK_EVERY
+
+    def _checkpoint(self) -> None:
+        """The countdown ran out: look at the clock and the cancel flag."""
+        if self._deadline is None and self._cancel is None:
+            self._check_at = _NEVER
+            return
+        self._check_at = self.inferences + CHECK_EVERY
+        if (self._deadline is not None and time.monotonic() >= self._deadline) or (
+                self._cancel is not None and self._cancel.is_set()):
+            raise DeadlineReached("the planning deadline passed during a proof")
+
+    def _charge(self, units: int) -> None:
+        """Count work that is not an inference towards the next check, and check if it is due."""
+        self._check_at -= units
+        if self.inferences >= self._check_at:
+            self._checkpoint()
 
     # -- public ------------------------------------------------------------------
     def find_satisfiers(self, goals: Any, env: Env | None = None, just_one: bool = False) -> list[Env]:
@@ -487,6 +533,7 @@ class Prover:
         return self._first(to_goal_list(goals), 0, {}, [])
 
     def eval(self, form: Any) -> Any:
+        self._charge(1)
         return evaluate(form, self.functions)
 
     # -- sorting -----------------------------------------------------------------
@@ -530,6 +577,8 @@ class Prover:
             return False
         pred = goal[0]
         self.inferences += 1
+        if self.inferences >= self._check_at:
+            self._checkpoint()
         prepared = None if self.axioms.get(pred) else _simple_args(goal, env)
         if prepared is None:
             for _ in self._conjunct(goal, goals, i, env, trail, True):
@@ -542,6 +591,7 @@ class Prover:
         bucket = self.state.candidates(pred, _bound_keys(args))
         if not bucket:
             return False
+        self._check_at -= len(bucket) >> 5  # a long scan is work too
         n = len(goal)
         nxt = i + 1
         for fact in reversed(bucket):
@@ -570,6 +620,8 @@ class Prover:
             return
         pred = goal[0]
         self.inferences += 1
+        if self.inferences >= self._check_at:
+            self._checkpoint()
         prepared = None if self.axioms.get(pred) else _simple_args(goal, env)
         if prepared is None:
             for _ in self._conjunct(goal, goals, i, env, trail, False):
@@ -585,6 +637,7 @@ class Prover:
         bucket = self.state.candidates(pred, _bound_keys(args))
         if not bucket:
             return
+        self._check_at -= len(bucket) >> 5
         n = len(goal)
         for fact in bucket:
             if len(fact) != n:
@@ -601,6 +654,8 @@ class Prover:
         if i >= len(goals):
             return iter(_ONCE)
         self.inferences += 1
+        if self.inferences >= self._check_at:
+            self._checkpoint()
         goal = goals[i]
         if type(goal) is not tuple and type(goal) is not _Cut:
             # SHOP2 reads the rest of a goal list that starts with a symbol as one goal
@@ -646,6 +701,7 @@ class Prover:
         bucket = state.candidates(pred, bound)
         last = nxt >= len(goals) and not self.axioms.get(pred)
         if bucket:
+            self._check_at -= len(bucket) >> 5
             facts = reversed(bucket) if first else iter(bucket)
             if simple and last:
                 for fact in facts:
@@ -914,6 +970,7 @@ class Prover:
             if head == "SETOF":
                 kept: list[Any] = []
                 for idx, v in enumerate(vals):
+                    self._charge((len(vals) - idx) >> 5)
                     if v not in vals[idx + 1:]:
                         kept.append(v)
                 vals = kept
