@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -20,7 +19,6 @@ from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_reg
 import clamr
 from workstation import WorkstationConfig, running_workstation
 from workstation.backends.embedded import EmbeddedBackend, _compact_outcome, _printout_outcome, _run_outcome
-from workstation.backends.inline import InlinePlanner
 from workstation.errors import SetupError
 from workstation.shop_run import JSON_PREFIX, DomainCache, run_problem
 from workstation.shop_worker import answer_lines
@@ -88,23 +86,72 @@ def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> Non
     run(body())
 
 
-def test_a_proof_that_never_reaches_a_time_check_is_interrupted_and_given_to_a_worker(domains: Path) -> None:
+def test_a_proof_that_outruns_the_budget_stops_itself_and_goes_to_a_worker(domains: Path) -> None:
     async def body() -> None:
         async with running_workstation(config(domains, concurrency=2, inline_budget_ms=50, timeout_s=30)) as ws:
             backend = ws.server.backend
             slow = await Robot.connect(ws.host, ws.port, "slow")
             fast = await Robot.connect(ws.host, ws.port, "fast")
             await slow.send(slow.plan_request(domain="inline", state=ITEMS, tasks=[("ponder",)]))
-            await slow.receive()  # ACK
-            await asyncio.sleep(0.3)  # long past the budget: the proof is in a worker now
-            assert backend.inline.interrupted == 1 and backend.inline.passed_on == 1
+            await slow.receive()  # ACK: the in-server attempt has ended, the proof is in a worker now
+            assert backend.inline.passed_on == 1 and backend.inline.planned == 0
             # Another robot's small plan is made in the server at once, while the worker still proves.
-            started = time.monotonic()
             _, answer = await fast.ask_plan()
             assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 1
-            assert time.monotonic() - started < 1.0
             answer = await slow.receive(timeout_s=60)
             assert steps_of(answer) == [("!NOOP",)]  # the worker finished the proof; the second branch applies
+            await slow.close()
+            await fast.close()
+
+    run(body())
+
+
+#: The big request's time limit: its proof alone would take tens of seconds.
+BIG_LIMIT_S = 3.0
+#: Bounds for a loaded 2-core machine (a CPU hog, other test runs): far below what a
+#: loop held for the whole time limit would give (seconds), far above the usual (~2 ms).
+SMALL_P99_S = 0.1
+SMALL_MAX_S = 1.0
+ANSWER_SLACK_S = 2.0
+
+
+def test_a_huge_proof_never_holds_up_another_robots_small_plans(domains: Path) -> None:
+    """One robot's 10^7-combination proof beside another robot's stream of forklift requests.
+
+    The in-server attempt must stop itself at its budget (the planner's own
+    check inside the proof), so the loop keeps answering the small requests
+    while a worker spends the rest of the time limit on the big one.
+    """
+    async def body() -> None:
+        # No rate limit: the small robot asks as fast as it is answered.
+        async with running_workstation(config(domains, concurrency=2, timeout_s=BIG_LIMIT_S, rate_per_s=1e6,
+                                              rate_burst=10**6)) as ws:
+            backend = ws.server.backend
+            slow = await Robot.connect(ws.host, ws.port, "slow")
+            fast = await Robot.connect(ws.host, ws.port, "fast")
+            await fast.ask_plan()  # connections warm, workers started
+            sent = time.monotonic()
+            await slow.send(slow.plan_request(domain="inline", state=ITEMS, tasks=[("ponder-long",)]))
+            assert (await slow.receive()).performative is clamr.Performative.ACK_LEDGE
+            big = asyncio.ensure_future(slow.receive(timeout_s=60))
+            arrived: list[float] = []
+            big.add_done_callback(lambda _: arrived.append(time.monotonic()))
+            latencies: list[float] = []
+            while not big.done() or len(latencies) < 50:
+                started = time.monotonic()
+                _, answer = await fast.ask_plan()
+                latencies.append(time.monotonic() - started)
+                assert steps_of(answer) == FORKLIFT_PLAN
+            answered_at = arrived[0]
+            answer = big.result()
+            assert failure_code(answer) == "timeout"
+            assert answered_at - sent < BIG_LIMIT_S + ANSWER_SLACK_S
+            latencies.sort()
+            p99 = latencies[max(0, int(len(latencies) * 0.99) - 1)]
+            assert p99 < SMALL_P99_S, f"p99 {p99 * 1000:.1f} ms over {len(latencies)} small requests"
+            assert latencies[-1] < SMALL_MAX_S
+            assert backend.inline.passed_on == 1  # the big one; the small ones were all made in the server
+            assert backend.inline.longest_s < SMALL_MAX_S
             await slow.close()
             await fast.close()
 
@@ -215,31 +262,3 @@ def test_a_domain_file_changed_on_disk_is_read_beside_the_loop_not_in_its_budget
             await robot.close()
 
     run(body())
-
-
-def test_an_interrupt_racing_the_end_of_a_run_never_escapes_or_lands_later() -> None:
-    """Deadlines set to fall inside the run's last moments, thousands of times.
-
-    A tiny switch interval lets the watchdog act mid-run; the interrupt then
-    lands in the planner, in the code that ends the run, or just after: all
-    must be absorbed, and nothing may land once ``plan_now`` has returned.
-    """
-    domain_file = str(DATA / "forklift.lisp")
-    text = (DATA / "forklift-problem.lisp").read_text()
-    domains = DomainCache()
-    domains.get(domain_file)
-    planner = InlinePlanner(domains, budget_s=0.0001, interrupt_after_s=0.00005)
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(0.00005)
-    try:
-        for _ in range(1500):
-            planner.plan_now(domain_file, "example", text)
-            turns = 0
-            while turns < 200:  # an interrupt landing late would be raised here
-                turns += 1
-    finally:
-        sys.setswitchinterval(interval)
-        planner.close()
-    assert planner.planned + planner.passed_on == 1500
-    assert planner.interrupted >= 1 and planner.passed_on >= 1
-    assert planner.join(5.0)

@@ -2,12 +2,13 @@
 
 A request is first planned on the spot by
 :class:`~workstation.backends.inline.InlinePlanner`, in the event loop, for a
-budget of a few milliseconds: the forklift plan and most robot requests
-finish there without crossing a process (or even a thread) boundary, whose
-wake-ups cost as much as the plan. Whatever the budget cannot finish goes to
-a pool of worker processes (started once, domains kept parsed) that are
-asked to stop cooperatively at the time limit and killed and replaced if
-they have not answered shortly after. Both places read and classify through
+budget of a few milliseconds at which the planner stops itself: the forklift
+plan and most robot requests finish there without crossing a process (or
+even a thread) boundary, whose wake-ups cost as much as the plan. Whatever
+the budget cannot finish goes, with the rest of its time limit, to a pool of
+worker processes (started once, domains kept parsed) whose planner stops
+itself at the time limit too; a worker that has not answered shortly after
+is killed and replaced. Both places read and classify through
 :mod:`workstation.shop_run`, and a plan reaches the server through the same
 conversions from either, so the robot cannot tell which one made it.
 """
@@ -151,7 +152,8 @@ class EmbeddedBackend(Backend):
     async def plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         timeout_s = job.timeout_s
-        if self.inline is not None and self.inline.available and self._domain_ready(str(job.domain.path)):
+        if (self.inline is not None and self.inline.accepts(job.problem_text)
+                and self._domain_ready(str(job.domain.path))):
             started = time.monotonic()
             run = self.inline.plan_now(str(job.domain.path), job.request.problem, job.problem_text)
             if run is not None:
@@ -164,7 +166,7 @@ class EmbeddedBackend(Backend):
         """True if the in-server planner has ``path`` parsed; else read it in a thread, and use a worker now.
 
         Reading a large domain file is not planning: it must not stall the
-        loop or eat the budget (and be interrupted, again on every request).
+        loop or eat the budget (and be passed on, again on every request).
         """
         assert self.inline is not None
         if self.inline.domains.fresh(path):
@@ -195,11 +197,8 @@ class EmbeddedBackend(Backend):
         if self.inline is None:
             return {"in-server-plans": 0}
         return {"in-server-plans": self.inline.planned, "passed-to-workers": self.inline.passed_on,
-                "interrupted": self.inline.interrupted}
+                "in-server-longest-ms": round(self.inline.longest_s * 1000.0, 3)}
 
     async def close(self) -> None:
-        if self.inline is not None:
-            self.inline.close()
-            await asyncio.to_thread(self.inline.join, 2.0)
         if self.pool is not None:
             await self.pool.close()
