@@ -22,6 +22,19 @@ from workstation.server import WorkstationServer
 __all__ = ["main", "build_parser", "config_from_args"]
 
 
+_UNITS = {"": 1, "K": 1024, "M": 1024 ** 2, "G": 1024 ** 3}
+
+
+def _size(text: str) -> int:
+    """``64M`` -> 67108864 (K, M, G: powers of 1024; a plain number is bytes)."""
+    digits, unit = text.strip().upper().rstrip("B"), ""
+    if digits and digits[-1] in _UNITS:
+        digits, unit = digits[:-1], digits[-1]
+    if not digits.isdigit():
+        raise argparse.ArgumentTypeError(f"expected a size such as 65536, 512K or 64M, found {text!r}")
+    return int(digits) * _UNITS[unit]
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="workstation", description="CLAMR planning server for robots (SHOP2 HTN planning).")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
@@ -35,6 +48,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--inline-ms", type=float, default=5.0,
                    help="embedded: ms a request may plan in the server itself before it goes to a "
                         "worker process; 0: always a worker (default 5)")
+    p.add_argument("--answer-cache", type=int, default=10_000, metavar="N",
+                   help="recent answers kept so that a request asked again (same :sender and :id) is answered "
+                        "without planning again (default 10000; 0: off)")
+    p.add_argument("--answer-cache-bytes", type=_size, default=64 * 1024 * 1024, metavar="SIZE",
+                   help="most memory those answers may take, e.g. 64M (default 64M)")
+    p.add_argument("--answer-cache-age", type=float, default=600.0, metavar="S",
+                   help="forget an answer after S seconds (default 600)")
     p.add_argument("--pool-size", type=int, help="sbcl-pool: number of warm SBCL processes (same as --concurrency)")
     p.add_argument("--queue", type=int, default=32, help="requests that may wait for a slot before 'busy' (default 32)")
     p.add_argument("--max-line-bytes", type=int, default=1024 * 1024, help="longest message accepted (default 1 MiB)")
@@ -62,6 +82,8 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         idle_timeout_s=args.idle_timeout, shutdown_grace_s=args.shutdown_grace, shop2_home=args.shop2_home,
         sbcl=args.sbcl, sbcl_mode=args.sbcl_mode, cache_dir=args.cache_dir, dynamic_space_mb=args.dynamic_space_mb,
         control_stack=args.control_stack, inline_budget_ms=args.inline_ms,
+        answer_cache_count=args.answer_cache, answer_cache_bytes=args.answer_cache_bytes,
+        answer_cache_age_s=args.answer_cache_age,
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
     )
 

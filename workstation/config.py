@@ -32,6 +32,11 @@ class WorkstationConfig:
     #: embedded: planning time a request may take in the server itself (holding up the other
     #: connections meanwhile) before it goes to a worker process, ms; 0: always a worker.
     inline_budget_ms: float = 5.0
+    #: Recent answers kept so that a request asked again (same :sender and :id) is answered
+    #: without planning again: at most this many, this many bytes, this many seconds old.
+    answer_cache_count: int = 10_000
+    answer_cache_bytes: int = 64 * 1024 * 1024
+    answer_cache_age_s: float = 600.0
     #: Requests allowed to wait for a slot before new ones are refused as busy.
     queue_limit: int = 32
     #: Longest CLAMR line accepted, bytes.
@@ -70,5 +75,9 @@ class WorkstationConfig:
             raise SetupError(f"expected a concurrency of at least 1, found {self.concurrency}")
         if self.inline_budget_ms < 0:
             raise SetupError(f"expected --inline-ms to be 0 or more, found {self.inline_budget_ms:g}")
+        if self.answer_cache_count < 0 or self.answer_cache_bytes < 0 or self.answer_cache_age_s < 0:
+            raise SetupError("expected --answer-cache, --answer-cache-bytes and --answer-cache-age to be 0 or more "
+                             f"(0 turns the cache off), found {self.answer_cache_count}, "
+                             f"{self.answer_cache_bytes} and {self.answer_cache_age_s:g}")
         if self.sbcl_mode not in ("core", "fasl"):
             raise SetupError(f"expected --sbcl-mode core or fasl, found {self.sbcl_mode!r}")

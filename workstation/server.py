@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import errno
 import itertools
 import logging
 import re
@@ -25,6 +26,7 @@ import clamr
 from clamr import Keyword, Message, Performative, ProtocolViolation, Symbol
 from clamr.aio import ClamrServer, ClamrStream, serve
 from shop import LispString
+from workstation.answers import KEPT_FAILURES, Claim, RecentAnswers, fingerprint
 from workstation.backends import Backend, PlanJob, PlanOutcome, make_backend
 from workstation.config import WorkstationConfig
 from workstation.errors import RequestError, WorkstationError
@@ -194,6 +196,7 @@ class WorkstationServer:
         concurrency = self.backend.concurrency
         self.dispatcher = Dispatcher(concurrency, config.queue_limit)
         self.stats = Stats()
+        self.answers = RecentAnswers(config.answer_cache_count, config.answer_cache_bytes, config.answer_cache_age_s)
         self.log = RequestLog()
         self.message_ids = itertools.count(1)
         self.problem_seq = itertools.count(1)
@@ -252,6 +255,11 @@ class WorkstationServer:
             "latency-p90-ms": p["p90"],
             "latency-p99-ms": p["p99"],
             "domains": tuple(self.registry.names()),
+            "answers-kept": len(self.answers),
+            "answers-kept-bytes": self.answers.bytes,
+            "answers-repeated": self.answers.repeated,
+            "answers-joined": self.answers.joined,
+            "duplicate-ids": self.answers.conflicts,
             **self.backend.status(),
         }
 
@@ -264,66 +272,96 @@ class WorkstationServer:
         return "-".join(parts)
 
     async def answer_plan(self, conn: RobotConnection, message: Message) -> None:
-        """Validate, write the problem file, plan, answer. Every path answers once."""
+        """Validate, look up recent answers, write the problem file, plan, answer. Every path answers once."""
         started = time.perf_counter()
-        request: PlanRequest | None = None
-        path: Path | None = None
+        answer = _Answer(message)
+        claim: Claim | None = None
         self.stats.in_flight += 1
         try:
             try:
                 if self.shutting_down:
                     raise _ShuttingDown()
-                params = message.params
-                request = make_plan_request(
-                    to_request_value(params.get("domain")) if params.get("domain") is not None else None,
-                    to_request_value(params.get("problem")) if params.get("problem") is not None else None,
-                    to_request_value(params.get("state", ())),
-                    to_request_value(params.get("tasks", ())),
-                )
-                entry = self.registry.lookup(request.domain)
-                entry.check_tasks(request.tasks)  # the same answer from every backend, before any planner runs
-                text = render_problem(request)
-                path = write_problem(request, self.workdir, self._stem(message, next(self.problem_seq)), text)
-                job = PlanJob(request=request, domain=entry, problem_file=path, problem_text=text,
+                answer.request = self._plan_request(message)
+                entry = self.registry.lookup(answer.request.domain)
+                entry.check_tasks(answer.request.tasks)  # the same answer from every backend, before any planner runs
+                text = render_problem(answer.request)
+                key = RecentAnswers.key(message) if self.answers.enabled else None
+                if key is not None:
+                    claim = self.answers.claim(key, fingerprint(text))
+                    if claim.kind != "new":
+                        await self._answer_again(conn, answer, claim, started)
+                        return
+                path = write_problem(answer.request, self.workdir, self._stem(message, next(self.problem_seq)), text)
+                answer.problem_file = path
+                job = PlanJob(request=answer.request, domain=entry, problem_file=path, problem_text=text,
                               timeout_s=self.config.timeout_s, label=path.stem)
-                outcome: PlanOutcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
+                answer.outcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
+                if not answer.outcome.found:
+                    answer.fail("no-plan", f"the planner found no plan for {answer.request.task_summary} from "
+                                           "the given state; check the state facts and the task")
             except _ShuttingDown:
-                await self._finish(conn, message, request, started, "shutting-down",
-                                   "the workstation is shutting down; ask another or retry after it restarts")
-                return
+                answer.fail("shutting-down", "the workstation is shutting down; ask another or retry after it restarts")
             except asyncio.CancelledError:
-                await self._finish(conn, message, request, started, "shutting-down",
-                                   "the workstation shut down before the plan was ready; retry after it restarts")
+                answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
+                                             "retry after it restarts")
+                await self._deliver(conn, answer, started, claim)
+                claim = None
                 raise
             except clamr.ClamrError as exc:
-                await self._finish(conn, message, request, started, "bad-request", str(exc))
-                return
+                answer.fail("bad-request", str(exc))
             except WorkstationError as exc:
-                await self._finish(conn, message, request, started, exc.reason, str(exc))
-                return
-            except OSError as exc:  # the work directory is gone, the disk is full ...
-                await self._finish(conn, message, request, started, "internal-error",
-                                   f"expected to write the problem file under {self.workdir}, found: {exc}; "
-                                   "the workstation's operator must fix its work directory")
-                return
+                answer.fail(exc.reason, str(exc))
+            except OSError as exc:  # the work directory is gone, read-only, full ...
+                full = exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+                answer.fail("workdir-full" if full else "workdir-unwritable",
+                            f"expected to write the problem file under {self.workdir}, found: {exc}; "
+                            "the workstation's operator must fix its work directory; retry later")
             except Exception as exc:  # an acknowledged request is always answered
                 log.exception("request %s failed inside the workstation", message.id)
-                await self._finish(conn, message, request, started, "internal-error",
-                                   f"expected to plan, found a fault inside the workstation "
-                                   f"({type(exc).__name__}: {exc}); it has been logged")
-                return
-            if not outcome.found:
-                tasks = request.task_summary if request else "the tasks"
-                await self._finish(conn, message, request, started, "no-plan",
-                                   f"the planner found no plan for {tasks} from the given state; "
-                                   "check the state facts and the task", outcome=outcome)
-                return
-            await self._finish(conn, message, request, started, None, "", outcome=outcome)
+                answer.fail("internal-error", f"expected to plan, found a fault inside the workstation "
+                                              f"({type(exc).__name__}: {exc}); it has been logged")
+            await self._deliver(conn, answer, started, claim)
+            claim = None
         finally:
             self.stats.in_flight -= 1
-            if path is not None and not self.config.keep_files:
+            if claim is not None and claim.kind == "new":
+                self.answers.abandon(claim)
+            if answer.problem_file is not None and not self.config.keep_files:
                 with contextlib.suppress(OSError):
-                    path.unlink()
+                    answer.problem_file.unlink()
+
+    def _plan_request(self, message: Message) -> PlanRequest:
+        params = message.params
+        return make_plan_request(
+            to_request_value(params.get("domain")) if params.get("domain") is not None else None,
+            to_request_value(params.get("problem")) if params.get("problem") is not None else None,
+            to_request_value(params.get("state", ())),
+            to_request_value(params.get("tasks", ())),
+        )
+
+    async def _answer_again(self, conn: RobotConnection, answer: _Answer, claim: Claim, started: float) -> None:
+        """A request seen before: its reply again, the reply of the run in progress, or a duplicate-id failure."""
+        message = answer.message
+        if claim.kind == "conflict":
+            answer.fail("duplicate-id", f"expected a new :id for a different request, found {message.id}, which "
+                                        f"{message.sender} used {claim.age_s:.0f} s ago for another request; "
+                                        "give every request its own id")
+            await self._deliver(conn, answer, started, None)
+            return
+        if claim.kind == "joined":
+            try:
+                reply = await asyncio.shield(claim.pending)
+            except asyncio.CancelledError:
+                if not claim.pending.cancelled():
+                    raise  # this task itself is being cancelled
+                answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
+                                             "retry after it restarts")
+                await self._deliver(conn, answer, started, None)
+                return
+        else:
+            reply = claim.reply
+        answer.note = "answer sent again" if claim.kind == "answered" else "joined the same request in progress"
+        await self._deliver(conn, answer, started, None, reply)
 
     async def _plan_with_deadline(self, job: PlanJob) -> PlanOutcome:
         # Backends enforce the time limit themselves; this outer bound is a safety net.
@@ -335,28 +373,43 @@ class WorkstationServer:
         except TimeoutError:
             raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found none (abandoned)") from None
 
-    async def _finish(self, conn: RobotConnection, message: Message, request: PlanRequest | None, started: float,
-                      code: str | None, detail: str, outcome: PlanOutcome | None = None) -> None:
-        elapsed_ms = (time.perf_counter() - started) * 1000.0
-        if code is None and outcome is not None:
+    def _reply(self, conn: RobotConnection, answer: _Answer, elapsed_ms: float) -> clamr.AnyMessage:
+        """The INFORM for ``answer``: its plan, or its failure (also when CLAMR cannot carry the plan)."""
+        message, outcome = answer.message, answer.outcome
+        if answer.code is None and outcome is not None:
             try:
-                reply: clamr.AnyMessage = clamr.inform_plan(
+                return clamr.inform_plan(
                     message, plan_to_wire(outcome.steps), id=conn.next_id(), sender=self.config.name,
                     cost=float(outcome.cost) if outcome.cost is not None else float(len(outcome.steps)),
                     backend=self.backend.name, elapsed_ms=round(elapsed_ms, 3),
                 )
             except clamr.ClamrError as exc:
-                code, detail = "planner-output", f"the plan holds something CLAMR cannot carry: {exc}"
-        if code is not None:
-            reply = clamr.inform_failure(message, reason=f"{code}: {detail}", id=conn.next_id(),
-                                         sender=self.config.name, code=code, backend=self.backend.name)
-        self.stats.record(elapsed_ms, code)
+                answer.fail("planner-output", f"the plan holds something CLAMR cannot carry: {exc}")
+        assert answer.code is not None
+        return clamr.inform_failure(message, reason=f"{answer.code}: {answer.detail}", id=conn.next_id(),
+                                    sender=self.config.name, code=answer.code, backend=self.backend.name)
+
+    async def _deliver(self, conn: RobotConnection, answer: _Answer, started: float, claim: Claim | None,
+                       reply: clamr.AnyMessage | None = None) -> None:
+        """Send the reply (made now unless given), settle the claim, count it and log it."""
+        elapsed_ms = (time.perf_counter() - started) * 1000.0
+        if reply is None:
+            reply = self._reply(conn, answer, elapsed_ms)
+        if claim is not None:
+            keep = answer.code is None or answer.code in KEPT_FAILURES
+            self.answers.settle(claim, reply, _reply_size(answer), keep)
+        if answer.note:
+            self.stats.record_repeat()
+        else:
+            self.stats.record(elapsed_ms, answer.code)
         await conn.send(reply)  # the robot first, the log line after
         if self.log.enabled:
-            self.log.request(robot=str(message.sender or conn.peer), request_id=str(message.id),
-                             tasks=request.task_summary if request else "?", backend=self.backend.name,
-                             steps=len(outcome.steps) if outcome is not None and code is None else None,
-                             elapsed_ms=elapsed_ms, failure=code, detail=detail)
+            outcome = answer.outcome
+            detail = answer.note or answer.detail
+            self.log.request(robot=str(answer.message.sender or conn.peer), request_id=str(answer.message.id),
+                             tasks=answer.request.task_summary if answer.request else "?", backend=self.backend.name,
+                             steps=len(outcome.steps) if outcome is not None and answer.code is None else None,
+                             elapsed_ms=elapsed_ms, failure=answer.code, detail=detail)
 
     def _remove_workdir(self) -> None:
         if self._own_workdir:
@@ -392,3 +445,31 @@ class WorkstationServer:
 
 class _ShuttingDown(Exception):
     pass
+
+
+class _Answer:
+    """What one PLAN request has come to so far: its request, outcome or failure."""
+
+    __slots__ = ("message", "request", "problem_file", "outcome", "code", "detail", "note")
+
+    def __init__(self, message: Message) -> None:
+        self.message = message
+        self.request: PlanRequest | None = None
+        self.problem_file: Path | None = None
+        self.outcome: PlanOutcome | None = None
+        self.code: str | None = None
+        self.detail = ""
+        #: Set when the reply is one made for an earlier copy of this request.
+        self.note = ""
+
+    def fail(self, code: str, detail: str) -> None:
+        self.code, self.detail = code, detail
+
+
+def _reply_size(answer: _Answer) -> int:
+    """About how many bytes the reply takes on the wire, cheaply (no second encoding)."""
+    size = 200 + len(answer.detail)
+    if answer.outcome is not None and answer.code is None:
+        for step in answer.outcome.steps:
+            size += 3 + sum(len(str(part)) + 1 for part in step)
+    return size

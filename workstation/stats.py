@@ -26,6 +26,7 @@ class Stats:
     failures: int = 0
     in_flight: int = 0
     connections: int = 0
+    repeats: int = 0
     latencies_ms: collections.deque[float] = field(default_factory=lambda: collections.deque(maxlen=10_000))
     failure_reasons: collections.Counter[str] = field(default_factory=collections.Counter)
 
@@ -40,6 +41,11 @@ class Stats:
         else:
             self.failures += 1
             self.failure_reasons[failure_code] += 1
+
+    def record_repeat(self) -> None:
+        """A reply sent again for a request seen before (no planning, so no latency recorded)."""
+        self.served += 1
+        self.repeats += 1
 
     def latency_percentiles(self) -> dict[str, float]:
         values = sorted(self.latencies_ms)

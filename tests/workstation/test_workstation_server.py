@@ -137,7 +137,14 @@ def test_lisp_reader_tricks_never_reach_a_file(domains: Path, tmp_path: Path, li
     run(body())
 
 
-def test_a_problem_file_that_cannot_be_written_is_still_answered(domains: Path, tmp_path: Path) -> None:
+async def _still_serving(robot: Robot) -> None:
+    await robot.send(clamr.query_status(id=f"q-{robot.next_id()}", sender="robot1"))
+    status = await robot.receive(10)
+    assert status.action_name == "STATUS"
+
+
+def test_an_unwritable_work_directory_is_a_clear_failure_and_the_server_stays_up(domains: Path,
+                                                                                 tmp_path: Path) -> None:
     workdir = tmp_path / "work"
 
     async def body() -> None:
@@ -149,12 +156,33 @@ def test_a_problem_file_that_cannot_be_written_is_still_answered(domains: Path, 
                 _, answer = await robot.ask_plan(timeout_s=10)
             except TimeoutError:
                 pytest.fail("expected an INFORM FAILURE, found no answer after the ACK-LEDGE")
-            assert answer.is_failure and "expected" in str(answer.param("reason"))
-            assert failure_code(answer) == "internal-error"
-            # The connection is still up and the server still answers.
-            await robot.send(clamr.query_status(id="q-after", sender="robot1"))
-            status = await robot.receive(10)
-            assert status.action_name == "STATUS" and status.in_reply_to == clamr.Symbol("q-after")
+            assert failure_code(answer) == "workdir-unwritable"
+            assert f"expected to write the problem file under {workdir}" in str(answer.param("reason"))
+            await _still_serving(robot)
+            workdir.unlink()  # the operator fixes it: the next request is planned
+            _, answer = await robot.ask_plan(timeout_s=10)
+            assert steps_of(answer) == FORKLIFT_PLAN
+            await robot.close()
+
+    run(body())
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (writes to it fail with ENOSPC)")
+def test_a_full_disk_when_the_problem_file_is_written_is_a_clear_failure(domains: Path, tmp_path: Path) -> None:
+    """The problem file's temporary name points at /dev/full: the kernel's own "no space left"."""
+    workdir = tmp_path / "work"
+    workdir.mkdir()
+    (workdir / ".000001-robot1-robot1-1.lisp.tmp").symlink_to("/dev/full")
+
+    async def body() -> None:
+        async with running_workstation(config(domains, workdir=workdir)) as ws:
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan(timeout_s=10)
+            assert failure_code(answer) == "workdir-full"
+            assert "No space left on device" in str(answer.param("reason"))
+            await _still_serving(robot)
+            _, answer = await robot.ask_plan(timeout_s=10)  # the next file has another name
+            assert steps_of(answer) == FORKLIFT_PLAN
             await robot.close()
 
     run(body())

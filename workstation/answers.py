@@ -1,0 +1,174 @@
+"""Recent answers by (sender, id), so that asking again never plans again.
+
+A robot that loses its link before the answer arrives cannot tell whether
+its request was planned, so it asks again with the same ``:id`` on a new
+connection (perhaps to another replica behind a load balancer). The
+workstation keeps the replies it sent, keyed by the request's ``:sender``
+and ``:id``, together with a fingerprint of what was asked:
+
+- the same request again, answered already: the identical reply, with no
+  problem file and no planner run;
+- the same request again while the first is still being planned: it waits
+  for the first one's reply (it joins it);
+- the same id with a different request: a ``duplicate-id`` failure, because
+  the robot has confused two of its requests and must not be given the
+  other one's plan.
+
+The memory is bounded three ways: a number of answers, their size in bytes
+(estimated from what the reply carries) and their age. Only answers that
+would be the same if planned again are kept: a plan, "no plan", a timeout or
+a refusal of the request itself. A transient failure (busy, shutting down,
+a crashed planner, a work directory that could not be written) is forgotten
+once sent, so asking again plans again.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import hashlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import clamr
+
+__all__ = ["RecentAnswers", "Claim", "fingerprint", "KEPT_FAILURES", "DEFAULT_MAX_ANSWERS",
+           "DEFAULT_MAX_BYTES", "DEFAULT_MAX_AGE_S"]
+
+DEFAULT_MAX_ANSWERS = 10_000
+DEFAULT_MAX_BYTES = 64 * 1024 * 1024
+DEFAULT_MAX_AGE_S = 600.0
+#: Failure codes whose answer a second planning run would repeat, so they are kept too.
+KEPT_FAILURES = frozenset({"no-plan", "timeout", "bad-request", "unknown-domain"})
+#: What one kept answer costs besides its reply: key, fingerprint, bookkeeping.
+_ENTRY_OVERHEAD_BYTES = 256
+
+Key = tuple[str, str]
+
+
+def fingerprint(problem_text: str) -> bytes:
+    """What was asked, as a short digest of the problem text the request became."""
+    return hashlib.blake2b(problem_text.encode("ascii", "replace"), digest_size=16).digest()
+
+
+@dataclass(eq=False)
+class _Entry:
+    fingerprint: bytes
+    reply: asyncio.Future[clamr.AnyMessage] = field(default_factory=asyncio.Future)
+    size: int = 0
+    answered_at: float = 0.0
+
+
+@dataclass(frozen=True)
+class Claim:
+    """What :meth:`RecentAnswers.claim` found for a request.
+
+    ``kind`` is ``"new"`` (the caller plans it and must :meth:`~RecentAnswers.settle`
+    the claim), ``"answered"`` (``reply`` is the reply to send again),
+    ``"joined"`` (await ``pending`` for the first request's reply) or
+    ``"conflict"`` (the id was used for another request ``age_s`` ago).
+    """
+
+    kind: str
+    key: Key
+    entry: _Entry
+    age_s: float = 0.0
+
+    @property
+    def reply(self) -> clamr.AnyMessage:
+        return self.entry.reply.result()
+
+    @property
+    def pending(self) -> asyncio.Future[clamr.AnyMessage]:
+        return self.entry.reply
+
+
+class RecentAnswers:
+    """The answers of the last requests, bounded in count, bytes and age."""
+
+    def __init__(self, max_answers: int = DEFAULT_MAX_ANSWERS, max_bytes: int = DEFAULT_MAX_BYTES,
+                 max_age_s: float = DEFAULT_MAX_AGE_S, clock: Callable[[], float] = time.monotonic) -> None:
+        self.max_answers = max_answers
+        self.max_bytes = max_bytes
+        self.max_age_s = max_age_s
+        self.clock = clock
+        self._planning: dict[Key, _Entry] = {}
+        self._kept: collections.OrderedDict[Key, _Entry] = collections.OrderedDict()  # oldest first
+        self.bytes = 0
+        #: Counters for STATUS: answers sent again, requests that joined one in progress, id conflicts.
+        self.repeated = 0
+        self.joined = 0
+        self.conflicts = 0
+
+    @property
+    def enabled(self) -> bool:
+        return self.max_answers > 0 and self.max_bytes > 0 and self.max_age_s > 0
+
+    def __len__(self) -> int:
+        return len(self._kept)
+
+    @staticmethod
+    def key(message: clamr.Message) -> Key | None:
+        """The request's identity, or None for a request without a sender (nothing to tell it apart by)."""
+        if message.sender is None or message.id is None:
+            return None
+        return (str(message.sender).lower(), str(message.id))
+
+    def claim(self, key: Key, print_: bytes) -> Claim:
+        """Look the request up; a ``"new"`` claim reserves the key until it is settled."""
+        self._expire()
+        entry = self._planning.get(key)
+        if entry is None:
+            entry = self._kept.get(key)
+        if entry is None:
+            entry = _Entry(print_)
+            self._planning[key] = entry
+            return Claim("new", key, entry)
+        if entry.fingerprint != print_:
+            self.conflicts += 1
+            age = self.clock() - entry.answered_at if entry.reply.done() else 0.0
+            return Claim("conflict", key, entry, age)
+        if entry.reply.done():
+            self.repeated += 1
+            return Claim("answered", key, entry)
+        self.joined += 1
+        return Claim("joined", key, entry)
+
+    def settle(self, claim: Claim, reply: clamr.AnyMessage, size: int, keep: bool) -> None:
+        """The request of a ``"new"`` claim was answered with ``reply`` (about ``size`` bytes on the wire).
+
+        Requests that joined it get the same reply; it is kept for later
+        ones when ``keep`` (see :data:`KEPT_FAILURES`) and memory allows.
+        """
+        entry = claim.entry
+        if self._planning.get(claim.key) is entry:
+            del self._planning[claim.key]
+        if not entry.reply.done():
+            entry.reply.set_result(reply)
+        if not keep or not self.enabled:
+            return
+        entry.size = size + _ENTRY_OVERHEAD_BYTES
+        entry.answered_at = self.clock()
+        self._kept[claim.key] = entry
+        self.bytes += entry.size
+        self._expire()
+
+    def abandon(self, claim: Claim) -> None:
+        """The request of a ``"new"`` claim ended without an answer (the server is stopping)."""
+        if self._planning.get(claim.key) is claim.entry:
+            del self._planning[claim.key]
+        if not claim.entry.reply.done():
+            claim.entry.reply.cancel()
+
+    def _expire(self) -> None:
+        kept = self._kept
+        if not kept:
+            return
+        oldest = self.clock() - self.max_age_s
+        while kept:
+            key, entry = next(iter(kept.items()))
+            if len(kept) <= self.max_answers and self.bytes <= self.max_bytes and entry.answered_at >= oldest:
+                return
+            del kept[key]
+            self.bytes -= entry.size
