@@ -74,7 +74,7 @@ class RobotAgent:
         self.log = MessageLog()
         self.inbox: asyncio.Queue[Incoming] = asyncio.Queue()
         self.link = (
-            WorkstationLink(config.workstation, config.robot_id, config.link, self.log, self.inbox)
+            WorkstationLink(config.workstation, config.robot_id, config.link, self.log, self.inbox, self.notify)
             if config.workstation
             else None
         )

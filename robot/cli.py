@@ -36,7 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="A Khepera III forklift robot (INTERRAP) that asks a workstation's SHOP2 planner for plans.",
     )
     p.add_argument("--map", default="forklift", help="bundled map name or a map .json file (default: forklift)")
-    p.add_argument("--workstation", metavar="HOST:PORT", help="the planning workstation to ask for plans")
+    p.add_argument("--workstation", metavar="HOST:PORT[,HOST:PORT...]",
+                   help="the planning workstation to ask for plans; several, comma-separated, are tried in "
+                        "turn (failover), starting with the one that answered last")
     p.add_argument("--task", action="append", default=[], metavar='"(unload robot1 block1 node11)"',
                    help="a task to carry out; repeat for several jobs")
     p.add_argument("--robot-id", default="robot1", help="which robot of the map this process is (default: robot1)")

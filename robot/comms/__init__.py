@@ -1,12 +1,13 @@
 """The robot's communications module (World Interface): CLAMR over TCP.
 
-``WorkstationLink`` asks the workstation for plans, reconnecting with
-backoff; ``PeerServer`` lets other agents send the robot tasks; every
+``WorkstationLink`` asks the workstation (or the first of a list that
+answers) for plans, reconnecting with backoff and asking again with the same
+id when a link is lost; ``PeerServer`` lets other agents send the robot tasks; every
 message is recorded in a ``MessageLog``.
 """
 
 from .backoff import Backoff
-from .link import LinkConfig, WorkstationLink, parse_address
+from .link import LinkConfig, WorkstationLink, parse_address, parse_addresses
 from .log import MessageLog, MessageRecord
 from .peer import Incoming, Peer
 from .server import PeerServer
@@ -21,4 +22,5 @@ __all__ = [
     "PeerServer",
     "WorkstationLink",
     "parse_address",
+    "parse_addresses",
 ]

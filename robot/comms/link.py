@@ -1,16 +1,25 @@
-"""The robot's link to the workstation: connect, reconnect with backoff, ask.
+"""The robot's link to the workstation: connect, fail over, reconnect with backoff, ask again.
 
 "Both the INTERRAP architecture and the workstation try to establish a
 connection to one another" (paper, Sec. 3): the robot keeps trying, with
-exponential backoff, until a deadline; a dropped connection is re-made on
-the next request.  Callers see one of three outcomes: the workstation's
-answer, WorkstationUnreachableError, or ReplyTimeoutError.
+exponential backoff, until a deadline, and says so while it waits. The
+workstation may be a list (``HOST:PORT,HOST:PORT``): each attempt tries the
+entries in turn, starting with the one that last answered, so a dead entry
+costs at most one connect timeout. A link lost before the answer arrives is
+re-made and the outstanding request sent again *with the same id*: the
+workstation (or another replica) recognises it and answers it without
+planning twice. Callers see one of three outcomes: the workstation's answer,
+:class:`WorkstationUnreachableError` (with the attempts made and the time
+really spent) or :class:`ReplyTimeoutError`.
 """
 
 from __future__ import annotations
 
 import asyncio
+import errno
 import itertools
+import socket
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 from clamr import Message
@@ -20,29 +29,66 @@ from .backoff import Backoff
 from .log import MessageLog
 from .peer import Incoming, Peer
 
-__all__ = ["WorkstationLink", "LinkConfig", "parse_address"]
+__all__ = ["WorkstationLink", "LinkConfig", "parse_address", "parse_addresses", "connect_error_reason"]
 
 
 def parse_address(text: str) -> tuple[str, int]:
     """``"127.0.0.1:7777"`` -> ``("127.0.0.1", 7777)``."""
-    host, sep, port = text.rpartition(":")
+    host, sep, port = text.strip().rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 <= int(port) < 65536:
         raise CommsError(f"expected HOST:PORT such as 127.0.0.1:7777, found {text!r}")
     return host.strip("[]"), int(port)
 
 
+def parse_addresses(text: str) -> list[tuple[str, int]]:
+    """``"a:1,b:2"`` -> ``[("a", 1), ("b", 2)]``: workstations to try in this order."""
+    parts = text.split(",")
+    if any(not p.strip() for p in parts):
+        raise CommsError(f"expected HOST:PORT or a comma-separated list HOST:PORT,HOST:PORT, found {text!r}")
+    return [parse_address(p) for p in parts]
+
+
+def connect_error_reason(exc: BaseException, connect_timeout_s: float) -> str:
+    """Why a connection attempt failed, in a person's words."""
+    if isinstance(exc, TimeoutError):
+        return f"no answer within {connect_timeout_s:g} s"
+    if isinstance(exc, ConnectionRefusedError):
+        return "connection refused"
+    if isinstance(exc, socket.gaierror):
+        return f"unknown host: {exc.strerror or exc}"
+    if isinstance(exc, OSError) and exc.errno is not None:
+        words = {errno.EHOSTUNREACH: "host unreachable", errno.ENETUNREACH: "network unreachable",
+                 errno.ECONNRESET: "connection reset", errno.ECONNABORTED: "connection aborted"}
+        return words.get(exc.errno, (exc.strerror or str(exc)).lower())
+    return str(exc) or type(exc).__name__
+
+
 @dataclass(frozen=True)
 class LinkConfig:
-    """How hard to try: per-attempt connect timeout, total patience, reply wait."""
+    """How hard to try: per-attempt connect timeout, patience per outage, reply wait, resends."""
 
     connect_timeout_s: float = 2.0
     give_up_after_s: float = 10.0
     reply_timeout_s: float = 30.0
     backoff: Backoff = field(default_factory=Backoff)
+    #: How many times one request is sent again after its link was lost.
+    max_resends: int = 8
+
+
+class _Outage:
+    """One spell without a working link: attempts made, time spent, and when to give up."""
+
+    def __init__(self, config: LinkConfig, now: float, patience_s: float) -> None:
+        self.started = now
+        self.patience_s = patience_s
+        self.deadline = now + patience_s
+        self.attempts = 0
+        self.delays: Iterator[float] = config.backoff.delays()
+        self.last_error = "no attempt made"
 
 
 class WorkstationLink:
-    """A reconnecting CLAMR client to one workstation."""
+    """A reconnecting, failing-over CLAMR client to one workstation or a list of them."""
 
     def __init__(
         self,
@@ -51,16 +97,23 @@ class WorkstationLink:
         config: LinkConfig | None = None,
         log: MessageLog | None = None,
         inbox: asyncio.Queue[Incoming] | None = None,
+        notify: Callable[[str], None] | None = None,
     ) -> None:
-        self.host, self.port = parse_address(address)
-        self.address = address
+        self.addresses = [f"{h}:{p}" for h, p in parse_addresses(address)]
+        self._endpoints = parse_addresses(address)
+        self.address = ",".join(self.addresses)
         self.robot_id = robot_id.lower()
         self.config = config or LinkConfig()
         self.log = log or MessageLog()
         self.inbox = inbox
+        self.notify = notify or (lambda text: None)
         self.peer: Peer | None = None
+        self.peer_address: str | None = None
+        #: Connections made, connection attempts that failed (one per address tried), requests sent again.
         self.connects = 0
         self.failed_attempts = 0
+        self.resends = 0
+        self._preferred = 0  # the entry that answered last: tried first
         self._ids = itertools.count(1)
         self._lock = asyncio.Lock()
 
@@ -73,52 +126,114 @@ class WorkstationLink:
     def connected(self) -> bool:
         return self.peer is not None and not self.peer.closed
 
+    def _outage(self, patience_s: float | None = None) -> _Outage:
+        patience = self.config.give_up_after_s if patience_s is None else patience_s
+        return _Outage(self.config, asyncio.get_running_loop().time(), patience)
+
     async def connect(self, give_up_after_s: float | None = None) -> Peer:
         """Connect (or reuse the live connection), retrying with backoff until the deadline."""
+        return await self._connected(self._outage(give_up_after_s))
+
+    async def _connected(self, outage: _Outage) -> Peer:
         async with self._lock:
             if self.peer is not None and not self.peer.closed:
                 return self.peer
-            loop = asyncio.get_running_loop()
-            patience = self.config.give_up_after_s if give_up_after_s is None else give_up_after_s
-            deadline = loop.time() + patience
-            last_error = "no attempt made"
-            for delay in self.config.backoff.delays():
-                try:
-                    reader, writer = await asyncio.wait_for(
-                        asyncio.open_connection(self.host, self.port), self.config.connect_timeout_s
-                    )
-                except (TimeoutError, OSError) as exc:
-                    self.failed_attempts += 1
-                    last_error = str(exc) or type(exc).__name__
-                    if loop.time() + delay > deadline:
-                        break
-                    await asyncio.sleep(delay)
-                    continue
-                self.connects += 1
-                self.peer = Peer.over(reader, writer, f"workstation {self.address}", self.log, self.inbox)
-                return self.peer
+            while True:
+                peer = await self._try_each(outage)
+                if peer is not None:
+                    return peer
+                await self._wait_to_retry(outage)
+
+    async def _try_each(self, outage: _Outage) -> Peer | None:
+        """One attempt: every address once, the last one that answered first."""
+        count = len(self._endpoints)
+        failures: list[str] = []
+        for k in range(count):
+            index = (self._preferred + k) % count
+            host, port = self._endpoints[index]
+            name = self.addresses[index]
+            try:
+                reader, writer = await asyncio.wait_for(asyncio.open_connection(host, port),
+                                                        self.config.connect_timeout_s)
+            except (TimeoutError, OSError) as exc:
+                self.failed_attempts += 1
+                reason = connect_error_reason(exc, self.config.connect_timeout_s)
+                failures.append(f"{name} ({reason})")
+                outage.last_error = reason
+                continue
+            self.connects += 1
+            self._preferred = index
+            self.peer = Peer.over(reader, writer, f"workstation {name}", self.log, self.inbox)
+            self.peer_address = name
+            if failures:
+                self.notify(f"workstation {', '.join(failures)} unreachable; using {name}")
+            elif outage.attempts:
+                spent = asyncio.get_running_loop().time() - outage.started
+                self.notify(f"workstation {name} reached after {outage.attempts + 1} attempts in {spent:.1f} s")
+            return self.peer
+        outage.attempts += 1
+        outage.last_error = ", ".join(failures) if count > 1 else outage.last_error
+        return None
+
+    async def _wait_to_retry(self, outage: _Outage) -> None:
+        """Say why and how long until the next attempt, and wait; give up past the outage's patience."""
+        loop = asyncio.get_running_loop()
+        delay = next(outage.delays)
+        if loop.time() + delay > outage.deadline:
+            spent = loop.time() - outage.started
+            where = self.address if len(self.addresses) == 1 else f"any of {self.address}"
             raise WorkstationUnreachableError(
-                f"expected a workstation at {self.address}, found none after {self.failed_attempts} "
-                f"attempts over {patience:g} s (last error: {last_error})"
+                f"expected a workstation at {where}, found none after {outage.attempts} "
+                f"attempt{'s' * (outage.attempts != 1)} over {spent:.1f} s (last error: {outage.last_error})"
             )
+        subject = (f"workstation {self.address} unreachable ({outage.last_error})" if len(self.addresses) == 1
+                   else f"workstations {outage.last_error} unreachable")
+        self.notify(f"{subject}; retrying, attempt {outage.attempts + 1}, next in {delay:.1f} s")
+        await asyncio.sleep(delay)
 
     async def request(self, message: Message, timeout_s: float | None = None) -> Message:
         """Send a request and return the workstation's final INFORM.
 
-        One retry on a fresh connection when the old one turns out dead (the
-        workstation restarted between requests).  Planning has no side
-        effects, so asking again is safe.
+        When the link is lost before the answer (the workstation restarted,
+        a replica died, the link was cut), the link is re-made and the same
+        message, same id and all, is sent again: the workstation answers a
+        request it has seen with the reply it made for it, so nothing is
+        planned twice. A connection that is lost before anything came back
+        on it counts as a failed attempt of the same outage (a load balancer
+        with no workstation behind it accepts and closes at once).
         """
         timeout = self.config.reply_timeout_s if timeout_s is None else timeout_s
-        peer = await self.connect()
-        try:
-            return await peer.request(message, timeout)
-        except ReplyTimeoutError:
-            raise
-        except CommsError:
-            await peer.close()
-        peer = await self.connect()
-        return await peer.request(message, timeout)
+        outage = self._outage()
+        resends = 0
+        while True:
+            peer = await self._connected(outage)
+            heard = peer.messages_in
+            try:
+                return await peer.request(message, timeout)
+            except ReplyTimeoutError:
+                raise
+            except CommsError as exc:
+                await self._drop(peer)
+                if resends >= self.config.max_resends:
+                    raise CommsError(f"expected an answer to {message.id}, found the link lost "
+                                     f"{resends + 1} times before it came (last: {exc})") from exc
+                resends += 1
+                self.resends += 1
+                if peer.messages_in > heard:  # it had answered on this link: the link worked until now
+                    outage = self._outage()
+                    self.notify(f"link to {peer.name} lost before the answer to {message.id}; "
+                                f"reconnecting to send it again with the same id")
+                else:
+                    outage.attempts += 1
+                    why = "closed the connection before answering"
+                    outage.last_error = why if len(self.addresses) == 1 else f"{peer.name.split()[-1]} ({why})"
+                    await self._wait_to_retry(outage)
+
+    async def _drop(self, peer: Peer) -> None:
+        await peer.close()
+        if self.peer is peer:
+            self.peer = None
+            self.peer_address = None
 
     async def close(self) -> None:
         if self.peer is not None:

@@ -63,6 +63,8 @@ class Peer:
         self.name = name
         self.log = log
         self.inbox = inbox
+        #: Messages received on this connection so far (a link that answered once was working).
+        self.messages_in = 0
         stream.observer = self._observe
         self.client = ClamrClient(stream, keepalive_s=None, on_incoming=self._incoming)
 
@@ -83,6 +85,8 @@ class Peer:
         return self.client.closed
 
     def _observe(self, direction: Direction, message: AnyMessage) -> None:
+        if direction == "in":
+            self.messages_in += 1
         self.log.note(direction, self.name, message)
 
     def _incoming(self, event: Event) -> None:

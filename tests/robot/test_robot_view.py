@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import asyncio
 import io
+import re
+import socket
 
 from rich.console import Console
 
 import warehouse_maps as wm
 from robot.agent import AgentConfig, RobotAgent
+from robot.comms import Backoff, LinkConfig
 from robot.comms.log import MessageRecord
 from robot.view import LiveView, PlainView, ascii_map, make_view
 from robot.world import World
@@ -101,3 +104,40 @@ def test_ascii_map_draws_the_robot_where_it_really_is_between_nodes() -> None:
     r1 = next(i for i, row in enumerate(at_node1) if "^" in row)
     r2 = next(i for i, row in enumerate(halfway) if "^" in row)
     assert r2 == r1 - 1 and at_node1[r1 - 1] != halfway[r1 - 1]
+
+
+def run_job_unreachable(view_factory: object) -> None:
+    """A job whose workstation refuses every connection: the link's progress goes to the view."""
+    views: list[object] = []
+
+    async def scenario(port: int) -> None:
+        patience = LinkConfig(give_up_after_s=0.6, backoff=Backoff(initial_s=0.15, max_s=0.15, jitter=0))
+        config = AgentConfig(workstation=f"127.0.0.1:{port}", onboard_fallback=True, link=patience)
+        agent = RobotAgent(config, on_event=lambda e: views[0].on_event(e),  # type: ignore[attr-defined]
+                           notify=lambda text: views[0].note(text))  # type: ignore[attr-defined]
+        views.append(view_factory(agent))  # type: ignore[operator]
+        views[0].start()  # type: ignore[attr-defined]
+        try:
+            assert (await agent.run_job([TASK])).report.ok  # planned on board in the end
+        finally:
+            views[0].stop()  # type: ignore[attr-defined]
+            await agent.close()
+
+    with socket.socket() as held:  # bound, never listening: every connect is refused
+        held.bind(("127.0.0.1", 0))
+        asyncio.run(scenario(held.getsockname()[1]))
+
+
+PROGRESS = re.compile(r"workstation 127\.0\.0\.1:\d+ unreachable \(connection refused\); retrying, attempt (\d+), "
+                      r"next in 0\.1 s")
+
+
+def test_both_views_say_the_workstation_is_unreachable_while_the_robot_retries() -> None:
+    out = io.StringIO()
+    run_job_unreachable(lambda agent: PlainView(agent.world, out))
+    attempts = [int(m.group(1)) for m in PROGRESS.finditer(out.getvalue())]
+    assert attempts[:2] == [2, 3]
+    buffer = io.StringIO()
+    console = Console(file=buffer, force_terminal=True, width=160, record=True)
+    run_job_unreachable(lambda agent: LiveView(agent.world, agent.map, "robot1", agent.lpl, console=console))
+    assert PROGRESS.search(console.export_text())
