@@ -1,7 +1,9 @@
 # The paper's split on one host: a workstation that plans and a robot capped
 # like a Khepera III's KoreBot II (128 MB).  `docker compose up` runs the
 # forklift job; `docker compose --profile sbcl up robot-sbcl` runs it against
-# the real SHOP2 under SBCL, with SHOP2's sources mounted from the host.
+# the real SHOP2 under SBCL, with SHOP2's sources mounted from the host;
+# `docker compose --profile replicas up robot-replicas` runs it through
+# HAProxy in front of two workstation replicas (deploy/haproxy/haproxy.cfg).
 services:
   workstation:
     build:
@@ -54,6 +56,63 @@ services:
       - forklift
       - --workstation
       - workstation-sbcl:7777
+      - --task
+      - (unload robot1 block1 node11)
+      - --mem-limit
+      - 128M
+    mem_limit: 128m
+    memswap_limit: 128m
+
+  # Two replicas behind HAProxy: any replica can answer any request, and a
+  # robot whose replica dies asks a live one again with the same :id.
+  workstation-1:
+    profiles: ["replicas"]
+    image: khepera-shop:latest
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
+    expose:
+      - "7777"
+    healthcheck:
+      test: ["CMD", "python", "-m", "clamr", "send", "127.0.0.1:7777", "(QUERY :sender compose :id health :action STATUS)"]
+      interval: 5s
+      timeout: 3s
+      retries: 3
+
+  workstation-2:
+    profiles: ["replicas"]
+    image: khepera-shop:latest
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
+    expose:
+      - "7777"
+    healthcheck:
+      test: ["CMD", "python", "-m", "clamr", "send", "127.0.0.1:7777", "(QUERY :sender compose :id health :action STATUS)"]
+      interval: 5s
+      timeout: 3s
+      retries: 3
+
+  haproxy:
+    profiles: ["replicas"]
+    image: haproxy:2.6
+    volumes:
+      - ./deploy/haproxy/haproxy.cfg:/usr/local/etc/haproxy/haproxy.cfg:ro
+    depends_on:
+      workstation-1:
+        condition: service_healthy
+      workstation-2:
+        condition: service_healthy
+    ports:
+      - "7777:7777"
+
+  robot-replicas:
+    profiles: ["replicas"]
+    image: khepera-shop:latest
+    depends_on:
+      - haproxy
+    command:
+      - robot
+      - --map
+      - forklift
+      - --workstation
+      - haproxy:7777
       - --task
       - (unload robot1 block1 node11)
       - --mem-limit

@@ -28,6 +28,8 @@ def test_compose_has_a_workstation_and_a_robot() -> None:
 def test_every_service_command_is_an_installed_entry_point() -> None:
     scripts = installed_scripts()
     for name, service in compose()["services"].items():
+        if not str(service.get("image", "")).startswith("khepera-shop"):
+            continue  # another project's image (HAProxy) runs its own entry point
         command = service["command"]
         assert isinstance(command, list), f"{name}: command must be a list (no shell parsing)"
         assert command[0] in scripts, f"{name} runs {command[0]!r}, which the distribution does not install"
