@@ -4,6 +4,7 @@ Example::
 
     12:31:07 robot1 r1-7 (unload robot1 block1 node11) embedded 4 steps 1.3 ms
     12:31:09 robot2 r2-1 (unload robot2 block9 node11) sbcl-pool FAILURE no-plan 2.0 ms
+    12:31:12 robot1 r1-7 (unload robot1 block1 node11) embedded answer sent again 0.2 ms
 
 On a terminal the line is coloured by rich; written to a file or a pipe (where
 rich would print the same characters without the colours) it is written
@@ -48,8 +49,12 @@ class RequestLog:
             self.console.print(f"[dim]{time.strftime('%H:%M:%S')}[/dim] {escape(text)}")
 
     def request(self, *, robot: str, request_id: str, tasks: str, backend: str, steps: int | None,
-                elapsed_ms: float, failure: str | None, detail: str = "") -> None:
+                elapsed_ms: float, failure: str | None, detail: str = "", again: str = "") -> None:
+        """One answered request; ``again`` says how a request seen before was answered (no planning)."""
         if not self.enabled:
+            return
+        if again:
+            self.notice(f"{robot} {request_id} {tasks} {backend} {again} {elapsed_ms:.1f} ms")
             return
         if self._plain:
             head = f"{time.strftime('%H:%M:%S')} {robot} {request_id} {tasks} {backend}"

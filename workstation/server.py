@@ -405,11 +405,10 @@ class WorkstationServer:
         await conn.send(reply)  # the robot first, the log line after
         if self.log.enabled:
             outcome = answer.outcome
-            detail = answer.note or answer.detail
             self.log.request(robot=str(answer.message.sender or conn.peer), request_id=str(answer.message.id),
                              tasks=answer.request.task_summary if answer.request else "?", backend=self.backend.name,
                              steps=len(outcome.steps) if outcome is not None and answer.code is None else None,
-                             elapsed_ms=elapsed_ms, failure=answer.code, detail=detail)
+                             elapsed_ms=elapsed_ms, failure=answer.code, detail=answer.detail, again=answer.note)
 
     def _remove_workdir(self) -> None:
         if self._own_workdir:
