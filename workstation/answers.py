@@ -15,7 +15,10 @@ and ``:id``, together with a fingerprint of what was asked:
   other one's plan.
 
 The memory is bounded three ways: a number of answers, their size in bytes
-(estimated from what the reply carries) and their age. Only answers that
+and their age. A kept answer is held as the reply's encoded line, one bytes
+object (exact to count, and nothing for the garbage collector to traverse:
+a cache of message objects, with a tuple per plan step, made every full
+collection of the server slower as it grew); it is decoded again when sent. Only answers that
 would be the same if planned again are kept: a plan, "no plan", a timeout or
 a refusal of the request itself. A transient failure (busy, shutting down,
 a crashed planner, a work directory that could not be written) is forgotten
@@ -41,7 +44,7 @@ DEFAULT_MAX_BYTES = 64 * 1024 * 1024
 DEFAULT_MAX_AGE_S = 600.0
 #: Failure codes whose answer a second planning run would repeat, so they are kept too.
 KEPT_FAILURES = frozenset({"no-plan", "timeout", "bad-request", "unknown-domain"})
-#: What one kept answer costs besides its reply: key, fingerprint, bookkeeping.
+#: What one kept answer costs besides its encoded reply: key, fingerprint, bookkeeping.
 _ENTRY_OVERHEAD_BYTES = 256
 
 Key = tuple[str, str]
@@ -55,9 +58,16 @@ def fingerprint(problem_text: str) -> bytes:
 @dataclass(eq=False)
 class _Entry:
     fingerprint: bytes
-    reply: asyncio.Future[clamr.AnyMessage] = field(default_factory=asyncio.Future)
+    #: Done once answered; requests that joined wait on it. Dropped when the answer is kept.
+    reply: asyncio.Future[clamr.AnyMessage] | None = field(default_factory=asyncio.Future)
+    #: The kept answer: the reply's encoded line.
+    line: bytes = b""
     size: int = 0
     answered_at: float = 0.0
+
+    @property
+    def answered(self) -> bool:
+        return self.reply is None or self.reply.done()
 
 
 @dataclass(frozen=True)
@@ -77,10 +87,15 @@ class Claim:
 
     @property
     def reply(self) -> clamr.AnyMessage:
-        return self.entry.reply.result()
+        """The reply sent before (an ``"answered"`` claim)."""
+        if self.entry.reply is not None:
+            return self.entry.reply.result()
+        return clamr.decode(self.entry.line)
 
     @property
     def pending(self) -> asyncio.Future[clamr.AnyMessage]:
+        """The reply to come (a ``"joined"`` claim)."""
+        assert self.entry.reply is not None
         return self.entry.reply
 
 
@@ -127,16 +142,16 @@ class RecentAnswers:
             return Claim("new", key, entry)
         if entry.fingerprint != print_:
             self.conflicts += 1
-            age = self.clock() - entry.answered_at if entry.reply.done() else 0.0
+            age = self.clock() - entry.answered_at if entry.answered else 0.0
             return Claim("conflict", key, entry, age)
-        if entry.reply.done():
+        if entry.answered:
             self.repeated += 1
             return Claim("answered", key, entry)
         self.joined += 1
         return Claim("joined", key, entry)
 
-    def settle(self, claim: Claim, reply: clamr.AnyMessage, size: int, keep: bool) -> None:
-        """The request of a ``"new"`` claim was answered with ``reply`` (about ``size`` bytes on the wire).
+    def settle(self, claim: Claim, reply: clamr.AnyMessage, keep: bool) -> None:
+        """The request of a ``"new"`` claim was answered with ``reply``.
 
         Requests that joined it get the same reply; it is kept for later
         ones when ``keep`` (see :data:`KEPT_FAILURES`) and memory allows.
@@ -144,11 +159,13 @@ class RecentAnswers:
         entry = claim.entry
         if self._planning.get(claim.key) is entry:
             del self._planning[claim.key]
-        if not entry.reply.done():
+        if entry.reply is not None and not entry.reply.done():
             entry.reply.set_result(reply)
         if not keep or not self.enabled:
             return
-        entry.size = size + _ENTRY_OVERHEAD_BYTES
+        entry.line = clamr.encode(reply)
+        entry.reply = None  # the joiners have it; later copies decode the line
+        entry.size = len(entry.line) + _ENTRY_OVERHEAD_BYTES
         entry.answered_at = self.clock()
         self._kept[claim.key] = entry
         self.bytes += entry.size
@@ -158,7 +175,7 @@ class RecentAnswers:
         """The request of a ``"new"`` claim ended without an answer (the server is stopping)."""
         if self._planning.get(claim.key) is claim.entry:
             del self._planning[claim.key]
-        if not claim.entry.reply.done():
+        if claim.entry.reply is not None and not claim.entry.reply.done():
             claim.entry.reply.cancel()
 
     def _expire(self) -> None:

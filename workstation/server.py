@@ -397,7 +397,7 @@ class WorkstationServer:
             reply = self._reply(conn, answer, elapsed_ms)
         if claim is not None:
             keep = answer.code is None or answer.code in KEPT_FAILURES
-            self.answers.settle(claim, reply, _reply_size(answer), keep)
+            self.answers.settle(claim, reply, keep)
         if answer.note:
             self.stats.record_repeat()
         else:
@@ -463,12 +463,3 @@ class _Answer:
 
     def fail(self, code: str, detail: str) -> None:
         self.code, self.detail = code, detail
-
-
-def _reply_size(answer: _Answer) -> int:
-    """About how many bytes the reply takes on the wire, cheaply (no second encoding)."""
-    size = 200 + len(answer.detail)
-    if answer.outcome is not None and answer.code is None:
-        for step in answer.outcome.steps:
-            size += 3 + sum(len(str(part)) + 1 for part in step)
-    return size

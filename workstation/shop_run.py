@@ -15,6 +15,7 @@ import json
 import os
 import re
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -105,9 +106,12 @@ def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text:
                 cancel: threading.Event | None = None) -> ShopRun:
     """Plan problem ``problem_name`` of ``text`` in the domain it names; never raises for a bad problem.
 
+    ``time_limit_s`` counts from the call: reading the problem and indexing
+    its state spend it too, so the whole run, not only the search, fits in it.
     ``RecursionError`` is the exception: the caller decides whether a deeper
     stack elsewhere is worth a try.
     """
+    started = time.monotonic()
     try:
         problems = shop.read_problems(text)
         problem = problems.get(problem_name.upper())
@@ -116,8 +120,8 @@ def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text:
                                           f"found {sorted(problems)}")
         domain = domains.get(domain_file, problem.domain_name)
         # No plan tree: nobody asks for it, and recording it costs time on every expansion.
-        result = shop.find_plans(domain, problem, which="first", time_limit_s=time_limit_s, cancel=cancel,
-                                 plan_tree=False)
+        left = max(0.0, time_limit_s - (time.monotonic() - started))
+        result = shop.find_plans(domain, problem, which="first", time_limit_s=left, cancel=cancel, plan_tree=False)
     except RecursionError:
         raise
     except (shop.PlanningError, shop.ShopSyntaxError) as exc:  # the problem's fault, not the planner's

@@ -23,7 +23,12 @@ from workstation.errors import SetupError
 from workstation.shop_run import JSON_PREFIX, DomainCache, run_problem
 from workstation.shop_worker import answer_lines
 
-CHAIN = [("next", f"n{i}", f"n{i + 1}") for i in range(2000)]
+def chain(links: int) -> list[tuple[str, str, str]]:
+    return [("next", f"n{i}", f"n{i + 1}") for i in range(links)]
+
+
+#: A problem text of about 14 KB: under the size the server tries, long enough to outrun a short budget.
+WALK = chain(700)
 
 
 def run(coro: Any) -> Any:
@@ -73,10 +78,11 @@ def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> Non
             backend = ws.server.backend
             before = served_by_workers(ws)
             robot = await Robot.connect(ws.host, ws.port)
-            _, answer = await robot.ask_plan(domain="inline", state=CHAIN, tasks=[("walk", "n0")])
+            _, answer = await robot.ask_plan(domain="inline", state=WALK, tasks=[("walk", "n0")])
             steps = steps_of(answer)
-            assert len(steps) == 2000 and steps[0] == ("!STEP", "N0", "N1") and steps[-1] == ("!STEP", "N1999", "N2000")
+            assert len(steps) == 700 and steps[0] == ("!STEP", "N0", "N1") and steps[-1] == ("!STEP", "N699", "N700")
             assert backend.inline.passed_on == 1 and backend.inline.planned == 0
+            assert backend.inline.longest_s > 0.02  # it was tried in the server, for the budget
             assert served_by_workers(ws) == before + 1
             # The next small plan is made in the server again.
             _, answer = await robot.ask_plan()
@@ -176,11 +182,27 @@ def test_the_time_limit_still_stops_a_plan_passed_on_to_a_worker(domains: Path) 
 
 def test_a_proof_too_deep_for_the_servers_stack_is_made_by_a_worker(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains)) as ws:
+        # A budget no proof of this size reaches: only running out of stack passes it on.
+        async with running_workstation(config(domains, inline_budget_ms=AMPLE_MS)) as ws:
             robot = await Robot.connect(ws.host, ws.port)
-            _, answer = await robot.ask_plan(domain="inline", state=CHAIN, tasks=[("check-reach", "n0", "n2000")])
+            _, answer = await robot.ask_plan(domain="inline", state=chain(500), tasks=[("check-reach", "n0", "n500")])
             assert steps_of(answer) == [("!NOOP",)]
             assert ws.server.backend.inline.passed_on == 1
+            await robot.close()
+
+    run(body())
+
+
+def test_a_problem_text_too_large_to_read_within_the_budget_goes_straight_to_a_worker(domains: Path) -> None:
+    async def body() -> None:
+        async with running_workstation(config(domains, inline_budget_ms=AMPLE_MS)) as ws:
+            backend = ws.server.backend
+            before = served_by_workers(ws)
+            robot = await Robot.connect(ws.host, ws.port)
+            _, answer = await robot.ask_plan(domain="inline", state=chain(2000), tasks=[("walk", "n0")])  # ~40 KB
+            assert len(steps_of(answer)) == 2000
+            assert backend.inline.passed_on == 1 and backend.inline.longest_s == 0.0  # not even tried here
+            assert served_by_workers(ws) == before + 1
             await robot.close()
 
     run(body())

@@ -180,20 +180,23 @@ def test_the_cache_is_bounded_by_count_bytes_and_age() -> None:
         answers = RecentAnswers(max_answers=3, max_bytes=3000, max_age_s=60.0, clock=lambda: now[0])
         reply = clamr.inform_failure("x", reason="no-plan: none")
 
-        def answer(sender: str, size: int) -> None:
+        def answer(sender: str, reason: str = "none") -> None:
             claim = answers.claim((sender, "1"), fingerprint(sender))
             assert claim.kind == "new"
-            answers.settle(claim, reply, size, keep=True)
+            answers.settle(claim, clamr.inform_failure("r1", reason=f"no-plan: {reason}"), keep=True)
 
         for name in "abcd":
-            answer(name, 100)
+            answer(name)
         assert len(answers) == 3 and answers.claim(("a", "1"), fingerprint("a")).kind == "new"  # a was the oldest
-        answer("big", 2500)  # together over 3000 bytes: the oldest go until it fits
-        assert len(answers) == 1 and answers.bytes <= 3000
+        again = answers.claim(("d", "1"), fingerprint("d"))
+        assert again.kind == "answered" and again.reply == clamr.inform_failure("r1", reason="no-plan: none")
+        answer("big", "x" * 2400)  # together over 3000 bytes: the oldest go until it fits
+        assert len(answers) == 1 and 2400 < answers.bytes <= 3000
         now[0] = 61.0
         assert answers.claim(("big", "1"), fingerprint("big")).kind == "new" and len(answers) == 0
         claim = answers.claim(("e", "1"), fingerprint("e"))
-        answers.settle(claim, reply, 10, keep=False)
+        reply = clamr.inform_failure("r1", reason="busy: later")
+        answers.settle(claim, reply, keep=False)
         assert len(answers) == 0 and claim.pending.result() is reply
 
     asyncio.run(body())

@@ -152,8 +152,7 @@ class EmbeddedBackend(Backend):
     async def plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         timeout_s = job.timeout_s
-        if (self.inline is not None and self.inline.accepts(job.problem_text)
-                and self._domain_ready(str(job.domain.path))):
+        if self.inline is not None and self._domain_ready(str(job.domain.path)):
             started = time.monotonic()
             run = self.inline.plan_now(str(job.domain.path), job.request.problem, job.problem_text)
             if run is not None:

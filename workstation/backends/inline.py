@@ -15,9 +15,10 @@ evaluations count too), and returns a timed-out result at the budget. So the
 loop is held for the budget plus at most one check interval, whatever the
 problem, by construction:
 
-- the work between two checks is bounded by the size of the problem, and a
-  problem text larger than :data:`MAX_TEXT_BYTES` is not tried here at all
-  (reading it, and indexing its state, would be unbudgeted work);
+- the budget covers reading the problem and indexing its state too, and the
+  work between two checks is bounded by the size of the problem; a problem
+  text larger than :data:`MAX_TEXT_BYTES` is not tried here at all (reading
+  it could take longer than the budget, with no check on the way);
 - a plan too deep for the loop's stack ends in ``RecursionError``, raised in
   the planner's own frames like any other exception; it goes to a worker,
   which has a deeper stack.
@@ -36,8 +37,9 @@ __all__ = ["InlinePlanner", "DEFAULT_BUDGET_S", "MAX_TEXT_BYTES"]
 
 #: Planning time a request may take in the loop before it goes to a worker.
 DEFAULT_BUDGET_S = 0.005
-#: Problem texts longer than this go straight to a worker (the forklift request is ~300 bytes).
-MAX_TEXT_BYTES = 64 * 1024
+#: Problem texts longer than this go straight to a worker: reading and indexing one this size
+#: takes a few milliseconds already (the forklift request is ~300 bytes).
+MAX_TEXT_BYTES = 16 * 1024
 
 
 class InlinePlanner:
@@ -54,16 +56,15 @@ class InlinePlanner:
         #: The longest one attempt held the caller (the event loop), seconds.
         self.longest_s = 0.0
 
-    def accepts(self, text: str) -> bool:
-        """True if the problem is small enough to try here at all."""
-        return len(text) <= self.max_text_bytes
-
     def plan_now(self, domain_file: str, problem: str, text: str) -> ShopRun | None:
         """The run, or None when it did not finish in the budget (a worker must plan it).
 
         A ``TIMEOUT`` run is never returned: past the budget the problem is
-        simply not small.
+        simply not small. A text over ``max_text_bytes`` is not tried at all.
         """
+        if len(text) > self.max_text_bytes:
+            self.passed_on += 1
+            return None
         started = time.monotonic()
         result: ShopRun | None
         try:
