@@ -36,7 +36,8 @@ def _size(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="workstation", description="CLAMR planning server for robots (SHOP2 HTN planning).")
+    p = argparse.ArgumentParser(prog="workstation",
+                                description="CLAMR planning server for robots (SHOP2 HTN planning).")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=5150, help="TCP port; 0 picks a free one (default 5150)")
     p.add_argument("--planner", choices=PLANNERS, default="embedded", help="planner backend (default embedded)")

@@ -172,7 +172,8 @@ class RobotConnection:
             task.add_done_callback(self.server._plan_tasks.discard)
             return
         if event.performative is Performative.QUERY and event.action is not None and event.action.is_("status"):
-            await self.send(clamr.inform_status(event, self.server.status(), id=self.next_id(), sender=self.config.name))
+            await self.send(clamr.inform_status(event, self.server.status(), id=self.next_id(),
+                                                sender=self.config.name))
             return
         if event.performative is Performative.INFORM or event.performative is Performative.ACK_LEDGE:
             return  # nothing is owed for these
@@ -189,7 +190,8 @@ class RobotConnection:
 class WorkstationServer:
     """Listens, hands each connection to a :class:`RobotConnection`, plans through a backend."""
 
-    def __init__(self, config: WorkstationConfig = WorkstationConfig(), backend: Backend | None = None) -> None:
+    def __init__(self, config: WorkstationConfig | None = None, backend: Backend | None = None) -> None:
+        config = config or WorkstationConfig()
         self.config = config
         self.registry = DomainRegistry(config.domains_dir)
         self.backend = backend or make_backend(config, preload=[e.path for e in self._domain_files()])

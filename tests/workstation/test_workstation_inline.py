@@ -23,6 +23,7 @@ from workstation.errors import SetupError
 from workstation.shop_run import JSON_PREFIX, DomainCache, run_problem
 from workstation.shop_worker import answer_lines
 
+
 def chain(links: int) -> list[tuple[str, str, str]]:
     return [("next", f"n{i}", f"n{i + 1}") for i in range(links)]
 

@@ -86,14 +86,18 @@ def test_a_slow_plan_does_not_block_other_robots(domains: Path) -> None:
     run(body())
 
 
+def _bad(n: int, params: str) -> bytes:
+    return f"(REQUEST :sender robot1 :id b{n} :action PLAN :params {params})\n".encode()
+
+
 @pytest.mark.parametrize(
     ("line", "code"),
     [
-        (b'(REQUEST :sender robot1 :id b1 :action PLAN :params (:domain nosuch :problem p :state () :tasks ((carry))))\n', "unknown-domain"),
-        (b'(REQUEST :sender robot1 :id b2 :action PLAN :params (:domain forklift :problem p :state ((at "robot1" node1)) :tasks ((unload a b c))))\n', "bad-request"),
-        (b'(REQUEST :sender robot1 :id b3 :action PLAN :params (:domain forklift :problem p :state ((at robot1 node1))))\n', "bad-request"),
-        (b'(REQUEST :sender robot1 :id b4 :action PLAN :params (:domain forklift :problem p :state (at) :tasks ((unload a b c))))\n', "bad-request"),
-        (b'(REQUEST :sender robot1 :id b5 :action PLAN :params (:domain forklift :problem p :state () :tasks ((:eval (quit)))))\n', "bad-request"),
+        (_bad(1, "(:domain nosuch :problem p :state () :tasks ((carry)))"), "unknown-domain"),
+        (_bad(2, '(:domain forklift :problem p :state ((at "robot1" node1)) :tasks ((unload a b c)))'), "bad-request"),
+        (_bad(3, "(:domain forklift :problem p :state ((at robot1 node1)))"), "bad-request"),
+        (_bad(4, "(:domain forklift :problem p :state (at) :tasks ((unload a b c)))"), "bad-request"),
+        (_bad(5, "(:domain forklift :problem p :state () :tasks ((:eval (quit))))"), "bad-request"),
     ],
 )
 def test_bad_requests_get_a_failure_and_the_connection_stays_up(domains: Path, line: bytes, code: str) -> None:
@@ -395,7 +399,8 @@ def test_workers_are_recycled_after_a_number_of_requests(domains: Path) -> None:
 @pytest.mark.parametrize("task, words", [
     (("nosuch", "robot1"), "expected task 1 to be a task domain forklift defines "
                            "(compound tasks: goto, load, unload; primitive: !move, !pickup, !putdown), found nosuch"),
-    (("unload", "robot1", "block1"), "expected task 1 (unload) to have 3 arguments as domain forklift defines it, found 2"),
+    (("unload", "robot1", "block1"),
+     "expected task 1 (unload) to have 3 arguments as domain forklift defines it, found 2"),
     ((":ordered", ("goto", "robot1", "node6"), ("!move", "robot1")),
      "expected task 1 (!move) to have 3 arguments as domain forklift defines it, found 1"),
 ])

@@ -16,6 +16,7 @@ conversions from either, so the robot cannot tell which one made it.
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import logging
 import os
@@ -27,7 +28,7 @@ from typing import Any
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
-from workstation.backends.warm import WarmWorker, WorkerPool
+from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
 from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, PlanRejected, SetupError
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
 from workstation.shop_run import JSON_PREFIX, STATS_PREFIX, DomainCache, ShopRun, plain_costs, printout_lines
@@ -102,6 +103,10 @@ def _run_outcome(run: ShopRun, timeout_s: float) -> PlanOutcome:
     raise _failure(run.status, run.error, timeout_s)
 
 
+async def _load(worker: WarmWorker, fields: list[str]) -> WorkerReply:
+    return await worker.request(fields, "", 60.0, verb="LOAD")
+
+
 def default_worker_count() -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
@@ -140,9 +145,10 @@ class EmbeddedBackend(Backend):
         await self.pool.start()
         for _ in range(self.workers):
             for path in self.preload:
-                reply = await self.pool.use(lambda w: w.request([str(path), "-", "60"], "", 60.0, verb="LOAD"))
+                reply = await self.pool.use(functools.partial(_load, fields=[str(path), "-", "60"]))
                 if reply.status != "LOADED":
-                    raise SetupError(f"expected our planner to read domain file {path}, found: {reply.error or reply.status}")
+                    raise SetupError(f"expected our planner to read domain file {path}, "
+                                     f"found: {reply.error or reply.status}")
         if self.inline_budget_s > 0:
             domains = DomainCache()
             for path in self.preload:  # the workers have read these files already: they are readable
