@@ -21,6 +21,7 @@ __all__ = [
     "PlannerTimeout",
     "PlannerOutputError",
     "SetupError",
+    "WorkdirError",
 ]
 
 
@@ -92,3 +93,15 @@ class SetupError(WorkstationError):
     """The workstation cannot start: a missing program, folder or file."""
 
     reason = "setup"
+
+
+class WorkdirError(WorkstationError):
+    """The problem file could not be written: the work directory is gone, read-only or full.
+
+    Neither the robot's fault nor the planner's: the operator must fix the
+    directory, and the robot may ask again later.
+    """
+
+    def __init__(self, message: str, full: bool) -> None:
+        super().__init__(message)
+        self.reason = "workdir-full" if full else "workdir-unwritable"

@@ -29,7 +29,7 @@ from shop import LispString
 from workstation.answers import KEPT_FAILURES, Claim, RecentAnswers, fingerprint
 from workstation.backends import Backend, PlanJob, PlanOutcome, make_backend
 from workstation.config import WorkstationConfig
-from workstation.errors import RequestError, WorkstationError
+from workstation.errors import RequestError, WorkdirError, WorkstationError
 from workstation.limits import Dispatcher, TokenBucket
 from workstation.problem import PlanRequest, make_plan_request, render_problem, write_problem
 from workstation.registry import DomainRegistry
@@ -293,7 +293,7 @@ class WorkstationServer:
                     if claim.kind != "new":
                         await self._answer_again(conn, answer, claim, started)
                         return
-                path = write_problem(answer.request, self.workdir, self._stem(message, next(self.problem_seq)), text)
+                path = self._write_problem(answer.request, self._stem(message, next(self.problem_seq)), text)
                 answer.problem_file = path
                 job = PlanJob(request=answer.request, domain=entry, problem_file=path, problem_text=text,
                               timeout_s=self.config.timeout_s, label=path.stem)
@@ -313,11 +313,6 @@ class WorkstationServer:
                 answer.fail("bad-request", str(exc))
             except WorkstationError as exc:
                 answer.fail(exc.reason, str(exc))
-            except OSError as exc:  # the work directory is gone, read-only, full ...
-                full = exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
-                answer.fail("workdir-full" if full else "workdir-unwritable",
-                            f"expected to write the problem file under {self.workdir}, found: {exc}; "
-                            "the workstation's operator must fix its work directory; retry later")
             except Exception as exc:  # an acknowledged request is always answered
                 log.exception("request %s failed inside the workstation", message.id)
                 answer.fail("internal-error", f"expected to plan, found a fault inside the workstation "
@@ -331,6 +326,14 @@ class WorkstationServer:
             if answer.problem_file is not None and not self.config.keep_files:
                 with contextlib.suppress(OSError):
                     answer.problem_file.unlink()
+
+    def _write_problem(self, request: PlanRequest, stem: str, text: str) -> Path:
+        try:
+            return write_problem(request, self.workdir, stem, text)
+        except OSError as exc:  # the work directory is gone, read-only, full ...
+            raise WorkdirError(f"expected to write the problem file under {self.workdir}, found: {exc}; the "
+                               "workstation's operator must fix its work directory; retry later",
+                               full=exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)) from exc
 
     def _plan_request(self, message: Message) -> PlanRequest:
         params = message.params

@@ -140,17 +140,19 @@ def test_a_huge_proof_never_holds_up_another_robots_small_plans(domains: Path) -
             sent = time.monotonic()
             await slow.send(slow.plan_request(domain="inline", state=ITEMS, tasks=[("ponder-long",)]))
             assert (await slow.receive()).performative is clamr.Performative.ACK_LEDGE
-            big = asyncio.ensure_future(slow.receive(timeout_s=60))
-            arrived: list[float] = []
-            big.add_done_callback(lambda _: arrived.append(time.monotonic()))
+
+            async def big_answer() -> tuple[clamr.Message, float]:
+                answer = await slow.receive(timeout_s=60)
+                return answer, time.monotonic()
+
+            big = asyncio.ensure_future(big_answer())
             latencies: list[float] = []
             while not big.done() or len(latencies) < 50:
                 started = time.monotonic()
                 _, answer = await fast.ask_plan()
                 latencies.append(time.monotonic() - started)
                 assert steps_of(answer) == FORKLIFT_PLAN
-            answered_at = arrived[0]
-            answer = big.result()
+            answer, answered_at = big.result()
             assert failure_code(answer) == "timeout"
             assert answered_at - sent < BIG_LIMIT_S + ANSWER_SLACK_S
             latencies.sort()
