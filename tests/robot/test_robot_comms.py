@@ -183,11 +183,10 @@ def test_a_dead_first_workstation_costs_one_connect_timeout_then_the_next_one_an
             assert lines == [f"workstation 127.0.0.1:{dead} (no answer within 0.5 s) unreachable; "
                              f"using {ws.host}:{ws.port}"]
             # The one that answered is tried first from now on: losing the link costs no timeout again.
-            assert link.peer is not None
+            assert link.peer is not None and link.failed_attempts == 1
             await link.peer.close()
-            started = loop.time()
             assert len(await planner.plan(REQUEST)) == 4
-            assert loop.time() - started < 0.5 and len(lines) == 1 and link.connects == 2
+            assert link.failed_attempts == 1 and len(lines) == 1 and link.connects == 2
             await link.close()
 
     with unanswering_port() as dead:
