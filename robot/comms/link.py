@@ -8,9 +8,11 @@ entries in turn, starting with the one that last answered, so a dead entry
 costs at most one connect timeout. A link lost before the answer arrives is
 re-made and the outstanding request sent again *with the same id*: the
 workstation (or another replica) recognises it and answers it without
-planning twice. Callers see one of three outcomes: the workstation's answer,
-:class:`WorkstationUnreachableError` (with the attempts made and the time
-really spent) or :class:`ReplyTimeoutError`.
+planning twice. Callers see the workstation's answer or a
+:class:`CommsError`: :class:`WorkstationUnreachableError` (with the attempts
+made and the time really spent), :class:`ReplyTimeoutError`, or the peer
+breaking the conversation rules (never asked again: it would break them
+again).
 """
 
 from __future__ import annotations
@@ -24,10 +26,10 @@ from dataclasses import dataclass, field
 
 from clamr import Message
 
-from ..errors import CommsError, ReplyTimeoutError, WorkstationUnreachableError
+from ..errors import CommsError, WorkstationUnreachableError
 from .backoff import Backoff
 from .log import MessageLog
-from .peer import Incoming, Peer
+from .peer import Incoming, LinkLostError, Peer
 
 __all__ = ["WorkstationLink", "LinkConfig", "parse_address", "parse_addresses", "connect_error_reason"]
 
@@ -210,9 +212,7 @@ class WorkstationLink:
             heard = peer.messages_in
             try:
                 return await peer.request(message, timeout)
-            except ReplyTimeoutError:
-                raise
-            except CommsError as exc:
+            except LinkLostError as exc:
                 await self._drop(peer)
                 if resends >= self.config.max_resends:
                     raise CommsError(f"expected an answer to {message.id}, found the link lost "

@@ -30,7 +30,11 @@ from clamr.connection import Event
 from ..errors import CommsError, ReplyTimeoutError
 from .log import MessageLog
 
-__all__ = ["Peer", "Incoming"]
+__all__ = ["Peer", "Incoming", "LinkLostError"]
+
+
+class LinkLostError(CommsError):
+    """The connection closed (or was found closed) before the answer came: asking again may work."""
 
 
 @dataclass(frozen=True)
@@ -114,7 +118,7 @@ class Peer:
         if message.id is None:
             raise CommsError("expected a request with an :id, found none")
         if self.closed:
-            raise CommsError(f"{self.name}: expected an open connection, found it closed")
+            raise LinkLostError(f"{self.name}: expected an open connection, found it closed")
         try:
             return await self.client.request(message, timeout=timeout_s)
         except ClamrTimeout:
@@ -124,7 +128,7 @@ class Peer:
         except LocalProtocolError as exc:
             raise CommsError(f"{self.name}: refused to send an illegal message: {exc}") from exc
         except ClamrConnectionClosed as exc:
-            raise CommsError(f"{self.name}: connection closed before the answer: {exc}") from exc
+            raise LinkLostError(f"{self.name}: connection closed before the answer: {exc}") from exc
         except RemoteProtocolError as exc:
             raise CommsError(f"{self.name}: the peer broke the conversation rules: {exc}") from exc
 
