@@ -20,6 +20,7 @@ from __future__ import annotations
 import asyncio
 import errno
 import itertools
+import secrets
 import socket
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -116,13 +117,16 @@ class WorkstationLink:
         self.failed_attempts = 0
         self.resends = 0
         self._preferred = 0  # the entry that answered last: tried first
+        #: Names this run of the robot in its message ids: a workstation remembers (sender, id)
+        #: for a while, and a restarted robot must not reuse an id for a different request.
+        self.run_tag = secrets.token_hex(3)
         self._ids = itertools.count(1)
         self._lock = asyncio.Lock()
 
     def next_id(self) -> str:
-        """A fresh message id, ``r1-1``, ``r1-2`` ... (robot1 -> r1)."""
+        """A fresh message id, ``r1-<run>-1``, ``r1-<run>-2`` ... (robot1 -> r1; ``<run>`` is :attr:`run_tag`)."""
         digits = "".join(ch for ch in self.robot_id if ch.isdigit()) or "0"
-        return f"r{digits}-{next(self._ids)}"
+        return f"r{digits}-{self.run_tag}-{next(self._ids)}"
 
     @property
     def connected(self) -> bool:

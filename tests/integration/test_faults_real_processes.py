@@ -219,6 +219,19 @@ def test_a_robot_killed_mid_job_leaves_its_library_intact_and_does_the_job_when_
     assert pobs_of(out) == FIG9
 
 
+def test_a_restarted_robot_never_reuses_an_id_of_its_last_run(tmp_path: Path) -> None:
+    """The workstation remembers (sender, id) for minutes; a new run asking something else must get a plan."""
+    with start_workstation_process(["--planner", "embedded"]) as ws:
+        first = RobotProcess("--workstation", ws.address, "--task", TASK)
+        code, out, err = first.finish()
+        assert code == 0, err[-3000:]
+        again = RobotProcess("--workstation", ws.address, "--task", "(unload robot1 block1 node12)")
+        code, out, second_err = again.finish()
+    assert code == 0, second_err[-3000:]
+    assert "plan: 4 steps from the workstation" in out
+    assert not set(request_ids(err)) & set(request_ids(second_err))
+
+
 def test_a_garbled_plan_library_is_set_aside_reported_and_not_fatal(tmp_path: Path) -> None:
     library = tmp_path / "lib.json"
     with start_workstation_process(["--planner", "embedded"]) as ws:
