@@ -20,7 +20,8 @@ from .bbl import BehaviourLayer
 from .comms import Incoming, LinkConfig, MessageLog, PeerServer, WorkstationLink
 from .cpl import CooperativePlanningLayer, Job
 from .errors import CommsError
-from .lpl.executor import JobEvent, JobReport, JobRunner
+from .lpl.job import JobEvent, JobReport
+from .lpl.job_runner import JobRunner
 from .lpl.layer import LocalPlanningLayer
 from .lpl.library import PlanLibrary
 from .lpl.onboard import OnboardPlanner, ShopValidator

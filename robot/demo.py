@@ -20,14 +20,12 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from .errors import DemoError
+
 __all__ = ["main", "start_workstation", "PAPER_TASK"]
 
 PAPER_TASK = "(unload robot1 block1 node11)"
 STARTUP_TIMEOUT_S = 60.0
-
-
-class DemoError(Exception):
-    """The demo could not start its workstation."""
 
 
 def start_workstation(planner: str, extra: Sequence[str] = ()) -> tuple[subprocess.Popen[str], str, Path]:

@@ -90,7 +90,11 @@ class NoPlanError(LplError):
 
 
 class PlanLibraryError(LplError):
-    """The plan library file could not be read or written."""
+    """The plan library file could not be read or written, or was built with bad settings."""
+
+
+class UnknownDomainError(LplError):
+    """The robot knows no re-planning and recovery policy for a planning domain."""
 
 
 class CommsError(RobotError):
@@ -109,6 +113,10 @@ class ResourceCapError(RobotError):
     """A resource cap (address-space limit) could not be parsed or applied."""
 
 
+class DemoError(RobotError):
+    """``forklift-demo`` could not start its workstation."""
+
+
 __all__ += [
     "LplError",
     "NoRouteError",
@@ -117,8 +125,10 @@ __all__ += [
     "BadTaskError",
     "NoPlanError",
     "PlanLibraryError",
+    "UnknownDomainError",
     "CommsError",
     "WorkstationUnreachableError",
     "ReplyTimeoutError",
     "ResourceCapError",
+    "DemoError",
 ]

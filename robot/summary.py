@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from warehouse_maps import WarehouseMap
 
-from .lpl.executor import JobReport
+from .lpl.job import JobReport
 from .lpl.terms import format_atom
 from .world import World
 

@@ -18,7 +18,7 @@ import warehouse_maps as wm
 
 from .comms.log import MessageRecord
 from .errors import LplError
-from .lpl.executor import JobEvent
+from .lpl.job import JobEvent
 from .lpl.layer import LocalPlanningLayer
 from .lpl.translate import StepPobs
 from .world import World

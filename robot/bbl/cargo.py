@@ -16,6 +16,7 @@ Both then reverse by the distance the encoders counted on the way in.
 
 from __future__ import annotations
 
+from robot.bbl.names import PICKUP, PUTDOWN
 from robot.bbl.perception import Odometry, blackness
 from robot.bbl.pob import Pob
 from robot.bbl.status import FailureReason, PobFailure, Status
@@ -66,7 +67,7 @@ class _CargoPob(Pob):
 
 
 class Pickup(_CargoPob):
-    name = "PICKUP"
+    name = PICKUP
     BEAM_TO_GRIP_M = 0.02
 
     def activation(self) -> PobFailure | None:
@@ -118,7 +119,7 @@ class Pickup(_CargoPob):
 
 
 class Putdown(_CargoPob):
-    name = "PUTDOWN"
+    name = PUTDOWN
 
     def activation(self) -> PobFailure | None:
         g = self.robot.gripper()

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+from robot.bbl.names import FOLLOW_LINE
 from robot.bbl.perception import MARKER_HALF_M, MARKER_THRESHOLD, Odometry, blackness, front_range_m
 from robot.bbl.pob import Pob
 from robot.bbl.status import FailureReason, PobFailure, ReactiveResume, ReactiveStop, Status
@@ -45,7 +46,7 @@ _HELD_OVERHANG_M = GRIPPER_HOLD_AHEAD_M + BOX_SIDE_M / 2 - BODY_RADIUS_M
 
 
 class FollowLine(Pob):
-    name = "FOLLOW_LINE"
+    name = FOLLOW_LINE
     timeout_s = 60.0
     CRUISE_MPS = 0.20
     DECEL_MPS2 = 0.6

@@ -17,6 +17,7 @@ from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+from robot.bbl.names import TURN_LEFT, TURN_RIGHT
 from robot.bbl.pob import Pob
 from robot.bbl.registry import POBS, canonical_name
 from robot.bbl.status import (
@@ -36,7 +37,7 @@ from robot.world.interface import RobotInterface
 
 __all__ = ["BehaviourLayer", "QueueResult"]
 
-_TURNS = ("TURN_LEFT", "TURN_RIGHT")
+_TURNS = (TURN_LEFT, TURN_RIGHT)
 
 
 @dataclass(frozen=True)
@@ -120,9 +121,7 @@ class BehaviourLayer:
         if self._current is None:
             name = self._queue.popleft()
             self._index += 1
-            self._current = POBS[name](self.robot, self._emit)
-            if isinstance(self._current, Turn) and self._queue and self._queue[0] in _TURNS:
-                self._current.find_line = False      # first half of a reversal: see robot.bbl.turn
+            self._current = self._build(name)
             self._emit(PobStarted(self.robot.time_s(), self._index, name, len(self._names)))
         pob = self._current
         status = pob.tick()
@@ -137,6 +136,14 @@ class BehaviourLayer:
             failure = pob.failure_info or PobFailure(FailureReason.UNSPECIFIED, "the POB returned FAILURE without calling fail()")
             self._emit(PobFailed(now, self._index, pob.name, failure))
             self._finish(failure, pob.name)
+
+    def _build(self, name: str) -> Pob:
+        cls = POBS[name]
+        if issubclass(cls, Turn):
+            # A turn with another turn next is the first half of a reversal: see robot.bbl.turn.
+            reversing = bool(self._queue) and self._queue[0] in _TURNS
+            return cls(self.robot, self._emit, find_line=not reversing)
+        return cls(self.robot, self._emit)
 
     def run(self, names: Iterable[str], max_time_s: float = 900.0) -> QueueResult:
         """Run a queue to its end (robot clock bounded by ``max_time_s``) and return the outcome."""

@@ -6,10 +6,10 @@ sensor on the turning side meets it first, and the turn stops when the other
 sensor reads at least as black (the pair straddles the line).  No line by
 ``GIVE_UP_RAD`` means there is none there: the POB fails.
 
-A *pass-through* turn (``find_line = False``) is the first half of a reversal
-(the BBL sets it when another turn follows at once): the heading it ends on
-need not have a line, so it aligns with one if it meets it, and otherwise stops
-at 90 degrees by the encoders; the next turn then finds the line.
+A *pass-through* turn (built with ``find_line=False``) is the first half of a
+reversal (the BBL builds it so when another turn follows at once): the heading
+it ends on need not have a line, so it aligns with one if it meets it, and
+otherwise stops at 90 degrees by the encoders; the next turn then finds the line.
 """
 
 from __future__ import annotations
@@ -17,10 +17,12 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+from robot.bbl.names import TURN_LEFT, TURN_RIGHT
 from robot.bbl.perception import Odometry, blackness
-from robot.bbl.pob import Pob
+from robot.bbl.pob import EventSink, Pob
 from robot.bbl.status import FailureReason, Status
 from robot.bbl.steering import drive
+from robot.world.interface import RobotInterface
 from robot.world.khepera import AXLE_LENGTH_M
 
 __all__ = ["Turn", "TurnLeft", "TurnRight"]
@@ -38,7 +40,10 @@ class Turn(Pob):
     QUARTER_RAD = math.pi / 2
     DEAD_RECKON_LEAD_RAD = math.radians(0.3)   # the wheels' stopping rotation at the slow speed
 
-    find_line: bool = True
+    def __init__(self, robot: RobotInterface, emit: EventSink | None = None, *, find_line: bool = True) -> None:
+        super().__init__(robot, emit)
+        #: False for a pass-through turn: stop at 90 degrees if no line is met.
+        self.find_line = find_line
 
     def initialise(self) -> None:
         self.odo = Odometry(self.robot)
@@ -73,10 +78,10 @@ class Turn(Pob):
 
 
 class TurnLeft(Turn):
-    name = "TURN_LEFT"
+    name = TURN_LEFT
     direction = 1
 
 
 class TurnRight(Turn):
-    name = "TURN_RIGHT"
+    name = TURN_RIGHT
     direction = -1

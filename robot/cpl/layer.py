@@ -45,7 +45,7 @@ from clamr.model import Message as _Message
 
 from ..comms.peer import Incoming, Peer
 from ..errors import BadTaskError, CommsError, LplError
-from ..lpl.executor import JobReport
+from ..lpl.job import JobReport
 from ..lpl.onboard import domain_task_names
 from ..lpl.terms import Atom, format_atom
 from ..lpl.world_model import WorldModel

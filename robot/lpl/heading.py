@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from warehouse_maps import HEADINGS
 
-__all__ = ["turns_between", "turn_right", "turn_left", "TURN_LEFT", "TURN_RIGHT"]
+from ..bbl.names import TURN_LEFT, TURN_RIGHT, PobName
 
-TURN_LEFT = "TURN_LEFT"
-TURN_RIGHT = "TURN_RIGHT"
+__all__ = ["turns_between", "turn_right", "turn_left", "TURN_LEFT", "TURN_RIGHT"]
 
 
 def turn_right(heading: str) -> str:
@@ -20,7 +19,7 @@ def turn_left(heading: str) -> str:
     return HEADINGS[(HEADINGS.index(heading) + 3) % 4]
 
 
-def turns_between(current: str, wanted: str) -> tuple[str, ...]:
+def turns_between(current: str, wanted: str) -> tuple[PobName, ...]:
     """The shortest list of turn POBs from ``current`` to ``wanted``.
 
     A reversal is two right turns: the BBL has no U-turn POB, and always

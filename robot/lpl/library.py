@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..errors import PlanLibraryError
 from .persist import CorruptDocument, read_document, remove_stale_temporaries, set_aside, write_document
 from .terms import Atom, Step, atoms_key
 
@@ -78,19 +79,19 @@ class LibraryEntry:
                 stored_at=float(raw.get("stored_at", 0.0)),
                 uses=int(raw.get("uses", 0)),
             )
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, CorruptDocument) as exc:
             raise CorruptDocument(f"expected a library entry with domain, tasks, state, steps: {exc}") from None
 
 
 def _sym(value: Any) -> str:
     if not isinstance(value, str) or not value:
-        raise ValueError(f"expected a symbol, found {value!r}")
+        raise CorruptDocument(f"expected a symbol, found {value!r}")
     return value.upper()
 
 
 def _atom(value: Any) -> Atom:
     if not isinstance(value, list) or not value:
-        raise ValueError(f"expected a non-empty list of symbols, found {value!r}")
+        raise CorruptDocument(f"expected a non-empty list of symbols, found {value!r}")
     return tuple(_sym(v) for v in value)
 
 
@@ -112,7 +113,7 @@ class PlanLibrary:
         validator: Validator | None = None,
     ) -> None:
         if capacity < 1:
-            raise ValueError(f"expected a library capacity of at least 1, found {capacity}")
+            raise PlanLibraryError(f"expected a library capacity of at least 1, found {capacity}")
         self.path = path
         self.capacity = capacity
         self.validator = validator

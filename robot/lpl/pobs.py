@@ -1,6 +1,7 @@
 """POB orders: what the LPL hands the BBL.
 
-A POB order names one of the five Patterns of Behaviour (paper, Sec. 4) and
+A POB order names one of the five Patterns of Behaviour (paper, Sec. 4:
+their names are :mod:`robot.bbl.names`'s) and
 carries what the LPL expects it to achieve (the node it should end on, the
 heading after it, the box it handles), so a failure or a surprise can be
 compared with the plan.
@@ -9,15 +10,11 @@ compared with the plan.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
-__all__ = ["PobName", "POB_NAMES", "PobOrder", "FOLLOW_LINE", "PICKUP", "PUTDOWN"]
+from ..bbl.names import FOLLOW_LINE, PICKUP, POB_NAMES, PUTDOWN, TURN_LEFT, TURN_RIGHT, PobName
 
-PobName = Literal["FOLLOW_LINE", "TURN_LEFT", "TURN_RIGHT", "PICKUP", "PUTDOWN"]
-POB_NAMES: tuple[PobName, ...] = ("FOLLOW_LINE", "TURN_LEFT", "TURN_RIGHT", "PICKUP", "PUTDOWN")
-FOLLOW_LINE: PobName = "FOLLOW_LINE"
-PICKUP: PobName = "PICKUP"
-PUTDOWN: PobName = "PUTDOWN"
+# The names are the BBL's (robot.bbl.names); re-exported for the LPL's modules.
+__all__ = ["PobName", "POB_NAMES", "PobOrder", "FOLLOW_LINE", "TURN_LEFT", "TURN_RIGHT", "PICKUP", "PUTDOWN"]
 
 
 @dataclass(frozen=True)

@@ -17,19 +17,12 @@ from warehouse_maps import WarehouseMap
 
 from ..errors import TranslationError, WorldMismatchError
 from .heading import turn_left, turn_right, turns_between
-from .pobs import FOLLOW_LINE, PICKUP, PUTDOWN, PobName, PobOrder
+from .pobs import FOLLOW_LINE, PICKUP, PUTDOWN, TURN_RIGHT, PobName, PobOrder
+from .pose import NodePose
 from .routing import MapIndex, Route, route
 from .terms import Step, format_atom
 
-__all__ = ["Pose", "StepPobs", "Translator"]
-
-
-@dataclass(frozen=True)
-class Pose:
-    """Where the robot is (map node id) and which way it faces."""
-
-    node: str
-    heading: str
+__all__ = ["StepPobs", "Translator"]
 
 
 @dataclass(frozen=True)
@@ -39,7 +32,7 @@ class StepPobs:
     step: Step
     index: int
     pobs: tuple[PobOrder, ...]
-    pose_after: Pose
+    pose_after: NodePose
 
 
 class Translator:
@@ -58,7 +51,7 @@ class Translator:
     def translate_plan(
         self,
         steps: Sequence[Step],
-        pose: Pose,
+        pose: NodePose,
         cargo: Mapping[str, str] | None = None,
         first_index: int = 0,
     ) -> list[StepPobs]:
@@ -81,7 +74,7 @@ class Translator:
         return out
 
     def translate_step(
-        self, step: Step, pose: Pose, index: int = 0, cargo: Mapping[str, str] | None = None
+        self, step: Step, pose: NodePose, index: int = 0, cargo: Mapping[str, str] | None = None
     ) -> StepPobs:
         """Translate one step; raises TranslationError when it cannot start from ``pose``."""
         if not step:
@@ -97,7 +90,7 @@ class Translator:
             f"expected a step of !move, !pickup or !putdown, found {format_atom(step)}"
         )
 
-    def _move(self, step: Step, pose: Pose, index: int) -> StepPobs:
+    def _move(self, step: Step, pose: NodePose, index: int) -> StepPobs:
         if len(step) != 4:
             raise TranslationError(f"expected (!MOVE robot from to), found {format_atom(step)}")
         start, goal = self.index.node_id(step[2]), self.index.node_id(step[3])
@@ -118,9 +111,9 @@ class Translator:
             pobs += self._turns(heading, towards, here, index)
             heading = towards
             pobs.append(PobOrder(FOLLOW_LINE, here, nxt, heading, index))
-        return StepPobs(step, index, tuple(pobs), Pose(goal, heading))
+        return StepPobs(step, index, tuple(pobs), NodePose(goal, heading))
 
-    def _handle(self, step: Step, pose: Pose, index: int, cargo: Mapping[str, str]) -> StepPobs:
+    def _handle(self, step: Step, pose: NodePose, index: int, cargo: Mapping[str, str]) -> StepPobs:
         head = step[0].upper()
         if head == "!PICKUP" and len(step) != 3:
             raise TranslationError(f"expected (!PICKUP robot block), found {format_atom(step)}")
@@ -144,14 +137,13 @@ class Translator:
         pobs = self._turns(pose.heading, place.side, node, index)
         name: PobName = PICKUP if head == "!PICKUP" else PUTDOWN
         pobs.append(PobOrder(name, node, node, place.side, index, block=block.lower()))
-        return StepPobs(step, index, tuple(pobs), Pose(node, place.side))
+        return StepPobs(step, index, tuple(pobs), NodePose(node, place.side))
 
     @staticmethod
     def _turns(current: str, wanted: str, node: str, index: int) -> list[PobOrder]:
         out: list[PobOrder] = []
         heading = current
         for turn in turns_between(current, wanted):
-            heading = turn_right(heading) if turn == "TURN_RIGHT" else turn_left(heading)
-            name: PobName = "TURN_RIGHT" if turn == "TURN_RIGHT" else "TURN_LEFT"
-            out.append(PobOrder(name, node, node, heading, index))
+            heading = turn_right(heading) if turn == TURN_RIGHT else turn_left(heading)
+            out.append(PobOrder(turn, node, node, heading, index))
         return out

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 from warehouse_maps import WarehouseMap
 
 from ..errors import TranslationError, WorldMismatchError
+from .pose import NodePose
 from .routing import MapIndex
 from .terms import Atom, Step, format_atom
-from .translate import Pose
 
 __all__ = ["WorldModel", "NOTHING"]
 
@@ -32,7 +32,7 @@ class WorldModel:
 
     map: WarehouseMap
     robot: str
-    pose: Pose
+    pose: NodePose
     holding: str = NOTHING
     cargo: dict[str, str] = field(default_factory=dict)  # BLOCK -> map node id
 
@@ -41,7 +41,7 @@ class WorldModel:
         """Beliefs at the start: the robot's start pose and the map's cargo."""
         start = warehouse.robot(robot_id)
         cargo = {box.id.upper(): box.place for box in warehouse.cargo}
-        return cls(warehouse, robot_id.upper(), Pose(start.node, start.heading), NOTHING, cargo)
+        return cls(warehouse, robot_id.upper(), NodePose(start.node, start.heading), NOTHING, cargo)
 
     # -- facts ------------------------------------------------------------
 
@@ -73,7 +73,7 @@ class WorldModel:
 
     # -- updates ----------------------------------------------------------
 
-    def apply_step(self, step: Step, pose_after: Pose) -> None:
+    def apply_step(self, step: Step, pose_after: NodePose) -> None:
         """Believe the effects of a step that the BBL carried out."""
         head = step[0].upper()
         if head == "!PICKUP":
@@ -88,7 +88,7 @@ class WorldModel:
             raise TranslationError(f"expected !move, !pickup or !putdown, found {format_atom(step)}")
         self.pose = pose_after
 
-    def observe_pose(self, pose: Pose) -> None:
+    def observe_pose(self, pose: NodePose) -> None:
         """Correct the belief about where the robot is (after a failed POB)."""
         self.pose = pose
 

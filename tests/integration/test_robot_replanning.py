@@ -13,7 +13,7 @@ import pymunk
 import warehouse_maps as wm
 from clamr import Message, Performative, encode
 from robot.agent import AgentConfig, RobotAgent
-from robot.lpl.executor import JobEvent, JobReport
+from robot.lpl.job import JobEvent, JobReport
 from robot.world import Rect
 from workstation import WorkstationConfig, running_workstation
 

@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 
 import warehouse_maps as wm
 from robot.lpl.heading import turn_left, turn_right
-from robot.lpl.translate import Pose, Translator
+from robot.lpl.pose import NodePose
+from robot.lpl.translate import Translator
 
 MAPS = {name: wm.load_map(name) for name in ("forklift", "warehouse")}
 
@@ -31,7 +32,7 @@ def test_replayed_pobs_follow_tracks_and_reach_each_goal(case: tuple[str, str, l
     name, heading, nodes = case
     m = MAPS[name]
     plan = [("!MOVE", "ROBOT1", a.upper(), b.upper()) for a, b in zip(nodes, nodes[1:])]
-    steps = Translator(m, "robot1").translate_plan(plan, Pose(nodes[0], heading))
+    steps = Translator(m, "robot1").translate_plan(plan, NodePose(nodes[0], heading))
     node, facing = nodes[0], heading
     for translated, goal in zip(steps, nodes[1:]):
         for pob in translated.pobs:
@@ -44,7 +45,7 @@ def test_replayed_pobs_follow_tracks_and_reach_each_goal(case: tuple[str, str, l
                 facing = turn_left(facing)
             assert (pob.end_node, pob.heading) == (node, facing)
         assert node == goal
-        assert translated.pose_after == Pose(node, facing)
+        assert translated.pose_after == NodePose(node, facing)
         # Never two turns in a row that cancel out, never a turn at the end of a move.
         names = [p.name for p in translated.pobs]
         assert not names or names[-1] == "FOLLOW_LINE"
@@ -56,6 +57,6 @@ def test_replayed_pobs_follow_tracks_and_reach_each_goal(case: tuple[str, str, l
 def test_handling_cargo_ends_facing_the_place(node: str, heading: str) -> None:
     m = MAPS["forklift"]
     t = Translator(m, "robot1")
-    pickup = t.translate_step(("!PICKUP", "ROBOT1", "BLOCK9"), Pose(node, heading))
-    assert pickup.pose_after == Pose(node, m.places[node].side)
+    pickup = t.translate_step(("!PICKUP", "ROBOT1", "BLOCK9"), NodePose(node, heading))
+    assert pickup.pose_after == NodePose(node, m.places[node].side)
     assert [p.name for p in pickup.pobs][-1] == "PICKUP" and len(pickup.pobs) <= 3

@@ -9,7 +9,7 @@ from clamr import codec
 from robot.errors import BadTaskError, WorldMismatchError
 from robot.lpl.request import build_request
 from robot.lpl.terms import parse_atom
-from robot.lpl.translate import Pose
+from robot.lpl.pose import NodePose
 from robot.lpl.world_model import WorldModel
 
 FORKLIFT = wm.load_map("forklift")
@@ -45,14 +45,14 @@ def test_full_facts_list_every_free_place() -> None:
 
 def test_steps_update_the_beliefs() -> None:
     world = WorldModel.from_map(FORKLIFT, "robot1")
-    world.apply_step(("!MOVE", "ROBOT1", "NODE1", "NODE6"), Pose("node6", "south"))
-    world.apply_step(("!PICKUP", "ROBOT1", "BLOCK1"), Pose("node6", "west"))
+    world.apply_step(("!MOVE", "ROBOT1", "NODE1", "NODE6"), NodePose("node6", "south"))
+    world.apply_step(("!PICKUP", "ROBOT1", "BLOCK1"), NodePose("node6", "west"))
     assert world.holding == "BLOCK1" and "BLOCK1" not in world.cargo
     assert ("FREE", "NODE6") in world.facts()
-    world.apply_step(("!MOVE", "ROBOT1", "NODE6", "NODE11"), Pose("node11", "west"))
-    world.apply_step(("!PUTDOWN", "ROBOT1", "BLOCK1", "NODE11"), Pose("node11", "south"))
+    world.apply_step(("!MOVE", "ROBOT1", "NODE6", "NODE11"), NodePose("node11", "west"))
+    world.apply_step(("!PUTDOWN", "ROBOT1", "BLOCK1", "NODE11"), NodePose("node11", "south"))
     assert world.cargo == {"BLOCK1": "node11"} and world.holding == "NOTHING"
-    assert world.pose == Pose("node11", "south")
+    assert world.pose == NodePose("node11", "south")
     assert ("FREE", "NODE11") not in world.facts()
 
 

@@ -5,6 +5,8 @@ queue; when the queue succeeds the step's effects are believed.  When a POB
 fails, or a peer tells the robot the world is not what the plan assumed,
 the LPL corrects its beliefs, brings the robot back to a node if needed,
 and re-plans from the new state instead of stopping (bounded attempts).
+What a failure means, and which tasks are left to re-plan, depend on the
+planning domain: the runner asks the domain's policy (:mod:`robot.lpl.policy`).
 """
 
 from __future__ import annotations
@@ -12,20 +14,22 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
-from ..bbl import BehaviourLayer, FailureReason, QueueFinished
+from ..bbl import BehaviourLayer, PobStarted, PobSucceeded, QueueFinished
 from ..bbl.status import Event as BblEvent
 from ..errors import LplError, NoPlanError, TranslationError
-from .heading import turn_right
+from .domains import policy_for
+from .job import JobEvent, JobReport, PlanRecord
 from .layer import LocalPlanningLayer, PlanOutcome
-from .pobs import PobOrder
+from .pobs import PobName, PobOrder
+from .policy import DomainPolicy
+from .pose import NodePose
 from .terms import Atom, Step, format_atom
-from .translate import Pose, StepPobs
-from .world_model import NOTHING
+from .translate import StepPobs
+from .world_model import WorldModel
 
-__all__ = ["JobRunner", "JobReport", "PlanRecord", "JobEvent"]
+__all__ = ["JobRunner", "MAX_REPLANS"]
 
 #: How many times one job may re-plan before it gives up.
 MAX_REPLANS = 3
@@ -33,48 +37,13 @@ MAX_REPLANS = 3
 TICKS_PER_YIELD = 50
 
 
-@dataclass(frozen=True)
-class PlanRecord:
-    """A plan the job used, and where it came from."""
-
-    steps: tuple[Step, ...]
-    source: str
-    robot_cpu_s: float
-    reason: str  # why this plan was needed: "task", or what forced a re-plan
-
-
-@dataclass
-class JobReport:
-    """What a job did: the summary the robot prints at the end of it."""
-
-    tasks: tuple[Atom, ...]
-    ok: bool = False
-    plans: list[PlanRecord] = field(default_factory=list)
-    steps_done: list[Step] = field(default_factory=list)
-    pobs: list[str] = field(default_factory=list)
-    failure: str | None = None
-    replans: int = 0
-    sim_time_s: float = 0.0
-    wall_time_s: float = 0.0
-    first_pob_wall_s: float | None = None
-    final_pose: Pose | None = None
-    holding: str = NOTHING
-    cargo: dict[str, str] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class JobEvent:
-    """Progress for the live view: kind is plan, step, pob, pob-done, replan, note, done."""
-
-    kind: str
-    text: str
-    step_index: int = -1
-    step_total: int = 0
-    data: Any = None
-
-
 class JobRunner:
-    """Drives the LPL and the BBL through one job at a time."""
+    """Drives the LPL and the BBL through one job at a time.
+
+    ``policy`` is the planning domain's re-planning and recovery policy;
+    by default the one :func:`robot.lpl.domains.policy_for` gives for the
+    LPL's domain.
+    """
 
     def __init__(
         self,
@@ -83,12 +52,14 @@ class JobRunner:
         on_event: Callable[[JobEvent], None] | None = None,
         realtime_factor: float | None = None,
         max_sim_s_per_step: float = 600.0,
+        policy: DomainPolicy | None = None,
     ) -> None:
         self.lpl = lpl
         self.bbl = bbl
         self.on_event = on_event or (lambda event: None)
         self.realtime_factor = realtime_factor
         self.max_sim_s_per_step = max_sim_s_per_step
+        self.policy = policy if policy is not None else policy_for(lpl.domain)
         #: Bumped by the CPL whenever a peer changes the robot's beliefs.
         self.world_version = 0
 
@@ -103,7 +74,7 @@ class JobRunner:
         try:
             await self._run(list(tasks), report, wall0)
             report.ok = True
-        except (LplError, TranslationError) as exc:
+        except LplError as exc:
             report.failure = str(exc)
         finally:
             report.wall_time_s = time.perf_counter() - wall0
@@ -139,25 +110,8 @@ class JobRunner:
             if report.replans > MAX_REPLANS:
                 raise NoPlanError(f"gave up after {MAX_REPLANS} re-plans; last problem: {surprise}")
             reason = surprise
-            current_tasks = self._remaining_tasks(tasks)
+            current_tasks = self.policy.remaining_tasks(tasks, self.lpl.world)
             self._emit("replan", f"re-planning: {surprise}")
-
-    def _remaining_tasks(self, tasks: list[Atom]) -> list[Atom]:
-        """What is left to plan for from the current beliefs.
-
-        The forklift methods start from an empty gripper; a robot already
-        holding the task's box needs only to go to the target and put down.
-        """
-        world = self.lpl.world
-        if world.holding == NOTHING:
-            return tasks
-        out: list[Atom] = []
-        for task in tasks:
-            if task[0] in ("UNLOAD", "LOAD") and len(task) == 4 and task[2] == world.holding:
-                out += [("GOTO", task[1], task[3]), ("!PUTDOWN", task[1], task[2], task[3])]
-            else:
-                out.append(task)
-        return out
 
     async def _execute(self, outcome: PlanOutcome, report: JobReport, wall0: float) -> str | None:
         """Run a plan; None when it completed, else why a re-plan is needed."""
@@ -199,7 +153,7 @@ class JobRunner:
 
     async def _run_step(self, translated: StepPobs, report: JobReport, wall0: float) -> str | None:
         names = [p.name for p in translated.pobs]
-        finished = await self._run_queue(names, report, wall0, translated.pobs)
+        finished = await self._run_queue(names, report, wall0)
         if finished.ok:
             return None
         assert finished.failure is not None and finished.failed_pob is not None
@@ -208,45 +162,16 @@ class JobRunner:
         what = f"{order.name} at {order.node} failed: {finished.failure}"
         self._emit("note", what)
         self._believe_progress(translated.pobs[:failed_index])
-        await self._recover(order, finished.failure.reason, report, wall0)
+        await self.policy.recover(order, finished.failure.reason, _Recovery(self, report, wall0))
         return what
 
     def _believe_progress(self, done: Sequence[PobOrder]) -> None:
         """Move the pose belief along the POBs that did succeed."""
         if done:
             last = done[-1]
-            self.lpl.world.observe_pose(Pose(last.end_node, last.heading))
+            self.lpl.world.observe_pose(NodePose(last.end_node, last.heading))
 
-    async def _recover(self, order: PobOrder, reason: FailureReason, report: JobReport, wall0: float) -> None:
-        world = self.lpl.world
-        gripper = self.bbl.robot.gripper()
-        if order.name == "FOLLOW_LINE":
-            # Stuck between two nodes: mark the track, turn round, drive back.
-            self.lpl.translator.blocked.add(frozenset((order.node, order.end_node)))
-            back = await self._run_queue(["TURN_RIGHT", "TURN_RIGHT", "FOLLOW_LINE"], report, wall0, None)
-            if not back.ok:
-                raise TranslationError(
-                    f"could not get back to {order.node} after {reason.value} on the track to "
-                    f"{order.end_node}: {back.failure}"
-                )
-            world.observe_pose(Pose(order.node, turn_right(turn_right(order.heading))))
-        elif order.name == "PICKUP":
-            world.observe_pose(Pose(order.node, order.heading))
-            if order.block is not None and not gripper.holding:
-                world.observe_missing(order.block)
-        elif order.name == "PUTDOWN":
-            world.observe_pose(Pose(order.node, order.heading))
-        else:  # a turn that found no line: the heading is no longer known
-            raise TranslationError(f"{order.name} at {order.node} failed ({reason.value}); heading lost")
-        world.observe_holding(world.holding if gripper.holding else None)
-
-    async def _run_queue(
-        self,
-        names: Sequence[str],
-        report: JobReport,
-        wall0: float,
-        orders: Sequence[PobOrder] | None,
-    ) -> QueueFinished:
+    async def _run_queue(self, names: Sequence[str], report: JobReport, wall0: float) -> QueueFinished:
         robot = self.bbl.robot
         self.bbl.submit(names)
         start_sim = robot.time_s()
@@ -257,21 +182,17 @@ class JobRunner:
             if robot.time_s() - start_sim > self.max_sim_s_per_step:
                 self.bbl.cancel()
             for event in self.bbl.tick():
-                finished = self._on_bbl_event(event, report, wall0, orders) or finished
+                finished = self._on_bbl_event(event, report, wall0) or finished
             ticks += 1
             if ticks % TICKS_PER_YIELD == 0:
                 await self._yield(robot.time_s() - start_sim, start_wall)
         for event in self.bbl.tick() if finished is None else ():
-            finished = self._on_bbl_event(event, report, wall0, orders) or finished
+            finished = self._on_bbl_event(event, report, wall0) or finished
         if finished is None:
             raise TranslationError("expected the BBL to report the end of its queue, found no report")
         return finished
 
-    def _on_bbl_event(
-        self, event: BblEvent, report: JobReport, wall0: float, orders: Sequence[PobOrder] | None
-    ) -> QueueFinished | None:
-        from ..bbl import PobStarted, PobSucceeded
-
+    def _on_bbl_event(self, event: BblEvent, report: JobReport, wall0: float) -> QueueFinished | None:
         if isinstance(event, PobStarted):
             if report.first_pob_wall_s is None:
                 report.first_pob_wall_s = time.perf_counter() - wall0
@@ -292,3 +213,25 @@ class JobRunner:
                 await asyncio.sleep(ahead)
                 return
         await asyncio.sleep(0)
+
+
+class _Recovery:
+    """The :class:`~robot.lpl.policy.RecoveryActions` of one job, handed to the policy."""
+
+    def __init__(self, runner: JobRunner, report: JobReport, wall0: float) -> None:
+        self._runner = runner
+        self._report = report
+        self._wall0 = wall0
+
+    @property
+    def world(self) -> WorldModel:
+        return self._runner.lpl.world
+
+    def gripper_holding(self) -> bool:
+        return self._runner.bbl.robot.gripper().holding
+
+    def block_track(self, a: str, b: str) -> None:
+        self._runner.lpl.translator.blocked.add(frozenset((a, b)))
+
+    async def run_pobs(self, names: Sequence[PobName]) -> QueueFinished:
+        return await self._runner._run_queue(names, self._report, self._wall0)
