@@ -1,7 +1,9 @@
 """Errors raised while loading or validating a warehouse map.
 
 Every message names the map file and the fault, so a person editing a map
-by hand can find the mistake without reading the loader.
+by hand can find the mistake without reading the loader.  Lookups on a
+loaded map (a node, obstacle or robot it does not have) are errors of the
+caller, not of the map: they name the map and raise :class:`MapLookupError`.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ __all__ = [
     "TrackBlockedError",
     "PlaceError",
     "DisconnectedMapError",
+    "MapLookupError",
+    "NoHeadingError",
 ]
 
 
@@ -73,3 +77,18 @@ class PlaceError(MapError):
 
 class DisconnectedMapError(MapError):
     """The track graph falls apart into pieces the robot cannot drive between."""
+
+
+class MapLookupError(MapError, KeyError):
+    """A caller asked a map for a node, obstacle, robot or track end it does not have.
+
+    Also a KeyError, so code written as a dictionary lookup keeps working.
+    """
+
+    def __str__(self) -> str:
+        # KeyError would print the message quoted, as if it were the missing key.
+        return f"{self.source}: {self.fault}"
+
+
+class NoHeadingError(MapError, ValueError):
+    """A heading was asked for between two nodes at the same point."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -133,6 +134,25 @@ class _Reader:
                 return heading
         raise self.fail(where, "one of north, east, south, west", value)
 
+    def objects(
+        self, top: dict[str, Any], list_name: str, id_field: str, duplicate: str
+    ) -> Iterator[tuple[str, dict[str, Any], str]]:
+        """(JSON path, object, id) for each object of the optional list ``top[list_name]``.
+
+        Each id is checked unique before the caller reads the rest of its
+        object; ``duplicate`` is the message for a repeated one, with ``{}``
+        (or ``{!r}``) where the id goes.
+        """
+        seen: set[str] = set()
+        for i, item in enumerate(self.lst(top.get(list_name, []), list_name)):
+            where = f"{list_name}[{i}]"
+            obj = self.obj(item, where)
+            ident = self.string(self.field(obj, id_field, where), f"{where}.{id_field}")
+            if ident in seen:
+                raise DuplicateIdError(self.source, duplicate.format(ident))
+            seen.add(ident)
+            yield where, obj, ident
+
     def kind(self, value: object, where: str) -> ObstacleKind:
         for kind in _KINDS:
             if value == kind:
@@ -148,90 +168,35 @@ def _build(raw: object, source: str) -> WarehouseMap:
     track_width = r.number(top.get("track_width_m", 0.02), "track_width_m")
     if not 0 < track_width < 0.2:
         raise r.fail("track_width_m", "a width between 0 and 0.2 m", track_width)
-
-    nodes: dict[str, Node] = {}
-    for node_id, xy in r.obj(r.field(top, "nodes", "map"), "nodes").items():
-        x, y = r.point(xy, f"nodes.{node_id}")
-        nodes[node_id] = Node(node_id, x, y)
-
-    tracks: list[Track] = []
-    seen_tracks: set[frozenset[str]] = set()
-    for i, pair in enumerate(r.lst(r.field(top, "tracks", "map"), "tracks")):
-        ends = r.lst(pair, f"tracks[{i}]")
-        if len(ends) != 2:
-            raise r.fail(f"tracks[{i}]", "[node, node]", pair)
-        a, b = r.string(ends[0], f"tracks[{i}][0]"), r.string(ends[1], f"tracks[{i}][1]")
-        key = frozenset((a, b))
-        if key in seen_tracks:
-            raise DuplicateIdError(source, f"track {a}-{b} is listed twice")
-        seen_tracks.add(key)
-        tracks.append(Track(a, b))
-
-    obstacles: list[Obstacle] = []
-    for i, item in enumerate(r.lst(top.get("obstacles", []), "obstacles")):
-        where = f"obstacles[{i}]"
-        o = r.obj(item, where)
-        oid = r.string(r.field(o, "id", where), f"{where}.id")
-        if any(existing.id == oid for existing in obstacles):
-            raise DuplicateIdError(source, f"obstacle id {oid!r} is used twice")
-        (x0, y0), (x1, y1) = r.point(r.field(o, "min", where), f"{where}.min"), r.point(
-            r.field(o, "max", where), f"{where}.max"
+    nodes = _nodes(r, top)
+    tracks = _tracks(r, top)
+    obstacles = [
+        _obstacle(r, o, oid, where)
+        for where, o, oid in r.objects(top, "obstacles", "id", "obstacle id {!r} is used twice")
+    ]
+    places = {
+        node_id: _place(r, p, node_id, where)
+        for where, p, node_id in r.objects(top, "places", "node", "node {} has two cargo places")
+    }
+    cargo = [
+        Cargo(cid, r.string(r.field(c, "place", where), f"{where}.place"))
+        for where, c, cid in r.objects(top, "cargo", "id", "cargo id {!r} is used twice")
+    ]
+    robots = [
+        RobotStart(
+            rid,
+            r.string(r.field(s, "node", where), f"{where}.node"),
+            r.heading(r.field(s, "heading", where), f"{where}.heading"),
         )
-        if not (x0 < x1 and y0 < y1):
-            raise r.fail(where, "min below and left of max", [[x0, y0], [x1, y1]])
-        obstacles.append(Obstacle(oid, r.kind(r.field(o, "kind", where), f"{where}.kind"), x0, y0, x1, y1))
-
-    places: dict[str, Place] = {}
-    for i, item in enumerate(r.lst(top.get("places", []), "places")):
-        where = f"places[{i}]"
-        p = r.obj(item, where)
-        node_id = r.string(r.field(p, "node", where), f"{where}.node")
-        if node_id in places:
-            raise DuplicateIdError(source, f"node {node_id} has two cargo places")
-        if "side" not in p:
-            raise MapSchemaError(source, f"{where}: cargo place at {node_id} has no facing side")
-        places[node_id] = Place(
-            node_id,
-            r.string(r.field(p, "obstacle", where), f"{where}.obstacle"),
-            r.heading(p["side"], f"{where}.side"),
-        )
-
-    cargo: list[Cargo] = []
-    for i, item in enumerate(r.lst(top.get("cargo", []), "cargo")):
-        where = f"cargo[{i}]"
-        c = r.obj(item, where)
-        cid = r.string(r.field(c, "id", where), f"{where}.id")
-        if any(existing.id == cid for existing in cargo):
-            raise DuplicateIdError(source, f"cargo id {cid!r} is used twice")
-        cargo.append(Cargo(cid, r.string(r.field(c, "place", where), f"{where}.place")))
-
-    robots: list[RobotStart] = []
-    for i, item in enumerate(r.lst(top.get("robots", []), "robots")):
-        where = f"robots[{i}]"
-        s = r.obj(item, where)
-        rid = r.string(r.field(s, "id", where), f"{where}.id")
-        if any(existing.id == rid for existing in robots):
-            raise DuplicateIdError(source, f"robot id {rid!r} is used twice")
-        robots.append(
-            RobotStart(
-                rid,
-                r.string(r.field(s, "node", where), f"{where}.node"),
-                r.heading(r.field(s, "heading", where), f"{where}.heading"),
-            )
-        )
-
-    all_ids: dict[str, str] = {}
-    for kind, ids in (
-        ("node", list(nodes)),
-        ("obstacle", [o.id for o in obstacles]),
-        ("cargo", [c.id for c in cargo]),
-        ("robot", [s.id for s in robots]),
-    ):
-        for one in ids:
-            if one in all_ids:
-                raise DuplicateIdError(source, f"id {one!r} names both a {all_ids[one]} and a {kind}")
-            all_ids[one] = kind
-
+        for where, s, rid in r.objects(top, "robots", "id", "robot id {!r} is used twice")
+    ]
+    _check_ids_distinct(
+        source,
+        node=list(nodes),
+        obstacle=[o.id for o in obstacles],
+        cargo=[c.id for c in cargo],
+        robot=[s.id for s in robots],
+    )
     return WarehouseMap(
         name=name,
         description=description,
@@ -244,3 +209,56 @@ def _build(raw: object, source: str) -> WarehouseMap:
         robots=tuple(robots),
         source=source,
     )
+
+
+def _nodes(r: _Reader, top: dict[str, Any]) -> dict[str, Node]:
+    nodes: dict[str, Node] = {}
+    for node_id, xy in r.obj(r.field(top, "nodes", "map"), "nodes").items():
+        x, y = r.point(xy, f"nodes.{node_id}")
+        nodes[node_id] = Node(node_id, x, y)
+    return nodes
+
+
+def _tracks(r: _Reader, top: dict[str, Any]) -> list[Track]:
+    tracks: list[Track] = []
+    seen: set[frozenset[str]] = set()
+    for i, pair in enumerate(r.lst(r.field(top, "tracks", "map"), "tracks")):
+        ends = r.lst(pair, f"tracks[{i}]")
+        if len(ends) != 2:
+            raise r.fail(f"tracks[{i}]", "[node, node]", pair)
+        a, b = r.string(ends[0], f"tracks[{i}][0]"), r.string(ends[1], f"tracks[{i}][1]")
+        key = frozenset((a, b))
+        if key in seen:
+            raise DuplicateIdError(r.source, f"track {a}-{b} is listed twice")
+        seen.add(key)
+        tracks.append(Track(a, b))
+    return tracks
+
+
+def _obstacle(r: _Reader, o: dict[str, Any], oid: str, where: str) -> Obstacle:
+    (x0, y0), (x1, y1) = r.point(r.field(o, "min", where), f"{where}.min"), r.point(
+        r.field(o, "max", where), f"{where}.max"
+    )
+    if not (x0 < x1 and y0 < y1):
+        raise r.fail(where, "min below and left of max", [[x0, y0], [x1, y1]])
+    return Obstacle(oid, r.kind(r.field(o, "kind", where), f"{where}.kind"), x0, y0, x1, y1)
+
+
+def _place(r: _Reader, p: dict[str, Any], node_id: str, where: str) -> Place:
+    if "side" not in p:
+        raise MapSchemaError(r.source, f"{where}: cargo place at {node_id} has no facing side")
+    return Place(
+        node_id,
+        r.string(r.field(p, "obstacle", where), f"{where}.obstacle"),
+        r.heading(p["side"], f"{where}.side"),
+    )
+
+
+def _check_ids_distinct(source: str, **ids_by_kind: list[str]) -> None:
+    """One id names one thing: a node, obstacle, cargo box and robot never share one."""
+    all_ids: dict[str, str] = {}
+    for kind, ids in ids_by_kind.items():
+        for one in ids:
+            if one in all_ids:
+                raise DuplicateIdError(source, f"id {one!r} names both a {all_ids[one]} and a {kind}")
+            all_ids[one] = kind

@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from .errors import MapLookupError, NoHeadingError
+
 __all__ = [
     "HEADINGS",
     "HEADING_VECTORS",
@@ -61,7 +63,9 @@ class Track:
             return self.b
         if node_id == self.b:
             return self.a
-        raise KeyError(f"track {self.a}-{self.b} does not touch {node_id}")
+        raise MapLookupError(
+            f"track {self.a}-{self.b}", f"expected one of its ends {self.a} or {self.b}, found {node_id!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -138,11 +142,12 @@ class WarehouseMap:
         object.__setattr__(self, "_adjacency", frozen)
 
     def node(self, node_id: str) -> Node:
-        """The node called ``node_id``; KeyError names the map when it is missing."""
+        """The node called ``node_id``; MapLookupError (a KeyError) names the map when it is missing."""
         try:
             return self.nodes[node_id]
         except KeyError:
-            raise KeyError(f"map {self.name!r} has no node {node_id!r}") from None
+            known = sorted(self.nodes, key=_natural_key)
+            raise MapLookupError(f"map {self.name!r}", f"expected a node among {known}, found {node_id!r}") from None
 
     def neighbours(self, node_id: str) -> tuple[str, ...]:
         """Nodes one track away from ``node_id``, in natural-sort order."""
@@ -155,7 +160,10 @@ class WarehouseMap:
         dx, dy = nb.x_m - na.x_m, nb.y_m - na.y_m
         if abs(dx) >= abs(dy):
             if dx == 0:
-                raise ValueError(f"nodes {a} and {b} are at the same point")
+                raise NoHeadingError(
+                    f"map {self.name!r}",
+                    f"expected nodes {a} and {b} at two points, found both at ({na.x_m:g}, {na.y_m:g})",
+                )
             return "east" if dx > 0 else "west"
         return "north" if dy > 0 else "south"
 
@@ -169,7 +177,8 @@ class WarehouseMap:
         for obstacle in self.obstacles:
             if obstacle.id == obstacle_id:
                 return obstacle
-        raise KeyError(f"map {self.name!r} has no obstacle {obstacle_id!r}")
+        known = [o.id for o in self.obstacles]
+        raise MapLookupError(f"map {self.name!r}", f"expected an obstacle among {known}, found {obstacle_id!r}")
 
     def place_at(self, node_id: str) -> Place | None:
         """The cargo place at ``node_id``, or None when the node is only a turn."""
@@ -184,7 +193,8 @@ class WarehouseMap:
         for start in self.robots:
             if start.id == robot_id:
                 return start
-        raise KeyError(f"map {self.name!r} has no robot {robot_id!r}")
+        known = [r.id for r in self.robots]
+        raise MapLookupError(f"map {self.name!r}", f"expected a robot among {known}, found {robot_id!r}")
 
     def bounds_m(self) -> tuple[float, float, float, float]:
         """(min_x, min_y, max_x, max_y) around every node and obstacle."""

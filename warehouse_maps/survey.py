@@ -28,9 +28,9 @@ def nearest_in_direction(warehouse: WarehouseMap, node_id: str, heading: str) ->
         ox, oy = other.x_m - origin.x_m, other.y_m - origin.y_m
         along = ox * dx + oy * dy
         across = ox * dy - oy * dx
-        if along > _EPS and abs(across) <= _EPS:
-            if best is None or along < best[0]:
-                best = (along, other.id)
+        ahead = along > _EPS and abs(across) <= _EPS
+        if ahead and (best is None or along < best[0]):
+            best = (along, other.id)
     return best[1] if best else None
 
 
