@@ -24,17 +24,22 @@ from robot.bbl import (
     ReactiveResume,
     ReactiveStop,
 )
+from robot.bbl.status import Status
+from robot.bbl.turn import TurnLeft
 from robot.world import NoiseConfig, Rect, World, WorldConfig
 
 ARRIVAL_TOLERANCE_M = 0.005
 HEADING_TOLERANCE_DEG = 3.0
 SEEDS = (1, 2, 3)
 HEADINGS = ("north", "east", "south", "west")   # clockwise
-# Fig. 9 of the paper, in its own spelling (also /work/shared/paper/fig9-pobs.txt).
+# Fig. 9 of the paper, in its own spelling.
 FIG9_PAPER = ["FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT",
               "FOLLOW LINE", "TURN RIGHT", "PICKUP", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT",
               "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT", "FOLLOW LINE", "TURN LEFT", "PUT DOWN"]
-FIG9_DESIGN = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
+# The same 19 POBs as DESIGN.md spells them.
+FIG9_DESIGN = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT",
+               "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT",
+               "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
 
 FORKLIFT = wm.load_map("forklift")
 DIRECTED_TRACKS = [(t.a, t.b) for t in FORKLIFT.tracks] + [(t.b, t.a) for t in FORKLIFT.tracks]
@@ -276,3 +281,18 @@ def test_turn_towards_no_line_fails() -> None:
     result = BehaviourLayer(world.interface).run(["TURN_LEFT"])
     assert result.failure is not None and result.failure.reason is FailureReason.NO_LINE_FOUND
     assert "expected a line within" in result.failure.detail
+
+
+@pytest.mark.parametrize("seed", (None, *SEEDS))
+def test_a_turn_built_as_pass_through_stops_at_ninety_degrees_where_there_is_no_line(seed: int | None) -> None:
+    # node1 has no line to the west: the same turn that fails above succeeds when
+    # built with find_line=False, ending by its encoders on the new heading.
+    world = _world(("node1", "north"), seed)
+    turn = TurnLeft(world.interface, find_line=False)
+    status = Status.RUNNING
+    while status is Status.RUNNING and world.time_s < turn.timeout_s:
+        status = turn.tick()
+        world.interface.wait_tick()
+    assert status is Status.SUCCESS, turn.failure_info
+    assert _heading_error_deg(world, "west") <= HEADING_TOLERANCE_DEG
+    assert _at(world, "node1")

@@ -6,6 +6,8 @@ import pytest
 
 import warehouse_maps as wm
 from robot.bbl import (
+    POB_NAMES,
+    POBS,
     BehaviourLayer,
     Event,
     FailureReason,
@@ -23,6 +25,16 @@ from robot.world import World
 @pytest.fixture
 def world() -> World:
     return World(wm.load_map("forklift"), "robot1")
+
+
+def test_one_list_of_names_for_the_bbl_and_the_lpl() -> None:
+    import robot.lpl
+    from robot.bbl import names
+
+    # Every POB class is keyed by its own name, in the order of the one list.
+    assert tuple(POBS) == POB_NAMES == names.POB_NAMES
+    assert all(cls.name == name for name, cls in POBS.items())
+    assert robot.lpl.POB_NAMES is names.POB_NAMES
 
 
 def test_names_are_normalised_from_the_papers_spelling() -> None:
