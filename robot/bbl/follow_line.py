@@ -103,14 +103,16 @@ class FollowLine(Pob):
         s = self.odo.distance_m()
         if self.lost_from_m is not None and s - self.lost_from_m > self.LINE_LOST_M:
             return PobFailure(FailureReason.LINE_LOST,
-                              f"expected black tape under the ground sensors, found none for {s - self.lost_from_m:.3f} m "
-                              f"after {self.lost_from_m:.3f} m of the track")
-        if self.blocked_since_s is not None and self.robot.time_s() - self.blocked_since_s > self.BLOCKED_TIMEOUT_S:
+                              "expected black tape under the ground sensors, found none for "
+                              f"{s - self.lost_from_m:.3f} m after {self.lost_from_m:.3f} m of the track")
+        blocked_since_s = self.blocked_since_s
+        if blocked_since_s is not None and self.robot.time_s() - blocked_since_s > self.BLOCKED_TIMEOUT_S:
             return PobFailure(FailureReason.BLOCKED,
                               f"expected the track ahead to clear within {self.BLOCKED_TIMEOUT_S} s, "
                               f"found an obstacle closer than {self.STOP_RANGE_M} m")
         if s > self.MAX_TRAVEL_M:
-            return PobFailure(FailureReason.LINE_LOST, f"expected a node marker within {self.MAX_TRAVEL_M} m, found none")
+            return PobFailure(FailureReason.LINE_LOST,
+                              f"expected a node marker within {self.MAX_TRAVEL_M} m, found none")
         return None
 
     def _needed_range_m(self) -> float:

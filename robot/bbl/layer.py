@@ -21,6 +21,7 @@ from robot.bbl.names import TURN_LEFT, TURN_RIGHT
 from robot.bbl.pob import Pob
 from robot.bbl.registry import POBS, canonical_name
 from robot.bbl.status import (
+    NO_REASON_GIVEN,
     Event,
     FailureReason,
     PobFailed,
@@ -133,7 +134,7 @@ class BehaviourLayer:
             if not self._queue:
                 self._finish(None, None)
         elif status is Status.FAILURE:
-            failure = pob.failure_info or PobFailure(FailureReason.UNSPECIFIED, "the POB returned FAILURE without calling fail()")
+            failure = pob.failure_info or NO_REASON_GIVEN
             self._emit(PobFailed(now, self._index, pob.name, failure))
             self._finish(failure, pob.name)
 

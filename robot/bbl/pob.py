@@ -21,7 +21,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import ClassVar
 
-from robot.bbl.status import Event, FailureReason, PobFailure, Status
+from robot.bbl.status import NO_REASON_GIVEN, Event, FailureReason, PobFailure, Status
 from robot.world.interface import RobotInterface
 
 __all__ = ["Pob", "EventSink"]
@@ -42,14 +42,14 @@ class Pob(ABC):
         self._set_up = False
 
     # --- hooks ---------------------------------------------------------------------
-    def setup(self) -> None:
+    def setup(self) -> None:  # noqa: B027 - an optional hook: most POBs need no set-up
         """One-time preparation."""
 
     def activation(self) -> PobFailure | None:
         """The activation condition: None when the POB may start."""
         return None
 
-    def initialise(self) -> None:
+    def initialise(self) -> None:  # noqa: B027 - an optional hook, as setup
         """Called when the POB starts."""
 
     def failure(self) -> PobFailure | None:
@@ -90,7 +90,7 @@ class Pob(ABC):
             return self._finish(Status.FAILURE, problem)
         status = self.update()
         if status is Status.FAILURE:
-            return self._finish(status, self.failure_info or PobFailure(FailureReason.UNSPECIFIED, "the POB returned FAILURE without calling fail()"))
+            return self._finish(status, self.failure_info or NO_REASON_GIVEN)
         if status is Status.SUCCESS:
             return self._finish(status, None)
         return status

@@ -9,6 +9,7 @@ __all__ = [
     "Status",
     "FailureReason",
     "PobFailure",
+    "NO_REASON_GIVEN",
     "Event",
     "QueueStarted",
     "PobStarted",
@@ -50,6 +51,10 @@ class PobFailure:
 
     def __str__(self) -> str:
         return f"{self.reason.value}: {self.detail}"
+
+
+#: What a POB that returned FAILURE without calling ``fail()`` is reported as.
+NO_REASON_GIVEN = PobFailure(FailureReason.UNSPECIFIED, "the POB returned FAILURE without calling fail()")
 
 
 @dataclass(frozen=True)

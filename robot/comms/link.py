@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from clamr import Message
@@ -61,6 +62,8 @@ class WorkstationLink:
         self.peer: Peer | None = None
         self.connects = 0
         self.failed_attempts = 0
+        #: Called as ``listener(failed_attempts, error)`` after each refused or timed-out attempt.
+        self.attempt_listeners: list[Callable[[int, str], None]] = []
         self._ids = itertools.count(1)
         self._lock = asyncio.Lock()
 
@@ -90,6 +93,8 @@ class WorkstationLink:
                 except (TimeoutError, OSError) as exc:
                     self.failed_attempts += 1
                     last_error = str(exc) or type(exc).__name__
+                    for listener in self.attempt_listeners:
+                        listener(self.failed_attempts, last_error)
                     if loop.time() + delay > deadline:
                         break
                     await asyncio.sleep(delay)

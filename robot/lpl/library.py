@@ -202,9 +202,8 @@ class PlanLibrary:
             entries = [LibraryEntry.from_json(raw) for raw in body]
         except CorruptDocument as exc:
             moved = set_aside(path)
-            self.reports.append(
-                LibraryReport(f"plan library {path} was corrupt ({exc}); set aside as {moved.name}, starting empty", moved)
-            )
+            message = f"plan library {path} was corrupt ({exc}); set aside as {moved.name}, starting empty"
+            self.reports.append(LibraryReport(message, moved))
             return
         for entry in entries[-self.capacity :]:
             self._entries[entry.key] = entry

@@ -109,5 +109,6 @@ def _draw_robot(draw: ImageDraw.ImageDraw, world: World, px: _ToPixels, px_per_m
     cx, cy = px(pose.x_m, pose.y_m)
     rad = BODY_RADIUS_M * px_per_m
     draw.ellipse([cx - rad, cy - rad, cx + rad, cy + rad], outline=_ROBOT_RGB, width=2)
-    tip = px(pose.x_m + BODY_RADIUS_M * math.cos(pose.heading_rad), pose.y_m + BODY_RADIUS_M * math.sin(pose.heading_rad))
+    heading = pose.heading_rad
+    tip = px(pose.x_m + BODY_RADIUS_M * math.cos(heading), pose.y_m + BODY_RADIUS_M * math.sin(heading))
     draw.line([(cx, cy), tip], fill=_ROBOT_RGB, width=3)

@@ -124,7 +124,9 @@ class World:
         elif self.plan.robots:
             node, heading = next(iter(self.plan.robots.values()))
         else:
-            raise MapGeometryError(f"map {self.plan.name!r}: expected a robot start or start=(node, heading), found neither")
+            raise MapGeometryError(
+                f"map {self.plan.name!r}: expected a robot start or start=(node, heading), found neither"
+            )
         if heading not in HEADING_ANGLES_RAD:
             raise MapGeometryError(f"expected a heading among {sorted(HEADING_ANGLES_RAD)}, found {heading!r}")
         self.plan.node_xy(node)
@@ -134,7 +136,9 @@ class World:
     def place_box_xy(self, node: str) -> tuple[float, float]:
         """Where a box on ``node``'s cargo place sits: towards the place side, short of the obstacle."""
         if node not in self.plan.places:
-            raise UnknownNodeError(f"expected a node with a cargo place among {sorted(self.plan.places)}, found {node!r}")
+            raise UnknownNodeError(
+                f"expected a node with a cargo place among {sorted(self.plan.places)}, found {node!r}"
+            )
         obstacle_id, side = self.plan.places[node]
         x, y = self.plan.node_xy(node)
         ux, uy = HEADING_VECTORS[side]

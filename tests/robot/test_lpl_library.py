@@ -7,17 +7,21 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
 
+from robot.errors import PlanLibraryError
+from robot.lpl import library
 from robot.lpl.library import PlanLibrary
+from robot.lpl.persist import write_document
 from robot.lpl.terms import Atom, Step
 
 TASK = ("UNLOAD", "ROBOT1", "BLOCK1", "NODE11")
-STATE = [("FREE", "NODE11"), ("BLOCKLOC", "BLOCK1", "NODE6"), ("HOLDING", "ROBOT1", "NOTHING"), ("AT", "ROBOT1", "NODE1")]
+STATE = [
+    ("FREE", "NODE11"), ("BLOCKLOC", "BLOCK1", "NODE6"), ("HOLDING", "ROBOT1", "NOTHING"), ("AT", "ROBOT1", "NODE1"),
+]
 PLAN = [
     ("!MOVE", "ROBOT1", "NODE1", "NODE6"),
     ("!PICKUP", "ROBOT1", "BLOCK1"),
@@ -64,7 +68,7 @@ def test_validator_rejects_plans_that_no_longer_apply() -> None:
 def test_another_plan_for_the_same_task_is_tried_when_state_differs() -> None:
     lib = PlanLibrary(validator=starts_at)
     lib.store("forklift", [TASK], STATE, PLAN)
-    other_state = [("FREE", "NODE11"), ("BLOCKLOC", "BLOCK1", "NODE6"), ("HOLDING", "ROBOT1", "NOTHING"), ("AT", "ROBOT1", "NODE1"), ("FREE", "NODE12")]
+    other_state = [*STATE, ("FREE", "NODE12")]
     entry = lib.lookup("forklift", [TASK], other_state)
     assert entry is not None and list(entry.steps) == PLAN
 
@@ -119,6 +123,19 @@ def test_corrupt_file_is_set_aside_and_reported(tmp_path: Path, damage: object) 
     assert PlanLibrary(path).reports == []
 
 
+def test_an_entry_with_a_field_of_the_wrong_type_is_corrupt(tmp_path: Path) -> None:
+    path = tmp_path / "lib.json"
+    entry = {"domain": 5, "tasks": [list(TASK)], "state": [list(f) for f in STATE], "steps": [list(s) for s in PLAN]}
+    write_document(path, library._KIND, library._VERSION, [entry])  # checksum right, content wrong
+    [report] = PlanLibrary(path).reports
+    assert "expected a library entry with domain, tasks, state, steps: expected a symbol, found 5" in report.message
+
+
+def test_a_library_holds_at_least_one_plan() -> None:
+    with pytest.raises(PlanLibraryError, match="expected a library capacity of at least 1, found 0"):
+        PlanLibrary(capacity=0)
+
+
 _WRITER = r"""
 import sys
 from pathlib import Path
@@ -129,8 +146,7 @@ while True:
     i += 1
     lib.store("forklift", [("UNLOAD", "ROBOT1", "BLOCK1", f"NODE{i}")], [("AT", "ROBOT1", "NODE1")] * 1,
               [("!MOVE", "ROBOT1", "NODE1", f"NODE{i}")] * 50)
-    if i == 1:
-        print("stored", flush=True)
+    print("stored", i, flush=True)
 """
 
 
@@ -139,10 +155,11 @@ def test_killing_a_writer_never_leaves_a_corrupt_library(tmp_path: Path) -> None
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
     for attempt in range(6):
         proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(path)], stdout=subprocess.PIPE, env=env)
-        # Killed at whatever point of a write it has reached after the first one (how far it
-        # gets in the pause does not matter: every point must leave a readable library).
-        assert proc.stdout is not None and proc.stdout.readline().strip() == b"stored"
-        time.sleep(0.01 * attempt)
+        # Killed once it reports its (attempt + 1)-th store, at whatever point of the next
+        # write it has reached by then: every point must leave a readable library.
+        assert proc.stdout is not None
+        for stored in range(1, attempt + 2):
+            assert proc.stdout.readline().split() == [b"stored", str(stored).encode()]
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         lib = PlanLibrary(path, capacity=64)

@@ -16,7 +16,12 @@ FIG8_PLAN = [
     ("!MOVE", "ROBOT1", "NODE6", "NODE11"),
     ("!PUTDOWN", "ROBOT1", "BLOCK1", "NODE11"),
 ]
-FIG9_POBS = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
+FIG9_POBS = (  # one line per plan step: 7, 2, 8 and 2 POBs
+    ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE"]
+    + ["TURN_RIGHT", "PICKUP"]
+    + ["TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE"]
+    + ["TURN_LEFT", "PUTDOWN"]
+)
 
 FORKLIFT = wm.load_map("forklift")
 
@@ -42,7 +47,9 @@ def test_pose_after_each_step(translator: Translator) -> None:
 def test_pob_orders_carry_expected_nodes(translator: Translator) -> None:
     steps = translator.translate_plan(FIG8_PLAN, NodePose("node1", "north"))
     follows = [(p.node, p.end_node) for p in steps[0].pobs if p.name == "FOLLOW_LINE"]
-    assert follows == [("node1", "node2"), ("node2", "node3"), ("node3", "node4"), ("node4", "node5"), ("node5", "node6")]
+    assert follows == [
+        ("node1", "node2"), ("node2", "node3"), ("node3", "node4"), ("node4", "node5"), ("node5", "node6"),
+    ]
     pickup = steps[1].pobs[-1]
     assert (pickup.name, pickup.block, pickup.node, pickup.heading) == ("PICKUP", "block1", "node6", "west")
     assert all(p.step_index == 2 for p in steps[2].pobs)
@@ -67,7 +74,9 @@ def test_move_from_the_wrong_node_is_a_world_mismatch(translator: Translator) ->
 
 def test_pickup_where_the_box_is_not(translator: Translator) -> None:
     with pytest.raises(WorldMismatchError, match="BLOCK1 is at node7"):
-        translator.translate_step(("!PICKUP", "ROBOT1", "BLOCK1"), NodePose("node6", "south"), cargo={"BLOCK1": "node7"})
+        translator.translate_step(
+            ("!PICKUP", "ROBOT1", "BLOCK1"), NodePose("node6", "south"), cargo={"BLOCK1": "node7"}
+        )
 
 
 def test_pickup_at_a_turn_node(translator: Translator) -> None:
@@ -101,4 +110,5 @@ def test_long_plan_on_the_larger_map() -> None:
     ]
     steps = t.translate_plan(plan, NodePose("n00", "north"), {"BLOCK1": "n06"})
     assert steps[-1].pose_after == NodePose("n64", "east")
-    assert sum(p.name == "FOLLOW_LINE" for s in steps for p in s.pobs) == 6 + 5  # up the west aisle; along the ramp and down the east aisle
+    # Up the west aisle; along the ramp and down the east aisle.
+    assert sum(p.name == "FOLLOW_LINE" for s in steps for p in s.pobs) == 6 + 5

@@ -7,9 +7,9 @@ import pytest
 import warehouse_maps as wm
 from clamr import codec
 from robot.errors import BadTaskError, WorldMismatchError
+from robot.lpl.pose import NodePose
 from robot.lpl.request import build_request
 from robot.lpl.terms import parse_atom
-from robot.lpl.pose import NodePose
 from robot.lpl.world_model import WorldModel
 
 FORKLIFT = wm.load_map("forklift")

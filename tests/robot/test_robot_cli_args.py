@@ -11,7 +11,9 @@ from robot.cli import build_parser, main
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "robot", *args], capture_output=True, text=True, timeout=60, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "robot", *args], capture_output=True, text=True, timeout=60, check=False
+    )
 
 
 def test_no_task_is_an_error(capsys: pytest.CaptureFixture[str]) -> None:

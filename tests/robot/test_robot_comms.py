@@ -6,7 +6,7 @@ import asyncio
 import contextlib
 import itertools
 import socket
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import pytest
 
@@ -42,16 +42,6 @@ def reserved_port() -> Iterator[int]:
         yield int(held.getsockname()[1])
 
 
-async def wait_until(condition: Callable[[], bool], what: str, timeout_s: float = 30.0) -> None:
-    """Poll ``condition`` every 10 ms; fail saying ``what`` was expected after ``timeout_s``."""
-    loop = asyncio.get_running_loop()
-    deadline = loop.time() + timeout_s
-    while not condition():
-        if loop.time() > deadline:
-            raise AssertionError(f"expected {what} within {timeout_s:g} s, found it still false")
-        await asyncio.sleep(0.01)
-
-
 def test_backoff_grows_caps_and_is_seeded() -> None:
     b = Backoff(initial_s=0.1, factor=2, max_s=1.0, jitter=0.0)
     assert list(itertools.islice(b.delays(), 6)) == [0.1, 0.2, 0.4, 0.8, 1.0, 1.0]
@@ -70,7 +60,8 @@ def test_unreachable_workstation_gives_up_after_several_attempts() -> None:
     async def scenario(port: int) -> None:
         link = WorkstationLink(f"127.0.0.1:{port}", "robot1",
                                LinkConfig(give_up_after_s=1.0, backoff=Backoff(initial_s=0.01, max_s=0.02, jitter=0)))
-        with pytest.raises(WorkstationUnreachableError, match=r"expected a workstation at 127\.0\.0\.1:\d+, found none after \d+ attempts"):
+        expected = r"expected a workstation at 127\.0\.0\.1:\d+, found none after \d+ attempts"
+        with pytest.raises(WorkstationUnreachableError, match=expected):
             await link.connect()
         assert link.failed_attempts >= 3
 
@@ -83,9 +74,13 @@ def test_robot_started_before_the_workstation_connects_when_it_comes_up() -> Non
         link = WorkstationLink(f"127.0.0.1:{port}", "robot1",
                                LinkConfig(give_up_after_s=20, backoff=Backoff(initial_s=0.05, max_s=0.2)))
         planner = WorkstationPlanner(link)
+        refused_twice = asyncio.Event()
+        link.attempt_listeners.append(lambda failed, _error: refused_twice.set() if failed >= 2 else None)
         asking = asyncio.ensure_future(planner.plan(REQUEST))
         # The robot is refused and keeps retrying: two failed attempts, and still asking.
-        await wait_until(lambda: link.failed_attempts >= 2 or asking.done(), "two refused connection attempts")
+        second_refusal = asyncio.ensure_future(refused_twice.wait())
+        await asyncio.wait({second_refusal, asking}, timeout=30, return_when=asyncio.FIRST_COMPLETED)
+        assert second_refusal.done(), f"expected two refused connection attempts, found {link.failed_attempts}"
         assert not asking.done()
         async with running_workstation(WorkstationConfig(planner="embedded", port=port)):
             steps = await asyncio.wait_for(asking, 30)

@@ -86,7 +86,8 @@ def test_map_files_ship_as_package_data() -> None:
     on_disk = {f"maps/{p.name}" for p in (REPO / "warehouse_maps" / "maps").glob("*.json")}
     assert "maps/forklift.json" in on_disk
     shipped = wheel_package_data(REPO)
-    assert on_disk <= shipped.get("warehouse_maps", set()), f"map files not in the wheel: {on_disk - shipped.get('warehouse_maps', set())}"
+    in_wheel = shipped.get("warehouse_maps", set())
+    assert on_disk <= in_wheel, f"map files not in the wheel: {on_disk - in_wheel}"
     # The loader finds them as package resources, not by a path into the source tree.
     maps = importlib.import_module("warehouse_maps")
     assert "forklift" in maps.available_maps()

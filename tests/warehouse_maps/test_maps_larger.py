@@ -36,4 +36,5 @@ def test_cargo_sits_on_places(warehouse: wm.WarehouseMap) -> None:
 def test_neighbours_are_in_natural_order(warehouse: wm.WarehouseMap) -> None:
     for node_id in warehouse.nodes:
         ns = warehouse.neighbours(node_id)
-        assert list(ns) == sorted(ns, key=lambda s: (s.rstrip("0123456789"), int(s[len(s.rstrip("0123456789")):] or -1)))
+        digits = "0123456789"
+        assert list(ns) == sorted(ns, key=lambda s: (s.rstrip(digits), int(s[len(s.rstrip(digits)):] or -1)))

@@ -81,6 +81,50 @@ def test_duplicate_ids(tmp_path: Path, edit: Any, message: str) -> None:
         wm.load_map(write(tmp_path, data))
 
 
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d["obstacles"].append({"id": "ramp"}), "obstacle id 'ramp' is used twice"),
+        (lambda d: d["places"].append({"node": "node1"}), "node node1 has two cargo places"),
+        (lambda d: d["cargo"].append({"id": "block1"}), "cargo id 'block1' is used twice"),
+        (lambda d: d["robots"].append({"id": "robot1", "heading": "up"}), "robot id 'robot1' is used twice"),
+    ],
+)
+def test_a_repeated_id_is_reported_before_the_rest_of_its_object_is_read(
+    tmp_path: Path, edit: Any, message: str
+) -> None:
+    data = good()
+    edit(data)
+    with pytest.raises(wm.DuplicateIdError, match=message):
+        wm.load_map(write(tmp_path, data))
+
+
+def test_a_list_entry_that_is_not_an_object_names_its_place_in_the_file(tmp_path: Path) -> None:
+    data = good()
+    data["cargo"].append(["block2", "node7"])
+    with pytest.raises(wm.MapSchemaError, match=r"cargo\[1\]: expected an object, found \['block2', 'node7'\]"):
+        wm.load_map(write(tmp_path, data))
+
+
+def test_lookups_of_what_a_map_lacks_raise_map_errors() -> None:
+    m = wm.load_map("forklift")
+    with pytest.raises(wm.MapLookupError, match=r"map 'forklift': expected a node among \['node1', .*found 'node99'"):
+        m.node("node99")
+    with pytest.raises(wm.MapLookupError, match=r"expected a robot among \['robot1'\], found 'robot9'"):
+        m.robot("robot9")
+    with pytest.raises(wm.MapLookupError, match=r"expected an obstacle among \['ramp', .*found 'shelf9'"):
+        m.obstacle("shelf9")
+    with pytest.raises(wm.MapLookupError, match=r"track node1-node2: expected one of its ends node1 or node2"):
+        m.tracks[0].other("node3")
+    with pytest.raises(wm.NoHeadingError, match=r"nodes node1 and node1 at two points, found both at \(0, 0\)"):
+        m.heading_between("node1", "node1")
+    # Still the builtin types that dictionary-style callers catch.
+    with pytest.raises(KeyError):
+        m.node("node99")
+    with pytest.raises(ValueError):
+        m.heading_between("node2", "node2")
+
+
 def test_duplicate_node_key_in_json(tmp_path: Path) -> None:
     text = json.dumps(good()).replace('"node2": [0.0, 0.5]', '"node2": [0.0, 0.5], "node2": [0.0, 0.6]')
     with pytest.raises(wm.DuplicateIdError, match="key 'node2' appears twice"):
@@ -99,7 +143,8 @@ def test_invalid_json_names_line_and_column(tmp_path: Path) -> None:
         (lambda d: d["tracks"].append(["node1", "nodeX"]), wm.UnknownReferenceError, "unknown node 'nodeX'"),
         (lambda d: d["cargo"].append({"id": "b9", "place": "node4"}), wm.UnknownReferenceError, "not a cargo place"),
         (lambda d: d["cargo"].append({"id": "b9", "place": "node6"}), wm.UnknownReferenceError, "both sit on"),
-        (lambda d: d["robots"].append({"id": "r2", "node": "node4", "heading": "up"}), wm.MapSchemaError, "north, east"),
+        (lambda d: d["robots"].append({"id": "r2", "node": "node4", "heading": "up"}), wm.MapSchemaError,
+         "north, east"),
         (lambda d: d["nodes"].update(node3=[0.0, "one"]), wm.MapSchemaError, r"nodes\.node3\[1\]: expected a number"),
         (lambda d: d.pop("tracks"), wm.MapSchemaError, "missing field 'tracks'"),
         (lambda d: d["nodes"].update(node9=[0.5, 0.2]), wm.ObstructedNodeError, "node node9 lies inside ramp"),
