@@ -1,4 +1,4 @@
-"""The warehouse map as frozen data (format: /work/brief/MAP-FORMAT.md).
+"""The warehouse map as frozen data (the file format: ``docs/maps.md`` in the repository).
 
 Coordinates are metres, x east, y north; headings are "north", "east",
 "south", "west".  The model knows only geometry and topology; routing lives

@@ -1,6 +1,6 @@
 """Read a ``warehouse_maps`` map into the plain geometry the simulator builds from.
 
-The map model is owned by ``warehouse_maps`` (contract: /work/brief/MAP-FORMAT.md).
+The map model is owned by ``warehouse_maps`` (its file format: ``docs/maps.md``).
 This module is the one place that reads its attributes, so a change there
 touches one function here.  The result is a small frozen value of plain tuples.
 """
