@@ -7,6 +7,13 @@ escaping: every symbol must match :data:`SYMBOL_PATTERN` (letters, digits,
 allowed are the task-list markers SHOP2 defines. So no ``#.``, quote, bar,
 colon-qualified symbol, string or comment can reach the Lisp reader, and the
 file is always one well-formed ``defproblem`` form.
+
+The robot has a ``PlanRequest`` too (``robot/lpl/request.py``), and the two
+are kept apart on purpose: robot and workstation share only the CLAMR wire
+format, never code, so that any CLAMR peer can ask for a plan.  The robot's
+is built from beliefs it trusts; this one is built from whatever arrived on
+a socket, so it exists only once every symbol and number has passed the
+checks above, and only it may be rendered into a problem file.
 """
 
 from __future__ import annotations

@@ -4,6 +4,14 @@
 a problem name, the facts relevant to the task and the task itself.  The
 message is the CLAMR contract of DESIGN.md, spelled in lower case the way
 the paper's Fig. 7 problem is written.
+
+The workstation has a ``PlanRequest`` too (``workstation/problem.py``), and
+the two are kept apart on purpose: the robot and the workstation share only
+the CLAMR wire format, never code (neither package may import the other).
+This one is what the robot *believes*: upper-case atoms of plain symbols,
+taken from its world model, which it trusts.  The workstation's is what it
+*accepted*: terms read off the network and checked symbol by symbol before
+any of them may be printed into a Lisp problem file.
 """
 
 from __future__ import annotations
