@@ -23,6 +23,7 @@ from __future__ import annotations
 from enum import Enum
 from typing import Final
 
+from .errors import ProtocolError
 from .model import AnyMessage, Conditional, Message, Performative, Sequence
 
 __all__ = [
@@ -91,8 +92,12 @@ TRANSITIONS[(_O, _AWAIT, _FAIL)] = _DONE
 del _kind
 
 
-class TransitionError(Exception):
-    """Internal: a (kind, state, reply) with no entry in the table."""
+class TransitionError(ProtocolError):
+    """A (kind, state, reply) with no entry in the table: a reply out of order.
+
+    Neither local nor remote by itself: the connection, which knows who sent
+    the reply, turns it into a violation of the right side.
+    """
 
     def __init__(self, kind: RequestKind, state: ObligationState, reply: ReplyKind) -> None:
         expected = sorted(r.value for (k, s, r) in TRANSITIONS if k is kind and s is state)

@@ -14,13 +14,16 @@ import pytest
 import clamr
 
 ROOT = Path(__file__).resolve().parents[2]
-MODULES = ["symbols", "values", "model", "codec", "constructors", "connection", "framing", "states", "pretty"]
+#: The modules whose docstrings carry examples (the others have none to run).
+MODULES_WITH_EXAMPLES = ["values", "model", "codec", "constructors", "connection"]
 
 
-@pytest.mark.parametrize("name", MODULES)
+@pytest.mark.parametrize("name", MODULES_WITH_EXAMPLES)
 def test_docstring_examples_run(name: str) -> None:
     module = importlib.import_module(f"clamr.{name}")
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    # A module whose examples were deleted would "pass" with nothing run.
+    assert result.attempted >= 1, f"expected examples in clamr.{name}'s docstrings, found none"
     assert result.failed == 0
 
 
