@@ -19,6 +19,7 @@ import warehouse_maps as wm
 from .bbl import BehaviourLayer
 from .comms import Incoming, LinkConfig, MessageLog, PeerServer, WorkstationLink
 from .cpl import CooperativePlanningLayer, Job
+from .cpl.execute import WorkExecutor
 from .errors import CommsError
 from .lpl.job import JobEvent, JobReport
 from .lpl.job_runner import JobRunner
@@ -96,6 +97,9 @@ class RobotAgent:
         self.runner = JobRunner(self.lpl, self.bbl, on_event, config.realtime_factor)
         self.cpl = CooperativePlanningLayer(config.robot_id, self.lpl.world, self._world_changed, self.notify,
                                             config.domain)
+        self.cpl.sensors = self.world.interface
+        # A peer's action requests, sequences and conditionals run through the same job runner.
+        self.executor = WorkExecutor(self.runner, config.robot_id, self.cpl.next_id, self.notify)
         self.server: PeerServer | None = None
         self.outcomes: list[JobOutcome] = []
         self._dispatcher: asyncio.Task[None] | None = None
@@ -134,18 +138,29 @@ class RobotAgent:
         job = job or Job(tuple(tasks))
         self.cpl.status.busy = True
         try:
-            report = await self.runner.run(list(job.tasks))
+            # While it runs, a peer's STOP or CANCEL reaches the job through job.stop.
+            async with self.cpl.control.running(job):
+                if job.work is not None:
+                    report = await self.executor.run(job)
+                else:
+                    report = await self.runner.run(list(job.tasks), job.stop)
+                self._count(report)
+                await self.cpl.report_done(job, report)
         finally:
             self.cpl.status.busy = False
-        self.cpl.status.library_size = len(self.lpl.library)
-        if report.ok:
-            self.cpl.status.jobs_done += 1
-        else:
-            self.cpl.status.jobs_failed += 1
-        await self.cpl.report_done(job, report)
         outcome = JobOutcome(len(self.outcomes) + 1, job, report)
         self.outcomes.append(outcome)
         return outcome
+
+    def _count(self, report: JobReport) -> None:
+        status = self.cpl.status
+        status.library_size = len(self.lpl.library)
+        if report.ok:
+            status.jobs_done += 1
+        elif report.cancelled:
+            status.jobs_cancelled += 1
+        else:
+            status.jobs_failed += 1
 
     async def serve(
         self,

@@ -85,6 +85,10 @@ class BadTaskError(LplError):
     """A task (from the command line or a message) is not a well-formed task atom."""
 
 
+class JobCancelledError(LplError):
+    """A job (or an action) ended early because a peer asked it to stop (STOP or CANCEL)."""
+
+
 class NoPlanError(LplError):
     """Neither the library, the workstation nor the fallback planner has a plan."""
 
@@ -109,6 +113,35 @@ class ReplyTimeoutError(CommsError):
     """The workstation accepted a request but sent no answer in time."""
 
 
+class CplError(RobotError):
+    """A peer's message asks the Cooperative Planning Layer for something it refuses.
+
+    ``code`` goes into the ``INFORM FAILURE`` answer's ``:code``.
+    """
+
+    code = "refused"
+
+
+class BadActionError(CplError):
+    """An action request, a condition or a complex message is not well formed, or names
+    things not on the map; refused before anything is acknowledged or moves."""
+
+    code = "bad-request"
+
+
+class ComplexLimitError(CplError):
+    """A complex message is nested deeper or holds more messages than the robot accepts."""
+
+    code = "limit"
+
+
+class ActionNotPossibleError(CplError):
+    """An action cannot start from where the robot believes it is (no track ahead,
+    no cargo place here, gripper already full ...); nothing moved."""
+
+    code = "not-possible"
+
+
 class ResourceCapError(RobotError):
     """A resource cap (address-space limit) could not be parsed or applied."""
 
@@ -123,12 +156,17 @@ __all__ += [
     "TranslationError",
     "WorldMismatchError",
     "BadTaskError",
+    "JobCancelledError",
     "NoPlanError",
     "PlanLibraryError",
     "UnknownDomainError",
     "CommsError",
     "WorkstationUnreachableError",
     "ReplyTimeoutError",
+    "CplError",
+    "BadActionError",
+    "ComplexLimitError",
+    "ActionNotPossibleError",
     "ResourceCapError",
     "DemoError",
 ]

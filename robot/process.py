@@ -70,12 +70,14 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
     agent.log.listeners.append(view.on_message)
     for report in agent.lpl.library.reports:
         view.note(report.message)
-    failures = 0
+    failures = cancelled = 0
 
     def print_summary(outcome: JobOutcome) -> None:
-        nonlocal failures
+        nonlocal failures, cancelled
         view.stop()
-        if not outcome.report.ok:
+        if outcome.report.cancelled:
+            cancelled += 1  # a peer's STOP or CANCEL: not a failure of the robot's
+        elif not outcome.report.ok:
             failures += 1
         extra = [
             f"messages so far: {agent.log.sent} sent, {agent.log.received} received, "
@@ -105,5 +107,7 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
             render_png(agent.world, args.render, title=f"{agent.map.name}: {jobs} job{'s' * (jobs != 1)}, "
                        f"{agent.world.time_s:.1f} s simulated; the path driven in green")
             print(f"rendered {args.render}", file=sys.stderr)
-    print(f"robot: {len(agent.outcomes)} jobs, {failures} failed; peak RSS {format_mib(peak_rss_bytes())}", flush=True)
+    stopped = f", {cancelled} cancelled" if cancelled else ""
+    print(f"robot: {len(agent.outcomes)} jobs, {failures} failed{stopped}; peak RSS {format_mib(peak_rss_bytes())}",
+          flush=True)
     return 1 if failures else 0

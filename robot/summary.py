@@ -56,7 +56,7 @@ def format_summary(
     """The end-of-job summary as text (no trailing newline)."""
     lines: list[str] = []
     tasks = " ".join(format_atom(t) for t in report.tasks)
-    state = "done" if report.ok else "FAILED"
+    state = "done" if report.ok else ("CANCELLED" if report.cancelled else "FAILED")
     lines.append(f"=== job {job_number} {state}: {tasks} ===")
     for n, plan in enumerate(report.plans, 1):
         why = "" if plan.reason == "task" else f", re-plan after: {plan.reason}"
@@ -78,7 +78,7 @@ def format_summary(
     if report.replans:
         lines.append(f"re-plans: {report.replans}")
     if report.failure:
-        lines.append(f"failure: {report.failure}")
+        lines.append(f"{'cancelled' if report.cancelled else 'failure'}: {report.failure}")
     first = f"; first POB after {report.first_pob_wall_s:.3f} s" if report.first_pob_wall_s is not None else ""
     lines.append(f"time: {report.sim_time_s:.1f} s simulated, {report.wall_time_s:.3f} s wall{first}")
     lines += list(extra)

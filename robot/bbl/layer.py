@@ -7,6 +7,11 @@ by the next; one that fails ends the queue: the robot stops and the failure
 goes up as an event with its reason.  A turn followed at once by another turn
 is a pass-through turn (half of a reversal): it need not end on a line.
 
+A caller that wants the robot to stop (a peer's STOP) calls ``request_stop``:
+the queue then ends, CANCELLED, when the running POB ends, so the robot
+rests on a node, facing a line, with nothing dropped mid-lift; the second
+turn of a reversal still runs, so the robot never rests facing no line.
+
 Drive it either step-wise (``submit`` then ``tick`` until ``busy`` is false,
 reading the events ``tick`` returns) or in one call (``run``).
 """
@@ -68,6 +73,8 @@ class BehaviourLayer:
         self._pending: list[Event] = []
         self._busy = False
         self._started_s = 0.0
+        self._stop_detail: str | None = None
+        self._mid_reversal = False
 
     @property
     def busy(self) -> bool:
@@ -85,6 +92,8 @@ class BehaviourLayer:
         self._queue = deque(self._names)
         self._index = -1
         self._executed = []
+        self._stop_detail = None
+        self._mid_reversal = False
         self._busy = True
         self._started_s = self.robot.time_s()
         self._emit(QueueStarted(self._started_s, self._names))
@@ -98,6 +107,15 @@ class BehaviourLayer:
             self._emit(PobFailed(self.robot.time_s(), self._index, self._current.name, failure))
             self._finish(failure, self._current.name)
 
+    def request_stop(self, detail: str) -> None:
+        """End the queue, CANCELLED with ``detail``, as soon as the running POB has ended.
+
+        ``QueueFinished`` then has ``failed_pob`` None: no POB failed, the rest
+        simply did not start.  Does nothing when the BBL is idle.
+        """
+        if self._busy and self._stop_detail is None:
+            self._stop_detail = detail
+
     def _emit(self, event: Event) -> None:
         self._pending.append(event)
         if self.listener is not None:
@@ -108,6 +126,7 @@ class BehaviourLayer:
         self._current = None
         self._queue.clear()
         self._busy = False
+        self._stop_detail = None
         self._emit(QueueFinished(self.robot.time_s(), failure is None, tuple(self._executed), failure, failed))
 
     def tick(self) -> list[Event]:
@@ -120,6 +139,9 @@ class BehaviourLayer:
 
     def _tick_pob(self) -> None:
         if self._current is None:
+            if self._stop_detail is not None and not self._mid_reversal:
+                self._finish(PobFailure(FailureReason.CANCELLED, self._stop_detail), None)
+                return
             name = self._queue.popleft()
             self._index += 1
             self._current = self._build(name)
@@ -143,7 +165,9 @@ class BehaviourLayer:
         if issubclass(cls, Turn):
             # A turn with another turn next is the first half of a reversal: see robot.bbl.turn.
             reversing = bool(self._queue) and self._queue[0] in _TURNS
+            self._mid_reversal = reversing
             return cls(self.robot, self._emit, find_line=not reversing)
+        self._mid_reversal = False
         return cls(self.robot, self._emit)
 
     def run(self, names: Iterable[str], max_time_s: float = 900.0) -> QueueResult:

@@ -14,6 +14,9 @@ answers the speech acts a peer can send over CLAMR.
 - ``INFORM :action BLOCKLOC :params (:block B :node N)``: a peer saw a box;
   the world model changes and a running plan is re-checked.
 - ``REQUEST :action SHUTDOWN``: finish the current job, then stop.
+- Action requests (``FOLLOW-LINE``, ``TURN``, ``PICKUP``, ``PUTDOWN``,
+  ``GOTO``), ``SEQUENCE`` and ``CONDITIONAL``, ``STOP``, ``CANCEL`` and the
+  belief queries ``QUERY :action HOLDS`` / ``BELIEFS``: :mod:`robot.cpl.commands`.
 
 Anything else that expects an answer gets ``INFORM FAILURE`` saying what is
 supported.  Nothing received is evaluated: a task must be a list whose head
@@ -44,11 +47,15 @@ from clamr import (
 from clamr.model import Message as _Message
 
 from ..comms.peer import Incoming, Peer
-from ..errors import BadTaskError, CommsError, LplError
+from ..errors import BadTaskError, CommsError, CplError, LplError
 from ..lpl.job import JobReport
 from ..lpl.onboard import domain_task_names
 from ..lpl.terms import Atom, format_atom
 from ..lpl.world_model import WorldModel
+from ..world.interface import RobotInterface
+from .commands import HANDLED, Commands
+from .complex import ComplexLimits
+from .control import WorkControl
 from .jobs import Job, JobOrigin
 from .tasks import read_tasks
 
@@ -64,6 +71,7 @@ class CplStatus:
     busy: bool = False
     jobs_done: int = 0
     jobs_failed: int = 0
+    jobs_cancelled: int = 0
     library_size: int = 0
 
 
@@ -83,6 +91,7 @@ class CooperativePlanningLayer:
         on_world_change: Callable[[], None] | None = None,
         notify: Callable[[str], None] | None = None,
         domain: str = "forklift",
+        limits: ComplexLimits | None = None,
     ) -> None:
         self.robot = robot_id.upper()
         self.domain = domain
@@ -96,6 +105,11 @@ class CooperativePlanningLayer:
         self.status = CplStatus()
         self.shutdown_requested = asyncio.Event()
         self._ids = itertools.count(1)
+        self.control = WorkControl(self.jobs)
+        self.commands = Commands(self.robot, world, self.control, self._tasks_of, self.next_id, MAX_QUEUED_JOBS,
+                                 limits, self.notify)
+        #: The robot's own sensors, when the agent gives them: STATUS then reports its clock and encoders.
+        self.sensors: RobotInterface | None = None
 
     def next_id(self) -> str:
         digits = "".join(ch for ch in self.robot if ch.isdigit()) or "0"
@@ -109,11 +123,11 @@ class CooperativePlanningLayer:
         if isinstance(message, ProtocolViolation):
             await self._refuse_line(peer, message)
             return
-        if not isinstance(message, _Message):
-            await self._refuse(peer, message, "complex messages (SEQUENCE, CONDITIONAL) are not accepted by the robot")
-            return
-        perf, action = message.performative, message.action_name
         try:
+            if await self.commands.handle(peer, message):
+                return
+            assert isinstance(message, _Message)  # the complex forms are the commands'
+            perf, action = message.performative, message.action_name
             if perf is Performative.REQUEST and action == "TASK":
                 await self._accept(peer, message, "request")
             elif perf is Performative.OFFER and action == "TASK":
@@ -134,12 +148,14 @@ class CooperativePlanningLayer:
             ):
                 await self._refuse(
                     peer, message,
-                    f"expected REQUEST/OFFER/REQUEST-QUEST-WHEN :action TASK, QUERY :action STATUS or "
-                    f"REQUEST :action SHUTDOWN, found {perf.value} :action {action}",
+                    f"expected REQUEST/OFFER/REQUEST-QUEST-WHEN :action TASK, QUERY :action STATUS, "
+                    f"REQUEST :action SHUTDOWN, {HANDLED}; found {perf.value} :action {action}",
                 )
             # Other INFORMs without a request behind them are news we do not use.
         except BadTaskError as exc:
             await self._refuse(peer, message, f"bad-request: {exc}", code="bad-request")
+        except CplError as exc:
+            await self._refuse(peer, message, f"{exc.code}: {exc}", code=exc.code)
         except LplError as exc:
             await self._refuse(peer, message, str(exc))
         except CommsError as exc:
@@ -189,7 +205,7 @@ class CooperativePlanningLayer:
         if self.jobs.qsize() >= MAX_QUEUED_JOBS:
             raise LplError(f"expected room in the job queue, found {MAX_QUEUED_JOBS} jobs waiting")
         await peer.send(acknowledge(message, id=self.next_id(), sender=self.robot.lower()))
-        self.jobs.put_nowait(Job(tasks, JobOrigin(peer, message, how)))
+        self.control.enqueue(Job(tasks, JobOrigin(peer, message, how)))
 
     async def _offer(self, peer: Peer, message: Message) -> None:
         tasks = self._tasks_of(message, check=False)
@@ -213,7 +229,7 @@ class CooperativePlanningLayer:
         key = str(to_plain(name)).upper()
         for waiting in self.waiting.pop(key, []):
             self.notify(f"signal {key.lower()} arrived")
-            self.jobs.put_nowait(Job(waiting.tasks, waiting.origin))
+            self.control.enqueue(Job(waiting.tasks, waiting.origin))
 
     def _blockloc(self, message: Message) -> None:
         block, node = message.param("block"), message.param("node")
@@ -238,18 +254,29 @@ class CooperativePlanningLayer:
             "heading": w.pose.heading,
             "holding": w.holding.lower(),
             "busy": "t" if self.status.busy else "nil",
-            "queued": self.jobs.qsize(),
+            "queued": len(self.control.queued()),
             "waiting": sum(len(v) for v in self.waiting.values()),
             "jobs-done": self.status.jobs_done,
             "jobs-failed": self.status.jobs_failed,
+            "jobs-cancelled": self.status.jobs_cancelled,
             "library": self.status.library_size,
+            **self._running_status(),
         }
+
+    def _running_status(self) -> dict[str, object]:
+        current = self.control.current
+        ident = current.origin.message.id if current is not None and current.origin is not None else None
+        out: dict[str, object] = {"running": ident if ident is not None else ("t" if current else "nil")}
+        if self.sensors is not None:  # the robot's own clock and wheel encoders: they move only if it does
+            out["clock"] = round(self.sensors.time_s(), 3)
+            out["encoders"] = self.sensors.encoders()
+        return out
 
     # -- outbound -----------------------------------------------------------
 
     async def report_done(self, job: Job, report: JobReport) -> None:
         """Answer the peer that asked for ``job``."""
-        if job.origin is None:
+        if job.origin is None or job.work is not None:  # work answers for itself (robot.cpl.execute)
             return
         peer, message = job.origin.peer, job.origin.message
         # An accepted OFFER is closed by its ACK-LEDGE; the result is news in
@@ -263,13 +290,15 @@ class CooperativePlanningLayer:
             "conversation_id": message.id if answered else message.conversation_id,
         }
         try:
-            if report.ok:
+            if report.ok or report.cancelled:
                 params: dict[str, object] = {
-                    "status": _sym("done"),
+                    "status": _sym("done" if report.ok else "cancelled"),
                     "steps": len(report.steps_done),
                     "pobs": len(report.pobs),
                     "at": _sym(report.final_pose.node if report.final_pose else "unknown"),
                 }
+                if report.cancelled:
+                    params["reason"] = (report.failure or "cancelled").replace("\n", " ")
                 await peer.send(_Message(Performative.INFORM, action="TASK", params=params, **envelope))  # type: ignore[arg-type]
             else:
                 reason = (report.failure or "failed").replace("\n", " ")

@@ -24,7 +24,7 @@ from clamr import Keyword, Message, Symbol, Value, encode_value, to_plain
 from ..errors import BadTaskError
 from ..lpl.terms import Atom, normalise_atom
 
-__all__ = ["read_tasks", "TASKS_SYNTAX"]
+__all__ = ["read_tasks", "TASKS_SYNTAX", "describe_value", "show_value"]
 
 #: How a message names its work, for error messages.
 TASKS_SYNTAX = ":task (head args...) or :tasks ((head args...) ...)"
@@ -33,26 +33,27 @@ _CONSTANTS = frozenset({"NIL", "T"})
 _SHOW_CHARS = 80
 
 
-def _show(value: Value) -> str:
+def show_value(value: Value) -> str:
+    """A value as it travels, cut short for an error message."""
     text = encode_value(value)
     return text if len(text) <= _SHOW_CHARS else text[: _SHOW_CHARS - 3] + "..."
 
 
-def _what(value: Value) -> str:
+def describe_value(value: Value) -> str:
     """Name a CLAMR value for a person: ``the string "unload"``, ``the constant nil``."""
     if isinstance(value, Symbol):
         if value.upper in _CONSTANTS:
             return f"the constant {value.name}"
         return f"the symbol {value.name}"
     if isinstance(value, Keyword):
-        return f"the keyword {_show(value)}"
+        return f"the keyword {show_value(value)}"
     if isinstance(value, str):
-        return f"the string {_show(value)}"
+        return f"the string {show_value(value)}"
     if isinstance(value, (int, float)):
-        return f"the number {_show(value)}"
+        return f"the number {show_value(value)}"
     if value == ():
         return "the empty list ()"
-    return f"the list {_show(value)}"
+    return f"the list {show_value(value)}"
 
 
 def _expected(domain: str, names: Collection[str] | None) -> str:
@@ -65,22 +66,24 @@ def _expected(domain: str, names: Collection[str] | None) -> str:
 def _task(value: Value, domain: str, names: Collection[str] | None) -> Atom:
     expected = _expected(domain, names)
     if not isinstance(value, tuple):
-        raise BadTaskError(f"expected a task: {expected}; found {_what(value)}, which is not a list")
+        raise BadTaskError(f"expected a task: {expected}; found {describe_value(value)}, which is not a list")
     if not value:
-        raise BadTaskError(f"expected a task: {expected}; found {_what(value)}")
+        raise BadTaskError(f"expected a task: {expected}; found {describe_value(value)}")
     head, args = value[0], value[1:]
     if not isinstance(head, Symbol) or head.upper in _CONSTANTS:
-        raise BadTaskError(f"expected a task: {expected}; found {_what(head)} as the head of {_show(value)}")
+        raise BadTaskError(
+            f"expected a task: {expected}; found {describe_value(head)} as the head of {show_value(value)}"
+        )
     if names is not None and head.upper not in names:
         raise BadTaskError(
-            f"expected a task: {expected}; found {_what(head)} as the head of {_show(value)}, "
+            f"expected a task: {expected}; found {describe_value(head)} as the head of {show_value(value)}, "
             f"which is not a task of domain {domain.lower()}"
         )
     for arg in args:
         if not isinstance(arg, Symbol):
             raise BadTaskError(
-                f"expected the arguments of task {_show(value)} to be symbols like robot1 or node11, "
-                f"found {_what(arg)}"
+                f"expected the arguments of task {show_value(value)} to be symbols like robot1 or node11, "
+                f"found {describe_value(arg)}"
             )
     plain = to_plain(value)
     assert isinstance(plain, tuple)  # a tuple of symbols stays a tuple of str
@@ -97,14 +100,14 @@ def read_tasks(message: Message, domain: str, names: Collection[str] | None) -> 
     one, many = message.param("task"), message.param("tasks")
     if one is not None and many is not None:
         raise BadTaskError(
-            f"expected {TASKS_SYNTAX}, not both, found :task {_show(one)} and :tasks {_show(many)}"
+            f"expected {TASKS_SYNTAX}, not both, found :task {show_value(one)} and :tasks {show_value(many)}"
         )
     if one is not None:
         return (_task(one, domain, names),)
     if many is None:
         raise BadTaskError(f"expected {TASKS_SYNTAX}, found none")
     if not isinstance(many, tuple):
-        raise BadTaskError(f"expected {TASKS_SYNTAX}; :tasks is a list of tasks, found {_what(many)}")
+        raise BadTaskError(f"expected {TASKS_SYNTAX}; :tasks is a list of tasks, found {describe_value(many)}")
     if not many:
         raise BadTaskError(f"expected {TASKS_SYNTAX}; :tasks is a list of tasks, found the empty list ()")
     return tuple(_task(item, domain, names) for item in many)

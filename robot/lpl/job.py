@@ -38,6 +38,7 @@ class JobReport:
     steps_done: list[Step] = field(default_factory=list)
     pobs: list[str] = field(default_factory=list)
     failure: str | None = None
+    cancelled: bool = False  # stopped by a peer (STOP, CANCEL); ``failure`` then says who and why
     replans: int = 0
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0

@@ -7,6 +7,11 @@ the LPL corrects its beliefs, brings the robot back to a node if needed,
 and re-plans from the new state instead of stopping (bounded attempts).
 What a failure means, and which tasks are left to re-plan, depend on the
 planning domain: the runner asks the domain's policy (:mod:`robot.lpl.policy`).
+
+A job may be asked to stop (:class:`~robot.lpl.stop.StopRequest`, set by a
+peer's STOP or CANCEL): the runner looks at the request on every tick and
+between steps, lets the running POB end, and ends the job cancelled instead
+of re-planning.
 """
 
 from __future__ import annotations
@@ -18,13 +23,14 @@ from typing import Any
 
 from ..bbl import BehaviourLayer, PobStarted, PobSucceeded, QueueFinished
 from ..bbl.status import Event as BblEvent
-from ..errors import LplError, NoPlanError, TranslationError
+from ..errors import JobCancelledError, LplError, NoPlanError, TranslationError
 from .domains import policy_for
 from .job import JobEvent, JobReport, PlanRecord
 from .layer import LocalPlanningLayer, PlanOutcome
 from .pobs import PobName, PobOrder
 from .policy import DomainPolicy
 from .pose import NodePose
+from .stop import StopRequest
 from .terms import Atom, Step, format_atom
 from .translate import StepPobs
 from .world_model import WorldModel
@@ -62,29 +68,64 @@ class JobRunner:
         self.policy = policy if policy is not None else policy_for(lpl.domain)
         #: Bumped by the CPL whenever a peer changes the robot's beliefs.
         self.world_version = 0
+        self._stop = StopRequest()
 
     def _emit(self, kind: str, text: str, **kw: Any) -> None:
         self.on_event(JobEvent(kind, text, **kw))
 
-    async def run(self, tasks: Sequence[Atom]) -> JobReport:
-        """Carry out ``tasks``; never raises for a job that fails, reports it."""
+    async def run(self, tasks: Sequence[Atom], stop: StopRequest | None = None) -> JobReport:
+        """Carry out ``tasks``; never raises for a job that fails or is stopped, reports it."""
         report = JobReport(tuple(tasks))
         wall0 = time.perf_counter()
         sim0 = self.bbl.robot.time_s()
+        self._stop = stop if stop is not None else StopRequest()
         try:
+            self.check_stop()
             await self._run(list(tasks), report, wall0)
             report.ok = True
+        except JobCancelledError as exc:
+            report.cancelled = True
+            report.failure = str(exc)
         except LplError as exc:
             report.failure = str(exc)
         finally:
-            report.wall_time_s = time.perf_counter() - wall0
-            report.sim_time_s = self.bbl.robot.time_s() - sim0
-            world = self.lpl.world
-            report.final_pose = world.pose
-            report.holding = world.holding
-            report.cargo = dict(world.cargo)
-            self._emit("done", "job done" if report.ok else f"job failed: {report.failure}", data=report)
+            self.close_report(report, wall0, sim0)
         return report
+
+    def close_report(self, report: JobReport, wall0: float, sim0: float) -> None:
+        """Fill in what every report ends with (times, final beliefs) and tell the view."""
+        report.wall_time_s = time.perf_counter() - wall0
+        report.sim_time_s = self.bbl.robot.time_s() - sim0
+        world = self.lpl.world
+        report.final_pose = world.pose
+        report.holding = world.holding
+        report.cargo = dict(world.cargo)
+        if report.ok:
+            text = "job done"
+        else:
+            text = f"job {'cancelled' if report.cancelled else 'failed'}: {report.failure}"
+        self._emit("done", text, data=report)
+
+    def check_stop(self) -> None:
+        """Raise :class:`JobCancelledError` when the running job has been asked to stop."""
+        if self._stop.reason is not None:
+            raise JobCancelledError(self._stop.reason)
+
+    async def run_pobs(
+        self, translated: StepPobs, report: JobReport, wall0: float, stop: StopRequest | None = None
+    ) -> str | None:
+        """Run one step's POBs outside a plan (a peer's action request), with the job's checks.
+
+        The same as a plan step: the BBL's reactive checks, the domain's
+        recovery after a failed POB, the pose believed along the POBs that
+        succeeded.  Returns None when every POB succeeded, else what failed;
+        raises :class:`JobCancelledError` when ``stop`` ended it early.  The
+        step's effects are the caller's to believe.
+        """
+        self._stop = stop if stop is not None else StopRequest()
+        self.check_stop()
+        self._emit("step", format_atom(translated.step), step_index=0, step_total=1, data=translated)
+        return await self._run_step(translated, report, wall0)
 
     async def _run(self, tasks: list[Atom], report: JobReport, wall0: float) -> None:
         reason = "task"
@@ -103,9 +144,11 @@ class JobRunner:
                 step_total=len(outcome.steps),
                 data=outcome,
             )
+            self.check_stop()
             surprise = await self._execute(outcome, report, wall0)
             if surprise is None:
                 return
+            self.check_stop()  # stopped while recovering: end here rather than re-plan
             report.replans += 1
             if report.replans > MAX_REPLANS:
                 raise NoPlanError(f"gave up after {MAX_REPLANS} re-plans; last problem: {surprise}")
@@ -118,6 +161,7 @@ class JobRunner:
         steps = outcome.steps
         version = self.world_version
         for index, step in enumerate(steps):
+            self.check_stop()
             if self.world_version != version:
                 problem = self._still_applies(steps[index:])
                 version = self.world_version
@@ -153,11 +197,15 @@ class JobRunner:
 
     async def _run_step(self, translated: StepPobs, report: JobReport, wall0: float) -> str | None:
         names = [p.name for p in translated.pobs]
-        finished = await self._run_queue(names, report, wall0)
+        finished = await self._run_queue(names, report, wall0, self._stop)
         if finished.ok:
             return None
-        assert finished.failure is not None and finished.failed_pob is not None
+        assert finished.failure is not None
         failed_index = len(finished.executed)
+        if finished.failed_pob is None:  # stopped between POBs: nothing failed, the rest did not start
+            self._believe_progress(translated.pobs[:failed_index])
+            self._emit("note", f"stopped after {failed_index} of {len(names)} POBs: {finished.failure.detail}")
+            raise JobCancelledError(finished.failure.detail)
         order = translated.pobs[failed_index]
         what = f"{order.name} at {order.node} failed: {finished.failure}"
         self._emit("note", what)
@@ -171,7 +219,10 @@ class JobRunner:
             last = done[-1]
             self.lpl.world.observe_pose(NodePose(last.end_node, last.heading))
 
-    async def _run_queue(self, names: Sequence[str], report: JobReport, wall0: float) -> QueueFinished:
+    async def _run_queue(
+        self, names: Sequence[str], report: JobReport, wall0: float, stop: StopRequest | None = None
+    ) -> QueueFinished:
+        """Run a POB queue to its end; ``stop`` (None for a recovery, which must finish) may end it early."""
         robot = self.bbl.robot
         self.bbl.submit(names)
         start_sim = robot.time_s()
@@ -179,6 +230,8 @@ class JobRunner:
         finished: QueueFinished | None = None
         ticks = 0
         while self.bbl.busy:
+            if stop is not None and stop.reason is not None:
+                self.bbl.request_stop(stop.reason)
             if robot.time_s() - start_sim > self.max_sim_s_per_step:
                 self.bbl.cancel()
             for event in self.bbl.tick():

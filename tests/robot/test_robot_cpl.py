@@ -3,43 +3,11 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Awaitable, Callable
 
-from clamr import Message, Performative, Sequence, Symbol, decode, encode, from_plain, offer_task, request
+from robot_peer_kit import Client, with_robot
+
+from clamr import Message, Performative, Sequence, Symbol, encode, from_plain, offer_task, request
 from robot.agent import AgentConfig, RobotAgent
-
-
-class Client:
-    def __init__(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        self.reader, self.writer = reader, writer
-
-    async def send(self, message: object) -> None:
-        self.writer.write(encode(message))  # type: ignore[arg-type]
-        await self.writer.drain()
-
-    async def receive(self) -> Message:
-        line = await asyncio.wait_for(self.reader.readline(), 60)
-        got = decode(line)
-        assert isinstance(got, Message)
-        return got
-
-
-def with_robot(body: Callable[[RobotAgent, Client], Awaitable[None]]) -> None:
-    async def scenario() -> None:
-        agent = RobotAgent(AgentConfig(listen="127.0.0.1:0", onboard_fallback=True))
-        bound = await agent.start()
-        assert bound is not None
-        reader, writer = await asyncio.open_connection(*bound)
-        serving = asyncio.ensure_future(agent.serve(lambda outcome: None, idle_exit_s=30))
-        try:
-            await body(agent, Client(reader, writer))
-        finally:
-            agent.cpl.shutdown_requested.set()
-            await asyncio.wait_for(serving, 60)
-            writer.close()
-            await agent.close()
-
-    asyncio.run(asyncio.wait_for(scenario(), 120))
 
 
 def test_request_task_is_acknowledged_done_and_answered() -> None:
@@ -78,10 +46,13 @@ def test_refusals_say_what_was_expected() -> None:
         unsupported = await c.receive()
         assert unsupported.is_failure and "expected REQUEST/OFFER/REQUEST-QUEST-WHEN :action TASK" in str(
             unsupported.param("reason"))
-        await c.send(Sequence((request("TASK", {"task": ("unload", "robot1", "block1", "node11")}, id="x-1"),),
-                              id="seq-1", sender="p"))
+        # A sequence is refused whole, before anything runs, when one member is not work the robot can do.
+        await c.send(Sequence((request("TASK", {"task": ("unload", "robot1", "block1", "node11")}, id="x-1"),
+                               Message(Performative.QUERY, action="STATUS")), id="seq-1", sender="p"))
         seq = await c.receive()
-        assert seq.is_failure and "complex messages" in str(seq.param("reason"))
+        assert seq.is_failure and seq.in_reply_to == Symbol("seq-1")
+        assert "member 2: expected an action request" in str(seq.param("reason"))
+        assert "found QUERY :action status" in str(seq.param("reason"))
         assert agent.cpl.jobs.qsize() == 0 and agent.outcomes == []
 
     with_robot(body)
