@@ -69,8 +69,9 @@ class WorkControl:
         return list(self._pending)
 
     def stop_all(self, reason: str) -> int:
-        """Ask the running job and every queued one to stop; how many that was."""
+        """Ask the running job and every queued one to stop; how many were not stopping already."""
         jobs = ([self.current] if self.current is not None else []) + self.queued()
+        jobs = [job for job in jobs if not job.stop.requested]
         for job in jobs:
             job.stop.request(reason)
         return len(jobs)
