@@ -119,7 +119,7 @@ class RobotConnection:
         except clamr.ClamrConnectionClosed:
             pass
 
-    async def fail(self, to: Message | None, code: str, detail: str) -> None:
+    async def fail(self, to: clamr.AnyMessage | None, code: str, detail: str) -> None:
         await self.send(clamr.inform_failure(to, reason=f"{code}: {detail}", id=self.next_id(),
                                              sender=self.config.name, code=code))
 
@@ -148,6 +148,14 @@ class RobotConnection:
             with contextlib.suppress(clamr.LocalProtocolError):
                 await self.fail(to if to is not None and self._owes(to) else None, code,
                                 f"line {event.line_number}: {event.reason}")
+            return
+        if isinstance(event, (clamr.Sequence, clamr.Conditional)):
+            # Answered in reply to the complex message's id when it has one, so the peer is not left waiting.
+            owed = event.id is not None and event.id in self.stream.connection.owed
+            await self.fail(event if owed else None, "unsupported", f"expected REQUEST PLAN or QUERY STATUS, found a "
+                            f"{type(event).__name__.upper()}: the workstation runs no actions and holds no beliefs "
+                            "to test a CONDITIONAL against; send complex messages to a robot, or the messages one "
+                            "by one")
             return
         if not isinstance(event, Message):
             await self.fail(None, "unsupported", f"expected a simple speech act, found a {type(event).__name__}; "
