@@ -48,7 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--onboard-fallback", action="store_true",
                    help="plan on board when the workstation cannot be reached")
     p.add_argument("--listen", metavar="HOST:PORT",
-                   help="accept CLAMR messages from peers (tasks, REQUEST-QUEST-WHEN, signals); port 0 picks one")
+                   help="accept CLAMR messages from peers (tasks, actions, SEQUENCE/CONDITIONAL, STOP, signals); "
+                        "port 0 picks one")
     p.add_argument("--serve", action="store_true", help="after the --task jobs, keep doing jobs peers send")
     p.add_argument("--idle-exit", type=float, default=None, metavar="S",
                    help="with --serve: stop after S seconds with nothing to do or wait for")

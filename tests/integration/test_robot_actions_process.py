@@ -7,11 +7,14 @@ it over real sockets, the way ``python -m clamr send`` or ``nc`` would.
 
 from __future__ import annotations
 
+import re
+import shlex
 import socket
 import subprocess
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from clamr import AnyMessage, Message, Performative, Symbol, decode, encode, from_plain
@@ -94,6 +97,13 @@ def field(outcome: tuple[Any, ...], key: str) -> Any:
     return dict(zip(outcome[::2], outcome[1::2]))[from_plain(f":{key}")]
 
 
+def outcomes(answer: Message, key: str = "outcomes") -> Any:
+    """A list-valued parameter of an answer (the members' outcomes), for indexing."""
+    value = answer.param(key)
+    assert isinstance(value, tuple), answer
+    return value
+
+
 def names(value: Any) -> list[str]:
     return [str(v) for v in value]
 
@@ -103,7 +113,7 @@ def test_fig9_by_hand_a_conditional_on_holding_and_a_nested_sequence() -> None:
         first = line.ask(f"(SEQUENCE :sender operator :id s1 :messages ({FIG9_BY_HAND}))")
         assert first.action_name == "SEQUENCE" and first.param("status") == Symbol("done"), first
         assert names(first.param("executed")) == FIG9[:9]
-        assert [str(field(o, "status")) for o in first.param("outcomes")] == ["done"] * 9  # type: ignore[union-attr]
+        assert [str(field(o, "status")) for o in outcomes(first)] == ["done"] * 9
         status = line.status()
         assert status["at"] == Symbol("node6") and status["holding"] == Symbol("block1"), status
         assert status["heading"] == Symbol("west") and status["running"] == Symbol("nil")
@@ -116,9 +126,9 @@ def test_fig9_by_hand_a_conditional_on_holding_and_a_nested_sequence() -> None:
         assert second.action_name == "CONDITIONAL" and second.param("branch") == Symbol("then"), second
         assert second.param("status") == Symbol("done")
         assert names(second.param("executed")) == FIG9[9:]
-        branch = second.param("outcome")
-        assert str(field(branch, "action")) == "sequence"  # type: ignore[arg-type]
-        inner = field(branch, "outcomes")  # type: ignore[arg-type]
+        branch = outcomes(second, "outcome")
+        assert str(field(branch, "action")) == "sequence"
+        inner = field(branch, "outcomes")
         assert [str(field(o, "action")) for o in inner] == ["goto", "sequence"]
         assert [str(field(o, "action")) for o in field(inner[1], "outcomes")] == ["turn", "putdown"]
         status = line.status()
@@ -158,8 +168,7 @@ def test_bad_actions_are_refused_nothing_moves_and_a_failing_member_stops_its_se
                           " (REQUEST :action FOLLOW-LINE)))")
         assert failed.is_failure and failed.param("code") == Symbol("pob-failed"), failed
         assert "member 2 (pickup) failed: PICKUP at node1 failed: no box in reach" in str(failed.param("reason"))
-        outcomes = failed.param("outcomes")
-        assert [str(field(o, "status")) for o in outcomes] == ["done", "failed", "skipped"]  # type: ignore[union-attr]
+        assert [str(field(o, "status")) for o in outcomes(failed)] == ["done", "failed", "skipped"]
         status = line.status()
         assert status["at"] == Symbol("node1") and status["heading"] == Symbol("east")
         assert status["holding"] == Symbol("nothing")
@@ -185,7 +194,7 @@ def test_stop_gets_through_while_a_long_sequence_runs() -> None:
             seq = line.receive()
             assert seq.in_reply_to == Symbol("long") and seq.param("status") == Symbol("cancelled"), seq
             assert "stopped by REQUEST :action STOP from operator (halt)" in str(seq.param("reason"))
-            statuses = [str(field(o, "status")) for o in seq.param("outcomes")]  # type: ignore[union-attr]
+            statuses = [str(field(o, "status")) for o in outcomes(seq)]
             assert "cancelled" in statuses and statuses[-1] == "skipped", statuses
             rest = operator.status()
             assert rest["running"] == Symbol("nil") and rest["queued"] == 0
@@ -196,3 +205,35 @@ def test_stop_gets_through_while_a_long_sequence_runs() -> None:
     assert proc.returncode == 0, err  # a cancelled job is not a failed one
     assert "=== job 1 CANCELLED: (SEQUENCE LONG) ===" in out
     assert out.rstrip().splitlines()[-1].startswith("robot: 1 jobs, 0 failed, 1 cancelled; peak RSS")
+
+
+def readme_block(marker: str) -> list[str]:
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    match = re.search(rf"<!-- {marker} -->\s*```sh\n(.+?)\n```", text, re.S)
+    assert match, f"README.md has no command block after <!-- {marker} -->"
+    return match.group(1).splitlines()
+
+
+def test_the_readmes_drive_by_hand_example_works_as_written() -> None:
+    (robot_command,) = readme_block("drive-by-hand-robot")
+    argv = shlex.split(robot_command)
+    assert argv[:3] == ["python", "-m", "robot"] and "--serve" in argv
+    listen = argv[argv.index("--listen") + 1]
+    # As written, but what robot() sets itself (a free port, --serve) and the workstation (the example's
+    # actions need no planner) are left to it.
+    args, rest = [], iter(argv[3:])
+    for arg in rest:
+        if arg in ("--listen", "--workstation"):
+            next(rest)
+        elif arg != "--serve":
+            args.append(arg)
+    sends = readme_block("drive-by-hand")
+    with robot(*args) as (_, _line, address):
+        for command in sends:
+            argv = shlex.split(command.replace(listen, f"{address[0]}:{address[1]}"))
+            assert argv[:4] == ["python", "-m", "clamr", "send"], command
+            done = subprocess.run([sys.executable, *argv[1:]], capture_output=True, text=True, timeout=120,
+                                  check=False)
+            assert done.returncode == 0, (command, done.stdout, done.stderr)
+        last = done.stdout.splitlines()[-1]
+        assert ":at node11" in last and ":holding block1" in last, last

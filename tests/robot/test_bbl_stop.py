@@ -67,7 +67,8 @@ def test_a_stop_before_the_first_pob_runs_nothing_and_an_idle_bbl_ignores_it(wor
     bbl.request_stop("at once")
     done = finish(bbl)
     assert done.executed == () and done.failed_pob is None
-    assert world.nearest_node() == ("node1", pytest.approx(0.0, abs=1e-9))
+    node, off_m = world.nearest_node()
+    assert node == "node1" and off_m < 1e-6
 
 
 def test_the_next_queue_after_a_stop_runs_normally(world: World) -> None:

@@ -9,10 +9,11 @@ step counter (no step at all was taken).
 from __future__ import annotations
 
 import asyncio
+from typing import Any
 
 from robot_peer_kit import Client, with_robot
 
-from clamr import Conditional, Message, Performative, Sequence, Symbol, from_plain, request
+from clamr import AnyMessage, Conditional, Message, Performative, Sequence, Symbol, from_plain, request
 from robot.agent import RobotAgent
 
 
@@ -20,17 +21,26 @@ def act(name: str, ident: str | None = None, **params: object) -> Message:
     return request(name, params, id=ident, sender="operator")
 
 
+def field(outcome: Any, key: str) -> Any:
+    """One property of an outcome (a plist such as ``(:action turn :status done ...)``)."""
+    return dict(zip(outcome[::2], outcome[1::2]))[from_plain(f":{key}")]
+
+
+def listed(answer: Message, key: str = "outcomes") -> Any:
+    value = answer.param(key)
+    assert isinstance(value, tuple), answer
+    return value
+
+
 def statuses(answer: Message) -> list[str]:
-    outcomes = answer.param("outcomes")
-    assert isinstance(outcomes, tuple)
-    return [str(dict(zip(o[::2], o[1::2]))[from_plain(":status")]) for o in outcomes]  # type: ignore[index]
+    return [str(field(o, "status")) for o in listed(answer)]
 
 
 def test_bad_actions_and_parameters_are_refused_and_nothing_moves() -> None:
     async def body(agent: RobotAgent, c: Client) -> None:
         world = agent.world
         pose, steps = world.pose(), world.steps
-        refused = [
+        refused: list[tuple[AnyMessage, str | None, str]] = [
             (act("TURN", "b1", direction="sideways"), "bad-request", "expected right or left, found sideways"),
             (act("GOTO", "b2", node="node99"), "bad-request", "expected a node of map 'forklift'"),
             (act("JUMP", "b3"), None, "found REQUEST :action JUMP"),
@@ -87,9 +97,9 @@ def test_a_sequence_may_hold_tasks_and_a_conditional_picks_its_branch_from_the_b
                            act("GOTO", node="node6"))
         answer = await c.ask(Sequence((task, back), id="s2", sender="operator"))
         assert answer.action_name == "SEQUENCE" and answer.param("status") == Symbol("done"), answer
-        first, second = answer.param("outcomes")  # type: ignore[misc]
+        first, second = listed(answer)
         assert first[:4] == from_plain((":action", "task", ":status", "done"))
-        assert dict(zip(second[::2], second[1::2]))[from_plain(":branch")] == Symbol("then")
+        assert field(second, "branch") == Symbol("then")
         assert agent.world.box_place("block1") == "node12" and agent.world.nearest_node()[0] == "node1"
         # A false test and no :else: nothing runs, and the answer says so.
         none = await c.ask(Conditional(from_plain(("holding", "robot1", "block1")), act("PICKUP"), id="c1",
