@@ -189,3 +189,31 @@ def test_a_complex_message_without_an_id_is_refused_unsolicited_and_not_run() ->
         assert agent.world.steps == 0
 
     with_robot(body)
+
+
+def test_cancel_stops_a_running_task_between_pobs_and_it_is_answered_cancelled() -> None:
+    async def body(agent: RobotAgent, c: Client) -> None:
+        task = request("TASK", {"task": ("unload", "robot1", "block1", "node11")}, id="t1", sender="operator")
+        await c.send(task)
+        assert (await c.receive()).performative is Performative.ACK_LEDGE
+        while True:  # until the job is running and the robot has moved
+            status = await c.ask(Message(Performative.QUERY, action="STATUS", id=f"q{agent.world.steps}",
+                                         sender="operator"))
+            if status.param("running") == Symbol("t1") and agent.world.steps > 0:
+                break
+            await asyncio.sleep(0)
+        await c.send(act("CANCEL", "k1"))  # no :id: the running job
+        assert (await c.receive()).performative is Performative.ACK_LEDGE
+        first, second = await c.receive(), await c.receive()
+        done = {str(m.in_reply_to): m for m in (first, second)}
+        answer = done["t1"]
+        assert answer.action_name == "TASK" and answer.param("status") == Symbol("cancelled"), answer
+        assert "cancelled by REQUEST :action CANCEL from operator (k1)" in str(answer.param("reason"))
+        pobs = answer.param("pobs")
+        assert isinstance(pobs, int) and 0 < pobs < 19  # stopped part of the way through Fig. 9's 19
+        assert done["k1"].action_name == "CANCEL" and done["k1"].param("cancelled") == Symbol("t1")
+        node, off_m = agent.world.nearest_node()
+        assert off_m < 0.01 and agent.lpl.world.pose.node == node  # at rest on a node it knows
+        assert agent.cpl.status.jobs_cancelled == 1 and agent.cpl.status.jobs_failed == 0
+
+    with_robot(body)
