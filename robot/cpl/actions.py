@@ -44,7 +44,7 @@ from ..lpl.translate import StepPobs, Translator
 from ..lpl.world_model import NOTHING, WorldModel
 from .tasks import describe_value
 
-__all__ = ["Action", "ACTIONS", "Prepared", "is_action", "read_action", "prepare"]
+__all__ = ["Action", "ACTIONS", "Prepared", "check_params", "is_action", "read_action", "prepare"]
 
 #: Each action and the parameters it takes (all others are refused).
 ACTIONS: dict[str, tuple[str, ...]] = {
@@ -103,6 +103,14 @@ def _symbol_param(message: Message, name: str, key: str, expected: str) -> str:
     return value.upper
 
 
+def check_params(message: Message, name: str, allowed: tuple[str, ...]) -> None:
+    """Refuse a parameter ``name`` does not take (a typo would otherwise be silently ignored)."""
+    for key in message.params:
+        if key not in allowed:
+            takes = ", ".join(f":{k}" for k in allowed) if allowed else "no parameters"
+            raise BadActionError(f"{name} takes {takes}, found :{key}")
+
+
 def read_action(message: Message, world: WorldModel) -> Action:
     """The action ``message`` asks for, checked against the vocabulary and the map."""
     assert message.action is not None
@@ -110,11 +118,7 @@ def read_action(message: Message, world: WorldModel) -> Action:
     if name is None:
         raise BadActionError(f"expected an action ({', '.join(a.lower() for a in ACTIONS)}), "
                              f"found {message.action.name}")
-    allowed = ACTIONS[name]
-    for key in message.params:
-        if key not in allowed:
-            takes = ", ".join(f":{k}" for k in allowed) if allowed else "no parameters"
-            raise BadActionError(f"{name} takes {takes}, found :{key}")
+    check_params(message, name, ACTIONS[name])
     required = _REQUIRED.get(name)
     if required is not None and message.param(required) is None:
         raise BadActionError(f"{name}: expected :{required} {_describe_param(name, world)}, found none")

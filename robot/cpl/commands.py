@@ -29,7 +29,7 @@ from clamr import acknowledge as ack
 from ..comms.peer import Peer
 from ..errors import BadActionError, CommsError, CplError
 from ..lpl.world_model import WorldModel
-from .actions import is_action, read_action
+from .actions import check_params, is_action, read_action
 from .beliefs import Beliefs, facts_value
 from .complex import ActionNode, ComplexLimits, Node, TaskReader, read_work
 from .control import WorkControl
@@ -121,8 +121,7 @@ class Commands:
             f" ({message.id})" if message.id is not None else "")
 
     async def _stop(self, peer: Peer, message: Message) -> None:
-        if message.params:
-            raise BadActionError(f"STOP takes no parameters, found :{next(iter(message.params))}")
+        check_params(message, "STOP", ())
         await peer.send(ack(message, id=self.next_id(), sender=self.sender))
         stopped = self.control.stop_all(f"stopped by {self._who(peer, message)}")
         self.notify(f"STOP from {message.sender or peer.name}: {stopped} job{'s' * (stopped != 1)} stopped")
@@ -137,9 +136,7 @@ class Commands:
             await answer()
 
     async def _cancel(self, peer: Peer, message: Message) -> None:
-        for key in message.params:
-            if key != "id":
-                raise BadActionError(f"CANCEL takes :id, found :{key}")
+        check_params(message, "CANCEL", ("id",))
         ident = message.param("id")
         if ident is None:
             if self.control.current is None:
@@ -176,9 +173,7 @@ class Commands:
     # -- beliefs ------------------------------------------------------------
 
     async def _holds(self, peer: Peer, message: Message) -> None:
-        for key in message.params:
-            if key != "literal":
-                raise BadActionError(f"HOLDS takes :literal, found :{key}")
+        check_params(message, "HOLDS", ("literal",))
         literal = message.param("literal")
         if literal is None:
             raise BadActionError("HOLDS: expected :literal (holding robot1 block1) or a condition, found none")
