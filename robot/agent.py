@@ -18,8 +18,7 @@ import warehouse_maps as wm
 
 from .bbl import BehaviourLayer
 from .comms import Incoming, LinkConfig, MessageLog, PeerServer, WorkstationLink
-from .cpl import CooperativePlanningLayer, Job
-from .cpl.execute import WorkExecutor
+from .cpl import CooperativePlanningLayer, Job, WorkExecutor
 from .errors import CommsError
 from .lpl.job import JobEvent, JobReport
 from .lpl.job_runner import JobRunner

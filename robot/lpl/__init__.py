@@ -19,6 +19,7 @@ from .pose import NodePose
 from .provider import WorkstationPlanner, steps_of_reply
 from .request import PlanRequest, build_request
 from .routing import MapIndex, Route, count_shortest_paths, route
+from .stop import StopRequest
 from .terms import Atom, Step, format_atom, parse_atom
 from .translate import StepPobs, Translator
 from .world_model import NOTHING, WorldModel
@@ -49,6 +50,7 @@ __all__ = [
     "ShopValidator",
     "Step",
     "StepPobs",
+    "StopRequest",
     "Translator",
     "WorkstationPlanner",
     "WorldModel",
