@@ -18,6 +18,7 @@ from collections.abc import Sequence as Seq
 from typing import BinaryIO, TextIO
 
 from .aio import ClamrClient, ClamrStream, serve
+from .closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from .codec import decode, encode_text
 from .connection import ConnectionClosed, ProtocolViolation
 from .constructors import acknowledge
@@ -37,7 +38,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("send", help="send one message to HOST:PORT and print the replies")
-    s.add_argument("address", metavar="HOST:PORT")
+    s.add_argument("address", metavar="HOST:PORT", help="where the peer listens, e.g. 127.0.0.1:7777")
     s.add_argument("message", help="the message (may span lines; '-' reads it from stdin)")
     s.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the final reply")
     s.add_argument("--wait", type=float, default=0.0,
@@ -46,14 +47,15 @@ def _parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("watch", help="pretty-print a captured stream, one message per line")
     w.add_argument("file", nargs="?", default="-", help="capture file (default: stdin)")
-    w.add_argument("--width", type=int, default=80)
-    w.add_argument("--max-line-bytes", type=int, default=DEFAULT_MAX_LINE_BYTES)
+    w.add_argument("--width", type=int, default=80, help="wrap pretty-printed messages at this many columns")
+    w.add_argument("--max-line-bytes", type=int, default=DEFAULT_MAX_LINE_BYTES,
+                   help=f"report longer lines as LINE_TOO_LONG (default {DEFAULT_MAX_LINE_BYTES})")
 
     listen = sub.add_parser("listen", help="accept connections and print every message received")
-    listen.add_argument("--host", default="127.0.0.1")
-    listen.add_argument("--port", type=int, default=0)
+    listen.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    listen.add_argument("--port", type=int, default=0, help="TCP port; 0 picks a free one (default 0)")
     listen.add_argument("--ack", action="store_true", help="answer each request with ACK-LEDGE")
-    listen.add_argument("--width", type=int, default=80)
+    listen.add_argument("--width", type=int, default=80, help="wrap pretty-printed messages at this many columns")
     listen.add_argument("--max-messages", type=int, default=0, help="exit after this many (0: never)")
     return p
 
@@ -183,7 +185,11 @@ async def _listen(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def main(argv: Seq[str] | None = None) -> int:
-    """Run the CLI; returns the exit code."""
+    """Run the CLI; returns the exit code (141 when stdout's reader went away)."""
+    return quiet_on_closed_stdout(lambda: _main(argv))
+
+
+def _main(argv: Seq[str] | None) -> int:
     parser = _parser()
     try:
         args = parser.parse_args(argv)
@@ -200,6 +206,8 @@ def main(argv: Seq[str] | None = None) -> int:
         err.write(f"clamr: {exc}\n")
         return EXIT_USAGE
     except OSError as exc:
+        if isinstance(exc, BrokenPipeError) and stdout_reader_gone():
+            raise  # our reader left (| head): main ends quietly
         err.write(f"clamr: {exc}\n")
         return EXIT_CONNECTION
     except KeyboardInterrupt:

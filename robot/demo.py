@@ -20,6 +20,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from clamr.closed_stdout import EXIT_CLOSED_STDOUT, quiet_on_closed_stdout
+
 __all__ = ["main", "start_workstation", "PAPER_TASK"]
 
 PAPER_TASK = "(unload robot1 block1 node11)"
@@ -81,9 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default="embedded", choices=("embedded", "fork", "sbcl", "sbcl-pool"),
                    help="workstation planner backend (default: embedded, needs no Lisp)")
     p.add_argument("--task", default=PAPER_TASK, help=f"the task (default: {PAPER_TASK})")
-    p.add_argument("--map", default="forklift")
+    p.add_argument("--map", default="forklift", help="bundled map name or a map .json file (default: forklift)")
     p.add_argument("--mem-limit", default="128M", help="the robot's address-space cap (default: 128M)")
-    p.add_argument("--view", choices=("auto", "live", "plain", "quiet"), default="auto")
+    p.add_argument("--view", choices=("auto", "live", "plain", "quiet"), default="auto",
+                   help="the robot's progress: live view on a terminal, plain lines otherwise (default: auto)")
     p.add_argument("--realtime", type=float, nargs="?", const=1.0, default=None, metavar="FACTOR",
                    help="pace the simulation (e.g. 1 for real time, 4 for four times faster)")
     p.add_argument("--render", type=Path, metavar="FILE.png", help="draw the map and the driven trajectory")
@@ -92,6 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the demo; the robot's exit status (141 when stdout's reader went away, ``| head``)."""
+    return quiet_on_closed_stdout(lambda: _main(argv))
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     t0 = time.perf_counter()
     try:
@@ -116,6 +124,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         stop_workstation(proc)
         with_log = log.read_text() if log.exists() else ""
         log.unlink(missing_ok=True)
+    if status == EXIT_CLOSED_STDOUT:
+        return status  # our reader left (| head); the robot stopped quietly, and so do we
     if status != 0 and with_log:
         print(f"forklift-demo: workstation log:\n{with_log[-2000:]}", file=sys.stderr)
     print(f"forklift-demo: {'done' if status == 0 else 'FAILED'} in {time.perf_counter() - t0:.2f} s", flush=True)

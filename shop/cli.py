@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import select
 import sys
 from collections.abc import Sequence
 
@@ -24,13 +26,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("domain", help="file defining the domain (may also hold the problems)")
     p.add_argument("problem", help="file defining the problem(s); may be the domain file")
     p.add_argument("name", nargs="?", help="problem name (default: the only or last problem)")
-    p.add_argument("--which", default="first", choices=WHICH_VALUES)
+    p.add_argument("--which", default="first", choices=WHICH_VALUES,
+                   help="which plans to find, as SHOP2's find-plans :which (default: first)")
     p.add_argument("--optimize-cost", nargs="?", const="t", default=None, metavar="BOUND",
                    help="branch and bound on plan cost (optionally only plans with cost <= BOUND)")
-    p.add_argument("--time-limit", type=float, default=None, metavar="SECONDS")
+    p.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                   help="stop planning after SECONDS and print the plans found so far (default: no limit)")
     p.add_argument("--tree", action="store_true", help="also print the plan tree")
     p.add_argument("--stats", action="store_true", help="print expansions, inferences and time on stderr")
-    p.add_argument("--format", choices=("lisp", "steps", "json"), default="lisp")
+    p.add_argument("--format", choices=("lisp", "steps", "json"), default="lisp",
+                   help="lisp: the plan list as SHOP2 prints it; steps: one step per line; json: for programs "
+                        "(default: lisp)")
     p.add_argument("--with-costs", action="store_true", help="lisp format: each step followed by its cost")
     p.add_argument("--no-check", action="store_true",
                    help="read the domain as SHOP2 does, without the static checks (undefined tasks, arity)")
@@ -38,6 +44,38 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI and return its exit status; 141 when stdout's reader went away (``| head``)."""
+    try:
+        try:
+            return _main(argv)
+        finally:
+            sys.stdout.flush()  # the last lines (or --help, before its SystemExit) may still be buffered
+    except BrokenPipeError:
+        if not _stdout_reader_gone():
+            raise
+        return 141  # 128 + SIGPIPE, as a shell reports a tool stopped by a closed pipe
+
+
+def _stdout_reader_gone() -> bool:
+    """True, with stdout pointed at /dev/null, when stdout is a pipe nobody reads any more.
+
+    (``clamr.closed_stdout`` does the same for the other commands; shop imports nothing of ours.)
+    """
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return False
+    poller = select.poll()
+    poller.register(fd, select.POLLOUT)
+    if not any(ev & (select.POLLERR | select.POLLHUP) for _fd, ev in poller.poll(0)):
+        return False
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)  # the interpreter's last flush at exit goes nowhere instead of failing again
+    os.close(devnull)
+    return True
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     try:
         lib = Library()

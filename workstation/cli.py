@@ -10,11 +10,14 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import errno
 import shlex
 import signal
+import socket
 import sys
 from pathlib import Path
 
+from clamr.closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from workstation.config import PLANNERS, WorkstationConfig
 from workstation.errors import WorkstationError
 from workstation.server import WorkstationServer
@@ -23,7 +26,8 @@ __all__ = ["main", "build_parser", "config_from_args"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="workstation", description="CLAMR planning server for robots (SHOP2 HTN planning).")
+    p = argparse.ArgumentParser(prog="workstation",
+                                description="CLAMR planning server for robots (SHOP2 HTN planning).")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=5150, help="TCP port; 0 picks a free one (default 5150)")
     p.add_argument("--planner", choices=PLANNERS, default="embedded", help="planner backend (default embedded)")
@@ -78,10 +82,10 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)
         return 2
-    print(f"listening on {host}:{port}", flush=True)
-    server.log.notice(f"planner {server.backend.name}, domains {', '.join(server.registry.names()) or 'none'} "
-                      f"from {server.registry.directory}; problem files in {server.workdir}")
     try:
+        print(f"listening on {host}:{port}", flush=True)
+        server.log.notice(f"planner {server.backend.name}, domains {', '.join(server.registry.names()) or 'none'} "
+                          f"from {server.registry.directory}; problem files in {server.workdir}")
         await stop.wait()
     finally:
         server.log.notice("shutting down")
@@ -93,6 +97,11 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the server; 2 when it cannot start, 141 when stdout's reader went away (``| head``)."""
+    return quiet_on_closed_stdout(lambda: _main(argv))
+
+
+def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     try:
         config = config_from_args(args)
@@ -100,3 +109,22 @@ def main(argv: list[str] | None = None) -> int:
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)
         return 2
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError) and stdout_reader_gone():
+            raise
+        print(f"workstation: {_cannot_start(args.host, args.port, exc)}", file=sys.stderr, flush=True)
+        return 2
+
+
+def _cannot_start(host: str, port: int, exc: OSError) -> str:
+    """One line for a start-up failure of the operating system's making (mostly: the port)."""
+    if exc.errno == errno.EADDRINUSE:
+        return (f"cannot listen on {host}:{port}: the port is already in use; stop what holds it, "
+                f"choose another --port, or give --port 0 to take a free one")
+    if isinstance(exc, socket.gaierror):
+        return f"cannot listen on {host}:{port}: cannot resolve the host name {host!r} ({exc.strerror})"
+    if exc.errno == errno.EADDRNOTAVAIL:
+        return f"cannot listen on {host}:{port}: {host} is not an address of this machine"
+    if exc.errno == errno.EACCES:
+        return f"cannot listen on {host}:{port}: permission denied (ports below 1024 need privileges)"
+    return f"cannot start: {exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
