@@ -500,6 +500,10 @@ class ClamrClient:
                 self._deliver(event)
                 if isinstance(event, ConnectionClosed):
                     break
+        except MemoryError as exc:  # not the connection's fault: the waiters learn what really happened
+            self._deliver(ConnectionClosed())
+            self._fail_all(exc)
+            return
         except Exception as exc:  # the stream broke: wake everyone up with the reason
             self._deliver(ConnectionClosed())
             self._fail_all(ClamrConnectionClosed(f"expected the connection to stay open, found {exc!r}"))

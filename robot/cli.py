@@ -6,10 +6,13 @@
 Each ``--task`` is a job; each job ends with a summary on stdout listing the
 plan steps and the POBs executed, one per line, in order.  Progress goes to
 stderr (a live view on a terminal, plain lines otherwise).  Exit status: 0
-when every job is done, 1 when one failed, 2 for bad input.
+when every job is done, 1 when one failed, 2 for bad input, 3 when the
+memory cap is too small for the job (one line says about how much it needs),
+141 when stdout's reader went away (``| head``).
 
-The memory cap is applied before anything heavy is imported, like the
-KoreBot II's 128 MB bound the whole robot program.
+The memory cap bounds the whole robot program's address space, as the
+KoreBot II's 128 MB does: the code is loaded first (it counts against the
+cap all the same), so that a cap too small for it is refused in one line.
 """
 
 from __future__ import annotations
@@ -20,7 +23,19 @@ import threading
 from collections.abc import Sequence
 from pathlib import Path
 
-from .caps import DEFAULT_MEM_LIMIT_BYTES, apply_memory_cap, format_mib, parse_size, peak_rss_bytes
+from clamr.closed_stdout import quiet_on_closed_stdout
+
+from .caps import (
+    DEFAULT_MEM_LIMIT_BYTES,
+    EXIT_OUT_OF_MEMORY,
+    CapTooSmallError,
+    apply_memory_cap,
+    cap_refused_message,
+    lift_memory_cap,
+    out_of_address_space,
+    parse_size,
+    ran_out_message,
+)
 from .errors import ResourceCapError, RobotError
 
 __all__ = ["main", "build_parser"]
@@ -74,6 +89,11 @@ def _mem_limit(text: str | None) -> int | None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the robot; the exit status is documented at the top of this module."""
+    return quiet_on_closed_stdout(lambda: _main(argv))
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if not args.task and not args.serve:
         print("robot: error: expected at least one --task (or --serve), found none", file=sys.stderr)
@@ -81,18 +101,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         limit = _mem_limit(args.mem_limit)
         threading.stack_size(THREAD_STACK_BYTES)
-        cap = apply_memory_cap(limit)
     except ResourceCapError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
-    from .process import run_process  # heavy imports happen under the cap
+    # The code is loaded before the cap is set: RLIMIT_AS counts it all the
+    # same, and a cap that the code alone fills is refused here in one line
+    # instead of failing half-way through an import.
+    from .process import run_process
 
     try:
+        cap = apply_memory_cap(limit)
+    except CapTooSmallError as exc:
+        print(f"robot: error: {cap_refused_message(exc)}", file=sys.stderr)
+        return EXIT_OUT_OF_MEMORY
+    except ResourceCapError as exc:
+        print(f"robot: error: {exc}", file=sys.stderr)
+        return 2
+    try:
         return run_process(args, cap)
-    except MemoryError:
-        print(f"robot: error: out of memory under the {format_mib(cap.soft_bytes)} cap "
-              f"(peak RSS {format_mib(peak_rss_bytes())})", file=sys.stderr)
-        return 3
+    except (MemoryError, ImportError) as exc:
+        if isinstance(exc, ImportError) and not out_of_address_space(exc):
+            print(f"robot: error: cannot load {exc.name or 'a module'}: {exc} (reinstall: pip install -e .)",
+                  file=sys.stderr)
+            return 2
+        lift_memory_cap()  # room to word the message and to exit cleanly
+        print(f"robot: error: {ran_out_message(cap, 'while running')}", file=sys.stderr, flush=True)
+        return EXIT_OUT_OF_MEMORY
     except RobotError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2

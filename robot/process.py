@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import asyncio
 import sys
+from collections.abc import Coroutine
+from typing import Any
 
 import warehouse_maps as wm
 
 from .agent import AgentConfig, JobOutcome, RobotAgent
-from .caps import CapReport, format_mib, peak_rss_bytes
+from .caps import CapReport, format_mib, peak_address_space_bytes, peak_rss_bytes
 from .comms import LinkConfig
 from .errors import BadTaskError, CommsError
 from .lpl.terms import Atom, parse_atom
@@ -31,7 +33,58 @@ def run_process(args: argparse.Namespace, cap: CapReport) -> int:
     except wm.MapError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
-    return asyncio.run(_run(args, cap, warehouse, tasks))
+    memory = _MemoryWatch()
+    previous_hook = sys.unraisablehook
+    sys.unraisablehook = memory.unraisable
+    try:
+        status = asyncio.run(memory.guard(_run(args, cap, warehouse, tasks)))
+    except asyncio.CancelledError:
+        if memory.failure is None:
+            raise
+        status = 0
+    finally:
+        sys.unraisablehook = previous_hook
+    if memory.failure is not None:
+        raise memory.failure  # the CLI words it: the cap is too small for this job
+    return status
+
+
+class _MemoryWatch:
+    """Out of memory anywhere -- a socket callback, a destructor -- ends the run as a MemoryError.
+
+    asyncio only logs what its callbacks raise (a read that cannot allocate its
+    buffer, say), and a MemoryError in ``__del__`` is printed and dropped; the
+    job would then fail for a reason that names neither memory nor the cap.
+    """
+
+    def __init__(self) -> None:
+        self.failure: MemoryError | None = None
+        self._main: asyncio.Task[Any] | None = None
+
+    async def guard(self, job: Coroutine[Any, Any, int]) -> int:
+        loop = asyncio.get_running_loop()
+        loop.set_exception_handler(self._loop_exception)
+        self._main = asyncio.current_task()
+        return await job
+
+    def _loop_exception(self, loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
+        exc = context.get("exception")
+        if not isinstance(exc, MemoryError):
+            loop.default_exception_handler(context)
+            return
+        self._fail(exc)
+
+    def unraisable(self, info: Any) -> None:
+        if isinstance(info.exc_value, MemoryError):
+            self._fail(info.exc_value)
+        else:
+            sys.__unraisablehook__(info)
+
+    def _fail(self, exc: MemoryError) -> None:
+        if self.failure is None:
+            self.failure = exc
+            if self._main is not None:
+                self._main.cancel()
 
 
 async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.WarehouseMap, tasks: list[Atom]) -> int:
@@ -82,7 +135,8 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
             f"plan requests sent: {agent.log.plan_requests_sent}",
             f"plan library: {len(agent.lpl.library)} plans"
             + (f" in {args.library}" if args.library else " (in memory)"),
-            f"peak RSS: {format_mib(peak_rss_bytes())} (address-space cap {format_mib(cap.soft_bytes)})",
+            f"peak RSS: {format_mib(peak_rss_bytes())}, peak address space "
+            f"{format_mib(peak_address_space_bytes())} (address-space cap {format_mib(cap.soft_bytes)})",
         ]
         print(format_summary(outcome.report, agent.world, agent.map, outcome.number, extra), flush=True)
 

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
+from collections.abc import Iterator
 
 import pytest
 
-from robot.caps import DEFAULT_MEM_LIMIT_BYTES, format_mib, parse_size, peak_rss_bytes
+from robot.caps import DEFAULT_MEM_LIMIT_BYTES, EXIT_OUT_OF_MEMORY, format_mib, parse_size, peak_rss_bytes
 from robot.errors import ResourceCapError
+from workstation import start_workstation_process
 
 
 @pytest.mark.parametrize(
@@ -61,3 +64,56 @@ def test_a_cap_below_what_is_already_mapped_is_refused_with_a_reason() -> None:
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode != 0, done.stdout + done.stderr
     assert "expected a memory limit above what this process already maps" in done.stderr
+
+
+# --- A cap too small for the job: one line saying so and about what it needs, never a traceback.
+
+TASK = "(unload robot1 block1 node11)"
+
+
+@pytest.fixture(scope="module")
+def ws_address() -> Iterator[str]:
+    with start_workstation_process(["--planner", "embedded", "--quiet"]) as proc:
+        yield proc.address
+
+
+def run_capped(address: str, cap: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--workstation", address, "--task", TASK,
+         "--view", "quiet", "--mem-limit", cap],
+        capture_output=True, text=True, timeout=120, check=False,
+    )
+
+
+def the_one_line(done: subprocess.CompletedProcess[str]) -> str:
+    assert done.returncode == EXIT_OUT_OF_MEMORY, done.stdout + done.stderr
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1, done.stderr
+    assert lines[0].startswith("robot: error: the memory cap of ") and "is too small for this job" in lines[0]
+    return lines[0]
+
+
+def needed_mib(line: str) -> float:
+    match = re.search(r"needs about ([\d.]+) MiB", line)
+    assert match, line
+    return float(match.group(1))
+
+
+@pytest.mark.parametrize("cap", ["16M", "20M", "25M", "30M"])
+def test_a_cap_below_the_code_is_refused_in_one_line_with_the_need(ws_address: str, cap: str) -> None:
+    line = the_one_line(run_capped(ws_address, cap))
+    assert "the robot's code alone maps" in line
+    assert needed_mib(line) > float(cap[:-1])
+
+
+def test_a_cap_just_above_the_code_runs_out_in_one_line_and_its_advice_works(ws_address: str) -> None:
+    code_mib = float(re.findall(r"alone maps ([\d.]+) MiB", the_one_line(run_capped(ws_address, "16M")))[0])
+    # 0.1 MiB above the loaded code: the job itself needs more (0.25 MiB, see
+    # benchmarks/robot_memory.py), so the robot runs out while running -- or,
+    # if this run's code maps a little more, is refused up front.  Either way: one line.
+    line = the_one_line(run_capped(ws_address, f"{code_mib + 0.1:.2f}M"))
+    advice = re.search(r"try --mem-limit (\d+M)", line)
+    assert advice, line
+    done = run_capped(ws_address, advice.group(1))
+    assert done.returncode == 0, done.stderr
+    assert "=== job 1 done" in done.stdout
