@@ -333,7 +333,9 @@ def _build(form: tuple[Value, ...]) -> AnyMessage:
 _EMPTY: Final = Params()
 
 
-def _complex_envelope(form: tuple[Value, ...], what: str) -> tuple[dict[str, object], list[tuple[str, Value]], dict[str, Value]]:
+def _complex_envelope(
+    form: tuple[Value, ...], what: str
+) -> tuple[dict[str, object], list[tuple[str, Value]], dict[str, Value]]:
     fields: dict[str, object] = {}
     extra: list[tuple[str, Value]] = []
     parts: dict[str, Value] = {}
@@ -386,6 +388,19 @@ def _build_conditional(form: tuple[Value, ...]) -> Conditional:
         raise DecodeError(str(exc), "INVALID_MESSAGE") from None
 
 
+#: Python's UTF-8 decoding complaints about the byte at the error's start, as the end of a sentence.
+_UTF8_PROBLEMS = {
+    "invalid start byte": ", which cannot start a UTF-8 character",
+    "invalid continuation byte": " starting a UTF-8 character that the next byte does not continue",
+    "unexpected end of data": " starting a UTF-8 character that the line ends before completing",
+}
+
+
+def _bad_utf8(byte: int, reason: str) -> str:
+    problem = _UTF8_PROBLEMS.get(reason, f", which is not valid UTF-8 here ({reason})")
+    return f"expected UTF-8 text, found the byte 0x{byte:02x}{problem}"
+
+
 def decode(line: bytes | str, *, max_depth: int = DEFAULT_MAX_DEPTH) -> AnyMessage:
     """Decode one line (with or without its ``\\n``) into a message.
 
@@ -399,11 +414,7 @@ def decode(line: bytes | str, *, max_depth: int = DEFAULT_MAX_DEPTH) -> AnyMessa
         try:
             text = bytes(line).decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise DecodeError(
-                f"expected UTF-8, found byte 0x{bytes(line)[exc.start]:02x} that is not ({exc.reason})",
-                "BAD_UTF8",
-                exc.start + 1,
-            ) from None
+            raise DecodeError(_bad_utf8(bytes(line)[exc.start], exc.reason), "BAD_UTF8", exc.start + 1) from None
     else:
         text = line
     if text.endswith("\n"):

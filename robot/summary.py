@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from warehouse_maps import WarehouseMap
 
 from .lpl.executor import JobReport
+from .lpl.layer import SOURCE_NAMES
 from .lpl.terms import format_atom
 from .world import World
 
@@ -61,7 +62,7 @@ def format_summary(
     for n, plan in enumerate(report.plans, 1):
         why = "" if plan.reason == "task" else f", re-plan after: {plan.reason}"
         label = "plan" if len(report.plans) == 1 else f"plan {n}"
-        lines.append(f"{label}: {len(plan.steps)} steps from the {plan.source}{why}")
+        lines.append(f"{label}: {len(plan.steps)} steps from the {SOURCE_NAMES.get(plan.source, plan.source)}{why}")
         lines += [format_atom(step) for step in plan.steps]
     if not report.plans:
         lines.append("plan: none")

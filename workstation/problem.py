@@ -116,6 +116,8 @@ def validate_name(value: object, what: str, pattern: re.Pattern[str] = SYMBOL_PA
 
 
 def _show(value: object) -> str:
+    if value is None:
+        return "nothing"  # the parameter is absent; a robot need not know Python's None
     text = repr(value) if not isinstance(value, (list, tuple)) else "a list"
     return text if len(text) <= 60 else text[:57] + "..."
 

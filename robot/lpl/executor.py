@@ -19,7 +19,7 @@ from ..bbl import BehaviourLayer, FailureReason, QueueFinished
 from ..bbl.status import Event as BblEvent
 from ..errors import LplError, NoPlanError, TranslationError
 from .heading import turn_right
-from .layer import LocalPlanningLayer, PlanOutcome
+from .layer import SOURCE_NAMES, LocalPlanningLayer, PlanOutcome
 from .pobs import PobOrder
 from .terms import Atom, Step, format_atom
 from .translate import Pose, StepPobs
@@ -112,7 +112,8 @@ class JobRunner:
             report.final_pose = world.pose
             report.holding = world.holding
             report.cargo = dict(world.cargo)
-            self._emit("done", "job done" if report.ok else f"job failed: {report.failure}", data=report)
+            outcome = "job done" if report.ok else f"job failed: {report.failure}" if report.failure else "job stopped"
+            self._emit("done", outcome, data=report)
         return report
 
     async def _run(self, tasks: list[Atom], report: JobReport, wall0: float) -> None:
@@ -128,7 +129,7 @@ class JobRunner:
             report.plans.append(PlanRecord(outcome.steps, outcome.source, outcome.robot_cpu_s, reason))
             self._emit(
                 "plan",
-                f"plan of {len(outcome.steps)} steps from the {outcome.source}",
+                f"plan of {len(outcome.steps)} steps from the {SOURCE_NAMES.get(outcome.source, outcome.source)}",
                 step_total=len(outcome.steps),
                 data=outcome,
             )

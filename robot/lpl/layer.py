@@ -24,9 +24,13 @@ from .terms import Atom, Step, format_atom
 from .translate import StepPobs, Translator
 from .world_model import WorldModel
 
-__all__ = ["LocalPlanningLayer", "PlanOutcome", "PlanProvider", "PlanSource"]
+__all__ = ["LocalPlanningLayer", "PlanOutcome", "PlanProvider", "PlanSource", "SOURCE_NAMES"]
 
 PlanSource = Literal["library", "workstation", "onboard"]
+#: Where a plan came from, as the summary and the progress lines say it ("4 steps from the ...").
+SOURCE_NAMES: dict[str, str] = {
+    "library": "plan library", "workstation": "workstation", "onboard": "onboard planner",
+}
 
 
 class PlanProvider(Protocol):

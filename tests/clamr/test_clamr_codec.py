@@ -196,3 +196,19 @@ def test_decode_value_and_encode_value() -> None:
         clamr.encode_value(object())  # type: ignore[arg-type]
     with pytest.raises(clamr.ValidationError):
         clamr.encode_text("not a message")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("line", "reason"),
+    [
+        (b"(INFORM :sender \xff)", "expected UTF-8 text, found the byte 0xff, which cannot start a UTF-8 character"),
+        (b'(INFORM :params (:s "\xc3"))',
+         "expected UTF-8 text, found the byte 0xc3 starting a UTF-8 character that the next byte does not continue"),
+        (b"(INFORM :sender \xc3",
+         "expected UTF-8 text, found the byte 0xc3 starting a UTF-8 character that the line ends before completing"),
+    ],
+)
+def test_bad_utf8_is_worded_as_a_sentence(line: bytes, reason: str) -> None:
+    with pytest.raises(DecodeError) as info:
+        decode(line)
+    assert info.value.reason == reason

@@ -60,7 +60,7 @@ def test_second_process_reuses_the_persisted_library(ws_address: str, tmp_path: 
     assert "plan requests sent: 1" in first.stdout
     second = run_robot("--workstation", ws_address, "--task", TASK, "--library", str(lib), "--view", "quiet")
     assert second.returncode == 0, second.stderr
-    assert "plan: 4 steps from the library" in second.stdout
+    assert "plan: 4 steps from the plan library" in second.stdout
     assert "plan requests sent: 0" in second.stdout and "messages so far: 0 sent" in second.stdout
     assert pobs_of(second.stdout) == FIG9
 
@@ -70,7 +70,7 @@ def test_library_serves_even_when_the_workstation_is_gone(ws_address: str, dead:
     assert run_robot("--workstation", ws_address, "--task", TASK, "--library", str(lib)).returncode == 0
     offline = run_robot("--workstation", dead, "--task", TASK, "--library", str(lib), "--give-up-after", "0.5")
     assert offline.returncode == 0, offline.stderr
-    assert "from the library" in offline.stdout
+    assert "from the plan library" in offline.stdout
 
 
 def test_onboard_fallback_when_the_workstation_is_unreachable(dead: str) -> None:
@@ -80,7 +80,7 @@ def test_onboard_fallback_when_the_workstation_is_unreachable(dead: str) -> None
     assert "unreachable" in without.stdout
     with_fallback = run_robot("--workstation", dead, "--task", TASK, "--give-up-after", "0.3", "--onboard-fallback")
     assert with_fallback.returncode == 0, with_fallback.stderr
-    assert "plan: 4 steps from the onboard" in with_fallback.stdout
+    assert "plan: 4 steps from the onboard planner" in with_fallback.stdout
     assert pobs_of(with_fallback.stdout) == FIG9
 
 

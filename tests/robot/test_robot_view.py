@@ -39,7 +39,7 @@ def test_plain_view_prints_one_line_per_step_and_pob() -> None:
     out = io.StringIO()
     run_job_with(lambda agent: PlainView(agent.world, out))
     lines = out.getvalue().splitlines()
-    assert any("plan of 4 steps from the onboard" in line for line in lines)
+    assert any("plan of 4 steps from the onboard planner" in line for line in lines)
     assert sum("] POB " in line for line in lines) == 19
     assert [line.split("] ", 1)[1] for line in lines if "] step " in line] == [
         "step 1/4 (!MOVE ROBOT1 NODE1 NODE6): 7 POBs",
