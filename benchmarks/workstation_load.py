@@ -206,8 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     sbcl_ok, why = sbcl_available()
     print(f"workstation load benchmark: {args.duration:g} s per cell, connections {connections}, "
           f"{psutil.cpu_count()} CPUs, load average {psutil.getloadavg()[0]:.2f}")
-    if not sbcl_ok:
-        print(f"SBCL backends skipped: {why}")
+    skipped = [b for b in wanted if b.startswith("sbcl")]
+    if not sbcl_ok and skipped:
+        print(f"SBCL backends skipped ({', '.join(skipped)}): {why}")
     with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
         registry = Path(tmp)
         all_problems = make_registry(registry)
