@@ -19,7 +19,7 @@ import warehouse_maps as wm
 from .comms.log import MessageRecord
 from .errors import LplError
 from .lpl.executor import JobEvent
-from .lpl.layer import LocalPlanningLayer
+from .lpl.layer import SOURCE_NAMES, LocalPlanningLayer
 from .lpl.translate import StepPobs
 from .world import World
 
@@ -177,10 +177,12 @@ class LiveView:
         self.console = console or Console(stderr=True)
         self.messages: deque[str] = deque(maxlen=6)
         self.notes: deque[str] = deque(maxlen=3)
-        self.step = "-"
+        # The one record every count on screen is drawn from.
+        self.step = "-"          # the current step's text
+        self.step_number = 0     # 1-based; 0 before the first step
+        self.plan_total = 0      # steps in the current plan
+        self.plan_source = ""
         self.pob = "-"
-        self.plan_total = 0
-        self.steps_done = 0
         self.pobs_done = 0
         self.pobs_total = 0
         self._live: object | None = None
@@ -200,9 +202,10 @@ class LiveView:
         at = f"at {near}" if off_m < 0.02 else f"near {near}"
         info.add_row("pose", f"x {_num(pose.x_m)} m  y {_num(pose.y_m)} m  facing {pose.compass}, {at}")
         info.add_row("gripper", f"holding {self.world.held_box()}" if self.world.held_box() else "empty")
-        info.add_row("step", self.step)
+        info.add_row("step", f"{self.step_number}/{self.plan_total} {self.step}" if self.step_number else "-")
         info.add_row("POB", self.pob)
-        info.add_row("plan", f"{self.steps_done}/{self.plan_total} steps, {self.pobs_done} POBs done")
+        source = f" from the {self.plan_source}" if self.plan_source else ""
+        info.add_row("plan", f"{self.plan_total} steps{source}; {self.pobs_done}/{self.pobs_total} POBs done")
         total = max(1, self.pobs_total)
         info.add_row("progress", ProgressBar(total=total, completed=min(self.pobs_done, total), width=40))
         body = Group(
@@ -239,24 +242,23 @@ class LiveView:
         if self._live is None:
             self.start()  # the next job began after a summary stopped the view
         if event.kind == "plan":
-            self.plan_total, self.steps_done = event.step_total, 0
+            self.plan_total, self.step_number, self.step = event.step_total, 0, "-"
             outcome = event.data
+            source = getattr(outcome, "source", "")
+            self.plan_source = SOURCE_NAMES.get(source, source)
             try:
                 planned = self.lpl.translate(outcome.steps) if self.lpl is not None else []
                 self.pobs_total = self.pobs_done + sum(len(s.pobs) for s in planned)
             except LplError:  # a plan that will not translate: the runner reports it
                 self.pobs_total = self.pobs_done
         elif event.kind == "step":
-            self.step = f"{event.step_index + 1}/{event.step_total} {event.text}"
-            self.steps_done = event.step_index
+            self.step, self.step_number, self.plan_total = event.text, event.step_index + 1, event.step_total
         elif event.kind == "pob":
             self.pob = event.text
         elif event.kind == "pob-done":
             self.pobs_done += 1
         elif event.kind in ("note", "replan", "done"):
             self.notes.append(event.text)
-            if event.kind == "done":
-                self.steps_done = self.plan_total
         self._refresh(force=event.kind in ("done", "plan"))
 
     def on_message(self, record: MessageRecord) -> None:

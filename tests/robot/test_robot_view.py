@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import asyncio
 import io
+import re
 
 from rich.console import Console
 
 import warehouse_maps as wm
 from robot.agent import AgentConfig, RobotAgent
 from robot.comms.log import MessageRecord
+from robot.lpl.executor import JobEvent
 from robot.view import LiveView, PlainView, ascii_map, make_view
 from robot.world import World
 
@@ -101,3 +103,26 @@ def test_ascii_map_draws_the_robot_where_it_really_is_between_nodes() -> None:
     r1 = next(i for i, row in enumerate(at_node1) if "^" in row)
     r2 = next(i for i, row in enumerate(halfway) if "^" in row)
     assert r2 == r1 - 1 and at_node1[r1 - 1] != halfway[r1 - 1]
+
+
+def test_every_count_on_the_live_view_comes_from_one_record() -> None:
+    """After each event of a real job, the screen shows one step count and one POB count, and they agree."""
+    snapshots: list[tuple[str, str, str]] = []
+
+    class Watched(LiveView):
+        def on_event(self, event: JobEvent) -> None:
+            super().on_event(event)
+            if event.kind in ("step", "pob-done"):
+                shot = Console(file=io.StringIO(), width=120, record=True)
+                shot.print(self._render())
+                step = f"{event.step_index + 1}/{event.step_total}" if event.kind == "step" else ""
+                snapshots.append((shot.export_text(), step, f"{self.pobs_done}/{self.pobs_total}"))
+
+    console = Console(file=io.StringIO(), force_terminal=True, width=120)
+    run_job_with(lambda agent: Watched(agent.world, agent.map, "robot1", agent.lpl, console=console))
+    assert len(snapshots) == 4 + 19
+    current_step = ""
+    for text, step, pobs in snapshots:
+        current_step = step or current_step
+        assert sorted(re.findall(r"\b\d+/\d+\b", text)) == sorted([current_step, pobs]), text
+    assert "4 steps from the onboard planner; 19/19 POBs done" in snapshots[-1][0]
