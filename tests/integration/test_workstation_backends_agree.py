@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from shared_dirs import EXAMPLES, REFERENCE_PLANS, missing
 
 import clamr
 from workstation import WorkstationConfig, running_workstation
@@ -25,12 +26,10 @@ from workstation.sbcl_image import sbcl_available
 from workstation.shop2_output import read_forms as read_all
 
 REPO = Path(__file__).resolve().parents[2]
-THIRD_PARTY = REPO.parent / "shared" / "third_party"
-EXAMPLES = THIRD_PARTY / "shop2" / "examples"
-REFERENCE = THIRD_PARTY / "shop2-reference-plans"
+REFERENCE = REFERENCE_PLANS
 SBCL_OK, SBCL_WHY = sbcl_available()
 
-pytestmark = pytest.mark.skipif(not EXAMPLES.is_dir(), reason=f"SHOP2 examples not found at {EXAMPLES}")
+pytestmark = pytest.mark.skipif(not EXAMPLES.is_dir(), reason=missing("SHOP2's examples", EXAMPLES))
 
 
 def cut_form(text: str, head: str) -> str:
@@ -70,20 +69,23 @@ def reference_plan(path: Path) -> list[tuple[Any, ...]]:
 def registry(tmp_path_factory: pytest.TempPathFactory) -> Path:
     directory = tmp_path_factory.mktemp("domains")
     shutil.copy(REPO / "shop" / "domains" / "forklift.lisp", directory / "forklift.lisp")
-    (directory / "basic-example.lisp").write_text(cut_form((EXAMPLES / "toy" / "basic-example.lisp").read_text(), "defdomain") + "\n")
-    (directory / "depot.lisp").write_text(cut_form((EXAMPLES / "depots" / "depots.lisp").read_text(), "defdomain") + "\n")
+    for name, source in (("basic-example", EXAMPLES / "toy" / "basic-example.lisp"),
+                         ("depot", EXAMPLES / "depots" / "depots.lisp")):
+        (directory / f"{name}.lisp").write_text(cut_form(source.read_text(), "defdomain") + "\n")
     return directory
 
 
 FORKLIFT = ("forklift", "example",
-            [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"), ("at", "robot1", "node1")],
+            [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
+             ("at", "robot1", "node1")],
             [("unload", "robot1", "block1", "node11")])
 
 
 def problems() -> list[tuple[str, str, list[Any], list[Any]]]:
     basic_state, basic_tasks = problem_parts(EXAMPLES / "toy" / "basic-example.lisp")
     depot_state, depot_tasks = problem_parts(EXAMPLES / "depots" / "pfile1.lisp")
-    return [FORKLIFT, ("basic-example", "problem1", basic_state, basic_tasks), ("depot", "pfile1", depot_state, depot_tasks)]
+    return [FORKLIFT, ("basic-example", "problem1", basic_state, basic_tasks),
+            ("depot", "pfile1", depot_state, depot_tasks)]
 
 
 BACKENDS = [

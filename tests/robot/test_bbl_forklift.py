@@ -30,11 +30,13 @@ ARRIVAL_TOLERANCE_M = 0.005
 HEADING_TOLERANCE_DEG = 3.0
 SEEDS = (1, 2, 3)
 HEADINGS = ("north", "east", "south", "west")   # clockwise
-# Fig. 9 of the paper, in its own spelling (also /work/shared/paper/fig9-pobs.txt).
+# Fig. 9 of the paper, in its own spelling (also fig9-pobs.txt in the paper's folder beside the clone, ../shared/paper).
 FIG9_PAPER = ["FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT",
               "FOLLOW LINE", "TURN RIGHT", "PICKUP", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT",
               "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT", "FOLLOW LINE", "TURN LEFT", "PUT DOWN"]
-FIG9_DESIGN = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
+FIG9_DESIGN = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT",
+               "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE",
+               "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
 
 FORKLIFT = wm.load_map("forklift")
 DIRECTED_TRACKS = [(t.a, t.b) for t in FORKLIFT.tracks] + [(t.b, t.a) for t in FORKLIFT.tracks]

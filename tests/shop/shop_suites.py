@@ -1,22 +1,23 @@
 """Where the SHOP2 example suites live and which file defines which problem.
 
-The example files are read from the SHOP2 distribution in
-``shared/third_party`` (override with ``SHOP2_THIRD_PARTY``); SHOP2's recorded
-first plans were copied into ``data/reference`` (facts about SHOP2's output).
+The example files are read from the SHOP2 distribution that
+``tests/shared_dirs.py`` finds (``SHOP2_HOME``, ``SHOP2_THIRD_PARTY`` or
+``../shared/third_party``); SHOP2's recorded first plans were copied into
+``data/reference`` (facts about SHOP2's output).
 """
 
 from __future__ import annotations
 
 import csv
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from shared_dirs import EXAMPLES, IPC, THIRD_PARTY, missing
+
 HERE = Path(__file__).resolve().parent
 REFERENCE = HERE / "data" / "reference"
-THIRD_PARTY = Path(os.environ.get("SHOP2_THIRD_PARTY", HERE.parents[2] / "shared" / "third_party"))
-EXAMPLES = THIRD_PARTY / "shop2" / "examples"
-IPC = THIRD_PARTY / "ipc2002-converted" / "Depots"
+DEPOTS = IPC / "Depots"
+__all__ = ["Case", "cases", "available", "SKIP_REASON", "EXAMPLES", "THIRD_PARTY", "SUITES"]
 
 
 @dataclass(frozen=True)
@@ -62,8 +63,8 @@ def _files(suite: str, label: str) -> tuple[Path, Path, str]:
     if suite.startswith("IPC-Depots-"):
         kind = suite.split("-")[2]
         level, f = label.split("-", 1)
-        dom = IPC / kind / ("stdepots.lisp" if kind == "SimpleTime" else "tdepots.lisp")
-        return dom, IPC / kind / f"{level}_probs" / f"{f}.lisp", f.upper()
+        dom = DEPOTS / kind / ("stdepots.lisp" if kind == "SimpleTime" else "tdepots.lisp")
+        return dom, DEPOTS / kind / f"{level}_probs" / f"{f}.lisp", f.upper()
     raise KeyError(suite)
 
 
@@ -84,3 +85,6 @@ def cases(suites: tuple[str, ...] = SUITES) -> list[Case]:
 
 def available() -> bool:
     return EXAMPLES.is_dir()
+
+
+SKIP_REASON = missing("SHOP2's example suites", EXAMPLES)

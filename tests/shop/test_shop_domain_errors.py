@@ -5,14 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from shared_dirs import PAPER, missing
 
 import shop
 from shop import ShopDomainError, ShopSyntaxError
 
-PAPER = Path(__file__).resolve().parents[3] / "shared" / "paper"
 FIG6 = PAPER / "fig6-domain-as-printed.lisp"
 
-needs_paper = pytest.mark.skipif(not FIG6.exists(), reason=f"paper figures not found in {PAPER}")
+needs_paper = pytest.mark.skipif(not FIG6.exists(), reason=missing("the paper's figures", FIG6))
 
 
 @needs_paper

@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import threading
 import time
 from pathlib import Path
 
 import pytest
+from shared_dirs import ORACLE, needs_oracle
 from shop_feature_cases import CASES
-from shop_suites import THIRD_PARTY
 
 import shop
 from shop import format_term
-
-ORACLE = THIRD_PARTY / "oracle" / "run-shop2.sh"
 
 
 def plan_of(domain: str, problem: str, **kw: object) -> list[str] | None:
@@ -36,8 +33,7 @@ def test_feature_plan(name: str) -> None:
 
 
 @pytest.mark.sbcl
-@pytest.mark.skipif(shutil.which("sbcl") is None or not ORACLE.exists(),
-                    reason="the SHOP2 oracle needs sbcl and shared/third_party")
+@needs_oracle
 def test_feature_plans_agree_with_real_shop2(tmp_path: Path) -> None:
     for name, (domain, problem, expected) in CASES.items():
         d = tmp_path / f"{name}-d.lisp"

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from shared_dirs import EXAMPLES, missing
 
 import shop
 from shop.cli import main
@@ -113,15 +114,14 @@ def test_cli_lisp_output_is_shop2s_printout_of_fig8(capsys: pytest.CaptureFixtur
         "  (!MOVE ROBOT1 NODE6 NODE11) 1.0 (!PUTDOWN ROBOT1 BLOCK1 NODE11) 1.0))\n")
 
 
-@pytest.mark.skipif(not (Path(__file__).resolve().parents[3] / "shared" / "third_party").exists(),
-                    reason="SHOP2 examples not found")
+@pytest.mark.skipif(not EXAMPLES.is_dir(), reason=missing("SHOP2's examples", EXAMPLES))
 @pytest.mark.parametrize("which, costs, name", [
     ("first", False, "log-ran-15-1.plans.txt"),
     ("all", False, "ordering-p1-all.plans.txt"),
     ("all", True, "ordering-p1-all.long-plans.txt"),
 ])
 def test_printing_matches_recorded_shop2_printouts(which: str, costs: bool, name: str) -> None:
-    ex = Path(__file__).resolve().parents[3] / "shared" / "third_party" / "shop2" / "examples"
+    ex = EXAMPLES
     if name.startswith("log"):
         dom = shop.read_domain(ex / "logistic" / "logistic.lisp")
         prob = shop.read_problems(ex / "logistic" / "Log_ran_problems_15.lisp")["LOG-RAN-15-1"]

@@ -5,23 +5,21 @@ also compared with the real SHOP2's first plan."""
 from __future__ import annotations
 
 import functools
-import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from shop_suites import EXAMPLES, THIRD_PARTY, available
+from shared_dirs import ORACLE, needs_oracle
+from shop_suites import EXAMPLES, SKIP_REASON, available
 
 import shop
 
-pytestmark = pytest.mark.skipif(not available(), reason="SHOP2 example suites (shared/third_party) not found")
+pytestmark = pytest.mark.skipif(not available(), reason=SKIP_REASON)
 
 BLOCKS = EXAMPLES / "blocks" / "block2.lisp"
 LOGISTICS = EXAMPLES / "logistic" / "logistic.lisp"
-ORACLE = THIRD_PARTY / "oracle" / "run-shop2.sh"
-HAVE_SBCL = shutil.which("sbcl") is not None and ORACLE.exists()
 
 
 @functools.cache
@@ -123,7 +121,7 @@ def _oracle(domain_file: Path, text: str, name: str, tmp: Path) -> list[str] | N
 
 
 @pytest.mark.sbcl
-@pytest.mark.skipif(not HAVE_SBCL, reason="the SHOP2 oracle needs sbcl")
+@needs_oracle
 @settings(max_examples=3, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow,
                                                                  HealthCheck.function_scoped_fixture])
 @given(text=blocks_problems())
@@ -134,7 +132,7 @@ def test_random_blocks_world_first_plan_is_shop2s(text: str, tmp_path: Path) -> 
 
 
 @pytest.mark.sbcl
-@pytest.mark.skipif(not HAVE_SBCL, reason="the SHOP2 oracle needs sbcl")
+@needs_oracle
 @settings(max_examples=3, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow,
                                                                  HealthCheck.function_scoped_fixture])
 @given(text=logistics_problems())

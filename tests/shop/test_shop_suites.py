@@ -2,7 +2,7 @@
 
 SHOP2's recorded first plans (with internal ``!!`` operators) are in
 ``data/reference``; the example files themselves are read, unchanged, from the
-SHOP2 distribution in ``shared/third_party``.
+SHOP2 distribution (see ``tests/shared_dirs.py``).
 """
 
 from __future__ import annotations
@@ -12,13 +12,13 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from shop_suites import Case, available, cases
+from shop_suites import SKIP_REASON, Case, available, cases
 
 import shop
 from shop.loader import Library, load_source
 
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(not available(), reason="SHOP2 example suites (shared/third_party) not found")]
+              pytest.mark.skipif(not available(), reason=SKIP_REASON)]
 
 # UMT2.lisp calls an operator !!DO-NOTHING that it never defines (SHOP2 only
 # notices if planning reaches that branch); our strict check reports it, so

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from shared_dirs import EXAMPLES
 
 import clamr
 from workstation.sbcl_image import sbcl_available
@@ -17,9 +18,10 @@ HERE = Path(__file__).resolve().parent
 DATA = HERE / "data"
 REPO = HERE.parent.parent
 SHOP_DOMAINS = REPO / "shop" / "domains"
-SHOP2_EXAMPLES = REPO.parent / "shared" / "third_party" / "shop2" / "examples"
+SHOP2_EXAMPLES = EXAMPLES
 
-FORKLIFT_STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"), ("at", "robot1", "node1")]
+FORKLIFT_STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
+                  ("at", "robot1", "node1")]
 FORKLIFT_TASKS = [("unload", "robot1", "block1", "node11")]
 FORKLIFT_PLAN = [
     ("!MOVE", "ROBOT1", "NODE1", "NODE6"),
