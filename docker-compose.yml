@@ -1,7 +1,11 @@
 # The paper's split on one host: a workstation that plans and a robot capped
-# like a Khepera III's KoreBot II (128 MB).  `docker compose up` runs the
-# forklift job; `docker compose --profile sbcl up robot-sbcl` runs it against
-# the real SHOP2 under SBCL, with SHOP2's sources mounted from the host.
+# like a Khepera III's KoreBot II (128 MB).  Run the forklift job and stop
+# when the robot is done, with the robot's exit status:
+#   docker compose up --build --abort-on-container-exit --exit-code-from robot
+# and against the real SHOP2 under SBCL (SHOP2's sources mounted from the host):
+#   docker compose --profile sbcl up --build --abort-on-container-exit --exit-code-from robot-sbcl robot-sbcl
+# (plain `docker compose up` leaves the workstation running after the job).
+# Every service that runs the project's image can build it.
 services:
   workstation:
     build:
@@ -13,6 +17,9 @@ services:
       - "7777"
 
   robot:
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     depends_on:
       - workstation
@@ -45,6 +52,9 @@ services:
 
   robot-sbcl:
     profiles: ["sbcl"]
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     depends_on:
       - workstation-sbcl

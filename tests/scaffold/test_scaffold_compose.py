@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from importlib.metadata import distribution
 from pathlib import Path
 
@@ -57,3 +58,36 @@ def test_dockerfile_targets_exist_for_every_built_service() -> None:
     assert {"base", "sbcl"} <= set(targets)
     for target in targets:
         assert f" AS {target}" in dockerfile
+
+
+def test_every_service_that_runs_the_projects_image_can_build_it() -> None:
+    """`docker compose up SERVICE` from a fresh machine must not look for an image nobody built."""
+    services = compose()["services"]
+    project = {name: s for name, s in services.items() if str(s.get("image", "")).startswith("khepera-shop")}
+    assert {"workstation", "robot", "workstation-sbcl", "robot-sbcl"} <= set(project)
+    for name, service in project.items():
+        builders = [name, *service.get("depends_on", [])]
+        assert any(services[b].get("build") and services[b].get("image") == service["image"] for b in builders), (
+            f"{name} runs {service['image']} but neither it nor a service it depends on builds that image")
+
+
+def compose_up_commands(text: str) -> list[str]:
+    return [line.strip() for line in text.splitlines()
+            if re.match(r"\s*(#\s*)?docker compose\b.*\bup\b", line)]
+
+
+def test_the_documented_compose_commands_end_when_the_robot_is_done() -> None:
+    """Plain `docker compose up` keeps the workstation running after the job: every documented `up` says
+    --abort-on-container-exit --exit-code-from ROBOT, naming a robot service of the profile it starts."""
+    services = compose()["services"]
+    for source in (ROOT / "README.md", ROOT / "docker-compose.yml", ROOT / "docs" / "robot.md"):
+        commands = compose_up_commands(source.read_text())
+        assert commands, f"{source.name} documents no `docker compose up`"
+        for command in commands:
+            assert "--abort-on-container-exit" in command, f"{source.name}: {command}"
+            match = re.search(r"--exit-code-from (\S+)", command)
+            assert match and match.group(1) in services, f"{source.name}: {command}"
+            robot = services[match.group(1)]
+            assert robot["command"][0] == "robot", f"{source.name}: {command}"
+            profiles = robot.get("profiles", [])
+            assert all(f"--profile {p}" in command for p in profiles), f"{source.name}: {command}"
