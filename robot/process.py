@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import sys
 from collections.abc import Coroutine
+from pathlib import Path
 from typing import Any
 
 import warehouse_maps as wm
@@ -33,6 +35,10 @@ def run_process(args: argparse.Namespace, cap: CapReport) -> int:
     except wm.MapError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
+    problem = _unwritable(args.render) if args.render else None
+    if problem:
+        print(f"robot: error: cannot write the picture --render {args.render}: {problem}", file=sys.stderr)
+        return 2
     memory = _MemoryWatch()
     previous_hook = sys.unraisablehook
     sys.unraisablehook = memory.unraisable
@@ -47,6 +53,35 @@ def run_process(args: argparse.Namespace, cap: CapReport) -> int:
     if memory.failure is not None:
         raise memory.failure  # the CLI words it: the cap is too small for this job
     return status
+
+
+def _unwritable(path: Path) -> str | None:
+    """Why a picture could not be written at ``path`` -- checked before the job, not after it."""
+    if path.is_dir():
+        return "that is a folder; name a file such as run.png"
+    folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot make the folder {folder} ({exc.strerror or exc})"
+    if not os.access(folder, os.W_OK):
+        return f"the folder {folder} is not writable"
+    return None
+
+
+def _render(agent: RobotAgent, path: Path) -> bool:
+    from .world.render import render_png
+
+    jobs = len(agent.outcomes)
+    title = (f"{agent.map.name}: {jobs} job{'s' * (jobs != 1)}, {agent.world.time_s:.1f} s simulated; "
+             f"the path driven in green")
+    try:
+        render_png(agent.world, path, title=title)
+    except OSError as exc:
+        print(f"robot: error: cannot write the picture {path}: {exc.strerror or exc}", file=sys.stderr)
+        return False
+    print(f"rendered {path}", file=sys.stderr)
+    return True
 
 
 class _MemoryWatch:
@@ -152,12 +187,7 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
     finally:
         view.stop()
         await agent.close()
-        if args.render:
-            from .world.render import render_png
-
-            jobs = len(agent.outcomes)
-            render_png(agent.world, args.render, title=f"{agent.map.name}: {jobs} job{'s' * (jobs != 1)}, "
-                       f"{agent.world.time_s:.1f} s simulated; the path driven in green")
-            print(f"rendered {args.render}", file=sys.stderr)
-    print(f"robot: {len(agent.outcomes)} jobs, {failures} failed; peak RSS {format_mib(peak_rss_bytes())}", flush=True)
-    return 1 if failures else 0
+        drawn = _render(agent, args.render) if args.render else True
+    print(f"robot: {len(agent.outcomes)} jobs, {failures} failed; peak RSS {format_mib(peak_rss_bytes())}",
+          flush=True)
+    return 1 if failures else 0 if drawn else 2

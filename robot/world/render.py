@@ -8,36 +8,33 @@ now, and the trajectory sampled from the ground truth -- so a picture shows
 what the robot did, not what the plan said.  Colours follow the paper's
 Fig. 5: shelves blue, the ramp red.
 
-Reads ground truth, so it is no part of the robot.  Needs Pillow (the
-``render`` extra), imported only when called.
+Reads ground truth, so it is no part of the robot.  What to draw is decided
+by :func:`robot.world.drawing.draw_world`; this module only paints it, with
+the standard library (:mod:`robot.world.raster`), so the plain install can
+render.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from robot.world.khepera import BODY_RADIUS_M, BOX_SIDE_M, NODE_MARKER_HALF_M
+from robot.world.drawing import (
+    ARROW_RGB,
+    PATH_WIDTH_PX,
+    ROBOT_RGB,
+    TRAJECTORY_RGB,
+    Drawing,
+    LegendEntry,
+    Marker,
+    draw_world,
+)
+from robot.world.raster import Canvas
 
 if TYPE_CHECKING:
-    from PIL import ImageDraw
-
     from robot.world.world import World
 
-__all__ = ["render_png", "TRAJECTORY_RGB"]
-
-TRAJECTORY_RGB = (20, 160, 60)
-_ROBOT_RGB = (0, 90, 0)
-_TAPE_RGB = (20, 20, 20)
-_FLOOR_RGB = (245, 245, 240)
-_BOX_RGB = (230, 170, 30)
-_LABEL_RGB = (90, 60, 20)
-_COLOURS = {"shelf": (60, 90, 200), "ramp": (210, 50, 50), "wall": (110, 110, 110)}
-_TITLE_BAND_PX = 24
-
-_ToPixels = Callable[[float, float], tuple[float, float]]
+__all__ = ["render_png", "paint", "TRAJECTORY_RGB"]
 
 
 def render_png(
@@ -49,65 +46,53 @@ def render_png(
 ) -> Path:
     """Write the scene to ``path`` (parent folders made) and return the path.
 
-    ``title`` (default: the map's name) is written in a band below the scene,
-    so the scene's own coordinates start at the image's top-left corner:
-    pixel ``((x - min_x + margin_m) * px_per_m, (max_y + margin_m - y) * px_per_m)``.
+    ``title`` (default: the map's name) and a legend are written in a band
+    below the scene, so the scene's own coordinates start at the image's
+    top-left corner: pixel ``((x - min_x + margin_m) * px_per_m, (max_y + margin_m - y) * px_per_m)``.
     """
-    from PIL import Image, ImageDraw
-
-    plan = world.plan
-    rects = [*world.floor.rects, *(o.rect for o in plan.obstacles)]
-    x0 = min(r.min_x for r in rects) - margin_m
-    y0 = min(r.min_y for r in rects) - margin_m
-    x1 = max(r.max_x for r in rects) + margin_m
-    y1 = max(r.max_y for r in rects) + margin_m
-    width, height = round((x1 - x0) * px_per_m), round((y1 - y0) * px_per_m)
-
-    def px(x: float, y: float) -> tuple[float, float]:
-        return (x - x0) * px_per_m, (y1 - y) * px_per_m
-
-    image = Image.new("RGB", (width, height + _TITLE_BAND_PX), _FLOOR_RGB)
-    draw = ImageDraw.Draw(image)
-    for ob in plan.obstacles:
-        r = ob.rect
-        left, top = px(r.min_x, r.max_y)
-        draw.rectangle([left, top, *px(r.max_x, r.min_y)], fill=_COLOURS.get(ob.kind, (120, 120, 120)))
-        if ob.kind != "wall" and draw.textlength(ob.id) + 6 <= (r.max_x - r.min_x) * px_per_m:
-            draw.text((left + 3, top + 2), ob.id, fill=(255, 255, 255))
-    for r in world.floor.rects:
-        draw.rectangle([px(r.min_x, r.max_y), px(r.max_x, r.min_y)], fill=_TAPE_RGB)
-    label_off = (NODE_MARKER_HALF_M + 0.006) * px_per_m   # in the quadrant beside the marker, off the tape
-    for node_id, (nx, ny) in plan.nodes.items():
-        cx, cy = px(nx, ny)
-        draw.text((cx + label_off, cy + label_off), node_id.removeprefix("node"), fill=(0, 0, 0))
-    half = BOX_SIDE_M / 2
-    for box_id, (bx, by) in world.box_positions().items():
-        draw.rectangle([px(bx - half, by + half), px(bx + half, by - half)], fill=_BOX_RGB, outline=(0, 0, 0))
-        right, top = px(bx + half, by + half)
-        draw.text((right + 3, top), box_id, fill=_LABEL_RGB)
-    _draw_path(draw, world, px)
-    _draw_robot(draw, world, px, px_per_m)
-    draw.text((6, height + 6), title if title is not None else f"{plan.name}: the path the robot drove",
-              fill=(0, 0, 0))
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    image.save(out, format="PNG")
+    out.write_bytes(paint(draw_world(world, px_per_m, margin_m, title)).png())
     return out
 
 
-def _draw_path(draw: ImageDraw.ImageDraw, world: World, px: _ToPixels) -> None:
-    points = [px(x, y) for _t, x, y, _a in world.trajectory]
-    if len(points) > 1:
-        draw.line(points, fill=TRAJECTORY_RGB, width=2)
-    if points:
-        sx, sy = points[0]
-        draw.ellipse([sx - 5, sy - 5, sx + 5, sy + 5], outline=TRAJECTORY_RGB, width=2)
+def paint(drawing: Drawing) -> Canvas:
+    """Set the pixels of ``drawing``, in its order: fills, path, arrows, markers, labels, legend."""
+    canvas = Canvas(drawing.width, drawing.height, drawing.background)
+    for fill in drawing.fills:
+        b = fill.box
+        canvas.fill_rect(b.left, b.top, b.right, b.bottom, fill.rgb)
+        if fill.outline is not None:
+            canvas.outline_rect(b.left, b.top, b.right, b.bottom, fill.outline)
+    canvas.polyline(drawing.path, TRAJECTORY_RGB, PATH_WIDTH_PX)
+    for arrow in drawing.arrows:
+        canvas.polygon(arrow.corners(), ARROW_RGB)
+    for marker in drawing.markers:
+        _marker(canvas, marker)
+    for label in drawing.labels:
+        canvas.text(label.left, label.top, label.text, label.rgb, label.scale)
+    for entry in drawing.legend:
+        _swatch(canvas, entry)
+        canvas.text(entry.label.left, entry.label.top, entry.label.text, entry.label.rgb, entry.label.scale)
+    return canvas
 
 
-def _draw_robot(draw: ImageDraw.ImageDraw, world: World, px: _ToPixels, px_per_m: float) -> None:
-    pose = world.pose()
-    cx, cy = px(pose.x_m, pose.y_m)
-    rad = BODY_RADIUS_M * px_per_m
-    draw.ellipse([cx - rad, cy - rad, cx + rad, cy + rad], outline=_ROBOT_RGB, width=2)
-    tip = px(pose.x_m + BODY_RADIUS_M * math.cos(pose.heading_rad), pose.y_m + BODY_RADIUS_M * math.sin(pose.heading_rad))
-    draw.line([(cx, cy), tip], fill=_ROBOT_RGB, width=3)
+def _marker(canvas: Canvas, marker: Marker) -> None:
+    canvas.ring(marker.centre, marker.radius_px, PATH_WIDTH_PX, TRAJECTORY_RGB if marker.kind == "start" else ROBOT_RGB)
+    if marker.heading is not None:
+        (cx, cy), (hx, hy) = marker.centre, marker.heading
+        tip = (cx + hx * marker.radius_px, cy + hy * marker.radius_px)
+        canvas.polyline([marker.centre, tip], ROBOT_RGB, PATH_WIDTH_PX + 1)
+
+
+def _swatch(canvas: Canvas, entry: LegendEntry) -> None:
+    b = entry.swatch
+    cy = (b.top + b.bottom) / 2
+    if entry.kind == "path":
+        canvas.polyline([(b.left, cy), (b.right, cy)], entry.rgb, PATH_WIDTH_PX)
+        canvas.polygon([(b.right, cy), (b.right - 10, cy - 5), (b.right - 10, cy + 5)], ARROW_RGB)
+    elif entry.kind in ("start", "end"):
+        heading = (1.0, 0.0) if entry.kind == "end" else None
+        _marker(canvas, Marker(entry.kind, ((b.left + b.right) / 2, cy), (b.bottom - b.top) / 2, heading))
+    else:
+        canvas.fill_rect(b.left, b.top, b.right, b.bottom, entry.rgb)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import sys
@@ -13,8 +14,11 @@ import pytest
 from clamr import Message, Performative, decode, encode, request_when, signal
 from workstation import start_workstation_process
 
-FIG9 = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
+FIG9 = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE",
+        "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE",
+        "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
 TASK = "(unload robot1 block1 node11)"
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +48,8 @@ def test_forklift_job_under_a_tight_cap(ws_address: str, cap: str) -> None:
     out = done.stdout
     assert pobs_of(out) == FIG9
     assert "plan: 4 steps from the workstation" in out
-    assert "(!MOVE ROBOT1 NODE1 NODE6)\n(!PICKUP ROBOT1 BLOCK1)\n(!MOVE ROBOT1 NODE6 NODE11)\n(!PUTDOWN ROBOT1 BLOCK1 NODE11)" in out
+    assert ("(!MOVE ROBOT1 NODE1 NODE6)\n(!PICKUP ROBOT1 BLOCK1)\n(!MOVE ROBOT1 NODE6 NODE11)\n"
+            "(!PUTDOWN ROBOT1 BLOCK1 NODE11)") in out
     assert "final pose: node11 facing south" in out
     assert "block1: on the place at node11 (shelf1)" in out
     assert f"address-space cap {cap[:-1]}.0 MiB" in out
@@ -93,17 +98,35 @@ def test_several_tasks_are_several_jobs_each_with_a_summary(ws_address: str) -> 
     assert done.stdout.rstrip().splitlines()[-1].startswith("robot: 2 jobs, 0 failed; peak RSS")
 
 
-def test_render_draws_the_trajectory(ws_address: str, tmp_path: Path) -> None:
+def test_render_draws_the_trajectory_after_the_plain_install(ws_address: str, tmp_path: Path) -> None:
+    """`pip install -e .` has no imaging library: the robot renders with the standard library alone."""
+    blocked = tmp_path / "no-pillow"
+    (blocked / "PIL").mkdir(parents=True)
+    (blocked / "PIL" / "__init__.py").write_text("raise ImportError('Pillow is not part of the plain install')\n")
     png = tmp_path / "run.png"
-    done = run_robot("--workstation", ws_address, "--task", TASK, "--render", str(png), "--view", "quiet")
+    done = subprocess.run(
+        [sys.executable, "-m", "robot", "--workstation", ws_address, "--task", TASK, "--render", str(png),
+         "--view", "quiet"],
+        capture_output=True, text=True, timeout=120, check=False,
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(blocked), str(ROOT)])),
+    )
     assert done.returncode == 0, done.stderr
-    from PIL import Image
+    assert done.stderr.strip() == f"rendered {png}"
+    from PIL import Image  # the test's own decoder, independent of the renderer
 
     with Image.open(png) as image:
         assert image.format == "PNG" and image.width > 300
         colours = image.convert("RGB").getcolors(maxcolors=1 << 24) or []
         green = sum(n for n, px in colours if px == (20, 160, 60))
     assert green > 500  # the driven path is drawn
+
+
+def test_an_unwritable_render_target_is_refused_before_the_job(ws_address: str, tmp_path: Path) -> None:
+    done = run_robot("--workstation", ws_address, "--task", TASK, "--render", str(tmp_path), "--view", "quiet")
+    assert done.returncode == 2
+    assert done.stdout == ""  # no job was run
+    assert done.stderr.strip() == f"robot: error: cannot write the picture --render {tmp_path}: that is a folder; " \
+                                  f"name a file such as run.png"
 
 
 def test_request_quest_when_waits_for_the_signal(ws_address: str) -> None:

@@ -226,6 +226,7 @@ def test_render_draws_the_trajectory(forklift: wm.WarehouseMap, tmp_path: Path) 
     out = render_png(world, tmp_path / "scene.png", px_per_m=200)
     image = Image.open(out).convert("RGB")
     # the trajectory runs east along y = 1.0 from x = 0; min x of the scene is -0.45 - margin 0.05
-    x_px, y_px = round((0.15 + 0.5) * 200), round((1.95 + 0.05 - 1.0) * 200)
-    near = {image.getpixel((x_px + dx, y_px + dy)) for dx in (-1, 0, 1) for dy in (-1, 0, 1)}
-    assert TRAJECTORY_RGB in near
+    y_px = round((1.95 + 0.05 - 1.0) * 200)
+    along = {image.getpixel((round((x_m + 0.5) * 200), y_px + dy)) for x_m in (0.02, 0.05, 0.08, 0.22, 0.25)
+             for dy in (-1, 0, 1)}
+    assert TRAJECTORY_RGB in along

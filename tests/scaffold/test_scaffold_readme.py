@@ -26,3 +26,18 @@ def test_ci_runs_exactly_the_readme_test_command() -> None:
 
 def test_main_job_runs_the_forklift_demo() -> None:
     assert "forklift-demo" in readme_commands()["main-job"]
+
+
+def test_the_clamr_tool_comes_before_nc_which_may_not_be_installed() -> None:
+    text = (ROOT / "README.md").read_text()
+    tool = text.index("python -m clamr send")
+    mentions = [m.start() for m in re.finditer(r"\bnc\b", text)]
+    assert mentions, "expected the README to mention nc as an alternative"
+    assert tool < min(mentions), "the README shows nc before the CLAMR tool that comes with the install"
+    assert "apt-get install -y netcat-openbsd" in text  # and says how to get nc where it is missing
+
+
+def test_the_readme_says_render_works_after_the_plain_install() -> None:
+    text = (ROOT / "README.md").read_text()
+    assert "--render run.png" in text and "the plain install is enough" in text
+    assert "[render]" not in text
