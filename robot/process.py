@@ -188,6 +188,7 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
         view.stop()
         await agent.close()
         drawn = _render(agent, args.render) if args.render else True
-    print(f"robot: {len(agent.outcomes)} jobs, {failures} failed; peak RSS {format_mib(peak_rss_bytes())}",
+    jobs = len(agent.outcomes)
+    print(f"robot: {jobs} job{'s' * (jobs != 1)}, {failures} failed; peak RSS {format_mib(peak_rss_bytes())}",
           flush=True)
     return 1 if failures else 0 if drawn else 2

@@ -53,6 +53,7 @@ def test_forklift_job_under_a_tight_cap(ws_address: str, cap: str) -> None:
     assert "final pose: node11 facing south" in out
     assert "block1: on the place at node11 (shelf1)" in out
     assert f"address-space cap {cap[:-1]}.0 MiB" in out
+    assert out.rstrip().splitlines()[-1].startswith("robot: 1 job, 0 failed; peak RSS")
     # Progress went to stderr as plain lines (not a TTY): messages in and out, each POB.
     assert "-> workstation" in done.stderr and "(REQUEST :sender robot1" in done.stderr
     assert done.stderr.count("] POB ") == 19
