@@ -72,7 +72,8 @@ def test_decoding_is_case_insensitive_for_speech_acts_and_keywords() -> None:
 
 
 def test_atoms_of_every_type() -> None:
-    line = b'(INFORM :params (:a 1 :b -2 :c +3 :d 2.5 :e -1.5e-07 :f 1e+16 :g "say \\"hi\\" \\\\ there" :h :ordered :i () :j nil :k < :l (nested (deep 1))))'
+    line = (b'(INFORM :params (:a 1 :b -2 :c +3 :d 2.5 :e -1.5e-07 :f 1e+16 :g "say \\"hi\\" \\\\ there" '
+            b':h :ordered :i () :j nil :k < :l (nested (deep 1))))')
     m = decode(line)
     assert isinstance(m, Message)
     p = m.params
