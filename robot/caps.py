@@ -109,28 +109,35 @@ def out_of_address_space(exc: BaseException) -> bool:
     return isinstance(exc, ImportError) and ("failed to map segment" in text or "cannot allocate memory" in text)
 
 
-def cap_refused_message(exc: CapTooSmallError) -> str:
-    """One line for a cap that the robot's loaded code already fills, with what the job needs."""
-    need = exc.mapped_bytes + JOB_GROWTH_BYTES
+def cap_refused_message(exc: CapTooSmallError, picture_bytes: int = 0) -> str:
+    """One line for a cap that the robot's loaded code already fills, with what the job needs.
+
+    ``picture_bytes``: what drawing the ``--render`` picture adds (0: no picture).
+    """
+    need = exc.mapped_bytes + JOB_GROWTH_BYTES + picture_bytes
     return (
         f"the memory cap of {format_mib(exc.cap_bytes)} is too small for this job: the robot's code alone "
-        f"maps {format_mib(exc.mapped_bytes)}, so the job needs about {format_mib(need)} "
+        f"maps {format_mib(exc.mapped_bytes)}, so the job needs about {format_mib(need)}{_picture(picture_bytes)} "
         f"(try --mem-limit {_suggest_mib(need)}M or more)"
     )
 
 
-def ran_out_message(cap: CapReport, when: str) -> str:
+def ran_out_message(cap: CapReport, when: str, picture_bytes: int = 0) -> str:
     """One line for running out of memory under the cap, with about what the job needs."""
     mapped = cap.mapped_bytes or 0
     limit = cap.soft_bytes or 0
-    typical = mapped + JOB_GROWTH_BYTES
+    typical = mapped + JOB_GROWTH_BYTES + picture_bytes
     need = f"about {format_mib(typical)}" if typical > limit else f"more than {format_mib(limit)}"
     loaded = f" (its code maps {format_mib(mapped)})" if mapped else ""
     return (
         f"the memory cap of {format_mib(cap.soft_bytes)} is too small for this job: the robot ran out of "
-        f"memory {when}{loaded}; this job needs {need} "
+        f"memory {when}{loaded}; this job needs {need}{_picture(picture_bytes)} "
         f"(try --mem-limit {_suggest_mib(max(typical, limit + limit // 4))}M or more)"
     )
+
+
+def _picture(picture_bytes: int) -> str:
+    return f", {format_mib(picture_bytes)} of it for the --render picture" if picture_bytes else ""
 
 
 def _suggest_mib(need_bytes: int) -> int:

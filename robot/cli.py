@@ -107,12 +107,14 @@ def _main(argv: Sequence[str] | None) -> int:
     # The code is loaded before the cap is set: RLIMIT_AS counts it all the
     # same, and a cap that the code alone fills is refused here in one line
     # instead of failing half-way through an import.
-    from .process import run_process
+    from .process import preload, run_process
 
+    preload(args)
+    picture = _picture_bytes(args.map) if args.render else 0
     try:
         cap = apply_memory_cap(limit)
     except CapTooSmallError as exc:
-        print(f"robot: error: {cap_refused_message(exc)}", file=sys.stderr)
+        print(f"robot: error: {cap_refused_message(exc, picture)}", file=sys.stderr)
         return EXIT_OUT_OF_MEMORY
     except ResourceCapError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
@@ -125,8 +127,20 @@ def _main(argv: Sequence[str] | None) -> int:
                   file=sys.stderr)
             return 2
         lift_memory_cap()  # room to word the message and to exit cleanly
-        print(f"robot: error: {ran_out_message(cap, 'while running')}", file=sys.stderr, flush=True)
+        print(f"robot: error: {ran_out_message(cap, 'while running', picture)}", file=sys.stderr, flush=True)
         return EXIT_OUT_OF_MEMORY
     except RobotError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _picture_bytes(map_name: str) -> int:
+    """What the --render picture of the map will take (0 for a map that will not load: that is reported later)."""
+    import warehouse_maps as wm
+
+    from .world.drawing import picture_bytes
+
+    try:
+        return picture_bytes(wm.load_map(map_name))
+    except wm.MapError:
+        return 0

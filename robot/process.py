@@ -20,7 +20,26 @@ from .lpl.terms import Atom, parse_atom
 from .summary import format_summary
 from .view import make_view
 
-__all__ = ["run_process"]
+__all__ = ["run_process", "preload"]
+
+
+def preload(args: argparse.Namespace) -> None:
+    """Import now what this run would import on first use, so that no import runs under the memory cap.
+
+    An import that runs out of memory half-way leaves the interpreter printing
+    errors of its own; the CLI calls this before it sets the cap, which counts
+    what is loaded all the same.
+    """
+    if args.render:
+        import robot.world.render  # noqa: F401
+    if args.view == "live" or (args.view == "auto" and sys.stderr.isatty()):
+        import rich.live  # noqa: F401
+        import rich.panel  # noqa: F401
+        import rich.progress_bar  # noqa: F401
+        import rich.table  # noqa: F401
+    # The onboard planner, and the validator of plans taken from the library (a later job may hit it).
+    if args.onboard_fallback or (not args.no_validate and (args.library or args.serve or len(args.task) > 1)):
+        import shop  # noqa: F401
 
 
 def run_process(args: argparse.Namespace, cap: CapReport) -> int:

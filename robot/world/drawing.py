@@ -23,11 +23,13 @@ from dataclasses import dataclass
 
 from robot.world.glyphs import text_size
 from robot.world.khepera import BODY_RADIUS_M, BOX_SIDE_M, NODE_MARKER_HALF_M
+from warehouse_maps import WarehouseMap
 
 from .world import World
 
 __all__ = [
     "Box", "Fill", "Label", "Leg", "Arrow", "Marker", "LegendEntry", "Drawing", "draw_world", "path_legs",
+    "picture_bytes",
     "TRAJECTORY_RGB", "LANE_SPACING_PX", "PATH_WIDTH_PX",
 ]
 
@@ -425,6 +427,19 @@ def draw_world(world: World, px_per_m: float = 400.0, margin_m: float = 0.05, ti
     height = round(max(e.swatch.bottom for e in legend) + _BAND_PAD_PX)
     return Drawing(width, height, scene_height, FLOOR_RGB, tuple(fills), tuple(legs), tuple(_arrows(legs)),
                    tuple(markers), tuple(labels), tuple(legend))
+
+
+def picture_bytes(warehouse: WarehouseMap, px_per_m: float = 400.0, margin_m: float = 0.05) -> int:
+    """About how much memory painting a picture of ``warehouse`` takes (its canvas), known before any job.
+
+    The robot quotes it when a memory cap is too small for a job with ``--render``.
+    """
+    pad = NODE_MARKER_HALF_M + margin_m
+    xs = [n.x_m for n in warehouse.nodes.values()] + [v for o in warehouse.obstacles for v in (o.min_x_m, o.max_x_m)]
+    ys = [n.y_m for n in warehouse.nodes.values()] + [v for o in warehouse.obstacles for v in (o.min_y_m, o.max_y_m)]
+    width = (max(xs) - min(xs) + 2 * pad) * px_per_m
+    height = (max(ys) - min(ys) + 2 * pad) * px_per_m + 4 * text_size("X", TEXT_SCALE)[1]  # the band
+    return math.ceil(width * height * 3)
 
 
 def _legend(entries: Sequence[tuple[str, RGB, str]], top: float, width: int) -> list[LegendEntry]:

@@ -27,7 +27,10 @@ class Canvas:
         if width <= 0 or height <= 0:
             raise ValueError(f"expected a canvas of at least 1 x 1 pixels, found {width} x {height}")
         self.width, self.height = width, height
-        self.pixels = bytearray(bytes(background) * (width * height))
+        # One zeroed allocation, then the background row by row: ``bytearray * n`` that runs out of
+        # memory makes CPython 3.11 print a SystemError of its own besides raising MemoryError.
+        self.pixels = bytearray(width * height * 3)
+        self.fill_rect(0, 0, width, height, background)
 
     def fill_rect(self, left: float, top: float, right: float, bottom: float, rgb: RGB) -> None:
         """Fill the pixels whose centres lie in the box (edges rounded to whole pixels)."""
@@ -104,10 +107,15 @@ class Canvas:
 def png_bytes(width: int, height: int, rgb_rows: bytes | bytearray) -> bytes:
     """An 8-bit RGB PNG of ``rgb_rows`` (``width * 3`` bytes per row, top row first)."""
     row = width * 3
-    raw = b"".join(b"\x00" + bytes(rgb_rows[y * row:(y + 1) * row]) for y in range(height))  # filter: none
+    packer = zlib.compressobj(6)
+    parts = []
+    for y in range(height):  # row by row, so that no second copy of the image is made
+        parts.append(packer.compress(b"\x00"))  # filter: none
+        parts.append(packer.compress(rgb_rows[y * row:(y + 1) * row]))  # a copied row: no buffer left exported
+    parts.append(packer.flush())
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
     header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8 bits, truecolour, no interlace
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", b"".join(parts)) + chunk(b"IEND", b"")

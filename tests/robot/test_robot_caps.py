@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -77,10 +78,10 @@ def ws_address() -> Iterator[str]:
         yield proc.address
 
 
-def run_capped(address: str, cap: str) -> subprocess.CompletedProcess[str]:
+def run_capped(address: str, cap: str, *more: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "robot", "--map", "forklift", "--workstation", address, "--task", TASK,
-         "--view", "quiet", "--mem-limit", cap],
+         "--view", "quiet", "--mem-limit", cap, *more],
         capture_output=True, text=True, timeout=120, check=False,
     )
 
@@ -106,14 +107,16 @@ def test_a_cap_below_the_code_is_refused_in_one_line_with_the_need(ws_address: s
     assert needed_mib(line) > float(cap[:-1])
 
 
-def test_a_cap_just_above_the_code_runs_out_in_one_line_and_its_advice_works(ws_address: str) -> None:
+def test_running_out_during_the_job_is_one_line_too_and_its_advice_works(ws_address: str, tmp_path: Path) -> None:
+    png = str(tmp_path / "run.png")
     code_mib = float(re.findall(r"alone maps ([\d.]+) MiB", the_one_line(run_capped(ws_address, "16M")))[0])
-    # 0.1 MiB above the loaded code: the job itself needs more (0.25 MiB, see
-    # benchmarks/robot_memory.py), so the robot runs out while running -- or,
-    # if this run's code maps a little more, is refused up front.  Either way: one line.
-    line = the_one_line(run_capped(ws_address, f"{code_mib + 0.1:.2f}M"))
+    # 1 MiB above the loaded code: the job may just fit, but the picture's
+    # canvas (3.2 MiB for the forklift map) cannot, so the robot runs out while
+    # running -- or, should this run's code map a little more, is refused up front.
+    line = the_one_line(run_capped(ws_address, f"{code_mib + 1:.2f}M", "--render", png))
+    assert "MiB of it for the --render picture" in line
     advice = re.search(r"try --mem-limit (\d+M)", line)
     assert advice, line
-    done = run_capped(ws_address, advice.group(1))
+    done = run_capped(ws_address, advice.group(1), "--render", png)
     assert done.returncode == 0, done.stderr
-    assert "=== job 1 done" in done.stdout
+    assert "=== job 1 done" in done.stdout and done.stderr.strip() == f"rendered {png}"
