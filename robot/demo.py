@@ -126,7 +126,7 @@ def _main(argv: Sequence[str] | None) -> int:
         log.unlink(missing_ok=True)
     if status == EXIT_CLOSED_STDOUT:
         return status  # our reader left (| head); the robot stopped quietly, and so do we
-    if status != 0 and with_log:
+    if status == 1 and with_log:  # a job failed: the workstation's side may say why (bad input or a cap would not)
         print(f"forklift-demo: workstation log:\n{with_log[-2000:]}", file=sys.stderr)
     print(f"forklift-demo: {'done' if status == 0 else 'FAILED'} in {time.perf_counter() - t0:.2f} s", flush=True)
     return status

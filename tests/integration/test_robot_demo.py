@@ -6,7 +6,9 @@ import os
 import subprocess
 import sys
 
-FIG9 = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
+FIG9 = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE",
+        "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE",
+        "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
 
 
 def test_demo_runs_the_paper_example_end_to_end() -> None:
@@ -34,3 +36,14 @@ def test_demo_runs_the_paper_example_end_to_end() -> None:
     assert lines[-1].startswith("forklift-demo: done in ")
     # The robot really talked to the workstation child over loopback.
     assert "-> workstation 127.0.0.1:" in done.stderr and "<- workstation 127.0.0.1:" in done.stderr
+
+
+def test_a_demo_whose_robot_cap_is_too_small_says_so_in_one_line() -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "robot.demo", "--view", "quiet", "--mem-limit", "20M"],
+        capture_output=True, text=True, timeout=180, check=False,
+    )
+    assert done.returncode == 3
+    (line,) = done.stderr.splitlines()  # the robot's line, and no workstation log after it
+    assert line.startswith("robot: error: the memory cap of 20.0 MiB is too small for this job")
+    assert done.stdout.splitlines()[-1].startswith("forklift-demo: FAILED in ")
