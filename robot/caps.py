@@ -27,10 +27,11 @@ DEFAULT_MEM_LIMIT_BYTES = 128 * 1024 * 1024
 #: The robot's exit status when its memory cap is too small for the job.
 EXIT_OUT_OF_MEMORY = 3
 #: How much address space a job adds to what the robot's loaded code maps
-#: (about 32.2 MiB with CPython 3.11 on Linux x86-64): 0.25 MiB for the
-#: paper's forklift job, 1.25 MiB for four jobs on the larger warehouse
-#: (``python benchmarks/robot_memory.py``), so 2 MiB is the margin quoted
-#: when a cap is too small.
+#: (32.3 MiB with CPython 3.11 on Linux x86-64; 35.7 MiB when the plan
+#: validator's planner is loaded too): 0.25 MiB for the paper's forklift job,
+#: nothing measurable for four jobs on the larger warehouse
+#: (``python benchmarks/robot_memory.py``); 2 MiB is the margin quoted when a
+#: cap is too small.  A ``--render`` picture adds its canvas on top.
 JOB_GROWTH_BYTES = 2 << 20
 _MIB = 1 << 20
 
