@@ -13,6 +13,7 @@ __all__ = [
     "WorldError",
     "MapGeometryError",
     "UnknownNodeError",
+    "RenderError",
     "BehaviourError",
     "UnknownPobError",
     "QueueBusyError",
@@ -30,6 +31,10 @@ class WorldError(RobotError):
 
 class MapGeometryError(WorldError):
     """A warehouse map cannot be turned into a physical floor (bad track, place or obstacle)."""
+
+
+class RenderError(WorldError):
+    """A picture of the run cannot be drawn as asked (an empty canvas, say)."""
 
 
 class UnknownNodeError(WorldError):

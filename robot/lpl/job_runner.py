@@ -26,7 +26,7 @@ from ..bbl.status import Event as BblEvent
 from ..errors import JobCancelledError, LplError, NoPlanError, TranslationError
 from .domains import policy_for
 from .job import JobEvent, JobReport, PlanRecord
-from .layer import LocalPlanningLayer, PlanOutcome
+from .layer import SOURCE_NAMES, LocalPlanningLayer, PlanOutcome
 from .pobs import PobName, PobOrder
 from .policy import DomainPolicy
 from .pose import NodePose
@@ -102,8 +102,10 @@ class JobRunner:
         report.cargo = dict(world.cargo)
         if report.ok:
             text = "job done"
+        elif report.cancelled:
+            text = f"job cancelled: {report.failure}"
         else:
-            text = f"job {'cancelled' if report.cancelled else 'failed'}: {report.failure}"
+            text = f"job failed: {report.failure}" if report.failure else "job stopped"
         self._emit("done", text, data=report)
 
     def check_stop(self) -> None:
@@ -140,7 +142,7 @@ class JobRunner:
             report.plans.append(PlanRecord(outcome.steps, outcome.source, outcome.robot_cpu_s, reason))
             self._emit(
                 "plan",
-                f"plan of {len(outcome.steps)} steps from the {outcome.source}",
+                f"plan of {len(outcome.steps)} steps from the {SOURCE_NAMES.get(outcome.source, outcome.source)}",
                 step_total=len(outcome.steps),
                 data=outcome,
             )

@@ -72,7 +72,8 @@ def test_decoding_is_case_insensitive_for_speech_acts_and_keywords() -> None:
 
 
 def test_atoms_of_every_type() -> None:
-    line = b'(INFORM :params (:a 1 :b -2 :c +3 :d 2.5 :e -1.5e-07 :f 1e+16 :g "say \\"hi\\" \\\\ there" :h :ordered :i () :j nil :k < :l (nested (deep 1))))'
+    line = (b'(INFORM :params (:a 1 :b -2 :c +3 :d 2.5 :e -1.5e-07 :f 1e+16 :g "say \\"hi\\" \\\\ there" '
+            b':h :ordered :i () :j nil :k < :l (nested (deep 1))))')
     m = decode(line)
     assert isinstance(m, Message)
     p = m.params
@@ -196,3 +197,19 @@ def test_decode_value_and_encode_value() -> None:
         clamr.encode_value(object())  # type: ignore[arg-type]
     with pytest.raises(clamr.ValidationError):
         clamr.encode_text("not a message")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("line", "reason"),
+    [
+        (b"(INFORM :sender \xff)", "expected UTF-8 text, found the byte 0xff, which cannot start a UTF-8 character"),
+        (b'(INFORM :params (:s "\xc3"))',
+         "expected UTF-8 text, found the byte 0xc3 starting a UTF-8 character that the next byte does not continue"),
+        (b"(INFORM :sender \xc3",
+         "expected UTF-8 text, found the byte 0xc3 starting a UTF-8 character that the line ends before completing"),
+    ],
+)
+def test_bad_utf8_is_worded_as_a_sentence(line: bytes, reason: str) -> None:
+    with pytest.raises(DecodeError) as info:
+        decode(line)
+    assert info.value.reason == reason

@@ -204,7 +204,7 @@ def test_stop_gets_through_while_a_long_sequence_runs() -> None:
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err  # a cancelled job is not a failed one
     assert "=== job 1 CANCELLED: (SEQUENCE LONG) ===" in out
-    assert out.rstrip().splitlines()[-1].startswith("robot: 1 jobs, 0 failed, 1 cancelled; peak RSS")
+    assert out.rstrip().splitlines()[-1].startswith("robot: 1 job, 0 failed, 1 cancelled; peak RSS")
 
 
 def readme_block(marker: str) -> list[str]:
