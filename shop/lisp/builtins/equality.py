@@ -1,0 +1,194 @@
+"""``eq``, ``eql``, ``equal``, ``equalp`` and the hash keys that agree with them.
+
+A hash table keys its entries by a normalised key that is equal (in
+Python's sense) exactly when the table's test holds: symbols and integers
+key as themselves; floats and ratios carry their type (``eql`` tells 1 from
+1.0 and 0.0 from -0.0); strings, conses and arrays key by identity for
+``eql``, by content for ``equal`` (strings, conses) and ``equalp``
+(case-insensitive, numbers by value, arrays by element).
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+from typing import Any
+
+from ...terms import LispString, SingleFloat
+from ..values import NIL, T, Character, Cons, HashTable, LispArray
+from .registry import builtin
+
+__all__ = ["eq", "eql", "equal", "equalp", "key_function", "make_table"]
+
+
+def eq(a: Any, b: Any) -> bool:
+    if a is b:
+        return True
+    ta = type(a)
+    if ta is str:
+        return type(b) is str and a == b
+    if ta is int:
+        return type(b) is int and a == b
+    if ta is Character:
+        return type(b) is Character and a.char == b.char
+    if ta is tuple:
+        return type(b) is tuple and a == b
+    return False
+
+
+def _float_eql(a: float, b: Any) -> bool:
+    return type(b) is type(a) and a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+
+
+def eql(a: Any, b: Any) -> bool:
+    if a is b:
+        return True
+    ta = type(a)
+    if ta is str:
+        return type(b) is str and a == b
+    if ta is int:
+        return type(b) is int and a == b
+    if ta is SingleFloat or ta is float:
+        return _float_eql(a, b)
+    if ta is Fraction:
+        return type(b) is Fraction and a == b
+    if ta is Character:
+        return type(b) is Character and a.char == b.char
+    if ta is tuple:
+        return type(b) is tuple and a == b
+    return False
+
+
+def equal(a: Any, b: Any) -> bool:
+    while True:
+        if a is b:
+            return True
+        ta = type(a)
+        if ta is Cons:
+            if type(b) is not Cons or not equal(a.car, b.car):
+                return False
+            a, b = a.cdr, b.cdr
+            continue
+        if ta is LispString:
+            return type(b) is LispString and str.__eq__(a, b)
+        return eql(a, b)
+
+
+def _is_number(x: Any) -> bool:
+    t = type(x)
+    return t is int or t is SingleFloat or t is float or t is Fraction
+
+
+def equalp(a: Any, b: Any) -> bool:
+    while True:
+        if a is b:
+            return True
+        ta = type(a)
+        if _is_number(a):
+            return _is_number(b) and a == b
+        if ta is Character:
+            return type(b) is Character and a.char.lower() == b.char.lower()
+        if ta is LispString:
+            return type(b) is LispString and len(a) == len(b) and a.lower() == b.lower()
+        if ta is Cons:
+            if type(b) is not Cons or not equalp(a.car, b.car):
+                return False
+            a, b = a.cdr, b.cdr
+            continue
+        if ta is LispArray:
+            if type(b) is not LispArray or a.dims != b.dims:
+                return False
+            x, y = a.active(), b.active()
+            return len(x) == len(y) and all(equalp(p, q) for p, q in zip(x, y))
+        if ta is HashTable:
+            if type(b) is not HashTable or a.test != b.test or len(a) != len(b):
+                return False
+            for k, v in a.items():
+                w, found = b.get(k)
+                if not found or not equalp(v, w):
+                    return False
+            return True
+        return eql(a, b)
+
+
+class _Identity:
+    """A key by identity for an object Python would compare by value."""
+
+    __slots__ = ("obj",)
+
+    def __init__(self, obj: Any) -> None:
+        self.obj = obj
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is _Identity and other.obj is self.obj
+
+    def __hash__(self) -> int:
+        return id(self.obj)
+
+
+def _eql_key(x: Any) -> Any:
+    t = type(x)
+    if t is str or t is int or t is Character or t is tuple:
+        return x
+    if t is SingleFloat or t is float:
+        return ("f", t is float, x, math.copysign(1.0, x))
+    if t is Fraction:
+        return ("r", x)
+    if t is LispString:
+        return _Identity(x)
+    return x  # conses, arrays, tables, functions: their own identity
+
+
+def _equal_key(x: Any) -> Any:
+    t = type(x)
+    if t is Cons:
+        items = []
+        while type(x) is Cons:
+            items.append(_equal_key(x.car))
+            x = x.cdr
+        return ("l", tuple(items), _equal_key(x))
+    if t is LispString:
+        return ("s", str(x))
+    return _eql_key(x)
+
+
+def _equalp_key(x: Any) -> Any:
+    t = type(x)
+    if t is int:
+        return x
+    if t is SingleFloat or t is float or t is Fraction:
+        return int(x) if x == int(x) else Fraction(x)
+    if t is Character:
+        return ("c", x.char.lower())
+    if t is LispString:
+        return ("s", x.lower())
+    if t is Cons:
+        items = []
+        while type(x) is Cons:
+            items.append(_equalp_key(x.car))
+            x = x.cdr
+        return ("l", tuple(items), _equalp_key(x))
+    if t is LispArray:
+        return ("a", x.dims, tuple(_equalp_key(e) for e in x.active()))
+    return _eql_key(x)
+
+
+_KEYS = {"EQ": _eql_key, "EQL": _eql_key, "EQUAL": _equal_key, "EQUALP": _equalp_key}
+
+
+def key_function(test: str) -> Any:
+    return _KEYS[test]
+
+
+def make_table(test: str = "EQL") -> HashTable:
+    return HashTable(test, _KEYS.get(test, _eql_key))
+
+
+def _b(x: bool) -> Any:
+    return T if x else NIL
+
+
+builtin("EQ")(lambda a, b: T if eq(a, b) else NIL)
+builtin("EQL")(lambda a, b: T if eql(a, b) else NIL)
+builtin("EQUAL")(lambda a, b: T if equal(a, b) else NIL)
+builtin("EQUALP")(lambda a, b: T if equalp(a, b) else NIL)

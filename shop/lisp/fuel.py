@@ -1,0 +1,105 @@
+"""Cooperative limits: a deadline, a cancel event and a memory cap.
+
+Lisp code is stopped only by the code that runs it: compiled loops and
+function entries count steps, and every ``check_every`` steps they call
+:meth:`Fuel.tick`, which raises :class:`~.errors.LispTimeLimit` once the
+deadline has passed or the cancel event is set.  Allocations of Lisp data
+(conses, array and string elements, hash-table entries) are counted too, in
+bytes, and :meth:`Fuel.tick` (and every large allocation at once) raises
+:class:`~.errors.LispMemoryLimit` when one evaluation has allocated more
+than its cap.  Nothing is ever raised into another thread.
+
+The count is of bytes allocated, not of bytes alive: it is deterministic and
+cheap, and a helper that allocates more than the cap within one call (the
+default cap is 256 MiB) is a runaway one.  Integers are Python integers, so
+multiplication and ``expt`` check the size of their result before they
+compute it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .errors import LispMemoryLimit, LispTimeLimit
+
+__all__ = ["Limits", "Fuel", "CONS_BYTES", "SLOT_BYTES", "ENTRY_BYTES", "DEFAULT_MEMORY_BYTES"]
+
+CONS_BYTES = 64
+"""What a cons cell costs in CPython (a slotted object of two fields)."""
+
+SLOT_BYTES = 8
+"""What an array element costs (a pointer in a list)."""
+
+ENTRY_BYTES = 120
+"""What a hash-table entry costs (an index entry and a slot pair)."""
+
+DEFAULT_MEMORY_BYTES = 256 * 1024 * 1024
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What one planning run gives its Lisp code.
+
+    ``deadline`` is a :func:`time.monotonic` value (None: no deadline);
+    ``cancel`` an event that stops the run when set (as the planner's);
+    ``should_stop`` any other cooperative stop test; ``memory_bytes`` the
+    allocation cap of one evaluation; ``check_every`` how many steps run
+    between two looks at the clock.
+    """
+
+    deadline: float | None = None
+    cancel: threading.Event | None = None
+    should_stop: Callable[[], bool] | None = None
+    memory_bytes: int = DEFAULT_MEMORY_BYTES
+    check_every: int = 4096
+
+    @staticmethod
+    def within(seconds: float, **kwargs: object) -> Limits:
+        """Limits whose deadline is SECONDS from now."""
+        return Limits(deadline=time.monotonic() + seconds, **kwargs)  # type: ignore[arg-type]
+
+
+class Fuel:
+    """The counters of one run against its :class:`Limits`."""
+
+    __slots__ = ("limits", "cells", "bytes", "steps_checked")
+
+    def __init__(self, limits: Limits) -> None:
+        self.limits = limits
+        self.cells = 0  # conses allocated since the evaluation began
+        self.bytes = 0  # other bytes allocated since the evaluation began
+        self.steps_checked = 0  # how many ticks ran (for tests and statistics)
+
+    def reset_allocations(self) -> None:
+        self.cells = 0
+        self.bytes = 0
+
+    def allocated(self) -> int:
+        return self.cells * CONS_BYTES + self.bytes
+
+    def charge(self, nbytes: int, what: str) -> None:
+        """Count NBYTES about to be allocated for WHAT; refuse it over the cap."""
+        self.bytes += nbytes
+        if self.cells * CONS_BYTES + self.bytes > self.limits.memory_bytes:
+            raise self._memory(what)
+
+    def _memory(self, what: str) -> LispMemoryLimit:
+        return LispMemoryLimit(
+            f"memory cap of {self.limits.memory_bytes} bytes exceeded ({what}; "
+            f"{self.cells * CONS_BYTES + self.bytes} bytes allocated in this evaluation)")
+
+    def tick(self) -> None:
+        """The periodic check: time, cancellation, memory."""
+        self.steps_checked += 1
+        lim = self.limits
+        if lim.deadline is not None and time.monotonic() >= lim.deadline:
+            raise LispTimeLimit("time limit reached while running Lisp code")
+        if lim.cancel is not None and lim.cancel.is_set():
+            raise LispTimeLimit("the run was cancelled while running Lisp code")
+        if lim.should_stop is not None and lim.should_stop():
+            raise LispTimeLimit("the run was stopped while running Lisp code")
+        if self.cells * CONS_BYTES + self.bytes > lim.memory_bytes:
+            raise self._memory("conses")

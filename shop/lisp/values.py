@@ -1,0 +1,347 @@
+"""Lisp values inside the interpreter, and their conversion to and from terms.
+
+The planner's terms (:mod:`shop.terms`) are immutable: lists are tuples.  Lisp
+code mutates lists (``setf`` of ``car``, ``nth``, ``cdr``; ``push`` onto a
+place; destructive ``sort`` and ``nconc``), and a cons shared by two lists
+must stay shared.  So inside the interpreter a list is a chain of
+:class:`Cons` cells ending in NIL, and the two worlds meet at one boundary:
+
+* :func:`from_term` turns a term into a value (tuples become fresh cons
+  chains, a :class:`~shop.terms.Dotted` list an improper chain); it is applied
+  to bindings, to the atoms ``query-current-state`` returns and to what a
+  Python override returns;
+* :func:`to_term` turns a value back into a term (cons chains become tuples)
+  for the planner, and for the arguments of a Python override.
+
+Every other value is the same object on both sides: symbols are upper-case
+``str`` (keywords start with ``:``), NIL is ``()``, T is ``"T"``, strings are
+:class:`~shop.terms.LispString`, numbers are ``int``, ``Fraction``,
+``SingleFloat`` and ``float`` (double-float), and :class:`Character`,
+:class:`HashTable` and :class:`LispArray` objects pass through unchanged, so
+a hash table bound to a variable and stored in a fact is the same table
+when it comes back.  A list that crosses the boundary is copied: it is
+``equal`` but not ``eq`` to the one that left.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator
+from fractions import Fraction
+from typing import Any
+
+from ..terms import Dotted, LispString, SingleFloat
+from .errors import LispRuntimeError
+
+__all__ = [
+    "NIL",
+    "T",
+    "Cons",
+    "Character",
+    "Gensym",
+    "HashTable",
+    "LispArray",
+    "VectorLiteral",
+    "from_term",
+    "to_term",
+    "literal_value",
+    "lisp_list",
+    "list_items",
+    "is_list",
+    "is_symbol",
+    "is_number",
+    "NUMBER_TYPES",
+]
+
+NIL: tuple[()] = ()
+T = "T"
+
+NUMBER_TYPES = (int, Fraction, SingleFloat, float)
+
+
+class Cons:
+    """A mutable cons cell.  Identity is ``eq``; never hashed by value."""
+
+    __slots__ = ("car", "cdr")
+
+    def __init__(self, car: Any, cdr: Any) -> None:
+        self.car = car
+        self.cdr = cdr
+
+    def __iter__(self) -> Iterator[Any]:
+        x: Any = self
+        while type(x) is Cons:
+            yield x.car
+            x = x.cdr
+
+    def __repr__(self) -> str:
+        from .printer import prin1_to_string
+
+        return prin1_to_string(self)
+
+
+class Character:
+    """A Lisp character; compared by value (``eql`` characters are equal)."""
+
+    __slots__ = ("char",)
+
+    def __init__(self, char: str) -> None:
+        self.char = char
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is Character and other.char == self.char
+
+    def __hash__(self) -> int:
+        return hash(("Character", self.char))
+
+    def __repr__(self) -> str:
+        from .printer import prin1_to_string
+
+        return prin1_to_string(self)
+
+    __str__ = __repr__
+
+
+class Gensym:
+    """An uninterned symbol: equal only to itself, printed ``#:NAME``."""
+
+    __slots__ = ("name",)
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __repr__(self) -> str:
+        return "#:" + self.name
+
+    __str__ = __repr__
+
+
+class VectorLiteral:
+    """What the reader makes of ``#(a b c)``: the items, as terms."""
+
+    __slots__ = ("items",)
+
+    def __init__(self, items: tuple[Any, ...]) -> None:
+        self.items = items
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is VectorLiteral and other.items == self.items
+
+    def __hash__(self) -> int:
+        return hash(("VectorLiteral", self.items))
+
+    def __repr__(self) -> str:
+        return f"VectorLiteral({self.items!r})"
+
+
+class LispArray:
+    """An array: row-major ``data`` and ``dims``; vectors may have a fill pointer.
+
+    ``fill`` is None for an array without a fill pointer; with one, the
+    active elements are ``data[:fill]`` and ``data`` may be longer.
+    """
+
+    __slots__ = ("data", "dims", "fill", "adjustable", "element_type")
+
+    def __init__(self, data: list[Any], dims: tuple[int, ...], fill: int | None = None,
+                 adjustable: bool = False, element_type: Any = T) -> None:
+        self.data = data
+        self.dims = dims
+        self.fill = fill
+        self.adjustable = adjustable
+        self.element_type = element_type
+
+    def active(self) -> list[Any]:
+        """The elements a sequence function sees (up to the fill pointer)."""
+        return self.data if self.fill is None else self.data[: self.fill]
+
+    def __repr__(self) -> str:
+        from .printer import prin1_to_string
+
+        return prin1_to_string(self)
+
+
+_TEST_NAMES = ("EQ", "EQL", "EQUAL", "EQUALP")
+
+
+class HashTable:
+    """A hash table with SBCL's iteration order.
+
+    Entries live in ``slots`` (key, value pairs, or None for a freed slot)
+    and iterate in slot order; ``index`` maps each key's normalised form
+    (see ``keyfn``) to its slot.  A removed entry's slot is reused, most
+    recently freed first, as SBCL reuses them, so that ``maphash`` visits
+    entries in the order SBCL does.
+    """
+
+    __slots__ = ("test", "keyfn", "index", "slots", "free", "__weakref__")
+
+    def __init__(self, test: str, keyfn: Callable[[Any], Any]) -> None:
+        if test not in _TEST_NAMES:
+            raise LispRuntimeError(f"make-hash-table: expected a :test of EQ, EQL, EQUAL or EQUALP, found {test}")
+        self.test = test
+        self.keyfn = keyfn
+        self.index: dict[Any, int] = {}
+        self.slots: list[list[Any] | None] = []
+        self.free: list[int] = []
+
+    def get(self, key: Any, default: Any = NIL) -> tuple[Any, bool]:
+        i = self.index.get(self.keyfn(key))
+        if i is None:
+            return default, False
+        entry = self.slots[i]
+        assert entry is not None
+        return entry[1], True
+
+    def put(self, key: Any, value: Any) -> None:
+        nk = self.keyfn(key)
+        i = self.index.get(nk)
+        if i is not None:
+            entry = self.slots[i]
+            assert entry is not None
+            entry[1] = value
+            return
+        if self.free:
+            i = self.free.pop()
+            self.slots[i] = [key, value]
+        else:
+            i = len(self.slots)
+            self.slots.append([key, value])
+        self.index[nk] = i
+
+    def remove(self, key: Any) -> bool:
+        i = self.index.pop(self.keyfn(key), None)
+        if i is None:
+            return False
+        self.slots[i] = None
+        self.free.append(i)
+        return True
+
+    def clear(self) -> None:
+        self.index.clear()
+        self.slots.clear()
+        self.free.clear()
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def items(self) -> list[tuple[Any, Any]]:
+        """A snapshot of the entries in iteration order (safe to mutate during)."""
+        return [(e[0], e[1]) for e in self.slots if e is not None]
+
+    def __repr__(self) -> str:
+        from .printer import prin1_to_string
+
+        return prin1_to_string(self)
+
+
+def is_symbol(x: Any) -> bool:
+    return x == () if type(x) is tuple else type(x) is str or type(x) is Gensym
+
+
+def is_list(x: Any) -> bool:
+    return type(x) is Cons or x == () and type(x) is tuple
+
+
+def is_number(x: Any) -> bool:
+    t = type(x)
+    return t is int or t is SingleFloat or t is float or t is Fraction
+
+
+def lisp_list(items: Iterable[Any], tail: Any = NIL) -> Any:
+    """A fresh proper (or, with TAIL, dotted) list of ITEMS."""
+    out = tail
+    for x in reversed(items if isinstance(items, (list, tuple)) else list(items)):
+        out = Cons(x, out)
+    return out
+
+
+def list_items(x: Any, who: str = "list") -> list[Any]:
+    """The elements of the proper list X (a type error for anything else)."""
+    out = []
+    p = x
+    while type(p) is Cons:
+        out.append(p.car)
+        p = p.cdr
+    if p != () or type(p) is not tuple:
+        from .printer import prin1_to_string
+
+        raise LispRuntimeError(f"{who}: expected a proper list, found {prin1_to_string(x)}",
+                               condition_type="TYPE-ERROR")
+    return out
+
+
+def from_term(x: Any) -> Any:
+    """A planner term as an interpreter value (fresh conses for its lists)."""
+    t = type(x)
+    if t is tuple:
+        out: Any = NIL
+        for e in reversed(x):
+            out = Cons(from_term(e), out)
+        return out
+    if t is Dotted:
+        out = from_term(x.tail)
+        for e in reversed(x.items):
+            out = Cons(from_term(e), out)
+        return out
+    if t is bool:  # a Python override's answer
+        return T if x else NIL
+    if t is list:
+        return from_term(tuple(x))
+    return x
+
+
+def to_term(x: Any) -> Any:
+    """An interpreter value as a planner term (cons chains become tuples)."""
+    if type(x) is not Cons:
+        return x
+    items = []
+    p: Any = x
+    seen = 0
+    while type(p) is Cons:
+        items.append(to_term(p.car))
+        p = p.cdr
+        seen += 1
+        if seen > 50_000_000:
+            raise LispRuntimeError("a circular list cannot be handed to the planner")
+    if p == () and type(p) is tuple:
+        return tuple(items)
+    return Dotted(tuple(items), to_term(p))
+
+
+def literal_value(x: Any) -> Any:
+    """A quoted literal read from source as a value (lists and vectors built)."""
+    t = type(x)
+    if t is tuple or t is Dotted:
+        if t is tuple:
+            items, tail = x, NIL
+        else:
+            items, tail = x.items, literal_value(x.tail)
+        out: Any = tail
+        for e in reversed(items):
+            out = Cons(literal_value(e), out)
+        return out
+    if t is VectorLiteral:
+        data = [literal_value(e) for e in x.items]
+        return LispArray(data, (len(data),))
+    if t is LispString:
+        return x
+    return x
+
+
+def copy_literal(x: Any) -> Any:
+    """A deep copy of a literal's conses and vectors (each run gets its own)."""
+    t = type(x)
+    if t is Cons:
+        head = Cons(copy_literal(x.car), NIL)
+        last = head
+        p = x.cdr
+        while type(p) is Cons:
+            cell = Cons(copy_literal(p.car), NIL)
+            last.cdr = cell
+            last = cell
+            p = p.cdr
+        last.cdr = copy_literal(p)
+        return head
+    if t is LispArray:
+        return LispArray([copy_literal(e) for e in x.data], x.dims, x.fill, x.adjustable, x.element_type)
+    return x
