@@ -11,8 +11,17 @@ within its limits (:mod:`.fuel`).
 
 from __future__ import annotations
 
-from .errors import (LispError, LispFuelError, LispMemoryLimit, LispProgramError, LispReadError, LispRuntimeError,
-                     LispSandboxError, LispTimeLimit, LispUserError)
+from .errors import (
+                     LispError,
+                     LispFuelError,
+                     LispMemoryLimit,
+                     LispProgramError,
+                     LispReadError,
+                     LispRuntimeError,
+                     LispSandboxError,
+                     LispTimeLimit,
+                     LispUserError,
+)
 from .fuel import Limits
 from .interpreter import Interpreter, LispProgram
 from .printer import prin1_to_string, princ_to_string

@@ -226,9 +226,7 @@ class Analyzer:
         forms = list(forms)
         while forms:
             f = forms[0]
-            if type(f) is tuple and f and f[0] == "DECLARE":
-                forms.pop(0)
-            elif doc and type(f) is LispString and len(forms) > 1:
+            if type(f) is tuple and f and f[0] == "DECLARE" or doc and type(f) is LispString and len(forms) > 1:
                 forms.pop(0)
             else:
                 break
@@ -467,7 +465,7 @@ def _arity(a: Analyzer, form: Any, low: int, high: int | None, shape: str) -> No
 def _contains_spliced(x: Any) -> bool:
     t = type(x)
     if t is str:
-        return x.startswith("?")
+        return bool(x.startswith("?"))
     if t is tuple:
         return any(_contains_spliced(e) for e in x)
     if t is Dotted:
@@ -739,9 +737,9 @@ def _throw(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
 def _funcall(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
     _arity(a, form, 1, None, "(funcall function args...)")
     fn = form[1]
-    if type(fn) is tuple and len(fn) == 2 and fn[0] in ("FUNCTION", "QUOTE") and _is_sym(fn[1]):
-        if fn[0] == "QUOTE" or scope.find("funs", fn[1]) is None:
-            return a.call(fn[1], form[2:], scope, form)
+    if type(fn) is tuple and len(fn) == 2 and fn[0] in ("FUNCTION", "QUOTE") and _is_sym(fn[1]) \
+            and (fn[0] == "QUOTE" or scope.find("funs", fn[1]) is None):
+        return a.call(fn[1], form[2:], scope, form)
     return ir.FCall(a.analyze(fn, scope), a.args(form[2:], scope))
 
 

@@ -1257,7 +1257,7 @@ class Gen:
         elif not _simple(values):
             f.emit(values)
         let = ir.Let([(v, _Raw(t)) for v, t in zip(node.vars, temps)], _Body(body), False)
-        self._let(let, f, lambda b: b.run())
+        self._let(let, f, lambda b: b.run())  # type: ignore[attr-defined]
 
     def val_MVList(self, node: ir.MVList, f: PyFn) -> str:
         return f"_tolist({self.mvval(node.form, f)})"

@@ -64,7 +64,7 @@ class LispError(ShopEvalError):
 
     def _place(self, where: Where | None) -> None:
         self.where = where
-        self.filename = where[0] if where else None
+        self.filename: str = where[0] if where else "<string>"
         self.line = where[1] if where else None
         self.column = where[2] if where else None
 

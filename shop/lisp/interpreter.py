@@ -32,17 +32,24 @@ from .builtins import equality as eqmod
 from .builtins import lists as listmod
 from .builtins import numbers as nummod
 from .builtins import tables as tabmod
+from .builtins.common import items_of
 from .builtins.control import Condition, spread
 from .builtins.output import TraceStream
-from .builtins.common import items_of
 from .codegen import Chunk, Names, generate_expression, generate_toplevel
-from .errors import (LispError, LispFuelError, LispMemoryLimit, LispProgramError, LispRuntimeError,
-                     LispSandboxError, Where)
+from .errors import (
+    LispError,
+    LispFuelError,
+    LispMemoryLimit,
+    LispProgramError,
+    LispRuntimeError,
+    LispSandboxError,
+    Where,
+)
 from .fuel import Fuel, Limits
 from .reader import read_program
 from .runtime import UNSUPPLIED, BlockExit, PlannerView, Runtime, ThrowExit, Trace
 from .sandbox import refusal
-from .values import NIL, T, Cons, HashTable, LispArray, copy_literal, from_term, lisp_list, to_term
+from .values import NIL, Cons, HashTable, LispArray, T, copy_literal, from_term, lisp_list, to_term
 
 __all__ = ["LispProgram", "Interpreter"]
 

@@ -372,5 +372,4 @@ def children(node: Any) -> Iterator[Any]:
 
 
 def _is_node(x: Any) -> bool:
-    return isinstance(x, Node) or isinstance(x, (RangeDriver, ListDriver, VectorDriver, HashDriver,
-                                                 RepeatDriver, EqualsDriver))
+    return isinstance(x, (Node, RangeDriver, ListDriver, VectorDriver, HashDriver, RepeatDriver, EqualsDriver))

@@ -308,8 +308,7 @@ class _Parser:
         direction = ""
         test = ""
         while self.peek_kw() in ("FROM", "UPFROM", "DOWNFROM", "TO", "UPTO", "BELOW", "DOWNTO", "ABOVE", "BY"):
-            k = self.next("a range keyword")
-            k = _kw(k)
+            k = _kw(self.next("a range keyword")) or ""
             value = self.next(f"a form after {k.lower()}")
             if k in ("FROM", "UPFROM", "DOWNFROM"):
                 start = value

@@ -100,7 +100,7 @@ def items_of(x: Any, who: str) -> list[Any]:
     if t is tuple and x == ():
         return []
     if t is LispArray and len(x.dims) == 1:
-        return x.active()[:] if x.fill is None else x.active()
+        return list(x.active())
     if t is LispString:
         from ..values import Character
 

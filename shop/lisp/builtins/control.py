@@ -9,7 +9,7 @@ from ...terms import LispString, SingleFloat
 from ..errors import LispRuntimeError, LispUserError
 from ..printer import prin1_to_string, princ_to_string
 from ..runtime import Runtime
-from ..values import NIL, T, Character, Cons, Gensym, HashTable, LispArray, lisp_list
+from ..values import NIL, Character, Cons, Gensym, HashTable, LispArray, T, lisp_list
 from .common import items_of, type_error
 from .formatter import format_to_string
 from .registry import builtin

@@ -15,7 +15,7 @@ from fractions import Fraction
 from typing import Any
 
 from ...terms import LispString, SingleFloat
-from ..values import NIL, T, Character, Cons, HashTable, LispArray
+from ..values import NIL, Character, Cons, HashTable, LispArray, T
 from .registry import builtin
 
 __all__ = ["eq", "eql", "equal", "equalp", "key_function", "make_table"]

@@ -225,7 +225,7 @@ def _pad(s: str, d: Directive, args: _Args, left: bool) -> str:
     pad = padchar * minpad
     while len(s) + len(pad) < mincol:
         pad += padchar * max(1, colinc)
-    return pad + s if left else s + pad
+    return str(pad + s if left else s + pad)
 
 
 def _run(parts: list[Any], args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
@@ -257,7 +257,7 @@ def _integer(base: int) -> Callable[..., None]:
         else:
             digits = _digits(abs(x), base)
             if d.colon:
-                groups = []
+                groups: list[str] = []
                 while len(digits) > interval:
                     groups.insert(0, digits[-interval:])
                     digits = digits[:-interval]
@@ -298,7 +298,7 @@ def _cardinal(n: int) -> str:
         return _TENS[n // 10] + ("-" + _ONES[n % 10] if n % 10 else "")
     if n < 1000:
         return _ONES[n // 100] + " hundred" + (" " + _cardinal(n % 100) if n % 100 else "")
-    groups = []
+    groups: list[str] = []
     i = 0
     while n:
         n, g = divmod(n, 1000)

@@ -7,7 +7,7 @@ from typing import Any
 
 from ..errors import LispRuntimeError
 from ..runtime import Runtime
-from ..values import NIL, T, Cons, lisp_list
+from ..values import NIL, Cons, T, lisp_list
 from .common import index_arg, items_of, key_of, keywords, test_of, truthy, type_error
 from .equality import eql
 from .registry import builtin
@@ -308,7 +308,8 @@ def endp(x: Any) -> Any:
 
 # -- membership and association --------------------------------------------------------
 
-def _finder(rt: Runtime, kw: tuple[Any, ...], who: str) -> tuple[Callable[[Any, Any], bool], Callable[[Any], Any] | None]:
+def _finder(rt: Runtime, kw: tuple[Any, ...],
+            who: str) -> tuple[Callable[[Any, Any], bool], Callable[[Any], Any] | None]:
     opts = keywords(kw, (":TEST", ":TEST-NOT", ":KEY"), who)
     return test_of(rt, opts, who), key_of(rt, opts, who)
 

@@ -430,8 +430,8 @@ def rational(x: Any) -> Any:
 
 @builtin("ASH")
 def ash(n: Any, count: Any) -> int:
-    check_integer(n, "ash")
-    check_integer(count, "ash")
+    n = check_integer(n, "ash")
+    count = check_integer(count, "ash")
     if count > 0 and n and n.bit_length() + count > MAX_INTEGER_BITS:
         raise LispMemoryLimit(f"ash: the result would have more than {MAX_INTEGER_BITS} bits")
     return n << count if count >= 0 else n >> -count
@@ -464,8 +464,8 @@ def logbitp(index: Any, n: Any) -> Any:
 
 @builtin("INTEGER-LENGTH")
 def integer_length(n: Any) -> int:
-    n = check_integer(n, "integer-length")
-    return (n if n >= 0 else ~n).bit_length()
+    m = check_integer(n, "integer-length")
+    return (m if m >= 0 else ~m).bit_length()
 
 
 # -- predicates ------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from ...terms import LispString
 from ..errors import LispRuntimeError
 from ..printer import prin1_to_string, princ_to_string
 from ..runtime import Runtime, Trace
-from ..values import NIL, T, Character, from_term, lisp_list
+from ..values import NIL, Character, T, from_term, lisp_list
 from .common import keywords, type_error
 from .formatter import format_to_string
 from .registry import builtin

@@ -14,7 +14,7 @@ from typing import Any
 from ...terms import LispString
 from ..errors import LispRuntimeError
 from ..runtime import Runtime
-from ..values import NIL, T, Character, Cons, LispArray
+from ..values import NIL, Character, Cons, LispArray, T
 from .common import index_arg, items_of, key_of, keywords, rebuild, seq_kind, test_of, truthy, type_error
 from .equality import eql
 from .registry import builtin

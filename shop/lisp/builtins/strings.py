@@ -14,7 +14,7 @@ from ...terms import LispString
 from ..errors import LispRuntimeError
 from ..printer import prin1_to_string, princ_to_string
 from ..runtime import Runtime
-from ..values import NIL, T, Character, Gensym
+from ..values import NIL, Character, Gensym, T
 from .common import index_arg, keywords, type_error
 from .registry import builtin
 
@@ -24,16 +24,14 @@ __all__ = ["char", "string_of"]
 def string_of(x: Any, who: str) -> str:
     """The string a string designator (string, symbol, character) stands for."""
     t = type(x)
-    if t is LispString:
-        return x
-    if t is str:
-        return x
+    if t is LispString or t is str:
+        return str(x)
     if t is tuple and x == ():
         return "NIL"
     if t is Character:
-        return x.char
+        return str(x.char)
     if t is Gensym:
-        return x.name
+        return str(x.name)
     raise type_error(who, "a string designator", x)
 
 

@@ -7,7 +7,7 @@ from typing import Any
 from ..errors import LispRuntimeError
 from ..fuel import ENTRY_BYTES, SLOT_BYTES
 from ..runtime import Runtime
-from ..values import NIL, T, Character, Cons, HashTable, LispArray
+from ..values import NIL, Character, Cons, HashTable, LispArray, T
 from .common import index_arg, items_of, keywords, truthy, type_error
 from .equality import make_table
 from .registry import builtin
