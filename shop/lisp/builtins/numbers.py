@@ -430,11 +430,11 @@ def rational(x: Any) -> Any:
 
 @builtin("ASH")
 def ash(n: Any, count: Any) -> int:
-    n = check_integer(n, "ash")
-    count = check_integer(count, "ash")
-    if count > 0 and n and n.bit_length() + count > MAX_INTEGER_BITS:
+    i = check_integer(n, "ash")
+    c = check_integer(count, "ash")
+    if c > 0 and i and i.bit_length() + c > MAX_INTEGER_BITS:
         raise LispMemoryLimit(f"ash: the result would have more than {MAX_INTEGER_BITS} bits")
-    return n << count if count >= 0 else n >> -count
+    return i << c if c >= 0 else i >> -c
 
 
 def _bitwise(name: str, op: Callable[[int, int], int], unit: int) -> None:
