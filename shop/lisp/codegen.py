@@ -109,13 +109,14 @@ class Chunk:
 class PyFn:
     """The body of one Python function being generated."""
 
-    def __init__(self, gen: Gen, mv: bool = False) -> None:
+    def __init__(self, gen: Gen, mv: bool = False, fninfo: ir.FnInfo | None = None) -> None:
         self.gen = gen
         self.lines: list[tuple[int, str, Any]] = []
         self.indent = 0
         self.globals: set[str] = set()
         self.mv = mv
         self.pos: tuple[Where, Any] | None = None
+        self.fninfo = fninfo
 
     def emit(self, text: str) -> None:
         self.lines.append((self.indent, text, self.pos))
@@ -124,9 +125,20 @@ class PyFn:
         return self.gen.names.fresh("t")
 
     def tick(self) -> None:
+        """Count a step of the run's fuel (function entries)."""
         self.globals.add("_s")
         self.emit("_s -= 1")
         self.emit("if _s < 0: _tick()")
+
+    def loop_counter(self) -> str:
+        """A local step counter for a loop (cheaper than the global one); emitted before it."""
+        c = self.tmp()
+        self.emit(f"{c} = _CHK")
+        return c
+
+    def loop_tick(self, counter: str) -> None:
+        self.emit(f"{counter} -= 1")
+        self.emit(f"if {counter} < 0: {counter} = _tickn()")
 
 
 _STABLE = re.compile(r"(?:k\d+|-?\d+|\(-\d+\)|NIL|T|None)\Z")
@@ -159,12 +171,13 @@ _TYPE_TESTS = {
 class Gen:
     """Generates one chunk."""
 
-    def __init__(self, names: Names, chunk_name: str) -> None:
+    def __init__(self, names: Names, chunk_name: str, root: ir.Node | None = None) -> None:
         self.names = names
         self.chunk_name = chunk_name
         self.module: list[tuple[int, str, Any]] = []  # module-level lines (defs)
         self.builtins_used: set[str] = set()
         self.functions: dict[str, str] = {}
+        self.array_vars = _array_variables(root) if root is not None else set()
 
     # -- dispatch ---------------------------------------------------------------------------
     def val(self, node: ir.Node, f: PyFn) -> str:
@@ -321,6 +334,19 @@ class Gen:
 
     def bind_var(self, var: ir.Var, e: str, f: PyFn) -> None:
         f.emit(f"{var.py} = [{e}]" if var.boxed else f"{var.py} = {e}")
+        self.shadow(var, f)
+
+    def shadow(self, var: ir.Var, f: PyFn) -> None:
+        """Keep the storage and shape of an array variable that is never assigned in locals."""
+        if var in self.array_vars:
+            v = var.py
+            f.emit(f"{v}a, {v}b = _ashape({v})")
+
+    def shadowed(self, node: ir.Node, f: PyFn) -> ir.Var | None:
+        """The array variable NODE reads, when its storage is in this function's locals."""
+        if isinstance(node, ir.Ref) and node.var in self.array_vars and node.var.fn is f.fninfo:
+            return node.var
+        return None
 
     def sub(self, f: PyFn) -> _Indent:
         return _Indent(f)
@@ -628,6 +654,25 @@ class Gen:
         args = self.args(node.args, f)
         return f"{self.names.function(node.name)}({', '.join(args)})"
 
+    def eff_Call(self, node: ir.Call, f: PyFn) -> None:
+        if node.builtin and node.name in ("(SETF AREF)", "(SETF SVREF)") and 3 <= len(node.args) <= 4:
+            var = self.shadowed(node.args[0], f)
+            if var is not None:
+                v = var.py
+                idx = [self.stable(e, f) for e in self.args(node.args[1:], f)]
+                if len(idx) == 2:
+                    i, value = idx
+                    f.emit(f"if {i} >= 0: {v}a[{i}] = {value}")
+                    f.emit(f"else: _aset1({v}, {i}, {value})")
+                else:
+                    i, j, value = idx
+                    f.emit(f"if ({i} | {j}) >= 0: {v}b[{i}][{j}] = {value}")
+                    f.emit(f"else: _aset2({v}, {i}, {j}, {value})")
+                return
+        e = self.val_Call(node, f)
+        if not _simple(e):
+            f.emit(e)
+
     def test_Call(self, node: ir.Call, f: PyFn) -> str:
         if node.builtin:
             inline = _INLINE_TEST.get(node.name)
@@ -708,13 +753,14 @@ class Gen:
         return ", ".join(parts)
 
     def function_body(self, node: ir.Lambda, mv: bool) -> PyFn:
-        f = PyFn(self, mv)
+        f = PyFn(self, mv, node.fn)
         f.pos = node.pos
         f.tick()
 
         def box(var: ir.Var) -> None:
             if var.boxed:
                 f.emit(f"{var.py} = [{var.py}]")
+            self.shadow(var, f)
 
         for var in node.req:
             box(var)
@@ -890,12 +936,13 @@ class Gen:
             f.emit(f"{flag} = False")
         if node.first is not None:
             f.emit(f"{node.first.py} = True")
+        counter = f.loop_counter()
         assign, step = self._header(node, f)
         saved_exit = getattr(self, "_exit_flag", None)
         self._exit_flag = flag
         try:
             with self.sub(f):
-                f.tick()
+                f.loop_tick(counter)
                 assign()
                 self._later_drivers(node, f)
                 for x in node.body:
@@ -1077,7 +1124,7 @@ class Gen:
 
     def _compare_expr(self, test: str, a: str, b: str) -> str:
         op, fn = _COMPARE[test]
-        return f"({a} {op} {b} if _type({a}) is _int and _type({b}) is _int else _{fn}({a}, {b}))"
+        return f"({a} {op} {b} if _type({a}) is _int is _type({b}) else _{fn}({a}, {b}))"
 
     def eff_BreakIf(self, node: ir.BreakIf, f: PyFn) -> None:
         cond = self.test(node.test, f)
@@ -1125,6 +1172,7 @@ class Gen:
         if not pure:
             del f.lines[mark:]
         flag = None
+        counter = f.loop_counter()
         if pure:
             f.emit(f"while not ({cond}):")
         else:
@@ -1132,7 +1180,7 @@ class Gen:
             f.emit(f"{flag} = False")
             f.emit("while True:")
         with self.sub(f):
-            f.tick()
+            f.loop_tick(counter)
             if not pure:
                 cond = self.test(node.end, f)
                 f.emit(f"if {cond}:")
@@ -1310,11 +1358,14 @@ def _inline_arith(op: str) -> Callable[[Gen, ir.Call, PyFn], str | None]:
             return f"(-{a} if _type({a}) is _int else _sub2(0, {a}) if _type({a}) not in _FLOATS else _type({a})(-{a}))"
         if len(node.args) < 2:
             return None
+        # int op int is the only way to an int result: check the result, not both operands
+        # (a Python TypeError from other operands is reported as a Lisp type error)
         exprs = gen.args(node.args, f)
         acc = gen.stable(exprs[0], f)
         for e in exprs[1:]:
             b = gen.stable(e, f)
-            expr = f"({acc} {pyop} {b} if _type({acc}) is _int and _type({b}) is _int else _{fn}({acc}, {b}))"
+            t = f.tmp()
+            expr = f"({t} if _type({t} := {acc} {pyop} {b}) is _int else _{fn}({acc}, {b}))"
             acc = gen.stable(expr, f) if e is not exprs[-1] else expr
         return acc
 
@@ -1327,7 +1378,8 @@ def _inline_incr(pyop: str, fn: str) -> Callable[[Gen, ir.Call, PyFn], str | Non
             return None
         (a,) = gen.args(node.args, f)
         a = gen.stable(a, f)
-        return f"({a} {pyop} 1 if _type({a}) is _int else _{fn}({a}, 1))"
+        t = f.tmp()
+        return f"({t} if _type({t} := {a} {pyop} 1) is _int else _{fn}({a}, 1))"
 
     return inline
 
@@ -1403,6 +1455,21 @@ def _inline_direct(by_arity: dict[int, str]) -> Callable[[Gen, ir.Call, PyFn], s
     return inline
 
 
+def _inline_aref(gen: Gen, node: ir.Call, f: PyFn) -> str | None:
+    if not 2 <= len(node.args) <= 3:
+        return None
+    var = gen.shadowed(node.args[0], f)
+    if var is None:
+        return f"{'_aref1' if len(node.args) == 2 else '_aref2'}({', '.join(gen.args(node.args, f))})"
+    v = var.py
+    idx = [gen.stable(e, f) for e in gen.args(node.args[1:], f)]
+    if len(idx) == 1:
+        (i,) = idx
+        return f"({v}a[{i}] if {i} >= 0 else _aref1({v}, {i}))"
+    i, j = idx
+    return f"({v}b[{i}][{j}] if ({i} | {j}) >= 0 else _aref2({v}, {i}, {j}))"
+
+
 def _inline_cons(gen: Gen, node: ir.Call, f: PyFn) -> str | None:
     if len(node.args) != 2:
         return None
@@ -1439,8 +1506,8 @@ _INLINE: dict[str, Callable[[Gen, ir.Call, PyFn], str | None]] = {
     "CDR": _inline_accessor("cdr", "_cdr"),
     "REST": _inline_accessor("cdr", "_cdr"),
     "CONS": _inline_cons,
-    "AREF": _inline_direct({2: "_aref1", 3: "_aref2"}),
-    "SVREF": _inline_direct({2: "_aref1"}),
+    "AREF": _inline_aref,
+    "SVREF": _inline_aref,
     "(SETF AREF)": _inline_direct({3: "_aset1", 4: "_aset2"}),
     "(SETF SVREF)": _inline_direct({3: "_aset1"}),
     "GETHASH": _inline_direct({2: "_gethash", 3: "_gethash"}),
@@ -1448,6 +1515,27 @@ _INLINE: dict[str, Callable[[Gen, ir.Call, PyFn], str | None]] = {
     "NOT": lambda gen, node, f: None if len(node.args) != 1 else f"(T if {gen.val(node.args[0], f)} is NIL else NIL)",
     "NULL": lambda gen, node, f: None if len(node.args) != 1 else f"(T if {gen.val(node.args[0], f)} is NIL else NIL)",
 }
+
+
+# -- which variables hold arrays worth keeping in locals ----------------------------------------------
+
+_ARRAY_OPS = ("AREF", "SVREF", "(SETF AREF)", "(SETF SVREF)")
+
+
+def _array_variables(root: ir.Node) -> set[ir.Var]:
+    """Variables never assigned that their own function indexes with aref/svref."""
+    out: set[ir.Var] = set()
+    stack: list[tuple[Any, ir.FnInfo | None]] = [(root, None)]
+    while stack:
+        node, fn = stack.pop()
+        if isinstance(node, ir.Lambda):
+            fn = node.fn
+        elif isinstance(node, ir.Call) and node.name in _ARRAY_OPS and node.builtin and node.args:
+            first = node.args[0]
+            if isinstance(first, ir.Ref) and not first.var.assigned and (fn is None or first.var.fn is fn):
+                out.add(first.var)
+        stack.extend((c, fn) for c in ir.children(node))
+    return out
 
 
 # -- assembling a chunk ------------------------------------------------------------------------------
@@ -1468,16 +1556,19 @@ def _chunk(gen: Gen, entry: str, params: str, body: PyFn, filename: str) -> Chun
     return Chunk(code, entry, source, where, gen.builtins_used, gen.functions)
 
 
-def generate_toplevel(node: ir.Node, names: Names) -> Chunk:
-    """The chunk running one top-level form (its entry takes no argument)."""
-    gen = Gen(names, names.fresh("chunk"))
-    f = PyFn(gen)
+def generate_toplevel(node: ir.Node, names: Names, top: ir.FnInfo | None = None) -> Chunk:
+    """The chunk running one top-level form (its entry takes no argument).
+
+    TOP is the analyzer's function for code outside every lambda.
+    """
+    gen = Gen(names, names.fresh("chunk"), node)
+    f = PyFn(gen, fninfo=top)
     f.pos = node.pos
     gen.ret(node, f)
     entry = names.fresh("E")
     return _chunk(gen, entry, "", f, f"<lisp:{entry}>")
 
 
-def generate_expression(node: ir.Node, names: Names) -> Chunk:
+def generate_expression(node: ir.Node, names: Names, top: ir.FnInfo | None = None) -> Chunk:
     """The chunk of a planner form (its entry takes no argument; bindings come from the run)."""
-    return generate_toplevel(node, names)
+    return generate_toplevel(node, names, top)

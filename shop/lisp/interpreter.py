@@ -115,7 +115,7 @@ class LispProgram:
         analyzer = an.Analyzer(self.tables, source)
         for form in forms:
             node = analyzer.toplevel(form)
-            self._add(generate_toplevel(node, self.names), self.toplevel)
+            self._add(generate_toplevel(node, self.names, analyzer.toplevel_fn), self.toplevel)
 
     def _add(self, chunk: Chunk, into: list[Chunk] | None) -> Chunk:
         self.chunks[chunk.code.co_filename] = chunk
@@ -142,7 +142,7 @@ class LispProgram:
             return cached[1]
         analyzer = an.Analyzer(self.tables, source, splice=True)
         node = analyzer.expression(form)
-        chunk = self._add(generate_expression(node, self.names), None)
+        chunk = self._add(generate_expression(node, self.names, analyzer.toplevel_fn), None)
         if len(self._expressions) > 100_000:
             self._expressions.clear()
         self._expressions[id(form)] = (form, chunk)
@@ -156,8 +156,9 @@ class LispProgram:
             cached = None
         if cached is not None:
             return cached
-        node = an.Analyzer(self.tables).expression(term)
-        chunk = self._add(generate_expression(node, self.names), None)
+        analyzer = an.Analyzer(self.tables)
+        node = analyzer.expression(term)
+        chunk = self._add(generate_expression(node, self.names, analyzer.toplevel_fn), None)
         try:
             if len(self._term_forms) > 10_000:
                 self._term_forms.clear()
@@ -207,7 +208,8 @@ class Interpreter:
         ns.update({
             "NIL": NIL, "T": T, "Cons": Cons, "_U": UNSUPPLIED, "_type": type, "_int": int, "_str": str,
             "_LS": LispString, "_HT": HashTable, "_FT": types.FunctionType, "_FLOATS": (SingleFloat, float),
-            "_tick": rt.tick, "_s": fuel.limits.check_every, "_rt": rt, "_kons": kons, "_G": ns,
+            "_tick": rt.tick, "_s": fuel.limits.check_every, "_CHK": fuel.limits.check_every,
+            "_tickn": self._tick_loop, "_ashape": tabmod.array_shape, "_rt": rt, "_kons": kons, "_G": ns,
             "_add2": nummod.add2, "_sub2": nummod.sub2, "_mul2": nummod.mul2, "_lt2": nummod.lt2,
             "_gt2": nummod.gt2, "_le2": nummod.le2, "_ge2": nummod.ge2, "_num_eq2": nummod.num_eq2,
             "_car": listmod.car, "_cdr": listmod.cdr, "_aref1": tabmod.aref1, "_aref2": tabmod.aref2,
@@ -297,6 +299,10 @@ class Interpreter:
 
     def refused(self, name: str) -> str | None:
         return refusal(name)
+
+    def _tick_loop(self) -> int:
+        self.fuel.tick()
+        return self.fuel.limits.check_every
 
     def _tolist(self, items: tuple[Any, ...]) -> Any:
         self.fuel.cells += len(items)
@@ -399,6 +405,12 @@ class Interpreter:
             return LispRuntimeError(f"invalid number of arguments calling {name}", condition_type="PROGRAM-ERROR")
         if isinstance(e, ZeroDivisionError):
             return LispRuntimeError("division by zero", condition_type="DIVISION-BY-ZERO")
+        if isinstance(e, TypeError) and ("unsupported operand" in text or "can only concatenate" in text):
+            return LispRuntimeError("arithmetic: expected numbers", condition_type="TYPE-ERROR")
+        if isinstance(e, IndexError):
+            return LispRuntimeError("aref: a subscript is out of bounds", condition_type="TYPE-ERROR")
+        if "indices must be integers" in text or "unsupported operand type(s) for |" in text:
+            return LispRuntimeError("aref: expected integer subscripts", condition_type="TYPE-ERROR")
         return LispRuntimeError(f"type error: {text}", condition_type="TYPE-ERROR")
 
     def _locate(self, err: LispError, tb: Any) -> LispError:

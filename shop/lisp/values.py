@@ -134,25 +134,51 @@ class VectorLiteral:
 
 
 class LispArray:
-    """An array: row-major ``data`` and ``dims``; vectors may have a fill pointer.
+    """An array of ``dims``; a vector may have a fill pointer.
 
-    ``fill`` is None for an array without a fill pointer; with one, the
-    active elements are ``data[:fill]`` and ``data`` may be longer.
+    A matrix (rank 2) keeps its elements in ``rows``, a list of row lists
+    (``rows[i][j]`` is the fastest subscript Python has); any other rank in
+    ``data``, a row-major list.  Neither list is ever replaced, only changed
+    in place (a vector that grows is extended), so compiled code may keep a
+    reference to it.  ``fill`` is None for an array without a fill pointer;
+    with one, the active elements are ``data[:fill]``.
     """
 
-    __slots__ = ("data", "dims", "fill", "adjustable", "element_type")
+    __slots__ = ("data", "rows", "dims", "fill", "adjustable", "element_type")
 
     def __init__(self, data: list[Any], dims: tuple[int, ...], fill: int | None = None,
                  adjustable: bool = False, element_type: Any = T) -> None:
-        self.data = data
-        self.dims = dims
         self.fill = fill
         self.adjustable = adjustable
         self.element_type = element_type
+        self.dims = dims
+        if len(dims) == 2:
+            r, c = dims
+            self.rows: list[list[Any]] | None = [data[i * c:(i + 1) * c] for i in range(r)]
+            self.data: list[Any] = []
+        else:
+            self.rows = None
+            self.data = data
+
+    def set_dims(self, dims: tuple[int, ...]) -> None:
+        self.dims = dims
 
     def active(self) -> list[Any]:
-        """The elements a sequence function sees (up to the fill pointer)."""
+        """The elements in row-major order (a vector's up to its fill pointer)."""
+        if self.rows is not None:
+            return [e for row in self.rows for e in row]
         return self.data if self.fill is None else self.data[: self.fill]
+
+    def flat_get(self, k: int) -> Any:
+        if self.rows is not None:
+            return self.rows[k // self.dims[1]][k % self.dims[1]]
+        return self.data[k]
+
+    def flat_set(self, k: int, value: Any) -> None:
+        if self.rows is not None:
+            self.rows[k // self.dims[1]][k % self.dims[1]] = value
+        else:
+            self.data[k] = value
 
     def __repr__(self) -> str:
         from .printer import prin1_to_string
@@ -166,9 +192,10 @@ _TEST_NAMES = ("EQ", "EQL", "EQUAL", "EQUALP")
 class HashTable:
     """A hash table with SBCL's iteration order.
 
-    Entries live in ``slots`` (key, value pairs, or None for a freed slot)
-    and iterate in slot order; ``index`` maps each key's normalised form
-    (see ``keyfn``) to its slot.  A removed entry's slot is reused, most
+    Entries are ``[key, value, slot]`` lists.  ``index`` maps each key's
+    normalised form (see ``keyfn``; a symbol or an integer is its own) to
+    its entry; ``slots`` holds the entries (None for a freed slot) in the
+    order iteration visits them.  A removed entry's slot is reused, most
     recently freed first, as SBCL reuses them, so that ``maphash`` visits
     entries in the order SBCL does.
     """
@@ -180,40 +207,42 @@ class HashTable:
             raise LispRuntimeError(f"make-hash-table: expected a :test of EQ, EQL, EQUAL or EQUALP, found {test}")
         self.test = test
         self.keyfn = keyfn
-        self.index: dict[Any, int] = {}
+        self.index: dict[Any, list[Any]] = {}
         self.slots: list[list[Any] | None] = []
         self.free: list[int] = []
 
+    def key(self, key: Any) -> Any:
+        t = type(key)
+        return key if t is str or t is int else self.keyfn(key)
+
     def get(self, key: Any, default: Any = NIL) -> tuple[Any, bool]:
-        i = self.index.get(self.keyfn(key))
-        if i is None:
+        entry = self.index.get(self.key(key))
+        if entry is None:
             return default, False
-        entry = self.slots[i]
-        assert entry is not None
         return entry[1], True
 
-    def put(self, key: Any, value: Any) -> None:
-        nk = self.keyfn(key)
-        i = self.index.get(nk)
-        if i is not None:
-            entry = self.slots[i]
-            assert entry is not None
+    def put(self, key: Any, value: Any) -> bool:
+        """Set KEY's value; True when the key is new."""
+        nk = self.key(key)
+        entry = self.index.get(nk)
+        if entry is not None:
             entry[1] = value
-            return
+            return False
         if self.free:
             i = self.free.pop()
-            self.slots[i] = [key, value]
+            entry = self.slots[i] = [key, value, i]
         else:
-            i = len(self.slots)
-            self.slots.append([key, value])
-        self.index[nk] = i
+            entry = [key, value, len(self.slots)]
+            self.slots.append(entry)
+        self.index[nk] = entry
+        return True
 
     def remove(self, key: Any) -> bool:
-        i = self.index.pop(self.keyfn(key), None)
-        if i is None:
+        entry = self.index.pop(self.key(key), None)
+        if entry is None:
             return False
-        self.slots[i] = None
-        self.free.append(i)
+        self.slots[entry[2]] = None
+        self.free.append(entry[2])
         return True
 
     def clear(self) -> None:
@@ -343,5 +372,5 @@ def copy_literal(x: Any) -> Any:
         last.cdr = copy_literal(p)
         return head
     if t is LispArray:
-        return LispArray([copy_literal(e) for e in x.data], x.dims, x.fill, x.adjustable, x.element_type)
+        return LispArray([copy_literal(e) for e in x.active()], x.dims, x.fill, x.adjustable, x.element_type)
     return x

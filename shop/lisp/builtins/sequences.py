@@ -445,7 +445,7 @@ def fill(x: Any, item: Any, *kw: Any) -> Any:
                 p.car = item
             p = p.cdr
         return x
-    if type(x) is LispArray:
+    if type(x) is LispArray and len(x.dims) == 1:
         start, end = _bounds(opts, length(x), "fill")
         for i in range(start, end):
             x.data[i] = item

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from ...terms import LispString
 from ..errors import LispRuntimeError
+from ..printer import prin1_to_string
 from ..fuel import ENTRY_BYTES, SLOT_BYTES
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, HashTable, LispArray, T
@@ -47,10 +49,9 @@ def gethash_mv(key: Any, h: Any, default: Any = NIL) -> tuple[Any, Any]:
 
 def gethash(key: Any, h: Any, default: Any = NIL) -> Any:
     if type(h) is HashTable:
-        i = h.index.get(h.keyfn(key))
-        if i is None:
-            return default
-        return h.slots[i][1]  # type: ignore[index]
+        t = type(key)
+        entry = h.index.get(key if t is str or t is int else h.keyfn(key))
+        return default if entry is None else entry[1]
     raise type_error("gethash", "a hash table", h)
 
 
@@ -62,9 +63,7 @@ def puthash(rt: Runtime, key: Any, h: Any, *rest: Any) -> Any:
     """``(setf (gethash key h [default]) value)``: REST is [default] value."""
     table = _table(h, "(setf gethash)")
     value = rest[-1]
-    n = len(table.index)
-    table.put(key, value)
-    if len(table.index) != n:
+    if table.put(key, value):
         rt.fuel.bytes += ENTRY_BYTES
     return value
 
@@ -188,35 +187,37 @@ def _row_major(a: LispArray, idx: tuple[Any, ...], who: str) -> int:
     flat = 0
     for i, d in zip(idx, dims):
         if type(i) is not int or not 0 <= i < d:
-            raise LispRuntimeError(f"{who}: subscript {i} is out of bounds for an array of dimensions "
-                                   f"{' '.join(map(str, dims))}")
+            raise LispRuntimeError(f"{who}: subscript {prin1_to_string(i)} is out of bounds for an array of "
+                                   f"dimensions {' '.join(map(str, dims))}", condition_type="TYPE-ERROR")
         flat = flat * d + i
     return flat
 
 
 def aref(a: Any, *idx: Any) -> Any:
     if type(a) is not LispArray:
-        if type(a).__name__ == "LispString" and len(idx) == 1:
+        if type(a) is LispString and len(idx) == 1:
             from .strings import char
 
             return char(a, idx[0])
         raise type_error("aref", "an array", a)
-    return a.data[_row_major(a, idx, "aref")]
+    return a.flat_get(_row_major(a, idx, "aref"))
 
 
 def aref1(a: Any, i: Any) -> Any:
-    if type(a) is LispArray and len(a.dims) == 1 and type(i) is int and 0 <= i < a.dims[0]:
-        return a.data[i]
+    if type(a) is LispArray and type(i) is int and i >= 0 and a.rows is None:
+        try:
+            return a.data[i]
+        except IndexError:
+            pass
     return aref(a, i)
 
 
 def aref2(a: Any, i: Any, j: Any) -> Any:
-    if type(a) is LispArray:
-        dims = a.dims
-        if len(dims) == 2 and type(i) is int and type(j) is int:
-            d1 = dims[1]
-            if 0 <= i < dims[0] and 0 <= j < d1:
-                return a.data[i * d1 + j]
+    if type(a) is LispArray and type(i) is int and type(j) is int and (i | j) >= 0:
+        try:
+            return a.rows[i][j]  # type: ignore[index]
+        except (IndexError, TypeError):
+            pass
     return aref(a, i, j)
 
 
@@ -224,33 +225,101 @@ def aset(a: Any, *rest: Any) -> Any:
     """``(setf (aref a i...) v)``: REST is the subscripts then the value."""
     arr = _array(a, "(setf aref)")
     value = rest[-1]
-    arr.data[_row_major(arr, rest[:-1], "(setf aref)")] = value
+    arr.flat_set(_row_major(arr, rest[:-1], "(setf aref)"), value)
     return value
 
 
 def aset1(a: Any, i: Any, v: Any) -> Any:
-    if type(a) is LispArray and len(a.dims) == 1 and type(i) is int and 0 <= i < a.dims[0]:
-        a.data[i] = v
-        return v
+    if type(a) is LispArray and type(i) is int and i >= 0 and a.rows is None:
+        try:
+            a.data[i] = v
+            return v
+        except IndexError:
+            pass
     return aset(a, i, v)
 
 
 def aset2(a: Any, i: Any, j: Any, v: Any) -> Any:
-    if type(a) is LispArray:
-        dims = a.dims
-        if len(dims) == 2 and type(i) is int and type(j) is int:
-            d1 = dims[1]
-            if 0 <= i < dims[0] and 0 <= j < d1:
-                a.data[i * d1 + j] = v
-                return v
+    if type(a) is LispArray and type(i) is int and type(j) is int and (i | j) >= 0:
+        try:
+            a.rows[i][j] = v  # type: ignore[index]
+            return v
+        except (IndexError, TypeError):
+            pass
     return aset(a, i, j, v)
+
+
+class _Row:
+    """Stands for a row of something that is not a matrix: subscripts go the general way."""
+
+    __slots__ = ("a", "i")
+
+    def __init__(self, a: Any, i: Any) -> None:
+        self.a = a
+        self.i = i
+
+    def __getitem__(self, j: Any) -> Any:
+        return aref(self.a, self.i, j)
+
+    def __setitem__(self, j: Any, value: Any) -> None:
+        aset(self.a, self.i, j, value)
+
+
+class _NotMatrix:
+    __slots__ = ("a",)
+
+    def __init__(self, a: Any) -> None:
+        self.a = a
+
+    def __getitem__(self, i: Any) -> _Row:
+        return _Row(self.a, i)
+
+
+class _NotVector:
+    __slots__ = ("a",)
+
+    def __init__(self, a: Any) -> None:
+        self.a = a
+
+    def __getitem__(self, i: Any) -> Any:
+        return aref(self.a, i)
+
+    def __setitem__(self, i: Any, value: Any) -> None:
+        aset(self.a, i, value)
+
+
+def array_shape(a: Any) -> tuple[Any, Any]:
+    """What compiled code keeps of an array it indexes: its vector storage and its rows.
+
+    For an array of another rank (or something else) it keeps stand-ins that
+    send each subscript to the general :func:`aref`, with its errors.
+    """
+    if type(a) is LispArray:
+        if a.rows is not None:
+            return _NotVector(a), a.rows
+        if len(a.dims) == 1:
+            return a.data, _NotMatrix(a)
+    return _NotVector(a), _NotMatrix(a)
 
 
 builtin("AREF")(aref)
 builtin("(SETF AREF)")(aset)
 builtin("SVREF")(aref1)
 builtin("(SETF SVREF)")(aset1)
-builtin("ROW-MAJOR-AREF")(lambda a, i: _array(a, "row-major-aref").data[index_arg(i, "row-major-aref")])
+@builtin("ROW-MAJOR-AREF")
+def row_major_aref(a: Any, i: Any) -> Any:
+    arr = _array(a, "row-major-aref")
+    k = index_arg(i, "row-major-aref")
+    if k >= _total(arr):
+        raise LispRuntimeError(f"row-major-aref: index {k} is out of bounds", condition_type="TYPE-ERROR")
+    return arr.flat_get(k)
+
+
+def _total(a: LispArray) -> int:
+    n = 1
+    for d in a.dims:
+        n *= d
+    return n
 
 
 @builtin("ARRAY-DIMENSIONS", rt=True)
@@ -271,7 +340,7 @@ def array_dimension(a: Any, axis: Any) -> int:
 
 
 builtin("ARRAY-RANK")(lambda a: len(_array(a, "array-rank").dims))
-builtin("ARRAY-TOTAL-SIZE")(lambda a: len(_array(a, "array-total-size").data))
+builtin("ARRAY-TOTAL-SIZE")(lambda a: _total(_array(a, "array-total-size")))
 builtin("ARRAYP")(lambda x: T if type(x) is LispArray or type(x).__name__ == "LispString" else NIL)
 builtin("VECTORP")(lambda x: T if (type(x) is LispArray and len(x.dims) == 1)
                    or type(x).__name__ == "LispString" else NIL)
@@ -323,7 +392,7 @@ def vector_push_extend(rt: Runtime, x: Any, v: Any, extension: Any = None) -> in
         grow = max(1, len(arr.data), extension if type(extension) is int else 0)
         rt.fuel.charge(grow * SLOT_BYTES, "vector-push-extend")
         arr.data.extend([NIL] * grow)
-        arr.dims = (len(arr.data),)
+        arr.set_dims((len(arr.data),))
     arr.data[fp] = x
     arr.fill = fp + 1
     return fp
