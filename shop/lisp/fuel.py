@@ -20,12 +20,14 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from .errors import LispMemoryLimit, LispTimeLimit
 
-__all__ = ["Limits", "Fuel", "CONS_BYTES", "SLOT_BYTES", "ENTRY_BYTES", "DEFAULT_MEMORY_BYTES"]
+__all__ = ["Limits", "Fuel", "CONS_BYTES", "SLOT_BYTES", "ENTRY_BYTES", "DEFAULT_MEMORY_BYTES", "poll", "POLL_MASK",
+           "running"]
 
 CONS_BYTES = 64
 """What a cons cell costs in CPython (a slotted object of two fields)."""
@@ -103,3 +105,31 @@ class Fuel:
             raise LispTimeLimit("the run was stopped while running Lisp code")
         if self.cells * CONS_BYTES + self.bytes > lim.memory_bytes:
             raise self._memory("conses")
+
+
+POLL_MASK = 0xFFFF
+"""Builtins that walk a list call :func:`poll` when ``count & POLL_MASK == 0``."""
+
+_ACTIVE = threading.local()
+
+
+def poll() -> None:
+    """Tick the fuel of the evaluation running in this thread (for long builtin walks).
+
+    A builtin walking a list it did not build (which may be circular) has
+    no run to ask; the thread's running evaluation is kept here.
+    """
+    fuel = getattr(_ACTIVE, "fuel", None)
+    if fuel is not None:
+        fuel.tick()
+
+
+@contextmanager
+def running(fuel: Fuel) -> Iterator[None]:
+    """Make FUEL the one :func:`poll` ticks while the block runs in this thread."""
+    saved = getattr(_ACTIVE, "fuel", None)
+    _ACTIVE.fuel = fuel
+    try:
+        yield
+    finally:
+        _ACTIVE.fuel = saved

@@ -45,7 +45,7 @@ from .errors import (
     LispSandboxError,
     Where,
 )
-from .fuel import Fuel, Limits
+from .fuel import Fuel, Limits, running
 from .reader import read_program
 from .runtime import UNSUPPLIED, BlockExit, PlannerView, Runtime, ThrowExit, Trace
 from .sandbox import refusal
@@ -372,7 +372,8 @@ class Interpreter:
     # -- running ------------------------------------------------------------------------------------------
     def _run(self, fn: Callable[..., Any], *args: Any) -> Any:
         try:
-            return fn(*args)
+            with running(self.fuel):
+                return fn(*args)
         except LispError as e:
             raise self._locate(e, e.__traceback__) from None
         except BlockExit:

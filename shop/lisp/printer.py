@@ -16,6 +16,7 @@ from fractions import Fraction
 from typing import Any
 
 from ..terms import LispString, SingleFloat, format_term
+from .fuel import poll
 from .values import Character, Cons, Gensym, HashTable, LispArray
 
 __all__ = ["princ_to_string", "prin1_to_string", "write_value", "CHAR_NAMES", "char_name"]
@@ -122,8 +123,8 @@ def _write_list(x: Cons, escape: bool, out: list[str], tick: Callable[[], None] 
         write_value(p.car, escape, out, tick)
         p = p.cdr
         n += 1
-        if tick is not None and n & 1023 == 0:
-            tick()
+        if n & 1023 == 0:
+            (tick or poll)()
         if type(p) is Cons:
             out.append(" ")
             continue

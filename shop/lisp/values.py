@@ -31,6 +31,7 @@ from typing import Any
 
 from ..terms import Dotted, LispString, SingleFloat
 from .errors import LispRuntimeError
+from .fuel import POLL_MASK, poll
 
 __all__ = [
     "NIL",
@@ -69,7 +70,11 @@ class Cons:
 
     def __iter__(self) -> Iterator[Any]:
         x: Any = self
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             yield x.car
             x = x.cdr
 
@@ -288,7 +293,11 @@ def list_items(x: Any, who: str = "list") -> list[Any]:
     """The elements of the proper list X (a type error for anything else)."""
     out = []
     p = x
+    _n = 0
     while type(p) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         out.append(p.car)
         p = p.cdr
     if p != () or type(p) is not tuple:
@@ -325,13 +334,13 @@ def to_term(x: Any) -> Any:
         return x
     items = []
     p: Any = x
-    seen = 0
+    _n = 0
     while type(p) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         items.append(to_term(p.car))
         p = p.cdr
-        seen += 1
-        if seen > 50_000_000:
-            raise LispRuntimeError("a circular list cannot be handed to the planner")
     if p == () and type(p) is tuple:
         return tuple(items)
     return Dotted(tuple(items), to_term(p))
@@ -364,7 +373,11 @@ def copy_literal(x: Any) -> Any:
         head = Cons(copy_literal(x.car), NIL)
         last = head
         p = x.cdr
+        _n = 0
         while type(p) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             cell = Cons(copy_literal(p.car), NIL)
             last.cdr = cell
             last = cell

@@ -7,6 +7,7 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
+from ..fuel import POLL_MASK, poll
 from ..printer import prin1_to_string
 from ..runtime import Runtime
 from ..values import NIL, Cons, LispArray, lisp_list
@@ -91,7 +92,11 @@ def items_of(x: Any, who: str) -> list[Any]:
     t = type(x)
     if t is Cons:
         out = []
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             out.append(x.car)
             x = x.cdr
         if not (x == () and type(x) is tuple):

@@ -15,6 +15,7 @@ from fractions import Fraction
 from typing import Any
 
 from ...terms import LispString, SingleFloat
+from ..fuel import POLL_MASK, poll
 from ..values import NIL, Character, Cons, HashTable, LispArray, T
 from .registry import builtin
 
@@ -60,7 +61,11 @@ def eql(a: Any, b: Any) -> bool:
 
 
 def equal(a: Any, b: Any) -> bool:
+    _n = 0
     while True:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         if a is b:
             return True
         ta = type(a)
@@ -80,7 +85,11 @@ def _is_number(x: Any) -> bool:
 
 
 def equalp(a: Any, b: Any) -> bool:
+    _n = 0
     while True:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         if a is b:
             return True
         ta = type(a)
@@ -143,7 +152,11 @@ def _equal_key(x: Any) -> Any:
     t = type(x)
     if t is Cons:
         items = []
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             items.append(_equal_key(x.car))
             x = x.cdr
         return ("l", tuple(items), _equal_key(x))
@@ -164,7 +177,11 @@ def _equalp_key(x: Any) -> Any:
         return ("s", x.lower())
     if t is Cons:
         items = []
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             items.append(_equalp_key(x.car))
             x = x.cdr
         return ("l", tuple(items), _equalp_key(x))

@@ -17,6 +17,7 @@ from typing import Any
 
 from ...terms import SingleFloat, format_double, format_single
 from ..errors import LispRuntimeError
+from ..fuel import POLL_MASK, poll
 from ..printer import char_name, prin1_to_string, princ_to_string
 from ..values import Character, Cons
 
@@ -520,7 +521,11 @@ def _skip(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None)
 
 def _list_items(x: Any) -> list[Any]:
     items = []
+    _n = 0
     while type(x) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         items.append(x.car)
         x = x.cdr
     return items

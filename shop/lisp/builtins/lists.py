@@ -6,6 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import LispRuntimeError
+from ..fuel import POLL_MASK, poll
 from ..runtime import Runtime
 from ..values import NIL, Cons, T, lisp_list
 from .common import index_arg, items_of, key_of, keywords, test_of, truthy, type_error
@@ -163,7 +164,11 @@ def _copy_spine(rt: Runtime, x: Any, who: str) -> tuple[Any, Cons | None]:
     head = last = Cons(x.car, NIL)
     x = x.cdr
     n = 1
+    _n = 0
     while type(x) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         cell = Cons(x.car, NIL)
         last.cdr = cell
         last = cell
@@ -201,7 +206,11 @@ def nconc(*lists: Any) -> Any:
             result = x
         if type(x) is not Cons:
             break
+        _n = 0
         while type(x.cdr) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             x = x.cdr
         last = x
     return result
@@ -222,7 +231,11 @@ def copy_list(rt: Runtime, x: Any) -> Any:
         head = last = Cons(x.car, NIL)
         x = x.cdr
         n = 1
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             cell = Cons(x.car, NIL)
             last.cdr = cell
             last = cell
@@ -256,7 +269,11 @@ def last(rt: Runtime, x: Any, n: Any = 1) -> Any:
     index_arg(n, "last")
     cells = []
     p = x
+    _n = 0
     while type(p) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         cells.append(p)
         p = p.cdr
     if n == 0:
@@ -317,7 +334,11 @@ def _finder(rt: Runtime, kw: tuple[Any, ...],
 @builtin("MEMBER", rt=True)
 def member(rt: Runtime, item: Any, x: Any, *kw: Any) -> Any:
     test, key = _finder(rt, kw, "member") if kw else (eql, None)
+    _n = 0
     while type(x) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         e = x.car if key is None else key(x.car)
         if test(item, e):
             return x
@@ -329,7 +350,11 @@ def _member_if(negate: bool, who: str) -> Callable[..., Any]:
     def find(rt: Runtime, pred: Any, x: Any, *kw: Any) -> Any:
         opts = keywords(kw, (":KEY",), who)
         f, key = rt.function(pred, who), key_of(rt, opts, who)
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             if truthy(f(x.car if key is None else key(x.car))) != negate:
                 return x
             x = x.cdr
@@ -345,7 +370,11 @@ builtin("MEMBER-IF-NOT", rt=True)(_member_if(True, "member-if-not"))
 @builtin("ASSOC", rt=True)
 def assoc(rt: Runtime, item: Any, alist: Any, *kw: Any) -> Any:
     test, key = _finder(rt, kw, "assoc") if kw else (eql, None)
+    _n = 0
     while type(alist) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         e = alist.car
         if type(e) is Cons and test(item, e.car if key is None else key(e.car)):
             return e
@@ -356,7 +385,11 @@ def assoc(rt: Runtime, item: Any, alist: Any, *kw: Any) -> Any:
 @builtin("RASSOC", rt=True)
 def rassoc(rt: Runtime, item: Any, alist: Any, *kw: Any) -> Any:
     test, key = _finder(rt, kw, "rassoc") if kw else (eql, None)
+    _n = 0
     while type(alist) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         e = alist.car
         if type(e) is Cons and test(item, e.cdr if key is None else key(e.cdr)):
             return e
@@ -368,7 +401,11 @@ def _assoc_if(on_cdr: bool, negate: bool, who: str) -> Callable[..., Any]:
     def find(rt: Runtime, pred: Any, alist: Any, *kw: Any) -> Any:
         opts = keywords(kw, (":KEY",), who)
         f, key = rt.function(pred, who), key_of(rt, opts, who)
+        _n = 0
         while type(alist) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             e = alist.car
             if type(e) is Cons:
                 v = e.cdr if on_cdr else e.car
@@ -404,7 +441,11 @@ def pairlis(rt: Runtime, keys: Any, values: Any, alist: Any = NIL) -> Any:
 
 @builtin("GETF")
 def getf(plist: Any, indicator: Any, default: Any = NIL) -> Any:
+    _n = 0
     while type(plist) is Cons and type(plist.cdr) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         if plist.car is indicator or eql(plist.car, indicator):
             return plist.cdr.car
         plist = plist.cdr.cdr
@@ -515,7 +556,11 @@ def mapcar(rt: Runtime, fn: Any, *lists: Any) -> Any:
     if len(lists) == 1:
         x = lists[0]
         out = []
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             out.append(f(x.car))
             x = x.cdr
         if not _is_nil(x):
@@ -543,7 +588,11 @@ def mapcan(rt: Runtime, fn: Any, *lists: Any) -> Any:
 
 def _tails(x: Any) -> list[Any]:
     out = []
+    _n = 0
     while type(x) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         out.append(x)
         x = x.cdr
     return out
@@ -583,7 +632,11 @@ builtin("NULL", "NOT")(lambda x: T if _is_nil(x) else NIL)
 def putf(rt: Runtime, plist: Any, indicator: Any, value: Any) -> Any:
     """The plist with INDICATOR's value set (in place when present): ``(setf getf)``."""
     p = plist
+    _n = 0
     while type(p) is Cons and type(p.cdr) is Cons:
+        _n += 1
+        if not _n & POLL_MASK:
+            poll()
         if eql(p.car, indicator):
             p.cdr.car = value
             return plist

@@ -13,6 +13,7 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
+from ..fuel import POLL_MASK, poll
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, LispArray, T
 from .common import index_arg, items_of, key_of, keywords, rebuild, seq_kind, test_of, truthy, type_error
@@ -41,7 +42,11 @@ def length(x: Any) -> int:
     t = type(x)
     if t is Cons:
         n = 0
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             n += 1
             x = x.cdr
         if not (x == () and type(x) is tuple):
@@ -126,7 +131,11 @@ def reverse(rt: Runtime, x: Any) -> Any:
         out: Any = NIL
         n = 0
         p = x
+        _n = 0
         while type(p) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             out = Cons(p.car, out)
             p = p.cdr
             n += 1
@@ -139,7 +148,11 @@ def reverse(rt: Runtime, x: Any) -> Any:
 def nreverse(rt: Runtime, x: Any) -> Any:
     if type(x) is Cons:
         prev: Any = NIL
+        _n = 0
         while type(x) is Cons:
+            _n += 1
+            if not _n & POLL_MASK:
+                poll()
             nxt = x.cdr
             x.cdr = prev
             prev, x = x, nxt
@@ -257,7 +270,11 @@ def _register_search(name: str, result: Callable[[int | None, list[Any]], Any]) 
     def by_item(rt: Runtime, item: Any, x: Any, *kw: Any) -> Any:
         if not kw and type(x) is Cons and name == "FIND":
             p = x
+            _n = 0
             while type(p) is Cons:
+                _n += 1
+                if not _n & POLL_MASK:
+                    poll()
                 if eql(item, p.car):
                     return p.car
                 p = p.cdr

@@ -6,8 +6,8 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
-from ..printer import prin1_to_string
 from ..fuel import ENTRY_BYTES, SLOT_BYTES
+from ..printer import prin1_to_string
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, HashTable, LispArray, T
 from .common import index_arg, items_of, keywords, truthy, type_error
