@@ -91,14 +91,19 @@ def format_single(x: float) -> str:
 
 
 def format_double(x: float) -> str:
-    """A Lisp double-float as SBCL prints it (with a d0 exponent marker)."""
+    """A Lisp double-float as SBCL prints it: fixed from 1e-3 to 1e7, else a d exponent."""
     r = repr(x)
-    if "e" in r:
-        m, e = r.split("e")
-        if "." not in m:
-            m += ".0"
-        return f"{m}d{int(e)}"
-    return r + "d0"
+    if x != x or x in (float("inf"), float("-inf")):
+        return r
+    if x == 0.0 or 1e-3 <= abs(x) < 1e7:
+        return r + "d0"  # Python's repr is fixed-point in this range
+    mant, _, exp = r.partition("e")
+    digits = mant.lstrip("-").replace(".", "")
+    point = (mant.lstrip("-").find(".") if "." in mant else len(mant.lstrip("-"))) + (int(exp) if exp else 0)
+    lead = len(digits) - len(digits.lstrip("0"))
+    digits = digits.strip("0") or "0"
+    e = point - lead - 1
+    return ("-" if x < 0 else "") + digits[0] + "." + (digits[1:] or "0") + f"d{e}"
 
 
 class LispString(str):

@@ -71,7 +71,10 @@ class Names:
     def constant(self, value: Any) -> str:
         t = type(value)
         mutable = t is Cons or t is LispArray
-        key = (t, id(value) if mutable or not _hashable(value) else value)
+        if isinstance(value, float):
+            key: tuple[type, Any] = (t, value.hex())  # 0.0 and -0.0 are different constants
+        else:
+            key = (t, id(value) if mutable or not _hashable(value) else value)
         i = None if mutable else self.const_ids.get(key)
         if i is None:
             i = len(self.constants)

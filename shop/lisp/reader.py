@@ -20,6 +20,7 @@ SBCL, as the data reader does.
 from __future__ import annotations
 
 import re
+from fractions import Fraction
 from typing import Any
 
 from ..errors import ShopSyntaxError
@@ -260,6 +261,8 @@ class _Reader:
                 value = parse_sexpr(tok)
             except ShopSyntaxError as e:
                 raise self.fail(e.reason, start) from None
+            if type(value) is Fraction and value.denominator == 1:
+                return int(value)  # 4/2 reads as the integer 2
             if type(value) is not str:
                 return value
         chars: list[tuple[str, bool]] = []  # (char, escaped)

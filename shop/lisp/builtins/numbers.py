@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import math
 import operator
+import struct
 from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
 
 from ...lisp_eval import BUILTINS as _WHITELIST
-from ...lisp_eval import _float as _lisp_float
 from ...terms import SingleFloat
 from ..errors import LispMemoryLimit, LispRuntimeError
 from ..printer import prin1_to_string
@@ -68,6 +68,50 @@ def _finite(r: float, who: str) -> float:
     return r
 
 
+_PACK_F = struct.Struct("<f")
+_PACK_I = struct.Struct("<i")
+
+
+def _single_step(x: float, up: bool) -> float:
+    """The single-float next to X (towards +inf with UP)."""
+    bits = _PACK_I.unpack(_PACK_F.pack(x))[0]
+    if x == 0:
+        bits = 1 if up else -0x7FFFFFFF
+    elif (x > 0) == up:
+        bits += 1
+    else:
+        bits -= 1
+    return float(_PACK_F.unpack(_PACK_I.pack(bits))[0])
+
+
+def to_single(x: Any, who: str = "float") -> SingleFloat:
+    """X as a single-float, rounded once to the nearest (ties to even), as SBCL converts."""
+    t = type(x)
+    if t is SingleFloat:
+        return x  # type: ignore[no-any-return]
+    try:
+        d = float(x)
+    except OverflowError:
+        raise LispRuntimeError(f"{who}: {number_name(x)} is too large to be represented as a single-float",
+                               condition_type="FLOATING-POINT-OVERFLOW") from None
+    s = float(SingleFloat(d))
+    if math.isinf(s):
+        raise LispRuntimeError(f"{who}: {number_name(x)} is too large to be represented as a single-float",
+                               condition_type="FLOATING-POINT-OVERFLOW")
+    if t is float or (t is int and -(1 << 53) <= x <= (1 << 53)) or s == d:
+        return SingleFloat(s)
+    exact = Fraction(x)
+    best = s
+    best_err = abs(Fraction(s) - exact)
+    for c in (_single_step(s, True), _single_step(s, False)):
+        if math.isinf(c):
+            continue
+        err = abs(Fraction(c) - exact)
+        if err < best_err or (err == best_err and _PACK_I.unpack(_PACK_F.pack(c))[0] % 2 == 0):
+            best, best_err = c, err
+    return SingleFloat(best)
+
+
 def _generic(a: Any, b: Any, op: Callable[[Any, Any], Any], who: str) -> Any:
     """A binary operation with contagion; the rational case exact."""
     ta, tb = type(a), type(b)
@@ -76,8 +120,8 @@ def _generic(a: Any, b: Any, op: Callable[[Any, Any], Any], who: str) -> Any:
     if ta is float or tb is float:
         return _finite(float(op(float(a), float(b))), who)
     if ta is SingleFloat or tb is SingleFloat:
-        x = a if ta is SingleFloat else SingleFloat(float(a))
-        y = b if tb is SingleFloat else SingleFloat(float(b))
+        x = a if ta is SingleFloat else to_single(a, who)
+        y = b if tb is SingleFloat else to_single(b, who)
         return SingleFloat(_finite(op(float(x), float(y)), who))
     return _norm(op(a, b))
 
@@ -217,7 +261,11 @@ def lisp_float(x: Any, proto: Any = None) -> Any:
     check_number(x, "float")
     if proto is not None:
         check_number(proto, "float")
-    return _lisp_float(x, proto)
+    if type(proto) is float:
+        return _finite(float(x), "float")
+    if type(x) in _FLOATS:
+        return x
+    return to_single(x)
 
 
 # -- division with remainder ---------------------------------------------------------
@@ -230,42 +278,68 @@ def _format_of(a: Any, b: Any) -> type | None:
     return None
 
 
-def _round_half_even(q: Any) -> int:
-    return int(round(q))
+def _in_format(x: Any, fmt: type) -> Any:
+    return float(x) if fmt is float else to_single(x)
 
 
-def _quotient(who: str, rounding: Callable[[Any], int]) -> Callable[..., tuple[Any, Any]]:
-    def values(x: Any, d: Any = 1) -> tuple[Any, Any]:
-        check_number(x, who)
-        check_number(d, who)
-        if d == 0:
-            raise LispRuntimeError(f"{who}: division by zero", condition_type="DIVISION-BY-ZERO")
-        fmt = _format_of(x, d)
-        if fmt is None:
-            q = rounding(Fraction(x) / Fraction(d))
-            return q, _norm(x - q * d)
-        fx, fd = fmt(float(x)), fmt(float(d))
-        q = rounding(_finite(fmt(fx / fd), who))
-        rem = fmt(fx - fmt(fmt(float(q)) * fd))
-        return q, rem
+def _truncate(x: Any, d: Any, who: str) -> tuple[Any, Any]:
+    """The quotient rounded towards zero and the remainder (in the float format, if any)."""
+    check_number(x, who)
+    check_number(d, who)
+    if d == 0:
+        raise LispRuntimeError(f"{who}: division by zero", condition_type="DIVISION-BY-ZERO")
+    fmt = _format_of(x, d)
+    if fmt is None:
+        q = math.trunc(Fraction(x) / Fraction(d))
+        return q, _norm(x - q * d)
+    fx, fd = _in_format(x, fmt), _in_format(d, fmt)
+    if math.isinf(fx) or math.isnan(fx):
+        raise LispRuntimeError(f"{who}: cannot truncate {number_name(x)}")
+    # the float division (rounded to the format), truncated, as SBCL computes the quotient
+    q = math.trunc(_finite(fmt(float(fx) / float(fd)), who))
+    return q, fmt(_finite(fx - fmt(_in_format(q, fmt) * fd), who))
 
-    return values
+
+def _floor(x: Any, d: Any = 1) -> tuple[Any, Any]:
+    q, r = _truncate(x, d, "floor")
+    if r != 0 and ((d < 0 and x > 0) or (d > 0 and x < 0)):
+        return q - 1, add2(r, _in_format(d, type(r)) if type(r) in _FLOATS else d)
+    return q, r
 
 
-def _register_quotient(name: str, rounding: Callable[[Any], int]) -> None:
-    mv = _quotient(name.lower(), rounding)
+def _ceiling(x: Any, d: Any = 1) -> tuple[Any, Any]:
+    q, r = _truncate(x, d, "ceiling")
+    if r != 0 and ((d < 0 and x < 0) or (d > 0 and x > 0)):
+        return q + 1, sub2(r, _in_format(d, type(r)) if type(r) in _FLOATS else d)
+    return q, r
+
+
+def _round(x: Any, d: Any = 1) -> tuple[Any, Any]:
+    q, r = _truncate(x, d, "round")
+    if r == 0:
+        return q, r
+    dd = _in_format(d, type(r)) if type(r) in _FLOATS else d
+    thresh = Fraction(abs(d)) / 2
+    if r > thresh or (r == thresh and q % 2):
+        return (q - 1, add2(r, dd)) if d < 0 else (q + 1, sub2(r, dd))
+    if r < -thresh or (r == -thresh and q % 2):
+        return (q + 1, sub2(r, dd)) if d < 0 else (q - 1, add2(r, dd))
+    return q, r
+
+
+def _register_quotient(name: str, values: Callable[..., tuple[Any, Any]]) -> None:
+    def mv(x: Any, d: Any = 1) -> tuple[Any, Any]:
+        return values(x, d)
 
     def primary(x: Any, d: Any = 1) -> Any:
-        return mv(x, d)[0]
+        return values(x, d)[0]
 
     builtin(name, mv=mv)(primary)
 
-    fmv = _quotient("f" + name.lower(), rounding)
-
     def float_mv(x: Any, d: Any = 1) -> tuple[Any, Any]:
-        q, r = fmv(x, d)
+        q, r = values(x, d)
         fmt = _format_of(x, d) or SingleFloat
-        return fmt(float(q)), r
+        return _in_format(q, fmt), r
 
     def float_primary(x: Any, d: Any = 1) -> Any:
         return float_mv(x, d)[0]
@@ -273,77 +347,79 @@ def _register_quotient(name: str, rounding: Callable[[Any], int]) -> None:
     builtin("F" + name, mv=float_mv)(float_primary)
 
 
-_register_quotient("FLOOR", math.floor)
-_register_quotient("CEILING", math.ceil)
-_register_quotient("TRUNCATE", math.trunc)
-_register_quotient("ROUND", _round_half_even)
-
-_floor_mv = _quotient("mod", math.floor)
-_trunc_mv = _quotient("rem", math.trunc)
+_register_quotient("FLOOR", _floor)
+_register_quotient("CEILING", _ceiling)
+_register_quotient("TRUNCATE", lambda x, d=1: _truncate(x, d, "truncate"))
+_register_quotient("ROUND", _round)
 
 
 @builtin("MOD")
 def lisp_mod(x: Any, d: Any) -> Any:
-    return _floor_mv(x, d)[1]
+    return _floor(x, d)[1]
 
 
 @builtin("REM")
 def lisp_rem(x: Any, d: Any) -> Any:
-    return _trunc_mv(x, d)[1]
+    return _truncate(x, d, "rem")[1]
 
 
 # -- powers, roots, transcendental functions -----------------------------------------
 
-def _intexp(base: Any, power: int) -> Any:
-    """BASE to the integer POWER by repeated squaring, in BASE's format."""
-    if power < 0:
-        return div2(1, _intexp(base, -power))
-    if type(base) is int:
-        if base not in (0, 1, -1) and base.bit_length() * power > MAX_INTEGER_BITS:
-            raise LispMemoryLimit(f"expt: the power would have more than {MAX_INTEGER_BITS} bits")
-        return base ** power
-    if type(base) is Fraction:
-        return _norm(base ** power)
-    nextn = power >> 1
-    total: Any = base if power & 1 else 1
-    while nextn:
-        base = mul2(base, base)
-        if nextn & 1:
-            total = mul2(base, total)
-        nextn >>= 1
-    return total if type(total) is not int else type(base)(float(total))
+def _as_double(x: Any, who: str) -> float:
+    """X as a double for a transcendental function (a rational converts directly, as SBCL's do)."""
+    try:
+        return float(x)
+    except OverflowError:
+        raise LispRuntimeError(f"{who}: {number_name(x)} is too large for a float",
+                               condition_type="FLOATING-POINT-OVERFLOW") from None
+
+
+def _result(fmt: type, v: float, who: str) -> Any:
+    _finite(v, who)
+    r = fmt(v)
+    return _finite(r, who) if fmt is SingleFloat else r
 
 
 @builtin("EXPT")
 def expt(base: Any, power: Any) -> Any:
     check_number(base, "expt")
     check_number(power, "expt")
-    if type(power) is int:
-        return _intexp(base, power)
+    if type(power) is int and type(base) in (int, Fraction):
+        if power < 0:
+            if base == 0:
+                raise LispRuntimeError("expt: division by zero", condition_type="DIVISION-BY-ZERO")
+            return div2(1, expt(base, -power))
+        if type(base) is int and base not in (0, 1, -1) and base.bit_length() * power > MAX_INTEGER_BITS:
+            raise LispMemoryLimit(f"expt: the power would have more than {MAX_INTEGER_BITS} bits")
+        return _norm(base ** power)
     fmt = _format_of(base, power) or SingleFloat
-    b, p = float(base), float(power)
+    b, p = _as_double(base, "expt"), _as_double(power, "expt")
+    if type(power) is int and power == 0:
+        return fmt(1.0)
     if b < 0 and not p.is_integer():
         raise LispRuntimeError("expt: a negative base to a fractional power is complex, which is not supported")
     if b == 0 and p < 0:
-        raise LispRuntimeError("expt: division by zero")
+        raise LispRuntimeError("expt: division by zero", condition_type="DIVISION-BY-ZERO")
     try:
-        return fmt(_finite(math.pow(fmt(b), fmt(p)), "expt"))
-    except OverflowError:
-        raise LispRuntimeError("expt: floating-point overflow") from None
+        return _result(fmt, math.pow(b, p), "expt")
+    except (OverflowError, ValueError):
+        raise LispRuntimeError("expt: floating-point overflow", condition_type="FLOATING-POINT-OVERFLOW") from None
 
 
 def _unary_float(name: str, fn: Callable[[float], float], domain: Callable[[float], bool] | None = None) -> None:
+    who = name.lower()
+
     def apply(x: Any) -> Any:
-        check_number(x, name.lower())
+        check_number(x, who)
         fmt = float if type(x) is float else SingleFloat
-        v = float(fmt(float(x)))
+        v = _as_double(x, who)
         if domain is not None and not domain(v):
-            raise LispRuntimeError(f"{name.lower()}: {number_name(x)} is outside the real domain "
+            raise LispRuntimeError(f"{who}: {number_name(x)} is outside the real domain "
                                    "(complex results are not supported)")
         try:
-            return fmt(_finite(fn(v), name.lower()))
+            return _result(fmt, fn(v), who)
         except (OverflowError, ValueError):
-            raise LispRuntimeError(f"{name.lower()}: floating-point overflow or invalid operation") from None
+            raise LispRuntimeError(f"{who}: floating-point overflow or invalid operation") from None
 
     builtin(name)(apply)
 
@@ -361,23 +437,26 @@ _unary_float("ACOS", math.acos, lambda v: -1 <= v <= 1)
 def atan(y: Any, x: Any = None) -> Any:
     check_number(y, "atan")
     if x is None:
-        fmt: type = float if type(y) is float else SingleFloat
-        return fmt(math.atan(float(fmt(float(y)))))
+        return _result(float if type(y) is float else SingleFloat, math.atan(_as_double(y, "atan")), "atan")
     check_number(x, "atan")
     fmt = _format_of(y, x) or SingleFloat
-    return fmt(math.atan2(float(fmt(float(y))), float(fmt(float(x)))))
+    return _result(fmt, math.atan2(_as_double(y, "atan"), _as_double(x, "atan")), "atan")
 
 
 @builtin("LOG")
 def log(x: Any, base: Any = None) -> Any:
     check_number(x, "log")
+    v = _as_double(x, "log")
+    if v <= 0:
+        raise LispRuntimeError(f"log: {number_name(x)} has no real logarithm (complex results are not supported)")
     if base is None:
-        fmt: type = float if type(x) is float else SingleFloat
-        v = float(fmt(float(x)))
-        if v <= 0:
-            raise LispRuntimeError(f"log: {number_name(x)} has no real logarithm (complex results are not supported)")
-        return fmt(math.log(v))
-    return div2(log(x), log(base))
+        return _result(float if type(x) is float else SingleFloat, math.log(v), "log")
+    check_number(base, "log")
+    b = _as_double(base, "log")
+    if b <= 0 or b == 1:
+        raise LispRuntimeError(f"log: {number_name(base)} is not a usable base")
+    fmt = _format_of(x, base) or SingleFloat
+    return _result(fmt, math.log(v) / math.log(b), "log")
 
 
 @builtin("ISQRT")
