@@ -91,19 +91,38 @@ def format_single(x: float) -> str:
 
 
 def format_double(x: float) -> str:
-    """A Lisp double-float as SBCL prints it: fixed from 1e-3 to 1e7, else a d exponent."""
-    r = repr(x)
+    """A Lisp double-float as SBCL prints it: fixed from 1e-3 to 1e7, else a d exponent.
+
+    The digits are the shortest that read back (Python's repr); when two
+    are equally close, SBCL prints the one farther from zero, and so do we.
+    """
     if x != x or x in (float("inf"), float("-inf")):
-        return r
-    if x == 0.0 or 1e-3 <= abs(x) < 1e7:
-        return r + "d0"  # Python's repr is fixed-point in this range
-    mant, _, exp = r.partition("e")
-    digits = mant.lstrip("-").replace(".", "")
-    point = (mant.lstrip("-").find(".") if "." in mant else len(mant.lstrip("-"))) + (int(exp) if exp else 0)
-    lead = len(digits) - len(digits.lstrip("0"))
-    digits = digits.strip("0") or "0"
-    e = point - lead - 1
-    return ("-" if x < 0 else "") + digits[0] + "." + (digits[1:] or "0") + f"d{e}"
+        return repr(x)
+    if x == 0.0:
+        return "-0.0d0" if str(x)[0] == "-" else "0.0d0"
+    d = Decimal(repr(x))
+    exact = Decimal(x)
+    if d != exact and abs(d) < abs(exact):
+        unit = Decimal((0, (1,), d.as_tuple().exponent))
+        other = d + unit if d > 0 else d - unit
+        if abs(other - exact) == abs(exact - d) and float(other) == x:
+            d = other
+    _, digit_tuple, exp = d.as_tuple()
+    digits = "".join(map(str, digit_tuple))
+    stripped = digits.rstrip("0") or "0"
+    point = len(digits) + int(exp)  # where the decimal point falls in DIGITS
+    digits = stripped
+    if 1e-3 <= abs(x) < 1e7:
+        if point <= 0:
+            body = "0." + "0" * (-point) + digits
+        elif point >= len(digits):
+            body = digits + "0" * (point - len(digits)) + ".0"
+        else:
+            body = digits[:point] + "." + digits[point:]
+    else:
+        body = digits[0] + "." + (digits[1:] or "0") + f"d{point - 1}"
+        return ("-" if x < 0 else "") + body
+    return ("-" if x < 0 else "") + body + "d0"
 
 
 class LispString(str):

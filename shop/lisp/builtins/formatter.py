@@ -354,7 +354,9 @@ def _as_float(x: Any) -> float | None:
     if type(x) in (SingleFloat, float):
         return x  # type: ignore[no-any-return]
     if type(x) in (int, Fraction):
-        return SingleFloat(float(x))
+        from .numbers import to_single
+
+        return to_single(x)
     return None
 
 

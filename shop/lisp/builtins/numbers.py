@@ -84,11 +84,50 @@ def _single_step(x: float, up: bool) -> float:
     return float(_PACK_F.unpack(_PACK_I.pack(bits))[0])
 
 
+def _binary_ratio(x: Fraction, bits: int) -> Fraction | None:
+    """SBCL's value for a ratio with a power-of-two denominator, in a float of BITS mantissa bits.
+
+    SBCL rounds such a ratio on its first bit below the mantissa alone
+    (ties to even, the bits after it ignored), so 12631976 3/4 becomes
+    12631976.0 as a single-float where correct rounding gives 12631977.0.
+    Other ratios, and integers, round correctly.  None when no bits are lost.
+    """
+    d = x.denominator
+    if d & (d - 1):
+        return None
+    n = abs(x.numerator)
+    extra = n.bit_length() - bits
+    if extra <= 0:
+        return None
+    m = n >> extra
+    if (n >> (extra - 1)) & 1 and m & 1:
+        m += 1
+    value = Fraction(m << extra, d)
+    return value if x > 0 else -value
+
+
+def to_double(x: Any, who: str = "float") -> float:
+    """X as a double-float, as SBCL converts it (see :func:`_binary_ratio`)."""
+    if type(x) is Fraction:
+        quirk = _binary_ratio(x, 53)
+        if quirk is not None:
+            x = quirk
+    try:
+        return float(x)
+    except OverflowError:
+        raise LispRuntimeError(f"{who}: {number_name(x)} is too large to be represented as a double-float",
+                               condition_type="FLOATING-POINT-OVERFLOW") from None
+
+
 def to_single(x: Any, who: str = "float") -> SingleFloat:
     """X as a single-float, rounded once to the nearest (ties to even), as SBCL converts."""
     t = type(x)
     if t is SingleFloat:
         return x  # type: ignore[no-any-return]
+    if t is Fraction:
+        quirk = _binary_ratio(x, 24)
+        if quirk is not None:
+            x = quirk
     try:
         d = float(x)
     except OverflowError:
@@ -118,7 +157,7 @@ def _generic(a: Any, b: Any, op: Callable[[Any, Any], Any], who: str) -> Any:
     check_number(a, who)
     check_number(b, who)
     if ta is float or tb is float:
-        return _finite(float(op(float(a), float(b))), who)
+        return _finite(float(op(to_double(a, who), to_double(b, who))), who)
     if ta is SingleFloat or tb is SingleFloat:
         x = a if ta is SingleFloat else to_single(a, who)
         y = b if tb is SingleFloat else to_single(b, who)
@@ -262,7 +301,7 @@ def lisp_float(x: Any, proto: Any = None) -> Any:
     if proto is not None:
         check_number(proto, "float")
     if type(proto) is float:
-        return _finite(float(x), "float")
+        return _finite(to_double(x), "float")
     if type(x) in _FLOATS:
         return x
     return to_single(x)
@@ -279,7 +318,7 @@ def _format_of(a: Any, b: Any) -> type | None:
 
 
 def _in_format(x: Any, fmt: type) -> Any:
-    return float(x) if fmt is float else to_single(x)
+    return to_double(x) if fmt is float else to_single(x)
 
 
 def _truncate(x: Any, d: Any, who: str) -> tuple[Any, Any]:
@@ -367,11 +406,7 @@ def lisp_rem(x: Any, d: Any) -> Any:
 
 def _as_double(x: Any, who: str) -> float:
     """X as a double for a transcendental function (a rational converts directly, as SBCL's do)."""
-    try:
-        return float(x)
-    except OverflowError:
-        raise LispRuntimeError(f"{who}: {number_name(x)} is too large for a float",
-                               condition_type="FLOATING-POINT-OVERFLOW") from None
+    return to_double(x, who)
 
 
 def _result(fmt: type, v: float, who: str) -> Any:

@@ -12,7 +12,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from shop.lisp import LispError, LispProgram, LispRuntimeError, Limits, prin1_to_string, read_program
+from shop.lisp import Limits, LispError, LispProgram, LispRuntimeError, prin1_to_string, read_program
 from shop.lisp.values import from_term
 
 HAVE_SBCL = shutil.which("sbcl") is not None
