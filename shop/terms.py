@@ -12,7 +12,7 @@ from __future__ import annotations
 import struct
 from decimal import ROUND_HALF_UP, Decimal, localcontext
 from fractions import Fraction
-from typing import Any, Union
+from typing import Any
 
 __all__ = [
     "Dotted",
@@ -103,7 +103,7 @@ def format_double(x: float) -> str:
     d = Decimal(repr(x))
     exact = Decimal(x)
     if d != exact and abs(d) < abs(exact):
-        unit = Decimal((0, (1,), d.as_tuple().exponent))
+        unit = Decimal(1).scaleb(int(d.as_tuple().exponent))
         other = d + unit if d > 0 else d - unit
         if abs(other - exact) == abs(exact - d) and float(other) == x:
             d = other
@@ -217,4 +217,4 @@ def format_term(x: Any) -> str:
     return str(x)
 
 
-Number = Union[int, float, Fraction]
+Number = int | float | Fraction

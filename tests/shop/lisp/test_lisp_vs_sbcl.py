@@ -25,7 +25,8 @@ BATCHES = settings(max_examples=4, deadline=None, database=None, derandomize=Tru
 
 integers = st.one_of(st.integers(-1000, 1000), st.integers(-(2 ** 70), 2 ** 70)).map(str)
 ratios = st.tuples(st.integers(-60, 60), st.integers(1, 60)).map(lambda p: f"{p[0]}/{p[1]}")
-singles = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False, width=32).map(lambda x: format_single(SingleFloat(x)))
+singles = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False, width=32).map(
+    lambda x: format_single(SingleFloat(x)))
 doubles = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False).map(format_double)
 numbers = st.one_of(integers, ratios, singles, doubles)
 
