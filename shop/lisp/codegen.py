@@ -254,7 +254,7 @@ class Gen:
             handler = getattr(self, "test_" + type(node).__name__, None)
             if handler is not None:
                 return handler(node, f)  # type: ignore[no-any-return]
-            return f"{self.val(node, f)} is not NIL"
+            return f"{self.named(self.val(node, f), f)} is not NIL"
         finally:
             f.pos = saved
 
@@ -306,6 +306,14 @@ class Gen:
                 f.lines[mark:mark] = inserts
             out.append(e)
         return out
+
+    def named(self, e: str, f: PyFn) -> str:
+        """E, or a temporary holding it when it is a number literal (Python rejects ``3 is x``)."""
+        if not re.match(r"\(?-?\d", e):
+            return e
+        t = f.tmp()
+        f.emit(f"{t} = {e}")
+        return t
 
     def stable(self, e: str, f: PyFn) -> str:
         """E as a name that may be read twice (a temporary if need be)."""
@@ -683,7 +691,7 @@ class Gen:
                 e = inline(self, node, f)
                 if e is not None:
                     return e
-        return f"{self.val(node, f)} is not NIL"
+        return f"{self.named(self.val(node, f), f)} is not NIL"
 
     def val_LCall(self, node: ir.LCall, f: PyFn) -> str:
         return f"{self.var_ref(node.var)}({', '.join(self.args(node.args, f))})"
@@ -1412,7 +1420,8 @@ def _inline_type_test(name: str) -> Callable[[Gen, ir.Call, PyFn], str | None]:
         if len(node.args) != 1:
             return None
         (a,) = gen.args(node.args, f)
-        if "{0}" in pattern and pattern.count("{0}") > 1:
+        a = gen.named(a, f)
+        if pattern.count("{0}") > 1:
             a = gen.stable(a, f)
         return pattern.format(a)
 
@@ -1515,8 +1524,10 @@ _INLINE: dict[str, Callable[[Gen, ir.Call, PyFn], str | None]] = {
     "(SETF SVREF)": _inline_direct({3: "_aset1"}),
     "GETHASH": _inline_direct({2: "_gethash", 3: "_gethash"}),
     **{name: _value_of_test(t) for name, t in _INLINE_TEST.items() if name not in ("NOT", "NULL")},
-    "NOT": lambda gen, node, f: None if len(node.args) != 1 else f"(T if {gen.val(node.args[0], f)} is NIL else NIL)",
-    "NULL": lambda gen, node, f: None if len(node.args) != 1 else f"(T if {gen.val(node.args[0], f)} is NIL else NIL)",
+    "NOT": lambda gen, node, f: None if len(node.args) != 1 else
+    f"(T if {gen.named(gen.val(node.args[0], f), f)} is NIL else NIL)",
+    "NULL": lambda gen, node, f: None if len(node.args) != 1 else
+    f"(T if {gen.named(gen.val(node.args[0], f), f)} is NIL else NIL)",
 }
 
 
@@ -1543,8 +1554,18 @@ def _array_variables(root: ir.Node) -> set[ir.Var]:
 
 # -- assembling a chunk ------------------------------------------------------------------------------
 
+def _fill_empty_blocks(lines: list[tuple[int, str, Any]]) -> list[tuple[int, str, Any]]:
+    """Put ``pass`` in every block header left without a body (a constant's effect is nothing)."""
+    out: list[tuple[int, str, Any]] = []
+    for k, (indent, text, pos) in enumerate(lines):
+        out.append((indent, text, pos))
+        if text.endswith(":") and (k + 1 == len(lines) or lines[k + 1][0] <= indent):
+            out.append((indent + 1, "pass", pos))
+    return out
+
+
 def _assemble(gen: Gen, entry: str, params: str, body: PyFn) -> tuple[str, dict[int, Any]]:
-    lines = list(gen.module) + gen._def_lines(entry, params, body)
+    lines = _fill_empty_blocks(list(gen.module) + gen._def_lines(entry, params, body))
     text = []
     where: dict[int, Any] = {}
     for n, (indent, line, pos) in enumerate(lines, start=1):

@@ -407,7 +407,9 @@ class Interpreter:
         if isinstance(e, ZeroDivisionError):
             return LispRuntimeError("division by zero", condition_type="DIVISION-BY-ZERO")
         if isinstance(e, TypeError) and ("unsupported operand" in text or "can only concatenate" in text):
-            return LispRuntimeError("arithmetic: expected numbers", condition_type="TYPE-ERROR")
+            m = re.search(r"for ([^:]+):", text)
+            op = m.group(1).strip() if m else "+"
+            return LispRuntimeError(f"{op}: expected numbers", condition_type="TYPE-ERROR")
         if isinstance(e, IndexError):
             return LispRuntimeError("aref: a subscript is out of bounds", condition_type="TYPE-ERROR")
         if "indices must be integers" in text or "unsupported operand type(s) for |" in text:

@@ -40,6 +40,9 @@ _PLAIN_SYMBOL = re.compile(r"[A-Z0-9!$%&*+\-./<=>?@\[\]^_{}~]+\Z")
 _NUMBERISH = re.compile(r"[+-]?(\d+\.?|\d*\.\d+([eEsSfFdDlL][+-]?\d+)?|\d+/\d+|\d+[eEsSfFdDlL][+-]?\d+)\Z")
 
 
+_READER_PREFIXES = {"QUASIQUOTE": "`", "UNQUOTE": ",", "UNQUOTE-SPLICING": ",@"}
+
+
 def char_name(c: str) -> str:
     """The name SBCL prints after ``#\\`` for the character C."""
     if c in CHAR_NAMES:
@@ -114,6 +117,11 @@ def _write_list(x: Cons, escape: bool, out: list[str], tick: Callable[[], None] 
             return
         if head == "FUNCTION":
             out.append("#'")
+            write_value(rest.car, escape, out, tick)
+            return
+        prefix = _READER_PREFIXES.get(head)
+        if prefix is not None:
+            out.append(prefix)
             write_value(rest.car, escape, out, tick)
             return
     out.append("(")
