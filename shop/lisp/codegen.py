@@ -166,7 +166,6 @@ _TYPE_TESTS = {
     "NOT": "{0} is NIL",
     "INTEGERP": "_type({0}) is _int",
     "STRINGP": "_type({0}) is _LS",
-    "SYMBOLP": "(_type({0}) is _str or {0} is NIL)",
     "HASH-TABLE-P": "_type({0}) is _HT",
 }
 

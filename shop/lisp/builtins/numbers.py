@@ -161,7 +161,7 @@ def _generic(a: Any, b: Any, op: Callable[[Any, Any], Any], who: str) -> Any:
     if ta is SingleFloat or tb is SingleFloat:
         x = a if ta is SingleFloat else to_single(a, who)
         y = b if tb is SingleFloat else to_single(b, who)
-        return SingleFloat(_finite(op(float(x), float(y)), who))
+        return _finite(SingleFloat(op(float(x), float(y))), who)
     return _norm(op(a, b))
 
 
