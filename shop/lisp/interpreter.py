@@ -61,6 +61,15 @@ _CONDITION_PARENTS = {
     "SIMPLE-CONDITION": "CONDITION", "WARNING": "CONDITION",
 }
 
+RECURSION_LIMIT = 8000
+"""How deep Lisp calls may nest (one Python frame each; Python's own default is 1000).
+
+Raised once for the process when Lisp code first runs, never lowered.  Calls
+between compiled Lisp functions use no C stack on Python 3.11, so this is
+safe in threads with the default stack; SBCL's default stack allows a
+similar depth.
+"""
+
 _PY_ERRORS = (TypeError, AttributeError, NameError, IndexError, KeyError, ValueError, ZeroDivisionError,
               OverflowError, UnboundLocalError)
 
@@ -371,6 +380,8 @@ class Interpreter:
 
     # -- running ------------------------------------------------------------------------------------------
     def _run(self, fn: Callable[..., Any], *args: Any) -> Any:
+        if sys.getrecursionlimit() < RECURSION_LIMIT:
+            sys.setrecursionlimit(RECURSION_LIMIT)
         try:
             with running(self.fuel):
                 return fn(*args)
