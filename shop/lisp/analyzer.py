@@ -44,7 +44,7 @@ _LAMBDA_KEYWORDS = ("&OPTIONAL", "&REST", "&BODY", "&KEY", "&ALLOW-OTHER-KEYS", 
 _UNSUPPORTED = {
     "TAGBODY": "tagbody/go", "GO": "tagbody/go", "PROG": "prog (tagbody)", "PROG*": "prog* (tagbody)",
     "DEFMACRO": "defmacro", "MACROLET": "macrolet", "SYMBOL-MACROLET": "symbol-macrolet",
-    "DEFINE-SYMBOL-MACRO": "define-symbol-macro", "DEFSTRUCT": "defstruct", "DEFCLASS": "defclass",
+    "DEFINE-SYMBOL-MACRO": "define-symbol-macro", "DEFCLASS": "defclass",
     "DEFGENERIC": "defgeneric", "DEFMETHOD": "defmethod", "MAKE-INSTANCE": "CLOS objects",
     "DEFTYPE": "deftype", "DEFINE-CONDITION": "define-condition", "DEFSETF": "defsetf",
     "DEFINE-MODIFY-MACRO": "define-modify-macro", "DEFINE-SETF-EXPANDER": "define-setf-expander",
@@ -84,6 +84,7 @@ class Tables:
     constants: set[str] = field(default_factory=set)
     functions: set[str] = field(default_factory=set)
     shadowed: set[str] = field(default_factory=set)
+    accessors: dict[str, tuple[str, int]] = field(default_factory=dict)  # defstruct slot readers
     counter: Iterator[int] = field(default_factory=lambda: itertools.count(1))
 
     def fresh(self, prefix: str) -> str:
@@ -872,6 +873,53 @@ def _global_name(a: Analyzer, form: Any, what: str) -> str:
     return name
 
 
+@special("DEFSTRUCT")
+def _defstruct(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
+    if len(form) < 2:
+        raise a.error("expected (defstruct name slot...)", form)
+    spec = form[1]
+    name = spec[0] if type(spec) is tuple else spec
+    if type(name) is not str:
+        raise a.error(f"expected a structure name, found {form_text(name)}", form)
+    options = {o[0] if type(o) is tuple else o: (o[1:] if type(o) is tuple else ())
+               for o in (spec[1:] if type(spec) is tuple else ())}
+    if ":INCLUDE" in options or ":TYPE" in options:
+        raise a.error("defstruct :include and :type options are not supported", form)
+
+    def option(key: str, default: Any) -> Any:
+        values = options.get(key)
+        return values[0] if values else default
+
+    conc = option(":CONC-NAME", name + "-")
+    conc = "" if conc == () else str(conc)
+    slots = []
+    for s in form[2:]:
+        if type(s) is LispString:
+            continue  # the documentation string
+        slot, default = (s[0], s[1] if len(s) > 1 else NIL) if type(s) is tuple else (s, NIL)
+        if type(slot) is not str:
+            raise a.error(f"expected a slot name, found {form_text(slot)}", form)
+        slots.append((slot, default))
+    names = tuple(s for s, _ in slots)
+    quoted = ("QUOTE", name)
+    defs: list[Any] = []
+    constructor = option(":CONSTRUCTOR", "MAKE-" + name)
+    if constructor != ():
+        params = ("&KEY", *((s, d) for s, d in slots))
+        defs.append(("DEFUN", constructor, params, ("%MAKE-STRUCT", quoted, ("QUOTE", names), *names)))
+    for i, slot in enumerate(names):
+        reader = conc + slot
+        a.t.accessors[reader] = (name, i)
+        defs.append(("DEFUN", reader, ("OBJECT",), ("%STRUCT-REF", "OBJECT", quoted, i)))
+    predicate = option(":PREDICATE", name + "-P")
+    if predicate != ():
+        defs.append(("DEFUN", predicate, ("OBJECT",), ("%STRUCT-P", "OBJECT", quoted)))
+    copier = option(":COPIER", "COPY-" + name)
+    if copier != ():
+        defs.append(("DEFUN", copier, ("OBJECT",), ("%COPY-STRUCT", "OBJECT", quoted)))
+    return a.analyze(("PROGN", *defs, quoted), scope)
+
+
 @special("DEFVAR")
 def _defvar(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
     _arity(a, form, 1, 3, "(defvar name [value [doc]])")
@@ -1052,6 +1100,17 @@ def _place(a: Analyzer, place: Any, scope: Scope) -> tuple[list[tuple[Any, Any]]
             raise a.refuse(f"(setf {head.lower()})", why, place)
         raise a.error(f"setf of ({head.lower()} ...) is not supported (strings are immutable here)"
                       if head in ("CHAR", "SCHAR") else f"setf of ({head.lower()} ...) is not supported", place)
+    if head in a.t.accessors:
+        type_name, index = a.t.accessors[head]
+        obj = place[1] if len(place) == 2 else None
+        if obj is None:
+            raise a.error(f"expected ({head} object)", place)
+        binds_s: list[tuple[Any, Any]] = []
+        if not _simple(obj):
+            g = Gensym("OBJECT")
+            binds_s.append((g, obj))
+            obj = g
+        return binds_s, (head, obj), lambda v: ("%STRUCT-SET", obj, ("QUOTE", type_name), index, v)
     setter = _ACCESSORS.get(head)
     if setter is None:
         raise a.error(f"setf of ({form_text(head)} ...) is not supported", place)

@@ -17,7 +17,7 @@ from typing import Any
 
 from ..terms import LispString, SingleFloat, format_term
 from .fuel import poll
-from .values import Character, Cons, Gensym, HashTable, LispArray
+from .values import Character, Cons, Gensym, HashTable, LispArray, Struct
 
 __all__ = ["princ_to_string", "prin1_to_string", "write_value", "CHAR_NAMES", "char_name"]
 
@@ -99,6 +99,12 @@ def write_value(x: Any, escape: bool, out: list[str], tick: Callable[[], None] |
         _write_array(x, escape, out, tick)
     elif t is HashTable:
         out.append(f"#<HASH-TABLE :TEST {x.test} :COUNT {len(x)} {{{id(x):X}}}>")
+    elif t is Struct:
+        out.append(f"#S({_symbol(x.type_name, escape)}")
+        for name, value in zip(x.names, x.values):
+            out.append(f" :{_symbol(name, escape)} ")
+            write_value(value, escape, out, tick)
+        out.append(")")
     elif t is Gensym:
         out.append(("#:" if escape else "") + _symbol(x.name, escape))
     elif callable(x):

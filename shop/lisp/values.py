@@ -42,6 +42,7 @@ __all__ = [
     "HashTable",
     "LispArray",
     "VectorLiteral",
+    "Struct",
     "from_term",
     "to_term",
     "literal_value",
@@ -118,6 +119,22 @@ class Gensym:
         return "#:" + self.name
 
     __str__ = __repr__
+
+
+class Struct:
+    """An instance of a ``defstruct`` type: its type name, slot names and values."""
+
+    __slots__ = ("type_name", "names", "values")
+
+    def __init__(self, type_name: str, names: tuple[str, ...], values: list[Any]) -> None:
+        self.type_name = type_name
+        self.names = names
+        self.values = values
+
+    def __repr__(self) -> str:
+        from .printer import prin1_to_string
+
+        return prin1_to_string(self)
 
 
 class VectorLiteral:

@@ -9,7 +9,7 @@ from ...terms import LispString, SingleFloat
 from ..errors import LispRuntimeError, LispUserError
 from ..printer import prin1_to_string, princ_to_string
 from ..runtime import Runtime
-from ..values import NIL, Character, Cons, Gensym, HashTable, LispArray, T, lisp_list
+from ..values import NIL, Character, Cons, Gensym, HashTable, LispArray, Struct, T, lisp_list
 from .common import items_of, type_error
 from .formatter import format_to_string
 from .registry import builtin
@@ -262,9 +262,12 @@ def typep(x: Any, spec: Any) -> bool:
         or (t is LispArray and len(x.dims) == 1),
         "CONDITION": t is Condition,
         "ERROR": t is Condition,
+        "STRUCTURE-OBJECT": t is Struct,
     }
     if type(spec) is tuple and spec == ():
         return False
+    if t is Struct and spec == x.type_name:
+        return True
     if spec not in simple:
         raise LispRuntimeError(f"typep: the type specifier {prin1_to_string(spec)} is not supported")
     return bool(simple[spec])
@@ -304,6 +307,8 @@ def type_of(rt: Runtime, x: Any) -> Any:
              HashTable: "HASH-TABLE", Gensym: "SYMBOL", Condition: "SIMPLE-ERROR"}
     if t in names:
         return names[t]
+    if t is Struct:
+        return x.type_name
     if t is LispString:
         rt.charge_cells(5)
         return lisp_list(["SIMPLE-ARRAY", "CHARACTER", lisp_list([len(x)])])
@@ -318,3 +323,39 @@ def type_of(rt: Runtime, x: Any) -> Any:
 
 
 builtin("CONDITION-MESSAGE", standard=False)(lambda c: LispString(princ_to_string(c)))
+
+
+# -- defstruct's functions (the analyzer expands defstruct into defuns that call these) -----
+
+@builtin("%MAKE-STRUCT", standard=False)
+def make_struct(type_name: str, names: Any, *values: Any) -> Struct:
+    return Struct(type_name, tuple(items_of(names, "defstruct")), list(values))
+
+
+def _struct(obj: Any, type_name: str, who: str) -> Struct:
+    if type(obj) is Struct and obj.type_name == type_name:
+        return obj
+    raise LispRuntimeError(f"{who}: expected a {type_name}, found {prin1_to_string(obj)}",
+                           condition_type="TYPE-ERROR")
+
+
+@builtin("%STRUCT-REF", standard=False)
+def struct_ref(obj: Any, type_name: str, index: int) -> Any:
+    return _struct(obj, type_name, "structure accessor").values[index]
+
+
+@builtin("%STRUCT-SET", standard=False)
+def struct_set(obj: Any, type_name: str, index: int, value: Any) -> Any:
+    _struct(obj, type_name, "(setf structure accessor)").values[index] = value
+    return value
+
+
+@builtin("%STRUCT-P", standard=False)
+def struct_p(obj: Any, type_name: str) -> Any:
+    return T if type(obj) is Struct and obj.type_name == type_name else NIL
+
+
+@builtin("%COPY-STRUCT", standard=False)
+def copy_struct(obj: Any, type_name: str) -> Struct:
+    s = _struct(obj, type_name, "structure copier")
+    return Struct(s.type_name, s.names, list(s.values))

@@ -16,7 +16,7 @@ from typing import Any
 
 from ...terms import LispString, SingleFloat
 from ..fuel import POLL_MASK, poll
-from ..values import NIL, Character, Cons, HashTable, LispArray, T
+from ..values import NIL, Character, Cons, HashTable, LispArray, Struct, T
 from .registry import builtin
 
 __all__ = ["eq", "eql", "equal", "equalp", "key_function", "make_table"]
@@ -109,6 +109,9 @@ def equalp(a: Any, b: Any) -> bool:
                 return False
             x, y = a.active(), b.active()
             return len(x) == len(y) and all(equalp(p, q) for p, q in zip(x, y))
+        if ta is Struct:
+            return type(b) is Struct and a.type_name == b.type_name and all(
+                equalp(p, q) for p, q in zip(a.values, b.values))
         if ta is HashTable:
             if type(b) is not HashTable or a.test != b.test or len(a) != len(b):
                 return False

@@ -189,6 +189,14 @@ PLACES = [
      "(vector-push-extend 'c v) (list v (length v) (fill-pointer v)))", "(#(A B C) 3 3)"),
 ]
 
+STRUCTURES = [
+    ("(defstruct point x (y 0)) (let ((p (make-point :x 1))) (setf (point-y p) 5) (incf (point-x p)) "
+     "(list p (point-p p) (point-p 3) (point-x (copy-point p)) (typep p 'point) (type-of p) "
+     "(equalp p (make-point :x 2 :y 5))))", "(#S(POINT :X 2 :Y 5) T NIL 2 T POINT T)"),
+    ("(defstruct (node (:conc-name n-) (:constructor new-node)) \"doc\" label (edges nil)) "
+     "(let ((n (new-node :label 'a))) (push 1 (n-edges n)) n)", "#S(NODE :LABEL A :EDGES (1))"),
+]
+
 QUOTING = [
     ("'(a b c)", "(A B C)"),
     ("''x", "'X"),
@@ -242,6 +250,11 @@ def test_setf_places(text: str, expected: str) -> None:
     assert run(text) == expected
 
 
+@pytest.mark.parametrize(("text", "expected"), STRUCTURES)
+def test_defstruct(text: str, expected: str) -> None:
+    assert run(text) == expected
+
+
 @pytest.mark.parametrize(("text", "expected"), QUOTING)
 def test_quote_backquote_and_literals(text: str, expected: str) -> None:
     assert run(text) == expected
@@ -266,6 +279,7 @@ ERRORS = [
     ("(let ((1 2)) 1)", LispProgramError, "expected a binding"),
     ("(tagbody a (go a))", LispProgramError, "tagbody/go is not supported"),
     ("(defmacro m () 1)", LispProgramError, "defmacro is not supported"),
+    ("(defstruct point x) (point-x 5)", LispRuntimeError, "expected a POINT, found 5"),
     ("(defun car (x) x)", LispProgramError, "redefining the COMMON-LISP function CAR"),
     ("(setq t 1)", LispProgramError, "expected a variable"),
     ("(let ((pi 3)) pi)", LispProgramError, "the constant PI cannot be bound"),
