@@ -798,39 +798,39 @@ def _cond(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
     return build(form[1:])
 
 
-@special("CASE", "ECASE", "CCASE")
-def _case(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
+def _case_of(a: Analyzer, form: Any, scope: Scope, test: Callable[[Any, Any], Any]) -> ir.Node:
+    """``case``/``typecase`` and their e- and c- forms: a cond on the key, evaluated once.
+
+    TEST makes a clause's test of the key from the clause's head (None: the
+    otherwise clause).
+    """
     _arity(a, form, 1, None, f"({form[0].lower()} key clauses...)")
     key = Gensym("KEY")
+    exhaustive = form[0] in ("ECASE", "CCASE", "ETYPECASE", "CTYPECASE")
     clauses = []
     for c in form[2:]:
         if type(c) is not tuple or not c:
-            raise a.error(f"expected a case clause (keys body...), found {form_text(c)}", form)
-        keys = c[0]
-        if keys in ("T", "OTHERWISE") and form[0] == "CASE":
-            clauses.append(("T", *c[1:]) if len(c) > 1 else ("T", NIL))
-            continue
-        keylist = keys if type(keys) is tuple else (keys,)
-        test = ("MEMBER", key, ("QUOTE", keylist)) if len(keylist) != 1 else ("EQL", key, ("QUOTE", keylist[0]))
-        clauses.append((test, *c[1:]) if len(c) > 1 else (test, NIL))
-    if form[0] != "CASE":
+            raise a.error(f"expected a clause (keys body...), found {form_text(c)}", form)
+        check = "T" if c[0] in ("T", "OTHERWISE") and not exhaustive else test(key, c[0])
+        clauses.append((check, *c[1:]) if len(c) > 1 else (check, NIL))
+    if exhaustive:
         clauses.append(("T", ("ERROR", LispString(f"~s fell through {form[0]} expression"), key)))
     return a.analyze(("LET", ((key, form[1]),), ("COND", *clauses)), scope)
+
+
+def _key_test(key: Any, keys: Any) -> Any:
+    keylist = keys if type(keys) is tuple else (keys,)
+    return ("MEMBER", key, ("QUOTE", keylist)) if len(keylist) != 1 else ("EQL", key, ("QUOTE", keylist[0]))
+
+
+@special("CASE", "ECASE", "CCASE")
+def _case(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
+    return _case_of(a, form, scope, _key_test)
 
 
 @special("TYPECASE", "ETYPECASE", "CTYPECASE")
 def _typecase(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
-    _arity(a, form, 1, None, f"({form[0].lower()} key clauses...)")
-    key = Gensym("KEY")
-    clauses = []
-    for c in form[2:]:
-        if type(c) is not tuple or not c:
-            raise a.error(f"expected a typecase clause (type body...), found {form_text(c)}", form)
-        test = "T" if c[0] in ("T", "OTHERWISE") else ("TYPEP", key, ("QUOTE", c[0]))
-        clauses.append((test, *c[1:]) if len(c) > 1 else (test, NIL))
-    if form[0] != "TYPECASE":
-        clauses.append(("T", ("ERROR", LispString(f"~s fell through {form[0]} expression"), key)))
-    return a.analyze(("LET", ((key, form[1]),), ("COND", *clauses)), scope)
+    return _case_of(a, form, scope, lambda key, spec: ("TYPEP", key, ("QUOTE", spec)))
 
 
 @special("PROG1")

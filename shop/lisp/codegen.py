@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import re
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -182,80 +183,55 @@ class Gen:
         self.array_vars = _array_variables(root) if root is not None else set()
 
     # -- dispatch ---------------------------------------------------------------------------
+    # Each context dispatches on the node's class (``val_If``, ``assign_Loop``...), with the
+    # node's position current while its lines are emitted.
+
     def val(self, node: ir.Node, f: PyFn) -> str:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
-        try:
+        with _at(node, f):
             handler = getattr(self, "val_" + type(node).__name__, None)
             if handler is not None:
                 return handler(node, f)  # type: ignore[no-any-return]
             t = f.tmp()
             self.assign(node, f, t)
             return t
-        finally:
-            f.pos = saved
 
     def assign(self, node: ir.Node, f: PyFn, target: str) -> None:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
-        try:
+        with _at(node, f):
             handler = getattr(self, "assign_" + type(node).__name__, None)
             if handler is not None:
                 handler(node, f, target)
-            else:
-                e = self.val(node, f)
-                if e != target:
-                    f.emit(f"{target} = {e}")
-        finally:
-            f.pos = saved
-
-    def eff(self, node: ir.Node, f: PyFn) -> None:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
-        try:
-            handler = getattr(self, "eff_" + type(node).__name__, None)
-            if handler is not None:
-                handler(node, f)
-                return
-            if hasattr(self, "assign_" + type(node).__name__) and not hasattr(self, "val_" + type(node).__name__):
-                self.assign(node, f, "_")
                 return
             e = self.val(node, f)
-            if not _simple(e):
-                f.emit(e)
-        finally:
-            f.pos = saved
+            if e != target:
+                f.emit(f"{target} = {e}")
+
+    def eff(self, node: ir.Node, f: PyFn) -> None:
+        with _at(node, f):
+            name = type(node).__name__
+            handler = getattr(self, "eff_" + name, None)
+            if handler is not None:
+                handler(node, f)
+            elif hasattr(self, "assign_" + name) and not hasattr(self, "val_" + name):
+                self.assign(node, f, "_")
+            else:
+                e = self.val(node, f)
+                if not _simple(e):
+                    f.emit(e)
 
     def ret(self, node: ir.Node, f: PyFn) -> None:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
-        try:
+        with _at(node, f):
             handler = getattr(self, "ret_" + type(node).__name__, None)
             if handler is not None:
                 handler(node, f)
-                return
-            if f.mv:
-                f.emit(f"return {self.mvval(node, f)}")
             else:
-                f.emit(f"return {self.val(node, f)}")
-        finally:
-            f.pos = saved
+                f.emit(f"return {self.mvval(node, f) if f.mv else self.val(node, f)}")
 
     def test(self, node: ir.Node, f: PyFn) -> str:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
-        try:
+        with _at(node, f):
             handler = getattr(self, "test_" + type(node).__name__, None)
             if handler is not None:
                 return handler(node, f)  # type: ignore[no-any-return]
             return f"{self.named(self.val(node, f), f)} is not NIL"
-        finally:
-            f.pos = saved
 
     def mvval(self, node: ir.Node, f: PyFn) -> str:
         """All the values of NODE, as a Python tuple expression."""
@@ -481,39 +457,27 @@ class Gen:
     def ret_If(self, node: ir.If, f: PyFn) -> None:
         self._if_statement(node, f, self.test(node.test, f), lambda n: self.ret(n, f))
 
-    def val_Progn(self, node: ir.Progn, f: PyFn) -> str:
-        if not node.body:
-            return "NIL"
+    def _last(self, node: ir.Progn, f: PyFn) -> ir.Node:
+        """Emit all but the last form of NODE for effect; the last (NIL when empty) gives the value."""
         for x in node.body[:-1]:
             self.eff(x, f)
-        return self.val(node.body[-1], f)
+        return node.body[-1] if node.body else ir.Const(NIL)
+
+    def val_Progn(self, node: ir.Progn, f: PyFn) -> str:
+        return self.val(self._last(node, f), f)
 
     def test_Progn(self, node: ir.Progn, f: PyFn) -> str:
-        if not node.body:
-            return "False"
-        for x in node.body[:-1]:
-            self.eff(x, f)
-        return self.test(node.body[-1], f)
+        return self.test(self._last(node, f), f)
 
     def eff_Progn(self, node: ir.Progn, f: PyFn) -> None:
         for x in node.body:
             self.eff(x, f)
 
     def ret_Progn(self, node: ir.Progn, f: PyFn) -> None:
-        if not node.body:
-            self.ret(ir.Const(NIL), f)
-            return
-        for x in node.body[:-1]:
-            self.eff(x, f)
-        self.ret(node.body[-1], f)
+        self.ret(self._last(node, f), f)
 
     def assign_Progn(self, node: ir.Progn, f: PyFn, target: str) -> None:
-        if not node.body:
-            f.emit(f"{target} = NIL")
-            return
-        for x in node.body[:-1]:
-            self.eff(x, f)
-        self.assign(node.body[-1], f, target)
+        self.assign(self._last(node, f), f, target)
 
     def _parts(self, nodes: list[ir.Node], f: PyFn, last_kind: Callable[[ir.Node, PyFn], str],
                kind: Callable[[ir.Node, PyFn], str]) -> list[tuple[str, list[tuple[int, str, Any]]]]:
@@ -1289,18 +1253,6 @@ class Gen:
             return args[0]
         return f"({', '.join(args)})[0]"
 
-    def ret_Values(self, node: ir.Values, f: PyFn) -> None:
-        if f.mv:
-            f.emit(f"return {self.mvval(node, f)}")
-        else:
-            f.emit(f"return {self.val_Values(node, f)}")
-
-    def ret_Call(self, node: ir.Call, f: PyFn) -> None:
-        if f.mv:
-            f.emit(f"return {self.mvval(node, f)}")
-        else:
-            f.emit(f"return {self.val(node, f)}")
-
     def assign_MVBind(self, node: ir.MVBind, f: PyFn, target: str) -> None:
         self._mvbind(node, f, lambda: self.assign(node.body, f, target))
 
@@ -1336,6 +1288,18 @@ class _Body(ir.Node):
     def __init__(self, run: Callable[[], None]) -> None:
         self.run = run
         self.pos = None
+
+
+@contextmanager
+def _at(node: ir.Node, f: PyFn) -> Iterator[None]:
+    """NODE's position is the one F's lines get while NODE is compiled."""
+    saved = f.pos
+    if node.pos is not None:
+        f.pos = node.pos
+    try:
+        yield
+    finally:
+        f.pos = saved
 
 
 class _Indent:

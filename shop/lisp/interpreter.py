@@ -351,12 +351,7 @@ class Interpreter:
                 return NIL
             return self._run(self._entry(self.program.term_form(value)))
         if t is str:
-            if value == "T" or value.startswith(":"):
-                return value
-            found, v = self.variable(value)
-            if not found:
-                raise LispRuntimeError(f"the variable {value} is unbound")
-            return v
+            return self.rt.symbol_value(value, "")
         if t is Dotted:
             raise LispRuntimeError(f"a dotted list is not a form: {format_term(value)}")
         return from_term(value)

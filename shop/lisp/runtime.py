@@ -144,6 +144,15 @@ class Runtime:
         if n > 4096 and fuel.cells * CONS_BYTES + fuel.bytes > fuel.limits.memory_bytes:
             fuel.charge(0, f"a list of {n} conses")
 
+    def symbol_value(self, name: str, who: str) -> Any:
+        """The value of the global variable NAME (keywords and T are their own)."""
+        if name == "T" or name.startswith(":"):
+            return name
+        found, value = self.variable(name)
+        if not found:
+            raise LispRuntimeError(f"{who}the variable {name} is unbound", condition_type="UNBOUND-VARIABLE")
+        return value
+
     def function(self, designator: Any, who: str = "funcall") -> Callable[..., Any]:
         """The function a designator names: a function object or a symbol."""
         if callable(designator) and type(designator) is not str:

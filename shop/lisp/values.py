@@ -48,6 +48,7 @@ __all__ = [
     "literal_value",
     "lisp_list",
     "list_items",
+    "walk",
     "is_list",
     "is_symbol",
     "is_number",
@@ -306,23 +307,28 @@ def lisp_list(items: Iterable[Any], tail: Any = NIL) -> Any:
     return out
 
 
+def walk(x: Any) -> tuple[list[Any], Any]:
+    """The elements of the list X and its tail (NIL for a proper list)."""
+    out = []
+    n = 0
+    while type(x) is Cons:
+        out.append(x.car)
+        x = x.cdr
+        n += 1
+        if not n & POLL_MASK:
+            poll()
+    return out, x
+
+
 def list_items(x: Any, who: str = "list") -> list[Any]:
     """The elements of the proper list X (a type error for anything else)."""
-    out = []
-    p = x
-    _n = 0
-    while type(p) is Cons:
-        _n += 1
-        if not _n & POLL_MASK:
-            poll()
-        out.append(p.car)
-        p = p.cdr
-    if p != () or type(p) is not tuple:
+    items, tail = walk(x)
+    if tail != () or type(tail) is not tuple:
         from .printer import prin1_to_string
 
         raise LispRuntimeError(f"{who}: expected a proper list, found {prin1_to_string(x)}",
                                condition_type="TYPE-ERROR")
-    return out
+    return items
 
 
 def from_term(x: Any) -> Any:
@@ -349,18 +355,11 @@ def to_term(x: Any) -> Any:
     """An interpreter value as a planner term (cons chains become tuples)."""
     if type(x) is not Cons:
         return x
-    items = []
-    p: Any = x
-    _n = 0
-    while type(p) is Cons:
-        _n += 1
-        if not _n & POLL_MASK:
-            poll()
-        items.append(to_term(p.car))
-        p = p.cdr
-    if p == () and type(p) is tuple:
-        return tuple(items)
-    return Dotted(tuple(items), to_term(p))
+    items, tail = walk(x)
+    converted = tuple(to_term(e) for e in items)
+    if tail == () and type(tail) is tuple:
+        return converted
+    return Dotted(converted, to_term(tail))
 
 
 def literal_value(x: Any) -> Any:

@@ -7,10 +7,9 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
-from ..fuel import POLL_MASK, poll
 from ..printer import prin1_to_string
 from ..runtime import Runtime
-from ..values import NIL, Cons, LispArray, lisp_list
+from ..values import NIL, Cons, LispArray, lisp_list, list_items
 from .equality import eq, eql, equal, equalp
 
 __all__ = ["keywords", "test_of", "key_of", "items_of", "rebuild", "truthy", "type_error", "seq_kind",
@@ -91,17 +90,7 @@ def items_of(x: Any, who: str) -> list[Any]:
     """The elements of a sequence (list, vector, string) as a Python list."""
     t = type(x)
     if t is Cons:
-        out = []
-        _n = 0
-        while type(x) is Cons:
-            _n += 1
-            if not _n & POLL_MASK:
-                poll()
-            out.append(x.car)
-            x = x.cdr
-        if not (x == () and type(x) is tuple):
-            raise type_error(who, "a proper list", x)
-        return out
+        return list_items(x, who)
     if t is tuple and x == ():
         return []
     if t is LispArray and len(x.dims) == 1:

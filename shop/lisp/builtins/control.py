@@ -158,12 +158,7 @@ def make_symbol(name: Any) -> Gensym:
 def symbol_value(rt: Runtime, sym: Any) -> Any:
     if type(sym) is not str:
         raise type_error("symbol-value", "a symbol", sym)
-    if sym == "T" or sym.startswith(":"):
-        return sym
-    found, value = rt.variable(sym)
-    if not found:
-        raise LispRuntimeError(f"symbol-value: the variable {sym} is unbound")
-    return value
+    return rt.symbol_value(sym, "symbol-value: ")
 
 
 @builtin("BOUNDP", rt=True)

@@ -11,30 +11,24 @@ key as themselves; floats and ratios carry their type (``eql`` tells 1 from
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
 
 from ...terms import LispString, SingleFloat
 from ..fuel import POLL_MASK, poll
-from ..values import NIL, Character, Cons, HashTable, LispArray, Struct, T
+from ..values import NIL, Character, Cons, HashTable, LispArray, Struct, T, walk
 from .registry import builtin
 
 __all__ = ["eq", "eql", "equal", "equalp", "key_function", "make_table"]
 
 
 def eq(a: Any, b: Any) -> bool:
+    """``eql`` but for numbers other than fixnums, which SBCL boxes (two floats are never eq)."""
     if a is b:
         return True
     ta = type(a)
-    if ta is str:
-        return type(b) is str and a == b
-    if ta is int:
-        return type(b) is int and a == b
-    if ta is Character:
-        return type(b) is Character and a.char == b.char
-    if ta is tuple:
-        return type(b) is tuple and a == b
-    return False
+    return (ta is str or ta is int or ta is Character or ta is tuple) and eql(a, b)
 
 
 def _float_eql(a: float, b: Any) -> bool:
@@ -151,18 +145,15 @@ def _eql_key(x: Any) -> Any:
     return x  # conses, arrays, tables, functions: their own identity
 
 
+def _list_key(x: Cons, key: Callable[[Any], Any]) -> tuple[Any, ...]:
+    items, tail = walk(x)
+    return ("l", tuple(key(e) for e in items), key(tail))
+
+
 def _equal_key(x: Any) -> Any:
     t = type(x)
     if t is Cons:
-        items = []
-        _n = 0
-        while type(x) is Cons:
-            _n += 1
-            if not _n & POLL_MASK:
-                poll()
-            items.append(_equal_key(x.car))
-            x = x.cdr
-        return ("l", tuple(items), _equal_key(x))
+        return _list_key(x, _equal_key)
     if t is LispString:
         return ("s", str(x))
     return _eql_key(x)
@@ -179,15 +170,7 @@ def _equalp_key(x: Any) -> Any:
     if t is LispString:
         return ("s", x.lower())
     if t is Cons:
-        items = []
-        _n = 0
-        while type(x) is Cons:
-            _n += 1
-            if not _n & POLL_MASK:
-                poll()
-            items.append(_equalp_key(x.car))
-            x = x.cdr
-        return ("l", tuple(items), _equalp_key(x))
+        return _list_key(x, _equalp_key)
     if t is LispArray:
         return ("a", x.dims, tuple(_equalp_key(e) for e in x.active()))
     return _eql_key(x)

@@ -17,9 +17,8 @@ from typing import Any
 
 from ...terms import SingleFloat, format_double, format_single
 from ..errors import LispRuntimeError
-from ..fuel import POLL_MASK, poll
 from ..printer import char_name, prin1_to_string, princ_to_string
-from ..values import Character, Cons
+from ..values import Character, walk
 
 __all__ = ["format_to_string", "parse_control"]
 
@@ -522,15 +521,7 @@ def _skip(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None)
 
 
 def _list_items(x: Any) -> list[Any]:
-    items = []
-    _n = 0
-    while type(x) is Cons:
-        _n += 1
-        if not _n & POLL_MASK:
-            poll()
-        items.append(x.car)
-        x = x.cdr
-    return items
+    return walk(x)[0]
 
 
 def _iterate(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:

@@ -155,28 +155,32 @@ def make_list(rt: Runtime, n: Any, *kw: Any) -> Any:
     return out
 
 
+def _copy_cells(rt: Runtime, x: Cons) -> tuple[Cons, Cons, Any]:
+    """Fresh conses for the list X: the first, the last, and X's own tail."""
+    head = last = Cons(x.car, NIL)
+    x = x.cdr
+    n = 1
+    while type(x) is Cons:
+        cell = Cons(x.car, NIL)
+        last.cdr = cell
+        last = cell
+        x = x.cdr
+        n += 1
+        if not n & POLL_MASK:
+            poll()
+    rt.charge_cells(n)
+    return head, last, x
+
+
 def _copy_spine(rt: Runtime, x: Any, who: str) -> tuple[Any, Cons | None]:
     """A fresh copy of the proper list X and its last cons."""
     if _is_nil(x):
         return NIL, None
     if type(x) is not Cons:
         raise type_error(who, "a list", x)
-    head = last = Cons(x.car, NIL)
-    x = x.cdr
-    n = 1
-    _n = 0
-    while type(x) is Cons:
-        _n += 1
-        if not _n & POLL_MASK:
-            poll()
-        cell = Cons(x.car, NIL)
-        last.cdr = cell
-        last = cell
-        x = x.cdr
-        n += 1
-    if not _is_nil(x):
+    head, last, tail = _copy_cells(rt, x)
+    if not _is_nil(tail):
         raise type_error(who, "a proper list", x)
-    rt.charge_cells(n)
     return head, last
 
 
@@ -228,21 +232,8 @@ def revappend(rt: Runtime, x: Any, tail: Any) -> Any:
 @builtin("COPY-LIST", rt=True)
 def copy_list(rt: Runtime, x: Any) -> Any:
     if type(x) is Cons:
-        head = last = Cons(x.car, NIL)
-        x = x.cdr
-        n = 1
-        _n = 0
-        while type(x) is Cons:
-            _n += 1
-            if not _n & POLL_MASK:
-                poll()
-            cell = Cons(x.car, NIL)
-            last.cdr = cell
-            last = cell
-            x = x.cdr
-            n += 1
-        last.cdr = x
-        rt.charge_cells(n)
+        head, last, tail = _copy_cells(rt, x)
+        last.cdr = tail
         return head
     if _is_nil(x):
         return NIL
@@ -367,34 +358,27 @@ builtin("MEMBER-IF", rt=True)(_member_if(False, "member-if"))
 builtin("MEMBER-IF-NOT", rt=True)(_member_if(True, "member-if-not"))
 
 
-@builtin("ASSOC", rt=True)
-def assoc(rt: Runtime, item: Any, alist: Any, *kw: Any) -> Any:
-    test, key = _finder(rt, kw, "assoc") if kw else (eql, None)
-    _n = 0
-    while type(alist) is Cons:
-        _n += 1
-        if not _n & POLL_MASK:
-            poll()
-        e = alist.car
-        if type(e) is Cons and test(item, e.car if key is None else key(e.car)):
-            return e
-        alist = alist.cdr
-    return NIL
+def _assoc(on_cdr: bool, who: str) -> Callable[..., Any]:
+    def find(rt: Runtime, item: Any, alist: Any, *kw: Any) -> Any:
+        test, key = _finder(rt, kw, who) if kw else (eql, None)
+        n = 0
+        while type(alist) is Cons:
+            e = alist.car
+            if type(e) is Cons:
+                v = e.cdr if on_cdr else e.car
+                if test(item, v if key is None else key(v)):
+                    return e
+            alist = alist.cdr
+            n += 1
+            if not n & POLL_MASK:
+                poll()
+        return NIL
+
+    return find
 
 
-@builtin("RASSOC", rt=True)
-def rassoc(rt: Runtime, item: Any, alist: Any, *kw: Any) -> Any:
-    test, key = _finder(rt, kw, "rassoc") if kw else (eql, None)
-    _n = 0
-    while type(alist) is Cons:
-        _n += 1
-        if not _n & POLL_MASK:
-            poll()
-        e = alist.car
-        if type(e) is Cons and test(item, e.cdr if key is None else key(e.cdr)):
-            return e
-        alist = alist.cdr
-    return NIL
+builtin("ASSOC", rt=True)(_assoc(False, "assoc"))
+builtin("RASSOC", rt=True)(_assoc(True, "rassoc"))
 
 
 def _assoc_if(on_cdr: bool, negate: bool, who: str) -> Callable[..., Any]:

@@ -470,20 +470,16 @@ def fill(x: Any, item: Any, *kw: Any) -> Any:
     raise type_error("fill", "a list or a vector", x)
 
 
-@builtin("SUBSTITUTE", rt=True)
-def substitute(rt: Runtime, new: Any, old: Any, x: Any, *kw: Any) -> Any:
-    opts = keywords(kw, _SEQ_KEYS, "substitute")
-    match = _matcher(rt, opts, "substitute", item=old)
-    kind = seq_kind(x, "substitute")
-    return rebuild(rt, kind, [new if match(e) else e for e in items_of(x, "substitute")], "substitute")
+def _substitute(rt: Runtime, new: Any, x: Any, kw: tuple[Any, ...], who: str, item: Any = None,
+                pred: Any = None) -> Any:
+    opts = keywords(kw, _SEQ_KEYS, who)
+    match = _matcher(rt, opts, who, item=item, pred=pred)
+    return rebuild(rt, seq_kind(x, who), [new if match(e) else e for e in items_of(x, who)], who)
 
 
-@builtin("SUBSTITUTE-IF", rt=True)
-def substitute_if(rt: Runtime, new: Any, pred: Any, x: Any, *kw: Any) -> Any:
-    opts = keywords(kw, _SEQ_KEYS, "substitute-if")
-    match = _matcher(rt, opts, "substitute-if", pred=pred)
-    kind = seq_kind(x, "substitute-if")
-    return rebuild(rt, kind, [new if match(e) else e for e in items_of(x, "substitute-if")], "substitute-if")
+builtin("SUBSTITUTE", rt=True)(lambda rt, new, old, x, *kw: _substitute(rt, new, x, kw, "substitute", item=old))
+builtin("SUBSTITUTE-IF", rt=True)(lambda rt, new, pred, x, *kw: _substitute(rt, new, x, kw, "substitute-if",
+                                                                          pred=pred))
 
 
 @builtin("SEARCH", rt=True)
