@@ -64,11 +64,14 @@ _CONDITION_PARENTS = {
 RECURSION_LIMIT = 8000
 """How deep Lisp calls may nest (one Python frame each; Python's own default is 1000).
 
-Raised once for the process when Lisp code first runs, never lowered.  Calls
+Raised for the process when this module is imported (never lowered).  Calls
 between compiled Lisp functions use no C stack on Python 3.11, so this is
 safe in threads with the default stack; SBCL's default stack allows a
 similar depth.
 """
+
+if sys.getrecursionlimit() < RECURSION_LIMIT:
+    sys.setrecursionlimit(RECURSION_LIMIT)
 
 _PY_ERRORS = (TypeError, AttributeError, NameError, IndexError, KeyError, ValueError, ZeroDivisionError,
               OverflowError, UnboundLocalError)
@@ -375,8 +378,6 @@ class Interpreter:
 
     # -- running ------------------------------------------------------------------------------------------
     def _run(self, fn: Callable[..., Any], *args: Any) -> Any:
-        if sys.getrecursionlimit() < RECURSION_LIMIT:
-            sys.setrecursionlimit(RECURSION_LIMIT)
         try:
             with running(self.fuel):
                 return fn(*args)
