@@ -7,7 +7,7 @@ from typing import Any
 
 from ...terms import LispString, SingleFloat
 from ..errors import LispRuntimeError, LispUserError
-from ..printer import prin1_to_string, princ_to_string
+from ..printer import prin1_to_string
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, Gensym, HashTable, LispArray, Struct, T, lisp_list
 from .common import items_of, type_error
@@ -316,8 +316,6 @@ def type_of(rt: Runtime, x: Any) -> Any:
         return "COMPILED-FUNCTION"
     return "T"
 
-
-builtin("CONDITION-MESSAGE", standard=False)(lambda c: LispString(princ_to_string(c)))
 
 
 # -- defstruct's functions (the analyzer expands defstruct into defuns that call these) -----
