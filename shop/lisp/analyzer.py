@@ -1419,6 +1419,19 @@ def _loop(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
     return analyze_loop(a, form, scope)
 
 
+@special("LOOP-FINISH")
+def _loop_finish(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
+    from .loop import LOOP_FINISH
+
+    _arity(a, form, 0, 0, "(loop-finish)")
+    info: ir.BlockInfo | None = scope.find("blocks", LOOP_FINISH)
+    if info is None:
+        raise a.error("loop-finish outside a loop", form)
+    if info.fn is not scope.fn or scope.fn.loop_depth != info.break_depth:
+        raise a.error("loop-finish inside a nested loop or a closure of its loop is not supported", form)
+    return ir.BreakIf(ir.Const("T"), False)
+
+
 @special("%PUTF")
 def _putf(a: Analyzer, form: Any, scope: Scope) -> ir.Node:
     return ir.Call("%PUTF", a.args(form[1:], scope), True)

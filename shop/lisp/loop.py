@@ -8,7 +8,7 @@ variable lists; ``repeat``; ``while``, ``until``, ``always``, ``never``,
 ``thereis``; ``collect``, ``append``, ``nconc``, ``count``, ``sum``,
 ``maximize``, ``minimize`` (with ``into``); ``do``; ``when``/``if``/
 ``unless`` with ``and``, ``else``, ``end`` and ``it``; ``return``;
-``initially`` and ``finally``.  Clause keywords are recognised by name, in
+``initially`` and ``finally``; ``loop-finish`` (in the loop's own body).  Clause keywords are recognised by name, in
 any package.  Variables of ``for ... and ...`` are stepped one after the
 other rather than in parallel.
 """
@@ -24,7 +24,10 @@ from .values import NIL, Gensym
 if TYPE_CHECKING:
     from .analyzer import Analyzer, Scope
 
-__all__ = ["analyze_loop"]
+__all__ = ["analyze_loop", "LOOP_FINISH"]
+
+LOOP_FINISH = Gensym("LOOP-FINISH")
+"""The key under which a loop's scope records the loop that ``loop-finish`` ends."""
 
 _ACCUMULATE = {
     "COLLECT": "collect", "COLLECTING": "collect", "APPEND": "append", "APPENDING": "append",
@@ -58,6 +61,7 @@ class _Parser:
         from .analyzer import _loop_block
 
         self.scope, self.block = _loop_block(a, scope, name)
+        self.scope.blocks[LOOP_FINISH] = self.block  # what (loop-finish) leaves
         self.name = name
         self.inits: list[tuple[ir.Var, ir.Node]] = []
         self.drivers: list[tuple[Any, list[ir.Node]]] = []

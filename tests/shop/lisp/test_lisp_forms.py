@@ -125,6 +125,8 @@ LOOPS = [
     ("(let (r) (loop for x in '(1 2) initially (push 'start r) do (push x r) finally (push 'end r)) (reverse r))",
      "(START 1 2 END)"),
     ("(loop for i of-type fixnum from 1 to 2 collect i)", "(1 2)"),
+    ("(loop for x in '(1 2 3) collect x do (when (= x 2) (loop-finish)))", "(1 2)"),
+    ("(loop for j below 3 do (when (= j 1) (loop-finish)) finally (return j))", "1"),
     ("(let ((fs nil)) (dotimes (i 3) (push (lambda () i) fs)) (mapcar #'funcall fs))", "(3 3 3)"),
     ("(let ((fs nil)) (dolist (x '(a b c)) (push (lambda () x) fs)) (mapcar #'funcall fs))", "(C B A)"),
     ("(let ((fs nil)) (dotimes (i 3) (let ((j i)) (push (lambda () j) fs))) (mapcar #'funcall fs))", "(2 1 0)"),

@@ -154,3 +154,77 @@ def table_programs(draw: st.DrawFn) -> str:
 @given(st.lists(table_programs(), min_size=40, max_size=40))
 def test_hash_tables_print_as_sbcl(exprs: list[str]) -> None:
     compare(exprs)
+
+
+# -- control flow, scoping and closures -----------------------------------------------------
+
+small = st.integers(-3, 3).map(str)
+
+
+def _exprs(depth: int) -> st.SearchStrategy[str]:
+    leaves = st.one_of(small, st.sampled_from(["x", "y", "(length acc)"]))
+    if depth == 0:
+        return leaves
+    sub = _exprs(depth - 1)
+    tests = _tests(depth - 1)
+    return st.one_of(
+        leaves,
+        st.tuples(st.sampled_from(["+", "-", "*", "max"]), sub, sub).map(lambda t: f"({t[0]} {t[1]} {t[2]})"),
+        st.tuples(tests, sub, sub).map(lambda t: f"(if {t[0]} {t[1]} {t[2]})"),
+        st.tuples(sub, sub).map(lambda t: f"(let ((x {t[0]})) (+ x {t[1]}))"),
+        st.tuples(tests, sub, sub).map(lambda t: f"(block b (when {t[0]} (return-from b {t[1]})) {t[2]})"),
+        st.tuples(sub, sub).map(lambda t: f"(prog1 {t[0]} (setq x {t[1]}))"),
+        st.tuples(sub, sub).map(lambda t: f"(funcall (lambda (a) (+ a y)) {t[0]})"),
+        sub.map(lambda e: f"(or (find {e} acc) -1)"),
+    )
+
+
+def _tests(depth: int) -> st.SearchStrategy[str]:
+    sub = _exprs(depth) if depth > 0 else st.one_of(small, st.sampled_from(["x", "y"]))
+    return st.one_of(
+        st.tuples(st.sampled_from(["<", "=", ">="]), sub, sub).map(lambda t: f"({t[0]} {t[1]} {t[2]})"),
+        sub.map(lambda e: f"(evenp {e})"),
+        st.just("(null acc)"),
+        st.just("(consp acc)"),
+    )
+
+
+def _stmts(depth: int) -> st.SearchStrategy[str]:
+    expr = _exprs(min(depth, 2))
+    test = _tests(min(depth, 1))
+    simple = st.one_of(
+        expr.map(lambda e: f"(setq x {e})"),
+        expr.map(lambda e: f"(incf y {e})"),
+        expr.map(lambda e: f"(push {e} acc)"),
+        st.just("(when acc (pop acc))"),
+        st.just("(push (let ((k x)) (lambda () k)) fs)"),
+        st.just("(push (lambda () x) fs)"),
+    )
+    if depth == 0:
+        return simple
+    body = st.lists(_stmts(depth - 1), min_size=1, max_size=3).map(" ".join)
+    return st.one_of(
+        simple,
+        st.tuples(test, body).map(lambda t: f"(when {t[0]} {t[1]})"),
+        st.tuples(test, body, body).map(lambda t: f"(if {t[0]} (progn {t[1]}) (progn {t[2]}))"),
+        st.tuples(st.integers(0, 3), body).map(lambda t: f"(dotimes (i {t[0]}) (incf y i) {t[1]})"),
+        body.map(lambda b: f"(dolist (e '(1 2 3)) (push e acc) {b})"),
+        st.tuples(st.integers(0, 3), body, test).map(
+            lambda t: f"(loop for j below {t[0]} do {t[1]} (when {t[2]} (loop-finish)))"),
+        st.tuples(body, test).map(lambda t: f"(block blk {t[0]} (when {t[1]} (return-from blk)) (setq x 0))"),
+        st.tuples(expr, body).map(lambda t: f"(let ((x {t[0]})) {t[1]} (push x acc))"),
+        st.tuples(expr, body).map(lambda t: f"(flet ((f (a) (+ a x))) {t[1]} (setq y (f {t[0]})))"),
+        st.tuples(body, expr).map(lambda t: f"(funcall (lambda (x) {t[0]} (push x acc)) {t[1]})"),
+        st.tuples(body, test).map(lambda t: f"(do ((n 0 (1+ n))) ((or (> n 2) {t[1]})) {t[0]})"),
+    )
+
+
+programs = st.lists(_stmts(3), min_size=1, max_size=4).map(
+    lambda ss: f"(let ((x 1) (y 2) (acc nil) (fs nil)) {' '.join(ss)} "
+               f"(list x y acc (mapcar #'funcall fs)))")
+
+
+@BATCHES
+@given(st.lists(programs, min_size=40, max_size=40))
+def test_control_flow_and_closures_print_as_sbcl(exprs: list[str]) -> None:
+    compare(exprs)
