@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 import sys
+import threading
 import types
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -91,9 +92,15 @@ def _prescan(form: Any, out: set[str]) -> None:
 
 
 class LispProgram:
-    """The Lisp definitions of a domain's files, compiled once."""
+    """The Lisp definitions of a domain's files, compiled once.
+
+    Runs of one program may go on in several threads at once (each
+    :class:`Interpreter` belongs to one thread); compiling, which extends the
+    program's tables, holds the program's lock.
+    """
 
     def __init__(self) -> None:
+        self._lock = threading.RLock()
         self.tables = an.Tables()
         self.names = Names()
         self.toplevel: list[Chunk] = []
@@ -122,12 +129,13 @@ class LispProgram:
     def load_forms(self, forms: Iterable[Any], source: SourceText | None = None) -> None:
         """Compile top-level FORMS (e.g. the defuns of a domain file read by :mod:`shop.reader`)."""
         forms = list(forms)
-        for form in forms:
-            _prescan(form, self.tables.functions)
-        analyzer = an.Analyzer(self.tables, source)
-        for form in forms:
-            node = analyzer.toplevel(form)
-            self._add(generate_toplevel(node, self.names, analyzer.toplevel_fn), self.toplevel)
+        with self._lock:
+            for form in forms:
+                _prescan(form, self.tables.functions)
+            analyzer = an.Analyzer(self.tables, source)
+            for form in forms:
+                node = analyzer.toplevel(form)
+                self._add(generate_toplevel(node, self.names, analyzer.toplevel_fn), self.toplevel)
 
     def _add(self, chunk: Chunk, into: list[Chunk] | None) -> Chunk:
         self.chunks[chunk.code.co_filename] = chunk
@@ -144,20 +152,22 @@ class LispProgram:
         b = BUILTINS.get(name)
         if b is not None and b.standard:
             raise LispProgramError(f"{name} is a COMMON-LISP function and cannot be overridden")
-        self.tables.functions.add(name)
-        self.overrides[name] = fn
+        with self._lock:
+            self.tables.functions.add(name)
+            self.overrides[name] = fn
 
     def expression(self, form: Any, source: SourceText | None = None) -> Chunk:
         """The compiled chunk of a planner form (cached per form object)."""
         cached = self._expressions.get(id(form))
         if cached is not None and cached[0] is form:
             return cached[1]
-        analyzer = an.Analyzer(self.tables, source, splice=True)
-        node = analyzer.expression(form)
-        chunk = self._add(generate_expression(node, self.names, analyzer.toplevel_fn), None)
-        if len(self._expressions) > 100_000:
-            self._expressions.clear()
-        self._expressions[id(form)] = (form, chunk)
+        with self._lock:
+            analyzer = an.Analyzer(self.tables, source, splice=True)
+            node = analyzer.expression(form)
+            chunk = self._add(generate_expression(node, self.names, analyzer.toplevel_fn), None)
+            if len(self._expressions) > 100_000:
+                self._expressions.clear()
+            self._expressions[id(form)] = (form, chunk)
         return chunk
 
     def term_form(self, term: Any) -> Chunk:
@@ -168,9 +178,10 @@ class LispProgram:
             cached = None
         if cached is not None:
             return cached
-        analyzer = an.Analyzer(self.tables)
-        node = analyzer.expression(term)
-        chunk = self._add(generate_expression(node, self.names, analyzer.toplevel_fn), None)
+        with self._lock:
+            analyzer = an.Analyzer(self.tables)
+            node = analyzer.expression(term)
+            chunk = self._add(generate_expression(node, self.names, analyzer.toplevel_fn), None)
         try:
             if len(self._term_forms) > 10_000:
                 self._term_forms.clear()
@@ -203,6 +214,7 @@ class Interpreter:
         self.rt = Runtime(self.fuel, self.trace, self.view, self.ns, self)
         self.bindings: Mapping[str, Any] | None = None
         self._loaded: set[str] = set()
+        self._constants = 0  # how many of the program's constants the namespace holds
         self._function_values: dict[str, Callable[..., Any]] = {}
         self._setup()
         self._run_toplevel()
@@ -256,10 +268,11 @@ class Interpreter:
                 ns[f"w{i}"] = b.fn
             if b.mv is not None:
                 ns[f"x{i}"] = instantiate(b, self.rt, multiple=True)
-        for i, value in enumerate(names.constants):
-            key = f"k{i}"
-            if key not in ns:
-                ns[key] = copy_literal(value) if type(value) in (Cons, LispArray) else value
+        constants = names.constants
+        for i in range(self._constants, len(constants)):  # constants are only ever appended
+            value = constants[i]
+            ns[f"k{i}"] = copy_literal(value) if type(value) in (Cons, LispArray) else value
+        self._constants = len(constants)
         exec(chunk.code, ns)  # noqa: S102 - generated code: our names and a table of constants only
         self._loaded.add(chunk.entry)
 

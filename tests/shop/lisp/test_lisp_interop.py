@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import pytest
 from lisp_run import form, interpreter
 
@@ -165,3 +167,21 @@ def test_forms_read_by_the_planners_reader_compile_with_their_positions() -> Non
     with pytest.raises(LispRuntimeError) as info:
         run_.evaluate(("HELPER", 5))
     assert info.value.where == ("domain.lisp", 3, 3)
+
+
+def test_runs_of_one_program_in_two_threads_compile_new_forms_safely() -> None:
+    program = LispProgram()
+    program.load_text("(defun tag (x) (list 'tagged x))", "tags.lisp")
+    results: dict[int, list[object]] = {}
+
+    def work(k: int) -> None:
+        run_ = program.interpreter()
+        results[k] = [run_.evaluate(form(f"(tag (+ ?x {k * 1000 + n}))"), {"?X": 1}) for n in range(150)]
+
+    workers = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join(120)
+    for k in range(2):
+        assert results[k] == [("TAGGED", k * 1000 + n + 1) for n in range(150)]
