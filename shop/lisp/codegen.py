@@ -181,6 +181,7 @@ class Gen:
         self.builtins_used: set[str] = set()
         self.functions: dict[str, str] = {}
         self.array_vars = _array_variables(root) if root is not None else set()
+        self.rows: dict[tuple[ir.Var, ir.Var], str] = {}  # (matrix, row index) -> the row held in a local
 
     # -- dispatch ---------------------------------------------------------------------------
     # Each context dispatches on the node's class (``val_If``, ``assign_Loop``...), with the
@@ -327,6 +328,11 @@ class Gen:
         if var in self.array_vars:
             v = var.py
             f.emit(f"{v}a, {v}b = _ashape({v})")
+
+    def row_of(self, call: ir.Call, matrix: ir.Var) -> str | None:
+        """The local holding the row CALL indexes, when the enclosing loop hoisted it."""
+        row = call.args[1]
+        return self.rows.get((matrix, row.var)) if isinstance(row, ir.Ref) else None
 
     def shadowed(self, node: ir.Node, f: PyFn) -> ir.Var | None:
         """The array variable NODE reads, when its storage is in this function's locals."""
@@ -640,7 +646,11 @@ class Gen:
                     f.emit(f"else: _aset1({v}, {i}, {value})")
                 else:
                     i, j, value = idx
-                    f.emit(f"if ({i} | {j}) >= 0: {v}b[{i}][{j}] = {value}")
+                    row = self.row_of(node, var)
+                    if row is not None:
+                        f.emit(f"if {j} >= 0: {row}[{j}] = {value}")
+                    else:
+                        f.emit(f"if ({i} | {j}) >= 0: {v}b[{i}][{j}] = {value}")
                     f.emit(f"else: _aset2({v}, {i}, {j}, {value})")
                 return
         e = self.val_Call(node, f)
@@ -911,6 +921,8 @@ class Gen:
         if node.first is not None:
             f.emit(f"{node.first.py} = True")
         counter = f.loop_counter()
+        saved_rows = self.rows
+        self.rows = {**saved_rows, **self._hoist_rows(node, f)}
         assign, step = self._header(node, f)
         saved_exit = getattr(self, "_exit_flag", None)
         self._exit_flag = flag
@@ -927,6 +939,7 @@ class Gen:
                     step()
         finally:
             self._exit_flag = saved_exit
+            self.rows = saved_rows
         if flag is not None:
             f.emit("else:")
             with self.sub(f):
@@ -938,6 +951,43 @@ class Gen:
         self.assign(node.result, f, result)
         if flag is not None:
             f.indent -= 1
+
+    def _hoist_rows(self, node: ir.Loop, f: PyFn) -> dict[tuple[ir.Var, ir.Var], str]:
+        """Hold in locals the matrix rows the loop body indexes with a row that the loop never changes.
+
+        ``(aref m i j)`` in a loop over J reads row I of M on every
+        iteration; when nothing in the loop binds or assigns I (nor M, which
+        is never assigned), the row is looked up once, before the loop.
+        """
+        changed: set[ir.Var] = set()
+        stack: list[Any] = [node]
+        while stack:
+            n = stack.pop()
+            if isinstance(n, ir.Setq):
+                changed.add(n.var)
+            elif isinstance(n, (ir.Let, ir.Do)):
+                changed.update(t for t, *_ in n.binds if isinstance(t, ir.Var))
+            elif isinstance(n, ir.Loop):
+                changed.update(v for v, _ in n.inits)
+                for d, _ in n.drivers:
+                    changed.update(getattr(d, k) for k in ("var", "key", "value") if getattr(d, k, None) is not None)
+            elif isinstance(n, ir.MVBind):
+                changed.update(v for v in n.vars if isinstance(v, ir.Var))
+            stack.extend(ir.children(n))
+        found: dict[tuple[ir.Var, ir.Var], str] = {}
+        for n in self._walk(list(node.body)):
+            if not (isinstance(n, ir.Call) and n.builtin and n.name in ("AREF", "(SETF AREF)")
+                    and len(n.args) == (3 if n.name == "AREF" else 4)):
+                continue
+            matrix, row = self.shadowed(n.args[0], f), n.args[1]
+            if matrix is None or not isinstance(row, ir.Ref) or row.var in changed or row.var.boxed:
+                continue
+            key = (matrix, row.var)
+            if key not in found and key not in self.rows:
+                name = f.tmp()
+                f.emit(f"{name} = _arow({matrix.py}, {matrix.py}b, {self.var_ref(row.var)})")
+                found[key] = name
+        return found
 
     def _walk(self, nodes: list[Any]) -> Iterator[Any]:
         stack = list(nodes)
@@ -1442,6 +1492,9 @@ def _inline_aref(gen: Gen, node: ir.Call, f: PyFn) -> str | None:
         (i,) = idx
         return f"({v}a[{i}] if {i} >= 0 else _aref1({v}, {i}))"
     i, j = idx
+    row = gen.row_of(node, var)
+    if row is not None:
+        return f"({row}[{j}] if {j} >= 0 else _aref2({v}, {i}, {j}))"
     return f"({v}b[{i}][{j}] if ({i} | {j}) >= 0 else _aref2({v}, {i}, {j}))"
 
 

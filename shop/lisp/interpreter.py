@@ -233,7 +233,8 @@ class Interpreter:
             "NIL": NIL, "T": T, "Cons": Cons, "_U": UNSUPPLIED, "_type": type, "_int": int, "_str": str,
             "_LS": LispString, "_HT": HashTable, "_FT": types.FunctionType, "_FLOATS": (SingleFloat, float),
             "_tick": rt.tick, "_s": fuel.limits.check_every, "_CHK": fuel.limits.check_every,
-            "_tickn": self._tick_loop, "_ashape": tabmod.array_shape, "_rt": rt, "_kons": kons, "_G": ns,
+            "_tickn": self._tick_loop, "_ashape": tabmod.array_shape, "_arow": tabmod.array_row,
+            "_rt": rt, "_kons": kons, "_G": ns,
             "_add2": nummod.add2, "_sub2": nummod.sub2, "_mul2": nummod.mul2, "_lt2": nummod.lt2,
             "_gt2": nummod.gt2, "_le2": nummod.le2, "_ge2": nummod.ge2, "_num_eq2": nummod.num_eq2,
             "_car": listmod.car, "_cdr": listmod.cdr, "_aref1": tabmod.aref1, "_aref2": tabmod.aref2,
@@ -432,7 +433,8 @@ class Interpreter:
             return LispRuntimeError(f"{op}: expected numbers", condition_type="TYPE-ERROR")
         if isinstance(e, IndexError):
             return LispRuntimeError("aref: a subscript is out of bounds", condition_type="TYPE-ERROR")
-        if "indices must be integers" in text or "unsupported operand type(s) for |" in text:
+        if "indices must be integers" in text or "unsupported operand type(s) for |" in text or (
+                "'>=' not supported" in text and "and 'int'" in text):
             return LispRuntimeError("aref: expected integer subscripts", condition_type="TYPE-ERROR")
         return LispRuntimeError(f"type error: {text}", condition_type="TYPE-ERROR")
 

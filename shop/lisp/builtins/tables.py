@@ -288,6 +288,13 @@ class _NotVector:
         aset(self.a, i, value)
 
 
+def array_row(a: Any, rows: Any, i: Any) -> Any:
+    """Row I of the matrix A (whose rows are ROWS), or a stand-in taking subscripts the general way."""
+    if type(rows) is list and type(i) is int and 0 <= i < len(rows):
+        return rows[i]
+    return _Row(a, i)
+
+
 def array_shape(a: Any) -> tuple[Any, Any]:
     """What compiled code keeps of an array it indexes: its vector storage and its rows.
 

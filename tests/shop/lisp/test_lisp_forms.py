@@ -184,6 +184,12 @@ PLACES = [
     ("(let ((a (make-array '(2 2) :initial-element 0))) (setf (aref a 1 0) 'x) a)", "#2A((0 0) (X 0))"),
     ("(let ((v (vector 1 2 3))) (setf (svref v 0) 'a (elt v 2) 'c) v)", "#(A 2 C)"),
     ("(let ((i 0) (a (make-array 3 :initial-element 0))) (incf (aref a (incf i))) (list i a))", "(1 #(0 1 0))"),
+    ("(let ((m (make-array '(3 3) :initial-element 0))) (dotimes (i 3) (dotimes (j 3) (setf (aref m i j) (+ i j)))) m)",
+     "#2A((0 1 2) (1 2 3) (2 3 4))"),
+    ("(let ((m (make-array '(2 2) :initial-contents '((1 2) (3 4)))) (i 0) (acc nil)) "
+     "(dotimes (j 2) (push (aref m i j) acc) (setq i 1)) acc)", "(4 1)"),
+    ("(let ((m (make-array '(2 2) :initial-contents '((1 2) (3 4)))) (acc nil)) "
+     "(dotimes (i 2) (dotimes (j 2) (let ((i (- 1 i))) (push (aref m i j) acc)))) acc)", "(2 1 4 3)"),
     ("(let ((a 1) (b 2)) (rotatef a b) (list a b))", "(2 1)"),
     ("(let ((a 1) (b 2)) (list (shiftf a b 3) a b))", "(1 2 3)"),
     ("(let ((p (list :a 1))) (setf (getf p :b) 2 (getf p :a) 0) (list (getf p :a) (getf p :b)))", "(0 2)"),
@@ -286,6 +292,10 @@ ERRORS = [
     ("(setq t 1)", LispProgramError, "expected a variable"),
     ("(let ((pi 3)) pi)", LispProgramError, "the constant PI cannot be bound"),
     ("(throw 'nowhere 1)", LispRuntimeError, "no catch is active"),
+    ("(let ((m (make-array '(2 2)))) (dotimes (j 3) (aref m 0 j)))", LispRuntimeError, "out of bounds"),
+    ("(let ((m (make-array '(2 2))) (i 5)) (dotimes (j 2) (aref m i j)))", LispRuntimeError, "out of bounds"),
+    ("(let ((v (vector 1 2)) (i 0)) (dotimes (j 1) (aref v i j)))", LispRuntimeError, "2 subscripts"),
+    ("(let ((m (make-array '(2 2))) (i 0)) (dolist (j '(a)) (aref m i j)))", LispRuntimeError, "subscript"),
     ("(defun lost () (let (f) (block b (setq f (lambda () (return-from b 1)))) f)) (funcall (lost))",
      LispRuntimeError, "no longer active"),
 ]
