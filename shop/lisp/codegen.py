@@ -824,13 +824,28 @@ class Gen:
         f.emit(f"({''.join(v.py + ', ' for v, _ in node.fns)}) = {factory}({', '.join(v.py for v in outer)})")
 
     # -- blocks -------------------------------------------------------------------------------------
-    def _block(self, info: ir.BlockInfo, f: PyFn, body: Callable[[], None], result: str | None) -> None:
-        """Run BODY inside the constructs that INFO's exits need (try for raises, a loop for breaks)."""
-        if info.raises:
+    def _catch_exits_open(self, info: ir.BlockInfo | None, f: PyFn) -> None:
+        """Open the ``try`` that catches the ``return-from`` forms raised to INFO (if any are)."""
+        if info is not None and info.raises:
             assert info.tag is not None
             f.emit(f"{info.tag.py} = _Tag()")
             f.emit("try:")
             f.indent += 1
+
+    def _catch_exits_close(self, info: ir.BlockInfo | None, f: PyFn, result: str) -> None:
+        """Close it: a raised exit's value becomes RESULT."""
+        if info is not None and info.raises:
+            assert info.tag is not None
+            f.indent -= 1
+            e = f.tmp()
+            f.emit(f"except _BX as {e}:")
+            with self.sub(f):
+                f.emit(f"if {e}.tag is not {info.tag.py}: raise")
+                f.emit(f"{result} = {e}.value")
+
+    def _block(self, info: ir.BlockInfo, f: PyFn, body: Callable[[], None], result: str | None) -> None:
+        """Run BODY inside the constructs that INFO's exits need (try for raises, a loop for breaks)."""
+        self._catch_exits_open(info, f)
         if info.breaks:
             f.emit("while True:")
             f.indent += 1
@@ -839,14 +854,7 @@ class Gen:
             f.indent -= 1
         else:
             body()
-        if info.raises:
-            assert info.tag is not None
-            f.indent -= 1
-            e = f.tmp()
-            f.emit(f"except _BX as {e}:")
-            with self.sub(f):
-                f.emit(f"if {e}.tag is not {info.tag.py}: raise")
-                f.emit(f"{info.py} = {e}.value")
+        self._catch_exits_close(info, f, info.py)
 
     def assign_Block(self, node: ir.Block, f: PyFn, target: str) -> None:
         info = node.info
@@ -883,20 +891,9 @@ class Gen:
     def assign_Loop(self, node: ir.Loop, f: PyFn, target: str) -> None:
         info = node.block
         result = info.py if info is not None else f.tmp()
-        if info is not None and info.raises:
-            assert info.tag is not None
-            f.emit(f"{info.tag.py} = _Tag()")
-            f.emit("try:")
-            f.indent += 1
+        self._catch_exits_open(info, f)
         self._loop(node, f, result)
-        if info is not None and info.raises:
-            assert info.tag is not None
-            f.indent -= 1
-            e = f.tmp()
-            f.emit(f"except _BX as {e}:")
-            with self.sub(f):
-                f.emit(f"if {e}.tag is not {info.tag.py}: raise")
-                f.emit(f"{result} = {e}.value")
+        self._catch_exits_close(info, f, result)
         if target != result:
             f.emit(f"{target} = {result}")
 
@@ -1185,11 +1182,7 @@ class Gen:
         result = info.py
         let = ir.Let([(t, init) for t, init, _ in node.binds], ir.Const(NIL), node.sequential)
         specials = self._let_open(let, f)
-        if info.raises:
-            assert info.tag is not None
-            f.emit(f"{info.tag.py} = _Tag()")
-            f.emit("try:")
-            f.indent += 1
+        self._catch_exits_open(info, f)
         mark = len(f.lines)
         cond = self.test(node.end, f)
         pure = len(f.lines) == mark
@@ -1230,14 +1223,7 @@ class Gen:
             f.emit(f"if {flag}:")
         with self.sub(f):
             self.assign(node.result, f, result)
-        if info.raises:
-            assert info.tag is not None
-            f.indent -= 1
-            e = f.tmp()
-            f.emit(f"except _BX as {e}:")
-            with self.sub(f):
-                f.emit(f"if {e}.tag is not {info.tag.py}: raise")
-                f.emit(f"{result} = {e}.value")
+        self._catch_exits_close(info, f, result)
         self._let_close(specials, f)
         if target != result:
             f.emit(f"{target} = {result}")

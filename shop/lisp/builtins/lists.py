@@ -436,12 +436,15 @@ def getf(plist: Any, indicator: Any, default: Any = NIL) -> Any:
     return default
 
 
-@builtin("SUBST", rt=True)
-def subst(rt: Runtime, new: Any, old: Any, tree: Any, *kw: Any) -> Any:
-    test, key = _finder(rt, kw, "subst") if kw else (eql, None)
+_KEEP = object()
+
+
+def _replace_in_tree(rt: Runtime, tree: Any, replacement: Callable[[Any], Any]) -> Any:
+    """TREE with every subtree for which REPLACEMENT gives a value replaced; shared where unchanged."""
 
     def walk(x: Any) -> Any:
-        if test(old, x if key is None else key(x)):
+        new = replacement(x)
+        if new is not _KEEP:
             return new
         if type(x) is Cons:
             a, d = walk(x.car), walk(x.cdr)
@@ -454,25 +457,22 @@ def subst(rt: Runtime, new: Any, old: Any, tree: Any, *kw: Any) -> Any:
     return walk(tree)
 
 
+@builtin("SUBST", rt=True)
+def subst(rt: Runtime, new: Any, old: Any, tree: Any, *kw: Any) -> Any:
+    test, key = _finder(rt, kw, "subst") if kw else (eql, None)
+    return _replace_in_tree(rt, tree, lambda x: new if test(old, x if key is None else key(x)) else _KEEP)
+
+
 @builtin("SUBLIS", rt=True)
 def sublis(rt: Runtime, alist: Any, tree: Any, *kw: Any) -> Any:
     test, key = _finder(rt, kw, "sublis") if kw else (eql, None)
     pairs = [(e.car, e.cdr) for e in items_of(alist, "sublis") if type(e) is Cons]
 
-    def walk(x: Any) -> Any:
+    def replacement(x: Any) -> Any:
         k = x if key is None else key(x)
-        for old, new in pairs:
-            if test(k, old):
-                return new
-        if type(x) is Cons:
-            a, d = walk(x.car), walk(x.cdr)
-            if a is x.car and d is x.cdr:
-                return x
-            rt.fuel.cells += 1
-            return Cons(a, d)
-        return x
+        return next((new for old, new in pairs if test(k, old)), _KEEP)
 
-    return walk(tree)
+    return _replace_in_tree(rt, tree, replacement)
 
 
 # -- lists as sets ------------------------------------------------------------------------
