@@ -1,9 +1,13 @@
 # The paper's split on one host: a workstation that plans and a robot capped
-# like a Khepera III's KoreBot II (128 MB).  `docker compose up` runs the
-# forklift job; `docker compose --profile sbcl up robot-sbcl` runs it against
-# the real SHOP2 under SBCL, with SHOP2's sources mounted from the host;
-# `docker compose --profile replicas up robot-replicas` runs it through
-# HAProxy in front of two workstation replicas (deploy/haproxy/haproxy.cfg).
+# like a Khepera III's KoreBot II (128 MB).  Run the forklift job and stop
+# when the robot is done, with the robot's exit status:
+#   docker compose up --build --abort-on-container-exit --exit-code-from robot
+# and against the real SHOP2 under SBCL (SHOP2's sources mounted from the host):
+#   docker compose --profile sbcl up --build --abort-on-container-exit --exit-code-from robot-sbcl robot-sbcl
+# and through HAProxy in front of two workstation replicas (deploy/haproxy/haproxy.cfg):
+#   docker compose --profile replicas up --build --abort-on-container-exit --exit-code-from robot-replicas robot-replicas
+# (plain `docker compose up` leaves the workstation running after the job).
+# Every service that runs the project's image can build it.
 services:
   workstation:
     build:
@@ -15,6 +19,9 @@ services:
       - "7777"
 
   robot:
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     depends_on:
       - workstation
@@ -47,6 +54,9 @@ services:
 
   robot-sbcl:
     profiles: ["sbcl"]
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     depends_on:
       - workstation-sbcl
@@ -67,6 +77,9 @@ services:
   # robot whose replica dies asks a live one again with the same :id.
   workstation-1:
     profiles: ["replicas"]
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
     expose:
@@ -79,6 +92,9 @@ services:
 
   workstation-2:
     profiles: ["replicas"]
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
     expose:
@@ -104,6 +120,9 @@ services:
 
   robot-replicas:
     profiles: ["replicas"]
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     depends_on:
       - haproxy

@@ -12,7 +12,7 @@ from __future__ import annotations
 import struct
 from decimal import ROUND_HALF_UP, Decimal, localcontext
 from fractions import Fraction
-from typing import Any, Union
+from typing import Any
 
 __all__ = [
     "Dotted",
@@ -91,14 +91,38 @@ def format_single(x: float) -> str:
 
 
 def format_double(x: float) -> str:
-    """A Lisp double-float as SBCL prints it (with a d0 exponent marker)."""
-    r = repr(x)
-    if "e" in r:
-        m, e = r.split("e")
-        if "." not in m:
-            m += ".0"
-        return f"{m}d{int(e)}"
-    return r + "d0"
+    """A Lisp double-float as SBCL prints it: fixed from 1e-3 to 1e7, else a d exponent.
+
+    The digits are the shortest that read back (Python's repr); when two
+    are equally close, SBCL prints the one farther from zero, and so do we.
+    """
+    if x != x or x in (float("inf"), float("-inf")):
+        return repr(x)
+    if x == 0.0:
+        return "-0.0d0" if str(x)[0] == "-" else "0.0d0"
+    d = Decimal(repr(x))
+    exact = Decimal(x)
+    if d != exact and abs(d) < abs(exact):
+        unit = Decimal(1).scaleb(int(d.as_tuple().exponent))
+        other = d + unit if d > 0 else d - unit
+        if abs(other - exact) == abs(exact - d) and float(other) == x:
+            d = other
+    _, digit_tuple, exp = d.as_tuple()
+    digits = "".join(map(str, digit_tuple))
+    stripped = digits.rstrip("0") or "0"
+    point = len(digits) + int(exp)  # where the decimal point falls in DIGITS
+    digits = stripped
+    if 1e-3 <= abs(x) < 1e7:
+        if point <= 0:
+            body = "0." + "0" * (-point) + digits
+        elif point >= len(digits):
+            body = digits + "0" * (point - len(digits)) + ".0"
+        else:
+            body = digits[:point] + "." + digits[point:]
+    else:
+        body = digits[0] + "." + (digits[1:] or "0") + f"d{point - 1}"
+        return ("-" if x < 0 else "") + body
+    return ("-" if x < 0 else "") + body + "d0"
 
 
 class LispString(str):
@@ -193,4 +217,4 @@ def format_term(x: Any) -> str:
     return str(x)
 
 
-Number = Union[int, float, Fraction]
+Number = int | float | Fraction

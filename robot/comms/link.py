@@ -116,6 +116,8 @@ class WorkstationLink:
         self.connects = 0
         self.failed_attempts = 0
         self.resends = 0
+        #: Called as ``listener(failed_attempts, error)`` after each refused or timed-out connect.
+        self.attempt_listeners: list[Callable[[int, str], None]] = []
         self._preferred = 0  # the entry that answered last: tried first
         #: Names this run of the robot in its message ids: a workstation remembers (sender, id)
         #: for a while, and a restarted robot must not reuse an id for a different request.
@@ -166,6 +168,8 @@ class WorkstationLink:
                 reason = connect_error_reason(exc, self.config.connect_timeout_s)
                 failures.append(f"{name} ({reason})")
                 outage.last_error = reason
+                for listener in self.attempt_listeners:
+                    listener(self.failed_attempts, reason)
                 continue
             self.connects += 1
             self._preferred = index

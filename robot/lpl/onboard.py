@@ -17,7 +17,12 @@ from typing import Any
 from ..errors import NoPlanError
 from .terms import Atom, Step, format_atom
 
-__all__ = ["ShopValidator", "OnboardPlanner", "problem_text", "domain_task_names"]
+__all__ = ["ShopValidator", "OnboardPlanner", "problem_text", "domain_task_names", "preload"]
+
+
+def preload() -> None:
+    """Import the planner now, before the robot caps its memory, so no import runs under the cap."""
+    import shop  # noqa: F401
 
 
 def problem_text(domain: str, name: str, state: Sequence[Atom], tasks: Sequence[Atom]) -> str:

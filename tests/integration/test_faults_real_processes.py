@@ -215,7 +215,7 @@ def test_a_robot_killed_mid_job_leaves_its_library_intact_and_does_the_job_when_
         code, out, err = again.finish()
     assert code == 0, err[-3000:]
     assert "=== job 1 done: (UNLOAD ROBOT1 BLOCK1 NODE11) ===" in out
-    assert "plan: 4 steps from the library" in out and "plan requests sent: 0" in out
+    assert "plan: 4 steps from the plan library" in out and "plan requests sent: 0" in out
     assert pobs_of(out) == FIG9
 
 

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import asyncio
 import os
+import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -183,6 +185,18 @@ def test_the_time_limit_still_stops_a_plan_passed_on_to_a_worker(domains: Path) 
     run(body())
 
 
+@pytest.fixture
+def default_recursion_limit() -> Iterator[None]:
+    """Python's default depth for the server's thread (shop.lisp raises it for the process when imported)."""
+    before = sys.getrecursionlimit()
+    sys.setrecursionlimit(1000)
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(before)
+
+
+@pytest.mark.usefixtures("default_recursion_limit")
 def test_a_proof_too_deep_for_the_servers_stack_is_made_by_a_worker(domains: Path) -> None:
     async def body() -> None:
         # A budget no proof of this size reaches: only running out of stack passes it on.
