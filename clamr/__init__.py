@@ -47,6 +47,7 @@ from .errors import (
     ProtocolError,
     RemoteProtocolError,
     RequestFailed,
+    UsageError,
     ValidationError,
 )
 from .framing import DEFAULT_MAX_LINE_BYTES
@@ -81,5 +82,5 @@ __all__ = [
     "NEED_DATA", "NeedData", "Obligation", "ObligationState", "RequestKind", "ReplyKind",
     # errors
     "ClamrError", "ProtocolError", "LocalProtocolError", "RemoteProtocolError", "ValidationError",
-    "DecodeError", "ClamrConnectionClosed", "ClamrTimeout", "RequestFailed",
+    "DecodeError", "ClamrConnectionClosed", "ClamrTimeout", "RequestFailed", "UsageError",
 ]

@@ -22,7 +22,7 @@ from .closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from .codec import decode, encode_text
 from .connection import ConnectionClosed, ProtocolViolation
 from .constructors import acknowledge
-from .errors import ClamrError, DecodeError, LocalProtocolError
+from .errors import ClamrError, DecodeError, LocalProtocolError, UsageError
 from .framing import DEFAULT_MAX_LINE_BYTES, LineBuffer, Overlong, TooDeep, Truncated
 from .model import AnyMessage, Message
 from .pretty import pretty
@@ -63,7 +63,7 @@ def _parser() -> argparse.ArgumentParser:
 def _address(text: str) -> tuple[str, int]:
     host, sep, port = text.rpartition(":")
     if not sep or not host or not port.isdigit():
-        raise ValueError(f"expected HOST:PORT, found {text!r}")
+        raise UsageError(f"expected HOST:PORT, found {text!r}")
     return host, int(port)
 
 

@@ -19,7 +19,7 @@ from types import MappingProxyType
 from typing import Final, TypeAlias
 
 from .codec import DEFAULT_MAX_DEPTH, decode, encode
-from .errors import DecodeError, LocalProtocolError
+from .errors import DecodeError, LocalProtocolError, ValidationError
 from .framing import DEFAULT_MAX_LINE_BYTES, LineBuffer, Overlong, TooDeep, Truncated
 from .model import AnyMessage, Conditional, Id, Message, Sequence
 from .states import (
@@ -84,7 +84,7 @@ class ProtocolViolation:
         if type(self.kind) is not ViolationKind:
             object.__setattr__(self, "kind", ViolationKind(self.kind))
         if not self.reason:
-            raise ValueError("a ProtocolViolation needs a reason")
+            raise ValidationError("a ProtocolViolation needs a reason")
 
     def __str__(self) -> str:
         col = f", column {self.column}" if self.column is not None else ""
@@ -321,7 +321,9 @@ def _check(
         what = message.performative.value if type(message) is Message else type(message).__name__.upper()
         return ViolationKind.MISSING_ID, f"expected :id on a {what} so it can be answered, found none"
     if mid is not None and (requests.id_used(mid) or mid in requests.open):
-        return ViolationKind.DUPLICATE_ID, f"expected a fresh :id, found {mid}, which {peer} used before on this connection"
+        return ViolationKind.DUPLICATE_ID, (
+            f"expected a fresh :id, found {mid}, which {peer} used before on this connection"
+        )
     rk = reply_kind(message)
     if rk is not None:
         target = message.in_reply_to

@@ -19,6 +19,7 @@ __all__ = [
     "ClamrConnectionClosed",
     "ClamrTimeout",
     "RequestFailed",
+    "UsageError",
 ]
 
 
@@ -82,3 +83,11 @@ class RequestFailed(ClamrError):
         super().__init__(f"request failed: {reason}")
         self.reply = reply
         self.reason = reason
+
+
+class UsageError(ClamrError, ValueError):
+    """A caller passed an argument that cannot work: a limit below one, an address without a port.
+
+    Not a protocol matter (nothing was sent or received); a ``ValueError``
+    too, because that is what such a mistake has always been in Python.
+    """

@@ -19,6 +19,8 @@ from __future__ import annotations
 import re
 from typing import Final
 
+from .errors import UsageError
+
 __all__ = ["DEFAULT_MAX_LINE_BYTES", "LineBuffer", "Line", "Overlong", "TooDeep", "Truncated"]
 
 #: Default cap on one line, in bytes (1 MiB).  A 10,000-step forklift plan
@@ -77,9 +79,9 @@ class LineBuffer:
 
     def __init__(self, max_line_bytes: int = DEFAULT_MAX_LINE_BYTES, max_depth: int | None = None) -> None:
         if max_line_bytes < 1:
-            raise ValueError(f"expected a positive max_line_bytes, found {max_line_bytes}")
+            raise UsageError(f"expected a positive max_line_bytes, found {max_line_bytes}")
         if max_depth is not None and max_depth < 1:
-            raise ValueError(f"expected a positive max_depth, found {max_depth}")
+            raise UsageError(f"expected a positive max_depth, found {max_depth}")
         self.max_line_bytes = max_line_bytes
         self.max_depth = max_depth
         self._buf = bytearray()

@@ -22,6 +22,7 @@ __all__ = [
     "PlannerOutputError",
     "SetupError",
     "WorkdirError",
+    "ShuttingDown",
 ]
 
 
@@ -87,6 +88,12 @@ class PlannerOutputError(PlannerError):
     """The planner's standard output is not what SHOP2 prints, or too large."""
 
     reason = "planner-output"
+
+
+class ShuttingDown(WorkstationError):
+    """The workstation is closing and takes no new plan requests; the robot may ask another, or later."""
+
+    reason = "shutting-down"
 
 
 class SetupError(WorkstationError):

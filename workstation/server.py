@@ -4,87 +4,39 @@ Shaped after hypercorn: :func:`clamr.aio.serve` accepts and gives each
 connection a :class:`clamr.aio.ClamrStream` (sans-I/O
 :class:`clamr.Connection` underneath, idle read timeout, serialised writes
 with a write timeout, ``finally: close``); a :class:`RobotConnection` turns
-its events into answers. Planning runs in tasks so a robot can ask for
-several plans, or for the status, while one is being made.
+its events into answers.  A PLAN request, once acknowledged, is handed to
+the server's :class:`~workstation.pipeline.PlanPipeline`, which owns every
+plan in progress, so a robot can ask for several plans, or for the status,
+while one is being made, and a shutdown sees them all.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import errno
 import itertools
 import logging
-import re
 import shutil
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
 import clamr
-from clamr import Keyword, Message, Performative, ProtocolViolation, Symbol
+from clamr import Message, Performative, ProtocolViolation
 from clamr.aio import ClamrServer, ClamrStream, serve
-from shop import LispString
-from workstation.answers import KEPT_FAILURES, Claim, RecentAnswers, fingerprint
-from workstation.backends import Backend, PlanJob, PlanOutcome, make_backend
+from workstation.answers import RecentAnswers
+from workstation.backends import Backend, make_backend
 from workstation.config import WorkstationConfig
-from workstation.errors import RequestError, WorkdirError, WorkstationError
 from workstation.limits import Dispatcher, TokenBucket
-from workstation.problem import PlanRequest, make_plan_request, render_problem, write_problem
+from workstation.pipeline import PlanPipeline
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
 from workstation.stats import Stats
+from workstation.wire import plan_to_wire, to_request_value
 
 log = logging.getLogger(__name__)
 
 __all__ = ["WorkstationServer", "RobotConnection", "to_request_value", "plan_to_wire"]
-
-
-def to_request_value(value: object) -> object:
-    """A CLAMR value as the problem writer's plain data; strings are refused.
-
-    Symbols become their names, keywords ``:name``; a CLAMR string has no
-    place in a planning problem, so it is reported instead of passed on.
-    """
-    if isinstance(value, Symbol):
-        return value.name
-    if isinstance(value, Keyword):
-        return ":" + value.name
-    if isinstance(value, tuple):
-        return tuple(to_request_value(v) for v in value)
-    if isinstance(value, str):
-        raise RequestError(f"expected symbols, numbers and lists in a PLAN request, found the string {value[:40]!r}")
-    return value
-
-
-#: Plan symbols already made wire symbols (immutable, so shared): plans repeat the same few names.
-_WIRE_SYMBOLS: dict[str, Symbol] = {}
-_WIRE_SYMBOLS_MAX = 4096
-
-
-def _wire_symbol(name: str) -> Symbol:
-    symbol = _WIRE_SYMBOLS.get(name)
-    if symbol is None:
-        symbol = Symbol(name.lower())  # validates; a name CLAMR cannot carry raises here, uncached
-        if len(_WIRE_SYMBOLS) >= _WIRE_SYMBOLS_MAX:
-            _WIRE_SYMBOLS.clear()
-        _WIRE_SYMBOLS[name] = symbol
-    return symbol
-
-
-def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
-    """Plan steps as CLAMR values: symbols lower case (as in the paper's exchange)."""
-    def convert(item: Any) -> Any:
-        if isinstance(item, tuple):
-            return tuple(convert(i) for i in item)
-        if isinstance(item, LispString):
-            return clamr.Text(item)  # sent as a CLAMR string, not taken for a symbol's name
-        if isinstance(item, str):
-            return _wire_symbol(item)
-        return item
-
-    return [convert(step) for step in steps]
 
 
 class RobotConnection:
@@ -126,7 +78,13 @@ class RobotConnection:
                                              sender=self.config.name, code=code))
 
     async def run(self) -> None:
-        """Serve until the robot closes, idles out, or the server shuts down."""
+        """Serve until the robot closes, idles out, or the server shuts down.
+
+        When the robot's side ends, the connection still waits for the plans
+        it asked for, since a robot that half-closed is owed their answers.
+        A cancellation is never held up by them: the plans belong to the
+        server's pipeline, which answers or cancels them itself.
+        """
         self.server.stats.connections += 1
         try:
             while True:
@@ -137,10 +95,9 @@ class RobotConnection:
                 if isinstance(event, clamr.ConnectionClosed):
                     break
                 await self.handle(event)
+            while self.tasks:
+                await asyncio.wait(list(self.tasks))  # never raises a plan's outcome; a cancellation gets through
         finally:
-            for task in list(self.tasks):
-                with contextlib.suppress(BaseException):
-                    await task
             self.server.stats.connections -= 1
 
     async def handle(self, event: object) -> None:
@@ -173,11 +130,9 @@ class RobotConnection:
                                    "requests in flight on one connection, found more; wait for answers")
                 return
             await self.send(clamr.acknowledge(event, id=self.next_id(), sender=self.config.name))
-            task = asyncio.ensure_future(self.server.answer_plan(self, event))
+            task = self.server.pipeline.submit(self, event)
             self.tasks.add(task)
             task.add_done_callback(self.tasks.discard)
-            self.server._plan_tasks.add(task)
-            task.add_done_callback(self.server._plan_tasks.discard)
             return
         if event.performative is Performative.QUERY and event.action is not None and event.action.is_("status"):
             await self.send(clamr.inform_status(event, self.server.status(), id=self.next_id(),
@@ -209,12 +164,13 @@ class WorkstationServer:
         self.answers = RecentAnswers(config.answer_cache_count, config.answer_cache_bytes, config.answer_cache_age_s)
         self.log = RequestLog()
         self.message_ids = itertools.count(1)
-        self.problem_seq = itertools.count(1)
         self._own_workdir = config.workdir is None
         self.workdir = Path(tempfile.mkdtemp(prefix="workstation-")) if config.workdir is None else Path(config.workdir)
         self.workdir.mkdir(parents=True, exist_ok=True)
+        self.pipeline = PlanPipeline(config, registry=self.registry, backend=self.backend, dispatcher=self.dispatcher,
+                                     stats=self.stats, answers=self.answers, request_log=self.log,
+                                     workdir=self.workdir)
         self._server: ClamrServer | None = None
-        self._plan_tasks: set[asyncio.Task[None]] = set()
         self.shutting_down = False
         self.host = config.host
         self.port = config.port
@@ -273,156 +229,6 @@ class WorkstationServer:
             **self.backend.status(),
         }
 
-    def _stem(self, message: Message, seq: int) -> str:
-        parts = [f"{seq:06d}"]
-        for value in (message.sender, message.id):
-            text = str(value) if value is not None else ""
-            if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", text):
-                parts.append(text.lower())
-        return "-".join(parts)
-
-    async def answer_plan(self, conn: RobotConnection, message: Message) -> None:
-        """Validate, look up recent answers, write the problem file, plan, answer. Every path answers once."""
-        started = time.perf_counter()
-        answer = _Answer(message)
-        claim: Claim | None = None
-        self.stats.in_flight += 1
-        try:
-            try:
-                if self.shutting_down:
-                    raise _ShuttingDown()
-                answer.request = self._plan_request(message)
-                entry = self.registry.lookup(answer.request.domain)
-                entry.check_tasks(answer.request.tasks)  # the same answer from every backend, before any planner runs
-                text = render_problem(answer.request)
-                key = RecentAnswers.key(message) if self.answers.enabled else None
-                if key is not None:
-                    claim = self.answers.claim(key, fingerprint(text))
-                    if claim.kind != "new":
-                        await self._answer_again(conn, answer, claim, started)
-                        return
-                path = self._write_problem(answer.request, self._stem(message, next(self.problem_seq)), text)
-                answer.problem_file = path
-                job = PlanJob(request=answer.request, domain=entry, problem_file=path, problem_text=text,
-                              timeout_s=self.config.timeout_s, label=path.stem)
-                answer.outcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
-                if not answer.outcome.found:
-                    answer.fail("no-plan", f"the planner found no plan for {answer.request.task_summary} from "
-                                           "the given state; check the state facts and the task")
-            except _ShuttingDown:
-                answer.fail("shutting-down", "the workstation is shutting down; ask another or retry after it restarts")
-            except asyncio.CancelledError:
-                answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
-                                             "retry after it restarts")
-                await self._deliver(conn, answer, started, claim)
-                claim = None
-                raise
-            except clamr.ClamrError as exc:
-                answer.fail("bad-request", str(exc))
-            except WorkstationError as exc:
-                answer.fail(exc.reason, str(exc))
-            except Exception as exc:  # an acknowledged request is always answered
-                log.exception("request %s failed inside the workstation", message.id)
-                answer.fail("internal-error", f"expected to plan, found a fault inside the workstation "
-                                              f"({type(exc).__name__}: {exc}); it has been logged")
-            await self._deliver(conn, answer, started, claim)
-            claim = None
-        finally:
-            self.stats.in_flight -= 1
-            if claim is not None and claim.kind == "new":
-                self.answers.abandon(claim)
-            if answer.problem_file is not None and not self.config.keep_files:
-                with contextlib.suppress(OSError):
-                    answer.problem_file.unlink()
-
-    def _write_problem(self, request: PlanRequest, stem: str, text: str) -> Path:
-        try:
-            return write_problem(request, self.workdir, stem, text)
-        except OSError as exc:  # the work directory is gone, read-only, full ...
-            raise WorkdirError(f"expected to write the problem file under {self.workdir}, found: {exc}; the "
-                               "workstation's operator must fix its work directory; retry later",
-                               full=exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)) from exc
-
-    def _plan_request(self, message: Message) -> PlanRequest:
-        params = message.params
-        return make_plan_request(
-            to_request_value(params.get("domain")) if params.get("domain") is not None else None,
-            to_request_value(params.get("problem")) if params.get("problem") is not None else None,
-            to_request_value(params.get("state", ())),
-            to_request_value(params.get("tasks", ())),
-        )
-
-    async def _answer_again(self, conn: RobotConnection, answer: _Answer, claim: Claim, started: float) -> None:
-        """A request seen before: its reply again, the reply of the run in progress, or a duplicate-id failure."""
-        message = answer.message
-        if claim.kind == "conflict":
-            answer.fail("duplicate-id", f"expected a new :id for a different request, found {message.id}, which "
-                                        f"{message.sender} used {claim.age_s:.0f} s ago for another request; "
-                                        "give every request its own id")
-            await self._deliver(conn, answer, started, None)
-            return
-        if claim.kind == "joined":
-            try:
-                reply = await asyncio.shield(claim.pending)
-            except asyncio.CancelledError:
-                if not claim.pending.cancelled():
-                    raise  # this task itself is being cancelled
-                answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
-                                             "retry after it restarts")
-                await self._deliver(conn, answer, started, None)
-                return
-        else:
-            reply = claim.reply
-        answer.note = "answer sent again" if claim.kind == "answered" else "joined the same request in progress"
-        await self._deliver(conn, answer, started, None, reply)
-
-    async def _plan_with_deadline(self, job: PlanJob) -> PlanOutcome:
-        # Backends enforce the time limit themselves; this outer bound is a safety net.
-        from workstation.errors import PlannerTimeout
-
-        try:
-            async with asyncio.timeout(job.timeout_s + 10.0):  # no extra task per request, unlike wait_for
-                return await self.backend.plan(job)
-        except TimeoutError:
-            raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found none (abandoned)") from None
-
-    def _reply(self, conn: RobotConnection, answer: _Answer, elapsed_ms: float) -> clamr.AnyMessage:
-        """The INFORM for ``answer``: its plan, or its failure (also when CLAMR cannot carry the plan)."""
-        message, outcome = answer.message, answer.outcome
-        if answer.code is None and outcome is not None:
-            try:
-                return clamr.inform_plan(
-                    message, plan_to_wire(outcome.steps), id=conn.next_id(), sender=self.config.name,
-                    cost=float(outcome.cost) if outcome.cost is not None else float(len(outcome.steps)),
-                    backend=self.backend.name, elapsed_ms=round(elapsed_ms, 3),
-                )
-            except clamr.ClamrError as exc:
-                answer.fail("planner-output", f"the plan holds something CLAMR cannot carry: {exc}")
-        assert answer.code is not None
-        return clamr.inform_failure(message, reason=f"{answer.code}: {answer.detail}", id=conn.next_id(),
-                                    sender=self.config.name, code=answer.code, backend=self.backend.name)
-
-    async def _deliver(self, conn: RobotConnection, answer: _Answer, started: float, claim: Claim | None,
-                       reply: clamr.AnyMessage | None = None) -> None:
-        """Send the reply (made now unless given), settle the claim, count it and log it."""
-        elapsed_ms = (time.perf_counter() - started) * 1000.0
-        if reply is None:
-            reply = self._reply(conn, answer, elapsed_ms)
-        if claim is not None:
-            keep = answer.code is None or answer.code in KEPT_FAILURES
-            self.answers.settle(claim, reply, keep)
-        if answer.note:
-            self.stats.record_repeat()
-        else:
-            self.stats.record(elapsed_ms, answer.code)
-        await conn.send(reply)  # the robot first, the log line after
-        if self.log.enabled:
-            outcome = answer.outcome
-            self.log.request(robot=str(answer.message.sender or conn.peer), request_id=str(answer.message.id),
-                             tasks=answer.request.task_summary if answer.request else "?", backend=self.backend.name,
-                             steps=len(outcome.steps) if outcome is not None and answer.code is None else None,
-                             elapsed_ms=elapsed_ms, failure=answer.code, detail=answer.detail, again=answer.note)
-
     def _remove_workdir(self) -> None:
         if self._own_workdir:
             shutil.rmtree(self.workdir, ignore_errors=True)
@@ -434,16 +240,8 @@ class WorkstationServer:
         self.shutting_down = True
         if self._server is not None:
             self._server.close()
-        # Wait for plans in progress, bounded by the grace period, then fail the rest.
-        deadline = time.monotonic() + self.config.shutdown_grace_s
-        while self._plan_tasks and time.monotonic() < deadline:
-            await asyncio.wait(list(self._plan_tasks), timeout=max(0.0, deadline - time.monotonic()))
-        pending = list(self._plan_tasks)
-        for task in pending:
-            task.cancel()
-        for task in pending:
-            with contextlib.suppress(BaseException):
-                await asyncio.wait_for(task, 3.0)
+        # Plans in progress finish within the grace period; the rest are answered shutting-down.
+        await self.pipeline.close(self.config.shutdown_grace_s)
         # Closing the backend kills and reaps its processes, so cancelled plans end too.
         await self.backend.close()
         # End each connection by dropping its socket, so its read loop finishes normally.
@@ -453,26 +251,3 @@ class WorkstationServer:
             with contextlib.suppress(Exception):
                 await asyncio.wait_for(self._server.aclose(grace_s=3.0), 6.0)
         self._remove_workdir()
-
-
-class _ShuttingDown(Exception):
-    pass
-
-
-class _Answer:
-    """What one PLAN request has come to so far: its request, outcome or failure."""
-
-    __slots__ = ("message", "request", "problem_file", "outcome", "code", "detail", "note")
-
-    def __init__(self, message: Message) -> None:
-        self.message = message
-        self.request: PlanRequest | None = None
-        self.problem_file: Path | None = None
-        self.outcome: PlanOutcome | None = None
-        self.code: str | None = None
-        self.detail = ""
-        #: Set when the reply is one made for an earlier copy of this request.
-        self.note = ""
-
-    def fail(self, code: str, detail: str) -> None:
-        self.code, self.detail = code, detail

@@ -23,11 +23,10 @@ def run(coro: Coroutine[Any, Any, T]) -> T:
     return asyncio.run(bounded())
 
 
-async def eventually(condition: Callable[[], bool], timeout_s: float = 20.0) -> None:
-    """Wait until ``condition`` holds (bounded), instead of a fixed sleep that flakes on a busy machine."""
-    deadline = asyncio.get_running_loop().time() + timeout_s
-    while not condition() and asyncio.get_running_loop().time() < deadline:
-        await asyncio.sleep(0.01)
+async def handlers_end(server: ClamrServer) -> None:
+    """Wait until every connection the server is serving has ended (closed, streams forgotten)."""
+    if server.handlers:
+        await asyncio.wait(server.handlers)
 
 
 async def start(handler: Callable[[ClamrStream], Awaitable[None]], **kwargs: Any) -> tuple[ClamrServer, int]:
@@ -35,9 +34,20 @@ async def start(handler: Callable[[ClamrStream], Awaitable[None]], **kwargs: Any
     return server, server.port
 
 
-async def planner(stream: ClamrStream) -> None:
-    """A tiny workstation: ACK every REQUEST PLAN, then INFORM its plan; answer the rest with FAILURE."""
+async def planner(stream: ClamrStream, hold: asyncio.Event | None = None) -> None:
+    """A tiny workstation: ACK every REQUEST PLAN, then INFORM its plan; answer the rest with FAILURE.
+
+    A PLAN with ``:hold t`` is answered only once ``hold`` is set, in its own task, so later requests
+    overtake it.
+    """
     n = 0
+    held: set[asyncio.Task[None]] = set()
+
+    async def answer_when_released(event: Message, reply_id: str) -> None:
+        assert hold is not None
+        await hold.wait()
+        await stream.send(clamr.inform_plan(event, STEPS, id=reply_id))
+
     async for event in stream:
         if isinstance(event, ProtocolViolation):
             await stream.send(clamr.inform_failure(None, reason=str(event), sender="workstation"))
@@ -46,11 +56,14 @@ async def planner(stream: ClamrStream) -> None:
         n += 1
         if event.action_name == "PLAN":
             await stream.send(clamr.acknowledge(event, id=f"ws-{n}a"))
-            delay = event.param("delay", 0)
-            await asyncio.sleep(float(delay))  # type: ignore[arg-type]
+            if event.param("hold") is not None:
+                held.add(asyncio.ensure_future(answer_when_released(event, f"ws-{n}b")))
+                continue
             await stream.send(clamr.inform_plan(event, STEPS, id=f"ws-{n}b"))
         elif clamr.states.request_kind(event) is not None:
             await stream.send(clamr.inform_failure(event, reason=f"cannot {event.action_name}", id=f"ws-{n}f"))
+    for task in held:
+        task.cancel()
 
 
 def plan_request(**extra: Any) -> Message:
@@ -60,7 +73,8 @@ def plan_request(**extra: Any) -> Message:
 
 def test_request_returns_the_final_reply_correlated_by_id() -> None:
     async def main() -> None:
-        server, port = await start(planner)
+        hold = asyncio.Event()
+        server, port = await start(lambda stream: planner(stream, hold))
         async with server, await ClamrClient.connect("127.0.0.1", port, sender="robot1", receiver="workstation",
                                              id_prefix="r1") as client:
             replies = await client.exchange(plan_request())
@@ -68,12 +82,12 @@ def test_request_returns_the_final_reply_correlated_by_id() -> None:
             assert replies[1].in_reply_to == clamr.Symbol("r1-1")
             assert replies[1].receiver == clamr.Symbol("robot1")
             assert clamr.plan_steps(replies[1]) == STEPS
-            # Three at once, answered out of order (the slow one first in, last out).
-            slow, fast1, fast2 = await asyncio.gather(
-                client.request(plan_request(delay=0.3)), client.request(plan_request()),
-                client.request(plan_request()),
-            )
-            assert [r.in_reply_to for r in (slow, fast1, fast2)] == [clamr.Symbol(f"r1-{i}") for i in (2, 3, 4)]
+            # Three at once, answered out of order (the held one first in, last out).
+            slow = asyncio.ensure_future(client.request(plan_request(hold=clamr.Symbol("t"))))
+            fast1, fast2 = await asyncio.gather(client.request(plan_request()), client.request(plan_request()))
+            assert not slow.done()
+            hold.set()
+            assert [r.in_reply_to for r in (await slow, fast1, fast2)] == [clamr.Symbol(f"r1-{i}") for i in (2, 3, 4)]
             assert not client.connection.awaiting
 
     run(main())
@@ -135,7 +149,7 @@ def test_unsolicited_messages_go_to_incoming() -> None:
         await stream.send(clamr.signal("block-arrived", sender="ramp"))
         stream.writer.write(b"(garbage\n")
         await stream.send(clamr.query_status(id="ws-1"))
-        async for event in stream:
+        async for _event in stream:
             pass
 
     async def main() -> None:
@@ -158,25 +172,28 @@ def test_unsolicited_messages_go_to_incoming() -> None:
 
 def test_keepalive_holds_an_idle_connection_open_past_the_read_timeout() -> None:
     outcome: list[str] = []
+    ended = asyncio.Queue[str]()
 
     async def watch(stream: ClamrStream) -> None:
         try:
             async for _ in stream:
                 pass
-            outcome.append("closed")
+            ended.put_nowait("closed")
         except ClamrTimeout as exc:
-            outcome.append(f"timeout: {exc}")
+            ended.put_nowait(f"timeout: {exc}")
 
     async def main() -> None:
         server, port = await start(watch, read_timeout_s=0.5)
         async with server:
             async with await ClamrClient.connect("127.0.0.1", port, keepalive_s=0.05):
-                await asyncio.sleep(1.2)  # idle, but keep-alives flow
-            await eventually(lambda: len(outcome) >= 1)
+                # Idle, but keep-alives flow: the handler must not end within 2.4 read timeouts.
+                with pytest.raises(TimeoutError):
+                    outcome.append(await asyncio.wait_for(ended.get(), 1.2))
+            outcome.append(await asyncio.wait_for(ended.get(), 10))
             assert outcome == ["closed"]
             async with await ClamrClient.connect("127.0.0.1", port, keepalive_s=None):
-                await asyncio.sleep(1.2)  # idle and silent: the server gives up
-            await eventually(lambda: len(outcome) >= 2)
+                # Idle and silent: the server gives up on its own.
+                outcome.append(await asyncio.wait_for(ended.get(), 10))
             assert outcome[1] == "timeout: expected data within 0.5 s, found silence"
 
     run(main())
@@ -187,9 +204,11 @@ def test_close_fails_pending_requests_both_ways() -> None:
         await stream.next_event()
         await stream.aclose()
 
+    arrived = asyncio.Event()
+
     async def silent(stream: ClamrStream) -> None:
         async for _ in stream:
-            pass
+            arrived.set()
 
     async def main() -> None:
         server, port = await start(hang_up)
@@ -203,7 +222,7 @@ def test_close_fails_pending_requests_both_ways() -> None:
         async with server:
             client = await ClamrClient.connect("127.0.0.1", port)
             pending = asyncio.ensure_future(client.request(clamr.request("X")))
-            await asyncio.sleep(0.1)
+            await arrived.wait()  # the request is out and read: only its reply is pending
             await client.aclose()
             await client.aclose()  # idempotent
             with pytest.raises(ClamrConnectionClosed, match="closed by us"):
@@ -253,11 +272,14 @@ def test_server_reports_bad_frames_and_keeps_serving() -> None:
 
 
 def test_server_close_ends_every_connection_and_survives_bad_handlers(caplog: pytest.LogCaptureFixture) -> None:
+    waiting = asyncio.Event()
+
     async def broken(stream: ClamrStream) -> None:
         event = await stream.next_event()
         if isinstance(event, Message) and event.action_name == "CRASH":
             raise RuntimeError("handler bug")
-        await asyncio.sleep(3600)
+        waiting.set()
+        await asyncio.Event().wait()  # never set: the handler waits until the server cancels it
 
     async def main() -> None:
         server, port = await start(broken)
@@ -265,10 +287,12 @@ def test_server_close_ends_every_connection_and_survives_bad_handlers(caplog: py
         with pytest.raises(ClamrConnectionClosed):
             await crash.request(clamr.request("CRASH"))
         await crash.aclose()
+        await handlers_end(server)
         idle = await ClamrClient.connect("127.0.0.1", port)
         await idle.send(Message("INFORM"))
-        await eventually(lambda: server.connections == 1)
+        await waiting.wait()
         assert server.connections == 1 and server.host == "127.0.0.1"
+
         await server.aclose()
         assert server.connections == 0
         assert isinstance(await idle.next_incoming(timeout=5), ConnectionClosed)
@@ -316,6 +340,8 @@ def test_a_peer_that_stops_reading_is_dropped_after_the_write_timeout() -> None:
     outcome: list[str] = []
     big = "x" * 500_000
 
+    gave_up = asyncio.Event()
+
     async def pusher(stream: ClamrStream) -> None:
         try:
             for i in range(200):  # bounded: the socket buffers fill long before this
@@ -324,15 +350,13 @@ def test_a_peer_that_stops_reading_is_dropped_after_the_write_timeout() -> None:
         except ClamrConnectionClosed as exc:
             outcome.append(str(exc))
         outcome.append(f"closed={stream.closed}")
+        gave_up.set()
 
     async def main() -> None:
         server, port = await start(pusher, write_timeout_s=0.3)
         async with server:
             reader, writer = await asyncio.open_connection("127.0.0.1", port)
-            for _ in range(100):  # never read; wait for the server to give up
-                if outcome:
-                    break
-                await asyncio.sleep(0.1)
+            await asyncio.wait_for(gave_up.wait(), 10)  # never read; wait for the server to give up
             writer.close()
         assert outcome[0] == "expected the peer to read within 0.3 s, found it stalled; dropped it"
         assert outcome[1] == "closed=True"
@@ -342,28 +366,24 @@ def test_a_peer_that_stops_reading_is_dropped_after_the_write_timeout() -> None:
 
 def test_abort_wakes_a_blocked_reader_and_server_lists_its_streams() -> None:
     ended: list[object] = []
+    entered = asyncio.Event()
 
     async def waiter(stream: ClamrStream) -> None:
+        entered.set()
         ended.append(await stream.next_event())
 
     async def main() -> None:
         server, port = await start(waiter)
         async with server:
             client = await ClamrClient.connect("127.0.0.1", port, keepalive_s=None)
-            for _ in range(50):
-                if server.streams:
-                    break
-                await asyncio.sleep(0.02)
+            await entered.wait()
             (stream,) = server.streams
             stream.abort()
             assert stream.closed
             assert isinstance(await client.next_incoming(timeout=5), ConnectionClosed)
             assert client.closed
             await client.aclose()
-            for _ in range(50):
-                if not server.streams:
-                    break
-                await asyncio.sleep(0.02)
+            await handlers_end(server)
             assert server.streams == () and server.connections == 0
         assert len(ended) == 1 and isinstance(ended[0], ConnectionClosed)
 
@@ -389,11 +409,8 @@ def test_close_stops_listening_and_aclose_grace_lets_handlers_finish() -> None:
             await ClamrClient.connect("127.0.0.1", port)
         assert clamr.plan_steps(await client.request(plan_request())) == STEPS  # still served
 
-        async def hang_up_soon() -> None:
-            await asyncio.sleep(0.2)
-            await client.aclose()
-
-        await asyncio.gather(server.aclose(grace_s=10), hang_up_soon())
+        # The client hangs up while aclose() is in its grace period (gather starts aclose first).
+        await asyncio.gather(server.aclose(grace_s=10), client.aclose())
         assert outcome == ["finished"]
         server, port = await start(tracked)
         client = await ClamrClient.connect("127.0.0.1", port)
@@ -409,10 +426,16 @@ def test_on_incoming_callback_and_a_client_over_a_server_stream() -> None:
     """CLAMR peers are symmetric: the server side wraps its stream in a ClamrClient to ask the robot."""
     server_got: list[object] = []
     answers: list[Message] = []
+    got_two = asyncio.Event()
+
+    def server_incoming(event: object) -> None:
+        server_got.append(event)
+        if len(server_got) == 2:
+            got_two.set()
 
     async def asker(stream: ClamrStream) -> None:
         peer = ClamrClient(stream, sender="workstation", id_prefix="ws", keepalive_s=None,
-                           on_incoming=server_got.append)
+                           on_incoming=server_incoming)
         try:
             answers.append(await peer.request(clamr.query_status(), timeout=5))
             await peer.wait_closed()
@@ -431,17 +454,10 @@ def test_on_incoming_callback_and_a_client_over_a_server_stream() -> None:
             await client.send(clamr.inform_status(query, {"at": "node1"}))
             await client.send(clamr.signal("ramp-free"))
             assert client.incoming.empty()  # the callback took everything
-            for _ in range(50):
-                if server_got:
-                    break
-                await asyncio.sleep(0.02)
             assert not client.closed
             await client.aclose()
             assert client.closed
-            for _ in range(50):
-                if len(server_got) == 2:
-                    break
-                await asyncio.sleep(0.02)
+            await asyncio.wait_for(got_two.wait(), 10)
         assert answers[0].action_name == "STATUS" and answers[0].param("at") == clamr.Symbol("node1")
         signal, closed = server_got
         assert isinstance(signal, Message) and signal.action_name == "SIGNAL"

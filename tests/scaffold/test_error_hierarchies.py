@@ -2,8 +2,8 @@
 
 A caller catches a whole package with its root error (``ClamrError``,
 ``RobotError``, ``MapError``) and still tells faults apart by type.  Checked
-here for the packages whose hierarchies are complete; ``shop`` and
-``workstation`` have their own checks where they are maintained.
+here for the packages whose hierarchies are complete; ``shop`` has its own
+checks where it is maintained.
 """
 
 from __future__ import annotations
@@ -24,12 +24,14 @@ ROOTS = {
     "clamr": ("clamr.errors", "ClamrError"),
     "robot": ("robot.errors", "RobotError"),
     "warehouse_maps": ("warehouse_maps.errors", "MapError"),
+    "workstation": ("workstation.errors", "WorkstationError"),
 }
 
 #: Builtin exceptions a package may raise itself, and why.
 BUILTIN_RAISES_ALLOWED = {
     "SystemExit": "a console script's exit status",
-    "AttributeError": "a module __getattr__ must raise it for a name it does not have",
+    "AttributeError": "a module __getattr__ must raise it for a name it does not have, and an immutable "
+                      "object's __setattr__ for any name",
 }
 
 _BUILTIN_EXCEPTIONS = {
@@ -61,7 +63,7 @@ def test_every_exception_a_package_defines_derives_from_its_root(package: str) -
     assert outside == [], f"expected every error of {package} under {root_name}, found {outside}"
 
 
-@pytest.mark.parametrize("package", ["robot", "warehouse_maps"])
+@pytest.mark.parametrize("package", ["clamr", "robot", "warehouse_maps", "workstation"])
 def test_a_package_raises_only_its_own_errors(package: str) -> None:
     found: list[str] = []
     for path in sorted((ROOT / package).rglob("*.py")):

@@ -21,9 +21,9 @@ from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_reg
 import clamr
 from workstation import WorkstationConfig, running_workstation
 from workstation.backends.embedded import EmbeddedBackend, _compact_outcome, _printout_outcome, _run_outcome
+from workstation.backends.shop_run import JSON_PREFIX, DomainCache, run_problem
+from workstation.backends.shop_worker import answer_lines
 from workstation.errors import SetupError
-from workstation.shop_run import JSON_PREFIX, DomainCache, run_problem
-from workstation.shop_worker import answer_lines
 
 
 def chain(links: int) -> list[tuple[str, str, str]]:

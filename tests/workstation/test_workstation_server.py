@@ -265,6 +265,25 @@ def test_a_time_limit_really_stops_the_embedded_planner(domains: Path) -> None:
     run(body())
 
 
+async def worker_busy(pid: int, timeout_s: float = 60.0) -> None:
+    """Wait until worker ``pid`` is planning: it burns CPU, which a worker idle on its pipe never does.
+
+    What is waited for is the worker's own state (its CPU time, as the kernel counts it), not a guessed delay.
+    """
+    process = psutil.Process(pid)
+
+    def cpu() -> float:
+        times = process.cpu_times()
+        return float(times.user + times.system)
+
+    start = cpu()
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    while cpu() - start < 0.05:
+        assert loop.time() < deadline, f"expected worker {pid} to start planning within {timeout_s} s"
+        await asyncio.sleep(0.01)
+
+
 def test_a_worker_that_dies_mid_plan_is_reported_and_replaced(domains: Path) -> None:
     async def body() -> None:
         async with running_workstation(config(domains, concurrency=1, timeout_s=20.0)) as ws:
@@ -272,8 +291,8 @@ def test_a_worker_that_dies_mid_plan_is_reported_and_replaced(domains: Path) -> 
             (pid,) = pool.pids()
             robot = await Robot.connect(ws.host, ws.port)
             await robot.send(robot.plan_request(domain="endless", state=ITEMS, tasks=[("search-forever",)]))
-            await robot.receive()  # ACK: the worker is planning now
-            await asyncio.sleep(0.3)
+            await robot.receive()  # ACK: the request is on its way to the worker
+            await worker_busy(pid)
             os.kill(pid, signal.SIGKILL)
             answer = await robot.receive(timeout_s=10)
             assert failure_code(answer) == "planner-crashed"

@@ -11,9 +11,10 @@ import abc
 from dataclasses import dataclass
 from pathlib import Path
 
+from workstation.errors import PlannerOutputError
 from workstation.problem import PlanRequest
 from workstation.registry import DomainEntry
-from workstation.shop2_output import Plan, Step
+from workstation.shop2_output import Plan, ProblemRun, Step
 
 __all__ = ["PlanJob", "PlanOutcome", "Backend", "outcome_from_plans"]
 
@@ -53,6 +54,18 @@ def outcome_from_plans(plans: tuple[Plan, ...], cost: float | None, expansions: 
                        expansions=expansions, inferences=inferences)
 
 
+def agreed_outcome(run: ProblemRun, claims_plan: bool, claim: str, expansions: int | None = None,
+                   inferences: int | None = None) -> PlanOutcome:
+    """``run`` as an outcome, once its plans agree with what the planner claimed (an exit code, a status line).
+
+    A planner that says it found a plan and prints none, or the reverse, is
+    not trusted either way: every backend refuses it the same way.
+    """
+    if claims_plan != run.found:
+        raise PlannerOutputError(f"expected the printout to agree with {claim}, found {len(run.plans)} plans")
+    return outcome_from_plans(run.plans, run.cost, expansions, inferences)
+
+
 class Backend(abc.ABC):
     """A planner the server can call concurrently, up to ``concurrency`` at once."""
 
@@ -62,7 +75,7 @@ class Backend(abc.ABC):
     def __init__(self, concurrency: int) -> None:
         self.concurrency = concurrency
 
-    async def start(self) -> None:
+    async def start(self) -> None:  # noqa: B027  (a hook: most backends have nothing to prepare)
         """Prepare (build images, start warm processes). Raise SetupError if impossible."""
 
     @abc.abstractmethod
@@ -73,5 +86,5 @@ class Backend(abc.ABC):
         """Backend-specific figures for QUERY STATUS (none by default)."""
         return {}
 
-    async def close(self) -> None:
+    async def close(self) -> None:  # noqa: B027  (a hook: a backend without processes has nothing to stop)
         """Stop every process this backend started and wait for it to exit."""

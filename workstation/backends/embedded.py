@@ -9,7 +9,7 @@ the budget cannot finish goes, with the rest of its time limit, to a pool of
 worker processes (started once, domains kept parsed) whose planner stops
 itself at the time limit too; a worker that has not answered shortly after
 is killed and replaced. Both places read and classify through
-:mod:`workstation.shop_run`, and a plan reaches the server through the same
+:mod:`workstation.backends.shop_run`, and a plan reaches the server through the same
 conversions from either, so the robot cannot tell which one made it.
 """
 
@@ -26,12 +26,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
+from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome, outcome_from_plans
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
+from workstation.backends.shop_run import JSON_PREFIX, STATS_PREFIX, DomainCache, ShopRun, plain_costs, printout_lines
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
 from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, PlanRejected, SetupError
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
-from workstation.shop_run import JSON_PREFIX, STATS_PREFIX, DomainCache, ShopRun, plain_costs, printout_lines
 
 __all__ = ["EmbeddedBackend", "default_worker_count"]
 
@@ -53,7 +53,7 @@ def _as_tuple(value: Any) -> SExpr:
 
 
 def _compact_outcome(line: str) -> PlanOutcome:
-    """A worker's ``;;WS-JSON`` plan line (see :mod:`workstation.shop_worker`) as an outcome."""
+    """A worker's ``;;WS-JSON`` plan line (see :mod:`workstation.backends.shop_worker`) as an outcome."""
     try:
         data = json.loads(line[len(JSON_PREFIX):])
         steps = tuple(_as_tuple(s) for s in data["steps"])
@@ -74,10 +74,7 @@ def _printout_outcome(status: str, text: str) -> PlanOutcome:
         if line.startswith(STATS_PREFIX):
             parts = line.split()
             expansions, inferences = int(parts[1]), int(parts[2])
-    run = parse_shop2_output(text).runs[-1]
-    if (status == "PLAN") != run.found:
-        raise PlannerOutputError(f"expected the plan list to agree with {status}, found {len(run.plans)} plans")
-    return outcome_from_plans(run.plans, run.cost, expansions, inferences)
+    return agreed_outcome(parse_shop2_output(text).runs[-1], status == "PLAN", status, expansions, inferences)
 
 
 def _failure(status: str, error: str, timeout_s: float) -> Exception:
@@ -137,7 +134,7 @@ class EmbeddedBackend(Backend):
     def _worker(self) -> WarmWorker:
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
-        return WarmWorker([sys.executable, "-m", "workstation.shop_worker"], env=env,
+        return WarmWorker([sys.executable, "-m", "workstation.backends.shop_worker"], env=env,
                           max_output_bytes=self.max_output_bytes)
 
     async def start(self) -> None:

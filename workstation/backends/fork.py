@@ -14,9 +14,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
+from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome
 from workstation.backends.processes import run_bounded
-from workstation.errors import PlannerCrashed, PlannerOutputError, PlanRejected
+from workstation.errors import PlannerCrashed, PlanRejected
 from workstation.shop2_output import parse_planner_stdout
 
 __all__ = ["ForkBackend", "DEFAULT_SHOP_COMMAND"]
@@ -47,8 +47,5 @@ class ForkBackend(Backend):
         if result.returncode not in (0, 1):
             raise PlannerCrashed(f"expected the planner to exit 0, 1 or 2, found exit {result.returncode}; "
                                  f"stderr: {result.stderr.strip()[-300:] or 'empty'}")
-        run = parse_planner_stdout(result.stdout)
-        if (result.returncode == 0) != run.found:
-            raise PlannerOutputError(f"expected exit 0 with a plan or 1 without, found exit {result.returncode} "
-                                     f"and {len(run.plans)} plans")
-        return outcome_from_plans(run.plans, run.cost)
+        return agreed_outcome(parse_planner_stdout(result.stdout), result.returncode == 0,
+                              f"exit {result.returncode}")

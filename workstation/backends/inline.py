@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import time
 
-from workstation.shop_run import DomainCache, ShopRun, run_problem
+from workstation.backends.shop_run import DomainCache, ShopRun, run_problem
 
 __all__ = ["InlinePlanner", "DEFAULT_BUDGET_S", "MAX_TEXT_BYTES"]
 

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import asyncio
 
-from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
+from workstation.backends.base import Backend, PlanJob, PlanOutcome
 from workstation.backends.processes import run_bounded
-from workstation.errors import PlannerCrashed, PlannerOutputError
+from workstation.backends.sbcl_output import shop2_error, shop2_outcome
+from workstation.errors import PlannerCrashed
 from workstation.sbcl_image import SbclSettings, Shop2Image, prepare_image
-from workstation.shop2_output import parse_shop2_output
 
 __all__ = ["SbclForkBackend", "interpret_run_once"]
 
@@ -25,20 +25,11 @@ MAX_OUTPUT_BYTES = 16 * 1024 * 1024
 def interpret_run_once(returncode: int, stdout: str, stderr: str, problem: str) -> PlanOutcome:
     """Turn one SHOP2 process's exit code and output into an outcome or an error."""
     if returncode == 2 or "SHOP2 ERROR:" in stderr:
-        message = stderr.split("SHOP2 ERROR:", 1)[-1].strip() or "no message"
-        raise PlannerCrashed(f"SHOP2 stopped with an error: {message[:500]}")
+        raise shop2_error(stderr.split("SHOP2 ERROR:", 1)[-1])
     if returncode not in (0, 1):
-        raise PlannerCrashed(f"expected SHOP2 to exit 0 or 1, found exit {returncode}; stderr: {stderr.strip()[-300:] or 'empty'}")
-    try:
-        output = parse_shop2_output(stdout)
-    except PlannerOutputError:
-        raise
-    run = output.run_for(problem)
-    if (returncode == 0) != run.found:
-        raise PlannerOutputError(f"expected exit 0 with a plan or 1 without, found exit {returncode} and {len(run.plans)} plans")
-    totals = run.totals
-    return outcome_from_plans(run.plans, run.cost, totals.expansions if totals else None,
-                              totals.inferences if totals else None)
+        raise PlannerCrashed(f"expected SHOP2 to exit 0 or 1, found exit {returncode}; "
+                             f"stderr: {stderr.strip()[-300:] or 'empty'}")
+    return shop2_outcome(stdout, problem, returncode == 0, f"exit {returncode}")
 
 
 class SbclForkBackend(Backend):
@@ -46,9 +37,10 @@ class SbclForkBackend(Backend):
 
     name = "sbcl"
 
-    def __init__(self, concurrency: int = 2, settings: SbclSettings = SbclSettings(), mode: str = "core") -> None:
+    def __init__(self, concurrency: int = 2, settings: SbclSettings | None = None,
+                 mode: str = "core") -> None:
         super().__init__(concurrency)
-        self.settings = settings
+        self.settings = settings or SbclSettings()
         self.mode = mode
         self.image: Shop2Image | None = None
 

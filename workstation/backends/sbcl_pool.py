@@ -10,14 +10,15 @@ request, and is replaced when it hangs, dies or floods its output.
 from __future__ import annotations
 
 import asyncio
+import functools
 from collections.abc import Sequence
 from pathlib import Path
 
-from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
+from workstation.backends.base import Backend, PlanJob, PlanOutcome
+from workstation.backends.sbcl_output import shop2_error, shop2_outcome
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
-from workstation.errors import PlannerCrashed, PlannerOutputError, SetupError
+from workstation.errors import PlannerOutputError, SetupError
 from workstation.sbcl_image import SbclSettings, Shop2Image, prepare_image
-from workstation.shop2_output import parse_shop2_output
 
 __all__ = ["SbclPoolBackend", "interpret_reply"]
 
@@ -25,15 +26,14 @@ __all__ = ["SbclPoolBackend", "interpret_reply"]
 def interpret_reply(reply: WorkerReply, problem: str) -> PlanOutcome:
     """Turn a warm process's answer into an outcome, checking it agrees with itself."""
     if reply.status == "ERROR":
-        raise PlannerCrashed(f"SHOP2 stopped with an error: {reply.error[:500] or 'no message'}")
+        raise shop2_error(reply.error)
     if reply.status not in ("PLAN", "NOPLAN"):
         raise PlannerOutputError(f"expected PLAN, NOPLAN or ERROR from the planner, found {reply.status!r}")
-    run = parse_shop2_output(reply.text).run_for(problem)
-    if (reply.status == "PLAN") != run.found:
-        raise PlannerOutputError(f"expected the printout to agree with {reply.status}, found {len(run.plans)} plans")
-    totals = run.totals
-    return outcome_from_plans(run.plans, run.cost, totals.expansions if totals else None,
-                              totals.inferences if totals else None)
+    return shop2_outcome(reply.text, problem, reply.status == "PLAN", reply.status)
+
+
+async def _load(worker: WarmWorker, fields: list[str]) -> WorkerReply:
+    return await worker.request(fields, "", 60.0, verb="LOAD")
 
 
 class SbclPoolBackend(Backend):
@@ -41,11 +41,11 @@ class SbclPoolBackend(Backend):
 
     name = "sbcl-pool"
 
-    def __init__(self, size: int = 2, settings: SbclSettings = SbclSettings(),
+    def __init__(self, size: int = 2, settings: SbclSettings | None = None,
                  max_output_bytes: int = 16 * 1024 * 1024, preload: Sequence[Path] = ()) -> None:
         super().__init__(size)
         self.preload = list(preload)
-        self.settings = settings
+        self.settings = settings or SbclSettings()
         self.max_output_bytes = max_output_bytes
         self.image: Shop2Image | None = None
         self.pool: WorkerPool | None = None
@@ -61,7 +61,8 @@ class SbclPoolBackend(Backend):
         # Load every registered domain into every process before the first robot asks.
         for _ in range(self.concurrency):
             for path in self.preload:
-                reply = await self.pool.use(lambda w: w.request([str(path), "-"], "", 60.0, verb="LOAD"))
+                fields = [str(path), "-"]
+                reply = await self.pool.use(functools.partial(_load, fields=fields))
                 if reply.status != "LOADED":
                     raise SetupError(f"expected SHOP2 to load domain file {path}, found: {reply.error or reply.status}")
 

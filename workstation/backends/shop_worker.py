@@ -1,6 +1,6 @@
 """A worker process for the ``embedded`` backend: our ``shop`` planner behind a pipe.
 
-Run as ``python -m workstation.shop_worker``. It speaks the warm-worker
+Run as ``python -m workstation.backends.shop_worker``. It speaks the warm-worker
 protocol of :mod:`workstation.backends.warm`: a header line
 ``PLAN <token> <domain-file> <problem-name> <nbytes> <timeout-s>`` and the
 problem text; it answers with the plan and the end line. A plan made only of
@@ -11,7 +11,7 @@ reader; any other plan (strings, floats, ``NIL`` arguments, odd symbols) is
 sent as a ``Plans:`` section in SHOP2's printed form plus a ``;;WS-STATS``
 line, and parsed by the parser every other backend's answer goes through.
 Domains stay parsed between requests, keyed by file path and modification
-time, and are re-read when their file changes (:mod:`workstation.shop_run`,
+time, and are re-read when their file changes (:mod:`workstation.backends.shop_run`,
 shared with the server's in-process path).
 
 Planning runs in this separate process so that the server stays responsive
@@ -28,7 +28,7 @@ import gc
 import sys
 from typing import BinaryIO
 
-from workstation.shop_run import DomainCache, ShopRun, compact_plan_line, printout_lines, run_problem
+from workstation.backends.shop_run import DomainCache, ShopRun, compact_plan_line, printout_lines, run_problem
 
 __all__ = ["main", "serve", "answer_lines"]
 

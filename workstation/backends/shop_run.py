@@ -2,7 +2,7 @@
 
 The ``embedded`` backend plans in two places (see
 :mod:`workstation.backends.embedded`): in a thread of the server for a short
-budget, and in warm worker processes (:mod:`workstation.shop_worker`). Both
+budget, and in warm worker processes (:mod:`workstation.backends.shop_worker`). Both
 must read the same domain the same way, classify failures the same way and
 turn a plan into exactly the same answer, so that where a plan was made never
 shows in what the robot gets. That shared part lives here; it does no I/O of

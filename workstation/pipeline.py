@@ -1,0 +1,271 @@
+"""The plan pipeline: from an acknowledged REQUEST PLAN to exactly one answer.
+
+One object owns every plan being made, whichever connection asked: it
+validates the request, looks up recent answers, writes the problem file,
+runs the backend through the dispatcher and sends the reply.  A
+connection hands a request over with :meth:`PlanPipeline.submit`; the
+server ends the pipeline with :meth:`PlanPipeline.close`, which lets the
+plans in progress finish within a grace period and answers the rest
+``shutting-down``.  Keeping the tasks here, not on the connections or the
+server, is what lets a shutdown see every plan at once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import errno
+import itertools
+import logging
+import re
+import time
+from pathlib import Path
+from typing import Protocol
+
+import clamr
+from clamr import Message
+from workstation.answers import KEPT_FAILURES, Claim, RecentAnswers, fingerprint
+from workstation.backends import Backend, PlanJob, PlanOutcome
+from workstation.config import WorkstationConfig
+from workstation.errors import PlannerTimeout, ShuttingDown, WorkdirError, WorkstationError
+from workstation.limits import Dispatcher
+from workstation.problem import PlanRequest, make_plan_request, render_problem, write_problem
+from workstation.registry import DomainRegistry
+from workstation.reqlog import RequestLog
+from workstation.stats import Stats
+from workstation.wire import plan_to_wire, to_request_value
+
+log = logging.getLogger("workstation.server")
+
+__all__ = ["PlanPipeline", "ReplyChannel"]
+
+
+class ReplyChannel(Protocol):
+    """Where a plan's answer goes: the connection that asked for it."""
+
+    @property
+    def peer(self) -> str: ...
+
+    def next_id(self) -> str: ...
+
+    async def send(self, message: clamr.AnyMessage) -> None: ...
+
+
+class PlanPipeline:
+    """Every plan in progress, and the one way a request becomes an answer."""
+
+    def __init__(self, config: WorkstationConfig, *, registry: DomainRegistry, backend: Backend,
+                 dispatcher: Dispatcher, stats: Stats, answers: RecentAnswers, request_log: RequestLog,
+                 workdir: Path) -> None:
+        self.config = config
+        self.registry = registry
+        self.backend = backend
+        self.dispatcher = dispatcher
+        self.stats = stats
+        self.answers = answers
+        self.log = request_log
+        self.workdir = workdir
+        self.problem_seq = itertools.count(1)
+        self.closing = False
+        self._tasks: set[asyncio.Task[None]] = set()
+
+    @property
+    def in_progress(self) -> int:
+        """Plan requests handed over and not yet answered."""
+        return len(self._tasks)
+
+    def submit(self, channel: ReplyChannel, message: Message) -> asyncio.Task[None]:
+        """Start answering ``message`` (already acknowledged); the reply goes to ``channel``.
+
+        The returned task is the pipeline's: the caller may wait for it or
+        count it, and need not cancel it.
+        """
+        task = asyncio.ensure_future(self.answer(channel, message))
+        self._tasks.add(task)
+        task.add_done_callback(self._finished)
+        return task
+
+    def _finished(self, task: asyncio.Task[None]) -> None:
+        self._tasks.discard(task)
+        if not task.cancelled() and task.exception() is not None:
+            # answer() answers every fault it can; one that escaped it is logged here, never lost.
+            log.error("a plan task ended with %r", task.exception(), exc_info=task.exception())
+
+    async def close(self, grace_s: float) -> None:
+        """Refuse new requests, give the ones in progress ``grace_s`` to finish, cancel the rest."""
+        self.closing = True
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + grace_s
+        while self._tasks and (left := deadline - loop.time()) > 0:
+            await asyncio.wait(list(self._tasks), timeout=left)
+        pending = list(self._tasks)
+        for task in pending:
+            task.cancel()
+        if pending:
+            # Each cancelled plan still sends its shutting-down answer; a stuck one is not waited for long.
+            await asyncio.wait(pending, timeout=3.0)
+
+    def _stem(self, message: Message, seq: int) -> str:
+        parts = [f"{seq:06d}"]
+        for value in (message.sender, message.id):
+            text = str(value) if value is not None else ""
+            if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", text):
+                parts.append(text.lower())
+        return "-".join(parts)
+
+    async def answer(self, channel: ReplyChannel, message: Message) -> None:
+        """Validate, look up recent answers, write the problem file, plan, answer. Every path answers once."""
+        started = time.perf_counter()
+        answer = _Answer(message)
+        claim: Claim | None = None
+        self.stats.in_flight += 1
+        try:
+            try:
+                if self.closing:
+                    raise ShuttingDown("the workstation is shutting down; ask another or retry after it restarts")
+                answer.request = self._plan_request(message)
+                entry = self.registry.lookup(answer.request.domain)
+                entry.check_tasks(answer.request.tasks)  # the same answer from every backend, before any planner runs
+                text = render_problem(answer.request)
+                key = RecentAnswers.key(message) if self.answers.enabled else None
+                if key is not None:
+                    claim = self.answers.claim(key, fingerprint(text))
+                    if claim.kind != "new":
+                        await self._answer_again(channel, answer, claim, started)
+                        return
+                path = self._write_problem(answer.request, self._stem(message, next(self.problem_seq)), text)
+                answer.problem_file = path
+                job = PlanJob(request=answer.request, domain=entry, problem_file=path, problem_text=text,
+                              timeout_s=self.config.timeout_s, label=path.stem)
+                answer.outcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
+                if not answer.outcome.found:
+                    answer.fail("no-plan", f"the planner found no plan for {answer.request.task_summary} from "
+                                           "the given state; check the state facts and the task")
+            except asyncio.CancelledError:
+                answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
+                                             "retry after it restarts")
+                await self._deliver(channel, answer, started, claim)
+                claim = None
+                raise
+            except clamr.ClamrError as exc:
+                answer.fail("bad-request", str(exc))
+            except WorkstationError as exc:
+                answer.fail(exc.reason, str(exc))
+            except Exception as exc:  # an acknowledged request is always answered
+                log.exception("request %s failed inside the workstation", message.id)
+                answer.fail("internal-error", f"expected to plan, found a fault inside the workstation "
+                                              f"({type(exc).__name__}: {exc}); it has been logged")
+            await self._deliver(channel, answer, started, claim)
+            claim = None
+        finally:
+            self.stats.in_flight -= 1
+            if claim is not None and claim.kind == "new":
+                self.answers.abandon(claim)
+            if answer.problem_file is not None and not self.config.keep_files:
+                with contextlib.suppress(OSError):
+                    answer.problem_file.unlink()
+
+    def _write_problem(self, request: PlanRequest, stem: str, text: str) -> Path:
+        try:
+            return write_problem(request, self.workdir, stem, text)
+        except OSError as exc:  # the work directory is gone, read-only, full ...
+            raise WorkdirError(f"expected to write the problem file under {self.workdir}, found: {exc}; the "
+                               "workstation's operator must fix its work directory; retry later",
+                               full=exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)) from exc
+
+    def _plan_request(self, message: Message) -> PlanRequest:
+        params = message.params
+        return make_plan_request(
+            to_request_value(params.get("domain")) if params.get("domain") is not None else None,
+            to_request_value(params.get("problem")) if params.get("problem") is not None else None,
+            to_request_value(params.get("state", ())),
+            to_request_value(params.get("tasks", ())),
+        )
+
+    async def _answer_again(self, channel: ReplyChannel, answer: _Answer, claim: Claim, started: float) -> None:
+        """A request seen before: its reply again, the reply of the run in progress, or a duplicate-id failure."""
+        message = answer.message
+        if claim.kind == "conflict":
+            answer.fail("duplicate-id", f"expected a new :id for a different request, found {message.id}, which "
+                                        f"{message.sender} used {claim.age_s:.0f} s ago for another request; "
+                                        "give every request its own id")
+            await self._deliver(channel, answer, started, None)
+            return
+        if claim.kind == "joined":
+            try:
+                reply = await asyncio.shield(claim.pending)
+            except asyncio.CancelledError:
+                if not claim.pending.cancelled():
+                    raise  # this task itself is being cancelled
+                answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
+                                             "retry after it restarts")
+                await self._deliver(channel, answer, started, None)
+                return
+        else:
+            reply = claim.reply
+        answer.note = "answer sent again" if claim.kind == "answered" else "joined the same request in progress"
+        await self._deliver(channel, answer, started, None, reply)
+
+    async def _plan_with_deadline(self, job: PlanJob) -> PlanOutcome:
+        # Backends enforce the time limit themselves; this outer bound is a safety net.
+        try:
+            async with asyncio.timeout(job.timeout_s + 10.0):  # no extra task per request, unlike wait_for
+                return await self.backend.plan(job)
+        except TimeoutError:
+            raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found none (abandoned)") from None
+
+    def _reply(self, channel: ReplyChannel, answer: _Answer, elapsed_ms: float) -> clamr.AnyMessage:
+        """The INFORM for ``answer``: its plan, or its failure (also when CLAMR cannot carry the plan)."""
+        message, outcome = answer.message, answer.outcome
+        if answer.code is None and outcome is not None:
+            try:
+                return clamr.inform_plan(
+                    message, plan_to_wire(outcome.steps), id=channel.next_id(), sender=self.config.name,
+                    cost=float(outcome.cost) if outcome.cost is not None else float(len(outcome.steps)),
+                    backend=self.backend.name, elapsed_ms=round(elapsed_ms, 3),
+                )
+            except clamr.ClamrError as exc:
+                answer.fail("planner-output", f"the plan holds something CLAMR cannot carry: {exc}")
+        assert answer.code is not None
+        return clamr.inform_failure(message, reason=f"{answer.code}: {answer.detail}", id=channel.next_id(),
+                                    sender=self.config.name, code=answer.code, backend=self.backend.name)
+
+    async def _deliver(self, channel: ReplyChannel, answer: _Answer, started: float, claim: Claim | None,
+                       reply: clamr.AnyMessage | None = None) -> None:
+        """Send the reply (made now unless given), settle the claim, count it and log it."""
+        elapsed_ms = (time.perf_counter() - started) * 1000.0
+        if reply is None:
+            reply = self._reply(channel, answer, elapsed_ms)
+        if claim is not None:
+            keep = answer.code is None or answer.code in KEPT_FAILURES
+            self.answers.settle(claim, reply, keep)
+        if answer.note:
+            self.stats.record_repeat()
+        else:
+            self.stats.record(elapsed_ms, answer.code)
+        await channel.send(reply)  # the robot first, the log line after
+        if self.log.enabled:
+            outcome = answer.outcome
+            self.log.request(robot=str(answer.message.sender or channel.peer), request_id=str(answer.message.id),
+                             tasks=answer.request.task_summary if answer.request else "?", backend=self.backend.name,
+                             steps=len(outcome.steps) if outcome is not None and answer.code is None else None,
+                             elapsed_ms=elapsed_ms, failure=answer.code, detail=answer.detail, again=answer.note)
+
+
+class _Answer:
+    """What one PLAN request has come to so far: its request, outcome or failure."""
+
+    __slots__ = ("message", "request", "problem_file", "outcome", "code", "detail", "note")
+
+    def __init__(self, message: Message) -> None:
+        self.message = message
+        self.request: PlanRequest | None = None
+        self.problem_file: Path | None = None
+        self.outcome: PlanOutcome | None = None
+        self.code: str | None = None
+        self.detail = ""
+        #: Set when the reply is one made for an earlier copy of this request.
+        self.note = ""
+
+    def fail(self, code: str, detail: str) -> None:
+        self.code, self.detail = code, detail
