@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
+from ..errors import ClamrConnectionClosed
 from .stream import ClamrStream
 
 __all__ = ["MemoryWriter", "memory_streams"]
@@ -75,10 +76,10 @@ class MemoryWriter:
 
     async def drain(self) -> None:
         if self._closing:
-            raise ConnectionResetError("expected an open memory stream, found it closed")
+            raise ClamrConnectionClosed("expected an open memory stream, found it closed")
         await self._flowing.wait()
         if self._closing:
-            raise ConnectionResetError("expected an open memory stream, found it closed")
+            raise ClamrConnectionClosed("expected an open memory stream, found it closed")
 
     def stall(self) -> None:
         """Hold back what is written from now on, as a peer that does not read would."""

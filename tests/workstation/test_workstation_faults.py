@@ -26,7 +26,7 @@ PLANNER = DATA / "planners" / "misbehaving_planner.py"
         ("exit3", "planner-crashed", "exit 3"),
         ("segfault", "planner-crashed", "exit -11"),
         ("garbage", "planner-output", "expected"),
-        ("wrong-exit", "planner-output", "exit 0 with a plan"),
+        ("wrong-exit", "planner-output", "agree with exit 0, found 0 plans"),
         ("hang", "timeout", "within 1 s"),
         ("hang-with-child", "timeout", "killed"),
         ("flood", "planner-output", "floods"),
