@@ -32,7 +32,7 @@ from .tasknet import (
     task_body,
     task_name,
 )
-from .terms import SingleFloat, format_term, term_variables
+from .terms import FRESH_MARK, SingleFloat, format_term, term_variables
 
 __all__ = ["find_plans", "Planner", "WHICH_VALUES"]
 
@@ -388,7 +388,7 @@ class Planner:
 
     def _fresh(self, variables: list[str]) -> Env:
         self._counter += 1
-        suffix = f"#{self._counter}"
+        suffix = f"{FRESH_MARK}{self._counter}"
         return {v: v + suffix for v in variables}
 
     def apply_operator(self, op: Operator, body: tuple[Any, ...], tenv: Env,
@@ -471,8 +471,6 @@ class Planner:
                 if not prover.satisfiable(p):
                     state.retract(tag)
                     return None
-        if not is_ground(step):
-            step = self._rename_free(step)
         return step, tag, prot, fast.cost, _NO_DELTA
 
     def _apply_effects(self, head: Any, dels: Any, adds: Any, costf: Any, env: Env,
@@ -517,8 +515,6 @@ class Planner:
                 val = walk(v, env)
                 if val != v:
                     delta.append((v, val))
-        if not is_ground(step):
-            step = self._rename_free(step)
         return step, tag, prot, cost, delta
 
     def _effects(self, effects: Any) -> list[Any]:
@@ -594,7 +590,11 @@ class Planner:
                 tail = walk(tasks, e2)
                 if evaluate_calls:
                     tail = _eval_calls(tail, prover)
-                if not is_ground(tail):
+                if ground and not is_ground(tail):
+                    # the method was not standardized apart for a ground task:
+                    # its variables left open must be fresh for this reduction.
+                    # (Otherwise they already are, and the open variables
+                    # also include the task's, shared with its siblings.)
                     tail = self._rename_free(tail)
                 delta: list[tuple[str, Any]] = []
                 if body_vars:
@@ -705,10 +705,10 @@ class Planner:
                 continue
             _t, tn = open_nodes.pop(found)
             if ev[0] == "O":
+                # SHOP2 applies the final bindings to the tree (not to the plan)
+                tn.step = walk(ev[2], tenv) if tenv else ev[2]
                 if ev[2][0] == INOP:
-                    tn.step = ev[2]
                     continue
-                tn.step = ev[2]
                 tn.step_index = index
                 index += 1
             else:

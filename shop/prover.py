@@ -21,7 +21,7 @@ from .errors import PlanningError, ShopEvalError
 from .lisp_eval import evaluate, lisp_equal, make_predicate, truthy
 from .model import Axiom, Domain
 from .state import State
-from .terms import Dotted, format_term
+from .terms import FRESH_MARK, Dotted, format_term, term_variables
 
 __all__ = ["Prover", "walk", "unify", "goal_variables", "goal_spec", "Env"]
 
@@ -184,6 +184,29 @@ def _match(p: Any, v: Any, env: Env, trail: list[str]) -> bool:
     if tp is Dotted:
         return unify(p, v, env, trail)
     return p == v and tp is type(v)
+
+
+def open_variables(variables: list[str], env: Env) -> list[str]:
+    """The variables that solving a goal over VARIABLES can still bind under ENV.
+
+    An unbound variable stands for itself; a bound one for the unbound
+    variables of its value (a task variable the goal's variable was unified
+    with, or those inside a list it was bound to).  Satisfiers are keyed by
+    these, so that a caller binding them binds the variables its own task
+    network shares, not a local alias that then hides them.
+    """
+    out: list[str] = []
+    for v in variables:
+        d = _deref(v, env)
+        td = type(d)
+        if td is str:
+            if d[:1] == "?" and d not in out:
+                out.append(d)
+        elif (td is tuple or td is Dotted) and not is_ground_term(d):
+            for w in term_variables(walk(d, env)):
+                if w not in out:
+                    out.append(w)
+    return out
 
 
 def _undo(env: Env, trail: list[str], mark: int) -> None:
@@ -408,7 +431,7 @@ class Prover:
             cached = self._spec(goals)
         variables = cached[2]
         if env:
-            variables = [v for v in variables if type(_deref(v, env)) is str and _deref(v, env)[:1] == "?"]
+            variables = open_variables(variables, env)
         return self.satisfiers_of(cached, env, just_one, variables)
 
     def satisfiers_of(self, spec: tuple[Any, ...], env: Env | None, just_one: bool,
@@ -717,7 +740,7 @@ class Prover:
 
     def _rename(self, ax: Axiom) -> tuple[Any, list[tuple[str, Any]]]:
         self._rename_counter += 1
-        suffix = f"#{self._rename_counter}"
+        suffix = f"{FRESH_MARK}{self._rename_counter}"
         mapping = {v: v + suffix for v in ax.variables}
         return walk(ax.head, mapping), [(lab, walk(b, mapping)) for lab, b in ax.branches]
 
@@ -794,7 +817,7 @@ class Prover:
         variables = cached[2]
         if env:
             local: Env = dict(env)
-            variables = [v for v in variables if type(_deref(v, env)) is str and _deref(v, env)[:1] == "?"]
+            variables = open_variables(variables, env)
         else:
             local = {}
         seen: set[tuple[Any, ...]] = set()

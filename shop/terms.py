@@ -23,6 +23,7 @@ __all__ = [
     "is_ground",
     "format_term",
     "term_variables",
+    "FRESH_MARK",
 ]
 
 Term = Any  # str | int | float | Fraction | tuple[Term, ...] | Dotted | LispString
@@ -163,10 +164,28 @@ def _escape(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+FRESH_MARK = "#"
+"""Marks a variable's copy for one use of an operator, method or axiom.
+
+Standardizing apart gives each use its own copy of the variables, named
+``?NAME#123``.  :func:`format_term` prints such a copy as SHOP2 prints the
+uninterned symbols it makes for the same purpose: ``#:?NAME123``.
+"""
+
+
+def _format_fresh(x: str) -> str:
+    base, _, n = x.rpartition(FRESH_MARK)
+    if n.isdigit():
+        return f"#:{base}{n}"
+    return x
+
+
 def format_term(x: Any) -> str:
     """Print a term the way the Lisp printer does (upper case, ``NIL`` for ())."""
     t = type(x)
     if t is str:
+        if x[:1] == "?" and FRESH_MARK in x:
+            return _format_fresh(x)
         return str(x)
     if t is tuple:
         if not x:
