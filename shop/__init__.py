@@ -12,7 +12,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import PlanningError, PlanValidationError, ShopDomainError, ShopError, ShopEvalError, ShopSyntaxError
+from .errors import (
+    PlanningError,
+    PlanValidationError,
+    ShopDomainError,
+    ShopError,
+    ShopEvalError,
+    ShopSyntaxError,
+    ShopUsageError,
+)
 from .lisp_eval import register_function
 from .loader import Library, read_domain, read_file, read_library, read_problems
 from .model import Axiom, Domain, Method, Operator, Problem
@@ -26,7 +34,7 @@ from .validate import validate_plan
 __all__ = [
     "Axiom", "Domain", "Dotted", "Library", "LispString", "Method", "Operator", "Plan",
     "PlanResult", "PlanStats", "PlanValidationError", "PlanningError", "Problem",
-    "ShopDomainError", "ShopError", "ShopEvalError", "ShopSyntaxError", "SingleFloat",
+    "ShopDomainError", "ShopError", "ShopEvalError", "ShopSyntaxError", "ShopUsageError", "SingleFloat",
     "TreeNode", "domain_path", "find_plans", "format_plan_steps", "format_plans_lisp",
     "format_step", "format_term", "parse_sexpr", "read_domain", "read_file", "read_form", "read_library",
     "read_problems", "register_function", "validate_plan",

@@ -11,12 +11,22 @@ import json
 import sys
 from collections.abc import Sequence
 
-from .errors import PlanningError, ShopError, ShopSyntaxError
+from .errors import ShopError, ShopSyntaxError
 from .loader import Library, load_source
 from .planner import WHICH_VALUES, find_plans
 from .printer import format_plans_lisp, format_step, wrap_sexpr
 
 __all__ = ["main"]
+
+
+def _cost_bound(text: str) -> bool | float:
+    """``--optimize-cost``'s value: T (no bound) or a number."""
+    if text.lower() in ("t", "true"):
+        return True
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T or a number, found {text!r}") from None
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -25,7 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("problem", help="file defining the problem(s); may be the domain file")
     p.add_argument("name", nargs="?", help="problem name (default: the only or last problem)")
     p.add_argument("--which", default="first", choices=WHICH_VALUES)
-    p.add_argument("--optimize-cost", nargs="?", const="t", default=None, metavar="BOUND",
+    p.add_argument("--optimize-cost", nargs="?", const=True, default=False, type=_cost_bound, metavar="BOUND",
                    help="branch and bound on plan cost (optionally only plans with cost <= BOUND)")
     p.add_argument("--time-limit", type=float, default=None, metavar="SECONDS")
     p.add_argument("--tree", action="store_true", help="also print the plan tree")
@@ -59,18 +69,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if dname is None:
             raise ShopSyntaxError("no domain (defdomain) found", args.domain)
         domain = lib.domains[dname]
-        opt: bool | float = False
-        if args.optimize_cost is not None:
-            opt = True if args.optimize_cost.lower() in ("t", "true", "") else float(args.optimize_cost)
-        result = find_plans(domain, problem, which=args.which, optimize_cost=opt,
+        result = find_plans(domain, problem, which=args.which, optimize_cost=args.optimize_cost,
                             time_limit_s=args.time_limit)
     except ShopSyntaxError as exc:
         print(str(exc), file=sys.stderr)
         return 2
-    except (PlanningError, ShopError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except ValueError as exc:
+    except ShopError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.stats:

@@ -3,8 +3,9 @@
 Errors are split by whose fault they are: bad input text (ShopSyntaxError and its
 subclass ShopDomainError, both carrying file, line and column), a domain that
 asks for a Lisp function we do not run (ShopEvalError), an error SHOP2 itself
-would raise while planning (PlanningError), and a plan that does not replay
-(PlanValidationError).  "No plan" is not an error.
+would raise while planning (PlanningError), a plan that does not replay
+(PlanValidationError), and an argument the API does not take (ShopUsageError).
+"No plan" is not an error.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ __all__ = [
     "ShopEvalError",
     "PlanningError",
     "PlanValidationError",
+    "ShopUsageError",
 ]
 
 
@@ -63,6 +65,12 @@ class PlanningError(ShopError):
     """An error during planning that SHOP2 would also stop with."""
 
 
+class ShopUsageError(ShopError, ValueError):
+    """An argument no function of the package accepts (``which="best"``, an offset
+    past the end of a text): a caller's mistake, not bad input text.  Also a
+    ``ValueError``, as such mistakes are in Python."""
+
+
 class PlanValidationError(ShopError):
     """A plan step whose operator does not apply in the replayed state."""
 
@@ -70,3 +78,4 @@ class PlanValidationError(ShopError):
         self.index = index
         self.step = step
         super().__init__(f"step {index + 1} {step!r}: {message}")
+

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any, Literal
 
-from .errors import ShopSyntaxError
+from .errors import ShopSyntaxError, ShopUsageError
 from .terms import Dotted, LispString, SingleFloat
 
 __all__ = ["SourceText", "read_all", "read_form", "parse_sexpr", "Position"]
@@ -216,6 +216,22 @@ def _read_plain(text: str, filename: str) -> SourceText | None:
     return src
 
 
+_DOT_SEEN = 1  # a list's '.' was read, its tail not yet
+_DOT_TAIL = 2  # the tail after '.' was read
+
+
+class _Frame:
+    """A list being read: its items so far, where it opened, and its dotted tail."""
+
+    __slots__ = ("items", "start", "dot", "tail")
+
+    def __init__(self, start: int) -> None:
+        self.items: list[Any] = []
+        self.start = start
+        self.dot = 0  # 0, _DOT_SEEN or _DOT_TAIL
+        self.tail: Any = None
+
+
 def _read(text: str, filename: str, pos: int, one: bool,
           atom: Callable[[str], Any]) -> tuple[SourceText, int]:
     """The reader loop: the forms from offset POS on, and where it stopped.
@@ -226,8 +242,7 @@ def _read(text: str, filename: str, pos: int, one: bool,
     """
     src = SourceText(filename, text)
     positions = src.positions
-    # stack entries: [items, start_offset, dot_tail_marker, prefix_list]
-    stack: list[list[Any]] = []
+    stack: list[_Frame] = []
     top: list[Any] = []
     top_pos: list[Position] = []
     pending: list[tuple[str, int]] = []  # reader macros waiting for their next form
@@ -241,12 +256,6 @@ def _read(text: str, filename: str, pos: int, one: bool,
         while pending and pending_depth[-1] == len(stack):
             kind, off = pending.pop()
             pending_depth.pop()
-            if kind == "feature+":
-                if isinstance(value, _FeatureHolder):
-                    continue
-                continue
-            if kind.startswith("feat"):
-                continue
             if kind == "unquote":
                 value = ("UNQUOTE", value)
             elif kind == "unquote-splicing":
@@ -256,14 +265,14 @@ def _read(text: str, filename: str, pos: int, one: bool,
             offset = off
         if stack:
             frame = stack[-1]
-            if frame[2] == 1:
-                frame[2] = 2
-                frame[3] = value
-            elif frame[2] == 2:
+            if frame.dot == _DOT_SEEN:
+                frame.dot = _DOT_TAIL
+                frame.tail = value
+            elif frame.dot == _DOT_TAIL:
                 raise src.error("more than one form after '.' in a dotted list",
                                 default=src.position_of_offset(offset))
             else:
-                frame[0].append(value)
+                frame.items.append(value)
         else:
             top.append(value)
             top_pos.append(src.position_of_offset(offset))
@@ -313,16 +322,17 @@ def _read(text: str, filename: str, pos: int, one: bool,
             pos = i
             continue
         if kind == "open":
-            stack.append([[], start, 0, None])
+            stack.append(_Frame(start))
             continue
         if kind == "close":
             if not stack:
                 raise src.error("unbalanced parentheses: ')' without a matching '('",
                                 default=src.position_of_offset(start))
-            items, off, dot, tail = stack.pop()
-            if dot == 1:
+            closed = stack.pop()
+            items, off, dot, tail = closed.items, closed.start, closed.dot, closed.tail
+            if dot == _DOT_SEEN:
                 raise src.error("nothing after '.' in a dotted list", default=src.position_of_offset(start))
-            if dot == 2:
+            if dot == _DOT_TAIL:
                 if type(tail) is tuple:
                     value: Any = tuple(items) + tail
                 else:
@@ -358,9 +368,9 @@ def _read(text: str, filename: str, pos: int, one: bool,
         tok = m.group()
         if tok == "." and stack:
             frame = stack[-1]
-            if not frame[0] or frame[2]:
+            if not frame.items or frame.dot:
                 raise src.error("misplaced '.'", default=src.position_of_offset(start))
-            frame[2] = 1
+            frame.dot = _DOT_SEEN
             continue
         try:
             value = atom(tok)
@@ -374,7 +384,7 @@ def _read(text: str, filename: str, pos: int, one: bool,
         hint = _unclosed_item(src)
         if hint is not None:
             raise hint
-        line, col = src.position_of_offset(stack[-1][1])
+        line, col = src.position_of_offset(stack[-1].start)
         raise ShopSyntaxError(
             "unbalanced parentheses: '(' opened here is never closed (end of input reached)",
             filename, line, col)
@@ -413,11 +423,9 @@ def _unclosed_item(src: SourceText) -> ShopSyntaxError | None:
             depth -= 1
             open_at = None
             continue
-        if kind == "atom" and open_at is not None:
-            if m.group().upper() in _ITEM_HEADS:
-                items.append((depth, open_at))
+        if kind == "atom" and open_at is not None and m.group().upper() in _ITEM_HEADS:
+            items.append((depth, open_at))
         open_at = None if kind not in ("ws", "comment") else open_at
-    by_head: dict[int, int] = {}
     for i in range(1, len(items)):
         d0, off0 = items[i - 1]
         d1, off1 = items[i]
@@ -427,12 +435,7 @@ def _unclosed_item(src: SourceText) -> ShopSyntaxError | None:
             return ShopSyntaxError(
                 f"unbalanced parentheses: the item opened here is not closed before the next item "
                 f"at line {nl}, column {nc}", src.filename, line, col)
-    _ = by_head
     return None
-
-
-class _FeatureHolder:  # pragma: no cover - marker type
-    pass
 
 
 def parse_sexpr(text: str) -> Any:
@@ -470,7 +473,7 @@ def read_form(text: str, start: int = 0, filename: str = "<string>", *, upcase: 
       are left after START; without it, that raises :class:`ShopSyntaxError`.
     """
     if not 0 <= start <= len(text):
-        raise ValueError(f"expected a start offset from 0 to {len(text)}, found {start}")
+        raise ShopUsageError(f"expected a start offset from 0 to {len(text)}, found {start}")
     atom = _atom if upcase and float_format == "single" else _atom_reader(upcase, float_format)
     try:
         src, end = _read(text, filename, start, True, atom)
@@ -485,12 +488,12 @@ class _NoForm(ShopSyntaxError):
     """Only blanks and comments from the start offset to the end of the text."""
 
 
-def _no_form(src: SourceText, stack: list[list[Any]], pending: list[tuple[str, int]],
+def _no_form(src: SourceText, stack: list[_Frame], pending: list[tuple[str, int]],
              pos: int) -> ShopSyntaxError:
     """The error for a one-form read that reached the end of the text."""
     if stack:
         return src.error("unbalanced parentheses: expected ) to close this list, found end of input",
-                         default=src.position_of_offset(stack[-1][1]))
+                         default=src.position_of_offset(stack[-1].start))
     if pending:
         return src.error("quote at end of input", default=src.position_of_offset(pending[-1][1]))
     return src.error("expected a form, found end of input", default=src.position_of_offset(pos),
@@ -501,7 +504,7 @@ def _atom_reader(upcase: bool, float_format: str) -> Callable[[str], Any]:
     """:func:`_atom` with the symbol case and default float format of :func:`read_form`."""
     double = float_format == "double"
     if not double and float_format != "single":
-        raise ValueError(f"expected float_format 'single' or 'double', found {float_format!r}")
+        raise ShopUsageError(f"expected float_format 'single' or 'double', found {float_format!r}")
 
     def atom(tok: str) -> Any:
         value = _atom(tok)

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from .errors import PlanningError
 from .model import IMMEDIATE, INOP, ORDERED, TASK, UNORDERED
+from .terms import format_term
 
 __all__ = [
     "get_top_tasks",
@@ -23,6 +25,8 @@ __all__ = [
     "get_immediate",
     "task_name",
     "task_body",
+    "all_tasks",
+    "Net",
 ]
 
 Net = Any
@@ -49,7 +53,7 @@ def get_top_tasks(net: Net) -> list[Any]:
         return get_top_tasks(net[1]) if len(net) > 1 else []
     if kind == TASK:
         return [net]
-    raise ValueError(f"bad task network {net!r}")
+    raise PlanningError(f"expected a task network (:ordered, :unordered or a task), found {format_term(net)}")
 
 
 def remove_first(lst: list[Any], item: Any) -> list[Any]:
@@ -228,3 +232,15 @@ def get_immediate(top: list[Any]) -> Any:
         if t[1] == IMMEDIATE or t[1] == INOP:
             return t
     return None
+
+
+def all_tasks(net: Net) -> list[Any]:
+    """Every task of NET, in the order written."""
+    if net == () or net is None:
+        return []
+    if net[0] == TASK:
+        return [net]
+    out: list[Any] = []
+    for sub in net[1:]:
+        out.extend(all_tasks(sub))
+    return out
