@@ -28,7 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import clamr  # noqa: E402
 from clamr import Connection  # noqa: E402
 
-STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"), ("at", "robot1", "node1")]
+STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
+         ("at", "robot1", "node1")]
 TASKS = [("unload", "robot1", "block1", "node11")]
 PAPER_PLAN = [
     ("!move", "robot1", "node1", "node6"),

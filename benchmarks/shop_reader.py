@@ -4,6 +4,7 @@ Reads the largest SHOP2 example files with both readers, checks they agree on
 the forms, and prints the median time over repeats and the ratio.  This is the
 measurement behind the choice of a hand-written reader for shop/.
 
+    python -m pip install -e '.[bench]'   # pyparsing
     python benchmarks/shop_reader.py [--repeats 5]
 """
 
@@ -20,7 +21,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "shop"))
 
-import pyparsing as pp  # noqa: E402
+try:
+    import pyparsing as pp
+except ImportError:  # a benchmark-only dependency (the 'bench' extra)
+    sys.exit("benchmarks/shop_reader.py needs pyparsing: python -m pip install -e '.[bench]'")
 from shop_suites import EXAMPLES  # noqa: E402
 
 from shop.reader import _atom, read_all  # noqa: E402

@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     for label, dom, text in _cases():
         prob = next(iter(shop.read_problems(text).values()))
 
-        def plan() -> shop.PlanResult:
+        def plan(dom: shop.Domain = dom, prob: shop.Problem = prob) -> shop.PlanResult:
             return shop.find_plans(dom, prob, which="first", time_limit_s=5, plan_tree=False)
 
         res = plan()
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         plan()
         one = time.perf_counter() - t0
         calls = max(3, min(args.calls, int(args.calls * 1e-3 / max(one, 1e-6))))
-        read_us = _median_us(lambda: shop.read_problems(text), calls, args.repeats)
+        read_us = _median_us(lambda text=text: shop.read_problems(text), calls, args.repeats)
         plan_us = _median_us(plan, calls, args.repeats)
         steps = len(res.plans[0].steps) if res.plans else 0
         print(f"{label:24s} {len(text) / 1024:5.1f} {steps:6d} {res.stats.expansions:7d} "

@@ -109,7 +109,8 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
     try:
         while time.perf_counter() < deadline and (max_requests is None or sent < max_requests):
             sent += 1
-            request = clamr.request_plan(id=f"b{index}-{sent}", sender=f"robot{index}", receiver="workstation", **params)
+            request = clamr.request_plan(id=f"b{index}-{sent}", sender=f"robot{index}", receiver="workstation",
+                                         **params)
             data = clamr.encode(request)  # building the request is the robot's work, not the workstation's
             started = time.perf_counter()
             async with asyncio.timeout(300):  # one timer per request (wait_for would start a task per line)
@@ -180,7 +181,8 @@ def run_backend(label: str, cli_args: list[str], registry: Path, problems: dict[
     return cells
 
 
-HEADER = f"{'backend':<22} {'problem':<13} {'conns':>5} {'plans':>7} {'plans/s':>9} {'p50 ms':>9} {'p99 ms':>9} {'fail':>5} {'RSS MB':>8} {'+kids MB':>9} {'(start)':>8} {'in-srv':>6}"
+HEADER = (f"{'backend':<22} {'problem':<13} {'conns':>5} {'plans':>7} {'plans/s':>9} {'p50 ms':>9} {'p99 ms':>9} "
+          f"{'fail':>5} {'RSS MB':>8} {'+kids MB':>9} {'(start)':>8} {'in-srv':>6}")
 
 
 def row(cell: Cell) -> str:
@@ -199,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--backends", default="embedded,fork,sbcl,sbcl-pool", help="comma-separated backends")
     parser.add_argument("--problems", default="forklift,depot-pfile1", help="comma-separated problems")
     parser.add_argument("--pool-size", type=int, default=2, help="sbcl-pool processes / embedded workers (default 2)")
-    parser.add_argument("--baseline-requests", type=int, default=20, help="requests for the paper's fork-per-request baseline")
+    parser.add_argument("--baseline-requests", type=int, default=20,
+                        help="requests for the paper's fork-per-request baseline")
     args = parser.parse_args(argv)
     connections = [int(c) for c in args.connections.split(",")]
     wanted = args.backends.split(",")
@@ -237,7 +240,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"baseline (paper's fork-per-request SBCL, forklift, 1 connection): p50 {base:.1f} ms")
         for cell in cells:
             if cell.problem == "forklift" and cell.connections == 1 and cell is not baseline and cell.latencies_ms:
-                print(f"  {cell.backend:<10} p50 {cell.p(0.5):8.2f} ms  -> {base / cell.p(0.5):7.1f}x faster than the baseline")
+                print(f"  {cell.backend:<10} p50 {cell.p(0.5):8.2f} ms  -> {base / cell.p(0.5):7.1f}x faster "
+                      "than the baseline")
     embedded = [c for c in cells if c.backend == "embedded" and c.problem == "forklift" and c.connections == 1]
     if embedded and embedded[0].latencies_ms:
         print(f"embedded forklift p50 {embedded[0].p(0.5):.2f} ms (goal < 2 ms)")

@@ -128,10 +128,17 @@ def _float(x: Any, proto: Any = None) -> Any:
     return SingleFloat(float(x))
 
 
+def _rem(a: Any, b: Any) -> Any:
+    if type(a) in (float, SingleFloat) or type(b) in (float, SingleFloat):
+        return math.fmod(_fl(a), _fl(b))
+    return int(math.fmod(a, b))
+
+
 def _round_like(fn: Callable[[Any], int], name: str) -> Callable[..., Any]:
     def f(x: Any, d: Any = 1) -> Any:
         _check((x, d), name)
-        q = Fraction(x) / Fraction(d) if type(x) not in (float, SingleFloat) and type(d) not in (float, SingleFloat) else _fl(x) / _fl(d)
+        exact = type(x) not in (float, SingleFloat) and type(d) not in (float, SingleFloat)
+        q = Fraction(x) / Fraction(d) if exact else _fl(x) / _fl(d)
         return fn(q)
 
     return f
@@ -279,7 +286,7 @@ BUILTINS: dict[str, Callable[..., Any]] = {
     "SQRT": lambda x: (_check((x,), "sqrt"), SingleFloat(math.sqrt(x)) if type(x) is not float else math.sqrt(x))[1],
     "EXPT": lambda a, b: (_check((a, b), "expt"), _contagion(a, b, _fl(a) ** _fl(b)))[1],
     "MOD": lambda a, b: (_check((a, b), "mod"), _contagion(a, b, _fl(a) % _fl(b)))[1],
-    "REM": lambda a, b: (_check((a, b), "rem"), _contagion(a, b, math.fmod(_fl(a), _fl(b)) if type(a) in (float, SingleFloat) or type(b) in (float, SingleFloat) else int(math.fmod(a, b))))[1],
+    "REM": lambda a, b: (_check((a, b), "rem"), _contagion(a, b, _rem(a, b)))[1],
     "FLOOR": _round_like(math.floor, "floor"),
     "CEILING": _round_like(math.ceil, "ceiling"),
     "TRUNCATE": _round_like(math.trunc, "truncate"),
