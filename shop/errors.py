@@ -19,6 +19,7 @@ __all__ = [
     "ShopEvalError",
     "PlanningError",
     "PlanValidationError",
+    "DeadlineReached",
     "ShopUsageError",
 ]
 
@@ -79,3 +80,11 @@ class PlanValidationError(ShopError):
         self.step = step
         super().__init__(f"step {index + 1} {step!r}: {message}")
 
+
+class DeadlineReached(ShopError):
+    """The run's deadline passed (or it was cancelled) in the middle of a proof.
+
+    Raised by the prover itself at one of its checks, so it only ever leaves
+    the prover's own frames; :meth:`shop.planner.Planner.run` turns it into a
+    timed-out result, and no caller of :func:`shop.find_plans` sees it.
+    """

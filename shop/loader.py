@@ -18,7 +18,8 @@ from typing import Any
 from .errors import ShopDomainError, ShopSyntaxError
 from .model import INOP, Axiom, Domain, Method, MethodBranch, Operator, Problem, process_task_list
 from .reader import SourceText, read_all
-from .terms import Dotted, SingleFloat, format_term, is_var, term_variables
+from .terms import Dotted, SingleFloat, Term, format_term, is_var, term_variables
+from .unify import walk
 
 __all__ = ["Library", "read_library", "read_domain", "read_problems", "read_file", "load_source"]
 
@@ -246,8 +247,7 @@ def process_pre(pre: Any) -> Any:
     if type(head) is tuple:
         return tuple(process_pre(p) for p in pre)
     if head == "FORALL" and len(pre) == 4 and type(pre[1]) is tuple:
-        ren = {v: f"{v}#F{next(_gensym)}" for v in pre[1] if is_var(v)}
-        from .prover import walk
+        ren: dict[str, Term] = {v: f"{v}#F{next(_gensym)}" for v in pre[1] if is_var(v)}
         return ("FORALL", tuple(ren.get(v, v) for v in pre[1]),
                 process_pre(walk(pre[2], ren)), process_pre(walk(pre[3], ren)))
     if head in ("OR", "IMPLY", ":FIRST", "AND", "NOT"):
@@ -387,7 +387,8 @@ def _check_domain(dom: Domain, items: tuple[Any, ...], src: SourceText) -> None:
                     if "!" + tname in dom.operators:
                         hint = f" (did you mean the operator !{tname}?)"
                     raise src.error(f"method {m.name} calls task {tname}, which no method or operator "
-                                    f"defines{hint}{_LENIENT_HINT}", where, default=src.where(item), cls=ShopDomainError)
+                                    f"defines{hint}{_LENIENT_HINT}", where, default=src.where(item),
+                                    cls=ShopDomainError)
     op_items = [it for it in items if type(it) is tuple and it and it[0] == ":OPERATOR"]
     for item in op_items:
         op = dom.operators.get(item[1][0]) if type(item[1]) is tuple else None

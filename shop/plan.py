@@ -1,15 +1,29 @@
-"""Results of planning: plans, their trees and search statistics."""
+"""Results of planning: plans, their trees and search statistics, and how the
+planner's records of a search path become them.
+
+The planner records a search path as two linked lists of cons cells
+``(item, rest)``, newest first, shared between sibling search nodes: the plan
+steps with their costs, and (for the plan tree) the :class:`StepApplied` and
+:class:`TaskReduced` events.  :func:`build_plan` and :func:`build_tree` read a
+path back when a plan is found.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple, TypeAlias
 
-from .terms import format_term
+from .model import INOP
+from .tasknet import Net, all_tasks, task_body
+from .terms import Atom, Term, format_term
+from .unify import Env, walk
 
-__all__ = ["Plan", "PlanResult", "PlanStats", "TreeNode", "is_internal"]
+__all__ = ["Plan", "PlanResult", "PlanStats", "TreeNode", "is_internal", "StepApplied", "TaskReduced",
+           "Event", "Link", "build_plan", "build_tree"]
 
 Step = tuple[Any, ...]
+"""A plan step (an :data:`~shop.terms.Atom`).  Typed loosely in the results,
+because their users narrow steps to their own S-expression types."""
 
 
 def is_internal(step: Step) -> bool:
@@ -85,3 +99,76 @@ class PlanResult:
 
     def __bool__(self) -> bool:
         return bool(self.plans)
+
+
+class StepApplied(NamedTuple):
+    """An operator applied: TASK became plan STEP."""
+
+    task: Atom
+    step: Step
+
+
+class TaskReduced(NamedTuple):
+    """A method's BRANCH reduced TASK to the network REDUCTION."""
+
+    task: Atom
+    method: str
+    branch: str
+    reduction: Net
+
+
+Event: TypeAlias = StepApplied | TaskReduced
+Link: TypeAlias = "tuple[Any, Link] | None"
+"""A cons cell ``(item, rest)`` of a linked list, newest item first; None is the empty list."""
+
+
+def _items(link: Link) -> list[Any]:
+    """The items of a linked list, oldest first."""
+    out: list[Any] = []
+    while link is not None:
+        item, link = link
+        out.append(item)
+    out.reverse()
+    return out
+
+
+def build_plan(steps: Link, cost: Term, depth: int, tree: list[TreeNode]) -> Plan:
+    """The plan whose ``(step, cost)`` pairs STEPS holds; ``!!INOP`` steps are left out, as SHOP2 does."""
+    kept = [(step, c) for step, c in _items(steps) if step[0] != INOP]
+    return Plan(tuple(s for s, _ in kept), tuple(c for _, c in kept), float(cost), tree, depth)  # type: ignore[arg-type]
+
+
+def build_tree(tasks: Net, events: Link, bindings: Env) -> list[TreeNode]:
+    """The plan tree of the problem's TASKS after the EVENTS of one search path.
+
+    SHOP2 substitutes the final BINDINGS into the whole tree, steps included
+    (a plan's steps keep the values they had when applied).  An event's task
+    is found among the open tasks as SHOP2 finds it, by equality.
+    """
+    roots = [TreeNode(walk(task_body(t), bindings)) for t in all_tasks(tasks)]
+    open_nodes: list[tuple[Atom, TreeNode]] = list(zip(all_tasks(tasks), roots))
+    index = 0
+    for ev in _items(events):
+        task = ev.task
+        found = None
+        for k, (t, _tn) in enumerate(open_nodes):
+            if t == task or task_body(t) == task_body(task):
+                found = k
+                break
+        if found is None:
+            continue
+        _t, tn = open_nodes.pop(found)
+        if type(ev) is StepApplied:
+            tn.step = walk(ev.step, bindings) if bindings else ev.step
+            if ev.step[0] != INOP:
+                tn.step_index = index
+                index += 1
+        else:
+            assert type(ev) is TaskReduced
+            tn.method = ev.method
+            tn.branch = ev.branch
+            subs = all_tasks(ev.reduction)
+            children = [TreeNode(walk(task_body(s), bindings)) for s in subs]
+            tn.children = children
+            open_nodes = list(zip(subs, children)) + open_nodes
+    return roots

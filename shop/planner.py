@@ -5,6 +5,15 @@ each yielding that node's children in SHOP2's order.  A child that applied an
 operator changes the one shared state; the generator undoes the change when it
 is resumed after the child's subtree is exhausted.  So a 10,000-step plan needs
 a 10,000-deep list, not 10,000 Python frames.
+
+Bindings of the task network's variables work the same way.  Operators and
+methods are standardized apart when they reduce a task that holds variables,
+so the only variables a reduction shares with the rest of the network are
+the task's own; what reducing a task binds of those (by head unification, a
+precondition or ``assign``) is its *delta*.  A child's delta is added to the
+one shared environment ``tenv`` while its subtree is searched, and every
+later task is read through ``tenv`` when its turn comes, which is what
+SHOP2's passing of its unifier down the search amounts to.
 """
 
 from __future__ import annotations
@@ -12,17 +21,16 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Iterator
-from fractions import Fraction
-from typing import Any
+from typing import Any, NamedTuple
 
-from .errors import PlanningError
+from .errors import DeadlineReached, PlanningError, ShopUsageError
+from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, initial_state, method_plan, op_plan
 from .lisp_eval import BUILTINS
-from .model import INOP, Domain, Method, Operator, Problem
-from .plan import Plan, PlanResult, PlanStats, TreeNode
-from .prover import DeadlineReached, Env, Prover, goal_spec, unify, walk
-from .prover import is_ground_term as is_ground
-from .state import State
+from .model import Domain, Method, Operator, Problem
+from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, TaskReduced, build_plan, build_tree
+from .prover import Prover
 from .tasknet import (
+    Net,
     delete_task_top_list,
     force_immediate_reduction,
     get_immediate,
@@ -32,16 +40,41 @@ from .tasknet import (
     task_body,
     task_name,
 )
-from .terms import FRESH_MARK, SingleFloat, format_term, term_variables
+from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
+from .unify import Env, unify, walk
 
-__all__ = ["find_plans", "Planner", "WHICH_VALUES"]
+__all__ = ["find_plans", "Planner", "Applied", "Reduction", "WHICH_VALUES"]
 
 WHICH_VALUES = ("first", "all", "shallowest", "all-shallowest")
 
-_ONE = SingleFloat(1.0)
 _ADD = BUILTINS["+"]
-_NUMBER_TYPES = (int, float, SingleFloat, Fraction)
-_NO_DELTA: tuple[tuple[str, Any], ...] = ()
+
+Delta = tuple[tuple[str, Term], ...]
+"""Bindings of task variables that applying an operator or method made."""
+Protections = tuple[tuple[Atom, int], ...]
+"""The protected atoms, each with how many protections it has."""
+_NO_DELTA: Delta = ()
+
+
+class Applied(NamedTuple):
+    """An operator applied to a task (the state is changed; undo with ``tag``)."""
+
+    step: Atom
+    """The plan step: the head with the bindings made."""
+    tag: int
+    """The state's tag from before the change, for :meth:`State.retract`."""
+    protections: Protections
+    cost: Term
+    delta: Delta
+
+
+class Reduction(NamedTuple):
+    """A method's branch reducing a task."""
+
+    label: str
+    net: Net
+    """The task network the task becomes (its first task(s) :immediate)."""
+    delta: Delta
 
 
 def _add_cost(a: Any, b: Any) -> Any:
@@ -63,101 +96,7 @@ def _add_cost(a: Any, b: Any) -> Any:
     return _ADD(a, b)
 
 
-def _simple_params(head: Any) -> tuple[str, ...] | None:
-    """The head's arguments if they are distinct variables, else None.
-
-    Then unifying the head with a ground task only binds each parameter to
-    its argument, which the fast paths below do with one ``zip``.
-    """
-    if type(head) is not tuple or not head or type(head[0]) is not str:
-        return None
-    params = head[1:]
-    for v in params:
-        if type(v) is not str or v[:1] != "?":
-            return None
-    if len(set(params)) != len(params):
-        return None
-    return params
-
-
-def _plain_effects(effects: Any) -> bool:
-    """True if EFFECTS is a list of atoms headed by fixed predicates (no
-    FORALL, no :PROTECTION, no FAIL), so that substituting variables keeps
-    every entry an ordinary atom."""
-    if type(effects) is not tuple:
-        return False
-    for e in effects:
-        if type(e) is not tuple or not e:
-            return False
-        head = e[0]
-        if type(head) is not str or head[:1] == "?" or head in ("FORALL", ":PROTECTION"):
-            return False
-    return True
-
-
-def _flat(atoms: Any) -> bool:
-    """True if every atom of ATOMS holds only symbols and numbers.
-
-    Substituting into such an atom is one ``map(env.get, atom, atom)``
-    when ENV's values are final (no value is a bound variable): ENV's keys
-    are variables, so every other symbol or number maps to itself.  Strings
-    are excluded: a Lisp string equal to a variable's name would be looked up.
-    """
-    for atom in atoms:
-        for a in atom:
-            t = type(a)
-            if t is not str and t not in _NUMBER_TYPES:
-                return False
-    return True
-
-
-def _free_variables(spec: tuple[Any, ...], params: tuple[str, ...]) -> list[str]:
-    """The goal's variables that the head's parameters do not bind."""
-    bound = set(params)
-    return [v for v in spec[2] if v not in bound]
-
-
-class _OpPlan:
-    """What applying an operator to a ground task needs, computed once.
-
-    For a ground task and a head of distinct variables, renaming the
-    operator apart is unnecessary (the task has no variables to clash with)
-    and the satisfier's variables are the precondition's minus the head's;
-    both were the bulk of the per-step cost when redone on every step.
-    """
-
-    __slots__ = ("name", "params", "spec", "free", "plain", "flat", "cost")
-
-    def __init__(self, op: Operator, params: tuple[str, ...], spec: tuple[Any, ...] | None) -> None:
-        self.name = op.head[0]
-        self.params = params
-        self.spec = spec
-        self.free = _free_variables(spec, params) if spec is not None else []
-        self.plain = _plain_effects(op.dels) and _plain_effects(op.adds)
-        self.flat = self.plain and _flat((op.head,)) and _flat(op.dels) and _flat(op.adds)
-        # a literal number is its own value (evaluate returns it unchanged)
-        self.cost = op.cost if type(op.cost) in _NUMBER_TYPES else None
-
-
-class _MethodPlan:
-    """A method's data for reducing a ground task, computed once (see :class:`_OpPlan`).
-
-    ``branches`` holds, per branch: label, precondition spec (None for an
-    empty precondition), the variables its satisfiers bind, the task net and
-    whether the net has CALL forms to evaluate.
-    """
-
-    __slots__ = ("name", "params", "branches")
-
-    def __init__(self, m: Method, params: tuple[str, ...],
-                 branches: list[tuple[str, tuple[Any, ...] | None, list[str], Any, bool]]) -> None:
-        self.name = m.head[0]
-        self.params = params
-        self.branches = branches
-
-
-def _task_for(body: tuple[Any, ...], tenv: Env, head: tuple[Any, ...],
-              what: str) -> tuple[tuple[Any, ...], bool]:
+def _task_for(body: Atom, tenv: Env, head: Atom, what: str) -> tuple[Atom, bool]:
     """BODY with the task bindings TENV applied, and whether it is ground; checked against HEAD's arity.
 
     What an operator and a method both do first with the task they are given.
@@ -173,91 +112,45 @@ def _task_for(body: tuple[Any, ...], tenv: Env, head: tuple[Any, ...],
     return body, ground
 
 
-def _op_plan(op: Operator) -> _OpPlan | None:
-    """OP's :class:`_OpPlan`, made on first use and kept on the operator
-    (operators are not changed once read); None if OP has no fast path."""
-    try:
-        return op.__dict__["_shop_plan"]  # type: ignore[no-any-return]
-    except KeyError:
-        pass
-    plan: _OpPlan | None = None
-    params = _simple_params(op.head)
-    pre = op.pre
-    if params is not None and type(pre) is tuple:
-        try:
-            spec = goal_spec(pre) if pre != () else None
-        except Exception:  # a malformed goal: the general path reports it where SHOP2 would
-            pass
-        else:
-            if spec is None or not spec[6]:
-                plan = _OpPlan(op, params, spec)
-    op.__dict__["_shop_plan"] = plan
-    return plan
-
-
-def _method_plan(m: Method) -> _MethodPlan | None:
-    """M's :class:`_MethodPlan`, made on first use and kept on the method."""
-    try:
-        return m.__dict__["_shop_plan"]  # type: ignore[no-any-return]
-    except KeyError:
-        pass
-    plan: _MethodPlan | None = None
-    params = _simple_params(m.head)
-    if params is not None:
-        branches: list[tuple[str, tuple[Any, ...] | None, list[str], Any, bool]] = []
-        for b in m.branches:
-            if type(b.pre) is not tuple:
-                break
-            try:
-                spec = goal_spec(b.pre) if b.pre != () else None
-            except Exception:  # the general path reports it when it reaches the branch
-                break
-            free = _free_variables(spec, params) if spec is not None else []
-            branches.append((b.label, spec, free, b.tasks, b.evaluate))
-        else:
-            plan = _MethodPlan(m, params, branches)
-    m.__dict__["_shop_plan"] = plan
-    return plan
-
-
-def _initial_state(problem: Problem) -> State:
-    """A fresh copy of PROBLEM's initial state.
-
-    The indexed state is built once per problem and kept on it; each run
-    gets a copy (cheaper than re-indexing), so no run can change what the
-    next one starts from.
-    """
-    cached = problem.__dict__.get("_shop_state")
-    if cached is None or cached[0] is not problem.state:
-        cached = (problem.state, State(problem.state))
-        problem.__dict__["_shop_state"] = cached
-    return cached[1].copy()
+def _task_delta(body: Atom, env: Env) -> Delta:
+    """What ENV binds of the variables of the task BODY."""
+    delta: list[tuple[str, Term]] = []
+    for v in term_variables(body):
+        val = walk(v, env)
+        if val != v:
+            delta.append((v, val))
+    return tuple(delta)
 
 
 class _Node:
-    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "tenv", "events")
+    """A search node: what is left to do, and the path that led here."""
 
-    def __init__(self, net: Any, top: list[Any], plan: Any, cost: Any, depth: int,
-                 prot: tuple[Any, ...], tenv: Any, events: Any) -> None:
+    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events")
+
+    def __init__(self, net: Net, top: list[Atom], plan: Link, cost: Term, depth: int,
+                 prot: Protections, events: Link) -> None:
         self.net = net
         self.top = top
-        self.plan = plan
+        self.plan = plan  # (step, cost) pairs, newest first
         self.cost = cost
         self.depth = depth
         self.prot = prot
-        self.tenv = tenv
-        self.events = events
+        self.events = events  # StepApplied / TaskReduced, newest first (only with a plan tree)
 
 
 class Planner:
-    """One run of FIND-PLANS on a domain and problem."""
+    """One run of FIND-PLANS on a domain and problem.
+
+    ``fast_paths=False`` reduces every task by the general path (the
+    reference the fast paths are tested against).
+    """
 
     def __init__(self, domain: Domain, problem: Problem, *, which: str = "first",
                  optimize_cost: bool | float = False, time_limit_s: float | None = None,
                  cancel: threading.Event | None = None, depth_cutoff: int | None = None,
-                 record_tree: bool = True) -> None:
+                 record_tree: bool = True, fast_paths: bool = True) -> None:
         if which not in WHICH_VALUES:
-            raise ValueError(f"which must be one of {WHICH_VALUES}, not {which!r}")
+            raise ShopUsageError(f"which must be one of {WHICH_VALUES}, not {which!r}")
         self.domain = domain
         self.problem = problem
         self.which = which
@@ -268,11 +161,11 @@ class Planner:
         self.cancel = cancel
         self.depth_cutoff = depth_cutoff
         self.record_tree = record_tree
-        self.state = _initial_state(problem)
+        self.fast_paths = fast_paths
+        self.state = initial_state(problem)
         self.prover = Prover(domain, self.state)
-        self.plans: list[tuple[Plan, Any]] = []
+        self.plans: list[Plan] = []
         self.optimal_cost: Any = None
-        self.optimal_plan: Any = None
         self.expansions = 0
         self.timed_out = False
         self._counter = 0
@@ -285,7 +178,7 @@ class Planner:
             return True
         if opt is not True:
             return bool(cost <= opt)
-        if self.optimal_plan is not None:
+        if self.optimal_cost is not None:
             return bool(cost <= self.optimal_cost)
         return True
 
@@ -307,7 +200,7 @@ class Planner:
         t0 = time.perf_counter()
         deadline = None if self.time_limit_s is None else time.monotonic() + self.time_limit_s
         net = self.problem.tasks
-        root = _Node(net, get_top_tasks(net), None, 0, 0, (), None, None)
+        root = _Node(net, get_top_tasks(net), None, 0, 0, (), None)
         stack: list[Iterator[_Node]] = []
         g = self._visit(root)
         if g is not None:
@@ -340,9 +233,9 @@ class Planner:
         finally:
             self.prover.set_deadline(None)
         if self.optimize is not False and self.optimize is not True:
-            self.plans = [(p, u) for p, u in self.plans if p.cost <= self.optimize]
+            self.plans = [p for p in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)
-        return PlanResult([p for p, _ in self.plans], stats, self.timed_out, self.which)
+        return PlanResult(self.plans, stats, self.timed_out, self.which)
 
     def _visit(self, node: _Node) -> Iterator[_Node] | None:
         self.expansions += 1
@@ -365,14 +258,14 @@ class Planner:
                 break
             yield from self._task_children(node, task)
 
-    def _task_children(self, node: _Node, task: Any) -> Iterator[_Node]:
+    def _task_children(self, node: _Node, task: Atom) -> Iterator[_Node]:
         name = task_name(task)
         if type(name) is str and name[:1] == "!":
             return self._primitive(node, task, name)
         return self._compound(node, task, name)
 
     # -- primitive tasks ------------------------------------------------------------
-    def _primitive(self, node: _Node, task: Any, name: str) -> Iterator[_Node]:
+    def _primitive(self, node: _Node, task: Atom, name: str) -> Iterator[_Node]:
         op = self.domain.operators.get(name)
         if op is None:
             raise PlanningError(f"No operator for task {format_term(task[1:])}")
@@ -385,48 +278,52 @@ class Planner:
         if self.optimize is not False and not self._acceptable(new_cost):
             self.state.retract(tag)
             return
-        events = (("O", task, step), node.events) if self.record_tree else None
+        events = (StepApplied(task, step), node.events) if self.record_tree else None
         tenv = self.tenv
         for var, val in delta:
             tenv[var] = val
-        yield _Node(net, top, ((step, cost), node.plan), new_cost, node.depth + 1, prot, None, events)
+        yield _Node(net, top, ((step, cost), node.plan), new_cost, node.depth + 1, prot, events)
         for var, _val in delta:
             del tenv[var]
         self.state.retract(tag)
 
     def _fresh(self, variables: list[str]) -> Env:
+        """A renaming of VARIABLES apart from every other use (see :data:`~shop.terms.FRESH_MARK`)."""
         self._counter += 1
         suffix = f"{FRESH_MARK}{self._counter}"
         return {v: v + suffix for v in variables}
 
-    def apply_operator(self, op: Operator, body: tuple[Any, ...], tenv: Env,
-                       prot: tuple[Any, ...]) -> tuple[Any, int, tuple[Any, ...], Any, list[tuple[str, Any]]] | None:
+    def _rename_free(self, term: Term) -> Term:
+        return walk(term, self._fresh(term_variables(term)))
+
+    def apply_operator(self, op: Operator, body: Atom, tenv: Env, prot: Protections) -> Applied | None:
         """Apply OP to the task BODY; on success the state is changed (undo with the tag)."""
         body, ground = _task_for(body, tenv, op.head, "operator")
-        if ground:
-            fast = _op_plan(op)
+        if ground and self.fast_paths:
+            fast = op_plan(op)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
                 return self._apply_ground(op, fast, body, prot)
         if ground:
             head, pre, dels, adds, costf = op.head, op.pre, op.dels, op.adds, op.cost
         else:
-            ren = self._fresh(op.variables)
-            head, pre, dels, adds, costf = walk((op.head, op.pre, op.dels, op.adds, op.cost), ren)
+            head, pre, dels, adds, costf = walk((op.head, op.pre, op.dels, op.adds, op.cost),
+                                                self._fresh(op.variables))
         env: Env = {}
-        trail: list[str] = []
-        if not unify(head, body, env, trail):
+        if not unify(head, body, env, []):
             return None
-        prover = self.prover
         if pre != ():
-            sats = prover.find_satisfiers(pre, env, just_one=True)
+            sats = self.prover.find_satisfiers(pre, env, just_one=True)
             if not sats:
                 return None
             for var, val in sats[0].items():
-                unify(var, val, env, trail)
-        return self._apply_effects(head, dels, adds, costf, env, body, ground, prot)
+                unify(var, val, env, [])
+        applied = self._apply_effects(walk(head, env), walk(dels, env), walk(adds, env), self._cost(costf, env),
+                                      prot, False)
+        if applied is None or ground:
+            return applied
+        return applied._replace(delta=_task_delta(body, env))
 
-    def _apply_ground(self, op: Operator, fast: _OpPlan, body: tuple[Any, ...],
-                      prot: tuple[Any, ...]) -> tuple[Any, int, tuple[Any, ...], Any, Any] | None:
+    def _apply_ground(self, op: Operator, fast: OpPlan, body: Atom, prot: Protections) -> Applied | None:
         """:meth:`apply_operator` for a ground task and a head of distinct variables.
 
         Binds exactly what unifying the head and then the first satisfier
@@ -436,63 +333,43 @@ class Planner:
         env: Env = dict(zip(fast.params, body[1:]))
         spec = fast.spec
         if spec is not None:
-            local = self.prover.solve_once(spec[1], env)
+            local = self.prover.solve_once(spec.goal_list, env)
             if local is None:
                 return None
             for v in fast.free:
                 val = walk(v, local)
                 if val != v:
                     env[v] = val
-        if not fast.plain or fast.cost is None:
-            return self._apply_effects(op.head, op.dels, op.adds, op.cost, env, body, True, prot)
-        state = self.state
-        tag = state.tag()
-        dels = op.dels
-        adds = op.adds
+        head = op.head
         if fast.flat:
             # ENV's values are final here: the head's are the ground task's
             # arguments, the satisfier's were walked
-            get = env.get
-            head = op.head
-            step = tuple(map(get, head, head))
-            if dels:
-                dels = [tuple(map(get, d, d)) for d in dels]
-            if adds:
-                adds = [tuple(map(get, a, a)) for a in adds]
+            get: Any = env.get
+            step: Atom = tuple(map(get, head, head))
+            dels: Any = [tuple(map(get, d, d)) for d in op.dels]
+            adds: Any = [tuple(map(get, a, a)) for a in op.adds]
         else:
-            step = walk(op.head, env)
-            dels = walk(dels, env)
-            adds = walk(adds, env)
-        if dels:
-            # SHOP2's TEMPDEL: each atom once, the latest first
-            for d in reversed(dict.fromkeys(dels)):
-                state.delete(d)
-        if adds:
-            for a in reversed(dict.fromkeys(adds)):
-                if not is_ground(a):
-                    state.retract(tag)
-                    raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
-                state.add(a)
-        if prot:
-            prover = self.prover
-            for p, _count in prot:
-                if not prover.satisfiable(p):
-                    state.retract(tag)
-                    return None
-        return step, tag, prot, fast.cost, _NO_DELTA
+            step = walk(head, env)
+            dels = walk(op.dels, env)
+            adds = walk(op.adds, env)
+        cost = fast.cost if fast.cost is not None else self._cost(op.cost, env)
+        return self._apply_effects(step, dels, adds, cost, prot, fast.plain)
 
-    def _apply_effects(self, head: Any, dels: Any, adds: Any, costf: Any, env: Env,
-                       body: tuple[Any, ...], ground: bool,
-                       prot: tuple[Any, ...]) -> tuple[Any, int, tuple[Any, ...], Any, Any] | None:
-        """The effects half of :meth:`apply_operator`, once ENV holds the bindings."""
-        prover = self.prover
-        dels = walk(dels, env)
-        adds = walk(adds, env)
-        step = walk(head, env)
-        cost_value = prover.eval(walk(costf, env))
-        cost = cost_value if type(cost_value) in _NUMBER_TYPES else 1
-        tempdel = self._effects(dels)
-        tempadd = self._effects(adds)
+    def _cost(self, costf: Term, env: Env) -> Term:
+        value = self.prover.eval(walk(costf, env))
+        return value if type(value) in NUMBER_TYPES else 1
+
+    def _apply_effects(self, step: Atom, dels: Any, adds: Any, cost: Term, prot: Protections,
+                       plain: bool) -> Applied | None:
+        """Change the state by an operator's substituted effects; None (and no change) if a
+        protection is violated.  PLAIN: the effects are atoms only (see :class:`OpPlan`)."""
+        if plain:
+            # SHOP2's TEMPDEL/TEMPADD of atoms: each atom once, the latest first
+            tempdel: list[Any] = list(reversed(dict.fromkeys(dels))) if dels else []
+            tempadd: list[Any] = list(reversed(dict.fromkeys(adds))) if adds else []
+        else:
+            tempdel = self._effects(dels)
+            tempadd = self._effects(adds)
         state = self.state
         tag = state.tag()
         prot1 = prot
@@ -507,25 +384,21 @@ class Planner:
                     state.retract(tag)
                     raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
                 state.add(a)
-        for p, _count in prot1:
-            if not prover.satisfiable(p):
-                state.retract(tag)
-                return None
-        prot = prot1
-        for a in tempadd:
-            if a[0] == ":PROTECTION":
-                if not prover.satisfiable(a[1]):
-                    raise PlanningError(f"Adding a protection {format_term(a)} that is violated in state.")
-                prot = _add_protection(prot, a[1])
-        delta: list[tuple[str, Any]] = []
-        if not ground:
-            for v in term_variables(body):
-                val = walk(v, env)
-                if val != v:
-                    delta.append((v, val))
-        return step, tag, prot, cost, delta
+        if prot1:
+            prover = self.prover
+            for p, _count in prot1:
+                if not prover.satisfiable(p):
+                    state.retract(tag)
+                    return None
+        if not plain:
+            for a in tempadd:
+                if a[0] == ":PROTECTION":
+                    if not self.prover.satisfiable(a[1]):
+                        raise PlanningError(f"Adding a protection {format_term(a)} that is violated in state.")
+                    prot1 = _add_protection(prot1, a[1])
+        return Applied(step, tag, prot1, cost, _NO_DELTA)
 
-    def _effects(self, effects: Any) -> list[Any]:
+    def _effects(self, effects: Term) -> list[Any]:
         """SHOP2's TEMPDEL/TEMPADD: effects de-duplicated, latest first, FORALLs expanded."""
         out: list[Any] = []
         if effects == ():
@@ -539,38 +412,36 @@ class Planner:
                 raise PlanningError(f"bad effect {format_term(e)}")
             if e[0] == "FORALL":
                 for sat in self.prover.find_satisfiers(e[2]):
-                    for e1 in walk(e[3], sat):
+                    for e1 in walk(e[3], sat):  # type: ignore[union-attr]
                         if e1 not in out:
                             out.insert(0, e1)
             elif e not in out:
                 out.insert(0, e)
         return out
 
-    def _rename_free(self, term: Any) -> Any:
-        return walk(term, self._fresh(term_variables(term)))
-
     # -- compound tasks ---------------------------------------------------------------
-    def _compound(self, node: _Node, task: Any, name: Any) -> Iterator[_Node]:
+    def _compound(self, node: _Node, task: Atom, name: Any) -> Iterator[_Node]:
         methods = self.domain.methods.get(name)
         if not methods:
             raise PlanningError(f"No method for task {format_term(name)}")
         body = task_body(task)
+        tenv = self.tenv
         for m in methods:
-            tenv = self.tenv
             for label, reduction, delta in self.apply_method(m, body, tenv):
                 top = replace_task_top_list(node.top, task, reduction)
                 net, _ = replace_task_main_list(node.net, task, reduction)
-                events = (("R", task, m.name, label, reduction), node.events) if self.record_tree else None
+                events = (TaskReduced(task, m.name, label, reduction), node.events) if self.record_tree else None
                 for var, val in delta:
                     tenv[var] = val
-                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, None, events)
+                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events)
                 for var, _val in delta:
                     del tenv[var]
 
-    def apply_method(self, m: Method, body: tuple[Any, ...], tenv: Env) -> list[tuple[str, Any, Any]]:
+    def apply_method(self, m: Method, body: Atom, tenv: Env) -> list[Reduction]:
+        """The reductions of the task BODY by M's first branch whose precondition holds, in SHOP2's order."""
         body, ground = _task_for(body, tenv, m.head, "method")
-        if ground:
-            fast = _method_plan(m)
+        if ground and self.fast_paths:
+            fast = method_plan(m)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
                 return self._reduce_ground(fast, body)
         if ground:
@@ -581,18 +452,17 @@ class Planner:
             head = walk(m.head, ren)
             branches = [(b.label, walk(b.pre, ren), walk(b.tasks, ren), b.evaluate) for b in m.branches]
         env: Env = {}
-        trail: list[str] = []
-        if not unify(head, body, env, trail):
+        if not unify(head, body, env, []):
             return []
         prover = self.prover
         for label, pre, tasks, evaluate_calls in branches:
             sats = prover.find_satisfiers(pre, env) if pre != () else [{}]
             if not sats:
                 continue
-            answers: list[tuple[str, Any, list[tuple[str, Any]]]] = []
-            seen: set[Any] = set()
-            body_vars = None if ground else term_variables(body)
+            answers: list[Reduction] = []
+            seen: set[tuple[str, Net]] = set()
             for sat in sats:
+                # the satisfier binds the variables ENV leaves open, the task's among them
                 e2 = dict(env)
                 e2.update(sat)
                 tail = walk(tasks, e2)
@@ -604,22 +474,15 @@ class Planner:
                     # (Otherwise they already are, and the open variables
                     # also include the task's, shared with its siblings.)
                     tail = self._rename_free(tail)
-                delta: list[tuple[str, Any]] = []
-                if body_vars:
-                    for v in body_vars:
-                        val = walk(v, e2)
-                        if val != v:
-                            delta.append((v, val))
+                delta = _NO_DELTA if ground else _task_delta(body, e2)
                 for red in force_immediate_reduction(tail):
-                    key = (label, red)
-                    if key in seen:
-                        continue
-                    seen.add(key)
-                    answers.append((label, red, delta))
+                    if (label, red) not in seen:
+                        seen.add((label, red))
+                        answers.append(Reduction(label, red, delta))
             return answers
         return []
 
-    def _reduce_ground(self, fast: _MethodPlan, body: tuple[Any, ...]) -> list[tuple[str, Any, Any]]:
+    def _reduce_ground(self, fast: MethodPlan, body: Atom) -> list[Reduction]:
         """:meth:`apply_method` for a ground task and a head of distinct variables.
 
         The same branches, satisfiers and reductions in the same order; only
@@ -628,16 +491,20 @@ class Planner:
         """
         env: Env = dict(zip(fast.params, body[1:]))
         prover = self.prover
-        for label, spec, free, tasks, evaluate_calls in fast.branches:
+        for branch in fast.branches:
+            spec = branch.spec
+            free = branch.free
             rows = prover.satisfier_rows(spec, env, False, free) if spec is not None else [()]
             if not rows:
                 continue
-            reductions: list[Any] = []
+            reductions: list[Net] = []
             for row in rows:
                 e2 = dict(env)
-                e2.update(zip(free, row))
-                tail = walk(tasks, e2)
-                if evaluate_calls:
+                for v, x in zip(free, row):
+                    if x is not v:  # a variable left unbound is its own value: not a binding
+                        e2[v] = x
+                tail = walk(branch.tasks, e2)
+                if branch.evaluate:
                     tail = _eval_calls(tail, prover)
                 if not is_ground(tail):
                     tail = self._rename_free(tail)
@@ -646,7 +513,7 @@ class Planner:
                 # each reduction once, first occurrence kept (hashing them is
                 # only worth it when there is more than one)
                 reductions = list(dict.fromkeys(reductions))
-            return [(label, red, _NO_DELTA) for red in reductions]
+            return [Reduction(branch.label, red, _NO_DELTA) for red in reductions]
         return []
 
     # -- plans ------------------------------------------------------------------------
@@ -659,12 +526,11 @@ class Planner:
             return
         if opt and acceptable:
             if self.optimal_cost is None or cost < self.optimal_cost:
-                self.optimal_plan = node
                 self.optimal_cost = cost
             if which in ("first", "shallowest"):
                 self.plans = []
             else:
-                self.plans = [(p, u) for p, u in self.plans if self._acceptable(p.cost)]
+                self.plans = [p for p in self.plans if self._acceptable(p.cost)]
         if which == "all-shallowest" or (which == "shallowest" and opt):
             if self.depth_cutoff != node.depth:
                 self.plans = []
@@ -673,81 +539,18 @@ class Planner:
             self.depth_cutoff = node.depth - 1
             self.plans = []
         if acceptable:
-            self.plans.append((self._make_plan(node), dict(self.tenv)))
-
-    def _make_plan(self, node: _Node) -> Plan:
-        steps: list[Any] = []
-        costs: list[Any] = []
-        link = node.plan
-        while link is not None:
-            (step, cost), link = link
-            if step[0] == INOP:
-                continue
-            steps.append(step)
-            costs.append(cost)
-        steps.reverse()
-        costs.reverse()
-        total = node.cost
-        tree = self._make_tree(node) if self.record_tree else []
-        return Plan(tuple(steps), tuple(costs), float(total), tree, node.depth)
-
-    def _make_tree(self, node: _Node) -> list[TreeNode]:
-        events: list[Any] = []
-        link = node.events
-        while link is not None:
-            ev, link = link
-            events.append(ev)
-        events.reverse()
-        tenv = self.tenv
-        roots = [TreeNode(walk(task_body(t), tenv)) for t in _all_tasks(self.problem.tasks)]
-        open_nodes: list[tuple[Any, TreeNode]] = list(zip(_all_tasks(self.problem.tasks), roots))
-        index = 0
-        for ev in events:
-            task = ev[1]
-            found = None
-            for k, (t, tn) in enumerate(open_nodes):
-                if t == task or task_body(t) == task_body(task):
-                    found = k
-                    break
-            if found is None:
-                continue
-            _t, tn = open_nodes.pop(found)
-            if ev[0] == "O":
-                # SHOP2 applies the final bindings to the tree (not to the plan)
-                tn.step = walk(ev[2], tenv) if tenv else ev[2]
-                if ev[2][0] == INOP:
-                    continue
-                tn.step_index = index
-                index += 1
-            else:
-                tn.method = str(ev[2])
-                tn.branch = str(ev[3])
-                subs = _all_tasks(ev[4])
-                children = [TreeNode(walk(task_body(s), tenv)) for s in subs]
-                tn.children = children
-                open_nodes = list(zip(subs, children)) + open_nodes
-        return roots
+            tree = build_tree(self.problem.tasks, node.events, self.tenv) if self.record_tree else []
+            self.plans.append(build_plan(node.plan, node.cost, node.depth, tree))
 
 
-def _all_tasks(net: Any) -> list[Any]:
-    if net == () or net is None:
-        return []
-    if net[0] == ":TASK":
-        return [net]
-    out: list[Any] = []
-    for sub in net[1:]:
-        out.extend(_all_tasks(sub))
-    return out
-
-
-def _add_protection(prot: tuple[Any, ...], atom: Any) -> tuple[Any, ...]:
+def _add_protection(prot: Protections, atom: Atom) -> Protections:
     for i, (p, n) in enumerate(prot):
         if p == atom:
             return ((p, n + 1),) + prot[:i] + prot[i + 1:]
     return ((atom, 1),) + prot
 
 
-def _delete_protection(prot: tuple[Any, ...], atom: Any) -> tuple[Any, ...]:
+def _delete_protection(prot: Protections, atom: Atom) -> Protections:
     for i, (p, n) in enumerate(prot):
         if p == atom:
             rest = prot[:i] + prot[i + 1:]
@@ -757,7 +560,7 @@ def _delete_protection(prot: tuple[Any, ...], atom: Any) -> tuple[Any, ...]:
     return prot
 
 
-def _eval_calls(tail: Any, prover: Prover) -> Any:
+def _eval_calls(tail: Term, prover: Prover) -> Term:
     """Evaluate the CALL/EVAL forms inside a task list (SHOP2's simple-backquote)."""
     if type(tail) is not tuple or not tail:
         return tail

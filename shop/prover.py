@@ -7,8 +7,26 @@ first solution of a depth-first search that takes facts in the state's order,
 then axioms in file order.  Asking for all collects, at every choice point, the
 answers of later alternatives before those of earlier ones (SHOP2 merges each
 new answer list in front of the old one), keeping the first copy of an answer.
-:meth:`Prover.solve` enumerates solutions lazily in the order of whichever mode
-it is asked for; :meth:`Prover.find_satisfiers` adds the de-duplication.
+
+There is one solver, :meth:`Prover._prove`, in continuation-passing style: it
+works through a goal list and calls a continuation at each solution, with the
+environment holding that solution's bindings.  The continuation returns True
+to stop (one solution was enough) or False to be offered the next.  The mode
+flag ``first`` only picks SHOP2's order of alternatives for the mode; how many
+solutions are taken is the continuation's business, so both of SHOP2's modes,
+and their nesting (an ``and`` inside a one-satisfier proof enumerates all of
+its satisfiers), are the same code.  Plain recursion with a callback also
+costs far less than the generator per goal it replaced.
+
+A proof that fails leaves the environment as it found it; a proof stopped by
+its continuation leaves the solution's bindings in place (the caller reads
+them, then drops the environment or undoes to its own mark).
+
+Stopping cooperatively: every goal tried counts as an inference, and the
+prover looks at the clock (and the cancel event) each :data:`CHECK_EVERY`
+units of work, raising :class:`~shop.errors.DeadlineReached`, which the
+planner turns into a timed-out result.  Without a deadline the countdown
+never runs out (one integer compare per inference).
 """
 
 from __future__ import annotations
@@ -17,366 +35,70 @@ import functools
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
-from .errors import PlanningError, ShopEvalError
+from .errors import DeadlineReached, PlanningError, ShopEvalError
 from .lisp_eval import evaluate, lisp_equal, make_predicate, truthy
 from .model import Axiom, Domain
 from .state import State
-from .terms import FRESH_MARK, Dotted, format_term, term_variables
+from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground
+from .unify import Env, Trail, bind_fact, deref, match, open_variables, undo, unify, walk
 
-__all__ = ["Prover", "DeadlineReached", "walk", "unify", "goal_variables", "goal_spec", "Env"]
-
-Env = dict[str, Any]
-_MISSING = object()
+__all__ = ["Prover", "DeadlineReached", "GoalSpec", "goal_spec", "to_goal_list", "CHECK_EVERY"]
 
 #: Units of work (inferences, evaluations, facts scanned / 32) between two looks at the clock.
 CHECK_EVERY = 256
 #: Where the countdown starts when there is no deadline: never reached.
 _NEVER = sys.maxsize
+#: How many goal specs a prover keeps (renamed goals make new ones all the time).
+_SPEC_CACHE_SIZE = 200_000
+
+Goals = tuple[Any, ...]
+"""A goal list: logical expressions, and :class:`_Cut` markers inside axiom proofs."""
+Continuation = Callable[[], bool]
+"""Called at each solution; True stops the proof."""
+Satisfier = dict[str, Term]
+_MISSING: Any = object()
 
 
-class DeadlineReached(Exception):
-    """The run's deadline passed (or it was cancelled) in the middle of a proof.
-
-    Raised by the prover itself at one of its checks, so it only ever leaves
-    the prover's own frames; :meth:`shop.planner.Planner.run` turns it into a
-    timed-out result.
-    """
-
-
-def walk(t: Any, env: Env) -> Any:
-    """T with every bound variable replaced by its value, recursively.
-
-    Symbols and numbers inside a list are handled in the loop rather than by
-    a recursive call: they are most of what a term holds, and a call per
-    element was the planner's largest single cost.
-    """
-    tt = type(t)
-    if tt is str:
-        if t[:1] == "?":
-            v = env.get(t, _MISSING)
-            if v is _MISSING:
-                return t
-            return walk(v, env)
-        return t
-    if tt is tuple:
-        out = []
-        for e in t:
-            te = type(e)
-            if te is str:
-                if e[:1] == "?":
-                    v = env.get(e, _MISSING)
-                    if v is not _MISSING:
-                        tv = type(v)
-                        if tv is tuple or tv is Dotted or (tv is str and v[:1] == "?"):
-                            e = walk(v, env)
-                        else:
-                            e = v  # a constant: walking it would return it unchanged
-            elif te is tuple or te is Dotted:
-                e = walk(e, env)
-            out.append(e)
-        return tuple(out)
-    if tt is Dotted:
-        items = tuple([walk(e, env) for e in t.items])
-        tail = walk(t.tail, env)
-        if type(tail) is tuple:
-            return items + tail
-        if type(tail) is Dotted:
-            return Dotted(items + tail.items, tail.tail)
-        return Dotted(items, tail)
-    return t
+def _satisfier(variables: list[str], row: tuple[Term, ...]) -> Satisfier:
+    """The bindings a solution's ROW of values makes.  A variable the solution
+    leaves unbound is its own value in the row (the very object, as
+    :func:`~shop.unify.walk` returns it) and is left out: binding a variable
+    to itself would make following it endless."""
+    return {v: x for v, x in zip(variables, row) if x is not v}
 
 
-def _deref(t: Any, env: Env) -> Any:
-    while type(t) is str and t[:1] == "?":
-        v = env.get(t, _MISSING)
-        if v is _MISSING:
-            return t
-        t = v
-    return t
+def _lisp_less(a: Term, b: Term) -> bool:
+    """``:sort-by``'s default order, Lisp's ``<``."""
+    return truthy(evaluate(("<", ("QUOTE", a), ("QUOTE", b))))
 
 
-def _occurs(var: str, t: Any, env: Env) -> bool:
-    t = _deref(t, env)
-    if t == var:
-        return True
-    if type(t) is tuple:
-        return any(_occurs(var, e, env) for e in t)
-    if type(t) is Dotted:
-        return any(_occurs(var, e, env) for e in t.items) or _occurs(var, t.tail, env)
-    return False
-
-
-def unify(a: Any, b: Any, env: Env, trail: list[str]) -> bool:
-    """Unify A and B, extending ENV (and TRAIL, for undo)."""
-    a = _deref(a, env)
-    b = _deref(b, env)
-    ta, tb = type(a), type(b)
-    if ta is str and a[:1] == "?":
-        if a == b:
-            return True
-        if _occurs(a, b, env):
-            return False
-        env[a] = b
-        trail.append(a)
-        return True
-    if tb is str and b[:1] == "?":
-        if _occurs(b, a, env):
-            return False
-        env[b] = a
-        trail.append(b)
-        return True
-    if ta is tuple and tb is tuple:
-        if len(a) != len(b):
-            return False
-        for x, y in zip(a, b):
-            if not unify(x, y, env, trail):
-                return False
-        return True
-    if ta is Dotted or tb is Dotted:
-        if ta is Dotted and tb is Dotted:
-            n = min(len(a.items), len(b.items))
-            if not all(unify(x, y, env, trail) for x, y in zip(a.items[:n], b.items[:n])):
-                return False
-            ra = a.items[n:] and Dotted(a.items[n:], a.tail) or (a.tail if len(a.items) == n else None)
-            rb = b.items[n:] and Dotted(b.items[n:], b.tail) or (b.tail if len(b.items) == n else None)
-            return unify(ra, rb, env, trail)
-        if ta is Dotted:
-            d, other = a, b
-        else:
-            d, other = b, a
-        if type(other) is not tuple or len(other) < len(d.items):
-            return False
-        for x, y in zip(d.items, other):
-            if not unify(x, y, env, trail):
-                return False
-        return unify(d.tail, other[len(d.items):], env, trail)
-    if ta is not tb:
-        return False
-    return bool(a == b)
-
-
-def is_ground_term(x: Any) -> bool:
-    t = type(x)
-    if t is str:
-        return bool(x[:1] != "?")
-    if t is tuple:
-        for e in x:
-            te = type(e)
-            if te is str:
-                if e[:1] == "?":
-                    return False
-            elif te is tuple or te is Dotted:
-                if not is_ground_term(e):
-                    return False
-        return True
-    if t is Dotted:
-        return is_ground_term(x.items) and is_ground_term(x.tail)
+def _stop() -> bool:
+    """The continuation of a proof that wants one solution."""
     return True
 
 
-def _match(p: Any, v: Any, env: Env, trail: list[str]) -> bool:
-    """Match pattern P against ground V (a fact's argument)."""
-    tp = type(p)
-    if tp is str:
-        if p[:1] == "?":
-            b = env.get(p, _MISSING)
-            if b is _MISSING:
-                env[p] = v
-                trail.append(p)
-                return True
-            if b == v and type(b) is type(v):
-                return True
-            return unify(b, v, env, trail)
-        return p == v and type(v) is str
-    if tp is tuple:
-        if type(v) is not tuple or len(v) != len(p):
-            return False
-        for a, b in zip(p, v):
-            if not _match(a, b, env, trail):
-                return False
-        return True
-    if tp is Dotted:
-        return unify(p, v, env, trail)
-    return p == v and tp is type(v)
+class GoalSpec(NamedTuple):
+    """What solving a logical expression needs to know of its shape, worked out once."""
+
+    source: Term
+    """The expression as written (the cache checks it is the same object)."""
+    goal_list: Goals
+    """The goals to solve, ``:first`` and ``:sort-by`` taken off."""
+    variables: list[str]
+    """The variables its satisfiers bind, in first-occurrence order."""
+    first: bool
+    """``(:first ...)``: one satisfier is wanted."""
+    sort_key: Term
+    """``(:sort-by KEY [PRED] ...)``: the key expression (None when not sorting)."""
+    sort_pred: Term
+    """The comparison of ``:sort-by``; None for ``<``."""
+    sorting: bool
 
 
-def open_variables(variables: list[str], env: Env) -> list[str]:
-    """The variables that solving a goal over VARIABLES can still bind under ENV.
-
-    An unbound variable stands for itself; a bound one for the unbound
-    variables of its value (a task variable the goal's variable was unified
-    with, or those inside a list it was bound to).  Satisfiers are keyed by
-    these, so that a caller binding them binds the variables its own task
-    network shares, not a local alias that then hides them.
-    """
-    out: list[str] = []
-    for v in variables:
-        d = _deref(v, env)
-        td = type(d)
-        if td is str:
-            if d[:1] == "?" and d not in out:
-                out.append(d)
-        elif (td is tuple or td is Dotted) and not is_ground_term(d):
-            for w in term_variables(walk(d, env)):
-                if w not in out:
-                    out.append(w)
-    return out
-
-
-def _undo(env: Env, trail: list[str], mark: int) -> None:
-    while len(trail) > mark:
-        del env[trail.pop()]
-
-
-def goal_variables(expr: Any, out: list[str] | None = None) -> list[str]:
-    """Variables of EXPR in first-occurrence order, not looking inside FORALL."""
-    if out is None:
-        out = []
-    t = type(expr)
-    if t is str:
-        if expr[:1] == "?" and expr not in out:
-            out.append(expr)
-    elif t is tuple:
-        if expr and expr[0] == "FORALL":
-            return out
-        for e in expr:
-            goal_variables(e, out)
-    elif t is Dotted:
-        goal_variables(expr.items, out)
-        goal_variables(expr.tail, out)
-    return out
-
-
-def _prepare(goal: tuple[Any, ...], env: Env) -> tuple[list[Any], list[tuple[Any, ...]], bool, bool]:
-    """An atomic goal's arguments under ENV, for matching it against facts.
-
-    Returns ``(args, bound, ground, simple)``: ``args`` is the goal with its
-    variables dereferenced (lists walked), ``bound`` the index keys the bound
-    arguments select, ``ground`` whether nothing is left unbound, ``simple``
-    whether no argument is a list that still holds variables (such arguments
-    need full matching rather than a comparison per position).
-    """
-    pred = goal[0]
-    args: list[Any] = [pred]
-    bound: list[tuple[Any, ...]] = []
-    ground = True
-    simple = True
-    get = env.get
-    for k in range(1, len(goal)):
-        a = goal[k]
-        ta = type(a)
-        if ta is str:
-            if a[:1] == "?":
-                # dereference (inline: this loop runs for every argument of every goal)
-                v = get(a, _MISSING)
-                while v is not _MISSING:
-                    a = v
-                    if type(a) is not str or a[:1] != "?":
-                        break
-                    v = get(a, _MISSING)
-                ta = type(a)
-                if ta is str and a[:1] == "?":
-                    ground = False
-                    args.append(a)
-                    continue
-                if ta is tuple or ta is Dotted:
-                    if not is_ground_term(a):
-                        ground = False
-                        simple = False
-                        args.append(a)
-                        continue
-            bound.append((pred, k, a))
-        elif ta is tuple or ta is Dotted:
-            a = walk(a, env)
-            if is_ground_term(a):
-                bound.append((pred, k, a))
-            else:
-                ground = False
-                simple = False
-                if ta is tuple:
-                    for j, e in enumerate(a):
-                        te = type(e)
-                        if te is not tuple and te is not Dotted and not (te is str and e[:1] == "?"):
-                            bound.append((pred, k, j, e))
-        else:
-            bound.append((pred, k, a))
-        args.append(a)
-    return args, bound, ground, simple
-
-
-def _simple_args(goal: tuple[Any, ...], env: Env) -> tuple[list[Any], bool] | None:
-    """:func:`_prepare` for the plain-recursion search: ``(args, ground)``.
-
-    None if some argument is a list that still holds variables (the general
-    matcher handles that goal).  The index keys are not built here: a ground
-    goal needs none, and :func:`_bound_keys` makes them for the others.
-    """
-    args: list[Any] = [goal[0]]
-    ground = True
-    get = env.get
-    for k in range(1, len(goal)):
-        a = goal[k]
-        ta = type(a)
-        if ta is str:
-            if a[:1] == "?":
-                v = get(a, _MISSING)
-                while v is not _MISSING:
-                    a = v
-                    if type(a) is not str or a[:1] != "?":
-                        break
-                    v = get(a, _MISSING)
-                ta = type(a)
-                if ta is str:
-                    if a[:1] == "?":
-                        ground = False
-                elif (ta is tuple or ta is Dotted) and not is_ground_term(a):
-                    return None
-        elif ta is tuple or ta is Dotted:
-            a = walk(a, env)
-            if not is_ground_term(a):
-                return None
-        args.append(a)
-    return args, ground
-
-
-def _bound_keys(args: list[Any]) -> list[tuple[Any, ...]]:
-    """The index keys of the bound arguments of a simple goal (as :func:`_prepare` gives)."""
-    pred = args[0]
-    return [(pred, k, args[k]) for k in range(1, len(args))
-            if not (type(args[k]) is str and args[k][:1] == "?")]
-
-
-def _bind_fact(args: list[Any], fact: tuple[Any, ...], n: int, env: Env, trail: list[str]) -> bool:
-    """Match the simple goal ARGS against FACT, binding unbound variables.
-
-    A failed match may leave bindings on TRAIL; the caller undoes them.
-    """
-    for k in range(1, n):
-        a = args[k]
-        f = fact[k]
-        if type(a) is str and a[:1] == "?":
-            v = env.get(a, _MISSING)
-            if v is _MISSING:
-                env[a] = f
-                trail.append(a)
-            elif not (v == f and type(v) is type(f)):
-                return False
-        elif not (a == f and type(a) is type(f)):
-            return False
-    return True
-
-
-class _Cut:
-    __slots__ = ("committed",)
-
-    def __init__(self) -> None:
-        self.committed = False
-
-
-def to_goal_list(goals: Any) -> tuple[Any, ...]:
+def to_goal_list(goals: Term) -> Goals:
     """SHOP2 reads an expression either as one goal or as a list of goals."""
     if goals == () or type(goals) is not tuple:
         if goals == ():
@@ -387,15 +109,10 @@ def to_goal_list(goals: Any) -> tuple[Any, ...]:
     return (goals,)
 
 
-def goal_spec(goals: Any) -> tuple[Any, ...]:
-    """What solving GOALS needs to know of its shape, worked out once per goal.
-
-    ``(goals, goal list, variables, :first?, sort key, sort predicate, sorting?)``:
-    a ``:first`` or ``:sort-by`` wrapper is taken off and the rest read as a
-    goal list.  Raises :class:`PlanningError` for a goal that is not a list.
-    """
-    sort_key: Any = None
-    sort_cmp: Any = None
+def goal_spec(goals: Term) -> GoalSpec:
+    """GOALS' :class:`GoalSpec`; raises :class:`PlanningError` for a goal that is not a list."""
+    sort_key: Term = None  # type: ignore[assignment]
+    sort_pred: Term = None  # type: ignore[assignment]
     sorting = False
     mode_first = False
     sought = goals
@@ -410,16 +127,85 @@ def goal_spec(goals: Any) -> tuple[Any, ...]:
             if len(goals) == 3:
                 sought = goals[2]
             else:
-                sort_cmp = goals[2]
+                sort_pred = goals[2]
                 sought = goals[3]
-    return (goals, to_goal_list(sought), goal_variables(sought), mode_first, sort_key, sort_cmp, sorting)
+    return GoalSpec(goals, to_goal_list(sought), goal_variables(sought), mode_first, sort_key, sort_pred,
+                    sorting)
 
 
-_ONCE = (None,)
+class _Cut:
+    """Marks the end of an axiom branch's body in the goal list: reaching it
+    commits the axiom to that branch (SHOP2's branches are if-then-else)."""
 
-_KEYWORDS = frozenset(
-    ["AND", "OR", "NOT", "IMPLY", "FORALL", "EXISTS", "EVAL", "CALL", "ASSIGN", "ASSIGN*",
-     "SETOF", "BAGOF", "ENFORCE", ":EXTERNAL"])
+    __slots__ = ("committed",)
+
+    def __init__(self) -> None:
+        self.committed = False
+
+
+def _prepare(goal: Atom, env: Env) -> tuple[list[Any], bool, bool]:
+    """An atomic goal's arguments under ENV, for matching it against facts.
+
+    Returns ``(args, ground, simple)``: ``args`` is the goal with its
+    variables dereferenced (lists walked), ``ground`` whether nothing is left
+    unbound, ``simple`` whether every argument is a variable or ground (else
+    some argument is a list that still holds variables, and needs
+    :func:`~shop.unify.match` rather than a comparison per position).
+    """
+    args: list[Any] = [goal[0]]
+    ground = True
+    simple = True
+    get = env.get
+    for k in range(1, len(goal)):
+        a: Any = goal[k]
+        ta = type(a)
+        if ta is str:
+            if a[:1] == "?":
+                # dereference (inline: this loop runs for every argument of every goal)
+                v = get(a, _MISSING)
+                while v is not _MISSING:
+                    a = v
+                    if type(a) is not str or a[:1] != "?":
+                        break
+                    v = get(a, _MISSING)
+                ta = type(a)
+                if ta is str:
+                    if a[:1] == "?":
+                        ground = False
+                elif (ta is tuple or ta is Dotted) and not is_ground(a):
+                    ground = simple = False
+        elif ta is tuple or ta is Dotted:
+            a = walk(a, env)
+            if not is_ground(a):
+                ground = simple = False
+        args.append(a)
+    return args, ground, simple
+
+
+def _index_keys(args: list[Any], simple: bool) -> list[tuple[Any, ...]]:
+    """The state's index keys that a goal's arguments ARGS (as :func:`_prepare` gives) select."""
+    pred = args[0]
+    if simple:
+        return [(pred, k, args[k]) for k in range(1, len(args))
+                if not (type(args[k]) is str and args[k][:1] == "?")]
+    keys: list[tuple[Any, ...]] = []
+    for k in range(1, len(args)):
+        a = args[k]
+        ta = type(a)
+        if ta is str and a[:1] == "?":
+            continue
+        if (ta is tuple or ta is Dotted) and not is_ground(a):
+            if ta is tuple:
+                for j, e in enumerate(a):
+                    te = type(e)
+                    if te is not tuple and te is not Dotted and not (te is str and e[:1] == "?"):
+                        keys.append((pred, k, j, e))
+            continue
+        keys.append((pred, k, a))
+    return keys
+
+
+_Handler = Callable[["Prover", Atom, Goals, int, Env, Trail, bool, Continuation], bool]
 
 
 class Prover:
@@ -437,8 +223,8 @@ class Prover:
         self._deadline: float | None = None
         self._cancel: threading.Event | None = None
         self._rename_counter = 0
-        self._spec_cache: dict[int, tuple[Any, ...]] = {}
-        self._and_args: dict[int, tuple[Any, Any]] = {}
+        self._specs: dict[int, GoalSpec] = {}
+        self._conjuncts: dict[int, tuple[Atom, Goals]] = {}
 
     # -- stopping cooperatively ---------------------------------------------------
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -465,366 +251,230 @@ class Prover:
             self._checkpoint()
 
     # -- public ------------------------------------------------------------------
-    def find_satisfiers(self, goals: Any, env: Env | None = None, just_one: bool = False) -> list[Env]:
+    def find_satisfiers(self, goals: Term, env: Env | None = None, just_one: bool = False) -> list[Satisfier]:
         """SHOP2's FIND-SATISFIERS: the list of binding maps, in SHOP2's order.
 
-        GOALS may mention variables bound in ENV; the result binds the others.
+        GOALS may mention variables bound in ENV; the satisfiers bind the
+        variables still open (see :func:`~shop.unify.open_variables`).
         """
         if type(goals) is str and goals[:1] == "?" and env:
             goals = walk(goals, env)  # a precondition held in a variable
-        cached = self._spec_cache.get(id(goals))
-        if cached is None or cached[0] is not goals:
-            cached = self._spec(goals)
-        variables = cached[2]
-        if env:
-            variables = open_variables(variables, env)
-        return self.satisfiers_of(cached, env, just_one, variables)
+        spec = self.spec(goals)
+        variables = open_variables(spec.variables, env) if env else spec.variables
+        return self.satisfiers_of(spec, env, just_one, variables)
 
-    def satisfiers_of(self, spec: tuple[Any, ...], env: Env | None, just_one: bool,
-                      variables: list[str]) -> list[Env]:
-        """:meth:`find_satisfiers` for a goal whose spec (see :func:`goal_spec`) and
-        sought VARIABLES (those ENV leaves unbound) the caller already knows.
+    def satisfiers_of(self, spec: GoalSpec, env: Env | None, just_one: bool,
+                      variables: list[str]) -> list[Satisfier]:
+        """:meth:`find_satisfiers` for a goal whose spec and sought VARIABLES
+        (those ENV leaves open) the caller already knows."""
+        return [_satisfier(variables, row) for row in self.satisfier_rows(spec, env, just_one, variables)]
 
-        The planner works these out once per operator and method branch, so a
-        search node does not recompute them from the goal's structure.
+    def satisfier_rows(self, spec: GoalSpec, env: Env | None, just_one: bool,
+                       variables: list[str]) -> list[tuple[Term, ...]]:
+        """:meth:`satisfiers_of` as value tuples, one value per VARIABLES entry (a
+        variable a solution leaves unbound is its own value).
+
+        The planner works specs and variables out once per operator and method
+        branch, so a search node does not recompute them from the goal's shape.
         """
-        if spec[6]:
-            return self._sorted_satisfiers(spec, env, just_one, variables)
-        return [dict(zip(variables, r)) for r in self.satisfier_rows(spec, env, just_one, variables)]
+        rows = self._rows(spec.goal_list, env, just_one or spec.first, variables)
+        if spec.sorting and rows:
+            rows = self._sorted(rows, spec, env, variables)
+        return rows
 
-    def satisfier_rows(self, spec: tuple[Any, ...], env: Env | None, just_one: bool,
-                       variables: list[str]) -> list[tuple[Any, ...]]:
-        """:meth:`satisfiers_of` as value tuples, one value per VARIABLES entry."""
-        if spec[6]:
-            return [tuple([s[v] for v in variables])
-                    for s in self._sorted_satisfiers(spec, env, just_one, variables)]
-        return self._rows(spec[1], env, just_one or spec[3], variables)
-
-    def _rows(self, glist: tuple[Any, ...], env: Env | None, just_one: bool,
-              variables: list[str]) -> list[tuple[Any, ...]]:
-        """The distinct values of VARIABLES over the solutions of GLIST, in SHOP2's order."""
-        local: Env = dict(env) if env else {}
-        results: list[tuple[Any, ...]] = []
-        if just_one:
-            if self._first(glist, 0, local, []):
-                results.append(tuple([walk(v, local) for v in variables]))
-        else:
-            seen: set[tuple[Any, ...]] = set()
-
-            def record() -> None:
-                key = tuple([walk(v, local) for v in variables])
-                if key not in seen:
-                    seen.add(key)
-                    results.append(key)
-
-            self._every(glist, 0, local, [], record)
-        return results
-
-    def _sorted_satisfiers(self, spec: tuple[Any, ...], env: Env | None, just_one: bool,
-                           variables: list[str]) -> list[Env]:
-        """Satisfiers of a ``:sort-by`` goal, ordered by its key."""
-        _g, glist, _all, mode_first, sort_key, sort_cmp, _sorting = spec
-        out = [dict(zip(variables, r)) for r in self._rows(glist, env, just_one or mode_first, variables)]
-        if out:
-            if env:
-                out_env = [{**env, **o} for o in out]
-                order = self._sort(out_env, sort_key, sort_cmp)
-                out = [{v: o[v] for v in variables} for o in order]
-            else:
-                out = self._sort(out, sort_key, sort_cmp)
-        return out
-
-    def solve_once(self, glist: tuple[Any, ...], env: Env) -> Env | None:
+    def solve_once(self, glist: Goals, env: Env) -> Env | None:
         """A copy of ENV extended by the first solution of GLIST, or None.
 
         The one-satisfier case of :meth:`satisfiers_of` without building the
         satisfier map: the caller reads the bindings it needs from the copy.
         """
         local = dict(env)
-        if self._first(glist, 0, local, []):
+        if self._prove(glist, 0, local, [], True, _stop):
             return local
         return None
 
-    def _spec(self, goals: Any) -> tuple[Any, ...]:
-        spec = goal_spec(goals)
-        if len(self._spec_cache) > 200000:
-            self._spec_cache.clear()
-        self._spec_cache[id(goals)] = spec
-        return spec
+    def satisfiable(self, goals: Term) -> bool:
+        return self._prove(to_goal_list(goals), 0, {}, [], True, _stop)
 
-    def satisfiable(self, goals: Any) -> bool:
-        return self._first(to_goal_list(goals), 0, {}, [])
-
-    def eval(self, form: Any) -> Any:
+    def eval(self, form: Term) -> Term:
+        """Evaluate a ``call``/``eval``/``assign`` form or a cost: the one place the prover
+        and the planner hand Lisp to the evaluator."""
         self._charge(1)
         return evaluate(form, self.functions)
 
-    # -- sorting -----------------------------------------------------------------
-    def _sort(self, sats: list[Env], key_expr: Any, cmp_expr: Any) -> list[Env]:
-        keys = [self.eval(walk(key_expr, s)) for s in sats]
-        if cmp_expr is None:
-            pred: Callable[[Any, Any], bool] = lambda a, b: truthy(evaluate(("<", ("QUOTE", a), ("QUOTE", b))))
-        else:
-            fn = self.eval(cmp_expr)
-            pred = make_predicate(fn, self.functions)
+    def spec(self, goals: Term) -> GoalSpec:
+        """GOALS' :class:`GoalSpec`, kept per goal object."""
+        cached = self._specs.get(id(goals))
+        if cached is not None and cached.source is goals:
+            return cached
+        spec = goal_spec(goals)
+        if len(self._specs) > _SPEC_CACHE_SIZE:
+            self._specs.clear()
+        self._specs[id(goals)] = spec
+        return spec
 
-        def cmp(x: tuple[Any, Env], y: tuple[Any, Env]) -> int:
+    # -- satisfier lists ---------------------------------------------------------
+    def _rows(self, glist: Goals, env: Env | None, just_one: bool,
+              variables: list[str]) -> list[tuple[Term, ...]]:
+        """The distinct values of VARIABLES over the solutions of GLIST, in SHOP2's order."""
+        local: Env = dict(env) if env else {}
+        if just_one:
+            if self._prove(glist, 0, local, [], True, _stop):
+                return [tuple([walk(v, local) for v in variables])]
+            return []
+        results: list[tuple[Term, ...]] = []
+        seen: set[tuple[Term, ...]] = set()
+
+        def record() -> bool:
+            key = tuple([walk(v, local) for v in variables])
+            if key not in seen:
+                seen.add(key)
+                results.append(key)
+            return False
+
+        self._prove(glist, 0, local, [], False, record)
+        return results
+
+    def _sorted(self, rows: list[tuple[Term, ...]], spec: GoalSpec, env: Env | None,
+                variables: list[str]) -> list[tuple[Term, ...]]:
+        """The satisfier ROWS of a ``:sort-by`` goal, ordered by its key (a stable sort)."""
+        base = env or {}
+        keys = [self.eval(walk(spec.sort_key, {**base, **_satisfier(variables, r)})) for r in rows]
+        pred = _lisp_less if spec.sort_pred is None else make_predicate(self.eval(spec.sort_pred), self.functions)
+
+        def cmp(x: tuple[Term, tuple[Term, ...]], y: tuple[Term, tuple[Term, ...]]) -> int:
             if pred(x[0], y[0]):
                 return -1
             if pred(y[0], x[0]):
                 return 1
             return 0
 
-        pairs = sorted(zip(keys, sats), key=functools.cmp_to_key(cmp))
-        return [s for _, s in pairs]
+        return [r for _, r in sorted(zip(keys, rows), key=functools.cmp_to_key(cmp))]
 
-    # -- the search without generators, for plain atoms ---------------------------------
-    # Most goals are atoms of predicates without axioms.  For a goal list of
-    # such atoms the two functions below do what iterating :meth:`solve` does
-    # (same facts in the same order, same bindings, same inference count) by
-    # plain recursion, which costs far less than a generator per goal; any
-    # other goal is handed to :meth:`solve` for the rest of the list.
+    def _each_satisfier(self, goals: Term, env: Env, use: Callable[[Satisfier], bool]) -> bool:
+        """Offer USE each distinct satisfier of GOALS under ENV, in all-satisfiers order,
+        as it is found; True as soon as USE returns True."""
+        spec = self.spec(goals)
+        local: Env = dict(env)
+        variables = open_variables(spec.variables, env) if env else spec.variables
+        seen: set[tuple[Term, ...]] = set()
 
-    def _first(self, goals: tuple[Any, ...], i: int, env: Env, trail: list[str]) -> bool:
-        """Whether GOALS[i:] has a solution; if so ENV holds its bindings.
+        def found() -> bool:
+            key = tuple([walk(v, local) for v in variables])
+            if key in seen:
+                return False
+            seen.add(key)
+            return use(_satisfier(variables, key))
 
-        The first solution of ``solve(goals, i, env, trail, True)``.  On
-        failure every binding made is undone.
+        return self._prove(spec.goal_list, 0, local, [], False, found)
+
+    # -- the solver ----------------------------------------------------------------
+    def _prove(self, goals: Goals, i: int, env: Env, trail: Trail, first: bool, k: Continuation) -> bool:
+        """Solve GOALS[i:] under ENV, calling K at each solution; True once K returns True.
+
+        Every goal tried is one inference (and a chance to check the deadline).
         """
         if i >= len(goals):
-            return True
-        goal = goals[i]
-        if type(goal) is not tuple or not goal or type(goal[0]) is not str or goal[0] in _KEYWORDS:
-            for _ in self.solve(goals, i, env, trail, True):
-                return True
-            return False
-        pred = goal[0]
-        self.inferences += 1
-        if self.inferences >= self._check_at:
-            self._checkpoint()
-        prepared = None if self.axioms.get(pred) else _simple_args(goal, env)
-        if prepared is None:
-            for _ in self._conjunct(goal, goals, i, env, trail, True):
-                return True
-            return False
-        args, ground = prepared
-        if ground:
-            d = self.state.by_pred.get(pred)
-            return d is not None and tuple(args) in d and self._first(goals, i + 1, env, trail)
-        bucket = self.state.candidates(pred, _bound_keys(args))
-        if not bucket:
-            return False
-        self._check_at -= len(bucket) >> 5  # a long scan is work too
-        n = len(goal)
-        nxt = i + 1
-        for fact in reversed(bucket):
-            if len(fact) != n:
-                continue
-            mark = len(trail)
-            if _bind_fact(args, fact, n, env, trail) and self._first(goals, nxt, env, trail):
-                return True
-            while len(trail) > mark:
-                del env[trail.pop()]
-        return False
-
-    def _every(self, goals: tuple[Any, ...], i: int, env: Env, trail: list[str],
-               emit: Callable[[], None]) -> None:
-        """Call EMIT once per solution of GOALS[i:], with ENV holding its bindings.
-
-        The solutions of ``solve(goals, i, env, trail, False)``, in its order.
-        """
-        if i >= len(goals):
-            emit()
-            return
-        goal = goals[i]
-        if type(goal) is not tuple or not goal or type(goal[0]) is not str or goal[0] in _KEYWORDS:
-            for _ in self.solve(goals, i, env, trail, False):
-                emit()
-            return
-        pred = goal[0]
-        self.inferences += 1
-        if self.inferences >= self._check_at:
-            self._checkpoint()
-        prepared = None if self.axioms.get(pred) else _simple_args(goal, env)
-        if prepared is None:
-            for _ in self._conjunct(goal, goals, i, env, trail, False):
-                emit()
-            return
-        args, ground = prepared
-        nxt = i + 1
-        if ground:
-            d = self.state.by_pred.get(pred)
-            if d is not None and tuple(args) in d:
-                self._every(goals, nxt, env, trail, emit)
-            return
-        bucket = self.state.candidates(pred, _bound_keys(args))
-        if not bucket:
-            return
-        self._check_at -= len(bucket) >> 5
-        n = len(goal)
-        for fact in bucket:
-            if len(fact) != n:
-                continue
-            mark = len(trail)
-            if _bind_fact(args, fact, n, env, trail):
-                self._every(goals, nxt, env, trail, emit)
-            while len(trail) > mark:
-                del env[trail.pop()]
-
-    # -- the search ----------------------------------------------------------------
-    def solve(self, goals: tuple[Any, ...], i: int, env: Env, trail: list[str], first: bool) -> Iterator[None]:
-        """An iterator that advances once per solution of GOALS[i:], extending ENV."""
-        if i >= len(goals):
-            return iter(_ONCE)
+            return k()
         self.inferences += 1
         if self.inferences >= self._check_at:
             self._checkpoint()
         goal = goals[i]
-        if type(goal) is not tuple and type(goal) is not _Cut:
-            # SHOP2 reads the rest of a goal list that starts with a symbol as one goal
-            return self.solve(goals[:i] + (tuple(goals[i:]),), i, env, trail, first)
+        if type(goal) is tuple:
+            if not goal:  # the empty conjunction: true, binding nothing
+                return self._prove(goals, i + 1, env, trail, first, k)
+            head = goal[0]
+            if type(head) is str:
+                handler = _KEYWORDS.get(head)
+                if handler is not None:
+                    return handler(self, goal, goals, i, env, trail, first, k)
+            elif type(head) is tuple:  # a list of goals: their conjunction
+                return self._conjunction(goal, goals, i, env, trail, first, k)
+            return self._atom(goal, goals, i, env, trail, first, k)
         if type(goal) is _Cut:
             goal.committed = True
-            return self.solve(goals, i + 1, env, trail, first)
-        if goal == ():
-            goal = ("AND",)
-        head = goal[0]
-        if type(head) is tuple:
-            goal = ("AND",) + goal
-            head = "AND"
-        if head in _KEYWORDS:
-            return self._keyword(head, goal, goals, i, env, trail, first)
-        return self._conjunct(goal, goals, i, env, trail, first)
+            return self._prove(goals, i + 1, env, trail, first, k)
+        # SHOP2 reads the rest of a goal list that starts with a symbol as one goal
+        return self._prove(goals[:i] + (tuple(goals[i:]),), i, env, trail, first, k)
 
-    def _conjunct(self, goal: tuple[Any, ...], goals: tuple[Any, ...], i: int, env: Env,
-                  trail: list[str], first: bool) -> Iterator[None]:
-        pred = goal[0]
-        state = self.state
-        n = len(goal)
-        args, bound, ground, simple = _prepare(goal, env)
+    def _atom(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+              k: Continuation) -> bool:
+        """An atomic goal: the facts that match it, then its axioms.
+
+        Facts come newest-first in one-satisfier mode and oldest-first in all
+        mode (SHOP2's list order and the order its merging produces), axioms in
+        file order and reversed respectively.
+        """
+        pred: Any = goal[0]
+        args, ground, simple = _prepare(goal, env)
         nxt = i + 1
-        if ground:
-            # the goal itself is the only candidate, and it matches binding nothing
-            d = state.by_pred.get(pred)
-            if d is not None and tuple(args) in d:
-                if nxt >= len(goals):
-                    yield None
-                else:
-                    mark = len(trail)
-                    yield from self.solve(goals, nxt, env, trail, first)
-                    if len(trail) > mark:
-                        _undo(env, trail, mark)
-            axioms = self.axioms.get(pred)
-            if axioms:
-                wgoal = walk(goal, env)
-                seq = axioms if first else reversed(axioms)
-                for ax in seq:
-                    yield from self._axiom(ax, wgoal, goals, nxt, env, trail, first)
-            return
-        bucket = state.candidates(pred, bound)
-        last = nxt >= len(goals) and not self.axioms.get(pred)
-        if bucket:
-            self._check_at -= len(bucket) >> 5
-            facts = reversed(bucket) if first else iter(bucket)
-            if simple and last:
-                for fact in facts:
-                    if len(fact) != n:
-                        continue
-                    mark = len(trail)
-                    ok = True
-                    for k in range(1, n):
-                        a = args[k]
-                        if type(a) is str and a[:1] == "?":
-                            v = env.get(a, _MISSING)
-                            if v is _MISSING:
-                                env[a] = fact[k]
-                                trail.append(a)
-                            elif not (v == fact[k] and type(v) is type(fact[k])):
-                                ok = False
-                                break
-                        elif not (a == fact[k] and type(a) is type(fact[k])):
-                            ok = False
-                            break
-                    if ok:
-                        yield None
-                    while len(trail) > mark:
-                        del env[trail.pop()]
-                return
-            if simple:
-                for fact in facts:
-                    if len(fact) != n:
-                        continue
-                    mark = len(trail)
-                    ok = True
-                    for k in range(1, n):
-                        a = args[k]
-                        if type(a) is str and a[:1] == "?":
-                            v = env.get(a, _MISSING)
-                            if v is _MISSING:
-                                env[a] = fact[k]
-                                trail.append(a)
-                            elif not (v == fact[k] and type(v) is type(fact[k])):
-                                ok = False
-                                break
-                        elif not (a == fact[k] and type(a) is type(fact[k])):
-                            ok = False
-                            break
-                    if ok:
-                        yield from self.solve(goals, nxt, env, trail, first)
-                    if len(trail) > mark:
-                        _undo(env, trail, mark)
-            else:
-                for fact in facts:
-                    if len(fact) != n:
-                        continue
-                    mark = len(trail)
-                    ok = True
-                    for k in range(1, n):
-                        if not _match(args[k], fact[k], env, trail):
-                            ok = False
-                            break
-                    if ok:
-                        yield from self.solve(goals, nxt, env, trail, first)
-                    if len(trail) > mark:
-                        _undo(env, trail, mark)
         axioms = self.axioms.get(pred)
+        if ground:
+            facts = self.state.by_pred.get(pred)
+            wgoal = tuple(args)
+            if facts is not None and wgoal in facts and self._prove(goals, nxt, env, trail, first, k):
+                return True
+            if axioms:
+                return self._axioms(axioms, wgoal, goals, nxt, env, trail, first, k)
+            return False
+        bucket = self.state.candidates(pred, _index_keys(args, simple))
+        if bucket:
+            self._check_at -= len(bucket) >> 5  # a long scan is work too
+            n = len(goal)
+            for fact in (reversed(bucket) if first else bucket):
+                if len(fact) != n:
+                    continue
+                mark = len(trail)
+                matched = bind_fact(args, fact, env, trail) if simple else self._match_fact(args, fact, env, trail)
+                if matched and self._prove(goals, nxt, env, trail, first, k):
+                    return True
+                if len(trail) > mark:
+                    undo(env, trail, mark)
         if axioms:
-            wgoal = walk(goal, env)
-            seq = axioms if first else reversed(axioms)
-            for ax in seq:
-                yield from self._axiom(ax, wgoal, goals, nxt, env, trail, first)
+            return self._axioms(axioms, walk(goal, env), goals, nxt, env, trail, first, k)
+        return False
 
-    def _rename(self, ax: Axiom) -> tuple[Any, list[tuple[str, Any]]]:
+    @staticmethod
+    def _match_fact(args: list[Any], fact: Atom, env: Env, trail: Trail) -> bool:
+        for k in range(1, len(fact)):  # noqa: SIM110 - a loop costs less than all() over a generator
+            if not match(args[k], fact[k], env, trail):
+                return False
+        return True
+
+    def _axioms(self, axioms: list[Axiom], goal: Atom, goals: Goals, nxt: int, env: Env, trail: Trail,
+                first: bool, k: Continuation) -> bool:
+        for ax in (axioms if first else reversed(axioms)):
+            if self._axiom(ax, goal, goals, nxt, env, trail, first, k):
+                return True
+        return False
+
+    def _rename(self, ax: Axiom) -> tuple[Atom, list[tuple[str, Term]]]:
         self._rename_counter += 1
         suffix = f"{FRESH_MARK}{self._rename_counter}"
-        mapping = {v: v + suffix for v in ax.variables}
+        mapping: Env = {v: v + suffix for v in ax.variables}
         return walk(ax.head, mapping), [(lab, walk(b, mapping)) for lab, b in ax.branches]
 
-    def _axiom(self, ax: Axiom, goal: Any, goals: tuple[Any, ...], nxt: int, env: Env,
-               trail: list[str], first: bool) -> Iterator[None]:
-        if is_ground_term(goal):
+    def _axiom(self, ax: Axiom, goal: Atom, goals: Goals, nxt: int, env: Env, trail: Trail,
+               first: bool, k: Continuation) -> bool:
+        """GOAL by one axiom: its branches are tried in order, the first that holds decides."""
+        if is_ground(goal):
             # The goal binds nothing, so the first branch whose body holds decides,
             # and the remaining goals are solved once (their answers would repeat).
             local: Env = {}
-            ltrail: list[str] = []
+            ltrail: Trail = []
             if not unify(ax.head, goal, local, ltrail):
-                return
+                return False
             for _label, body in ax.branches:
                 if type(body) is tuple and body and body[0] == ":FIRST":
                     body = body[1:]
-                holds = False
-                for _ in self.solve((body,), 0, local, ltrail, True):
-                    holds = True
-                    break
-                if holds:
-                    yield from self.solve(goals, nxt, env, trail, first)
-                    return
-            return
+                if self._prove((body,), 0, local, ltrail, True, _stop):
+                    return self._prove(goals, nxt, env, trail, first, k)
+            return False
         head, branches = self._rename(ax)
         mark = len(trail)
         if not unify(goal, head, env, trail):
-            _undo(env, trail, mark)
-            return
+            undo(env, trail, mark)
+            return False
         rest = goals[nxt:]
         for _label, body in branches:
             sub_first = first
@@ -832,174 +482,191 @@ class Prover:
                 body = body[1:]
                 sub_first = True
             cut = _Cut()
-            glist = (body, cut) + rest
-            found = False
-            if sub_first and not first:
-                for _ in self.solve(glist, 0, env, trail, True):
-                    found = True
-                    yield None
-                    break
-            else:
-                for _ in self.solve(glist, 0, env, trail, sub_first):
-                    found = True
-                    yield None
+            # a :first branch inside an all-satisfiers proof offers its first solution only
+            stopped, found = self._offer((body, cut) + rest, env, trail, sub_first, sub_first and not first, k)
+            if stopped:
+                return True  # K stopped: its solution's bindings stay
             if found or cut.committed:
                 break
-        _undo(env, trail, mark)
+        undo(env, trail, mark)
+        return False
 
-    def _bind_all(self, sat: Env, env: Env, trail: list[str]) -> bool:
+    def _offer(self, glist: Goals, env: Env, trail: Trail, first: bool, only_one: bool,
+               k: Continuation) -> tuple[bool, bool]:
+        """Solve GLIST, offering K its solutions (only the first if ONLY_ONE):
+        (whether K stopped, whether there was a solution)."""
+        verdicts: list[bool] = []
+
+        def offer() -> bool:
+            verdicts.append(k())
+            return only_one or verdicts[-1]
+
+        self._prove(glist, 0, env, trail, first, offer)
+        return bool(verdicts) and verdicts[-1], bool(verdicts)
+
+    # -- logical keywords --------------------------------------------------------
+    def _then(self, sat: Satisfier, goals: Goals, nxt: int, env: Env, trail: Trail, first: bool,
+              k: Continuation) -> bool:
+        """GOALS[nxt:] with SAT's bindings added to ENV."""
+        mark = len(trail)
         for var, val in sat.items():
             if not unify(var, val, env, trail):
+                undo(env, trail, mark)
                 return False
-        return True
+        if self._prove(goals, nxt, env, trail, first, k):
+            return True
+        undo(env, trail, mark)
+        return False
 
-    def _continue_with(self, sats: Any, goals: tuple[Any, ...], nxt: int, env: Env,
-                       trail: list[str], first: bool) -> Iterator[None]:
-        for sat in sats:
-            mark = len(trail)
-            if self._bind_all(sat, env, trail):
-                yield from self.solve(goals, nxt, env, trail, first)
-            _undo(env, trail, mark)
-
-    def _lazy_all(self, goals: Any, env: Env | None = None) -> Iterator[Env]:
-        """All-mode satisfiers, lazily (the state does not change meanwhile).
-
-        GOALS may mention variables bound in ENV; the satisfiers bind the others.
-        """
-        cached = self._spec_cache.get(id(goals))
-        if cached is None or cached[0] is not goals:
-            cached = self._spec(goals)
-        glist = cached[1]
-        variables = cached[2]
-        if env:
-            local: Env = dict(env)
-            variables = open_variables(variables, env)
-        else:
-            local = {}
-        seen: set[tuple[Any, ...]] = set()
-        for _ in self.solve(glist, 0, local, [], False):
-            key = tuple([walk(v, local) for v in variables])
-            if key not in seen:
-                seen.add(key)
-                yield dict(zip(variables, key))
-
-    def _keyword(self, head: str, goal: tuple[Any, ...], goals: tuple[Any, ...], i: int,
-                 env: Env, trail: list[str], first: bool) -> Iterator[None]:
+    def _conjunction(self, conjuncts: Term, goals: Goals, i: int, env: Env, trail: Trail,
+                     first: bool, k: Continuation) -> bool:
+        """An ``and``: SHOP2 finds its satisfiers as a goal of their own, then goes on with each."""
         nxt = i + 1
-        if head == "AND":
-            if first:
-                args = self._and_args.get(id(goal))
-                if args is None or args[0] is not goal:
-                    args = (goal, goal[1:])
-                    self._and_args[id(goal)] = args
-                yield from self._continue_with(self._lazy_all(args[1], env), goals, nxt, env, trail, True)
-            else:
-                args = self._and_args.get(id(goal))
-                if args is None or args[0] is not goal:
-                    args = (goal, goal[1:])
-                    self._and_args[id(goal)] = args
-                sats = self.find_satisfiers(args[1], env)
-                yield from self._continue_with(reversed(sats), goals, nxt, env, trail, False)
-            return
-        if head == "NOT":
-            if len(goal) != 2:
-                raise PlanningError(f"Too many arguments provided to NOT: {format_term(goal)}")
-            mark = len(trail)
-            holds = self._first(goal[1:], 0, env, trail)
-            while len(trail) > mark:
-                del env[trail.pop()]
-            if holds:
-                return
-            yield from self.solve(goals, nxt, env, trail, first)
-            return
-        if head == "OR":
-            if first:
-                for arg in goal[1:]:
-                    yield from self._continue_with(self._lazy_all(arg, env), goals, nxt, env, trail, True)
-            else:
-                for arg in reversed(goal[1:]):
-                    sats = self.find_satisfiers(walk(arg, env))
-                    yield from self._continue_with(reversed(sats), goals, nxt, env, trail, False)
-            return
-        if head == "EVAL":
-            if truthy(self.eval(walk(goal[1], env))):
-                yield from self.solve(goals, nxt, env, trail, first)
-            return
-        if head == "CALL":
-            if truthy(self.eval(walk(goal[1:], env))):
-                yield from self.solve(goals, nxt, env, trail, first)
-            return
-        if head == "ASSIGN":
-            var = _deref(goal[1], env)
-            val = self.eval(walk(goal[2], env))
+        if first:
+            return self._each_satisfier(conjuncts, env,
+                                        lambda sat: self._then(sat, goals, nxt, env, trail, True, k))
+        for sat in reversed(self.find_satisfiers(conjuncts, env)):
+            if self._then(sat, goals, nxt, env, trail, False, k):
+                return True
+        return False
+
+    def _and(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+             k: Continuation) -> bool:
+        # the conjuncts as one object per AND goal, since specs are kept per object
+        cached = self._conjuncts.get(id(goal))
+        if cached is None or cached[0] is not goal:
+            cached = (goal, goal[1:])
+            if len(self._conjuncts) > _SPEC_CACHE_SIZE:
+                self._conjuncts.clear()
+            self._conjuncts[id(goal)] = cached
+        return self._conjunction(cached[1], goals, i, env, trail, first, k)
+
+    def _or(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+            k: Continuation) -> bool:
+        nxt = i + 1
+        if first:
+            for arg in goal[1:]:
+                if self._each_satisfier(arg, env, lambda sat: self._then(sat, goals, nxt, env, trail, True, k)):
+                    return True
+            return False
+        for arg in reversed(goal[1:]):
+            for sat in reversed(self.find_satisfiers(walk(arg, env))):
+                if self._then(sat, goals, nxt, env, trail, False, k):
+                    return True
+        return False
+
+    def _not(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+             k: Continuation) -> bool:
+        if len(goal) != 2:
+            raise PlanningError(f"Too many arguments provided to NOT: {format_term(goal)}")
+        mark = len(trail)
+        holds = self._prove(goal[1:], 0, env, trail, True, _stop)
+        undo(env, trail, mark)
+        return not holds and self._prove(goals, i + 1, env, trail, first, k)
+
+    def _imply(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+               k: Continuation) -> bool:
+        if self.satisfiable(walk(goal[1], env)) and not self.satisfiable(walk(goal[2], env)):
+            return False
+        return self._prove(goals, i + 1, env, trail, first, k)
+
+    def _quantifier(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+                    k: Continuation) -> bool:
+        """``(forall VARS BOUNDS CONDITIONS)`` and ``(exists ...)``: CONDITIONS for every
+        (some) satisfier of BOUNDS."""
+        every = goal[0] == "FORALL"
+        conditions = self.spec(goal[3]).goal_list
+        verdict = [every]
+
+        def check(sat: Satisfier) -> bool:
+            local = dict(env)
+            local.update(sat)
+            holds = self._prove(conditions, 0, local, [], True, _stop)
+            if holds != every:
+                verdict[0] = holds
+                return True
+            return False
+
+        self._each_satisfier(goal[2], env, check)
+        return verdict[0] and self._prove(goals, i + 1, env, trail, first, k)
+
+    def _eval(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+              k: Continuation) -> bool:
+        form = goal[1] if goal[0] == "EVAL" else goal[1:]  # (eval FORM), (call FN ARG...)
+        return truthy(self.eval(walk(form, env))) and self._prove(goals, i + 1, env, trail, first, k)
+
+    def _assign(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+                k: Continuation) -> bool:
+        var: Any = deref(goal[1], env)
+        val = self.eval(walk(goal[2], env))
+        if type(var) is str and var[:1] == "?":
+            return self._bind_then(var, val, goals, i + 1, env, trail, first, k)
+        equal = truthy(evaluate(("EQUALP", ("QUOTE", walk(var, env)), ("QUOTE", val))))
+        return equal and self._prove(goals, i + 1, env, trail, first, k)
+
+    def _assign_each(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+                     k: Continuation) -> bool:
+        var: Any = deref(goal[1], env)
+        vals: Any = self.eval(walk(goal[2], env))
+        for val in (vals if first else tuple(reversed(vals))):
             if type(var) is str and var[:1] == "?":
-                mark = len(trail)
-                env[var] = val
-                trail.append(var)
-                yield from self.solve(goals, nxt, env, trail, first)
-                _undo(env, trail, mark)
-            elif truthy(evaluate(("EQUALP", ("QUOTE", walk(var, env)), ("QUOTE", val)))):
-                yield from self.solve(goals, nxt, env, trail, first)
-            return
-        if head == "ASSIGN*":
-            var = _deref(goal[1], env)
-            vals = self.eval(walk(goal[2], env))
-            seq = vals if first else tuple(reversed(vals))
-            for val in seq:
-                if type(var) is str and var[:1] == "?":
-                    mark = len(trail)
-                    env[var] = val
-                    trail.append(var)
-                    yield from self.solve(goals, nxt, env, trail, first)
-                    _undo(env, trail, mark)
-                elif lisp_equal(var, val):
-                    yield from self.solve(goals, nxt, env, trail, first)
-            return
-        if head == "IMPLY":
-            a = walk(goal[1], env)
-            b = walk(goal[2], env)
-            if not self.satisfiable(a) or self.satisfiable(b):
-                yield from self.solve(goals, nxt, env, trail, first)
-            return
-        if head == "FORALL" or head == "EXISTS":
-            conds = goal[3]
-            cspec = self._spec_cache.get(id(conds))
-            if cspec is None or cspec[0] is not conds:
-                cspec = self._spec(conds)
-            cglist = cspec[1]
-            ok = head == "FORALL"
-            for sat in self._lazy_all(goal[2], env):
-                local = dict(env)
-                local.update(sat)
-                holds = False
-                for _ in self.solve(cglist, 0, local, [], True):
-                    holds = True
-                    break
-                if head == "FORALL" and not holds:
-                    ok = False
-                    break
-                if head == "EXISTS" and holds:
-                    ok = True
-                    break
-            if ok:
-                yield from self.solve(goals, nxt, env, trail, first)
-            return
-        if head == "SETOF" or head == "BAGOF":
-            var, bounds, outvar = goal[1], walk(goal[2], env), goal[3]
-            raw = self.find_satisfiers((bounds,))
-            if not raw:
-                return
-            vals = [walk(var, s) for s in raw]
-            if head == "SETOF":
-                kept: list[Any] = []
-                for idx, v in enumerate(vals):
-                    self._charge((len(vals) - idx) >> 5)
-                    if v not in vals[idx + 1:]:
-                        kept.append(v)
-                vals = kept
-            mark = len(trail)
-            if unify(outvar, tuple(vals), env, trail):
-                yield from self.solve(goals, nxt, env, trail, first)
-            _undo(env, trail, mark)
-            return
-        raise ShopEvalError(f"logical keyword {head} is not supported")
+                if self._bind_then(var, val, goals, i + 1, env, trail, first, k):
+                    return True
+            elif lisp_equal(var, val) and self._prove(goals, i + 1, env, trail, first, k):
+                return True
+        return False
+
+    def _bind_then(self, var: str, val: Term, goals: Goals, nxt: int, env: Env, trail: Trail, first: bool,
+                   k: Continuation) -> bool:
+        mark = len(trail)
+        env[var] = val
+        trail.append(var)
+        if self._prove(goals, nxt, env, trail, first, k):
+            return True
+        undo(env, trail, mark)
+        return False
+
+    def _collect(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+                 k: Continuation) -> bool:
+        """``(setof VAR BOUNDS OUT)`` and ``(bagof ...)``: OUT is the list of VAR's values
+        over BOUNDS' satisfiers (without repeats for setof); fails if there are none."""
+        var, bounds, outvar = goal[1], walk(goal[2], env), goal[3]
+        raw = self.find_satisfiers((bounds,))
+        if not raw:
+            return False
+        vals = [walk(var, s) for s in raw]
+        if goal[0] == "SETOF":
+            kept: list[Term] = []
+            for idx, v in enumerate(vals):
+                self._charge((len(vals) - idx) >> 5)
+                if v not in vals[idx + 1:]:
+                    kept.append(v)
+            vals = kept
+        mark = len(trail)
+        if unify(outvar, tuple(vals), env, trail) and self._prove(goals, i + 1, env, trail, first, k):
+            return True
+        undo(env, trail, mark)
+        return False
+
+    def _unsupported(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
+                     k: Continuation) -> bool:
+        raise ShopEvalError(f"logical keyword {goal[0]} is not supported")
+
+
+#: The logical keywords and their handlers; any other symbol heads an atomic goal.
+_KEYWORDS: dict[str, _Handler] = {
+    "AND": Prover._and,
+    "OR": Prover._or,
+    "NOT": Prover._not,
+    "IMPLY": Prover._imply,
+    "FORALL": Prover._quantifier,
+    "EXISTS": Prover._quantifier,
+    "EVAL": Prover._eval,
+    "CALL": Prover._eval,
+    "ASSIGN": Prover._assign,
+    "ASSIGN*": Prover._assign_each,
+    "SETOF": Prover._collect,
+    "BAGOF": Prover._collect,
+    "ENFORCE": Prover._unsupported,
+    ":EXTERNAL": Prover._unsupported,
+}

@@ -12,9 +12,10 @@ from __future__ import annotations
 import struct
 from decimal import ROUND_HALF_UP, Decimal, localcontext
 from fractions import Fraction
-from typing import Any, Union
+from typing import Any, TypeAlias, Union
 
 __all__ = [
+    "Atom",
     "Dotted",
     "LispString",
     "SingleFloat",
@@ -23,10 +24,18 @@ __all__ = [
     "is_ground",
     "format_term",
     "term_variables",
+    "goal_variables",
     "FRESH_MARK",
 ]
 
-Term = Any  # str | int | float | Fraction | tuple[Term, ...] | Dotted | LispString
+# A recursive alias with a forward reference must be spelt with Union on 3.11.
+Term: TypeAlias = Union[str, int, float, Fraction, tuple["Term", ...], "Dotted"]  # noqa: UP007
+"""A Lisp datum: a symbol (``str``; :class:`LispString` for a string), a number
+(``int``, ``Fraction``, ``float``, :class:`SingleFloat`), a list (``tuple``;
+NIL is ``()``) or a dotted list (:class:`Dotted`)."""
+
+Atom: TypeAlias = tuple[Term, ...]
+"""A list headed by a symbol: a fact, a goal, a task, a plan step."""
 
 _PACK = struct.Struct("<f")
 
@@ -113,7 +122,7 @@ class Dotted:
 
     __slots__ = ("items", "tail")
 
-    def __init__(self, items: tuple[Any, ...], tail: Any) -> None:
+    def __init__(self, items: tuple[Term, ...], tail: Term) -> None:
         self.items = items
         self.tail = tail
 
@@ -127,36 +136,75 @@ class Dotted:
         return format_term(self)
 
 
-def is_var(x: Any) -> bool:
+def is_var(x: Term) -> bool:
     """A SHOP2 variable: a symbol whose name starts with '?'."""
     return type(x) is str and x[:1] == "?"
 
 
-def is_ground(x: Any) -> bool:
-    t = type(x)
-    if t is str:
-        return bool(x[:1] != "?")
-    if t is tuple:
-        return all(is_ground(e) for e in x)
-    if t is Dotted:
-        return is_ground(x.items) and is_ground(x.tail)
+def is_ground(x: Term) -> bool:
+    """Whether X holds no variable.
+
+    Symbols and numbers inside a list are tested in the loop, not by a call
+    each: the planner asks this of every task, step and added fact.
+    """
+    t: Any = x
+    tt = type(t)
+    if tt is str:
+        return bool(t[:1] != "?")
+    if tt is tuple:
+        for e in t:
+            te = type(e)
+            if te is str:
+                if e[:1] == "?":
+                    return False
+            elif (te is tuple or te is Dotted) and not is_ground(e):
+                return False
+        return True
+    if tt is Dotted:
+        return is_ground(t.items) and is_ground(t.tail)
     return True
 
 
-def term_variables(x: Any, out: list[str] | None = None) -> list[str]:
+def term_variables(x: Term, out: list[str] | None = None) -> list[str]:
     """Variables of a term in first-occurrence order."""
     if out is None:
         out = []
-    t = type(x)
-    if t is str:
-        if x[:1] == "?" and x not in out:
-            out.append(x)
-    elif t is tuple:
-        for e in x:
+    t: Any = x
+    tt = type(t)
+    if tt is str:
+        if t[:1] == "?" and t not in out:
+            out.append(t)
+    elif tt is tuple:
+        for e in t:
             term_variables(e, out)
-    elif t is Dotted:
-        term_variables(x.items, out)
-        term_variables(x.tail, out)
+    elif tt is Dotted:
+        term_variables(t.items, out)
+        term_variables(t.tail, out)
+    return out
+
+
+def goal_variables(expr: Term, out: list[str] | None = None) -> list[str]:
+    """The variables a logical expression's satisfiers bind, in first-occurrence order.
+
+    :func:`term_variables`, except that a FORALL is not looked into: its
+    variables are its own, bound afresh for each of its satisfiers (the
+    reader names them apart), so they are not the expression's.
+    """
+    if out is None:
+        out = []
+    t: Any = expr
+    tt = type(t)
+    if tt is str:
+        if t[:1] == "?" and t not in out:
+            out.append(t)
+    elif tt is tuple:
+        if t and t[0] == "FORALL":
+            return out
+        for e in t:
+            goal_variables(e, out)
+    elif tt is Dotted:
+        goal_variables(t.items, out)
+        goal_variables(t.tail, out)
     return out
 
 
@@ -180,8 +228,9 @@ def _format_fresh(x: str) -> str:
     return x
 
 
-def format_term(x: Any) -> str:
+def format_term(term: object) -> str:
     """Print a term the way the Lisp printer does (upper case, ``NIL`` for ())."""
+    x: Any = term
     t = type(x)
     if t is str:
         if x[:1] == "?" and FRESH_MARK in x:
@@ -212,4 +261,4 @@ def format_term(x: Any) -> str:
     return str(x)
 
 
-Number = Union[int, float, Fraction]
+Number: TypeAlias = int | float | Fraction

@@ -9,8 +9,8 @@ from .errors import PlanningError, PlanValidationError
 from .model import Domain, Problem
 from .plan import Plan
 from .planner import Planner
-from .prover import walk
 from .terms import format_term
+from .unify import walk
 
 __all__ = ["validate_plan"]
 

@@ -230,6 +230,13 @@ CASES: dict[str, tuple[str, str, str, Expected]] = {
      (:operator (!set ?v) ((assign ?v 41)) () ())""",
         "()", "((top ?k))",
         "error"),
+    "variable_a_precondition_leaves_unbound": (
+        """
+     (:operator (!op ?a ?b) () () ())
+     (:method (top) () ((m a) (m ?w)))
+     (:method (m ?x) ((setof ?y (q ?x ?y) ?s)) ((!op ?y ?s)))""",
+        "((q a b) (q a c))", "((top))",
+        ["(!OP #:?Y194 (B C))", "(!OP #:?Y223 (B C))"]),
 }
 
 # Every plan (``:which :all``), as SHOP2 2.11 returned them (checked once with

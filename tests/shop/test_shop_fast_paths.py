@@ -1,0 +1,167 @@
+"""The fast paths agree with the general ones, on generated domains and goals.
+
+The planner reduces a ground task by a precomputed plan (``shop.fastpath``)
+where it can; with ``fast_paths=False`` it takes the general path for every
+task.  Both must find the same plans, trees, expansions and inferences, or
+stop with the same error.  The prover's one solver matches facts
+position by position when every argument is a variable or ground and by full
+matching otherwise; its satisfiers are checked here against a brute-force
+enumeration of SHOP2's order, written independently in this file.
+
+Nothing here needs SBCL or the SHOP2 sources.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import shop
+from shop.planner import Planner
+from shop.prover import Prover
+from shop.state import State
+
+_CONSTANTS = ("a", "b", "c")
+
+# -- the planner: fast paths against the general path ------------------------------
+
+_OPERATOR_PRES = ["()", "((p ?x))", "((q ?x ?y))", "((not (p ?x)))", "(:first (q ?x ?y))",
+                  "((assign ?y (+ 1 2)))", "((r (?x ?y)))", "((or (p ?x) (q ?x ?y)))",
+                  "(:sort-by ?y (q ?x ?y))"]
+_EFFECTS = ["()", "((p ?x))", "((q ?x ?y))", "((q ?x ?x))", "((r (?x ?x)))",
+            "((forall (?z) ((q ?x ?z)) ((q ?x ?z))))", "((:protection (p ?x)))", "((p ?x) (p ?x))"]
+_COSTS = ["", "5", "(+ 1 2)", "0.5"]
+_METHOD_PRES = ["()", "((p ?x))", "((q ?x ?y))", "(:first (q ?x ?y))", "(:sort-by ?y #'> (q ?x ?y))",
+                "((not (q ?x ?x)))", "((r (?x ?y)))", "((setof ?y (q ?x ?y) ?y))"]
+
+
+def _task(draw: st.DrawFn, variables: list[str], compound: list[str]) -> str:
+    name = draw(st.sampled_from(["!op1", "!op2", "!op3", *compound]))
+    arg = draw(st.sampled_from(variables + list(_CONSTANTS)))
+    return f"({name} {arg})" if name != "!op2" else f"({name} {arg} {draw(st.sampled_from(variables))})"
+
+
+@st.composite
+def planning_problems(draw: st.DrawFn) -> str:
+    """Operators !op1 (one argument), !op2 (two), !op3 (one, a cost of its own);
+    methods for m1 (primitives only) and m0 (primitives and m1), with free
+    variables in their networks; a state of p, q and r facts; ground tasks."""
+    ops = []
+    for name, params in (("!op1", "?x"), ("!op2", "?x ?y"), ("!op3", "?x")):
+        pre, dels, adds = (draw(st.sampled_from(c)) for c in (_OPERATOR_PRES, _EFFECTS, _EFFECTS))
+        ops.append(f"(:operator ({name} {params}) {pre} {dels} {adds} {draw(st.sampled_from(_COSTS))})")
+    methods = []
+    for level, compound in (("m1", []), ("m0", ["m1"])):
+        for _ in range(draw(st.integers(1, 2))):
+            branches = []
+            for _ in range(draw(st.integers(1, 2))):
+                tasks = [_task(draw, ["?x", "?y", "?w"], compound) for _ in range(draw(st.integers(0, 3)))]
+                kind = draw(st.sampled_from([":ordered", ":unordered"]))
+                branches.append(f"{draw(st.sampled_from(_METHOD_PRES))} ({kind} {' '.join(tasks)})")
+            methods.append(f"(:method ({level} ?x) {' '.join(branches)})")
+    facts = draw(st.lists(st.sampled_from(
+        [f"(p {x})" for x in _CONSTANTS] + [f"(q {x} {y})" for x in _CONSTANTS for y in _CONSTANTS]
+        + [f"(r ({x} {y}))" for x in _CONSTANTS for y in _CONSTANTS]), max_size=8, unique=True))
+    tasks = [draw(st.sampled_from([f"(m0 {x})" for x in _CONSTANTS] + [f"(m1 {x})" for x in _CONSTANTS]
+                                  + [f"(!op1 {x})" for x in _CONSTANTS]))
+             for _ in range(draw(st.integers(1, 3)))]
+    return (f"(defdomain d ({' '.join(ops + methods)}))\n"
+            f"(defproblem p d ({' '.join(facts)}) (:{draw(st.sampled_from(['ordered', 'unordered']))} "
+            f"{' '.join(tasks)}))")
+
+
+def _outcome(text: str, fast_paths: bool) -> Any:
+    lib = shop.read_library([text], check=False)
+    planner = Planner(lib.domains["D"], lib.problems["P"], which="all", time_limit_s=30, fast_paths=fast_paths)
+    try:
+        result = planner.run()
+    except shop.ShopError as exc:
+        return type(exc).__name__, str(exc)
+    assert not result.timed_out
+    return ([(p.full_steps, p.costs, [n.to_sexpr() for n in p.tree]) for p in result.plans],
+            result.stats.expansions, result.stats.inferences)
+
+
+@settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(planning_problems())
+def test_fast_paths_plan_as_the_general_path_does(text: str) -> None:
+    assert _outcome(text, True) == _outcome(text, False), text
+
+
+# -- the prover: satisfiers against a brute-force enumeration ---------------------------
+
+_ATOM_VARS = ("?x", "?y", "?z")
+
+
+@st.composite
+def atom_args(draw: st.DrawFn) -> str:
+    simple = st.sampled_from(_ATOM_VARS + _CONSTANTS)
+    return draw(st.one_of(simple, st.lists(simple, min_size=1, max_size=2).map(lambda xs: f"({' '.join(xs)})")))
+
+
+@st.composite
+def conjunctions(draw: st.DrawFn) -> tuple[list[str], list[str]]:
+    """Facts of f/2 (arguments symbols or lists) and a conjunction of f-goals over ?x ?y ?z."""
+    ground = st.one_of(st.sampled_from(_CONSTANTS),
+                       st.lists(st.sampled_from(_CONSTANTS), min_size=1, max_size=2)
+                       .map(lambda xs: f"({' '.join(xs)})"))
+    facts = draw(st.lists(st.tuples(ground, ground).map(lambda ab: f"(f {ab[0]} {ab[1]})"),
+                          max_size=8, unique=True))
+    goals = draw(st.lists(st.tuples(atom_args(), atom_args()).map(lambda ab: f"(f {ab[0]} {ab[1]})"),
+                          min_size=1, max_size=3))
+    return facts, goals
+
+
+def _bind(pattern: Any, value: Any, env: dict[str, Any]) -> dict[str, Any] | None:
+    """Match PATTERN (variables allowed) against ground VALUE: the extended bindings, or None."""
+    if type(pattern) is str and pattern.startswith("?"):
+        if pattern in env:
+            return env if env[pattern] == value else None
+        return {**env, pattern: value}
+    if type(pattern) is tuple:
+        if type(value) is not tuple or len(value) != len(pattern):
+            return None
+        for p, v in zip(pattern, value):
+            bound = _bind(p, v, env)
+            if bound is None:
+                return None
+            env = bound
+        return env
+    return env if pattern == value else None
+
+
+def _reference(facts: list[Any], goals: list[Any], first: bool) -> list[dict[str, Any]]:
+    """SHOP2's order for a conjunction of atoms: depth first, each goal's facts
+    newest-first for one satisfier and oldest-first for all; repeats dropped."""
+    order = list(reversed(facts)) if first else list(facts)
+
+    def solve(i: int, env: dict[str, Any]) -> list[dict[str, Any]]:
+        if i == len(goals):
+            return [env]
+        out = []
+        for fact in order:
+            bound = _bind(goals[i][1:], fact[1:], env)
+            if bound is not None:
+                out.extend(solve(i + 1, bound))
+        return out
+
+    variables = shop.terms.goal_variables(tuple(goals))
+    seen: list[dict[str, Any]] = []
+    for env in solve(0, {}):
+        row = {v: env[v] for v in variables}
+        if row not in seen:
+            seen.append(row)
+    return seen[:1] if first else seen
+
+
+@settings(max_examples=200, deadline=None, database=None)
+@given(conjunctions())
+def test_satisfiers_are_shop2s_in_both_modes(case: tuple[list[str], list[str]]) -> None:
+    facts = [shop.parse_sexpr(f) for f in case[0]]
+    goals = tuple(shop.parse_sexpr(g) for g in case[1])
+    domain = shop.read_domain("(defdomain d ())")
+    prover = Prover(domain, State(facts))
+    for first in (True, False):
+        assert prover.find_satisfiers(goals, just_one=first) == _reference(facts, list(goals), first)
