@@ -13,6 +13,7 @@ Nothing here needs SBCL or the SHOP2 sources.
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 from hypothesis import HealthCheck, given, settings
@@ -30,8 +31,9 @@ _CONSTANTS = ("a", "b", "c")
 _OPERATOR_PRES = ["()", "((p ?x))", "((q ?x ?y))", "((not (p ?x)))", "(:first (q ?x ?y))",
                   "((assign ?y (+ 1 2)))", "((r (?x ?y)))", "((or (p ?x) (q ?x ?y)))",
                   "(:sort-by ?y (q ?x ?y))"]
-_EFFECTS = ["()", "((p ?x))", "((q ?x ?y))", "((q ?x ?x))", "((r (?x ?x)))",
-            "((forall (?z) ((q ?x ?z)) ((q ?x ?z))))", "((:protection (p ?x)))", "((p ?x) (p ?x))"]
+_EFFECTS = ["()", "((p ?x))", "((q ?x ?y))", "((q ?x ?x))", "((r (?x ?x)))", "((p ?x) (p ?y) (p a))",
+            "((q ?x ?y) (q ?y ?x) (p ?x))", "((forall (?z) ((q ?x ?z)) ((q ?x ?z))))", "((:protection (p ?x)))",
+            "((p ?x) (p ?x))"]
 _COSTS = ["", "5", "(+ 1 2)", "0.5"]
 _METHOD_PRES = ["()", "((p ?x))", "((q ?x ?y))", "(:first (q ?x ?y))", "(:sort-by ?y #'> (q ?x ?y))",
                 "((not (q ?x ?x)))", "((r (?x ?y)))", "((setof ?y (q ?x ?y) ?y))"]
@@ -88,6 +90,35 @@ def _outcome(text: str, fast_paths: bool) -> Any:
 @given(planning_problems())
 def test_fast_paths_plan_as_the_general_path_does(text: str) -> None:
     assert _outcome(text, True) == _outcome(text, False), text
+
+
+def _applications(text: str, fast_paths: bool) -> list[Any]:
+    """Every operator applied to every ground task of its arity, one at a time: what
+    it returned and the state's facts in SHOP2's order, after applying and after undoing."""
+    lib = shop.read_library([text], check=False)
+    domain = lib.domains["D"]
+    planner = Planner(domain, lib.problems["P"], fast_paths=fast_paths)
+    out: list[Any] = []
+    for op in domain.operators.values():
+        for args in itertools.product([c.upper() for c in _CONSTANTS], repeat=op.arity):
+            try:
+                applied = planner.apply_operator(op, (op.head[0], *args), {}, ())
+            except shop.ShopError as exc:
+                out.append((type(exc).__name__, str(exc)))
+                continue
+            if applied is None:
+                out.append(None)
+                continue
+            out.append((applied.step, applied.cost, applied.protections, applied.delta, planner.state.atoms()))
+            planner.state.retract(applied.tag)
+            out.append(planner.state.atoms())
+    return out
+
+
+@settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(planning_problems())
+def test_fast_paths_change_the_state_as_the_general_path_does(text: str) -> None:
+    assert _applications(text, True) == _applications(text, False), text
 
 
 # -- the prover: satisfiers against a brute-force enumeration ---------------------------
