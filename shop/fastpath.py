@@ -20,7 +20,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Callable
 from fractions import Fraction
-from typing import Generic, NamedTuple, TypeVar
+from typing import Any, Generic, NamedTuple, TypeVar
 
 from .model import Method, Operator, Problem
 from .prover import GoalSpec, goal_spec
@@ -84,7 +84,7 @@ def _plain_effects(effects: Term) -> bool:
     return True
 
 
-def _flat(atoms: tuple[Term, ...]) -> bool:
+def _flat(atoms: Term) -> bool:
     """True if every atom of ATOMS holds only symbols and numbers.
 
     Substituting into such an atom is one ``map(env.get, atom, atom)``
@@ -92,8 +92,9 @@ def _flat(atoms: tuple[Term, ...]) -> bool:
     are variables, so every other symbol or number maps to itself.  Strings
     are excluded: a Lisp string equal to a variable's name would be looked up.
     """
-    for atom in atoms:
-        for a in atom:  # type: ignore[union-attr]
+    listed: Any = atoms  # a list of atoms (checked by _plain_effects)
+    for atom in listed:
+        for a in atom:
             t = type(a)
             if t is not str and t not in NUMBER_TYPES:
                 return False

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from .terms import term_variables
+from .terms import Atom, Term, term_variables
 
 __all__ = ["Operator", "MethodBranch", "Method", "Axiom", "Domain", "Problem", "process_task_list"]
 
@@ -27,11 +27,11 @@ INOP = "!!INOP"
 class Operator:
     """A primitive task: head, precondition, delete list, add list and cost."""
 
-    head: tuple[Any, ...]
-    pre: Any
-    dels: Any
-    adds: Any
-    cost: Any
+    head: Atom
+    pre: Term
+    dels: Term
+    adds: Term
+    cost: Term
     variables: list[str] = field(default_factory=list)
 
     @property
@@ -49,8 +49,8 @@ class Operator:
 @dataclass
 class MethodBranch:
     label: str
-    pre: Any
-    tasks: Any  # processed task net
+    pre: Term
+    tasks: Term  # processed task net
     evaluate: bool  # the net holds CALL forms that are evaluated when the branch is used
 
 
@@ -58,7 +58,7 @@ class MethodBranch:
 class Method:
     """One ``:method`` form; its branches act as if-then-else."""
 
-    head: tuple[Any, ...]
+    head: Atom
     branches: list[MethodBranch]
     variables: list[str] = field(default_factory=list)
 
@@ -75,8 +75,8 @@ class Method:
 class Axiom:
     """One ``(:- head ...)`` form; its branches are tried in order."""
 
-    head: tuple[Any, ...]
-    branches: list[tuple[str, Any]]
+    head: Atom
+    branches: list[tuple[str, Term]]
     variables: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -91,10 +91,10 @@ class Domain:
     operators: dict[str, Operator] = field(default_factory=dict)
     methods: dict[str, list[Method]] = field(default_factory=dict)
     axioms: dict[str, list[Axiom]] = field(default_factory=dict)
-    functions: dict[str, Callable[..., Any]] = field(default_factory=dict)
+    functions: dict[str, Callable[..., Term]] = field(default_factory=dict)
     source: str | None = None
 
-    def register_function(self, name: str, fn: Callable[..., Any]) -> None:
+    def register_function(self, name: str, fn: Callable[..., Term]) -> None:
         """Let ``call``/``eval`` in this domain use FN under NAME (case-insensitive)."""
         self.functions[name.upper()] = fn
 
@@ -105,20 +105,21 @@ class Problem:
 
     name: str
     domain_name: str | None
-    state: tuple[tuple[Any, ...], ...]
-    tasks: Any  # processed task net
+    state: tuple[Atom, ...]
+    tasks: Term  # processed task net
     source: str | None = None
 
 
-def process_task_list(tasks: Any) -> Any:
+def process_task_list(task_list: Term) -> Term:
     """Normalise a task list the way SHOP2 does before planning."""
+    tasks: Any = task_list
     if tasks == ():
         return (ORDERED, (TASK, INOP))
     first = tasks[0] if type(tasks) is tuple else None
     if first in (ORDERED, UNORDERED):
         return (first,) + tuple(process_task_list(t) for t in tasks[1:])
     if first == TASK:
-        return tasks
+        return task_list
     if type(first) is not tuple:
         return (TASK,) + tuple(tasks)
     return (ORDERED,) + tuple(process_task_list(t) for t in tasks)

@@ -303,11 +303,11 @@ class Planner:
             fast = op_plan(op)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
                 return self._apply_ground(op, fast, body, prot)
-        if ground:
-            head, pre, dels, adds, costf = op.head, op.pre, op.dels, op.adds, op.cost
-        else:
-            head, pre, dels, adds, costf = walk((op.head, op.pre, op.dels, op.adds, op.cost),
-                                                self._fresh(op.variables))
+        head, pre, dels, adds, costf = op.head, op.pre, op.dels, op.adds, op.cost
+        if not ground:
+            ren = self._fresh(op.variables)
+            head, pre, dels, adds, costf = (walk(head, ren), walk(pre, ren), walk(dels, ren), walk(adds, ren),
+                                            walk(costf, ren))
         env: Env = {}
         if not unify(head, body, env, []):
             return None
@@ -341,17 +341,19 @@ class Planner:
                 if val != v:
                     env[v] = val
         head = op.head
+        dels: Any = op.dels  # lists of atoms (see OpPlan.plain)
+        adds: Any = op.adds
         if fast.flat:
             # ENV's values are final here: the head's are the ground task's
             # arguments, the satisfier's were walked
             get: Any = env.get
             step: Atom = tuple(map(get, head, head))
-            dels: Any = [tuple(map(get, d, d)) for d in op.dels]
-            adds: Any = [tuple(map(get, a, a)) for a in op.adds]
+            dels = [tuple(map(get, d, d)) for d in dels]
+            adds = [tuple(map(get, a, a)) for a in adds]
         else:
             step = walk(head, env)
-            dels = walk(op.dels, env)
-            adds = walk(op.adds, env)
+            dels = walk(dels, env)
+            adds = walk(adds, env)
         cost = fast.cost if fast.cost is not None else self._cost(op.cost, env)
         return self._apply_effects(step, dels, adds, cost, prot, fast.plain)
 

@@ -13,20 +13,22 @@ relative order as the whole predicate.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
-from typing import Any
+
+from .terms import Atom, Term
 
 __all__ = ["State"]
 
-Atom = tuple[Any, ...]
+Key = tuple[Term, ...]
+"""An index key: ``(pred, position, value)`` or, inside a list argument, ``(pred, position, index, value)``."""
 
 _ADD = 0
 _DEL = 1
 
 
-def _keys(atom: Atom) -> list[tuple[Any, ...]]:
+def _keys(atom: Atom) -> list[Key]:
     """Index keys of ATOM: (pred, i, arg) and, for list arguments, (pred, i, j, element)."""
     pred = atom[0]
-    keys: list[tuple[Any, ...]] = []
+    keys: list[Key] = []
     for i in range(1, len(atom)):
         a = atom[i]
         keys.append((pred, i, a))
@@ -43,8 +45,8 @@ class State:
     __slots__ = ("by_pred", "index", "trail")
 
     def __init__(self, atoms: Iterable[Atom] = ()) -> None:
-        self.by_pred: dict[Any, dict[Atom, None]] = {}
-        self.index: dict[tuple[Any, int, Any], dict[Atom, None]] = {}
+        self.by_pred: dict[Term, dict[Atom, None]] = {}
+        self.index: dict[Key, dict[Atom, None]] = {}
         self.trail: list[tuple[int, Atom]] = []
         for atom in atoms:
             self._insert(atom)
@@ -60,11 +62,11 @@ class State:
             # first-enumerated position identical
             del d[atom]
         d[atom] = None
-        index: dict[tuple[Any, ...], dict[Atom, None]] = self.index
+        index: dict[Key, dict[Atom, None]] = self.index
         # the keys of _keys(atom), inline: this runs for every effect applied or undone
         for i in range(1, len(atom)):
             a = atom[i]
-            key: tuple[Any, ...] = (pred, i, a)
+            key: Key = (pred, i, a)
             b = index.get(key)
             if b is None:
                 index[key] = {atom: None}
@@ -87,7 +89,7 @@ class State:
     def _remove(self, atom: Atom) -> None:
         pred = atom[0]
         del self.by_pred[pred][atom]
-        index: dict[tuple[Any, ...], dict[Atom, None]] = self.index
+        index: dict[Key, dict[Atom, None]] = self.index
         for i in range(1, len(atom)):
             a = atom[i]
             del index[(pred, i, a)][atom]
@@ -131,7 +133,7 @@ class State:
                 self._insert(atom)
 
     # -- enumeration --------------------------------------------------------------
-    def candidates(self, pred: Any, bound: list[tuple[Any, ...]]) -> dict[Atom, None] | None:
+    def candidates(self, pred: Term, bound: list[Key]) -> dict[Atom, None] | None:
         """The smallest bucket holding every fact of PRED with the BOUND index keys."""
         best = self.by_pred.get(pred)
         if best is None:
@@ -153,7 +155,7 @@ class State:
             out.extend(reversed(list(d)))
         return out
 
-    def atoms_in_order(self, pred: Any) -> Iterator[Atom]:
+    def atoms_in_order(self, pred: Term) -> Iterator[Atom]:
         d = self.by_pred.get(pred)
         return reversed(list(d)) if d else iter(())
 

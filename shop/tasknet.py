@@ -13,7 +13,7 @@ from typing import Any
 
 from .errors import PlanningError
 from .model import IMMEDIATE, INOP, ORDERED, TASK, UNORDERED
-from .terms import format_term
+from .terms import Atom, Term, format_term
 
 __all__ = [
     "get_top_tasks",
@@ -30,22 +30,24 @@ __all__ = [
 ]
 
 Net = Any
+"""A task network: a task ``(:task [:immediate] name arg...)`` or ``(:ordered net...)`` /
+``(:unordered net...)``; nested tuples, read structurally throughout this module."""
 
 
-def task_name(task: tuple[Any, ...]) -> Any:
+def task_name(task: Atom) -> Term:
     return task[2] if task[1] == IMMEDIATE else task[1]
 
 
-def task_body(task: tuple[Any, ...]) -> tuple[Any, ...]:
+def task_body(task: Atom) -> Atom:
     return task[2:] if task[1] == IMMEDIATE else task[1:]
 
 
-def get_top_tasks(net: Net) -> list[Any]:
+def get_top_tasks(net: Net) -> list[Atom]:
     if net == () or net is None:
         return []
     kind = net[0]
     if kind == UNORDERED:
-        out: list[Any] = []
+        out: list[Atom] = []
         for sub in net[1:]:
             out.extend(get_top_tasks(sub))
         return out
@@ -56,7 +58,7 @@ def get_top_tasks(net: Net) -> list[Any]:
     raise PlanningError(f"expected a task network (:ordered, :unordered or a task), found {format_term(net)}")
 
 
-def remove_first(lst: list[Any], item: Any) -> list[Any]:
+def remove_first(lst: list[Atom], item: Atom) -> list[Atom]:
     try:
         i = lst.index(item)  # the first x equal to ITEM
     except ValueError:
@@ -64,11 +66,11 @@ def remove_first(lst: list[Any], item: Any) -> list[Any]:
     return lst[:i] + lst[i + 1:]
 
 
-def replace_task_top_list(top: list[Any], task: Any, reduction: Net) -> list[Any]:
+def replace_task_top_list(top: list[Atom], task: Atom, reduction: Net) -> list[Atom]:
     return remove_first(top, task) + get_top_tasks(reduction)
 
 
-def _wrap(container: tuple[Any, ...], root: bool) -> Net:
+def _wrap(container: Net, root: bool) -> Net:
     """A container with one child is the child (except at the root).
 
     SHOP2 keeps such wrappers, and a recursive method then nests them one level
@@ -81,7 +83,7 @@ def _wrap(container: tuple[Any, ...], root: bool) -> Net:
     return container
 
 
-def replace_task_main_list(net: Net, task: Any, reduction: Net, root: bool = True) -> tuple[Net, bool]:
+def replace_task_main_list(net: Net, task: Atom, reduction: Net, root: bool = True) -> tuple[Net, bool]:
     if task is None or net == () or net is None:
         return net, False
     if net == task:
@@ -110,7 +112,7 @@ def replace_task_main_list(net: Net, task: Any, reduction: Net, root: bool = Tru
     return net, False
 
 
-def _find_next(task: Any, net: Net) -> tuple[list[Any], bool, bool]:
+def _find_next(task: Atom, net: Net) -> tuple[list[Atom], bool, bool]:
     """SHOP2's FIND-NEXT-MAIN-LIST: (tasks that become ready, found?, go-next?)."""
     if net == () or net is None:
         return [], False, True
@@ -144,7 +146,7 @@ def _find_next(task: Any, net: Net) -> tuple[list[Any], bool, bool]:
     return [], False, True
 
 
-def _delete(net: Net, task: Any, deleted: bool, root: bool = True) -> tuple[Net, Any]:
+def _delete(net: Net, task: Atom, deleted: bool, root: bool = True) -> tuple[Net, Any]:
     """SHOP2's DELETE-TASK-MAIN-LIST, without mutation: (new net, result)."""
     if net == () or net is None:
         return net, None
@@ -182,7 +184,7 @@ def _delete(net: Net, task: Any, deleted: bool, root: bool = True) -> tuple[Net,
     return net, None
 
 
-def delete_task_top_list(top: list[Any], net: Net, task: Any) -> tuple[list[Any], Net]:
+def delete_task_top_list(top: list[Atom], net: Net, task: Atom) -> tuple[list[Atom], Net]:
     ready, _found, _go = _find_next(task, net)
     new_top = remove_first(top, task) + ready
     new_net, _ = _delete(net, task, False)
@@ -227,20 +229,20 @@ def force_immediate_reduction(r: Net) -> list[Net]:
     return []
 
 
-def get_immediate(top: list[Any]) -> Any:
+def get_immediate(top: list[Atom]) -> Atom | None:
     for t in top:
         if t[1] == IMMEDIATE or t[1] == INOP:
             return t
     return None
 
 
-def all_tasks(net: Net) -> list[Any]:
+def all_tasks(net: Net) -> list[Atom]:
     """Every task of NET, in the order written."""
     if net == () or net is None:
         return []
     if net[0] == TASK:
         return [net]
-    out: list[Any] = []
+    out: list[Atom] = []
     for sub in net[1:]:
         out.extend(all_tasks(sub))
     return out
