@@ -216,20 +216,7 @@ def _read_plain(text: str, filename: str) -> SourceText | None:
     return src
 
 
-_DOT_SEEN = 1  # a list's '.' was read, its tail not yet
-_DOT_TAIL = 2  # the tail after '.' was read
-
-
-class _Frame:
-    """A list being read: its items so far, where it opened, and its dotted tail."""
-
-    __slots__ = ("items", "start", "dot", "tail")
-
-    def __init__(self, start: int) -> None:
-        self.items: list[Any] = []
-        self.start = start
-        self.dot = 0  # 0, _DOT_SEEN or _DOT_TAIL
-        self.tail: Any = None
+_NO_TAIL: Any = object()  # a list's '.' was read, its tail not yet
 
 
 def _read(text: str, filename: str, pos: int, one: bool,
@@ -242,7 +229,11 @@ def _read(text: str, filename: str, pos: int, one: bool,
     """
     src = SourceText(filename, text)
     positions = src.positions
-    stack: list[_Frame] = []
+    # The lists being read: their items so far, and the offsets they opened at.
+    # A dotted list's tail (rare) is kept by depth: _NO_TAIL once its '.' is read.
+    stack: list[list[Any]] = []
+    starts: list[int] = []
+    tails: dict[int, Any] = {}
     top: list[Any] = []
     top_pos: list[Position] = []
     pending: list[tuple[str, int]] = []  # reader macros waiting for their next form
@@ -264,15 +255,13 @@ def _read(text: str, filename: str, pos: int, one: bool,
                 value = (_PREFIX[kind], value)
             offset = off
         if stack:
-            frame = stack[-1]
-            if frame.dot == _DOT_SEEN:
-                frame.dot = _DOT_TAIL
-                frame.tail = value
-            elif frame.dot == _DOT_TAIL:
-                raise src.error("more than one form after '.' in a dotted list",
-                                default=src.position_of_offset(offset))
+            if tails and len(stack) in tails:
+                if tails[len(stack)] is not _NO_TAIL:
+                    raise src.error("more than one form after '.' in a dotted list",
+                                    default=src.position_of_offset(offset))
+                tails[len(stack)] = value
             else:
-                frame.items.append(value)
+                stack[-1].append(value)
         else:
             top.append(value)
             top_pos.append(src.position_of_offset(offset))
@@ -322,17 +311,19 @@ def _read(text: str, filename: str, pos: int, one: bool,
             pos = i
             continue
         if kind == "open":
-            stack.append(_Frame(start))
+            stack.append([])
+            starts.append(start)
             continue
         if kind == "close":
             if not stack:
                 raise src.error("unbalanced parentheses: ')' without a matching '('",
                                 default=src.position_of_offset(start))
-            closed = stack.pop()
-            items, off, dot, tail = closed.items, closed.start, closed.dot, closed.tail
-            if dot == _DOT_SEEN:
+            tail = tails.pop(len(stack), None) if tails else None
+            items = stack.pop()
+            off = starts.pop()
+            if tail is _NO_TAIL:
                 raise src.error("nothing after '.' in a dotted list", default=src.position_of_offset(start))
-            if dot == _DOT_TAIL:
+            if tail is not None:
                 if type(tail) is tuple:
                     value: Any = tuple(items) + tail
                 else:
@@ -367,10 +358,9 @@ def _read(text: str, filename: str, pos: int, one: bool,
             raise src.error("unterminated |symbol|", default=src.position_of_offset(start))
         tok = m.group()
         if tok == "." and stack:
-            frame = stack[-1]
-            if not frame.items or frame.dot:
+            if not stack[-1] or len(stack) in tails:
                 raise src.error("misplaced '.'", default=src.position_of_offset(start))
-            frame.dot = _DOT_SEEN
+            tails[len(stack)] = _NO_TAIL
             continue
         try:
             value = atom(tok)
@@ -379,12 +369,12 @@ def _read(text: str, filename: str, pos: int, one: bool,
                             default=src.position_of_offset(start)) from None
         emit(value, start)
     if one and not top:
-        raise _no_form(src, stack, pending, pos)
+        raise _no_form(src, starts, pending, pos)
     if stack:
         hint = _unclosed_item(src)
         if hint is not None:
             raise hint
-        line, col = src.position_of_offset(stack[-1].start)
+        line, col = src.position_of_offset(starts[-1])
         raise ShopSyntaxError(
             "unbalanced parentheses: '(' opened here is never closed (end of input reached)",
             filename, line, col)
@@ -488,12 +478,12 @@ class _NoForm(ShopSyntaxError):
     """Only blanks and comments from the start offset to the end of the text."""
 
 
-def _no_form(src: SourceText, stack: list[_Frame], pending: list[tuple[str, int]],
+def _no_form(src: SourceText, starts: list[int], pending: list[tuple[str, int]],
              pos: int) -> ShopSyntaxError:
     """The error for a one-form read that reached the end of the text."""
-    if stack:
+    if starts:
         return src.error("unbalanced parentheses: expected ) to close this list, found end of input",
-                         default=src.position_of_offset(stack[-1].start))
+                         default=src.position_of_offset(starts[-1]))
     if pending:
         return src.error("quote at end of input", default=src.position_of_offset(pending[-1][1]))
     return src.error("expected a form, found end of input", default=src.position_of_offset(pos),
