@@ -1,7 +1,13 @@
 # The paper's split on one host: a workstation that plans and a robot capped
-# like a Khepera III's KoreBot II (128 MB).  `docker compose up` runs the
-# forklift job; `docker compose --profile sbcl up robot-sbcl` runs it against
-# the real SHOP2 under SBCL, with SHOP2's sources mounted from the host.
+# like a Khepera III's KoreBot II (128 MB).  Run the forklift job and stop
+# when the robot is done, with the robot's exit status:
+#   docker compose up --build --abort-on-container-exit --exit-code-from robot
+# and against the real SHOP2 under SBCL (SHOP2's sources mounted from the host):
+#   docker compose --profile sbcl up --build --abort-on-container-exit --exit-code-from robot-sbcl robot-sbcl
+# and through HAProxy in front of two workstation replicas (deploy/haproxy/haproxy.cfg):
+#   docker compose --profile replicas up --build --abort-on-container-exit --exit-code-from robot-replicas robot-replicas
+# (plain `docker compose up` leaves the workstation running after the job).
+# Every service that runs the project's image can build it.
 services:
   workstation:
     build:
@@ -13,6 +19,9 @@ services:
       - "7777"
 
   robot:
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     depends_on:
       - workstation
@@ -45,6 +54,9 @@ services:
 
   robot-sbcl:
     profiles: ["sbcl"]
+    build:
+      context: .
+      target: base
     image: khepera-shop:latest
     depends_on:
       - workstation-sbcl
@@ -54,6 +66,72 @@ services:
       - forklift
       - --workstation
       - workstation-sbcl:7777
+      - --task
+      - (unload robot1 block1 node11)
+      - --mem-limit
+      - 128M
+    mem_limit: 128m
+    memswap_limit: 128m
+
+  # Two replicas behind HAProxy: any replica can answer any request, and a
+  # robot whose replica dies asks a live one again with the same :id.
+  workstation-1:
+    profiles: ["replicas"]
+    build:
+      context: .
+      target: base
+    image: khepera-shop:latest
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
+    expose:
+      - "7777"
+    healthcheck:
+      test: ["CMD", "python", "-m", "clamr", "send", "127.0.0.1:7777", "(QUERY :sender compose :id health :action STATUS)"]
+      interval: 5s
+      timeout: 3s
+      retries: 3
+
+  workstation-2:
+    profiles: ["replicas"]
+    build:
+      context: .
+      target: base
+    image: khepera-shop:latest
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
+    expose:
+      - "7777"
+    healthcheck:
+      test: ["CMD", "python", "-m", "clamr", "send", "127.0.0.1:7777", "(QUERY :sender compose :id health :action STATUS)"]
+      interval: 5s
+      timeout: 3s
+      retries: 3
+
+  haproxy:
+    profiles: ["replicas"]
+    image: haproxy:2.6
+    volumes:
+      - ./deploy/haproxy/haproxy.cfg:/usr/local/etc/haproxy/haproxy.cfg:ro
+    depends_on:
+      workstation-1:
+        condition: service_healthy
+      workstation-2:
+        condition: service_healthy
+    ports:
+      - "7777:7777"
+
+  robot-replicas:
+    profiles: ["replicas"]
+    build:
+      context: .
+      target: base
+    image: khepera-shop:latest
+    depends_on:
+      - haproxy
+    command:
+      - robot
+      - --map
+      - forklift
+      - --workstation
+      - haproxy:7777
       - --task
       - (unload robot1 block1 node11)
       - --mem-limit

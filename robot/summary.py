@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from warehouse_maps import WarehouseMap
 
 from .lpl.job import JobReport
+from .lpl.layer import SOURCE_NAMES
 from .lpl.terms import format_atom
 from .world import World
 
@@ -56,12 +57,12 @@ def format_summary(
     """The end-of-job summary as text (no trailing newline)."""
     lines: list[str] = []
     tasks = " ".join(format_atom(t) for t in report.tasks)
-    state = "done" if report.ok else "FAILED"
+    state = "done" if report.ok else ("CANCELLED" if report.cancelled else "FAILED")
     lines.append(f"=== job {job_number} {state}: {tasks} ===")
     for n, plan in enumerate(report.plans, 1):
         why = "" if plan.reason == "task" else f", re-plan after: {plan.reason}"
         label = "plan" if len(report.plans) == 1 else f"plan {n}"
-        lines.append(f"{label}: {len(plan.steps)} steps from the {plan.source}{why}")
+        lines.append(f"{label}: {len(plan.steps)} steps from the {SOURCE_NAMES.get(plan.source, plan.source)}{why}")
         lines += [format_atom(step) for step in plan.steps]
     if not report.plans:
         lines.append("plan: none")
@@ -78,7 +79,7 @@ def format_summary(
     if report.replans:
         lines.append(f"re-plans: {report.replans}")
     if report.failure:
-        lines.append(f"failure: {report.failure}")
+        lines.append(f"{'cancelled' if report.cancelled else 'failure'}: {report.failure}")
     first = f"; first POB after {report.first_pob_wall_s:.3f} s" if report.first_pob_wall_s is not None else ""
     lines.append(f"time: {report.sim_time_s:.1f} s simulated, {report.wall_time_s:.3f} s wall{first}")
     lines += list(extra)

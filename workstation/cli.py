@@ -10,11 +10,14 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import errno
 import shlex
 import signal
+import socket
 import sys
 from pathlib import Path
 
+from clamr.closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from workstation.config import PLANNERS, WorkstationConfig
 from workstation.errors import WorkstationError
 from workstation.server import WorkstationServer
@@ -22,8 +25,22 @@ from workstation.server import WorkstationServer
 __all__ = ["main", "build_parser", "config_from_args"]
 
 
+_UNITS = {"": 1, "K": 1024, "M": 1024 ** 2, "G": 1024 ** 3}
+
+
+def _size(text: str) -> int:
+    """``64M`` -> 67108864 (K, M, G: powers of 1024; a plain number is bytes)."""
+    digits, unit = text.strip().upper().rstrip("B"), ""
+    if digits and digits[-1] in _UNITS:
+        digits, unit = digits[:-1], digits[-1]
+    if not digits.isdigit():
+        raise argparse.ArgumentTypeError(f"expected a size such as 65536, 512K or 64M, found {text!r}")
+    return int(digits) * _UNITS[unit]
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="workstation", description="CLAMR planning server for robots (SHOP2 HTN planning).")
+    p = argparse.ArgumentParser(prog="workstation",
+                                description="CLAMR planning server for robots (SHOP2 HTN planning).")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=5150, help="TCP port; 0 picks a free one (default 5150)")
     p.add_argument("--planner", choices=PLANNERS, default="embedded", help="planner backend (default embedded)")
@@ -35,6 +52,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--inline-ms", type=float, default=5.0,
                    help="embedded: ms a request may plan in the server itself before it goes to a "
                         "worker process; 0: always a worker (default 5)")
+    p.add_argument("--answer-cache", type=int, default=10_000, metavar="N",
+                   help="recent answers kept so that a request asked again (same :sender and :id) is answered "
+                        "without planning again (default 10000; 0: off)")
+    p.add_argument("--answer-cache-bytes", type=_size, default=64 * 1024 * 1024, metavar="SIZE",
+                   help="most memory those answers may take, e.g. 64M (default 64M)")
+    p.add_argument("--answer-cache-age", type=float, default=600.0, metavar="S",
+                   help="forget an answer after S seconds (default 600)")
     p.add_argument("--pool-size", type=int, help="sbcl-pool: number of warm SBCL processes (same as --concurrency)")
     p.add_argument("--queue", type=int, default=32, help="requests that may wait for a slot before 'busy' (default 32)")
     p.add_argument("--max-line-bytes", type=int, default=1024 * 1024, help="longest message accepted (default 1 MiB)")
@@ -62,6 +86,8 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         idle_timeout_s=args.idle_timeout, shutdown_grace_s=args.shutdown_grace, shop2_home=args.shop2_home,
         sbcl=args.sbcl, sbcl_mode=args.sbcl_mode, cache_dir=args.cache_dir, dynamic_space_mb=args.dynamic_space_mb,
         control_stack=args.control_stack, inline_budget_ms=args.inline_ms,
+        answer_cache_count=args.answer_cache, answer_cache_bytes=args.answer_cache_bytes,
+        answer_cache_age_s=args.answer_cache_age,
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
     )
 
@@ -78,10 +104,10 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)
         return 2
-    print(f"listening on {host}:{port}", flush=True)
-    server.log.notice(f"planner {server.backend.name}, domains {', '.join(server.registry.names()) or 'none'} "
-                      f"from {server.registry.directory}; problem files in {server.workdir}")
     try:
+        print(f"listening on {host}:{port}", flush=True)
+        server.log.notice(f"planner {server.backend.name}, domains {', '.join(server.registry.names()) or 'none'} "
+                          f"from {server.registry.directory}; problem files in {server.workdir}")
         await stop.wait()
     finally:
         server.log.notice("shutting down")
@@ -93,6 +119,11 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the server; 2 when it cannot start, 141 when stdout's reader went away (``| head``)."""
+    return quiet_on_closed_stdout(lambda: _main(argv))
+
+
+def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     try:
         config = config_from_args(args)
@@ -100,3 +131,22 @@ def main(argv: list[str] | None = None) -> int:
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)
         return 2
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError) and stdout_reader_gone():
+            raise
+        print(f"workstation: {_cannot_start(args.host, args.port, exc)}", file=sys.stderr, flush=True)
+        return 2
+
+
+def _cannot_start(host: str, port: int, exc: OSError) -> str:
+    """One line for a start-up failure of the operating system's making (mostly: the port)."""
+    if exc.errno == errno.EADDRINUSE:
+        return (f"cannot listen on {host}:{port}: the port is already in use; stop what holds it, "
+                f"choose another --port, or give --port 0 to take a free one")
+    if isinstance(exc, socket.gaierror):
+        return f"cannot listen on {host}:{port}: cannot resolve the host name {host!r} ({exc.strerror})"
+    if exc.errno == errno.EADDRNOTAVAIL:
+        return f"cannot listen on {host}:{port}: {host} is not an address of this machine"
+    if exc.errno == errno.EACCES:
+        return f"cannot listen on {host}:{port}: permission denied (ports below 1024 need privileges)"
+    return f"cannot start: {exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import sys
@@ -13,8 +14,11 @@ import pytest
 from clamr import Message, Performative, decode, encode, request_when, signal
 from workstation import start_workstation_process
 
-FIG9 = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
+FIG9 = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE",
+        "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE",
+        "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]
 TASK = "(unload robot1 block1 node11)"
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -44,10 +48,12 @@ def test_forklift_job_under_a_tight_cap(ws_address: str, cap: str) -> None:
     out = done.stdout
     assert pobs_of(out) == FIG9
     assert "plan: 4 steps from the workstation" in out
-    assert "(!MOVE ROBOT1 NODE1 NODE6)\n(!PICKUP ROBOT1 BLOCK1)\n(!MOVE ROBOT1 NODE6 NODE11)\n(!PUTDOWN ROBOT1 BLOCK1 NODE11)" in out
+    assert ("(!MOVE ROBOT1 NODE1 NODE6)\n(!PICKUP ROBOT1 BLOCK1)\n(!MOVE ROBOT1 NODE6 NODE11)\n"
+            "(!PUTDOWN ROBOT1 BLOCK1 NODE11)") in out
     assert "final pose: node11 facing south" in out
     assert "block1: on the place at node11 (shelf1)" in out
     assert f"address-space cap {cap[:-1]}.0 MiB" in out
+    assert out.rstrip().splitlines()[-1].startswith("robot: 1 job, 0 failed; peak RSS")
     # Progress went to stderr as plain lines (not a TTY): messages in and out, each POB.
     assert "-> workstation" in done.stderr and "(REQUEST :sender robot1" in done.stderr
     assert done.stderr.count("] POB ") == 19
@@ -60,7 +66,7 @@ def test_second_process_reuses_the_persisted_library(ws_address: str, tmp_path: 
     assert "plan requests sent: 1" in first.stdout
     second = run_robot("--workstation", ws_address, "--task", TASK, "--library", str(lib), "--view", "quiet")
     assert second.returncode == 0, second.stderr
-    assert "plan: 4 steps from the library" in second.stdout
+    assert "plan: 4 steps from the plan library" in second.stdout
     assert "plan requests sent: 0" in second.stdout and "messages so far: 0 sent" in second.stdout
     assert pobs_of(second.stdout) == FIG9
 
@@ -70,7 +76,7 @@ def test_library_serves_even_when_the_workstation_is_gone(ws_address: str, dead:
     assert run_robot("--workstation", ws_address, "--task", TASK, "--library", str(lib)).returncode == 0
     offline = run_robot("--workstation", dead, "--task", TASK, "--library", str(lib), "--give-up-after", "0.5")
     assert offline.returncode == 0, offline.stderr
-    assert "from the library" in offline.stdout
+    assert "from the plan library" in offline.stdout
 
 
 def test_onboard_fallback_when_the_workstation_is_unreachable(dead: str) -> None:
@@ -80,7 +86,7 @@ def test_onboard_fallback_when_the_workstation_is_unreachable(dead: str) -> None
     assert "unreachable" in without.stdout
     with_fallback = run_robot("--workstation", dead, "--task", TASK, "--give-up-after", "0.3", "--onboard-fallback")
     assert with_fallback.returncode == 0, with_fallback.stderr
-    assert "plan: 4 steps from the onboard" in with_fallback.stdout
+    assert "plan: 4 steps from the onboard planner" in with_fallback.stdout
     assert pobs_of(with_fallback.stdout) == FIG9
 
 
@@ -93,17 +99,35 @@ def test_several_tasks_are_several_jobs_each_with_a_summary(ws_address: str) -> 
     assert done.stdout.rstrip().splitlines()[-1].startswith("robot: 2 jobs, 0 failed; peak RSS")
 
 
-def test_render_draws_the_trajectory(ws_address: str, tmp_path: Path) -> None:
+def test_render_draws_the_trajectory_after_the_plain_install(ws_address: str, tmp_path: Path) -> None:
+    """`pip install -e .` has no imaging library: the robot renders with the standard library alone."""
+    blocked = tmp_path / "no-pillow"
+    (blocked / "PIL").mkdir(parents=True)
+    (blocked / "PIL" / "__init__.py").write_text("raise ImportError('Pillow is not part of the plain install')\n")
     png = tmp_path / "run.png"
-    done = run_robot("--workstation", ws_address, "--task", TASK, "--render", str(png), "--view", "quiet")
+    done = subprocess.run(
+        [sys.executable, "-m", "robot", "--workstation", ws_address, "--task", TASK, "--render", str(png),
+         "--view", "quiet"],
+        capture_output=True, text=True, timeout=120, check=False,
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(blocked), str(ROOT)])),
+    )
     assert done.returncode == 0, done.stderr
-    from PIL import Image
+    assert done.stderr.strip() == f"rendered {png}"
+    from PIL import Image  # the test's own decoder, independent of the renderer
 
     with Image.open(png) as image:
         assert image.format == "PNG" and image.width > 300
         colours = image.convert("RGB").getcolors(maxcolors=1 << 24) or []
         green = sum(n for n, px in colours if px == (20, 160, 60))
     assert green > 500  # the driven path is drawn
+
+
+def test_an_unwritable_render_target_is_refused_before_the_job(ws_address: str, tmp_path: Path) -> None:
+    done = run_robot("--workstation", ws_address, "--task", TASK, "--render", str(tmp_path), "--view", "quiet")
+    assert done.returncode == 2
+    assert done.stdout == ""  # no job was run
+    assert done.stderr.strip() == f"robot: error: cannot write the picture --render {tmp_path}: that is a folder; " \
+                                  f"name a file such as run.png"
 
 
 def test_request_quest_when_waits_for_the_signal(ws_address: str) -> None:

@@ -21,6 +21,13 @@ from shop.tasknet import get_top_tasks
 PACKAGE = Path(shop.__file__).resolve().parent
 #: Builtin exceptions shop may raise itself, and why.
 ALLOWED = {"SystemExit": "python -m shop's exit status"}
+#: Exceptions that are not errors: the Lisp interpreter's non-local exits, caught by the form that
+#: established them (block, catch, format's iteration) and never seen outside ``shop.lisp``.
+CONTROL_FLOW = {
+    "shop.lisp.runtime.BlockExit": "return-from",
+    "shop.lisp.runtime.ThrowExit": "throw",
+    "shop.lisp.builtins.formatter._Escape": "format's ~^",
+}
 _BUILTIN = {name for name, value in vars(builtins).items()
             if inspect.isclass(value) and issubclass(value, BaseException)}
 
@@ -34,8 +41,9 @@ def test_every_error_shop_defines_is_a_shop_error() -> None:
         for cls in vars(module).values():
             if inspect.isclass(cls) and issubclass(cls, BaseException) and cls.__module__ == info.name:
                 seen += 1
-                if not issubclass(cls, shop.ShopError):
-                    outside.append(f"{info.name}.{cls.__qualname__}")
+                qualified = f"{info.name}.{cls.__qualname__}"
+                if not issubclass(cls, shop.ShopError) and qualified not in CONTROL_FLOW:
+                    outside.append(qualified)
     assert seen >= 8 and outside == []
 
 
