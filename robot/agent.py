@@ -20,6 +20,7 @@ from .bbl import BehaviourLayer
 from .comms import Incoming, LinkConfig, MessageLog, PeerServer, WorkstationLink
 from .cpl import CooperativePlanningLayer, Job
 from .errors import CommsError
+from .lpl.bindings import load_bindings
 from .lpl.job import JobEvent, JobReport
 from .lpl.job_runner import JobRunner
 from .lpl.layer import LocalPlanningLayer
@@ -47,6 +48,8 @@ class AgentConfig:
     realtime_factor: float | None = None
     noise_seed: int | None = None
     domain: str = "forklift"
+    #: The domain's binding file (which operator becomes which POBs); None: the one shipped for ``domain``.
+    bindings_path: Path | None = None
     link: LinkConfig = field(default_factory=LinkConfig)
 
 
@@ -92,6 +95,7 @@ class RobotAgent:
             OnboardPlanner() if config.onboard_fallback else None,
             config.domain,
             self.notify,
+            bindings=load_bindings(config.bindings_path, config.domain) if config.bindings_path else None,
         )
         self.runner = JobRunner(self.lpl, self.bbl, on_event, config.realtime_factor)
         self.cpl = CooperativePlanningLayer(config.robot_id, self.lpl.world, self._world_changed, self.notify,

@@ -40,6 +40,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", action="append", default=[], metavar='"(unload robot1 block1 node11)"',
                    help="a task to carry out; repeat for several jobs")
     p.add_argument("--robot-id", default="robot1", help="which robot of the map this process is (default: robot1)")
+    p.add_argument("--domain", default="forklift",
+                   help="the planning domain the workstation plans in (default: forklift)")
+    p.add_argument("--bindings", type=Path, metavar="FILE",
+                   help="the domain's binding file: which operator is a route, a pickup, a putdown or a no-op "
+                        "(default: the one shipped for --domain)")
     p.add_argument("--mem-limit", default=None, metavar="SIZE",
                    help="address-space cap, e.g. 64M (default 128M like a KoreBot II; 'none' to disable)")
     p.add_argument("--library", type=Path, metavar="FILE", help="plan library file (kept across runs)")

@@ -97,6 +97,10 @@ class UnknownDomainError(LplError):
     """The robot knows no re-planning and recovery policy for a planning domain."""
 
 
+class BindingFileError(LplError):
+    """A binding file (which operator becomes which POBs) cannot be read; names file, line and column."""
+
+
 class CommsError(RobotError):
     """The comms module could not talk to its peer."""
 
@@ -126,6 +130,7 @@ __all__ += [
     "NoPlanError",
     "PlanLibraryError",
     "UnknownDomainError",
+    "BindingFileError",
     "CommsError",
     "WorkstationUnreachableError",
     "ReplyTimeoutError",

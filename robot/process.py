@@ -46,6 +46,8 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
         listen=args.listen,
         realtime_factor=args.realtime,
         noise_seed=args.noise_seed,
+        domain=args.domain,
+        bindings_path=args.bindings,
         link=LinkConfig(give_up_after_s=args.give_up_after, reply_timeout_s=args.reply_timeout),
     )
     views: list[object] = []

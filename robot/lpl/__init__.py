@@ -5,6 +5,8 @@ The paper's Fig. 3 and Fig. 4 flows live in :class:`LocalPlanningLayer`;
 asking the domain's :class:`DomainPolicy` what a failure means.
 """
 
+from .binding_policy import BindingPolicy
+from .bindings import Bindings, bundled_bindings, load_bindings, read_bindings
 from .domains import policy_for
 from .forklift_policy import ForkliftPolicy
 from .heading import turn_left, turn_right, turns_between
@@ -25,6 +27,8 @@ from .world_model import NOTHING, WorldModel
 
 __all__ = [
     "Atom",
+    "BindingPolicy",
+    "Bindings",
     "DomainPolicy",
     "ForkliftPolicy",
     "JobEvent",
@@ -53,6 +57,9 @@ __all__ = [
     "WorkstationPlanner",
     "WorldModel",
     "build_request",
+    "bundled_bindings",
+    "load_bindings",
+    "read_bindings",
     "count_shortest_paths",
     "format_atom",
     "parse_atom",

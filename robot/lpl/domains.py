@@ -1,32 +1,46 @@
 """Which :class:`~robot.lpl.policy.DomainPolicy` each planning domain uses.
 
-One table, keyed by the domain's name as the LPL spells it (upper case).
-Only the forklift domain has a policy today; a domain described by a
-binding file would be one more entry here, built from that file.
+A domain's rules live in its binding file (:mod:`robot.lpl.bindings`):
+every domain with a file shipped in ``robot/lpl/bindings`` has a policy
+here, built from that file, and a robot given its own file
+(``--bindings``) gets one built from it.  The forklift's keeps its own
+class name, :class:`~robot.lpl.forklift_policy.ForkliftPolicy`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
-from ..errors import UnknownDomainError
+from .binding_policy import BindingPolicy
+from .bindings import Bindings, bundled_bindings, bundled_domains
 from .forklift_policy import ForkliftPolicy
 from .policy import DomainPolicy
 
 __all__ = ["DOMAIN_POLICIES", "policy_for"]
 
+
+def _shipped() -> dict[str, Callable[[], DomainPolicy]]:
+    table: dict[str, Callable[[], DomainPolicy]] = {
+        name.upper(): partial(BindingPolicy, bundled_bindings(name)) for name in bundled_domains()
+    }
+    table["FORKLIFT"] = ForkliftPolicy
+    return table
+
+
 #: Domain name (upper case) -> a factory of its policy.
-DOMAIN_POLICIES: dict[str, Callable[[], DomainPolicy]] = {
-    "FORKLIFT": ForkliftPolicy,
-}
+DOMAIN_POLICIES: dict[str, Callable[[], DomainPolicy]] = _shipped()
 
 
-def policy_for(domain: str) -> DomainPolicy:
-    """The policy of ``domain`` (any case); UnknownDomainError when it has none."""
+def policy_for(domain: str, bindings: Bindings | None = None) -> DomainPolicy:
+    """The policy of ``domain`` (any case): from ``bindings`` when given, else the shipped file's.
+
+    UnknownDomainError when neither exists.
+    """
+    if bindings is not None:
+        return BindingPolicy(bindings)
     factory = DOMAIN_POLICIES.get(domain.upper())
     if factory is None:
-        raise UnknownDomainError(
-            f"expected a domain with a re-planning policy among {sorted(d.lower() for d in DOMAIN_POLICIES)}, "
-            f"found {domain.lower()!r}"
-        )
+        bundled_bindings(domain)  # raises UnknownDomainError, listing the domains it knows
+    assert factory is not None
     return factory()

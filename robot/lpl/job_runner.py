@@ -59,7 +59,7 @@ class JobRunner:
         self.on_event = on_event or (lambda event: None)
         self.realtime_factor = realtime_factor
         self.max_sim_s_per_step = max_sim_s_per_step
-        self.policy = policy if policy is not None else policy_for(lpl.domain)
+        self.policy = policy if policy is not None else policy_for(lpl.domain, lpl.bindings)
         #: Bumped by the CPL whenever a peer changes the robot's beliefs.
         self.world_version = 0
 

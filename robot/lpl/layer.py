@@ -17,6 +17,7 @@ from typing import Literal, Protocol
 from warehouse_maps import WarehouseMap
 
 from ..errors import CommsError, NoPlanError
+from .bindings import Bindings, bundled_bindings
 from .library import LibraryEntry, PlanLibrary
 from .onboard import OnboardPlanner
 from .request import PlanRequest, build_request
@@ -61,11 +62,15 @@ class LocalPlanningLayer:
         onboard: OnboardPlanner | None = None,
         domain: str = "forklift",
         notify: Callable[[str], None] | None = None,
+        bindings: Bindings | None = None,
     ) -> None:
+        """``bindings``: how the domain's operators become POBs; by default its shipped binding file."""
         self.map = warehouse
         self.robot = robot_id.upper()
+        self.bindings = bindings if bindings is not None else bundled_bindings(domain)
         self.world = WorldModel.from_map(warehouse, robot_id)
-        self.translator = Translator(warehouse, robot_id)
+        self.world.bindings = self.bindings
+        self.translator = Translator(warehouse, robot_id, self.bindings)
         self.library = library if library is not None else PlanLibrary()
         self.provider = provider
         self.onboard = onboard

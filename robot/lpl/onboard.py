@@ -62,11 +62,18 @@ def _problem(domain: str, state: Sequence[Atom], tasks: Sequence[Atom]) -> Any:
 
 
 class ShopValidator:
-    """Library validator: the plan must replay from the current state (shop.validate_plan)."""
+    """Library validator: the plan must replay from the current state (shop.validate_plan).
+
+    A plan of a domain ``shop`` does not ship (a user's own, known to the
+    workstation only) cannot be checked on board, so it is not reused: the
+    robot asks again.
+    """
 
     def __call__(self, domain: str, state: Sequence[Atom], tasks: Sequence[Atom], steps: Sequence[Step]) -> bool:
         import shop
 
+        if domain_task_names(domain) is None:
+            return False
         try:
             shop.validate_plan(_domain(domain), _problem(domain, state, tasks), list(steps))
         except shop.PlanValidationError:

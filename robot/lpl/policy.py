@@ -11,7 +11,7 @@ things are not, and a :class:`DomainPolicy` supplies them:
   robot must do to stand on a node again, before the re-plan.
 
 The runner chooses the policy by domain name (:mod:`robot.lpl.domains`);
-the forklift's is :class:`robot.lpl.forklift_policy.ForkliftPolicy`.  A
+every domain's is :class:`robot.lpl.binding_policy.BindingPolicy`, over its binding file.  A
 policy acts on the robot only through :class:`RecoveryActions`, never on the
 BBL or the world directly, so a policy read from a file can do the same.
 """

@@ -1,11 +1,14 @@
 """Plan steps to POBs (paper, Sec. 5 and Fig. 9).
 
 "Translating plan tasks into POBs does not always involve a one to one
-translation": a ``!move`` becomes a FOLLOW_LINE per track on its route,
-with turns wherever the heading changes; ``!pickup`` and ``!putdown``
-become a turn to face the cargo place's side, then PICKUP or PUTDOWN.
-The translator tracks the pose as it goes so each step starts where the
-previous one left the robot.
+translation": a route (the forklift's ``!move``) becomes a FOLLOW_LINE per
+track, with turns wherever the heading changes; a pickup or putdown
+(``!pickup``, ``!putdown``) becomes a turn to face the cargo place's side,
+then PICKUP or PUTDOWN; a no-op becomes nothing.  Which operator is which,
+and which argument names the robot, the nodes and the box, is the domain's
+binding file (:mod:`robot.lpl.bindings`), not code.  The translator tracks
+the pose as it goes so each step starts where the previous one left the
+robot.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from dataclasses import dataclass
 from warehouse_maps import WarehouseMap
 
 from ..errors import TranslationError, WorldMismatchError
+from .bindings import Bindings, OperatorBinding, bundled_bindings
 from .heading import turn_left, turn_right, turns_between
 from .pobs import FOLLOW_LINE, PICKUP, PUTDOWN, TURN_RIGHT, PobName, PobOrder
 from .pose import NodePose
@@ -36,10 +40,14 @@ class StepPobs:
 
 
 class Translator:
-    """Turns plan steps into POB orders on one map, for one robot."""
+    """Turns plan steps into POB orders on one map, for one robot, by a domain's bindings.
 
-    def __init__(self, warehouse: WarehouseMap, robot_id: str) -> None:
+    ``bindings`` default to the forklift domain's.
+    """
+
+    def __init__(self, warehouse: WarehouseMap, robot_id: str, bindings: Bindings | None = None) -> None:
         self.map = warehouse
+        self.bindings = bindings if bindings is not None else bundled_bindings("forklift")
         self.index = MapIndex(warehouse)
         self.robot = robot_id.upper()
         #: Tracks found blocked; routes avoid them until cleared.
@@ -66,34 +74,30 @@ class Translator:
             translated = self.translate_step(step, pose, first_index + offset, known)
             out.append(translated)
             pose = translated.pose_after
-            head = step[0].upper()
-            if head == "!PICKUP" and len(step) >= 3:
-                known.pop(step[2].upper(), None)
-            elif head == "!PUTDOWN" and len(step) >= 4:
-                known[step[2].upper()] = self.index.node_id(step[3])
+            binding = self.bindings.of(step)
+            block = binding.arg(step, "block")
+            if binding.kind == "pickup" and block is not None:
+                known.pop(block, None)
+            elif binding.kind == "putdown" and block is not None:
+                known[block] = pose.node
         return out
 
     def translate_step(
         self, step: Step, pose: NodePose, index: int = 0, cargo: Mapping[str, str] | None = None
     ) -> StepPobs:
         """Translate one step; raises TranslationError when it cannot start from ``pose``."""
-        if not step:
-            raise TranslationError("expected a plan step such as (!MOVE ROBOT1 NODE1 NODE6), found ()")
-        head = step[0].upper()
-        if len(step) > 1 and step[1].upper() != self.robot:
-            raise TranslationError(f"step {format_atom(step)} is for {step[1]}, expected {self.robot}")
-        if head == "!MOVE":
-            return self._move(step, pose, index)
-        if head in ("!PICKUP", "!PUTDOWN"):
-            return self._handle(step, pose, index, cargo or {})
-        raise TranslationError(
-            f"expected a step of !move, !pickup or !putdown, found {format_atom(step)}"
-        )
+        binding = self.bindings.of(step)
+        robot = binding.arg(step, "robot")
+        if robot is not None and robot != self.robot:
+            raise TranslationError(f"step {format_atom(step)} is for {robot}, expected {self.robot}")
+        if binding.kind == "route":
+            return self._move(step, binding, pose, index)
+        if binding.kind == "noop":
+            return StepPobs(step, index, (), pose)
+        return self._handle(step, binding, pose, index, cargo or {})
 
-    def _move(self, step: Step, pose: NodePose, index: int) -> StepPobs:
-        if len(step) != 4:
-            raise TranslationError(f"expected (!MOVE robot from to), found {format_atom(step)}")
-        start, goal = self.index.node_id(step[2]), self.index.node_id(step[3])
+    def _move(self, step: Step, binding: OperatorBinding, pose: NodePose, index: int) -> StepPobs:
+        start, goal = self.index.node_id(binding.need(step, "from")), self.index.node_id(binding.need(step, "to"))
         if start != pose.node:
             raise WorldMismatchError(
                 f"step {format_atom(step)} starts at {start}, but the robot is at {pose.node}"
@@ -113,31 +117,28 @@ class Translator:
             pobs.append(PobOrder(FOLLOW_LINE, here, nxt, heading, index))
         return StepPobs(step, index, tuple(pobs), NodePose(goal, heading))
 
-    def _handle(self, step: Step, pose: NodePose, index: int, cargo: Mapping[str, str]) -> StepPobs:
-        head = step[0].upper()
-        if head == "!PICKUP" and len(step) != 3:
-            raise TranslationError(f"expected (!PICKUP robot block), found {format_atom(step)}")
-        if head == "!PUTDOWN" and len(step) != 4:
-            raise TranslationError(f"expected (!PUTDOWN robot block place), found {format_atom(step)}")
-        block = step[2].upper()
+    def _handle(
+        self, step: Step, binding: OperatorBinding, pose: NodePose, index: int, cargo: Mapping[str, str]
+    ) -> StepPobs:
+        block = binding.need(step, "block")
+        place = binding.arg(step, "place")
         node = pose.node
-        if head == "!PUTDOWN":
-            wanted = self.index.node_id(step[3])
-            if wanted != node:
-                raise WorldMismatchError(
-                    f"step {format_atom(step)} puts down at {wanted}, but the robot is at {node}"
-                )
-        elif block in cargo and cargo[block] != node:
+        if place is not None and self.index.node_id(place) != node:
+            doing = "puts down" if binding.kind == "putdown" else "picks up"
+            raise WorldMismatchError(
+                f"step {format_atom(step)} {doing} at {self.index.node_id(place)}, but the robot is at {node}"
+            )
+        if binding.kind == "pickup" and block in cargo and cargo[block] != node:
             raise WorldMismatchError(
                 f"step {format_atom(step)}: {block} is at {cargo[block]}, but the robot is at {node}"
             )
-        place = self.map.place_at(node)
-        if place is None:
+        cargo_place = self.map.place_at(node)
+        if cargo_place is None:
             raise TranslationError(f"step {format_atom(step)}: node {node} is not a cargo place")
-        pobs = self._turns(pose.heading, place.side, node, index)
-        name: PobName = PICKUP if head == "!PICKUP" else PUTDOWN
-        pobs.append(PobOrder(name, node, node, place.side, index, block=block.lower()))
-        return StepPobs(step, index, tuple(pobs), NodePose(node, place.side))
+        pobs = self._turns(pose.heading, cargo_place.side, node, index)
+        name: PobName = PICKUP if binding.kind == "pickup" else PUTDOWN
+        pobs.append(PobOrder(name, node, node, cargo_place.side, index, block=block.lower()))
+        return StepPobs(step, index, tuple(pobs), NodePose(node, cargo_place.side))
 
     @staticmethod
     def _turns(current: str, wanted: str, node: str, index: int) -> list[PobOrder]:

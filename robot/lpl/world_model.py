@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 from warehouse_maps import WarehouseMap
 
-from ..errors import TranslationError, WorldMismatchError
+from ..errors import WorldMismatchError
+from .bindings import Bindings, bundled_bindings
 from .pose import NodePose
 from .routing import MapIndex
 from .terms import Atom, Step, format_atom
@@ -35,6 +36,8 @@ class WorldModel:
     pose: NodePose
     holding: str = NOTHING
     cargo: dict[str, str] = field(default_factory=dict)  # BLOCK -> map node id
+    #: Which operators pick up and put down (the domain's binding file; forklift's by default).
+    bindings: Bindings = field(default_factory=lambda: bundled_bindings("forklift"))
 
     @classmethod
     def from_map(cls, warehouse: WarehouseMap, robot_id: str) -> WorldModel:
@@ -74,18 +77,15 @@ class WorldModel:
     # -- updates ----------------------------------------------------------
 
     def apply_step(self, step: Step, pose_after: NodePose) -> None:
-        """Believe the effects of a step that the BBL carried out."""
-        head = step[0].upper()
-        if head == "!PICKUP":
-            block = step[2].upper()
+        """Believe the effects of a step that the BBL carried out (its kind from the bindings)."""
+        binding = self.bindings.of(step)
+        if binding.kind == "pickup":
+            block = binding.need(step, "block")
             self.cargo.pop(block, None)
             self.holding = block
-        elif head == "!PUTDOWN":
-            block = step[2].upper()
-            self.cargo[block] = MapIndex(self.map).node_id(step[3])
+        elif binding.kind == "putdown":
+            self.cargo[binding.need(step, "block")] = pose_after.node
             self.holding = NOTHING
-        elif head != "!MOVE":
-            raise TranslationError(f"expected !move, !pickup or !putdown, found {format_atom(step)}")
         self.pose = pose_after
 
     def observe_pose(self, pose: NodePose) -> None:
