@@ -13,6 +13,8 @@ __all__ = [
     "WorldError",
     "MapGeometryError",
     "UnknownNodeError",
+    "WorldLinkError",
+    "FleetError",
     "BehaviourError",
     "UnknownPobError",
     "QueueBusyError",
@@ -34,6 +36,14 @@ class MapGeometryError(WorldError):
 
 class UnknownNodeError(WorldError):
     """A node (or robot or cargo id) named by the caller is not on the map."""
+
+
+class WorldLinkError(WorldError):
+    """The tick link between the world process and a robot broke or carried something malformed."""
+
+
+class FleetError(RobotError):
+    """A fleet (several robots in one world) cannot be set up or run as asked."""
 
 
 class BehaviourError(RobotError):

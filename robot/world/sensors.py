@@ -45,17 +45,30 @@ def ground_readings(floor: Floor, noise: Noise, x: float, y: float, a: float) ->
     return noise.ground(floor.reflectance(lx, ly)), noise.ground(floor.reflectance(rx, ry))
 
 
-def _ray(space: pymunk.Space, x: float, y: float, a: float, angle: float, max_m: float) -> float:
+def _ray(
+    space: pymunk.Space, x: float, y: float, a: float, angle: float, max_m: float, seen: pymunk.ShapeFilter
+) -> float:
     d = a + angle
     c, s = math.cos(d), math.sin(d)
     ox, oy = x + BODY_RADIUS_M * c, y + BODY_RADIUS_M * s
-    hit = space.segment_query_first((ox, oy), (ox + max_m * c, oy + max_m * s), 0.0, _SENSED_FILTER)
+    hit = space.segment_query_first((ox, oy), (ox + max_m * c, oy + max_m * s), 0.0, seen)
     return max_m if hit is None else hit.alpha * max_m
 
 
-def range_reading(space: pymunk.Space, noise: Noise, pose: tuple[float, float, float], kind: str, index: int) -> float:
-    """Range in metres from sensor ``index`` of ``kind`` ("ir" or "us")."""
+def range_reading(
+    space: pymunk.Space,
+    noise: Noise,
+    pose: tuple[float, float, float],
+    kind: str,
+    index: int,
+    seen: pymunk.ShapeFilter = _SENSED_FILTER,
+) -> float:
+    """Range in metres from sensor ``index`` of ``kind`` ("ir" or "us").
+
+    ``seen`` is what the ray may hit: by default obstacles and floor boxes;
+    in a world of several robots, the other robots too (robot.world.fleet_world).
+    """
     x, y, a = pose
     if kind == "ir":
-        return noise.range(_ray(space, x, y, a, IR_ANGLES_RAD[index], IR_RANGE_M), 0.0, IR_RANGE_M)
-    return noise.range(_ray(space, x, y, a, US_ANGLES_RAD[index], US_RANGE_M), US_MIN_RANGE_M, US_RANGE_M)
+        return noise.range(_ray(space, x, y, a, IR_ANGLES_RAD[index], IR_RANGE_M, seen), 0.0, IR_RANGE_M)
+    return noise.range(_ray(space, x, y, a, US_ANGLES_RAD[index], US_RANGE_M, seen), US_MIN_RANGE_M, US_RANGE_M)

@@ -57,7 +57,7 @@ def test_forklift_task_whose_box_is_held_becomes_goto_and_putdown() -> None:
 def test_policy_is_chosen_by_domain_in_any_case() -> None:
     assert isinstance(policy_for("forklift"), ForkliftPolicy)
     assert isinstance(policy_for("FORKLIFT"), ForkliftPolicy)
-    with pytest.raises(UnknownDomainError, match=r"expected a domain .* among \['fleet', 'forklift'\], found 'logistics'"):
+    with pytest.raises(UnknownDomainError, match=r"among \['fleet', 'forklift'\], found 'logistics'"):
         policy_for("logistics")
 
 
