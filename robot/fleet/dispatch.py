@@ -1,0 +1,186 @@
+"""The contract net, as the coordinator runs it: tasks, rounds of announcements, offers, awards.
+
+A pure object (no I/O, no clocks of its own: the caller says what time it
+is in simulated seconds), so every rule can be walked in a test.
+
+* A task is a box to take from a ramp place to a shelf place.  New tasks,
+  and tasks whose robot failed them or disappeared, are *pending*.
+* A round announces every pending task to every idle robot at once.  It
+  closes when each of them has made its offers or at its deadline.
+* Tasks are then awarded in task order, each to the lowest offer of a
+  robot not yet given a task in this round; a tie goes to the robot whose
+  name sorts first.  A task nobody could take is pending again.
+* A robot does one task at a time: it is idle again when it reports the
+  task done or failed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from ..errors import FleetError
+
+__all__ = ["Task", "Round", "Award", "Dispatcher", "DEFAULT_BID_WINDOW_S"]
+
+#: How long (simulated) a round waits for offers before it awards what it has.
+DEFAULT_BID_WINDOW_S = 2.0
+
+
+@dataclass
+class Task:
+    """Deliver ``box`` from ramp place ``source`` to shelf place ``target``."""
+
+    id: str
+    number: int
+    box: str
+    source: str
+    target: str
+    state: str = "pending"          # held (its box is not there yet), pending, announced, awarded, done
+    robot: str | None = None
+    announcements: int = 0          # how many rounds announced it (more than one: re-announced)
+
+
+@dataclass
+class Round:
+    """One announcement of the pending tasks to the idle robots."""
+
+    number: int
+    tasks: tuple[str, ...]
+    invited: frozenset[str]
+    deadline_s: float
+    offers: dict[str, dict[str, float]] = field(default_factory=dict)   # task id -> robot -> cost
+    answered: set[str] = field(default_factory=set)
+
+
+@dataclass(frozen=True)
+class Award:
+    """A task given to a robot, with every offer the round received for it."""
+
+    task: Task
+    winner: str
+    cost: float
+    offers: dict[str, float]
+
+
+class Dispatcher:
+    """The manager's side of the contract net for a fleet of ``robots``."""
+
+    def __init__(self, robots: Iterable[str], bid_window_s: float = DEFAULT_BID_WINDOW_S) -> None:
+        self.robots = set(robots)
+        self.idle = set(self.robots)
+        self.bid_window_s = bid_window_s
+        self.tasks: dict[str, Task] = {}
+        self.round: Round | None = None
+        self._rounds = 0
+
+    def add(self, box: str, source: str, target: str) -> Task:
+        """A new pending task."""
+        number = len(self.tasks) + 1
+        task = Task(f"t{number}", number, box, source, target)
+        self.tasks[task.id] = task
+        return task
+
+    def pending(self) -> list[Task]:
+        return sorted((t for t in self.tasks.values() if t.state == "pending"), key=lambda t: t.number)
+
+    def open_round(self, now_s: float) -> Round | None:
+        """Announce every pending task to every idle robot, unless a round is open or either is missing."""
+        if self.round is not None:
+            return None
+        tasks = self.pending()
+        if not tasks or not self.idle:
+            return None
+        self._rounds += 1
+        for task in tasks:
+            task.state = "announced"
+            task.announcements += 1
+        self.round = Round(self._rounds, tuple(t.id for t in tasks), frozenset(self.idle), now_s + self.bid_window_s)
+        return self.round
+
+    def offer(self, robot: str, task_id: str, cost: float) -> None:
+        """``robot`` offers to do ``task_id`` for ``cost``; offers outside the open round are ignored."""
+        current = self.round
+        if current is None or robot not in current.invited or task_id not in current.tasks:
+            return
+        if not cost >= 0:
+            raise FleetError(f"expected a cost of zero or more from {robot}, found {cost!r}")
+        current.offers.setdefault(task_id, {})[robot] = cost
+
+    def answered(self, robot: str) -> None:
+        """``robot`` has made all the offers it will make in the open round."""
+        if self.round is not None and robot in self.round.invited:
+            self.round.answered.add(robot)
+
+    def close_round(self, now_s: float) -> list[Award] | None:
+        """The awards, when the open round is complete or past its deadline; None while it is still open."""
+        current = self.round
+        if current is None:
+            return None
+        invited = current.invited & self.idle
+        if not invited <= current.answered and now_s < current.deadline_s:
+            return None
+        self.round = None
+        awards: list[Award] = []
+        busy: set[str] = set()
+        for task_id in current.tasks:
+            task = self.tasks[task_id]
+            if task.state != "announced":
+                continue
+            offers = {r: c for r, c in current.offers.get(task_id, {}).items() if r in self.idle and r not in busy}
+            if not offers:
+                task.state = "pending"
+                continue
+            winner = min(offers, key=lambda r: (offers[r], r))
+            task.state, task.robot = "awarded", winner
+            busy.add(winner)
+            self.idle.discard(winner)
+            awards.append(Award(task, winner, offers[winner], dict(current.offers.get(task_id, {}))))
+        return awards
+
+    def assign(self, task_id: str, robot: str) -> Task:
+        """Give ``task_id`` to ``robot`` without a round (joint planning decided it)."""
+        task = self.tasks[task_id]
+        task.state, task.robot = "awarded", robot
+        self.idle.discard(robot)
+        return task
+
+    def done(self, task_id: str) -> None:
+        task = self.tasks[task_id]
+        task.state = "done"
+        if task.robot in self.robots:
+            self.idle.add(task.robot)
+
+    def failed(self, task_id: str) -> None:
+        """The task's robot gave it up: it goes back to the contract net."""
+        task = self.tasks[task_id]
+        if task.state == "done":
+            return
+        if task.robot in self.robots:
+            self.idle.add(task.robot)
+        task.state, task.robot = "pending", None
+
+    def lost(self, robot: str) -> list[Task]:
+        """``robot`` has gone: its unfinished tasks are pending again (to be re-announced)."""
+        self.robots.discard(robot)
+        self.idle.discard(robot)
+        if self.round is not None and robot in self.round.invited:
+            self.round.invited = self.round.invited - {robot}
+        back = [t for t in self.tasks.values() if t.robot == robot and t.state != "done"]
+        for task in back:
+            task.state, task.robot = "pending", None
+        return back
+
+    def hold(self, task_id: str) -> None:
+        """Keep a pending task out of the rounds until :meth:`ready` (its box is on its way back)."""
+        task = self.tasks[task_id]
+        if task.state == "pending":
+            task.state = "held"
+
+    def ready(self, task_id: str) -> None:
+        task = self.tasks[task_id]
+        if task.state == "held":
+            task.state = "pending"
+
+    def all_done(self) -> bool:
+        return bool(self.tasks) and all(t.state == "done" for t in self.tasks.values())

@@ -1,0 +1,97 @@
+"""The contract net, round by round: announce to the idle robots, collect offers, award, re-announce."""
+
+from __future__ import annotations
+
+import pytest
+
+from robot.errors import FleetError
+from robot.fleet.dispatch import Dispatcher
+
+
+def test_the_lowest_offer_wins_and_the_others_are_in_the_award() -> None:
+    d = Dispatcher(["robot1", "robot2", "robot3"])
+    task = d.add("box1", "n26", "n25")
+    rnd = d.open_round(now_s=10.0)
+    assert rnd is not None and rnd.tasks == ("t1",) and rnd.invited == {"robot1", "robot2", "robot3"}
+    assert rnd.deadline_s == 12.0
+    d.offer("robot1", "t1", 9.0)
+    d.offer("robot2", "t1", 7.0)
+    for robot in ("robot1", "robot2"):
+        d.answered(robot)
+    assert d.close_round(now_s=10.5) is None          # robot3 has not answered, the deadline is not up
+    d.answered("robot3")                                # it answers without an offer
+    [award] = d.close_round(now_s=10.6) or []
+    assert (award.task, award.winner, award.cost) == (task, "robot2", 7.0)
+    assert award.offers == {"robot1": 9.0, "robot2": 7.0}
+    assert task.state == "awarded" and d.idle == {"robot1", "robot3"}
+
+
+def test_ties_go_to_the_robot_whose_name_sorts_first() -> None:
+    d = Dispatcher(["robot2", "robot1"])
+    d.add("box1", "n26", "n25")
+    d.open_round(0.0)
+    d.offer("robot2", "t1", 5.0)
+    d.offer("robot1", "t1", 5.0)
+    [award] = d.close_round(now_s=5.0) or []           # past the deadline
+    assert award.winner == "robot1"
+
+
+def test_one_task_per_robot_per_round_in_task_order() -> None:
+    d = Dispatcher(["robot1", "robot2"])
+    d.add("box1", "n06", "n05")
+    d.add("box2", "n26", "n25")
+    d.open_round(0.0)
+    for task, costs in (("t1", (3.0, 8.0)), ("t2", (4.0, 5.0))):
+        d.offer("robot1", task, costs[0])
+        d.offer("robot2", task, costs[1])
+    d.answered("robot1")
+    d.answered("robot2")
+    awards = d.close_round(0.1) or []
+    assert [(a.task.id, a.winner) for a in awards] == [("t1", "robot1"), ("t2", "robot2")]
+
+
+def test_busy_robots_are_not_asked_and_a_task_waits_for_an_idle_one() -> None:
+    d = Dispatcher(["robot1"])
+    d.add("box1", "n06", "n05")
+    d.open_round(0.0)
+    d.offer("robot1", "t1", 3.0)
+    d.answered("robot1")
+    d.close_round(0.0)
+    d.add("box2", "n26", "n25")
+    assert d.open_round(1.0) is None                    # nobody idle
+    d.done("t1")
+    rnd = d.open_round(2.0)
+    assert rnd is not None and rnd.tasks == ("t2",) and rnd.invited == {"robot1"}
+
+
+def test_a_lost_robots_task_is_announced_again() -> None:
+    d = Dispatcher(["robot1", "robot2"])
+    d.add("box1", "n06", "n05")
+    d.open_round(0.0)
+    d.offer("robot1", "t1", 3.0)
+    d.offer("robot2", "t1", 4.0)
+    d.close_round(5.0)
+    assert d.tasks["t1"].robot == "robot1"
+    assert [t.id for t in d.lost("robot1")] == ["t1"]
+    d.hold("t1")                                        # its box is back on the truck
+    assert d.open_round(6.0) is None
+    d.ready("t1")                                       # ... and on the ramp again
+    rnd = d.open_round(7.0)
+    assert rnd is not None and rnd.invited == {"robot2"} and d.tasks["t1"].announcements == 2
+    d.offer("robot1", "t1", 0.0)                        # a lost robot's offer counts for nothing
+    d.offer("robot2", "t1", 4.0)
+    d.answered("robot2")
+    [award] = d.close_round(7.1) or []
+    assert award.winner == "robot2"
+
+
+def test_a_failed_task_goes_back_and_bad_costs_are_refused() -> None:
+    d = Dispatcher(["robot1"])
+    d.add("box1", "n06", "n05")
+    d.open_round(0.0)
+    with pytest.raises(FleetError, match="expected a cost of zero or more"):
+        d.offer("robot1", "t1", float("nan"))
+    d.offer("robot1", "t1", 1.0)
+    d.close_round(9.0)
+    d.failed("t1")
+    assert d.tasks["t1"].state == "pending" and d.idle == {"robot1"} and not d.all_done()
