@@ -12,6 +12,7 @@ import math
 import sys
 import time
 from collections import deque
+from collections.abc import Iterable
 from typing import IO, TYPE_CHECKING, Protocol
 
 import warehouse_maps as wm
@@ -94,9 +95,16 @@ def _open_range(lo: float, hi: float) -> range:
     return range(math.floor(lo + 1e-9) + 1, math.ceil(hi - 1e-9))
 
 
-def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[str]:
+def ascii_map(
+    warehouse: wm.WarehouseMap,
+    world: World | None = None,
+    places: Iterable[str] = (),
+    marks: Iterable[tuple[float, float, str]] = (),
+) -> list[str]:
     """The map as text, north up: nodes 'o' (places '#'), tracks, shelves and the ramp,
     boxes 'B' beside the place they rest on, and the robot as an arrow where it really is.
+    ``places`` (nodes whose place holds a box) and ``marks`` (``(x_m, y_m, text)``, such
+    as a fleet's robots) are for callers with no World at hand.
 
     One column is a quarter of the smallest gap between node columns, one row
     half of the smallest gap between node rows, so tracks read as ``o---o``.
@@ -140,7 +148,7 @@ def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[st
         else:
             for r in range(min(ra, rb) + 1, max(ra, rb)):
                 put(ca, r, "|")
-    boxes: set[str] = set()
+    boxes: set[str] = set(places)
     if world is not None:
         for box in world.box_positions():
             on = world.box_place(box)
@@ -154,6 +162,8 @@ def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[st
     if world is not None:
         pose = world.pose()
         put(ci(pose.x_m), rj(pose.y_m), _ARROWS[pose.compass])
+    for x, y, mark in marks:
+        put(ci(x), rj(y), mark)
     return ["".join(r).rstrip() for r in grid]
 
 

@@ -7,9 +7,10 @@ is in simulated seconds), so every rule can be walked in a test.
   and tasks whose robot failed them or disappeared, are *pending*.
 * A round announces every pending task to every idle robot at once.  It
   closes when each of them has made its offers or at its deadline.
-* Tasks are then awarded in task order, each to the lowest offer of a
-  robot not yet given a task in this round; a tie goes to the robot whose
-  name sorts first.  A task nobody could take is pending again.
+* Tasks are then awarded lowest offer first: the cheapest (task, robot)
+  pair of the round wins, then the cheapest pair of what is left, and so
+  on, one task per robot; a tie goes to the earlier task, then to the robot
+  whose name sorts first.  A task nobody could take is pending again.
 * A robot does one task at a time: it is idle again when it reports the
   task done or failed.
 """
@@ -36,9 +37,11 @@ class Task:
     box: str
     source: str
     target: str
-    state: str = "pending"          # held (its box is not there yet), pending, announced, awarded, done
+    state: str = "pending"          # held (its box is not there yet), pending, announced, awarded, done, abandoned
     robot: str | None = None
-    announcements: int = 0          # how many rounds announced it (more than one: re-announced)
+    announcements: int = 0          # how many rounds announced it
+    taken_back: int = 0             # how often a robot failed it or disappeared with it (then re-announced)
+    refused_by: set[str] = field(default_factory=set)   # robots that failed it: not offered it again
 
 
 @dataclass
@@ -105,6 +108,8 @@ class Dispatcher:
             return
         if not cost >= 0:
             raise FleetError(f"expected a cost of zero or more from {robot}, found {cost!r}")
+        if robot in self.tasks[task_id].refused_by:
+            return
         current.offers.setdefault(task_id, {})[robot] = cost
 
     def answered(self, robot: str) -> None:
@@ -121,22 +126,25 @@ class Dispatcher:
         if not invited <= current.answered and now_s < current.deadline_s:
             return None
         self.round = None
+        candidates = sorted(
+            (cost, self.tasks[task_id].number, robot, task_id)
+            for task_id in current.tasks
+            if self.tasks[task_id].state == "announced"
+            for robot, cost in current.offers.get(task_id, {}).items()
+            if robot in self.idle
+        )
         awards: list[Award] = []
-        busy: set[str] = set()
-        for task_id in current.tasks:
+        for cost, _number, robot, task_id in candidates:
             task = self.tasks[task_id]
-            if task.state != "announced":
+            if task.state != "announced" or robot not in self.idle:
                 continue
-            offers = {r: c for r, c in current.offers.get(task_id, {}).items() if r in self.idle and r not in busy}
-            if not offers:
-                task.state = "pending"
-                continue
-            winner = min(offers, key=lambda r: (offers[r], r))
-            task.state, task.robot = "awarded", winner
-            busy.add(winner)
-            self.idle.discard(winner)
-            awards.append(Award(task, winner, offers[winner], dict(current.offers.get(task_id, {}))))
-        return awards
+            task.state, task.robot = "awarded", robot
+            self.idle.discard(robot)
+            awards.append(Award(task, robot, cost, dict(current.offers.get(task_id, {}))))
+        for task_id in current.tasks:
+            if self.tasks[task_id].state == "announced":
+                self.tasks[task_id].state = "pending"
+        return sorted(awards, key=lambda a: a.task.number)
 
     def assign(self, task_id: str, robot: str) -> Task:
         """Give ``task_id`` to ``robot`` without a round (joint planning decided it)."""
@@ -152,13 +160,21 @@ class Dispatcher:
             self.idle.add(task.robot)
 
     def failed(self, task_id: str) -> None:
-        """The task's robot gave it up: it goes back to the contract net."""
+        """The task's robot gave it up: it goes back to the contract net, never to that robot again.
+
+        When every robot of the fleet has failed it, it is ``abandoned``.
+        """
         task = self.tasks[task_id]
         if task.state == "done":
             return
+        if task.robot is not None:
+            task.refused_by.add(task.robot)
         if task.robot in self.robots:
             self.idle.add(task.robot)
         task.state, task.robot = "pending", None
+        task.taken_back += 1
+        if self.robots <= task.refused_by:
+            task.state = "abandoned"
 
     def lost(self, robot: str) -> list[Task]:
         """``robot`` has gone: its unfinished tasks are pending again (to be re-announced)."""
@@ -169,6 +185,7 @@ class Dispatcher:
         back = [t for t in self.tasks.values() if t.robot == robot and t.state != "done"]
         for task in back:
             task.state, task.robot = "pending", None
+            task.taken_back += 1
         return back
 
     def hold(self, task_id: str) -> None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Awaitable, Callable, Sequence
 from typing import Any
 
 from ..bbl import BehaviourLayer, PobStarted, PobSucceeded, QueueFinished
@@ -62,6 +62,10 @@ class JobRunner:
         self.policy = policy if policy is not None else policy_for(lpl.domain, lpl.bindings)
         #: Bumped by the CPL whenever a peer changes the robot's beliefs.
         self.world_version = 0
+        #: Awaited with each plan before its first step (a fleet robot reserves the plan's route here).
+        self.before_plan: Callable[[PlanOutcome], Awaitable[None]] | None = None
+        #: Control periods between yields to the event loop.
+        self.ticks_per_yield = TICKS_PER_YIELD
 
     def _emit(self, kind: str, text: str, **kw: Any) -> None:
         self.on_event(JobEvent(kind, text, **kw))
@@ -115,6 +119,8 @@ class JobRunner:
 
     async def _execute(self, outcome: PlanOutcome, report: JobReport, wall0: float) -> str | None:
         """Run a plan; None when it completed, else why a re-plan is needed."""
+        if self.before_plan is not None:
+            await self.before_plan(outcome)
         steps = outcome.steps
         version = self.world_version
         for index, step in enumerate(steps):
@@ -184,7 +190,7 @@ class JobRunner:
             for event in self.bbl.tick():
                 finished = self._on_bbl_event(event, report, wall0) or finished
             ticks += 1
-            if ticks % TICKS_PER_YIELD == 0:
+            if ticks % self.ticks_per_yield == 0:
                 await self._yield(robot.time_s() - start_sim, start_wall)
         for event in self.bbl.tick() if finished is None else ():
             finished = self._on_bbl_event(event, report, wall0) or finished

@@ -36,18 +36,21 @@ def test_ties_go_to_the_robot_whose_name_sorts_first() -> None:
     assert award.winner == "robot1"
 
 
-def test_one_task_per_robot_per_round_in_task_order() -> None:
+def test_one_task_per_robot_per_round_cheapest_pair_first() -> None:
     d = Dispatcher(["robot1", "robot2"])
     d.add("box1", "n06", "n05")
     d.add("box2", "n26", "n25")
+    d.add("box3", "n46", "n45")
     d.open_round(0.0)
-    for task, costs in (("t1", (3.0, 8.0)), ("t2", (4.0, 5.0))):
+    for task, costs in (("t1", (6.0, 8.0)), ("t2", (8.0, 6.0)), ("t3", (5.0, 9.0))):
         d.offer("robot1", task, costs[0])
         d.offer("robot2", task, costs[1])
     d.answered("robot1")
     d.answered("robot2")
     awards = d.close_round(0.1) or []
-    assert [(a.task.id, a.winner) for a in awards] == [("t1", "robot1"), ("t2", "robot2")]
+    # robot1's cheapest is t3 (5.0); then robot2 takes t2 (6.0), t1 waits for the next round.
+    assert [(a.task.id, a.winner) for a in awards] == [("t2", "robot2"), ("t3", "robot1")]
+    assert d.tasks["t1"].state == "pending" and d.tasks["t1"].taken_back == 0
 
 
 def test_busy_robots_are_not_asked_and_a_task_waits_for_an_idle_one() -> None:
@@ -77,7 +80,8 @@ def test_a_lost_robots_task_is_announced_again() -> None:
     assert d.open_round(6.0) is None
     d.ready("t1")                                       # ... and on the ramp again
     rnd = d.open_round(7.0)
-    assert rnd is not None and rnd.invited == {"robot2"} and d.tasks["t1"].announcements == 2
+    assert rnd is not None and rnd.invited == {"robot2"}
+    assert d.tasks["t1"].announcements == 2 and d.tasks["t1"].taken_back == 1
     d.offer("robot1", "t1", 0.0)                        # a lost robot's offer counts for nothing
     d.offer("robot2", "t1", 4.0)
     d.answered("robot2")
@@ -94,4 +98,21 @@ def test_a_failed_task_goes_back_and_bad_costs_are_refused() -> None:
     d.offer("robot1", "t1", 1.0)
     d.close_round(9.0)
     d.failed("t1")
-    assert d.tasks["t1"].state == "pending" and d.idle == {"robot1"} and not d.all_done()
+    # The only robot failed it: nobody is left to offer it to.
+    assert d.tasks["t1"].state == "abandoned" and d.idle == {"robot1"} and not d.all_done()
+
+
+def test_a_task_is_never_offered_again_to_the_robot_that_failed_it() -> None:
+    d = Dispatcher(["robot1", "robot2"])
+    d.add("box1", "n06", "n05")
+    d.open_round(0.0)
+    d.offer("robot1", "t1", 1.0)
+    d.offer("robot2", "t1", 9.0)
+    d.close_round(9.0)
+    d.failed("t1")
+    assert d.tasks["t1"].state == "pending" and d.tasks["t1"].refused_by == {"robot1"}
+    d.open_round(10.0)
+    d.offer("robot1", "t1", 1.0)
+    d.offer("robot2", "t1", 9.0)
+    [award] = d.close_round(20.0) or []
+    assert award.winner == "robot2"

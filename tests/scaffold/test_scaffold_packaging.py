@@ -23,6 +23,7 @@ SCRIPTS = {
     "robot": "robot.cli:main",
     "clamr": "clamr.cli:main",
     "forklift-demo": "robot.demo:main",
+    "fleet-demo": "robot.fleet.demo:main",
 }
 
 

@@ -1,0 +1,145 @@
+"""``fleet-demo``: a fleet of forklifts shares one warehouse (docs/fleet.md).
+
+    fleet-demo --robots N --boxes M [--map warehouse] [--seed S] [--kill ROBOT@SIM_SECONDS]
+               [--realtime [F]] [--render PNG] [--view auto|live|plain|quiet]
+
+starts the world, the workstation and N robot processes on loopback,
+delivers M boxes from the ramp to the shelves and ends with the summary
+(``boxes delivered: D/M``, ``robot-robot contacts: C``, ``deadlocks: K``,
+``simulated time: S s``, then a line per robot).  Exit status 0 only when
+every box was delivered; 1 when not; 2 for bad input; 130 when interrupted.
+``python -m robot.fleet`` is the same runner with every option
+(``--planning joint|individual``, ``--lag``, ``--period`` ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import signal
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..errors import RobotError
+from .coordinator import PLANNING_MODES
+from .runner import FleetConfig, FleetResult, run_fleet
+
+__all__ = ["main", "main_full", "build_parser", "parse_kill", "DEFAULT_PLANNING"]
+
+#: How fleet-demo plans (its options are the issue's, exactly); python -m robot.fleet chooses.
+DEFAULT_PLANNING = "individual"
+
+
+def parse_kill(text: str) -> tuple[str, float]:
+    """``robot2@40`` -> ``("robot2", 40.0)``."""
+    robot, sep, when = text.partition("@")
+    try:
+        seconds = float(when)
+    except ValueError:
+        seconds = -1.0
+    if not sep or not robot or not seconds >= 0:
+        raise argparse.ArgumentTypeError(f"expected ROBOT@SIM_SECONDS such as robot2@40, found {text!r}")
+    return robot, seconds
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, found {text!r}")
+    return value
+
+
+def build_parser(full: bool = False) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m robot.fleet" if full else "fleet-demo",
+        description="A fleet of Khepera III forklifts delivers boxes from the ramp to the shelves of one warehouse.",
+    )
+    p.add_argument("--robots", type=_positive, required=True, metavar="N", help="robots in the fleet")
+    p.add_argument("--boxes", type=_positive, required=True, metavar="M", help="boxes the truck brings")
+    p.add_argument("--map", default="warehouse", help="the warehouse (default: warehouse)")
+    p.add_argument("--seed", type=int, default=1, help="orders the truck's boxes over the ramp places (default: 1)")
+    p.add_argument("--kill", type=parse_kill, action="append", default=[], metavar="ROBOT@SIM_SECONDS",
+                   help="SIGKILL that robot's process at that simulated time")
+    p.add_argument("--realtime", type=float, nargs="?", const=1.0, default=None, metavar="F",
+                   help="pace the world at F x real time (default: as fast as it goes)")
+    p.add_argument("--render", type=Path, metavar="PNG", help="draw every robot's path, each in its own colour")
+    p.add_argument("--view", choices=("auto", "live", "plain", "quiet"), default="auto",
+                   help="progress on stderr: live on a terminal, plain lines otherwise (default: auto)")
+    if full:
+        p.add_argument("--planning", choices=PLANNING_MODES, default=DEFAULT_PLANNING,
+                       help=f"individual: contract net, each robot plans its task; joint: one plan for the fleet "
+                            f"(default: {DEFAULT_PLANNING})")
+        p.add_argument("--lag", type=int, choices=(0, 1), default=0, help="world commands act this many periods late")
+        p.add_argument("--period", type=float, default=0.02, metavar="S", help="the robots' control period")
+        p.add_argument("--mem-limit", default="128M", help="each robot's address-space cap (default: 128M)")
+        p.add_argument("--noise-seed", type=int, default=None, help="seeded sensor noise and wheel slip")
+        p.add_argument("--no-reserve", action="store_true", help="robots drive without reservations (experiments)")
+        p.add_argument("--wall-limit", type=float, default=1800.0, metavar="S", help="give up after S wall seconds")
+        p.add_argument("--keep-logs", type=Path, metavar="DIR", help="copy every process's log here")
+    return p
+
+
+def _config(args: argparse.Namespace, full: bool) -> FleetConfig:
+    extra = {}
+    if full:
+        extra = {"planning": args.planning, "lag": args.lag, "period_s": args.period, "mem_limit": args.mem_limit,
+                 "noise_seed": args.noise_seed, "reserve": not args.no_reserve, "wall_limit_s": args.wall_limit,
+                 "keep_logs": args.keep_logs}
+    if args.realtime is not None and args.realtime <= 0:
+        raise RobotError(f"expected a positive --realtime factor, found {args.realtime}")
+    return FleetConfig(robots=args.robots, boxes=args.boxes, map_name=args.map, seed=args.seed,
+                       kills=tuple(args.kill), realtime=args.realtime, render=args.render, view=args.view,
+                       **extra)
+
+
+async def _run(config: FleetConfig) -> FleetResult:
+    loop = asyncio.get_running_loop()
+    task = asyncio.current_task()
+    assert task is not None
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, task.cancel)
+    return await run_fleet(config)
+
+
+def _main(argv: Sequence[str] | None, full: bool) -> int:
+    name = "python -m robot.fleet" if full else "fleet-demo"
+    args = build_parser(full).parse_args(argv)
+    try:
+        config = _config(args, full)
+        result = asyncio.run(_run(config))
+    except asyncio.CancelledError:
+        print(f"{name}: interrupted; every process of the fleet stopped", file=sys.stderr, flush=True)
+        return 130
+    except (RobotError, OSError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"fleet: {config.robots} robots, {config.boxes} boxes on {config.map_name}, {result.planning} planning, "
+          f"seed {config.seed}; {result.wall_time_s:.1f} s wall "
+          f"({result.sim_time_s / max(result.wall_time_s, 1e-9):.1f}x real time)", flush=True)
+    for line in result.summary_lines():
+        print(line, flush=True)
+    if config.render is not None and config.render.exists():
+        print(f"rendered {config.render}", flush=True)
+    if not result.ok:
+        print(f"{name}: FAILED: {result.failure or 'not every box was delivered'}", file=sys.stderr, flush=True)
+        for line in result.events[-30:]:
+            print(line, file=sys.stderr)
+    return 0 if result.ok else 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``fleet-demo``: exactly the issue's options; individual planning (contract net)."""
+    return _main(argv, full=False)
+
+
+def main_full(argv: Sequence[str] | None = None) -> int:
+    """``python -m robot.fleet``: every option of the runner."""
+    return _main(argv, full=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
