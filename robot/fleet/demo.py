@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import RobotError
+from ..world.server import DEFAULT_PERIOD_S
 from .coordinator import PLANNING_MODES
 from .runner import FleetConfig, FleetResult, run_fleet
 
@@ -74,7 +75,7 @@ def build_parser(full: bool = False) -> argparse.ArgumentParser:
                        help=f"individual: contract net, each robot plans its task; joint: one plan for the fleet "
                             f"(default: {DEFAULT_PLANNING})")
         p.add_argument("--lag", type=int, choices=(0, 1), default=0, help="world commands act this many periods late")
-        p.add_argument("--period", type=float, default=0.02, metavar="S", help="the robots' control period")
+        p.add_argument("--period", type=float, default=DEFAULT_PERIOD_S, metavar="S", help="the robots' control period")
         p.add_argument("--mem-limit", default="128M", help="each robot's address-space cap (default: 128M)")
         p.add_argument("--noise-seed", type=int, default=None, help="seeded sensor noise and wheel slip")
         p.add_argument("--no-reserve", action="store_true", help="robots drive without reservations (experiments)")

@@ -18,6 +18,7 @@ import asyncio
 import contextlib
 import json
 import os
+import resource
 import shutil
 import signal
 import sys
@@ -103,6 +104,20 @@ class FleetResult:
     events: list[str] = field(default_factory=list)
     failure: str | None = None
     scenario_done: bool = False
+    #: Wall seconds from the world's start to the last delivery: the simulation itself, without start-up.
+    sim_wall_s: float = 0.0
+    #: CPU seconds the fleet's processes used (children and the runner itself).
+    cpu_s: float = 0.0
+
+    @property
+    def speed(self) -> float:
+        """Simulated seconds per wall second while the fleet worked."""
+        return self.sim_time_s / self.sim_wall_s if self.sim_wall_s > 0 else 0.0
+
+    @property
+    def boxes_per_minute(self) -> float:
+        """Boxes delivered per simulated minute."""
+        return len(self.delivered) * 60.0 / self.sim_time_s if self.sim_time_s > 0 else 0.0
 
     @property
     def ok(self) -> bool:
@@ -178,6 +193,7 @@ class _Run:
         self._last_poses: dict[str, tuple[float, float]] = {}
         self._kills = sorted(config.kills, key=lambda k: k[1])
         self._writer: asyncio.StreamWriter | None = None
+        self.started_wall: float | None = None
         self._tasks: list[asyncio.Task[Any]] = []
         limit = config.sim_limit_s
         self.sim_limit_s = limit if limit is not None else 600.0 + 60.0 * max(config.boxes, 1)
@@ -275,6 +291,7 @@ class _Run:
         kind = message.get("type")
         self.hub.on_world(message)
         if kind == "started":
+            self.started_wall = time.perf_counter()
             self._say(0.0, "the world started: every robot is in")
             await self.coordinator.begin()
         elif kind == "snapshot":
@@ -308,6 +325,7 @@ class _Run:
             self._say(t, f"{box} delivered on {place} ({len(self.result.delivered)}/{self.config.boxes})")
             if len(self.result.delivered) == self.config.boxes:
                 self.result.sim_time_s = t
+                self._finished_at()
                 self.done.set()
         elif place is None:
             self.result.delivered.pop(box, None)
@@ -327,6 +345,7 @@ class _Run:
             if tasks and not queued and all(t.state == "done" for t in tasks):
                 self.result.scenario_done = True
                 self.result.sim_time_s = self.time_s
+                self._finished_at()
                 self.done.set()
 
     def _check_limits(self) -> None:
@@ -339,6 +358,10 @@ class _Run:
             self._fail(f"not done after {self.sim_limit_s:.0f} s simulated")
         elif not self.coordinator.live() and self.coordinator.began:
             self._fail("every robot is gone")
+
+    def _finished_at(self) -> None:
+        if self.started_wall is not None:
+            self.result.sim_wall_s = time.perf_counter() - self.started_wall
 
     def _fail(self, why: str) -> None:
         if self.result.failure is None:
@@ -437,12 +460,19 @@ class _Run:
         return "\n".join(parts)
 
 
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its children that have been reaped."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 async def run_fleet(config: FleetConfig) -> FleetResult:
     """Run one fleet to its end and return what it did; every child is gone when it returns."""
     if config.boxes == 0 and not config.scenario:
         raise FleetError("expected boxes to deliver or a scenario of tasks, found neither")
     run = _Run(config)
     wall0 = time.perf_counter()
+    cpu0 = _cpu_s()
     run.view.start()
     try:
         await run.start()
@@ -457,6 +487,7 @@ async def run_fleet(config: FleetConfig) -> FleetResult:
         await run.stop_children()
         await run.close()
         run.result.wall_time_s = time.perf_counter() - wall0
+        run.result.cpu_s = _cpu_s() - cpu0
         if not run.result.ok:
             run.result.events.append(run.tails())
         if config.keep_logs is not None:

@@ -26,12 +26,10 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import math
+import os
 import signal
 import socket
 import sys
-import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from contextlib import suppress
 from dataclasses import dataclass
@@ -40,22 +38,13 @@ from typing import Any
 
 import warehouse_maps as wm
 from robot.errors import RobotError, WorldLinkError
-from robot.world.fleet_world import FleetWorld, Member
-from robot.world.interface import IR_COUNT
+from robot.world.fleet_world import FleetWorld
+from robot.world.lockstep import Lockstep
 from robot.world.noise import NoiseConfig
 from robot.world.truck import manifest
 from robot.world.wire import (
-    ALWAYS_MEASURED,
-    COMMAND,
-    GRIP_CLOSE,
-    GRIP_NONE,
-    GRIP_OPEN,
     SUBSCRIBE_LINE,
-    Command,
-    Frame,
-    pack_frame,
     read_hello,
-    unpack_command,
     welcome_line,
 )
 from robot.world.world import WorldConfig
@@ -67,8 +56,8 @@ _MAX_LINE = 512
 _WATCHER_BACKLOG_BYTES = 1 << 20
 
 
-#: The robots' control period in the fleet: 50 Hz, two physics steps of 10 ms each (docs/fleet.md).
-DEFAULT_PERIOD_S = 0.02
+#: The robots' control period in the fleet: 25 Hz, four physics steps of 10 ms each (docs/fleet.md).
+DEFAULT_PERIOD_S = 0.04
 
 
 @dataclass(frozen=True)
@@ -88,16 +77,15 @@ class ServerConfig:
 
 
 class _Link(asyncio.Protocol):
-    """One connection: a robot after ``HELLO``, a watcher after ``SUBSCRIBE``."""
+    """One connection's first line: a robot's ``HELLO`` (its socket then goes to the physics loop) or a
+    watcher's ``SUBSCRIBE`` (it stays here and gets JSON lines)."""
 
     def __init__(self, server: WorldServer) -> None:
         self.server = server
         self.buffer = bytearray()
         self.role: str | None = None
         self.robot_id: str | None = None
-        self.commands: deque[Command] = deque()
         self.transport: asyncio.Transport | None = None
-        self.next_tick = 0
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         assert isinstance(transport, asyncio.Transport)
@@ -119,54 +107,42 @@ class _Link(asyncio.Protocol):
         self.write(f"REFUSED {reason}\n".encode("ascii", "replace"))
         self.close()
 
+    def take_socket(self) -> socket.socket:
+        """Hand the connection over to the physics loop: a blocking socket of its own, this transport gone."""
+        assert self.transport is not None
+        fd = self.transport.get_extra_info("socket").fileno()
+        raw = socket.socket(fileno=os.dup(fd))
+        self.role = "handed-over"
+        self.transport.abort()
+        return raw
+
     def data_received(self, data: bytes) -> None:
         self.buffer += data
-        if self.role is None and not self._handshake():
-            return
-        if self.role == "robot":
-            self._commands()
+        if self.role is None:
+            self._handshake()
         elif self.role == "watcher":
             self._watcher_lines()
 
-    def _handshake(self) -> bool:
+    def _handshake(self) -> None:
         end = self.buffer.find(b"\n")
         if end < 0:
             if len(self.buffer) > _MAX_LINE:
                 self.refuse(f"expected a HELLO or SUBSCRIBE line of at most {_MAX_LINE} bytes")
-            return False
+            return
         line = bytes(self.buffer[: end + 1])
         del self.buffer[: end + 1]
         if line.rstrip(b"\r\n") == SUBSCRIBE_LINE.rstrip(b"\n"):
             self.role = "watcher"
             self.server.add_watcher(self)
-            return True
+            self._watcher_lines()
+            return
         try:
-            robot_id = read_hello(line)
+            self.robot_id = read_hello(line)
         except WorldLinkError as exc:
             self.refuse(str(exc))
-            return False
-        self.role, self.robot_id = "robot", robot_id
+            return
+        self.role = "robot"
         self.server.hello(self)
-        return True
-
-    def _commands(self) -> None:
-        size = COMMAND.size
-        got = False
-        while len(self.buffer) >= size:
-            try:
-                command = unpack_command(self.buffer)
-                if command.tick != self.next_tick:
-                    raise WorldLinkError(f"expected a command for tick {self.next_tick}, found tick {command.tick}")
-            except WorldLinkError as exc:
-                self.server.note(f"dropping {self.robot_id}: {exc}")
-                self.close()
-                return
-            del self.buffer[:size]
-            self.next_tick += 1
-            self.commands.append(command)
-            got = True
-        if got:
-            self.server.advance()
 
     def _watcher_lines(self) -> None:
         while (end := self.buffer.find(b"\n")) >= 0:
@@ -186,60 +162,58 @@ class _Link(asyncio.Protocol):
 
 
 class WorldServer:
-    """Serves one :class:`FleetWorld` to its robots (lockstep) and its watchers (JSON lines)."""
+    """Serves one :class:`FleetWorld`: its robots in lockstep (a thread), its watchers JSON lines."""
 
     def __init__(
         self,
         world: FleetWorld,
         config: ServerConfig | None = None,
         notify: Callable[[str], None] | None = None,
-        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.world = world
         self.config = config or ServerConfig()
         self.notify = notify or (lambda text: None)
-        self.clock = clock
         self.expected = list(world.members)
-        self.robots: dict[str, _Link] = {}
+        self.robots: dict[str, socket.socket] = {}
         self.watchers: list[_Link] = []
         self.started = False
         self.finished = asyncio.Event()
         self.host = ""
         self.port = 0
-        self._server: asyncio.Server | None = None
-        self._had_watcher = False
         self.substeps = max(1, round(self.config.period_s / world.config.dt_s))
         self.period_s = self.substeps * world.config.dt_s
-        self._snapshot_periods = max(1, round(self.config.snapshot_every_s / self.period_s))
-        self.periods = 0
-        self._wall_start = 0.0
-        self._last_step_wall = 0.0
-        self._pacing: asyncio.TimerHandle | None = None
-        self._masks: dict[str, int] = {rid: ALWAYS_MEASURED for rid in self.expected}
-        self._watchdog: asyncio.Task[None] | None = None
+        self.lockstep: Lockstep | None = None
+        self.latest: dict[str, Any] | None = None
+        self._server: asyncio.Server | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._had_watcher = False
+        self._finishing = False
 
     def note(self, text: str) -> None:
         self.notify(text)
 
+    @property
+    def periods(self) -> int:
+        return self.lockstep.periods if self.lockstep is not None else 0
+
     async def start(self, host: str = "127.0.0.1", port: int = 0) -> tuple[str, int]:
-        loop = asyncio.get_running_loop()
-        self._server = await loop.create_server(lambda: _Link(self), host, port)
+        self._loop = asyncio.get_running_loop()
+        self._server = await self._loop.create_server(lambda: _Link(self), host, port)
         self.host, self.port = self._server.sockets[0].getsockname()[:2]
-        self._watchdog = loop.create_task(self._watch_for_stalls(), name="world-stall-watchdog")
         return self.host, self.port
 
     async def close(self) -> None:
-        if self._watchdog is not None:
-            self._watchdog.cancel()
-            with suppress(asyncio.CancelledError):
-                await self._watchdog
-        if self._pacing is not None:
-            self._pacing.cancel()
-        for link in [*self.robots.values(), *self.watchers]:
+        if self.lockstep is not None:
+            self.lockstep.stop_now()
+            await asyncio.get_running_loop().run_in_executor(None, self.lockstep.join, 10.0)
+        for sock in self.robots.values():
+            sock.close()
+        for link in list(self.watchers):
             link.close()
         if self._server is not None:
             self._server.close()
             await self._server.wait_closed()
+            self._server = None
         self.finished.set()
 
     # --- robots --------------------------------------------------------------------
@@ -253,100 +227,52 @@ class WorldServer:
         elif rid in self.robots:
             link.refuse(f"{rid} is already connected")
         else:
-            self.robots[rid] = link
-            link.write(welcome_line(rid, self.period_s, self.config.lag))
-            idle = Command(0, 0.0, 0.0, GRIP_NONE, 0)
-            link.commands.extend([idle] * self.config.lag)
+            sock = link.take_socket()
+            try:
+                sock.sendall(welcome_line(rid, self.period_s, self.config.lag))
+            except OSError as exc:
+                self.note(f"{rid} left during its hello: {exc}")
+                sock.close()
+                return
+            self.robots[rid] = sock
             self.note(f"{rid} connected")
             if len(self.robots) == len(self.expected):
                 self._begin()
 
     def _begin(self) -> None:
         self.started = True
-        self._wall_start = self._last_step_wall = self.clock()
-        for rid, link in self.robots.items():
-            link.write(self._frame(rid))
-        self._publish({"type": "started", "time_s": 0.0, "robots": list(self.robots)})
-        self._publish_events()
-        self._publish(self._snapshot())
+        robots, self.robots = self.robots, {}
+        self.lockstep = Lockstep(
+            self.world, robots, self._from_loop, self.note, self.substeps, self.config.lag,
+            self.config.realtime_factor, max(1, round(self.config.snapshot_every_s / self.period_s)),
+            self.config.stall_timeout_s, self.final,
+        )
+        self.lockstep.start()
 
-    def _apply(self, member: Member, command: Command) -> None:
-        member.body.set_wheel_speeds(command.left_mps, command.right_mps)
-        if command.grip == GRIP_CLOSE:
-            member.gripper.close()
-        elif command.grip == GRIP_OPEN:
-            member.gripper.open()
-        self._masks[member.id] = ALWAYS_MEASURED | command.mask
+    def _from_loop(self, messages: list[dict[str, Any]]) -> None:
+        """Called by the physics thread: publish in the server's own thread."""
+        if self._loop is not None and not self._loop.is_closed():
+            self._loop.call_soon_threadsafe(self._publish_all, messages)
 
-    def _frame(self, rid: str) -> bytes:
-        w = self.world
-        m = w.members[rid]
-        ranges = w.measure(m, self._masks[rid])
-        return pack_frame(Frame(self.periods, w.time_s, w.ground_of(m), m.body.encoder_counts(), w.gripper_of(m),
-                                tuple(ranges[:IR_COUNT]), tuple(ranges[IR_COUNT:])))
-
-    def advance(self) -> None:
-        """Step while every connected robot's next command is in (or pace it for ``--realtime``)."""
-        if not self.started or self.finished.is_set() or self._pacing is not None:
-            return
-        w = self.world
-        factor = self.config.realtime_factor
-        while self.robots and all(link.commands for link in self.robots.values()):
-            now = self.clock()
-            if factor:
-                ahead = self._wall_start + w.time_s / factor - now
-                if ahead > 0:
-                    self._pacing = asyncio.get_running_loop().call_later(ahead, self._paced)
-                    return
-            for rid, link in self.robots.items():
-                self._apply(w.members[rid], link.commands.popleft())
-            for _ in range(self.substeps):
-                w.step()
-            self.periods += 1
-            self._last_step_wall = now
-            for rid, link in self.robots.items():
-                link.write(self._frame(rid))
-            if self.periods % self._snapshot_periods == 0:
-                w.survey()
-                self._publish_events()
-                self._publish(self._snapshot())
-
-    def _paced(self) -> None:
-        self._pacing = None
-        self.advance()
+    def _publish_all(self, messages: list[dict[str, Any]]) -> None:
+        for message in messages:
+            kind = message.get("type")
+            if kind == "snapshot":
+                self.latest = message
+            if kind == "stopped":
+                if self._finishing and not self.finished.is_set():
+                    asyncio.get_running_loop().create_task(self.close())
+                continue
+            self._publish(message)
 
     def lost(self, link: _Link) -> None:
-        if link.role == "watcher":
-            if link in self.watchers:
-                self.watchers.remove(link)
-            if self._had_watcher and not self.watchers and not self.finished.is_set():
-                self.note("the last watcher left: stopping")
-                asyncio.get_running_loop().create_task(self.close())
-            return
-        rid = link.robot_id
-        if rid is None or self.robots.get(rid) is not link:
-            return
-        del self.robots[rid]
-        self.note(f"{rid} disconnected at {self.world.time_s:.2f} s")
-        if self.started:
-            self.world.lift_off(rid)
-            self._publish_events()
-        else:
-            self.expected.remove(rid)  # never started: the run goes on without it
-        self.advance()
-
-    async def _watch_for_stalls(self) -> None:
-        """Drop robots that stop sending commands for longer than the stall timeout (wall time)."""
-        limit = self.config.stall_timeout_s
-        while True:
-            await asyncio.sleep(min(1.0, limit / 4))
-            if not self.started or self._pacing is not None:
-                continue
-            if self.robots and self.clock() - self._last_step_wall > limit:
-                for rid, link in list(self.robots.items()):
-                    if not link.commands:
-                        self.note(f"dropping {rid}: no command for {limit:g} s")
-                        link.close()
+        if link.role != "watcher":
+            return      # a robot's socket went to the physics loop, which watches it from then on
+        if link in self.watchers:
+            self.watchers.remove(link)
+        if self._had_watcher and not self.watchers and not self.finished.is_set():
+            self.note("the last watcher left: stopping")
+            asyncio.get_running_loop().create_task(self.close())
 
     # --- watchers ------------------------------------------------------------------
     def add_watcher(self, link: _Link) -> None:
@@ -358,8 +284,8 @@ class WorldServer:
             "manifest": [[box, node] for box, node in w.origin.items()], "started": self.started,
             "lag": self.config.lag,
         })
-        if self.started:
-            self.send(link, self._snapshot())
+        if self.latest is not None:
+            self.send(link, self.latest)
 
     def send(self, link: _Link, message: dict[str, Any]) -> None:
         transport = link.transport
@@ -373,26 +299,12 @@ class WorldServer:
         for link in self.watchers:
             self.send(link, message)
 
-    def _publish_events(self) -> None:
-        for event in self.world.drain_events():
-            self._publish(event)
-
-    def _snapshot(self) -> dict[str, Any]:
-        w = self.world
-        robots = {}
-        for rid, m in w.members.items():
-            if m.lost_at_s is not None:
-                continue
-            x, y, a = m.body.pose
-            robots[rid] = {"x": round(x, 4), "y": round(y, 4), "heading_deg": round(math.degrees(a) % 360.0, 1),
-                           "load": None if m.gripper.held is None else m.gripper.held.id}
-        return {"type": "snapshot", "time_s": round(w.time_s, 3), "robots": robots, "contacts": len(w.contacts)}
-
     def final(self) -> dict[str, Any]:
+        """The run's figures (called by the physics thread once it has stopped, or here if it never ran)."""
         w = self.world
         w.survey()
-        self._publish_events()
-        return {
+        events = w.drain_events()
+        summary: dict[str, Any] = {
             "type": "final",
             "time_s": round(w.time_s, 3),
             "steps": w.steps,
@@ -401,20 +313,26 @@ class WorldServer:
             "delivered": w.delivered(),
             "robots": {rid: {"distance_m": round(m.distance_m, 3), "lost_at_s": m.lost_at_s}
                        for rid, m in w.members.items()},
+            "events": events,
         }
+        if self.config.render is not None:
+            from robot.world.fleet_render import render_fleet_png
+
+            summary["rendered"] = str(render_fleet_png(self.world, self.config.render))
+        return summary
 
     def watcher_request(self, link: _Link, request: Any) -> None:
         op = request.get("op") if isinstance(request, dict) else None
         if op == "finish":
-            summary = self.final()
-            if self.config.render is not None:
-                from robot.world.fleet_render import render_fleet_png
-
-                summary["rendered"] = str(render_fleet_png(self.world, self.config.render))
-            self._publish(summary)
-            asyncio.get_running_loop().create_task(self.close())
+            self._finishing = True
+            if self.lockstep is not None:
+                self.lockstep.finish()
+            else:
+                self._publish(self.final())
+                asyncio.get_running_loop().create_task(self.close())
         elif op == "snapshot":
-            self.send(link, self._snapshot())
+            if self.latest is not None:
+                self.send(link, self.latest)
         else:
             self.send(link, {"type": "error", "reason": f"expected op finish or snapshot, found {op!r}"})
 

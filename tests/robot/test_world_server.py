@@ -109,7 +109,7 @@ def test_fig9_over_the_tick_link_is_the_same_run_as_in_process() -> None:
 
 def test_lockstep_the_world_waits_for_every_robot() -> None:
     world = FleetWorld(WAREHOUSE, ["robot1", "robot2"], WorldConfig(with_cargo=False))
-    with serving(world, ServerConfig()) as server:
+    with serving(world, ServerConfig(period_s=0.02)) as server:
         one, two = (RemoteInterface(rid, server.host, server.port) for rid in ("robot1", "robot2"))
         starter = threading.Thread(target=one.connect)
         starter.start()
@@ -137,7 +137,7 @@ def test_lockstep_the_world_waits_for_every_robot() -> None:
 
 def test_a_lost_robot_is_lifted_off_and_the_others_go_on() -> None:
     world = FleetWorld(WAREHOUSE, ["robot1", "robot2"], WorldConfig(with_cargo=False))
-    with serving(world, ServerConfig(snapshot_every_s=0.02)) as server:
+    with serving(world, ServerConfig(snapshot_every_s=0.02, period_s=0.02)) as server:
         watcher = Watcher(server)
         assert watcher.next("hello")["robots"] == ["robot1", "robot2"]
         one, two = (RemoteInterface(rid, server.host, server.port) for rid in ("robot1", "robot2"))
@@ -146,9 +146,10 @@ def test_a_lost_robot_is_lifted_off_and_the_others_go_on() -> None:
         two.connect()
         starter.join(10)
         two.close()                                   # robot2's process is gone
+        one.wait_tick()                               # the world finds out when it reads robot2's command
         lost = watcher.next("robot-lost")
         assert lost["robot"] == "robot2"
-        for _ in range(10):
+        for _ in range(9):
             one.wait_tick()                            # robot1 alone keeps the world going
         assert one.time_s() == pytest.approx(0.2)
         snapshot = watcher.next("snapshot")
