@@ -67,6 +67,15 @@ def fleet_map(warehouse: wm.WarehouseMap, snapshot: dict[str, Any], robots: list
     return ascii_map(warehouse, None, places, marks)
 
 
+def _nodes(held: list[str], shown: int = 4) -> str:
+    """The nodes a robot holds, briefly: ``n00 n01 n02 n03 +5``."""
+    nodes = [r for r in held if "~" not in r]
+    if not nodes:
+        return "-"
+    more = f" +{len(nodes) - shown}" if len(nodes) > shown else ""
+    return " ".join(nodes[:shown]) + more
+
+
 def _robot_rows(snapshot: dict[str, Any], robots: list[str]) -> list[list[str]]:
     coordinator = snapshot.get("coordinator", {})
     held = coordinator.get("reservations", {}).get("held", {})
@@ -83,7 +92,7 @@ def _robot_rows(snapshot: dict[str, Any], robots: list[str]) -> list[list[str]]:
         rows.append([
             f"{number} {rid}",
             f"{status.get('at', '?')} {status.get('heading', '')}",
-            " ".join(held.get(rid, [])) or "-",
+            _nodes(held.get(rid, [])),
             f"{record.get('task') or '-'}  {step}",
             status.get("pob") or "-",
             f"waits for {' '.join(waiting)}" if waiting else f"{record.get('tasks_done', 0)} done",

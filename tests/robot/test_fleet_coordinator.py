@@ -1,0 +1,162 @@
+"""The coordinator over real loopback CLAMR, with scripted robots: the fleet's speech acts one by one.
+
+No world and no robot processes: each "robot" is a CLAMR client that says
+what a fleet member would; simulated time is fed to the coordinator as the
+runner does from the world's snapshots.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Awaitable, Callable
+from typing import Any
+
+import warehouse_maps as wm
+from clamr import Message, Performative, Symbol, acknowledge, to_plain
+from clamr.aio import ClamrClient
+from robot.fleet import speech
+from robot.fleet.coordinator import Coordinator, CoordinatorConfig
+from robot.fleet.layout import FleetLayout
+
+WAREHOUSE = wm.load_map("warehouse")
+
+
+def run(body: Callable[[Coordinator, dict[str, ClamrClient]], Awaitable[None]], robots: int = 2) -> None:
+    async def main() -> None:
+        said: list[str] = []
+        coordinator = Coordinator(FleetLayout.of(WAREHOUSE, robots), CoordinatorConfig(lease_s=5.0),
+                                  notify=lambda t, text: said.append(text))
+        host, port = await coordinator.start()
+        clients = {}
+        try:
+            for i in range(1, robots + 1):
+                rid = f"robot{i}"
+                clients[rid] = await ClamrClient.connect(host, port, sender=rid, receiver="coordinator",
+                                                         id_prefix=f"r{i}", keepalive_s=None)
+                await clients[rid].send(speech.status({"time-s": 0.0, "at": WAREHOUSE.robot(rid).node}, sender=rid))
+            await asyncio.wait_for(coordinator.begin(), 10)
+            await body(coordinator, clients)
+        finally:
+            for client in clients.values():
+                await client.aclose()
+            await coordinator.close()
+
+    asyncio.run(asyncio.wait_for(main(), 60))
+
+
+async def incoming(client: ClamrClient, action: str, performative: Performative = Performative.INFORM) -> Message:
+    while True:
+        event = await client.next_incoming(timeout=10)
+        if isinstance(event, Message) and event.performative is performative and event.action_name == action:
+            return event
+
+
+def params(message: Message) -> dict[str, Any]:
+    return {k: to_plain(v) for k, v in message.params.items()}
+
+
+def test_an_announced_box_goes_to_the_cheapest_offer_and_the_other_is_told() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        await coordinator.on_box("box1", "n66", arrived=True)
+        for client in robots.values():
+            assert params(await incoming(client, "BLOCKLOC")) == {"block": "BOX1", "node": "N66"}
+        announced = {rid: speech.read_announce(await incoming(c, "ANNOUNCE")) for rid, c in robots.items()}
+        assert announced["robot1"][2] == [("t1", "box1", "n66", "n65")] == announced["robot2"][2]
+        cost = {"robot1": 12.0, "robot2": 6.0}
+        offers = {rid: asyncio.ensure_future(c.request(speech.offer(
+            "t1", ("deliver", rid, "box1", "n65", WAREHOUSE.robot(rid).node), cost[rid], id=f"o-{rid}", sender=rid)))
+            for rid, c in robots.items()}
+        assert (await offers["robot2"]).performative is Performative.ACK_LEDGE      # won
+        lost = await offers["robot1"]
+        assert lost.action_name == "AWARD" and params(lost) == {"task-id": "T1", "winner": "ROBOT2", "cost": 6.0}
+        task = await incoming(robots["robot2"], "TASK", Performative.REQUEST)
+        assert params(task) == {"task": ("DELIVER", "ROBOT2", "BOX1", "N65", "N60"), "task-id": "T1"}
+        await robots["robot2"].send(acknowledge(task, id="a-1"))
+        await robots["robot2"].send(Message(Performative.INFORM, action="TASK", sender="robot2", id="d-1",
+                                            in_reply_to=task.id, params={"status": Symbol("done")}))
+        for _ in range(100):
+            if coordinator.dispatcher.tasks["t1"].state == "done":
+                break
+            await asyncio.sleep(0.01)
+        assert coordinator.dispatcher.tasks["t1"].state == "done" and coordinator.robots["robot2"].tasks_done == 1
+
+    run(body)
+
+
+def test_a_route_waits_for_the_robot_that_holds_it_and_is_granted_on_release() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        first = await robots["robot1"].request(speech.reserve("x1", ["n00", "n20", "n40", "n41"],
+                                                              [("n00", "n20"), ("n20", "n40"), ("n40", "n41")],
+                                                              id="v-1", sender="robot1"))
+        assert first.action_name == "RESERVE" and params(first) == {"granted": "T"}
+        second = asyncio.ensure_future(robots["robot2"].request(speech.reserve(
+            "x2", ["n60", "n40", "n20", "n21"], [("n40", "n60"), ("n20", "n40"), ("n20", "n21")],
+            id="v-2", sender="robot2")))
+        notice = await incoming(robots["robot2"], "WAITING")
+        blocked_by, on = speech.read_waiting(notice)
+        assert blocked_by == ["robot1"] and on == ["n20", "n20~n40", "n40"]
+        assert not second.done()
+        await robots["robot1"].send(speech.release([], [], "n41", sender="robot1", everything=True))
+        grant = await asyncio.wait_for(second, 10)
+        assert grant.action_name == "RESERVE"
+        assert coordinator.robots["robot2"].waits == 1
+
+    run(body)
+
+
+def test_a_route_through_another_robots_home_is_refused() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        answer = await robots["robot1"].request(speech.reserve("x1", ["n00", "n20", "n40", "n60"],
+                                                               [("n00", "n20"), ("n20", "n40"), ("n40", "n60")],
+                                                               id="v-1", sender="robot1"))
+        assert answer.is_failure and "n60, robot2's home" in str(answer.param("reason"))
+
+    run(body)
+
+
+def test_a_silent_robot_loses_its_lease_its_route_and_its_task() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        await robots["robot1"].request(speech.reserve("x1", ["n00", "n01", "n02"], [("n00", "n01"), ("n01", "n02")],
+                                                      id="v-1", sender="robot1"))
+        waiting = asyncio.ensure_future(robots["robot2"].request(speech.reserve(
+            "x2", ["n60", "n61", "n62", "n63", "n43", "n23", "n03", "n02"],
+            [("n60", "n61"), ("n61", "n62"), ("n62", "n63"), ("n43", "n63"), ("n23", "n43"), ("n03", "n23"),
+             ("n02", "n03")], id="v-2", sender="robot2")))
+        await incoming(robots["robot2"], "WAITING")
+        # robot2 keeps reporting; robot1 has gone quiet.
+        await robots["robot2"].send(speech.status({"time-s": 4.0, "at": "n60"}, sender="robot2"))
+        await asyncio.sleep(0.05)
+        await coordinator.on_clock(4.0)
+        assert not waiting.done()
+        await robots["robot2"].send(speech.status({"time-s": 5.5, "at": "n60"}, sender="robot2"))
+        await asyncio.sleep(0.05)
+        await coordinator.on_clock(5.5)                   # robot1 last heard at 0.0: past the 5 s lease
+        assert coordinator.robots["robot1"].lost_at_s == 5.5
+        assert (await asyncio.wait_for(waiting, 10)).action_name == "RESERVE"
+        refused = await robots["robot1"].request(speech.reserve("x3", ["n00"], [], id="v-3", sender="robot1"))
+        assert refused.is_failure and refused.param("code") == Symbol("lease-lapsed")
+
+    run(body)
+
+
+def test_messages_from_outside_the_fleet_are_refused() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        assert coordinator.server is not None
+        stranger = await ClamrClient.connect(coordinator.server.host, coordinator.server.port, sender="robot9",
+                                             receiver="coordinator", keepalive_s=None)
+        try:
+            answer = await stranger.request(speech.reserve("x", ["n00"], [], id="s-1", sender="robot9"))
+            assert answer.is_failure and "found sender robot9" in str(answer.param("reason"))
+        finally:
+            await stranger.aclose()
+
+    run(body)
+
+
+def test_a_fleet_of_one_still_runs_the_contract_net() -> None:
+    async def body(coordinator: Coordinator, clients: dict[str, ClamrClient]) -> None:
+        await coordinator.on_box("box1", "n26", arrived=True)
+        _round, _deadline, tasks = speech.read_announce(await incoming(clients["robot1"], "ANNOUNCE"))
+        assert tasks == [("t1", "box1", "n26", "n25")]
+
+    run(body, robots=1)
