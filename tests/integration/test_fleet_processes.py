@@ -67,21 +67,22 @@ def test_two_robots_deliver_four_boxes(planning: str) -> None:
 
 
 def test_three_robots_six_boxes_one_killed_midway() -> None:
-    # robot2 is carrying box1 (from n66 to n65) at 20 s.
-    done = fleet("--robots", "3", "--boxes", "6", "--kill", "robot2@20")
+    # At 10 s robot2 is on its way to box1 (awarded within the first seconds, picked up after 17 s).
+    done = fleet("--robots", "3", "--boxes", "6", "--kill", "robot2@10")
     assert done.returncode == 0, done.stdout + done.stderr[-3000:]
-    delivered, boxes, contacts, deadlocks, _sim_s = summary(done.stdout)
+    delivered, boxes, _contacts, deadlocks, _sim_s = summary(done.stdout)
     assert (delivered, boxes, deadlocks) == (6, 6, 0)
     view = done.stderr
     kill = re.search(r"\[ *([\d.]+) s\] robot2 killed \(SIGKILL\)", view)
     lapse = re.search(r"\[ *([\d.]+) s\] robot2's lease lapsed at [\d.]+ s \(last heard at ([\d.]+) s\): "
                       r"released (.+)", view)
     assert kill and lapse, view
-    assert float(kill.group(1)) >= 20.0
+    assert float(kill.group(1)) >= 10.0
     assert float(lapse.group(1)) - float(lapse.group(2)) >= 5.0      # the lease: 5 s of simulated silence
-    assert "n60" in lapse.group(3).split()                            # its home, among what it held
-    assert "the operator lifted robot2 off the floor; box1 goes back on the truck" in view
-    # Its task is announced again, done by another robot, and box1 still reaches its shelf.
+    held = lapse.group(3).split()
+    assert "n60" in held and "n66" in held                            # its home and the route to box1
+    assert "the operator lifted robot2 off the floor" in view
+    # Its task is announced again, done by another robot, and every box still reaches its shelf.
     task = re.search(r"(t\d+) awarded to robot2", view)
     assert task
     tid = task.group(1)

@@ -160,3 +160,27 @@ def test_a_fleet_of_one_still_runs_the_contract_net() -> None:
         assert tasks == [("t1", "box1", "n26", "n25")]
 
     run(body, robots=1)
+
+
+def test_a_lost_robots_box_back_on_the_truck_is_announced_again_when_it_arrives() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        await coordinator.on_box("box1", "n66", arrived=True)
+        for rid, client in robots.items():
+            await incoming(client, "ANNOUNCE")
+            asyncio.ensure_future(client.request(speech.offer(
+                "t1", ("deliver", rid, "box1", "n65", WAREHOUSE.robot(rid).node), 6.0 if rid == "robot2" else 12.0,
+                id=f"o-{rid}", sender=rid)))
+        task = await incoming(robots["robot2"], "TASK", Performative.REQUEST)
+        await robots["robot2"].send(acknowledge(task, id="a-1"))
+        await coordinator.on_box("box1", None)                  # robot2 picked it up ...
+        await robots["robot1"].send(speech.status({"time-s": 6.0, "at": "n00"}, sender="robot1"))
+        await asyncio.sleep(0.05)
+        await coordinator.on_clock(6.0)                          # ... and went silent: its lease lapses
+        assert coordinator.robots["robot2"].lost_at_s == 6.0
+        assert coordinator.dispatcher.tasks["t1"].state == "held"   # box1 is on its way back to the ramp
+        await coordinator.on_box("box1", "n66", arrived=True)    # the truck brings it again
+        _round, _deadline, tasks = speech.read_announce(await incoming(robots["robot1"], "ANNOUNCE"))
+        assert tasks == [("t1", "box1", "n66", "n65")]
+        assert coordinator.dispatcher.tasks["t1"].taken_back == 1
+
+    run(body)
