@@ -110,10 +110,12 @@ class Coordinator:
         self.inbox: asyncio.Queue[Incoming] = asyncio.Queue()
         self.server: PeerServer | None = None
         self.clock_s = 0.0
+        self.heard_s = 0.0          # the latest time any robot has reported (the leases' clock)
         self.boxes: dict[str, str | None] = {}
         self.began = False
         self.retiring = False
         self._joined = asyncio.Event()
+        self._parts: dict[str, list[JointTask]] | None = None
         self.planning_used = self.config.planning
         self._ids = itertools.count(1)
         self._offers: dict[str, Message] = {}       # "task-id/robot" -> the OFFER, until answered
@@ -181,14 +183,28 @@ class Coordinator:
         self.retiring = True
 
     async def on_clock(self, time_s: float) -> None:
-        """Simulated time has reached ``time_s``: leases, and the contract net's deadlines."""
+        """Simulated time has reached ``time_s`` (the world's snapshots): the contract net's deadlines."""
         if time_s <= self.clock_s:
             return
         self.clock_s = time_s
-        for record in [] if self.retiring else list(self.live()):
-            if time_s - record.last_seen_s > self.config.lease_s:
-                await self._lose(record)
+        await self._check_leases()
         await self._contract_net()
+
+    async def _check_leases(self) -> None:
+        """Lapse the lease of every robot silent for ``lease_s`` while the others spoke.
+
+        The measure is the latest time any robot has reported, not the
+        world's clock: the world's stream and the robots' messages reach the
+        coordinator by different connections, and under load the one may
+        run seconds ahead of the other.  The robots' own messages all come
+        through the same inbox, in order; in lockstep a live robot's clock
+        keeps up with the others', so only a robot that is gone falls behind.
+        """
+        if self.retiring:
+            return
+        for record in list(self.live()):
+            if self.heard_s - record.last_seen_s > self.config.lease_s:
+                await self._lose(record)
 
     async def on_box(self, box: str, place: str | None, arrived: bool = False) -> None:
         """The place sensors: ``box`` came to rest on ``place`` (None: it left its place)."""
@@ -279,6 +295,8 @@ class Coordinator:
             fields = speech.read_status(message)
             record.status = fields
             record.last_seen_s = max(record.last_seen_s, fields["time-s"])
+            self.heard_s = max(self.heard_s, record.last_seen_s)
+            await self._check_leases()
         elif perf is Performative.OFFER and action == "TASK":
             await self._offer(record, message)
         elif perf is Performative.REQUEST and action == "RESERVE":
@@ -357,10 +375,11 @@ class Coordinator:
         if joint is not None:
             params["plan"] = [tuple(p.lower() for p in step) for step in joint.steps]
         ask: Message
-        if joint is not None and joint.after is not None and self.boxes.get(task.box) != task.source:
-            self._signals[joint.after] = record.id
-            ask = request_when(joint.after, "TASK", params, id=self.next_id(), sender=speech.COORDINATOR,
-                               receiver=record.id)
+        if joint is not None and self.boxes.get(task.box) != task.source:
+            # Its box is not (yet) where the plan has it: the task waits for the place sensors to see it there.
+            self._signals[arrival_signal(task.box)] = record.id
+            ask = request_when(arrival_signal(task.box), "TASK", params, id=self.next_id(),
+                               sender=speech.COORDINATOR, receiver=record.id)
         else:
             ask = request("TASK", params, id=self.next_id(), sender=speech.COORDINATOR, receiver=record.id)
         if record.peer is None:
@@ -412,7 +431,17 @@ class Coordinator:
             return
         await self._task_answered(record, task, answer)
 
-    async def _plan_jointly(self) -> None:
+    async def prepare(self) -> None:
+        """Before the world starts: in joint planning, ask for the fleet's plan now.
+
+        Planning takes no simulated time, and the robots would only stand and
+        tick while it is made, so the runner asks before it starts them.
+        """
+        if self.config.planning == "joint" and not self.scenario_given and self._parts is None:
+            self._parts = await self._joint_parts()
+
+    async def _joint_parts(self) -> dict[str, list[JointTask]] | None:
+        """Each robot's part of one plan for the whole truck; None (and individual planning) if there is none."""
         state, tasks = joint_problem(self.layout, self.manifest)
         link = WorkstationLink(self.config.workstation or "127.0.0.1:1", "coordinator", LinkConfig(give_up_after_s=20),
                                self.log)
@@ -433,15 +462,22 @@ class Coordinator:
         except (CommsError, FleetError) as exc:
             self.say(f"joint planning failed ({exc}); planning individually instead")
             self.planning_used = "individual"
-            for box, place in self.boxes.items():
-                if place in self.layout.ramp:
-                    self._add_task(box, place)
-            return
+            return None
         finally:
             await link.close()
         self.say(f"joint plan: {len(plain)} steps, {sum(len(p) for p in parts.values())} tasks for "
                  + ", ".join(f"{r} {len(p)}" for r, p in parts.items()))
-        for robot, own in parts.items():
+        return parts
+
+    async def _plan_jointly(self) -> None:
+        if self._parts is None:
+            self._parts = await self._joint_parts()
+        if self._parts is None:
+            for box, place in self.boxes.items():
+                if place in self.layout.ramp:
+                    self._add_task(box, place)
+            return
+        for robot, own in self._parts.items():
             record = self.robots[robot]
             record.joint.extend(own)
             if own:
@@ -504,9 +540,9 @@ class Coordinator:
 
     # --- leases ------------------------------------------------------------------------
     async def _lose(self, record: RobotRecord) -> None:
-        record.lost_at_s = self.clock_s
+        record.lost_at_s = self.heard_s
         held = sorted(self.table.holds(record.id))
-        self.say(f"{record.id}'s lease lapsed at {self.clock_s:.1f} s (last heard at {record.last_seen_s:.1f} s): "
+        self.say(f"{record.id}'s lease lapsed at {self.heard_s:.1f} s (last heard at {record.last_seen_s:.1f} s): "
                  f"released {' '.join(held) or 'nothing'}")
         if record.waiting_since_s is not None:
             record.wait_s += self.clock_s - record.waiting_since_s

@@ -121,6 +121,10 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
     print(f"fleet: {config.robots} robots, {config.boxes} boxes on {config.map_name}, {result.planning} planning, "
           f"seed {config.seed}; {result.wall_time_s:.1f} s wall "
           f"({result.sim_time_s / max(result.wall_time_s, 1e-9):.1f}x real time)", flush=True)
+    rss = [f"{rid} {line.peak_rss.split(' (')[0]}" for rid, line in result.robots.items() if line.peak_rss]
+    if rss:
+        cap = next(line.peak_rss for line in result.robots.values() if line.peak_rss).partition("(")[2].rstrip(")")
+        print(f"robots' peak RSS: {', '.join(rss)} ({cap} each)", flush=True)
     for line in result.summary_lines():
         print(line, flush=True)
     if config.render is not None and config.render.exists():

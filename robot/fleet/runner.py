@@ -253,8 +253,9 @@ class _Run:
             world_args += ["--noise-seed", str(self.config.noise_seed)]
         world = await self._spawn("world", world_args, stdout_pipe=True)
         workstation = await self._first_line(ws, "listening on ")
-        world_at = await self._first_line(world, "world listening on ")
         self.coordinator.config = CoordinatorConfig(planning=self.config.planning, workstation=workstation)
+        await self.coordinator.prepare()       # a joint plan takes no simulated time: made before the world starts
+        world_at = await self._first_line(world, "world listening on ")
         reader, self._writer = await asyncio.open_connection(*world_at.rsplit(":", 1))
         self._writer.write(b"SUBSCRIBE\n")
         await self._writer.drain()
@@ -278,6 +279,7 @@ class _Run:
                 continue
             try:
                 await self._on_world(message)
+                await asyncio.sleep(0)    # let the robots' messages in between the world's (they may be behind)
             except Exception as exc:  # a bug of ours: end the run and say so, the traceback in the log
                 with (self.logs / "runner.log").open("a") as log:
                     traceback.print_exc(file=log)

@@ -56,7 +56,7 @@ def test_two_robots_deliver_four_boxes(planning: str) -> None:
     assert done.returncode == 0, done.stdout + done.stderr[-3000:]
     delivered, boxes, contacts, deadlocks, sim_s = summary(done.stdout)
     assert (delivered, boxes, contacts, deadlocks) == (4, 4, 0, 0)
-    assert sim_s < 150.0
+    assert sim_s < 200.0      # about 85 s; slower when a loaded machine keeps the coordinator waiting
     assigned, reached = shelves_assigned(done.stderr), shelves_reached(done.stderr)
     assert len(assigned) == 4 and reached == assigned          # every box on its shelf
     lines = done.stdout.splitlines()
@@ -64,6 +64,8 @@ def test_two_robots_deliver_four_boxes(planning: str) -> None:
     for rid, line in zip(("robot1", "robot2"), robot_lines):
         assert re.fullmatch(rf"{rid}: tasks done 2, distance [\d.]+ m, waits \d+ \([\d.]+ s\)", line), line
     assert f"{planning} planning" in done.stdout
+    assert re.search(r"^robots' peak RSS: robot1 [\d.]+ MiB, robot2 [\d.]+ MiB \(address-space cap 128.0 MiB each\)$",
+                     done.stdout, re.M), done.stdout
 
 
 def test_three_robots_six_boxes_one_killed_midway() -> None:
@@ -175,3 +177,16 @@ def test_a_finished_run_leaves_no_child_behind() -> None:
     assert proc.returncode == 0 and "boxes delivered: 1/1" in out
     assert len(children) >= 3
     assert [p.pid for p in children if p.is_running()] == []   # reaped before the runner exited
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--robots", "5", "--boxes", "4"], "expected 1 to 4 robots (it has that many homes), found 5"),
+    (["--robots", "2", "--boxes", "17"], "expected 1 to 16 boxes (its free shelf places), found 17"),
+    (["--robots", "2", "--boxes", "4", "--kill", "robot3@10"], "--kill: expected one of robot1, robot2, found robot3"),
+    (["--robots", "2", "--boxes", "4", "--kill", "robot2"], "expected ROBOT@SIM_SECONDS such as robot2@40"),
+    (["--robots", "0", "--boxes", "4"], "expected a whole number of at least 1, found '0'"),
+])
+def test_bad_input_is_refused_before_anything_starts(args: list[str], message: str) -> None:
+    done = fleet(*args, timeout=60)
+    assert done.returncode == 2
+    assert message in done.stderr and "Traceback" not in done.stderr

@@ -123,14 +123,15 @@ def test_a_silent_robot_loses_its_lease_its_route_and_its_task() -> None:
             [("n60", "n61"), ("n61", "n62"), ("n62", "n63"), ("n43", "n63"), ("n23", "n43"), ("n03", "n23"),
              ("n02", "n03")], id="v-2", sender="robot2")))
         await incoming(robots["robot2"], "WAITING")
+        # The world's clock alone lapses nobody: the robots' messages may be behind it.
+        await coordinator.on_clock(30.0)
+        assert coordinator.robots["robot1"].lost_at_s is None
         # robot2 keeps reporting; robot1 has gone quiet.
         await robots["robot2"].send(speech.status({"time-s": 4.0, "at": "n60"}, sender="robot2"))
         await asyncio.sleep(0.05)
-        await coordinator.on_clock(4.0)
-        assert not waiting.done()
+        assert not waiting.done() and coordinator.robots["robot1"].lost_at_s is None
         await robots["robot2"].send(speech.status({"time-s": 5.5, "at": "n60"}, sender="robot2"))
-        await asyncio.sleep(0.05)
-        await coordinator.on_clock(5.5)                   # robot1 last heard at 0.0: past the 5 s lease
+        await asyncio.sleep(0.05)                         # robot1 last heard at 0.0: past the 5 s lease
         assert coordinator.robots["robot1"].lost_at_s == 5.5
         assert (await asyncio.wait_for(waiting, 10)).action_name == "RESERVE"
         refused = await robots["robot1"].request(speech.reserve("x3", ["n00"], [], id="v-3", sender="robot1"))
@@ -174,8 +175,7 @@ def test_a_lost_robots_box_back_on_the_truck_is_announced_again_when_it_arrives(
         await robots["robot2"].send(acknowledge(task, id="a-1"))
         await coordinator.on_box("box1", None)                  # robot2 picked it up ...
         await robots["robot1"].send(speech.status({"time-s": 6.0, "at": "n00"}, sender="robot1"))
-        await asyncio.sleep(0.05)
-        await coordinator.on_clock(6.0)                          # ... and went silent: its lease lapses
+        await asyncio.sleep(0.05)                                # ... and went silent: its lease lapses
         assert coordinator.robots["robot2"].lost_at_s == 6.0
         assert coordinator.dispatcher.tasks["t1"].state == "held"   # box1 is on its way back to the ramp
         await coordinator.on_box("box1", "n66", arrived=True)    # the truck brings it again

@@ -1,0 +1,285 @@
+"""The robot of a fleet-member process: INTERRAP's layers over a link to the world, in a fleet.
+
+Built by :mod:`robot.fleet.member` once the memory cap is in force (this
+module is what pulls in the robot's layers).  Its World Interface is a
+:class:`~robot.world.remote.RemoteInterface`; its CPL is the single robot's
+for REQUEST TASK, BLOCKLOC, SIGNAL and SHUTDOWN, with the fleet's bidder
+(:mod:`robot.cpl.contract`) and route reservations
+(:mod:`robot.cpl.reservations`) beside it.  Between jobs it keeps ticking,
+standing still, so that the world's time goes on for the other robots.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import sys
+from collections.abc import Coroutine, Sequence
+from dataclasses import dataclass, field
+
+import warehouse_maps as wm
+from clamr import Message, Performative, to_plain
+
+from ..bbl import BehaviourLayer
+from ..bbl.status import ReactiveStop
+from ..comms import Incoming, LinkConfig, MessageLog, Peer, WorkstationLink, parse_address
+from ..cpl import CooperativePlanningLayer, Job
+from ..cpl.contract import ContractNet
+from ..cpl.reservations import RouteReservations
+from ..errors import CommsError, RobotError
+from ..lpl.bindings import load_bindings
+from ..lpl.job import JobEvent
+from ..lpl.job_runner import JobRunner
+from ..lpl.layer import LocalPlanningLayer
+from ..lpl.library import PlanLibrary
+from ..lpl.onboard import domain_task_names
+from ..lpl.provider import WorkstationPlanner
+from ..lpl.request import PlanRequest
+from ..lpl.terms import Atom, Step
+from ..lpl.translate import StepPobs
+from ..world.remote import RemoteInterface
+from . import speech
+from .layout import FleetLayout
+from .member import MemberConfig
+
+__all__ = ["FleetMember", "GivenPlans"]
+
+
+class FleetMember:
+    """One robot of the fleet: build it, ``await run()``, ``await close()``."""
+
+    def __init__(self, config: MemberConfig) -> None:
+        self.config = config
+        self.robot = config.robot_id.lower()
+        self.map = wm.load_map(config.map_name)
+        self.layout = FleetLayout(self.map, config.fleet)
+        host, _, port = config.world.rpartition(":")
+        self.remote = RemoteInterface(self.robot, host, int(port))
+        self.bbl = BehaviourLayer(self.remote)
+        self.log = MessageLog(keep=50)
+        self.inbox: asyncio.Queue[Incoming] = asyncio.Queue()
+        self.ws = (WorkstationLink(config.workstation, self.robot, LinkConfig(give_up_after_s=config.give_up_after_s),
+                                   self.log, self.inbox) if config.workstation else None)
+        self.given = GivenPlans(WorkstationPlanner(self.ws) if self.ws else None)
+        bindings = load_bindings(config.bindings_path, config.domain) if config.bindings_path else None
+        self.lpl = LocalPlanningLayer(self.map, self.robot, PlanLibrary(None, 8, None), self.given, None,
+                                      config.domain, self.note, bindings=bindings)
+        self.lpl.world.cargo.clear()      # the fleet's boxes come off the truck, not the map
+        self.lpl.translator.blocked |= set(self.layout.avoid(self.robot))   # never through another's home
+        self.runner = JobRunner(self.lpl, self.bbl, self._on_event)
+        self.runner.ticks_per_yield = 5
+        self.cpl = CooperativePlanningLayer(self.robot, self.lpl.world, self._world_changed, self.note, config.domain)
+        self.peer: Peer | None = None
+        self._ids = itertools.count(1)
+        self.reservations = RouteReservations(self.robot, self.lpl, self.bbl, lambda: self.peer, self.next_id,
+                                              self.note)
+        if config.reserve:
+            self.runner.before_plan = self.reservations.secure
+        self.contract = ContractNet(self.robot, self.layout, self.lpl.world, self.reservations,
+                                    self._idle, self.next_id, self.note, lambda: domain_task_names(config.domain),
+                                    config.domain)
+        self.busy = False
+        self.jobs_done = 0
+        self.jobs_failed = 0
+        self.stops = 0
+        self.task_id: str | None = None
+        self._step: StepPobs | None = None
+        self._step_text = ""
+        self._step_index = 0
+        self._step_total = 0
+        self._pob: str | None = None
+        self._status_every = 1
+        self._tasks: set[asyncio.Task[None]] = set()
+        self._dispatcher: asyncio.Task[None] | None = None
+
+    # --- small things -------------------------------------------------------------------
+    def next_id(self) -> str:
+        digits = "".join(ch for ch in self.robot if ch.isdigit()) or "0"
+        return f"m{digits}-{next(self._ids)}"
+
+    def note(self, text: str) -> None:
+        if self.config.view != "quiet":
+            now = self.remote.time_s() if self.remote.ticks else 0.0
+            print(f"[{now:7.2f} s] {self.robot}: {text}", file=sys.stderr, flush=True)
+
+    def _idle(self) -> bool:
+        return not self.busy and self.cpl.jobs.empty()
+
+    def _world_changed(self) -> None:
+        self.runner.world_version += 1
+
+    def _spawn(self, coro: Coroutine[object, object, None]) -> None:
+        task = asyncio.get_running_loop().create_task(coro)
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    # --- events from the job runner -------------------------------------------------------
+    def _on_event(self, event: JobEvent) -> None:
+        if event.kind == "step" and isinstance(event.data, StepPobs):
+            self._step = event.data
+            self._step_text, self._step_index, self._step_total = event.text, event.step_index, event.step_total
+        elif event.kind == "pob":
+            self._pob = event.text
+        elif event.kind == "pob-done":
+            step = self._step
+            index = getattr(event.data, "index", -1)
+            if step is not None and 0 <= index < len(step.pobs):
+                self.reservations.passed(step.pobs[index])
+        elif event.kind == "note":
+            self._step = None      # a POB failed: what runs next is a recovery, outside the plan's route
+            self.note(event.text)
+        elif event.kind == "bbl" and isinstance(event.data, ReactiveStop):
+            self.stops += 1
+            self.note(f"reactive stop: something {event.data.range_m:.3f} m ahead")
+        elif event.kind in ("plan", "replan"):
+            self.note(event.text)
+
+    def _on_tick(self, tick: int) -> None:
+        if tick % self._status_every == 0:
+            self._spawn(self.send_status())
+
+    def status(self) -> dict[str, object]:
+        world = self.lpl.world
+        return {
+            "time-s": round(self.remote.time_s(), 3) if self.remote.ticks else 0.0,
+            "at": world.pose.node,
+            "heading": world.pose.heading,
+            "holding": world.holding.lower(),
+            "task": self.task_id,
+            "step": self._step_index + 1 if self.busy else 0,
+            "steps": self._step_total if self.busy else 0,
+            "doing": [part.lower() for part in self._step.step] if self.busy and self._step is not None else None,
+            "pob": self.bbl.current or (self._pob if self.busy else None),
+            "waiting": list(self.reservations.waits.blocked_by) if self.reservations.waiting else None,
+            "stops": self.stops,
+            "done": self.jobs_done,
+            "failed": self.jobs_failed,
+            "held": [r for r in self.reservations.reserved() if "~" not in r],   # its nodes (tracks join them)
+        }
+
+    async def send_status(self) -> None:
+        if self.peer is None or self.peer.closed:
+            return
+        try:
+            await self.peer.send(speech.status(self.status(), sender=self.robot))
+        except RobotError as exc:
+            self.note(f"could not send STATUS: {exc}")
+
+    # --- the run ----------------------------------------------------------------------------
+    async def run(self) -> int:
+        host, port = parse_address(self.config.coordinator)
+        try:
+            reader, writer = await asyncio.open_connection(host, port)
+        except OSError as exc:
+            raise CommsError(f"expected the coordinator at {self.config.coordinator}, found none ({exc})") from exc
+        self.peer = Peer.over(reader, writer, "coordinator", self.log, self.inbox)
+        self._dispatcher = asyncio.get_running_loop().create_task(self._dispatch(), name="member-inbox")
+        await self.send_status()                  # this is how the coordinator learns the robot is here
+        if self.ws is not None:
+            self._spawn(self._connect_workstation())
+        self.remote.connect()                     # blocks until every robot has said hello to the world
+        self._status_every = max(1, round(self.config.status_every_s / self.remote.dt_s))
+        self.remote.on_tick = self._on_tick
+        self.note(f"in the world at {self.lpl.world.pose.node}, facing {self.lpl.world.pose.heading}")
+        await self.send_status()
+        while not self.cpl.shutdown_requested.is_set():
+            if self.peer.closed:
+                self.note("the coordinator has gone")
+                return 1
+            job = self._next_job()
+            if job is not None:
+                await self._run_job(job)
+                continue
+            self.bbl.tick()                       # stand still; time goes on for the others
+            await asyncio.sleep(0)
+        self.note(f"shutting down: {self.jobs_done} tasks done, {self.jobs_failed} failed")
+        await self.send_status()
+        print(f"{self.robot}: tasks done {self.jobs_done}, failed {self.jobs_failed}, waits "
+              f"{self.reservations.waits.count} ({self.reservations.waits.total_s:.1f} s), offers "
+              f"{len(self.contract.bids)} ({sum(b.won for b in self.contract.bids)} won), reactive stops {self.stops}",
+              flush=True)
+        return 0
+
+    async def _connect_workstation(self) -> None:
+        assert self.ws is not None
+        try:
+            await self.ws.connect()
+        except CommsError as exc:
+            self.note(f"workstation not reachable yet: {exc}")
+
+    def _next_job(self) -> Job | None:
+        if self.contract.ready:
+            return self.contract.ready.popleft()
+        try:
+            return self.cpl.jobs.get_nowait()
+        except asyncio.QueueEmpty:
+            return None
+
+    async def _run_job(self, job: Job) -> None:
+        origin = job.origin
+        message = origin.message if origin is not None else None
+        task_id = message.param("task-id") if message is not None else None
+        self.task_id = str(to_plain(task_id)).lower() if task_id is not None else None
+        self.reservations.task_id = self.task_id or ""
+        plan = message.param("plan") if message is not None else None
+        if isinstance(plan, tuple):
+            steps = [to_plain(step) for step in plan]
+            self.given.put(job.tasks, [tuple(str(p).upper() for p in s) for s in steps if isinstance(s, tuple)])
+        self.busy = True
+        try:
+            report = await self.runner.run(list(job.tasks))
+        finally:
+            self.busy = False
+            self._step, self._pob = None, None
+        if self.config.reserve:
+            await self.reservations.release_all()
+        if report.ok:
+            self.jobs_done += 1
+        else:
+            self.jobs_failed += 1
+        await self.cpl.report_done(job, report)
+        self.task_id = None
+        await self.send_status()
+
+    async def _dispatch(self) -> None:
+        while True:
+            incoming = await self.inbox.get()
+            message = incoming.message
+            if self.contract.takes(message):
+                await self.contract.handle(incoming)
+                continue
+            if isinstance(message, Message) and message.performative is Performative.INFORM \
+                    and message.action_name == "SIGNAL":
+                self.contract.signal(message)
+            await self.cpl.handle(incoming)
+
+    async def close(self) -> None:
+        for task in [*self._tasks, *([self._dispatcher] if self._dispatcher else [])]:
+            task.cancel()
+            with contextlib.suppress(BaseException):
+                await task
+        self.remote.close()
+        if self.peer is not None:
+            await self.peer.close()
+        if self.ws is not None:
+            await self.ws.close()
+
+
+@dataclass
+class GivenPlans:
+    """The LPL's plan provider in a fleet: the joint plan's steps for a task, else the workstation."""
+
+    workstation: WorkstationPlanner | None
+    plans: dict[tuple[Atom, ...], tuple[Step, ...]] = field(default_factory=dict)
+
+    def put(self, tasks: Sequence[Atom], steps: Sequence[Step]) -> None:
+        self.plans[tuple(tasks)] = tuple(steps)
+
+    async def plan(self, request: PlanRequest) -> tuple[Step, ...]:
+        given = self.plans.pop(tuple(request.tasks), None)
+        if given is not None:
+            return given
+        if self.workstation is None:
+            raise CommsError("no workstation configured")
+        return await self.workstation.plan(request)
