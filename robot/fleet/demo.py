@@ -118,7 +118,9 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
     except (RobotError, OSError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
-    print(f"fleet: {config.robots} robots, {config.boxes} boxes on {config.map_name}, {result.planning} planning, "
+    robots = f"{config.robots} robot{'s' * (config.robots != 1)}"
+    boxes = f"{config.boxes} box{'es' * (config.boxes != 1)}"
+    print(f"fleet: {robots}, {boxes} on {config.map_name}, {result.planning} planning, "
           f"seed {config.seed}; {result.wall_time_s:.1f} s wall "
           f"({result.sim_time_s / max(result.wall_time_s, 1e-9):.1f}x real time)", flush=True)
     rss = [f"{rid} {line.peak_rss.split(' (')[0]}" for rid, line in result.robots.items() if line.peak_rss]
