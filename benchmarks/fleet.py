@@ -10,7 +10,8 @@ delivering the same truck of boxes, prints:
     delivery);
   * the simulation's speed: simulated seconds per wall second over the same
     span (start-up of the processes excluded), and the CPU all the fleet's
-    processes used per simulated second;
+    processes used per simulated second over it (what two free cores would
+    allow: 2 / that, times real time);
   * robot-robot contacts and deadlocks.
 
 Each figure is the median over ``--repeats`` runs.  Goals (issue 16):
@@ -48,7 +49,8 @@ def one(robots: int, boxes: int, planning: str, seed: int, lag: int) -> dict[str
         "boxes_per_min": result.boxes_per_minute,
         "sim_s": result.sim_time_s,
         "speed": result.speed,
-        "cpu_per_sim_s": result.cpu_s / max(result.sim_time_s, 1e-9),
+        "cpu_per_sim_s": (result.sim_cpu_s if result.sim_cpu_s is not None else result.cpu_s)
+        / max(result.sim_time_s, 1e-9),
         "contacts": float(result.contacts),
         "deadlocks": float(result.deadlocks),
         "waits": float(sum(r.waits for r in result.robots.values())),

@@ -242,7 +242,7 @@ class Coordinator:
         if target is None:
             self.say(f"no free shelf place for {box}")
             return None
-        task = self.dispatcher.add(box, place, target)
+        task = self.dispatcher.add(box, place, target, self.clock_s)
         self.say(f"{task.id}: {box} from {place} to {target}")
         return task
 
@@ -258,6 +258,8 @@ class Coordinator:
                     await self._refuse(incoming.peer, message, str(exc))
                 else:
                     self.say(f"ignored a message from {incoming.peer.name}: {exc}")
+            except CommsError as exc:     # the robot went while it was being answered: its lease decides
+                self.say(f"could not answer {incoming.peer.name}: {exc}")
 
     async def _refuse(self, peer: Peer, message: Message, reason: str, code: str = "bad-request") -> None:
         try:

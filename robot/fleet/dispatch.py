@@ -11,6 +11,10 @@ is in simulated seconds), so every rule can be walked in a test.
   pair of the round wins, then the cheapest pair of what is left, and so
   on, one task per robot; a tie goes to the earlier task, then to the robot
   whose name sorts first.  A task nobody could take is pending again.
+  An offer counts ``AGING_M_PER_S`` metres less for every simulated second
+  its task has waited (at the round's opening), so a task far from every
+  robot is not passed over for ever: a box left on the ramp also holds
+  back the truck's next box for that place.
 * A robot does one task at a time: it is idle again when it reports the
   task done or failed.
 """
@@ -22,10 +26,14 @@ from dataclasses import dataclass, field
 
 from ..errors import FleetError
 
-__all__ = ["Task", "Round", "Award", "Dispatcher", "DEFAULT_BID_WINDOW_S"]
+__all__ = ["Task", "Round", "Award", "Dispatcher", "DEFAULT_BID_WINDOW_S", "AGING_M_PER_S"]
 
 #: How long (simulated) a round waits for offers before it awards what it has.
 DEFAULT_BID_WINDOW_S = 2.0
+#: How much cheaper an offer counts per simulated second its task has waited (metres per second):
+#: enough that a task 10 m out of everyone's way wins within about five minutes, too little to
+#: send robots across the warehouse for tasks that are merely a little older.
+AGING_M_PER_S = 0.03
 
 
 @dataclass
@@ -42,6 +50,7 @@ class Task:
     announcements: int = 0          # how many rounds announced it
     taken_back: int = 0             # how often a robot failed it or disappeared with it (then re-announced)
     refused_by: set[str] = field(default_factory=set)   # robots that failed it: not offered it again
+    created_s: float = 0.0          # when it became a task (simulated)
 
 
 @dataclass
@@ -52,6 +61,7 @@ class Round:
     tasks: tuple[str, ...]
     invited: frozenset[str]
     deadline_s: float
+    opened_s: float = 0.0
     offers: dict[str, dict[str, float]] = field(default_factory=dict)   # task id -> robot -> cost
     answered: set[str] = field(default_factory=set)
 
@@ -77,10 +87,10 @@ class Dispatcher:
         self.round: Round | None = None
         self._rounds = 0
 
-    def add(self, box: str, source: str, target: str) -> Task:
-        """A new pending task."""
+    def add(self, box: str, source: str, target: str, now_s: float = 0.0) -> Task:
+        """A new pending task (``now_s``: when, in simulated seconds)."""
         number = len(self.tasks) + 1
-        task = Task(f"t{number}", number, box, source, target)
+        task = Task(f"t{number}", number, box, source, target, created_s=now_s)
         self.tasks[task.id] = task
         return task
 
@@ -98,7 +108,8 @@ class Dispatcher:
         for task in tasks:
             task.state = "announced"
             task.announcements += 1
-        self.round = Round(self._rounds, tuple(t.id for t in tasks), frozenset(self.idle), now_s + self.bid_window_s)
+        self.round = Round(self._rounds, tuple(t.id for t in tasks), frozenset(self.idle), now_s + self.bid_window_s,
+                           opened_s=now_s)
         return self.round
 
     def offer(self, robot: str, task_id: str, cost: float) -> None:
@@ -127,20 +138,22 @@ class Dispatcher:
             return None
         self.round = None
         candidates = sorted(
-            (cost, self.tasks[task_id].number, robot, task_id)
+            (round(cost - AGING_M_PER_S * max(0.0, current.opened_s - self.tasks[task_id].created_s), 6),
+             self.tasks[task_id].number, robot, task_id)
             for task_id in current.tasks
             if self.tasks[task_id].state == "announced"
             for robot, cost in current.offers.get(task_id, {}).items()
             if robot in self.idle
         )
         awards: list[Award] = []
-        for cost, _number, robot, task_id in candidates:
+        for _rank, _number, robot, task_id in candidates:
             task = self.tasks[task_id]
             if task.state != "announced" or robot not in self.idle:
                 continue
             task.state, task.robot = "awarded", robot
             self.idle.discard(robot)
-            awards.append(Award(task, robot, cost, dict(current.offers.get(task_id, {}))))
+            offers = dict(current.offers.get(task_id, {}))
+            awards.append(Award(task, robot, offers[robot], offers))
         for task_id in current.tasks:
             if self.tasks[task_id].state == "announced":
                 self.tasks[task_id].state = "pending"

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..caps import DEFAULT_MEM_LIMIT_BYTES, apply_memory_cap, format_mib, parse_size, peak_rss_bytes
-from ..errors import ResourceCapError, RobotError
+from ..errors import CommsError, ResourceCapError, RobotError, WorldLinkError
 
 __all__ = ["MemberConfig", "main", "build_parser"]
 
@@ -85,6 +85,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         print(f"{config.robot_id}: error: out of memory under the {format_mib(cap.soft_bytes)} cap", file=sys.stderr)
         return 3
+    except (WorldLinkError, CommsError) as exc:
+        print(f"{config.robot_id}: stopped: {exc}", file=sys.stderr)
+        return 1
     except RobotError as exc:
         print(f"{config.robot_id}: error: {exc}", file=sys.stderr)
         return 2

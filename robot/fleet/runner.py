@@ -106,8 +106,10 @@ class FleetResult:
     scenario_done: bool = False
     #: Wall seconds from the world's start to the last delivery: the simulation itself, without start-up.
     sim_wall_s: float = 0.0
-    #: CPU seconds the fleet's processes used (children and the runner itself).
+    #: CPU seconds the fleet's processes used (children and the runner itself), start-up included.
     cpu_s: float = 0.0
+    #: CPU seconds of every process of the fleet over the simulation itself (Linux; None elsewhere).
+    sim_cpu_s: float | None = None
 
     @property
     def speed(self) -> float:
@@ -194,6 +196,7 @@ class _Run:
         self._kills = sorted(config.kills, key=lambda k: k[1])
         self._writer: asyncio.StreamWriter | None = None
         self.started_wall: float | None = None
+        self.started_cpu: float | None = None
         self._tasks: list[asyncio.Task[Any]] = []
         limit = config.sim_limit_s
         self.sim_limit_s = limit if limit is not None else 600.0 + 60.0 * max(config.boxes, 1)
@@ -294,6 +297,7 @@ class _Run:
         self.hub.on_world(message)
         if kind == "started":
             self.started_wall = time.perf_counter()
+            self.started_cpu = self._fleet_cpu_s()
             self._say(0.0, "the world started: every robot is in")
             await self.coordinator.begin()
         elif kind == "snapshot":
@@ -364,6 +368,21 @@ class _Run:
     def _finished_at(self) -> None:
         if self.started_wall is not None:
             self.result.sim_wall_s = time.perf_counter() - self.started_wall
+        now = self._fleet_cpu_s()
+        if now is not None and self.started_cpu is not None:
+            self.result.sim_cpu_s = now - self.started_cpu
+
+    def _fleet_cpu_s(self) -> float | None:
+        """CPU seconds so far of this process and every child still running (from /proc; None without it)."""
+        total = time.process_time()
+        ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        for child in self.children.values():
+            try:
+                fields = Path(f"/proc/{child.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                return None
+            total += (int(fields[11]) + int(fields[12])) / ticks     # utime and stime
+        return total
 
     def _fail(self, why: str) -> None:
         if self.result.failure is None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from robot.errors import FleetError
-from robot.fleet.dispatch import Dispatcher
+from robot.fleet.dispatch import AGING_M_PER_S, Dispatcher
 
 
 def test_the_lowest_offer_wins_and_the_others_are_in_the_award() -> None:
@@ -116,3 +116,16 @@ def test_a_task_is_never_offered_again_to_the_robot_that_failed_it() -> None:
     d.offer("robot2", "t1", 9.0)
     [award] = d.close_round(20.0) or []
     assert award.winner == "robot2"
+
+
+def test_a_task_that_has_waited_long_wins_over_a_cheaper_new_one() -> None:
+    d = Dispatcher(["robot1"])
+    d.add("box1", "n46", "n45", now_s=0.0)     # far from robot1: 10 m
+    d.add("box2", "n06", "n05", now_s=190.0)   # near: 6 m, but new
+    assert AGING_M_PER_S * 200.0 > 10.0 - 6.0  # box1 will have waited long enough to count as the cheaper
+    d.open_round(200.0)
+    d.offer("robot1", "t1", 10.0)
+    d.offer("robot1", "t2", 6.0)
+    d.answered("robot1")
+    [award] = d.close_round(200.1) or []
+    assert (award.task.id, award.cost) == ("t1", 10.0)
