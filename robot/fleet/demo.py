@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -118,11 +119,19 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
     except (RobotError, OSError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
+    try:
+        _print_summary(name, config, result)
+    except BrokenPipeError:   # stdout closed early (`| head`): the run is over anyway, say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0 if result.ok else 1
+
+
+def _print_summary(name: str, config: FleetConfig, result: FleetResult) -> None:
     robots = f"{config.robots} robot{'s' * (config.robots != 1)}"
     boxes = f"{config.boxes} box{'es' * (config.boxes != 1)}"
     print(f"fleet: {robots}, {boxes} on {config.map_name}, {result.planning} planning, "
-          f"seed {config.seed}; {result.wall_time_s:.1f} s wall "
-          f"({result.sim_time_s / max(result.wall_time_s, 1e-9):.1f}x real time)", flush=True)
+          f"seed {config.seed}; {result.wall_time_s:.1f} s wall in all, {result.speed:.0f}x real time "
+          f"while the fleet worked", flush=True)
     rss = [f"{rid} {line.peak_rss.split(' (')[0]}" for rid, line in result.robots.items() if line.peak_rss]
     if rss:
         cap = next(line.peak_rss for line in result.robots.values() if line.peak_rss).partition("(")[2].rstrip(")")
@@ -135,7 +144,6 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
         print(f"{name}: FAILED: {result.failure or 'not every box was delivered'}", file=sys.stderr, flush=True)
         for line in result.events[-30:]:
             print(line, file=sys.stderr)
-    return 0 if result.ok else 1
 
 
 def main(argv: Sequence[str] | None = None) -> int:
