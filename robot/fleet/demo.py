@@ -119,6 +119,9 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
     except (RobotError, OSError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
+    except Exception as exc:  # a bug of ours: one line for the user, every child already stopped
+        print(f"{name}: internal error: {exc!r}; every process of the fleet stopped", file=sys.stderr)
+        return 2
     try:
         _print_summary(name, config, result)
     except BrokenPipeError:   # stdout closed early (`| head`): the run is over anyway, say nothing more

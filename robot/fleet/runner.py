@@ -318,6 +318,8 @@ class _Run:
             self._say(message["time_s"], f"the operator lifted {message['robot']} off the floor{back}")
         elif kind == "final":
             self.final = message
+            if message.get("render_error"):
+                self._say(self.time_s, message["render_error"])
             self.final_seen.set()
 
     async def _on_box(self, message: dict[str, Any]) -> None:

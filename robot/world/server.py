@@ -318,7 +318,12 @@ class WorldServer:
         if self.config.render is not None:
             from robot.world.fleet_render import render_fleet_png
 
-            summary["rendered"] = str(render_fleet_png(self.world, self.config.render))
+            try:
+                summary["rendered"] = str(render_fleet_png(self.world, self.config.render))
+            except ImportError as exc:   # Pillow is the render extra's
+                summary["render_error"] = f"could not render {self.config.render}: {exc} (pip install pillow)"
+            except OSError as exc:
+                summary["render_error"] = f"could not write {self.config.render}: {exc}"
         return summary
 
     def watcher_request(self, link: _Link, request: Any) -> None:
