@@ -4,19 +4,44 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import sys
+from collections.abc import Coroutine
+from pathlib import Path
+from typing import Any
 
 import warehouse_maps as wm
 
 from .agent import AgentConfig, JobOutcome, RobotAgent
-from .caps import CapReport, format_mib, peak_rss_bytes
+from .caps import CapReport, format_mib, peak_address_space_bytes, peak_rss_bytes
 from .comms import LinkConfig
 from .errors import BadTaskError, CommsError
 from .lpl.terms import Atom, parse_atom
 from .summary import format_summary
 from .view import make_view
 
-__all__ = ["run_process"]
+__all__ = ["run_process", "preload"]
+
+
+def preload(args: argparse.Namespace) -> None:
+    """Import now what this run would import on first use, so that no import runs under the memory cap.
+
+    An import that runs out of memory half-way leaves the interpreter printing
+    errors of its own; the CLI calls this before it sets the cap, which counts
+    what is loaded all the same.
+    """
+    if args.render:
+        import robot.world.render  # noqa: F401
+    if args.view == "live" or (args.view == "auto" and sys.stderr.isatty()):
+        import rich.live  # noqa: F401
+        import rich.panel  # noqa: F401
+        import rich.progress_bar  # noqa: F401
+        import rich.table  # noqa: F401
+    # The onboard planner, and the validator of plans taken from the library (a later job may hit it).
+    if args.onboard_fallback or (not args.no_validate and (args.library or args.serve or len(args.task) > 1)):
+        from .lpl import onboard
+
+        onboard.preload()
 
 
 def run_process(args: argparse.Namespace, cap: CapReport) -> int:
@@ -31,7 +56,91 @@ def run_process(args: argparse.Namespace, cap: CapReport) -> int:
     except wm.MapError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
-    return asyncio.run(_run(args, cap, warehouse, tasks))
+    problem = _unwritable(args.render) if args.render else None
+    if problem:
+        print(f"robot: error: cannot write the picture --render {args.render}: {problem}", file=sys.stderr)
+        return 2
+    memory = _MemoryWatch()
+    previous_hook = sys.unraisablehook
+    sys.unraisablehook = memory.unraisable
+    try:
+        status = asyncio.run(memory.guard(_run(args, cap, warehouse, tasks)))
+    except asyncio.CancelledError:
+        if memory.failure is None:
+            raise
+        status = 0
+    finally:
+        sys.unraisablehook = previous_hook
+    if memory.failure is not None:
+        raise memory.failure  # the CLI words it: the cap is too small for this job
+    return status
+
+
+def _unwritable(path: Path) -> str | None:
+    """Why a picture could not be written at ``path`` -- checked before the job, not after it."""
+    if path.is_dir():
+        return "that is a folder; name a file such as run.png"
+    folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot make the folder {folder} ({exc.strerror or exc})"
+    if not os.access(folder, os.W_OK):
+        return f"the folder {folder} is not writable"
+    return None
+
+
+def _render(agent: RobotAgent, path: Path) -> bool:
+    from .world.render import render_png
+
+    jobs = len(agent.outcomes)
+    title = (f"{agent.map.name}: {jobs} job{'s' * (jobs != 1)}, {agent.world.time_s:.1f} s simulated; "
+             f"the path driven in green")
+    try:
+        render_png(agent.world, path, title=title)
+    except OSError as exc:
+        print(f"robot: error: cannot write the picture {path}: {exc.strerror or exc}", file=sys.stderr)
+        return False
+    print(f"rendered {path}", file=sys.stderr)
+    return True
+
+
+class _MemoryWatch:
+    """Out of memory anywhere -- a socket callback, a destructor -- ends the run as a MemoryError.
+
+    asyncio only logs what its callbacks raise (a read that cannot allocate its
+    buffer, say), and a MemoryError in ``__del__`` is printed and dropped; the
+    job would then fail for a reason that names neither memory nor the cap.
+    """
+
+    def __init__(self) -> None:
+        self.failure: MemoryError | None = None
+        self._main: asyncio.Task[Any] | None = None
+
+    async def guard(self, job: Coroutine[Any, Any, int]) -> int:
+        loop = asyncio.get_running_loop()
+        loop.set_exception_handler(self._loop_exception)
+        self._main = asyncio.current_task()
+        return await job
+
+    def _loop_exception(self, loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
+        exc = context.get("exception")
+        if not isinstance(exc, MemoryError):
+            loop.default_exception_handler(context)
+            return
+        self._fail(exc)
+
+    def unraisable(self, info: Any) -> None:
+        if isinstance(info.exc_value, MemoryError):
+            self._fail(info.exc_value)
+        else:
+            sys.__unraisablehook__(info)
+
+    def _fail(self, exc: MemoryError) -> None:
+        if self.failure is None:
+            self.failure = exc
+            if self._main is not None:
+                self._main.cancel()
 
 
 async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.WarehouseMap, tasks: list[Atom]) -> int:
@@ -72,19 +181,22 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
     agent.log.listeners.append(view.on_message)
     for report in agent.lpl.library.reports:
         view.note(report.message)
-    failures = 0
+    failures = cancelled = 0
 
     def print_summary(outcome: JobOutcome) -> None:
-        nonlocal failures
+        nonlocal failures, cancelled
         view.stop()
-        if not outcome.report.ok:
+        if outcome.report.cancelled:
+            cancelled += 1  # a peer's STOP or CANCEL: not a failure of the robot's
+        elif not outcome.report.ok:
             failures += 1
         extra = [
             f"messages so far: {agent.log.sent} sent, {agent.log.received} received, "
             f"plan requests sent: {agent.log.plan_requests_sent}",
             f"plan library: {len(agent.lpl.library)} plans"
             + (f" in {args.library}" if args.library else " (in memory)"),
-            f"peak RSS: {format_mib(peak_rss_bytes())} (address-space cap {format_mib(cap.soft_bytes)})",
+            f"peak RSS: {format_mib(peak_rss_bytes())}, peak address space "
+            f"{format_mib(peak_address_space_bytes())} (address-space cap {format_mib(cap.soft_bytes)})",
         ]
         print(format_summary(outcome.report, agent.world, agent.map, outcome.number, extra), flush=True)
 
@@ -100,12 +212,9 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
     finally:
         view.stop()
         await agent.close()
-        if args.render:
-            from .world.render import render_png
-
-            jobs = len(agent.outcomes)
-            render_png(agent.world, args.render, title=f"{agent.map.name}: {jobs} job{'s' * (jobs != 1)}, "
-                       f"{agent.world.time_s:.1f} s simulated; the path driven in green")
-            print(f"rendered {args.render}", file=sys.stderr)
-    print(f"robot: {len(agent.outcomes)} jobs, {failures} failed; peak RSS {format_mib(peak_rss_bytes())}", flush=True)
-    return 1 if failures else 0
+        drawn = _render(agent, args.render) if args.render else True
+    jobs = len(agent.outcomes)
+    stopped = f", {cancelled} cancelled" if cancelled else ""
+    print(f"robot: {jobs} job{'s' * (jobs != 1)}, {failures} failed{stopped}; peak RSS {format_mib(peak_rss_bytes())}",
+          flush=True)
+    return 1 if failures else 0 if drawn else 2

@@ -11,7 +11,9 @@ the wait in its view and its status, and starts when the grant comes.
 As each FOLLOW_LINE ends, the nodes and tracks the rest of the route will
 not use again are released (``INFORM :action RELEASE``); when the job ends
 the robot keeps only the node it stands on.  Waiting is measured in
-simulated seconds, from the robot's own clock.
+simulated seconds, from the robot's own clock.  A job stopped while it
+waits (a peer's STOP or CANCEL) stops waiting at once; the coordinator
+withdraws the request when the robot gives everything back.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from clamr import Message
 
 from ..bbl import BehaviourLayer
 from ..comms.peer import Peer
-from ..errors import CommsError, LplError
+from ..errors import CommsError, JobCancelledError, LplError
 from ..fleet import speech
 from ..fleet.reservations import track_key
 from ..lpl.layer import LocalPlanningLayer, PlanOutcome
@@ -58,6 +60,7 @@ class RouteReservations:
         peer: Callable[[], Peer | None],
         next_id: Callable[[], str],
         note: Callable[[str], None],
+        check_stop: Callable[[], None] | None = None,
     ) -> None:
         self.robot = robot_id.lower()
         self.lpl = lpl
@@ -65,6 +68,8 @@ class RouteReservations:
         self._peer = peer
         self._next_id = next_id
         self._note = note
+        #: Raises JobCancelledError once the job has been asked to stop (the job runner's check_stop).
+        self._check_stop = check_stop or (lambda: None)
         self.task_id = ""
         self.waits = WaitRecord()
         self.waiting = False
@@ -117,8 +122,12 @@ class RouteReservations:
                    f" ({' '.join(self.waits.on)})")
         try:
             while not answer.done():
+                self._check_stop()            # a STOP or CANCEL ends the wait; the job gives its route back
                 self.bbl.tick()               # stand still, and let time go on for the others
                 await asyncio.sleep(0)
+        except JobCancelledError:
+            answer.cancel()
+            raise
         finally:
             self.waiting = False
             self.waits.total_s += robot.time_s() - started

@@ -25,11 +25,13 @@ from ..bbl import BehaviourLayer
 from ..bbl.status import ReactiveStop
 from ..comms import Incoming, LinkConfig, MessageLog, Peer, WorkstationLink, parse_address
 from ..cpl import CooperativePlanningLayer, Job
+from ..cpl.complex import kind_of
 from ..cpl.contract import ContractNet
+from ..cpl.outcome import Outcome, answer_for
 from ..cpl.reservations import RouteReservations
 from ..errors import CommsError, RobotError
 from ..lpl.bindings import load_bindings
-from ..lpl.job import JobEvent
+from ..lpl.job import JobEvent, JobReport
 from ..lpl.job_runner import JobRunner
 from ..lpl.layer import LocalPlanningLayer
 from ..lpl.library import PlanLibrary
@@ -60,7 +62,7 @@ class FleetMember:
         self.log = MessageLog(keep=50)
         self.inbox: asyncio.Queue[Incoming] = asyncio.Queue()
         self.ws = (WorkstationLink(config.workstation, self.robot, LinkConfig(give_up_after_s=config.give_up_after_s),
-                                   self.log, self.inbox) if config.workstation else None)
+                                   self.log, self.inbox, self.note) if config.workstation else None)
         self.given = GivenPlans(WorkstationPlanner(self.ws) if self.ws else None)
         bindings = load_bindings(config.bindings_path, config.domain) if config.bindings_path else None
         self.lpl = LocalPlanningLayer(self.map, self.robot, PlanLibrary(None, 8, None), self.given, None,
@@ -70,10 +72,11 @@ class FleetMember:
         self.runner = JobRunner(self.lpl, self.bbl, self._on_event)
         self.runner.ticks_per_yield = 5
         self.cpl = CooperativePlanningLayer(self.robot, self.lpl.world, self._world_changed, self.note, config.domain)
+        self.cpl.sensors = self.remote
         self.peer: Peer | None = None
         self._ids = itertools.count(1)
         self.reservations = RouteReservations(self.robot, self.lpl, self.bbl, lambda: self.peer, self.next_id,
-                                              self.note)
+                                              self.note, self.runner.check_stop)
         if config.reserve:
             self.runner.before_plan = self.reservations.secure
         self.contract = ContractNet(self.robot, self.layout, self.lpl.world, self.reservations,
@@ -82,6 +85,7 @@ class FleetMember:
         self.busy = False
         self.jobs_done = 0
         self.jobs_failed = 0
+        self.jobs_cancelled = 0
         self.stops = 0
         self.task_id: str | None = None
         self._step: StepPobs | None = None
@@ -155,6 +159,7 @@ class FleetMember:
             "stops": self.stops,
             "done": self.jobs_done,
             "failed": self.jobs_failed,
+            "cancelled": self.jobs_cancelled,
             "held": [r for r in self.reservations.reserved() if "~" not in r],   # its nodes (tracks join them)
         }
 
@@ -195,7 +200,8 @@ class FleetMember:
             await asyncio.sleep(0)
         self.note(f"shutting down: {self.jobs_done} tasks done, {self.jobs_failed} failed")
         await self.send_status()
-        print(f"{self.robot}: tasks done {self.jobs_done}, failed {self.jobs_failed}, waits "
+        cancelled = f", cancelled {self.jobs_cancelled}" if self.jobs_cancelled else ""
+        print(f"{self.robot}: tasks done {self.jobs_done}, failed {self.jobs_failed}{cancelled}, waits "
               f"{self.reservations.waits.count} ({self.reservations.waits.total_s:.1f} s), offers "
               f"{len(self.contract.bids)} ({sum(b.won for b in self.contract.bids)} won), reactive stops {self.stops}",
               flush=True)
@@ -218,7 +224,7 @@ class FleetMember:
 
     async def _run_job(self, job: Job) -> None:
         origin = job.origin
-        message = origin.message if origin is not None else None
+        message = origin.message if origin is not None and isinstance(origin.message, Message) else None
         task_id = message.param("task-id") if message is not None else None
         self.task_id = str(to_plain(task_id)).lower() if task_id is not None else None
         self.reservations.task_id = self.task_id or ""
@@ -226,21 +232,50 @@ class FleetMember:
         if isinstance(plan, tuple):
             steps = [to_plain(step) for step in plan]
             self.given.put(job.tasks, [tuple(str(p).upper() for p in s) for s in steps if isinstance(s, tuple)])
-        self.busy = True
+        self.busy = self.cpl.status.busy = True
         try:
-            report = await self.runner.run(list(job.tasks))
+            # While it runs, a peer's STOP or CANCEL reaches the job through job.stop (robot.cpl.control).
+            async with self.cpl.control.running(job):
+                if job.work is not None:
+                    report = await self._refuse_work(job)
+                else:
+                    report = await self.runner.run(list(job.tasks), job.stop)
+                self._step, self._pob = None, None
+                if self.config.reserve:
+                    await self.reservations.release_all()   # a cancelled job gives its route back too
+                self._count(report)
+                await self.cpl.report_done(job, report)
         finally:
-            self.busy = False
+            self.busy = self.cpl.status.busy = False
             self._step, self._pob = None, None
-        if self.config.reserve:
-            await self.reservations.release_all()
-        if report.ok:
-            self.jobs_done += 1
-        else:
-            self.jobs_failed += 1
-        await self.cpl.report_done(job, report)
         self.task_id = None
         await self.send_status()
+
+    def _count(self, report: JobReport) -> None:
+        if report.ok:
+            self.jobs_done += 1
+            self.cpl.status.jobs_done += 1
+        elif report.cancelled:
+            self.jobs_cancelled += 1
+            self.cpl.status.jobs_cancelled += 1
+        else:
+            self.jobs_failed += 1
+            self.cpl.status.jobs_failed += 1
+
+    async def _refuse_work(self, job: Job) -> JobReport:
+        """A peer's action request, sequence or conditional: refused, since it would drive an unreserved route."""
+        assert job.work is not None
+        report = JobReport(job.tasks)
+        report.failure = ("a fleet member drives only tasks, whose routes it reserves first; action requests, "
+                          "SEQUENCE and CONDITIONAL are for a robot on its own")
+        if job.origin is not None:
+            outcome = Outcome(kind_of(job.work), job.work.message.id).fail(report.failure, "not-in-a-fleet")
+            try:
+                await job.origin.peer.send(answer_for(job.origin.message, outcome, id=self.cpl.next_id(),
+                                                      sender=self.robot))
+            except CommsError as exc:
+                self.note(f"could not answer {job.origin.peer.name}: {exc}")
+        return report
 
     async def _dispatch(self) -> None:
         while True:

@@ -35,6 +35,7 @@ from clamr import (
     request_plan,
     request_when,
     signal,
+    to_plain,
 )
 from clamr.constructors import plan_steps
 
@@ -163,6 +164,23 @@ class Coordinator:
             await record.peer.send(message)
         except CommsError as exc:
             self.say(f"could not reach {record.id}: {exc}")
+
+    async def ask(self, robot: str, message: Message, timeout_s: float = 60.0) -> list[Message]:
+        """Send an operator's request to ``robot`` over its connection; every reply, ending with the final one.
+
+        The robots of a fleet listen to no one but their coordinator, so an
+        operator's ``QUERY``, ``REQUEST :action CANCEL`` or ``REQUEST TASK``
+        goes through here.  Raises :class:`FleetError` for a robot that is
+        not (or no longer) connected, :class:`~robot.errors.CommsError` when
+        the link fails or no answer comes in time.
+        """
+        record = self.robots.get(robot.lower())
+        if record is None:
+            raise FleetError(f"expected a robot of the fleet ({', '.join(self.robots)}), found {robot}")
+        if record.peer is None or record.lost_at_s is not None or record.peer.closed:
+            raise FleetError(f"expected {record.id} to be connected, found it "
+                             f"{'gone' if record.lost_at_s is not None else 'not connected'}")
+        return await record.peer.exchange(message, timeout_s)
 
     # --- what the runner tells it ------------------------------------------------------
     async def begin(self) -> None:
@@ -306,6 +324,7 @@ class Coordinator:
         elif perf is Performative.INFORM and action == "RELEASE":
             nodes, tracks, at, everything = speech.read_release(message)
             if everything:
+                await self._withdraw(record)
                 grants = self.table.release_all(record.id, at)
             else:
                 grants = self.table.release(record.id, [*nodes, *(track_key(a, b) for a, b in tracks)], at)
@@ -400,6 +419,9 @@ class Coordinator:
         if answer.is_failure:
             self.say(f"{task.id} failed at {record.id}: {answer.param('reason')}")
             self.dispatcher.failed(task.id)     # back to the contract net
+        elif str(to_plain(answer.param("status") or "done")).lower() == "cancelled":
+            self.say(f"{task.id} cancelled at {record.id}: {to_plain(answer.param('reason') or 'no reason given')}")
+            self.dispatcher.cancelled(task.id)
         else:
             record.tasks_done += 1
             self.dispatcher.done(task.id)
@@ -520,6 +542,19 @@ class Coordinator:
             await self._grant([decision])
         else:
             await self._wait(record, decision)
+
+    async def _withdraw(self, record: RobotRecord) -> None:
+        """A robot gave everything back while its route was still waiting (its job was stopped): close the request."""
+        ask, record.reserving = record.reserving, None
+        if ask is None:
+            return
+        if record.waiting_since_s is not None:
+            record.wait_s += self.clock_s - record.waiting_since_s
+            record.waiting_since_s = None
+        self.say(f"{record.id} withdrew its reservation ({record.reserving_task})")
+        if record.peer is not None:
+            await self._refuse(record.peer, ask, "withdrawn: the robot released everything before its route was "
+                               "granted", "withdrawn")
 
     async def _wait(self, record: RobotRecord, decision: Waiting) -> None:
         record.waits += 1

@@ -16,7 +16,8 @@ is in simulated seconds), so every rule can be walked in a test.
   robot is not passed over for ever: a box left on the ramp also holds
   back the truck's next box for that place.
 * A robot does one task at a time: it is idle again when it reports the
-  task done or failed.
+  task done, failed or cancelled.  A task a peer cancelled (``REQUEST
+  :action CANCEL`` at its robot) is not announced again.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ class Task:
     box: str
     source: str
     target: str
-    state: str = "pending"          # held (its box is not there yet), pending, announced, awarded, done, abandoned
+    state: str = "pending"          # held (box not there yet), pending, announced, awarded, done, abandoned, cancelled
     robot: str | None = None
     announcements: int = 0          # how many rounds announced it
     taken_back: int = 0             # how often a robot failed it or disappeared with it (then re-announced)
@@ -188,6 +189,15 @@ class Dispatcher:
         task.taken_back += 1
         if self.robots <= task.refused_by:
             task.state = "abandoned"
+
+    def cancelled(self, task_id: str) -> None:
+        """A peer cancelled the task at its robot: the robot is idle again, the task is not announced again."""
+        task = self.tasks[task_id]
+        if task.state == "done":
+            return
+        if task.robot in self.robots:
+            self.idle.add(task.robot)
+        task.state = "cancelled"
 
     def lost(self, robot: str) -> list[Task]:
         """``robot`` has gone: its unfinished tasks are pending again (to be re-announced)."""

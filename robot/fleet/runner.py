@@ -25,7 +25,7 @@ import sys
 import tempfile
 import time
 import traceback
-from collections.abc import Mapping, Sequence
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,10 +43,14 @@ from .hub import FleetHub
 from .layout import FleetLayout
 from .view import FleetView, make_fleet_view
 
-__all__ = ["FleetConfig", "FleetResult", "RobotLine", "run_fleet", "STARTUP_TIMEOUT_S"]
+__all__ = ["FleetConfig", "FleetResult", "RobotLine", "run_fleet", "Attachment", "STARTUP_TIMEOUT_S"]
 
 STARTUP_TIMEOUT_S = 60.0
 _SHUTDOWN_WAIT_S = 15.0
+
+#: What runs beside a fleet once its processes are up (a dashboard, a test playing the operator): it gets
+#: the hub (what the fleet looks like) and the coordinator (the way to the robots), and is cancelled at the end.
+Attachment = Callable[[FleetHub, Coordinator], Awaitable[None]]
 
 
 @dataclass(frozen=True)
@@ -273,6 +277,20 @@ class _Run:
         self._say(0.0, f"world {world_at}, workstation {workstation}, coordinator {coordinator}; "
                        f"robots {', '.join(self.robots)} started (logs in {self.logs})")
 
+    def attach(self, attachment: Attachment) -> None:
+        """Run ``attachment`` beside the fleet; a failure of it is the run's (said, not raised)."""
+        async def guarded() -> None:
+            try:
+                await attachment(self.hub, self.coordinator)
+            except asyncio.CancelledError:
+                raise
+            except Exception as exc:
+                with (self.logs / "runner.log").open("a") as log:
+                    traceback.print_exc(file=log)
+                self._fail(f"{getattr(attachment, '__name__', 'an attachment')} failed: {exc!r}")
+
+        self._tasks.append(asyncio.get_running_loop().create_task(guarded()))
+
     # --- the world's stream ---------------------------------------------------------------
     async def _watch_world(self, reader: asyncio.StreamReader) -> None:
         while line := await reader.readline():
@@ -350,7 +368,7 @@ class _Run:
         if self.config.boxes == 0 and self.config.scenario:
             tasks = self.coordinator.dispatcher.tasks.values()
             queued = any(self.coordinator.scenario.values())
-            if tasks and not queued and all(t.state == "done" for t in tasks):
+            if tasks and not queued and all(t.state in ("done", "cancelled") for t in tasks):
                 self.result.scenario_done = True
                 self.result.sim_time_s = self.time_s
                 self._finished_at()
@@ -489,7 +507,7 @@ def _cpu_s() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-async def run_fleet(config: FleetConfig) -> FleetResult:
+async def run_fleet(config: FleetConfig, attach: Attachment | None = None) -> FleetResult:
     """Run one fleet to its end and return what it did; every child is gone when it returns."""
     if config.boxes == 0 and not config.scenario:
         raise FleetError("expected boxes to deliver or a scenario of tasks, found neither")
@@ -499,6 +517,8 @@ async def run_fleet(config: FleetConfig) -> FleetResult:
     run.view.start()
     try:
         await run.start()
+        if attach is not None:
+            run.attach(attach)
         try:
             await asyncio.wait_for(run.wait(), config.wall_limit_s)
         except TimeoutError:

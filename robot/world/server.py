@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import warehouse_maps as wm
-from robot.errors import RobotError, WorldLinkError
+from robot.errors import RenderError, RobotError, WorldLinkError
 from robot.world.fleet_world import FleetWorld
 from robot.world.lockstep import Lockstep
 from robot.world.noise import NoiseConfig
@@ -320,8 +320,10 @@ class WorldServer:
 
             try:
                 summary["rendered"] = str(render_fleet_png(self.world, self.config.render))
-            except ImportError as exc:   # Pillow is the render extra's
-                summary["render_error"] = f"could not render {self.config.render}: {exc} (pip install pillow)"
+            except RenderError as exc:
+                summary["render_error"] = f"could not render {self.config.render}: {exc}"
+            except MemoryError:
+                summary["render_error"] = f"could not render {self.config.render}: out of memory for its canvas"
             except OSError as exc:
                 summary["render_error"] = f"could not write {self.config.render}: {exc}"
         return summary

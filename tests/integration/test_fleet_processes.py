@@ -17,6 +17,9 @@ import sys
 import psutil
 import pytest
 
+from clamr import Performative, request
+from robot.fleet.coordinator import Coordinator
+from robot.fleet.hub import FleetHub
 from robot.fleet.runner import FleetConfig, FleetResult, run_fleet
 
 SUMMARY = re.compile(r"^boxes delivered: (\d+)/(\d+)\nrobot-robot contacts: (\d+)\ndeadlocks: (\d+)\n"
@@ -132,6 +135,46 @@ def test_junction_is_crossed_one_by_one_without_contact_or_deadlock() -> None:
     assert result.contacts == 0 and result.deadlocks == 0
     assert sum(r.waits for r in result.robots.values()) >= 2       # the junction is shared by all three
     assert all(r.stops == 0 for r in result.robots.values())
+
+
+def test_an_operators_cancel_ends_a_wait_and_gives_the_route_back() -> None:
+    """Head-on, one robot waits for the track; CANCEL (through the coordinator) ends its job where it stands."""
+    seen: dict[str, object] = {}
+
+    async def operator(hub: FleetHub, coordinator: Coordinator) -> None:
+        snapshots = hub.subscribe(size=64)
+        waiter = None
+        while waiter is None:                       # each world snapshot: has a robot started to wait?
+            await snapshots.get()
+            waiter = next((m.group(1) for e in hub.events if (m := re.search(r"(robot\d) waits for", e))), None)
+        seen["waiter"] = waiter
+        seen["replies"] = await coordinator.ask(waiter, request("CANCEL", id="op-1", sender="operator"))
+        while coordinator.table.holds(waiter) != {coordinator.table.standing[waiter]}:
+            await snapshots.get()                   # until the coordinator has read its RELEASE
+        seen["holds"] = sorted(coordinator.table.holds(waiter))
+
+    config = FleetConfig(robots=2, boxes=0, scenario=HEAD_ON, view="quiet", stall_s=30.0, sim_limit_s=200.0,
+                         wall_limit_s=240.0)
+    result = asyncio.run(run_fleet(config, operator))
+    lines = "\n".join(result.events)
+    assert result.ok, lines[-3000:]                 # the scenario ends: one task done, one cancelled
+    waiter = seen["waiter"]
+    assert isinstance(waiter, str)
+    replies = seen["replies"]
+    assert isinstance(replies, list)
+    assert [r.performative for r in replies] == [Performative.ACK_LEDGE, Performative.INFORM], replies
+    assert replies[-1].action_name == "CANCEL" and str(replies[-1].param("status")).lower() == "done"
+    assert f"{waiter} withdrew its reservation" in lines
+    assert re.search(rf"t\d+ cancelled at {waiter}: cancelled by REQUEST :action CANCEL from operator", lines), lines
+    assert seen["holds"] == [HOME[waiter]]          # all it keeps is the node it stands on: home
+    assert result.robots[waiter].distance_m < 0.05   # it never drove onto the track
+    assert result.contacts == 0 and result.deadlocks == 0
+    other = next(r for r in result.robots if r != waiter)
+    assert re.search(rf"t\d+ done by {other}", lines)
+
+
+#: The homes the warehouse map gives the first two robots.
+HOME = {"robot1": "n00", "robot2": "n60"}
 
 
 def _children(pid: int) -> list[psutil.Process]:

@@ -12,7 +12,7 @@ import warehouse_maps as wm
 from robot.fleet.hub import FleetHub
 from robot.fleet.view import LiveFleetView, PlainFleetView, fleet_map
 from robot.world import WorldConfig
-from robot.world.fleet_render import ROBOT_COLOURS, render_fleet_png
+from robot.world.fleet_render import ROBOT_COLOURS, fleet_drawing, render_fleet_png
 from robot.world.fleet_world import FleetWorld
 
 WAREHOUSE = wm.load_map("warehouse")
@@ -78,7 +78,7 @@ def test_a_slow_subscriber_keeps_only_the_newest_snapshots() -> None:
 
 
 def test_every_robots_path_is_drawn_in_its_own_colour(tmp_path: Path) -> None:
-    pytest.importorskip("PIL", reason="rendering needs Pillow (the render or test extra)")
+    pytest.importorskip("PIL", reason="reading the PNG back needs Pillow (the test extra)")
     from PIL import Image
 
     world = FleetWorld(WAREHOUSE, ROBOTS, WorldConfig(with_cargo=False))
@@ -87,12 +87,15 @@ def test_every_robots_path_is_drawn_in_its_own_colour(tmp_path: Path) -> None:
     for _ in range(400):
         world.step()
     out = render_fleet_png(world, tmp_path / "fleet.png", px_per_m=100)
+    picture = fleet_drawing(world, px_per_m=100)
     image = Image.open(out).convert("RGB")
-    colours = {rgb for _count, rgb in image.getcolors(maxcolors=1 << 20)}
-    for _name, rgb in ROBOT_COLOURS[:2]:
-        assert rgb in colours
-    # robot1's colour lies on the west aisle, robot2's on the east one.
-    width = image.width
-    green = [x for x in range(width) for y in range(image.height) if image.getpixel((x, y)) == ROBOT_COLOURS[0][1]]
-    blue = [x for x in range(width) for y in range(image.height) if image.getpixel((x, y)) == ROBOT_COLOURS[1][1]]
+    assert (image.width, image.height) == (picture.scene.width, picture.scene.height)
+    # robot1's colour lies on the west aisle, robot2's on the east one (in the scene, above the legend).
+    width, rows = image.width, range(picture.scene.scene_height)
+    green = [x for x in range(width) for y in rows if image.getpixel((x, y)) == ROBOT_COLOURS[0][1]]
+    blue = [x for x in range(width) for y in rows if image.getpixel((x, y)) == ROBOT_COLOURS[1][1]]
+    assert green and blue
     assert max(green) < width / 2 < min(blue)
+    legend = [e.label.text for e in picture.scene.legend]
+    assert legend[:2] == ["robot1 (green)", "robot2 (blue)"] and "shelf" in legend
+    assert not any("path driven" in text for text in legend)    # the one-robot legend is not the fleet's
