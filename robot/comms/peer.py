@@ -115,12 +115,16 @@ class Peer:
         the ACK-LEDGE for a REQUEST, the ACK-LEDGE (accepted) or an INFORM
         (declined) for an OFFER, an INFORM FAILURE at any point.
         """
+        return (await self.exchange(message, timeout_s))[-1]
+
+    async def exchange(self, message: Message, timeout_s: float) -> list[Message]:
+        """Send a request and return every reply to it, in order, the closing one last (see :meth:`request`)."""
         if message.id is None:
             raise CommsError("expected a request with an :id, found none")
         if self.closed:
             raise LinkLostError(f"{self.name}: expected an open connection, found it closed")
         try:
-            return await self.client.request(message, timeout=timeout_s)
+            return await self.client.exchange(message, timeout=timeout_s)
         except ClamrTimeout:
             raise ReplyTimeoutError(
                 f"{self.name}: expected an answer to {message.id} within {timeout_s:g} s, found none"
