@@ -127,8 +127,9 @@ def request_plan(
 
     >>> m = request_plan(domain="forklift", problem="example", state=[("at", "robot1", "node1")],
     ...                  tasks=[("unload", "robot1", "block1", "node11")], id="r1-7")
-    >>> encode_text(m)
-    '(REQUEST :id r1-7 :action PLAN :params (:domain forklift :problem example :state ((at robot1 node1)) :tasks ((unload robot1 block1 node11))))'
+    >>> print(encode_text(m))  # doctest: +NORMALIZE_WHITESPACE
+    (REQUEST :id r1-7 :action PLAN :params (:domain forklift :problem example
+     :state ((at robot1 node1)) :tasks ((unload robot1 block1 node11))))
     """
     params: dict[str, object] = {
         "domain": from_plain(domain),

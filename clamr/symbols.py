@@ -36,7 +36,7 @@ MAX_SYMBOL_CHARS: Final = 128
 #: conditions such as ``(< battery 20)``).
 OPERATOR_SYMBOLS: Final = frozenset({"+", "-", "*", "/", "<", ">", "=", "<=", ">=", "/="})
 
-_NAME = r"[A-Za-z][A-Za-z0-9_-]{0,%d}" % (MAX_SYMBOL_CHARS - 1)
+_NAME = rf"[A-Za-z][A-Za-z0-9_-]{{0,{MAX_SYMBOL_CHARS - 1}}}"
 
 #: The strict symbol pattern: an optional ``!``, ``!!`` (SHOP2 operators) or
 #: ``?`` (variables) prefix, a letter, then letters, digits, ``_`` and ``-``;

@@ -155,7 +155,8 @@ def random_message(rng: random.Random, depth: int = 0) -> AnyMessage:
     in_reply_to = ident()
     if perf is Performative.ACK_LEDGE and in_reply_to is None:
         in_reply_to = rng.randrange(100)
-    keys = rng.sample(["domain", "problem", "state", "tasks", "steps", "plan", "reason", "x-1", "a_b"], rng.randrange(0, 5))
+    names = ["domain", "problem", "state", "tasks", "steps", "plan", "reason", "x-1", "a_b"]
+    keys = rng.sample(names, rng.randrange(0, 5))
     return Message(
         perf,
         action=sym(),

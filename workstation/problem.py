@@ -23,7 +23,7 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Union
+from typing import TypeAlias
 
 from workstation.errors import LimitError, RequestError
 
@@ -53,7 +53,7 @@ LISP_CONSTANTS = frozenset({"nil", "t"})
 TASK_KEYWORDS = frozenset({":ordered", ":unordered", ":task", ":immediate"})
 
 #: A validated term: a symbol or number (as its text) or a list of terms.
-Term = Union[str, tuple["Term", ...]]
+Term: TypeAlias = str | tuple["Term", ...]
 
 
 @dataclass(frozen=True)
@@ -167,7 +167,8 @@ def _task(value: object, what: str, counter: _Counter, depth: int = 0) -> Term:
     if depth > counter.limits.max_depth:
         raise LimitError(f"expected {what} nested at most {counter.limits.max_depth} lists deep, found deeper")
     if not isinstance(value, (list, tuple)) or not value:
-        raise RequestError(f"expected {what} to be a non-empty list such as (unload robot1 block1 node11), found {_show(value)}")
+        raise RequestError(f"expected {what} to be a non-empty list such as (unload robot1 block1 node11),"
+                           f" found {_show(value)}")
     counter.tick()
     head_text = _atom_text(value[0])
     if head_text is not None and head_text.lower() in (":ordered", ":unordered"):

@@ -109,7 +109,8 @@ def _sources_digest(sbcl: str, home: Path) -> str:
     digest.update(version.encode())
     digest.update(str(home).encode())
     for path in sorted(home.rglob("*")):
-        if path.suffix in (".lisp", ".asd", ".lisp-expr") and "examples" not in path.parts and "tests" not in path.parts:
+        sources = path.suffix in (".lisp", ".asd", ".lisp-expr")
+        if sources and "examples" not in path.parts and "tests" not in path.parts:
             stat = path.stat()
             digest.update(f"{path.relative_to(home)}:{stat.st_size}:{int(stat.st_mtime)}".encode())
     for path in (LOADER, DRIVER):
@@ -175,7 +176,8 @@ class Shop2Image:
             head = self._runtime(core=False) + ["--load", str(LOADER)]
         else:
             raise SetupError(f"expected SBCL image mode 'core' or 'fasl', found {mode!r}")
-        return head + ["--eval", "(workstation-driver:run-once)", "--end-toplevel-options", str(domain), str(problem), name]
+        return head + ["--eval", "(workstation-driver:run-once)", "--end-toplevel-options",
+                       str(domain), str(problem), name]
 
     def serve_command(self) -> list[str]:
         """argv of a warm SHOP2 process that reads requests on its stdin."""
@@ -197,7 +199,8 @@ def prepare_image(settings: SbclSettings = SbclSettings()) -> Shop2Image:
         )
     cache = Path(settings.cache_dir) if settings.cache_dir else default_cache_dir()
     build_dir = cache / f"shop2-{_sources_digest(sbcl, home)}"
-    image = Shop2Image(sbcl=sbcl, shop2_home=home, build_dir=build_dir, core=build_dir / "shop2.core", settings=settings)
+    image = Shop2Image(sbcl=sbcl, shop2_home=home, build_dir=build_dir, core=build_dir / "shop2.core",
+                       settings=settings)
     if image.core.is_file():
         return image
     build_dir.mkdir(parents=True, exist_ok=True)
@@ -228,5 +231,6 @@ def _build(image: Shop2Image) -> None:
     if result.returncode != 0 or not partial.is_file():
         partial.unlink(missing_ok=True)
         tail = (result.stderr or result.stdout)[-2000:]
-        raise SetupError(f"expected SHOP2 from {image.shop2_home} to compile and load, found exit {result.returncode}:\n{tail}")
+        raise SetupError(f"expected SHOP2 from {image.shop2_home} to compile and load,"
+                         f" found exit {result.returncode}:\n{tail}")
     os.replace(partial, image.core)

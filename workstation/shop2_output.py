@@ -32,7 +32,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Union
+from typing import TypeAlias
 
 from shop import Dotted, LispString, ShopSyntaxError, read_form
 from workstation.errors import PlannerOutputError
@@ -41,7 +41,7 @@ __all__ = ["LispString", "SExpr", "Step", "Plan", "Totals", "ProblemRun", "Shop2
            "parse_plan_list", "parse_planner_stdout", "read_lisp", "read_forms"]
 
 #: Lisp data as read from a planner: symbols as ``str`` (case as printed), numbers, strings, lists.
-SExpr = Union[str, int, float, LispString, tuple["SExpr", ...]]
+SExpr: TypeAlias = str | int | float | LispString | tuple["SExpr", ...]
 Step = tuple[SExpr, ...]
 
 _DEFINING = re.compile(r"^Defining (domain|problem) (\S+?)\s*\.\.\.\s*$", re.MULTILINE)
@@ -50,7 +50,8 @@ _HEADER = re.compile(
     r":VERBOSE = :(?P<verbose>\S+)\s*$",
     re.MULTILINE,
 )
-_TOTALS = re.compile(r"^Totals:\s+Plans\s+Mincost\s+Maxcost\s+Expansions\s+Inferences\s+CPU time\s+Real time\s*$", re.MULTILINE)
+_TOTALS = re.compile(r"^Totals:\s+Plans\s+Mincost\s+Maxcost\s+Expansions\s+Inferences\s+CPU time\s+Real time\s*$",
+                     re.MULTILINE)
 _PLANS = re.compile(r"^Plans:\s*$", re.MULTILINE)
 _NUMBER_OR_DASH = r"(-|[+-]?\d+(?:\.\d*)?(?:[eEdD][+-]?\d+)?)"
 _TOTALS_ROW = re.compile(r"^\s*" + r"\s+".join([_NUMBER_OR_DASH] * 7) + r"\s*$")
@@ -299,6 +300,7 @@ def parse_planner_stdout(text: str) -> ProblemRun:
     except PlannerOutputError as exc:
         raise PlannerOutputError(f"expected a list of plans on the planner's stdout: {exc}") from exc
     if text[end:].strip():
-        raise PlannerOutputError(f"expected only a list of plans on the planner's stdout, found more: {text[end:end + 80].strip()!r}")
+        rest = text[end:end + 80].strip()
+        raise PlannerOutputError(f"expected only a list of plans on the planner's stdout, found more: {rest!r}")
     plans = parse_plan_list(value)
     return ProblemRun(problem="", which="FIRST", verbose="PLANS", totals=None, plans=plans)

@@ -128,7 +128,8 @@ def test_watch_pretty_prints_a_capture(tmp_path: Path, capsys: pytest.CaptureFix
     assert main(["watch", str(capture), "--max-line-bytes", "100"]) == 1
     assert capsys.readouterr().out.splitlines() == [
         "(INFORM)",
-        ";; line 2: MALFORMED: expected '(' to start a message, found '#.' ('#' reader macros are not allowed) (column 1)",
+        ";; line 2: MALFORMED: expected '(' to start a message, found '#.'"
+        " ('#' reader macros are not allowed) (column 1)",
         ";; line 3: LINE_TOO_LONG: over 100 bytes, skipped",
         ";; line 4: TRUNCATED: 15 bytes without a line feed",
     ]

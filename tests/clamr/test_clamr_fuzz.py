@@ -177,7 +177,8 @@ def test_bad_utf8_inside_a_frame_is_reported(message: clamr.AnyMessage, data: st
     line = clamr.encode(message)[:-1]
     for _ in range(4):
         where = data.draw(st.integers(0, len(line)))
-        junk = data.draw(st.sampled_from([b"\xff", b"\xc3", b"\xed\xa0\x80", b"\xf4\x90\x80\x80", b"\x80", b"\xc0\xaf"]))
+        bad_utf8 = [b"\xff", b"\xc3", b"\xed\xa0\x80", b"\xf4\x90\x80\x80", b"\x80", b"\xc0\xaf"]
+        junk = data.draw(st.sampled_from(bad_utf8))
         try:
             clamr.decode(line[:where] + junk + line[where:])
         except DecodeError as exc:

@@ -29,7 +29,8 @@ REQUEST_LINE = one_line(DESIGN_REQUEST)
 ACK_LINE = one_line(DESIGN_ACK)
 INFORM_LINE = one_line(DESIGN_INFORM)
 
-STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"), ("at", "robot1", "node1")]
+STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
+         ("at", "robot1", "node1")]
 TASKS = [("unload", "robot1", "block1", "node11")]
 PLAN = [
     ("!move", "robot1", "node1", "node6"),

@@ -275,7 +275,8 @@ def test_deeply_nested_facts_are_a_limit(peer: Peer, workdir: Path, depth: int) 
 
 
 @pytest.mark.parametrize("params", ["nil", "(:state nil :tasks nil)", f"(:domain forklift :state nil :tasks ({TASK}))",
-                                    f"(:domain forklift :state ({STATE}) :tasks nil)", f"(:domain nil :tasks ({TASK}))"])
+                                    f"(:domain forklift :state ({STATE}) :tasks nil)",
+                                    f"(:domain nil :tasks ({TASK}))"])
 def test_nil_where_a_list_or_name_is_expected_is_refused(peer: Peer, workdir: Path, params: str) -> None:
     line = f"(REQUEST :sender robot1 :id nil1 :action PLAN :params {params})\n".encode()
     answer = attack(peer, workdir, line, "nil1", "bad-request")

@@ -24,6 +24,13 @@ def test_ci_runs_exactly_the_readme_test_command() -> None:
     assert readme_commands()["tests"] in ci.splitlines()
 
 
+def test_ci_checks_lint_and_types_after_the_tests() -> None:
+    lines = (ROOT / ".ci" / "run").read_text().splitlines()
+    tests = lines.index(readme_commands()["tests"])
+    assert "ruff check ." in lines[tests:] and "mypy" in lines[tests:]
+    assert not any(line.startswith(("ruff", "mypy")) and "||" in line for line in lines)  # a finding fails CI
+
+
 def test_main_job_runs_the_forklift_demo() -> None:
     assert "forklift-demo" in readme_commands()["main-job"]
 

@@ -12,7 +12,8 @@ from workstation.errors import LimitError, RequestError
 from workstation.problem import NUMBER_PATTERN, Limits, make_plan_request, render_problem, write_problem
 from workstation.shop2_output import read_forms as read_all
 
-STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"), ("at", "robot1", "node1")]
+STATE = [("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
+         ("at", "robot1", "node1")]
 TASKS = [("unload", "robot1", "block1", "node11")]
 
 
@@ -21,7 +22,8 @@ def test_the_papers_problem_is_written_as_figure_7() -> None:
     forms = read_all(render_problem(request))
     assert forms == [
         ("defproblem", "example", "forklift",
-         (("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"), ("at", "robot1", "node1")),
+         (("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
+          ("at", "robot1", "node1")),
          (("unload", "robot1", "block1", "node11"),)),
     ]
 
@@ -103,7 +105,8 @@ _terms = st.recursive(_atoms, lambda inner: st.tuples(inner, inner) | st.tuples(
 
 @given(
     # NIL and T may not name a predicate (test_lisp_constants_may_not_name_things).
-    facts=st.lists(st.tuples(st.from_regex(r"[a-z][a-z0-9-]{0,8}", fullmatch=True).filter(lambda p: p not in ("t", "nil")),
+    facts=st.lists(st.tuples(st.from_regex(r"[a-z][a-z0-9-]{0,8}", fullmatch=True)
+                             .filter(lambda p: p not in ("t", "nil")),
                              _terms), max_size=6),
     args=st.lists(_atoms, max_size=4),
 )

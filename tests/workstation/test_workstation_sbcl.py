@@ -91,7 +91,8 @@ def test_plans_and_no_plan_through_the_server(tmp_path: Path, planner: str) -> N
         ("garbage", "planner-output", "expected"),
     ],
 )
-def test_pool_processes_that_hang_die_flood_or_babble_are_replaced(tmp_path: Path, task: str, code: str, words: str) -> None:
+def test_pool_processes_that_hang_die_flood_or_babble_are_replaced(tmp_path: Path, task: str, code: str,
+                                                                  words: str) -> None:
     async def body() -> None:
         cfg = _cfg(tmp_path, "sbcl-pool", concurrency=1, timeout_s=2.0 if task == "hang" else 30.0,
                    max_planner_output_bytes=1024 * 1024)

@@ -100,7 +100,8 @@ async def _read_capped(stream: asyncio.StreamReader, cap: int, what: str) -> byt
             return b"".join(chunks)
         total += len(chunk)
         if total > cap:
-            raise PlannerOutputError(f"expected at most {cap} bytes on the planner's {what}, found more (it floods its output)")
+            raise PlannerOutputError(f"expected at most {cap} bytes on the planner's {what},"
+                                     " found more (it floods its output)")
         chunks.append(chunk)
 
 
@@ -147,7 +148,8 @@ async def run_bounded(argv: Sequence[str], timeout_s: float, max_output_bytes: i
             out = await asyncio.wait_for(_read_capped(process.stdout, max_output_bytes, "stdout"), timeout_s)
             await asyncio.wait_for(process.wait(), max(0.5, timeout_s))
         except TimeoutError:
-            raise PlannerTimeout(f"expected the planner to finish within {timeout_s:g} s, found it still running (killed)") from None
+            raise PlannerTimeout(f"expected the planner to finish within {timeout_s:g} s,"
+                                 " found it still running (killed)") from None
         with contextlib.suppress(asyncio.TimeoutError):
             await asyncio.wait_for(asyncio.shield(stderr.task), 1.0)
         assert process.returncode is not None

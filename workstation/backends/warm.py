@@ -72,13 +72,15 @@ class WarmWorker:
         assert self.process.stderr is not None
         self._stderr = StderrTail(self.process.stderr)
         try:
-            await asyncio.wait_for(self._read_until(lambda line: line.startswith(READY_LINE), None), self.startup_timeout_s)
+            ready = self._read_until(lambda line: line.startswith(READY_LINE), None)
+            await asyncio.wait_for(ready, self.startup_timeout_s)
         except BaseException as exc:
             detail = self._stderr.text().strip()[-500:] if self._stderr else ""
             await self.stop()
             if isinstance(exc, (PlannerCrashed, asyncio.TimeoutError)):
+                state = "silent" if isinstance(exc, asyncio.TimeoutError) else "dead"
                 raise SetupError(f"expected a planner worker to start ({' '.join(self.argv[:3])} ...), found it "
-                                 f"{'silent' if isinstance(exc, asyncio.TimeoutError) else 'dead'}: {detail or 'no stderr'}") from exc
+                                 f"{state}: {detail or 'no stderr'}") from exc
             raise
         self.alive = True
 
@@ -117,7 +119,8 @@ class WarmWorker:
                                          "for one request, found more (it floods its output)")
             buffer += chunk
 
-    async def request(self, header_fields: Sequence[str], body: str, timeout_s: float, verb: str = "PLAN") -> WorkerReply:
+    async def request(self, header_fields: Sequence[str], body: str, timeout_s: float,
+                      verb: str = "PLAN") -> WorkerReply:
         """Send one request and wait for its answer; any failure leaves the worker dead."""
         assert self.process is not None and self.process.stdin is not None
         if not self.alive:
@@ -134,18 +137,19 @@ class WarmWorker:
             async with asyncio.timeout(timeout_s):
                 self.process.stdin.write(("\t".join(fields) + "\n").encode("utf-8") + payload)
                 await self.process.stdin.drain()
-                end = await self._read_until(lambda l: l.startswith(END_PREFIX), lines)
+                end = await self._read_until(lambda line: line.startswith(END_PREFIX), lines)
         except TimeoutError:
             raise PlannerTimeout(f"expected a plan within {timeout_s:g} s, found the planner still running "
                                  f"(process {self.pid} killed and replaced)") from None
         except (BrokenPipeError, ConnectionResetError):
-            raise PlannerCrashed(f"expected planner process {self.pid} to read the request, found its stdin closed") from None
+            raise PlannerCrashed(f"expected planner process {self.pid} to read the request,"
+                                 " found its stdin closed") from None
         parts = end.split()
         if len(parts) != 3 or parts[1] != token:
             raise PlannerOutputError(f"expected the end line for request {token}, found {end!r}")
         status = parts[2]
-        errors = [l[len(ERROR_PREFIX):] for l in lines if l.startswith(ERROR_PREFIX)]
-        text = "\n".join(l for l in lines if not l.startswith(ERROR_PREFIX))
+        errors = [line[len(ERROR_PREFIX):] for line in lines if line.startswith(ERROR_PREFIX)]
+        text = "\n".join(line for line in lines if not line.startswith(ERROR_PREFIX))
         self.alive = True
         self.served += 1
         return WorkerReply(status=status, text=text, error="; ".join(errors))
