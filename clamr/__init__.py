@@ -42,11 +42,14 @@ from .errors import (
     ClamrConnectionClosed,
     ClamrError,
     ClamrTimeout,
+    CredentialsError,
     DecodeError,
     LocalProtocolError,
     ProtocolError,
     RemoteProtocolError,
     RequestFailed,
+    SlowPeer,
+    Unauthorized,
     UsageError,
     ValidationError,
 )
@@ -83,4 +86,5 @@ __all__ = [
     # errors
     "ClamrError", "ProtocolError", "LocalProtocolError", "RemoteProtocolError", "ValidationError",
     "DecodeError", "ClamrConnectionClosed", "ClamrTimeout", "RequestFailed", "UsageError",
+    "CredentialsError", "Unauthorized", "SlowPeer",
 ]

@@ -18,6 +18,8 @@ from collections.abc import Sequence as Seq
 from typing import BinaryIO, TextIO
 
 from .aio import ClamrClient, ClamrStream, serve
+from .aio.auth import authenticate
+from .aio.tls import client_context, tls_failure
 from .closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from .codec import decode, encode_text
 from .connection import ConnectionClosed, ProtocolViolation
@@ -44,6 +46,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--wait", type=float, default=0.0,
                    help="for a non-request: seconds to keep printing whatever arrives")
     s.add_argument("--pretty", action="store_true", help="print replies over several lines")
+    s.add_argument("--tls-ca", metavar="FILE", help="use TLS, trusting the peer's certificate if this CA signed it")
+    s.add_argument("--token", help="AUTHENTICATE with this token first (as --robot, default: the message's :sender)")
+    s.add_argument("--robot", help="the robot id to AUTHENTICATE as (default: the message's :sender)")
 
     w = sub.add_parser("watch", help="pretty-print a captured stream, one message per line")
     w.add_argument("file", nargs="?", default="-", help="capture file (default: stdin)")
@@ -80,13 +85,20 @@ async def _send(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     except DecodeError as exc:
         err.write(f"clamr: bad message: {exc}\n")
         return EXIT_USAGE
+    context = client_context(args.tls_ca) if args.tls_ca else None
+    robot = args.robot or (str(message.sender) if message.sender is not None else None)
+    if args.token is not None and robot is None:
+        raise UsageError("expected --robot or a :sender in the message to AUTHENTICATE as, found neither")
     try:
-        client = await ClamrClient.connect(host, port, keepalive_s=None)
+        client = await ClamrClient.connect(host, port, keepalive_s=None, ssl=context)
     except (OSError, ClamrError) as exc:
-        err.write(f"clamr: cannot connect to {host}:{port}: {exc}\n")
+        err.write(f"clamr: cannot connect to {host}:{port}: {tls_failure(exc) or exc}\n")
         return EXIT_CONNECTION
     async with client:
         try:
+            if args.token is not None:
+                assert robot is not None
+                await authenticate(client, robot, args.token, timeout_s=args.timeout)
             if request_kind(message) is not None:
                 replies = await client.exchange(message, timeout=args.timeout)
                 for reply in replies:

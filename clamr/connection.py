@@ -203,6 +203,11 @@ class Connection:
         return self._lines.at_eof
 
     @property
+    def mid_line(self) -> bool:
+        """True while the peer has started a line and not ended it (for a deadline against slow peers)."""
+        return self._lines.mid_line
+
+    @property
     def buffered_bytes(self) -> int:
         """Received bytes not yet turned into events (bounded by ``max_line_bytes``)."""
         return self._lines.buffered_bytes

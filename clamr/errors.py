@@ -20,6 +20,9 @@ __all__ = [
     "ClamrTimeout",
     "RequestFailed",
     "UsageError",
+    "CredentialsError",
+    "Unauthorized",
+    "SlowPeer",
 ]
 
 
@@ -91,3 +94,15 @@ class UsageError(ClamrError, ValueError):
     Not a protocol matter (nothing was sent or received); a ``ValueError``
     too, because that is what such a mistake has always been in Python.
     """
+
+
+class CredentialsError(UsageError):
+    """A certificate, key or tokens file cannot be used: missing, unreadable, or not what it should be."""
+
+
+class Unauthorized(ClamrError):
+    """A peer did not authenticate, or its credentials were refused (ours by the peer, or the peer's by us)."""
+
+
+class SlowPeer(ClamrTimeout):
+    """A peer started a line and did not finish it in time (one byte a second, a line that never ends)."""

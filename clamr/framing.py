@@ -98,6 +98,11 @@ class LineBuffer:
         return len(self._buf)
 
     @property
+    def mid_line(self) -> bool:
+        """True while a line has begun and not ended (bytes held, or a refused line being skipped)."""
+        return bool(self._buf) or self._skipping
+
+    @property
     def at_eof(self) -> bool:
         return self._eof
 

@@ -9,12 +9,14 @@ because the job runner yields to the loop every few control periods.
 from __future__ import annotations
 
 import asyncio
+import ssl
 from collections.abc import Callable, Sequence
 from contextlib import suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import warehouse_maps as wm
+from clamr.auth import TokenTable
 
 from .bbl import BehaviourLayer
 from .comms import Incoming, LinkConfig, MessageLog, PeerServer, WorkstationLink
@@ -48,6 +50,9 @@ class AgentConfig:
     noise_seed: int | None = None
     domain: str = "forklift"
     link: LinkConfig = field(default_factory=LinkConfig)
+    #: TLS and tokens on the --listen port (None: plain and open, as in the paper).
+    listen_tls: ssl.SSLContext | None = None
+    listen_tokens: TokenTable | None = None
 
 
 @dataclass(frozen=True)
@@ -118,7 +123,8 @@ class RobotAgent:
             from .comms import parse_address
 
             host, port = parse_address(self.config.listen)
-            self.server = PeerServer(host, port, self.log, self.inbox)
+            self.server = PeerServer(host, port, self.log, self.inbox, tls=self.config.listen_tls,
+                                     tokens=self.config.listen_tokens, name=self.config.robot_id)
             return await self.server.start()
         return None
 

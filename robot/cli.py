@@ -36,6 +36,7 @@ from .caps import (
     parse_size,
     ran_out_message,
 )
+from .comms.security import add_security_options
 from .errors import ResourceCapError, RobotError
 
 __all__ = ["main", "build_parser"]
@@ -80,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep retrying the workstation for S seconds (default: 20)")
     p.add_argument("--reply-timeout", type=float, default=30.0, metavar="S",
                    help="longest wait for a plan (default: 30)")
+    add_security_options(p)
     return p
 
 

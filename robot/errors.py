@@ -118,6 +118,13 @@ class ReplyTimeoutError(CommsError):
     """The workstation accepted a request but sent no answer in time."""
 
 
+class AuthenticationError(CommsError):
+    """Our certificate or token was refused, or the peer's certificate is not trusted.
+
+    Never retried: asking again with the same credentials gets the same answer.
+    """
+
+
 class CplError(RobotError):
     """A peer's message asks the Cooperative Planning Layer for something it refuses.
 

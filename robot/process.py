@@ -15,7 +15,8 @@ import warehouse_maps as wm
 from .agent import AgentConfig, JobOutcome, RobotAgent
 from .caps import CapReport, format_mib, peak_address_space_bytes, peak_rss_bytes
 from .comms import LinkConfig
-from .errors import BadTaskError, CommsError
+from .comms.security import robot_security
+from .errors import AuthenticationError, BadTaskError, CommsError
 from .lpl.terms import Atom, parse_atom
 from .summary import format_summary
 from .view import make_view
@@ -144,6 +145,13 @@ class _MemoryWatch:
 
 
 async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.WarehouseMap, tasks: list[Atom]) -> int:
+    try:
+        security = robot_security(args, args.robot_id)
+    except AuthenticationError as exc:
+        print(f"robot: error: {exc}", file=sys.stderr)
+        return 2
+    for warning in security.warnings:
+        print(f"robot: warning: {warning}", file=sys.stderr)
     config = AgentConfig(
         map_name=args.map,
         robot_id=args.robot_id,
@@ -155,7 +163,10 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
         listen=args.listen,
         realtime_factor=args.realtime,
         noise_seed=args.noise_seed,
-        link=LinkConfig(give_up_after_s=args.give_up_after, reply_timeout_s=args.reply_timeout),
+        link=LinkConfig(give_up_after_s=args.give_up_after, reply_timeout_s=args.reply_timeout,
+                        ssl=security.client_tls, token=security.token),
+        listen_tls=security.listen_tls,
+        listen_tokens=security.listen_tokens,
     )
     views: list[object] = []
 
@@ -202,6 +213,15 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
         bound = await agent.start()
         if bound is not None:
             print(f"robot listening on {bound[0]}:{bound[1]}", flush=True)
+        if agent.link is not None and (security.client_tls is not None or security.token is not None):
+            # Credentials are checked before the first job: a refusal ends the run in one line, not in retries.
+            try:
+                await agent.link.connect()
+            except AuthenticationError as exc:
+                print(f"robot: error: {exc}", file=sys.stderr)
+                return 2
+            except CommsError:
+                pass  # unreachable for now: the jobs retry, or plan on board, as without security
         view.start()
         for task in tasks:
             print_summary(await agent.run_job([task]))

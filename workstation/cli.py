@@ -75,6 +75,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--control-stack", default="256MB", help="SBCL control stack (default 256MB)")
     p.add_argument("--fork-command", help="fork: planner command line (default: python -m shop)")
     p.add_argument("--quiet", action="store_true", help="do not log requests")
+    sec = p.add_argument_group("security (see 'Running on a real network' in the README)")
+    sec.add_argument("--tls-cert", type=Path, metavar="FILE",
+                     help="serve CLAMR over TLS only, with this PEM certificate")
+    sec.add_argument("--tls-key", type=Path, metavar="FILE", help="the PEM private key of --tls-cert")
+    sec.add_argument("--tls-client-ca", type=Path, metavar="FILE",
+                     help="mutual TLS: require client certificates signed by this CA")
+    sec.add_argument("--tokens", type=Path, metavar="FILE",
+                     help="per-robot tokens, 'ROBOT-ID TOKEN' a line (# comments): every connection authenticates")
+    sec.add_argument("--max-connections-per-host", type=int, default=16, metavar="N",
+                     help="connections at once from one address (default 16)")
+    sec.add_argument("--line-deadline", type=float, default=30.0, metavar="S",
+                     help="a started line must end within S seconds, or the peer is cut (default 30)")
     return p
 
 
@@ -89,6 +101,8 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         answer_cache_count=args.answer_cache, answer_cache_bytes=args.answer_cache_bytes,
         answer_cache_age_s=args.answer_cache_age,
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
+        tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca, tokens_file=args.tokens,
+        max_connections_per_host=args.max_connections_per_host, line_deadline_s=args.line_deadline,
     )
 
 
@@ -108,6 +122,12 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
         print(f"listening on {host}:{port}", flush=True)
         server.log.notice(f"planner {server.backend.name}, domains {', '.join(server.registry.names()) or 'none'} "
                           f"from {server.registry.directory}; problem files in {server.workdir}")
+        mutual = " with client certificates" if config.tls_client_ca else ""
+        link = f"TLS{mutual}" if server.security.ssl else "plain TCP"
+        auth = f", {len(server.security.tokens)} robot tokens" if server.security.tokens is not None else ""
+        server.log.notice(f"link: {link}{auth}")
+        for warning in server.security.warnings:
+            server.log.notice(f"warning: {warning}")
         await stop.wait()
     finally:
         server.log.notice("shutting down")

@@ -65,6 +65,19 @@ class WorkstationConfig:
     max_planner_output_bytes: int = 16 * 1024 * 1024
     #: Name the workstation uses as :sender.
     name: str = "workstation"
+    #: TLS: serve CLAMR over TLS only, with this certificate and key (PEM files).
+    tls_cert: Path | None = None
+    tls_key: Path | None = None
+    #: Mutual TLS: require a client certificate signed by this CA.
+    tls_client_ca: Path | None = None
+    #: Per-robot tokens (``ROBOT-ID TOKEN`` lines): every connection authenticates first.
+    tokens_file: Path | None = None
+    #: A peer that does not authenticate this soon after connecting is refused.
+    auth_timeout_s: float = 10.0
+    #: Connections allowed at once from one address; None: no cap.
+    max_connections_per_host: int | None = 16
+    #: A line started by a peer must end within this long (against one-byte-a-second peers).
+    line_deadline_s: float = 30.0
 
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
@@ -81,3 +94,14 @@ class WorkstationConfig:
                              f"{self.answer_cache_bytes} and {self.answer_cache_age_s:g}")
         if self.sbcl_mode not in ("core", "fasl"):
             raise SetupError(f"expected --sbcl-mode core or fasl, found {self.sbcl_mode!r}")
+        if (self.tls_cert is None) != (self.tls_key is None):
+            raise SetupError("expected --tls-cert and --tls-key together, found only one")
+        if self.tls_client_ca is not None and self.tls_cert is None:
+            raise SetupError("expected --tls-cert and --tls-key with --tls-client-ca (mutual TLS is TLS first), "
+                             "found neither")
+        if self.max_connections_per_host is not None and self.max_connections_per_host < 1:
+            raise SetupError(f"expected --max-connections-per-host of at least 1, found "
+                             f"{self.max_connections_per_host}")
+        if self.line_deadline_s <= 0 or self.auth_timeout_s <= 0:
+            raise SetupError(f"expected a positive --line-deadline and auth timeout, found "
+                             f"{self.line_deadline_s:g} and {self.auth_timeout_s:g}")

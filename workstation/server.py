@@ -24,6 +24,7 @@ from typing import Any
 import clamr
 from clamr import Message, Performative, ProtocolViolation
 from clamr.aio import ClamrServer, ClamrStream, serve
+from clamr.aio.auth import admit
 from workstation.answers import RecentAnswers
 from workstation.backends import Backend, make_backend
 from workstation.config import WorkstationConfig
@@ -31,6 +32,7 @@ from workstation.limits import Dispatcher, TokenBucket
 from workstation.pipeline import PlanPipeline
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
+from workstation.security import LinkSecurity, link_security
 from workstation.stats import Stats
 from workstation.wire import plan_to_wire, to_request_value
 
@@ -46,8 +48,10 @@ class RobotConnection:
     :class:`clamr.aio.ClamrStream` handed over by :func:`clamr.aio.serve`.
     """
 
-    def __init__(self, server: WorkstationServer, stream: ClamrStream) -> None:
+    def __init__(self, server: WorkstationServer, stream: ClamrStream, robot: str | None = None) -> None:
         self.server = server
+        #: The robot this connection authenticated as (None: authentication is off).
+        self.robot = robot
         self.config = server.config
         self.stream = stream
         self.bucket = TokenBucket(self.config.rate_per_s, self.config.rate_burst)
@@ -90,6 +94,9 @@ class RobotConnection:
             while True:
                 try:
                     event = await self.stream.next_event()
+                except clamr.SlowPeer as exc:
+                    await self.fail(None, "limit", str(exc))
+                    break
                 except clamr.ClamrTimeout:
                     break
                 if isinstance(event, clamr.ConnectionClosed):
@@ -171,6 +178,9 @@ class WorkstationServer:
                                      stats=self.stats, answers=self.answers, request_log=self.log,
                                      workdir=self.workdir)
         self._server: ClamrServer | None = None
+        self.security = LinkSecurity()
+        #: Connections refused because they did not authenticate, or presented a wrong token.
+        self.unauthorized = 0
         self.shutting_down = False
         self.host = config.host
         self.port = config.port
@@ -185,11 +195,16 @@ class WorkstationServer:
     async def start(self) -> tuple[str, int]:
         """Start the backend, then listen. Returns the bound host and port."""
         try:
+            self.security = link_security(self.config)  # its warnings are the caller's to show
             await self.backend.start()
             self._server = await serve(self._accept, self.config.host, self.config.port,
                                        read_timeout_s=self.config.idle_timeout_s,
                                        write_timeout_s=self.config.write_timeout_s,
-                                       max_line_bytes=self.config.max_line_bytes)
+                                       max_line_bytes=self.config.max_line_bytes,
+                                       ssl=self.security.ssl,
+                                       max_per_host=self.config.max_connections_per_host,
+                                       line_deadline_s=self.config.line_deadline_s,
+                                       name=self.config.name)
         except BaseException:
             await self.backend.close()
             self._remove_workdir()
@@ -200,7 +215,15 @@ class WorkstationServer:
     async def _accept(self, stream: ClamrStream) -> None:
         if self.shutting_down:
             return  # serve() closes the stream
-        await RobotConnection(self, stream).run()
+        robot = None
+        if self.security.tokens is not None:
+            # Nothing the peer sends is read, planned or written before it has authenticated.
+            robot = await admit(stream, self.security.tokens, next_id=lambda: f"ws-{next(self.message_ids)}",
+                                sender=self.config.name, timeout_s=self.config.auth_timeout_s)
+            if robot is None:
+                self.unauthorized += 1
+                return
+        await RobotConnection(self, stream, robot).run()
 
     async def serve_forever(self) -> None:
         assert self._server is not None, "start() first"

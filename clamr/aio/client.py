@@ -13,6 +13,7 @@ import contextlib
 import dataclasses
 import itertools
 from collections.abc import Callable
+from ssl import SSLContext
 from types import TracebackType
 
 from ..codec import DEFAULT_MAX_DEPTH
@@ -91,11 +92,19 @@ class ClamrClient:
         write_timeout_s: float | None = None,
         observer: Observer | None = None,
         on_incoming: Callable[[Event], None] | None = None,
+        ssl: SSLContext | None = None,
+        server_hostname: str | None = None,
     ) -> ClamrClient:
-        """Open a TCP connection and wrap it."""
+        """Open a TCP connection (TLS with ``ssl``, see :mod:`clamr.aio.tls`) and wrap it.
+
+        Over TLS the server's certificate must name ``server_hostname``
+        (default: ``host``); the timeout covers the handshake too.
+        """
+        tls = {"ssl": ssl, "server_hostname": server_hostname or host} if ssl is not None else {}
         try:
             reader, writer = await asyncio.wait_for(
-                asyncio.open_connection(host, port, limit=max_line_bytes + 2), connect_timeout_s
+                asyncio.open_connection(host, port, limit=max_line_bytes + 2, **tls),  # type: ignore[arg-type]
+                connect_timeout_s,
             )
         except TimeoutError:
             raise ClamrTimeout(f"expected to connect to {host}:{port} within {connect_timeout_s} s") from None

@@ -20,7 +20,7 @@ from typing import Any, Final, Literal, Protocol
 
 from ..codec import DEFAULT_MAX_DEPTH
 from ..connection import Connection, ConnectionClosed, Event, NeedData
-from ..errors import ClamrConnectionClosed, ClamrTimeout
+from ..errors import ClamrConnectionClosed, ClamrTimeout, SlowPeer
 from ..framing import DEFAULT_MAX_LINE_BYTES
 from ..model import AnyMessage, Conditional, Message, Sequence
 
@@ -105,6 +105,11 @@ class ClamrStream:
     dropped (:meth:`abort`) and ``send`` raises
     :class:`~clamr.ClamrConnectionClosed`.  ``observer`` (settable later)
     sees every message in and out.
+
+    ``line_deadline_s`` bounds how long a line may take from its first byte
+    to its end, whatever the read timeout: a peer that trickles one byte a
+    second keeps the read timeout happy but not this, and ``next_event``
+    raises :class:`~clamr.SlowPeer`.
     """
 
     def __init__(
@@ -118,12 +123,17 @@ class ClamrStream:
         max_depth: int = DEFAULT_MAX_DEPTH,
         read_chunk_bytes: int = DEFAULT_READ_CHUNK_BYTES,
         observer: Observer | None = None,
+        line_deadline_s: float | None = None,
     ) -> None:
         self.reader = reader
         self.writer = writer
         self.read_timeout_s = read_timeout_s
         self.write_timeout_s = write_timeout_s
         self.observer = observer
+        self.line_deadline_s = line_deadline_s
+        self._line_started: float | None = None
+        #: Why the last read failed (a reset, a TLS alert), when it did: the stream then reads as ended.
+        self.read_error: OSError | None = None
         self.connection = Connection(max_line_bytes=max_line_bytes, max_depth=max_depth)
         self._chunk = read_chunk_bytes
         self._write_lock = asyncio.Lock()
@@ -145,18 +155,46 @@ class ClamrStream:
         while True:
             event = conn.next_event()
             if not isinstance(event, NeedData):
+                self._line_started = None
                 if self.observer is not None and isinstance(event, (Message, Sequence, Conditional)):
                     self.observer("in", event)
                 return event
+            timeout, slow = self.read_timeout_s, False
+            if self.line_deadline_s is not None:
+                timeout, slow = self._line_timeout()
             try:
                 # asyncio.timeout, not wait_for: no extra task and loop pass per read.
-                async with asyncio.timeout(self.read_timeout_s):
+                async with asyncio.timeout(timeout):
                     data = await self.reader.read(self._chunk)
             except TimeoutError:
+                if slow:
+                    raise self._too_slow() from None
                 raise ClamrTimeout(f"expected data within {self.read_timeout_s} s, found silence") from None
-            except (ConnectionError, OSError):
+            except OSError as exc:  # ConnectionError and ssl.SSLError among them
+                self.read_error = exc
                 data = b""
             conn.receive_data(data)
+
+    def _line_timeout(self) -> tuple[float | None, bool]:
+        """The timeout for the next read, and whether it is the started line's deadline (not the idle one)."""
+        assert self.line_deadline_s is not None
+        if not self.connection.mid_line:
+            self._line_started = None
+            return self.read_timeout_s, False
+        now = asyncio.get_running_loop().time()
+        if self._line_started is None:
+            self._line_started = now
+        left = self._line_started + self.line_deadline_s - now
+        if left <= 0:
+            raise self._too_slow()
+        if self.read_timeout_s is None or left < self.read_timeout_s:
+            return left, True
+        return self.read_timeout_s, False
+
+    def _too_slow(self) -> SlowPeer:
+        held = self.connection.buffered_bytes
+        return SlowPeer(f"expected a started line to end within {self.line_deadline_s:g} s, found "
+                        f"{held} bytes and no line feed yet; a peer this slow is cut")
 
     def __aiter__(self) -> AsyncIterator[Event]:
         return self._iterate()

@@ -22,12 +22,15 @@ import errno
 import itertools
 import secrets
 import socket
+import ssl
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
-from clamr import Message
+from clamr import Message, Unauthorized
+from clamr.aio.auth import authenticate
+from clamr.aio.tls import tls_failure
 
-from ..errors import CommsError, WorkstationUnreachableError
+from ..errors import AuthenticationError, CommsError, WorkstationUnreachableError
 from .backoff import Backoff
 from .log import MessageLog
 from .peer import Incoming, LinkLostError, Peer
@@ -76,6 +79,9 @@ class LinkConfig:
     backoff: Backoff = field(default_factory=Backoff)
     #: How many times one request is sent again after its link was lost.
     max_resends: int = 8
+    #: TLS towards the workstation (None: plain TCP), and the token to AUTHENTICATE with (None: none sent).
+    ssl: ssl.SSLContext | None = None
+    token: str | None = None
 
 
 class _Outage:
@@ -160,9 +166,12 @@ class WorkstationLink:
             index = (self._preferred + k) % count
             host, port = self._endpoints[index]
             name = self.addresses[index]
+            tls = {"ssl": self.config.ssl, "server_hostname": host} if self.config.ssl is not None else {}
             try:
-                reader, writer = await asyncio.wait_for(asyncio.open_connection(host, port),
+                reader, writer = await asyncio.wait_for(asyncio.open_connection(host, port, **tls),  # type: ignore[arg-type]
                                                         self.config.connect_timeout_s)
+            except ssl.SSLError as exc:  # an untrusted certificate: trying again would not change it
+                raise AuthenticationError(f"workstation {name}: {tls_failure(exc)}; check --tls-ca") from exc
             except (TimeoutError, OSError) as exc:
                 self.failed_attempts += 1
                 reason = connect_error_reason(exc, self.config.connect_timeout_s)
@@ -175,6 +184,8 @@ class WorkstationLink:
             self._preferred = index
             self.peer = Peer.over(reader, writer, f"workstation {name}", self.log, self.inbox)
             self.peer_address = name
+            if self.config.token is not None:
+                await self._authenticate(self.peer)
             if failures:
                 self.notify(f"workstation {', '.join(failures)} unreachable; using {name}")
             elif outage.attempts:
@@ -184,6 +195,22 @@ class WorkstationLink:
         outage.attempts += 1
         outage.last_error = ", ".join(failures) if count > 1 else outage.last_error
         return None
+
+    async def _authenticate(self, peer: Peer) -> None:
+        """AUTHENTICATE before anything else; a refusal is final (never retried)."""
+        assert self.config.token is not None
+        try:
+            await authenticate(peer.client, self.robot_id, self.config.token, timeout_s=self.config.reply_timeout_s)
+        except Unauthorized as exc:
+            await self._drop(peer)
+            why = peer.tls_failure
+            if why is None and peer.messages_in == 0 and self.config.ssl is not None:
+                # A workstation answers every AUTHENTICATE, if only to refuse it; closing a fresh TLS
+                # connection unanswered is what its TLS layer does to a client certificate it does not accept.
+                why = "it closed the TLS connection without answering AUTHENTICATE, as it does when it does not " \
+                      "accept our client certificate"
+            raise AuthenticationError(f"{peer.name} refused the connection: {why}; check --tls-cert and --tls-key"
+                                      if why else f"{peer.name}: {exc}") from exc
 
     async def _wait_to_retry(self, outage: _Outage) -> None:
         """Say why and how long until the next attempt, and wait; give up past the outage's patience."""
@@ -222,6 +249,9 @@ class WorkstationLink:
                 return await peer.request(message, timeout)
             except LinkLostError as exc:
                 await self._drop(peer)
+                if peer.tls_failure is not None and peer.messages_in == 0:
+                    raise AuthenticationError(f"{peer.name} refused the connection: {peer.tls_failure}; check "
+                                              "--tls-cert and --tls-key") from exc
                 if resends >= self.config.max_resends:
                     raise CommsError(f"expected an answer to {message.id}, found the link lost "
                                      f"{resends + 1} times before it came (last: {exc})") from exc

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from clamr import AnyMessage, Message, Performative, encode_text
+from clamr.auth import redacted
 
 __all__ = ["MessageRecord", "MessageLog"]
 
@@ -44,7 +45,8 @@ class MessageLog:
     def note(self, direction: Direction, peer: str, message: AnyMessage) -> MessageRecord:
         perf = message.performative.value if isinstance(message, Message) else type(message).__name__.upper()
         action = message.action_name if isinstance(message, Message) else None
-        record = MessageRecord(direction, peer, encode_text(message), perf, action, time.time())
+        # A token never reaches a log or a view.
+        record = MessageRecord(direction, peer, encode_text(redacted(message)), perf, action, time.time())
         self.records.append(record)
         if direction == "out":
             self.sent += 1

@@ -25,6 +25,7 @@ from clamr import (
     Sequence,
 )
 from clamr.aio import ClamrClient, ClamrStream, Direction
+from clamr.aio.tls import tls_failure
 from clamr.connection import Event
 
 from ..errors import CommsError, ReplyTimeoutError
@@ -87,6 +88,12 @@ class Peer:
     @property
     def closed(self) -> bool:
         return self.client.closed
+
+    @property
+    def tls_failure(self) -> str | None:
+        """Why the connection's TLS ended it (a refused client certificate, ...), if that is what happened."""
+        error = self.client.stream.read_error
+        return tls_failure(error) if error is not None else None
 
     def _observe(self, direction: Direction, message: AnyMessage) -> None:
         if direction == "in":

@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import asyncio
 import itertools
+import ssl
 
 from clamr.aio import ClamrServer, ClamrStream, serve
+from clamr.aio.auth import admit
+from clamr.auth import TokenTable
 
 from .log import MessageLog
 from .peer import Incoming, Peer
@@ -22,7 +25,11 @@ __all__ = ["PeerServer"]
 class PeerServer:
     """Accept CLAMR connections on a loopback (or any) address."""
 
-    def __init__(self, host: str, port: int, log: MessageLog, inbox: asyncio.Queue[Incoming]) -> None:
+    def __init__(self, host: str, port: int, log: MessageLog, inbox: asyncio.Queue[Incoming], *,
+                 tls: ssl.SSLContext | None = None, tokens: TokenTable | None = None, name: str | None = None) -> None:
+        self.tls = tls
+        self.tokens = tokens
+        self.name = name
         self.host = host
         self.port = port
         self.log = log
@@ -34,12 +41,21 @@ class PeerServer:
     async def start(self) -> tuple[str, int]:
         """Start listening; returns the bound (host, port) (port 0 picks a free one)."""
         # Peers may stay quiet for as long as they like: no read timeout.
-        self._server = await serve(self._accept, self.host, self.port, read_timeout_s=None)
+        self._server = await serve(self._accept, self.host, self.port, read_timeout_s=None, ssl=self.tls,
+                                   max_per_host=16, line_deadline_s=30.0, name=self.name)
         self.host, self.port = self._server.host, self._server.port
         return self.host, self.port
 
     async def _accept(self, stream: ClamrStream) -> None:
-        peer = Peer(stream, f"peer{next(self._n)}", self.log, self.inbox)
+        number = next(self._n)
+        if self.tokens is not None:
+            # Like the workstation: a peer that does not authenticate first is answered and let go, unheard.
+            ids = itertools.count(1)
+            robot = await admit(stream, self.tokens, next_id=lambda: f"{self.name or 'robot'}-a{number}-{next(ids)}",
+                                sender=self.name)
+            if robot is None:
+                return
+        peer = Peer(stream, f"peer{number}", self.log, self.inbox)
         self.peers.append(peer)
         try:
             await peer.wait_closed()

@@ -1,0 +1,90 @@
+"""The AUTHENTICATE exchange on a live connection: :func:`admit` serves it, :func:`authenticate` asks.
+
+The messages and the token check are :mod:`clamr.auth`'s; this module only
+runs them on a stream, with a deadline, so that a peer which says nothing,
+says something else first, or presents a wrong token is answered
+``INFORM FAILURE :code unauthorized`` and let go before anything it sent is
+acted on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ..auth import UNAUTHORIZED, TokenTable, inform_authenticated, presented_credentials, request_authenticate
+from ..connection import ConnectionClosed
+from ..constructors import acknowledge, inform_failure
+from ..errors import ClamrConnectionClosed, ClamrError, ClamrTimeout, Unauthorized
+from ..model import Message
+from .client import ClamrClient
+from .stream import ClamrStream
+
+__all__ = ["admit", "authenticate"]
+
+
+async def admit(stream: ClamrStream, tokens: TokenTable, *, next_id: Callable[[], str],
+                sender: str | None = None, timeout_s: float = 10.0) -> str | None:
+    """Read the peer's first message; the robot id when it authenticates, None when it was refused.
+
+    A refused peer has been told why; the caller closes the connection and
+    reads nothing more from it.
+    """
+    saved, stream.read_timeout_s = stream.read_timeout_s, timeout_s
+    try:
+        event = await stream.next_event()
+    except ClamrTimeout:
+        await _refuse(stream, None, next_id, sender,
+                      f"expected AUTHENTICATE within {timeout_s:g} s of connecting, found silence")
+        return None
+    finally:
+        stream.read_timeout_s = saved
+    if isinstance(event, ConnectionClosed):
+        return None
+    credentials = presented_credentials(event)
+    owed = event if isinstance(event, Message) and _owed(stream, event) else None
+    if credentials is None:
+        found = (f"{event.performative.value} {event.action.name if event.action else ''}".rstrip()
+                 if isinstance(event, Message) else type(event).__name__)
+        await _refuse(stream, owed, next_id, sender,
+                      f"expected REQUEST AUTHENTICATE :params (:robot ID :token \"...\") first, found {found}")
+        return None
+    robot, token = credentials
+    if not tokens.check(robot, token):
+        await _refuse(stream, owed, next_id, sender, f"expected a token this workstation knows for {robot}, "
+                                                     "found another; check the robot's token file")
+        return None
+    assert isinstance(event, Message)
+    try:
+        await stream.send(acknowledge(event, id=next_id(), sender=sender))
+        await stream.send(inform_authenticated(event, robot, id=next_id(), sender=sender))
+    except ClamrConnectionClosed:
+        return None
+    return robot
+
+
+def _owed(stream: ClamrStream, message: Message) -> bool:
+    return message.id is not None and message.id in stream.connection.owed
+
+
+async def _refuse(stream: ClamrStream, to: Message | None, next_id: Callable[[], str], sender: str | None,
+                  detail: str) -> None:
+    try:
+        await stream.send(inform_failure(to, reason=f"{UNAUTHORIZED}: {detail}", id=next_id(), sender=sender,
+                                         code=UNAUTHORIZED))
+    except ClamrError:
+        pass
+
+
+async def authenticate(client: ClamrClient, robot: str, token: str, *, timeout_s: float = 10.0) -> None:
+    """Send AUTHENTICATE as the first message; raise :class:`~clamr.Unauthorized` when it is refused."""
+    try:
+        reply = await client.request(request_authenticate(robot, token, sender=robot), timeout=timeout_s)
+    except ClamrConnectionClosed as exc:
+        raise Unauthorized(f"expected the peer to answer AUTHENTICATE for {robot}, found the connection "
+                           f"closed ({exc})") from exc
+    if reply.is_failure:
+        reason = reply.params.get("reason")
+        raise Unauthorized(f"expected the peer to accept {robot}'s token, found it refused: "
+                           f"{reason if isinstance(reason, str) else 'no reason given'}")
+    if reply.action is None or not reply.action.is_("authenticate"):
+        raise Unauthorized(f"expected INFORM AUTHENTICATE in answer, found {reply.action}")
