@@ -6,6 +6,9 @@
 #   docker compose --profile sbcl up --build --abort-on-container-exit --exit-code-from robot-sbcl robot-sbcl
 # and through HAProxy in front of two workstation replicas (deploy/haproxy/haproxy.cfg):
 #   docker compose --profile replicas up --build --abort-on-container-exit --exit-code-from robot-replicas robot-replicas
+# and over TLS with client certificates and per-robot tokens (make them first with
+# deploy/tls/make-certs.sh; see "Running on a real network" in the README):
+#   docker compose --profile tls up --build --abort-on-container-exit --exit-code-from robot-tls robot-tls
 # (plain `docker compose up` leaves the workstation running after the job).
 # Every service that runs the project's image can build it.
 services:
@@ -138,3 +141,59 @@ services:
       - 128M
     mem_limit: 128m
     memswap_limit: 128m
+
+  # The link made private: TLS with client certificates, and a token per robot.
+  # Certificates come read-only from a volume (deploy/tls/make-certs.sh fills
+  # ${KHEPERA_TLS_DIR:-./deploy/tls/out}); the tokens file is a compose secret.
+  workstation-tls:
+    profiles: ["tls"]
+    build:
+      context: .
+      target: base
+    image: khepera-shop:latest
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded",
+              "--tls-cert", "/run/tls/workstation.pem", "--tls-key", "/run/tls/workstation.key",
+              "--tls-client-ca", "/run/tls/ca.pem", "--tokens", "/run/secrets/tokens"]
+    volumes:
+      - ${KHEPERA_TLS_DIR:-./deploy/tls/out}:/run/tls:ro
+    secrets:
+      - tokens
+    expose:
+      - "7777"
+
+  robot-tls:
+    profiles: ["tls"]
+    build:
+      context: .
+      target: base
+    image: khepera-shop:latest
+    depends_on:
+      - workstation-tls
+    command:
+      - robot
+      - --map
+      - forklift
+      - --workstation
+      - workstation-tls:7777
+      - --task
+      - (unload robot1 block1 node11)
+      - --mem-limit
+      - 128M
+      - --tls-ca
+      - /run/tls/ca.pem
+      - --tls-cert
+      - /run/tls/robot1.pem
+      - --tls-key
+      - /run/tls/robot1.key
+      - --token-file
+      - /run/secrets/tokens
+    volumes:
+      - ${KHEPERA_TLS_DIR:-./deploy/tls/out}:/run/tls:ro
+    secrets:
+      - tokens
+    mem_limit: 128m
+    memswap_limit: 128m
+
+secrets:
+  tokens:
+    file: ${KHEPERA_TLS_DIR:-./deploy/tls/out}/tokens

@@ -47,6 +47,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="for a non-request: seconds to keep printing whatever arrives")
     s.add_argument("--pretty", action="store_true", help="print replies over several lines")
     s.add_argument("--tls-ca", metavar="FILE", help="use TLS, trusting the peer's certificate if this CA signed it")
+    s.add_argument("--tls-cert", metavar="FILE", help="with --tls-ca: present this client certificate")
+    s.add_argument("--tls-key", metavar="FILE", help="the private key of --tls-cert")
     s.add_argument("--token", help="AUTHENTICATE with this token first (as --robot, default: the message's :sender)")
     s.add_argument("--robot", help="the robot id to AUTHENTICATE as (default: the message's :sender)")
 
@@ -85,7 +87,9 @@ async def _send(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     except DecodeError as exc:
         err.write(f"clamr: bad message: {exc}\n")
         return EXIT_USAGE
-    context = client_context(args.tls_ca) if args.tls_ca else None
+    if (args.tls_cert or args.tls_key) and not args.tls_ca:
+        raise UsageError("expected --tls-ca with --tls-cert and --tls-key, found none")
+    context = client_context(args.tls_ca, args.tls_cert, args.tls_key) if args.tls_ca else None
     robot = args.robot or (str(message.sender) if message.sender is not None else None)
     if args.token is not None and robot is None:
         raise UsageError("expected --robot or a :sender in the message to AUTHENTICATE as, found neither")

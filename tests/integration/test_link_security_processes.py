@@ -168,6 +168,29 @@ def test_the_robots_listen_port_takes_tls_and_tokens(pki: Pki, tmp_path: Path) -
         assert refused.returncode == 3 and "Traceback" not in refused.stderr
         plain = run("-m", "clamr", "send", f"127.0.0.1:{port}", query, "--timeout", "5")
         assert plain.returncode == 3
+        cert = ["--tls-ca", str(pki.ca), "--tls-cert", str(pki.client_cert), "--tls-key", str(pki.client_key)]
+        wrong = run("-m", "clamr", "send", f"localhost:{port}", query, *cert, "--token", "op-token-78")
+        assert wrong.returncode == 3 and "unauthorized" in wrong.stderr
+        ok = run("-m", "clamr", "send", f"localhost:{port}", query, *cert, "--token", "op-token-77")
+        assert ok.returncode == 0 and ":in-reply-to q1" in ok.stdout, (ok.stdout, ok.stderr)
     finally:
         proc.terminate()
         proc.wait(30)
+
+
+def test_the_deploy_script_makes_certificates_and_tokens_that_work(tmp_path: Path) -> None:
+    if OPENSSL is None:
+        pytest.skip(OPENSSL_MISSING)
+    out = tmp_path / "tls"
+    script = Path(__file__).resolve().parents[2] / "deploy" / "tls" / "make-certs.sh"
+    made = subprocess.run(["bash", str(script), str(out), "localhost", "robot1"], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert made.returncode == 0, made.stderr
+    assert (out / "tokens").stat().st_mode & 0o077 == 0
+    token = (out / "tokens").read_text(encoding="utf-8").split()[1]
+    with start_workstation_process(["--tls-cert", str(out / "workstation.pem"), "--tls-key",
+                                    str(out / "workstation.key"), "--tokens", str(out / "tokens")]) as ws:
+        ok = run("-m", "clamr", "send", f"localhost:{ws.port}", "(QUERY :sender robot1 :id q1 :action STATUS)",
+                 "--tls-ca", str(out / "ca.pem"), "--token", token)
+        assert ok.returncode == 0, ok.stderr
+        assert "warning" not in ws.stderr_text()

@@ -14,8 +14,10 @@ exactly these rows.
 from __future__ import annotations
 
 import re
+import shutil
 import socket
 import ssl
+import subprocess
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -172,7 +174,7 @@ def test_sbcl_never_evaluates_what_a_robot_sends(planner_ws: tuple[WorkstationPr
     """A request that would create a file if any part of it were evaluated, in every place a value can go."""
     ws, workdir = planner_ws
     marker = tmp_path / "evaluated"
-    form = f'(with-open-file (s "{marker}" :direction :output :if-does-not-exist :create))'
+    form = eval_form(marker)
     attempts = [
         request(id="e1", tasks=f"(unload robot1 #.{form} node11)"),
         request(id="e2", state=f"(at robot1 #.{form})"),
@@ -193,6 +195,21 @@ def test_sbcl_never_evaluates_what_a_robot_sends(planner_ws: tuple[WorkstationPr
         link.close()
     assert not marker.exists()
     assert not any(str(marker) in p.read_text() for p in workdir.iterdir())
+
+
+def eval_form(marker: Path) -> str:
+    return f'(with-open-file (s "{marker}" :direction :output :if-does-not-exist :create))'
+
+
+@pytest.mark.skipif(shutil.which("sbcl") is None, reason="SBCL is not on PATH: the payload's control needs it")
+def test_the_payload_is_live_sbcl_reading_it_does_create_the_file(tmp_path: Path) -> None:
+    """The control for the test above: handed to SBCL's reader directly, the same text creates the file."""
+    marker = tmp_path / "evaluated"
+    text = "#." + eval_form(marker)
+    lisp = text.replace("\\", "\\\\").replace('"', '\\"')
+    subprocess.run([str(shutil.which("sbcl")), "--non-interactive", "--no-sysinit", "--no-userinit",
+                    "--eval", f'(read-from-string "{lisp}")'], capture_output=True, timeout=120, check=True)
+    assert marker.exists()
 
 
 # ------------------------------------------------------------------ link rows (TLS, tokens, limits)
@@ -372,5 +389,6 @@ def table_rows() -> list[TableRow]:
 def test_the_table_in_the_docs_lists_exactly_the_rows_tested() -> None:
     documented = {row.id: row.backends for row in table_rows()}
     tested = {**{r: "all backends" for r in REQUEST_ROWS}, "endless-line": "all backends",
+              "payload-is-live": "sbcl",
               "sbcl-never-evaluates": "all backends", **{r: "link" for r in LINK_ROWS}}
     assert documented == tested

@@ -93,3 +93,18 @@ def test_the_documented_compose_commands_end_when_the_robot_is_done() -> None:
             assert robot["command"][0] == "robot", f"{source.name}: {command}"
             profiles = robot.get("profiles", [])
             assert all(f"--profile {p}" in command for p in profiles), f"{source.name}: {command}"
+
+
+def test_tls_profile_takes_certificates_from_a_volume_and_tokens_as_a_secret() -> None:
+    data = compose()
+    assert data["secrets"]["tokens"]["file"].endswith("/tokens")
+    for name in ("workstation-tls", "robot-tls"):
+        service = data["services"][name]
+        assert service["profiles"] == ["tls"] and service["secrets"] == ["tokens"]
+        assert any(volume.endswith(":/run/tls:ro") for volume in service["volumes"])
+    ws = data["services"]["workstation-tls"]["command"]
+    assert ws[ws.index("--tokens") + 1] == "/run/secrets/tokens" and "--tls-client-ca" in ws
+    robot = data["services"]["robot-tls"]["command"]
+    assert robot[robot.index("--token-file") + 1] == "/run/secrets/tokens"
+    assert robot[robot.index("--workstation") + 1] == "workstation-tls:7777"
+    assert "deploy/tls/out/" in (ROOT / ".gitignore").read_text()  # the keys made for it are never committed
