@@ -257,26 +257,26 @@ def authenticated(ws: WorkstationProcess, pki: Pki, patience_s: float = 0.0) -> 
         return link
 
 
-def row_tls_handshake_garbage(ws: WorkstationProcess, pki: Pki) -> None:
+def no_clamr_word_for(ws: WorkstationProcess, data: bytes) -> None:
+    """Send ``data`` on a plain socket to the TLS port: it is closed with at most a TLS alert, never a reply."""
     raw = socket.create_connection((ws.host, ws.port), timeout=30)
-    raw.sendall(b"\x16\x03\x01\x00\x05hello" + bytes(range(256)) * 4)
+    raw.sendall(data)
+    reply = b""
     try:
-        reply = raw.recv(4096)
+        while chunk := raw.recv(4096):  # until the workstation closes
+            reply += chunk
     except ConnectionError:
-        reply = b""
+        pass
     raw.close()
-    assert b"INFORM" not in reply
+    assert b"INFORM" not in reply and b"ACK-LEDGE" not in reply
+
+
+def row_tls_handshake_garbage(ws: WorkstationProcess, pki: Pki) -> None:
+    no_clamr_word_for(ws, b"\x16\x03\x01\x00\x05hello" + bytes(range(256)) * 4)
 
 
 def row_plain_tcp_to_tls(ws: WorkstationProcess, pki: Pki) -> None:
-    raw = socket.create_connection((ws.host, ws.port), timeout=30)
-    raw.sendall(request(id="p1"))
-    try:
-        reply = raw.recv(4096)
-    except ConnectionError:
-        reply = b""
-    raw.close()
-    assert b"INFORM" not in reply
+    no_clamr_word_for(ws, request(id="p1"))
 
 
 def row_no_authenticate(ws: WorkstationProcess, pki: Pki) -> None:
