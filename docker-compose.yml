@@ -84,7 +84,9 @@ services:
       context: .
       target: base
     image: khepera-shop:latest
-    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
+    # Behind HAProxy every robot has the proxy's address: no per-address cap here.
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded",
+              "--max-connections-per-host", "0"]
     expose:
       - "7777"
     healthcheck:
@@ -99,7 +101,9 @@ services:
       context: .
       target: base
     image: khepera-shop:latest
-    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded"]
+    # Behind HAProxy every robot has the proxy's address: no per-address cap here.
+    command: ["workstation", "--host", "0.0.0.0", "--port", "7777", "--planner", "embedded",
+              "--max-connections-per-host", "0"]
     expose:
       - "7777"
     healthcheck:

@@ -177,7 +177,7 @@ def run_backend(label: str, cli_args: list[str], registry: Path, problems: dict[
                 connections: list[int], duration_s: float, max_requests: int | None) -> list[Cell]:
     cells = []
     args = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
-            "--timeout", "120", "--quiet", *cli_args]
+            "--timeout", "120", "--quiet", "--max-connections-per-host", "0", *cli_args]
     with start_workstation_process(args) as ws:
         for problem, params in problems.items():
             for n in connections:

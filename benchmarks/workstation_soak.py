@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         (domains / "soak.lisp").write_text(SOAK_DOMAIN)
         server_args = ["--planner", "embedded", "--concurrency", str(args.concurrency), "--domains", str(domains),
                        "--workdir", str(workdir), "--quiet", "--rate", "100000", "--burst", "100000",
-                       "--answer-cache", str(args.answer_cache)]
+                       "--answer-cache", str(args.answer_cache), "--max-connections-per-host", "0"]
         with start_workstation_process(server_args) as ws:
             pid = ws.process.pid
             warm = Tally()

@@ -84,7 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     sec.add_argument("--tokens", type=Path, metavar="FILE",
                      help="per-robot tokens, 'ROBOT-ID TOKEN' a line (# comments): every connection authenticates")
     sec.add_argument("--max-connections-per-host", type=int, default=16, metavar="N",
-                     help="connections at once from one address (default 16)")
+                     help="connections at once from one address (default 16; 0: no cap, e.g. behind a proxy, "
+                          "where every robot has the proxy's address)")
     sec.add_argument("--line-deadline", type=float, default=30.0, metavar="S",
                      help="a started line must end within S seconds, or the peer is cut (default 30)")
     return p
@@ -102,7 +103,7 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         answer_cache_age_s=args.answer_cache_age,
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
         tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca, tokens_file=args.tokens,
-        max_connections_per_host=args.max_connections_per_host, line_deadline_s=args.line_deadline,
+        max_connections_per_host=args.max_connections_per_host or None, line_deadline_s=args.line_deadline,
     )
 
 
