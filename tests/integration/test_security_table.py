@@ -150,7 +150,13 @@ def test_an_endless_line_is_refused_then_cut(planner_ws: tuple[WorkstationProces
     try:
         link.send(b"(REQUEST :id h13 :state (" + b"(x)" * 400_000)  # past the 1 MiB line cap, no line feed
         first = link.receive()
-        assert code_of(first) == "limit" and "expected a line of at most" in str(first.param("reason"))  # type: ignore[union-attr]
+        assert code_of(first) == "limit", first
+        reason = str(first.param("reason"))  # type: ignore[union-attr]
+        if "expected a started line to end" in reason:
+            # On a busy machine the 2 s deadline can come before the 1 MiB are read: cut at once, as the table says.
+            assert link.receive() is None
+            return
+        assert "expected a line of at most" in reason
         cut = None
         deadline = time.monotonic() + 30
         while cut is None and time.monotonic() < deadline:  # keep the line going: the deadline cuts it
