@@ -13,6 +13,8 @@ __all__ = [
     "WorldError",
     "MapGeometryError",
     "UnknownNodeError",
+    "WorldLinkError",
+    "FleetError",
     "RenderError",
     "BehaviourError",
     "UnknownPobError",
@@ -39,6 +41,14 @@ class RenderError(WorldError):
 
 class UnknownNodeError(WorldError):
     """A node (or robot or cargo id) named by the caller is not on the map."""
+
+
+class WorldLinkError(WorldError):
+    """The tick link between the world process and a robot broke or carried something malformed."""
+
+
+class FleetError(RobotError):
+    """A fleet (several robots in one world) cannot be set up or run as asked."""
 
 
 class BehaviourError(RobotError):
@@ -104,6 +114,10 @@ class PlanLibraryError(LplError):
 
 class UnknownDomainError(LplError):
     """The robot knows no re-planning and recovery policy for a planning domain."""
+
+
+class BindingFileError(LplError):
+    """A binding file (which operator becomes which POBs) cannot be read; names file, line and column."""
 
 
 class CommsError(RobotError):
@@ -172,6 +186,7 @@ __all__ += [
     "NoPlanError",
     "PlanLibraryError",
     "UnknownDomainError",
+    "BindingFileError",
     "CommsError",
     "WorkstationUnreachableError",
     "ReplyTimeoutError",

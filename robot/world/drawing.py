@@ -29,7 +29,7 @@ from .world import World
 
 __all__ = [
     "Box", "Fill", "Label", "Leg", "Arrow", "Marker", "LegendEntry", "Drawing", "draw_world", "path_legs",
-    "picture_bytes",
+    "picture_bytes", "scene_pixels", "legend_entries",
     "TRAJECTORY_RGB", "LANE_SPACING_PX", "PATH_WIDTH_PX",
 ]
 
@@ -359,14 +359,7 @@ def draw_world(world: World, px_per_m: float = 400.0, margin_m: float = 0.05, ti
     over the floor's tape and the obstacles.
     """
     plan = world.plan
-    rects = [*world.floor.rects, *(o.rect for o in plan.obstacles)]
-    x0 = min(r.min_x for r in rects) - margin_m
-    y1 = max(r.max_y for r in rects) + margin_m
-    width = round((max(r.max_x for r in rects) + margin_m - x0) * px_per_m)
-    scene_height = round((y1 - (min(r.min_y for r in rects) - margin_m)) * px_per_m)
-
-    def px(x: float, y: float) -> Point:
-        return (x - x0) * px_per_m, (y1 - y) * px_per_m
+    px, width, scene_height = scene_pixels(world, px_per_m, margin_m)
 
     def box_m(min_x: float, min_y: float, max_x: float, max_y: float) -> Box:
         (left, top), (right, bottom) = px(min_x, max_y), px(max_x, min_y)
@@ -423,10 +416,24 @@ def draw_world(world: World, px_per_m: float = 400.0, margin_m: float = 0.05, ti
     explained += [("fill", OBSTACLE_RGB.get(k, OTHER_OBSTACLE_RGB), k) for k in kinds]
     if boxes:
         explained.append(("fill", BOX_RGB, "box"))
-    legend = _legend(explained, band_top + text_size(heading, TEXT_SCALE)[1] + _BAND_PAD_PX, width)
+    legend = legend_entries(explained, band_top + text_size(heading, TEXT_SCALE)[1] + _BAND_PAD_PX, width)
     height = round(max(e.swatch.bottom for e in legend) + _BAND_PAD_PX)
     return Drawing(width, height, scene_height, FLOOR_RGB, tuple(fills), tuple(legs), tuple(_arrows(legs)),
                    tuple(markers), tuple(labels), tuple(legend))
+
+
+def scene_pixels(world: World, px_per_m: float, margin_m: float) -> tuple[Callable[[float, float], Point], int, int]:
+    """The scene's metres-to-pixels map, its width and its height: the floor's tape and the obstacles, with a margin."""
+    rects = [*world.floor.rects, *(o.rect for o in world.plan.obstacles)]
+    x0 = min(r.min_x for r in rects) - margin_m
+    y1 = max(r.max_y for r in rects) + margin_m
+    width = round((max(r.max_x for r in rects) + margin_m - x0) * px_per_m)
+    height = round((y1 - (min(r.min_y for r in rects) - margin_m)) * px_per_m)
+
+    def px(x: float, y: float) -> Point:
+        return (x - x0) * px_per_m, (y1 - y) * px_per_m
+
+    return px, width, height
 
 
 def picture_bytes(warehouse: WarehouseMap, px_per_m: float = 400.0, margin_m: float = 0.05) -> int:
@@ -442,7 +449,7 @@ def picture_bytes(warehouse: WarehouseMap, px_per_m: float = 400.0, margin_m: fl
     return math.ceil(width * height * 3)
 
 
-def _legend(entries: Sequence[tuple[str, RGB, str]], top: float, width: int) -> list[LegendEntry]:
+def legend_entries(entries: Sequence[tuple[str, RGB, str]], top: float, width: int) -> list[LegendEntry]:
     """Swatch and words for each entry, left to right, wrapping before the right edge."""
     sw, sh = _LEGEND_SWATCH
     row_h = max(sh, text_size("X", TEXT_SCALE)[1]) + _BAND_PAD_PX

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from ...errors import ShopUsageError
 from ..runtime import Runtime
 
 __all__ = ["Builtin", "BUILTINS", "builtin", "instantiate", "lisp_name"]
@@ -50,7 +51,7 @@ def builtin(*names: str, rt: bool = False, mv: Callable[..., Any] | None = None,
     def register(fn: Callable[..., Any]) -> Callable[..., Any]:
         for name in names:
             if name in BUILTINS:
-                raise ValueError(f"builtin {name} registered twice")
+                raise ShopUsageError(f"builtin {name} registered twice")
             BUILTINS[name] = Builtin(name, fn, rt, mv, standard)
         lisp_name(fn, names[0])
         return fn
