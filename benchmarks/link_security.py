@@ -9,9 +9,11 @@ Two figures per setup, each a median over repeats, side by side in one run:
 
 Setups: plain TCP (the paper's), TLS, TLS with a token, mutual TLS with a
 token. Ratios are against plain TCP. Certificates are made with ``openssl``
-in a temporary folder. The server is an in-process workstation with the
-embedded planner (the same for every setup); the answer cache is off so
-that each request is planned.
+in a temporary folder. Each setup has its own in-process workstation with
+the embedded planner planning in the server (no worker round trip to blur
+the figures), all running at once, and the setups take turns, so a busy
+spell of a shared machine hits them alike; the answer cache is off so that
+each request is planned.
 
     python benchmarks/link_security.py [--repeats 200]
 """
@@ -20,7 +22,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import importlib.util
+import ssl
 import statistics
 import sys
 import tempfile
@@ -58,30 +62,37 @@ def plan_request() -> clamr.Message:
     return clamr.request_plan(domain="forklift", problem="bench", state=STATE, tasks=TASKS)
 
 
-async def measure(setup: str, config: WorkstationConfig, client_tls: object, token: str | None,
-                  repeats: int) -> tuple[float, float]:
-    connects: list[float] = []
-    requests: list[float] = []
-    async with running_workstation(config) as ws:
+async def connect(port: int, prefix: str, tls: ssl.SSLContext | None, token: str | None) -> ClamrClient:
+    client = await ClamrClient.connect("localhost", port, sender="robot1", id_prefix=prefix, keepalive_s=None,
+                                       ssl=tls)
+    if token is not None:
+        await authenticate(client, "robot1", token)
+    return client
+
+
+async def measure(setups: list[tuple[str, WorkstationConfig, ssl.SSLContext | None, str | None]],
+                  repeats: int) -> dict[str, tuple[float, float]]:
+    """Every setup's server runs at once and the setups take turns, so a busy spell of the machine hits all alike."""
+    connects: dict[str, list[float]] = {name: [] for name, *_ in setups}
+    requests: dict[str, list[float]] = {name: [] for name, *_ in setups}
+    async with contextlib.AsyncExitStack() as stack:
+        servers = [await stack.enter_async_context(running_workstation(config)) for _, config, *_ in setups]
+        kept = [await connect(ws.port, f"k{n}", tls, token) for n, (ws, (_, _, tls, token)) in
+                enumerate(zip(servers, setups))]
         for i in range(repeats):
-            started = time.perf_counter()
-            client = await ClamrClient.connect("localhost", ws.port, sender="robot1", id_prefix=f"r{i}",
-                                               keepalive_s=None, ssl=client_tls)  # type: ignore[arg-type]
-            if token is not None:
-                await authenticate(client, "robot1", token)
-            await client.request(plan_request())
-            connects.append(time.perf_counter() - started)
+            for n, (ws, (name, _, tls, token)) in enumerate(zip(servers, setups)):
+                started = time.perf_counter()
+                client = await connect(ws.port, f"r{n}x{i}", tls, token)
+                await client.request(plan_request())
+                connects[name].append(time.perf_counter() - started)
+                await client.aclose()
+                started = time.perf_counter()
+                await kept[n].request(plan_request())
+                requests[name].append(time.perf_counter() - started)
+        for client in kept:
             await client.aclose()
-        client = await ClamrClient.connect("localhost", ws.port, sender="robot1", id_prefix="k",
-                                           keepalive_s=None, ssl=client_tls)  # type: ignore[arg-type]
-        if token is not None:
-            await authenticate(client, "robot1", token)
-        for _ in range(repeats):
-            started = time.perf_counter()
-            await client.request(plan_request())
-            requests.append(time.perf_counter() - started)
-        await client.aclose()
-    return statistics.median(connects) * 1000, statistics.median(requests) * 1000
+    return {name: (statistics.median(connects[name]) * 1000, statistics.median(requests[name]) * 1000)
+            for name in connects}
 
 
 async def main(repeats: int) -> int:
@@ -94,7 +105,10 @@ async def main(repeats: int) -> int:
         tokens = Path(folder) / "tokens"
         tokens.write_text(f"robot1 {TOKEN}\n", encoding="utf-8")
         tokens.chmod(0o600)
-        base = WorkstationConfig(answer_cache_count=0, rate_per_s=1e6, rate_burst=10**6)
+        # Plans are made in the server itself (a generous inline budget), so that no worker round trip,
+        # taken or not, hides what the link costs.
+        base = WorkstationConfig(answer_cache_count=0, rate_per_s=1e6, rate_burst=10**6, inline_budget_ms=1000.0,
+                                 max_connections_per_host=None)
         tls = {"tls_cert": pki.server_cert, "tls_key": pki.server_key}
         setups = [
             ("plain TCP", base, None, None),
@@ -103,13 +117,14 @@ async def main(repeats: int) -> int:
             ("mutual TLS + token", replace(base, **tls, tokens_file=tokens, tls_client_ca=pki.ca),
              client_context(pki.ca, pki.client_cert, pki.client_key), TOKEN),
         ]
-        rows = [(name, *await measure(name, config, ctx, token, repeats)) for name, config, ctx, token in setups]
-    print(f"link_security.py --repeats {repeats}: medians over {repeats} runs, embedded planner, loopback")
+        rows = await measure(setups, repeats)
+    print(f"link_security.py --repeats {repeats}: medians over {repeats} runs, embedded planner in the server, "
+          "loopback, setups taking turns")
     print(f"{'setup':<20} {'connect+plan ms':>16} {'ratio':>6} {'request ms':>11} {'ratio':>6}")
-    plain_connect, plain_request = rows[0][1], rows[0][2]
-    for name, connect, request in rows:
-        print(f"{name:<20} {connect:>16.3f} {connect / plain_connect:>6.2f} {request:>11.3f} "
-              f"{request / plain_request:>6.2f}")
+    plain_connect, plain_request = rows["plain TCP"]
+    for name, (connect_ms, request_ms) in rows.items():
+        print(f"{name:<20} {connect_ms:>16.3f} {connect_ms / plain_connect:>6.2f} {request_ms:>11.3f} "
+              f"{request_ms / plain_request:>6.2f}")
     return 0
 
 
