@@ -2,12 +2,13 @@
 
 A request is first planned on the spot by
 :class:`~workstation.backends.inline.InlinePlanner`, in the event loop, for a
-budget of a few milliseconds: the forklift plan and most robot requests
-finish there without crossing a process (or even a thread) boundary, whose
-wake-ups cost as much as the plan. Whatever the budget cannot finish goes to
-a pool of worker processes (started once, domains kept parsed) that are
-asked to stop cooperatively at the time limit and killed and replaced if
-they have not answered shortly after. Both places read and classify through
+budget of a few milliseconds at which the planner stops itself: the forklift
+plan and most robot requests finish there without crossing a process (or
+even a thread) boundary, whose wake-ups cost as much as the plan. Whatever
+the budget cannot finish goes, with the rest of its time limit, to a pool of
+worker processes (started once, domains kept parsed) whose planner stops
+itself at the time limit too; a worker that has not answered shortly after
+is killed and replaced. Both places read and classify through
 :mod:`workstation.shop_run`, and a plan reaches the server through the same
 conversions from either, so the robot cannot tell which one made it.
 """
@@ -15,6 +16,7 @@ conversions from either, so the robot cannot tell which one made it.
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import logging
 import os
@@ -26,7 +28,7 @@ from typing import Any
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, outcome_from_plans
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
-from workstation.backends.warm import WarmWorker, WorkerPool
+from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
 from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, PlanRejected, SetupError
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
 from workstation.shop_run import JSON_PREFIX, STATS_PREFIX, DomainCache, ShopRun, plain_costs, printout_lines
@@ -101,6 +103,10 @@ def _run_outcome(run: ShopRun, timeout_s: float) -> PlanOutcome:
     raise _failure(run.status, run.error, timeout_s)
 
 
+async def _load(worker: WarmWorker, fields: list[str]) -> WorkerReply:
+    return await worker.request(fields, "", 60.0, verb="LOAD")
+
+
 def default_worker_count() -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
@@ -139,9 +145,10 @@ class EmbeddedBackend(Backend):
         await self.pool.start()
         for _ in range(self.workers):
             for path in self.preload:
-                reply = await self.pool.use(lambda w: w.request([str(path), "-", "60"], "", 60.0, verb="LOAD"))
+                reply = await self.pool.use(functools.partial(_load, fields=[str(path), "-", "60"]))
                 if reply.status != "LOADED":
-                    raise SetupError(f"expected our planner to read domain file {path}, found: {reply.error or reply.status}")
+                    raise SetupError(f"expected our planner to read domain file {path}, "
+                                     f"found: {reply.error or reply.status}")
         if self.inline_budget_s > 0:
             domains = DomainCache()
             for path in self.preload:  # the workers have read these files already: they are readable
@@ -151,7 +158,7 @@ class EmbeddedBackend(Backend):
     async def plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         timeout_s = job.timeout_s
-        if self.inline is not None and self.inline.available and self._domain_ready(str(job.domain.path)):
+        if self.inline is not None and self._domain_ready(str(job.domain.path)):
             started = time.monotonic()
             run = self.inline.plan_now(str(job.domain.path), job.request.problem, job.problem_text)
             if run is not None:
@@ -164,7 +171,7 @@ class EmbeddedBackend(Backend):
         """True if the in-server planner has ``path`` parsed; else read it in a thread, and use a worker now.
 
         Reading a large domain file is not planning: it must not stall the
-        loop or eat the budget (and be interrupted, again on every request).
+        loop or eat the budget (and be passed on, again on every request).
         """
         assert self.inline is not None
         if self.inline.domains.fresh(path):
@@ -195,11 +202,8 @@ class EmbeddedBackend(Backend):
         if self.inline is None:
             return {"in-server-plans": 0}
         return {"in-server-plans": self.inline.planned, "passed-to-workers": self.inline.passed_on,
-                "interrupted": self.inline.interrupted}
+                "in-server-longest-ms": round(self.inline.longest_s * 1000.0, 3)}
 
     async def close(self) -> None:
-        if self.inline is not None:
-            self.inline.close()
-            await asyncio.to_thread(self.inline.join, 2.0)
         if self.pool is not None:
             await self.pool.close()
