@@ -49,8 +49,18 @@ def _parser() -> argparse.ArgumentParser:
                         "(default: lisp)")
     p.add_argument("--with-costs", action="store_true", help="lisp format: each step followed by its cost")
     p.add_argument("--no-check", action="store_true",
-                   help="read the domain as SHOP2 does, without the static checks (undefined tasks, arity)")
+                   help="the default, kept for old scripts: read the files as SHOP2 does (findings are warnings)")
+    p.add_argument("--strict", action="store_true",
+                   help="make the static checks' findings (undefined tasks, arities, odd method bodies, Lisp we "
+                        "cannot run) errors instead of warnings")
+    p.add_argument("--lisp", action="append", default=[], metavar="FILE",
+                   help="load a Lisp file of functions and parameters before the domain, as SHOP2's load "
+                        "(repeatable)")
     return p
+
+
+def _warn(err: ShopSyntaxError) -> None:
+    print(f"warning: {err}", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -89,10 +99,12 @@ def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     try:
         lib = Library()
-        check = not args.no_check
-        load_source(args.domain, lib, check=check)
+        for path in args.lisp:
+            lib.load_lisp(path)
+        warn = None if args.strict else _warn
+        load_source(args.domain, lib, warn=warn)
         if args.problem != args.domain:
-            load_source(args.problem, lib, check=check)
+            load_source(args.problem, lib, warn=warn)
         if not lib.problems:
             raise ShopSyntaxError("no problem (defproblem/make-problem) found", args.problem)
         if args.name:
@@ -108,7 +120,7 @@ def _main(argv: Sequence[str] | None) -> int:
             raise ShopSyntaxError("no domain (defdomain) found", args.domain)
         domain = lib.domains[dname]
         result = find_plans(domain, problem, which=args.which, optimize_cost=args.optimize_cost,
-                            time_limit_s=args.time_limit)
+                            time_limit_s=args.time_limit, trace=sys.stderr)
     except ShopSyntaxError as exc:
         print(str(exc), file=sys.stderr)
         return 2

@@ -10,25 +10,30 @@ from __future__ import annotations
 
 import itertools
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .errors import ShopDomainError, ShopSyntaxError
+from .lisp import LispError, LispProgram, LispSandboxError
 from .model import INOP, Axiom, Domain, Method, MethodBranch, Operator, Problem, process_task_list
 from .reader import SourceText, read_all
 from .terms import Dotted, SingleFloat, Term, format_term, is_var, term_variables
 from .unify import walk
 
-__all__ = ["Library", "read_library", "read_domain", "read_problems", "read_file", "load_source"]
+__all__ = ["Library", "read_library", "read_domain", "read_problems", "read_file", "load_source", "Warn"]
+
+Warn = Callable[[ShopSyntaxError], None]
+"""Where a lenient reading reports what SHOP2 accepts but looks wrong (file, line and column in the error)."""
 
 _gensym = itertools.count(1)
 
-_LENIENT_HINT = (" (SHOP2 itself fails only if planning reaches this call; "
-                 "read with check=False or --no-check to accept it)")
+_LENIENT_HINT = " (SHOP2 itself fails only if planning reaches this call)"
 
 _DEFINERS = {"DEFDOMAIN", "DEFPROBLEM", "MAKE-PROBLEM", "DEF-PROBLEM-SET", "MAKE-PROBLEM-SET"}
+#: Top-level Lisp definitions of a domain or problem file that the planner's Lisp runs (as SHOP2's load does).
+_LISP_DEFINERS = {"DEFUN", "DEFPARAMETER", "DEFVAR", "DEFCONSTANT", "DEFSTRUCT"}
 
 
 @dataclass
@@ -40,6 +45,32 @@ class Library:
     problem_sets: dict[str, list[str]] = field(default_factory=dict)
     defuns: set[str] = field(default_factory=set)
     last_domain: str | None = None
+    lisp: LispProgram = field(default_factory=LispProgram)
+    """The Lisp of every file read into the library (companion files, top-level defuns ...),
+    shared by its domains as SHOP2's one Lisp image shares it."""
+
+    def load_lisp(self, path: str | os.PathLike[str]) -> None:
+        """Load a companion Lisp file (functions and parameters) as SHOP2's ``load`` would,
+        before the domains that use it; errors name the file, line and column."""
+        try:
+            self.lisp.load_file(Path(path))
+        except OSError as exc:
+            raise ShopSyntaxError(f"cannot read Lisp file: {exc.strerror}", str(path)) from exc
+
+
+class _Checks:
+    """What a reading does with a static-check finding: nothing (``check=False``), warn, or raise."""
+
+    def __init__(self, check: bool, warn: Warn | None) -> None:
+        self.check = check
+        self.warn = warn
+
+    def report(self, err: ShopSyntaxError) -> None:
+        if not self.check:
+            return
+        if self.warn is None:
+            raise err
+        self.warn(err)
 
 
 def _source_of(source: str | os.PathLike[str]) -> tuple[str, str]:
@@ -53,33 +84,53 @@ def _source_of(source: str | os.PathLike[str]) -> tuple[str, str]:
 
 
 def load_source(source: str | os.PathLike[str], library: Library | None = None,
-                check: bool = True) -> Library:
+                check: bool = True, warn: Warn | None = None, lisp: bool = True) -> Library:
+    """Read the definitions of SOURCE (a path, or text holding a form) into LIBRARY.
+
+    The static checks (undefined tasks, arities, odd method bodies ...) find
+    what SHOP2 accepts but would stumble on: with ``check`` they are errors,
+    or, given ``warn``, reported to it while the file is read as SHOP2 reads
+    it; ``check=False`` skips them.  Top-level ``defun``, ``defparameter``,
+    ``defvar``, ``defconstant`` and ``defstruct`` forms go to the library's
+    Lisp, unless ``lisp`` is false (a problem the workstation wrote holds none).
+    """
     text, filename = _source_of(source)
     src = read_all(text, filename)
     lib = library if library is not None else Library()
+    checks = _Checks(check, warn)
+    definitions: list[Any] = []
     for form in src.forms:
-        _walk(form, src, lib, check)
+        if lisp:
+            _lisp_definitions(form, definitions)
+        _walk(form, src, lib, checks)
+    _load_definitions(lib, definitions, src, checks)
     return lib
 
 
-def read_library(sources: Iterable[str | os.PathLike[str]], check: bool = True) -> Library:
+def read_library(sources: Iterable[str | os.PathLike[str]], check: bool = True, warn: Warn | None = None,
+                 lisp_files: Iterable[str | os.PathLike[str]] = ()) -> Library:
+    """The library of SOURCES, read in order after the companion LISP_FILES."""
     lib = Library()
+    for path in lisp_files:
+        lib.load_lisp(path)
     for s in sources:
-        load_source(s, lib, check)
+        load_source(s, lib, check, warn)
     return lib
 
 
-def read_file(source: str | os.PathLike[str], check: bool = True) -> tuple[Domain | None, dict[str, Problem]]:
+def read_file(source: str | os.PathLike[str], check: bool = True,
+              warn: Warn | None = None) -> tuple[Domain | None, dict[str, Problem]]:
     """A file holding a domain and/or problems: (last domain or None, problems)."""
-    lib = load_source(source, check=check)
+    lib = load_source(source, check=check, warn=warn)
     dom = lib.domains.get(lib.last_domain) if lib.last_domain else None
     return dom, lib.problems
 
 
-def read_domain(source: str | os.PathLike[str], name: str | None = None, check: bool = True) -> Domain:
+def read_domain(source: str | os.PathLike[str], name: str | None = None, check: bool = True,
+                warn: Warn | None = None) -> Domain:
     """The domain defined in SOURCE (the last one, or the one called NAME)."""
     text, filename = _source_of(source)
-    lib = load_source(source, check=check)
+    lib = load_source(source, check=check, warn=warn)
     if not lib.domains:
         raise ShopSyntaxError("no defdomain form found", filename, 1, 1)
     if name is not None:
@@ -94,7 +145,7 @@ def read_domain(source: str | os.PathLike[str], name: str | None = None, check: 
 
 def read_problems(source: str | os.PathLike[str]) -> dict[str, Problem]:
     """Problems defined in SOURCE, by upper-case name, in file order."""
-    return load_source(source, check=False).problems
+    return load_source(source, check=False, lisp=False).problems
 
 
 # -- walking programs ----------------------------------------------------------------
@@ -105,7 +156,44 @@ def _unquote(x: Any) -> Any:
     return x
 
 
-def _walk(form: Any, src: SourceText, lib: Library, check: bool) -> None:
+def _defines_shop(form: Any) -> bool:
+    """True if FORM holds a SHOP2 definer (a ``defun`` that builds a domain is the loader's, not Lisp's)."""
+    if type(form) is not tuple:
+        return False
+    if form and form[0] in _DEFINERS:
+        return True
+    return any(_defines_shop(e) for e in form)
+
+
+def _lisp_definitions(form: Any, out: list[Any]) -> None:
+    """Collect FORM into OUT if it is a top-level Lisp definition (inside progn/eval-when too)."""
+    if type(form) is not tuple or not form:
+        return
+    head = form[0]
+    if head == "PROGN" or (head == "EVAL-WHEN" and len(form) > 1):
+        for sub in form[1 if head == "PROGN" else 2:]:
+            _lisp_definitions(sub, out)
+    elif head in _LISP_DEFINERS and not _defines_shop(form):
+        out.append(form)
+
+
+def _load_definitions(lib: Library, forms: list[Any], src: SourceText, checks: _Checks) -> None:
+    """Compile a file's Lisp definitions into the library's program.
+
+    The sandbox's refusals are errors.  Lisp we cannot run (an unsupported
+    form) is a static-check finding: SHOP2 would load the file, and only a
+    call of that function fails, so a lenient reading warns and goes on.
+    """
+    for form in forms:
+        try:
+            lib.lisp.load_forms([form], src)
+        except LispSandboxError:
+            raise
+        except LispError as exc:
+            checks.report(src.error(f"Lisp definition not loaded: {exc.reason}", form, cls=ShopDomainError))
+
+
+def _walk(form: Any, src: SourceText, lib: Library, checks: _Checks) -> None:
     stack = [form]
     while stack:
         f = stack.pop()
@@ -115,7 +203,7 @@ def _walk(form: Any, src: SourceText, lib: Library, check: bool) -> None:
         if head == "QUOTE":
             continue
         if head in _DEFINERS:
-            _define(f, src, lib, check)
+            _define(f, src, lib, checks)
             continue
         if head == "DEFUN" and len(f) > 1 and type(f[1]) is str:
             lib.defuns.add(f[1])
@@ -124,10 +212,11 @@ def _walk(form: Any, src: SourceText, lib: Library, check: bool) -> None:
                 stack.append(sub)
 
 
-def _define(f: tuple[Any, ...], src: SourceText, lib: Library, check: bool) -> None:
+def _define(f: tuple[Any, ...], src: SourceText, lib: Library, checks: _Checks) -> None:
     head = f[0]
     if head == "DEFDOMAIN":
-        dom = _parse_domain(f, src, check)
+        dom = _parse_domain(f, src, checks)
+        dom.lisp = lib.lisp
         lib.domains[dom.name] = dom
         lib.last_domain = dom.name
     elif head == "DEFPROBLEM":
@@ -182,7 +271,7 @@ def _add_problem(lib: Library, src: SourceText, f: Any, name: str, dom: str | No
 
 # -- domains -----------------------------------------------------------------------------
 
-def _parse_domain(f: tuple[Any, ...], src: SourceText, check: bool) -> Domain:
+def _parse_domain(f: tuple[Any, ...], src: SourceText, checks: _Checks) -> Domain:
     if len(f) != 3:
         raise src.error(f"defdomain takes a name and a list of items; found {len(f) - 1} arguments",
                         f, cls=ShopDomainError)
@@ -192,7 +281,8 @@ def _parse_domain(f: tuple[Any, ...], src: SourceText, check: bool) -> Domain:
         raise src.error("defdomain: expected a list of :operator/:method/:- items", f, cls=ShopDomainError)
     dom = Domain(name, source=src.filename)
     dom.operators[INOP] = Operator((INOP,), (), (), (), 0)
-    for item in items:
+    sourced = _expand_includes(items, src, f, 0)
+    for item, src in sourced:
         if type(item) is not tuple or not item:
             raise src.error(f"domain {name}: expected an :operator, :method or :- item, found "
                             f"{format_term(item)}", f, cls=ShopDomainError)
@@ -204,20 +294,54 @@ def _parse_domain(f: tuple[Any, ...], src: SourceText, check: bool) -> Domain:
                                 cls=ShopDomainError)
             dom.operators[op.name] = op
         elif kind == ":METHOD":
-            m = _parse_method(item, src)
+            m = _parse_method(item, src, checks)
             dom.methods.setdefault(m.name, []).append(m)
         elif kind == ":-":
             ax = _parse_axiom(item, src)
             dom.axioms.setdefault(str(ax.head[0]), []).append(ax)
-        elif kind == ":INCLUDE":
-            raise src.error(":include is not supported; put the items in the domain", item,
-                            cls=ShopDomainError)
         else:
             raise src.error(f"expected :operator, :method or :- in domain {name}, found {format_term(kind)}",
                             item, cls=ShopDomainError)
-    if check:
-        _check_domain(dom, items, src)
+    if checks.check:
+        _check_domain(dom, sourced, checks)
     return dom
+
+
+#: How deep (:include ...) items may nest (a file that includes itself stops here).
+_INCLUDE_DEPTH = 16
+
+
+def _expand_includes(items: tuple[Any, ...], src: SourceText, f: Any, depth: int) -> list[tuple[Any, SourceText]]:
+    """The domain's items, each with the text it was read from; ``(:include NAME [FILE])`` items
+    replaced by the items of domain NAME in FILE (default ``name.lisp``), found beside the including
+    file or in the current directory, as SHOP2 does."""
+    out: list[tuple[Any, SourceText]] = []
+    for item in items:
+        if type(item) is not tuple or not item or item[0] != ":INCLUDE":
+            out.append((item, src))
+            continue
+        if len(item) not in (2, 3) or type(item[1]) is not str or (len(item) == 3 and not isinstance(item[2], str)):
+            raise src.error(f"expected (:include DOMAIN-NAME [\"file\"]), found {format_term(item)}", item,
+                            cls=ShopDomainError)
+        if depth >= _INCLUDE_DEPTH:
+            raise src.error(f":include nested more than {_INCLUDE_DEPTH} deep (does a file include itself?)",
+                            item, cls=ShopDomainError)
+        wanted = item[1]
+        rel = Path(str(item[2]) if len(item) == 3 else wanted.lower() + ".lisp")
+        here = Path(src.filename).parent if src.filename != "<string>" else Path.cwd()
+        path = next((p for p in (here / rel, Path.cwd() / rel, rel) if p.is_file()), None)
+        if path is None:
+            raise src.error(f":include of domain {wanted}: no file {rel} beside {src.filename} or in the "
+                            f"current directory", item, cls=ShopDomainError)
+        text, filename = _source_of(path)
+        inner = read_all(text, filename)
+        found = next((g for g in inner.forms if type(g) is tuple and len(g) == 3 and g[0] == "DEFDOMAIN"
+                      and _name(g[1], inner, g) == wanted and type(g[2]) is tuple), None)
+        if found is None:
+            raise src.error(f":include: expected a defdomain {wanted} in {filename}, found none", item,
+                            cls=ShopDomainError)
+        out.extend(_expand_includes(found[2], inner, found, depth + 1))
+    return out
 
 
 def _head(item: tuple[Any, ...], src: SourceText, what: str) -> tuple[Any, ...]:
@@ -290,7 +414,7 @@ def _contains_symbol(x: Any, sym: str) -> bool:
     return False
 
 
-def _parse_method(item: tuple[Any, ...], src: SourceText) -> Method:
+def _parse_method(item: tuple[Any, ...], src: SourceText, checks: _Checks) -> Method:
     head = _head(item, src, ":method")
     name = head[0]
     if name.startswith("!"):
@@ -307,8 +431,11 @@ def _parse_method(item: tuple[Any, ...], src: SourceText) -> Method:
         else:
             label = f"{name}{counter}--"
         if len(tail) < 2:
-            raise src.error(f"method {name}: branch {counter + 1} needs a precondition and a task list",
-                            orig, cls=ShopDomainError)
+            # SHOP2 reads a lone last element as a precondition with an empty task list
+            checks.report(src.error(f"method {name}: branch {counter + 1} needs a precondition and a task list, "
+                                    f"found one element (SHOP2 reads it with an empty task list)", orig,
+                                    cls=ShopDomainError))
+            tail += [()] * (2 - len(tail))
         pre = tail.pop(0)
         net = tail.pop(0)
         evaluate = False
@@ -360,11 +487,12 @@ def _net_tasks(net: Any) -> list[Any]:
     return []
 
 
-def _check_domain(dom: Domain, items: tuple[Any, ...], src: SourceText) -> None:
-    """Reject what SHOP2 would only stumble on while planning, with a position."""
-    method_items = [it for it in items if type(it) is tuple and it and it[0] == ":METHOD"]
-    methods = [m for ms in dom.methods.values() for m in ms]
-    for item, m in zip(method_items, methods):
+def _check_domain(dom: Domain, sourced: list[tuple[Any, SourceText]], checks: _Checks) -> None:
+    """Report what SHOP2 would only stumble on while planning, with a position."""
+    method_items = [(it, s) for it, s in sourced if type(it) is tuple and it and it[0] == ":METHOD"]
+    unchecked = {name: list(ms) for name, ms in dom.methods.items()}  # each name's methods in file order
+    for item, src in method_items:
+        m = unchecked[item[1][0]].pop(0)
         for b in m.branches:
             for t in _net_tasks(b.tasks):
                 body = t[2:] if len(t) > 1 and t[1] == ":IMMEDIATE" else t[1:]
@@ -375,22 +503,22 @@ def _check_domain(dom: Domain, items: tuple[Any, ...], src: SourceText) -> None:
                 if tname.startswith("!"):
                     op = dom.operators.get(tname)
                     if op is None:
-                        raise src.error(f"method {m.name} calls operator {tname}, which no :operator defines"
-                                        f"{_LENIENT_HINT}",
-                                        where, default=src.where(item), cls=ShopDomainError)
-                    if len(body) != len(op.head):
-                        raise src.error(f"method {m.name} calls operator {tname} with {len(body) - 1} "
-                                        f"arguments; it takes {op.arity}", where,
-                                        default=src.where(item), cls=ShopDomainError)
+                        checks.report(src.error(
+                            f"method {m.name} calls operator {tname}, which no :operator defines{_LENIENT_HINT}",
+                            where, default=src.where(item), cls=ShopDomainError))
+                    elif len(body) != len(op.head):
+                        checks.report(src.error(
+                            f"method {m.name} calls operator {tname} with {len(body) - 1} arguments; "
+                            f"it takes {op.arity}", where, default=src.where(item), cls=ShopDomainError))
                 elif tname not in dom.methods:
                     hint = ""
                     if "!" + tname in dom.operators:
                         hint = f" (did you mean the operator !{tname}?)"
-                    raise src.error(f"method {m.name} calls task {tname}, which no method or operator "
-                                    f"defines{hint}{_LENIENT_HINT}", where, default=src.where(item),
-                                    cls=ShopDomainError)
-    op_items = [it for it in items if type(it) is tuple and it and it[0] == ":OPERATOR"]
-    for item in op_items:
+                    checks.report(src.error(
+                        f"method {m.name} calls task {tname}, which no method or operator defines"
+                        f"{hint}{_LENIENT_HINT}", where, default=src.where(item), cls=ShopDomainError))
+    op_items = [(it, s) for it, s in sourced if type(it) is tuple and it and it[0] == ":OPERATOR"]
+    for item, src in op_items:
         op = dom.operators.get(item[1][0]) if type(item[1]) is tuple else None
         if op is None:
             continue
@@ -403,9 +531,10 @@ def _check_domain(dom: Domain, items: tuple[Any, ...], src: SourceText) -> None:
                 continue
             for v in term_variables(a):
                 if v not in known and not v.startswith("?_"):
-                    raise src.error(f"operator {op.name}: variable {v} in the add list is bound neither by "
-                                    f"the head nor by the precondition", _find_node(item, v) or item,
-                                    default=src.where(item), cls=ShopDomainError)
+                    checks.report(src.error(
+                        f"operator {op.name}: variable {v} in the add list is bound neither by the head nor by "
+                        f"the precondition", _find_node(item, v) or item, default=src.where(item),
+                        cls=ShopDomainError))
 
 
 def _find_node(tree: Any, sym: str) -> Any:

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .terms import Atom, Term, term_variables
+
+if TYPE_CHECKING:
+    from .lisp import LispProgram
 
 __all__ = ["Operator", "MethodBranch", "Method", "Axiom", "Domain", "Problem", "process_task_list"]
 
@@ -93,6 +96,9 @@ class Domain:
     axioms: dict[str, list[Axiom]] = field(default_factory=dict)
     functions: dict[str, Callable[..., Term]] = field(default_factory=dict)
     source: str | None = None
+    lisp: LispProgram | None = None
+    """The Lisp its ``call``/``eval``/``assign`` forms see: the ``defun``\\ s and
+    ``defparameter``\\ s of the files read with it (None: the standard functions only)."""
 
     def register_function(self, name: str, fn: Callable[..., Term]) -> None:
         """Let ``call``/``eval`` in this domain use FN under NAME (case-insensitive)."""

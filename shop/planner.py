@@ -24,7 +24,9 @@ from collections.abc import Iterator
 from typing import Any, NamedTuple
 
 from .errors import DeadlineReached, PlanningError, ShopUsageError
+from .evaluation import Evaluation, TraceSink
 from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, initial_state, method_plan, op_plan
+from .lisp import PlannerView
 from .lisp_eval import BUILTINS
 from .model import Domain, Method, Operator, Problem
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, TaskReduced, build_plan, build_tree
@@ -148,7 +150,7 @@ class Planner:
     def __init__(self, domain: Domain, problem: Problem, *, which: str = "first",
                  optimize_cost: bool | float = False, time_limit_s: float | None = None,
                  cancel: threading.Event | None = None, depth_cutoff: int | None = None,
-                 record_tree: bool = True, fast_paths: bool = True) -> None:
+                 record_tree: bool = True, fast_paths: bool = True, trace: TraceSink = None) -> None:
         if which not in WHICH_VALUES:
             raise ShopUsageError(f"which must be one of {WHICH_VALUES}, not {which!r}")
         self.domain = domain
@@ -163,7 +165,11 @@ class Planner:
         self.record_tree = record_tree
         self.fast_paths = fast_paths
         self.state = initial_state(problem)
-        self.prover = Prover(domain, self.state)
+        #: the open search nodes, one per generator on the search stack (what the Lisp printers show)
+        self._open: list[_Node] = []
+        view = PlannerView(atoms_for=self.state.atoms_in_order, all_atoms=self.state.atoms,
+                           plan=self._partial_plan, tasks=self._open_tasks)
+        self.prover = Prover(domain, self.state, Evaluation(domain.lisp, domain.functions, view=view, trace=trace))
         self.plans: list[Plan] = []
         self.optimal_cost: Any = None
         self.expansions = 0
@@ -202,9 +208,11 @@ class Planner:
         net = self.problem.tasks
         root = _Node(net, get_top_tasks(net), None, 0, 0, (), None)
         stack: list[Iterator[_Node]] = []
+        nodes = self._open
         g = self._visit(root)
         if g is not None:
             stack.append(g)
+            nodes.append(root)
         cancel = self.cancel
         # The prover checks the deadline too, inside a proof, where one node's
         # precondition may take any time at all.
@@ -215,6 +223,7 @@ class Planner:
                 child = next(stack[-1], None)
                 if child is None:
                     stack.pop()
+                    nodes.pop()
                     continue
                 check += 1
                 if check >= 32:
@@ -228,6 +237,7 @@ class Planner:
                     break
                 if g is not None:
                     stack.append(g)
+                    nodes.append(child)
         except DeadlineReached:
             self.timed_out = True
         finally:
@@ -236,6 +246,19 @@ class Planner:
             self.plans = [p for p in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)
         return PlanResult(self.plans, stats, self.timed_out, self.which)
+
+    def _partial_plan(self) -> list[Atom]:
+        """The steps that led to the node being expanded, in order (``print-current-plan``)."""
+        steps: list[Atom] = []
+        link = self._open[-1].plan if self._open else None
+        while link is not None:
+            steps.append(link[0][0])
+            link = link[1]
+        return steps[::-1]
+
+    def _open_tasks(self) -> Term:
+        """The task network of the node being expanded (``print-current-tasks``)."""
+        return self._open[-1].net if self._open else ()
 
     def _visit(self, node: _Node) -> Iterator[_Node] | None:
         self.expansions += 1
@@ -358,7 +381,9 @@ class Planner:
         return self._apply_effects(step, dels, adds, cost, prot, fast.plain)
 
     def _cost(self, costf: Term, env: Env) -> Term:
-        value = self.prover.eval(walk(costf, env))
+        if type(costf) in NUMBER_TYPES:
+            return costf
+        value = self.prover.eval(costf, env)
         return value if type(value) in NUMBER_TYPES else 1
 
     def _apply_effects(self, step: Atom, dels: Any, adds: Any, cost: Term, prot: Protections,
@@ -467,9 +492,7 @@ class Planner:
                 # the satisfier binds the variables ENV leaves open, the task's among them
                 e2 = dict(env)
                 e2.update(sat)
-                tail = walk(tasks, e2)
-                if evaluate_calls:
-                    tail = _eval_calls(tail, prover)
+                tail = _eval_calls(tasks, e2, prover) if evaluate_calls else walk(tasks, e2)
                 if ground and not is_ground(tail):
                     # the method was not standardized apart for a ground task:
                     # its variables left open must be fresh for this reduction.
@@ -505,9 +528,7 @@ class Planner:
                 for v, x in zip(free, row):
                     if x is not v:  # a variable left unbound is its own value: not a binding
                         e2[v] = x
-                tail = walk(branch.tasks, e2)
-                if branch.evaluate:
-                    tail = _eval_calls(tail, prover)
+                tail = _eval_calls(branch.tasks, e2, prover) if branch.evaluate else walk(branch.tasks, e2)
                 if not is_ground(tail):
                     tail = self._rename_free(tail)
                 reductions.extend(force_immediate_reduction(tail))
@@ -562,19 +583,27 @@ def _delete_protection(prot: Protections, atom: Atom) -> Protections:
     return prot
 
 
-def _eval_calls(tail: Term, prover: Prover) -> Term:
-    """Evaluate the CALL/EVAL forms inside a task list (SHOP2's simple-backquote)."""
-    if type(tail) is not tuple or not tail:
-        return tail
-    if tail[0] in ("CALL", "EVAL"):
-        return prover.eval(tail)
-    return tuple(_eval_calls(e, prover) for e in tail)
+def _eval_calls(tasks: Term, env: Env, prover: Prover) -> Term:
+    """TASKS with ENV's bindings substituted and its CALL/EVAL forms evaluated (SHOP2's simple-backquote)."""
+    if type(tasks) is not tuple or not tasks:
+        return walk(tasks, env)
+    if tasks[0] == "CALL":
+        return prover.eval(tasks[1:], env)
+    if tasks[0] == "EVAL" and len(tasks) == 2:  # Lisp's eval: the form's value is evaluated again
+        return prover.eval(prover.eval(tasks[1], env), {})
+    return tuple(_eval_calls(e, env, prover) for e in tasks)
 
 
 def find_plans(domain: Domain, problem: Problem, *, which: str = "first",
                optimize_cost: bool | float = False, time_limit_s: float | None = None,
-               cancel: threading.Event | None = None, plan_tree: bool = True) -> PlanResult:
-    """Plan like SHOP2's FIND-PLANS; "no plan" is an empty ``plans`` list."""
+               cancel: threading.Event | None = None, plan_tree: bool = True,
+               trace: TraceSink = None) -> PlanResult:
+    """Plan like SHOP2's FIND-PLANS; "no plan" is an empty ``plans`` list.
+
+    TRACE receives what the domain's Lisp prints (``format t``,
+    ``print-current-state`` ...): a text stream or a callable; by default
+    it is dropped.  It never reaches a plan.
+    """
     which = which.lower().lstrip(":")
     return Planner(domain, problem, which=which, optimize_cost=optimize_cost,
-                   time_limit_s=time_limit_s, cancel=cancel, record_tree=plan_tree).run()
+                   time_limit_s=time_limit_s, cancel=cancel, record_tree=plan_tree, trace=trace).run()

@@ -39,7 +39,9 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 from .errors import DeadlineReached, PlanningError, ShopEvalError
-from .lisp_eval import evaluate, lisp_equal, make_predicate, truthy
+from .evaluation import Evaluation
+from .lisp import PlannerView
+from .lisp_eval import evaluate, lisp_equal, truthy
 from .model import Axiom, Domain
 from .state import State
 from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground
@@ -104,7 +106,8 @@ def to_goal_list(goals: Term) -> Goals:
         if goals == ():
             return ()
         raise PlanningError(f"not a logical expression: {format_term(goals)}")
-    if type(goals[0]) is tuple:
+    first = goals[0]
+    if type(first) is tuple or (type(first) is str and first[:1] == "?"):  # goals; a variable holds one
         return goals
     return (goals,)
 
@@ -211,11 +214,13 @@ _Handler = Callable[["Prover", Atom, Goals, int, Env, Trail, bool, Continuation]
 class Prover:
     """Satisfiers of goals against a state, with a domain's axioms."""
 
-    def __init__(self, domain: Domain, state: State) -> None:
+    def __init__(self, domain: Domain, state: State, lisp: Evaluation | None = None) -> None:
         self.domain = domain
         self.state = state
         self.axioms = domain.axioms
-        self.functions = domain.functions
+        #: where call/eval/assign forms, :sort-by keys and costs are evaluated
+        self.lisp = lisp if lisp is not None else Evaluation(
+            domain.lisp, domain.functions, view=PlannerView(atoms_for=state.atoms_in_order, all_atoms=state.atoms))
         self.inferences = 0
         #: ``inferences`` value at which the next deadline check is due; work other than
         #: inferences (long fact scans, evaluations) brings it closer.
@@ -233,6 +238,7 @@ class Prover:
         self._deadline = deadline
         self._cancel = cancel
         self._check_at = _NEVER if deadline is None and cancel is None else self.inferences + CHECK_EVERY
+        self.lisp.set_deadline(deadline, cancel)
 
     def _checkpoint(self) -> None:
         """The countdown ran out: look at the clock and the cancel flag."""
@@ -296,11 +302,11 @@ class Prover:
     def satisfiable(self, goals: Term) -> bool:
         return self._prove(to_goal_list(goals), 0, {}, [], True, _stop)
 
-    def eval(self, form: Term) -> Term:
-        """Evaluate a ``call``/``eval``/``assign`` form or a cost: the one place the prover
-        and the planner hand Lisp to the evaluator."""
+    def eval(self, form: Term, env: Env) -> Term:
+        """Evaluate a ``call``/``eval``/``assign`` form or a cost with ENV's bindings substituted:
+        the one place the prover and the planner hand Lisp to the interpreter."""
         self._charge(1)
-        return evaluate(form, self.functions)
+        return self.lisp.evaluate(form, env)
 
     def spec(self, goals: Term) -> GoalSpec:
         """GOALS' :class:`GoalSpec`, kept per goal object."""
@@ -339,8 +345,13 @@ class Prover:
                 variables: list[str]) -> list[tuple[Term, ...]]:
         """The satisfier ROWS of a ``:sort-by`` goal, ordered by its key (a stable sort)."""
         base = env or {}
-        keys = [self.eval(walk(spec.sort_key, {**base, **_satisfier(variables, r)})) for r in rows]
-        pred = _lisp_less if spec.sort_pred is None else make_predicate(self.eval(spec.sort_pred), self.functions)
+        keys = [self.eval(spec.sort_key, {**base, **_satisfier(variables, r)}) for r in rows]
+        pred: Callable[[Term, Term], bool] = _lisp_less
+        if spec.sort_pred is not None:
+            fn = self.lisp.function_value(spec.sort_pred, base)
+
+            def pred(a: Term, b: Term) -> bool:
+                return truthy(fn(a, b))
 
         def cmp(x: tuple[Term, tuple[Term, ...]], y: tuple[Term, tuple[Term, ...]]) -> int:
             if pred(x[0], y[0]):
@@ -394,6 +405,10 @@ class Prover:
         if type(goal) is _Cut:
             goal.committed = True
             return self._prove(goals, i + 1, env, trail, first, k)
+        if type(goal) is str and goal[:1] == "?":
+            value = walk(goal, env)
+            if type(value) is tuple:  # a variable bound to a goal, as in (and ?g (all-true ?rest))
+                return self._prove(goals[:i] + (value,) + goals[i + 1:], i, env, trail, first, k)
         # SHOP2 reads the rest of a goal list that starts with a symbol as one goal
         return self._prove(goals[:i] + (tuple(goals[i:]),), i, env, trail, first, k)
 
@@ -593,12 +608,12 @@ class Prover:
     def _eval(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
               k: Continuation) -> bool:
         form = goal[1] if goal[0] == "EVAL" else goal[1:]  # (eval FORM), (call FN ARG...)
-        return truthy(self.eval(walk(form, env))) and self._prove(goals, i + 1, env, trail, first, k)
+        return truthy(self.eval(form, env)) and self._prove(goals, i + 1, env, trail, first, k)
 
     def _assign(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
                 k: Continuation) -> bool:
         var: Any = deref(goal[1], env)
-        val = self.eval(walk(goal[2], env))
+        val = self.eval(goal[2], env)
         if type(var) is str and var[:1] == "?":
             return self._bind_then(var, val, goals, i + 1, env, trail, first, k)
         equal = truthy(evaluate(("EQUALP", ("QUOTE", walk(var, env)), ("QUOTE", val))))
@@ -607,7 +622,7 @@ class Prover:
     def _assign_each(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
                      k: Continuation) -> bool:
         var: Any = deref(goal[1], env)
-        vals: Any = self.eval(walk(goal[2], env))
+        vals: Any = self.eval(goal[2], env)
         for val in (vals if first else tuple(reversed(vals))):
             if type(var) is str and var[:1] == "?":
                 if self._bind_then(var, val, goals, i + 1, env, trail, first, k):

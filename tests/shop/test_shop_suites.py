@@ -8,8 +8,8 @@ SHOP2 distribution (see ``tests/shared_dirs.py``).
 from __future__ import annotations
 
 import functools
+import re
 from pathlib import Path
-from typing import Any
 
 import pytest
 from shop_suites import SKIP_REASON, Case, available, cases
@@ -20,37 +20,21 @@ from shop.loader import Library, load_source
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(not available(), reason=SKIP_REASON)]
 
-# UMT2.lisp calls an operator !!DO-NOTHING that it never defines (SHOP2 only
-# notices if planning reaches that branch); our strict check reports it, so
-# this suite is read the way SHOP2 reads it.
-LENIENT = {"UMT2"}
-
-
-def _test_compare(x1: Any, x2: Any) -> Any:
-    """Python version of the comparison that toy/sort-example.lisp defines in Lisp."""
-    (q1,), v1 = x1.items, x1.tail
-    (q2,), v2 = x2.items, x2.tail
-    if q1 == "PREFERRED":
-        return "T" if q2 == "UNPREFERRED" or v1 > v2 else ()
-    if q2 == "PREFERRED":
-        return ()
-    return "T" if v1 > v2 else ()
-
 
 @functools.cache
-def _library(domain_file: Path, problem_file: Path, strict: bool) -> Library:
+def _library(domain_file: Path, problem_file: Path) -> Library:
+    """The files read as ``python -m shop`` reads them by default: leniently, findings only warned of,
+    and the files' own Lisp (toy/sort-example.lisp's defun test-compare) run by the interpreter."""
+    warnings: list[shop.ShopSyntaxError] = []
     lib = Library()
-    load_source(domain_file, lib, check=strict)
+    load_source(domain_file, lib, warn=warnings.append)
     if problem_file != domain_file:
-        load_source(problem_file, lib, check=strict)
-    for dom in lib.domains.values():
-        if "TEST-COMPARE" in lib.defuns:
-            dom.register_function("TEST-COMPARE", _test_compare)
+        load_source(problem_file, lib, warn=warnings.append)
     return lib
 
 
 def _load(case: Case) -> tuple[shop.Domain, shop.Problem]:
-    lib = _library(case.domain_file, case.problem_file, case.suite not in LENIENT)
+    lib = _library(case.domain_file, case.problem_file)
     prob = lib.problems[case.problem]
     name = prob.domain_name if prob.domain_name in lib.domains else lib.last_domain
     assert name is not None
@@ -72,7 +56,7 @@ def test_first_plan_is_shop2s(case: Case) -> None:
     if case.status == "error":
         with pytest.raises(shop.ShopError) as info:
             shop.find_plans(dom, prob, plan_tree=False)
-        assert ("arity" in str(info.value)) or ("unbound variable" in str(info.value))
+        assert re.search(r"arity|unbound variable|variable \S+ is unbound", str(info.value))
         return
     result = shop.find_plans(dom, prob, plan_tree=False)
     if case.status == "noplan":

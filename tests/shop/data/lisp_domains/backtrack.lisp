@@ -1,0 +1,10 @@
+(defparameter *count* 0)
+(defvar *seen* nil)
+(defdomain bt (
+  (:operator (!report ?c ?s) () () ())
+  (:method (top)
+    ((eval (progn (incf *count*) (push 'a *seen*) t)) (missing-fact))
+    ((!report 0 none))
+    ((assign ?c *count*) (assign ?s (length *seen*)))
+    ((!report ?c ?s)))))
+(defproblem p bt () ((top)))

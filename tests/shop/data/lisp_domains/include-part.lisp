@@ -1,0 +1,2 @@
+(defdomain part (
+  (:operator (!from-part ?x) () () ())))

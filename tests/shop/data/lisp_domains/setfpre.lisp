@@ -1,0 +1,11 @@
+(defparameter *limit* 2)
+(defparameter *last* nil)
+(defdomain sp (
+  (:operator (!step ?n) () () ())
+  (:operator (!done ?l) () () ())
+  (:method (count-to ?n)
+    ((eval (< ?n *limit*)) (eval (setf *last* ?n)) (assign ?m (+ ?n 1)))
+    ((!step ?n) (count-to ?m))
+    ((assign ?l *last*))
+    ((!done ?l)))))
+(defproblem p sp () ((count-to 0)))

@@ -1,0 +1,189 @@
+"""Domains whose Lisp the planner runs: defuns, globals, companion files, SHOP2's API (issue 18).
+
+Every case's expected plan was asked of SHOP2 2.11 under SBCL (the oracle,
+``run-shop2.sh``; a companion file is put in front of the domain file, as
+loading it first does) and recorded here, so the tests compare with the
+recording; ``test_recordings_are_shop2s`` asks the oracle again where SBCL is
+installed.  The files are in ``data/lisp_domains``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from shared_dirs import EXAMPLES, ORACLE, REFERENCE_PLANS, needs_oracle
+from shop_suites import SKIP_REASON, available
+
+import shop
+from shop.loader import Library, load_source
+
+DATA = Path(__file__).parent / "data" / "lisp_domains"
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@dataclass(frozen=True)
+class LispCase:
+    """A problem, the files it is read from (companion Lisp first), and SHOP2's plan (None: no plan)."""
+
+    problem: str
+    domain: str
+    problem_file: str
+    plan: tuple[str, ...] | None
+    lisp: tuple[str, ...] = ()
+    why: str = ""
+
+
+CASES = [
+    LispCase("P", "backtrack.lisp", "backtrack.lisp", ("(!REPORT 1 1)",),
+             why="a setf made in a precondition that then fails survives the backtracking"),
+    LispCase("P", "setfpre.lisp", "setfpre.lisp", ("(!STEP 0)", "(!STEP 1)", "(!DONE 1)"),
+             why="defparameter globals read and (eval (setf *x* ?v)) in preconditions"),
+    LispCase("P1", "graph-domain.lisp", "graph-problem.lisp",
+             ("(!MOVE N0 N3)", "(!MOVE N3 N4)", "(!MOVE N4 N5)", "(!NOTE-TABLE 7)"),
+             lisp=("graph-helpers.lisp",),
+             why="a companion file's graph search over query-current-state; its hash table stored in a fact"),
+    LispCase("P2", "graph-domain.lisp", "graph-problem.lisp", None, lisp=("graph-helpers.lisp",),
+             why="the global hop limit makes the goal unreachable"),
+    LispCase("P1", "odd.lisp", "odd.lisp", None,
+             why="a method's lone last element is a precondition with an empty task list"),
+    LispCase("P2", "odd.lisp", "odd.lisp", ("(!A)",), why="a lone label at the end of a method"),
+    LispCase("P1", "odd2.lisp", "odd2.lisp", ("(!B)",), why="a lone () reduces the task to nothing"),
+    LispCase("P2", "odd2.lisp", "odd2.lisp", ("(!A)", "(!B)")),
+    LispCase("P", "trace.lisp", "trace.lisp", ("(!STEP HOME)",),
+             why="SHOP2's printers in eval return T and write to the trace only"),
+    LispCase("P1", "vargoal.lisp", "vargoal.lisp", ("(!ONE OK)",),
+             why="a variable bound to a goal list is proved as that goal: (and ?g (all-true ?rest))"),
+    LispCase("P2", "vargoal.lisp", "vargoal.lisp", ("(!ONE NO)",)),
+    LispCase("P3", "vargoal.lisp", "vargoal.lisp", ("(!ONE OK)",),
+             why="a problem whose task list is one task, not a list of tasks"),
+    LispCase("P", "include.lisp", "include.lisp", ("(!OWN A)", "(!FROM-PART A)"),
+             why="(:include NAME FILE) and (defdomain (NAME :option value) ...)"),
+]
+
+
+def _library(case: LispCase, warnings: list[shop.ShopSyntaxError] | None = None) -> Library:
+    lib = Library()
+    for name in case.lisp:
+        lib.load_lisp(DATA / name)
+    sink = warnings.append if warnings is not None else (lambda err: None)
+    load_source(DATA / case.domain, lib, warn=sink)
+    if case.problem_file != case.domain:
+        load_source(DATA / case.problem_file, lib, warn=sink)
+    return lib
+
+
+def _plan(lib: Library, name: str, **kwargs: object) -> tuple[str, ...] | None:
+    prob = lib.problems[name]
+    dom = lib.domains[prob.domain_name or ""]
+    result = shop.find_plans(dom, prob, **kwargs)  # type: ignore[arg-type]
+    if not result.plans:
+        return None
+    return tuple(shop.format_term(s) for s in result.plans[0].steps)
+
+
+def _shop(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    return subprocess.run([sys.executable, "-m", "shop", *args], capture_output=True, text=True, timeout=120,
+                          cwd=cwd, env=env, check=False)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c.domain}-{c.problem}" for c in CASES])
+def test_plan_is_shop2s(case: LispCase) -> None:
+    assert _plan(_library(case), case.problem) == case.plan, case.why
+
+
+def test_every_run_starts_from_the_values_its_files_define() -> None:
+    case = CASES[0]
+    lib = _library(case)
+    # the first run's incf and push would make the second report (!REPORT 2 2)
+    assert _plan(lib, "P") == _plan(lib, "P") == case.plan
+
+
+def test_companion_file_through_the_cli() -> None:
+    done = _shop("--format", "steps", "--lisp", str(DATA / "graph-helpers.lisp"), str(DATA / "graph-domain.lisp"),
+                 str(DATA / "graph-problem.lisp"), "P1")
+    assert done.returncode == 0, done.stderr
+    assert tuple(done.stdout.split("\n")[:4]) == CASES[2].plan
+
+
+def test_printers_write_to_stderr_not_into_the_plan() -> None:
+    path = str(DATA / "trace.lisp")
+    done = _shop("--format", "steps", path, path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["(!STEP", "HOME)"]
+    assert "((AT HOME))" in done.stderr and "going to HOME" in done.stderr and "1: (!STEP HOME)" in done.stderr
+
+
+def test_lenient_by_default_strict_on_request() -> None:
+    path = str(DATA / "odd.lisp")
+    lenient = _shop("--format", "steps", path, path, "P2")
+    assert lenient.returncode == 0 and lenient.stdout.strip() == "(!A)"
+    assert f"warning: {path}:4:3: method M: branch 2 needs a precondition and a task list" in lenient.stderr
+    assert _shop("--no-check", "--format", "steps", path, path, "P2").stdout == lenient.stdout
+    strict = _shop("--strict", path, path, "P2")
+    assert strict.returncode == 2 and strict.stdout == ""
+    assert strict.stderr.startswith(f"{path}:4:3: method M: branch 2 needs a precondition and a task list")
+
+
+@pytest.mark.parametrize("helper, words", [
+    ("sandbox-write.lisp", ":3:3: WITH-OPEN-FILE is refused"),
+    ("sandbox-run.lisp", ":3:4: the symbol SB-EXT:RUN-PROGRAM of the system package SB-EXT is refused"),
+])
+def test_a_helper_that_escapes_the_sandbox_is_refused_and_does_nothing(tmp_path: Path, helper: str,
+                                                                      words: str) -> None:
+    domain = str(DATA / "sandbox-domain.lisp")
+    done = _shop("--lisp", str(DATA / helper), domain, domain, cwd=tmp_path)
+    assert done.returncode == 2 and done.stdout == ""
+    assert f"{DATA / helper}{words}" in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_precondition_that_never_returns_ends_with_the_time_limit() -> None:
+    path = str(DATA / "spin.lisp")
+    done = _shop("--time-limit", "0.5", path, path)
+    assert done.returncode == 1
+    assert "no plan found for problem P (time limit reached)" in done.stderr
+
+
+@pytest.mark.skipif(not available(), reason=SKIP_REASON)
+def test_sort_example_p5_runs_its_own_defun_through_the_cli() -> None:
+    path = str(EXAMPLES / "toy" / "sort-example.lisp")
+    done = _shop("--format", "steps", path, path, "p5")
+    assert done.returncode == 0, done.stderr
+    expected = (REFERENCE_PLANS / "toy" / "sort-example.p5.plan").read_text().split("\n")
+    assert done.stdout.split("\n")[:-1] == [line for line in expected if line]
+
+
+@pytest.mark.skipif(not available(), reason=SKIP_REASON)
+def test_umt2_plans_with_the_cli_defaults() -> None:
+    domain = str(EXAMPLES / "UMT2" / "UMT2.lisp")
+    done = _shop("--format", "steps", domain, str(EXAMPLES / "UMT2" / "pfile1.lisp"))
+    assert done.returncode == 0, done.stderr
+    assert "warning: " in done.stderr and "!!DO-NOTHING" in done.stderr
+    expected = (REFERENCE_PLANS / "UMT2" / "umt.pfile1.plan").read_text().split("\n")
+    assert done.stdout.split("\n")[:-1] == [line for line in expected if line]
+
+
+@pytest.mark.slow
+@needs_oracle
+@pytest.mark.parametrize("case", CASES, ids=[f"{c.domain}-{c.problem}" for c in CASES])
+def test_recordings_are_shop2s(tmp_path: Path, case: LispCase) -> None:
+    """SHOP2 reads the companion files first: here they are put in front of the domain file."""
+    for path in DATA.iterdir():  # what the files include, beside them
+        shutil.copy(path, tmp_path / path.name)
+    domain = tmp_path / case.domain
+    domain.write_text("".join((DATA / n).read_text() for n in (*case.lisp, case.domain)))
+    problem = domain if case.problem_file == case.domain else DATA / case.problem_file
+    done = subprocess.run([str(ORACLE), "--timeout", "120", str(domain), str(problem), case.problem],
+                          capture_output=True, text=True, timeout=180, check=False)
+    if case.plan is None:
+        assert done.returncode == 1, done.stderr
+    else:
+        assert done.returncode == 0, done.stderr
+        assert tuple(done.stdout.split("\n")[:-1]) == case.plan
