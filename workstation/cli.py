@@ -74,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dynamic-space-mb", type=int, default=4096, help="SBCL heap, MB (default 4096)")
     p.add_argument("--control-stack", default="256MB", help="SBCL control stack (default 256MB)")
     p.add_argument("--fork-command", help="fork: planner command line (default: python -m shop)")
+    p.add_argument("--lisp", action="append", default=[], type=Path, metavar="FILE",
+                   help="embedded: load a Lisp file of functions and parameters before every domain, as SHOP2's "
+                        "load (repeatable)")
     p.add_argument("--quiet", action="store_true", help="do not log requests")
     return p
 
@@ -89,6 +92,7 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         answer_cache_count=args.answer_cache, answer_cache_bytes=args.answer_cache_bytes,
         answer_cache_age_s=args.answer_cache_age,
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
+        lisp_files=tuple(path.resolve() for path in args.lisp),
     )
 
 

@@ -61,6 +61,8 @@ class WorkstationConfig:
     control_stack: str = "256MB"
     #: fork backend: the planner command (default: python -m shop).
     fork_command: tuple[str, ...] | None = None
+    #: embedded: companion Lisp files (functions, parameters) loaded before every domain, as SHOP2's load.
+    lisp_files: tuple[Path, ...] = ()
     #: Cap on a planner's stdout for one request, bytes.
     max_planner_output_bytes: int = 16 * 1024 * 1024
     #: Name the workstation uses as :sender.
@@ -79,5 +81,11 @@ class WorkstationConfig:
             raise SetupError("expected --answer-cache, --answer-cache-bytes and --answer-cache-age to be 0 or more "
                              f"(0 turns the cache off), found {self.answer_cache_count}, "
                              f"{self.answer_cache_bytes} and {self.answer_cache_age_s:g}")
+        if self.lisp_files and self.planner != "embedded":
+            raise SetupError(f"expected --lisp with the embedded planner, found --planner {self.planner} "
+                             "(the other planners do not load companion Lisp files)")
+        for path in self.lisp_files:
+            if not path.is_file():
+                raise SetupError(f"expected --lisp to name a Lisp file, found no file {path}")
         if self.sbcl_mode not in ("core", "fasl"):
             raise SetupError(f"expected --sbcl-mode core or fasl, found {self.sbcl_mode!r}")

@@ -16,7 +16,7 @@ import os
 import re
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,8 +43,10 @@ class DomainCache:
     uses it to move the long-lived domains out of the garbage collector's way).
     """
 
-    def __init__(self, on_load: Callable[[], None] | None = None) -> None:
+    def __init__(self, on_load: Callable[[], None] | None = None, lisp_files: Sequence[str] = ()) -> None:
         self._files: dict[str, tuple[int, shop.Library]] = {}
+        #: companion Lisp files loaded before every domain file (``--lisp``)
+        self.lisp_files = list(lisp_files)
         self._lock = threading.Lock()
         self._on_load = on_load
 
@@ -56,7 +58,7 @@ class DomainCache:
         with self._lock:
             cached = self._files.get(path)
             if cached is None or cached[0] != stamp:
-                cached = (stamp, shop.read_library([Path(path)]))
+                cached = (stamp, shop.read_library([Path(path)], lisp_files=self.lisp_files))
                 self._files[path] = cached
                 if self._on_load is not None:
                     self._on_load()

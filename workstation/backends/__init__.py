@@ -21,7 +21,7 @@ def make_backend(config: WorkstationConfig, preload: Sequence[Path] = ()) -> Bac
         from workstation.backends.embedded import EmbeddedBackend
 
         return EmbeddedBackend(config.concurrency, preload=preload, max_output_bytes=cap,
-                               inline_budget_s=config.inline_budget_ms / 1000.0)
+                               inline_budget_s=config.inline_budget_ms / 1000.0, lisp_files=config.lisp_files)
     if config.planner == "fork":
         from workstation.backends.fork import DEFAULT_SHOP_COMMAND, ForkBackend
 

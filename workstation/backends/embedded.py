@@ -121,7 +121,8 @@ class EmbeddedBackend(Backend):
     name = "embedded"
 
     def __init__(self, workers: int | None = None, preload: Sequence[Path] = (),
-                 max_output_bytes: int = 16 * 1024 * 1024, inline_budget_s: float = DEFAULT_BUDGET_S) -> None:
+                 max_output_bytes: int = 16 * 1024 * 1024, inline_budget_s: float = DEFAULT_BUDGET_S,
+                 lisp_files: Sequence[Path] = ()) -> None:
         if inline_budget_s < 0:
             raise SetupError(f"expected an in-process planning budget of 0 s or more, found {inline_budget_s:g}")
         # ``workers`` requests are planned at once; one planned in the server holds a slot too.
@@ -130,6 +131,7 @@ class EmbeddedBackend(Backend):
         self.preload = list(preload)
         self.max_output_bytes = max_output_bytes
         self.inline_budget_s = inline_budget_s
+        self.lisp_files = [str(p) for p in lisp_files]
         self.pool: WorkerPool | None = None
         self.inline: InlinePlanner | None = None
         self._reading: set[str] = set()  # domain files being read for the in-server planner
@@ -137,7 +139,8 @@ class EmbeddedBackend(Backend):
     def _worker(self) -> WarmWorker:
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
-        return WarmWorker([sys.executable, "-m", "workstation.shop_worker"], env=env,
+        lisp = [arg for path in self.lisp_files for arg in ("--lisp", path)]
+        return WarmWorker([sys.executable, "-m", "workstation.shop_worker", *lisp], env=env,
                           max_output_bytes=self.max_output_bytes)
 
     async def start(self) -> None:
@@ -150,7 +153,7 @@ class EmbeddedBackend(Backend):
                     raise SetupError(f"expected our planner to read domain file {path}, "
                                      f"found: {reply.error or reply.status}")
         if self.inline_budget_s > 0:
-            domains = DomainCache()
+            domains = DomainCache(lisp_files=self.lisp_files)
             for path in self.preload:  # the workers have read these files already: they are readable
                 await asyncio.to_thread(domains.get, str(path))
             self.inline = InlinePlanner(domains, self.inline_budget_s)
