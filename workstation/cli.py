@@ -74,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dynamic-space-mb", type=int, default=4096, help="SBCL heap, MB (default 4096)")
     p.add_argument("--control-stack", default="256MB", help="SBCL control stack (default 256MB)")
     p.add_argument("--fork-command", help="fork: planner command line (default: python -m shop)")
+    p.add_argument("--lisp", action="append", default=[], type=Path, metavar="FILE",
+                   help="embedded: load a Lisp file of functions and parameters before every domain, as SHOP2's "
+                        "load (repeatable)")
     p.add_argument("--quiet", action="store_true", help="do not log requests")
     sec = p.add_argument_group("security (see 'Running on a real network' in the README)")
     sec.add_argument("--tls-cert", type=Path, metavar="FILE",
@@ -104,6 +107,7 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
         tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca, tokens_file=args.tokens,
         max_connections_per_host=args.max_connections_per_host or None, line_deadline_s=args.line_deadline,
+        lisp_files=tuple(path.resolve() for path in args.lisp),
     )
 
 
