@@ -15,6 +15,7 @@ __all__ = [
     "UnknownNodeError",
     "WorldLinkError",
     "FleetError",
+    "DashboardError",
     "RenderError",
     "BehaviourError",
     "UnknownPobError",
@@ -49,6 +50,10 @@ class WorldLinkError(WorldError):
 
 class FleetError(RobotError):
     """A fleet (several robots in one world) cannot be set up or run as asked."""
+
+
+class DashboardError(RobotError):
+    """The dashboard cannot listen, or refuses an operator's request (the page shows why)."""
 
 
 class BehaviourError(RobotError):

@@ -13,8 +13,9 @@ soon as it is taken from the queue.  Each stopped job is answered through
 its usual path, with ``:status cancelled``.
 
 * ``STOP``: stop the running job and every queued one.
-* ``CANCEL :id X``: stop the job a peer asked for with id ``X``, running or
-  queued; ``CANCEL`` alone stops the running one.
+* ``CANCEL :id X``: stop the job a peer asked for with id ``X`` (or whose
+  ``:task-id`` is ``X``), running or queued; ``CANCEL`` alone stops the
+  running one.
 
 The command itself is acknowledged at once and answered when the work it
 stopped has come to rest.  :class:`WorkControl` holds what both need: which
@@ -27,7 +28,7 @@ import asyncio
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
 
-from clamr import Id, Symbol
+from clamr import Id, Message, Symbol
 
 from .jobs import Job
 
@@ -77,9 +78,13 @@ class WorkControl:
         return len(jobs)
 
     def find(self, ident: Id, sender: Symbol | None) -> list[Job]:
-        """Running or queued jobs a peer asked for with id ``ident``; the asking sender's first."""
+        """Running or queued jobs a peer asked for with id ``ident``; the asking sender's first.
+
+        A job also answers to its ``:task-id``, the name a fleet's coordinator
+        gives the task (``t3``), which is what an operator sees.
+        """
         jobs = ([self.current] if self.current is not None else []) + self.queued()
-        found = [j for j in jobs if j.origin is not None and j.origin.message.id == ident]
+        found = [j for j in jobs if j.origin is not None and ident in (j.origin.message.id, _task_id(j))]
         mine = [j for j in found if sender is not None and j.origin is not None and j.origin.message.sender == sender]
         return mine or found
 
@@ -99,3 +104,9 @@ class WorkControl:
         running = name(self.current) if self.current is not None else "nothing"
         queued = ", ".join(name(j) for j in self.queued()) or "nothing"
         return f"running {running}; queued {queued}"
+
+
+def _task_id(job: Job) -> Id | None:
+    message = job.origin.message if job.origin is not None else None
+    value = message.param("task-id") if isinstance(message, Message) else None
+    return value if isinstance(value, (Symbol, int)) else None

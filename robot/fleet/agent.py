@@ -33,12 +33,12 @@ from ..errors import CommsError, RobotError
 from ..lpl.bindings import load_bindings
 from ..lpl.job import JobEvent, JobReport
 from ..lpl.job_runner import JobRunner
-from ..lpl.layer import LocalPlanningLayer
+from ..lpl.layer import LocalPlanningLayer, PlanOutcome
 from ..lpl.library import PlanLibrary
 from ..lpl.onboard import domain_task_names
 from ..lpl.provider import WorkstationPlanner
 from ..lpl.request import PlanRequest
-from ..lpl.terms import Atom, Step
+from ..lpl.terms import Atom, Step, format_atom
 from ..lpl.translate import StepPobs
 from ..world.remote import RemoteInterface
 from . import speech
@@ -93,6 +93,8 @@ class FleetMember:
         self._step_index = 0
         self._step_total = 0
         self._pob: str | None = None
+        self._plan: list[tuple[str, ...]] = []
+        self._plan_told = True
         self._status_every = 1
         self._tasks: set[asyncio.Task[None]] = set()
         self._dispatcher: asyncio.Task[None] | None = None
@@ -137,6 +139,8 @@ class FleetMember:
             self.stops += 1
             self.note(f"reactive stop: something {event.data.range_m:.3f} m ahead")
         elif event.kind in ("plan", "replan"):
+            if event.kind == "plan" and isinstance(event.data, PlanOutcome):
+                self._plan, self._plan_told = [tuple(p.lower() for p in step) for step in event.data.steps], False
             self.note(event.text)
 
     def _on_tick(self, tick: int) -> None:
@@ -145,7 +149,7 @@ class FleetMember:
 
     def status(self) -> dict[str, object]:
         world = self.lpl.world
-        return {
+        out: dict[str, object] = {
             "time-s": round(self.remote.time_s(), 3) if self.remote.ticks else 0.0,
             "at": world.pose.node,
             "heading": world.pose.heading,
@@ -161,7 +165,22 @@ class FleetMember:
             "failed": self.jobs_failed,
             "cancelled": self.jobs_cancelled,
             "held": [r for r in self.reservations.reserved() if "~" not in r],   # its nodes (tracks join them)
+            "queue": self._queue(),
         }
+        if not self._plan_told:       # the plan goes once, with the STATUS after it changed (the coordinator keeps it)
+            out["plan"], self._plan_told = list(self._plan), True
+        return out
+
+    def _queue(self) -> list[str]:
+        """The jobs waiting behind the running one: their task ids (or tasks)."""
+        jobs = [*self.cpl.control.queued(), *self.contract.ready, *(job for _signal, job in self.contract.held)]
+        names = []
+        for job in jobs:
+            message = job.origin.message if job.origin is not None else None
+            ident = message.param("task-id") if isinstance(message, Message) else None
+            names.append(str(to_plain(ident)).lower() if ident is not None
+                         else " ".join(format_atom(t).lower() for t in job.tasks))
+        return names
 
     async def send_status(self) -> None:
         if self.peer is None or self.peer.closed:
@@ -248,6 +267,7 @@ class FleetMember:
         finally:
             self.busy = self.cpl.status.busy = False
             self._step, self._pob = None, None
+            self._plan, self._plan_told = [], False
         self.task_id = None
         await self.send_status()
 

@@ -124,6 +124,8 @@ class Coordinator:
         self._priorities = itertools.count(10_000)  # for requests of tasks the dispatcher does not know
         self._tasks: set[asyncio.Task[None]] = set()
         self._handler: asyncio.Task[None] | None = None
+        #: The tasks robots failed, with their reasons (and a diagnosis, where the robot sent one).
+        self.failures: deque[dict[str, Any]] = deque(maxlen=50)
 
     # --- life --------------------------------------------------------------------------
     async def start(self, host: str = "127.0.0.1", port: int = 0) -> tuple[str, int]:
@@ -313,6 +315,7 @@ class Coordinator:
         perf, action = message.performative, message.action_name
         if perf is Performative.INFORM and action == "STATUS":
             fields = speech.read_status(message)
+            fields.setdefault("plan", record.status.get("plan"))    # a robot sends its plan only when it changes
             record.status = fields
             record.last_seen_s = max(record.last_seen_s, fields["time-s"])
             self.heard_s = max(self.heard_s, record.last_seen_s)
@@ -417,7 +420,10 @@ class Coordinator:
             return
         record.current = None
         if answer.is_failure:
-            self.say(f"{task.id} failed at {record.id}: {answer.param('reason')}")
+            reason = str(to_plain(answer.param("reason") or "no reason given"))
+            self.failures.append({"time_s": round(self.clock_s, 2), "robot": record.id, "task": task.id,
+                                  "reason": reason, "diagnosis": _diagnosis(answer)})
+            self.say(f"{task.id} failed at {record.id}: {reason}")
             self.dispatcher.failed(task.id)     # back to the contract net
         elif str(to_plain(answer.param("status") or "done")).lower() == "cancelled":
             self.say(f"{task.id} cancelled at {record.id}: {to_plain(answer.param('reason') or 'no reason given')}")
@@ -438,11 +444,35 @@ class Coordinator:
         tasks = self.scenario.pop(record.id, [])
         if not tasks:
             return
-        task = self.dispatcher.add("-", "-", "-")
+        task = self.dispatcher.add("-", "-", "-", self.clock_s, given=tasks)
         self.dispatcher.assign(task.id, record.id)
         self.say(f"{task.id}: {' '.join(format_atom(t).lower() for t in tasks)} for {record.id}")
         record.current = task.id
         self._spawn(self._run_scenario(record, task, tasks))
+
+    async def dispatch(self, robot: str, tasks: Sequence[Atom]) -> Task:
+        """An operator's tasks for ``robot``, as one job (one plan, one route): the task, once sent.
+
+        Refused (:class:`FleetError`) when the robot is not connected or is
+        busy: an operator's task waits for nobody.  It is answered like any
+        other; a failure does not send it to the contract net.
+        """
+        record = self.robots.get(robot.lower())
+        if record is None:
+            raise FleetError(f"expected a robot of the fleet ({', '.join(self.robots)}), found {robot}")
+        if record.peer is None or record.lost_at_s is not None:
+            raise FleetError(f"expected {record.id} to be connected, found it "
+                             f"{'gone' if record.lost_at_s is not None else 'not connected'}")
+        if not tasks:
+            raise FleetError("expected at least one task, found none")
+        if record.current is not None or record.id not in self.dispatcher.idle:
+            raise FleetError(f"expected {record.id} idle, found it busy with {record.current or 'a task'}")
+        task = self.dispatcher.add("-", "-", "-", self.clock_s, given=tasks)
+        self.dispatcher.assign(task.id, record.id)
+        self.say(f"{task.id}: {' '.join(format_atom(t).lower() for t in tasks)} for {record.id} (operator)")
+        record.current = task.id
+        self._spawn(self._run_scenario(record, task, tasks))
+        return task
 
     async def _run_scenario(self, record: RobotRecord, task: Task, tasks: Sequence[Atom]) -> None:
         ask = request("TASK", {"tasks": [tuple(p.lower() for p in t) for t in tasks], "task-id": task.id},
@@ -605,10 +635,18 @@ class Coordinator:
         """Plain data: tasks, reservations, and each robot's last status and figures."""
         return {
             "time_s": self.clock_s,
-            "tasks": {t.id: {"box": t.box, "from": t.source, "to": t.target, "state": t.state, "robot": t.robot}
+            "tasks": {t.id: {"box": t.box, "from": t.source, "to": t.target, "state": t.state, "robot": t.robot,
+                             "given": [format_atom(a).lower() for a in t.given]}
                       for t in self.dispatcher.tasks.values()},
+            "failures": list(self.failures),
             "reservations": self.table.snapshot(),
             "robots": {r.id: {"status": dict(r.status), "lost_at_s": r.lost_at_s, "tasks_done": r.tasks_done,
                               "waits": r.waits, "wait_s": round(r.wait_s, 2), "task": r.current}
                        for r in self.robots.values()},
         }
+
+
+def _diagnosis(answer: Message) -> str | None:
+    """The robot's diagnosis of a failure, when its answer carries one (``:diagnosis``), else None."""
+    value = answer.param("diagnosis")
+    return None if value is None else str(to_plain(value))

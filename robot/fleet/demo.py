@@ -1,13 +1,16 @@
 """``fleet-demo``: a fleet of forklifts shares one warehouse (docs/fleet.md).
 
     fleet-demo --robots N --boxes M [--map warehouse] [--seed S] [--kill ROBOT@SIM_SECONDS]
-               [--realtime [F]] [--render PNG] [--view auto|live|plain|quiet]
+               [--realtime [F]] [--render PNG] [--view auto|live|plain|quiet] [--dashboard [HOST:PORT]]
 
 starts the world, the workstation and N robot processes on loopback,
 delivers M boxes from the ramp to the shelves and ends with the summary
 (``boxes delivered: D/M``, ``robot-robot contacts: C``, ``deadlocks: K``,
 ``simulated time: S s``, then a line per robot).  Exit status 0 only when
 every box was delivered; 1 when not; 2 for bad input; 130 when interrupted.
+``--dashboard`` serves the operator's web console from this process
+(beside the capped robots); with ``--boxes 0`` the fleet waits for the
+operator's tasks and runs until it is interrupted.
 ``python -m robot.fleet`` is the same runner with every option
 (``--planning joint|individual``, ``--lag``, ``--period`` ...).
 """
@@ -22,6 +25,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..dashboard.web import DEFAULT_ADDRESS, parse_dashboard_address
 from ..errors import RobotError
 from ..world.server import DEFAULT_PERIOD_S
 from .coordinator import PLANNING_MODES
@@ -46,12 +50,20 @@ def parse_kill(text: str) -> tuple[str, float]:
 
 
 def _positive(text: str) -> int:
+    return _whole(text, 1)
+
+
+def _count(text: str) -> int:
+    return _whole(text, 0)
+
+
+def _whole(text: str, least: int) -> int:
     try:
         value = int(text)
     except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, found {text!r}")
+        value = least - 1
+    if value < least:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least {least}, found {text!r}")
     return value
 
 
@@ -61,7 +73,8 @@ def build_parser(full: bool = False) -> argparse.ArgumentParser:
         description="A fleet of Khepera III forklifts delivers boxes from the ramp to the shelves of one warehouse.",
     )
     p.add_argument("--robots", type=_positive, required=True, metavar="N", help="robots in the fleet")
-    p.add_argument("--boxes", type=_positive, required=True, metavar="M", help="boxes the truck brings")
+    p.add_argument("--boxes", type=_count, required=True, metavar="M",
+                   help="boxes the truck brings (0 with --dashboard: the fleet does what the operator sends)")
     p.add_argument("--map", default="warehouse", help="the warehouse (default: warehouse)")
     p.add_argument("--seed", type=int, default=1, help="orders the truck's boxes over the ramp places (default: 1)")
     p.add_argument("--kill", type=parse_kill, action="append", default=[], metavar="ROBOT@SIM_SECONDS",
@@ -71,6 +84,8 @@ def build_parser(full: bool = False) -> argparse.ArgumentParser:
     p.add_argument("--render", type=Path, metavar="PNG", help="draw every robot's path, each in its own colour")
     p.add_argument("--view", choices=("auto", "live", "plain", "quiet"), default="auto",
                    help="progress on stderr: live on a terminal, plain lines otherwise (default: auto)")
+    p.add_argument("--dashboard", nargs="?", const=DEFAULT_ADDRESS, default=None, metavar="HOST:PORT",
+                   help=f"serve the operator's web console there (port 0: a free one; alone: {DEFAULT_ADDRESS})")
     if full:
         p.add_argument("--planning", choices=PLANNING_MODES, default=DEFAULT_PLANNING,
                        help=f"individual: contract net, each robot plans its task; joint: one plan for the fleet "
@@ -93,9 +108,13 @@ def _config(args: argparse.Namespace, full: bool) -> FleetConfig:
                  "keep_logs": args.keep_logs}
     if args.realtime is not None and args.realtime <= 0:
         raise RobotError(f"expected a positive --realtime factor, found {args.realtime}")
+    if args.boxes == 0 and args.dashboard is None:
+        raise RobotError("expected --boxes of at least 1 (0 only with --dashboard, for an operator's fleet)")
+    if args.dashboard is not None:
+        parse_dashboard_address(args.dashboard)     # a bad address is refused before anything starts
     return FleetConfig(robots=args.robots, boxes=args.boxes, map_name=args.map, seed=args.seed,
                        kills=tuple(args.kill), realtime=args.realtime, render=args.render, view=args.view,
-                       **extra)
+                       dashboard=args.dashboard, operator=args.boxes == 0, **extra)
 
 
 async def _run(config: FleetConfig) -> FleetResult:
@@ -104,7 +123,15 @@ async def _run(config: FleetConfig) -> FleetResult:
     assert task is not None
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, task.cancel)
-    return await run_fleet(config)
+    attach = None
+    if config.dashboard is not None:
+        import warehouse_maps as wm
+
+        from ..dashboard.fleet import fleet_dashboard
+
+        attach = fleet_dashboard(config.dashboard, wm.load_map(config.map_name),
+                                 lambda url: print(f"dashboard on {url}", flush=True))
+    return await run_fleet(config, attach)
 
 
 def _main(argv: Sequence[str] | None, full: bool) -> int:

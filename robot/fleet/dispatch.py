@@ -15,6 +15,8 @@ is in simulated seconds), so every rule can be walked in a test.
   its task has waited (at the round's opening), so a task far from every
   robot is not passed over for ever: a box left on the ramp also holds
   back the truck's next box for that place.
+* A task given to a robot directly (a scenario's, an operator's) is never
+  announced; when it fails it is ``failed``, not pending again.
 * A robot does one task at a time: it is idle again when it reports the
   task done, failed or cancelled.  A task a peer cancelled (``REQUEST
   :action CANCEL`` at its robot) is not announced again.
@@ -22,10 +24,11 @@ is in simulated seconds), so every rule can be walked in a test.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 from ..errors import FleetError
+from ..lpl.terms import Atom
 
 __all__ = ["Task", "Round", "Award", "Dispatcher", "DEFAULT_BID_WINDOW_S", "AGING_M_PER_S"]
 
@@ -52,6 +55,8 @@ class Task:
     taken_back: int = 0             # how often a robot failed it or disappeared with it (then re-announced)
     refused_by: set[str] = field(default_factory=set)   # robots that failed it: not offered it again
     created_s: float = 0.0          # when it became a task (simulated)
+    #: Given to its robot directly (a scenario's or an operator's tasks), not won: it never goes back to the net.
+    given: tuple[Atom, ...] = ()
 
 
 @dataclass
@@ -88,10 +93,10 @@ class Dispatcher:
         self.round: Round | None = None
         self._rounds = 0
 
-    def add(self, box: str, source: str, target: str, now_s: float = 0.0) -> Task:
-        """A new pending task (``now_s``: when, in simulated seconds)."""
+    def add(self, box: str, source: str, target: str, now_s: float = 0.0, given: Sequence[Atom] = ()) -> Task:
+        """A new pending task (``now_s``: when, in simulated seconds; ``given``: the tasks of one given directly)."""
         number = len(self.tasks) + 1
-        task = Task(f"t{number}", number, box, source, target, created_s=now_s)
+        task = Task(f"t{number}", number, box, source, target, created_s=now_s, given=tuple(given))
         self.tasks[task.id] = task
         return task
 
@@ -180,6 +185,11 @@ class Dispatcher:
         """
         task = self.tasks[task_id]
         if task.state == "done":
+            return
+        if task.given:
+            if task.robot in self.robots:
+                self.idle.add(task.robot)
+            task.state = "failed"
             return
         if task.robot is not None:
             task.refused_by.add(task.robot)

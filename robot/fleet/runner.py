@@ -76,6 +76,11 @@ class FleetConfig:
     sim_limit_s: float | None = None
     wall_limit_s: float = 1800.0
     keep_logs: Path | None = None
+    #: An operator's fleet (``--boxes 0`` with a dashboard): no truck; it does what the operator sends and
+    #: runs until it is interrupted.
+    operator: bool = False
+    #: Where fleet-demo serves the dashboard (HOST:PORT), if it does; the runner only carries it.
+    dashboard: str | None = None
 
 
 @dataclass
@@ -287,7 +292,7 @@ class _Run:
             except Exception as exc:
                 with (self.logs / "runner.log").open("a") as log:
                     traceback.print_exc(file=log)
-                self._fail(f"{getattr(attachment, '__name__', 'an attachment')} failed: {exc!r}")
+                self._fail(f"the {getattr(attachment, '__name__', 'attachment')} failed: {exc}")
 
         self._tasks.append(asyncio.get_running_loop().create_task(guarded()))
 
@@ -377,13 +382,21 @@ class _Run:
     def _check_limits(self) -> None:
         if self.done.is_set():
             return
+        if self.config.operator:
+            if not self._working():
+                self._progress_s = self.time_s      # an operator's fleet at rest is not stalled, only idle
+        elif self.time_s > self.sim_limit_s:
+            self._fail(f"not done after {self.sim_limit_s:.0f} s simulated")
+            return
         if self.time_s - self._progress_s > self.config.stall_s:
             self.result.deadlocks += 1
             self._fail(f"stalled: no robot moved and no box came to rest for {self.config.stall_s:.0f} s")
-        elif self.time_s > self.sim_limit_s:
-            self._fail(f"not done after {self.sim_limit_s:.0f} s simulated")
         elif not self.coordinator.live() and self.coordinator.began:
             self._fail("every robot is gone")
+
+    def _working(self) -> bool:
+        """Whether a task is under way (awarded, announced or waiting for a robot)."""
+        return any(t.state in ("pending", "announced", "awarded") for t in self.coordinator.dispatcher.tasks.values())
 
     def _finished_at(self) -> None:
         if self.started_wall is not None:
@@ -509,7 +522,7 @@ def _cpu_s() -> float:
 
 async def run_fleet(config: FleetConfig, attach: Attachment | None = None) -> FleetResult:
     """Run one fleet to its end and return what it did; every child is gone when it returns."""
-    if config.boxes == 0 and not config.scenario:
+    if config.boxes == 0 and not config.scenario and not config.operator:
         raise FleetError("expected boxes to deliver or a scenario of tasks, found neither")
     run = _Run(config)
     wall0 = time.perf_counter()
@@ -520,7 +533,7 @@ async def run_fleet(config: FleetConfig, attach: Attachment | None = None) -> Fl
         if attach is not None:
             run.attach(attach)
         try:
-            await asyncio.wait_for(run.wait(), config.wall_limit_s)
+            await asyncio.wait_for(run.wait(), None if config.operator else config.wall_limit_s)
         except TimeoutError:
             run._fail(f"not done after {config.wall_limit_s:.0f} s of wall time")
         await run.finish()

@@ -198,8 +198,9 @@ def read_status(message: Message) -> dict[str, Any]:
         plain: Any = to_plain(value)
         if isinstance(plain, str):
             plain = None if plain.upper() == "NIL" else plain.lower()
-        elif isinstance(plain, tuple):
-            plain = [str(p).lower() for p in plain]
+        elif isinstance(plain, tuple):      # a list of names, or of steps (the plan): "(!move robot1 n00 n01)"
+            plain = [f"({' '.join(str(q).lower() for q in p)})" if isinstance(p, tuple) else str(p).lower()
+                     for p in plain]
         out[key] = plain
     out["time-s"] = _number(message.param("time-s"), ":time-s")
     return out

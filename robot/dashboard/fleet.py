@@ -1,0 +1,217 @@
+"""The dashboard's source for a fleet: the runner's hub for what it shows, the coordinator for whom it asks.
+
+It runs in the runner's process (fleet-demo's), beside the capped robots,
+never in them.  The robots send nothing for it that they would not send
+anyway, but for their plan once per plan and their queue in their STATUS.
+Snapshots are taken from the hub at most :data:`FRAME_S` apart (the world
+publishes hundreds a wall second at 40x real time; a page needs ten).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+from collections.abc import Awaitable, Callable, Mapping
+from typing import Any
+
+import warehouse_maps as wm
+from clamr import Message, Performative, Symbol, encode_text, encode_value, request, to_plain
+
+from ..errors import BadTaskError, CommsError, DashboardError, FleetError
+from ..fleet.coordinator import Coordinator
+from ..fleet.hub import FleetHub
+from ..lpl.onboard import domain_task_names
+from ..lpl.terms import Atom, format_atom, parse_atom
+from .source import Snapshot, latest_only, scene_of
+from .web import DashboardServer, parse_dashboard_address
+
+__all__ = ["FleetSource", "FRAME_S", "fleet_snapshot", "fleet_dashboard"]
+
+#: Wall seconds between two snapshots sent to the pages.
+FRAME_S = 0.1
+_OPERATOR = "operator"
+#: The planning domain of a fleet's robots (robot.fleet.member's default).
+FLEET_DOMAIN = "fleet"
+
+
+def fleet_dashboard(address: str, warehouse: wm.WarehouseMap,
+                    announce: Callable[[str], None]) -> Callable[[FleetHub, Coordinator], Awaitable[None]]:
+    """The runner's attachment that serves the fleet's dashboard on ``address`` until the run ends.
+
+    ``announce`` gets the page's address (``http://HOST:PORT/``) once it listens.
+    """
+    host, port = parse_dashboard_address(address)
+
+    async def dashboard(hub: FleetHub, coordinator: Coordinator) -> None:
+        source = FleetSource(hub, coordinator, warehouse)
+        server = DashboardServer(source, host, port)
+        announce(await server.start())
+        source.start()
+        try:
+            await asyncio.Event().wait()      # serve until the run ends (it cancels its attachments)
+        finally:
+            await source.close()
+            await server.close()
+
+    return dashboard
+
+
+class FleetSource:
+    """A fleet for the dashboard; ``start()`` the pump, ``close()`` it."""
+
+    def __init__(self, hub: FleetHub, coordinator: Coordinator, warehouse: wm.WarehouseMap) -> None:
+        self.hub = hub
+        self.coordinator = coordinator
+        self.map = warehouse
+        self._scene = scene_of(warehouse, list(coordinator.robots))
+        self._subscribers: list[asyncio.Queue[Snapshot]] = []
+        self._pump: asyncio.Task[None] | None = None
+        self._ids = itertools.count(1)
+
+    def start(self) -> None:
+        self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
+
+    async def close(self) -> None:
+        if self._pump is not None:
+            self._pump.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._pump
+
+    async def _run(self) -> None:
+        while True:
+            await asyncio.sleep(FRAME_S)    # the pages' frame rate, not a wait for anything
+            if self._subscribers:
+                snap = self.snapshot()
+                for queue in self._subscribers:
+                    latest_only(queue, snap)
+
+    # --- what the page reads -------------------------------------------------------------
+    def scene(self) -> dict[str, Any]:
+        return self._scene
+
+    def snapshot(self) -> Snapshot:
+        return fleet_snapshot(self.hub.snapshot(), self.map)
+
+    def subscribe(self) -> asyncio.Queue[Snapshot]:
+        queue: asyncio.Queue[Snapshot] = asyncio.Queue(maxsize=2)
+        self._subscribers.append(queue)
+        return queue
+
+    def unsubscribe(self, queue: asyncio.Queue[Snapshot]) -> None:
+        if queue in self._subscribers:
+            self._subscribers.remove(queue)
+
+    # --- what the operator asks ----------------------------------------------------------
+    def _id(self) -> str:
+        return f"op-{next(self._ids)}"
+
+    async def dispatch(self, ask: dict[str, Any]) -> dict[str, Any]:
+        """``{"robot": "robot1", "tasks": "(goto robot1 n03)\\n(goto robot1 n00)"}``: one job, via the coordinator."""
+        robot = _robot(ask)
+        text = ask.get("tasks")
+        if not isinstance(text, str) or not text.strip():
+            raise DashboardError("expected tasks, one per line, such as (goto robot1 n03), found none")
+        try:
+            tasks = [parse_atom(line) for line in text.splitlines() if line.strip()]
+            self._check(robot, tasks)
+            task = await self.coordinator.dispatch(robot, tasks)
+        except (BadTaskError, FleetError) as exc:
+            raise DashboardError(str(exc)) from exc
+        return {"task": task.id, "robot": robot}
+
+    def _check(self, robot: str, tasks: list[Atom]) -> None:
+        """Refuse on the page what the robot would refuse: a task the domain lacks, another robot's task."""
+        names = domain_task_names(FLEET_DOMAIN) or frozenset()
+        known = sorted(n.lower() for n in names if n[0].isalpha())
+        for task in tasks:
+            what = format_atom(task).lower()
+            if names and task[0] not in names:
+                raise DashboardError(f"expected a task of the {FLEET_DOMAIN} domain ({', '.join(known)}), "
+                                     f"found {what}")
+            if len(task) < 2 or task[1] != robot.upper():
+                raise DashboardError(f"expected a task for {robot} (its first argument), found {what}")
+
+    async def cancel(self, ask: dict[str, Any]) -> dict[str, Any]:
+        """``{"robot": "robot1", "id": "t3"}`` (or no id: the running job): ``REQUEST :action CANCEL``."""
+        robot = _robot(ask)
+        ident = ask.get("id")
+        params: dict[str, Any] = {}
+        if ident not in (None, ""):
+            if not isinstance(ident, str) or not ident.replace("-", "").isalnum():
+                raise DashboardError(f"expected a job or task id such as t3, found {ident!r:.40}")
+            params["id"] = Symbol(ident)
+        out = await self._ask(robot, request("CANCEL", params or None, id=self._id(), sender=_OPERATOR))
+        del out["final"]
+        return out
+
+    async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
+        """``{"robot": "robot1"}``: ``QUERY :action BELIEFS``, its facts as text."""
+        robot = _robot(ask)
+        out = await self._ask(robot, Message(Performative.QUERY, action="BELIEFS", id=self._id(), sender=_OPERATOR))
+        facts = out.pop("final").param("facts")
+        out["facts"] = [encode_value(f) for f in facts] if isinstance(facts, tuple) else []
+        return out
+
+    async def _ask(self, robot: str, message: Message) -> dict[str, Any]:
+        try:
+            replies = await self.coordinator.ask(robot, message)
+        except (FleetError, CommsError) as exc:
+            raise DashboardError(str(exc)) from exc
+        final = replies[-1]
+        if final.is_failure:
+            raise DashboardError(f"{robot}: {to_plain(final.param('reason') or 'refused')}")
+        return {"robot": robot, "sent": encode_text(message), "replies": [encode_text(r) for r in replies],
+                "final": final}
+
+
+def _robot(ask: Mapping[str, Any]) -> str:
+    robot = ask.get("robot")
+    if not isinstance(robot, str) or not robot.isalnum():
+        raise DashboardError(f"expected a robot such as robot1, found {robot!r:.40}")
+    return robot.lower()
+
+
+def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapshot:
+    """The hub's snapshot in the dashboard's shape (:mod:`robot.dashboard.source`)."""
+    co = hub.get("coordinator", {})
+    poses = hub.get("poses", {})
+    robots: dict[str, Any] = {}
+    for rid, record in co.get("robots", {}).items():
+        status = record.get("status", {})
+        pose = poses.get(rid, {})
+        doing = status.get("doing")
+        robots[rid] = {
+            "x": pose.get("x"), "y": pose.get("y"), "heading_deg": pose.get("heading_deg"),
+            "holding": pose.get("load") or (status.get("holding") if status.get("holding") != "nothing" else None),
+            "at": status.get("at"), "task": record.get("task"), "plan": status.get("plan") or [],
+            "step": status.get("step", 0), "steps": status.get("steps", 0),
+            "doing": f"({' '.join(doing)})" if doing else None, "pob": status.get("pob"),
+            "queue": status.get("queue") or [], "waiting": status.get("waiting"),
+            "done": record.get("tasks_done", 0), "failed": status.get("failed", 0),
+            "cancelled": status.get("cancelled", 0), "lost": record.get("lost_at_s") is not None,
+        }
+    boxes: dict[str, Any] = {}
+    carried = {pose.get("load"): rid for rid, pose in poses.items() if pose.get("load")}
+    for box, place in hub.get("boxes", {}).items():
+        if place is not None and place in warehouse.nodes:
+            node = warehouse.nodes[place]
+            boxes[box] = {"x": node.x_m, "y": node.y_m, "place": place}
+        elif box in carried:
+            pose = poses[carried[box]]
+            boxes[box] = {"x": pose["x"], "y": pose["y"], "place": None, "carried_by": carried[box]}
+    tasks = [{"id": tid, "robot": t.get("robot"), "state": t.get("state"), "what": _what(t)}
+             for tid, t in co.get("tasks", {}).items()]
+    reservations = co.get("reservations", {})
+    return {
+        "time_s": hub.get("time_s", 0.0), "robots": robots, "boxes": boxes,
+        "reserved": reservations.get("held", {}), "waits": reservations.get("waiting", {}),
+        "tasks": tasks, "messages": hub.get("messages", []), "events": hub.get("events", []),
+        "failures": co.get("failures", []), "contacts": hub.get("contacts", 0),
+    }
+
+
+def _what(task: Mapping[str, Any]) -> str:
+    if task.get("given"):
+        return " ".join(task["given"])
+    return f"{task.get('box')} from {task.get('from')} to {task.get('to')}"

@@ -1,0 +1,162 @@
+"""The operator console in a real browser: headless Chromium (the system's) over a running 2-robot fleet.
+
+fleet-demo runs for real (world, workstation, two capped robot processes)
+with ``--boxes 0 --dashboard 127.0.0.1:0``: the fleet waits for the
+operator.  Selenium drives the system's chromium through the system's
+chromedriver (Debian's ``chromium`` and ``chromium-driver``, which
+``.ci/run`` installs); nothing is downloaded.  Every wait is on a condition
+of the page (WebDriverWait), never a sleep.
+
+The screenshot is kept: in the test's tmp_path, and at ``$DASHBOARD_SCREENSHOT``
+when that is set (how the README's picture was taken).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+webdriver = pytest.importorskip("selenium.webdriver", reason="the browser tests need selenium (the test extra)")
+from selenium.webdriver.chrome.service import Service  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.webdriver.support.ui import Select, WebDriverWait  # noqa: E402
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None or CHROMEDRIVER is None,
+    reason="the browser tests need the system's chromium and chromedriver (Debian: apt-get install chromium "
+           "chromium-driver)",
+)
+WAIT_S = 120.0
+
+
+@pytest.fixture
+def fleet_url() -> Iterator[str]:
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from robot.fleet.demo import main; raise SystemExit(main())", "--robots", "2",
+         "--boxes", "0", "--dashboard", "127.0.0.1:0", "--view", "plain", "--realtime", "2"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    line = proc.stdout.readline()          # the runner's own word that the page is up
+    try:
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        yield line.split()[-1]
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130, err[-3000:]
+        assert "Traceback" not in err
+
+
+@pytest.fixture
+def browser() -> Iterator[Any]:
+    options = webdriver.ChromeOptions()
+    assert CHROMIUM is not None and CHROMEDRIVER is not None
+    options.binary_location = CHROMIUM
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                "--window-size=1400,1000"):
+        options.add_argument(arg)
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+def _wait(driver: Any, what: str, condition: Any) -> Any:
+    return WebDriverWait(driver, WAIT_S, poll_frequency=0.2).until(condition, message=f"waiting for {what}")
+
+
+def _js(driver: Any, expression: str) -> Any:
+    """Read the page in one step: the lists are redrawn every frame, so an element found may be gone next."""
+    return driver.execute_script(f"return {expression};")
+
+
+def _robot_y(driver: Any, rid: str) -> float:
+    value = _js(driver, f"document.getElementById('robot-{rid}')?.dataset.y")
+    return float(value) if value else -1.0
+
+
+def _task_state(driver: Any, task: str) -> str | None:
+    return _js(driver, f"document.getElementById('task-{task}')?.className")  # type: ignore[no-any-return]
+
+
+def _result(driver: Any) -> str:
+    return str(driver.find_element(By.ID, "op-result").text)
+
+
+def _operate(driver: Any, robot: str, button: str, tasks: str = "", ident: str = "") -> None:
+    Select(driver.find_element(By.ID, "op-robot")).select_by_value(robot)
+    for field, text in (("op-tasks", tasks), ("op-id", ident)):
+        box = driver.find_element(By.ID, field)
+        box.clear()
+        if text:
+            box.send_keys(text)
+    driver.find_element(By.ID, button).click()
+
+
+def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str, browser: Any,
+                                                                 tmp_path: Path) -> None:
+    browser.get(fleet_url)
+    _wait(browser, "the live stream", lambda d: d.find_element(By.ID, "link-state").text == "live")
+    # The map: every node by name, the tracks, the shelves and the ramp; both robots.
+    names = {e.text for e in browser.find_elements(By.CSS_SELECTOR, "#nodes .node text")}
+    assert {"n00", "n03", "n60", "n66"} <= names and len(names) == 28
+    assert browser.find_elements(By.CSS_SELECTOR, ".obstacle.shelf") and browser.find_element(By.ID, "obstacle-ramp")
+    assert len(browser.find_elements(By.CSS_SELECTOR, "line.track")) == 33
+    _wait(browser, "both robots at home", lambda d: all(_robot_y(d, r) == 0.0 for r in ("robot1", "robot2")))
+    assert browser.find_element(By.ID, "node-n00").get_attribute("data-by") == "robot1"   # it holds its home
+
+    # Dispatch from the page: robot1 drives north to n03 and home; the page follows it there and back.
+    _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n03)\n(goto robot1 n00)")
+    _wait(browser, "the dispatch's answer", lambda d: "t1 sent to robot1" in _result(d))
+    _wait(browser, "robot1 to move north", lambda d: _robot_y(d, "robot1") > 0.3)
+    _wait(browser, "t1 done", lambda d: _task_state(d, "t1") == "done")
+    assert _robot_y(browser, "robot1") < 0.05
+    # Its route is given back on the page too: only its home is drawn held, in its colour.
+    _wait(browser, "robot1's route released", lambda d: _js(
+        d, "[...document.querySelectorAll('#nodes rect[style*=stroke], line.track[style*=stroke]')].length") == 2)
+    assert _js(browser, "[...document.querySelectorAll('.reserved')].map(e => e.id).sort()") == ["node-n00", "node-n60"]
+    card = browser.find_element(By.ID, "card-robot1")
+    assert "1 done" in card.find_element(By.CSS_SELECTOR, "dd.jobs").text
+
+    # A long job for robot2, seen running with its route reserved; then cancelled from the page.
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)\n(goto robot2 n60)")
+    _wait(browser, "robot2 under way", lambda d: _robot_y(d, "robot2") > 0.2)
+    _wait(browser, "robot2's plan on its card",
+          lambda d: d.find_elements(By.CSS_SELECTOR, "#card-robot2 ol.plan li.current"))
+    assert browser.find_element(By.ID, "track-n65~n66").get_attribute("data-by") == "robot2"   # reserved ahead
+    assert "t2" in browser.find_element(By.CSS_SELECTOR, "#card-robot2 dd.task").text
+    shot = tmp_path / "dashboard.png"
+    browser.save_screenshot(str(shot))
+    if os.environ.get("DASHBOARD_SCREENSHOT"):
+        shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
+    assert shot.stat().st_size > 10_000
+
+    _operate(browser, "robot2", "op-cancel", ident="t2")
+    _wait(browser, "the CANCEL's answer", lambda d: ":action CANCEL :params (:status done" in _result(d))
+    _wait(browser, "t2 cancelled", lambda d: _task_state(d, "t2") == "cancelled")
+    _wait(browser, "robot2's card to count it", lambda d: "1 cancelled" in d.find_element(
+        By.CSS_SELECTOR, "#card-robot2 dd.jobs").text)
+    # It stopped on a node short of n66 and gave its route back: it holds only the node it stands on.
+    _wait(browser, "robot2's route released",
+          lambda d: not d.find_elements(By.CSS_SELECTOR, "line.track.reserved[data-by='robot2']"))
+    assert _robot_y(browser, "robot2") < 3.0 - 0.1
+    held = [e.get_attribute("id") for e in browser.find_elements(By.CSS_SELECTOR, ".node.reserved[data-by='robot2']")]
+    assert len(held) == 1, held
+
+    # Beliefs, and a refusal shown on the page rather than a broken one.
+    _operate(browser, "robot1", "op-beliefs")
+    _wait(browser, "robot1's beliefs", lambda d: "(at robot1 n00)" in _result(d))
+    _operate(browser, "robot1", "op-dispatch", tasks="(fly robot1 n03)")
+    _wait(browser, "the refusal", lambda d: d.find_element(By.ID, "op-result").get_attribute("data-outcome") == "error"
+          and "fly" in _result(d).lower())

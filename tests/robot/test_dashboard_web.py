@@ -1,0 +1,144 @@
+"""The dashboard's web server over real loopback sockets, on a real coordinator and hub (no robots connected).
+
+Bad input gets a status code and a sentence, never a dropped connection or
+a traceback; the page's files come from package data.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections.abc import AsyncIterator
+from typing import Any
+
+import pytest
+
+import warehouse_maps as wm
+from robot.dashboard.fleet import FleetSource
+from robot.dashboard.web import MAX_BODY, DashboardServer, parse_dashboard_address
+from robot.errors import DashboardError
+from robot.fleet.coordinator import Coordinator
+from robot.fleet.hub import FleetHub
+from robot.fleet.layout import FleetLayout
+
+WAREHOUSE = wm.load_map("warehouse")
+
+
+async def _exchange(port: int, raw: bytes) -> tuple[int, dict[str, str], bytes]:
+    reader, writer = await asyncio.open_connection("127.0.0.1", port)
+    writer.write(raw)
+    await writer.drain()
+    data = await reader.read()          # the server closes after one response
+    writer.close()
+    head, _, body = data.partition(b"\r\n\r\n")
+    lines = head.decode("latin-1").split("\r\n")
+    headers = {k.lower(): v.strip() for k, _, v in (line.partition(":") for line in lines[1:])}
+    return int(lines[0].split()[1]), headers, body
+
+
+def _post(path: str, body: bytes) -> bytes:
+    return f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Length: {len(body)}\r\n\r\n".encode() + body
+
+
+async def served() -> AsyncIterator[int]:
+    """A dashboard on a free port over a coordinator no robot has joined; yields the port once."""
+    coordinator = Coordinator(FleetLayout.of(WAREHOUSE, 2))
+    hub = FleetHub(coordinator.snapshot, lambda: [])
+    server = DashboardServer(FleetSource(hub, coordinator, WAREHOUSE), "127.0.0.1", 0)
+    url = await server.start()
+    assert url == f"http://127.0.0.1:{server.port}/"
+    try:
+        yield server.port
+    finally:
+        await server.close()
+
+
+def run(coro: Any) -> Any:
+    return asyncio.run(coro)
+
+
+def test_the_page_and_its_files_come_from_package_data() -> None:
+    async def go() -> None:
+        async for port in served():
+            status, headers, body = await _exchange(port, b"GET / HTTP/1.1\r\n\r\n")
+            assert status == 200 and headers["content-type"].startswith("text/html") and b"/static/app.js" in body
+            status, headers, body = await _exchange(port, b"GET /static/app.js HTTP/1.1\r\n\r\n")
+            assert status == 200 and b"EventSource" in body and int(headers["content-length"]) == len(body)
+            for bad in (b"/static/../web.py", b"/static/nothing.js", b"/elsewhere"):
+                status, _, body = await _exchange(port, b"GET " + bad + b" HTTP/1.1\r\n\r\n")
+                assert status == 404 and b"error" in body
+
+    run(go())
+
+
+def test_the_scene_and_the_state_are_json() -> None:
+    async def go() -> None:
+        async for port in served():
+            status, _, body = await _exchange(port, b"GET /api/scene HTTP/1.1\r\n\r\n")
+            scene = json.loads(body)
+            assert status == 200 and len(scene["nodes"]) == 28 and len(scene["tracks"]) == 33
+            assert {o["kind"] for o in scene["obstacles"]} == {"shelf", "ramp", "wall"}
+            assert scene["robots"] == ["robot1", "robot2"]
+            status, _, body = await _exchange(port, b"GET /api/state HTTP/1.1\r\n\r\n")
+            state = json.loads(body)
+            assert status == 200 and set(state["robots"]) == {"robot1", "robot2"}
+            assert state["reserved"] == {"robot1": ["n00"], "robot2": ["n60"]}      # each holds its home
+
+    run(go())
+
+
+def test_the_event_stream_starts_with_the_latest_snapshot() -> None:
+    async def go() -> None:
+        async for port in served():
+            reader, writer = await asyncio.open_connection("127.0.0.1", port)
+            writer.write(b"GET /events HTTP/1.1\r\n\r\n")
+            await writer.drain()
+            head = await reader.readuntil(b"\r\n\r\n")
+            assert b"text/event-stream" in head
+            await reader.readuntil(b"\n\n")                     # retry: ...
+            event = await reader.readuntil(b"\n\n")
+            assert event.startswith(b"data: ") and "robots" in json.loads(event[6:])
+            writer.close()
+
+    run(go())
+
+
+@pytest.mark.parametrize(("raw", "status", "words"), [
+    (b"NONSENSE\r\n\r\n", 400, "expected a request line"),
+    (_post("/api/dispatch", b"[1, 2]"), 400, "expected a JSON object, found list"),
+    (_post("/api/dispatch", b"{not json"), 400, "expected a JSON object"),
+    (_post("/api/dispatch", b'{"robot": "robot1"}'), 400, "expected tasks, one per line"),
+    (_post("/api/dispatch", b'{"robot": "robot1", "tasks": "(fly robot1 n03)"}'), 400,
+     "expected a task of the fleet domain"),
+    (_post("/api/dispatch", b'{"robot": "robot1", "tasks": "(goto robot2 n03)"}'), 400, "expected a task for robot1"),
+    (_post("/api/dispatch", b'{"robot": "robot1", "tasks": "(goto robot1 n03)"}'), 400,
+     "expected robot1 to be connected, found it not connected"),
+    (_post("/api/cancel", b'{"robot": "robot9"}'), 400, "expected a robot of the fleet (robot1, robot2)"),
+    (_post("/api/cancel", b'{"robot": "robot1", "id": "t3) (x"}'), 400, "expected a job or task id"),
+    (_post("/api/beliefs", b'{"robot": "../x"}'), 400, "expected a robot such as robot1"),
+    (b"GET /api/dispatch HTTP/1.1\r\n\r\n", 405, "expected POST"),
+    (f"POST /api/cancel HTTP/1.1\r\nContent-Length: {MAX_BODY + 1}\r\n\r\n".encode(), 413, "at most"),
+])
+def test_bad_requests_get_a_status_and_a_reason(raw: bytes, status: int, words: str) -> None:
+    async def go() -> None:
+        async for port in served():
+            got, headers, body = await _exchange(port, raw)
+            assert got == status, body
+            assert headers["content-type"] == "application/json"
+            assert words in json.loads(body)["error"]
+
+    run(go())
+
+
+@pytest.mark.parametrize(("text", "address"), [
+    ("127.0.0.1:0", ("127.0.0.1", 0)), ("8080", ("127.0.0.1", 8080)), (":0", ("127.0.0.1", 0)),
+    ("0.0.0.0:9000", ("0.0.0.0", 9000)), ("[::1]:0", ("::1", 0)),
+])
+def test_dashboard_addresses_default_to_loopback(text: str, address: tuple[str, int]) -> None:
+    assert parse_dashboard_address(text) == address
+
+
+@pytest.mark.parametrize("text", ["host:", "host:99999", "localhost:http", ""])
+def test_bad_dashboard_addresses_are_refused_in_words(text: str) -> None:
+    with pytest.raises(DashboardError, match="expected --dashboard HOST:PORT"):
+        parse_dashboard_address(text)
