@@ -85,6 +85,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep retrying the workstation for S seconds (default: 20)")
     p.add_argument("--reply-timeout", type=float, default=30.0, metavar="S",
                    help="longest wait for a plan (default: 30)")
+    p.add_argument("--dashboard", nargs="?", const="127.0.0.1:0", default=None, metavar="HOST:PORT",
+                   help="serve the operator's web console from a process beside the robot (port 0: a free one; "
+                        "alone: loopback); the robot then listens for CLAMR (--listen, default 127.0.0.1:0)")
     return p
 
 
@@ -117,6 +120,14 @@ def _main(argv: Sequence[str] | None) -> int:
     # instead of failing half-way through an import.
     from .process import preload, run_process
 
+    if args.dashboard is not None:   # started before the cap, so that its web server is outside it
+        from .dashboard.child import start_dashboard
+
+        try:
+            args.dashboard_pipe = start_dashboard(args).stdin
+        except RobotError as exc:
+            print(f"robot: error: {exc}", file=sys.stderr)
+            return 2
     preload(args)
     picture = _picture_bytes(args.map) if args.render else 0
     try:

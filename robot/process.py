@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Coroutine
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import warehouse_maps as wm
 
@@ -16,9 +16,13 @@ from .agent import AgentConfig, JobOutcome, RobotAgent
 from .caps import CapReport, format_mib, peak_address_space_bytes, peak_rss_bytes
 from .comms import LinkConfig
 from .errors import BadTaskError, CommsError
+from .lpl.job import JobEvent
 from .lpl.terms import Atom, parse_atom
 from .summary import format_summary
 from .view import make_view
+
+if TYPE_CHECKING:
+    from .dashboard.feed import StateFeed
 
 __all__ = ["run_process", "preload"]
 
@@ -32,6 +36,8 @@ def preload(args: argparse.Namespace) -> None:
     """
     if args.render:
         import robot.world.render  # noqa: F401
+    if getattr(args, "dashboard_pipe", None) is not None:
+        import robot.dashboard.feed  # noqa: F401
     if args.view == "live" or (args.view == "auto" and sys.stderr.isatty()):
         import rich.live  # noqa: F401
         import rich.panel  # noqa: F401
@@ -161,9 +167,13 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
     )
     views: list[object] = []
 
+    feed: StateFeed | None = None
+
     def on_event(event: object) -> None:
         for v in views:
             v.on_event(event)  # type: ignore[attr-defined]
+        if feed is not None and isinstance(event, JobEvent):
+            feed.on_event(event)
 
     def notify(text: str) -> None:
         for v in views:
@@ -200,10 +210,17 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
         ]
         print(format_summary(outcome.report, agent.world, agent.map, outcome.number, extra), flush=True)
 
+    pipe = getattr(args, "dashboard_pipe", None)
     try:
         bound = await agent.start()
         if bound is not None:
             print(f"robot listening on {bound[0]}:{bound[1]}", flush=True)
+        if pipe is not None and bound is not None:
+            from .dashboard.feed import StateFeed
+
+            feed = StateFeed(agent, pipe)
+            feed.hello(f"{bound[0]}:{bound[1]}")
+            feed.start()
         view.start()
         for task in tasks:
             print_summary(await agent.run_job([task]))
@@ -211,6 +228,8 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
             await agent.serve(print_summary, args.idle_exit)
     finally:
         view.stop()
+        if feed is not None:
+            await feed.close()
         await agent.close()
         drawn = _render(agent, args.render) if args.render else True
     jobs = len(agent.outcomes)

@@ -1,0 +1,235 @@
+"""The dashboard of one robot, as a process beside it: ``python -m robot.dashboard.robot``.
+
+``python -m robot --dashboard HOST:PORT`` starts this before its memory cap
+is set and writes its state down this process's stdin
+(:mod:`robot.dashboard.feed`: a ``hello`` line with the robot's CLAMR
+address, then a ``state`` line per frame).  This process serves the page
+(:mod:`robot.dashboard.web`), prints ``dashboard on http://HOST:PORT/``
+on stdout, and sends the operator's requests to the robot over CLAMR, as
+any peer would.  It ends when the robot closes the pipe.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import itertools
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import warehouse_maps as wm
+from clamr import Message, Performative, Symbol, encode_text, encode_value, from_plain, to_plain
+from clamr.aio import ClamrClient
+from clamr.errors import ClamrError
+
+from ..errors import BadTaskError, DashboardError
+from ..lpl.terms import parse_atom
+from .source import Snapshot, latest_only, scene_of
+from .web import DEFAULT_ADDRESS, DashboardServer, parse_dashboard_address
+
+__all__ = ["RobotSource", "main"]
+
+_OPERATOR = "operator"
+_ANSWER_TIMEOUT_S = 30.0
+_TASK_TIMEOUT_S = 3600.0
+
+
+class RobotSource:
+    """One robot for the dashboard: its frames from the pipe, its answers over CLAMR."""
+
+    def __init__(self, warehouse: wm.WarehouseMap, robot: str) -> None:
+        self.map = warehouse
+        self.robot = robot.lower()
+        self._scene = scene_of(warehouse, [self.robot])
+        self.latest: Snapshot = {"time_s": 0.0, "robots": {}, "boxes": {}, "reserved": {}, "messages": [],
+                                 "failures": []}
+        self.clamr: tuple[str, int] | None = None
+        self.hello = asyncio.Event()
+        self.tasks: dict[str, dict[str, Any]] = {}
+        self._events: list[str] = []
+        self._subscribers: list[asyncio.Queue[Snapshot]] = []
+        self._ids = itertools.count(1)
+        self._client: ClamrClient | None = None
+        self._running: set[asyncio.Task[None]] = set()
+
+    # --- frames from the robot ---------------------------------------------------------
+    def on_line(self, line: bytes) -> None:
+        try:
+            frame = json.loads(line)
+        except ValueError:
+            return
+        if not isinstance(frame, dict):
+            return
+        if frame.get("type") == "hello":
+            host, _, port = str(frame.get("clamr", "")).rpartition(":")
+            if port.isdigit():
+                self.clamr = (host.strip("[]"), int(port))
+            self.hello.set()
+        elif frame.get("type") == "state":
+            self.latest = frame
+            snap = self.snapshot()
+            for queue in self._subscribers:
+                latest_only(queue, snap)
+
+    # --- what the page reads -------------------------------------------------------------
+    def scene(self) -> dict[str, Any]:
+        return self._scene
+
+    def snapshot(self) -> Snapshot:
+        out = {k: v for k, v in self.latest.items() if k != "type"}
+        out["tasks"] = [{"id": tid, **t} for tid, t in self.tasks.items()]
+        out["events"] = list(self._events[-20:])
+        out.setdefault("waits", {})
+        return out
+
+    def subscribe(self) -> asyncio.Queue[Snapshot]:
+        queue: asyncio.Queue[Snapshot] = asyncio.Queue(maxsize=2)
+        self._subscribers.append(queue)
+        return queue
+
+    def unsubscribe(self, queue: asyncio.Queue[Snapshot]) -> None:
+        if queue in self._subscribers:
+            self._subscribers.remove(queue)
+
+    # --- what the operator asks ----------------------------------------------------------
+    async def _connection(self) -> ClamrClient:
+        if self._client is not None and not self._client.closed:
+            return self._client
+        if self.clamr is None:
+            raise DashboardError(f"expected {self.robot} to say where it listens, found no word yet")
+        try:
+            self._client = await ClamrClient.connect(*self.clamr, keepalive_s=None)
+        except (OSError, ClamrError) as exc:
+            raise DashboardError(f"expected {self.robot} at {self.clamr[0]}:{self.clamr[1]}, found {exc}") from exc
+        return self._client
+
+    def _check_robot(self, ask: dict[str, Any]) -> None:
+        robot = ask.get("robot", self.robot)
+        if robot != self.robot:
+            raise DashboardError(f"expected the robot {self.robot}, found {robot!r:.40}")
+
+    async def dispatch(self, ask: dict[str, Any]) -> dict[str, Any]:
+        """``REQUEST :action TASK`` with the page's tasks as one job; answered in the task list when it ends."""
+        self._check_robot(ask)
+        text = ask.get("tasks")
+        if not isinstance(text, str) or not text.strip():
+            raise DashboardError("expected tasks, one per line, such as (unload robot1 block1 node11), found none")
+        try:
+            tasks = [parse_atom(line) for line in text.splitlines() if line.strip()]
+        except BadTaskError as exc:
+            raise DashboardError(str(exc)) from exc
+        ident = f"op-{next(self._ids)}"
+        message = Message(Performative.REQUEST, action="TASK", id=ident, sender=_OPERATOR,
+                          params={"tasks": from_plain([tuple(p.lower() for p in t) for t in tasks])})
+        client = await self._connection()
+        self.tasks[ident] = {"robot": self.robot, "state": "sent", "what": " ".join(
+            f"({' '.join(t).lower()})" for t in tasks)}
+        task = asyncio.get_running_loop().create_task(self._follow(client, ident, message))
+        self._running.add(task)
+        task.add_done_callback(self._running.discard)
+        return {"task": ident, "robot": self.robot}
+
+    async def _follow(self, client: ClamrClient, ident: str, message: Message) -> None:
+        try:
+            replies = await client.exchange(message, timeout=_TASK_TIMEOUT_S)
+        except (ClamrError, OSError) as exc:
+            self.tasks[ident]["state"] = "lost"
+            self._events.append(f"{ident}: no answer ({exc})")
+            return
+        final = replies[-1]
+        status = final.param("status")
+        if final.is_failure:
+            state = "failed"
+        else:
+            state = str(to_plain(status)).lower() if status is not None else "done"
+        self.tasks[ident]["state"] = state
+        reason = final.param("reason")
+        self._events.append(f"{ident} {state}" + (f": {to_plain(reason)}" if reason is not None else ""))
+
+    async def cancel(self, ask: dict[str, Any]) -> dict[str, Any]:
+        self._check_robot(ask)
+        ident = ask.get("id")
+        params: dict[str, Any] | None = None
+        if ident not in (None, ""):
+            if not isinstance(ident, str) or not ident.replace("-", "").isalnum():
+                raise DashboardError(f"expected a job id such as op-1, found {ident!r:.40}")
+            params = {"id": Symbol(ident)}
+        message = Message(Performative.REQUEST, action="CANCEL", id=f"op-{next(self._ids)}", sender=_OPERATOR,
+                          params=params or {})
+        return await self._ask(message)
+
+    async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
+        self._check_robot(ask)
+        out = await self._ask(Message(Performative.QUERY, action="BELIEFS", id=f"op-{next(self._ids)}",
+                                      sender=_OPERATOR))
+        facts = out["final"].param("facts")
+        out["facts"] = [encode_value(f) for f in facts] if isinstance(facts, tuple) else []
+        del out["final"]
+        return out
+
+    async def _ask(self, message: Message) -> dict[str, Any]:
+        client = await self._connection()
+        try:
+            replies = await client.exchange(message, timeout=_ANSWER_TIMEOUT_S)
+        except (ClamrError, OSError) as exc:
+            raise DashboardError(f"{self.robot}: {exc}") from exc
+        final = replies[-1]
+        if final.is_failure:
+            raise DashboardError(f"{self.robot}: {to_plain(final.param('reason') or 'refused')}")
+        out: dict[str, Any] = {"robot": self.robot, "sent": encode_text(message),
+                               "replies": [encode_text(r) for r in replies], "final": final}
+        if message.action_name == "CANCEL":
+            del out["final"]
+        return out
+
+    async def close(self) -> None:
+        for task in list(self._running):
+            task.cancel()
+        if self._client is not None:
+            with contextlib.suppress(Exception):
+                await self._client.aclose()
+
+
+async def serve(address: str, map_name: str, robot: str) -> int:
+    host, port = parse_dashboard_address(address)
+    source = RobotSource(wm.load_map(map_name), robot)
+    server = DashboardServer(source, host, port)
+    url = await server.start()
+    loop = asyncio.get_running_loop()
+    reader = asyncio.StreamReader(limit=1 << 22)
+    await loop.connect_read_pipe(lambda: asyncio.StreamReaderProtocol(reader), sys.stdin.buffer)
+    print(f"dashboard on {url}", flush=True)
+    try:
+        while line := await reader.readline():      # until the robot closes the pipe
+            source.on_line(line)
+    finally:
+        await source.close()
+        await server.close()
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m robot.dashboard.robot",
+                                description="Serve one robot's dashboard; the robot writes its state to stdin.")
+    p.add_argument("--address", default=DEFAULT_ADDRESS, metavar="HOST:PORT")
+    p.add_argument("--map", default="forklift")
+    p.add_argument("--robot-id", default="robot1")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return asyncio.run(serve(args.address, args.map, args.robot_id))
+    except (DashboardError, wm.MapError) as exc:
+        print(f"dashboard: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

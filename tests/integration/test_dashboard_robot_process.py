@@ -1,0 +1,89 @@
+"""``python -m robot --dashboard``: one robot's console, served by a process beside the capped robot.
+
+Real processes over loopback: the robot (planning on board, so no
+workstation is needed) and the dashboard child it starts before its cap.
+The page's live stream is read as a browser would (server-sent events);
+every wait is on what arrives, never a sleep.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import psutil
+import pytest
+
+
+@pytest.fixture
+def robot_dashboard() -> Iterator[tuple[subprocess.Popen[str], str]]:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
+         "--view", "plain", "--realtime", "4", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        first = proc.stdout.readline().strip()
+        assert first.startswith("dashboard on http://127.0.0.1:"), first + proc.stderr.read()[-2000:]
+        assert proc.stdout.readline().startswith("robot listening on 127.0.0.1:")   # it listens, for the page
+        yield proc, first.split()[-1]
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)
+
+
+def _post(url: str, body: dict[str, Any]) -> dict[str, Any]:
+    request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST",
+                                     headers={"Content-Type": "application/json"})
+    with urllib.request.urlopen(request, timeout=60) as reply:
+        return json.loads(reply.read())      # type: ignore[no-any-return]
+
+
+def _events(url: str) -> Iterator[dict[str, Any]]:
+    with urllib.request.urlopen(url + "events", timeout=120) as stream:
+        for raw in stream:
+            if raw.startswith(b"data: "):
+                yield json.loads(raw[6:])
+
+
+def _address_space_limit(pid: int) -> str:
+    for line in Path(f"/proc/{pid}/limits").read_text().splitlines():
+        if line.startswith("Max address space"):
+            return line.split()[3]
+    return "?"
+
+
+def test_the_robots_dashboard_runs_beside_it_shows_it_live_and_sends_it_tasks(
+        robot_dashboard: tuple[subprocess.Popen[str], str]) -> None:
+    proc, url = robot_dashboard
+    children = [c for c in psutil.Process(proc.pid).children() if "robot.dashboard.robot" in " ".join(c.cmdline())]
+    assert len(children) == 1
+    if Path(f"/proc/{proc.pid}/limits").exists():
+        assert _address_space_limit(proc.pid) != "unlimited"              # the robot is capped ...
+        assert _address_space_limit(children[0].pid) == "unlimited"       # ... its web server is not
+    with urllib.request.urlopen(url + "api/scene", timeout=60) as reply:
+        scene = json.loads(reply.read())
+    assert {"node1", "node6", "node11"} <= {n["id"] for n in scene["nodes"]} and scene["robots"] == ["robot1"]
+
+    sent = _post(url + "api/dispatch", {"robot": "robot1", "tasks": "(unload robot1 block1 node11)"})
+    task = sent["task"]
+    seen_plan, start = False, None
+    for snap in _events(url):
+        r = snap["robots"].get("robot1")
+        if r is None:
+            continue
+        start = start or (r["x"], r["y"])
+        seen_plan = seen_plan or (r["plan"] and r["plan"][0].startswith("(!move robot1"))
+        states = {t["id"]: t["state"] for t in snap["tasks"]}
+        if states.get(task) == "done":
+            break
+    assert seen_plan
+    assert (r["x"], r["y"]) != start and r["at"] == "node11" and r["done"] == 1
+    assert any("UNLOAD" in m or "unload" in m for m in snap["messages"])      # the last CLAMR messages
+    beliefs = _post(url + "api/beliefs", {"robot": "robot1"})
+    assert "(at robot1 node11)" in beliefs["facts"]
