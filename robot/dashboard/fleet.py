@@ -23,7 +23,7 @@ from ..fleet.coordinator import Coordinator
 from ..fleet.hub import FleetHub
 from ..lpl.onboard import domain_task_names
 from ..lpl.terms import Atom, format_atom, parse_atom
-from .source import Snapshot, latest_only, scene_of
+from .source import Pages, Snapshot, scene_of
 from .web import DashboardServer, parse_dashboard_address
 
 __all__ = ["FleetSource", "FRAME_S", "fleet_snapshot", "fleet_dashboard"]
@@ -57,15 +57,14 @@ def fleet_dashboard(address: str, warehouse: wm.WarehouseMap,
     return dashboard
 
 
-class FleetSource:
+class FleetSource(Pages):
     """A fleet for the dashboard; ``start()`` the pump, ``close()`` it."""
 
     def __init__(self, hub: FleetHub, coordinator: Coordinator, warehouse: wm.WarehouseMap) -> None:
         self.hub = hub
         self.coordinator = coordinator
         self.map = warehouse
-        self._scene = scene_of(warehouse, list(coordinator.robots))
-        self._subscribers: list[asyncio.Queue[Snapshot]] = []
+        super().__init__(scene_of(warehouse, list(coordinator.robots)))
         self._pump: asyncio.Task[None] | None = None
         self._ids = itertools.count(1)
 
@@ -81,26 +80,13 @@ class FleetSource:
     async def _run(self) -> None:
         while True:
             await asyncio.sleep(FRAME_S)    # the pages' frame rate, not a wait for anything
-            if self._subscribers:
-                snap = self.snapshot()
-                for queue in self._subscribers:
-                    latest_only(queue, snap)
+            if self.watched:
+                self.publish(self.snapshot())
 
     # --- what the page reads -------------------------------------------------------------
-    def scene(self) -> dict[str, Any]:
-        return self._scene
-
     def snapshot(self) -> Snapshot:
         return fleet_snapshot(self.hub.snapshot(), self.map)
 
-    def subscribe(self) -> asyncio.Queue[Snapshot]:
-        queue: asyncio.Queue[Snapshot] = asyncio.Queue(maxsize=2)
-        self._subscribers.append(queue)
-        return queue
-
-    def unsubscribe(self, queue: asyncio.Queue[Snapshot]) -> None:
-        if queue in self._subscribers:
-            self._subscribers.remove(queue)
 
     # --- what the operator asks ----------------------------------------------------------
     def _id(self) -> str:

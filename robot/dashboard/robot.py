@@ -27,7 +27,7 @@ from clamr.errors import ClamrError
 
 from ..errors import BadTaskError, DashboardError
 from ..lpl.terms import parse_atom
-from .source import Snapshot, latest_only, scene_of
+from .source import Pages, Snapshot, scene_of
 from .web import DEFAULT_ADDRESS, DashboardServer, parse_dashboard_address
 
 __all__ = ["RobotSource", "main"]
@@ -37,20 +37,19 @@ _ANSWER_TIMEOUT_S = 30.0
 _TASK_TIMEOUT_S = 3600.0
 
 
-class RobotSource:
+class RobotSource(Pages):
     """One robot for the dashboard: its frames from the pipe, its answers over CLAMR."""
 
     def __init__(self, warehouse: wm.WarehouseMap, robot: str) -> None:
         self.map = warehouse
         self.robot = robot.lower()
-        self._scene = scene_of(warehouse, [self.robot])
+        super().__init__(scene_of(warehouse, [self.robot]))
         self.latest: Snapshot = {"time_s": 0.0, "robots": {}, "boxes": {}, "reserved": {}, "messages": [],
                                  "failures": []}
         self.clamr: tuple[str, int] | None = None
         self.hello = asyncio.Event()
         self.tasks: dict[str, dict[str, Any]] = {}
         self._events: list[str] = []
-        self._subscribers: list[asyncio.Queue[Snapshot]] = []
         self._ids = itertools.count(1)
         self._client: ClamrClient | None = None
         self._running: set[asyncio.Task[None]] = set()
@@ -70,14 +69,9 @@ class RobotSource:
             self.hello.set()
         elif frame.get("type") == "state":
             self.latest = frame
-            snap = self.snapshot()
-            for queue in self._subscribers:
-                latest_only(queue, snap)
+            self.publish(self.snapshot())
 
     # --- what the page reads -------------------------------------------------------------
-    def scene(self) -> dict[str, Any]:
-        return self._scene
-
     def snapshot(self) -> Snapshot:
         out = {k: v for k, v in self.latest.items() if k != "type"}
         out["tasks"] = [{"id": tid, **t} for tid, t in self.tasks.items()]
@@ -85,14 +79,6 @@ class RobotSource:
         out.setdefault("waits", {})
         return out
 
-    def subscribe(self) -> asyncio.Queue[Snapshot]:
-        queue: asyncio.Queue[Snapshot] = asyncio.Queue(maxsize=2)
-        self._subscribers.append(queue)
-        return queue
-
-    def unsubscribe(self, queue: asyncio.Queue[Snapshot]) -> None:
-        if queue in self._subscribers:
-            self._subscribers.remove(queue)
 
     # --- what the operator asks ----------------------------------------------------------
     async def _connection(self) -> ClamrClient:

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 
 import warehouse_maps as wm
 
-__all__ = ["Source", "Snapshot", "scene_of", "latest_only"]
+__all__ = ["Source", "Snapshot", "Pages", "scene_of", "latest_only"]
 
 Snapshot = dict[str, Any]
 
@@ -67,3 +67,31 @@ def latest_only(queue: asyncio.Queue[Snapshot], snap: Snapshot) -> None:
     if queue.full():
         queue.get_nowait()
     queue.put_nowait(snap)
+
+
+class Pages:
+    """The part of a source every source shares: its scene, and the pages' queues of snapshots."""
+
+    def __init__(self, scene: dict[str, Any]) -> None:
+        self._scene = scene
+        self._subscribers: list[asyncio.Queue[Snapshot]] = []
+
+    def scene(self) -> dict[str, Any]:
+        return self._scene
+
+    def subscribe(self) -> asyncio.Queue[Snapshot]:
+        queue: asyncio.Queue[Snapshot] = asyncio.Queue(maxsize=2)
+        self._subscribers.append(queue)
+        return queue
+
+    def unsubscribe(self, queue: asyncio.Queue[Snapshot]) -> None:
+        if queue in self._subscribers:
+            self._subscribers.remove(queue)
+
+    @property
+    def watched(self) -> bool:
+        return bool(self._subscribers)
+
+    def publish(self, snap: Snapshot) -> None:
+        for queue in self._subscribers:
+            latest_only(queue, snap)

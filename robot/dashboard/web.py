@@ -34,7 +34,7 @@ from importlib import resources
 from typing import Any
 
 from ..errors import DashboardError
-from .source import Source
+from .source import Snapshot, Source, latest_only
 
 __all__ = ["DashboardServer", "MAX_BODY", "parse_dashboard_address", "DEFAULT_ADDRESS"]
 
@@ -75,7 +75,8 @@ class DashboardServer:
         self.source = source
         self.host, self.port = host, port
         self._server: asyncio.Server | None = None
-        self._streams: set[asyncio.StreamWriter] = set()
+        self._streams: dict[asyncio.StreamWriter, asyncio.Queue[Snapshot]] = {}
+        self._handlers: set[asyncio.Task[Any]] = set()
         self._posts: dict[str, Callable[[dict[str, Any]], Awaitable[dict[str, Any]]]] = {
             "/api/dispatch": source.dispatch, "/api/cancel": source.cancel, "/api/beliefs": source.beliefs,
         }
@@ -94,12 +95,20 @@ class DashboardServer:
     async def close(self) -> None:
         if self._server is not None:
             self._server.close()
+            for queue in self._streams.values():
+                latest_only(queue, {})          # an empty snapshot: the stream's end
+            if self._handlers:
+                await asyncio.wait(set(self._handlers), timeout=5.0)
             for writer in list(self._streams):
                 writer.close()
             await self._server.wait_closed()
 
     # --- one connection ---------------------------------------------------------------
     async def _connection(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        task = asyncio.current_task()
+        if task is not None:
+            self._handlers.add(task)
+            task.add_done_callback(self._handlers.discard)
         try:
             method, path, headers = await asyncio.wait_for(_read_head(reader), _HEADER_TIMEOUT_S)
             if method == "GET" and path == "/events":
@@ -140,7 +149,7 @@ class DashboardServer:
     async def _events(self, writer: asyncio.StreamWriter) -> None:
         """One snapshot per ``data:`` event until the browser goes; the first is the latest now."""
         queue = self.source.subscribe()
-        self._streams.add(writer)
+        self._streams[writer] = queue
         try:
             writer.write(b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\n"
                          b"Connection: close\r\n\r\nretry: 1000\n\n")
@@ -149,11 +158,13 @@ class DashboardServer:
                 writer.write(b"data: " + _json(snap) + b"\n\n")
                 await writer.drain()
                 snap = await queue.get()
+                if not snap:                    # the server is closing
+                    break
         except (ConnectionError, RuntimeError):
             pass
         finally:
             self.source.unsubscribe(queue)
-            self._streams.discard(writer)
+            self._streams.pop(writer, None)
             writer.close()
 
 
