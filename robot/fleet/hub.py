@@ -1,4 +1,4 @@
-"""The fleet's snapshot hub: the latest picture of the whole fleet, for views and (later) a dashboard.
+"""The fleet's snapshot hub: the latest picture of the whole fleet, for the views and the dashboard.
 
 The runner feeds it what it already has: the world's snapshots (every
 robot's pose, heading and load), the world's events (boxes, contacts,
