@@ -118,7 +118,13 @@ class FleetMember:
     def _spawn(self, coro: Coroutine[object, object, None]) -> None:
         task = asyncio.get_running_loop().create_task(coro)
         self._tasks.add(task)
-        task.add_done_callback(self._tasks.discard)
+        task.add_done_callback(self._ended)
+
+    def _ended(self, task: asyncio.Task[None]) -> None:
+        """A background task (a STATUS, the workstation's connection) ended: say so if it failed, never silently."""
+        self._tasks.discard(task)
+        if not task.cancelled() and task.exception() is not None:
+            self.note(f"internal error in a background task: {task.exception()!r}")
 
     # --- events from the job runner -------------------------------------------------------
     def _on_event(self, event: JobEvent) -> None:
