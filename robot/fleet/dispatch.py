@@ -215,7 +215,7 @@ class Dispatcher:
         self.idle.discard(robot)
         if self.round is not None and robot in self.round.invited:
             self.round.invited = self.round.invited - {robot}
-        back = [t for t in self.tasks.values() if t.robot == robot and t.state != "done"]
+        back = [t for t in self.tasks.values() if t.robot == robot and t.state not in ("done", "cancelled", "failed")]
         for task in back:
             task.state, task.robot = "pending", None
             task.taken_back += 1

@@ -129,3 +129,12 @@ def test_a_task_that_has_waited_long_wins_over_a_cheaper_new_one() -> None:
     d.answered("robot1")
     [award] = d.close_round(200.1) or []
     assert (award.task.id, award.cost) == ("t1", 10.0)
+
+
+def test_a_cancelled_task_is_not_announced_again_when_its_robot_is_lost() -> None:
+    d = Dispatcher(["robot1", "robot2"])
+    task = d.add("box1", "n06", "n01")
+    d.assign(task.id, "robot1")
+    d.cancelled(task.id)
+    assert d.lost("robot1") == [] and d.tasks[task.id].state == "cancelled"
+    assert d.open_round(0.0) is None          # nothing pending: the operator's cancel stands
