@@ -72,18 +72,22 @@ class CapReport:
     mapped_bytes: int | None = None
 
 
-def apply_memory_cap(limit_bytes: int | None) -> CapReport:
+def apply_memory_cap(limit_bytes: int | None, certain_bytes: int = 0) -> CapReport:
     """Set RLIMIT_AS to ``limit_bytes`` (None: leave it).  Never raises the hard limit.
 
     RLIMIT_AS bounds the whole address space, including what was mapped before
     it was set; a cap at or below that is refused (:class:`CapTooSmallError`).
+    ``certain_bytes`` is what the job is sure to allocate on top (the
+    ``--render`` canvas): a cap that cannot hold it is refused here too,
+    rather than found out half-way through the job, where an allocation in
+    the physics engine's C code may fail in a way no handler can word.
     """
     used = _current_vm_bytes()
     if limit_bytes is None:
         return CapReport(None, _current_soft(), mapped_bytes=used)
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     target = limit_bytes if hard == resource.RLIM_INFINITY else min(limit_bytes, hard)
-    if used is not None and used >= target:
+    if used is not None and used + certain_bytes >= target:
         raise CapTooSmallError(target, used)
     try:
         resource.setrlimit(resource.RLIMIT_AS, (target, hard))
@@ -111,7 +115,7 @@ def out_of_address_space(exc: BaseException) -> bool:
 
 
 def cap_refused_message(exc: CapTooSmallError, picture_bytes: int = 0) -> str:
-    """One line for a cap that the robot's loaded code already fills, with what the job needs.
+    """One line for a cap that the robot's loaded code (and its picture, if any) already fills, with the need.
 
     ``picture_bytes``: what drawing the ``--render`` picture adds (0: no picture).
     """

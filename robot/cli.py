@@ -133,7 +133,7 @@ def _main(argv: Sequence[str] | None) -> int:
     preload(args)
     picture = _picture_bytes(args.map) if args.render else 0
     try:
-        cap = apply_memory_cap(limit)
+        cap = apply_memory_cap(limit, certain_bytes=picture)
     except CapTooSmallError as exc:
         print(f"robot: error: {cap_refused_message(exc, picture)}", file=sys.stderr)
         return EXIT_OUT_OF_MEMORY

@@ -10,7 +10,15 @@ from pathlib import Path
 
 import pytest
 
-from robot.caps import DEFAULT_MEM_LIMIT_BYTES, EXIT_OUT_OF_MEMORY, format_mib, parse_size, peak_rss_bytes
+from robot.caps import (
+    DEFAULT_MEM_LIMIT_BYTES,
+    EXIT_OUT_OF_MEMORY,
+    CapReport,
+    format_mib,
+    parse_size,
+    peak_rss_bytes,
+    ran_out_message,
+)
 from robot.errors import ResourceCapError
 from workstation import start_workstation_process
 
@@ -107,16 +115,30 @@ def test_a_cap_below_the_code_is_refused_in_one_line_with_the_need(ws_address: s
     assert needed_mib(line) > float(cap[:-1])
 
 
-def test_running_out_during_the_job_is_one_line_too_and_its_advice_works(ws_address: str, tmp_path: Path) -> None:
+def test_a_cap_that_cannot_hold_the_picture_is_refused_before_the_job_and_its_advice_works(
+    ws_address: str, tmp_path: Path,
+) -> None:
     png = str(tmp_path / "run.png")
     code_mib = float(re.findall(r"alone maps ([\d.]+) MiB", the_one_line(run_capped(ws_address, "16M")))[0])
     # 1 MiB above the loaded code: the job may just fit, but the picture's
-    # canvas (3.2 MiB for the forklift map) cannot, so the robot runs out while
-    # running -- or, should this run's code map a little more, is refused up front.
+    # canvas (3.2 MiB for the forklift map) cannot: refused before the job starts.
     line = the_one_line(run_capped(ws_address, f"{code_mib + 1:.2f}M", "--render", png))
-    assert "MiB of it for the --render picture" in line
+    assert "MiB of it for the --render picture" in line and "the robot's code alone maps" in line
     advice = re.search(r"try --mem-limit (\d+M)", line)
     assert advice, line
     done = run_capped(ws_address, advice.group(1), "--render", png)
     assert done.returncode == 0, done.stderr
     assert "=== job 1 done" in done.stdout and done.stderr.strip() == f"rendered {png}"
+
+
+def test_running_out_while_running_is_worded_with_the_need_and_a_cap_that_holds_it() -> None:
+    mib = 1 << 20
+    cap = CapReport(requested_bytes=40 * mib, soft_bytes=40 * mib, mapped_bytes=39 * mib)
+    line = ran_out_message(cap, "while running", picture_bytes=3 * mib)
+    assert line.startswith("the memory cap of 40.0 MiB is too small for this job: the robot ran out of memory "
+                           "while running (its code maps 39.0 MiB)")
+    assert "needs about 44.0 MiB, 3.0 MiB of it for the --render picture" in line
+    assert "try --mem-limit 52M or more" in line  # a quarter above the cap it had, when that is more
+    # A job that ran out above its typical need is told to go higher than the cap it had.
+    roomy = CapReport(requested_bytes=80 * mib, soft_bytes=80 * mib, mapped_bytes=39 * mib)
+    assert "needs more than 80.0 MiB (try --mem-limit 104M or more)" in ran_out_message(roomy, "while running")
