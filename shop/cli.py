@@ -13,8 +13,11 @@ from collections.abc import Sequence
 
 from .errors import ShopError, ShopSyntaxError
 from .loader import Library, load_source
+from .observe import find_plans_observed
 from .planner import WHICH_VALUES, find_plans
 from .printer import format_plans_lisp, format_step, wrap_sexpr
+from .trace import Tracer, parse_kinds
+from .tree_format import TREE_FORMATS, print_trees
 
 __all__ = ["main"]
 
@@ -44,7 +47,22 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--with-costs", action="store_true", help="lisp format: each step followed by its cost")
     p.add_argument("--no-check", action="store_true",
                    help="read the domain as SHOP2 does, without the static checks (undefined tasks, arity)")
+    p.add_argument("--explain", action="store_true",
+                   help="when there is no plan, say why (on stderr; in the document with --format json)")
+    p.add_argument("--trace", type=_trace_kinds, default=None, metavar="tasks|methods|operators|all",
+                   help="print the search as it goes on stderr (kinds may be combined with commas)")
+    p.add_argument("--trace-limit", type=int, default=2000, metavar="LINES",
+                   help="stop tracing after this many lines (default 2000)")
+    p.add_argument("--tree-format", choices=TREE_FORMATS, default=None,
+                   help="print the plan tree instead of the plan: a rich tree, Graphviz DOT or JSON")
     return p
+
+
+def _trace_kinds(text: str) -> frozenset[str]:
+    try:
+        return parse_kinds(text)
+    except ShopError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -69,8 +87,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if dname is None:
             raise ShopSyntaxError("no domain (defdomain) found", args.domain)
         domain = lib.domains[dname]
-        result = find_plans(domain, problem, which=args.which, optimize_cost=args.optimize_cost,
-                            time_limit_s=args.time_limit)
+        if args.explain or args.trace:
+            tracer = Tracer(args.trace, sys.stderr, limit=args.trace_limit) if args.trace else None
+            result = find_plans_observed(domain, problem, explain=args.explain, tracer=tracer, which=args.which,
+                                         optimize_cost=args.optimize_cost, time_limit_s=args.time_limit)
+        else:
+            result = find_plans(domain, problem, which=args.which, optimize_cost=args.optimize_cost,
+                                time_limit_s=args.time_limit)
     except ShopSyntaxError as exc:
         print(str(exc), file=sys.stderr)
         return 2
@@ -82,7 +105,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"plans: {len(result.plans)}  expansions: {s.expansions}  inferences: {s.inferences}  "
               f"seconds: {s.seconds:.4f}" + ("  (time limit reached)" if result.timed_out else ""),
               file=sys.stderr)
-    if args.format == "json":
+    if args.tree_format is not None:
+        print_trees(result.plans, args.tree_format, pname)
+    elif args.format == "json":
         doc = {
             "problem": pname, "domain": domain.name,
             "plans": [{"steps": [format_step(s) for s in p.steps],
@@ -90,6 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                        "cost": p.cost,
                        **({"tree": [n.to_json() for n in p.tree]} if args.tree else {})}
                       for p in result.plans],
+            **({"diagnosis": result.diagnosis.to_json()} if result.diagnosis is not None else {}),
             "stats": {"expansions": result.stats.expansions, "inferences": result.stats.inferences,
                       "seconds": result.stats.seconds},
             "timed_out": result.timed_out,
@@ -112,5 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not result.plans:
         why = " (time limit reached)" if result.timed_out else ""
         print(f"no plan found for problem {pname}{why}", file=sys.stderr)
+        if result.diagnosis is not None and args.format != "json":
+            print(result.diagnosis.format(), file=sys.stderr)
         return 1
     return 0

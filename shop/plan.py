@@ -92,6 +92,8 @@ class PlanResult:
     stats: PlanStats
     timed_out: bool = False
     which: str = "first"
+    diagnosis: Any = None
+    """Why there is no plan (a :class:`~shop.explain.Diagnosis`), when one was asked for."""
 
     @property
     def plan(self) -> Plan | None:
