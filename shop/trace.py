@@ -57,6 +57,9 @@ class Tracer:
         return True
 
     def emit(self, depth: int, text: str) -> None:
+        if self.written >= self.limit:  # one event may make several lines
+            self.left_out += 1
+            return
         indent = " " * min(depth, self.max_indent)
         self.out.write(clip(f"{depth:>4} {indent}{text}", self.width) + "\n")
         self.written += 1

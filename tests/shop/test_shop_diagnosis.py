@@ -6,16 +6,20 @@ plan, so a diagnosis that names the cause names what really decides.
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from shop_suites import Case, cases
 
 import shop
 from shop.explain import Diagnosis
+from shop.loader import Library, load_source
 from shop.observe import find_plans_observed
+from shop.trace import TRACE_KINDS, Tracer
 from warehouse_maps.loader import load_map
 
 DATA = Path(__file__).parent / "data" / "diagnosis"
@@ -189,3 +193,32 @@ def test_cli_without_explain_says_only_no_plan(fig7_without_blockloc: Path) -> N
     proc = _cli(str(FORKLIFT), str(fig7_without_blockloc))
     assert proc.returncode == 1 and "BLOCKLOC" not in proc.stderr
     assert "diagnosis" not in _cli(str(FORKLIFT), str(fig7_without_blockloc), "--format", "json").stdout
+
+
+
+def _small_cases() -> list[Case]:
+    by_suite: dict[str, list[Case]] = {}
+    for case in cases():
+        if case.status != "error":
+            by_suite.setdefault(case.suite, []).append(case)
+    return [c for group in by_suite.values() for c in sorted(group, key=lambda c: c.steps)[:2]]
+
+
+@pytest.mark.parametrize("case", _small_cases(), ids=lambda c: c.id)
+def test_the_watched_search_is_the_same_search(case: Case) -> None:
+    # watching (and tracing) must not change a single choice: SHOP2's first plan, or its no-plan
+    lib = Library()
+    load_source(case.domain_file, lib, check=False)
+    if case.problem_file != case.domain_file:
+        load_source(case.problem_file, lib, check=False)
+    problem = lib.problems[case.problem]
+    name = problem.domain_name if problem.domain_name in lib.domains else lib.last_domain
+    assert name is not None
+    tracer = Tracer(frozenset(TRACE_KINDS), io.StringIO(), limit=50)
+    result = find_plans_observed(lib.domains[name], problem, tracer=tracer)
+    assert 0 < tracer.written <= 50
+    if case.status == "noplan":
+        assert result.plans == [] and result.diagnosis is not None and result.diagnosis.failures
+        return
+    assert [shop.format_term(s) for s in result.plans[0].full_steps] == case.reference_full_plan()
+    assert result.diagnosis is None
