@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import itertools
 import shutil
 import sys
 import tempfile
@@ -102,14 +103,20 @@ class Cell:
         return percentile(sorted(self.latencies_ms), q)
 
 
+#: Numbers the robots' runs: a request id is never used twice, so the workstation's recent answers
+#: (asked again with the same sender and id: answered without planning) never serve a measured request.
+_RUNS = itertools.count(1)
+
+
 async def robot(host: str, port: int, index: int, params: dict[str, Any], deadline: float, cell: Cell,
                 max_requests: int | None) -> None:
     reader, writer = await asyncio.open_connection(host, port, limit=16 * 1024 * 1024)
     sent = 0
+    run = next(_RUNS)
     try:
         while time.perf_counter() < deadline and (max_requests is None or sent < max_requests):
             sent += 1
-            request = clamr.request_plan(id=f"b{index}-{sent}", sender=f"robot{index}", receiver="workstation",
+            request = clamr.request_plan(id=f"b{run}-{sent}", sender=f"robot{index}", receiver="workstation",
                                          **params)
             data = clamr.encode(request)  # building the request is the robot's work, not the workstation's
             started = time.perf_counter()
@@ -209,8 +216,9 @@ def main(argv: list[str] | None = None) -> int:
     sbcl_ok, why = sbcl_available()
     print(f"workstation load benchmark: {args.duration:g} s per cell, connections {connections}, "
           f"{psutil.cpu_count()} CPUs, load average {psutil.getloadavg()[0]:.2f}")
-    if not sbcl_ok:
-        print(f"SBCL backends skipped: {why}")
+    skipped = [b for b in wanted if b.startswith("sbcl")]
+    if not sbcl_ok and skipped:
+        print(f"SBCL backends skipped ({', '.join(skipped)}): {why}")
     with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
         registry = Path(tmp)
         all_problems = make_registry(registry)

@@ -13,6 +13,9 @@ __all__ = [
     "WorldError",
     "MapGeometryError",
     "UnknownNodeError",
+    "WorldLinkError",
+    "FleetError",
+    "RenderError",
     "BehaviourError",
     "UnknownPobError",
     "QueueBusyError",
@@ -32,8 +35,20 @@ class MapGeometryError(WorldError):
     """A warehouse map cannot be turned into a physical floor (bad track, place or obstacle)."""
 
 
+class RenderError(WorldError):
+    """A picture of the run cannot be drawn as asked (an empty canvas, say)."""
+
+
 class UnknownNodeError(WorldError):
     """A node (or robot or cargo id) named by the caller is not on the map."""
+
+
+class WorldLinkError(WorldError):
+    """The tick link between the world process and a robot broke or carried something malformed."""
+
+
+class FleetError(RobotError):
+    """A fleet (several robots in one world) cannot be set up or run as asked."""
 
 
 class BehaviourError(RobotError):
@@ -85,6 +100,10 @@ class BadTaskError(LplError):
     """A task (from the command line or a message) is not a well-formed task atom."""
 
 
+class JobCancelledError(LplError):
+    """A job (or an action) ended early because a peer asked it to stop (STOP or CANCEL)."""
+
+
 class NoPlanError(LplError):
     """Neither the library, the workstation nor the fallback planner has a plan."""
 
@@ -97,6 +116,10 @@ class UnknownDomainError(LplError):
     """The robot knows no re-planning and recovery policy for a planning domain."""
 
 
+class BindingFileError(LplError):
+    """A binding file (which operator becomes which POBs) cannot be read; names file, line and column."""
+
+
 class CommsError(RobotError):
     """The comms module could not talk to its peer."""
 
@@ -107,6 +130,35 @@ class WorkstationUnreachableError(CommsError):
 
 class ReplyTimeoutError(CommsError):
     """The workstation accepted a request but sent no answer in time."""
+
+
+class CplError(RobotError):
+    """A peer's message asks the Cooperative Planning Layer for something it refuses.
+
+    ``code`` goes into the ``INFORM FAILURE`` answer's ``:code``.
+    """
+
+    code = "refused"
+
+
+class BadActionError(CplError):
+    """An action request, a condition or a complex message is not well formed, or names
+    things not on the map; refused before anything is acknowledged or moves."""
+
+    code = "bad-request"
+
+
+class ComplexLimitError(CplError):
+    """A complex message is nested deeper or holds more messages than the robot accepts."""
+
+    code = "limit"
+
+
+class ActionNotPossibleError(CplError):
+    """An action cannot start from where the robot believes it is (no track ahead,
+    no cargo place here, gripper already full ...); nothing moved."""
+
+    code = "not-possible"
 
 
 class ResourceCapError(RobotError):
@@ -123,12 +175,18 @@ __all__ += [
     "TranslationError",
     "WorldMismatchError",
     "BadTaskError",
+    "JobCancelledError",
     "NoPlanError",
     "PlanLibraryError",
     "UnknownDomainError",
+    "BindingFileError",
     "CommsError",
     "WorkstationUnreachableError",
     "ReplyTimeoutError",
+    "CplError",
+    "BadActionError",
+    "ComplexLimitError",
+    "ActionNotPossibleError",
     "ResourceCapError",
     "DemoError",
 ]

@@ -12,6 +12,7 @@ import math
 import sys
 import time
 from collections import deque
+from collections.abc import Iterable
 from typing import IO, TYPE_CHECKING, Protocol
 
 import warehouse_maps as wm
@@ -19,7 +20,7 @@ import warehouse_maps as wm
 from .comms.log import MessageRecord
 from .errors import LplError
 from .lpl.job import JobEvent
-from .lpl.layer import LocalPlanningLayer
+from .lpl.layer import SOURCE_NAMES, LocalPlanningLayer
 from .lpl.translate import StepPobs
 from .world import World
 
@@ -94,9 +95,16 @@ def _open_range(lo: float, hi: float) -> range:
     return range(math.floor(lo + 1e-9) + 1, math.ceil(hi - 1e-9))
 
 
-def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[str]:
+def ascii_map(
+    warehouse: wm.WarehouseMap,
+    world: World | None = None,
+    places: Iterable[str] = (),
+    marks: Iterable[tuple[float, float, str]] = (),
+) -> list[str]:
     """The map as text, north up: nodes 'o' (places '#'), tracks, shelves and the ramp,
     boxes 'B' beside the place they rest on, and the robot as an arrow where it really is.
+    ``places`` (nodes whose place holds a box) and ``marks`` (``(x_m, y_m, text)``, such
+    as a fleet's robots) are for callers with no World at hand.
 
     One column is a quarter of the smallest gap between node columns, one row
     half of the smallest gap between node rows, so tracks read as ``o---o``.
@@ -140,7 +148,7 @@ def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[st
         else:
             for r in range(min(ra, rb) + 1, max(ra, rb)):
                 put(ca, r, "|")
-    boxes: set[str] = set()
+    boxes: set[str] = set(places)
     if world is not None:
         for box in world.box_positions():
             on = world.box_place(box)
@@ -154,6 +162,8 @@ def ascii_map(warehouse: wm.WarehouseMap, world: World | None = None) -> list[st
     if world is not None:
         pose = world.pose()
         put(ci(pose.x_m), rj(pose.y_m), _ARROWS[pose.compass])
+    for x, y, mark in marks:
+        put(ci(x), rj(y), mark)
     return ["".join(r).rstrip() for r in grid]
 
 
@@ -177,10 +187,12 @@ class LiveView:
         self.console = console or Console(stderr=True)
         self.messages: deque[str] = deque(maxlen=6)
         self.notes: deque[str] = deque(maxlen=3)
-        self.step = "-"
+        # The one record every count on screen is drawn from.
+        self.step = "-"          # the current step's text
+        self.step_number = 0     # 1-based; 0 before the first step
+        self.plan_total = 0      # steps in the current plan
+        self.plan_source = ""
         self.pob = "-"
-        self.plan_total = 0
-        self.steps_done = 0
         self.pobs_done = 0
         self.pobs_total = 0
         self._live: object | None = None
@@ -200,9 +212,10 @@ class LiveView:
         at = f"at {near}" if off_m < 0.02 else f"near {near}"
         info.add_row("pose", f"x {_num(pose.x_m)} m  y {_num(pose.y_m)} m  facing {pose.compass}, {at}")
         info.add_row("gripper", f"holding {self.world.held_box()}" if self.world.held_box() else "empty")
-        info.add_row("step", self.step)
+        info.add_row("step", f"{self.step_number}/{self.plan_total} {self.step}" if self.step_number else "-")
         info.add_row("POB", self.pob)
-        info.add_row("plan", f"{self.steps_done}/{self.plan_total} steps, {self.pobs_done} POBs done")
+        source = f" from the {self.plan_source}" if self.plan_source else ""
+        info.add_row("plan", f"{self.plan_total} steps{source}; {self.pobs_done}/{self.pobs_total} POBs done")
         total = max(1, self.pobs_total)
         info.add_row("progress", ProgressBar(total=total, completed=min(self.pobs_done, total), width=40))
         body = Group(
@@ -239,24 +252,23 @@ class LiveView:
         if self._live is None:
             self.start()  # the next job began after a summary stopped the view
         if event.kind == "plan":
-            self.plan_total, self.steps_done = event.step_total, 0
+            self.plan_total, self.step_number, self.step = event.step_total, 0, "-"
             outcome = event.data
+            source = getattr(outcome, "source", "")
+            self.plan_source = SOURCE_NAMES.get(source, source)
             try:
                 planned = self.lpl.translate(outcome.steps) if self.lpl is not None else []
                 self.pobs_total = self.pobs_done + sum(len(s.pobs) for s in planned)
             except LplError:  # a plan that will not translate: the runner reports it
                 self.pobs_total = self.pobs_done
         elif event.kind == "step":
-            self.step = f"{event.step_index + 1}/{event.step_total} {event.text}"
-            self.steps_done = event.step_index
+            self.step, self.step_number, self.plan_total = event.text, event.step_index + 1, event.step_total
         elif event.kind == "pob":
             self.pob = event.text
         elif event.kind == "pob-done":
             self.pobs_done += 1
         elif event.kind in ("note", "replan", "done"):
             self.notes.append(event.text)
-            if event.kind == "done":
-                self.steps_done = self.plan_total
         self._refresh(force=event.kind in ("done", "plan"))
 
     def on_message(self, record: MessageRecord) -> None:

@@ -4,8 +4,10 @@ Shaped after hypercorn: :func:`clamr.aio.serve` accepts and gives each
 connection a :class:`clamr.aio.ClamrStream` (sans-I/O
 :class:`clamr.Connection` underneath, idle read timeout, serialised writes
 with a write timeout, ``finally: close``); a :class:`RobotConnection` turns
-its events into answers. Planning runs in tasks so a robot can ask for
-several plans, or for the status, while one is being made.
+its events into answers.  A PLAN request, once acknowledged, is handed to
+the server's :class:`~workstation.pipeline.PlanPipeline`, which owns every
+plan in progress, so a robot can ask for several plans, or for the status,
+while one is being made, and a shutdown sees them all.
 """
 
 from __future__ import annotations
@@ -14,75 +16,27 @@ import asyncio
 import contextlib
 import itertools
 import logging
-import re
 import shutil
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
 import clamr
-from clamr import Keyword, Message, Performative, ProtocolViolation, Symbol
+from clamr import Message, Performative, ProtocolViolation
 from clamr.aio import ClamrServer, ClamrStream, serve
-from shop import LispString
-from workstation.backends import Backend, PlanJob, PlanOutcome, make_backend
+from workstation.answers import RecentAnswers
+from workstation.backends import Backend, make_backend
 from workstation.config import WorkstationConfig
-from workstation.errors import RequestError, WorkstationError
 from workstation.limits import Dispatcher, TokenBucket
-from workstation.problem import PlanRequest, make_plan_request, render_problem, write_problem
+from workstation.pipeline import PlanPipeline
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
 from workstation.stats import Stats
+from workstation.wire import plan_to_wire, to_request_value
 
 log = logging.getLogger(__name__)
 
 __all__ = ["WorkstationServer", "RobotConnection", "to_request_value", "plan_to_wire"]
-
-
-def to_request_value(value: object) -> object:
-    """A CLAMR value as the problem writer's plain data; strings are refused.
-
-    Symbols become their names, keywords ``:name``; a CLAMR string has no
-    place in a planning problem, so it is reported instead of passed on.
-    """
-    if isinstance(value, Symbol):
-        return value.name
-    if isinstance(value, Keyword):
-        return ":" + value.name
-    if isinstance(value, tuple):
-        return tuple(to_request_value(v) for v in value)
-    if isinstance(value, str):
-        raise RequestError(f"expected symbols, numbers and lists in a PLAN request, found the string {value[:40]!r}")
-    return value
-
-
-#: Plan symbols already made wire symbols (immutable, so shared): plans repeat the same few names.
-_WIRE_SYMBOLS: dict[str, Symbol] = {}
-_WIRE_SYMBOLS_MAX = 4096
-
-
-def _wire_symbol(name: str) -> Symbol:
-    symbol = _WIRE_SYMBOLS.get(name)
-    if symbol is None:
-        symbol = Symbol(name.lower())  # validates; a name CLAMR cannot carry raises here, uncached
-        if len(_WIRE_SYMBOLS) >= _WIRE_SYMBOLS_MAX:
-            _WIRE_SYMBOLS.clear()
-        _WIRE_SYMBOLS[name] = symbol
-    return symbol
-
-
-def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
-    """Plan steps as CLAMR values: symbols lower case (as in the paper's exchange)."""
-    def convert(item: Any) -> Any:
-        if isinstance(item, tuple):
-            return tuple(convert(i) for i in item)
-        if isinstance(item, LispString):
-            return clamr.Text(item)  # sent as a CLAMR string, not taken for a symbol's name
-        if isinstance(item, str):
-            return _wire_symbol(item)
-        return item
-
-    return [convert(step) for step in steps]
 
 
 class RobotConnection:
@@ -119,12 +73,18 @@ class RobotConnection:
         except clamr.ClamrConnectionClosed:
             pass
 
-    async def fail(self, to: Message | None, code: str, detail: str) -> None:
+    async def fail(self, to: clamr.AnyMessage | None, code: str, detail: str) -> None:
         await self.send(clamr.inform_failure(to, reason=f"{code}: {detail}", id=self.next_id(),
                                              sender=self.config.name, code=code))
 
     async def run(self) -> None:
-        """Serve until the robot closes, idles out, or the server shuts down."""
+        """Serve until the robot closes, idles out, or the server shuts down.
+
+        When the robot's side ends, the connection still waits for the plans
+        it asked for, since a robot that half-closed is owed their answers.
+        A cancellation is never held up by them: the plans belong to the
+        server's pipeline, which answers or cancels them itself.
+        """
         self.server.stats.connections += 1
         try:
             while True:
@@ -135,10 +95,9 @@ class RobotConnection:
                 if isinstance(event, clamr.ConnectionClosed):
                     break
                 await self.handle(event)
+            while self.tasks:
+                await asyncio.wait(list(self.tasks))  # never raises a plan's outcome; a cancellation gets through
         finally:
-            for task in list(self.tasks):
-                with contextlib.suppress(BaseException):
-                    await task
             self.server.stats.connections -= 1
 
     async def handle(self, event: object) -> None:
@@ -148,6 +107,14 @@ class RobotConnection:
             with contextlib.suppress(clamr.LocalProtocolError):
                 await self.fail(to if to is not None and self._owes(to) else None, code,
                                 f"line {event.line_number}: {event.reason}")
+            return
+        if isinstance(event, (clamr.Sequence, clamr.Conditional)):
+            # Answered in reply to the complex message's id when it has one, so the peer is not left waiting.
+            owed = event.id is not None and event.id in self.stream.connection.owed
+            await self.fail(event if owed else None, "unsupported", f"expected REQUEST PLAN or QUERY STATUS, found a "
+                            f"{type(event).__name__.upper()}: the workstation runs no actions and holds no beliefs "
+                            "to test a CONDITIONAL against; send complex messages to a robot, or the messages one "
+                            "by one")
             return
         if not isinstance(event, Message):
             await self.fail(None, "unsupported", f"expected a simple speech act, found a {type(event).__name__}; "
@@ -163,14 +130,13 @@ class RobotConnection:
                                    "requests in flight on one connection, found more; wait for answers")
                 return
             await self.send(clamr.acknowledge(event, id=self.next_id(), sender=self.config.name))
-            task = asyncio.ensure_future(self.server.answer_plan(self, event))
+            task = self.server.pipeline.submit(self, event)
             self.tasks.add(task)
             task.add_done_callback(self.tasks.discard)
-            self.server._plan_tasks.add(task)
-            task.add_done_callback(self.server._plan_tasks.discard)
             return
         if event.performative is Performative.QUERY and event.action is not None and event.action.is_("status"):
-            await self.send(clamr.inform_status(event, self.server.status(), id=self.next_id(), sender=self.config.name))
+            await self.send(clamr.inform_status(event, self.server.status(), id=self.next_id(),
+                                                sender=self.config.name))
             return
         if event.performative is Performative.INFORM or event.performative is Performative.ACK_LEDGE:
             return  # nothing is owed for these
@@ -187,21 +153,24 @@ class RobotConnection:
 class WorkstationServer:
     """Listens, hands each connection to a :class:`RobotConnection`, plans through a backend."""
 
-    def __init__(self, config: WorkstationConfig = WorkstationConfig(), backend: Backend | None = None) -> None:
+    def __init__(self, config: WorkstationConfig | None = None, backend: Backend | None = None) -> None:
+        config = config or WorkstationConfig()
         self.config = config
         self.registry = DomainRegistry(config.domains_dir)
         self.backend = backend or make_backend(config, preload=[e.path for e in self._domain_files()])
         concurrency = self.backend.concurrency
         self.dispatcher = Dispatcher(concurrency, config.queue_limit)
         self.stats = Stats()
+        self.answers = RecentAnswers(config.answer_cache_count, config.answer_cache_bytes, config.answer_cache_age_s)
         self.log = RequestLog()
         self.message_ids = itertools.count(1)
-        self.problem_seq = itertools.count(1)
         self._own_workdir = config.workdir is None
         self.workdir = Path(tempfile.mkdtemp(prefix="workstation-")) if config.workdir is None else Path(config.workdir)
         self.workdir.mkdir(parents=True, exist_ok=True)
+        self.pipeline = PlanPipeline(config, registry=self.registry, backend=self.backend, dispatcher=self.dispatcher,
+                                     stats=self.stats, answers=self.answers, request_log=self.log,
+                                     workdir=self.workdir)
         self._server: ClamrServer | None = None
-        self._plan_tasks: set[asyncio.Task[None]] = set()
         self.shutting_down = False
         self.host = config.host
         self.port = config.port
@@ -252,111 +221,13 @@ class WorkstationServer:
             "latency-p90-ms": p["p90"],
             "latency-p99-ms": p["p99"],
             "domains": tuple(self.registry.names()),
+            "answers-kept": len(self.answers),
+            "answers-kept-bytes": self.answers.bytes,
+            "answers-repeated": self.answers.repeated,
+            "answers-joined": self.answers.joined,
+            "duplicate-ids": self.answers.conflicts,
             **self.backend.status(),
         }
-
-    def _stem(self, message: Message, seq: int) -> str:
-        parts = [f"{seq:06d}"]
-        for value in (message.sender, message.id):
-            text = str(value) if value is not None else ""
-            if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", text):
-                parts.append(text.lower())
-        return "-".join(parts)
-
-    async def answer_plan(self, conn: RobotConnection, message: Message) -> None:
-        """Validate, write the problem file, plan, answer. Every path answers once."""
-        started = time.perf_counter()
-        request: PlanRequest | None = None
-        path: Path | None = None
-        self.stats.in_flight += 1
-        try:
-            try:
-                if self.shutting_down:
-                    raise _ShuttingDown()
-                params = message.params
-                request = make_plan_request(
-                    to_request_value(params.get("domain")) if params.get("domain") is not None else None,
-                    to_request_value(params.get("problem")) if params.get("problem") is not None else None,
-                    to_request_value(params.get("state", ())),
-                    to_request_value(params.get("tasks", ())),
-                )
-                entry = self.registry.lookup(request.domain)
-                entry.check_tasks(request.tasks)  # the same answer from every backend, before any planner runs
-                text = render_problem(request)
-                path = write_problem(request, self.workdir, self._stem(message, next(self.problem_seq)), text)
-                job = PlanJob(request=request, domain=entry, problem_file=path, problem_text=text,
-                              timeout_s=self.config.timeout_s, label=path.stem)
-                outcome: PlanOutcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
-            except _ShuttingDown:
-                await self._finish(conn, message, request, started, "shutting-down",
-                                   "the workstation is shutting down; ask another or retry after it restarts")
-                return
-            except asyncio.CancelledError:
-                await self._finish(conn, message, request, started, "shutting-down",
-                                   "the workstation shut down before the plan was ready; retry after it restarts")
-                raise
-            except clamr.ClamrError as exc:
-                await self._finish(conn, message, request, started, "bad-request", str(exc))
-                return
-            except WorkstationError as exc:
-                await self._finish(conn, message, request, started, exc.reason, str(exc))
-                return
-            except OSError as exc:  # the work directory is gone, the disk is full ...
-                await self._finish(conn, message, request, started, "internal-error",
-                                   f"expected to write the problem file under {self.workdir}, found: {exc}; "
-                                   "the workstation's operator must fix its work directory")
-                return
-            except Exception as exc:  # an acknowledged request is always answered
-                log.exception("request %s failed inside the workstation", message.id)
-                await self._finish(conn, message, request, started, "internal-error",
-                                   f"expected to plan, found a fault inside the workstation "
-                                   f"({type(exc).__name__}: {exc}); it has been logged")
-                return
-            if not outcome.found:
-                tasks = request.task_summary if request else "the tasks"
-                await self._finish(conn, message, request, started, "no-plan",
-                                   f"the planner found no plan for {tasks} from the given state; "
-                                   "check the state facts and the task", outcome=outcome)
-                return
-            await self._finish(conn, message, request, started, None, "", outcome=outcome)
-        finally:
-            self.stats.in_flight -= 1
-            if path is not None and not self.config.keep_files:
-                with contextlib.suppress(OSError):
-                    path.unlink()
-
-    async def _plan_with_deadline(self, job: PlanJob) -> PlanOutcome:
-        # Backends enforce the time limit themselves; this outer bound is a safety net.
-        from workstation.errors import PlannerTimeout
-
-        try:
-            async with asyncio.timeout(job.timeout_s + 10.0):  # no extra task per request, unlike wait_for
-                return await self.backend.plan(job)
-        except TimeoutError:
-            raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found none (abandoned)") from None
-
-    async def _finish(self, conn: RobotConnection, message: Message, request: PlanRequest | None, started: float,
-                      code: str | None, detail: str, outcome: PlanOutcome | None = None) -> None:
-        elapsed_ms = (time.perf_counter() - started) * 1000.0
-        if code is None and outcome is not None:
-            try:
-                reply: clamr.AnyMessage = clamr.inform_plan(
-                    message, plan_to_wire(outcome.steps), id=conn.next_id(), sender=self.config.name,
-                    cost=float(outcome.cost) if outcome.cost is not None else float(len(outcome.steps)),
-                    backend=self.backend.name, elapsed_ms=round(elapsed_ms, 3),
-                )
-            except clamr.ClamrError as exc:
-                code, detail = "planner-output", f"the plan holds something CLAMR cannot carry: {exc}"
-        if code is not None:
-            reply = clamr.inform_failure(message, reason=f"{code}: {detail}", id=conn.next_id(),
-                                         sender=self.config.name, code=code, backend=self.backend.name)
-        self.stats.record(elapsed_ms, code)
-        await conn.send(reply)  # the robot first, the log line after
-        if self.log.enabled:
-            self.log.request(robot=str(message.sender or conn.peer), request_id=str(message.id),
-                             tasks=request.task_summary if request else "?", backend=self.backend.name,
-                             steps=len(outcome.steps) if outcome is not None and code is None else None,
-                             elapsed_ms=elapsed_ms, failure=code, detail=detail)
 
     def _remove_workdir(self) -> None:
         if self._own_workdir:
@@ -369,16 +240,8 @@ class WorkstationServer:
         self.shutting_down = True
         if self._server is not None:
             self._server.close()
-        # Wait for plans in progress, bounded by the grace period, then fail the rest.
-        deadline = time.monotonic() + self.config.shutdown_grace_s
-        while self._plan_tasks and time.monotonic() < deadline:
-            await asyncio.wait(list(self._plan_tasks), timeout=max(0.0, deadline - time.monotonic()))
-        pending = list(self._plan_tasks)
-        for task in pending:
-            task.cancel()
-        for task in pending:
-            with contextlib.suppress(BaseException):
-                await asyncio.wait_for(task, 3.0)
+        # Plans in progress finish within the grace period; the rest are answered shutting-down.
+        await self.pipeline.close(self.config.shutdown_grace_s)
         # Closing the backend kills and reaps its processes, so cancelled plans end too.
         await self.backend.close()
         # End each connection by dropping its socket, so its read loop finishes normally.
@@ -388,7 +251,3 @@ class WorkstationServer:
             with contextlib.suppress(Exception):
                 await asyncio.wait_for(self._server.aclose(grace_s=3.0), 6.0)
         self._remove_workdir()
-
-
-class _ShuttingDown(Exception):
-    pass

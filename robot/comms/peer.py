@@ -30,7 +30,11 @@ from clamr.connection import Event
 from ..errors import CommsError, ReplyTimeoutError
 from .log import MessageLog
 
-__all__ = ["Peer", "Incoming"]
+__all__ = ["Peer", "Incoming", "LinkLostError"]
+
+
+class LinkLostError(CommsError):
+    """The connection closed (or was found closed) before the answer came: asking again may work."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,8 @@ class Peer:
         self.name = name
         self.log = log
         self.inbox = inbox
+        #: Messages received on this connection so far (a link that answered once was working).
+        self.messages_in = 0
         stream.observer = self._observe
         self.client = ClamrClient(stream, keepalive_s=None, on_incoming=self._incoming)
 
@@ -83,6 +89,8 @@ class Peer:
         return self.client.closed
 
     def _observe(self, direction: Direction, message: AnyMessage) -> None:
+        if direction == "in":
+            self.messages_in += 1
         self.log.note(direction, self.name, message)
 
     def _incoming(self, event: Event) -> None:
@@ -107,12 +115,16 @@ class Peer:
         the ACK-LEDGE for a REQUEST, the ACK-LEDGE (accepted) or an INFORM
         (declined) for an OFFER, an INFORM FAILURE at any point.
         """
+        return (await self.exchange(message, timeout_s))[-1]
+
+    async def exchange(self, message: Message, timeout_s: float) -> list[Message]:
+        """Send a request and return every reply to it, in order, the closing one last (see :meth:`request`)."""
         if message.id is None:
             raise CommsError("expected a request with an :id, found none")
         if self.closed:
-            raise CommsError(f"{self.name}: expected an open connection, found it closed")
+            raise LinkLostError(f"{self.name}: expected an open connection, found it closed")
         try:
-            return await self.client.request(message, timeout=timeout_s)
+            return await self.client.exchange(message, timeout=timeout_s)
         except ClamrTimeout:
             raise ReplyTimeoutError(
                 f"{self.name}: expected an answer to {message.id} within {timeout_s:g} s, found none"
@@ -120,7 +132,7 @@ class Peer:
         except LocalProtocolError as exc:
             raise CommsError(f"{self.name}: refused to send an illegal message: {exc}") from exc
         except ClamrConnectionClosed as exc:
-            raise CommsError(f"{self.name}: connection closed before the answer: {exc}") from exc
+            raise LinkLostError(f"{self.name}: connection closed before the answer: {exc}") from exc
         except RemoteProtocolError as exc:
             raise CommsError(f"{self.name}: the peer broke the conversation rules: {exc}") from exc
 

@@ -5,6 +5,8 @@ The paper's Fig. 3 and Fig. 4 flows live in :class:`LocalPlanningLayer`;
 asking the domain's :class:`DomainPolicy` what a failure means.
 """
 
+from .binding_policy import BindingPolicy
+from .bindings import Bindings, bundled_bindings, load_bindings, read_bindings
 from .domains import policy_for
 from .forklift_policy import ForkliftPolicy
 from .heading import turn_left, turn_right, turns_between
@@ -19,12 +21,15 @@ from .pose import NodePose
 from .provider import WorkstationPlanner, steps_of_reply
 from .request import PlanRequest, build_request
 from .routing import MapIndex, Route, count_shortest_paths, route
+from .stop import StopRequest
 from .terms import Atom, Step, format_atom, parse_atom
 from .translate import StepPobs, Translator
 from .world_model import NOTHING, WorldModel
 
 __all__ = [
     "Atom",
+    "BindingPolicy",
+    "Bindings",
     "DomainPolicy",
     "ForkliftPolicy",
     "JobEvent",
@@ -49,10 +54,14 @@ __all__ = [
     "ShopValidator",
     "Step",
     "StepPobs",
+    "StopRequest",
     "Translator",
     "WorkstationPlanner",
     "WorldModel",
     "build_request",
+    "bundled_bindings",
+    "load_bindings",
+    "read_bindings",
     "count_shortest_paths",
     "format_atom",
     "parse_atom",

@@ -17,6 +17,7 @@ from typing import Literal, Protocol
 from warehouse_maps import WarehouseMap
 
 from ..errors import CommsError, NoPlanError
+from .bindings import Bindings, bundled_bindings
 from .library import LibraryEntry, PlanLibrary
 from .onboard import OnboardPlanner
 from .request import PlanRequest, build_request
@@ -24,9 +25,13 @@ from .terms import Atom, Step, format_atom
 from .translate import StepPobs, Translator
 from .world_model import WorldModel
 
-__all__ = ["LocalPlanningLayer", "PlanOutcome", "PlanProvider", "PlanSource"]
+__all__ = ["LocalPlanningLayer", "PlanOutcome", "PlanProvider", "PlanSource", "SOURCE_NAMES"]
 
 PlanSource = Literal["library", "workstation", "onboard"]
+#: Where a plan came from, as the summary and the progress lines say it ("4 steps from the ...").
+SOURCE_NAMES: dict[str, str] = {
+    "library": "plan library", "workstation": "workstation", "onboard": "onboard planner",
+}
 
 
 class PlanProvider(Protocol):
@@ -61,11 +66,15 @@ class LocalPlanningLayer:
         onboard: OnboardPlanner | None = None,
         domain: str = "forklift",
         notify: Callable[[str], None] | None = None,
+        bindings: Bindings | None = None,
     ) -> None:
+        """``bindings``: how the domain's operators become POBs; by default its shipped binding file."""
         self.map = warehouse
         self.robot = robot_id.upper()
+        self.bindings = bindings if bindings is not None else bundled_bindings(domain)
         self.world = WorldModel.from_map(warehouse, robot_id)
-        self.translator = Translator(warehouse, robot_id)
+        self.world.bindings = self.bindings
+        self.translator = Translator(warehouse, robot_id, self.bindings)
         self.library = library if library is not None else PlanLibrary()
         self.provider = provider
         self.onboard = onboard

@@ -12,7 +12,6 @@ again, and generated networks are compared with it too.
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -20,13 +19,10 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from shared_dirs import ORACLE, needs_oracle
 from shop_binding_cases import ALL_PLANS, CASES, OPERATORS, domain_text, problem_text
-from shop_suites import THIRD_PARTY
 
 import shop
-
-ORACLE = THIRD_PARTY / "oracle" / "run-shop2.sh"
-HAVE_SBCL = shutil.which("sbcl") is not None and ORACLE.exists()
 
 _FRESH = re.compile(r"#:(\?[A-Z]+)\d+")
 
@@ -125,7 +121,7 @@ def _oracle(domain: str, problem: str, tmp: Path) -> list[str] | str | None:
 
 @pytest.mark.parametrize("name", sorted(CASES))
 @pytest.mark.sbcl
-@pytest.mark.skipif(not HAVE_SBCL, reason="the SHOP2 oracle needs sbcl and shared/third_party")
+@needs_oracle
 def test_recorded_binding_cases_agree_with_real_shop2(name: str, tmp_path: Path) -> None:
     expected = CASES[name][3]
     want = _normal(expected) if isinstance(expected, list) else expected
@@ -181,7 +177,7 @@ def binding_problems(draw: st.DrawFn) -> str:
 
 
 @pytest.mark.sbcl
-@pytest.mark.skipif(not HAVE_SBCL, reason="the SHOP2 oracle needs sbcl and shared/third_party")
+@needs_oracle
 @settings(max_examples=25, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(text=binding_problems())
