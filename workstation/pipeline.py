@@ -139,8 +139,10 @@ class PlanPipeline:
                               timeout_s=self.config.timeout_s, label=path.stem)
                 answer.outcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
                 if not answer.outcome.found:
+                    why = answer.outcome.diagnosis
                     answer.fail("no-plan", f"the planner found no plan for {answer.request.task_summary} from "
-                                           "the given state; check the state facts and the task")
+                                           "the given state" + (f": {why}" if why else
+                                                                "; check the state facts and the task"))
             except asyncio.CancelledError:
                 answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
                                              "retry after it restarts")
@@ -227,8 +229,10 @@ class PlanPipeline:
             except clamr.ClamrError as exc:
                 answer.fail("planner-output", f"the plan holds something CLAMR cannot carry: {exc}")
         assert answer.code is not None
+        why = answer.outcome.diagnosis if answer.code == "no-plan" and answer.outcome is not None else None
         return clamr.inform_failure(message, reason=f"{answer.code}: {answer.detail}", id=channel.next_id(),
-                                    sender=self.config.name, code=answer.code, backend=self.backend.name)
+                                    sender=self.config.name, code=answer.code, backend=self.backend.name,
+                                    **({"diagnosis": clamr.Text(why)} if why else {}))
 
     async def _deliver(self, channel: ReplyChannel, answer: _Answer, started: float, claim: Claim | None,
                        reply: clamr.AnyMessage | None = None) -> None:

@@ -40,6 +40,8 @@ class PlanOutcome:
     cost: float | None = None
     expansions: int | None = None
     inferences: int | None = None
+    diagnosis: str | None = None
+    """For "no plan": why, in one short line (our planner's diagnosis; other planners give none)."""
 
 
 def outcome_from_plans(plans: tuple[Plan, ...], cost: float | None, expansions: int | None = None,

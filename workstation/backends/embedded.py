@@ -23,12 +23,22 @@ import os
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome, outcome_from_plans
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
-from workstation.backends.shop_run import JSON_PREFIX, STATS_PREFIX, DomainCache, ShopRun, plain_costs, printout_lines
+from workstation.backends.shop_run import (
+    DIAGNOSIS_CHARS,
+    JSON_PREFIX,
+    STATS_PREFIX,
+    WHY_PREFIX,
+    DomainCache,
+    ShopRun,
+    plain_costs,
+    printout_lines,
+)
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
 from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, PlanRejected, SetupError
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
@@ -70,11 +80,15 @@ def _compact_outcome(line: str) -> PlanOutcome:
 def _printout_outcome(status: str, text: str) -> PlanOutcome:
     """A ``Plans:`` printout (plus our ``;;WS-STATS`` line) as an outcome, read like SHOP2's."""
     expansions = inferences = None
+    why = None
     for line in text.splitlines():
         if line.startswith(STATS_PREFIX):
             parts = line.split()
             expansions, inferences = int(parts[1]), int(parts[2])
-    return agreed_outcome(parse_shop2_output(text).runs[-1], status == "PLAN", status, expansions, inferences)
+        elif line.startswith(WHY_PREFIX):
+            why = line[len(WHY_PREFIX):][:DIAGNOSIS_CHARS]
+    outcome = agreed_outcome(parse_shop2_output(text).runs[-1], status == "PLAN", status, expansions, inferences)
+    return replace(outcome, diagnosis=why) if why and not outcome.found else outcome
 
 
 def _failure(status: str, error: str, timeout_s: float) -> Exception:
@@ -96,7 +110,8 @@ def _run_outcome(run: ShopRun, timeout_s: float) -> PlanOutcome:
             return outcome_from_plans((plan,), plan.cost, run.expansions, run.inferences)
         return _printout_outcome(run.status, "\n".join(printout_lines(run)))
     if run.status == "NOPLAN":
-        return _printout_outcome(run.status, "\n".join(printout_lines(run)))
+        outcome = _printout_outcome(run.status, "\n".join(printout_lines(run)))
+        return replace(outcome, diagnosis=run.diagnosis or None)
     raise _failure(run.status, run.error, timeout_s)
 
 

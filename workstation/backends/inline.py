@@ -59,7 +59,8 @@ class InlinePlanner:
     def plan_now(self, domain_file: str, problem: str, text: str) -> ShopRun | None:
         """The run, or None when it did not finish in the budget (a worker must plan it).
 
-        A ``TIMEOUT`` run is never returned: past the budget the problem is
+        A ``TIMEOUT`` run is never returned, nor a ``NOPLAN`` without its
+        diagnosis (a worker has the time to work it out): past the budget the problem is
         simply not small. A text over ``max_text_bytes`` is not tried at all.
         """
         if len(text) > self.max_text_bytes:
@@ -74,7 +75,8 @@ class InlinePlanner:
         held = time.monotonic() - started
         if held > self.longest_s:
             self.longest_s = held
-        if result is None or result.status == "TIMEOUT":
+        if result is None or result.status == "TIMEOUT" or (result.status == "NOPLAN" and not result.diagnosis):
+            # past the budget (a "no plan" whose diagnosis did not fit in it too): not small
             self.passed_on += 1
             return None
         self.planned += 1

@@ -22,12 +22,16 @@ from pathlib import Path
 from typing import Any
 
 import shop
+from shop.observe import find_plans_observed
 
-__all__ = ["DomainCache", "ShopRun", "run_problem", "compact_plan_line", "printout_lines", "JSON_PREFIX",
-           "STATS_PREFIX"]
+__all__ = ["DomainCache", "ShopRun", "run_problem", "diagnose", "compact_plan_line", "printout_lines", "JSON_PREFIX",
+           "STATS_PREFIX", "WHY_PREFIX", "DIAGNOSIS_CHARS"]
 
 JSON_PREFIX = ";;WS-JSON "
 STATS_PREFIX = ";;WS-STATS "
+WHY_PREFIX = ";;WS-WHY "
+#: Longest diagnosis a no-plan answer carries (characters), far inside any CLAMR line limit.
+DIAGNOSIS_CHARS = 400
 
 #: Symbols that read back as themselves: upper case, no reader syntax, cannot be taken for a number.
 _PLAIN_SYMBOL = re.compile(r"[A-Z!][A-Z0-9!_.*+/<>=?$%&^~-]*\Z")
@@ -96,6 +100,8 @@ class ShopRun:
     expansions: int = 0
     inferences: int = 0
     error: str = ""
+    diagnosis: str = ""
+    """For ``NOPLAN``: why, in one line (:func:`diagnose`); empty when working it out overran the limit."""
 
 
 def _one_line(text: str) -> str:
@@ -131,7 +137,30 @@ def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text:
     stats = result.stats
     if result.plans:
         return ShopRun("PLAN", result.plans[0], stats.expansions, stats.inferences)
-    return ShopRun("TIMEOUT" if result.timed_out else "NOPLAN", None, stats.expansions, stats.inferences)
+    if result.timed_out:
+        return ShopRun("TIMEOUT", None, stats.expansions, stats.inferences)
+    why = diagnose(domain, problem, time_limit_s - (time.monotonic() - started), cancel)
+    return ShopRun("NOPLAN", None, stats.expansions, stats.inferences, diagnosis=why)
+
+
+def diagnose(domain: shop.Domain, problem: shop.Problem, time_limit_s: float,
+             cancel: threading.Event | None = None) -> str:
+    """Why PROBLEM has no plan, in at most :data:`DIAGNOSIS_CHARS` characters; "" if that takes
+    longer than TIME_LIMIT_S.
+
+    The search is run again, watched (:mod:`shop.observe`), rather than
+    watching every search: only answers that are "no plan" pay for it, and a
+    plan costs what it always did.
+    """
+    if time_limit_s <= 0:
+        return ""
+    try:
+        result = find_plans_observed(domain, problem, which="first", time_limit_s=time_limit_s, cancel=cancel)
+    except (shop.ShopError, RecursionError):  # the first run did not fail so; say nothing rather than fail now
+        return ""
+    if result.plans or result.timed_out or result.diagnosis is None:
+        return ""
+    return str(result.diagnosis.short(DIAGNOSIS_CHARS))
 
 
 def _plain_term(term: Any) -> bool:

@@ -28,7 +28,14 @@ import gc
 import sys
 from typing import BinaryIO
 
-from workstation.backends.shop_run import DomainCache, ShopRun, compact_plan_line, printout_lines, run_problem
+from workstation.backends.shop_run import (
+    WHY_PREFIX,
+    DomainCache,
+    ShopRun,
+    compact_plan_line,
+    printout_lines,
+    run_problem,
+)
 
 __all__ = ["main", "serve", "answer_lines"]
 
@@ -42,7 +49,7 @@ def answer_lines(run: ShopRun) -> list[str]:
         compact = compact_plan_line(run)
         return [compact] if compact is not None else printout_lines(run)
     if run.status == "NOPLAN":
-        return printout_lines(run)
+        return printout_lines(run) + ([WHY_PREFIX + run.diagnosis] if run.diagnosis else [])
     if run.error:
         return [f";;WS-ERROR {run.error}"]
     return []
