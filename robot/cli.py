@@ -80,6 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", type=float, nargs="?", const=1.0, default=None, metavar="FACTOR",
                    help="pace the simulation at FACTOR x real time (default: as fast as possible)")
     p.add_argument("--noise-seed", type=int, default=None, help="turn on seeded sensor noise and wheel slip")
+    p.add_argument("--remove-box", action="append", default=[], metavar="BOX",
+                   help="take BOX out of the simulated world while the robot still believes the map "
+                        "(a box that is not where the robot thinks it is)")
     p.add_argument("--render", type=Path, metavar="FILE.png", help="draw the map and the driven trajectory")
     p.add_argument("--give-up-after", type=float, default=20.0, metavar="S",
                    help="keep retrying the workstation for S seconds (default: 20)")

@@ -15,7 +15,7 @@ import warehouse_maps as wm
 from .agent import AgentConfig, JobOutcome, RobotAgent
 from .caps import CapReport, format_mib, peak_address_space_bytes, peak_rss_bytes
 from .comms import LinkConfig
-from .errors import BadTaskError, CommsError
+from .errors import BadTaskError, CommsError, UnknownNodeError
 from .lpl.terms import Atom, parse_atom
 from .summary import format_summary
 from .view import make_view
@@ -173,7 +173,9 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
 
     try:
         agent = RobotAgent(config, on_event=on_event, notify=notify)
-    except CommsError as exc:
+        for box in args.remove_box:
+            agent.world.remove_box(box)
+    except (CommsError, UnknownNodeError) as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
     view = make_view(agent.world, agent.map, args.robot_id, args.view, agent.lpl)

@@ -75,6 +75,8 @@ class PlainView:
     def on_message(self, record: MessageRecord) -> None:
         arrow = "->" if record.direction == "out" else "<-"
         self._line(f"{arrow} {record.peer}: {record.text}")
+        if record.why:
+            self._line(f"why no plan: {record.why}")
 
     def note(self, text: str) -> None:
         self._line(text)
@@ -195,6 +197,8 @@ class LiveView:
         self.pob = "-"
         self.pobs_done = 0
         self.pobs_total = 0
+        #: The workstation's last diagnosis of a "no plan" ("" until there is one).
+        self.why = ""
         self._live: object | None = None
         self._last = 0.0
 
@@ -218,6 +222,8 @@ class LiveView:
         info.add_row("plan", f"{self.plan_total} steps{source}; {self.pobs_done}/{self.pobs_total} POBs done")
         total = max(1, self.pobs_total)
         info.add_row("progress", ProgressBar(total=total, completed=min(self.pobs_done, total), width=40))
+        if self.why:
+            info.add_row(Text("why no plan", style="bold red"), Text(self.why, style="red"))
         body = Group(
             Text("\n".join(ascii_map(self.map, self.world)), style="bold"),
             Text(LEGEND, style="dim"),
@@ -274,6 +280,8 @@ class LiveView:
     def on_message(self, record: MessageRecord) -> None:
         arrow = "->" if record.direction == "out" else "<-"
         self.messages.append(f"{arrow} {record.text}")
+        if record.why:
+            self.why = record.why
         self._refresh(force=True)
 
     def note(self, text: str) -> None:

@@ -29,6 +29,8 @@ class MessageRecord:
     performative: str
     action: str | None
     wall_time_s: float
+    why: str | None = None
+    """A FAILURE's ``:diagnosis``: why the workstation has no plan, for the operator."""
 
 
 class MessageLog:
@@ -44,7 +46,9 @@ class MessageLog:
     def note(self, direction: Direction, peer: str, message: AnyMessage) -> MessageRecord:
         perf = message.performative.value if isinstance(message, Message) else type(message).__name__.upper()
         action = message.action_name if isinstance(message, Message) else None
-        record = MessageRecord(direction, peer, encode_text(message), perf, action, time.time())
+        why = message.param("diagnosis") if isinstance(message, Message) and action == "FAILURE" else None
+        record = MessageRecord(direction, peer, encode_text(message), perf, action, time.time(),
+                               str(why) if why is not None else None)
         self.records.append(record)
         if direction == "out":
             self.sent += 1
