@@ -103,14 +103,16 @@ class TaskFailure:
 
     task: str
     kind: str
-    """``operator``, ``method`` or ``undefined``."""
+    """``operator``, ``method``, ``undefined`` or ``unexplained`` (examining it raised an error)."""
     outcomes: list[BranchOutcome] = field(default_factory=list)
     more: int = 0
     """Outcomes left out to keep the report small."""
+    note: str = ""
+    """Why the task could not be examined (kind ``unexplained``)."""
 
     def to_json(self) -> dict[str, Any]:
         return {"task": self.task, "kind": self.kind, "outcomes": [o.to_json() for o in self.outcomes],
-                "more": self.more}
+                "more": self.more, "note": self.note}
 
     def first_literal(self) -> LiteralFailure | None:
         for o in self.outcomes:

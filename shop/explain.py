@@ -123,6 +123,9 @@ class Diagnosis:
             if f.kind == "undefined":
                 lines.append(f"  {f.task} has no method or operator")
                 continue
+            if f.kind == "unexplained":
+                lines.append(f"  could not examine {f.task}: {f.note}")
+                continue
             lines.append(f"  could not reduce {f.task}:")
             lines.extend(f"    {o.describe()}" for o in f.outcomes)
             if f.more:
@@ -144,8 +147,9 @@ class Diagnosis:
                 return clip(f"time limit at depth {self.depth}; expanded most: {top}", limit)
             return clip(f"no plan for {self.problem}", limit)
         f = self.failures[0]
-        if f.kind == "undefined":
-            return clip(f"{f.task} has no method or operator", limit)
+        if f.kind in ("undefined", "unexplained"):
+            what = "has no method or operator" if f.kind == "undefined" else f"could not be examined: {f.note}"
+            return clip(f"{f.task} {what}", limit)
         parts: list[str] = []
         for o in f.outcomes:
             name = o.method if o.branch is None else f"{o.method}/{o.branch}"

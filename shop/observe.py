@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from .diagnosis import BranchOutcome, TaskFailure, clip, explain_task, method_outcomes, operator_outcome
+from .errors import PlanningError, ShopEvalError
 from .explain import SHOWN, Decision, Diagnosis
 from .model import Domain, Method, Operator, Problem
 from .plan import PlanResult, StepApplied, TaskReduced
@@ -116,8 +117,14 @@ class ObservedPlanner(Planner):
         if tracer is not None and tracer.wants("tasks"):
             tracer.emit(node.depth, "dead end: backtrack")
         if self.explain and (self._deepest is None or node.depth > self._deepest.node.depth):
-            failures = [explain_task(self.domain, self.prover, t, tenv) for t in tasks[:_TASKS_EXAMINED]]
+            failures = [self._explain(t, tenv) for t in tasks[:_TASKS_EXAMINED]]
             self._deepest = _Snapshot(node, dict(tenv), failures)
+
+    def _explain(self, task: Atom, tenv: Env) -> TaskFailure:
+        try:
+            return explain_task(self.domain, self.prover, task, tenv)
+        except (PlanningError, ShopEvalError) as exc:  # a report must not end a search the planner would go on with
+            return TaskFailure(self._show_task(task), "unexplained", note=clip(str(exc)))
 
     # -- tracing methods and operators ---------------------------------------------
     def apply_method(self, m: Method, body: Atom, tenv: Env) -> list[Reduction]:

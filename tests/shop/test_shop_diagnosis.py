@@ -222,3 +222,12 @@ def test_the_watched_search_is_the_same_search(case: Case) -> None:
         return
     assert [shop.format_term(s) for s in result.plans[0].full_steps] == case.reference_full_plan()
     assert result.diagnosis is None
+
+
+def test_cli_explain_after_a_time_limit_says_what_was_expanded_most() -> None:
+    path = DATA / "endless.lisp"
+    proc = _cli(str(path), str(path), "--explain", "--time-limit", "0.3", "--format", "steps")
+    assert proc.returncode == 1
+    assert "no plan found for problem FOREVER (time limit reached)" in proc.stderr
+    assert "the time limit stopped the search after" in proc.stderr
+    assert "tasks expanded most: " in proc.stderr and "WANDER x" in proc.stderr
