@@ -11,6 +11,10 @@ and the robot's error types (:class:`CommsError`, :class:`ReplyTimeoutError`).
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import fcntl
+import struct
+import termios
 from dataclasses import dataclass
 
 from clamr import (
@@ -70,6 +74,8 @@ class Peer:
         self.inbox = inbox
         #: Messages received on this connection so far (a link that answered once was working).
         self.messages_in = 0
+        #: Messages put in the inbox so far (its reader compares it with what it has taken out).
+        self.messages_queued = 0
         stream.observer = self._observe
         self.client = ClamrClient(stream, keepalive_s=None, on_incoming=self._incoming)
 
@@ -103,6 +109,27 @@ class Peer:
     def _incoming(self, event: Event) -> None:
         if self.inbox is not None and isinstance(event, (Message, Sequence, Conditional, ProtocolViolation)):
             self.inbox.put_nowait(Incoming(event, self))
+            self.messages_queued += 1
+
+    def unread_bytes(self) -> int:
+        """Bytes the peer has sent that are not messages yet: in the kernel's socket buffer, the stream's, a line.
+
+        A peer that seems silent may only be unread: a busy event loop reads
+        one connection's whole backlog before the next connection's turn
+        comes.  Whoever judges a peer by its silence (the fleet's leases)
+        asks this first.
+        """
+        stream = self.client.stream
+        held = stream.connection.buffered_bytes
+        # asyncio.StreamReader keeps what the transport read in ``_buffer`` and offers no public size of it.
+        held += len(getattr(stream.reader, "_buffer", b""))
+        sock = stream.writer.get_extra_info("socket")
+        if sock is not None:                    # an in-memory stream has none
+            with contextlib.suppress(OSError, ValueError):
+                fd = sock.fileno()
+                if fd >= 0:
+                    held += struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0\0\0\0"))[0]
+        return held
 
     async def send(self, message: AnyMessage) -> None:
         """Write one message (raises CommsError when the link is down)."""

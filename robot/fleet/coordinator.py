@@ -124,6 +124,7 @@ class Coordinator:
         self._priorities = itertools.count(10_000)  # for requests of tasks the dispatcher does not know
         self._tasks: set[asyncio.Task[None]] = set()
         self._handler: asyncio.Task[None] | None = None
+        self._handled: dict[Peer, int] = {}         # messages taken from the inbox, per connection (the leases)
         #: The tasks robots failed, with their reasons (and a diagnosis, where the robot sent one).
         self.failures: deque[dict[str, Any]] = deque(maxlen=50)
 
@@ -216,15 +217,26 @@ class Coordinator:
         The measure is the latest time any robot has reported, not the
         world's clock: the world's stream and the robots' messages reach the
         coordinator by different connections, and under load the one may
-        run seconds ahead of the other.  The robots' own messages all come
-        through the same inbox, in order; in lockstep a live robot's clock
-        keeps up with the others', so only a robot that is gone falls behind.
+        run seconds ahead of the other.  In lockstep a live robot's clock
+        keeps up with the others', but the robots' connections are separate
+        too: a starved coordinator reads one robot's whole backlog, and
+        handles it, before the next robot's turn comes, so a robot that
+        spoke as early as the others can look seconds behind them.  Silence
+        is therefore judged only on what has been read: a robot with
+        messages still in the inbox or bytes still unread is not silent.
         """
         if self.retiring:
             return
         for record in list(self.live()):
-            if self.heard_s - record.last_seen_s > self.config.lease_s:
+            if self.heard_s - record.last_seen_s > self.config.lease_s and not self._unheard(record):
                 await self._lose(record)
+
+    def _unheard(self, record: RobotRecord) -> bool:
+        """Whether ``record``'s robot has said more than the coordinator has handled (queued or unread)."""
+        peer = record.peer
+        if peer is None:
+            return False
+        return peer.messages_queued > self._handled.get(peer, 0) or peer.unread_bytes() > 0
 
     async def on_box(self, box: str, place: str | None, arrived: bool = False) -> None:
         """The place sensors: ``box`` came to rest on ``place`` (None: it left its place)."""
@@ -270,6 +282,7 @@ class Coordinator:
     async def _handle_all(self) -> None:
         while True:
             incoming = await self.inbox.get()
+            self._handled[incoming.peer] = self._handled.get(incoming.peer, 0) + 1
             try:
                 await self._handle(incoming)
             except FleetError as exc:

@@ -140,6 +140,30 @@ def test_a_silent_robot_loses_its_lease_its_route_and_its_task() -> None:
     run(body)
 
 
+def test_a_backlog_read_one_connection_after_the_other_lapses_nobody() -> None:
+    """A busy coordinator reads a whole backlog of one robot's connection before the next robot's.
+
+    Both robots report, turn by turn, 12 simulated seconds while the
+    coordinator's loop gets no turn (a send that the kernel takes at once
+    does not yield), as a starved coordinator process meets them: robot1's
+    reports then reach the coordinator's inbox before any of robot2's, though
+    robot2 had said each as early.  Nobody is silent, so nobody's lease lapses.
+    """
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        for tick in range(1, 25):
+            for rid in ("robot1", "robot2"):
+                await robots[rid].send(speech.status({"time-s": tick / 2, "at": WAREHOUSE.robot(rid).node},
+                                                     sender=rid))
+        for i, rid in enumerate(("robot1", "robot2")):       # an answer: the coordinator has read all before it
+            answer = await robots[rid].request(speech.reserve("x", [WAREHOUSE.robot(rid).node], [], id=f"b-{i}",
+                                                              sender=rid))
+            assert not answer.is_failure, answer
+        assert [coordinator.robots[rid].lost_at_s for rid in robots] == [None, None]
+        assert [coordinator.robots[rid].last_seen_s for rid in robots] == [12.0, 12.0]
+
+    run(body)
+
+
 def test_messages_from_outside_the_fleet_are_refused() -> None:
     async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
         assert coordinator.server is not None
