@@ -119,6 +119,8 @@ class Peer:
         comes.  Whoever judges a peer by its silence (the fleet's leases)
         asks this first.
         """
+        if self.closed:
+            return 0            # what is left (half a line of a peer cut for slowness) will never be a message
         stream = self.client.stream
         held = stream.connection.buffered_bytes
         # asyncio.StreamReader keeps what the transport read in ``_buffer`` and offers no public size of it.
