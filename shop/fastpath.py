@@ -22,7 +22,7 @@ from collections.abc import Callable
 from fractions import Fraction
 from typing import Any, Generic, NamedTuple, TypeVar
 
-from .model import Method, Operator, Problem
+from .model import Head, Method, Operator, Problem
 from .prover import GoalSpec, goal_spec
 from .state import State
 from .terms import Atom, SingleFloat, Term
@@ -56,9 +56,9 @@ class PerObject(Generic[K, V]):
         return value
 
 
-def simple_params(head: Atom) -> tuple[str, ...] | None:
-    """The head's arguments if they are distinct variables, else None."""
-    if type(head) is not tuple or not head or type(head[0]) is not str:
+def simple_params(head: Head) -> tuple[str, ...] | None:
+    """The head's arguments if they are distinct variables, else None (so a rest variable has no fast path)."""
+    if not isinstance(head, tuple) or not head or type(head[0]) is not str:
         return None
     params = head[1:]
     for v in params:
@@ -113,7 +113,7 @@ class OpPlan:
     __slots__ = ("name", "params", "spec", "free", "plain", "flat", "cost")
 
     def __init__(self, op: Operator, params: tuple[str, ...], spec: GoalSpec | None) -> None:
-        self.name = op.head[0]
+        self.name = op.name
         self.params = params
         #: the precondition (None when empty) and the variables its first satisfier binds
         self.spec = spec
@@ -145,7 +145,7 @@ class MethodPlan:
     __slots__ = ("name", "params", "branches")
 
     def __init__(self, m: Method, params: tuple[str, ...], branches: list[FastBranch]) -> None:
-        self.name = m.head[0]
+        self.name = m.name
         self.params = params
         self.branches = branches
 

@@ -17,7 +17,7 @@ from typing import Any
 
 from .errors import ShopDomainError, ShopSyntaxError
 from .lisp import LispError, LispProgram, LispSandboxError
-from .model import INOP, Axiom, Domain, Method, MethodBranch, Operator, Problem, process_task_list
+from .model import INOP, Axiom, Domain, Method, MethodBranch, Operator, Problem, head_name, process_task_list
 from .reader import SourceText, read_all
 from .terms import Dotted, SingleFloat, Term, format_term, is_var, term_variables
 from .unify import walk
@@ -344,8 +344,10 @@ def _expand_includes(items: tuple[Any, ...], src: SourceText, f: Any, depth: int
     return out
 
 
-def _head(item: tuple[Any, ...], src: SourceText, what: str) -> tuple[Any, ...]:
-    if len(item) < 2 or type(item[1]) is not tuple or not item[1] or type(item[1][0]) is not str:
+def _head(item: tuple[Any, ...], src: SourceText, what: str) -> Any:
+    """ITEM's head: a list headed by a symbol, or (for a rest variable) a dotted list so headed."""
+    fixed = item[1].items if len(item) > 1 and type(item[1]) is Dotted else item[1] if len(item) > 1 else None
+    if type(fixed) is not tuple or not fixed or type(fixed[0]) is not str:
         raise src.error(f"{what}: expected a head like (name ?arg ...), found "
                         f"{format_term(item[1]) if len(item) > 1 else 'nothing'}", item,
                         cls=ShopDomainError)
@@ -381,7 +383,7 @@ def process_pre(pre: Any) -> Any:
 
 def _parse_operator(item: tuple[Any, ...], src: SourceText) -> Operator:
     head = _head(item, src, ":operator")
-    name = head[0]
+    name = head_name(head)
     if not name.startswith("!"):
         raise src.error(f"operator name must start with '!': found {name}", head, default=src.where(item),
                         cls=ShopDomainError)
@@ -416,7 +418,7 @@ def _contains_symbol(x: Any, sym: str) -> bool:
 
 def _parse_method(item: tuple[Any, ...], src: SourceText, checks: _Checks) -> Method:
     head = _head(item, src, ":method")
-    name = head[0]
+    name = head_name(head)
     if name.startswith("!"):
         raise src.error(f"method name must not start with '!' (that marks an operator): {name}",
                         head, cls=ShopDomainError)
@@ -475,6 +477,8 @@ def _parse_axiom(item: tuple[Any, ...], src: SourceText) -> Axiom:
 # -- static checks ---------------------------------------------------------------------
 
 def _net_tasks(net: Any) -> list[Any]:
+    if type(net) is Dotted and net.items[:1] == (":TASK",):
+        return [net]
     if type(net) is not tuple or not net:
         return []
     if net[0] == ":TASK":
@@ -492,10 +496,11 @@ def _check_domain(dom: Domain, sourced: list[tuple[Any, SourceText]], checks: _C
     method_items = [(it, s) for it, s in sourced if type(it) is tuple and it and it[0] == ":METHOD"]
     unchecked = {name: list(ms) for name, ms in dom.methods.items()}  # each name's methods in file order
     for item, src in method_items:
-        m = unchecked[item[1][0]].pop(0)
+        m = unchecked[head_name(item[1])].pop(0)
         for b in m.branches:
             for t in _net_tasks(b.tasks):
-                body = t[2:] if len(t) > 1 and t[1] == ":IMMEDIATE" else t[1:]
+                fixed = t.items if type(t) is Dotted else t  # a dotted task: its fixed part
+                body = fixed[2:] if len(fixed) > 1 and fixed[1] == ":IMMEDIATE" else fixed[1:]
                 if not body or type(body[0]) is not str or is_var(body[0]):
                     continue
                 tname = body[0]
@@ -506,10 +511,12 @@ def _check_domain(dom: Domain, sourced: list[tuple[Any, SourceText]], checks: _C
                         checks.report(src.error(
                             f"method {m.name} calls operator {tname}, which no :operator defines{_LENIENT_HINT}",
                             where, default=src.where(item), cls=ShopDomainError))
-                    elif len(body) != len(op.head):
+                    elif _arity_differs(len(body) - 1, type(t) is Dotted, op):
+                        least = "at least " if op.rest else ""
+                        given = f"{len(body) - 1} or more" if type(t) is Dotted else f"{len(body) - 1}"
                         checks.report(src.error(
-                            f"method {m.name} calls operator {tname} with {len(body) - 1} arguments; "
-                            f"it takes {op.arity}", where, default=src.where(item), cls=ShopDomainError))
+                            f"method {m.name} calls operator {tname} with {given} arguments; "
+                            f"it takes {least}{op.arity}", where, default=src.where(item), cls=ShopDomainError))
                 elif tname not in dom.methods:
                     hint = ""
                     if "!" + tname in dom.operators:
@@ -519,7 +526,7 @@ def _check_domain(dom: Domain, sourced: list[tuple[Any, SourceText]], checks: _C
                         f"{hint}{_LENIENT_HINT}", where, default=src.where(item), cls=ShopDomainError))
     op_items = [(it, s) for it, s in sourced if type(it) is tuple and it and it[0] == ":OPERATOR"]
     for item, src in op_items:
-        op = dom.operators.get(item[1][0]) if type(item[1]) is tuple else None
+        op = dom.operators.get(head_name(item[1])) if type(item[1]) in (tuple, Dotted) else None
         if op is None:
             continue
         known = set(term_variables((op.head, op.pre)))
@@ -537,12 +544,25 @@ def _check_domain(dom: Domain, sourced: list[tuple[Any, SourceText]], checks: _C
                         cls=ShopDomainError))
 
 
+def _arity_differs(given: int, more: bool, op: Operator) -> bool:
+    """Whether a task of GIVEN arguments (MORE: and a rest of any length) can never fit OP's head.
+
+    A rest variable on either side stands for any number of arguments; a
+    dotted head SHOP2 cannot unify is simply not applicable there.
+    """
+    if op.rest:
+        return given < op.arity and not more
+    return given > op.arity if more else given != op.arity
+
+
 def _find_node(tree: Any, sym: str) -> Any:
     """The innermost list of TREE that holds SYM directly (for its position)."""
+    if type(tree) is Dotted:  # a dotted task or head: where its fixed part holds SYM
+        return tree if sym in tree.items else None
     if type(tree) is not tuple:
         return None
     for e in tree:
-        if type(e) is tuple:
+        if type(e) is tuple or type(e) is Dotted:
             r = _find_node(e, sym)
             if r is not None:
                 return r

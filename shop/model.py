@@ -12,12 +12,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from .terms import Atom, Term, term_variables
+from .terms import Atom, Dotted, Term, term_variables
 
 if TYPE_CHECKING:
     from .lisp import LispProgram
 
-__all__ = ["Operator", "MethodBranch", "Method", "Axiom", "Domain", "Problem", "process_task_list"]
+__all__ = ["Head", "Operator", "MethodBranch", "Method", "Axiom", "Domain", "Problem", "head_name", "head_args",
+           "process_task_list"]
 
 ORDERED = ":ORDERED"
 UNORDERED = ":UNORDERED"
@@ -25,12 +26,26 @@ TASK = ":TASK"
 IMMEDIATE = ":IMMEDIATE"
 INOP = "!!INOP"
 
+Head = Atom | Dotted
+"""An operator's or method's head: ``(name ?arg ...)``, or ``(name ?arg ... . ?rest)``
+whose rest variable is bound to the list of the task's remaining arguments."""
+
+
+def head_name(head: Head) -> str:
+    """The task name a head (or a task, plain or dotted) is for."""
+    return str(head.items[0] if isinstance(head, Dotted) else head[0])
+
+
+def head_args(head: Head) -> tuple[Term, ...]:
+    """A head's fixed arguments (all of them for a plain head)."""
+    return head.items[1:] if isinstance(head, Dotted) else head[1:]
+
 
 @dataclass
 class Operator:
     """A primitive task: head, precondition, delete list, add list and cost."""
 
-    head: Atom
+    head: Head
     pre: Term
     dels: Term
     adds: Term
@@ -39,11 +54,17 @@ class Operator:
 
     @property
     def name(self) -> str:
-        return str(self.head[0])
+        return head_name(self.head)
 
     @property
     def arity(self) -> int:
-        return len(self.head) - 1
+        """The number of arguments; with a rest variable, the least number."""
+        return len(head_args(self.head))
+
+    @property
+    def rest(self) -> bool:
+        """The head ends in a rest variable: it takes ``arity`` or more arguments."""
+        return type(self.head) is Dotted
 
     def __post_init__(self) -> None:
         self.variables = term_variables((self.head, self.pre, self.dels, self.adds, self.cost))
@@ -61,13 +82,13 @@ class MethodBranch:
 class Method:
     """One ``:method`` form; its branches act as if-then-else."""
 
-    head: Atom
+    head: Head
     branches: list[MethodBranch]
     variables: list[str] = field(default_factory=list)
 
     @property
     def name(self) -> str:
-        return str(self.head[0])
+        return head_name(self.head)
 
     def __post_init__(self) -> None:
         self.variables = term_variables(
@@ -119,6 +140,8 @@ class Problem:
 def process_task_list(task_list: Term) -> Term:
     """Normalise a task list the way SHOP2 does before planning."""
     tasks: Any = task_list
+    if type(tasks) is Dotted:  # one task with a rest variable, (name arg ... . ?rest)
+        return Dotted((TASK,) + tasks.items, tasks.tail)
     if tasks == ():
         return (ORDERED, (TASK, INOP))
     first = tasks[0] if type(tasks) is tuple else None
@@ -126,6 +149,6 @@ def process_task_list(task_list: Term) -> Term:
         return (first,) + tuple(process_task_list(t) for t in tasks[1:])
     if first == TASK:
         return task_list
-    if type(first) is not tuple:
+    if type(first) is not tuple and type(first) is not Dotted:
         return (TASK,) + tuple(tasks)
     return (ORDERED,) + tuple(process_task_list(t) for t in tasks)

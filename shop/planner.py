@@ -28,7 +28,7 @@ from .evaluation import Evaluation, TraceSink
 from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, initial_state, method_plan, op_plan
 from .lisp import PlannerView
 from .lisp_eval import BUILTINS
-from .model import Domain, Method, Operator, Problem
+from .model import Domain, Head, Method, Operator, Problem
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, TaskReduced, build_plan, build_tree
 from .prover import Prover
 from .tasknet import (
@@ -98,16 +98,18 @@ def _add_cost(a: Any, b: Any) -> Any:
     return _ADD(a, b)
 
 
-def _task_for(body: Atom, tenv: Env, head: Atom, what: str) -> tuple[Atom, bool]:
+def _task_for(body: Atom, tenv: Env, head: Head, what: str) -> tuple[Atom, bool]:
     """BODY with the task bindings TENV applied, and whether it is ground; checked against HEAD's arity.
 
     What an operator and a method both do first with the task they are given.
+    A head with a rest variable has no arity to check: like SHOP2, a task of
+    too few arguments just does not unify with it.
     """
     ground = is_ground(body)
     if tenv and not ground:
         body = walk(body, tenv)
         ground = is_ground(body)
-    if len(body) != len(head):
+    if type(head) is tuple and type(body) is tuple and len(body) != len(head):
         raise PlanningError(
             f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
             f"{what} {format_term(head)} takes {len(head) - 1}")
@@ -326,7 +328,8 @@ class Planner:
             fast = op_plan(op)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
                 return self._apply_ground(op, fast, body, prot)
-        head, pre, dels, adds, costf = op.head, op.pre, op.dels, op.adds, op.cost
+        head: Term = op.head
+        pre, dels, adds, costf = op.pre, op.dels, op.adds, op.cost
         if not ground:
             ren = self._fresh(op.variables)
             head, pre, dels, adds, costf = (walk(head, ren), walk(pre, ren), walk(dels, ren), walk(adds, ren),
@@ -340,7 +343,10 @@ class Planner:
                 return None
             for var, val in sats[0].items():
                 unify(var, val, env, [])
-        applied = self._apply_effects(walk(head, env), walk(dels, env), walk(adds, env), self._cost(costf, env),
+        step = walk(head, env)
+        if type(step) is not tuple:  # a dotted head whose rest the task left open
+            raise PlanningError(f"operator {op.name}: the step {format_term(step)} is not a list")
+        applied = self._apply_effects(step, walk(dels, env), walk(adds, env), self._cost(costf, env),
                                       prot, False)
         if applied is None or ground:
             return applied
@@ -363,7 +369,7 @@ class Planner:
                 val = walk(v, local)
                 if val != v:
                     env[v] = val
-        head = op.head
+        head: Any = op.head  # a plain head (see simple_params)
         dels: Any = op.dels  # lists of atoms (see OpPlan.plain)
         adds: Any = op.adds
         if fast.flat:
@@ -471,6 +477,7 @@ class Planner:
             fast = method_plan(m)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
                 return self._reduce_ground(fast, body)
+        head: Term
         if ground:
             head = m.head
             branches = [(b.label, b.pre, b.tasks, b.evaluate) for b in m.branches]

@@ -105,9 +105,12 @@ def to_goal_list(goals: Term) -> Goals:
     if goals == () or type(goals) is not tuple:
         if goals == ():
             return ()
+        if type(goals) is Dotted:  # one atom with a rest variable
+            return (goals,)
         raise PlanningError(f"not a logical expression: {format_term(goals)}")
     first = goals[0]
-    if type(first) is tuple or (type(first) is str and first[:1] == "?"):  # goals; a variable holds one
+    if type(first) is tuple or type(first) is Dotted or (type(first) is str and first[:1] == "?"):
+        # goals (a variable holds one)
         return goals
     return (goals,)
 
@@ -399,15 +402,17 @@ class Prover:
                 handler = _KEYWORDS.get(head)
                 if handler is not None:
                     return handler(self, goal, goals, i, env, trail, first, k)
-            elif type(head) is tuple:  # a list of goals: their conjunction
+            elif type(head) is tuple or type(head) is Dotted:  # a list of goals: their conjunction
                 return self._conjunction(goal, goals, i, env, trail, first, k)
             return self._atom(goal, goals, i, env, trail, first, k)
         if type(goal) is _Cut:
             goal.committed = True
             return self._prove(goals, i + 1, env, trail, first, k)
-        if type(goal) is str and goal[:1] == "?":
+        if (type(goal) is str and goal[:1] == "?") or type(goal) is Dotted:
+            # a variable bound to a goal, as in (and ?g (all-true ?rest)); or an atom
+            # with a rest variable, (have . ?args), that the head has bound to a list
             value = walk(goal, env)
-            if type(value) is tuple:  # a variable bound to a goal, as in (and ?g (all-true ?rest))
+            if type(value) is tuple:
                 return self._prove(goals[:i] + (value,) + goals[i + 1:], i, env, trail, first, k)
         # SHOP2 reads the rest of a goal list that starts with a symbol as one goal
         return self._prove(goals[:i] + (tuple(goals[i:]),), i, env, trail, first, k)

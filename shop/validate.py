@@ -36,8 +36,9 @@ def validate_plan(domain: Domain, problem: Problem, steps: Iterable[tuple[Any, .
         op = domain.operators.get(step[0])
         if op is None:
             raise PlanValidationError(f"no operator named {step[0]} in domain {domain.name}", i, step)
-        if len(step) != len(op.head):
-            raise PlanValidationError(f"operator {op.name} takes {op.arity} arguments", i, step)
+        if len(step) - 1 < op.arity or (len(step) - 1 > op.arity and not op.rest):
+            least = "at least " if op.rest else ""
+            raise PlanValidationError(f"operator {op.name} takes {least}{op.arity} arguments", i, step)
         try:
             applied = planner.apply_operator(op, step, {}, prot)
         except PlanningError as exc:

@@ -96,10 +96,11 @@ class TaskSignatures:
         return f"compound tasks: {compound}; primitive: {primitive}"
 
 
-def _arities(heads: Iterable[tuple[object, ...]]) -> frozenset[int]:
+def _arities(heads: Iterable[tuple[object, ...] | shop.Dotted]) -> frozenset[int]:
     counts: set[int] = set()
     for head in heads:
-        if any(isinstance(part, str) and part.upper() in ("&REST", "&OPTIONAL", ".") for part in head):
+        if isinstance(head, shop.Dotted) or any(
+                isinstance(part, str) and part.upper() in ("&REST", "&OPTIONAL", ".") for part in head):
             return frozenset()  # variable arity: no count to check
         counts.add(len(head) - 1)
     return frozenset(counts)

@@ -82,3 +82,13 @@ def test_a_file_our_reader_cannot_read_is_registered_by_name_without_the_task_ch
     entry = DomainRegistry(tmp_path).lookup("odd")
     assert entry.tasks is None
     entry.check_tasks([("anything", "at", "all")])  # left to the planner, which reports the file's fault
+
+
+def test_a_head_with_a_rest_variable_takes_any_number_of_arguments(tmp_path: Path) -> None:
+    (tmp_path / "r.lisp").write_text("(defdomain r ((:operator (!a . ?args) () () ())\n"
+                                     "  (:method (relay ?x . ?more) () ((!a ?x . ?more)))))")
+    entry = DomainRegistry(tmp_path).lookup("r")
+    assert entry.tasks is not None and entry.tasks.arities("relay") == frozenset()
+    entry.check_tasks([("relay", "a"), ("relay", "a", "b", "c"), ("!a",)])
+    with pytest.raises(RequestError, match="found go"):
+        entry.check_tasks([("go",)])
