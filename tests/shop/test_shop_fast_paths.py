@@ -196,3 +196,19 @@ def test_satisfiers_are_shop2s_in_both_modes(case: tuple[list[str], list[str]]) 
     prover = Prover(domain, State(facts))
     for first in (True, False):
         assert prover.find_satisfiers(goals, just_one=first) == _reference(facts, list(goals), first)
+
+
+def test_a_rest_variable_head_takes_the_general_path_and_plain_heads_keep_theirs() -> None:
+    from shop.fastpath import method_plan, op_plan
+
+    dom = shop.read_domain(_REST_DOMAIN)
+    assert op_plan(dom.operators["!PAIR"]) is not None and method_plan(dom.methods["GO"][0]) is not None
+    assert op_plan(dom.operators["!DO-IT"]) is None and method_plan(dom.methods["RELAY"][0]) is None
+    prob = shop.read_problems("(defproblem p rest () ((go) (!pair a b)))")["P"]
+    fast = Planner(dom, prob).run().plans[0].steps
+    assert fast == Planner(dom, prob, fast_paths=False).run().plans[0].steps
+    assert fast == (("!DO-IT",), ("!DO-IT", "A"), ("!PAIR", "A", "B"))
+
+
+_REST_DOMAIN = """(defdomain rest ((:operator (!do-it . ?args) () () ()) (:operator (!pair ?x ?y) () () ())
+  (:method (relay . ?args) () ((!do-it . ?args))) (:method (go) () ((relay) (relay a)))))"""

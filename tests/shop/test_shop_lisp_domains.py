@@ -213,3 +213,21 @@ def test_recordings_are_shop2s(tmp_path: Path, case: LispCase) -> None:
     else:
         assert done.returncode == 0, done.stderr
         assert tuple(done.stdout.split("\n")[:-1]) == case.plan
+
+
+def test_rest_variables_through_the_cli() -> None:
+    path = str(DATA / "rest-few.lisp")
+    done = _shop("--format", "steps", path, path, "Q3")
+    assert done.returncode == 0 and done.stderr == ""
+    assert done.stdout == "(!OP2 A B C)\n(!CHK A (B C))\n"
+
+
+def test_calls_that_never_fit_a_rest_variable_head_are_warned_of() -> None:
+    path = str(DATA / "rest-warn.lisp")
+    done = _shop(path, path)
+    assert done.returncode == 1
+    assert f"warning: {path}:5:25: method M calls operator !OP2 with 1 arguments; it takes at least 2" in done.stderr
+    assert f"warning: {path}:5:34: method M calls operator !ONE with 2 or more arguments; it takes 1" in done.stderr
+    assert done.stderr.count("warning: ") == 3  # (!op2 a . ?x) and (!one . ?x) may fit: no warning
+    strict = _shop("--strict", path, path)
+    assert strict.returncode == 2 and strict.stderr.startswith(f"{path}:5:25: method M calls operator !OP2")
