@@ -64,6 +64,32 @@ CASES = [
              why="a problem whose task list is one task, not a list of tasks"),
     LispCase("P", "include.lisp", "include.lisp", ("(!OWN A)", "(!FROM-PART A)"),
              why="(:include NAME FILE) and (defdomain (NAME :option value) ...)"),
+    LispCase("P0", "rest.lisp", "rest.lisp", ("(!DO-IT)",),
+             why="a method head (relay . ?args) takes a task of no arguments; ?args is NIL"),
+    LispCase("P1", "rest.lisp", "rest.lisp", ("(!DO-IT A)",)),
+    LispCase("P3", "rest.lisp", "rest.lisp", ("(!DO-IT A B C)",),
+             why="the rest variable passed on to a subtask (!do-it . ?args) spreads its list"),
+    LispCase("PGO", "rest.lisp", "rest.lisp", ("(!DO-IT)", "(!DO-IT A)", "(!DO-IT A B C)"),
+             why="one rest-variable method used for tasks of 0, 1 and 3 arguments in one plan"),
+    LispCase("POP", "rest.lisp", "rest.lisp", ("(!DO-IT X Y)",),
+             why="an operator head (!do-it . ?args): the step prints with the task's arguments"),
+    LispCase("PRE", "rest.lisp", "rest.lisp", ("(!SAY (A B))",),
+             why="the rest variable in a precondition (have . ?args); as an argument it is a list"),
+    LispCase("PREFAIL", "rest.lisp", "rest.lisp", None),
+    LispCase("PTWO", "rest.lisp", "rest.lisp", ("(!PAIR A (B C))",), why="(two ?a . ?rest)"),
+    LispCase("PTWO1", "rest.lisp", "rest.lisp", ("(!PAIR A NIL)",)),
+    LispCase("PTWO0", "rest.lisp", "rest.lisp", None,
+             why="too few arguments for a dotted head: it does not apply (no arity error)"),
+    LispCase("PDOT", "rest.lisp", "rest.lisp", ("(!DO-IT A B)",),
+             why="a problem whose task list is one task for a rest-variable method"),
+    LispCase("PDOT2", "rest.lisp", "rest.lisp", ("(!DO-IT A B C)",),
+             why="a dotted task in the problem, (relay a . (b c))"),
+    LispCase("Q3", "rest-few.lisp", "rest-few.lisp", ("(!OP2 A B C)", "(!CHK A (B C))"),
+             why="a dotted operator head (!op2 ?a . ?r) and a dotted subtask (!op2 ?a . ?rest)"),
+    LispCase("Q0", "rest-few.lisp", "rest-few.lisp", ("(!OP2 NONE)",),
+             why="too few arguments for the first dotted method: SHOP2 tries the next one"),
+    LispCase("QOP0", "rest-few.lisp", "rest-few.lisp", None,
+             why="too few arguments for a dotted operator head: no plan, no error"),
 ]
 
 
@@ -187,3 +213,21 @@ def test_recordings_are_shop2s(tmp_path: Path, case: LispCase) -> None:
     else:
         assert done.returncode == 0, done.stderr
         assert tuple(done.stdout.split("\n")[:-1]) == case.plan
+
+
+def test_rest_variables_through_the_cli() -> None:
+    path = str(DATA / "rest-few.lisp")
+    done = _shop("--format", "steps", path, path, "Q3")
+    assert done.returncode == 0 and done.stderr == ""
+    assert done.stdout == "(!OP2 A B C)\n(!CHK A (B C))\n"
+
+
+def test_calls_that_never_fit_a_rest_variable_head_are_warned_of() -> None:
+    path = str(DATA / "rest-warn.lisp")
+    done = _shop(path, path)
+    assert done.returncode == 1
+    assert f"warning: {path}:5:25: method M calls operator !OP2 with 1 arguments; it takes at least 2" in done.stderr
+    assert f"warning: {path}:5:34: method M calls operator !ONE with 2 or more arguments; it takes 1" in done.stderr
+    assert done.stderr.count("warning: ") == 3  # (!op2 a . ?x) and (!one . ?x) may fit: no warning
+    strict = _shop("--strict", path, path)
+    assert strict.returncode == 2 and strict.stderr.startswith(f"{path}:5:25: method M calls operator !OP2")
