@@ -1,13 +1,11 @@
-"""The dashboard's web server: a small HTTP/1.1 server on asyncio streams, with server-sent events.
+"""The dashboard's web server: :mod:`aiohttp.web`, with server-sent events.
 
-Why not a web framework: the dashboard needs five routes, static files, a
-JSON body on three of them and one event stream.  That is a hundred lines
-of the standard library (request line, headers, a bounded body, one
-response per connection), where a framework would be a dependency that the
-robot's plain install and its offline machines must carry.  What it does
-not do, it refuses with a status code: no keep-alive (each response closes
-its connection, which every browser handles), no chunked request bodies,
-nothing larger than :data:`MAX_BODY`.
+Why aiohttp: HTTP parsing (request lines, headers, chunked bodies, bad
+input of every kind), keep-alive, streaming responses and size limits are
+the part of a web server where hand-written code goes wrong quietly; a
+well-kept asyncio library does them, and this module keeps only what is
+the dashboard's own: five routes, a JSON body bounded by :data:`MAX_BODY`,
+one event stream, the operator's token, and errors as JSON sentences.
 
 Routes (``Source`` is what a dashboard shows: :mod:`robot.dashboard.source`):
 
@@ -18,7 +16,10 @@ Routes (``Source`` is what a dashboard shows: :mod:`robot.dashboard.source`):
   snapshot, newest first when the browser falls behind;
 * ``POST /api/dispatch | /api/cancel | /api/beliefs``: the operator's
   requests, a JSON object in, a JSON object out (400 with ``error`` when the
-  source refuses).
+  source refuses).  With operator tokens (:class:`OperatorTokens`), these
+  need ``Authorization: Bearer TOKEN`` and are answered 401 without it,
+  before the source (and so any robot) hears of them; the read-only routes
+  stay open (docs/security.md says why).
 
 Nothing that arrives is evaluated: bodies are JSON, read into plain values
 and handed to the source, which checks them.
@@ -27,14 +28,16 @@ and handed to the source, which checks them.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import json
 from collections.abc import Awaitable, Callable
 from importlib import resources
 from typing import Any
 
+from aiohttp import web
+
 from ..errors import DashboardError
 from .source import Snapshot, Source, latest_only
+from .tokens import OperatorTokens
 
 __all__ = ["DashboardServer", "MAX_BODY", "parse_dashboard_address", "DEFAULT_ADDRESS"]
 
@@ -42,12 +45,11 @@ __all__ = ["DashboardServer", "MAX_BODY", "parse_dashboard_address", "DEFAULT_AD
 DEFAULT_ADDRESS = "127.0.0.1:0"
 
 MAX_BODY = 16 * 1024
-_MAX_HEADER_LINES = 100
-_HEADER_TIMEOUT_S = 10.0
+_SHUTDOWN_S = 5.0
+#: How long a refused request's unread body is drained before its connection closes (aiohttp's default: 10 s).
+_LINGER_S = 1.0
 _CONTENT_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
                   ".css": "text/css; charset=utf-8", ".png": "image/png", ".svg": "image/svg+xml"}
-_REASONS = {200: "OK", 400: "Bad Request", 404: "Not Found", 405: "Method Not Allowed",
-            413: "Payload Too Large", 500: "Internal Server Error"}
 
 
 def parse_dashboard_address(text: str) -> tuple[str, int]:
@@ -68,157 +70,156 @@ class _HttpError(DashboardError):
         self.status = status
 
 
-class DashboardServer:
-    """Serves one :class:`Source` on ``host:port`` (port 0: a free one)."""
+def _json(value: Any) -> bytes:
+    return json.dumps(value, separators=(",", ":")).encode("utf-8")
 
-    def __init__(self, source: Source, host: str = "127.0.0.1", port: int = 0) -> None:
+
+def _reply(status: int, value: Any, **headers: str) -> web.Response:
+    return web.Response(status=status, body=_json(value), content_type="application/json",
+                        headers={"Cache-Control": "no-store", **headers})
+
+
+@web.middleware
+async def _errors_as_json(request: web.Request,
+                          handler: Callable[[web.Request], Awaitable[web.StreamResponse]]) -> web.StreamResponse:
+    """Every refusal is a status and a sentence in JSON, whether ours or aiohttp's (404, 405, 413)."""
+    try:
+        return await handler(request)
+    except _HttpError as exc:
+        extra = {"WWW-Authenticate": 'Bearer realm="dashboard"'} if exc.status == 401 else {}
+        return _reply(exc.status, {"error": str(exc)}, **extra)
+    except web.HTTPException as exc:
+        if exc.status < 400:
+            raise
+        return _reply(exc.status, {"error": f"expected a page of the dashboard, found {request.method} "
+                                            f"{request.path[:80]!r} refused: {exc.reason}"})
+
+
+class DashboardServer:
+    """Serves one :class:`Source` on ``host:port`` (port 0: a free one).
+
+    With ``operators`` (tokens), the operator's requests need one of them.
+    """
+
+    def __init__(self, source: Source, host: str = "127.0.0.1", port: int = 0,
+                 operators: OperatorTokens | None = None) -> None:
         self.source = source
         self.host, self.port = host, port
-        self._server: asyncio.Server | None = None
-        self._streams: dict[asyncio.StreamWriter, asyncio.Queue[Snapshot]] = {}
-        self._handlers: set[asyncio.Task[Any]] = set()
+        self.operators = operators
+        self._runner: web.AppRunner | None = None
+        self._streams: set[asyncio.Queue[Snapshot]] = set()
         self._posts: dict[str, Callable[[dict[str, Any]], Awaitable[dict[str, Any]]]] = {
             "/api/dispatch": source.dispatch, "/api/cancel": source.cancel, "/api/beliefs": source.beliefs,
         }
 
+    def _app(self) -> web.Application:
+        app = web.Application(client_max_size=MAX_BODY, middlewares=[_errors_as_json])
+        for path in self._posts:
+            app.router.add_route("*", path, self._operator)
+        app.router.add_get("/api/scene", self._scene)
+        app.router.add_get("/api/state", self._state)
+        app.router.add_get("/events", self._events)
+        app.router.add_get("/", self._static)
+        app.router.add_get("/static/{name}", self._static)
+        app.router.add_route("*", "/{tail:.*}", self._elsewhere)
+        return app
+
     async def start(self) -> str:
         """Listen; the page's address, ``http://HOST:PORT/``."""
+        runner = web.AppRunner(self._app(), access_log=None, handle_signals=False,
+                               shutdown_timeout=_SHUTDOWN_S, lingering_time=_LINGER_S)
+        await runner.setup()
+        site = web.TCPSite(runner, self.host, self.port)
         try:
-            self._server = await asyncio.start_server(self._connection, self.host, self.port)
+            await site.start()
         except OSError as exc:
+            await runner.cleanup()
             raise DashboardError(f"expected to listen on {self.host}:{self.port}, found {exc.strerror or exc}") from exc
-        host, port = self._server.sockets[0].getsockname()[:2]
+        self._runner = runner
+        server = site._server                    # aiohttp keeps the bound socket here; no public accessor
+        assert isinstance(server, asyncio.Server)
+        host, port = server.sockets[0].getsockname()[:2]
         self.port = port
         shown = f"[{host}]" if ":" in host else host
         return f"http://{shown}:{port}/"
 
     async def close(self) -> None:
-        if self._server is not None:
-            self._server.close()
-            for queue in self._streams.values():
-                latest_only(queue, {})          # an empty snapshot: the stream's end
-            if self._handlers:
-                await asyncio.wait(set(self._handlers), timeout=5.0)
-            for writer in list(self._streams):
-                writer.close()
-            await self._server.wait_closed()
+        """Stop listening; open event streams end (an empty snapshot), then the runner waits for its handlers."""
+        if self._runner is not None:
+            runner, self._runner = self._runner, None
+            for queue in self._streams:
+                latest_only(queue, {})
+            await runner.cleanup()
 
-    # --- one connection ---------------------------------------------------------------
-    async def _connection(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        task = asyncio.current_task()
-        if task is not None:
-            self._handlers.add(task)
-            task.add_done_callback(self._handlers.discard)
+    # --- the routes ------------------------------------------------------------------------
+    async def _scene(self, _: web.Request) -> web.Response:
+        return _reply(200, self.source.scene())
+
+    async def _state(self, _: web.Request) -> web.Response:
+        return _reply(200, self.source.snapshot())
+
+    async def _static(self, request: web.Request) -> web.Response:
+        name = request.match_info.get("name", "index.html")
+        suffix = name[name.rfind("."):] if "." in name else ""
+        if not name or "/" in name or name.startswith(".") or suffix not in _CONTENT_TYPES:
+            raise _HttpError(404, f"expected /, /api/... or /static/<file>, found no such page {name!r}")
         try:
-            method, path, headers = await asyncio.wait_for(_read_head(reader), _HEADER_TIMEOUT_S)
-            if method == "GET" and path == "/events":
-                await self._events(writer)
-                return
-            status, kind, body = await self._answer(method, path, headers, reader)
-        except _HttpError as exc:
-            status, kind, body = exc.status, "application/json", _json({"error": str(exc)})
-        except (TimeoutError, ConnectionError, asyncio.IncompleteReadError):
-            writer.close()
-            return
-        with contextlib.suppress(ConnectionError):
-            writer.write(_head(status, kind, len(body)) + body)
-            await writer.drain()
-        writer.close()
+            body = resources.files("robot.dashboard").joinpath("static", name).read_bytes()
+        except (FileNotFoundError, IsADirectoryError):
+            raise _HttpError(404, f"expected a file of the dashboard, found no {name!r}") from None
+        return web.Response(body=body, headers={"Content-Type": _CONTENT_TYPES[suffix], "Cache-Control": "no-store"})
 
-    async def _answer(self, method: str, path: str, headers: dict[str, str],
-                      reader: asyncio.StreamReader) -> tuple[int, str, bytes]:
-        path = path.split("?", 1)[0]
-        if path in self._posts:
-            if method != "POST":
-                raise _HttpError(405, f"expected POST for {path}, found {method}")
-            request = await _read_json(reader, headers)
-            try:
-                reply = await self._posts[path](request)
-            except DashboardError as exc:
-                raise _HttpError(400, str(exc)) from exc
-            return 200, "application/json", _json(reply)
-        if method != "GET":
-            raise _HttpError(405, f"expected GET for {path}, found {method}")
-        if path == "/api/scene":
-            return 200, "application/json", _json(self.source.scene())
-        if path == "/api/state":
-            return 200, "application/json", _json(self.source.snapshot())
-        name = "index.html" if path == "/" else path.removeprefix("/static/") if path.startswith("/static/") else ""
-        return _static(name)
+    async def _elsewhere(self, request: web.Request) -> web.Response:
+        if request.method != "GET":
+            raise _HttpError(405, f"expected GET for {request.path[:80]}, found {request.method}")
+        raise _HttpError(404, f"expected /, /api/... or /static/<file>, found no such page {request.path[:80]!r}")
 
-    async def _events(self, writer: asyncio.StreamWriter) -> None:
-        """One snapshot per ``data:`` event until the browser goes; the first is the latest now."""
+    async def _operator(self, request: web.Request) -> web.Response:
+        if request.method != "POST":
+            raise _HttpError(405, f"expected POST for {request.path}, found {request.method}")
+        if self.operators is not None:
+            refused = self.operators.refusal(request.headers.get("Authorization"))
+            if refused is not None:
+                raise _HttpError(401, refused)
+        body = await _read_json(request)
+        try:
+            reply = await self._posts[request.path](body)
+        except DashboardError as exc:
+            raise _HttpError(400, str(exc)) from exc
+        return _reply(200, reply)
+
+    async def _events(self, request: web.Request) -> web.StreamResponse:
+        """One snapshot per ``data:`` event until the browser goes or the server closes; the first is the latest."""
         queue = self.source.subscribe()
-        self._streams[writer] = queue
+        self._streams.add(queue)
+        response = web.StreamResponse(headers={"Content-Type": "text/event-stream", "Cache-Control": "no-store"})
         try:
-            writer.write(b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\n"
-                         b"Connection: close\r\n\r\nretry: 1000\n\n")
+            await response.prepare(request)
+            await response.write(b"retry: 1000\n\n")
             snap = self.source.snapshot()
-            while True:
-                writer.write(b"data: " + _json(snap) + b"\n\n")
-                await writer.drain()
+            while snap:                           # an empty snapshot: the server is closing
+                await response.write(b"data: " + _json(snap) + b"\n\n")
                 snap = await queue.get()
-                if not snap:                    # the server is closing
-                    break
         except (ConnectionError, RuntimeError):
-            pass
+            pass                                  # the browser went
         finally:
             self.source.unsubscribe(queue)
-            self._streams.pop(writer, None)
-            writer.close()
+            self._streams.discard(queue)
+        return response
 
 
-async def _read_head(reader: asyncio.StreamReader) -> tuple[str, str, dict[str, str]]:
-    line = (await reader.readline()).decode("latin-1").strip()
-    parts = line.split()
-    if len(parts) != 3 or not parts[2].startswith("HTTP/"):
-        raise _HttpError(400, f"expected a request line such as 'GET / HTTP/1.1', found {line[:80]!r}")
-    headers: dict[str, str] = {}
-    for _ in range(_MAX_HEADER_LINES):
-        raw = (await reader.readline()).decode("latin-1")
-        if raw in ("\r\n", "\n", ""):
-            return parts[0].upper(), parts[1], headers
-        name, sep, value = raw.partition(":")
-        if not sep:
-            raise _HttpError(400, f"expected a header 'Name: value', found {raw.strip()[:80]!r}")
-        headers[name.strip().lower()] = value.strip()
-    raise _HttpError(400, f"expected at most {_MAX_HEADER_LINES} header lines, found more")
-
-
-async def _read_json(reader: asyncio.StreamReader, headers: dict[str, str]) -> dict[str, Any]:
-    if "chunked" in headers.get("transfer-encoding", "").lower():
-        raise _HttpError(400, "expected a Content-Length body, found a chunked one")
-    try:
-        length = int(headers.get("content-length", "0"))
-    except ValueError:
-        raise _HttpError(400, f"expected a whole Content-Length, found {headers['content-length'][:20]!r}") from None
-    if length > MAX_BODY:
+async def _read_json(request: web.Request) -> dict[str, Any]:
+    length = request.content_length
+    if length is not None and length > MAX_BODY:
         raise _HttpError(413, f"expected a body of at most {MAX_BODY} bytes, found {length}")
-    body = await reader.readexactly(length) if length > 0 else b""
     try:
-        value = json.loads(body.decode("utf-8") or "{}")
+        raw = await request.read()
+    except web.HTTPRequestEntityTooLarge:
+        raise _HttpError(413, f"expected a body of at most {MAX_BODY} bytes, found more") from None
+    try:
+        value = json.loads(raw.decode("utf-8") or "{}")
     except (UnicodeDecodeError, ValueError) as exc:
         raise _HttpError(400, f"expected a JSON object, found something else ({exc})") from None
     if not isinstance(value, dict):
         raise _HttpError(400, f"expected a JSON object, found {type(value).__name__}")
     return value
-
-
-def _static(name: str) -> tuple[int, str, bytes]:
-    suffix = name[name.rfind("."):] if "." in name else ""
-    if not name or "/" in name or name.startswith(".") or suffix not in _CONTENT_TYPES:
-        raise _HttpError(404, f"expected /, /api/... or /static/<file>, found no such page {name!r}")
-    try:
-        body = resources.files("robot.dashboard").joinpath("static", name).read_bytes()
-    except (FileNotFoundError, IsADirectoryError):
-        raise _HttpError(404, f"expected a file of the dashboard, found no {name!r}") from None
-    return 200, _CONTENT_TYPES[suffix], body
-
-
-def _head(status: int, kind: str, length: int) -> bytes:
-    return (f"HTTP/1.1 {status} {_REASONS.get(status, 'Error')}\r\nContent-Type: {kind}\r\n"
-            f"Content-Length: {length}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n").encode("latin-1")
-
-
-def _json(value: Any) -> bytes:
-    return json.dumps(value, separators=(",", ":")).encode("utf-8")

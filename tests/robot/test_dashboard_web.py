@@ -11,6 +11,7 @@ import json
 from collections.abc import AsyncIterator
 from typing import Any
 
+import aiohttp
 import pytest
 
 import warehouse_maps as wm
@@ -26,9 +27,11 @@ WAREHOUSE = wm.load_map("warehouse")
 
 async def _exchange(port: int, raw: bytes) -> tuple[int, dict[str, str], bytes]:
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
-    writer.write(raw)
+    line, sep, rest = raw.partition(b"\r\n")
+    host = b"" if b"\r\nHost:" in raw else b"Host: x\r\n"
+    writer.write(line + sep + host + b"Connection: close\r\n" + rest if sep else raw)    # one response, then closed
     await writer.drain()
-    data = await reader.read()          # the server closes after one response
+    data = await reader.read()
     writer.close()
     head, _, body = data.partition(b"\r\n\r\n")
     lines = head.decode("latin-1").split("\r\n")
@@ -90,21 +93,17 @@ def test_the_scene_and_the_state_are_json() -> None:
 def test_the_event_stream_starts_with_the_latest_snapshot() -> None:
     async def go() -> None:
         async for port in served():
-            reader, writer = await asyncio.open_connection("127.0.0.1", port)
-            writer.write(b"GET /events HTTP/1.1\r\n\r\n")
-            await writer.drain()
-            head = await reader.readuntil(b"\r\n\r\n")
-            assert b"text/event-stream" in head
-            await reader.readuntil(b"\n\n")                     # retry: ...
-            event = await reader.readuntil(b"\n\n")
-            assert event.startswith(b"data: ") and "robots" in json.loads(event[6:])
-            writer.close()
+            async with aiohttp.ClientSession() as session, session.get(f"http://127.0.0.1:{port}/events") as reply:
+                assert reply.headers["content-type"] == "text/event-stream"
+                assert await reply.content.readline() == b"retry: 1000\n"
+                assert await reply.content.readline() == b"\n"
+                event = await reply.content.readline()
+                assert event.startswith(b"data: ") and "robots" in json.loads(event[6:])
 
     run(go())
 
 
 @pytest.mark.parametrize(("raw", "status", "words"), [
-    (b"NONSENSE\r\n\r\n", 400, "expected a request line"),
     (_post("/api/dispatch", b"[1, 2]"), 400, "expected a JSON object, found list"),
     (_post("/api/dispatch", b"{not json"), 400, "expected a JSON object"),
     (_post("/api/dispatch", b'{"robot": "robot1"}'), 400, "expected tasks, one per line"),
@@ -124,8 +123,40 @@ def test_bad_requests_get_a_status_and_a_reason(raw: bytes, status: int, words: 
         async for port in served():
             got, headers, body = await _exchange(port, raw)
             assert got == status, body
-            assert headers["content-type"] == "application/json"
+            assert headers["content-type"].startswith("application/json")
             assert words in json.loads(body)["error"]
+
+    run(go())
+
+
+def test_a_request_line_that_is_not_http_gets_400_and_a_reason_not_a_dropped_connection() -> None:
+    async def go() -> None:
+        async for port in served():
+            got, _, body = await _exchange(port, b"NONSENSE\r\n\r\n")
+            assert got == 400 and b"Invalid method" in body       # aiohttp's parser's words, then closed
+
+    run(go())
+
+
+def test_one_connection_carries_several_requests_and_close_ends_open_event_streams() -> None:
+    async def go() -> None:
+        coordinator = Coordinator(FleetLayout.of(WAREHOUSE, 2))
+        server = DashboardServer(FleetSource(FleetHub(coordinator.snapshot, lambda: []), coordinator, WAREHOUSE))
+        url = await server.start()
+        connector = aiohttp.TCPConnector(limit=1)
+        async with aiohttp.ClientSession(connector=connector) as session:
+            for path in ("api/state", "api/scene", "api/state"):     # keep-alive: one socket for all three
+                async with session.get(url + path) as reply:
+                    assert reply.status == 200 and reply.headers.get("connection", "").lower() != "close"
+            async with session.get(url + "events") as stream:
+                await stream.content.readline()
+                closing = asyncio.ensure_future(server.close())
+                rest = await asyncio.wait_for(stream.content.read(), 30)    # the stream ends: EOF
+                await asyncio.wait_for(closing, 30)
+                assert stream.content.at_eof() and rest.count(b"data: ") <= 2
+        async with aiohttp.ClientSession() as session:
+            with pytest.raises(aiohttp.ClientConnectionError):
+                await session.get(url + "api/state")
 
     run(go())
 
