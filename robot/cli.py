@@ -90,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dashboard", nargs="?", const="127.0.0.1:0", default=None, metavar="HOST:PORT",
                    help="serve the operator's web console from a process beside the robot (port 0: a free one; "
                         "alone: loopback); the robot then listens for CLAMR (--listen, default 127.0.0.1:0)")
+    p.add_argument("--dashboard-token-file", type=Path, default=None, metavar="FILE",
+                   help="tokens file ('NAME TOKEN' lines) of the operators whose actions the dashboard accepts "
+                        "(default with --token-file: that file's tokens; without either: actions are open)")
     return p
 
 

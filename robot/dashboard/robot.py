@@ -7,6 +7,12 @@ address, then a ``state`` line per frame).  This process serves the page
 (:mod:`robot.dashboard.web`), prints ``dashboard on http://HOST:PORT/``
 on stdout, and sends the operator's requests to the robot over CLAMR, as
 any peer would.  It ends when the robot closes the pipe.
+
+When the robot requires tokens on its CLAMR port (``--token-file``), this
+process authenticates to it as the robot itself (its line of the file, the
+AUTHENTICATE exchange of docs/clamr.md) and the page's actions need an
+operator token: one of ``--dashboard-token-file``'s, or else of the robot's
+tokens file, since any of those would let a peer in by ``clamr send``.
 """
 
 from __future__ import annotations
@@ -18,16 +24,20 @@ import itertools
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import warehouse_maps as wm
 from clamr import Message, Performative, Symbol, encode_text, encode_value, from_plain, to_plain
 from clamr.aio import ClamrClient
+from clamr.aio.auth import authenticate
 from clamr.errors import ClamrError
 
-from ..errors import BadTaskError, DashboardError
+from ..comms.security import RobotSecurity, add_security_options, robot_security
+from ..errors import AuthenticationError, BadTaskError, DashboardError
 from ..lpl.terms import parse_atom
 from .source import Pages, Snapshot, scene_of
+from .tokens import OperatorTokens
 from .web import DEFAULT_ADDRESS, DashboardServer, parse_dashboard_address
 
 __all__ = ["RobotSource", "main"]
@@ -40,9 +50,10 @@ _TASK_TIMEOUT_S = 3600.0
 class RobotSource(Pages):
     """One robot for the dashboard: its frames from the pipe, its answers over CLAMR."""
 
-    def __init__(self, warehouse: wm.WarehouseMap, robot: str) -> None:
+    def __init__(self, warehouse: wm.WarehouseMap, robot: str, security: RobotSecurity | None = None) -> None:
         self.map = warehouse
         self.robot = robot.lower()
+        self.security = security or RobotSecurity()
         super().__init__(scene_of(warehouse, [self.robot]))
         self.latest: Snapshot = {"time_s": 0.0, "robots": {}, "boxes": {}, "reserved": {}, "messages": [],
                                  "failures": []}
@@ -86,11 +97,19 @@ class RobotSource(Pages):
             return self._client
         if self.clamr is None:
             raise DashboardError(f"expected {self.robot} to say where it listens, found no word yet")
+        tls = self.security.client_tls if self.security.listen_tls is not None else None
         try:
-            self._client = await ClamrClient.connect(*self.clamr, keepalive_s=None)
+            client = await ClamrClient.connect(*self.clamr, keepalive_s=None, ssl=tls)
         except (OSError, ClamrError) as exc:
             raise DashboardError(f"expected {self.robot} at {self.clamr[0]}:{self.clamr[1]}, found {exc}") from exc
-        return self._client
+        if self.security.listen_tokens is not None and self.security.token is not None:
+            try:
+                await authenticate(client, self.robot, self.security.token, timeout_s=_ANSWER_TIMEOUT_S)
+            except ClamrError as exc:
+                await client.aclose()
+                raise DashboardError(f"{self.robot}: {exc}") from exc
+        self._client = client
+        return client
 
     def _check_robot(self, ask: dict[str, Any]) -> None:
         robot = ask.get("robot", self.robot)
@@ -179,10 +198,20 @@ class RobotSource(Pages):
                 await self._client.aclose()
 
 
-async def serve(address: str, map_name: str, robot: str) -> int:
-    host, port = parse_dashboard_address(address)
-    source = RobotSource(wm.load_map(map_name), robot)
-    server = DashboardServer(source, host, port)
+def operator_tokens(args: argparse.Namespace) -> OperatorTokens | None:
+    """Whose actions the page accepts: ``--dashboard-token-file``'s, else ``--token-file``'s, else anyone's."""
+    path = args.dashboard_token_file or args.token_file
+    return OperatorTokens.load(path) if path is not None else None
+
+
+async def serve(args: argparse.Namespace) -> int:
+    host, port = parse_dashboard_address(args.address)
+    try:
+        security = robot_security(args, args.robot_id)
+    except AuthenticationError as exc:
+        raise DashboardError(str(exc)) from exc
+    source = RobotSource(wm.load_map(args.map), args.robot_id, security)
+    server = DashboardServer(source, host, port, operators=operator_tokens(args))
     url = await server.start()
     loop = asyncio.get_running_loop()
     reader = asyncio.StreamReader(limit=1 << 22)
@@ -203,13 +232,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", default=DEFAULT_ADDRESS, metavar="HOST:PORT")
     p.add_argument("--map", default="forklift")
     p.add_argument("--robot-id", default="robot1")
+    add_security_options(p)
+    p.add_argument("--dashboard-token-file", type=Path, default=None, metavar="FILE",
+                   help="the operators' tokens ('NAME TOKEN' lines); default: --token-file's")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return asyncio.run(serve(args.address, args.map, args.robot_id))
+        return asyncio.run(serve(args))
     except (DashboardError, wm.MapError) as exc:
         print(f"dashboard: error: {exc}", file=sys.stderr, flush=True)
         return 2

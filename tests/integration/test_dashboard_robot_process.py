@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import urllib.error
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
@@ -87,3 +88,56 @@ def test_the_robots_dashboard_runs_beside_it_shows_it_live_and_sends_it_tasks(
     assert any("UNLOAD" in m or "unload" in m for m in snap["messages"])      # the last CLAMR messages
     beliefs = _post(url + "api/beliefs", {"robot": "robot1"})
     assert "(at robot1 node11)" in beliefs["facts"]
+
+
+def _refused(url: str, body: dict[str, Any], token: str | None) -> tuple[int, str]:
+    headers = {"Content-Type": "application/json"} | ({"Authorization": f"Bearer {token}"} if token else {})
+    request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST", headers=headers)
+    with pytest.raises(urllib.error.HTTPError) as refused:
+        urllib.request.urlopen(request, timeout=60)
+    return refused.value.code, json.loads(refused.value.read())["error"]
+
+
+def test_with_tokens_an_operator_action_needs_one_and_the_dashboard_authenticates_to_the_robot(
+        tmp_path: Path) -> None:
+    tokens = tmp_path / "tokens"
+    tokens.write_text("robot1 robot1-secret\nalice alice-secret   # an operator\n")
+    tokens.chmod(0o600)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
+         "--view", "plain", "--realtime", "4", "--token-file", str(tokens), "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        first = proc.stdout.readline().strip()
+        assert first.startswith("dashboard on http://127.0.0.1:"), first + proc.stderr.read()[-2000:]
+        url = first.split()[-1]
+        task = {"robot": "robot1", "tasks": "(unload robot1 block1 node11)"}
+        for path, body in (("api/dispatch", task), ("api/cancel", {"robot": "robot1"}),
+                           ("api/beliefs", {"robot": "robot1"})):
+            status, reason = _refused(url + path, body, None)
+            assert status == 401 and "expected an operator token" in reason
+            status, reason = _refused(url + path, body, "alice-secret-but-wrong")
+            assert status == 401 and "found another" in reason
+        with urllib.request.urlopen(url + "api/state", timeout=60) as reply:    # the views stay open
+            assert reply.status == 200 and json.loads(reply.read())["tasks"] == []
+
+        def post(path: str, body: dict[str, Any]) -> dict[str, Any]:
+            request = urllib.request.Request(url + path, data=json.dumps(body).encode(), method="POST", headers={
+                "Content-Type": "application/json", "Authorization": "Bearer alice-secret"})
+            with urllib.request.urlopen(request, timeout=60) as reply:
+                return json.loads(reply.read())      # type: ignore[no-any-return]
+
+        next(snap for snap in _events(url) if "robot1" in snap["robots"])      # the robot has said where it is
+        # The robot requires tokens on its port: it answers only because the dashboard authenticated.
+        beliefs = post("api/beliefs", {"robot": "robot1"})
+        assert "(at robot1 node1)" in beliefs["facts"]          # the refused dispatch moved nothing
+        sent = post("api/dispatch", task)
+        for snap in _events(url):
+            if {t["id"]: t["state"] for t in snap["tasks"]}.get(sent["task"]) == "done":
+                break
+        assert snap["robots"]["robot1"]["at"] == "node11" and snap["robots"]["robot1"]["done"] == 1
+        assert "secret" not in json.dumps(snap)             # the open views never show a token
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)

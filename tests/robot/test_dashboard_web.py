@@ -9,6 +9,7 @@ from __future__ import annotations
 import asyncio
 import json
 from collections.abc import AsyncIterator
+from pathlib import Path
 from typing import Any
 
 import aiohttp
@@ -16,6 +17,7 @@ import pytest
 
 import warehouse_maps as wm
 from robot.dashboard.fleet import FleetSource
+from robot.dashboard.tokens import OperatorTokens
 from robot.dashboard.web import MAX_BODY, DashboardServer, parse_dashboard_address
 from robot.errors import DashboardError
 from robot.fleet.coordinator import Coordinator
@@ -43,11 +45,11 @@ def _post(path: str, body: bytes) -> bytes:
     return f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Length: {len(body)}\r\n\r\n".encode() + body
 
 
-async def served() -> AsyncIterator[int]:
+async def served(operators: OperatorTokens | None = None) -> AsyncIterator[int]:
     """A dashboard on a free port over a coordinator no robot has joined; yields the port once."""
     coordinator = Coordinator(FleetLayout.of(WAREHOUSE, 2))
     hub = FleetHub(coordinator.snapshot, lambda: [])
-    server = DashboardServer(FleetSource(hub, coordinator, WAREHOUSE), "127.0.0.1", 0)
+    server = DashboardServer(FleetSource(hub, coordinator, WAREHOUSE), "127.0.0.1", 0, operators=operators)
     url = await server.start()
     assert url == f"http://127.0.0.1:{server.port}/"
     try:
@@ -159,6 +161,67 @@ def test_one_connection_carries_several_requests_and_close_ends_open_event_strea
                 await session.get(url + "api/state")
 
     run(go())
+
+
+def _operators(tmp_path: Path) -> OperatorTokens:
+    path = tmp_path / "operators"
+    path.write_text("# who may act\nalice a-Secret-1\nbob b-Secret-2\n")
+    return OperatorTokens.load(path)
+
+
+@pytest.mark.parametrize(("authorization", "words"), [
+    (None, "expected an operator token (Authorization: Bearer TOKEN"),
+    ("Basic YWxpY2U6eA==", "expected an operator token"),
+    ("Bearer ", "expected an operator token"),
+    ("Bearer a-Secret-", "expected an operator token of operators, found another"),
+    ("Bearer robot1", "found another"),
+])
+def test_with_operator_tokens_an_action_without_the_right_one_gets_401_before_the_source_hears(
+        tmp_path: Path, authorization: str | None, words: str) -> None:
+    body = b'{"robot": "robot1", "tasks": "(goto robot1 n03)"}'
+    auth = f"Authorization: {authorization}\r\n".encode() if authorization else b""
+
+    async def go() -> None:
+        async for port in served(_operators(tmp_path)):
+            for path in ("/api/dispatch", "/api/cancel", "/api/beliefs"):
+                raw = f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Length: {len(body)}\r\n".encode() + auth
+                got, headers, reply = await _exchange(port, raw + b"\r\n" + body)
+                assert got == 401 and headers["www-authenticate"].startswith("Bearer")
+                assert words in json.loads(reply)["error"]
+            for path in ("/", "/api/scene", "/api/state"):                  # the views stay open
+                got, _, _ = await _exchange(port, f"GET {path} HTTP/1.1\r\n\r\n".encode())
+                assert got == 200
+
+    run(go())
+
+
+def test_with_the_right_operator_token_the_action_reaches_the_source(tmp_path: Path) -> None:
+    body = b'{"robot": "robot1", "tasks": "(goto robot1 n03)"}'
+
+    async def go() -> None:
+        async for port in served(_operators(tmp_path)):
+            for token in ("a-Secret-1", "b-Secret-2"):
+                raw = (f"POST /api/dispatch HTTP/1.1\r\nContent-Length: {len(body)}\r\n"
+                       f"Authorization: Bearer {token}\r\n\r\n").encode() + body
+                got, _, reply = await _exchange(port, raw)
+                # the coordinator's own answer: no robot has joined this fleet
+                assert got == 400 and "expected robot1 to be connected" in json.loads(reply)["error"]
+
+    run(go())
+
+
+@pytest.mark.parametrize(("text", "words"), [
+    ("", "expected at least one 'NAME TOKEN' line"),
+    ("alice\n", "expected 'ROBOT-ID TOKEN'"),
+    ("alice x\nalice y\n", "expected each robot once"),
+])
+def test_an_operators_file_that_cannot_be_used_is_refused_in_words(tmp_path: Path, text: str, words: str) -> None:
+    path = tmp_path / "operators"
+    path.write_text(text)
+    with pytest.raises(DashboardError, match=words):
+        OperatorTokens.load(path)
+    with pytest.raises(DashboardError, match="expected a readable tokens file"):
+        OperatorTokens.load(tmp_path / "missing")
 
 
 @pytest.mark.parametrize(("text", "address"), [

@@ -198,8 +198,10 @@ async function operator(path, body) {
   out.className = "";
   out.textContent = "...";
   try {
-    const reply = await fetch(path, {method: "POST", headers: {"Content-Type": "application/json"},
-                                     body: JSON.stringify(body)});
+    const headers = {"Content-Type": "application/json"};
+    const token = document.getElementById("op-token").value.trim();
+    if (token) headers["Authorization"] = `Bearer ${token}`;
+    const reply = await fetch(path, {method: "POST", headers, body: JSON.stringify(body)});
     const answer = await reply.json();
     if (!reply.ok) throw new Error(answer.error || reply.statusText);
     out.textContent = answer.facts ? answer.facts.join("\n")
