@@ -136,9 +136,7 @@ class DashboardServer:
             await runner.cleanup()
             raise DashboardError(f"expected to listen on {self.host}:{self.port}, found {exc.strerror or exc}") from exc
         self._runner = runner
-        server = site._server                    # aiohttp keeps the bound socket here; no public accessor
-        assert isinstance(server, asyncio.Server)
-        host, port = server.sockets[0].getsockname()[:2]
+        host, port = runner.addresses[0][:2]      # the bound address (port 0: the one picked)
         self.port = port
         shown = f"[{host}]" if ":" in host else host
         return f"http://{shown}:{port}/"

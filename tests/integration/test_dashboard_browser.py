@@ -160,3 +160,28 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
     _operate(browser, "robot1", "op-dispatch", tasks="(fly robot1 n03)")
     _wait(browser, "the refusal", lambda d: d.find_element(By.ID, "op-result").get_attribute("data-outcome") == "error"
           and "fly" in _result(d).lower())
+
+
+def test_with_tokens_the_page_asks_for_the_operators_token(browser: Any, tmp_path: Path) -> None:
+    """One robot run with --token-file: the page's token field decides whether its actions are heard."""
+    tokens = tmp_path / "tokens"
+    tokens.write_text("robot1 robot1-secret\nalice alice-secret\n")
+    tokens.chmod(0o600)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
+         "--view", "plain", "--token-file", str(tokens), "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        browser.get(line.split()[-1])
+        _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
+        _operate(browser, "robot1", "op-beliefs")
+        _wait(browser, "the refusal", lambda d: "expected an operator token" in _result(d))
+        browser.find_element(By.ID, "op-token").send_keys("alice-secret")
+        _operate(browser, "robot1", "op-beliefs")
+        _wait(browser, "robot1's beliefs", lambda d: "(at robot1 node1)" in _result(d))
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)
