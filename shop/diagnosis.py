@@ -175,7 +175,7 @@ def _renamed(variables: list[str], tag: str) -> Env:
 
 
 def method_outcomes(prover: Prover, m: Method, body: Atom) -> list[BranchOutcome]:
-    head = m.head
+    head: Term = m.head
     branches = [(b.label, b.pre) for b in m.branches]
     if not is_ground(body):
         # the task's own variables must not meet the method's
@@ -201,7 +201,8 @@ def method_outcomes(prover: Prover, m: Method, body: Atom) -> list[BranchOutcome
 
 
 def operator_outcome(prover: Prover, op: Operator, body: Atom) -> BranchOutcome:
-    head, pre = op.head, op.pre
+    head: Term = op.head
+    pre = op.pre
     if not is_ground(body):
         ren = _renamed(op.variables, "D")
         head, pre = walk(head, ren), walk(pre, ren)
@@ -229,10 +230,7 @@ def explain_task(domain: Domain, prover: Prover, task: Atom, tenv: Env) -> TaskF
     if not methods:
         return TaskFailure(shown, "undefined")
     outcomes: list[BranchOutcome] = []
-    for m in methods:
-        if len(m.head) == len(body):
-            outcomes.extend(method_outcomes(prover, m, body))
-        else:
-            outcomes.append(BranchOutcome(m.name, None, "head"))
+    for m in methods:  # a head that does not fit the task (arity, or a rest variable's minimum) fails to unify
+        outcomes.extend(method_outcomes(prover, m, body))
     more = max(0, len(outcomes) - MAX_BRANCHES)
     return TaskFailure(shown, "method", outcomes[:MAX_BRANCHES], more)
