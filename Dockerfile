@@ -2,13 +2,13 @@
 # run the same distribution with different entry points (docker-compose.yml).
 FROM python:3.11-slim AS base
 WORKDIR /app
-COPY pyproject.toml README.md LICENSE ./
+COPY pyproject.toml README.md LICENSE constraints.txt ./
 COPY clamr ./clamr
 COPY shop ./shop
 COPY workstation ./workstation
 COPY robot ./robot
 COPY warehouse_maps ./warehouse_maps
-RUN pip install --no-cache-dir .
+RUN pip install --no-cache-dir -c constraints.txt .
 # Unprivileged at run time: nothing here needs root.
 RUN useradd --create-home khepera
 USER khepera

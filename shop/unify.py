@@ -49,13 +49,13 @@ def walk(t: Term, env: Env) -> Term:
             te = type(e)
             if te is str:
                 if e[:1] == "?":
-                    v = env.get(e, _MISSING)
-                    if v is not _MISSING:
-                        tv = type(v)
-                        if tv is tuple or tv is Dotted or (tv is str and v[:1] == "?"):
-                            e = walk(v, env)
+                    ev: Any = env.get(e, _MISSING)
+                    if ev is not _MISSING:
+                        tv = type(ev)
+                        if tv is tuple or tv is Dotted or (tv is str and ev[:1] == "?"):
+                            e = walk(ev, env)
                         else:
-                            e = v  # a constant: walking it would return it unchanged
+                            e = ev  # a constant: walking it would return it unchanged
             elif te is tuple or te is Dotted:
                 e = walk(e, env)
             out.append(e)
