@@ -2,7 +2,7 @@
 
     python benchmarks/clamr_codec.py [--repeats 7] [--quick]
 
-Prints medians over repeats for the paper's exchange (DESIGN.md) and for a
+Prints medians over repeats for the paper's exchange (docs/design.md) and for a
 2,000-step plan, the robot's whole codec cost for the paper's exchange
 (encode its REQUEST, decode the ACK-LEDGE and the INFORM PLAN through the
 state machine, extract the steps), the size of a 10,000-step plan against

@@ -114,12 +114,6 @@ class TaskFailure:
         return {"task": self.task, "kind": self.kind, "outcomes": [o.to_json() for o in self.outcomes],
                 "more": self.more, "note": self.note}
 
-    def first_literal(self) -> LiteralFailure | None:
-        for o in self.outcomes:
-            if o.failure is not None:
-                return o.failure
-        return None
-
 
 def _flatten(goals: tuple[Any, ...]) -> list[Any]:
     """A goal list with nested ``and``s and goal lists spread out, so a failure names one literal."""

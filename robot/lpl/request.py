@@ -2,7 +2,7 @@
 
 "The LPL builds a REQUEST PLAN message from what the BBL knows": the domain,
 a problem name, the facts relevant to the task and the task itself.  The
-message is the CLAMR contract of DESIGN.md, spelled in lower case the way
+message is the CLAMR contract of docs/design.md, spelled in lower case the way
 the paper's Fig. 7 problem is written.
 
 The workstation has a ``PlanRequest`` too (``workstation/problem.py``), and

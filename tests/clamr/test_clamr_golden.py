@@ -1,4 +1,4 @@
-"""The paper's exchange (DESIGN.md, "CLAMR on the wire"), byte for byte.
+"""The paper's exchange (docs/design.md, "CLAMR on the wire"), byte for byte.
 
 The canonical one-line form of each message is the design's text joined on
 one line with single spaces.

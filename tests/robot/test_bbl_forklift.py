@@ -36,7 +36,7 @@ HEADINGS = ("north", "east", "south", "west")   # clockwise
 FIG9_PAPER = ["FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "FOLLOW LINE", "TURN RIGHT",
               "FOLLOW LINE", "TURN RIGHT", "PICKUP", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT",
               "FOLLOW LINE", "TURN RIGHT", "FOLLOW LINE", "TURN LEFT", "FOLLOW LINE", "TURN LEFT", "PUT DOWN"]
-# The same 19 POBs as DESIGN.md spells them.
+# The same 19 POBs as docs/design.md ("The paper's example") spells them.
 FIG9_DESIGN = ["FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "FOLLOW_LINE", "TURN_RIGHT",
                "FOLLOW_LINE", "TURN_RIGHT", "PICKUP", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT",
                "FOLLOW_LINE", "TURN_RIGHT", "FOLLOW_LINE", "TURN_LEFT", "FOLLOW_LINE", "TURN_LEFT", "PUTDOWN"]

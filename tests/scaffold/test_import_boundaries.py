@@ -1,4 +1,4 @@
-"""Who may import whom (DESIGN.md, "Parts and who may import whom"), checked on the source.
+"""Who may import whom (docs/design.md, "Parts and who may import whom"), checked on the source.
 
 Every module of every package is parsed with ``ast`` and every import in it
 is resolved to the module it names: ``import``, ``from ... import``,
