@@ -148,7 +148,8 @@ services:
 
   # The link made private: TLS with client certificates, and a token per robot.
   # Certificates come read-only from a volume (deploy/tls/make-certs.sh fills
-  # ${KHEPERA_TLS_DIR:-./deploy/tls/out}); the tokens file is a compose secret.
+  # ${KHEPERA_TLS_DIR:-./deploy/tls/out}); the fleet's tokens file is the
+  # workstation's secret, and robot1 gets only its own token (robot1.token).
   workstation-tls:
     profiles: ["tls"]
     build:
@@ -190,14 +191,17 @@ services:
       - --tls-key
       - /run/tls/robot1.key
       - --token-file
-      - /run/secrets/tokens
+      - /run/secrets/robot1_token
     volumes:
       - ${KHEPERA_TLS_DIR:-./deploy/tls/out}:/run/tls:ro
     secrets:
-      - tokens
+      - robot1_token
     mem_limit: 128m
     memswap_limit: 128m
 
 secrets:
+  # The fleet's tokens, for the workstation only; each robot gets its own token file.
   tokens:
     file: ${KHEPERA_TLS_DIR:-./deploy/tls/out}/tokens
+  robot1_token:
+    file: ${KHEPERA_TLS_DIR:-./deploy/tls/out}/robot1.token

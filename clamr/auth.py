@@ -15,6 +15,13 @@ Pure, like the rest of the package: :class:`TokenTable` parses a tokens
 file (``ROBOT-ID TOKEN`` a line, ``#`` starts a comment) and compares a
 presented token in constant time; reading the file is the caller's
 choice (:meth:`TokenTable.load` is a convenience).
+
+A robot holds its own token only: :func:`own_token` reads a robot's token
+file (a bare token, or its own ``ROBOT-ID TOKEN`` line) and refuses a file
+that holds other robots' tokens, since a robot that can read the fleet's
+tokens can speak as any robot of the fleet.  :func:`certificate_names`
+says which robots a client certificate names (its CN and its DNS
+subjectAltNames), for binding a connection to one robot.
 """
 
 from __future__ import annotations
@@ -36,6 +43,9 @@ __all__ = [
     "AUTHENTICATE",
     "UNAUTHORIZED",
     "TokenTable",
+    "own_token",
+    "load_own_token",
+    "certificate_names",
     "request_authenticate",
     "inform_authenticated",
     "presented_credentials",
@@ -84,9 +94,7 @@ class TokenTable:
             except ValueError as exc:
                 raise CredentialsError(f"{source}:{number}: expected a robot id such as robot1, found "
                                        f"{robot!r}") from exc
-            if not set(token) <= _TOKEN_CHARS:
-                raise CredentialsError(f"{source}:{number}: expected a token of printable ASCII without quotes, "
-                                       "backslashes or #, found other characters")
+            _check_token(token, f"{source}:{number}")
             if robot.lower() in tokens:
                 raise CredentialsError(f"{source}:{number}: expected each robot once, found {robot} again")
             tokens[robot.lower()] = token
@@ -107,6 +115,10 @@ class TokenTable:
     def __contains__(self, robot: object) -> bool:
         return isinstance(robot, str) and robot.lower() in self._digests
 
+    def robots(self) -> list[str]:
+        """The robot ids, lower case, in the file's order."""
+        return list(self._digests)
+
     def token_for(self, robot: str) -> str:
         """The token ``robot`` presents (for a robot reading its own line of a shared file)."""
         try:
@@ -118,6 +130,68 @@ class TokenTable:
         """Whether ``token`` is ``robot``'s, compared in constant time (an unknown robot costs the same)."""
         expected = self._digests.get(robot.lower(), _NO_TOKEN)
         return hmac.compare_digest(expected, _digest(token)) and robot.lower() in self._digests
+
+
+def _check_token(token: str, where: str) -> None:
+    if not set(token) <= _TOKEN_CHARS:
+        raise CredentialsError(f"{where}: expected a token of printable ASCII without quotes, backslashes or #, "
+                               "found other characters")
+
+
+def own_token(text: str, robot: str, source: str = "<token file>") -> str:
+    """The token in a robot's own token file: a bare token, or the one line ``ROBOT TOKEN``.
+
+    A file naming any other robot is refused, even when it holds ``robot``'s
+    line too: that is the fleet's tokens file, which belongs to the
+    workstation; a robot holding it could authenticate as every robot.
+    """
+    lines = [line for raw in text.splitlines() if (line := raw.split("#", 1)[0].strip())]
+    expected = f"expected {robot}'s own token in {source} (a bare token, or one line '{robot} TOKEN')"
+    if not lines:
+        raise CredentialsError(f"{expected}, found none")
+    if len(lines) == 1 and len(lines[0].split()) == 1:
+        _check_token(lines[0], source)
+        return lines[0]
+    if any(len(line.split()) == 1 for line in lines):
+        raise CredentialsError(f"{expected}, found a bare token beside other lines")
+    table = TokenTable.parse(text, source)
+    others = sorted(name for name in table.robots() if name != robot.lower())
+    if others:
+        shown = ", ".join(others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+        found = "their" if robot in table else "only their"
+        raise CredentialsError(f"{expected}, found {found} tokens of {shown}: that is a fleet's tokens file, "
+                               "which only the workstation holds; give each robot a file of its own "
+                               "(deploy/tls/make-certs.sh writes OUT/ROBOT.token)")
+    return table.token_for(robot)
+
+
+def load_own_token(path: str | Path, robot: str) -> str:
+    """:func:`own_token` of a file; a file that cannot be read is a :class:`~clamr.CredentialsError`."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CredentialsError(f"expected a readable token file at {path}, found: {exc}") from exc
+    return own_token(text, robot, str(path))
+
+
+def certificate_names(certificate: object) -> frozenset[str]:
+    """The robots a verified peer certificate names: its subject's CN and its DNS subjectAltNames, lower case.
+
+    ``certificate`` is what :meth:`ssl.SSLSocket.getpeercert` returns (a
+    dict; empty or None when no certificate was verified, which names no
+    one).  IP addresses in the subjectAltName name no robot.
+    """
+    if not isinstance(certificate, dict):
+        return frozenset()
+    names: set[str] = set()
+    for rdn in certificate.get("subject", ()):
+        for key, value in rdn:
+            if key == "commonName" and isinstance(value, str):
+                names.add(value.lower())
+    for kind, value in certificate.get("subjectAltName", ()):
+        if kind == "DNS" and isinstance(value, str):
+            names.add(value.lower())
+    return frozenset(names)
 
 
 def request_authenticate(robot: str, token: str, *, id: str | None = None, sender: str | None = None,

@@ -95,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "alone: loopback); the robot then listens for CLAMR (--listen, default 127.0.0.1:0)")
     p.add_argument("--dashboard-token-file", type=Path, default=None, metavar="FILE",
                    help="tokens file ('NAME TOKEN' lines) of the operators whose actions the dashboard accepts "
-                        "(default with --token-file: that file's tokens; without either: actions are open)")
+                        "(default with --token-file: the robot's own token; without either: actions are open)")
     return p
 
 

@@ -32,7 +32,7 @@ from workstation.limits import Dispatcher, TokenBucket
 from workstation.pipeline import PlanPipeline
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
-from workstation.security import LinkSecurity, link_security
+from workstation.security import LinkSecurity, connection_identity, link_security, sender_refusal
 from workstation.stats import Stats
 from workstation.wire import plan_to_wire, to_request_value
 
@@ -52,6 +52,8 @@ class RobotConnection:
         self.server = server
         #: The robot this connection authenticated as (None: authentication is off).
         self.robot = robot
+        #: The robots this connection may speak for (None: unbound, any :sender is taken at its word).
+        self.identity = connection_identity(stream, robot)
         self.config = server.config
         self.stream = stream
         self.bucket = TokenBucket(self.config.rate_per_s, self.config.rate_burst)
@@ -126,6 +128,9 @@ class RobotConnection:
         if not isinstance(event, Message):
             await self.fail(None, "unsupported", f"expected a simple speech act, found a {type(event).__name__}; "
                             "send the messages one by one")
+            return
+        if (wrong_sender := sender_refusal(self.identity, event)) is not None:
+            await self._refuse(event, "unauthorized", wrong_sender)
             return
         if not self.bucket.allow():
             await self._refuse(event, "limit", f"expected at most {self.config.rate_per_s:g} messages a second "

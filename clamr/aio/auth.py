@@ -4,14 +4,23 @@ The messages and the token check are :mod:`clamr.auth`'s; this module only
 runs them on a stream, with a deadline, so that a peer which says nothing,
 says something else first, or presents a wrong token is answered
 ``INFORM FAILURE :code unauthorized`` and let go before anything it sent is
-acted on.
+acted on.  Over mutual TLS the token is not enough: the client certificate
+must name the robot too (:func:`clamr.auth.certificate_names`), so robot2's
+certificate cannot carry robot1's token.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..auth import UNAUTHORIZED, TokenTable, inform_authenticated, presented_credentials, request_authenticate
+from ..auth import (
+    UNAUTHORIZED,
+    TokenTable,
+    certificate_names,
+    inform_authenticated,
+    presented_credentials,
+    request_authenticate,
+)
 from ..connection import ConnectionClosed
 from ..constructors import acknowledge, inform_failure
 from ..errors import ClamrConnectionClosed, ClamrError, ClamrTimeout, Unauthorized
@@ -19,7 +28,13 @@ from ..model import Message
 from .client import ClamrClient
 from .stream import ClamrStream
 
-__all__ = ["admit", "authenticate"]
+__all__ = ["admit", "authenticate", "peer_certificate_names"]
+
+
+def peer_certificate_names(stream: ClamrStream) -> frozenset[str] | None:
+    """The robots the peer's verified client certificate names; None when it showed none (no mutual TLS)."""
+    certificate = stream.writer.get_extra_info("peercert")
+    return certificate_names(certificate) if certificate else None
 
 
 async def admit(stream: ClamrStream, tokens: TokenTable, *, next_id: Callable[[], str],
@@ -52,6 +67,13 @@ async def admit(stream: ClamrStream, tokens: TokenTable, *, next_id: Callable[[]
     if not tokens.check(robot, token):
         await _refuse(stream, owed, next_id, sender, f"expected a token this workstation knows for {robot}, "
                                                      "found another; check the robot's token file")
+        return None
+    names = peer_certificate_names(stream)
+    if names is not None and robot.lower() not in names:
+        await _refuse(stream, owed, next_id, sender,
+                      f"expected a client certificate naming {robot} (its CN or a DNS subjectAltName), found one "
+                      f"naming {', '.join(sorted(names)) or 'no robot'}; a robot authenticates with its own "
+                      "certificate")
         return None
     assert isinstance(event, Message)
     try:

@@ -1,14 +1,25 @@
 #!/usr/bin/env bash
-# Make a private CA, a workstation certificate and one certificate per robot, plus a
-# tokens file, for the compose "tls" profile (docker-compose.yml) or a real network.
+# Make a private CA, a workstation certificate and one certificate per robot, plus the
+# fleet's tokens file (the workstation's) and one token file per robot (that robot's own),
+# for the compose "tls" profile (docker-compose.yml) or a real network.
 #   deploy/tls/make-certs.sh [OUT_DIR] [WORKSTATION_NAME] [ROBOT...]
 # Defaults: deploy/tls/out, the compose service name "workstation-tls", robot1.
+# A robot's certificate names that robot only (CN and DNS subjectAltName = the robot id;
+# IP 127.0.0.1 too, for its own --listen port on loopback): the workstation admits a
+# robot only with a certificate naming it. Give each robot ROBOT.pem, ROBOT.key and
+# ROBOT.token, never the fleet's tokens file.
 # Nothing this writes is committed (deploy/tls/out is git-ignored): keep the keys private.
 set -euo pipefail
 out="${1:-$(dirname "$0")/out}"
 name="${2:-workstation-tls}"
 shift $(( $# > 2 ? 2 : $# ))
 robots=("${@:-robot1}")
+for robot in "${robots[@]}"; do  # each becomes a file name and a certificate's name: plain ids only
+    case "$robot" in
+        workstation|ca|tokens|*[!A-Za-z0-9_-]*|'')
+            echo "make-certs.sh: expected a robot id such as robot1, found '$robot'" >&2; exit 2 ;;
+    esac
+done
 mkdir -p "$out"
 umask 077
 key=(-newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes)
@@ -28,10 +39,12 @@ leaf() {  # leaf NAME USAGE SAN
 leaf workstation serverAuth "DNS:$name,DNS:localhost,IP:127.0.0.1"
 : > "$out/tokens"
 for robot in "${robots[@]}"; do
-    leaf "$robot" "serverAuth,clientAuth" "DNS:$robot,DNS:localhost,IP:127.0.0.1"
-    printf '%s %s\n' "$robot" "$(openssl rand -hex 16)" >> "$out/tokens"
+    leaf "$robot" "serverAuth,clientAuth" "DNS:$robot,IP:127.0.0.1"
+    token="$(openssl rand -hex 16)"
+    printf '%s %s\n' "$robot" "$token" >> "$out/tokens"      # the fleet's: the workstation's --tokens
+    printf '%s %s\n' "$robot" "$token" > "$out/$robot.token" # the robot's own: its --token-file
 done
-chmod 600 "$out"/*.key "$out/tokens"
+chmod 600 "$out"/*.key "$out/tokens" "$out"/*.token
 # The containers run as an unprivileged user: let it read the certificates (not the CA key).
 chmod 644 "$out"/*.pem
-echo "made $out: ca.pem, workstation.pem/.key, ${robots[*]/%/.pem/.key}, tokens"
+echo "made $out: ca.pem, workstation.pem/.key, ${robots[*]/%/.pem/.key/.token}, tokens"

@@ -3,9 +3,12 @@
 ``--tls-ca FILE`` turns TLS on and trusts that CA; ``--tls-cert``/``--tls-key``
 are the robot's certificate (shown to the workstation, and served on the
 robot's own ``--listen`` port, where peers with certificates from
-``--tls-ca`` are required); ``--token-file`` is a tokens file
-(``ROBOT-ID TOKEN`` a line): the robot's own line is what it presents, and
-the whole file is what peers on ``--listen`` must present.
+``--tls-ca`` are required); ``--token-file`` holds the robot's own token
+(a bare token, or its own ``ROBOT-ID TOKEN`` line): it is what the robot
+presents to the workstation, and what a peer on ``--listen`` (its own
+dashboard, an operator with ``clamr send``) must present.  A file holding
+other robots' tokens is refused: a robot that could read the fleet's tokens
+could speak as any robot of the fleet.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from pathlib import Path
 
 from clamr import CredentialsError
 from clamr.aio.tls import client_context, server_context
-from clamr.auth import TokenTable, loose_permissions
+from clamr.auth import TokenTable, load_own_token, loose_permissions
 
 from ..errors import AuthenticationError
 
@@ -33,8 +36,8 @@ def add_security_options(parser: argparse.ArgumentParser) -> None:
                        help="the robot's certificate: shown to the workstation (mutual TLS) and served on --listen")
     group.add_argument("--tls-key", type=Path, metavar="FILE", help="the private key of --tls-cert")
     group.add_argument("--token-file", type=Path, metavar="FILE",
-                       help="tokens file ('ROBOT-ID TOKEN' lines): this robot's line is sent to the workstation, "
-                            "and peers on --listen must present one of them")
+                       help="this robot's own token (a bare token, or one 'ROBOT-ID TOKEN' line; never the fleet's "
+                            "tokens file): sent to the workstation, and required of peers on --listen")
 
 
 @dataclass(frozen=True)
@@ -58,8 +61,8 @@ def robot_security(args: argparse.Namespace, robot_id: str) -> RobotSecurity:
             raise CredentialsError("expected --tls-ca with --tls-cert (TLS needs a CA to trust), found none")
         client_tls = client_context(ca, cert, key) if ca is not None else None
         listen_tls = server_context(cert, key, ca) if cert is not None and key is not None else None
-        tokens = TokenTable.load(token_file) if token_file is not None else None
-        token = tokens.token_for(robot_id) if tokens is not None else None
+        token = load_own_token(token_file, robot_id) if token_file is not None else None
+        tokens = TokenTable({robot_id: token}) if token is not None else None
     except CredentialsError as exc:
         raise AuthenticationError(str(exc)) from exc
     warnings = []

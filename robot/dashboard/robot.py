@@ -9,10 +9,10 @@ on stdout, and sends the operator's requests to the robot over CLAMR, as
 any peer would.  It ends when the robot closes the pipe.
 
 When the robot requires tokens on its CLAMR port (``--token-file``), this
-process authenticates to it as the robot itself (its line of the file, the
+process authenticates to it as the robot itself (its own token, the
 AUTHENTICATE exchange of docs/clamr.md) and the page's actions need an
-operator token: one of ``--dashboard-token-file``'s, or else of the robot's
-tokens file, since any of those would let a peer in by ``clamr send``.
+operator token: one of ``--dashboard-token-file``'s, or else the robot's
+own token, since that would let a peer in by ``clamr send`` anyway.
 """
 
 from __future__ import annotations
@@ -198,10 +198,13 @@ class RobotSource(Pages):
                 await self._client.aclose()
 
 
-def operator_tokens(args: argparse.Namespace) -> OperatorTokens | None:
-    """Whose actions the page accepts: ``--dashboard-token-file``'s, else ``--token-file``'s, else anyone's."""
-    path = args.dashboard_token_file or args.token_file
-    return OperatorTokens.load(path) if path is not None else None
+def operator_tokens(args: argparse.Namespace, security: RobotSecurity) -> OperatorTokens | None:
+    """Whose actions the page accepts: ``--dashboard-token-file``'s, else the robot's own token, else anyone's."""
+    if args.dashboard_token_file is not None:
+        return OperatorTokens.load(args.dashboard_token_file)
+    if security.token is not None:
+        return OperatorTokens.robots_own(args.robot_id, security.token, str(args.token_file))
+    return None
 
 
 async def serve(args: argparse.Namespace) -> int:
@@ -211,7 +214,7 @@ async def serve(args: argparse.Namespace) -> int:
     except AuthenticationError as exc:
         raise DashboardError(str(exc)) from exc
     source = RobotSource(wm.load_map(args.map), args.robot_id, security)
-    server = DashboardServer(source, host, port, operators=operator_tokens(args))
+    server = DashboardServer(source, host, port, operators=operator_tokens(args, security))
     url = await server.start()
     loop = asyncio.get_running_loop()
     reader = asyncio.StreamReader(limit=1 << 22)
@@ -234,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot-id", default="robot1")
     add_security_options(p)
     p.add_argument("--dashboard-token-file", type=Path, default=None, metavar="FILE",
-                   help="the operators' tokens ('NAME TOKEN' lines); default: --token-file's")
+                   help="the operators' tokens ('NAME TOKEN' lines); default: the robot's own, --token-file's")
     return p
 
 

@@ -3,9 +3,10 @@
 A dashboard's actions (dispatch, cancel, beliefs) reach the robots, so they
 need what the robots' own CLAMR ports need: a token.  The page sends it as
 ``Authorization: Bearer TOKEN``; it is checked here, against every token of
-a tokens file (``NAME TOKEN`` lines, the format of ``--token-file``), each
-compared in constant time and all of them compared every time, so that the
-answer's time says nothing about which token came close.
+a tokens file (``NAME TOKEN`` lines, the format of the workstation's
+``--tokens``), or else against the robot's own token (its ``--token-file``),
+each compared in constant time and all of them compared every time, so that
+the answer's time says nothing about which token came close.
 """
 
 from __future__ import annotations
@@ -34,6 +35,11 @@ class OperatorTokens:
         self.source = source
         if not self._digests:
             raise DashboardError(f"expected at least one 'NAME TOKEN' line in {source}, found none")
+
+    @classmethod
+    def robots_own(cls, robot: str, token: str, source: str) -> OperatorTokens:
+        """The robot's own token only: whoever holds it may act (it lets a peer into the robot's port anyway)."""
+        return cls(TokenTable({robot: token}), [robot], source)
 
     @classmethod
     def load(cls, path: str | Path) -> OperatorTokens:

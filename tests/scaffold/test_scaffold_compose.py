@@ -98,13 +98,15 @@ def test_the_documented_compose_commands_end_when_the_robot_is_done() -> None:
 def test_tls_profile_takes_certificates_from_a_volume_and_tokens_as_a_secret() -> None:
     data = compose()
     assert data["secrets"]["tokens"]["file"].endswith("/tokens")
-    for name in ("workstation-tls", "robot-tls"):
+    # The fleet's tokens are the workstation's; the robot is handed its own token only (issue 24).
+    assert data["secrets"]["robot1_token"]["file"].endswith("/robot1.token")
+    for name, secret in (("workstation-tls", "tokens"), ("robot-tls", "robot1_token")):
         service = data["services"][name]
-        assert service["profiles"] == ["tls"] and service["secrets"] == ["tokens"]
+        assert service["profiles"] == ["tls"] and service["secrets"] == [secret]
         assert any(volume.endswith(":/run/tls:ro") for volume in service["volumes"])
     ws = data["services"]["workstation-tls"]["command"]
     assert ws[ws.index("--tokens") + 1] == "/run/secrets/tokens" and "--tls-client-ca" in ws
     robot = data["services"]["robot-tls"]["command"]
-    assert robot[robot.index("--token-file") + 1] == "/run/secrets/tokens"
+    assert robot[robot.index("--token-file") + 1] == "/run/secrets/robot1_token"
     assert robot[robot.index("--workstation") + 1] == "workstation-tls:7777"
     assert "deploy/tls/out/" in (ROOT / ".gitignore").read_text()  # the keys made for it are never committed
