@@ -1,9 +1,10 @@
 """Throwaway certificates for the TLS tests, made with the system ``openssl`` in a temporary folder.
 
 No key is ever committed: each test session makes a CA, a server
-certificate for ``localhost`` and ``127.0.0.1``, a client certificate
-signed by the CA, and a second CA (with its own server and client
-certificates) that nobody trusts.  Tests that need them skip, saying why,
+certificate for ``localhost`` and ``127.0.0.1``, client certificates
+signed by the CA for robot1 and robot2 (each naming its robot: CN and, for
+robot2, a DNS subjectAltName too), and a second CA (with its own server and
+client certificates) that nobody trusts.  Tests that need them skip, saying why,
 when ``openssl`` is missing.
 """
 
@@ -40,6 +41,9 @@ class Pki:
     rogue_server_key: Path
     rogue_client_cert: Path
     rogue_client_key: Path
+    #: robot2's own certificate from the trusted CA (CN and DNS subjectAltName robot2).
+    robot2_cert: Path
+    robot2_key: Path
 
 
 def _run(*args: str) -> None:
@@ -55,11 +59,12 @@ def _ca(folder: Path, name: str) -> tuple[Path, Path]:
     return cert, key
 
 
-def _leaf(folder: Path, name: str, ca: tuple[Path, Path], usage: str) -> tuple[Path, Path]:
+def _leaf(folder: Path, name: str, ca: tuple[Path, Path], usage: str,
+          san: str = "DNS:localhost,IP:127.0.0.1") -> tuple[Path, Path]:
     cert, key, csr, ext = (folder / f"{name}.pem", folder / f"{name}.key", folder / f"{name}.csr",
                            folder / f"{name}.ext")
     ext.write_text("basicConstraints=critical,CA:FALSE\nkeyUsage=critical,digitalSignature\n"
-                   f"extendedKeyUsage={usage}\nsubjectAltName=DNS:localhost,IP:127.0.0.1\n"
+                   f"extendedKeyUsage={usage}\nsubjectAltName={san}\n"
                    "subjectKeyIdentifier=hash\nauthorityKeyIdentifier=keyid\n", encoding="utf-8")
     _run("req", *_KEY, "-keyout", str(key), "-out", str(csr), "-subj", f"/CN={name}")
     _run("x509", "-req", "-in", str(csr), "-CA", str(ca[0]), "-CAkey", str(ca[1]), "-CAcreateserial",
@@ -75,4 +80,5 @@ def make_pki(folder: Path) -> Pki:
     server, client = _leaf(folder, "server", ca, "serverAuth"), _leaf(folder, "robot1", ca, "serverAuth,clientAuth")
     rogue_server = _leaf(folder, "rogue-server", rogue, "serverAuth")
     rogue_client = _leaf(folder, "rogue-robot", rogue, "clientAuth")
-    return Pki(ca[0], *server, *client, rogue[0], *rogue_server, *rogue_client)
+    robot2 = _leaf(folder, "robot2", ca, "serverAuth,clientAuth", "DNS:robot2,IP:127.0.0.1")
+    return Pki(ca[0], *server, *client, rogue[0], *rogue_server, *rogue_client, *robot2)

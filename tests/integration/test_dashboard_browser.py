@@ -164,12 +164,16 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
 
 def test_with_tokens_the_page_asks_for_the_operators_token(browser: Any, tmp_path: Path) -> None:
     """One robot run with --token-file: the page's token field decides whether its actions are heard."""
-    tokens = tmp_path / "tokens"
-    tokens.write_text("robot1 robot1-secret\nalice alice-secret\n")
+    tokens = tmp_path / "robot1.token"           # the robot's own token only (issue 24)
+    tokens.write_text("robot1 robot1-secret\n")
     tokens.chmod(0o600)
+    operators = tmp_path / "operators"
+    operators.write_text("alice alice-secret\n")
+    operators.chmod(0o600)
     proc = subprocess.Popen(
         [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
-         "--view", "plain", "--token-file", str(tokens), "--dashboard", "127.0.0.1:0"],
+         "--view", "plain", "--token-file", str(tokens), "--dashboard-token-file", str(operators),
+         "--dashboard", "127.0.0.1:0"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stderr is not None
     try:

@@ -100,12 +100,16 @@ def _refused(url: str, body: dict[str, Any], token: str | None) -> tuple[int, st
 
 def test_with_tokens_an_operator_action_needs_one_and_the_dashboard_authenticates_to_the_robot(
         tmp_path: Path) -> None:
-    tokens = tmp_path / "tokens"
-    tokens.write_text("robot1 robot1-secret\nalice alice-secret   # an operator\n")
+    tokens = tmp_path / "robot1.token"           # the robot's own token only (issue 24)
+    tokens.write_text("robot1 robot1-secret\n")
     tokens.chmod(0o600)
+    operators = tmp_path / "operators"
+    operators.write_text("alice alice-secret   # an operator\n")
+    operators.chmod(0o600)
     proc = subprocess.Popen(
         [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
-         "--view", "plain", "--realtime", "4", "--token-file", str(tokens), "--dashboard", "127.0.0.1:0"],
+         "--view", "plain", "--realtime", "4", "--token-file", str(tokens), "--dashboard-token-file", str(operators),
+         "--dashboard", "127.0.0.1:0"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stderr is not None
     try:

@@ -150,7 +150,7 @@ def test_bad_credential_files_stop_the_workstation_in_one_line(pki: Pki, tmp_pat
 
 
 def test_the_robots_listen_port_takes_tls_and_tokens(pki: Pki, tmp_path: Path) -> None:
-    tokens = tokens_file(tmp_path, f"robot1 {TOKEN}", "operator op-token-77")
+    tokens = tokens_file(tmp_path, f"robot1 {TOKEN}")       # the robot's own token only (issue 24)
     proc = subprocess.Popen(
         [sys.executable, "-m", "robot", "--view", "quiet", "--serve", "--idle-exit", "60", "--listen", "127.0.0.1:0",
          "--tls-ca", str(pki.ca), "--tls-cert", str(pki.client_cert), "--tls-key", str(pki.client_key),
@@ -161,17 +161,18 @@ def test_the_robots_listen_port_takes_tls_and_tokens(pki: Pki, tmp_path: Path) -
         line = proc.stdout.readline()
         assert line.startswith("robot listening on "), line
         port = line.strip().rsplit(":", 1)[1]
-        query = "(QUERY :sender operator :id q1 :action STATUS)"
+        # Whoever holds the robot's own token (its dashboard, its operator) speaks to it as the robot.
+        query = "(QUERY :sender robot1 :id q1 :action STATUS)"
         # The robot's listener wants a client certificate too: clamr send has none, so it is refused.
         refused = run("-m", "clamr", "send", f"localhost:{port}", query, "--tls-ca", str(pki.ca),
-                      "--token", "op-token-77", "--timeout", "10")
+                      "--token", TOKEN, "--timeout", "10")
         assert refused.returncode == 3 and "Traceback" not in refused.stderr
         plain = run("-m", "clamr", "send", f"127.0.0.1:{port}", query, "--timeout", "5")
         assert plain.returncode == 3
         cert = ["--tls-ca", str(pki.ca), "--tls-cert", str(pki.client_cert), "--tls-key", str(pki.client_key)]
-        wrong = run("-m", "clamr", "send", f"localhost:{port}", query, *cert, "--token", "op-token-78")
+        wrong = run("-m", "clamr", "send", f"localhost:{port}", query, *cert, "--token", f"{TOKEN}-not")
         assert wrong.returncode == 3 and "unauthorized" in wrong.stderr
-        ok = run("-m", "clamr", "send", f"localhost:{port}", query, *cert, "--token", "op-token-77")
+        ok = run("-m", "clamr", "send", f"localhost:{port}", query, *cert, "--token", TOKEN)
         assert ok.returncode == 0 and ":in-reply-to q1" in ok.stdout, (ok.stdout, ok.stderr)
     finally:
         proc.terminate()

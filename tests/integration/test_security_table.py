@@ -393,8 +393,10 @@ def table_rows() -> list[TableRow]:
 
 
 def test_the_table_in_the_docs_lists_exactly_the_rows_tested() -> None:
+    from test_security_identity import IDENTITY_ROWS  # here, not at the top: that module imports this one
+
     documented = {row.id: row.backends for row in table_rows()}
     tested = {**{r: "all backends" for r in REQUEST_ROWS}, "endless-line": "all backends",
               "payload-is-live": "sbcl",
-              "sbcl-never-evaluates": "all backends", **{r: "link" for r in LINK_ROWS}}
+              "sbcl-never-evaluates": "all backends", **{r: "link" for r in LINK_ROWS}, **IDENTITY_ROWS}
     assert documented == tested
