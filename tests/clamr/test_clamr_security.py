@@ -20,7 +20,15 @@ from clamr import ClamrTimeout, ConnectionClosed, CredentialsError, Message, Slo
 from clamr.aio import ClamrClient, ClamrStream, serve
 from clamr.aio.auth import admit, authenticate
 from clamr.aio.tls import client_context, server_context, tls_failure
-from clamr.auth import TokenTable, loose_permissions, presented_credentials, request_authenticate
+from clamr.auth import (
+    TokenTable,
+    certificate_names,
+    load_own_token,
+    loose_permissions,
+    own_token,
+    presented_credentials,
+    request_authenticate,
+)
 
 T = TypeVar("T")
 TOKEN = "s3cret-robot1-token"
@@ -80,6 +88,44 @@ def test_a_tokens_file_others_can_read_is_reported(tmp_path: Path) -> None:
                                        f"make it private: chmod 600 {path}")
     with pytest.raises(CredentialsError, match="expected a readable tokens file"):
         TokenTable.load(tmp_path / "missing")
+
+
+@pytest.mark.parametrize(("text", "token"), [
+    ("tok-1\n", "tok-1"),
+    ("# robot1's, nobody else's\n  tok-1  \n", "tok-1"),
+    ("robot1 tok-1 # its own line\n", "tok-1"),
+    ("ROBOT1 tok-1\n", "tok-1"),
+])
+def test_a_robots_token_file_is_a_bare_token_or_its_own_line(text: str, token: str) -> None:
+    assert own_token(text, "robot1", "robot1.token") == token
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("", r"expected robot1's own token in robot1.token \(a bare token, or one line 'robot1 TOKEN'\), found none"),
+    ("robot1 tok-1\nrobot2 tok-2\n", r"found their tokens of robot2: that is a fleet's tokens file"),
+    ("robot2 tok-2\n", r"found only their tokens of robot2: that is a fleet's tokens file"),
+    ("robot2 a\nrobot3 b\nrobot4 c\nrobot5 d\n", r"found only their tokens of robot2, robot3, robot4 and 1 more"),
+    ("tok-1\ntok-2\n", r"found a bare token beside other lines"),
+    ('"quoted"\n', r"robot1.token: expected a token of printable ASCII"),
+])
+def test_a_robots_token_file_holding_others_tokens_is_refused_saying_why(text: str, message: str) -> None:
+    with pytest.raises(CredentialsError, match=message):
+        own_token(text, "robot1", "robot1.token")
+
+
+def test_a_robots_token_file_is_read_from_disk(tmp_path: Path) -> None:
+    path = tmp_path / "robot1.token"
+    path.write_text("robot1 tok-1\n", encoding="utf-8")
+    assert load_own_token(path, "robot1") == "tok-1"
+    with pytest.raises(CredentialsError, match="expected a readable token file"):
+        load_own_token(tmp_path / "missing", "robot1")
+
+
+def test_a_certificate_names_its_cn_and_dns_alt_names_not_its_addresses() -> None:
+    certificate = {"subject": ((("organizationName", "Bay 2"),), (("commonName", "Robot1"),)),
+                   "subjectAltName": (("DNS", "robot1"), ("DNS", "forklift-7"), ("IP Address", "127.0.0.1"))}
+    assert certificate_names(certificate) == {"robot1", "forklift-7"}
+    assert certificate_names({}) == frozenset() and certificate_names(None) == frozenset()
 
 
 def test_the_authenticate_request_on_the_wire() -> None:
@@ -197,6 +243,30 @@ def test_authenticate_admits_the_right_token_and_refuses_the_rest() -> None:
                 silence = await client.next_incoming(timeout=10)  # says nothing: refused after the auth timeout
                 assert isinstance(silence, Message) and silence.param("code") == clamr.Symbol("unauthorized")
         assert admitted == ["robot1", None, None, None]
+
+    run(main())
+
+
+def test_over_mutual_tls_the_certificate_must_name_the_robot_that_authenticates(pki: Pki) -> None:
+    tokens = TokenTable({"robot1": TOKEN, "robot2": "s3cret-robot2-token"})
+    admitted: list[str | None] = []
+
+    async def main() -> None:
+        server = await serve(lambda s: gatekeeper(s, tokens, admitted),
+                             ssl=server_context(pki.server_cert, pki.server_key, pki.ca))
+        async with server:
+            own = client_context(pki.ca, pki.client_cert, pki.client_key)            # robot1's certificate
+            async with await ClamrClient.connect("localhost", server.port, ssl=own, keepalive_s=None) as client:
+                await authenticate(client, "robot1", TOKEN)
+            crossed = client_context(pki.ca, pki.robot2_cert, pki.robot2_key)        # robot2's, robot1's token
+            async with await ClamrClient.connect("localhost", server.port, ssl=crossed, keepalive_s=None) as client:
+                with pytest.raises(Unauthorized, match="expected a client certificate naming robot1 .*found one "
+                                                       "naming robot2"):
+                    await authenticate(client, "robot1", TOKEN)
+                assert isinstance(await client.next_incoming(timeout=10), ConnectionClosed)
+            async with await ClamrClient.connect("localhost", server.port, ssl=crossed, keepalive_s=None) as client:
+                await authenticate(client, "robot2", "s3cret-robot2-token")              # named by its DNS SAN
+        assert admitted == ["robot1", None, "robot2"]
 
     run(main())
 

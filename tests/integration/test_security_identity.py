@@ -249,3 +249,33 @@ def test_the_table_in_the_docs_lists_the_identity_rows_at_its_end() -> None:
     for row in IDENTITY_ROWS:  # each row names its test
         line = next(line for line in text.splitlines() if line.startswith(f"| `{row}` |"))
         assert "test_security_identity.py" in line, line
+
+
+def test_the_deploy_script_gives_each_robot_a_certificate_naming_it_and_its_own_token(tmp_path: Path) -> None:
+    if OPENSSL is None:
+        pytest.skip(OPENSSL_MISSING)
+    out = tmp_path / "tls"
+    script = Path(__file__).resolve().parents[2] / "deploy" / "tls" / "make-certs.sh"
+    made = subprocess.run(["bash", str(script), str(out), "localhost", "robot1", "robot2"], capture_output=True,
+                          text=True, timeout=120, check=False)
+    assert made.returncode == 0, made.stderr
+    own = {robot: (out / f"{robot}.token").read_text(encoding="utf-8").split() for robot in ("robot1", "robot2")}
+    assert own["robot1"][0] == "robot1" and own["robot2"][0] == "robot2"       # each file: its robot's line only
+    assert all((out / f"{robot}.token").stat().st_mode & 0o077 == 0 for robot in own)
+    fleet = (out / "tokens").read_text(encoding="utf-8").split()
+    assert fleet == [*own["robot1"], *own["robot2"]]
+    with start_workstation_process(["--tls-cert", str(out / "workstation.pem"), "--tls-key",
+                                    str(out / "workstation.key"), "--tls-client-ca", str(out / "ca.pem"),
+                                    "--tokens", str(out / "tokens"), "--quiet"]) as ws:
+        def send(robot: str, cert: str) -> subprocess.CompletedProcess[str]:
+            return subprocess.run(
+                [sys.executable, "-m", "clamr", "send", f"localhost:{ws.port}",
+                 f"(QUERY :sender {robot} :id q1 :action STATUS)", "--tls-ca", str(out / "ca.pem"),
+                 "--tls-cert", str(out / f"{cert}.pem"), "--tls-key", str(out / f"{cert}.key"),
+                 "--token", own[robot][1], "--timeout", "30"],
+                capture_output=True, text=True, timeout=120, check=False)
+        ok = send("robot1", "robot1")
+        assert ok.returncode == 0 and ":in-reply-to q1" in ok.stdout, ok.stderr
+        crossed = send("robot1", "robot2")
+        assert crossed.returncode == 3 and "expected a client certificate naming robot1" in crossed.stderr, \
+            crossed.stderr
