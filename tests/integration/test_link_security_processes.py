@@ -174,6 +174,11 @@ def test_the_robots_listen_port_takes_tls_and_tokens(pki: Pki, tmp_path: Path) -
         assert wrong.returncode == 3 and "unauthorized" in wrong.stderr
         ok = run("-m", "clamr", "send", f"localhost:{port}", query, *cert, "--token", TOKEN)
         assert ok.returncode == 0 and ":in-reply-to q1" in ok.stdout, (ok.stdout, ok.stderr)
+        # robot2's certificate (from the same CA) cannot carry robot1's token to robot1's port (issue 24).
+        crossed = run("-m", "clamr", "send", f"127.0.0.1:{port}", query, "--tls-ca", str(pki.ca),
+                      "--tls-cert", str(pki.robot2_cert), "--tls-key", str(pki.robot2_key), "--token", TOKEN)
+        assert crossed.returncode == 3 and "expected a client certificate naming robot1" in crossed.stderr, \
+            crossed.stderr
     finally:
         proc.terminate()
         proc.wait(30)
