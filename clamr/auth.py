@@ -158,8 +158,8 @@ def own_token(text: str, robot: str, source: str = "<token file>") -> str:
     others = sorted(name for name in table.robots() if name != robot.lower())
     if others:
         shown = ", ".join(others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
-        found = "their" if robot in table else "only their"
-        raise CredentialsError(f"{expected}, found {found} tokens of {shown}: that is a fleet's tokens file, "
+        found = f"the tokens of {shown} too" if robot in table else f"only the tokens of {shown}"
+        raise CredentialsError(f"{expected}, found {found}: that is a fleet's tokens file, "
                                "which only the workstation holds; give each robot a file of its own "
                                "(deploy/tls/make-certs.sh writes OUT/ROBOT.token)")
     return table.token_for(robot)

@@ -102,9 +102,9 @@ def test_a_robots_token_file_is_a_bare_token_or_its_own_line(text: str, token: s
 
 @pytest.mark.parametrize(("text", "message"), [
     ("", r"expected robot1's own token in robot1.token \(a bare token, or one line 'robot1 TOKEN'\), found none"),
-    ("robot1 tok-1\nrobot2 tok-2\n", r"found their tokens of robot2: that is a fleet's tokens file"),
-    ("robot2 tok-2\n", r"found only their tokens of robot2: that is a fleet's tokens file"),
-    ("robot2 a\nrobot3 b\nrobot4 c\nrobot5 d\n", r"found only their tokens of robot2, robot3, robot4 and 1 more"),
+    ("robot1 tok-1\nrobot2 tok-2\n", r"found the tokens of robot2 too: that is a fleet's tokens file"),
+    ("robot2 tok-2\n", r"found only the tokens of robot2: that is a fleet's tokens file"),
+    ("robot2 a\nrobot3 b\nrobot4 c\nrobot5 d\n", r"found only the tokens of robot2, robot3, robot4 and 1 more:"),
     ("tok-1\ntok-2\n", r"found a bare token beside other lines"),
     ('"quoted"\n', r"robot1.token: expected a token of printable ASCII"),
 ])

@@ -223,13 +223,13 @@ def test_fleet_tokens_file_to_a_robot_is_refused_in_one_line(mutual_ws: tuple[Wo
     assert done.returncode == 2, (done.stdout, done.stderr)
     errors = [line for line in done.stderr.splitlines() if line.startswith("robot: error:")]
     assert len(errors) == 1 and "Traceback" not in done.stderr, done.stderr
-    assert "expected robot1's own token" in errors[0] and "tokens of robot2" in errors[0], errors[0]
+    assert "expected robot1's own token" in errors[0] and "found the tokens of robot2 too" in errors[0], errors[0]
     assert "fleet's tokens file" in errors[0]
     assert "AUTHENTICATE" not in done.stderr  # it never spoke to the workstation
     assert files(workdir) == before
     # robot2's file given to robot1 is refused too, naming whose it is.
     other = run_robot(ws, pki, private_file(tmp_path / "robot2.token", f"robot2 {TOKENS['robot2']}\n"))
-    assert other.returncode == 2 and "only their tokens of robot2" in other.stderr, other.stderr
+    assert other.returncode == 2 and "found only the tokens of robot2" in other.stderr, other.stderr
 
 
 def test_a_bare_token_file_is_the_robots_own(mutual_ws: tuple[WorkstationProcess, Path], pki: Pki,
