@@ -59,3 +59,10 @@ def test_ci_and_readme_install_through_the_constraints() -> None:
     readme = (ROOT / "README.md").read_text()
     assert "python -m pip install -q -c constraints.txt -e '.[test]'" in readme
     assert "pip==" in (ROOT / "constraints.txt").read_text()  # pip itself does not float either
+
+
+def test_the_build_backend_is_pinned_too() -> None:
+    """pip builds in an isolated environment that constraints.txt does not reach: the pins live in pyproject."""
+    with (ROOT / "pyproject.toml").open("rb") as fh:
+        requires = tomllib.load(fh)["build-system"]["requires"]
+    assert requires and all("==" in r for r in requires), f"expected exact build requirements, found {requires}"
