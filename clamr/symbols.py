@@ -8,6 +8,17 @@ matches can never change what that file means.
 
 Symbols compare case-insensitively (the Lisp reader upcases), but keep the
 spelling they were built with so that encoding reproduces it exactly.
+
+This module owns the one rule for a name in the robot's world, used by the
+robot (``robot/lpl/terms.py``), the workstation's problem writer
+(``workstation/problem.py``) and its plan reader
+(``workstation/backends/shop_run.py``): :data:`NAME_PATTERN`, a letter then
+letters, digits, ``_`` and ``-``, at most :data:`MAX_SYMBOL_CHARS`
+characters. No ``.``: a lone dot is Lisp's dotted-pair marker, the paper's
+example has none, and CLAMR never carried one. A task name may add SHOP2's
+``!``/``!!`` (:data:`TASK_NAME_PATTERN`); the wire also admits ``?``
+variables and the arithmetic operators (:data:`SYMBOL_PATTERN`), which the
+workstation refuses in a request's data.
 """
 
 from __future__ import annotations
@@ -19,12 +30,17 @@ from .errors import ValidationError
 
 __all__ = [
     "SYMBOL_PATTERN",
+    "NAME_PATTERN",
+    "TASK_NAME_PATTERN",
     "KEYWORD_PATTERN",
     "MAX_SYMBOL_CHARS",
     "OPERATOR_SYMBOLS",
     "Symbol",
     "Keyword",
     "is_valid_symbol",
+    "is_valid_name",
+    "is_valid_task_name",
+    "is_canonical_symbol",
     "check_symbol",
     "is_valid_keyword",
 ]
@@ -37,6 +53,14 @@ MAX_SYMBOL_CHARS: Final = 128
 OPERATOR_SYMBOLS: Final = frozenset({"+", "-", "*", "/", "<", ">", "=", "<=", ">=", "/="})
 
 _NAME = rf"[A-Za-z][A-Za-z0-9_-]{{0,{MAX_SYMBOL_CHARS - 1}}}"
+
+#: A name in the robot's world (a robot, place, box, predicate, domain or
+#: problem): a letter, then letters, digits, ``_`` and ``-``, at most
+#: :data:`MAX_SYMBOL_CHARS` characters.  Anchored; use with ``fullmatch``.
+NAME_PATTERN: Final = re.compile(_NAME)
+
+#: A task's name: a name, or SHOP2's ``!`` (operator) or ``!!`` (internal operator) before one.
+TASK_NAME_PATTERN: Final = re.compile(r"!{0,2}" + _NAME)
 
 #: The strict symbol pattern: an optional ``!``, ``!!`` (SHOP2 operators) or
 #: ``?`` (variables) prefix, a letter, then letters, digits, ``_`` and ``-``;
@@ -52,6 +76,25 @@ KEYWORD_PATTERN: Final = re.compile(":" + _NAME)
 def is_valid_symbol(text: str) -> bool:
     """Whether ``text`` matches :data:`SYMBOL_PATTERN` exactly."""
     return isinstance(text, str) and SYMBOL_PATTERN.fullmatch(text) is not None
+
+
+def is_valid_name(text: str) -> bool:
+    """Whether ``text`` is a name of the robot's world (:data:`NAME_PATTERN`): no prefix, no operator."""
+    return isinstance(text, str) and NAME_PATTERN.fullmatch(text) is not None
+
+
+def is_valid_task_name(text: str) -> bool:
+    """Whether ``text`` names a task (:data:`TASK_NAME_PATTERN`)."""
+    return isinstance(text, str) and TASK_NAME_PATTERN.fullmatch(text) is not None
+
+
+def is_canonical_symbol(text: str) -> bool:
+    """Whether ``text`` is a valid symbol spelled as SHOP2 prints it (upper case).
+
+    Such a symbol prints, reads back and travels over CLAMR unchanged, so a
+    plan made of them needs no Lisp reader on its way to the robot.
+    """
+    return is_valid_symbol(text) and text == text.upper()
 
 
 def check_symbol(text: str) -> str:

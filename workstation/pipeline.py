@@ -125,7 +125,8 @@ class PlanPipeline:
                     raise ShuttingDown("the workstation is shutting down; ask another or retry after it restarts")
                 answer.request = self._plan_request(message)
                 entry = self.registry.lookup(answer.request.domain)
-                entry.check_tasks(answer.request.tasks)  # the same answer from every backend, before any planner runs
+                # The same answer from every backend, before any planner runs; lists become constants.
+                answer.request = entry.admit(answer.request)
                 text = render_problem(answer.request)
                 key = RecentAnswers.key(message) if self.answers.enabled else None
                 if key is not None:

@@ -1,12 +1,20 @@
 """Validate a robot's PLAN request and write it as a SHOP2 problem file.
 
 The writer escapes nothing because it accepts nothing that would need
-escaping: every symbol must match :data:`SYMBOL_PATTERN` (letters, digits,
-``-``, ``_`` and ``.``, starting with a letter; a task head may start with
-``!`` or ``!!``), every number :data:`NUMBER_PATTERN`, and the only keywords
+escaping: every symbol must match :data:`SYMBOL_PATTERN` (CLAMR's one rule
+for a name, :data:`clamr.symbols.NAME_PATTERN`: letters, digits, ``-`` and
+``_``, starting with a letter, at most 128 characters; a task head may start
+with ``!`` or ``!!``), every number :data:`NUMBER_PATTERN`, and the only keywords
 allowed are the task-list markers SHOP2 defines. So no ``#.``, quote, bar,
 colon-qualified symbol, string or comment can reach the Lisp reader, and the
 file is always one well-formed ``defproblem`` form.
+
+Reading is not the only danger: SHOP2 evaluates ``call``, ``eval`` and
+``assign`` forms, ``:sort-by`` keys and operator costs after putting the
+bound values in, so a list in a fact would run as Lisp. Lists pass
+:func:`make_plan_request` (its checks are about the reader); the domain
+decides where one may go (:meth:`workstation.registry.DomainEntry.admit`),
+and one it admits is written ``(quote LIST)`` (:func:`quoted`), a constant.
 
 The robot has a ``PlanRequest`` too (``robot/lpl/request.py``), and the two
 are kept apart on purpose: robot and workstation share only the CLAMR wire
@@ -25,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeAlias
 
+from clamr.symbols import MAX_SYMBOL_CHARS, NAME_PATTERN, TASK_NAME_PATTERN
 from workstation.errors import LimitError, RequestError
 
 __all__ = [
@@ -37,13 +46,15 @@ __all__ = [
     "PlanRequest",
     "validate_symbol",
     "validate_name",
+    "quoted",
     "make_plan_request",
     "render_problem",
     "write_problem",
 ]
 
-SYMBOL_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
-TASK_HEAD_PATTERN = re.compile(r"!{0,2}[A-Za-z][A-Za-z0-9_.\-]{0,63}\Z")
+#: CLAMR's rule for a name (one rule for robot, wire and workstation); used with ``fullmatch``.
+SYMBOL_PATTERN = NAME_PATTERN
+TASK_HEAD_PATTERN = TASK_NAME_PATTERN
 _STEM_PATTERN = re.compile(r"[A-Za-z0-9_.\-]{1,120}\Z")
 # ASCII digits only: ``\d`` would admit any Unicode digit, which Lisp does not read as a number.
 NUMBER_PATTERN = re.compile(r"-?[0-9]{1,15}(\.[0-9]{1,15})?\Z")
@@ -74,6 +85,16 @@ class PlanRequest:
     problem: str
     state: tuple[Term, ...]
     tasks: tuple[Term, ...]
+    structured: tuple[str, ...] = ()
+    """Where this request holds lists its domain declared as data (written quoted), as a planner
+    error would have to name them: ``"argument 2 of state fact 3 (busy ...)"``."""
+
+    def data_note(self) -> str:
+        """What to add to a planner error so the robot learns which of its lists the planner was given."""
+        if not self.structured:
+            return ""
+        shown = "; ".join(self.structured[:3]) + ("; ..." if len(self.structured) > 3 else "")
+        return f" (the planner was given these lists of the request as constants, never as Lisp: {shown})"
 
     @property
     def task_summary(self) -> str:
@@ -99,10 +120,10 @@ def _atom_text(value: object) -> str | None:
 def validate_symbol(value: object, what: str, pattern: re.Pattern[str] = SYMBOL_PATTERN) -> str:
     """Return ``value`` as a symbol's text, or raise saying what was wrong."""
     text = _atom_text(value)
-    if text is None or not pattern.match(text):
+    if text is None or not pattern.fullmatch(text):
         raise RequestError(
-            f"expected {what} to be a symbol of letters, digits, '-', '_' or '.' "
-            f"starting with a letter (at most 64 characters), found {_show(value)}"
+            f"expected {what} to be a symbol of letters, digits, '-' or '_' "
+            f"starting with a letter (at most {MAX_SYMBOL_CHARS} characters), found {_show(value)}"
         )
     return text
 
@@ -225,6 +246,19 @@ def make_plan_request(
     else:
         task_terms = tuple(_task(t, f"task {i}", counter) for i, t in enumerate(tasks, 1))
     return PlanRequest(domain=domain_name, problem=problem_name, state=facts, tasks=task_terms)
+
+
+QUOTE = "quote"
+
+
+def quoted(term: Term) -> Term:
+    """``term`` as SHOP2 must receive a list a domain declared as data: ``(quote TERM)``.
+
+    Wherever SHOP2 evaluates a bound value (``call``, ``eval``, ``assign``,
+    ``:sort-by``, a cost) the quoted form evaluates to the list itself, so the
+    list is a constant there: ``(call + ?busy 1)`` fails as ``+`` given a list.
+    """
+    return (QUOTE, term)
 
 
 def _render(term: Term) -> str:

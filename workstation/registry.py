@@ -12,6 +12,20 @@ reports it the same way (SHOP2 itself would stop with a Lisp error, which
 says nothing a robot can act on). A file our reader cannot read is still
 registered by its ``defdomain`` names, without the task check, and the
 planner reports what is wrong with it.
+
+The registry also says where a request may hold a list. SHOP2 evaluates
+``call``, ``eval`` and ``assign`` forms, ``:sort-by`` keys and costs after
+substituting the bound values, so a list from a request that reached one
+would run as Lisp. A value in a request's facts and tasks is therefore an
+atom (a symbol or a number) unless the domain file declares, in a comment
+SHOP2 never reads, that an argument takes structure::
+
+    ;;; structured-arguments: (route 2) (visit-all 1)
+
+(argument 2 of every ``route`` fact or task, argument 1 of ``visit-all``, for
+every domain of the file). A declared list is written ``(quote LIST)``, so
+where SHOP2 evaluates it, it is the list itself: a constant
+(:meth:`DomainEntry.admit`; docs/security.md, "Data stays data").
 """
 
 from __future__ import annotations
@@ -20,13 +34,15 @@ import logging
 import os
 import re
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import shop
 from workstation.errors import RequestError, SetupError, UnknownDomainError
+from workstation.problem import PlanRequest, Term, quoted
 
-__all__ = ["DomainRegistry", "DomainEntry", "TaskSignatures", "default_domains_dir", "domain_names_in"]
+__all__ = ["DomainRegistry", "DomainEntry", "TaskSignatures", "Structure", "default_domains_dir",
+           "domain_names_in", "structure_in"]
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +80,36 @@ def domain_names_in(path: Path) -> list[str]:
     """Names of the domains a Lisp file defines, in file order, lower case (text scan, no reader)."""
     text = _strip_comments(path.read_text(encoding="utf-8", errors="replace"))
     return [m.group(1).lower() for m in _DEFDOMAIN.finditer(text)]
+
+
+#: A declaration line: ``;;; structured-arguments: (NAME POSITION ...) ...``.
+_STRUCTURE_LINE = re.compile(r"^[ \t]*;+[ \t]*structured-arguments:(.*)$", re.IGNORECASE | re.MULTILINE)
+_STRUCTURE_ITEM = re.compile(r"\(\s*(!{0,2}[A-Za-z][A-Za-z0-9_-]*)((?:\s+[0-9]{1,3})+)\s*\)")
+
+#: Lower-case fact or task name -> the argument positions (from 1) that may hold a list.
+Structure = Mapping[str, frozenset[int]]
+
+
+def structure_in(path: Path) -> Structure:
+    """The ``structured-arguments`` declarations of a domain file (text scan; nothing is evaluated).
+
+    A declaration that does not parse is left out, with a warning: an
+    argument nobody managed to declare stays atoms only, the safe side.
+    """
+    found: dict[str, set[int]] = {}
+    text = path.read_text(encoding="utf-8", errors="replace")
+    for line in _STRUCTURE_LINE.finditer(text):
+        body = line.group(1)
+        items = list(_STRUCTURE_ITEM.finditer(body))
+        rest = _STRUCTURE_ITEM.sub("", body).strip()
+        if rest or not items:
+            log.warning("%s: expected '; structured-arguments: (NAME POSITION ...) ...', found %r; "
+                        "ignored (those arguments take symbols and numbers only)", path, line.group(0).strip())
+            continue
+        for item in items:
+            positions = {int(n) for n in item.group(2).split()}
+            found.setdefault(item.group(1).lower(), set()).update(p for p in positions if p >= 1)
+    return {name: frozenset(positions) for name, positions in found.items()}
 
 
 def default_domains_dir() -> Path:
@@ -119,6 +165,55 @@ class DomainEntry:
     name: str
     path: Path
     tasks: TaskSignatures | None = field(default=None, compare=False)
+    structure: Structure = field(default_factory=dict, compare=False)
+    """Where a request's facts and tasks may hold a list (``structured-arguments``); elsewhere atoms only."""
+
+    def admit(self, request: PlanRequest) -> PlanRequest:
+        """``request`` as this domain may be given it: its tasks defined here, its data constants.
+
+        Raises :class:`RequestError` for a task the domain does not define
+        (:meth:`check_tasks`) and for a list where the domain declares no
+        structure, naming the fact or task and the argument. A declared list
+        comes back quoted (:func:`workstation.problem.quoted`).
+        """
+        self.check_tasks(request.tasks)
+        where: list[str] = []
+        state = tuple(self._admit_atom(fact, f"state fact {i}", where) for i, fact in enumerate(request.state, 1))
+        tasks = tuple(self._admit_task(task, f"task {i}", where) for i, task in enumerate(request.tasks, 1))
+        return replace(request, state=state, tasks=tasks, structured=tuple(where))
+
+    def _admit_task(self, task: Term, what: str, where: list[str]) -> Term:
+        if not isinstance(task, tuple) or not task:
+            return task
+        if task[0] in _TASK_LISTS:
+            return (task[0],) + tuple(self._admit_task(t, what, where) for t in task[1:])
+        prefix: tuple[Term, ...] = ()
+        body = task
+        while body and body[0] in _TASK_PREFIXES:
+            prefix, body = prefix + (body[0],), body[1:]
+        return prefix + self._admit_atom(body, what, where)
+
+    def _admit_atom(self, atom: Term, what: str, where: list[str]) -> tuple[Term, ...]:
+        assert isinstance(atom, tuple) and atom, "make_plan_request gives facts and tasks as non-empty tuples"
+        head = str(atom[0]).lower()
+        allowed = self.structure.get(head, frozenset())
+        out: list[Term] = [atom[0]]
+        for position, value in enumerate(atom[1:], 1):
+            if not isinstance(value, tuple):
+                out.append(value)
+                continue
+            shown = _short(atom)
+            if position not in allowed:
+                declared = ", ".join(str(p) for p in sorted(allowed))
+                raise RequestError(
+                    f"expected argument {position} of {what} {shown} to be a symbol or a number, found the list "
+                    f"{_short(value)}: domain {self.name} declares "
+                    + (f"only argument{'s' if len(allowed) > 1 else ''} {declared} of {head} as structured"
+                       if allowed else f"no structured argument of {head}")
+                    + ", and a list elsewhere could reach SHOP2 as Lisp to evaluate")
+            where.append(f"argument {position} of {what} {shown}")
+            out.append(quoted(value))
+        return tuple(out)
 
     def check_tasks(self, tasks: Iterable[object]) -> None:
         """Raise :class:`RequestError` for the first task this domain cannot mean.
@@ -155,14 +250,25 @@ class DomainEntry:
                                f"as domain {self.name} defines it, found {given}")
 
 
+def _short(term: Term, limit: int = 80) -> str:
+    """A term as the robot wrote it, cut to ``limit`` characters, for a one-line reason."""
+
+    def text(t: Term) -> str:
+        return "(" + " ".join(text(x) for x in t) + ")" if isinstance(t, tuple) else t
+
+    shown = text(term)
+    return shown if len(shown) <= limit else shown[: limit - 4] + " ...)"
+
+
 def _read_entries(path: Path) -> list[DomainEntry]:
     """The domains one file defines, with their tasks; names only if our reader cannot read it."""
+    structure = structure_in(path)
     try:
         library = shop.read_library([path], check=False)
     except shop.ShopError as exc:
         log.warning("%s: registered by its defdomain names only, without the task check: %s", path, exc)
-        return [DomainEntry(name, path) for name in domain_names_in(path)]
-    return [DomainEntry(d.name.lower(), path, _signatures(d)) for d in library.domains.values()]
+        return [DomainEntry(name, path, structure=structure) for name in domain_names_in(path)]
+    return [DomainEntry(d.name.lower(), path, _signatures(d), structure) for d in library.domains.values()]
 
 
 class DomainRegistry:

@@ -8,9 +8,10 @@ symbol it reads), so ``NODE6`` in a plan is ``node6`` on the map.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Sequence
 from typing import TypeAlias
+
+from clamr.symbols import TASK_NAME_PATTERN
 
 from ..errors import BadTaskError
 
@@ -19,9 +20,9 @@ __all__ = ["Atom", "Step", "SYMBOL_RE", "parse_atom", "format_atom", "normalise_
 Atom: TypeAlias = tuple[str, ...]
 Step: TypeAlias = tuple[str, ...]
 
-#: The symbols a task may hold: the same strict shape the workstation
-#: accepts before anything goes into a Lisp file.
-SYMBOL_RE = re.compile(r"!{0,2}[A-Za-z][A-Za-z0-9_-]{0,127}")
+#: The symbols a task may hold: CLAMR's one rule for a task name or a name
+#: (:data:`clamr.symbols.TASK_NAME_PATTERN`), which the workstation applies too.
+SYMBOL_RE = TASK_NAME_PATTERN
 
 
 def normalise_atom(parts: Sequence[object], what: str = "atom") -> Atom:

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from clamr.symbols import MAX_SYMBOL_CHARS
 from workstation.errors import LimitError, RequestError
 from workstation.problem import NUMBER_PATTERN, Limits, make_plan_request, render_problem, write_problem
 from workstation.shop2_output import read_forms as read_all
@@ -49,7 +50,8 @@ def test_a_whole_task_list_may_be_given_as_unordered() -> None:
     "bad",
     [
         "#.(run-program \"rm\")", "cl-user::foo", "sb-ext:quit", "|weird symbol|", "a'b", "a\"b", "a;b",
-        "a b", "a(b", "a)b", "a`b", "a,b", "a\\b", "?var", "1abc", "", "x" * 65, "a\nb", "é",
+        "a b", "a(b", "a)b", "a`b", "a,b", "a\\b", "?var", "1abc", "", "x" * (MAX_SYMBOL_CHARS + 1), "a\nb", "é",
+        "x.y", ".",  # the one symbol rule (clamr.symbols) has no '.'; its longest name is MAX_SYMBOL_CHARS
     ],
 )
 def test_anything_the_lisp_reader_would_treat_specially_is_refused(bad: str) -> None:
@@ -97,7 +99,7 @@ def test_write_problem_names_the_file_and_leaves_no_temporary(tmp_path: Path) ->
 
 
 _atoms = st.one_of(
-    st.from_regex(r"[A-Za-z][A-Za-z0-9_.\-]{0,10}", fullmatch=True),
+    st.from_regex(r"[A-Za-z][A-Za-z0-9_\-]{0,10}", fullmatch=True),
     st.integers(-10**6, 10**6),
 )
 _terms = st.recursive(_atoms, lambda inner: st.tuples(inner, inner) | st.tuples(inner), max_leaves=8)

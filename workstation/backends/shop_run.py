@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -22,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import shop
+from clamr.symbols import is_canonical_symbol
 from shop.observe import find_plans_observed
 
 __all__ = ["DomainCache", "ShopRun", "run_problem", "diagnose", "compact_plan_line", "printout_lines", "JSON_PREFIX",
@@ -33,8 +33,6 @@ WHY_PREFIX = ";;WS-WHY "
 #: Longest diagnosis a no-plan answer carries (characters), far inside any CLAMR line limit.
 DIAGNOSIS_CHARS = 400
 
-#: Symbols that read back as themselves: upper case, no reader syntax, cannot be taken for a number.
-_PLAIN_SYMBOL = re.compile(r"[A-Z!][A-Z0-9!_.*+/<>=?$%&^~-]*\Z")
 #: Costs up to this size are exact in a double, so ``float(cost)`` is what the printout would read back.
 _EXACT_COST = 2.0 ** 52
 
@@ -166,10 +164,14 @@ def diagnose(domain: shop.Domain, problem: shop.Problem, time_limit_s: float,
 
 
 def _plain_term(term: Any) -> bool:
-    """True if ``term`` prints and reads back unchanged as JSON (symbols, integers, non-empty lists)."""
+    """True if ``term`` prints and reads back unchanged as JSON (symbols, integers, non-empty lists).
+
+    A symbol qualifies when it is a CLAMR symbol as SHOP2 prints it (the one
+    rule, :func:`clamr.symbols.is_canonical_symbol`); any other goes as a printout.
+    """
     kind = type(term)
     if kind is str:
-        return _PLAIN_SYMBOL.match(term) is not None
+        return is_canonical_symbol(term)
     if kind is int:
         return True
     if kind is tuple:
