@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import TypeAlias
 
 from clamr.symbols import MAX_SYMBOL_CHARS, NAME_PATTERN, TASK_NAME_PATTERN
-from workstation.errors import LimitError, RequestError
+from workstation.errors import LimitError, PlannerCrashed, PlanRejected, RequestError
 
 __all__ = [
     "SYMBOL_PATTERN",
@@ -47,6 +47,7 @@ __all__ = [
     "validate_symbol",
     "validate_name",
     "quoted",
+    "with_data_note",
     "make_plan_request",
     "render_problem",
     "write_problem",
@@ -259,6 +260,18 @@ def quoted(term: Term) -> Term:
     list is a constant there: ``(call + ?busy 1)`` fails as ``+`` given a list.
     """
     return (QUOTE, term)
+
+
+def with_data_note(exc: Exception, request: PlanRequest) -> Exception:
+    """``exc`` (a planner's crash or refusal) naming the request's declared lists, when it holds any.
+
+    SHOP2's message for ``(call + ?busy 1)`` with a list in ``?busy`` names the
+    value, not the fact it came from; the robot needs the fact.
+    """
+    note = request.data_note()
+    if not note or not isinstance(exc, (PlannerCrashed, PlanRejected)):
+        return exc
+    return type(exc)(f"{exc}{note}")
 
 
 def _render(term: Term) -> str:

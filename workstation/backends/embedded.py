@@ -41,6 +41,7 @@ from workstation.backends.shop_run import (
 )
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
 from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, PlanRejected, SetupError
+from workstation.problem import with_data_note
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
 
 __all__ = ["EmbeddedBackend", "default_worker_count"]
@@ -171,6 +172,12 @@ class EmbeddedBackend(Backend):
             self.inline = InlinePlanner(domains, self.inline_budget_s)
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
+        try:
+            return await self._plan(job)
+        except (PlannerCrashed, PlanRejected) as exc:
+            raise with_data_note(exc, job.request) from None
+
+    async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         timeout_s = job.timeout_s
         if self.inline is not None and self._domain_ready(str(job.domain.path)):

@@ -17,7 +17,8 @@ from pathlib import Path
 from workstation.backends.base import Backend, PlanJob, PlanOutcome
 from workstation.backends.sbcl_output import shop2_error, shop2_outcome
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
-from workstation.errors import PlannerOutputError, SetupError
+from workstation.errors import PlannerCrashed, PlannerOutputError, SetupError
+from workstation.problem import with_data_note
 from workstation.sbcl_image import SbclSettings, Shop2Image, prepare_image
 
 __all__ = ["SbclPoolBackend", "interpret_reply"]
@@ -70,7 +71,10 @@ class SbclPoolBackend(Backend):
         assert self.pool is not None, "start() first"
         fields = [str(job.domain.path), job.request.problem]
         reply = await self.pool.use(lambda w: w.request(fields, job.problem_text, job.timeout_s))
-        return interpret_reply(reply, job.request.problem)
+        try:
+            return interpret_reply(reply, job.request.problem)
+        except PlannerCrashed as exc:
+            raise with_data_note(exc, job.request) from None
 
     async def close(self) -> None:
         if self.pool is not None:
