@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from test_security_data import DATA_ROWS
 from test_security_injection import PLAN, request
 from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
 
@@ -396,5 +397,5 @@ def test_the_table_in_the_docs_lists_exactly_the_rows_tested() -> None:
     documented = {row.id: row.backends for row in table_rows()}
     tested = {**{r: "all backends" for r in REQUEST_ROWS}, "endless-line": "all backends",
               "payload-is-live": "sbcl",
-              "sbcl-never-evaluates": "all backends", **{r: "link" for r in LINK_ROWS}}
+              "sbcl-never-evaluates": "all backends", **{r: "link" for r in LINK_ROWS}, **DATA_ROWS}
     assert documented == tested
