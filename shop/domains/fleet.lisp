@@ -16,6 +16,9 @@
 ;;;   (arrival BLOCK K)                                    the truck's order
 ;;;   (behind NEXT BLOCK)       NEXT arrives where BLOCK was, once BLOCK is taken
 ;;;   (dist FROM TO DECIMETRES)                            track distances
+;;; Every argument is a symbol or a number: busy, arrival and dist reach call
+;;; and :sort-by, so the workstation refuses a list in any of them, and the
+;;; file declares no structured argument (docs/security.md, "Data stays data").
 (defdomain fleet (
   (:operator (!move ?robot ?from ?to)
     ((at ?robot ?from))

@@ -240,6 +240,11 @@ def test_every_route_a_task_argument_takes_keeps_it_a_constant(peer: Peer, marke
         answer = peer.ask(request(rid, "datatrap", "(x)", task))
         steps = clamr.plan_steps(answer)
         assert steps is not None and [str(s[0]).lower() for s in steps] == [step], clamr.encode_text(answer)
+        if step != "!note":  # the step gives the list back as the robot sent it, without the quote
+            sent = steps[0][1]
+            assert isinstance(sent, tuple), clamr.encode_text(answer)
+            head = sent[0][0] if step == "!mark-all" and isinstance(sent[0], tuple) else sent[0]
+            assert str(head).lower() == ("eval" if step == "!mark-all" else "funcall"), clamr.encode_text(answer)
     refused(peer.ask(request("r7", "datatrap", "(x)", f"(use-atom {form})")), "bad-request",
             "argument 1 of task 1 (use-atom (funcall", "no structured argument of use-atom")
 

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome, outcome_from_plans
+from workstation.backends.data import keeping_data
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
 from workstation.backends.shop_run import (
     DIAGNOSIS_CHARS,
@@ -41,7 +42,6 @@ from workstation.backends.shop_run import (
 )
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
 from workstation.errors import PlannerCrashed, PlannerOutputError, PlannerTimeout, PlanRejected, SetupError
-from workstation.problem import with_data_note
 from workstation.shop2_output import Plan, SExpr, parse_shop2_output
 
 __all__ = ["EmbeddedBackend", "default_worker_count"]
@@ -172,10 +172,7 @@ class EmbeddedBackend(Backend):
             self.inline = InlinePlanner(domains, self.inline_budget_s)
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
-        try:
-            return await self._plan(job)
-        except (PlannerCrashed, PlanRejected) as exc:
-            raise with_data_note(exc, job.request) from None
+        return await keeping_data(job, lambda: self._plan(job))
 
     async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"

@@ -15,9 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome
+from workstation.backends.data import keeping_data
 from workstation.backends.processes import run_bounded
 from workstation.errors import PlannerCrashed, PlanRejected
-from workstation.problem import with_data_note
 from workstation.shop2_output import parse_planner_stdout
 
 __all__ = ["ForkBackend", "DEFAULT_SHOP_COMMAND"]
@@ -38,17 +38,18 @@ class ForkBackend(Backend):
         self.max_output_bytes = max_output_bytes
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
+        return await keeping_data(job, lambda: self._plan(job))
+
+    async def _plan(self, job: PlanJob) -> PlanOutcome:
         argv = self.command + [str(job.domain.path), str(job.problem_file), job.request.problem, "--format", "lisp"]
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
         result = await run_bounded(argv, job.timeout_s, self.max_output_bytes, env=env,
                                    cwd=str(job.problem_file.parent))
         if result.returncode == 2:  # our CLI's "bad input": the problem's fault, as in the embedded backend
-            raise with_data_note(PlanRejected(f"the planner refused the problem: "
-                                              f"{result.stderr.strip()[-500:] or 'no message'}"), job.request)
+            raise PlanRejected(f"the planner refused the problem: {result.stderr.strip()[-500:] or 'no message'}")
         if result.returncode not in (0, 1):
-            stderr = result.stderr.strip()[-300:] or "empty"
-            raise with_data_note(PlannerCrashed(f"expected the planner to exit 0, 1 or 2, found exit "
-                                                f"{result.returncode}; stderr: {stderr}"), job.request)
+            raise PlannerCrashed(f"expected the planner to exit 0, 1 or 2, found exit {result.returncode}; "
+                                 f"stderr: {result.stderr.strip()[-300:] or 'empty'}")
         return agreed_outcome(parse_planner_stdout(result.stdout), result.returncode == 0,
                               f"exit {result.returncode}")

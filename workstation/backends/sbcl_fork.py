@@ -12,10 +12,10 @@ from __future__ import annotations
 import asyncio
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome
+from workstation.backends.data import keeping_data
 from workstation.backends.processes import run_bounded
 from workstation.backends.sbcl_output import shop2_error, shop2_outcome
 from workstation.errors import PlannerCrashed
-from workstation.problem import with_data_note
 from workstation.sbcl_image import SbclSettings, Shop2Image, prepare_image
 
 __all__ = ["SbclForkBackend", "interpret_run_once"]
@@ -49,11 +49,11 @@ class SbclForkBackend(Backend):
         self.image = await asyncio.to_thread(prepare_image, self.settings)
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
+        return await keeping_data(job, lambda: self._plan(job))
+
+    async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.image is not None, "start() first"
         argv = self.image.run_once_command(job.domain.path, job.problem_file, job.request.problem, self.mode)
         env = self.image.loader_env() if self.mode == "fasl" else None
         result = await run_bounded(argv, job.timeout_s, MAX_OUTPUT_BYTES, env=env, cwd=str(job.problem_file.parent))
-        try:
-            return interpret_run_once(result.returncode, result.stdout, result.stderr, job.request.problem)
-        except PlannerCrashed as exc:
-            raise with_data_note(exc, job.request) from None
+        return interpret_run_once(result.returncode, result.stdout, result.stderr, job.request.problem)

@@ -15,10 +15,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome
+from workstation.backends.data import keeping_data
 from workstation.backends.sbcl_output import shop2_error, shop2_outcome
 from workstation.backends.warm import WarmWorker, WorkerPool, WorkerReply
-from workstation.errors import PlannerCrashed, PlannerOutputError, SetupError
-from workstation.problem import with_data_note
+from workstation.errors import PlannerOutputError, SetupError
 from workstation.sbcl_image import SbclSettings, Shop2Image, prepare_image
 
 __all__ = ["SbclPoolBackend", "interpret_reply"]
@@ -68,13 +68,13 @@ class SbclPoolBackend(Backend):
                     raise SetupError(f"expected SHOP2 to load domain file {path}, found: {reply.error or reply.status}")
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
+        return await keeping_data(job, lambda: self._plan(job))
+
+    async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         fields = [str(job.domain.path), job.request.problem]
         reply = await self.pool.use(lambda w: w.request(fields, job.problem_text, job.timeout_s))
-        try:
-            return interpret_reply(reply, job.request.problem)
-        except PlannerCrashed as exc:
-            raise with_data_note(exc, job.request) from None
+        return interpret_reply(reply, job.request.problem)
 
     async def close(self) -> None:
         if self.pool is not None:
