@@ -26,6 +26,14 @@ SHOP2 never reads, that an argument takes structure::
 every domain of the file). A declared list is written ``(quote LIST)``, so
 where SHOP2 evaluates it, it is the list itself: a constant
 (:meth:`DomainEntry.admit`; docs/security.md, "Data stays data").
+
+A domain that takes a list apart by unification (SHOP2's depots example
+matches ``(?goal . ?goals)`` against its goal list) cannot be given it quoted;
+it declares ``;;; pattern-arguments: (achieve-goals 1)`` instead. Such a list
+is written as sent, and is refused unless it is inert as Lisp: no list in it
+may start with a name of a Lisp operator (:data:`LISP_OPERATORS`; under SBCL
+the driver also checks every head against the running image), so evaluating
+it can only fail on an undefined function, never call one.
 """
 
 from __future__ import annotations
@@ -38,11 +46,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import shop
+from shop.lisp.builtins import BUILTINS
 from workstation.errors import RequestError, SetupError, UnknownDomainError
 from workstation.problem import PlanRequest, Term, quoted
 
-__all__ = ["DomainRegistry", "DomainEntry", "TaskSignatures", "Structure", "default_domains_dir",
-           "domain_names_in", "structure_in"]
+__all__ = ["DomainRegistry", "DomainEntry", "TaskSignatures", "Structure", "LISP_OPERATORS",
+           "default_domains_dir", "domain_names_in", "structure_in"]
 
 log = logging.getLogger(__name__)
 
@@ -82,29 +91,44 @@ def domain_names_in(path: Path) -> list[str]:
     return [m.group(1).lower() for m in _DEFDOMAIN.finditer(text)]
 
 
-#: A declaration line: ``;;; structured-arguments: (NAME POSITION ...) ...``.
-_STRUCTURE_LINE = re.compile(r"^[ \t]*;+[ \t]*structured-arguments:(.*)$", re.IGNORECASE | re.MULTILINE)
+#: A declaration line: ``;;; structured-arguments: (NAME POSITION ...) ...`` (or ``pattern-arguments:``).
+_DECLARATION_LINE = r"^[ \t]*;+[ \t]*{}:(.*)$"
+
+#: Names a list in a ``pattern-arguments`` value may not start with: Lisp's special operators and
+#: the macros a form could run through, SHOP2's keywords that evaluate, and every function our
+#: planner's Lisp defines (SBCL's driver checks the rest against its own image).
+LISP_OPERATORS: frozenset[str] = frozenset(BUILTINS) | frozenset(name.upper() for name in """
+    block catch eval-when flet function go if labels let let* load-time-value locally macrolet
+    multiple-value-call multiple-value-prog1 progn progv quote return-from setq symbol-macrolet tagbody the
+    throw unwind-protect lambda defun defmacro defvar defparameter defconstant setf psetf incf decf push pop
+    loop do do* dolist dotimes cond case ecase typecase when unless and or prog1 prog2 handler-case
+    handler-bind ignore-errors with-open-file with-output-to-string with-input-from-string destructuring-bind
+    multiple-value-bind assert check-type declaim declare in-package defpackage defstruct defclass defmethod
+    defgeneric time trace step call eval assign assign* sort-by enforce setof bagof funcall apply
+    """.split())  # noqa: SIM905  (a word list reads better than 90 quoted strings)
 _STRUCTURE_ITEM = re.compile(r"\(\s*(!{0,2}[A-Za-z][A-Za-z0-9_-]*)((?:\s+[0-9]{1,3})+)\s*\)")
 
 #: Lower-case fact or task name -> the argument positions (from 1) that may hold a list.
 Structure = Mapping[str, frozenset[int]]
 
 
-def structure_in(path: Path) -> Structure:
-    """The ``structured-arguments`` declarations of a domain file (text scan; nothing is evaluated).
+def structure_in(path: Path, kind: str = "structured-arguments") -> Structure:
+    """The ``structured-arguments`` (or ``pattern-arguments``) declarations of a domain file.
 
-    A declaration that does not parse is left out, with a warning: an
-    argument nobody managed to declare stays atoms only, the safe side.
+    A text scan; nothing is evaluated. A declaration that does not parse is
+    left out, with a warning: an argument nobody managed to declare stays
+    atoms only, the safe side.
     """
     found: dict[str, set[int]] = {}
     text = path.read_text(encoding="utf-8", errors="replace")
-    for line in _STRUCTURE_LINE.finditer(text):
+    pattern = re.compile(_DECLARATION_LINE.format(re.escape(kind)), re.IGNORECASE | re.MULTILINE)
+    for line in pattern.finditer(text):
         body = line.group(1)
         items = list(_STRUCTURE_ITEM.finditer(body))
         rest = _STRUCTURE_ITEM.sub("", body).strip()
         if rest or not items:
-            log.warning("%s: expected '; structured-arguments: (NAME POSITION ...) ...', found %r; "
-                        "ignored (those arguments take symbols and numbers only)", path, line.group(0).strip())
+            log.warning("%s: expected '; %s: (NAME POSITION ...) ...', found %r; "
+                        "ignored (those arguments take symbols and numbers only)", path, kind, line.group(0).strip())
             continue
         for item in items:
             positions = {int(n) for n in item.group(2).split()}
@@ -166,7 +190,9 @@ class DomainEntry:
     path: Path
     tasks: TaskSignatures | None = field(default=None, compare=False)
     structure: Structure = field(default_factory=dict, compare=False)
-    """Where a request's facts and tasks may hold a list (``structured-arguments``); elsewhere atoms only."""
+    """Where a request's facts and tasks may hold a list, given quoted (``structured-arguments``)."""
+    patterns: Structure = field(default_factory=dict, compare=False)
+    """Where they may hold an inert list, given as sent (``pattern-arguments``); elsewhere atoms only."""
 
     def admit(self, request: PlanRequest) -> PlanRequest:
         """``request`` as this domain may be given it: its tasks defined here, its data constants.
@@ -196,13 +222,24 @@ class DomainEntry:
     def _admit_atom(self, atom: Term, what: str, where: list[str]) -> tuple[Term, ...]:
         assert isinstance(atom, tuple) and atom, "make_plan_request gives facts and tasks as non-empty tuples"
         head = str(atom[0]).lower()
-        allowed = self.structure.get(head, frozenset())
+        quoted_here = self.structure.get(head, frozenset())
+        patterns = self.patterns.get(head, frozenset())
+        allowed = quoted_here | patterns
         out: list[Term] = [atom[0]]
         for position, value in enumerate(atom[1:], 1):
             if not isinstance(value, tuple):
                 out.append(value)
                 continue
             shown = _short(atom)
+            if position in patterns and position not in quoted_here:
+                runs = _operator_in(value)
+                if runs is not None:
+                    raise RequestError(
+                        f"expected argument {position} of {what} {shown} to be data, found the list {_short(runs)}, "
+                        f"which starts with {runs[0]}, a Lisp operator: SHOP2 could run it where domain "
+                        f"{self.name} evaluates the argument")
+                out.append(value)
+                continue
             if position not in allowed:
                 declared = ", ".join(str(p) for p in sorted(allowed))
                 raise RequestError(
@@ -250,6 +287,19 @@ class DomainEntry:
                                f"as domain {self.name} defines it, found {given}")
 
 
+def _operator_in(term: Term) -> tuple[Term, ...] | None:
+    """The first list in ``term`` (itself included) that starts with a Lisp operator's name, else None."""
+    if not isinstance(term, tuple):
+        return None
+    if term and isinstance(term[0], str) and term[0].upper() in LISP_OPERATORS:
+        return term
+    for part in term:
+        found = _operator_in(part)
+        if found is not None:
+            return found
+    return None
+
+
 def _short(term: Term, limit: int = 80) -> str:
     """A term as the robot wrote it, cut to ``limit`` characters, for a one-line reason."""
 
@@ -262,13 +312,13 @@ def _short(term: Term, limit: int = 80) -> str:
 
 def _read_entries(path: Path) -> list[DomainEntry]:
     """The domains one file defines, with their tasks; names only if our reader cannot read it."""
-    structure = structure_in(path)
+    structure, patterns = structure_in(path), structure_in(path, "pattern-arguments")
     try:
         library = shop.read_library([path], check=False)
     except shop.ShopError as exc:
         log.warning("%s: registered by its defdomain names only, without the task check: %s", path, exc)
-        return [DomainEntry(name, path, structure=structure) for name in domain_names_in(path)]
-    return [DomainEntry(d.name.lower(), path, _signatures(d), structure) for d in library.domains.values()]
+        return [DomainEntry(name, path, structure=structure, patterns=patterns) for name in domain_names_in(path)]
+    return [DomainEntry(d.name.lower(), path, _signatures(d), structure, patterns) for d in library.domains.values()]
 
 
 class DomainRegistry:

@@ -56,6 +56,8 @@ DATA_ROWS: dict[str, str] = {
     "declared-list-is-a-constant": "every backend",
     "declared-sort-by-key-is-a-constant": "every backend",
     "task-argument-routes": "every backend",
+    "pattern-argument-is-inert": "every backend",
+    "sbcl-checks-every-head": "sbcl, sbcl-pool",
     "umt2-task-argument-and-fact": "sbcl, sbcl-pool",
     "program-form-is-live": "sbcl",
     "request-symbols-run-nothing": "sbcl",
@@ -249,6 +251,25 @@ def test_every_route_a_task_argument_takes_keeps_it_a_constant(peer: Peer, marke
             "argument 1 of task 1 (use-atom (funcall", "no structured argument of use-atom")
 
 
+def test_a_pattern_argument_is_taken_apart_by_unification_and_never_starts_with_an_operator(
+        peer: Peer, marker: Path) -> None:
+    """``pattern-arguments`` (for domains such as SHOP2's depots): the list goes as sent, and must be inert."""
+    answer = peer.ask(request("p1", "datatrap", "(x)", "(use-pattern ((on a b) (on c d)))"))
+    assert clamr.plan_steps(answer) == [("!NOTE", ("ON", "A", "B"))], clamr.encode_text(answer)
+    refused(peer.ask(request("p2", "datatrap", "(x)", f"(use-pattern ((on a b) {program_form(marker)}))")),
+            "bad-request", "expected argument 1 of task 1 (use-pattern ((on a b) (funcall", "to be data",
+            "which starts with funcall, a Lisp operator")
+
+
+def test_sbcl_checks_every_head_against_its_own_image(backend: str, peer: Peer) -> None:
+    """``delete-file`` is not a function of our planner's Lisp, so only SBCL's own check can know it is one."""
+    if not backend.startswith("sbcl"):
+        pytest.skip("the image check is SBCL's: our planner's Lisp has no delete-file to run")
+    refused(peer.ask(request("h1", "datatrap", "(x)", "(probe (delete-file nothing))")), "planner-crashed",
+            "expected argument 1 of (probe (delete-file nothing)) to be data, found the list (delete-file nothing), "
+            "which starts with delete-file, a Lisp operator")
+
+
 def test_umt2_refuses_a_list_in_a_task_argument_and_in_a_fact(backend: str, peer: Peer, marker: Path) -> None:
     """SHOP2's own UMT2 domain (``--domains``): ``del-exp-weight`` hands its weight and a fact's to ``call >``."""
     if not UMT2.is_file():
@@ -268,7 +289,11 @@ def test_umt2_refuses_a_list_in_a_task_argument_and_in_a_fact(backend: str, peer
 
 @_NO_SBCL
 def test_the_program_form_is_live_when_a_problem_file_holds_it_bare(tmp_path: Path) -> None:
-    """Without the workstation's rule, the fleet fact ``(busy robot1 FORM)`` starts the program under SHOP2."""
+    """Without the workstation's rules, the fleet fact ``(busy robot1 FORM)`` starts the program under SHOP2.
+
+    SHOP2 itself is given the files here (``load`` and ``find-plans``), not our
+    driver, which would refuse the problem: it checks every list's head too.
+    """
     if TOUCH is None:
         pytest.skip("no touch program on PATH")
     marker = tmp_path / "the-program-ran"
@@ -277,7 +302,10 @@ def test_the_program_form_is_live_when_a_problem_file_holds_it_bare(tmp_path: Pa
                        encoding="ascii")
     image = prepare_image(SbclSettings())
     argv = image.run_once_command(ROOT / "shop" / "domains" / "fleet.lisp", problem, "bare", "core")
-    subprocess.run(argv, capture_output=True, timeout=300, cwd=tmp_path, check=False)
+    plain = (f'(let ((*package* (find-package :shop2-user))) (load "{ROOT / "shop" / "domains" / "fleet.lisp"}") '
+             f'(load "{problem}") (ignore-errors (shop2:find-plans (intern "BARE" :shop2-user) :verbose 0)))')
+    command = argv[:argv.index("--eval")] + ["--eval", plain, "--eval", "(sb-ext:exit)"]
+    subprocess.run(command, capture_output=True, timeout=300, cwd=tmp_path, check=False)
     assert marker.exists(), "the control failed: SHOP2 did not run the form, so the tests above prove nothing"
 
 

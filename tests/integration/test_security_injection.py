@@ -26,6 +26,7 @@ from pathlib import Path
 import pytest
 
 import clamr
+from clamr.symbols import MAX_SYMBOL_CHARS
 from workstation.problem import NUMBER_PATTERN, SYMBOL_PATTERN, TASK_KEYWORDS
 from workstation.shop2_output import LispString
 from workstation.shop2_output import read_forms as read_all
@@ -191,6 +192,9 @@ DECODER_CASES = {
     "nul-in-symbol": request(state=STATE + " (at robot1 nodeX)").replace(b"nodeX", b"no\x00de"),
     "nul-in-domain": request(domain="fork\x00lift"),
     "byte-order-mark": b"\xef\xbb\xbf" + request(),
+    # One character past the one symbol rule's longest name (clamr.symbols.MAX_SYMBOL_CHARS): the decoder and
+    # the workstation share the rule, so the decoder refuses it (it was a validator case when they differed).
+    "symbol-too-long": request(state=STATE + " (at robot1 n" + "o" * MAX_SYMBOL_CHARS + ")"),
 }
 
 
@@ -245,7 +249,6 @@ VALIDATOR_CASES = {
     "empty-task": request(id="v24", tasks="()"),
     "twenty-digit-integer": request(id="v25", state=STATE + " (weight block1 12345678901234567890)"),
     "huge-float": request(id="v26", state=STATE + " (weight block1 1e300)"),
-    "symbol-too-long": request(id="v27", state=STATE + " (at robot1 n" + "o" * 100 + ")"),
     "task-without-name": request(id="v28", tasks="(:task)"),
 }
 

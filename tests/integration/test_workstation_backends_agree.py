@@ -71,7 +71,9 @@ def registry(tmp_path_factory: pytest.TempPathFactory) -> Path:
     shutil.copy(REPO / "shop" / "domains" / "forklift.lisp", directory / "forklift.lisp")
     for name, source in (("basic-example", EXAMPLES / "toy" / "basic-example.lisp"),
                          ("depot", EXAMPLES / "depots" / "depots.lisp")):
-        (directory / f"{name}.lisp").write_text(cut_form(source.read_text(), "defdomain") + "\n")
+        # Depots takes its goal list apart by unification: its operator declares it a pattern argument.
+        declared = ";;; pattern-arguments: (achieve-goals 1)\n" if name == "depot" else ""
+        (directory / f"{name}.lisp").write_text(declared + cut_form(source.read_text(), "defdomain") + "\n")
     return directory
 
 

@@ -36,14 +36,54 @@ and the toplevel's own options from *POSIX-ARGV*, keeping the program name first
                           (handler-case (princ-to-string condition)
                             (error () "unprintable error")))))
 
+;;; A request's data never runs.  The workstation refuses a list where the
+;;; domain declares none, quotes one it declares as a constant, and passes a
+;;; pattern list only when no list in it starts with an operator it knows of;
+;;; this image knows every one (its own functions, macros and special
+;;; operators, and whatever the domain's Lisp defined), so it looks again
+;;; before a problem is planned.  A quoted argument is a constant: skipped.
+(defun operator-list-in (term)
+  "The first list in TERM (itself included) whose head names a function, macro or special operator."
+  (when (consp term)
+    (if (and (symbolp (car term))
+             (or (fboundp (car term)) (special-operator-p (car term))))
+        term
+        (loop for rest on term
+              thereis (operator-list-in (car rest))
+              while (consp (cdr rest))))))
+
+(defun problem-atoms (tasks)
+  "The task atoms of a DEFPROBLEM task list, through :ORDERED, :UNORDERED, :TASK and :IMMEDIATE."
+  (cond ((atom tasks) nil)
+        ((member (first tasks) '(:ordered :unordered)) (mapcan #'problem-atoms (copy-list (rest tasks))))
+        ((keywordp (first tasks)) (problem-atoms (list (remove-if #'keywordp tasks))))
+        ((symbolp (first tasks)) (list tasks))
+        (t (mapcan #'problem-atoms (copy-list tasks)))))
+
+(defun check-problem-data (form)
+  "Signal an error if FORM, a DEFPROBLEM, holds an argument that Lisp would run."
+  (when (and (consp form) (symbolp (first form)) (string= (symbol-name (first form)) "DEFPROBLEM")
+             (>= (length form) 5))
+    (dolist (atom (append (copy-list (fourth form)) (problem-atoms (fifth form))))
+      (when (consp atom)
+        (loop for arg in (rest atom)
+              for position from 1
+              for found = (and (consp arg) (not (eq (car arg) 'quote)) (operator-list-in arg))
+              when found
+                do (error "~A" (let ((*package* (find-package :shop2-user)) (*print-pretty* nil))
+                                 (format nil "expected argument ~D of ~(~S~) to be data, found the list ~(~S~), ~
+                                              which starts with ~(~S~), a Lisp operator"
+                                         position atom found (car found)))))))))
+
 (defun load-problem-stream (stream)
-  "Evaluate the DEFPROBLEM forms of STREAM with the reader's #. disabled."
+  "Evaluate the DEFPROBLEM forms of STREAM with the reader's #. disabled, once their data is checked."
   (let ((*package* (find-package :shop2-user))
         (*read-eval* nil))
     (loop with eof = (gensym)
           for form = (read stream nil eof)
           until (eq form eof)
-          do (eval form))))
+          do (check-problem-data form)
+             (eval form))))
 
 (defun plan-and-print (problem-name &key (gc t))
   "Run SHOP2 as the paper did; return true when it found a plan.  A warm
