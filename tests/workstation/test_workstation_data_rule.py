@@ -90,3 +90,31 @@ def test_an_undefined_task_is_refused_before_its_data_is_looked_at(registry: Dom
 def test_the_shipped_domains_declare_nothing() -> None:
     registry = DomainRegistry()
     assert all(registry.lookup(name).structure == {} for name in registry.names())
+
+
+PATTERNS = """;;; pattern-arguments: (plan-goals 1)
+(defdomain goals (
+  (:operator (!do ?g) () () ((done ?g)))
+  (:method (plan-goals (?goal . ?rest)) () ((!do ?goal) (plan-goals ?rest)))
+  (:method (plan-goals nil) () ())))
+"""
+
+
+@pytest.fixture
+def goals(tmp_path: Path) -> DomainRegistry:
+    (tmp_path / "goals.lisp").write_text(PATTERNS, encoding="utf-8")
+    return DomainRegistry(tmp_path)
+
+
+def test_a_pattern_list_is_written_as_sent(goals: DomainRegistry) -> None:
+    request = goals.lookup("goals").admit(make_plan_request("goals", "p", [], [("plan-goals", (("on", "a", "b"),))]))
+    (form,) = read_forms(render_problem(request))
+    assert form[4] == (("plan-goals", (("on", "a", "b"),)),)
+    assert request.structured == ()
+
+
+@pytest.mark.parametrize("head", ["funcall", "FUNCALL", "quote", "let", "eval", "call", "progn", "car", "setf"])
+def test_a_pattern_list_may_not_start_with_a_lisp_operator_at_any_depth(goals: DomainRegistry, head: str) -> None:
+    inner = (head, "x")
+    with pytest.raises(RequestError, match=f"which starts with {head}, a Lisp operator"):
+        goals.lookup("goals").admit(make_plan_request("goals", "p", [], [("plan-goals", (("on", "a", inner),))]))

@@ -13,7 +13,9 @@
 ;;;;   where status is PLAN, NOPLAN or ERROR (an ERROR answer is preceded by
 ;;;;   a line  ;;WS-ERROR <message on one line>).
 ;;;;   Fields are separated by tab characters.  The problem text is read with
-;;;;   *READ-EVAL* off; it comes from the workstation's own problem writer.
+;;;;   *READ-EVAL* off; it comes from the workstation's own problem writer, and
+;;;;   no list in its facts and tasks may start with a Lisp operator
+;;;;   (CHECK-PROBLEM-DATA; docs/security.md, "Data stays data").
 
 (defpackage :workstation-driver
   (:use :common-lisp)
