@@ -46,6 +46,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import shop
+from clamr.symbols import TASK_NAME_PATTERN
 from shop.lisp.builtins import BUILTINS
 from workstation.errors import RequestError, SetupError, UnknownDomainError
 from workstation.problem import PlanRequest, Term, quoted
@@ -106,7 +107,7 @@ LISP_OPERATORS: frozenset[str] = frozenset(BUILTINS) | frozenset(name.upper() fo
     multiple-value-bind assert check-type declaim declare in-package defpackage defstruct defclass defmethod
     defgeneric time trace step call eval assign assign* sort-by enforce setof bagof funcall apply
     """.split())  # noqa: SIM905  (a word list reads better than 90 quoted strings)
-_STRUCTURE_ITEM = re.compile(r"\(\s*(!{0,2}[A-Za-z][A-Za-z0-9_-]*)((?:\s+[0-9]{1,3})+)\s*\)")
+_STRUCTURE_ITEM = re.compile(r"\(\s*(" + TASK_NAME_PATTERN.pattern + r")((?:\s+[0-9]{1,3})+)\s*\)")
 
 #: Lower-case fact or task name -> the argument positions (from 1) that may hold a list.
 Structure = Mapping[str, frozenset[int]]
