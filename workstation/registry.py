@@ -204,6 +204,8 @@ class DomainEntry:
         comes back quoted (:func:`workstation.problem.quoted`).
         """
         self.check_tasks(request.tasks)
+        if not _holds_lists(request.state) and not _holds_lists(request.tasks):
+            return request
         where: list[str] = []
         state = tuple(self._admit_atom(fact, f"state fact {i}", where) for i, fact in enumerate(request.state, 1))
         tasks = tuple(self._admit_task(task, f"task {i}", where) for i, task in enumerate(request.tasks, 1))
@@ -222,6 +224,8 @@ class DomainEntry:
 
     def _admit_atom(self, atom: Term, what: str, where: list[str]) -> tuple[Term, ...]:
         assert isinstance(atom, tuple) and atom, "make_plan_request gives facts and tasks as non-empty tuples"
+        if not any(isinstance(value, tuple) for value in atom):
+            return atom  # the usual fact or task: atoms only, nothing to check or quote
         head = str(atom[0]).lower()
         quoted_here = self.structure.get(head, frozenset())
         patterns = self.patterns.get(head, frozenset())
@@ -286,6 +290,19 @@ class DomainEntry:
             wanted = " or ".join(str(n) for n in sorted(arities))
             raise RequestError(f"expected {what} ({name}) to have {wanted} argument{'s' if wanted != '1' else ''} "
                                f"as domain {self.name} defines it, found {given}")
+
+
+def _holds_lists(atoms: tuple[Term, ...]) -> bool:
+    """True if some fact or task of ``atoms`` has a list among its arguments (task lists looked into)."""
+    for atom in atoms:
+        if not isinstance(atom, tuple):
+            continue
+        if atom and atom[0] in _TASK_LISTS:
+            if _holds_lists(atom[1:]):
+                return True
+        elif any(isinstance(value, tuple) for value in atom[1:]):
+            return True
+    return False
 
 
 def _operator_in(term: Term) -> tuple[Term, ...] | None:
