@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome, outcome_from_plans
+from workstation.backends.data import keeping_data
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
 from workstation.backends.shop_run import (
     DIAGNOSIS_CHARS,
@@ -171,6 +172,9 @@ class EmbeddedBackend(Backend):
             self.inline = InlinePlanner(domains, self.inline_budget_s)
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
+        return await keeping_data(job, lambda: self._plan(job))
+
+    async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         timeout_s = job.timeout_s
         if self.inline is not None and self._domain_ready(str(job.domain.path)):

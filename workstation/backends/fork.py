@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome
+from workstation.backends.data import keeping_data
 from workstation.backends.processes import run_bounded
 from workstation.errors import PlannerCrashed, PlanRejected
 from workstation.shop2_output import parse_planner_stdout
@@ -37,6 +38,9 @@ class ForkBackend(Backend):
         self.max_output_bytes = max_output_bytes
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
+        return await keeping_data(job, lambda: self._plan(job))
+
+    async def _plan(self, job: PlanJob) -> PlanOutcome:
         argv = self.command + [str(job.domain.path), str(job.problem_file), job.request.problem, "--format", "lisp"]
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome
+from workstation.backends.data import keeping_data
 from workstation.backends.processes import run_bounded
 from workstation.backends.sbcl_output import shop2_error, shop2_outcome
 from workstation.errors import PlannerCrashed
@@ -48,6 +49,9 @@ class SbclForkBackend(Backend):
         self.image = await asyncio.to_thread(prepare_image, self.settings)
 
     async def plan(self, job: PlanJob) -> PlanOutcome:
+        return await keeping_data(job, lambda: self._plan(job))
+
+    async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.image is not None, "start() first"
         argv = self.image.run_once_command(job.domain.path, job.problem_file, job.request.problem, self.mode)
         env = self.image.loader_env() if self.mode == "fasl" else None
