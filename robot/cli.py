@@ -96,6 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dashboard-token-file", type=Path, default=None, metavar="FILE",
                    help="tokens file ('NAME TOKEN' lines) of the operators whose actions the dashboard accepts "
                         "(default with --token-file: that file's tokens; without either: actions are open)")
+    p.add_argument("--dashboard-allow-host", action="append", default=[], metavar="NAME",
+                   help="a name the dashboard answers to besides its address and localhost, such as a proxy's "
+                        "(the Host header; repeatable)")
     return p
 
 

@@ -35,6 +35,8 @@ def start_dashboard(args: argparse.Namespace) -> subprocess.Popen[bytes]:
     for option in ("token_file", "dashboard_token_file", "tls_ca", "tls_cert", "tls_key"):
         if getattr(args, option, None) is not None:
             command += [f"--{option.replace('_', '-')}", str(getattr(args, option))]
+    for name in getattr(args, "dashboard_allow_host", None) or []:
+        command += ["--allow-host", name]
     proc = subprocess.Popen(
         command,
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import itertools
-from collections.abc import Awaitable, Callable, Mapping
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from typing import Any
 
 import warehouse_maps as wm
@@ -35,17 +35,18 @@ _OPERATOR = "operator"
 FLEET_DOMAIN = "fleet"
 
 
-def fleet_dashboard(address: str, warehouse: wm.WarehouseMap,
-                    announce: Callable[[str], None]) -> Callable[[FleetHub, Coordinator], Awaitable[None]]:
+def fleet_dashboard(address: str, warehouse: wm.WarehouseMap, announce: Callable[[str], None],
+                    allow_hosts: Sequence[str] = ()) -> Callable[[FleetHub, Coordinator], Awaitable[None]]:
     """The runner's attachment that serves the fleet's dashboard on ``address`` until the run ends.
 
-    ``announce`` gets the page's address (``http://HOST:PORT/``) once it listens.
+    ``announce`` gets the page's address (``http://HOST:PORT/``) once it listens; ``allow_hosts``: the
+    names besides the address's that a ``Host`` header may give (``--dashboard-allow-host``).
     """
     host, port = parse_dashboard_address(address)
 
     async def dashboard(hub: FleetHub, coordinator: Coordinator) -> None:
         source = FleetSource(hub, coordinator, warehouse)
-        server = DashboardServer(source, host, port)
+        server = DashboardServer(source, host, port, allow_hosts=allow_hosts)
         announce(await server.start())
         source.start()
         try:

@@ -211,7 +211,7 @@ async def serve(args: argparse.Namespace) -> int:
     except AuthenticationError as exc:
         raise DashboardError(str(exc)) from exc
     source = RobotSource(wm.load_map(args.map), args.robot_id, security)
-    server = DashboardServer(source, host, port, operators=operator_tokens(args))
+    server = DashboardServer(source, host, port, operators=operator_tokens(args), allow_hosts=args.allow_host)
     url = await server.start()
     loop = asyncio.get_running_loop()
     reader = asyncio.StreamReader(limit=1 << 22)
@@ -235,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_security_options(p)
     p.add_argument("--dashboard-token-file", type=Path, default=None, metavar="FILE",
                    help="the operators' tokens ('NAME TOKEN' lines); default: --token-file's")
+    p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="a name besides the address's that the Host header may give (repeatable)")
     return p
 
 

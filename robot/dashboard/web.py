@@ -21,6 +21,13 @@ Routes (``Source`` is what a dashboard shows: :mod:`robot.dashboard.source`):
   before the source (and so any robot) hears of them; the read-only routes
   stay open (docs/security.md says why).
 
+Other origins are refused (:mod:`robot.dashboard.guard`): every route
+needs a ``Host`` the dashboard serves (DNS rebinding), and the operator's
+requests need this page's ``Origin`` (or, without one, an operator token)
+and ``Content-Type: application/json``; each refusal is a 403 with its
+reason, checked before the token, the body or the source.  A body nested
+deeper than :data:`~robot.dashboard.guard.MAX_JSON_DEPTH` is a 400.
+
 Nothing that arrives is evaluated: bodies are JSON, read into plain values
 and handed to the source, which checks them.
 """
@@ -29,13 +36,14 @@ from __future__ import annotations
 
 import asyncio
 import json
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Iterable
 from importlib import resources
 from typing import Any
 
 from aiohttp import web
 
 from ..errors import DashboardError
+from .guard import MAX_JSON_DEPTH, HostNames, content_type_refusal, json_depth_exceeds, origin_refusal
 from .source import Snapshot, Source, latest_only
 from .tokens import OperatorTokens
 
@@ -99,13 +107,16 @@ class DashboardServer:
     """Serves one :class:`Source` on ``host:port`` (port 0: a free one).
 
     With ``operators`` (tokens), the operator's requests need one of them.
+    ``allow_hosts``: names besides its own that a ``Host`` header may give
+    (a proxy's, a DNS name of this machine: ``--dashboard-allow-host``).
     """
 
     def __init__(self, source: Source, host: str = "127.0.0.1", port: int = 0,
-                 operators: OperatorTokens | None = None) -> None:
+                 operators: OperatorTokens | None = None, allow_hosts: Iterable[str] = ()) -> None:
         self.source = source
         self.host, self.port = host, port
         self.operators = operators
+        self.hosts = HostNames(host, allow_hosts)
         self._runner: web.AppRunner | None = None
         self._streams: set[asyncio.Queue[Snapshot]] = set()
         self._posts: dict[str, Callable[[dict[str, Any]], Awaitable[dict[str, Any]]]] = {
@@ -113,7 +124,7 @@ class DashboardServer:
         }
 
     def _app(self) -> web.Application:
-        app = web.Application(client_max_size=MAX_BODY, middlewares=[_errors_as_json])
+        app = web.Application(client_max_size=MAX_BODY, middlewares=[_errors_as_json, self._own_host])
         for path in self._posts:
             app.router.add_route("*", path, self._operator)
         app.router.add_get("/api/scene", self._scene)
@@ -149,6 +160,15 @@ class DashboardServer:
                 latest_only(queue, {})
             await runner.cleanup()
 
+    @web.middleware
+    async def _own_host(self, request: web.Request,
+                        handler: Callable[[web.Request], Awaitable[web.StreamResponse]]) -> web.StreamResponse:
+        """Every route, the views too: a page that reached us by DNS rebinding reads nothing."""
+        refused = self.hosts.refusal(request.headers.get("Host"))
+        if refused is not None:
+            raise _HttpError(403, refused)
+        return await handler(request)
+
     # --- the routes ------------------------------------------------------------------------
     async def _scene(self, _: web.Request) -> web.Response:
         return _reply(200, self.source.scene())
@@ -175,10 +195,17 @@ class DashboardServer:
     async def _operator(self, request: web.Request) -> web.Response:
         if request.method != "POST":
             raise _HttpError(405, f"expected POST for {request.path}, found {request.method}")
+        refused = origin_refusal(request.headers.get("Origin"), request.headers.get("Host", ""),
+                                 tokens=self.operators is not None)
+        if refused is not None:
+            raise _HttpError(403, refused)
         if self.operators is not None:
             refused = self.operators.refusal(request.headers.get("Authorization"))
             if refused is not None:
                 raise _HttpError(401, refused)
+        refused = content_type_refusal(request.headers.get("Content-Type"))
+        if refused is not None:
+            raise _HttpError(403, refused)
         body = await _read_json(request)
         try:
             reply = await self._posts[request.path](body)
@@ -215,8 +242,14 @@ async def _read_json(request: web.Request) -> dict[str, Any]:
     except web.HTTPRequestEntityTooLarge:
         raise _HttpError(413, f"expected a body of at most {MAX_BODY} bytes, found more") from None
     try:
-        value = json.loads(raw.decode("utf-8") or "{}")
-    except (UnicodeDecodeError, ValueError) as exc:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise _HttpError(400, f"expected a JSON object in UTF-8, found something else ({exc})") from None
+    if json_depth_exceeds(text):
+        raise _HttpError(400, f"expected a JSON object nested at most {MAX_JSON_DEPTH} deep, found deeper")
+    try:
+        value = json.loads(text or "{}")
+    except (ValueError, RecursionError) as exc:
         raise _HttpError(400, f"expected a JSON object, found something else ({exc})") from None
     if not isinstance(value, dict):
         raise _HttpError(400, f"expected a JSON object, found {type(value).__name__}")

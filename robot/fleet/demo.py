@@ -86,6 +86,9 @@ def build_parser(full: bool = False) -> argparse.ArgumentParser:
                    help="progress on stderr: live on a terminal, plain lines otherwise (default: auto)")
     p.add_argument("--dashboard", nargs="?", const=DEFAULT_ADDRESS, default=None, metavar="HOST:PORT",
                    help=f"serve the operator's web console there (port 0: a free one; alone: {DEFAULT_ADDRESS})")
+    p.add_argument("--dashboard-allow-host", action="append", default=[], metavar="NAME",
+                   help="a name the dashboard answers to besides its address and localhost, such as a proxy's "
+                        "(the Host header; repeatable)")
     if full:
         p.add_argument("--planning", choices=PLANNING_MODES, default=DEFAULT_PLANNING,
                        help=f"individual: contract net, each robot plans its task; joint: one plan for the fleet "
@@ -117,7 +120,7 @@ def _config(args: argparse.Namespace, full: bool) -> FleetConfig:
                        dashboard=args.dashboard, operator=args.boxes == 0, **extra)
 
 
-async def _run(config: FleetConfig) -> FleetResult:
+async def _run(config: FleetConfig, allow_hosts: Sequence[str] = ()) -> FleetResult:
     loop = asyncio.get_running_loop()
     task = asyncio.current_task()
     assert task is not None
@@ -130,7 +133,7 @@ async def _run(config: FleetConfig) -> FleetResult:
         from ..dashboard.fleet import fleet_dashboard
 
         attach = fleet_dashboard(config.dashboard, wm.load_map(config.map_name),
-                                 lambda url: print(f"dashboard on {url}", flush=True))
+                                 lambda url: print(f"dashboard on {url}", flush=True), allow_hosts)
     return await run_fleet(config, attach)
 
 
@@ -139,7 +142,7 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
     args = build_parser(full).parse_args(argv)
     try:
         config = _config(args, full)
-        result = asyncio.run(_run(config))
+        result = asyncio.run(_run(config, args.dashboard_allow_host))
     except asyncio.CancelledError:
         print(f"{name}: interrupted; every process of the fleet stopped", file=sys.stderr, flush=True)
         return 130

@@ -13,12 +13,18 @@ when that is set (how the README's picture was taken).
 
 from __future__ import annotations
 
+import http.server
+import json
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
+import urllib.error
+import urllib.request
 from collections.abc import Iterator
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +49,8 @@ WAIT_S = 120.0
 def fleet_url() -> Iterator[str]:
     proc = subprocess.Popen(
         [sys.executable, "-c", "from robot.fleet.demo import main; raise SystemExit(main())", "--robots", "2",
-         "--boxes", "0", "--dashboard", "127.0.0.1:0", "--view", "plain", "--realtime", "2"],
+         "--boxes", "0", "--dashboard", "127.0.0.1:0", "--dashboard-allow-host", "console.lab", "--view", "plain",
+         "--realtime", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stderr is not None
     line = proc.stdout.readline()          # the runner's own word that the page is up
@@ -185,3 +192,56 @@ def test_with_tokens_the_page_asks_for_the_operators_token(browser: Any, tmp_pat
     finally:
         proc.terminate()
         proc.communicate(timeout=60)
+
+
+@pytest.fixture
+def other_origin(tmp_path: Path) -> Iterator[tuple[str, Path]]:
+    """Another origin: a plain web server on another loopback port, serving the files of a directory."""
+    site = tmp_path / "site"
+    site.mkdir()
+    quiet = type("Quiet", (http.server.SimpleHTTPRequestHandler,), {"log_message": lambda *_: None})
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), partial(quiet, directory=str(site)))
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}/", site
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(timeout=30)
+
+
+def _fleet_state(url: str, host: str | None = None) -> dict[str, Any]:
+    request = urllib.request.Request(url + "api/state", headers={"Host": host} if host else {})
+    with urllib.request.urlopen(request, timeout=60) as reply:
+        return json.loads(reply.read())      # type: ignore[no-any-return]
+
+
+def test_cross_origin_page_a_form_from_another_origin_dispatches_nothing(
+        fleet_url: str, browser: Any, other_origin: tuple[str, Path]) -> None:
+    """docs/security.md, row dashboard-cross-origin-page: the form a hostile page submits with no token."""
+    origin, site = other_origin
+    # text/plain turns name=value into '{"robot":...,"x":"="}': valid JSON, sent without CORS's leave.
+    (site / "attack.html").write_text(f"""<!doctype html><html><body>
+<form id="f" method="POST" action="{fleet_url}api/dispatch" enctype="text/plain">
+<input type="hidden" name='{{"robot":"robot1","tasks":"(goto robot1 n03)","x":"' value='"}}'>
+</form><script>document.getElementById("f").submit();</script></body></html>""")
+    browser.get(origin + "attack.html")
+    _wait(browser, "the form's answer", lambda d: d.current_url == fleet_url + "api/dispatch"
+          and "forbidden" in d.find_element(By.TAG_NAME, "body").text)
+    answer = json.loads(browser.find_element(By.TAG_NAME, "body").text)
+    assert "expected a request from this dashboard's own page" in answer["error"]
+    assert origin.rstrip("/") in answer["error"]
+    assert _fleet_state(fleet_url)["tasks"] == []
+    # The control: the page itself dispatches, and its task is the fleet's first, so the form made none.
+    browser.get(fleet_url)
+    _wait(browser, "the live stream", lambda d: d.find_element(By.ID, "link-state").text == "live")
+    _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n01)")
+    _wait(browser, "the dispatch's answer", lambda d: "t1 sent to robot1" in _result(d))
+    assert [t["id"] for t in _fleet_state(fleet_url)["tasks"]] == ["t1"]
+    # fleet-demo's --dashboard-allow-host reached the server: that name is served, another is not.
+    port = fleet_url.rstrip("/").rpartition(":")[2]
+    assert _fleet_state(fleet_url, f"console.lab:{port}")["tasks"]
+    with pytest.raises(urllib.error.HTTPError) as refused:
+        _fleet_state(fleet_url, f"evil.example:{port}")
+    assert refused.value.code == 403

@@ -25,7 +25,7 @@ import pytest
 def robot_dashboard() -> Iterator[tuple[subprocess.Popen[str], str]]:
     proc = subprocess.Popen(
         [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
-         "--view", "plain", "--realtime", "4", "--dashboard", "127.0.0.1:0"],
+         "--view", "plain", "--realtime", "4", "--dashboard", "127.0.0.1:0", "--dashboard-allow-host", "console.lab"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stderr is not None
     try:
@@ -38,9 +38,14 @@ def robot_dashboard() -> Iterator[tuple[subprocess.Popen[str], str]]:
         proc.communicate(timeout=60)
 
 
+def _origin(url: str) -> str:
+    """The page's origin, as the browser sends it with each of the page's POSTs."""
+    return url.split("/api/")[0].rstrip("/")
+
+
 def _post(url: str, body: dict[str, Any]) -> dict[str, Any]:
     request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST",
-                                     headers={"Content-Type": "application/json"})
+                                     headers={"Content-Type": "application/json", "Origin": _origin(url)})
     with urllib.request.urlopen(request, timeout=60) as reply:
         return json.loads(reply.read())      # type: ignore[no-any-return]
 
@@ -70,6 +75,21 @@ def test_the_robots_dashboard_runs_beside_it_shows_it_live_and_sends_it_tasks(
     with urllib.request.urlopen(url + "api/scene", timeout=60) as reply:
         scene = json.loads(reply.read())
     assert {"node1", "node6", "node11"} <= {n["id"] for n in scene["nodes"]} and scene["robots"] == ["robot1"]
+    # Another origin's form is refused (403), before the robot hears of it; --dashboard-allow-host reached the
+    # child: the name given is served, another is not.
+    form = urllib.request.Request(url + "api/dispatch", method="POST", data=b'{"robot": "robot1", "tasks": '
+                                  b'"(unload robot1 block1 node11)"}', headers={"Content-Type": "text/plain",
+                                                                                "Origin": "http://127.0.0.1:1"})
+    with pytest.raises(urllib.error.HTTPError) as refused:
+        urllib.request.urlopen(form, timeout=60)
+    assert refused.value.code == 403 and "own page" in json.loads(refused.value.read())["error"]
+    port = url.rstrip("/").rpartition(":")[2]
+    with urllib.request.urlopen(urllib.request.Request(url + "api/state", headers={
+            "Host": f"console.lab:{port}"}), timeout=60) as reply:
+        assert reply.status == 200 and json.loads(reply.read())["tasks"] == []
+    with pytest.raises(urllib.error.HTTPError) as refused:
+        urllib.request.urlopen(urllib.request.Request(url + "api/state", headers={"Host": "evil.example"}), timeout=60)
+    assert refused.value.code == 403
 
     sent = _post(url + "api/dispatch", {"robot": "robot1", "tasks": "(unload robot1 block1 node11)"})
     task = sent["task"]

@@ -27,11 +27,18 @@ from robot.fleet.layout import FleetLayout
 WAREHOUSE = wm.load_map("warehouse")
 
 
-async def _exchange(port: int, raw: bytes) -> tuple[int, dict[str, str], bytes]:
+async def _exchange(port: int, raw: bytes, as_page: bool = True) -> tuple[int, dict[str, str], bytes]:
+    """One raw request; ``as_page``: with the headers the dashboard's own page would send when ``raw`` has none."""
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
     line, sep, rest = raw.partition(b"\r\n")
-    host = b"" if b"\r\nHost:" in raw else b"Host: x\r\n"
-    writer.write(line + sep + host + b"Connection: close\r\n" + rest if sep else raw)    # one response, then closed
+    added = b""
+    if as_page:
+        head = raw.partition(b"\r\n\r\n")[0].lower()
+        added += b"" if b"\r\nhost:" in head else f"Host: 127.0.0.1:{port}\r\n".encode()
+        if raw.startswith(b"POST "):      # a browser's POST from the page: its origin, and JSON
+            added += b"" if b"\r\norigin:" in head else f"Origin: http://127.0.0.1:{port}\r\n".encode()
+            added += b"" if b"\r\ncontent-type:" in head else b"Content-Type: application/json\r\n"
+    writer.write(line + sep + added + b"Connection: close\r\n" + rest if sep else raw)    # one response, then closed
     await writer.drain()
     data = await reader.read()
     writer.close()
@@ -42,14 +49,15 @@ async def _exchange(port: int, raw: bytes) -> tuple[int, dict[str, str], bytes]:
 
 
 def _post(path: str, body: bytes) -> bytes:
-    return f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Length: {len(body)}\r\n\r\n".encode() + body
+    return f"POST {path} HTTP/1.1\r\nContent-Length: {len(body)}\r\n\r\n".encode() + body
 
 
-async def served(operators: OperatorTokens | None = None) -> AsyncIterator[int]:
+async def served(operators: OperatorTokens | None = None, allow_hosts: tuple[str, ...] = ()) -> AsyncIterator[int]:
     """A dashboard on a free port over a coordinator no robot has joined; yields the port once."""
     coordinator = Coordinator(FleetLayout.of(WAREHOUSE, 2))
     hub = FleetHub(coordinator.snapshot, lambda: [])
-    server = DashboardServer(FleetSource(hub, coordinator, WAREHOUSE), "127.0.0.1", 0, operators=operators)
+    server = DashboardServer(FleetSource(hub, coordinator, WAREHOUSE), "127.0.0.1", 0, operators=operators,
+                             allow_hosts=allow_hosts)
     url = await server.start()
     assert url == f"http://127.0.0.1:{server.port}/"
     try:
@@ -184,7 +192,7 @@ def test_with_operator_tokens_an_action_without_the_right_one_gets_401_before_th
     async def go() -> None:
         async for port in served(_operators(tmp_path)):
             for path in ("/api/dispatch", "/api/cancel", "/api/beliefs"):
-                raw = f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Length: {len(body)}\r\n".encode() + auth
+                raw = f"POST {path} HTTP/1.1\r\nContent-Length: {len(body)}\r\n".encode() + auth
                 got, headers, reply = await _exchange(port, raw + b"\r\n" + body)
                 assert got == 401 and headers["www-authenticate"].startswith("Bearer")
                 assert words in json.loads(reply)["error"]
