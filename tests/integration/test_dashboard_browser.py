@@ -245,3 +245,156 @@ def test_cross_origin_page_a_form_from_another_origin_dispatches_nothing(
     with pytest.raises(urllib.error.HTTPError) as refused:
         _fleet_state(fleet_url, f"evil.example:{port}")
     assert refused.value.code == 403
+
+
+# ------------------------------------------------------------------ layout and access (issue 26)
+
+#: Every pair of map labels whose boxes meet (by more than half a pixel each way), and robot labels over a shelf.
+_OVERLAPS = """
+const shrink = (r) => ({l: r.left + 0.5, t: r.top + 0.5, r: r.right - 0.5, b: r.bottom - 0.5});
+const meet = (a, b) => a.l < b.r && b.l < a.r && a.t < b.b && b.t < a.b;
+const texts = [...document.querySelectorAll('#map text')].filter(t => t.textContent);
+const boxes = texts.map(t => shrink(t.getBoundingClientRect()));
+const out = [];
+for (let i = 0; i < texts.length; i++)
+  for (let j = i + 1; j < texts.length; j++)
+    if (meet(boxes[i], boxes[j])) out.push(texts[i].textContent + ' / ' + texts[j].textContent);
+for (const shelf of document.querySelectorAll('#map .obstacle.shelf')) {
+  const s = shrink(shelf.getBoundingClientRect());
+  texts.forEach((t, i) => {
+    if (t.classList.contains('robot-label') && meet(boxes[i], s)) out.push(t.textContent + ' / ' + shelf.id);
+  });
+}
+return out;
+"""
+
+
+def _chrome(width: int, height: int, mobile: bool = False) -> Any:
+    options = webdriver.ChromeOptions()
+    assert CHROMIUM is not None and CHROMEDRIVER is not None
+    options.binary_location = CHROMIUM
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                f"--window-size={width},{height}"):
+        options.add_argument(arg)
+    if mobile:      # a phone's screen: the layout viewport is 980 px unless the page has a viewport tag
+        options.add_experimental_option("mobileEmulation", {"deviceMetrics": {"width": width, "height": height,
+                                                                              "pixelRatio": 1}})
+    return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+
+
+def _both_robots_shown(driver: Any) -> bool:
+    return bool(driver.find_elements(By.ID, "card-robot2")) and _robot_y(driver, "robot2") == 0.0
+
+
+def test_axe_core_finds_no_serious_or_critical_violation_and_every_control_is_labelled(
+        fleet_url: str, browser: Any) -> None:
+    from axe_selenium_python import Axe
+
+    browser.get(fleet_url)
+    _wait(browser, "both robots on the page", _both_robots_shown)
+    _operate(browser, "robot1", "op-beliefs")          # a result in the live region, as an operator leaves it
+    _wait(browser, "robot1's beliefs", lambda d: "(at robot1 n00)" in _result(d))
+    axe = Axe(browser)
+    axe.inject()
+    results = axe.run()
+    bad = [(v["id"], v["impact"], [n["target"] for n in v["nodes"]][:3]) for v in results["violations"]
+           if v["impact"] in ("serious", "critical")]
+    assert bad == [], bad
+    passed = {p["id"] for p in results["passes"]}
+    assert {"color-contrast", "label", "button-name", "html-has-lang"} <= passed, passed   # axe really looked
+    unlabelled = _js(browser, "[...document.querySelectorAll('input, select, textarea, button')].filter(e => "
+                              "!e.labels?.length && !e.getAttribute('aria-label') && !e.textContent.trim())"
+                              ".map(e => e.id)")
+    assert unlabelled == []
+
+
+def test_at_400_px_wide_nothing_scrolls_sideways_and_the_cards_stack(fleet_url: str) -> None:
+    phone = _chrome(400, 800, mobile=True)
+    try:
+        phone.get(fleet_url)
+        _wait(phone, "both robots on the page", _both_robots_shown)
+        assert _js(phone, "window.innerWidth") == 400            # the viewport tag: not a 980 px page scaled down
+        assert _js(phone, "document.documentElement.scrollWidth") <= _js(phone, "document.documentElement.clientWidth")
+        one, two = (_js(phone, f"document.getElementById('card-{r}').getBoundingClientRect().toJSON()")
+                    for r in ("robot1", "robot2"))
+        assert one["left"] == two["left"] and two["top"] >= one["bottom"] and one["right"] <= 400
+        form = _js(phone, "document.getElementById('operator').getBoundingClientRect().toJSON()")
+        assert form["right"] <= 400 and form["width"] > 300
+    finally:
+        phone.quit()
+
+
+def test_labels_legend_click_to_select_zoom_text_alternative_and_live_regions(fleet_url: str, browser: Any) -> None:
+    browser.set_window_size(1366, 768)               # a laptop's screen
+    browser.get(fleet_url)
+    _wait(browser, "both robots on the page", _both_robots_shown)
+    first = float(browser.find_element(By.ID, "time").text)
+    _wait(browser, "further updates", lambda d: float(d.find_element(By.ID, "time").text) > first + 1.0)
+    # The legend's "reserved" sample survives the updates that clear and redraw the map's reservations.
+    sample = browser.find_element(By.ID, "legend-reserved")
+    assert "reservation" in (sample.get_attribute("class") or "")
+    assert "gradient" in _js(browser, "getComputedStyle(document.getElementById('legend-reserved')).backgroundImage")
+    assert browser.find_element(By.ID, "node-n00").get_attribute("data-by") == "robot1"
+    # No label covers another, and no robot's name sits on a shelf.
+    assert browser.execute_script(_OVERLAPS) == []
+    # The operator's form is on the first screen, beside the map.
+    assert _js(browser, "document.getElementById('op-dispatch').getBoundingClientRect().bottom") <= _js(
+        browser, "window.innerHeight")
+    # Clicking a robot selects it in the form.
+    assert Select(browser.find_element(By.ID, "op-robot")).first_selected_option.text == "robot1"
+    browser.find_element(By.ID, "robot-robot2").click()
+    assert Select(browser.find_element(By.ID, "op-robot")).first_selected_option.text == "robot2"
+    assert browser.find_element(By.ID, "robot-robot2").get_attribute("aria-pressed") == "true"
+    # Zoom and pan.
+    browser.find_element(By.ID, "zoom-in").click()
+    assert browser.find_element(By.ID, "map").get_attribute("data-zoom") == "1.50"
+    view_box = "document.getElementById('map').getAttribute('viewBox')"
+    before = _js(browser, view_box)
+    webdriver.ActionChains(browser).move_to_element(browser.find_element(By.ID, "map")).click_and_hold() \
+        .move_by_offset(60, 40).release().perform()
+    assert _js(browser, view_box) != before
+    browser.find_element(By.ID, "zoom-reset").click()
+    assert browser.find_element(By.ID, "map").get_attribute("data-zoom") == "1.00"
+    # The map in words, which the map's description points to.
+    assert browser.find_element(By.ID, "map").get_attribute("aria-describedby") == "map-text"
+    words = _js(browser, "document.getElementById('map-text').textContent")
+    assert "robot1: at n00, idle" in words and "robot2: at n60, idle; holds n60" in words
+    # Results are announced: the result is a live region, and a refusal says so in words, not only in red.
+    result = browser.find_element(By.ID, "op-result")
+    assert result.get_attribute("aria-live") == "polite" and result.get_attribute("role") == "status"
+    assert browser.find_element(By.ID, "alerts").get_attribute("role") == "alert"
+    browser.find_element(By.ID, "op-beliefs").click()
+    _wait(browser, "robot2's beliefs in the live region", lambda d: "(at robot2 n60)" in _result(d))
+    _operate(browser, "robot2", "op-dispatch", tasks="(fly robot2 n03)")
+    _wait(browser, "the refusal in words", lambda d: _result(d).startswith("Refused: "))
+    assert browser.find_element(By.CSS_SELECTOR, "#card-robot2 dd.status").text == "idle"     # status in words
+
+
+def test_labels_never_overlap_while_the_robot_carries_a_box_past_the_node_names(browser: Any) -> None:
+    """The forklift map, where a box waits beside node6 and is carried to node11: checked on every poll."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
+         "--view", "plain", "--realtime", "2", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        browser.get(line.split()[-1])
+        _wait(browser, "the box on the page", lambda d: d.find_elements(By.ID, "box-label-block1"))
+        assert browser.execute_script(_OVERLAPS) == []
+        _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node11)")
+        seen: set[str] = set()
+        polls = []
+
+        def done_while_watching(d: Any) -> bool:
+            seen.update(d.execute_script(_OVERLAPS))
+            polls.append(_robot_y(d, "robot1"))
+            return _task_state(d, "op-1") == "done"
+
+        _wait(browser, "op-1 done", done_while_watching)
+        assert seen == set() and len(set(polls)) > 5          # many positions seen, no label ever over another
+        assert "block1" in _js(browser, "document.getElementById('map-text').textContent")
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)

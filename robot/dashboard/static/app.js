@@ -6,9 +6,17 @@ const SVG = "http://www.w3.org/2000/svg";
 const COLOURS = ["#14a03c", "#1e5adc", "#eb7814", "#9632be", "#009696", "#8c501e"];
 const PX_PER_M = 160;
 const MARGIN_M = 0.15;
+const MAX_ZOOM = 8;
 let scene = null;
 let toPx = null;
 const colourOf = {};
+// Where labels may not go: obstacles, node squares and the labels drawn once with the scene (map units).
+let fixedRects = [];
+let shelfRects = [];
+let home = null;          // the whole map's viewBox
+let view = null;          // the part shown (zoom and pan)
+const seenFailures = new Set();
+let firstFrame = true;
 
 function el(name, attrs, parent) {
   const node = document.createElementNS(SVG, name);
@@ -24,6 +32,50 @@ function html(tag, text, cls) {
   return node;
 }
 
+// --- labels that never overlap ------------------------------------------------------------------
+// Each label tries a few places around what it names, in order, and takes the first that meets no
+// rectangle already taken; when none is free, the one that overlaps least.
+
+function overlap(a, b) {
+  const w = Math.min(a.x + a.width, b.x + b.width) - Math.max(a.x, b.x);
+  const h = Math.min(a.y + a.height, b.y + b.height) - Math.max(a.y, b.y);
+  return w > 0 && h > 0 ? w * h : 0;
+}
+
+function rectOf(box, pad) {
+  return {x: box.x - pad, y: box.y - pad, width: box.width + 2 * pad, height: box.height + 2 * pad};
+}
+
+function placeLabel(text, x, y, places, taken) {
+  let best = null;
+  for (const [dx, dy, anchor] of places) {
+    text.setAttribute("x", (x + dx).toFixed(1));
+    text.setAttribute("y", (y + dy).toFixed(1));
+    text.setAttribute("text-anchor", anchor);
+    const box = rectOf(text.getBBox(), 1);
+    const cost = taken.reduce((sum, r) => sum + overlap(box, r), 0);
+    if (best === null || cost < best.cost) best = {dx, dy, anchor, cost, box};
+    if (cost === 0) break;
+  }
+  text.setAttribute("x", (x + best.dx).toFixed(1));
+  text.setAttribute("y", (y + best.dy).toFixed(1));
+  text.setAttribute("text-anchor", best.anchor);
+  taken.push(best.box);
+  return best.box;
+}
+
+const AROUND_NODE = [[7, 15, "start"], [-7, 15, "end"], [7, -7, "start"], [-7, -7, "end"], [0, 20, "middle"],
+                     [0, -10, "middle"]];
+const AROUND_BOX = [[7, -6, "start"], [7, 12, "start"], [-7, -6, "end"], [-7, 12, "end"], [0, -9, "middle"],
+                    [0, 19, "middle"], [9, 4, "start"], [-9, 4, "end"], [14, -18, "start"], [-14, -18, "end"],
+                    [14, 26, "start"], [-14, 26, "end"]];
+const AROUND_ROBOT = [[13, -10, "start"], [-13, -10, "end"], [13, 20, "start"], [-13, 20, "end"],
+                      [0, -15, "middle"], [0, 26, "middle"], [16, 4, "start"], [-16, 4, "end"],
+                      [24, -22, "start"], [-24, -22, "end"], [24, 34, "start"], [-24, 34, "end"],
+                      [0, -30, "middle"], [0, 42, "middle"], [34, 4, "start"], [-34, 4, "end"]];
+
+// --- the scene ------------------------------------------------------------------------------------
+
 function drawScene(s) {
   scene = s;
   document.getElementById("map-name").textContent = `- ${s.name}`;
@@ -33,16 +85,21 @@ function drawScene(s) {
   const w = (Math.max(...xs) + MARGIN_M - x0) * PX_PER_M, h = (y1 - (Math.min(...ys) - MARGIN_M)) * PX_PER_M;
   toPx = (x, y) => [(x - x0) * PX_PER_M, (y1 - y) * PX_PER_M];
   const svg = document.getElementById("map");
-  svg.setAttribute("viewBox", `0 0 ${w.toFixed(0)} ${h.toFixed(0)}`);
+  home = {x: 0, y: 0, w: Math.round(w), h: Math.round(h)};
+  setView({...home});
   svg.replaceChildren();
+  el("title", {}, svg).textContent = `warehouse map: ${s.name}`;
+  svg.setAttribute("aria-label", `warehouse map: ${s.name}; its contents are listed under "The map in words"`);
+  fixedRects = [];
+  shelfRects = [];
   const obstacles = el("g", {id: "obstacles"}, svg);
+  const obstacleLabels = [];
   for (const o of s.obstacles) {
     const [left, top] = toPx(o.min_x, o.max_y), [right, bottom] = toPx(o.max_x, o.min_y);
-    el("rect", {class: `obstacle ${o.kind}`, id: `obstacle-${o.id}`, x: left, y: top, width: right - left,
-                height: bottom - top}, obstacles);
-    if (o.kind !== "wall" && right - left > 30) {
-      el("text", {class: "obstacle-label", x: left + 3, y: top + 12}, obstacles).textContent = o.id;
-    }
+    const rect = {x: left, y: top, width: right - left, height: bottom - top};
+    el("rect", {class: `obstacle ${o.kind}`, id: `obstacle-${o.id}`, ...rect}, obstacles);
+    shelfRects.push(rect);
+    if (o.kind !== "wall" && right - left > 30) obstacleLabels.push([o, left, top]);
   }
   const tracks = el("g", {id: "tracks"}, svg);
   const byId = Object.fromEntries(s.nodes.map(n => [n.id, n]));
@@ -51,15 +108,32 @@ function drawScene(s) {
     el("line", {class: "track", id: `track-${trackKey(t.a, t.b)}`, x1: ax, y1: ay, x2: bx, y2: by}, tracks);
   }
   const nodes = el("g", {id: "nodes"}, svg);
+  const taken = [];
+  const texts = [];
   for (const n of s.nodes) {
     const [x, y] = toPx(n.x, n.y);
     const g = el("g", {class: "node", id: `node-${n.id}`}, nodes);
     el("rect", {x: x - 5, y: y - 5, width: 10, height: 10}, g);
-    el("text", {x: x + 7, y: y + 15}, g).textContent = n.id;
+    taken.push({x: x - 6, y: y - 6, width: 12, height: 12});
+    texts.push([el("text", {x: x + 7, y: y + 15}, g), x, y, n.id]);
   }
+  // Obstacle labels sit inside their obstacle, at its top left; the node labels go around them.
+  for (const [o, left, top] of obstacleLabels) {
+    const text = el("text", {class: "obstacle-label", x: left + 3, y: top + 12}, obstacles);
+    text.textContent = o.id;
+    taken.push(rectOf(text.getBBox(), 1));
+  }
+  const avoid = [...taken, ...shelfRects];
+  for (const [text, x, y, id] of texts) {
+    text.textContent = id;
+    placeLabel(text, x, y, AROUND_NODE, avoid);
+  }
+  fixedRects = avoid;
   el("g", {id: "boxes"}, svg);
   el("g", {id: "robots-layer"}, svg);
+  el("g", {id: "robot-labels"}, svg);
   const select = document.getElementById("op-robot");
+  select.replaceChildren();
   s.robots.forEach((rid, i) => {
     colourOf[rid] = COLOURS[i % COLOURS.length];
     const option = html("option", rid);
@@ -70,16 +144,106 @@ function drawScene(s) {
 
 function trackKey(a, b) { return a <= b ? `${a}~${b}` : `${b}~${a}`; }
 
-function drawRobots(robots) {
+// --- zoom and pan -------------------------------------------------------------------------------
+
+function setView(v) {
+  const minW = home.w / MAX_ZOOM;
+  const w = Math.min(home.w, Math.max(minW, v.w));
+  const h = w * home.h / home.w;
+  const x = Math.min(home.x + home.w - w, Math.max(home.x, v.x));
+  const y = Math.min(home.y + home.h - h, Math.max(home.y, v.y));
+  view = {x, y, w, h};
+  const svg = document.getElementById("map");
+  svg.setAttribute("viewBox", `${x.toFixed(1)} ${y.toFixed(1)} ${w.toFixed(1)} ${h.toFixed(1)}`);
+  svg.classList.toggle("zoomed", w < home.w - 0.5);
+  svg.dataset.zoom = (home.w / w).toFixed(2);
+}
+
+function zoom(factor, cx, cy) {
+  if (!view) return;
+  const px = cx === undefined ? view.x + view.w / 2 : cx, py = cy === undefined ? view.y + view.h / 2 : cy;
+  const w = view.w / factor, h = view.h / factor;
+  setView({x: px - (px - view.x) / factor, y: py - (py - view.y) / factor, w, h});
+}
+
+function mapPoint(svg, clientX, clientY) {
+  const box = svg.getBoundingClientRect();
+  return [view.x + (clientX - box.left) / box.width * view.w, view.y + (clientY - box.top) / box.height * view.h];
+}
+
+function wireMap() {
+  const svg = document.getElementById("map");
+  document.getElementById("zoom-in").addEventListener("click", () => zoom(1.5));
+  document.getElementById("zoom-out").addEventListener("click", () => zoom(1 / 1.5));
+  document.getElementById("zoom-reset").addEventListener("click", () => setView({...home}));
+  svg.addEventListener("wheel", (e) => {           // Ctrl + wheel (and a touchpad's pinch): plain wheel scrolls the page
+    if (!e.ctrlKey || !view) return;
+    e.preventDefault();
+    const [x, y] = mapPoint(svg, e.clientX, e.clientY);
+    zoom(e.deltaY < 0 ? 1.25 : 1 / 1.25, x, y);
+  }, {passive: false});
+  let drag = null;
+  svg.addEventListener("pointerdown", (e) => {
+    if (!view || view.w >= home.w - 0.5) return;   // nothing to pan at the whole map: let the page scroll
+    drag = {x: e.clientX, y: e.clientY, view: {...view}, moved: false, id: e.pointerId};
+  });
+  svg.addEventListener("pointermove", (e) => {
+    if (!drag || e.pointerId !== drag.id) return;
+    const box = svg.getBoundingClientRect();
+    const dx = (e.clientX - drag.x) / box.width * drag.view.w, dy = (e.clientY - drag.y) / box.height * drag.view.h;
+    if (Math.abs(e.clientX - drag.x) + Math.abs(e.clientY - drag.y) > 3) {
+      if (!drag.moved) svg.setPointerCapture(drag.id);
+      drag.moved = true;
+    }
+    if (drag.moved) setView({...drag.view, x: drag.view.x - dx, y: drag.view.y - dy});
+  });
+  const end = () => { if (drag && drag.moved) svg.dataset.dragged = "1"; drag = null; };
+  svg.addEventListener("pointerup", end);
+  svg.addEventListener("pointercancel", end);
+}
+
+// --- what moves -----------------------------------------------------------------------------------
+
+function selectRobot(rid) {
+  const select = document.getElementById("op-robot");
+  select.value = rid;
+  select.dispatchEvent(new Event("change"));
+  showSelected();
+}
+
+function showSelected() {
+  const rid = document.getElementById("op-robot").value;
+  for (const g of document.querySelectorAll("#robots-layer .robot")) {
+    g.classList.toggle("selected", g.dataset.robot === rid);
+    g.setAttribute("aria-pressed", g.dataset.robot === rid ? "true" : "false");
+  }
+}
+
+function robotMarker(rid, layer) {
+  const g = el("g", {class: "robot", id: `robot-${rid}`, role: "button", tabindex: "0",
+                     "aria-label": `${rid}: select it in the operator's form`}, layer);
+  g.dataset.robot = rid;
+  el("circle", {r: 11, fill: colourOf[rid] || "#444"}, g);
+  el("line", {x1: 0, y1: 0, x2: 16, y2: 0, class: "heading"}, g);
+  const pick = () => {
+    const svg = document.getElementById("map");
+    if (svg.dataset.dragged) { delete svg.dataset.dragged; return; }   // the end of a pan, not a click
+    selectRobot(rid);
+  };
+  g.addEventListener("click", pick);
+  g.addEventListener("keydown", (e) => {
+    if (e.key === "Enter" || e.key === " ") { e.preventDefault(); selectRobot(rid); }
+  });
+  el("text", {class: "robot-label", id: `robot-label-${rid}`}, document.getElementById("robot-labels"))
+    .textContent = rid;
+  return g;
+}
+
+function drawRobots(robots, taken) {
   const layer = document.getElementById("robots-layer");
   for (const [rid, r] of Object.entries(robots)) {
-    let g = document.getElementById(`robot-${rid}`);
-    if (!g) {
-      g = el("g", {class: "robot", id: `robot-${rid}`}, layer);
-      el("circle", {r: 11, fill: colourOf[rid] || "#444"}, g);
-      el("line", {x1: 0, y1: 0, x2: 16, y2: 0, class: "heading"}, g);
-      el("text", {x: 13, y: -10, fill: colourOf[rid] || "#444"}, g).textContent = rid;
-    }
+    const g = document.getElementById(`robot-${rid}`) || robotMarker(rid, layer);
+    const label = document.getElementById(`robot-label-${rid}`);
     if (r.x === null || r.x === undefined) { g.classList.add("lost"); continue; }
     g.classList.toggle("lost", !!r.lost);
     const [x, y] = toPx(r.x, r.y);
@@ -88,22 +252,32 @@ function drawRobots(robots) {
     g.dataset.y = r.y.toFixed(3);
     g.dataset.heading = (r.heading_deg || 0).toFixed(1);
     g.querySelector("line").setAttribute("transform", `rotate(${-(r.heading_deg || 0)})`);
+    placeLabel(label, x, y, AROUND_ROBOT, taken);
   }
+  showSelected();
 }
 
-function drawBoxes(boxes) {
+function drawBoxes(boxes, taken) {
   const layer = document.getElementById("boxes");
   layer.replaceChildren();
+  const labels = [];
   for (const [id, b] of Object.entries(boxes)) {
     const [x, y] = toPx(b.x, b.y);
     const dx = b.place ? 12 : 0;    // a box on a place sits beside its node, as the shelf or ramp holds it
     el("rect", {class: "box", id: `box-${id}`, x: x + dx - 5, y: y - 5, width: 10, height: 10}, layer);
-    el("text", {class: "box-label", x: x + dx + 7, y: y - 6}, layer).textContent = id;
+    taken.push({x: x + dx - 6, y: y - 6, width: 12, height: 12});
+    labels.push([id, x + dx, y]);
+  }
+  for (const [id, x, y] of labels) {
+    const text = el("text", {class: "box-label", id: `box-label-${id}`}, layer);
+    text.textContent = id;
+    placeLabel(text, x, y, AROUND_BOX, taken);
   }
 }
 
 function drawReservations(reserved) {
-  for (const node of document.querySelectorAll(".reserved")) {
+  // Only the map's own elements: the legend's sample keeps its look.
+  for (const node of document.querySelectorAll("#map .reserved")) {
     node.classList.remove("reserved");
     (node.querySelector("rect") || node).removeAttribute("style");
     delete node.dataset.by;
@@ -120,21 +294,59 @@ function drawReservations(reserved) {
   }
 }
 
+// --- the map in words (its text alternative) -----------------------------------------------------
+
+function robotStatus(r) {
+  if (r.lost) return "lost";
+  if (r.waiting && r.waiting.length) return `waiting for ${r.waiting.join(", ")}`;
+  if (r.task) return r.steps ? `working on ${r.task}, step ${r.step} of ${r.steps}` : `working on ${r.task}`;
+  return "idle";
+}
+
+function drawMapText(snap) {
+  const lines = [];
+  for (const [rid, r] of Object.entries(snap.robots || {})) {
+    const held = (snap.reserved || {})[rid] || [];
+    lines.push(`${rid}: at ${r.at || "?"}, ${robotStatus(r)}${r.holding ? ", holding " + r.holding : ""}` +
+               (held.length ? `; holds ${held.join(", ")}` : ""));
+  }
+  for (const [id, b] of Object.entries(snap.boxes || {})) {
+    lines.push(`${id}: ${b.place ? "at " + b.place : b.carried_by ? "carried by " + b.carried_by : "on the floor"}`);
+  }
+  fillIfChanged("map-text", lines, t => html("li", t));
+}
+
+function fillIfChanged(id, texts, make) {
+  const list = document.getElementById(id);
+  const key = texts.join("\n");
+  if (list.dataset.text === key) return;       // unchanged: a screen reader is not told it again
+  list.dataset.text = key;
+  list.replaceChildren(...texts.map(make));
+}
+
+// --- cards and lists ------------------------------------------------------------------------------
+
 function card(rid) {
   let c = document.getElementById(`card-${rid}`);
   if (c) return c;
   c = html("div", undefined, "card");
   c.id = `card-${rid}`;
   c.style.setProperty("--colour", colourOf[rid] || "#444");
-  c.appendChild(html("h3", rid));
+  const title = html("h3", rid);
+  title.id = `card-title-${rid}`;
+  c.setAttribute("role", "region");
+  c.setAttribute("aria-labelledby", title.id);
+  c.appendChild(title);
   const dl = html("dl");
-  for (const field of ["at", "task", "step", "pob", "queue", "waiting", "jobs"]) {
+  for (const field of ["status", "at", "task", "step", "pob", "queue", "waiting", "jobs"]) {
     dl.appendChild(html("dt", field));
     const dd = html("dd", "-", field);
     dl.appendChild(dd);
   }
   c.appendChild(dl);
   const plan = html("ol", undefined, "plan");
+  plan.tabIndex = 0;
+  plan.setAttribute("aria-label", `${rid}'s plan`);
   c.appendChild(plan);
   document.getElementById("robots").appendChild(c);
   return c;
@@ -144,6 +356,8 @@ function drawCards(robots) {
   for (const [rid, r] of Object.entries(robots)) {
     const c = card(rid);
     const set = (cls, text) => { c.querySelector(`dd.${cls}`).textContent = text; };
+    c.classList.toggle("lost", !!r.lost);
+    set("status", robotStatus(r));
     set("at", `${r.at || "?"}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (gone)" : ""}`);
     set("task", r.task || "-");
     set("step", r.steps ? `${r.step}/${r.steps} ${r.doing || ""}` : "-");
@@ -175,23 +389,42 @@ function drawLists(snap) {
     return tr;
   }));
   fillList("failures", snap.failures.slice().reverse(), f => {
-    const li = html("li", `[${f.time_s} s] ${f.task} at ${f.robot}: ${f.reason}`, "failure");
+    const li = html("li", `[${f.time_s} s] failed: ${f.task} at ${f.robot}: ${f.reason}`, "failure");
     if (f.diagnosis) li.appendChild(html("span", `diagnosis: ${f.diagnosis}`, "diagnosis"));
     return li;
   });
   fillList("messages", snap.messages.slice().reverse(), m => html("li", m));
   fillList("events", snap.events.slice().reverse(), e => html("li", e));
+  announceFailures(snap.failures || []);
+}
+
+function announceFailures(failures) {
+  // Each failure is announced once (role=alert), the newest shown; those of the first frame are old news.
+  const fresh = [];
+  for (const f of failures) {
+    const key = `${f.time_s}|${f.robot}|${f.task}`;
+    if (!seenFailures.has(key)) { seenFailures.add(key); fresh.push(f); }
+  }
+  if (fresh.length && !firstFrame) {
+    const f = fresh[fresh.length - 1];
+    document.getElementById("alerts").textContent = `Failure at ${f.time_s} s: ${f.task} at ${f.robot}: ${f.reason}`;
+  }
 }
 
 function apply(snap) {
   if (!scene) return;
   document.getElementById("time").textContent = snap.time_s.toFixed(1);
   drawReservations(snap.reserved || {});
-  drawBoxes(snap.boxes || {});
-  drawRobots(snap.robots || {});
+  const taken = [...fixedRects];
+  drawBoxes(snap.boxes || {}, taken);
+  drawRobots(snap.robots || {}, [...taken, ...shelfRects]);
   drawCards(snap.robots || {});
   drawLists(snap);
+  drawMapText(snap);
+  firstFrame = false;
 }
+
+// --- the operator's requests ---------------------------------------------------------------------
 
 async function operator(path, body) {
   const out = document.getElementById("op-result");
@@ -211,7 +444,7 @@ async function operator(path, body) {
   } catch (err) {
     out.className = "error";
     out.dataset.outcome = "error";
-    out.textContent = String(err.message || err);
+    out.textContent = `Refused: ${String(err.message || err)}`;
   }
 }
 
@@ -222,6 +455,10 @@ function wire() {
   document.getElementById("op-cancel").addEventListener("click", () =>
     operator("/api/cancel", {robot: robot(), id: document.getElementById("op-id").value.trim()}));
   document.getElementById("op-beliefs").addEventListener("click", () => operator("/api/beliefs", {robot: robot()}));
+  document.getElementById("op-robot").addEventListener("change", showSelected);
+  for (const id of ["failures", "messages", "events"]) document.getElementById(id).tabIndex = 0;
+  document.getElementById("op-result").tabIndex = 0;
+  wireMap();
 }
 
 async function main() {
