@@ -107,7 +107,10 @@ def origin_refusal(origin: str | None, host: str, tokens: bool) -> str | None:
         return ("forbidden: expected an Origin header of this dashboard (its page sends one); a client without one "
                 "needs an operator token, and this dashboard has no operators' tokens (--dashboard-token-file)")
     mine = split_host(host)
-    parts = urlsplit(origin.strip()) if origin.strip() != "null" else None
+    try:
+        parts = urlsplit(origin.strip()) if origin.strip() != "null" else None
+    except ValueError:                       # such as an unclosed IPv6 bracket
+        parts = None
     theirs = None
     if parts is not None and parts.scheme in ("http", "https") and parts.netloc and not parts.path:
         theirs = split_host(parts.netloc)

@@ -85,7 +85,8 @@ def test_form_post_a_body_that_is_not_declared_json_is_403(content_type: str | N
 
 @pytest.mark.parametrize("origin", [
     "http://127.0.0.1:1", "http://evil.example", "null", "https://127.0.0.1", "http://127.0.0.1",
-    "http://localhost:{port}", "ftp://127.0.0.1:{port}", "http://127.0.0.1:{port}/path",
+    "http://localhost:{port}", "ftp://127.0.0.1:{port}", "http://127.0.0.1:{port}/path", "http://[::1",
+    "http://127.0.0.1:{port}@evil.example", "",
 ])
 def test_cross_origin_an_operators_request_from_another_origin_is_403(origin: str) -> None:
     async def go() -> None:
