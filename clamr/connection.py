@@ -179,7 +179,6 @@ class Connection:
         self._ours = _Ledger(remembered_ids)  # requests we sent: the peer owes us replies
         self._theirs = _Ledger(remembered_ids)  # requests the peer sent: we owe replies
         self._lines_received = 0
-        self._closed_reported = False
 
     # ----------------------------------------------------------------- inspection
 
@@ -228,7 +227,6 @@ class Connection:
             item = self._lines.next_line()
             if item is None:
                 if self._lines.at_eof:
-                    self._closed_reported = True
                     return ConnectionClosed()
                 return NEED_DATA
             self._lines_received += 1

@@ -196,14 +196,6 @@ class WarehouseMap:
         known = [r.id for r in self.robots]
         raise MapLookupError(f"map {self.name!r}", f"expected a robot among {known}, found {robot_id!r}")
 
-    def bounds_m(self) -> tuple[float, float, float, float]:
-        """(min_x, min_y, max_x, max_y) around every node and obstacle."""
-        xs = [n.x_m for n in self.nodes.values()]
-        ys = [n.y_m for n in self.nodes.values()]
-        for o in self.obstacles:
-            xs += [o.min_x_m, o.max_x_m]
-            ys += [o.min_y_m, o.max_y_m]
-        return min(xs), min(ys), max(xs), max(ys)
 
 
 def _natural_key(name: str) -> tuple[str, int, str]:

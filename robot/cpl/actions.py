@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from clamr import Message, Symbol, Value
+from clamr import Message, Symbol
 
 from ..errors import ActionNotPossibleError, BadActionError, NoRouteError
 from ..lpl.heading import turn_left, turn_right, turns_between
@@ -239,8 +239,3 @@ def _prepare_cargo(action: Action, world: WorldModel, gripper_holding: bool) -> 
     order = PobOrder(PUTDOWN, pose.node, pose.node, pose.heading, 0, block=world.holding.lower())
     return Prepared(StepPobs(("PUTDOWN", world.holding), 0, (order,), pose),
                     ("!PUTDOWN", robot, world.holding, pose.node.upper()))
-
-
-def action_value(action: Action) -> Value:
-    """The action's name as it goes back in an outcome, lower case."""
-    return Symbol(action.name.lower())

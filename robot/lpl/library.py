@@ -178,11 +178,6 @@ class PlanLibrary:
         self.save()
         return entry
 
-    def forget(self, entry: LibraryEntry) -> None:
-        """Drop a plan (e.g. one whose execution failed for reasons the plan caused)."""
-        if self._entries.pop(entry.key, None) is not None:
-            self.save()
-
     def save(self) -> None:
         """Write the library to its file (no-op for an in-memory library)."""
         if self.path is None:

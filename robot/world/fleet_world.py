@@ -35,7 +35,7 @@ import pymunk
 from robot.errors import FleetError
 from robot.world.body import CAT_BOX, CAT_HELD, CAT_OBSTACLE, CAT_ROBOT, SENSED, KheperaBody
 from robot.world.cargo import Box
-from robot.world.gripper import Gripper, GripperReading
+from robot.world.gripper import Gripper
 from robot.world.interface import IR_COUNT, US_COUNT
 from robot.world.khepera import IR_RANGE_M, US_PERIOD_S, US_RANGE_M
 from robot.world.noise import Noise
@@ -202,9 +202,6 @@ class FleetWorld(World):
                 m.ranges[IR_COUNT + j] = range_reading(self.space, m.noise, pose, "us", j, m.sees)
                 m.sonar_step[j] = self.steps
         return m.ranges
-
-    def gripper_of(self, m: Member) -> GripperReading:
-        return m.gripper.reading()
 
     # --- the truck, the place sensors and the operator ----------------------------------
     def survey(self) -> None:

@@ -51,10 +51,6 @@ class Canvas:
         self.fill_rect(left, top, left + width, bottom, rgb)
         self.fill_rect(right - width, top, right, bottom, rgb)
 
-    def pixel(self, x: int, y: int) -> RGB:
-        i = (y * self.width + x) * 3
-        return self.pixels[i], self.pixels[i + 1], self.pixels[i + 2]
-
     def polyline(self, points: Sequence[Point], rgb: RGB, width: int = 2) -> None:
         """A line ``width`` pixels thick through ``points``: a square brush stamped along each segment."""
         half = width / 2
