@@ -11,10 +11,6 @@ and the robot's error types (:class:`CommsError`, :class:`ReplyTimeoutError`).
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import fcntl
-import struct
-import termios
 from dataclasses import dataclass
 
 from clamr import (
@@ -29,13 +25,14 @@ from clamr import (
     Sequence,
 )
 from clamr.aio import ClamrClient, ClamrStream, Direction
+from clamr.aio.stream import ByteReader
 from clamr.aio.tls import tls_failure
 from clamr.connection import Event
 
 from ..errors import CommsError, ReplyTimeoutError
 from .log import MessageLog
 
-__all__ = ["Peer", "Incoming", "LinkLostError"]
+__all__ = ["Peer", "Incoming", "LinkLostError", "ReadRecord"]
 
 
 class LinkLostError(CommsError):
@@ -52,6 +49,33 @@ class Incoming:
 
     message: AnyMessage | ProtocolViolation
     peer: Peer
+
+
+class ReadRecord:
+    """The connection's reader, recording what it read: how many reads returned bytes, and when the last did.
+
+    It stands between the CLAMR stream and the asyncio reader and passes
+    every read through unchanged.  Whoever judges a peer by its silence
+    (the fleet's leases) compares :attr:`reads` before and after letting
+    the event loop turn: a peer whose bytes were waiting anywhere (in the
+    kernel, in the asyncio reader) has been read in between, one that was
+    silent has not.  Nothing here peeks at the asyncio reader's internals
+    or at the socket, so it behaves the same on every platform.
+    """
+
+    def __init__(self, reader: ByteReader) -> None:
+        self._reader = reader
+        #: Reads that returned bytes so far (end of stream is no read).
+        self.reads = 0
+        #: The event loop's time of the last read that returned bytes; None before the first.
+        self.last_read_at: float | None = None
+
+    async def read(self, n: int = -1) -> bytes:
+        data = await self._reader.read(n)
+        if data:
+            self.reads += 1
+            self.last_read_at = asyncio.get_running_loop().time()
+        return data
 
 
 class Peer:
@@ -76,6 +100,9 @@ class Peer:
         self.messages_in = 0
         #: Messages put in the inbox so far (its reader compares it with what it has taken out).
         self.messages_queued = 0
+        #: What this connection's reader has read (see :class:`ReadRecord`).
+        self.record = ReadRecord(stream.reader)
+        stream.reader = self.record
         stream.observer = self._observe
         self.client = ClamrClient(stream, keepalive_s=None, on_incoming=self._incoming)
 
@@ -110,28 +137,6 @@ class Peer:
         if self.inbox is not None and isinstance(event, (Message, Sequence, Conditional, ProtocolViolation)):
             self.inbox.put_nowait(Incoming(event, self))
             self.messages_queued += 1
-
-    def unread_bytes(self) -> int:
-        """Bytes the peer has sent that are not messages yet: in the kernel's socket buffer, the stream's, a line.
-
-        A peer that seems silent may only be unread: a busy event loop reads
-        one connection's whole backlog before the next connection's turn
-        comes.  Whoever judges a peer by its silence (the fleet's leases)
-        asks this first.
-        """
-        if self.closed:
-            return 0            # what is left (half a line of a peer cut for slowness) will never be a message
-        stream = self.client.stream
-        held = stream.connection.buffered_bytes
-        # asyncio.StreamReader keeps what the transport read in ``_buffer`` and offers no public size of it.
-        held += len(getattr(stream.reader, "_buffer", b""))
-        sock = stream.writer.get_extra_info("socket")
-        if sock is not None:                    # an in-memory stream has none
-            with contextlib.suppress(OSError, ValueError):
-                fd = sock.fileno()
-                if fd >= 0:
-                    held += struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0\0\0\0"))[0]
-        return held
 
     async def send(self, message: AnyMessage) -> None:
         """Write one message (raises CommsError when the link is down)."""

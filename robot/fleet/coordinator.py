@@ -54,6 +54,8 @@ __all__ = ["Coordinator", "CoordinatorConfig", "RobotRecord", "PLANNING_MODES"]
 PLANNING_MODES = ("individual", "joint")
 #: Longest a task may take, in wall seconds, before the coordinator stops waiting for its answer.
 _TASK_TIMEOUT_S = 3600.0
+#: Turns of the event loop a suspected robot's reader gets to read what is waiting before its silence counts.
+_SETTLE_TURNS = 4
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,8 @@ class Coordinator:
         self._tasks: set[asyncio.Task[None]] = set()
         self._handler: asyncio.Task[None] | None = None
         self._handled: dict[Peer, int] = {}         # messages taken from the inbox, per connection (the leases)
+        self._suspects: set[str] = set()            # robots whose silence is being confirmed
+        self._changed = asyncio.Condition()         # notified after each message handled and each lapse
         #: The tasks robots failed, with their reasons (and a diagnosis, where the robot sent one).
         self.failures: deque[dict[str, Any]] = deque(maxlen=50)
 
@@ -222,21 +226,41 @@ class Coordinator:
         too: a starved coordinator reads one robot's whole backlog, and
         handles it, before the next robot's turn comes, so a robot that
         spoke as early as the others can look seconds behind them.  Silence
-        is therefore judged only on what has been read: a robot with
-        messages still in the inbox or bytes still unread is not silent.
+        is therefore judged only on what has been read: a robot that looks
+        silent is suspected, the event loop is let turn so that every
+        connection's reader reads what is waiting for it, and the robot
+        lapses only if its reader read nothing in between and nothing of it
+        is left in the inbox.
         """
         if self.retiring:
             return
         for record in list(self.live()):
-            if self.heard_s - record.last_seen_s > self.config.lease_s and not self._unheard(record):
-                await self._lose(record)
+            if record.id not in self._suspects and self._overdue(record) and not self._unhandled(record):
+                assert record.peer is not None
+                self._suspects.add(record.id)
+                self._spawn(self._confirm_silence(record, record.peer.record.reads))
 
-    def _unheard(self, record: RobotRecord) -> bool:
-        """Whether ``record``'s robot has said more than the coordinator has handled (queued or unread)."""
+    def _overdue(self, record: RobotRecord) -> bool:
+        return self.heard_s - record.last_seen_s > self.config.lease_s
+
+    def _unhandled(self, record: RobotRecord) -> bool:
+        """Whether ``record``'s robot has messages in the inbox the coordinator has not handled yet."""
         peer = record.peer
-        if peer is None:
-            return False
-        return peer.messages_queued > self._handled.get(peer, 0) or peer.unread_bytes() > 0
+        return peer is not None and peer.messages_queued > self._handled.get(peer, 0)
+
+    async def _confirm_silence(self, record: RobotRecord, reads: int) -> None:
+        """Lapse a suspected robot once every reader has had its turn, unless its own reader read since."""
+        try:
+            # A turn of the loop polls every socket; the next runs the readers woken by it; one more for margin.
+            for _ in range(_SETTLE_TURNS):
+                await asyncio.sleep(0)
+            peer = record.peer
+            if (peer is None or record.lost_at_s is not None or self.retiring or peer.record.reads != reads
+                    or self._unhandled(record) or not self._overdue(record)):
+                return
+            await self._lose(record)
+        finally:
+            self._suspects.discard(record.id)
 
     async def on_box(self, box: str, place: str | None, arrived: bool = False) -> None:
         """The place sensors: ``box`` came to rest on ``place`` (None: it left its place)."""
@@ -293,6 +317,20 @@ class Coordinator:
                     self.say(f"ignored a message from {incoming.peer.name}: {exc}")
             except CommsError as exc:     # the robot went while it was being answered: its lease decides
                 self.say(f"could not answer {incoming.peer.name}: {exc}")
+            await self._notify()
+
+    async def _notify(self) -> None:
+        async with self._changed:
+            self._changed.notify_all()
+
+    async def until(self, condition: Callable[[], bool]) -> None:
+        """Return once ``condition()`` holds, checked after each message handled and each lease lapsed.
+
+        For whoever must see the coordinator's state move (a test, an
+        operator's script) without guessing how long that takes.
+        """
+        async with self._changed:
+            await self._changed.wait_for(condition)
 
     async def _refuse(self, peer: Peer, message: Message, reason: str, code: str = "bad-request") -> None:
         try:
@@ -642,6 +680,7 @@ class Coordinator:
                 self.say(f"{task.id} goes back to the contract net once {task.box} is on {task.source} again")
             else:
                 self.say(f"{task.id} goes back to the contract net")
+        await self._notify()
 
     # --- for views ---------------------------------------------------------------------
     def snapshot(self) -> dict[str, Any]:

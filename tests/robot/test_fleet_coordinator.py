@@ -74,10 +74,7 @@ def test_an_announced_box_goes_to_the_cheapest_offer_and_the_other_is_told() -> 
         await robots["robot2"].send(acknowledge(task, id="a-1"))
         await robots["robot2"].send(Message(Performative.INFORM, action="TASK", sender="robot2", id="d-1",
                                             in_reply_to=task.id, params={"status": Symbol("done")}))
-        for _ in range(100):
-            if coordinator.dispatcher.tasks["t1"].state == "done":
-                break
-            await asyncio.sleep(0.01)
+        await asyncio.wait_for(coordinator.until(lambda: coordinator.dispatcher.tasks["t1"].state == "done"), 10)
         assert coordinator.dispatcher.tasks["t1"].state == "done" and coordinator.robots["robot2"].tasks_done == 1
 
     run(body)
@@ -128,10 +125,11 @@ def test_a_silent_robot_loses_its_lease_its_route_and_its_task() -> None:
         assert coordinator.robots["robot1"].lost_at_s is None
         # robot2 keeps reporting; robot1 has gone quiet.
         await robots["robot2"].send(speech.status({"time-s": 4.0, "at": "n60"}, sender="robot2"))
-        await asyncio.sleep(0.05)
+        await asyncio.wait_for(coordinator.until(lambda: coordinator.robots["robot2"].last_seen_s == 4.0), 10)
         assert not waiting.done() and coordinator.robots["robot1"].lost_at_s is None
         await robots["robot2"].send(speech.status({"time-s": 5.5, "at": "n60"}, sender="robot2"))
-        await asyncio.sleep(0.05)                         # robot1 last heard at 0.0: past the 5 s lease
+        # robot1 last heard at 0.0: past the 5 s lease
+        await asyncio.wait_for(coordinator.until(lambda: coordinator.robots["robot1"].lost_at_s is not None), 10)
         assert coordinator.robots["robot1"].lost_at_s == 5.5
         assert (await asyncio.wait_for(waiting, 10)).action_name == "RESERVE"
         refused = await robots["robot1"].request(speech.reserve("x3", ["n00"], [], id="v-3", sender="robot1"))
@@ -199,7 +197,8 @@ def test_a_lost_robots_box_back_on_the_truck_is_announced_again_when_it_arrives(
         await robots["robot2"].send(acknowledge(task, id="a-1"))
         await coordinator.on_box("box1", None)                  # robot2 picked it up ...
         await robots["robot1"].send(speech.status({"time-s": 6.0, "at": "n00"}, sender="robot1"))
-        await asyncio.sleep(0.05)                                # ... and went silent: its lease lapses
+        # ... and went silent: its lease lapses
+        await asyncio.wait_for(coordinator.until(lambda: coordinator.robots["robot2"].lost_at_s is not None), 10)
         assert coordinator.robots["robot2"].lost_at_s == 6.0
         assert coordinator.dispatcher.tasks["t1"].state == "held"   # box1 is on its way back to the ramp
         await coordinator.on_box("box1", "n66", arrived=True)    # the truck brings it again
