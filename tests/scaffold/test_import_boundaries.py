@@ -197,3 +197,16 @@ def test_relative_imports_resolve_against_the_right_package(tmp_path: Path) -> N
         "__init__.py": ["robot.lpl.job", "robot.errors"],
         "job.py": ["robot.bbl", "robot.lpl.pose"],
     }
+
+
+def test_the_workstation_package_leaves_its_test_harness_unloaded() -> None:
+    """A server that imports ``workstation`` never loads workstation.testing; a test still finds its names there."""
+    import subprocess
+    import sys
+
+    script = ("import sys, workstation\n"
+              "assert 'workstation.testing' not in sys.modules, 'imported with the package'\n"
+              "from workstation import running_workstation, start_workstation_process\n"
+              "assert 'workstation.testing' in sys.modules\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 0, done.stderr

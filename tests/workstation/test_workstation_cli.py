@@ -74,7 +74,8 @@ def test_listening_line_then_plans_and_a_readable_request_log(tmp_path: Path) ->
         answer = client.receive()
         assert answer.param("steps") == 4
         client.close()
-        time.sleep(0.2)
+        logged = re.compile(r"robot1 r1-7 \(unload robot1 block1 node11\) embedded 4 steps \d+\.\d ms")
+        eventually(lambda: logged.search(ws.stderr_text()) is not None)    # the line once the server wrote it
         log = ws.stderr_text()
     assert re.search(r"robot1 r1-7 \(unload robot1 block1 node11\) embedded 4 steps \d+\.\d ms", log), log
 
