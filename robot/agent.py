@@ -30,6 +30,7 @@ from .lpl.library import PlanLibrary
 from .lpl.onboard import OnboardPlanner, ShopValidator
 from .lpl.provider import WorkstationPlanner
 from .lpl.terms import Atom
+from .stopping import cancel_and_wait
 from .world import NoiseConfig, World, WorldConfig
 
 __all__ = ["AgentConfig", "RobotAgent", "JobOutcome"]
@@ -185,9 +186,7 @@ class RobotAgent:
             )
             stopper.cancel()
             if getter not in done:
-                getter.cancel()
-                with suppress(asyncio.CancelledError):
-                    await getter
+                await cancel_and_wait([getter])
                 if not done and not self.cpl.waiting:
                     return  # idle for idle_exit_s with nothing pending
                 continue
@@ -195,11 +194,7 @@ class RobotAgent:
             on_outcome(await self.run_job(job.tasks, job))
 
     async def close(self) -> None:
-        for task in (self._dispatcher, self._connector):
-            if task is not None:
-                task.cancel()
-                with suppress(asyncio.CancelledError, Exception):
-                    await task
+        await cancel_and_wait([self._dispatcher, self._connector])
         if self.server is not None:
             await self.server.close()
         if self.link is not None:

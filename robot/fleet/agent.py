@@ -12,7 +12,6 @@ standing still, so that the world's time goes on for the other robots.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import itertools
 import sys
 from collections.abc import Coroutine, Sequence
@@ -40,6 +39,7 @@ from ..lpl.provider import WorkstationPlanner
 from ..lpl.request import PlanRequest
 from ..lpl.terms import Atom, Step, format_atom
 from ..lpl.translate import StepPobs
+from ..stopping import cancel_and_wait
 from ..world.remote import RemoteInterface
 from . import speech
 from .layout import FleetLayout
@@ -316,10 +316,7 @@ class FleetMember:
             await self.cpl.handle(incoming)
 
     async def close(self) -> None:
-        for task in [*self._tasks, *([self._dispatcher] if self._dispatcher else [])]:
-            task.cancel()
-            with contextlib.suppress(BaseException):
-                await task
+        await cancel_and_wait([*self._tasks, self._dispatcher])
         self.remote.close()
         if self.peer is not None:
             await self.peer.close()

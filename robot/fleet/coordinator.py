@@ -43,6 +43,7 @@ from ..comms import Incoming, MessageLog, Peer, PeerServer, WorkstationLink
 from ..comms.link import LinkConfig
 from ..errors import CommsError, FleetError
 from ..lpl.terms import Atom, format_atom
+from ..stopping import cancel_and_wait
 from . import speech
 from .dispatch import Award, Dispatcher, Task
 from .joint import JointTask, arrival_signal, joint_problem, split_plan
@@ -128,7 +129,7 @@ class Coordinator:
         self._handler: asyncio.Task[None] | None = None
         self._handled: dict[Peer, int] = {}         # messages taken from the inbox, per connection (the leases)
         self._suspects: set[str] = set()            # robots whose silence is being confirmed
-        self._changed = asyncio.Condition()         # notified after each message handled and each lapse
+        self._changed = asyncio.Condition()         # notified after each message handled, task answered, lapse
         #: The tasks robots failed, with their reasons (and a diagnosis, where the robot sent one).
         self.failures: deque[dict[str, Any]] = deque(maxlen=50)
 
@@ -140,13 +141,7 @@ class Coordinator:
         return bound
 
     async def close(self) -> None:
-        for task in [*self._tasks, *([self._handler] if self._handler else [])]:
-            task.cancel()
-        for task in [*self._tasks, *([self._handler] if self._handler else [])]:
-            try:
-                await task
-            except (asyncio.CancelledError, Exception):  # noqa: S110 - shutting down: nothing left to report to
-                pass
+        await cancel_and_wait([*self._tasks, self._handler])
         if self.server is not None:
             await self.server.close()
 
@@ -324,7 +319,7 @@ class Coordinator:
             self._changed.notify_all()
 
     async def until(self, condition: Callable[[], bool]) -> None:
-        """Return once ``condition()`` holds, checked after each message handled and each lease lapsed.
+        """Return once ``condition()`` holds, checked after each message handled, task answered and lease lapsed.
 
         For whoever must see the coordinator's state move (a test, an
         operator's script) without guessing how long that takes.
@@ -488,6 +483,7 @@ class Coordinator:
         elif record.joint:
             self._next_joint(record)
         await self._contract_net()
+        await self._notify()
 
     # --- scenario and joint planning ---------------------------------------------------
     async def _next_scenario_task(self, record: RobotRecord) -> None:

@@ -35,6 +35,7 @@ from clamr import request
 
 from ..errors import FleetError
 from ..lpl.terms import Atom
+from ..stopping import cancel_and_wait
 from ..world.server import DEFAULT_PERIOD_S
 from ..world.truck import manifest as truck_manifest
 from . import speech
@@ -496,11 +497,7 @@ class _Run:
             await asyncio.gather(*(c.proc.wait() for c in running))
 
     async def close(self) -> None:
-        for task in self._tasks:
-            task.cancel()
-        for task in self._tasks:
-            with contextlib.suppress(BaseException):
-                await task
+        await cancel_and_wait(self._tasks)
         if self._writer is not None:
             self._writer.close()
         await self.coordinator.close()

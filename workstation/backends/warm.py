@@ -238,10 +238,10 @@ class WorkerPool:
 
     async def close(self) -> None:
         self._closed = True
-        for task in list(self._replacing):
+        # What each replacement ended with is nobody's concern now; a cancellation of close() itself passes.
+        replacing = list(self._replacing)
+        for task in replacing:
             task.cancel()
-        for task in list(self._replacing):
-            with contextlib.suppress(BaseException):
-                await task
+        await asyncio.gather(*replacing, return_exceptions=True)
         await asyncio.gather(*(w.stop() for w in list(self._all)), return_exceptions=True)
         self._all.clear()
