@@ -38,8 +38,8 @@ def one(robots: int, boxes: int, dashboard: bool) -> dict[str, float]:
     import psutil
 
     import warehouse_maps as wm
-    from robot.dashboard.fleet import fleet_dashboard
     from robot.fleet.coordinator import Coordinator
+    from robot.fleet.dashboard import fleet_dashboard
     from robot.fleet.hub import FleetHub
     from robot.fleet.runner import FleetConfig, run_fleet
 

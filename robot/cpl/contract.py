@@ -28,9 +28,9 @@ from clamr import Message, Performative, acknowledge, to_plain
 
 from ..comms.peer import Incoming, Peer
 from ..errors import BadTaskError, CommsError, FleetError, LplError
-from ..fleet import speech
-from ..fleet.layout import FleetLayout
 from ..lpl.world_model import WorldModel
+from . import fleet_speech as speech
+from .fleet_layout import FleetLayout
 from .jobs import Job, JobOrigin
 from .reservations import RouteReservations
 from .tasks import read_tasks

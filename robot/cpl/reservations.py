@@ -28,10 +28,10 @@ from clamr import Message
 from ..bbl import BehaviourLayer
 from ..comms.peer import Peer
 from ..errors import CommsError, JobCancelledError, LplError
-from ..fleet import speech
-from ..fleet.reservations import track_key
 from ..lpl.layer import LocalPlanningLayer, PlanOutcome
 from ..lpl.pobs import FOLLOW_LINE, PobOrder
+from . import fleet_speech as speech
+from .fleet_speech import track_key
 
 __all__ = ["RouteReservations", "WaitRecord"]
 

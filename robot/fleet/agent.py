@@ -24,8 +24,10 @@ from ..bbl import BehaviourLayer
 from ..bbl.status import ReactiveStop
 from ..comms import Incoming, LinkConfig, MessageLog, Peer, WorkstationLink, parse_address
 from ..cpl import CooperativePlanningLayer, Job
+from ..cpl import fleet_speech as speech
 from ..cpl.complex import kind_of
 from ..cpl.contract import ContractNet
+from ..cpl.fleet_layout import FleetLayout
 from ..cpl.outcome import Outcome, answer_for
 from ..cpl.reservations import RouteReservations
 from ..errors import CommsError, RobotError
@@ -41,8 +43,6 @@ from ..lpl.terms import Atom, Step, format_atom
 from ..lpl.translate import StepPobs
 from ..stopping import cancel_and_wait
 from ..world.remote import RemoteInterface
-from . import speech
-from .layout import FleetLayout
 from .member import MemberConfig
 
 __all__ = ["FleetMember", "GivenPlans"]

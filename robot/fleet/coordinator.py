@@ -7,7 +7,7 @@ it decides it takes from three pure objects: the
 :class:`~robot.fleet.reservations.ReservationTable` (who may drive where)
 and, when planning jointly, the plan the workstation makes for the whole
 fleet (:mod:`robot.fleet.joint`).  The speech acts are
-:mod:`robot.fleet.speech`'s; docs/fleet.md has the whole exchange.
+:mod:`robot.cpl.fleet_speech`'s; docs/fleet.md has the whole exchange.
 
 The coordinator has no clock of its own: time is simulated time, from the
 world's snapshots (:meth:`Coordinator.on_clock`) and the robots' STATUS
@@ -41,14 +41,15 @@ from clamr.constructors import plan_steps
 
 from ..comms import Incoming, MessageLog, Peer, PeerServer, WorkstationLink
 from ..comms.link import LinkConfig
+from ..cpl import fleet_speech as speech
+from ..cpl.fleet_layout import FleetLayout
+from ..cpl.fleet_speech import track_key
 from ..errors import CommsError, FleetError
 from ..lpl.terms import Atom, format_atom
 from ..stopping import cancel_and_wait
-from . import speech
 from .dispatch import Award, Dispatcher, Task
 from .joint import JointTask, arrival_signal, joint_problem, split_plan
-from .layout import FleetLayout
-from .reservations import Granted, ReservationError, ReservationTable, Waiting, track_key
+from .reservations import Granted, ReservationError, ReservationTable, Waiting
 
 __all__ = ["Coordinator", "CoordinatorConfig", "RobotRecord", "PLANNING_MODES"]
 

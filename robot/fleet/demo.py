@@ -127,7 +127,7 @@ async def _run(config: FleetConfig) -> FleetResult:
     if config.dashboard is not None:
         import warehouse_maps as wm
 
-        from ..dashboard.fleet import fleet_dashboard
+        from .dashboard import fleet_dashboard
 
         attach = fleet_dashboard(config.dashboard, wm.load_map(config.map_name),
                                  lambda url: print(f"dashboard on {url}", flush=True))

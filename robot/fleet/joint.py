@@ -19,10 +19,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from ..cpl.fleet_layout import FleetLayout
 from ..errors import FleetError
 from ..lpl.bindings import Bindings, bundled_bindings
 from ..lpl.terms import Atom, Step, format_atom
-from .layout import FleetLayout
 
 __all__ = ["JointTask", "joint_problem", "split_plan", "arrival_signal", "DELIVER_ALL"]
 

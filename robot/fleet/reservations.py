@@ -26,6 +26,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
+from ..cpl.fleet_speech import track_key
 from ..errors import FleetError
 
 __all__ = ["ReservationTable", "Granted", "Waiting", "Decision", "track_key", "ReservationError"]
@@ -33,11 +34,6 @@ __all__ = ["ReservationTable", "Granted", "Waiting", "Decision", "track_key", "R
 
 class ReservationError(FleetError):
     """A reservation request the coordinator refuses (a route through another robot's home, an unknown robot)."""
-
-
-def track_key(a: str, b: str) -> str:
-    """The one name of the track between nodes ``a`` and ``b``, whichever way it is driven: ``n20~n21``."""
-    return f"{a}~{b}" if a <= b else f"{b}~{a}"
 
 
 @dataclass(frozen=True)

@@ -33,15 +33,15 @@ from typing import Any
 import warehouse_maps as wm
 from clamr import request
 
+from ..cpl import fleet_speech as speech
+from ..cpl.fleet_layout import FleetLayout
 from ..errors import FleetError
 from ..lpl.terms import Atom
 from ..stopping import cancel_and_wait
 from ..world.server import DEFAULT_PERIOD_S
 from ..world.truck import manifest as truck_manifest
-from . import speech
 from .coordinator import Coordinator, CoordinatorConfig
 from .hub import FleetHub
-from .layout import FleetLayout
 from .view import FleetView, make_fleet_view
 
 __all__ = ["FleetConfig", "FleetResult", "RobotLine", "run_fleet", "Attachment", "STARTUP_TIMEOUT_S"]

@@ -16,13 +16,13 @@ import aiohttp
 import pytest
 
 import warehouse_maps as wm
-from robot.dashboard.fleet import FleetSource
+from robot.cpl.fleet_layout import FleetLayout
 from robot.dashboard.tokens import OperatorTokens
 from robot.dashboard.web import MAX_BODY, DashboardServer, parse_dashboard_address
 from robot.errors import DashboardError
 from robot.fleet.coordinator import Coordinator
+from robot.fleet.dashboard import FleetSource
 from robot.fleet.hub import FleetHub
-from robot.fleet.layout import FleetLayout
 
 WAREHOUSE = wm.load_map("warehouse")
 

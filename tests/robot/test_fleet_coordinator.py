@@ -14,9 +14,9 @@ from typing import Any
 import warehouse_maps as wm
 from clamr import Message, Performative, Symbol, acknowledge, to_plain
 from clamr.aio import ClamrClient
-from robot.fleet import speech
+from robot.cpl import fleet_speech as speech
+from robot.cpl.fleet_layout import FleetLayout
 from robot.fleet.coordinator import Coordinator, CoordinatorConfig
-from robot.fleet.layout import FleetLayout
 
 WAREHOUSE = wm.load_map("warehouse")
 

@@ -19,9 +19,9 @@ import pytest
 
 import shop
 import warehouse_maps as wm
+from robot.cpl.fleet_layout import FleetLayout
 from robot.errors import FleetError
 from robot.fleet.joint import arrival_signal, joint_problem, split_plan
-from robot.fleet.layout import FleetLayout
 from robot.lpl.onboard import problem_text
 from robot.world.truck import manifest
 

@@ -1,5 +1,11 @@
 """Who may import whom (DESIGN.md, "Parts and who may import whom"), checked on the source.
 
+Inside ``robot`` the parts are layered too (ROBOT_LAYERS): the INTERRAP
+layers world <- bbl <- lpl <- cpl, the agents above them, then the
+dashboard, the fleet, and the programs on top.  A part imports only parts
+of lower layers, so the subpackages form a one-way graph and a new cycle
+fails here.
+
 Every module of every package is parsed with ``ast`` and every import in it
 is resolved to the module it names: ``import``, ``from ... import``,
 relative imports, imports inside functions and under ``if TYPE_CHECKING``,
@@ -41,6 +47,23 @@ DYNAMIC_ALLOWED: dict[str, str] = {
     "robot": "robot/__init__.py resolves its lazy names from its own _LAZY table "
     "(test_robot_lazy_names_are_its_own checks the table)",
 }
+
+
+#: robot's parts (a subpackage, or a top-level module), lowest layer first.  A part may import
+#: parts of lower layers only; parts of one layer do not import each other.
+ROBOT_LAYERS: tuple[frozenset[str], ...] = (
+    frozenset({"errors", "stopping"}),
+    frozenset({"caps", "comms", "world"}),
+    frozenset({"bbl"}),
+    frozenset({"lpl"}),
+    frozenset({"cpl"}),
+    frozenset({"agent", "summary", "view"}),
+    frozenset({"dashboard"}),
+    frozenset({"fleet"}),
+    frozenset({"process", "demo"}),
+    frozenset({"cli"}),
+    frozenset({"__main__", ""}),      # "" is robot/__init__.py (its lazy names reach robot.agent and robot.cli)
+)
 
 
 @dataclass(frozen=True)
@@ -123,8 +146,71 @@ def violations(root: Path) -> list[str]:
     return out
 
 
+def _robot_part(module: str) -> str:
+    """``robot.lpl.job`` -> ``lpl``, ``robot.agent`` -> ``agent``, ``robot`` -> ``""``."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else ""
+
+
+def robot_layer_violations(root: Path) -> list[str]:
+    """Every import inside ``robot`` from one part to a part of its own or a higher layer of ROBOT_LAYERS."""
+    rank = {part: i for i, layer in enumerate(ROBOT_LAYERS) for part in layer}
+    out: list[str] = []
+    for path in sorted((root / "robot").rglob("*.py")):
+        for found in imports_of(root, path):
+            if found.target is None or found.target.split(".")[0] != "robot":
+                continue
+            where = f"{found.path.relative_to(root)}:{found.line}"
+            source, target = _robot_part(found.module), _robot_part(found.target)
+            if source == target:
+                continue
+            unknown = [p for p in (source, target) if p not in rank]
+            if unknown:
+                out.append(f"{where}: expected robot parts of ROBOT_LAYERS, found {', '.join(unknown)}")
+            elif rank[target] >= rank[source]:
+                out.append(f"{where}: {found.module} imports {found.target}; robot.{source} is below or beside "
+                           f"robot.{target}" if source else f"{where}: robot imports {found.target} beside it")
+    return out
+
+
 def test_every_package_keeps_to_its_imports() -> None:
     assert violations(ROOT) == []
+
+
+def test_robot_parts_import_only_lower_layers() -> None:
+    assert robot_layer_violations(ROOT) == []
+
+
+def test_every_robot_part_has_a_layer() -> None:
+    """A new subpackage or top-level module must be given its place (else the check reports it)."""
+    parts = {p.stem if p.is_file() else p.name for p in (ROOT / "robot").iterdir()
+             if (p.suffix == ".py" and p.stem != "__init__") or (p / "__init__.py").is_file()}
+    placed = set().union(*ROBOT_LAYERS) - {""}
+    assert parts == placed
+
+
+def test_a_cycle_between_robot_parts_is_found(tmp_path: Path) -> None:
+    """Real files: cpl importing the fleet (the cycle that was), a relative one, and allowed imports."""
+    _write(tmp_path, "robot/__init__.py", "")
+    _write(tmp_path, "robot/errors.py", "")
+    _write(tmp_path, "robot/cpl/contract.py", (
+        "from ..errors import FleetError\n"
+        "from ..lpl.world_model import WorldModel\n"
+        "from ..fleet import speech\n"                    # upward: the old cpl <-> fleet cycle
+        "def offer():\n    from robot.fleet.layout import FleetLayout\n"
+    ))
+    _write(tmp_path, "robot/fleet/coordinator.py", "from ..cpl.fleet_speech import track_key\n")
+    _write(tmp_path, "robot/dashboard/fleet.py", "from ..fleet.hub import FleetHub\n")
+    _write(tmp_path, "robot/world/floor.py", "from robot.comms import peer\n")
+    assert robot_layer_violations(tmp_path) == [
+        "robot/cpl/contract.py:3: robot.cpl.contract imports robot.fleet; robot.cpl is below or beside robot.fleet",
+        "robot/cpl/contract.py:5: robot.cpl.contract imports robot.fleet.layout; robot.cpl is below or beside "
+        "robot.fleet",
+        "robot/dashboard/fleet.py:1: robot.dashboard.fleet imports robot.fleet.hub; robot.dashboard is below or "
+        "beside robot.fleet",
+        "robot/world/floor.py:1: robot.world.floor imports robot.comms; robot.world is below or beside "
+        "robot.comms",
+    ]
 
 
 @pytest.mark.parametrize("package", OURS)

@@ -28,6 +28,7 @@ from clamr import Message, Performative, Symbol, Value, acknowledge, from_plain,
 from ..errors import FleetError
 
 __all__ = [
+    "track_key",
     "COORDINATOR",
     "announce",
     "read_announce",
@@ -204,3 +205,8 @@ def read_status(message: Message) -> dict[str, Any]:
         out[key] = plain
     out["time-s"] = _number(message.param("time-s"), ":time-s")
     return out
+
+
+def track_key(a: str, b: str) -> str:
+    """The one name of the track between nodes ``a`` and ``b``, whichever way it is driven: ``n20~n21``."""
+    return f"{a}~{b}" if a <= b else f"{b}~{a}"

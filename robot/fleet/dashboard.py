@@ -18,13 +18,13 @@ from typing import Any
 import warehouse_maps as wm
 from clamr import Message, Performative, Symbol, encode_text, encode_value, request, to_plain
 
+from ..dashboard.source import Pages, Snapshot, scene_of
+from ..dashboard.web import DashboardServer, parse_dashboard_address
 from ..errors import BadTaskError, CommsError, DashboardError, FleetError
-from ..fleet.coordinator import Coordinator
-from ..fleet.hub import FleetHub
 from ..lpl.onboard import domain_task_names
 from ..lpl.terms import Atom, format_atom, parse_atom
-from .source import Pages, Snapshot, scene_of
-from .web import DashboardServer, parse_dashboard_address
+from .coordinator import Coordinator
+from .hub import FleetHub
 
 __all__ = ["FleetSource", "FRAME_S", "fleet_snapshot", "fleet_dashboard"]
 
