@@ -18,14 +18,11 @@ from pathlib import Path
 import warehouse_maps as wm
 from clamr.auth import TokenTable
 
-from .bbl import BehaviourLayer
 from .comms import Incoming, LinkConfig, MessageLog, PeerServer, WorkstationLink
-from .cpl import CooperativePlanningLayer, Job, WorkExecutor
+from .cpl import Job, WorkExecutor
 from .errors import CommsError
-from .lpl.bindings import load_bindings
+from .layers import LayerOptions, build_layers
 from .lpl.job import JobEvent, JobReport
-from .lpl.job_runner import JobRunner
-from .lpl.layer import LocalPlanningLayer
 from .lpl.library import PlanLibrary
 from .lpl.onboard import OnboardPlanner, ShopValidator
 from .lpl.provider import WorkstationPlanner
@@ -80,7 +77,6 @@ class RobotAgent:
         self.map = wm.load_map(config.map_name)
         noise = NoiseConfig.typical(seed=config.noise_seed) if config.noise_seed is not None else NoiseConfig.off()
         self.world = World(self.map, robot_id=config.robot_id, config=WorldConfig(noise=noise))
-        self.bbl = BehaviourLayer(self.world.interface)
         self.log = MessageLog()
         self.inbox: asyncio.Queue[Incoming] = asyncio.Queue()
         self.link = (
@@ -93,29 +89,18 @@ class RobotAgent:
             config.library_capacity,
             ShopValidator() if config.validate_library else None,
         )
-        self.lpl = LocalPlanningLayer(
-            self.map,
-            config.robot_id,
-            library,
-            WorkstationPlanner(self.link) if self.link else None,
-            OnboardPlanner() if config.onboard_fallback else None,
-            config.domain,
-            self.notify,
-            bindings=load_bindings(config.bindings_path, config.domain) if config.bindings_path else None,
-        )
-        self.runner = JobRunner(self.lpl, self.bbl, on_event, config.realtime_factor)
-        self.cpl = CooperativePlanningLayer(config.robot_id, self.lpl.world, self._world_changed, self.notify,
-                                            config.domain)
-        self.cpl.sensors = self.world.interface
+        options = LayerOptions(config.robot_id, config.domain, config.bindings_path, self.notify, on_event,
+                               config.realtime_factor)
+        layers = build_layers(self.map, self.world.interface, library,
+                              WorkstationPlanner(self.link) if self.link else None,
+                              OnboardPlanner() if config.onboard_fallback else None, options)
+        self.bbl, self.lpl, self.runner, self.cpl = layers.bbl, layers.lpl, layers.runner, layers.cpl
         # A peer's action requests, sequences and conditionals run through the same job runner.
         self.executor = WorkExecutor(self.runner, config.robot_id, self.cpl.next_id, self.notify)
         self.server: PeerServer | None = None
         self.outcomes: list[JobOutcome] = []
         self._dispatcher: asyncio.Task[None] | None = None
         self._connector: asyncio.Task[None] | None = None
-
-    def _world_changed(self) -> None:
-        self.runner.world_version += 1
 
     async def start(self) -> tuple[str, int] | None:
         """Start the inbox dispatcher, the peer listener and the first connection attempt."""

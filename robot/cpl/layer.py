@@ -92,6 +92,7 @@ class CooperativePlanningLayer:
         notify: Callable[[str], None] | None = None,
         domain: str = "forklift",
         limits: ComplexLimits | None = None,
+        sensors: RobotInterface | None = None,
     ) -> None:
         self.robot = robot_id.upper()
         self.domain = domain
@@ -109,7 +110,7 @@ class CooperativePlanningLayer:
         self.commands = Commands(self.robot, world, self.control, self._tasks_of, self.next_id, MAX_QUEUED_JOBS,
                                  limits, self.notify)
         #: The robot's own sensors, when the agent gives them: STATUS then reports its clock and encoders.
-        self.sensors: RobotInterface | None = None
+        self.sensors = sensors
 
     def next_id(self) -> str:
         digits = "".join(ch for ch in self.robot if ch.isdigit()) or "0"

@@ -20,10 +20,9 @@ from dataclasses import dataclass, field
 import warehouse_maps as wm
 from clamr import Message, Performative, to_plain
 
-from ..bbl import BehaviourLayer
 from ..bbl.status import ReactiveStop
 from ..comms import Incoming, LinkConfig, MessageLog, Peer, WorkstationLink, parse_address
-from ..cpl import CooperativePlanningLayer, Job
+from ..cpl import Job
 from ..cpl import fleet_speech as speech
 from ..cpl.complex import kind_of
 from ..cpl.contract import ContractNet
@@ -31,10 +30,9 @@ from ..cpl.fleet_layout import FleetLayout
 from ..cpl.outcome import Outcome, answer_for
 from ..cpl.reservations import RouteReservations
 from ..errors import CommsError, RobotError
-from ..lpl.bindings import load_bindings
+from ..layers import LayerOptions, build_layers
 from ..lpl.job import JobEvent, JobReport
-from ..lpl.job_runner import JobRunner
-from ..lpl.layer import LocalPlanningLayer, PlanOutcome
+from ..lpl.layer import PlanOutcome
 from ..lpl.library import PlanLibrary
 from ..lpl.onboard import domain_task_names
 from ..lpl.provider import WorkstationPlanner
@@ -58,27 +56,24 @@ class FleetMember:
         self.layout = FleetLayout(self.map, config.fleet)
         host, _, port = config.world.rpartition(":")
         self.remote = RemoteInterface(self.robot, host, int(port))
-        self.bbl = BehaviourLayer(self.remote)
         self.log = MessageLog(keep=50)
         self.inbox: asyncio.Queue[Incoming] = asyncio.Queue()
         self.ws = (WorkstationLink(config.workstation, self.robot, LinkConfig(give_up_after_s=config.give_up_after_s),
                                    self.log, self.inbox, self.note) if config.workstation else None)
         self.given = GivenPlans(WorkstationPlanner(self.ws) if self.ws else None)
-        bindings = load_bindings(config.bindings_path, config.domain) if config.bindings_path else None
-        self.lpl = LocalPlanningLayer(self.map, self.robot, PlanLibrary(None, 8, None), self.given, None,
-                                      config.domain, self.note, bindings=bindings)
-        self.lpl.world.cargo.clear()      # the fleet's boxes come off the truck, not the map
-        self.lpl.translator.blocked |= set(self.layout.avoid(self.robot))   # never through another's home
-        self.runner = JobRunner(self.lpl, self.bbl, self._on_event)
-        self.runner.ticks_per_yield = 5
-        self.cpl = CooperativePlanningLayer(self.robot, self.lpl.world, self._world_changed, self.note, config.domain)
-        self.cpl.sensors = self.remote
+        options = LayerOptions(
+            self.robot, config.domain, config.bindings_path, self.note, self._on_event,
+            ticks_per_yield=5,
+            cargo_from_map=False,                       # the fleet's boxes come off the truck, not the map
+            avoid=self.layout.avoid(self.robot),        # never through another's home
+            before_plan=self._secure_route if config.reserve else None,
+        )
+        layers = build_layers(self.map, self.remote, PlanLibrary(None, 8, None), self.given, None, options)
+        self.bbl, self.lpl, self.runner, self.cpl = layers.bbl, layers.lpl, layers.runner, layers.cpl
         self.peer: Peer | None = None
         self._ids = itertools.count(1)
         self.reservations = RouteReservations(self.robot, self.lpl, self.bbl, lambda: self.peer, self.next_id,
                                               self.note, self.runner.check_stop)
-        if config.reserve:
-            self.runner.before_plan = self.reservations.secure
         self.contract = ContractNet(self.robot, self.layout, self.lpl.world, self.reservations,
                                     self._idle, self.next_id, self.note, lambda: domain_task_names(config.domain),
                                     config.domain)
@@ -112,8 +107,9 @@ class FleetMember:
     def _idle(self) -> bool:
         return not self.busy and self.cpl.jobs.empty()
 
-    def _world_changed(self) -> None:
-        self.runner.world_version += 1
+    async def _secure_route(self, plan: PlanOutcome) -> None:
+        """Before a plan runs: its whole route reserved at the coordinator (``--reserve``)."""
+        await self.reservations.secure(plan)
 
     def _spawn(self, coro: Coroutine[object, object, None]) -> None:
         task = asyncio.get_running_loop().create_task(coro)

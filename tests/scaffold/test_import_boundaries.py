@@ -57,6 +57,7 @@ ROBOT_LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"bbl"}),
     frozenset({"lpl"}),
     frozenset({"cpl"}),
+    frozenset({"layers"}),          # the one assembly of the layers, for both agents
     frozenset({"agent", "summary", "view"}),
     frozenset({"dashboard"}),
     frozenset({"fleet"}),
