@@ -1,0 +1,153 @@
+"""Tasks given to robots: REQUEST TASK sent, its answer counted, and what a lost robot leaves behind.
+
+A task comes from the contract net's award, a joint plan's part, a
+scenario or an operator; each goes to its robot as one ``REQUEST :action
+TASK`` (``REQUEST-WHEN`` for a joint task whose box is not yet where the
+plan has it) and is answered once, done, failed or cancelled.  What the
+robot does next is the coordinator's to say (``on_answered``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Awaitable, Callable, Sequence
+
+from clamr import Message, request, request_when, to_plain
+
+from ..cpl import fleet_speech as speech
+from ..errors import CommsError, FleetError
+from ..lpl.terms import Atom, format_atom
+from .dispatch import Task
+from .joint import JointTask, arrival_signal
+from .state import FleetState, RobotRecord
+
+__all__ = ["Assignments", "TASK_TIMEOUT_S"]
+
+#: Longest a task may take, in wall seconds, before the coordinator stops waiting for its answer.
+TASK_TIMEOUT_S = 3600.0
+
+
+class Assignments:
+    """Sends tasks and takes their answers."""
+
+    def __init__(self, state: FleetState, on_answered: Callable[[RobotRecord], Awaitable[None]]) -> None:
+        self.state = state
+        self.on_answered = on_answered
+
+    def start(self, record: RobotRecord, task: Task, joint: JointTask | None = None) -> None:
+        """Send ``task`` (a delivery, or a joint plan's part) to ``record``'s robot, in the background."""
+        record.current = task.id
+        self.state.spawn(self._run_task(record, task, joint))
+
+    def _deliver(self, task: Task, robot: str) -> Atom:
+        return ("DELIVER", robot.upper(), task.box.upper(), task.target.upper(),
+                self.state.layout.homes[robot].upper())
+
+    async def _run_task(self, record: RobotRecord, task: Task, joint: JointTask | None) -> None:
+        state = self.state
+        atom = joint.task if joint is not None else self._deliver(task, record.id)
+        params: dict[str, object] = {"task": tuple(p.lower() for p in atom), "task-id": task.id}
+        if joint is not None:
+            params["plan"] = [tuple(p.lower() for p in step) for step in joint.steps]
+        ask: Message
+        if joint is not None and state.boxes.get(task.box) != task.source:
+            # Its box is not (yet) where the plan has it: the task waits for the place sensors to see it there.
+            state.signals[arrival_signal(task.box)] = record.id
+            ask = request_when(arrival_signal(task.box), "TASK", params, id=state.next_id(),
+                               sender=speech.COORDINATOR, receiver=record.id)
+        else:
+            ask = request("TASK", params, id=state.next_id(), sender=speech.COORDINATOR, receiver=record.id)
+        if record.peer is None:
+            return
+        try:
+            answer = await record.peer.request(ask, TASK_TIMEOUT_S)
+        except CommsError as exc:
+            state.say(f"{task.id}: no answer from {record.id} ({exc}); its lease decides")
+            return
+        await self._answered(record, task, answer)
+
+    async def _answered(self, record: RobotRecord, task: Task, answer: Message) -> None:
+        state = self.state
+        if record.lost_at_s is not None:
+            return
+        record.current = None
+        if answer.is_failure:
+            reason = str(to_plain(answer.param("reason") or "no reason given"))
+            state.failures.append({"time_s": round(state.clock_s, 2), "robot": record.id, "task": task.id,
+                                   "reason": reason, "diagnosis": _diagnosis(answer)})
+            state.say(f"{task.id} failed at {record.id}: {reason}")
+            state.dispatcher.failed(task.id)     # back to the contract net
+        elif str(to_plain(answer.param("status") or "done")).lower() == "cancelled":
+            state.say(f"{task.id} cancelled at {record.id}: "
+                      f"{to_plain(answer.param('reason') or 'no reason given')}")
+            state.dispatcher.cancelled(task.id)
+        else:
+            record.tasks_done += 1
+            state.dispatcher.done(task.id)
+            state.say(f"{task.id} done by {record.id}")
+        await self.on_answered(record)
+
+    # --- jobs given whole: a scenario's, an operator's -------------------------------------
+    async def next_scenario_task(self, record: RobotRecord) -> None:
+        """A scenario gives each robot one job: its tasks, planned and reserved as one route."""
+        state = self.state
+        tasks = state.scenario.pop(record.id, [])
+        if not tasks:
+            return
+        task = state.dispatcher.add("-", "-", "-", state.clock_s, given=tasks)
+        state.dispatcher.assign(task.id, record.id)
+        state.say(f"{task.id}: {' '.join(format_atom(t).lower() for t in tasks)} for {record.id}")
+        record.current = task.id
+        state.spawn(self._run_job(record, task, tasks))
+
+    def dispatch(self, robot: str, tasks: Sequence[Atom]) -> Task:
+        """An operator's tasks for ``robot`` as one job (see :meth:`robot.fleet.coordinator.Coordinator.dispatch`)."""
+        state = self.state
+        record = state.connected(robot, open_link=False)
+        if not tasks:
+            raise FleetError("expected at least one task, found none")
+        if record.current is not None or record.id not in state.dispatcher.idle:
+            raise FleetError(f"expected {record.id} idle, found it busy with {record.current or 'a task'}")
+        task = state.dispatcher.add("-", "-", "-", state.clock_s, given=tasks)
+        state.dispatcher.assign(task.id, record.id)
+        state.say(f"{task.id}: {' '.join(format_atom(t).lower() for t in tasks)} for {record.id} (operator)")
+        record.current = task.id
+        state.spawn(self._run_job(record, task, tasks))
+        return task
+
+    async def _run_job(self, record: RobotRecord, task: Task, tasks: Sequence[Atom]) -> None:
+        state = self.state
+        ask = request("TASK", {"tasks": [tuple(p.lower() for p in t) for t in tasks], "task-id": task.id},
+                      id=state.next_id(), sender=speech.COORDINATOR, receiver=record.id)
+        if record.peer is None:
+            return
+        try:
+            answer = await record.peer.request(ask, TASK_TIMEOUT_S)
+        except CommsError:
+            return
+        await self._answered(record, task, answer)
+
+    # --- a robot lost ------------------------------------------------------------------------
+    def forget_signals(self, record: RobotRecord) -> None:
+        """The arrivals ``record``'s robot waited for concern nobody now."""
+        for name, robot in list(self.state.signals.items()):
+            if robot == record.id:
+                del self.state.signals[name]
+
+    def take_back(self, back: Sequence[Task]) -> None:
+        """A lost robot's tasks: done if the box got there, else to the contract net (once the box is back)."""
+        state = self.state
+        for task in back:
+            where = state.boxes.get(task.box)
+            if where == task.target:
+                state.dispatcher.done(task.id)       # it got there before the robot could say so
+            elif where != task.source:
+                state.dispatcher.hold(task.id)
+                state.say(f"{task.id} goes back to the contract net once {task.box} is on {task.source} again")
+            else:
+                state.say(f"{task.id} goes back to the contract net")
+
+
+def _diagnosis(answer: Message) -> str | None:
+    """The robot's diagnosis of a failure, when its answer carries one (``:diagnosis``), else None."""
+    value = answer.param("diagnosis")
+    return None if value is None else str(to_plain(value))
