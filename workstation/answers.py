@@ -64,6 +64,9 @@ class _Entry:
     line: bytes = b""
     size: int = 0
     answered_at: float = 0.0
+    #: Copies of the request waiting for this entry's reply now (a resend on another connection):
+    #: while there are any, the first request is not cancelled when its own connection closes.
+    joiners: int = 0
 
     @property
     def answered(self) -> bool:
@@ -148,7 +151,18 @@ class RecentAnswers:
             self.repeated += 1
             return Claim("answered", key, entry)
         self.joined += 1
+        entry.joiners += 1  # the joiner calls leave() once it has its reply or gives up
         return Claim("joined", key, entry)
+
+    @staticmethod
+    def leave(claim: Claim) -> None:
+        """A ``"joined"`` claim's request no longer waits for the reply."""
+        claim.entry.joiners = max(0, claim.entry.joiners - 1)
+
+    @staticmethod
+    def awaited(claim: Claim) -> bool:
+        """Whether another copy of a ``"new"`` claim's request waits for its reply."""
+        return claim.entry.joiners > 0
 
     def settle(self, claim: Claim, reply: clamr.AnyMessage, keep: bool) -> None:
         """The request of a ``"new"`` claim was answered with ``reply``.

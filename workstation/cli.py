@@ -16,6 +16,7 @@ import signal
 import socket
 import sys
 from pathlib import Path
+from typing import Any
 
 from clamr.closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from workstation.config import PLANNERS, WorkstationConfig
@@ -91,7 +92,21 @@ def build_parser() -> argparse.ArgumentParser:
                           "where every robot has the proxy's address)")
     sec.add_argument("--line-deadline", type=float, default=30.0, metavar="S",
                      help="a started line must end within S seconds, or the peer is cut (default 30)")
+    _add_sharing_options(sec)
     return p
+
+
+def _add_sharing_options(group: argparse._ArgumentGroup) -> None:
+    """How the workstation is shared: connections in all, and planner slots per robot."""
+    group.add_argument("--max-connections", type=int, default=256, metavar="N",
+                       help="connections at once across all addresses (default 256); over it, a 'limit' failure")
+    group.add_argument("--sender-slots", type=int, metavar="N",
+                       help="planner slots one robot may hold at once (default: all but one, at least 1), so "
+                            "another robot always finds one free")
+
+
+def _sharing_settings(args: argparse.Namespace) -> dict[str, Any]:
+    return {"max_connections": args.max_connections, "sender_slots": args.sender_slots}
 
 
 def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
@@ -108,6 +123,7 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca, tokens_file=args.tokens,
         max_connections_per_host=args.max_connections_per_host or None, line_deadline_s=args.line_deadline,
         lisp_files=tuple(path.resolve() for path in args.lisp),
+        **_sharing_settings(args),
     )
 
 

@@ -80,6 +80,11 @@ class WorkstationConfig:
     max_connections_per_host: int | None = 16
     #: A line started by a peer must end within this long (against one-byte-a-second peers).
     line_deadline_s: float = 30.0
+    #: Connections allowed at once across all addresses (each holds a file descriptor and buffers).
+    max_connections: int = 256
+    #: Planner slots one sender (robot) may hold at once; None: all but one (at least 1), so a robot
+    #: with nothing running always finds a slot however hard another one floods.
+    sender_slots: int | None = None
 
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
@@ -110,6 +115,10 @@ class WorkstationConfig:
         if self.max_connections_per_host is not None and self.max_connections_per_host < 1:
             raise SetupError(f"expected --max-connections-per-host of at least 1, found "
                              f"{self.max_connections_per_host}")
+        if self.max_connections < 1:
+            raise SetupError(f"expected --max-connections of at least 1, found {self.max_connections}")
+        if self.sender_slots is not None and self.sender_slots < 1:
+            raise SetupError(f"expected --sender-slots of at least 1, found {self.sender_slots}")
         if self.line_deadline_s <= 0 or self.auth_timeout_s <= 0:
             raise SetupError(f"expected a positive --line-deadline and auth timeout, found "
                              f"{self.line_deadline_s:g} and {self.auth_timeout_s:g}")

@@ -8,6 +8,16 @@ server ends the pipeline with :meth:`PlanPipeline.close`, which lets the
 plans in progress finish within a grace period and answers the rest
 ``shutting-down``.  Keeping the tasks here, not on the connections or the
 server, is what lets a shutdown see every plan at once.
+
+A connection that closes hands its requests back with
+:meth:`PlanPipeline.drop`: the ones waiting for a planner slot are dropped
+at once, and the ones being planned are cancelled after
+:data:`RESEND_WINDOW_S`, unless a copy of the request (same ``:sender`` and
+``:id``, a robot asking again on a new connection) has joined it by then,
+in which case it is planned to the end for that copy. Nothing is sent on
+the closed connection, and nothing is kept: asking again later plans again.
+A cancelled plan in a worker ends with the worker (killed and replaced),
+so its slot is free at once.
 """
 
 from __future__ import annotations
@@ -37,7 +47,10 @@ from workstation.wire import plan_to_wire, to_request_value
 
 log = logging.getLogger("workstation.server")
 
-__all__ = ["PlanPipeline", "ReplyChannel"]
+__all__ = ["PlanPipeline", "ReplyChannel", "RESEND_WINDOW_S"]
+
+#: How long a plan whose connection closed keeps running for a copy of its request to join it.
+RESEND_WINDOW_S = 0.5
 
 
 class ReplyChannel(Protocol):
@@ -68,25 +81,70 @@ class PlanPipeline:
         self.problem_seq = itertools.count(1)
         self.closing = False
         self._tasks: set[asyncio.Task[None]] = set()
+        #: Each task's request so far, and each channel's tasks (to drop them when it closes).
+        self._answers: dict[asyncio.Task[None], _Answer] = {}
+        self._by_channel: dict[ReplyChannel, set[asyncio.Task[None]]] = {}
+        #: Tasks cancelled because their connection closed (not a shutdown: nothing is sent).
+        self._dropped: set[asyncio.Task[None]] = set()
+        #: Requests dropped or cancelled because their connection closed (for STATUS).
+        self.dropped = 0
 
     @property
     def in_progress(self) -> int:
         """Plan requests handed over and not yet answered."""
         return len(self._tasks)
 
-    def submit(self, channel: ReplyChannel, message: Message) -> asyncio.Task[None]:
+    def submit(self, channel: ReplyChannel, message: Message, sender: str = "") -> asyncio.Task[None]:
         """Start answering ``message`` (already acknowledged); the reply goes to ``channel``.
 
-        The returned task is the pipeline's: the caller may wait for it or
-        count it, and need not cancel it.
+        ``sender`` is who asks, for sharing the planner slots fairly (the
+        authenticated robot, else the request's ``:sender``). The returned
+        task is the pipeline's: the caller may wait for it or count it, and
+        need not cancel it (:meth:`drop` does, when the channel closes).
         """
-        task = asyncio.ensure_future(self.answer(channel, message))
+        answer = _Answer(message)
+        task = asyncio.ensure_future(self.answer(channel, message, sender, answer))
         self._tasks.add(task)
-        task.add_done_callback(self._finished)
+        self._answers[task] = answer
+        self._by_channel.setdefault(channel, set()).add(task)
+        task.add_done_callback(lambda done: self._finished(done, channel))
         return task
 
-    def _finished(self, task: asyncio.Task[None]) -> None:
+    def drop(self, channel: ReplyChannel) -> None:
+        """``channel`` closed: drop its queued requests now, cancel its running ones soon (see the module)."""
+        loop = asyncio.get_running_loop()
+        for task in list(self._by_channel.get(channel, ())):
+            answer = self._answers.get(task)
+            if answer is None or task.done():
+                continue
+            if answer.phase == "running":
+                loop.call_later(RESEND_WINDOW_S, self._cancel_unless_awaited, task)
+            elif answer.phase in ("queued", "joined"):
+                self._cancel_dropped(task)
+            # "checking" and "sending" end by themselves without waiting for anything
+
+    def _cancel_unless_awaited(self, task: asyncio.Task[None]) -> None:
+        answer = self._answers.get(task)
+        if answer is None or task.done() or answer.phase != "running":
+            return
+        if answer.claim is not None and RecentAnswers.awaited(answer.claim):
+            return  # a copy asked on another connection waits for this plan: it is finished for that copy
+        self._cancel_dropped(task)
+
+    def _cancel_dropped(self, task: asyncio.Task[None]) -> None:
+        if not self.closing:
+            self._dropped.add(task)
+            task.cancel()
+
+    def _finished(self, task: asyncio.Task[None], channel: ReplyChannel) -> None:
         self._tasks.discard(task)
+        self._answers.pop(task, None)
+        self._dropped.discard(task)
+        mine = self._by_channel.get(channel)
+        if mine is not None:
+            mine.discard(task)
+            if not mine:
+                del self._by_channel[channel]
         if not task.cancelled() and task.exception() is not None:
             # answer() answers every fault it can; one that escaped it is logged here, never lost.
             log.error("a plan task ended with %r", task.exception(), exc_info=task.exception())
@@ -113,10 +171,15 @@ class PlanPipeline:
                 parts.append(text.lower())
         return "-".join(parts)
 
-    async def answer(self, channel: ReplyChannel, message: Message) -> None:
-        """Validate, look up recent answers, write the problem file, plan, answer. Every path answers once."""
+    async def answer(self, channel: ReplyChannel, message: Message, sender: str = "",
+                     answer: _Answer | None = None) -> None:
+        """Validate, look up recent answers, write the problem file, plan, answer.
+
+        Every path answers once, but for a request dropped with its
+        connection (nobody is left to answer).
+        """
         started = time.perf_counter()
-        answer = _Answer(message)
+        answer = answer if answer is not None else _Answer(message)
         claim: Claim | None = None
         self.stats.in_flight += 1
         try:
@@ -128,22 +191,32 @@ class PlanPipeline:
                 entry.check_tasks(answer.request.tasks)  # the same answer from every backend, before any planner runs
                 text = render_problem(answer.request)
                 key = RecentAnswers.key(message) if self.answers.enabled else None
-                if key is not None:
+                while key is not None:
                     claim = self.answers.claim(key, fingerprint(text))
-                    if claim.kind != "new":
-                        await self._answer_again(channel, answer, claim, started)
+                    if claim.kind == "new":
+                        answer.claim = claim
+                        break
+                    if await self._answer_again(channel, answer, claim, started):
                         return
+                    claim = None  # the copy it joined was dropped with its connection: plan it here
                 path = self._write_problem(answer.request, self._stem(message, next(self.problem_seq)), text)
                 answer.problem_file = path
                 job = PlanJob(request=answer.request, domain=entry, problem_file=path, problem_text=text,
                               timeout_s=self.config.timeout_s, label=path.stem)
-                answer.outcome = await self.dispatcher.run(lambda: self._plan_with_deadline(job))
+                answer.phase = "queued"
+                answer.outcome = await self.dispatcher.run(lambda: self._plan_in_slot(answer, job), sender)
+                answer.phase = "sending"
                 if not answer.outcome.found:
                     why = answer.outcome.diagnosis
                     answer.fail("no-plan", f"the planner found no plan for {answer.request.task_summary} from "
                                            "the given state" + (f": {why}" if why else
                                                                 "; check the state facts and the task"))
             except asyncio.CancelledError:
+                task = asyncio.current_task()
+                if task is not None and task in self._dropped:
+                    self._dropped_line(channel, answer, started)
+                    raise  # its connection is gone: nothing to send, nothing kept (the claim is abandoned below)
+                answer.phase = "sending"
                 answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
                                              "retry after it restarts")
                 await self._deliver(channel, answer, started, claim)
@@ -157,6 +230,7 @@ class PlanPipeline:
                 log.exception("request %s failed inside the workstation", message.id)
                 answer.fail("internal-error", f"expected to plan, found a fault inside the workstation "
                                               f"({type(exc).__name__}: {exc}); it has been logged")
+            answer.phase = "sending"
             await self._deliver(channel, answer, started, claim)
             claim = None
         finally:
@@ -184,29 +258,56 @@ class PlanPipeline:
             to_request_value(params.get("tasks", ())),
         )
 
-    async def _answer_again(self, channel: ReplyChannel, answer: _Answer, claim: Claim, started: float) -> None:
-        """A request seen before: its reply again, the reply of the run in progress, or a duplicate-id failure."""
+    async def _answer_again(self, channel: ReplyChannel, answer: _Answer, claim: Claim, started: float) -> bool:
+        """A request seen before: its reply again, the reply of the run in progress, or a duplicate-id failure.
+
+        False (nothing sent) when the run it joined was dropped with its own
+        connection: the caller then plans this copy itself.
+        """
         message = answer.message
         if claim.kind == "conflict":
             answer.fail("duplicate-id", f"expected a new :id for a different request, found {message.id}, which "
                                         f"{message.sender} used {claim.age_s:.0f} s ago for another request; "
                                         "give every request its own id")
+            answer.phase = "sending"
             await self._deliver(channel, answer, started, None)
-            return
+            return True
         if claim.kind == "joined":
+            answer.phase = "joined"
             try:
                 reply = await asyncio.shield(claim.pending)
             except asyncio.CancelledError:
                 if not claim.pending.cancelled():
                     raise  # this task itself is being cancelled
+                if not self.closing:
+                    answer.phase = "checking"
+                    return False
+                answer.phase = "sending"
                 answer.fail("shutting-down", "the workstation shut down before the plan was ready; "
                                              "retry after it restarts")
                 await self._deliver(channel, answer, started, None)
-                return
+                return True
+            finally:
+                RecentAnswers.leave(claim)
         else:
             reply = claim.reply
+        answer.phase = "sending"
         answer.note = "answer sent again" if claim.kind == "answered" else "joined the same request in progress"
         await self._deliver(channel, answer, started, None, reply)
+        return True
+
+    async def _plan_in_slot(self, answer: _Answer, job: PlanJob) -> PlanOutcome:
+        answer.phase = "running"
+        return await self._plan_with_deadline(job)
+
+    def _dropped_line(self, channel: ReplyChannel, answer: _Answer, started: float) -> None:
+        """Count and log a request dropped with its connection (its robot is not there to be answered)."""
+        self.dropped += 1
+        if self.log.enabled:
+            self.log.request(robot=str(answer.message.sender or channel.peer), request_id=str(answer.message.id),
+                             tasks=answer.request.task_summary if answer.request else "?", backend=self.backend.name,
+                             steps=None, elapsed_ms=(time.perf_counter() - started) * 1000.0, failure="dropped",
+                             detail=f"its connection closed while it was {answer.phase}", again="")
 
     async def _plan_with_deadline(self, job: PlanJob) -> PlanOutcome:
         # Backends enforce the time limit themselves; this outer bound is a safety net.
@@ -259,7 +360,7 @@ class PlanPipeline:
 class _Answer:
     """What one PLAN request has come to so far: its request, outcome or failure."""
 
-    __slots__ = ("message", "request", "problem_file", "outcome", "code", "detail", "note")
+    __slots__ = ("message", "request", "problem_file", "outcome", "code", "detail", "note", "phase", "claim")
 
     def __init__(self, message: Message) -> None:
         self.message = message
@@ -270,6 +371,11 @@ class _Answer:
         self.detail = ""
         #: Set when the reply is one made for an earlier copy of this request.
         self.note = ""
+        #: Where it is: "checking", "joined" (waits for a copy's reply), "queued" (for a slot),
+        #: "running" (in a slot) or "sending"; what closing its connection does depends on it.
+        self.phase = "checking"
+        #: Its claim on the recent answers, once it is the copy that plans.
+        self.claim: Claim | None = None
 
     def fail(self, code: str, detail: str) -> None:
         self.code, self.detail = code, detail

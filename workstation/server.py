@@ -27,6 +27,7 @@ from clamr.aio import ClamrServer, ClamrStream, serve
 from clamr.aio.auth import admit
 from workstation.answers import RecentAnswers
 from workstation.backends import Backend, make_backend
+from workstation.cert_expiry import expiry_warning
 from workstation.config import WorkstationConfig
 from workstation.limits import Dispatcher, TokenBucket
 from workstation.pipeline import PlanPipeline
@@ -50,7 +51,8 @@ class RobotConnection:
 
     def __init__(self, server: WorkstationServer, stream: ClamrStream, robot: str | None = None) -> None:
         self.server = server
-        #: The robot this connection authenticated as (None: authentication is off).
+        #: The robot this connection authenticated as (None: authentication is off). The check that a
+        #: request's ``:sender`` names this robot belongs in :meth:`handle`, before a request is planned.
         self.robot = robot
         self.config = server.config
         self.stream = stream
@@ -61,6 +63,20 @@ class RobotConnection:
 
     def next_id(self) -> str:
         return f"ws-{next(self.server.message_ids)}"
+
+    def sender_of(self, message: Message) -> str:
+        """Who asks, for sharing the planner slots: the authenticated robot, else the request's ``:sender``.
+
+        With authentication off a lab's robots often share one address (NAT,
+        one host), so the address cannot tell them apart; a peer that lies
+        about its ``:sender`` is what authentication is for. A request
+        without one counts as its connection's.
+        """
+        if self.robot is not None:
+            return f"robot {self.robot.lower()}"
+        if message.sender is not None:
+            return f"robot {str(message.sender).lower()}"
+        return f"peer {self.peer}"
 
     async def send(self, message: clamr.AnyMessage) -> None:
         """Encode and write one message; a connection that is gone or stalled is dropped quietly."""
@@ -102,6 +118,9 @@ class RobotConnection:
                 if isinstance(event, clamr.ConnectionClosed):
                     break
                 await self.handle(event)
+            # Gone: its queued requests are dropped, its running ones cancelled unless a copy asked on
+            # another connection waits for them (see PlanPipeline.drop).
+            self.server.pipeline.drop(self)
             while self.tasks:
                 await asyncio.wait(list(self.tasks))  # never raises a plan's outcome; a cancellation gets through
         finally:
@@ -137,7 +156,7 @@ class RobotConnection:
                                    "requests in flight on one connection, found more; wait for answers")
                 return
             await self.send(clamr.acknowledge(event, id=self.next_id(), sender=self.config.name))
-            task = self.server.pipeline.submit(self, event)
+            task = self.server.pipeline.submit(self, event, self.sender_of(event))
             self.tasks.add(task)
             task.add_done_callback(self.tasks.discard)
             return
@@ -166,7 +185,7 @@ class WorkstationServer:
         self.registry = DomainRegistry(config.domains_dir)
         self.backend = backend or make_backend(config, preload=[e.path for e in self._domain_files()])
         concurrency = self.backend.concurrency
-        self.dispatcher = Dispatcher(concurrency, config.queue_limit)
+        self.dispatcher = Dispatcher(concurrency, config.queue_limit, config.sender_slots)
         self.stats = Stats()
         self.answers = RecentAnswers(config.answer_cache_count, config.answer_cache_bytes, config.answer_cache_age_s)
         self.log = RequestLog()
@@ -181,6 +200,9 @@ class WorkstationServer:
         self.security = LinkSecurity()
         #: Connections refused because they did not authenticate, or presented a wrong token.
         self.unauthorized = 0
+        #: Connections being served (across all addresses), and those refused for being over the cap.
+        self.open_connections = 0
+        self.over_cap = 0
         self.shutting_down = False
         self.host = config.host
         self.port = config.port
@@ -196,6 +218,7 @@ class WorkstationServer:
         """Start the backend, then listen. Returns the bound host and port."""
         try:
             self.security = link_security(self.config)  # its warnings are the caller's to show
+            self.security.warnings.extend(self._certificate_warnings())
             await self.backend.start()
             self._server = await serve(self._accept, self.config.host, self.config.port,
                                        read_timeout_s=self.config.idle_timeout_s,
@@ -212,9 +235,36 @@ class WorkstationServer:
         self.host, self.port = self._server.host, self._server.port
         return self.host, self.port
 
+    def _certificate_warnings(self) -> list[str]:
+        """A line if the TLS certificate has expired or expires within a week (shown on the log at start-up)."""
+        if self.config.tls_cert is None:
+            return []
+        warning = expiry_warning(self.config.tls_cert)
+        return [warning] if warning is not None else []
+
     async def _accept(self, stream: ClamrStream) -> None:
         if self.shutting_down:
             return  # serve() closes the stream
+        if self.open_connections >= self.config.max_connections:
+            await self._refuse_over_cap(stream)
+            return
+        self.open_connections += 1
+        try:
+            await self._serve_connection(stream)
+        finally:
+            self.open_connections -= 1
+
+    async def _refuse_over_cap(self, stream: ClamrStream) -> None:
+        """Say why, once, and let serve() close it: the peer learns it met the cap, not a bare close."""
+        self.over_cap += 1
+        with contextlib.suppress(clamr.ClamrConnectionClosed, TimeoutError):
+            async with asyncio.timeout(2.0):
+                await stream.send(clamr.inform_failure(
+                    None, sender=self.config.name, code="limit", id=f"ws-{next(self.message_ids)}",
+                    reason=f"limit: expected at most {self.config.max_connections} connections to the workstation "
+                           "at once, found more; retry later"))
+
+    async def _serve_connection(self, stream: ClamrStream) -> None:
         robot = None
         if self.security.tokens is not None:
             # Nothing the peer sends is read, planned or written before it has authenticated.
@@ -240,6 +290,9 @@ class WorkstationServer:
             "in-flight": self.dispatcher.running,
             "queued": self.dispatcher.queued,
             "connections": self.stats.connections,
+            "senders": self.dispatcher.senders(),
+            "dropped": self.pipeline.dropped,
+            "displaced": self.dispatcher.displaced,
             "latency-p50-ms": p["p50"],
             "latency-p90-ms": p["p90"],
             "latency-p99-ms": p["p99"],
