@@ -131,6 +131,8 @@ class Dispatcher:
             if not queue:
                 del self._queues[sender]
             self.queued -= 1
+            if waiter.future.done():
+                continue  # its task was cancelled and has not run since: it gives up its place
             self._take(sender)
             waiter.future.set_result(None)
 

@@ -292,10 +292,10 @@ async def until_open(ws: Any, count: int) -> None:
         await asyncio.sleep(0.01)
 
 
-def test_the_dispatcher_leaves_one_slot_to_other_senders_and_takes_turns() -> None:
+def test_the_dispatcher_leaves_one_slot_to_other_senders_and_serves_the_one_holding_fewest() -> None:
     async def body() -> None:
-        dispatcher = Dispatcher(concurrency=3, queue_limit=10)
-        assert dispatcher.sender_slots == 2
+        dispatcher = Dispatcher(concurrency=4, queue_limit=10)
+        assert dispatcher.sender_slots == 3
         started: list[str] = []
         gates: dict[str, asyncio.Event] = {}
 
@@ -305,26 +305,35 @@ def test_the_dispatcher_leaves_one_slot_to_other_senders_and_takes_turns() -> No
             await gates[name].wait()
             return name
 
-        def submit(sender: str, name: str) -> asyncio.Task[str]:
-            return asyncio.ensure_future(dispatcher.run(lambda: job(name), sender))
+        tasks: dict[str, asyncio.Task[str]] = {}
 
-        a = [submit("a", f"a{i}") for i in range(4)]
+        def submit(sender: str, name: str) -> None:
+            tasks[name] = asyncio.ensure_future(dispatcher.run(lambda: job(name), sender))
+
+        async def finish(name: str) -> None:
+            gates[name].set()
+            await tasks[name]
+            await asyncio.sleep(0)  # the task a freed slot went to starts its job
+
+        for i in range(5):
+            submit("a", f"a{i}")
         await asyncio.sleep(0)
-        assert started == ["a0", "a1"] and dispatcher.queued == 2  # a holds two of three slots
-        b = [submit("b", f"b{i}") for i in range(2)]
+        assert started == ["a0", "a1", "a2"] and dispatcher.queued == 2  # a holds three of four slots
+        for i in range(3):
+            submit("b", f"b{i}")
         await asyncio.sleep(0)
-        assert started == ["a0", "a1", "b0"]  # the third slot was free for b
-        gates["a0"].set()
-        await a[0]
+        assert started[-1] == "b0" and dispatcher.queued == 4  # the fourth slot was there for b
+        await finish("a0")
+        assert started[-1] == "b1"  # b holds fewer slots (1 against 2): served before a's backlog
+        await finish("a1")
+        assert started[-1] == "a3"  # now a holds fewer (1 against 2)
+        tasks["a4"].cancel()  # a queued request whose task is cancelled leaves the queue
         await asyncio.sleep(0)
-        assert started[-1] == "b1"  # b holds fewer slots than a: its turn before a's backlog
-        gates["b0"].set()
-        await b[0]
-        await asyncio.sleep(0)
-        assert started[-1] == "a2"
-        for task in (*a, *b):
+        await finish("a2")
+        assert started[-1] == "b2" and dispatcher.queued == 0
+        for task in tasks.values():
             task.cancel()
-        await asyncio.gather(*a, *b, return_exceptions=True)
+        await asyncio.gather(*tasks.values(), return_exceptions=True)
         assert dispatcher.running == 0 and dispatcher.queued == 0 and dispatcher.senders() == 0
 
     run(body())
