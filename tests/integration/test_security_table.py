@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pytest
 from test_security_injection import PLAN, request
+from test_workstation_never_frozen import NAMED_TEST_ROWS
 from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
 
 import clamr
@@ -396,5 +397,6 @@ def test_the_table_in_the_docs_lists_exactly_the_rows_tested() -> None:
     documented = {row.id: row.backends for row in table_rows()}
     tested = {**{r: "all backends" for r in REQUEST_ROWS}, "endless-line": "all backends",
               "payload-is-live": "sbcl",
-              "sbcl-never-evaluates": "all backends", **{r: "link" for r in LINK_ROWS}}
+              "sbcl-never-evaluates": "all backends", **{r: "link" for r in LINK_ROWS},
+              **NAMED_TEST_ROWS}
     assert documented == tested

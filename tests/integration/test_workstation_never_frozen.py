@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import re
 import select
 import shutil
 import socket
@@ -27,6 +28,18 @@ import clamr
 from workstation.testing import WorkstationProcess, start_workstation_process
 
 ROOT = Path(__file__).resolve().parents[2]
+
+#: Rows of docs/security.md's hostile-input table run by tests named in the row (here and in
+#: tests/workstation/test_workstation_fairness.py), with their "Runs on" column.
+NAMED_TEST_ROWS = {
+    "hostile-domain-lisp": "embedded",
+    "one-sender-many-connections": "embedded",
+    "flooders-backlog": "embedded",
+    "queue-full-of-one-sender": "embedded",
+    "closed-connection-backlog": "embedded",
+    "connections-across-addresses": "embedded",
+    "certificate-near-its-end": "link",
+}
 
 #: ``(spin N)`` builds two lists of N levels, each level two references to the one below, and
 #: compares them: ``equal`` walks 2^N paths inside one builtin call.
@@ -172,3 +185,15 @@ def test_the_workstation_warns_at_start_up_about_a_certificate_near_its_end(tmp_
         else:
             assert len(lines) == 1 and warned in lines[0] and str(cert) in lines[0]
             assert "make-certs.sh" in lines[0]
+
+
+def test_every_named_row_of_the_security_table_names_a_test_that_exists() -> None:
+    """Each row above names its test in the table, and that test is defined where the row says."""
+    table = (ROOT / "docs" / "security.md").read_text(encoding="utf-8")
+    for row in NAMED_TEST_ROWS:
+        line = next((line for line in table.splitlines() if line.startswith(f"| `{row}` |")), None)
+        assert line is not None, f"expected a row {row} in docs/security.md"
+        named = re.findall(r"`(tests/[\w/]+\.py)::(\w+)`", line)
+        assert named, f"expected row {row} to name its test as `FILE::TEST`"
+        for path, test in named:
+            assert f"def {test}(" in (ROOT / path).read_text(encoding="utf-8"), f"{path} has no {test}"
