@@ -337,3 +337,18 @@ def test_the_dispatcher_leaves_one_slot_to_other_senders_and_serves_the_one_hold
         assert dispatcher.running == 0 and dispatcher.queued == 0 and dispatcher.senders() == 0
 
     run(body())
+
+
+def test_the_sharing_options_have_defaults_and_are_checked() -> None:
+    from workstation.cli import build_parser, config_from_args
+    from workstation.errors import SetupError
+
+    default = config_from_args(build_parser().parse_args([]))
+    assert default.max_connections == 256 and default.sender_slots is None
+    given = config_from_args(build_parser().parse_args(["--max-connections", "5", "--sender-slots", "2"]))
+    assert given.max_connections == 5 and given.sender_slots == 2
+    for flag in ("--max-connections", "--sender-slots"):
+        with pytest.raises(SetupError, match=f"expected {flag} of at least 1, found 0"):
+            config_from_args(build_parser().parse_args([flag, "0"]))
+    assert Dispatcher(1, 4).sender_slots == 1 and Dispatcher(2, 4).sender_slots == 1
+    assert Dispatcher(4, 4, sender_slots=9).sender_slots == 4
