@@ -108,15 +108,15 @@ async def status_latencies(observer: Peer, count: int, interval_s: float) -> lis
     return figures
 
 
-async def keep_hostile(host: str, port: int, depth: int, stop: asyncio.Event, sent: list[int]) -> None:
-    peer = await Peer.open(host, port, f"hostile{len(sent)}")
-    sent.append(0)
+async def keep_hostile(host: str, port: int, depth: int, stop: asyncio.Event, sent: list[int], index: int) -> None:
+    """One hostile robot (a sender of its own, so each can hold a slot) keeping one hostile request in flight."""
+    peer = await Peer.open(host, port, f"hostile{index}")
     try:
         while not stop.is_set():
             request = clamr.request_plan(domain="hostile", problem="p", state=[], tasks=[("spin", depth)],
                                          id=peer.next_id(), sender=peer.name, receiver="workstation")
             await peer.send(request)
-            sent[-1] += 1
+            sent[index] += 1
             await peer.final(str(request.id))
     finally:
         peer.close()
@@ -134,9 +134,9 @@ async def hostile_part(args: argparse.Namespace, domains: Path) -> None:
         observer = await Peer.open(ws.host, ws.port, "observer")
         await status_latencies(observer, 20, 0.0)  # warm-up
         quiet = await status_latencies(observer, args.status, args.interval)
-        stop, sent = asyncio.Event(), []
-        hostile = [asyncio.ensure_future(keep_hostile(ws.host, ws.port, args.depth, stop, sent))
-                   for _ in range(args.concurrency)]
+        stop, sent = asyncio.Event(), [0] * args.concurrency
+        hostile = [asyncio.ensure_future(keep_hostile(ws.host, ws.port, args.depth, stop, sent, i))
+                   for i in range(args.concurrency)]
         while True:  # measure only once every slot is planning a hostile form
             _, reply = await observer.status()
             if reply.param("in-flight") == args.concurrency:

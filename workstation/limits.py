@@ -152,8 +152,10 @@ class Dispatcher:
 
     async def run(self, job: Callable[[], Awaitable[T]], sender: str = "") -> T:
         """Run ``job`` in a slot when ``sender``'s turn comes; BusyError if it can neither start nor wait."""
-        if not self._queues and self.running < self.concurrency and self._running[sender] < self.sender_slots:
-            self._take(sender)  # the usual case: a free slot and nobody waiting for it
+        if self.running < self.concurrency and self._running[sender] < self.sender_slots:
+            # A free slot it may take. Nobody waiting could take it instead: each release hands free slots
+            # to the waiters that may hold one, so whoever still waits is at its share already.
+            self._take(sender)
         else:
             self._admit(sender)
             waiter = _Waiter(sender, asyncio.get_running_loop().create_future())

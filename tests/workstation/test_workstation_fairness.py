@@ -352,3 +352,24 @@ def test_the_sharing_options_have_defaults_and_are_checked() -> None:
             config_from_args(build_parser().parse_args([flag, "0"]))
     assert Dispatcher(1, 4).sender_slots == 1 and Dispatcher(2, 4).sender_slots == 1
     assert Dispatcher(4, 4, sender_slots=9).sender_slots == 4
+
+
+def test_a_newcomer_with_a_free_slot_starts_at_once_even_when_the_queue_is_full() -> None:
+    async def body() -> None:
+        dispatcher = Dispatcher(concurrency=2, queue_limit=2)
+        gate = asyncio.Event()
+
+        async def job() -> None:
+            await gate.wait()
+
+        flood = [asyncio.ensure_future(dispatcher.run(job, "a")) for _ in range(3)]
+        await asyncio.sleep(0)
+        assert dispatcher.running == 1 and dispatcher.queued == 2  # a at its share, the queue full
+        newcomer = asyncio.ensure_future(dispatcher.run(job, "b"))
+        await asyncio.sleep(0)
+        assert dispatcher.running == 2 and dispatcher.queued == 2 and dispatcher.displaced == 0
+        gate.set()
+        await asyncio.gather(newcomer, *flood)
+        assert dispatcher.running == 0 and dispatcher.senders() == 0
+
+    run(body())
