@@ -160,8 +160,25 @@ async def hostile_part(args: argparse.Namespace, domains: Path) -> None:
         print(f"   goal p99 < 50 ms: {'met' if p99 < 50 else 'NOT met'}")
 
 
+async def forklift_plans(robot: Peer, count: int) -> tuple[list[float], int]:
+    """``count`` forklift plans one after the other: their latencies (ms) and how many were refused."""
+    latencies, refused = [], 0
+    for _ in range(count):
+        request = clamr.request_plan(id=robot.next_id(), sender=robot.name, receiver="workstation", **FORKLIFT)
+        started = time.perf_counter()
+        await robot.send(request)
+        answer = await robot.final(str(request.id))
+        latencies.append((time.perf_counter() - started) * 1000.0)
+        if answer.is_failure:
+            refused += 1
+    return latencies, refused
+
+
 async def flood_part(args: argparse.Namespace, domains: Path) -> None:
     with start_workstation_process(["--domains", str(domains), "--quiet", "--timeout", "30"]) as ws:
+        robot2 = await Peer.open(ws.host, ws.port, "robot2")
+        await forklift_plans(robot2, 5)  # warm-up
+        quiet, _ = await forklift_plans(robot2, args.plans)  # the peer: the same robot with no flood
         flooders = [await Peer.open(ws.host, ws.port, "flooder") for _ in range(3)]
         for i in range(34):
             peer = flooders[i % 3]
@@ -176,16 +193,7 @@ async def flood_part(args: argparse.Namespace, domains: Path) -> None:
                 break
             await asyncio.sleep(0.05)
         slots, queued = reply.param("in-flight"), reply.param("queued")
-        robot2 = await Peer.open(ws.host, ws.port, "robot2")
-        latencies, refused = [], 0
-        for _ in range(args.plans):
-            request = clamr.request_plan(id=robot2.next_id(), sender="robot2", receiver="workstation", **FORKLIFT)
-            started = time.perf_counter()
-            await robot2.send(request)
-            answer = await robot2.final(str(request.id))
-            latencies.append((time.perf_counter() - started) * 1000.0)
-            if answer.is_failure:
-                refused += 1
+        latencies, refused = await forklift_plans(robot2, args.plans)
         _, during = await observer.status()
         for peer in flooders:
             peer.close()
@@ -201,7 +209,9 @@ async def flood_part(args: argparse.Namespace, domains: Path) -> None:
         print(f"2. forklift plans from robot2 during a flood of 34 endless searches from one sender over 3 "
               f"connections ({slots} slots held by the flood, {queued} of its requests queued, "
               f"{during.param('failures')} refused busy)")
-        print(f"   {args.plans} plans   {summary(latencies)}   refused: {refused}")
+        print(f"   no flood (peer)  {summary(quiet)}")
+        print(f"   during the flood {summary(latencies)}   refused: {refused}   "
+              f"(p99 ratio {percentile(sorted(latencies), 0.99) / max(1e-9, percentile(sorted(quiet), 0.99)):.2f})")
         p99 = percentile(sorted(latencies), 0.99)
         print(f"   goal p99 < 1000 ms and none refused: {'met' if p99 < 1000 and refused == 0 else 'NOT met'}")
         print(f"   flood connections closed -> every slot free and the queue empty after {freed_ms:.0f} ms "
