@@ -23,11 +23,12 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 from .errors import LispMemoryLimit, LispTimeLimit
 
 __all__ = ["Limits", "Fuel", "CONS_BYTES", "SLOT_BYTES", "ENTRY_BYTES", "DEFAULT_MEMORY_BYTES", "poll", "POLL_MASK",
-           "running"]
+           "running", "charge", "charge_cells", "active", "WALK_MASK", "print_circle"]
 
 CONS_BYTES = 64
 """What a cons cell costs in CPython (a slotted object of two fields)."""
@@ -67,10 +68,11 @@ class Limits:
 class Fuel:
     """The counters of one run against its :class:`Limits`."""
 
-    __slots__ = ("limits", "cells", "bytes", "steps_checked")
+    __slots__ = ("limits", "cells", "bytes", "steps_checked", "variable")
 
-    def __init__(self, limits: Limits) -> None:
+    def __init__(self, limits: Limits, variable: Callable[[str], tuple[bool, Any]] | None = None) -> None:
         self.limits = limits
+        self.variable = variable  # the run's global variables (the printer asks *PRINT-CIRCLE*)
         self.cells = 0  # conses allocated since the evaluation began
         self.bytes = 0  # other bytes allocated since the evaluation began
         self.steps_checked = 0  # how many ticks ran (for tests and statistics)
@@ -78,9 +80,6 @@ class Fuel:
     def reset_allocations(self) -> None:
         self.cells = 0
         self.bytes = 0
-
-    def allocated(self) -> int:
-        return self.cells * CONS_BYTES + self.bytes
 
     def charge(self, nbytes: int, what: str) -> None:
         """Count NBYTES about to be allocated for WHAT; refuse it over the cap."""
@@ -110,6 +109,15 @@ class Fuel:
 POLL_MASK = 0xFFFF
 """Builtins that walk a list call :func:`poll` when ``count & POLL_MASK == 0``."""
 
+WALK_MASK = 0xFFF
+"""Builtins that walk a tree (``equal``, ``copy-tree``, the printer) poll every 4096 nodes.
+
+A tree walk recurses on the car and loops on the cdr, so its counter is a
+module global that every level shares (a per-call counter restarts at each
+level and never reaches the mask on shared structure: 24 levels of
+``(setq x (list x x))`` are 2**24 nodes in two calls a level).
+"""
+
 _ACTIVE = threading.local()
 
 
@@ -122,6 +130,34 @@ def poll() -> None:
     fuel = getattr(_ACTIVE, "fuel", None)
     if fuel is not None:
         fuel.tick()
+
+
+def active() -> Fuel | None:
+    """The fuel of the evaluation running in this thread (None outside one)."""
+    return getattr(_ACTIVE, "fuel", None)
+
+
+def charge(nbytes: int, what: str) -> None:
+    """Charge NBYTES to the evaluation running in this thread (a builtin without the runtime)."""
+    fuel = getattr(_ACTIVE, "fuel", None)
+    if fuel is not None:
+        fuel.charge(nbytes, what)
+
+
+def charge_cells(n: int) -> None:
+    """Count N conses allocated by a builtin without the runtime (checked at the next tick)."""
+    fuel = getattr(_ACTIVE, "fuel", None)
+    if fuel is not None:
+        fuel.cells += n
+
+
+def print_circle() -> bool:
+    """Whether ``*print-circle*`` is true in the evaluation running in this thread."""
+    fuel = getattr(_ACTIVE, "fuel", None)
+    if fuel is None or fuel.variable is None:
+        return False
+    found, value = fuel.variable("*PRINT-CIRCLE*")
+    return found and not (value == () and type(value) is tuple)
 
 
 @contextmanager

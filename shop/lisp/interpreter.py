@@ -207,7 +207,7 @@ class Interpreter:
     def __init__(self, program: LispProgram, *, limits: Limits | None = None,
                  trace: IO[str] | Callable[[str], None] | None = None, view: PlannerView | None = None) -> None:
         self.program = program
-        self.fuel = Fuel(limits or Limits())
+        self.fuel = Fuel(limits or Limits(), self.variable)
         self.trace = Trace(trace)
         self.view = view or PlannerView()
         self.ns: dict[str, Any] = {"__builtins__": {}}
@@ -476,7 +476,7 @@ class Interpreter:
             self.rt.view = view
         self.fuel.reset_allocations()
         try:
-            return to_term(self._run(entry))
+            return self._run(_as_term, entry)
         finally:
             self.bindings = saved_bindings
             self.rt.view = saved_view
@@ -487,7 +487,7 @@ class Interpreter:
         if fn is None:
             raise LispRuntimeError(f"the function {name.upper()} is undefined")
         self.fuel.reset_allocations()
-        return to_term(self._run(fn, *[from_term(a) for a in args]))
+        return self._run(_as_term, fn, *[from_term(a) for a in args])
 
     def value(self, name: str) -> Any:
         """The value of the global variable NAME, as a term."""
@@ -495,9 +495,6 @@ class Interpreter:
         if not found:
             raise LispRuntimeError(f"the variable {name.upper()} is unbound")
         return to_term(v)
-
-    def set_view(self, view: PlannerView) -> None:
-        self.rt.view = view
 
     def register_function(self, name: str, fn: Callable[..., Any]) -> None:
         """A Python override for this run only."""
@@ -511,6 +508,11 @@ class Interpreter:
         wrapped = _override(name, fn)
         self.ns[f"f{i}"] = wrapped
         self.ns[f"m{i}"] = _single_valued(wrapped)
+
+
+def _as_term(fn: Callable[..., Any], *args: Any) -> Any:
+    """FN's value as a term, converted while the run's fuel still bounds the walk (it may be circular)."""
+    return to_term(fn(*args))
 
 
 def _override(name: str, pyfn: Callable[..., Any]) -> Callable[..., Any]:

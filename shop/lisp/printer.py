@@ -16,10 +16,11 @@ from fractions import Fraction
 from typing import Any
 
 from ..terms import LispString, SingleFloat, format_term
-from .fuel import poll
+from .errors import LispSandboxError
+from .fuel import SLOT_BYTES, WALK_MASK, charge, poll, print_circle
 from .values import Character, Cons, Gensym, HashTable, LispArray, Struct
 
-__all__ = ["princ_to_string", "prin1_to_string", "write_value", "CHAR_NAMES", "char_name"]
+__all__ = ["princ_to_string", "prin1_to_string", "brief_string", "write_value", "CHAR_NAMES", "char_name"]
 
 CHAR_NAMES = {
     " ": "Space",
@@ -77,113 +78,275 @@ def _function_name(f: Any) -> str:
     return str(name)
 
 
-def write_value(x: Any, escape: bool, out: list[str], tick: Callable[[], None] | None = None) -> None:
-    """Append the printed representation of X to OUT."""
+_FLAT = 64
+"""A list of at most this many atoms is printed without looking for shared structure."""
+
+_BRIEF = 2000
+"""How many characters an error message gives a value (then ``...``)."""
+
+
+class _Enough(Exception):
+    """A brief print has written enough."""
+
+
+class _Printer:
+    """One print of one value: its options, its output, and the labels of shared objects.
+
+    Printing walks the value, so it polls the fuel every :data:`WALK_MASK`
+    nodes and charges what it writes (a list shared 24 levels deep prints
+    2**24 leaves: the walk ends at the memory cap or the deadline).  A
+    container is first scanned for sharing: circular structure is printed
+    with ``#n=``/``#n#`` labels when ``*print-circle*`` is true (as SBCL
+    does) and refused otherwise, since printing it would never end.
+    """
+
+    __slots__ = ("escape", "out", "tick", "labels", "next_label", "pending", "nodes", "brief", "size")
+
+    def __init__(self, escape: bool, out: list[str], tick: Callable[[], None] | None, brief: bool) -> None:
+        self.escape = escape
+        self.out = out
+        self.tick = tick or poll
+        self.labels: dict[int, int] | None = None  # id -> label (0: not printed yet), with *print-circle*
+        self.next_label = 1
+        self.pending = 0  # characters written since the last charge
+        self.nodes = 0
+        self.brief = brief
+        self.size = 0
+
+    def start(self, x: Any) -> None:
+        if _needs_scan(x):
+            shared, cyclic = _scan(x, self.tick)
+            if self.brief or print_circle():
+                if shared:
+                    self.labels = dict.fromkeys(shared, 0)
+            elif cyclic:
+                raise LispSandboxError("printing circular structure is refused unless *print-circle* is true "
+                                       "(it would never end)")
+        self.value(x)
+        self.account()
+
+    def put(self, text: str) -> None:
+        self.out.append(text)
+        self.pending += len(text)
+        if self.pending > 65536:
+            self.account()
+
+    def account(self) -> None:
+        """Charge what was written since the last time (and stop a brief print that has enough)."""
+        n, self.pending = self.pending, 0
+        self.size += n
+        if self.brief:
+            if self.size > _BRIEF:
+                raise _Enough
+            return
+        charge(n + SLOT_BYTES * self.nodes, "printing")
+        self.nodes = 0
+
+    def step(self) -> None:
+        global _walked
+        self.nodes += 1
+        _walked += 1
+        if not _walked & WALK_MASK:
+            self.account()
+            self.tick()
+        elif self.brief and self.pending > 256:
+            self.account()
+
+    def label(self, x: Any) -> bool:
+        """Write X's label; True when X was printed before (its ``#n#`` is all there is to write)."""
+        labels = self.labels
+        if labels is None:
+            return False
+        n = labels.get(id(x))
+        if n is None:
+            return False
+        if n:
+            self.put(f"#{n}#")
+            return True
+        labels[id(x)] = self.next_label
+        self.put(f"#{self.next_label}=")
+        self.next_label += 1
+        return False
+
+    def value(self, x: Any) -> None:
+        t = type(x)
+        if t is Cons:
+            self.step()
+            if not self.label(x):
+                self.list(x)
+        elif t is LispArray:
+            self.step()
+            if not self.label(x):
+                self.array(x)
+        elif t is Struct:
+            self.step()
+            if not self.label(x):
+                self.put(f"#S({_symbol(x.type_name, self.escape)}")
+                for name, value in zip(x.names, x.values):
+                    self.put(f" :{_symbol(name, self.escape)} ")
+                    self.value(value)
+                self.put(")")
+        else:
+            self.put(_atom(x, self.escape))
+
+    def list(self, x: Cons) -> None:
+        head = x.car
+        rest = x.cdr
+        if type(head) is str and type(rest) is Cons and rest.cdr == () and type(rest.cdr) is tuple and (
+                self.labels is None or id(rest) not in self.labels):
+            prefix = "'" if head == "QUOTE" else "#'" if head == "FUNCTION" else _READER_PREFIXES.get(head)
+            if prefix is not None:
+                self.put(prefix)
+                self.value(rest.car)
+                return
+        self.put("(")
+        p: Any = x
+        labels = self.labels
+        while True:
+            self.value(p.car)
+            p = p.cdr
+            if type(p) is Cons:
+                if labels is not None and id(p) in labels:  # a shared tail prints as a dotted label
+                    self.put(" . ")
+                    self.value(p)
+                    break
+                self.step()
+                self.put(" ")
+                continue
+            if p != () or type(p) is not tuple:
+                self.put(" . ")
+                self.value(p)
+            break
+        self.put(")")
+
+    def array(self, a: LispArray) -> None:
+        data = a.active()
+        escape = self.escape
+        if a.element_type == "CHARACTER" and len(a.dims) == 1:
+            self.put(_string("".join(c.char if type(c) is Character else "?" for c in data), escape))
+            return
+        rank = len(a.dims)
+        if rank == 1:
+            self.put("#(")
+            for i, e in enumerate(data):
+                if i:
+                    self.put(" ")
+                self.value(e)
+            self.put(")")
+            return
+        self.put(f"#{rank}A")
+        if rank == 0:
+            self.put(" ")
+            self.value(data[0])
+            return
+
+        def rows(offset: int, dim: int) -> None:
+            size = 1
+            for d in a.dims[dim + 1:]:
+                size *= d
+            self.put("(")
+            for i in range(a.dims[dim]):
+                if i:
+                    self.put(" ")
+                if dim == rank - 1:
+                    self.value(data[offset + i])
+                else:
+                    rows(offset + i * size, dim + 1)
+            self.put(")")
+
+        rows(0, 0)
+
+
+_walked = 0  # nodes printed or scanned, in every thread (polls every WALK_MASK + 1)
+
+
+def _is_container(x: Any) -> bool:
+    t = type(x)
+    return t is Cons or t is Struct or (t is LispArray and not (x.element_type == "CHARACTER" and len(x.dims) == 1))
+
+
+def _needs_scan(x: Any) -> bool:
+    """False for an atom and for a short flat list of atoms (which cannot share or circle)."""
+    if type(x) is not Cons:
+        return _is_container(x)
+    n = 0
+    while type(x) is Cons:
+        n += 1
+        if n > _FLAT or _is_container(x.car):
+            return True
+        x = x.cdr
+    return _is_container(x)
+
+
+def _children(x: Any) -> list[Any]:
+    t = type(x)
+    if t is Cons:
+        return [x.car, x.cdr]
+    if t is Struct:
+        return list(x.values)
+    return list(x.active())
+
+
+def _scan(x: Any, tick: Callable[[], None]) -> tuple[set[int], bool]:
+    """The ids of the containers reachable from X more than once, and whether any is its own descendant."""
+    global _walked
+    state: dict[int, bool] = {}  # id -> True while on the current path, False when done
+    shared: set[int] = set()
+    cyclic = False
+    stack: list[tuple[Any, bool]] = [(x, False)]
+    keep: list[Any] = []  # every container seen stays alive, so no id is reused during the scan
+    while stack:
+        obj, leaving = stack.pop()
+        i = id(obj)
+        if leaving:
+            state[i] = False
+            continue
+        on_path = state.get(i)
+        if on_path is not None:
+            shared.add(i)
+            cyclic = cyclic or on_path
+            continue
+        state[i] = True
+        keep.append(obj)
+        stack.append((obj, True))
+        for child in reversed(_children(obj)):
+            if _is_container(child):
+                stack.append((child, False))
+        _walked += 1
+        if not _walked & WALK_MASK:
+            tick()
+    return shared, cyclic
+
+
+def _atom(x: Any, escape: bool) -> str:
     t = type(x)
     if t is str:
-        out.append(_symbol(x, escape))
-    elif t is tuple:
-        if x == ():
-            out.append("NIL")
-        else:  # a term tuple that reached the printer: print it as a list
-            out.append(format_term(x))
-    elif t is Cons:
-        _write_list(x, escape, out, tick)
-    elif t is LispString:
-        out.append(_string(x, escape))
-    elif t is int or t is SingleFloat or t is float or t is Fraction:
-        out.append(format_term(x))
-    elif t is Character:
-        out.append("#\\" + char_name(x.char) if escape else x.char)
-    elif t is LispArray:
-        _write_array(x, escape, out, tick)
-    elif t is HashTable:
-        out.append(f"#<HASH-TABLE :TEST {x.test} :COUNT {len(x)} {{{id(x):X}}}>")
-    elif t is Struct:
-        out.append(f"#S({_symbol(x.type_name, escape)}")
-        for name, value in zip(x.names, x.values):
-            out.append(f" :{_symbol(name, escape)} ")
-            write_value(value, escape, out, tick)
-        out.append(")")
-    elif t is Gensym:
-        out.append(("#:" if escape else "") + _symbol(x.name, escape))
-    elif callable(x):
-        out.append(f"#<FUNCTION {_function_name(x)}>")
-    else:
-        out.append(format_term(x))
+        return _symbol(x, escape)
+    if t is tuple:
+        return "NIL" if x == () else format_term(x)  # a term tuple that reached the printer: print it as a list
+    if t is LispString:
+        return _string(x, escape)
+    if t is int or t is SingleFloat or t is float or t is Fraction:
+        return format_term(x)
+    if t is Character:
+        return "#\\" + char_name(x.char) if escape else x.char
+    if t is HashTable:
+        return f"#<HASH-TABLE :TEST {x.test} :COUNT {len(x)} {{{id(x):X}}}>"
+    if t is Gensym:
+        return ("#:" if escape else "") + _symbol(x.name, escape)
+    if callable(x):
+        return f"#<FUNCTION {_function_name(x)}>"
+    return format_term(x)
 
 
-def _write_list(x: Cons, escape: bool, out: list[str], tick: Callable[[], None] | None) -> None:
-    head = x.car
-    rest = x.cdr
-    if type(head) is str and type(rest) is Cons and rest.cdr == () and type(rest.cdr) is tuple:
-        if head == "QUOTE":
-            out.append("'")
-            write_value(rest.car, escape, out, tick)
-            return
-        if head == "FUNCTION":
-            out.append("#'")
-            write_value(rest.car, escape, out, tick)
-            return
-        prefix = _READER_PREFIXES.get(head)
-        if prefix is not None:
-            out.append(prefix)
-            write_value(rest.car, escape, out, tick)
-            return
-    out.append("(")
-    p: Any = x
-    n = 0
-    while True:
-        write_value(p.car, escape, out, tick)
-        p = p.cdr
-        n += 1
-        if n & 1023 == 0:
-            (tick or poll)()
-        if type(p) is Cons:
-            out.append(" ")
-            continue
-        if p != () or type(p) is not tuple:
-            out.append(" . ")
-            write_value(p, escape, out, tick)
-        break
-    out.append(")")
-
-
-def _write_array(a: LispArray, escape: bool, out: list[str], tick: Callable[[], None] | None) -> None:
-    data = a.active()
-    if a.element_type == "CHARACTER" and len(a.dims) == 1:
-        out.append(_string("".join(c.char if type(c) is Character else "?" for c in data), escape))
+def write_value(x: Any, escape: bool, out: list[str], tick: Callable[[], None] | None = None) -> None:
+    """Append the printed representation of X to OUT (polling, charging; see :class:`_Printer`)."""
+    if not _is_container(x):
+        out.append(_atom(x, escape))
+        if len(out[-1]) > 65536:
+            charge(len(out[-1]), "printing")
         return
-    rank = len(a.dims)
-    if rank == 1:
-        out.append("#(")
-        for i, e in enumerate(data):
-            if i:
-                out.append(" ")
-            write_value(e, escape, out, tick)
-        out.append(")")
-        return
-    out.append(f"#{rank}A")
-    if rank == 0:
-        out.append(" ")
-        write_value(data[0], escape, out, tick)
-        return
-
-    def rows(offset: int, dim: int) -> None:
-        size = 1
-        for d in a.dims[dim + 1:]:
-            size *= d
-        out.append("(")
-        for i in range(a.dims[dim]):
-            if i:
-                out.append(" ")
-            if dim == rank - 1:
-                write_value(data[offset + i], escape, out, tick)
-            else:
-                rows(offset + i * size, dim + 1)
-        out.append(")")
-
-    rows(0, 0)
+    _Printer(escape, out, tick, False).start(x)
 
 
 def princ_to_string(x: Any, tick: Callable[[], None] | None = None) -> str:
@@ -200,3 +363,21 @@ def prin1_to_string(x: Any, tick: Callable[[], None] | None = None) -> str:
     out: list[str] = []
     write_value(x, True, out, tick)
     return "".join(out)
+
+
+def brief_string(x: Any) -> str:
+    """X as an error message shows it: ``prin1`` cut after a couple of thousand characters.
+
+    Shared and circular structure is labelled (never refused), so a message
+    about a hostile value is short and always ends.
+    """
+    if not _is_container(x):
+        text = _atom(x, True)
+    else:
+        out: list[str] = []
+        try:
+            _Printer(True, out, None, True).start(x)
+        except _Enough:
+            out.append(" ...")
+        text = "".join(out)
+    return text if len(text) <= _BRIEF + 200 else text[:_BRIEF] + " ..."

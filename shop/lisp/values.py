@@ -31,7 +31,7 @@ from typing import Any
 
 from ..terms import Dotted, LispString, SingleFloat
 from .errors import LispRuntimeError
-from .fuel import POLL_MASK, poll
+from .fuel import POLL_MASK, SLOT_BYTES, WALK_MASK, charge, poll
 
 __all__ = [
     "NIL",
@@ -351,15 +351,35 @@ def from_term(x: Any) -> Any:
     return x
 
 
+_walked = 0  # conses to_term has converted, in every thread: it polls and charges every WALK_MASK + 1
+
+
 def to_term(x: Any) -> Any:
-    """An interpreter value as a planner term (cons chains become tuples)."""
+    """An interpreter value as a planner term (cons chains become tuples).
+
+    A term is a tree: a cons shared N times becomes N tuples, so the walk
+    polls the fuel and charges the tuples it makes (a circular list ends at
+    the deadline, a list doubled by sharing at the memory cap).
+    """
     if type(x) is not Cons:
         return x
-    items, tail = walk(x)
-    converted = tuple(to_term(e) for e in items)
-    if tail == () and type(tail) is tuple:
-        return converted
-    return Dotted(converted, to_term(tail))
+    return _term_of(x)
+
+
+def _term_of(x: Any) -> Any:
+    global _walked
+    out = []
+    while type(x) is Cons:
+        e = x.car
+        out.append(_term_of(e) if type(e) is Cons else e)
+        x = x.cdr
+        _walked += 1
+        if not _walked & WALK_MASK:
+            charge((WALK_MASK + 1) * SLOT_BYTES, "a list converted to a term")
+            poll()
+    if x == () and type(x) is tuple:
+        return tuple(out)
+    return Dotted(tuple(out), x)
 
 
 def literal_value(x: Any) -> Any:

@@ -20,7 +20,6 @@ ENDLESS = [
     "(loop for i from 0 do (list i))",
     "(let ((l (list 1 2))) (setf (cdr (cdr l)) l) (length l))",
     "(let ((l (list 1 2))) (setf (cdr (cdr l)) l) (member 3 l))",
-    "(let ((l (list 1 2))) (setf (cdr (cdr l)) l) (format nil \"~a\" l))",
     "(let ((l (list 1))) (setf (cdr l) l) (dolist (x l) x))",
     "(labels ((f (n) (when (> n 0) (f (1- n)) (f (1- n))))) (f 100))",
 ]
