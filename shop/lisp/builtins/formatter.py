@@ -18,6 +18,7 @@ from typing import Any
 from ...terms import SingleFloat, format_double, format_single
 from ..errors import LispRuntimeError
 from ..printer import char_name, prin1_to_string, princ_to_string
+from ..fuel import charge, poll
 from ..values import Character, walk
 
 __all__ = ["format_to_string", "parse_control"]
@@ -170,12 +171,20 @@ class _Args:
 
 
 class _Out:
+    """What one ``format`` writes: charged to the memory cap and polled as it grows."""
+
     def __init__(self, at_line_start: bool) -> None:
         self.parts: list[str] = []
         self.start = at_line_start
+        self.pending = 0  # characters written since the last charge
 
     def write(self, s: str) -> None:
         self.parts.append(s)
+        self.pending += len(s) + 8
+        if self.pending > 65536 or not len(self.parts) & 1023:
+            n, self.pending = self.pending, 0
+            charge(n, "format output")
+            poll()
 
     def column(self) -> int:
         text = "".join(self.parts)
@@ -202,7 +211,12 @@ def format_to_string(control: str, args: list[Any], at_line_start: bool = True,
     return out.value()
 
 
+_BIG_PARAM = 4096
+
+
 def _param(d: Directive, i: int, args: _Args, default: Any) -> Any:
+    """Parameter I of D.  A big number is a width or a count of what will be written, so it is
+    charged to the memory cap first: ``~100000000A`` is refused before it pads."""
     if i >= len(d.params):
         return default
     p = d.params[i]
@@ -212,6 +226,8 @@ def _param(d: Directive, i: int, args: _Args, default: Any) -> Any:
             return default
     elif p == "#":
         return args.left()
+    if type(p) is int and p > _BIG_PARAM:
+        charge(p, f"format ~{d.char} with a parameter of {p}")
     return default if p is None else p
 
 
@@ -222,9 +238,14 @@ def _pad(s: str, d: Directive, args: _Args, left: bool) -> str:
     padchar = _param(d, 3, args, " ")
     if isinstance(padchar, Character):
         padchar = padchar.char
-    pad = padchar * minpad
-    while len(s) + len(pad) < mincol:
-        pad += padchar * max(1, colinc)
+    if type(mincol) is not int or type(colinc) is not int or type(minpad) is not int:
+        raise LispRuntimeError(f"format ~{d.char}: expected integer parameters, found "
+                               f"{prin1_to_string(mincol)}, {prin1_to_string(colinc)}, {prin1_to_string(minpad)}")
+    colinc = max(1, colinc)
+    minpad = max(0, minpad)
+    short = mincol - len(s) - minpad
+    n = minpad + (-(-short // colinc) * colinc if short > 0 else 0)  # whole steps of colinc past mincol
+    pad = str(padchar) * n
     return str(pad + s if left else s + pad)
 
 
@@ -271,16 +292,34 @@ def _integer(base: int) -> Callable[..., None]:
     return run
 
 
+_DIGITS = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+
+
 def _digits(n: int, base: int) -> str:
+    """N (non-negative) in BASE: Python's own conversions where it has them, else by chunks (polled)."""
+    if type(base) is not int or not 2 <= base <= 36:
+        raise LispRuntimeError(f"format: expected a radix from 2 to 36, found {prin1_to_string(base)}")
     if base == 10:
         return str(n)
-    chars = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"
-    out = ""
+    if base in (2, 8, 16):
+        return format(n, {2: "b", 8: "o", 16: "X"}[base])
+    per = 1
+    while base ** (per + 1) < 1 << 60:
+        per += 1
+    chunk = base ** per
+    pieces: list[str] = []
     while True:
-        n, r = divmod(n, base)
-        out = chars[r] + out
+        n, r = divmod(n, chunk)
+        piece = ""
+        for _ in range(per):
+            r, d = divmod(r, base)
+            piece = _DIGITS[d] + piece
+        pieces.append(piece)
+        if not len(pieces) & 255:
+            poll()
         if n == 0:
-            return out
+            break
+    return "".join(reversed(pieces)).lstrip("0") or "0"
 
 
 _ONES = ["zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven",
@@ -541,8 +580,7 @@ def _iterate(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | No
             break
         first = False
         count += 1
-        if tick is not None:
-            tick()
+        (tick or poll)()
         if d.colon:
             sub = _Args(_list_items(source.next()))
             try:

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import LispRuntimeError
-from ..fuel import POLL_MASK, poll
+from ..fuel import POLL_MASK, WALK_MASK, poll
 from ..runtime import Runtime
 from ..values import NIL, Cons, T, lisp_list
 from .common import index_arg, items_of, key_of, keywords, test_of, truthy, type_error
@@ -240,12 +240,56 @@ def copy_list(rt: Runtime, x: Any) -> Any:
     raise type_error("copy-list", "a list", x)
 
 
+_walked = 0
+"""Conses walked by the tree builtins, in every thread (shared by every level of a walk)."""
+
+
+def _tree_step(rt: Runtime) -> None:
+    """Count one cons of a tree walk; every WALK_MASK + 1, look at the fuel (time, cancel, memory)."""
+    global _walked
+    _walked += 1
+    if not _walked & WALK_MASK:
+        rt.fuel.tick()
+
+
 @builtin("COPY-TREE", rt=True)
 def copy_tree(rt: Runtime, x: Any) -> Any:
+    """A copy of every cons of X: a loop on the cdr, a recursion on the car, charged as it goes."""
     if type(x) is not Cons:
         return x
-    rt.fuel.cells += 1
-    return Cons(copy_tree(rt, x.car), copy_tree(rt, x.cdr))
+    fuel = rt.fuel
+    head = last = Cons(copy_tree(rt, x.car), NIL)
+    fuel.cells += 1
+    x = x.cdr
+    while type(x) is Cons:
+        _tree_step(rt)
+        e = x.car
+        cell = Cons(copy_tree(rt, e) if type(e) is Cons else e, NIL)
+        fuel.cells += 1
+        last.cdr = cell
+        last = cell
+        x = x.cdr
+    last.cdr = x
+    return head
+
+
+@builtin("TREE-EQUAL", rt=True)
+def tree_equal(rt: Runtime, a: Any, b: Any, *kw: Any) -> Any:
+    """Whether A and B are trees of the same shape whose leaves satisfy :test (default eql)."""
+    opts = keywords(kw, (":TEST", ":TEST-NOT"), "tree-equal")
+    test = test_of(rt, opts, "tree-equal")
+
+    def same(x: Any, y: Any) -> bool:
+        while True:
+            _tree_step(rt)
+            if type(x) is Cons:
+                if type(y) is not Cons or not same(x.car, y.car):
+                    return False
+                x, y = x.cdr, y.cdr
+                continue
+            return type(y) is not Cons and test(x, y)
+
+    return T if same(a, b) else NIL
 
 
 @builtin("COPY-ALIST", rt=True)
@@ -443,6 +487,7 @@ def _replace_in_tree(rt: Runtime, tree: Any, replacement: Callable[[Any], Any]) 
     """TREE with every subtree for which REPLACEMENT gives a value replaced; shared where unchanged."""
 
     def walk(x: Any) -> Any:
+        _tree_step(rt)
         new = replacement(x)
         if new is not _KEEP:
             return new

@@ -6,8 +6,10 @@ operation is done in that format (a single-float result is rounded to 32
 bits after every operation, so sums print as SBCL's do).  Comparisons are
 exact, as the standard requires (Python compares int, Fraction and float
 exactly), and are those of :mod:`shop.lisp_eval`.  Integers are unbounded,
-so ``*``, ``expt`` and ``ash`` refuse a result over ``MAX_INTEGER_BITS``
-before computing it.
+so ``*``, ``expt``, ``ash``, ``lcm`` and ratio arithmetic refuse a result
+over ``MAX_INTEGER_BITS`` before computing it (one operation then takes a
+tenth of a second at most), and charge a big result's bytes to the run's
+memory cap, before computing it too (so 3,000 big powers stop at the cap).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 from ...lisp_eval import BUILTINS as _WHITELIST
 from ...terms import SingleFloat
 from ..errors import LispMemoryLimit, LispRuntimeError
+from ..fuel import charge
 from ..printer import prin1_to_string
 from ..values import NIL, T
 from .registry import builtin
@@ -29,8 +32,31 @@ from .registry import builtin
 __all__ = ["add2", "sub2", "mul2", "div2", "lt2", "gt2", "le2", "ge2", "num_eq2", "MAX_INTEGER_BITS",
            "check_number", "check_integer", "number_name"]
 
-MAX_INTEGER_BITS = 1 << 23
-"""Integers above 2**MAX_INTEGER_BITS (a mebibyte each) are refused."""
+MAX_INTEGER_BITS = 1 << 19
+"""Results above 2**MAX_INTEGER_BITS (64 KiB, 157,827 digits) are refused.
+
+Python's division, ``isqrt`` and ``gcd`` are quadratic: at this size one
+takes about 0.1 s, so a single operation cannot overrun a deadline much.
+"""
+
+_CHARGED_BITS = 4096
+"""Results of more bits than this are charged to the memory cap by their size."""
+
+
+def _charge_bits(bits: int, who: str) -> None:
+    """Refuse a result of BITS bits over the size limit, and charge a big one, before it is computed."""
+    if bits > MAX_INTEGER_BITS:
+        raise LispMemoryLimit(f"{who}: the result would have more than {MAX_INTEGER_BITS} bits")
+    if bits > _CHARGED_BITS:
+        charge(bits // 8 + 32, f"{who}: an integer of {bits} bits")
+
+
+def _ratio_bits(x: Any) -> int:
+    if type(x) is int:
+        return x.bit_length()
+    if type(x) is Fraction:
+        return x.numerator.bit_length() + x.denominator.bit_length()
+    return 0
 
 _FLOATS = (SingleFloat, float)
 
@@ -162,24 +188,36 @@ def _generic(a: Any, b: Any, op: Callable[[Any, Any], Any], who: str) -> Any:
         x = a if ta is SingleFloat else to_single(a, who)
         y = b if tb is SingleFloat else to_single(b, who)
         return _finite(SingleFloat(op(float(x), float(y))), who)
+    if ta is Fraction or tb is Fraction:  # a ratio's parts grow as a product's
+        _charge_bits(_ratio_bits(a) + _ratio_bits(b), who)
     return _norm(op(a, b))
+
+
+_HUGE = 1 << _CHARGED_BITS
 
 
 def add2(a: Any, b: Any) -> Any:
     if type(a) is int and type(b) is int:
-        return a + b
+        r = a + b
+        if -_HUGE < r < _HUGE:
+            return r
+        _charge_bits(r.bit_length(), "+")
+        return r
     return _generic(a, b, operator.add, "+")
 
 
 def sub2(a: Any, b: Any) -> Any:
     if type(a) is int and type(b) is int:
-        return a - b
+        r = a - b
+        if -_HUGE < r < _HUGE:
+            return r
+        _charge_bits(r.bit_length(), "-")
+        return r
     return _generic(a, b, operator.sub, "-")
 
 
 def _big_product(a: int, b: int) -> None:
-    if a.bit_length() + b.bit_length() > MAX_INTEGER_BITS:
-        raise LispMemoryLimit(f"*: the product would have more than {MAX_INTEGER_BITS} bits")
+    _charge_bits(a.bit_length() + b.bit_length(), "*")
 
 
 def mul2(a: Any, b: Any) -> Any:
@@ -424,8 +462,11 @@ def expt(base: Any, power: Any) -> Any:
             if base == 0:
                 raise LispRuntimeError("expt: division by zero", condition_type="DIVISION-BY-ZERO")
             return div2(1, expt(base, -power))
-        if type(base) is int and base not in (0, 1, -1) and base.bit_length() * power > MAX_INTEGER_BITS:
-            raise LispMemoryLimit(f"expt: the power would have more than {MAX_INTEGER_BITS} bits")
+        if base not in (0, 1, -1):
+            bits = _ratio_bits(base)
+            if bits * power > MAX_INTEGER_BITS:  # (a product first: a huge power never reaches pow)
+                raise LispMemoryLimit(f"expt: the power would have more than {MAX_INTEGER_BITS} bits")
+            _charge_bits(bits * power, "expt")
         return _norm(base ** power)
     fmt = _format_of(base, power) or SingleFloat
     b, p = _as_double(base, "expt"), _as_double(power, "expt")
@@ -515,7 +556,9 @@ def gcd(*args: Any) -> int:
 
 @builtin("LCM")
 def lcm(*args: Any) -> int:
-    return math.lcm(*(check_integer(a, "lcm") for a in args)) if args else 1
+    ints = [check_integer(a, "lcm") for a in args]
+    _charge_bits(sum(i.bit_length() for i in ints), "lcm")
+    return math.lcm(*ints) if ints else 1
 
 
 @builtin("NUMERATOR")
@@ -546,8 +589,10 @@ def rational(x: Any) -> Any:
 def ash(n: Any, count: Any) -> int:
     i = check_integer(n, "ash")
     c = check_integer(count, "ash")
-    if c > 0 and i and i.bit_length() + c > MAX_INTEGER_BITS:
-        raise LispMemoryLimit(f"ash: the result would have more than {MAX_INTEGER_BITS} bits")
+    if c > 0 and i:
+        if c > MAX_INTEGER_BITS:
+            raise LispMemoryLimit(f"ash: the result would have more than {MAX_INTEGER_BITS} bits")
+        _charge_bits(i.bit_length() + c, "ash")
     return i << c if c >= 0 else i >> -c
 
 
