@@ -36,8 +36,8 @@ CONS_BYTES = 64
 SLOT_BYTES = 8
 """What an array element costs (a pointer in a list)."""
 
-ENTRY_BYTES = 120
-"""What a hash-table entry costs (an index entry and a slot pair)."""
+ENTRY_BYTES = 240
+"""What a hash-table entry costs (its entry list, its share of the index and slots, a boxed slot number)."""
 
 DEFAULT_MEMORY_BYTES = 256 * 1024 * 1024
 
@@ -82,10 +82,17 @@ class Fuel:
         self.bytes = 0
 
     def charge(self, nbytes: int, what: str) -> None:
-        """Count NBYTES about to be allocated for WHAT; refuse it over the cap."""
+        """Count NBYTES about to be allocated for WHAT; refuse it over the cap.
+
+        A big allocation (a kibibyte and more) is also a moment to look at
+        the clock: a loop of a few thousand big operations (each a big power
+        or a long string) would otherwise run for seconds between two ticks.
+        """
         self.bytes += nbytes
         if self.cells * CONS_BYTES + self.bytes > self.limits.memory_bytes:
             raise self._memory(what)
+        if nbytes >= 1024:
+            self.tick()
 
     def _memory(self, what: str) -> LispMemoryLimit:
         return LispMemoryLimit(

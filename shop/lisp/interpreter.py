@@ -78,6 +78,11 @@ _PY_ERRORS = (TypeError, AttributeError, NameError, IndexError, KeyError, ValueE
               OverflowError, UnboundLocalError)
 
 
+PRINTER_SPECIALS = ("*PRINT-PRETTY*", "*PRINT-CIRCLE*", "*PRINT-ESCAPE*", "*PRINT-BASE*", "*PRINT-RADIX*",
+                    "*PRINT-LENGTH*", "*PRINT-LEVEL*", "*PRINT-CASE*")
+"""The printer variables every run defines (special, as in COMMON-LISP: the printer reads *PRINT-CIRCLE*)."""
+
+
 def _prescan(form: Any, out: set[str]) -> None:
     """Names the forms define with defun (so calls compiled before the definition find it)."""
     stack = [form]
@@ -102,6 +107,7 @@ class LispProgram:
     def __init__(self) -> None:
         self._lock = threading.RLock()
         self.tables = an.Tables()
+        self.tables.specials.update(PRINTER_SPECIALS)  # COMMON-LISP's: a let of one binds it dynamically
         self.names = Names()
         self.toplevel: list[Chunk] = []
         self.chunks: dict[str, Chunk] = {}

@@ -102,7 +102,7 @@ class _Printer:
 
     __slots__ = ("escape", "out", "tick", "labels", "next_label", "pending", "nodes", "brief", "size")
 
-    def __init__(self, escape: bool, out: list[str], tick: Callable[[], None] | None, brief: bool) -> None:
+    def __init__(self, escape: bool, out: list[str], tick: Callable[[], None] | None, brief: int) -> None:
         self.escape = escape
         self.out = out
         self.tick = tick or poll
@@ -110,7 +110,7 @@ class _Printer:
         self.next_label = 1
         self.pending = 0  # characters written since the last charge
         self.nodes = 0
-        self.brief = brief
+        self.brief = brief  # 0, or how many characters a brief print writes
         self.size = 0
 
     def start(self, x: Any) -> None:
@@ -136,7 +136,7 @@ class _Printer:
         n, self.pending = self.pending, 0
         self.size += n
         if self.brief:
-            if self.size > _BRIEF:
+            if self.size > self.brief:
                 raise _Enough
             return
         charge(n + SLOT_BYTES * self.nodes, "printing")
@@ -346,7 +346,7 @@ def write_value(x: Any, escape: bool, out: list[str], tick: Callable[[], None] |
         if len(out[-1]) > 65536:
             charge(len(out[-1]), "printing")
         return
-    _Printer(escape, out, tick, False).start(x)
+    _Printer(escape, out, tick, 0).start(x)
 
 
 def princ_to_string(x: Any, tick: Callable[[], None] | None = None) -> str:
@@ -365,19 +365,19 @@ def prin1_to_string(x: Any, tick: Callable[[], None] | None = None) -> str:
     return "".join(out)
 
 
-def brief_string(x: Any) -> str:
-    """X as an error message shows it: ``prin1`` cut after a couple of thousand characters.
+def brief_string(x: Any, limit: int = _BRIEF) -> str:
+    """X as an error message shows it: ``prin1`` cut after LIMIT characters (``repr`` allows a mebibyte).
 
     Shared and circular structure is labelled (never refused), so a message
-    about a hostile value is short and always ends.
+    about a hostile value is short and always ends, in a run or outside one.
     """
     if not _is_container(x):
         text = _atom(x, True)
     else:
         out: list[str] = []
         try:
-            _Printer(True, out, None, True).start(x)
+            _Printer(True, out, None, limit).start(x)
         except _Enough:
             out.append(" ...")
         text = "".join(out)
-    return text if len(text) <= _BRIEF + 200 else text[:_BRIEF] + " ..."
+    return text if len(text) <= limit + 200 else text[:limit] + " ..."

@@ -167,7 +167,7 @@ class Runtime:
             raise LispRuntimeError(f"{who}: the function {designator} is undefined")
         if designator == () and type(designator) is tuple:
             raise LispRuntimeError(f"{who}: the function NIL is undefined")
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
         raise LispRuntimeError(f"{who}: expected a function or a symbol naming one, found "
-                               f"{prin1_to_string(designator)}")
+                               f"{brief_string(designator)}")

@@ -81,9 +81,9 @@ class Cons:
             x = x.cdr
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 class Character:
@@ -101,9 +101,9 @@ class Character:
         return hash(("Character", self.char))
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
     __str__ = __repr__
 
@@ -133,9 +133,9 @@ class Struct:
         self.values = values
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 class VectorLiteral:
@@ -204,9 +204,9 @@ class LispArray:
             self.data[k] = value
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 _TEST_NAMES = ("EQ", "EQL", "EQUAL", "EQUALP")
@@ -281,9 +281,9 @@ class HashTable:
         return [(e[0], e[1]) for e in self.slots if e is not None]
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 def is_symbol(x: Any) -> bool:
@@ -324,9 +324,9 @@ def list_items(x: Any, who: str = "list") -> list[Any]:
     """The elements of the proper list X (a type error for anything else)."""
     items, tail = walk(x)
     if tail != () or type(tail) is not tuple:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        raise LispRuntimeError(f"{who}: expected a proper list, found {prin1_to_string(x)}",
+        raise LispRuntimeError(f"{who}: expected a proper list, found {brief_string(x)}",
                                condition_type="TYPE-ERROR")
     return items
 

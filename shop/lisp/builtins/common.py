@@ -7,7 +7,7 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
-from ..printer import prin1_to_string
+from ..printer import brief_string
 from ..runtime import Runtime
 from ..values import NIL, Cons, LispArray, lisp_list, list_items
 from .equality import eq, eql, equal, equalp
@@ -19,7 +19,7 @@ _FAST_TESTS: dict[int, Callable[[Any, Any], bool]] = {}
 
 
 def type_error(who: str, what: str, x: Any) -> LispRuntimeError:
-    return LispRuntimeError(f"{who}: expected {what}, found {prin1_to_string(x)}", condition_type="TYPE-ERROR")
+    return LispRuntimeError(f"{who}: expected {what}, found {brief_string(x)}", condition_type="TYPE-ERROR")
 
 
 def truthy(x: Any) -> bool:
@@ -40,7 +40,7 @@ def keywords(args: tuple[Any, ...], allowed: tuple[str, ...], who: str) -> dict[
         if type(k) is not str or k not in allowed:
             if k in out or allow_other:
                 continue
-            raise LispRuntimeError(f"{who}: unknown keyword argument {prin1_to_string(k)}; expected one of "
+            raise LispRuntimeError(f"{who}: unknown keyword argument {brief_string(k)}; expected one of "
                                    + " ".join(allowed))
         out.setdefault(k, args[i + 1])  # the leftmost occurrence wins
     return out

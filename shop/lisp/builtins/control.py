@@ -7,7 +7,8 @@ from typing import Any
 
 from ...terms import LispString, SingleFloat
 from ..errors import LispRuntimeError, LispUserError
-from ..printer import prin1_to_string
+from ..fuel import charge
+from ..printer import brief_string
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, Gensym, HashTable, LispArray, Struct, T, lisp_list
 from .common import items_of, type_error
@@ -144,6 +145,7 @@ def make_condition(rt: Runtime, type_name: Any, *args: Any) -> Condition:
 def gensym(rt: Runtime, prefix: Any = None) -> Gensym:
     rt.gensyms += 1
     head = str(prefix) if type(prefix) is LispString else "G"
+    rt.fuel.charge(len(head) + 64, "gensym")
     return Gensym(f"{head}{rt.gensyms}")
 
 
@@ -151,6 +153,7 @@ def gensym(rt: Runtime, prefix: Any = None) -> Gensym:
 def make_symbol(name: Any) -> Gensym:
     if type(name) is not LispString:
         raise type_error("make-symbol", "a string", name)
+    charge(len(name) + 64, "make-symbol")
     return Gensym(str(name))
 
 
@@ -218,7 +221,7 @@ def typep(x: Any, spec: Any) -> bool:
             return type(x) is int and 0 <= x < args[0]
         if head in ("ARRAY", "SIMPLE-ARRAY", "VECTOR", "SIMPLE-VECTOR", "STRING", "SIMPLE-STRING"):
             return typep(x, head)
-        raise LispRuntimeError(f"typep: the type specifier {prin1_to_string(spec)} is not supported")
+        raise LispRuntimeError(f"typep: the type specifier {brief_string(spec)} is not supported")
     t = type(x)
     simple = {
         "T": True,
@@ -264,7 +267,7 @@ def typep(x: Any, spec: Any) -> bool:
     if t is Struct and spec == x.type_name:
         return True
     if spec not in simple:
-        raise LispRuntimeError(f"typep: the type specifier {prin1_to_string(spec)} is not supported")
+        raise LispRuntimeError(f"typep: the type specifier {brief_string(spec)} is not supported")
     return bool(simple[spec])
 
 
@@ -328,7 +331,7 @@ def make_struct(type_name: str, names: Any, *values: Any) -> Struct:
 def _struct(obj: Any, type_name: str, who: str) -> Struct:
     if type(obj) is Struct and obj.type_name == type_name:
         return obj
-    raise LispRuntimeError(f"{who}: expected a {type_name}, found {prin1_to_string(obj)}",
+    raise LispRuntimeError(f"{who}: expected a {type_name}, found {brief_string(obj)}",
                            condition_type="TYPE-ERROR")
 
 

@@ -272,7 +272,7 @@ def _sxhash_key(x: Any, depth: int) -> Any:
     if t is Cons:
         if depth == 0:
             return "l"
-        items = []
+        items: list[Any] = []
         while type(x) is Cons and len(items) < _SXHASH_BREADTH:
             items.append(_sxhash_key(x.car, depth - 1))
             x = x.cdr

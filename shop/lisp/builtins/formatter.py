@@ -17,8 +17,8 @@ from typing import Any
 
 from ...terms import SingleFloat, format_double, format_single
 from ..errors import LispRuntimeError
-from ..printer import char_name, prin1_to_string, princ_to_string
 from ..fuel import charge, poll
+from ..printer import brief_string, char_name, prin1_to_string, princ_to_string
 from ..values import Character, walk
 
 __all__ = ["format_to_string", "parse_control"]
@@ -231,16 +231,18 @@ def _param(d: Directive, i: int, args: _Args, default: Any) -> Any:
     return default if p is None else p
 
 
-def _pad(s: str, d: Directive, args: _Args, left: bool) -> str:
-    mincol = _param(d, 0, args, 0)
-    colinc = _param(d, 1, args, 1)
-    minpad = _param(d, 2, args, 0)
-    padchar = _param(d, 3, args, " ")
+def _pad_params(d: Directive, args: _Args) -> tuple[Any, Any, Any, Any]:
+    """~A's and ~S's mincol, colinc, minpad and padchar (read before the argument, as ``v`` asks)."""
+    return _param(d, 0, args, 0), _param(d, 1, args, 1), _param(d, 2, args, 0), _param(d, 3, args, " ")
+
+
+def _pad(s: str, d: Directive, params: tuple[Any, Any, Any, Any], left: bool) -> str:
+    mincol, colinc, minpad, padchar = params
     if isinstance(padchar, Character):
         padchar = padchar.char
     if type(mincol) is not int or type(colinc) is not int or type(minpad) is not int:
         raise LispRuntimeError(f"format ~{d.char}: expected integer parameters, found "
-                               f"{prin1_to_string(mincol)}, {prin1_to_string(colinc)}, {prin1_to_string(minpad)}")
+                               f"{brief_string(mincol)}, {brief_string(colinc)}, {brief_string(minpad)}")
     colinc = max(1, colinc)
     minpad = max(0, minpad)
     short = mincol - len(s) - minpad
@@ -258,21 +260,22 @@ def _run(parts: list[Any], args: _Args, out: _Out, tick: Callable[[], None] | No
 
 
 def _aesthetic(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
+    params = _pad_params(d, args) if d.params else None
     x = args.next()
     if d.colon and x == () and type(x) is tuple:
         s = "()"
     else:
         s = princ_to_string(x, tick) if d.char == "A" else prin1_to_string(x, tick)
-    out.write(_pad(s, d, args, d.at) if d.params else s)
+    out.write(_pad(s, d, params, d.at) if params is not None else s)
 
 
 def _integer(base: int) -> Callable[..., None]:
     def run(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-        x = args.next()
         mincol = _param(d, 0, args, 0)
         padchar = _param(d, 1, args, " ")
         comma = _param(d, 2, args, ",")
         interval = _param(d, 3, args, 3)
+        x = args.next()
         if type(x) is not int:
             s = princ_to_string(x, tick)
         else:
@@ -298,7 +301,7 @@ _DIGITS = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"
 def _digits(n: int, base: int) -> str:
     """N (non-negative) in BASE: Python's own conversions where it has them, else by chunks (polled)."""
     if type(base) is not int or not 2 <= base <= 36:
-        raise LispRuntimeError(f"format: expected a radix from 2 to 36, found {prin1_to_string(base)}")
+        raise LispRuntimeError(f"format: expected a radix from 2 to 36, found {brief_string(base)}")
     if base == 10:
         return str(n)
     if base in (2, 8, 16):
@@ -384,7 +387,7 @@ def _radix(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None
         return
     x = args.next()
     if type(x) is not int:
-        raise LispRuntimeError(f"format ~R: expected an integer, found {prin1_to_string(x)}")
+        raise LispRuntimeError(f"format ~R: expected an integer, found {brief_string(x)}")
     out.write(_roman(x) if d.at else _ordinal(x) if d.colon else _cardinal(x))
 
 
@@ -441,10 +444,10 @@ def fixed(x: float, d: int | None, w: int | None = None) -> str:
 
 
 def _fixed(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-    x = args.next()
     w = _param(d, 0, args, None)
     digits = _param(d, 1, args, None)
     padchar = _param(d, 4, args, " ")
+    x = args.next()
     f = _as_float(x)
     if f is None:
         s = princ_to_string(x, tick)
@@ -458,8 +461,8 @@ def _fixed(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None
 
 
 def _exponent(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-    x = args.next()
     digits = _param(d, 1, args, None)
+    x = args.next()
     f = _as_float(x)
     if f is None:
         out.write(princ_to_string(x, tick))
@@ -479,10 +482,10 @@ def _exponent(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | N
 
 
 def _money(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-    x = args.next()
     digits = _param(d, 0, args, 2)
     mindig = _param(d, 1, args, 1)
     w = _param(d, 2, args, 0)
+    x = args.next()
     f = _as_float(x)
     if f is None:
         out.write(princ_to_string(x, tick))
@@ -497,7 +500,7 @@ def _money(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None
 def _character(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
     c = args.next()
     if type(c) is not Character:
-        raise LispRuntimeError(f"format ~C: expected a character, found {prin1_to_string(c)}")
+        raise LispRuntimeError(f"format ~C: expected a character, found {brief_string(c)}")
     if d.at:
         out.write(prin1_to_string(c))
     elif d.colon:
@@ -620,7 +623,7 @@ def _conditional(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] 
     if n is None:
         n = args.next()
     if type(n) is not int:
-        raise LispRuntimeError(f"format ~[: expected an integer, found {prin1_to_string(n)}")
+        raise LispRuntimeError(f"format ~[: expected an integer, found {brief_string(n)}")
     if 0 <= n < len(d.clauses) and (d.default is None or n < d.default):
         _run(d.clauses[n], args, out, tick)
     elif d.default is not None:

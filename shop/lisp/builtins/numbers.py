@@ -25,7 +25,7 @@ from ...lisp_eval import BUILTINS as _WHITELIST
 from ...terms import SingleFloat
 from ..errors import LispMemoryLimit, LispRuntimeError
 from ..fuel import charge
-from ..printer import prin1_to_string
+from ..printer import brief_string
 from ..values import NIL, T
 from .registry import builtin
 
@@ -62,7 +62,7 @@ _FLOATS = (SingleFloat, float)
 
 
 def number_name(x: Any) -> str:
-    return prin1_to_string(x)
+    return brief_string(x)
 
 
 def _type_error(who: str, what: str, x: Any) -> LispRuntimeError:

@@ -118,6 +118,7 @@ def subseq(rt: Runtime, x: Any, start: Any, end: Any = NIL) -> Any:
 def copy_seq(rt: Runtime, x: Any) -> Any:
     kind = seq_kind(x, "copy-seq")
     if kind == "string":
+        rt.fuel.charge(len(x), "copy-seq")
         return LispString(str(x))
     return rebuild(rt, kind, list(items_of(x, "copy-seq")), "copy-seq")
 
@@ -126,6 +127,7 @@ def copy_seq(rt: Runtime, x: Any) -> Any:
 def reverse(rt: Runtime, x: Any) -> Any:
     kind = seq_kind(x, "reverse")
     if kind == "string":
+        rt.fuel.charge(len(x), "reverse")
         return LispString(x[::-1])
     if kind == "list":
         out: Any = NIL

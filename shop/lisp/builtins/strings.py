@@ -12,7 +12,8 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
-from ..printer import prin1_to_string, princ_to_string
+from ..fuel import charge
+from ..printer import brief_string, prin1_to_string, princ_to_string
 from ..runtime import Runtime
 from ..values import NIL, Character, Gensym, T
 from .common import index_arg, keywords, type_error
@@ -102,6 +103,7 @@ def _case(name: str, fn: Callable[[str], str]) -> None:
         start = opts.get(":START", 0)
         end = opts.get(":END", NIL)
         end = len(s) if end == () and type(end) is tuple else end
+        charge(len(s), name.lower())
         return LispString(s[:start] + fn(s[start:end]) + s[end:])
 
     builtin(name)(convert)
@@ -177,7 +179,7 @@ def parse_integer_mv(s: Any, *kw: Any) -> tuple[Any, Any]:
     if not digits or (i < len(stripped) and not junk):
         if junk:
             return NIL, start + len(body) - len(body.lstrip()) + i
-        raise LispRuntimeError(f"parse-integer: junk in string {prin1_to_string(s)}")
+        raise LispRuntimeError(f"parse-integer: junk in string {brief_string(s)}")
     return sign * int(digits, radix), end if not junk else start + len(body) - len(body.lstrip()) + i
 
 

@@ -7,7 +7,7 @@ from typing import Any
 from ...terms import LispString
 from ..errors import LispRuntimeError
 from ..fuel import ENTRY_BYTES, SLOT_BYTES
-from ..printer import prin1_to_string
+from ..printer import brief_string
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, HashTable, LispArray, T
 from .common import index_arg, items_of, keywords, truthy, type_error
@@ -187,7 +187,7 @@ def _row_major(a: LispArray, idx: tuple[Any, ...], who: str) -> int:
     flat = 0
     for i, d in zip(idx, dims):
         if type(i) is not int or not 0 <= i < d:
-            raise LispRuntimeError(f"{who}: subscript {prin1_to_string(i)} is out of bounds for an array of "
+            raise LispRuntimeError(f"{who}: subscript {brief_string(i)} is out of bounds for an array of "
                                    f"dimensions {' '.join(map(str, dims))}", condition_type="TYPE-ERROR")
         flat = flat * d + i
     return flat
