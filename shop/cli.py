@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import select
 import sys
 from collections.abc import Sequence
@@ -34,6 +35,17 @@ def _cost_bound(text: str) -> bool | float:
         raise argparse.ArgumentTypeError(f"expected T or a number, found {text!r}") from None
 
 
+_UNITS = {"": 1, "K": 1 << 10, "KIB": 1 << 10, "M": 1 << 20, "MIB": 1 << 20, "G": 1 << 30, "GIB": 1 << 30}
+
+
+def _size(text: str) -> int:
+    """``--mem-limit``'s value: ``64M``, ``512K``, ``1G`` or bytes."""
+    m = re.fullmatch(r"\s*(\d+)\s*([A-Za-z]*)\s*", text)
+    if not m or m.group(2).upper() not in _UNITS or int(m.group(1)) == 0:
+        raise argparse.ArgumentTypeError(f"expected a size such as 64M, 512K or 1G, found {text!r}")
+    return int(m.group(1)) * _UNITS[m.group(2).upper()]
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="shop", description="Plan with a SHOP2 domain and problem file.")
     p.add_argument("domain", help="file defining the domain (may also hold the problems)")
@@ -45,6 +57,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="branch and bound on plan cost (optionally only plans with cost <= BOUND)")
     p.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
                    help="stop planning after SECONDS and print the plans found so far (default: no limit)")
+    p.add_argument("--mem-limit", type=_size, default=None, metavar="SIZE",
+                   help="cap what each evaluation of the domain's Lisp allocates, e.g. 64M (default 256M); "
+                        "over it the run stops with a memory-limit error")
     p.add_argument("--tree", action="store_true", help="also print the plan tree")
     p.add_argument("--stats", action="store_true", help="print expansions, inferences and time on stderr")
     p.add_argument("--format", choices=("lisp", "steps", "json"), default="lisp",
@@ -141,10 +156,10 @@ def _main(argv: Sequence[str] | None) -> int:
             tracer = Tracer(args.trace, sys.stderr, limit=args.trace_limit) if args.trace else None
             result = find_plans_observed(domain, problem, explain=args.explain, tracer=tracer, which=args.which,
                                          optimize_cost=args.optimize_cost, time_limit_s=args.time_limit,
-                                         trace=sys.stderr)
+                                         trace=sys.stderr, memory_bytes=args.mem_limit)
         else:
             result = find_plans(domain, problem, which=args.which, optimize_cost=args.optimize_cost,
-                                time_limit_s=args.time_limit, trace=sys.stderr)
+                                time_limit_s=args.time_limit, trace=sys.stderr, memory_bytes=args.mem_limit)
     except ShopSyntaxError as exc:
         print(str(exc), file=sys.stderr)
         return 2

@@ -23,6 +23,7 @@ from typing import IO, Any
 
 from .errors import DeadlineReached
 from .lisp import Interpreter, Limits, LispProgram, LispSandboxError, LispTimeLimit, PlannerView
+from .lisp.fuel import DEFAULT_MEMORY_BYTES
 from .lisp_eval import GLOBAL_FUNCTIONS
 from .terms import FRESH_MARK, Dotted, Term, format_term
 from .unify import Env, walk
@@ -126,6 +127,8 @@ class Evaluation:
         self.trace = trace
         self.deadline: float | None = None
         self.cancel: threading.Event | None = None
+        #: the allocation cap of one evaluation (``--mem-limit``)
+        self.memory_bytes = DEFAULT_MEMORY_BYTES
         self._run: Interpreter | None = None
 
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -133,13 +136,14 @@ class Evaluation:
         self.deadline = deadline
         self.cancel = cancel
         if self._run is not None:
-            self._run.fuel.limits = Limits(deadline=deadline, cancel=cancel)
+            self._run.fuel.limits = Limits(deadline=deadline, cancel=cancel, memory_bytes=self.memory_bytes)
 
     @property
     def run(self) -> Interpreter:
         """The interpreter of this planning run: the files' top-level forms run on first use."""
         if self._run is None:
-            run = self.program.interpreter(limits=Limits(deadline=self.deadline, cancel=self.cancel),
+            run = self.program.interpreter(limits=Limits(deadline=self.deadline, cancel=self.cancel,
+                                                         memory_bytes=self.memory_bytes),
                                            trace=self.trace, view=self.view)
             run.register_function(EVAL_VALUE, _eval_value)
             for name, fn in {**GLOBAL_FUNCTIONS, **self.functions}.items():

@@ -152,7 +152,8 @@ class Planner:
     def __init__(self, domain: Domain, problem: Problem, *, which: str = "first",
                  optimize_cost: bool | float = False, time_limit_s: float | None = None,
                  cancel: threading.Event | None = None, depth_cutoff: int | None = None,
-                 record_tree: bool = True, fast_paths: bool = True, trace: TraceSink = None) -> None:
+                 record_tree: bool = True, fast_paths: bool = True, trace: TraceSink = None,
+                 memory_bytes: int | None = None) -> None:
         if which not in WHICH_VALUES:
             raise ShopUsageError(f"which must be one of {WHICH_VALUES}, not {which!r}")
         self.domain = domain
@@ -171,7 +172,10 @@ class Planner:
         self._open: list[_Node] = []
         view = PlannerView(atoms_for=self.state.atoms_in_order, all_atoms=self.state.atoms,
                            plan=self._partial_plan, tasks=self._open_tasks)
-        self.prover = Prover(domain, self.state, Evaluation(domain.lisp, domain.functions, view=view, trace=trace))
+        lisp = Evaluation(domain.lisp, domain.functions, view=view, trace=trace)
+        if memory_bytes is not None:
+            lisp.memory_bytes = memory_bytes  # the cap of each Lisp evaluation
+        self.prover = Prover(domain, self.state, lisp)
         self.plans: list[Plan] = []
         self.optimal_cost: Any = None
         self.expansions = 0
@@ -604,13 +608,15 @@ def _eval_calls(tasks: Term, env: Env, prover: Prover) -> Term:
 def find_plans(domain: Domain, problem: Problem, *, which: str = "first",
                optimize_cost: bool | float = False, time_limit_s: float | None = None,
                cancel: threading.Event | None = None, plan_tree: bool = True,
-               trace: TraceSink = None) -> PlanResult:
+               trace: TraceSink = None, memory_bytes: int | None = None) -> PlanResult:
     """Plan like SHOP2's FIND-PLANS; "no plan" is an empty ``plans`` list.
 
     TRACE receives what the domain's Lisp prints (``format t``,
     ``print-current-state`` ...): a text stream or a callable; by default
-    it is dropped.  It never reaches a plan.
+    it is dropped.  It never reaches a plan.  MEMORY_BYTES caps what each
+    evaluation of the domain's Lisp allocates (default 256 MiB).
     """
     which = which.lower().lstrip(":")
     return Planner(domain, problem, which=which, optimize_cost=optimize_cost,
-                   time_limit_s=time_limit_s, cancel=cancel, record_tree=plan_tree, trace=trace).run()
+                   time_limit_s=time_limit_s, cancel=cancel, record_tree=plan_tree, trace=trace,
+                   memory_bytes=memory_bytes).run()

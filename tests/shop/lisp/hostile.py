@@ -23,18 +23,26 @@ RINGS = ("(defun ring () (let ((l (list 1 2 3))) (setf (cdr (last l)) l) l))"
 PRELUDE = DAGS + " " + RINGS
 
 
+LIMIT, REFUSED, ERROR, VALUE = "limit", "refused", "error", "value"
+
+
 @dataclass(frozen=True)
 class Hostile:
+    """A form of class CLS, and how it must end: at a limit (time or memory: ``LispFuelError``),
+    refused (``LispSandboxError``), with a Lisp error (``LispRuntimeError``: a stack too deep for
+    a car-circular walk, a bad FORMAT parameter) or, for the few builtins bounded by design, a value."""
+
     cls: str
     text: str
+    expect: str = LIMIT
 
     @property
     def id(self) -> str:
         return f"{self.cls}:{self.text[:60]}"
 
 
-def _forms(cls: str, *texts: str) -> list[Hostile]:
-    return [Hostile(cls, t) for t in texts]
+def _forms(cls: str, *texts: str | tuple[str, str]) -> list[Hostile]:
+    return [Hostile(cls, t) if isinstance(t, str) else Hostile(cls, t[0], t[1]) for t in texts]
 
 
 FORMS: list[Hostile] = [
@@ -63,14 +71,14 @@ FORMS: list[Hostile] = [
             "(equal (ring) (ring))",
             "(equalp (ring) (ring))",
             "(tree-equal (ring) (ring))",
-            "(equal (knot) (knot))",
+            ("(equal (knot) (knot))", ERROR),
             "(copy-tree (ring))",
             "(let ((h (make-hash-table :test 'equal))) (setf (gethash (ring) h) 1))",
-            "(prin1-to-string (ring))",
-            "(format nil \"~A\" (knot))",
-            "(prin1-to-string (vring))",
+            ("(prin1-to-string (ring))", REFUSED),
+            ("(format nil \"~A\" (knot))", REFUSED),
+            ("(prin1-to-string (vring))", REFUSED),
             "(ring)",
-            "(equalp (vring) (vring))"),
+            ("(equalp (vring) (vring))", ERROR)),
     *_forms("big-integer",
             "(expt 10 100000000)",
             "(ash 1 10000000000)",
@@ -93,9 +101,9 @@ FORMS: list[Hostile] = [
             "(format nil \"~,100000000F\" 1.5)",
             "(let ((s \"ab\")) (dotimes (i 40) (setq s (format nil \"~A~vA\" s (length s) s))) (length s))",
             "(format nil \"~{~}\" \"x\" '(1))",
-            "(format nil \"~@{~:*~}\" 1)",
+            ("(format nil \"~@{~:*~}\" 1)", ERROR),
             "(format nil \"~36R\" (expt 7 180000))",
-            "(format nil \"~1R\" 5)"),
+            ("(format nil \"~1R\" 5)", ERROR)),
     *_forms("strings-and-sequences",
             "(let ((s \"ab\")) (dotimes (i 40) (setq s (concatenate 'string s s))) (length s))",
             "(let ((l (list 1))) (dotimes (i 40) (setq l (append l l))) (length l))",
@@ -112,12 +120,12 @@ FORMS: list[Hostile] = [
             "(let ((l nil)) (loop (push (make-symbol \"xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx\") l)))",
             "(let ((l nil)) (loop (push (gensym) l)))",
             "(let ((s (make-string 10000000 :initial-element #\\a))) (dotimes (i 100) (setq s (reverse s))) 1)",
-            "(coerce (dag 30) 'vector)",
+            "(prin1-to-string (coerce (dag 40) 'vector))",
             "(let ((s (make-string 100000 :initial-element #\\a)) (l nil)) (loop (push (string-upcase s) l)))",
             "(let ((l nil)) (loop (push (copy-seq \"xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx\") l)))",
             "(let ((s (make-string 1000000 :initial-element #\\a)) (l nil)) (loop (push (subseq s 1) l)))",
             "(let ((l nil)) (loop (push (prin1-to-string 123456789012345678901234567890) l)))",
-            "(sxhash (dag 40))",
-            "(sxhash (ring))"),
+            ("(sxhash (dag 40))", VALUE),
+            ("(sxhash (ring))", VALUE)),
 ]
 """At least 40 forms; every one must be bounded."""
