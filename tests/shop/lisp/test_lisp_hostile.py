@@ -116,7 +116,8 @@ def test_shared_but_acyclic_structure_prints_in_full_without_print_circle() -> N
 def test_a_type_error_about_a_circular_list_is_one_short_line() -> None:
     with pytest.raises(LispRuntimeError) as info:
         run("(let ((l (list 1 2))) (setf (cdr (cdr l)) l) (symbol-name (list l l)))")
-    assert str(info.value).endswith("symbol-name: expected a symbol, found (#1=(1 2 . #1#) #1#) in (SYMBOL-NAME (LIST L L))")
+    assert str(info.value).endswith(
+        "symbol-name: expected a symbol, found (#1=(1 2 . #1#) #1#) in (SYMBOL-NAME (LIST L L))")
 
 
 def test_a_type_error_about_a_huge_list_is_cut_short() -> None:
