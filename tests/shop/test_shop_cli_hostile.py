@@ -1,0 +1,102 @@
+"""Hostile Lisp in a domain, end to end: ``python -m shop --time-limit 2 --mem-limit 64M`` as a real child.
+
+Each domain's operator precondition assigns a hostile form (as a domain
+file's ``assign`` or a robot's fact reaching ``call`` would).  The child
+must end within its time limit + 0.5 s, with exit status 1 (``no plan found
+... (time limit reached)``) or 2 (``error: ...``, the memory cap or a
+refusal), one line on stderr and no traceback, and its peak RSS (from
+``wait4``) must stay under the cap plus what a benign run of the same
+command peaks at (the interpreter's own size).  The wall time is compared
+with a benign run measured just before (CPU seconds strictly; wall seconds
+allowing the time the benign run waited for a CPU, nothing on an idle machine).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+LIMIT_S = 2.0
+CAP = 64 << 20
+MARGIN = 16 << 20
+"""Beyond the benign run's peak: a traceback's frames, a DAG's conses, allocator slack."""
+
+DAG = "(defun dag (n) (let ((x (list 1 2))) (dotimes (i n) (setq x (list x x))) x))"
+RING = "(defun ring () (let ((l (list 1 2 3))) (setf (cdr (last l)) l) l))"
+
+CASES = {
+    "equal-shared": ("(equal (dag 40) (dag 40))", 1, "time limit reached"),
+    "print-shared": ("(length (prin1-to-string (dag 40)))", None, ""),
+    "format-s-shared": ("(length (format nil \"~S\" (dag 40)))", None, ""),
+    "copy-tree-shared": ("(length (copy-tree (dag 40)))", None, ""),
+    "print-circular": ("(prin1-to-string (ring))", 2, "printing circular structure is refused"),
+    "equal-circular": ("(equal (ring) (ring))", 1, "time limit reached"),
+    "big-powers": ("(let ((l nil)) (dotimes (i 3000) (push (expt 7 150000) l)) (length l))", None, ""),
+    "big-shifts": ("(let ((l nil)) (dotimes (i 3000) (push (ash 1 500000) l)) (length l))", 2,
+                   "memory cap of 67108864 bytes exceeded"),
+    "format-padding": ("(format nil \"~v@A\" 100000000 1)", 2, "memory cap of 67108864 bytes exceeded"),
+    "string-doubling": ("(let ((s \"ab\")) (dotimes (i 40) (setq s (concatenate 'string s s))) (length s))", 2,
+                        "memory cap of 67108864 bytes exceeded"),
+}
+
+
+def _domain(tmp_path: Path, name: str, form: str) -> Path:
+    path = tmp_path / f"{name}.lisp"
+    path.write_text(f"{DAG}\n{RING}\n(defdomain hostile ((:operator (!go ?x) ((assign ?v {form})) () ())))\n"
+                    "(defproblem p hostile () ((!go a)))\n")
+    return path
+
+
+def _run(path: Path) -> tuple[int, str, str, float, float, int]:
+    """Exit status, stdout, stderr, wall and CPU seconds, and peak RSS in bytes of one child."""
+    t0 = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-m", "shop", str(path), str(path), "--time-limit", str(LIMIT_S),
+                             "--mem-limit", "64M"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    out = proc.stdout.read()  # a line or two each: neither pipe can fill while the other is read
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)  # reaped here, with the child's own rusage
+    wall = time.monotonic() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    proc.stdout.close()
+    proc.stderr.close()
+    return proc.returncode, out, err, wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss * 1024
+
+
+@pytest.fixture(scope="module")
+def benign(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _domain(tmp_path_factory.mktemp("benign"), "benign", "(+ 1 2)")
+
+
+def test_the_benign_domain_plans(benign: Path) -> None:
+    code, out, err, _, _, _ = _run(benign)
+    assert (code, out, err) == (0, "(((!GO A)))\n", "")
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_path: Path) -> None:
+    form, want_code, want_text = CASES[name]
+    hostile = _domain(tmp_path, name, form)
+    _, _, _, base_wall, base_cpu, base_peak = _run(benign)
+    code, out, err, wall, cpu, peak = _run(hostile)
+    lines = err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    if want_code is None:  # the clock or the cap, whichever the machine's speed reaches first
+        assert (code, lines[0]) in ((1, "no plan found for problem P (time limit reached)"),) or (
+            code == 2 and "memory cap of 67108864 bytes exceeded" in lines[0]), err
+    else:
+        assert code == want_code, err
+        assert want_text in lines[0]
+    assert out.strip() in ("NIL", ""), out
+    # CPU seconds are the machine-independent figure: an unpolled builtin keeps computing past the deadline
+    assert cpu <= base_cpu + LIMIT_S + 0.5, f"{name}: {cpu:.2f} s of CPU against a benign {base_cpu:.2f} s"
+    # wall seconds too, allowing what the benign run spent waiting for a CPU (nothing on an idle machine)
+    waiting = max(0.0, base_wall - base_cpu)
+    assert wall <= base_wall + LIMIT_S + 0.5 + waiting, \
+        f"{name}: {wall:.2f} s against a benign {base_wall:.2f} s ({waiting:.2f} s of it waiting)"
+    assert peak <= base_peak + CAP + MARGIN, f"{name}: peak {peak >> 20} MiB against a benign {base_peak >> 20} MiB"
