@@ -28,7 +28,7 @@ from typing import Any
 from .errors import LispMemoryLimit, LispTimeLimit
 
 __all__ = ["Limits", "Fuel", "CONS_BYTES", "SLOT_BYTES", "ENTRY_BYTES", "DEFAULT_MEMORY_BYTES", "poll", "POLL_MASK",
-           "running", "charge", "charge_cells", "active", "WALK_MASK", "print_circle"]
+           "running", "charge", "charge_cells", "active", "WALK_MASK", "print_circle", "spend"]
 
 CONS_BYTES = 64
 """What a cons cell costs in CPython (a slotted object of two fields)."""
@@ -137,6 +137,23 @@ def poll() -> None:
     fuel = getattr(_ACTIVE, "fuel", None)
     if fuel is not None:
         fuel.tick()
+
+
+_spent = 0  # comparisons and elements the quadratic builtins have made, in every thread
+
+
+def spend(n: int) -> None:
+    """Count N units of a builtin's work done at once (a pass over a list); poll at every 4096.
+
+    For the builtins whose work is not a walk of one structure but a pass
+    per element (``union``, ``remove-duplicates``, ``search``): 100,000
+    elements each way are 10**10 comparisons.
+    """
+    global _spent
+    before = _spent
+    _spent += n
+    if (before ^ _spent) & ~WALK_MASK:
+        poll()
 
 
 def active() -> Fuel | None:

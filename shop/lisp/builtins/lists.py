@@ -6,7 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import LispRuntimeError
-from ..fuel import POLL_MASK, WALK_MASK, poll
+from ..fuel import POLL_MASK, WALK_MASK, poll, spend
 from ..runtime import Runtime
 from ..values import NIL, Cons, T, lisp_list
 from .common import index_arg, items_of, key_of, keywords, test_of, truthy, type_error
@@ -524,6 +524,7 @@ def sublis(rt: Runtime, alist: Any, tree: Any, *kw: Any) -> Any:
 
 def _in(item: Any, items: list[Any], test: Callable[[Any, Any], bool], key: Callable[[Any], Any] | None) -> bool:
     k = item if key is None else key(item)
+    spend(len(items))
     return any(test(k, e if key is None else key(e)) for e in items)
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
-from ..fuel import POLL_MASK, poll
+from ..fuel import POLL_MASK, poll, spend
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, LispArray, T
 from .common import index_arg, items_of, key_of, keywords, rebuild, seq_kind, test_of, truthy, type_error
@@ -238,6 +238,7 @@ def _dedupe(rt: Runtime, x: Any, *kw: Any, who: str) -> Any:
     from_end = truthy(opts.get(":FROM-END", NIL))
     for i, e in enumerate(items):
         if start <= i < end:
+            spend(i - start if from_end else end - i)
             if from_end:
                 dup = any(test(keys[j], keys[i]) for j in range(start, i))
             else:
@@ -491,6 +492,7 @@ def search(rt: Runtime, needle: Any, hay: Any, *kw: Any) -> Any:
     a, b = items_of(needle, "search"), items_of(hay, "search")
     starts = range(len(b) - len(a), -1, -1) if truthy(opts.get(":FROM-END", NIL)) else range(len(b) - len(a) + 1)
     for i in starts:
+        spend(len(a) + 1)
         if all(test(a[j], b[i + j]) for j in range(len(a))):
             return i
     return NIL

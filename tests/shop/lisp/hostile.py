@@ -104,7 +104,7 @@ FORMS: list[Hostile] = [
             ("(format nil \"~@{~:*~}\" 1)", ERROR),
             "(format nil \"~36R\" (expt 7 180000))",
             ("(format nil \"~1R\" 5)", ERROR)),
-    *_forms("strings-and-sequences",
+    *_forms("sequences",
             "(let ((s \"ab\")) (dotimes (i 40) (setq s (concatenate 'string s s))) (length s))",
             "(let ((l (list 1))) (dotimes (i 40) (setq l (append l l))) (length l))",
             "(let ((s \"ab\")) (dotimes (i 40) (setq s (format nil \"~A~A\" s s))) (length s))",
@@ -125,6 +125,9 @@ FORMS: list[Hostile] = [
             "(let ((l nil)) (loop (push (copy-seq \"xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx\") l)))",
             "(let ((s (make-string 1000000 :initial-element #\\a)) (l nil)) (loop (push (subseq s 1) l)))",
             "(let ((l nil)) (loop (push (prin1-to-string 123456789012345678901234567890) l)))",
+            "(length (remove-duplicates (loop for i below 200000 collect i) :test #'equal))",
+            "(length (union (loop for i below 200000 collect i) (loop for i below 200000 collect (- i))))",
+            "(search (append (make-list 100000 :initial-element 1) (list 2)) (make-list 200000 :initial-element 1))",
             ("(sxhash (dag 40))", VALUE),
             ("(sxhash (ring))", VALUE)),
 ]

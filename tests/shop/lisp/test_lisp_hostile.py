@@ -44,7 +44,7 @@ def test_there_are_forty_hostile_forms_or_more_in_every_class() -> None:
     assert len(FORMS) >= 40
     classes = {h.cls for h in FORMS}
     assert classes == {"shared-walk", "shared-print", "circular", "big-integer", "format-padding",
-                       "strings-and-sequences"}
+                       "sequences"}
 
 
 @pytest.mark.parametrize("hostile", FORMS, ids=[h.id for h in FORMS])
