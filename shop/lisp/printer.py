@@ -219,7 +219,8 @@ class _Printer:
             break
         self.put(")")
 
-    def array(self, a: LispArray) -> None:
+    def array(self, a: LispArray, write: Callable[[Any], None] | None = None) -> None:
+        value = write or self.value
         data = a.active()
         escape = self.escape
         if a.element_type == "CHARACTER" and len(a.dims) == 1:
@@ -231,13 +232,13 @@ class _Printer:
             for i, e in enumerate(data):
                 if i:
                     self.put(" ")
-                self.value(e)
+                value(e)
             self.put(")")
             return
         self.put(f"#{rank}A")
         if rank == 0:
             self.put(" ")
-            self.value(data[0])
+            value(data[0])
             return
 
         def rows(offset: int, dim: int) -> None:
@@ -249,7 +250,7 @@ class _Printer:
                 if i:
                     self.put(" ")
                 if dim == rank - 1:
-                    self.value(data[offset + i])
+                    value(data[offset + i])
                 else:
                     rows(offset + i * size, dim + 1)
             self.put(")")
@@ -258,6 +259,10 @@ class _Printer:
 
 
 _walked = 0  # nodes printed or scanned, in every thread (polls every WALK_MASK + 1)
+
+_PRINT_MASK = 0x3FF
+"""The plain printer accounts every 1024 nodes: its first accounting scans for a cycle, and a
+vector that holds itself nests three Python frames a level, so 1024 levels stay under the stack."""
 
 
 def _is_container(x: Any) -> bool:
@@ -288,33 +293,50 @@ def _children(x: Any) -> list[Any]:
 
 
 def _scan(x: Any, tick: Callable[[], None]) -> tuple[set[int], bool]:
-    """The ids of the containers reachable from X more than once, and whether any is its own descendant."""
-    global _walked
-    state: dict[int, bool] = {}  # id -> True while on the current path, False when done
+    """The ids of the containers reachable from X more than once, and whether any is its own descendant.
+
+    Each object is visited once (a DAG costs its size, not its paths): a
+    loop on the cdr, a recursion on the car; a cons stays on the path
+    until the whole chain it starts is done.
+    """
+    seen: set[int] = set()
     shared: set[int] = set()
+    path: set[int] = set()
     cyclic = False
-    stack: list[tuple[Any, bool]] = [(x, False)]
-    keep: list[Any] = []  # every container seen stays alive, so no id is reused during the scan
-    while stack:
-        obj, leaving = stack.pop()
-        i = id(obj)
-        if leaving:
-            state[i] = False
-            continue
-        on_path = state.get(i)
-        if on_path is not None:
-            shared.add(i)
-            cyclic = cyclic or on_path
-            continue
-        state[i] = True
-        keep.append(obj)
-        stack.append((obj, True))
-        for child in reversed(_children(obj)):
-            if _is_container(child):
-                stack.append((child, False))
-        _walked += 1
-        if not _walked & WALK_MASK:
-            tick()
+
+    def visit(o: Any) -> None:
+        nonlocal cyclic
+        global _walked
+        chain: list[int] = []
+        while True:
+            t = type(o)
+            if t is not Cons and not _is_container(o):
+                break
+            i = id(o)
+            if i in seen:
+                shared.add(i)
+                if i in path:
+                    cyclic = True
+                break
+            seen.add(i)
+            path.add(i)
+            chain.append(i)
+            _walked += 1
+            if not _walked & WALK_MASK:
+                tick()
+            if t is Cons:
+                c = o.car
+                if type(c) is Cons or _is_container(c):
+                    visit(c)
+                o = o.cdr
+                continue
+            for c in _children(o):
+                if type(c) is Cons or _is_container(c):
+                    visit(c)
+            break
+        path.difference_update(chain)
+
+    visit(x)
     return shared, cyclic
 
 
@@ -340,13 +362,95 @@ def _atom(x: Any, escape: bool) -> str:
 
 
 def write_value(x: Any, escape: bool, out: list[str], tick: Callable[[], None] | None = None) -> None:
-    """Append the printed representation of X to OUT (polling, charging; see :class:`_Printer`)."""
+    """Append the printed representation of X to OUT (polling, charging; see :class:`_Printer`).
+
+    Structure without labels to print (the usual case) goes the lean way,
+    :func:`_write_plain`; labels (``*print-circle*`` and shared parts) take
+    the :class:`_Printer`.
+    """
     if not _is_container(x):
         out.append(_atom(x, escape))
         if len(out[-1]) > 65536:
             charge(len(out[-1]), "printing")
         return
-    _Printer(escape, out, tick, 0).start(x)
+    poll_ = tick or poll
+    if print_circle() and _needs_scan(x):
+        shared, _ = _scan(x, poll_)
+        if shared:
+            _Printer(escape, out, tick, 0).start(x)
+            return
+    mark = [len(out), 0]  # what is charged so far; whether X was scanned for a cycle
+
+    def account(done: bool = False) -> None:
+        """Charge what was written since the last time, and look at the clock.
+
+        The first time (after at most 4096 nodes), X is scanned: only a
+        circular X prints for ever, and most prints end before this is asked.
+        """
+        if not done and not mark[1]:
+            mark[1] = 1
+            if _scan(x, poll_)[1]:
+                raise LispSandboxError("printing circular structure is refused unless *print-circle* is true "
+                                       "(it would never end)")
+        n = 0
+        for i in range(mark[0], len(out)):
+            n += len(out[i]) + SLOT_BYTES
+        mark[0] = len(out)
+        charge(n, "printing")
+        if not done:
+            poll_()
+
+    _write_plain(x, escape, out, account)
+    account(True)
+
+
+def _write_plain(x: Any, escape: bool, out: list[str], account: Callable[[], None]) -> None:
+    global _walked
+    t = type(x)
+    if t is Cons:
+        head = x.car
+        rest = x.cdr
+        if type(head) is str and type(rest) is Cons and rest.cdr == () and type(rest.cdr) is tuple:
+            prefix = "'" if head == "QUOTE" else "#'" if head == "FUNCTION" else _READER_PREFIXES.get(head)
+            if prefix is not None:
+                out.append(prefix)
+                _write_plain(rest.car, escape, out, account)
+                return
+        out.append("(")
+        p: Any = x
+        while True:
+            _walked += 1  # before the car: a car-circular list descends without coming back
+            if not _walked & _PRINT_MASK:
+                account()
+            e = p.car
+            te = type(e)
+            if te is Cons or te is LispArray or te is Struct:
+                _write_plain(e, escape, out, account)
+            else:
+                out.append(_atom(e, escape))
+            p = p.cdr
+            if type(p) is Cons:
+                out.append(" ")
+                continue
+            if p != () or type(p) is not tuple:
+                out.append(" . ")
+                _write_plain(p, escape, out, account)
+            break
+        out.append(")")
+    elif t is LispArray or t is Struct:
+        _walked += 1
+        if not _walked & _PRINT_MASK:
+            account()
+        if t is LispArray:  # the Printer's layout of arrays, with the plain writer inside
+            _Printer(escape, out, None, 0).array(x, lambda v: _write_plain(v, escape, out, account))
+        else:
+            out.append(f"#S({_symbol(x.type_name, escape)}")
+            for name, value in zip(x.names, x.values):
+                out.append(f" :{_symbol(name, escape)} ")
+                _write_plain(value, escape, out, account)
+            out.append(")")
+    else:
+        out.append(_atom(x, escape))
 
 
 def princ_to_string(x: Any, tick: Callable[[], None] | None = None) -> str:

@@ -13,7 +13,7 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
-from ..fuel import POLL_MASK, poll, spend
+from ..fuel import POLL_MASK, WALK_MASK, poll, spend
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, LispArray, T
 from .common import index_arg, items_of, key_of, keywords, rebuild, seq_kind, test_of, truthy, type_error
@@ -379,6 +379,9 @@ def reduce(rt: Runtime, fn: Any, x: Any, *kw: Any) -> Any:
     return acc
 
 
+_compared = 0  # comparisons made by sort, in every thread
+
+
 def sort_items(items: list[Any], pred: Callable[[Any, Any], Any], key: Callable[[Any], Any] | None) -> list[Any]:
     """ITEMS stably sorted by the Lisp predicate PRED (one call per comparison)."""
 
@@ -389,6 +392,10 @@ def sort_items(items: list[Any], pred: Callable[[Any, Any], Any], key: Callable[
             self.v = v
 
         def __lt__(self, other: Key) -> bool:
+            global _compared
+            _compared += 1
+            if not _compared & WALK_MASK:  # a builtin predicate counts no steps of its own
+                poll()
             return truthy(pred(self.v, other.v))
 
     if key is None:

@@ -128,6 +128,8 @@ FORMS: list[Hostile] = [
             "(length (remove-duplicates (loop for i below 200000 collect i) :test #'equal))",
             "(length (union (loop for i below 200000 collect i) (loop for i below 200000 collect (- i))))",
             "(search (append (make-list 100000 :initial-element 1) (list 2)) (make-list 200000 :initial-element 1))",
+            "(length (sort (loop for i below 400000 collect (mod (* i 7919) 400000)) #'<))",
+            "(length (stable-sort (loop for i below 400000 collect (mod (* i 7919) 400000)) #'<))",
             ("(sxhash (dag 40))", VALUE),
             ("(sxhash (ring))", VALUE)),
 ]
