@@ -68,11 +68,13 @@ class Limits:
 class Fuel:
     """The counters of one run against its :class:`Limits`."""
 
-    __slots__ = ("limits", "cells", "bytes", "steps_checked", "variable")
+    __slots__ = ("limits", "cells", "bytes", "steps_checked", "globals", "circle")
 
-    def __init__(self, limits: Limits, variable: Callable[[str], tuple[bool, Any]] | None = None) -> None:
+    def __init__(self, limits: Limits, globals_: dict[str, Any] | None = None, circle: str = "") -> None:
         self.limits = limits
-        self.variable = variable  # the run's global variables (the printer asks *PRINT-CIRCLE*)
+        # where the run keeps *PRINT-CIRCLE*'s value (its namespace, and the name there), for the printer
+        self.globals = globals_
+        self.circle = circle
         self.cells = 0  # conses allocated since the evaluation began
         self.bytes = 0  # other bytes allocated since the evaluation began
         self.steps_checked = 0  # how many ticks ran (for tests and statistics)
@@ -178,10 +180,10 @@ def charge_cells(n: int) -> None:
 def print_circle() -> bool:
     """Whether ``*print-circle*`` is true in the evaluation running in this thread."""
     fuel = getattr(_ACTIVE, "fuel", None)
-    if fuel is None or fuel.variable is None:
+    if fuel is None or fuel.globals is None:
         return False
-    found, value = fuel.variable("*PRINT-CIRCLE*")
-    return found and not (value == () and type(value) is tuple)
+    value = fuel.globals.get(fuel.circle, ())
+    return not (value == () and type(value) is tuple)
 
 
 @contextmanager

@@ -213,10 +213,10 @@ class Interpreter:
     def __init__(self, program: LispProgram, *, limits: Limits | None = None,
                  trace: IO[str] | Callable[[str], None] | None = None, view: PlannerView | None = None) -> None:
         self.program = program
-        self.fuel = Fuel(limits or Limits(), self.variable)
+        self.ns: dict[str, Any] = {"__builtins__": {}}
+        self.fuel = Fuel(limits or Limits(), self.ns, program.names.global_var("*PRINT-CIRCLE*"))
         self.trace = Trace(trace)
         self.view = view or PlannerView()
-        self.ns: dict[str, Any] = {"__builtins__": {}}
         self.rt = Runtime(self.fuel, self.trace, self.view, self.ns, self)
         self.bindings: Mapping[str, Any] | None = None
         self._loaded: set[str] = set()

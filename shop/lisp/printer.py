@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 from fractions import Fraction
+from itertools import islice
 from typing import Any
 
 from ..terms import LispString, SingleFloat, format_term
@@ -392,10 +393,8 @@ def write_value(x: Any, escape: bool, out: list[str], tick: Callable[[], None] |
             if _scan(x, poll_)[1]:
                 raise LispSandboxError("printing circular structure is refused unless *print-circle* is true "
                                        "(it would never end)")
-        n = 0
-        for i in range(mark[0], len(out)):
-            n += len(out[i]) + SLOT_BYTES
-        mark[0] = len(out)
+        start, mark[0] = mark[0], len(out)
+        n = sum(map(len, islice(out, start, None))) + SLOT_BYTES * (mark[0] - start)
         charge(n, "printing")
         if not done:
             poll_()
@@ -424,7 +423,11 @@ def _write_plain(x: Any, escape: bool, out: list[str], account: Callable[[], Non
                 account()
             e = p.car
             te = type(e)
-            if te is Cons or te is LispArray or te is Struct:
+            if te is str:
+                out.append(_symbol(e, escape) if escape else e)
+            elif te is int:
+                out.append(str(e))
+            elif te is Cons or te is LispArray or te is Struct:
                 _write_plain(e, escape, out, account)
             else:
                 out.append(_atom(e, escape))
@@ -455,8 +458,9 @@ def _write_plain(x: Any, escape: bool, out: list[str], account: Callable[[], Non
 
 def princ_to_string(x: Any, tick: Callable[[], None] | None = None) -> str:
     """X as ``princ`` (and ``~a``) prints it: no quotes, no escapes."""
-    if type(x) is str:
-        return x
+    t = type(x)
+    if t is str or t is int or t is LispString:
+        return str(x)
     out: list[str] = []
     write_value(x, False, out, tick)
     return "".join(out)

@@ -180,11 +180,11 @@ class _Out:
 
     def write(self, s: str) -> None:
         self.parts.append(s)
-        self.pending += len(s) + 8
-        if self.pending > 65536 or not len(self.parts) & 1023:
-            n, self.pending = self.pending, 0
+        n = self.pending + len(s) + 8
+        if n > 65536:  # (iterations poll on their own: ~{ ticks every round)
             charge(n, "format output")
-            poll()
+            n = 0
+        self.pending = n
 
     def column(self) -> int:
         text = "".join(self.parts)
