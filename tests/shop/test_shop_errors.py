@@ -27,6 +27,7 @@ CONTROL_FLOW = {
     "shop.lisp.runtime.BlockExit": "return-from",
     "shop.lisp.runtime.ThrowExit": "throw",
     "shop.lisp.builtins.formatter._Escape": "format's ~^",
+    "shop.lisp.printer._Enough": "a brief print (an error message's value) has written enough",
 }
 _BUILTIN = {name for name, value in vars(builtins).items()
             if inspect.isclass(value) and issubclass(value, BaseException)}
