@@ -100,3 +100,23 @@ def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_pa
     assert wall <= base_wall + LIMIT_S + 0.5 + waiting, \
         f"{name}: {wall:.2f} s against a benign {base_wall:.2f} s ({waiting:.2f} s of it waiting)"
     assert peak <= base_peak + CAP + MARGIN, f"{name}: peak {peak >> 20} MiB against a benign {base_peak >> 20} MiB"
+
+
+def test_mem_limit_sets_the_cap_of_each_evaluation(tmp_path: Path) -> None:
+    # 8 MB of string: within the default 256 MiB, over a 4M cap
+    path = _domain(tmp_path, "eight", "(length (make-string 2000000))")
+    ok = subprocess.run([sys.executable, "-m", "shop", str(path), str(path)], capture_output=True, text=True,
+                        timeout=120)
+    assert (ok.returncode, ok.stdout, ok.stderr) == (0, "(((!GO A)))\n", "")
+    capped = subprocess.run([sys.executable, "-m", "shop", str(path), str(path), "--mem-limit", "4M"],
+                            capture_output=True, text=True, timeout=120)
+    assert capped.returncode == 2 and capped.stdout == ""
+    assert capped.stderr.startswith("error: memory cap of 4194304 bytes exceeded (make-string of 2000000 characters")
+    assert len(capped.stderr.splitlines()) == 1
+
+
+def test_mem_limit_needs_a_size(tmp_path: Path) -> None:
+    path = _domain(tmp_path, "benign", "(+ 1 2)")
+    bad = subprocess.run([sys.executable, "-m", "shop", str(path), str(path), "--mem-limit", "lots"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "expected a size such as 64M, 512K or 1G, found 'lots'" in bad.stderr
