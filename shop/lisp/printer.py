@@ -91,14 +91,14 @@ class _Enough(Exception):
 
 
 class _Printer:
-    """One print of one value: its options, its output, and the labels of shared objects.
+    """A print with labels: ``*print-circle*`` true and shared parts, or a brief print (an error message).
 
-    Printing walks the value, so it polls the fuel every :data:`WALK_MASK`
-    nodes and charges what it writes (a list shared 24 levels deep prints
-    2**24 leaves: the walk ends at the memory cap or the deadline).  A
-    container is first scanned for sharing: circular structure is printed
-    with ``#n=``/``#n#`` labels when ``*print-circle*`` is true (as SBCL
-    does) and refused otherwise, since printing it would never end.
+    The value is scanned for sharing first; shared objects print as
+    ``#n=`` the first time and ``#n#`` after, as SBCL prints them.  The walk
+    polls the fuel every :data:`WALK_MASK` nodes and charges what it writes;
+    a brief print stops (:class:`_Enough`) after its number of characters.
+    Prints without labels take :func:`_write_plain` instead, which is
+    leaner; this class also lends it its layout of arrays.
     """
 
     __slots__ = ("escape", "out", "tick", "labels", "next_label", "pending", "nodes", "brief", "size")
