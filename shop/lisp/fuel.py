@@ -14,6 +14,14 @@ cheap, and a helper that allocates more than the cap within one call (the
 default cap is 256 MiB) is a runaway one.  Integers are Python integers, so
 multiplication and ``expt`` check the size of their result before they
 compute it.
+
+Builtins reach the fuel of the evaluation running in their thread through
+:func:`poll`, :func:`charge` and :func:`spend` (see :func:`running`).  A
+builtin that walks a tree counts its nodes in a counter that every level of
+the walk shares, never one per call: on a list shared 24 levels deep a
+per-call counter would restart at each level and never reach its mask.
+A big charge (a kibibyte or more) also looks at the clock, so a few
+thousand big allocations cannot run for seconds between two ticks.
 """
 
 from __future__ import annotations
