@@ -3,7 +3,9 @@
 The builtins that walk, compare, hash and print structure poll the fuel
 and charge the memory cap (docs/shop-lisp.md, "Bounded builtins").  This
 times them on ordinary values (short lists of atoms, an alist, a nested
-list, an ``equal`` hash table, FORMAT of a list) so that the cost of the
+list, an ``equal`` hash table, FORMAT of a list) and on benchmarks/shop_lisp.py's
+two all-pairs cases (the hot path of a helper-heavy domain; milliseconds
+there, shown as microseconds like the rest), so that the cost of the
 polling shows: CPU microseconds per evaluation, medians over --repeats,
 for this tree and, with ``--peer DIR`` (a checkout of another commit, e.g.
 ``git archive COMMIT | tar -x -C DIR``), for that tree: each tree runs in a
@@ -45,22 +47,33 @@ CASES = {
     "expt": "(expt 3 40)",
 }
 
+APSP = {  # benchmarks/shop_lisp.py's two cases, over the same graph: the hot path of a helper-heavy domain
+    "apsp-floyd": "(shortest-distance 'n0 'n49)",
+    "apsp-bfs": "(total-hops)",
+}
+
 
 def serve(root: Path) -> None:
     """Answer each case name read on stdin with the CPU microseconds of one evaluation of it (ROOT's shop.lisp)."""
     sys.path.insert(0, str(root))
-    from shop.lisp import LispProgram, read_program
+    import random
 
-    program = LispProgram()
+    from shop.lisp import LispProgram, PlannerView, read_program
+
+    rnd = random.Random(7)
+    facts = [("EDGE", f"N{i}", f"N{j}", rnd.randint(1, 9))
+             for i in range(50) for j in rnd.sample([k for k in range(50) if k != i], 4)]
+    program = LispProgram.from_files([root / "benchmarks" / "lisp" / "apsp.lisp"])
     program.load_text(PROGRAM, "bench.lisp")
-    run = program.interpreter()
+    run = program.interpreter(view=PlannerView(atoms_for=lambda p: [f for f in facts if f[0] == p]))
     forms = {}
-    for name, text in CASES.items():
+    for name, text in {**CASES, **APSP}.items():
         (forms[name],) = read_program(text).forms
         run.evaluate(forms[name])  # compiled once
     for line in sys.stdin:
-        form = forms[line.strip()]
-        inner = 1000
+        name = line.strip()
+        form = forms[name]
+        inner = 5 if name in APSP else 1000
         t0 = time.process_time()
         for _ in range(inner):
             run.evaluate(form)
@@ -95,10 +108,11 @@ def main() -> None:
         return
     ours = _Child(Path(__file__).resolve().parents[1])
     peer = _Child(args.peer) if args.peer is not None else None
-    mine: dict[str, list[float]] = {n: [] for n in CASES}
-    theirs: dict[str, list[float]] = {n: [] for n in CASES}
+    names = [*CASES, *APSP]
+    mine: dict[str, list[float]] = {n: [] for n in names}
+    theirs: dict[str, list[float]] = {n: [] for n in names}
     for _ in range(args.repeats):  # interleaved, so that the machine's load falls on both alike
-        for name in CASES:
+        for name in names:
             mine[name].append(ours.time(name))
             if peer is not None:
                 theirs[name].append(peer.time(name))
@@ -108,7 +122,7 @@ def main() -> None:
     print(f"bounded builtins on normal data: CPU us per evaluation, medians of {args.repeats} (interleaved)")
     print(f"{'case':20s} {'ours':>9s}" + (f" {'peer':>9s} {'ratio':>7s}" if peer else ""))
     ratios = []
-    for name in CASES:
+    for name in names:
         us = statistics.median(mine[name])
         line = f"{name:20s} {us:9.2f}"
         if peer is not None:
