@@ -14,6 +14,14 @@ cheap, and a helper that allocates more than the cap within one call (the
 default cap is 256 MiB) is a runaway one.  Integers are Python integers, so
 multiplication and ``expt`` check the size of their result before they
 compute it.
+
+Builtins reach the fuel of the evaluation running in their thread through
+:func:`poll`, :func:`charge` and :func:`spend` (see :func:`running`).  A
+builtin that walks a tree counts its nodes in a counter that every level of
+the walk shares, never one per call: on a list shared 24 levels deep a
+per-call counter would restart at each level and never reach its mask.
+A big charge (a kibibyte or more) also looks at the clock, so a few
+thousand big allocations cannot run for seconds between two ticks.
 """
 
 from __future__ import annotations
@@ -23,11 +31,12 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 from .errors import LispMemoryLimit, LispTimeLimit
 
 __all__ = ["Limits", "Fuel", "CONS_BYTES", "SLOT_BYTES", "ENTRY_BYTES", "DEFAULT_MEMORY_BYTES", "poll", "POLL_MASK",
-           "running"]
+           "running", "charge", "charge_cells", "active", "WALK_MASK", "print_circle", "spend"]
 
 CONS_BYTES = 64
 """What a cons cell costs in CPython (a slotted object of two fields)."""
@@ -35,8 +44,8 @@ CONS_BYTES = 64
 SLOT_BYTES = 8
 """What an array element costs (a pointer in a list)."""
 
-ENTRY_BYTES = 120
-"""What a hash-table entry costs (an index entry and a slot pair)."""
+ENTRY_BYTES = 240
+"""What a hash-table entry costs (its entry list, its share of the index and slots, a boxed slot number)."""
 
 DEFAULT_MEMORY_BYTES = 256 * 1024 * 1024
 
@@ -67,10 +76,13 @@ class Limits:
 class Fuel:
     """The counters of one run against its :class:`Limits`."""
 
-    __slots__ = ("limits", "cells", "bytes", "steps_checked")
+    __slots__ = ("limits", "cells", "bytes", "steps_checked", "globals", "circle")
 
-    def __init__(self, limits: Limits) -> None:
+    def __init__(self, limits: Limits, globals_: dict[str, Any] | None = None, circle: str = "") -> None:
         self.limits = limits
+        # where the run keeps *PRINT-CIRCLE*'s value (its namespace, and the name there), for the printer
+        self.globals = globals_
+        self.circle = circle
         self.cells = 0  # conses allocated since the evaluation began
         self.bytes = 0  # other bytes allocated since the evaluation began
         self.steps_checked = 0  # how many ticks ran (for tests and statistics)
@@ -79,14 +91,18 @@ class Fuel:
         self.cells = 0
         self.bytes = 0
 
-    def allocated(self) -> int:
-        return self.cells * CONS_BYTES + self.bytes
-
     def charge(self, nbytes: int, what: str) -> None:
-        """Count NBYTES about to be allocated for WHAT; refuse it over the cap."""
+        """Count NBYTES about to be allocated for WHAT; refuse it over the cap.
+
+        A big allocation (a kibibyte and more) is also a moment to look at
+        the clock: a loop of a few thousand big operations (each a big power
+        or a long string) would otherwise run for seconds between two ticks.
+        """
         self.bytes += nbytes
         if self.cells * CONS_BYTES + self.bytes > self.limits.memory_bytes:
             raise self._memory(what)
+        if nbytes >= 1024:
+            self.tick()
 
     def _memory(self, what: str) -> LispMemoryLimit:
         return LispMemoryLimit(
@@ -110,6 +126,15 @@ class Fuel:
 POLL_MASK = 0xFFFF
 """Builtins that walk a list call :func:`poll` when ``count & POLL_MASK == 0``."""
 
+WALK_MASK = 0xFFF
+"""Builtins that walk a tree (``equal``, ``copy-tree``, the printer) poll every 4096 nodes.
+
+A tree walk recurses on the car and loops on the cdr, so its counter is a
+module global that every level shares (a per-call counter restarts at each
+level and never reaches the mask on shared structure: 24 levels of
+``(setq x (list x x))`` are 2**24 nodes in two calls a level).
+"""
+
 _ACTIVE = threading.local()
 
 
@@ -122,6 +147,51 @@ def poll() -> None:
     fuel = getattr(_ACTIVE, "fuel", None)
     if fuel is not None:
         fuel.tick()
+
+
+_spent = 0  # comparisons and elements the quadratic builtins have made, in every thread
+
+
+def spend(n: int) -> None:
+    """Count N units of a builtin's work done at once (a pass over a list); poll at every 4096.
+
+    For the builtins whose work is not a walk of one structure but a pass
+    per element (``union``, ``remove-duplicates``, ``search``): 100,000
+    elements each way are 10**10 comparisons.
+    """
+    global _spent
+    before = _spent
+    _spent += n
+    if (before ^ _spent) & ~WALK_MASK:
+        poll()
+
+
+def active() -> Fuel | None:
+    """The fuel of the evaluation running in this thread (None outside one)."""
+    return getattr(_ACTIVE, "fuel", None)
+
+
+def charge(nbytes: int, what: str) -> None:
+    """Charge NBYTES to the evaluation running in this thread (a builtin without the runtime)."""
+    fuel = getattr(_ACTIVE, "fuel", None)
+    if fuel is not None:
+        fuel.charge(nbytes, what)
+
+
+def charge_cells(n: int) -> None:
+    """Count N conses allocated by a builtin without the runtime (checked at the next tick)."""
+    fuel = getattr(_ACTIVE, "fuel", None)
+    if fuel is not None:
+        fuel.cells += n
+
+
+def print_circle() -> bool:
+    """Whether ``*print-circle*`` is true in the evaluation running in this thread."""
+    fuel = getattr(_ACTIVE, "fuel", None)
+    if fuel is None or fuel.globals is None:
+        return False
+    value = fuel.globals.get(fuel.circle, ())
+    return not (value == () and type(value) is tuple)
 
 
 @contextmanager

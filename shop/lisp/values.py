@@ -31,7 +31,7 @@ from typing import Any
 
 from ..terms import Dotted, LispString, SingleFloat
 from .errors import LispRuntimeError
-from .fuel import POLL_MASK, poll
+from .fuel import POLL_MASK, SLOT_BYTES, WALK_MASK, charge, poll
 
 __all__ = [
     "NIL",
@@ -81,9 +81,9 @@ class Cons:
             x = x.cdr
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 class Character:
@@ -101,9 +101,9 @@ class Character:
         return hash(("Character", self.char))
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
     __str__ = __repr__
 
@@ -133,9 +133,9 @@ class Struct:
         self.values = values
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 class VectorLiteral:
@@ -204,9 +204,9 @@ class LispArray:
             self.data[k] = value
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 _TEST_NAMES = ("EQ", "EQL", "EQUAL", "EQUALP")
@@ -281,9 +281,9 @@ class HashTable:
         return [(e[0], e[1]) for e in self.slots if e is not None]
 
     def __repr__(self) -> str:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        return prin1_to_string(self)
+        return brief_string(self, 1 << 20)  # bounded: a repr may be asked outside any run, of a circular list
 
 
 def is_symbol(x: Any) -> bool:
@@ -324,9 +324,9 @@ def list_items(x: Any, who: str = "list") -> list[Any]:
     """The elements of the proper list X (a type error for anything else)."""
     items, tail = walk(x)
     if tail != () or type(tail) is not tuple:
-        from .printer import prin1_to_string
+        from .printer import brief_string
 
-        raise LispRuntimeError(f"{who}: expected a proper list, found {prin1_to_string(x)}",
+        raise LispRuntimeError(f"{who}: expected a proper list, found {brief_string(x)}",
                                condition_type="TYPE-ERROR")
     return items
 
@@ -351,15 +351,35 @@ def from_term(x: Any) -> Any:
     return x
 
 
+_walked = 0  # conses to_term has converted, in every thread: it polls and charges every WALK_MASK + 1
+
+
 def to_term(x: Any) -> Any:
-    """An interpreter value as a planner term (cons chains become tuples)."""
+    """An interpreter value as a planner term (cons chains become tuples).
+
+    A term is a tree: a cons shared N times becomes N tuples, so the walk
+    polls the fuel and charges the tuples it makes (a circular list ends at
+    the deadline, a list doubled by sharing at the memory cap).
+    """
     if type(x) is not Cons:
         return x
-    items, tail = walk(x)
-    converted = tuple(to_term(e) for e in items)
-    if tail == () and type(tail) is tuple:
-        return converted
-    return Dotted(converted, to_term(tail))
+    return _term_of(x)
+
+
+def _term_of(x: Any) -> Any:
+    global _walked
+    out = []
+    while type(x) is Cons:
+        e = x.car
+        out.append(_term_of(e) if type(e) is Cons else e)
+        x = x.cdr
+        _walked += 1
+        if not _walked & WALK_MASK:
+            charge((WALK_MASK + 1) * SLOT_BYTES, "a list converted to a term")
+            poll()
+    if x == () and type(x) is tuple:
+        return tuple(out)
+    return Dotted(tuple(out), x)
 
 
 def literal_value(x: Any) -> Any:

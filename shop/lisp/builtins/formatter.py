@@ -17,7 +17,8 @@ from typing import Any
 
 from ...terms import SingleFloat, format_double, format_single
 from ..errors import LispRuntimeError
-from ..printer import char_name, prin1_to_string, princ_to_string
+from ..fuel import charge, poll
+from ..printer import brief_string, char_name, prin1_to_string, princ_to_string
 from ..values import Character, walk
 
 __all__ = ["format_to_string", "parse_control"]
@@ -170,12 +171,20 @@ class _Args:
 
 
 class _Out:
+    """What one ``format`` writes: charged to the memory cap and polled as it grows."""
+
     def __init__(self, at_line_start: bool) -> None:
         self.parts: list[str] = []
         self.start = at_line_start
+        self.pending = 0  # characters written since the last charge
 
     def write(self, s: str) -> None:
         self.parts.append(s)
+        n = self.pending + len(s) + 8
+        if n > 65536:  # (iterations poll on their own: ~{ ticks every round)
+            charge(n, "format output")
+            n = 0
+        self.pending = n
 
     def column(self) -> int:
         text = "".join(self.parts)
@@ -202,7 +211,12 @@ def format_to_string(control: str, args: list[Any], at_line_start: bool = True,
     return out.value()
 
 
+_BIG_PARAM = 4096
+
+
 def _param(d: Directive, i: int, args: _Args, default: Any) -> Any:
+    """Parameter I of D.  A big number is a width or a count of what will be written, so it is
+    charged to the memory cap first: ``~100000000A`` is refused before it pads."""
     if i >= len(d.params):
         return default
     p = d.params[i]
@@ -212,19 +226,28 @@ def _param(d: Directive, i: int, args: _Args, default: Any) -> Any:
             return default
     elif p == "#":
         return args.left()
+    if type(p) is int and p > _BIG_PARAM:
+        charge(p, f"format ~{d.char} with a parameter of {p}")
     return default if p is None else p
 
 
-def _pad(s: str, d: Directive, args: _Args, left: bool) -> str:
-    mincol = _param(d, 0, args, 0)
-    colinc = _param(d, 1, args, 1)
-    minpad = _param(d, 2, args, 0)
-    padchar = _param(d, 3, args, " ")
+def _pad_params(d: Directive, args: _Args) -> tuple[Any, Any, Any, Any]:
+    """~A's and ~S's mincol, colinc, minpad and padchar (read before the argument, as ``v`` asks)."""
+    return _param(d, 0, args, 0), _param(d, 1, args, 1), _param(d, 2, args, 0), _param(d, 3, args, " ")
+
+
+def _pad(s: str, d: Directive, params: tuple[Any, Any, Any, Any], left: bool) -> str:
+    mincol, colinc, minpad, padchar = params
     if isinstance(padchar, Character):
         padchar = padchar.char
-    pad = padchar * minpad
-    while len(s) + len(pad) < mincol:
-        pad += padchar * max(1, colinc)
+    if type(mincol) is not int or type(colinc) is not int or type(minpad) is not int:
+        raise LispRuntimeError(f"format ~{d.char}: expected integer parameters, found "
+                               f"{brief_string(mincol)}, {brief_string(colinc)}, {brief_string(minpad)}")
+    colinc = max(1, colinc)
+    minpad = max(0, minpad)
+    short = mincol - len(s) - minpad
+    n = minpad + (-(-short // colinc) * colinc if short > 0 else 0)  # whole steps of colinc past mincol
+    pad = str(padchar) * n
     return str(pad + s if left else s + pad)
 
 
@@ -237,21 +260,22 @@ def _run(parts: list[Any], args: _Args, out: _Out, tick: Callable[[], None] | No
 
 
 def _aesthetic(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
+    params = _pad_params(d, args) if d.params else None
     x = args.next()
     if d.colon and x == () and type(x) is tuple:
         s = "()"
     else:
         s = princ_to_string(x, tick) if d.char == "A" else prin1_to_string(x, tick)
-    out.write(_pad(s, d, args, d.at) if d.params else s)
+    out.write(_pad(s, d, params, d.at) if params is not None else s)
 
 
 def _integer(base: int) -> Callable[..., None]:
     def run(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-        x = args.next()
         mincol = _param(d, 0, args, 0)
         padchar = _param(d, 1, args, " ")
         comma = _param(d, 2, args, ",")
         interval = _param(d, 3, args, 3)
+        x = args.next()
         if type(x) is not int:
             s = princ_to_string(x, tick)
         else:
@@ -271,16 +295,34 @@ def _integer(base: int) -> Callable[..., None]:
     return run
 
 
+_DIGITS = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+
+
 def _digits(n: int, base: int) -> str:
+    """N (non-negative) in BASE: Python's own conversions where it has them, else by chunks (polled)."""
+    if type(base) is not int or not 2 <= base <= 36:
+        raise LispRuntimeError(f"format: expected a radix from 2 to 36, found {brief_string(base)}")
     if base == 10:
         return str(n)
-    chars = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"
-    out = ""
+    if base in (2, 8, 16):
+        return format(n, {2: "b", 8: "o", 16: "X"}[base])
+    per = 1
+    while base ** (per + 1) < 1 << 60:
+        per += 1
+    chunk = base ** per
+    pieces: list[str] = []
     while True:
-        n, r = divmod(n, base)
-        out = chars[r] + out
+        n, r = divmod(n, chunk)
+        piece = ""
+        for _ in range(per):
+            r, d = divmod(r, base)
+            piece = _DIGITS[d] + piece
+        pieces.append(piece)
+        if not len(pieces) & 255:
+            poll()
         if n == 0:
-            return out
+            break
+    return "".join(reversed(pieces)).lstrip("0") or "0"
 
 
 _ONES = ["zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven",
@@ -345,7 +387,7 @@ def _radix(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None
         return
     x = args.next()
     if type(x) is not int:
-        raise LispRuntimeError(f"format ~R: expected an integer, found {prin1_to_string(x)}")
+        raise LispRuntimeError(f"format ~R: expected an integer, found {brief_string(x)}")
     out.write(_roman(x) if d.at else _ordinal(x) if d.colon else _cardinal(x))
 
 
@@ -402,10 +444,10 @@ def fixed(x: float, d: int | None, w: int | None = None) -> str:
 
 
 def _fixed(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-    x = args.next()
     w = _param(d, 0, args, None)
     digits = _param(d, 1, args, None)
     padchar = _param(d, 4, args, " ")
+    x = args.next()
     f = _as_float(x)
     if f is None:
         s = princ_to_string(x, tick)
@@ -419,8 +461,8 @@ def _fixed(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None
 
 
 def _exponent(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-    x = args.next()
     digits = _param(d, 1, args, None)
+    x = args.next()
     f = _as_float(x)
     if f is None:
         out.write(princ_to_string(x, tick))
@@ -440,10 +482,10 @@ def _exponent(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | N
 
 
 def _money(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
-    x = args.next()
     digits = _param(d, 0, args, 2)
     mindig = _param(d, 1, args, 1)
     w = _param(d, 2, args, 0)
+    x = args.next()
     f = _as_float(x)
     if f is None:
         out.write(princ_to_string(x, tick))
@@ -458,7 +500,7 @@ def _money(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None
 def _character(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | None) -> None:
     c = args.next()
     if type(c) is not Character:
-        raise LispRuntimeError(f"format ~C: expected a character, found {prin1_to_string(c)}")
+        raise LispRuntimeError(f"format ~C: expected a character, found {brief_string(c)}")
     if d.at:
         out.write(prin1_to_string(c))
     elif d.colon:
@@ -541,8 +583,7 @@ def _iterate(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] | No
             break
         first = False
         count += 1
-        if tick is not None:
-            tick()
+        (tick or poll)()
         if d.colon:
             sub = _Args(_list_items(source.next()))
             try:
@@ -582,7 +623,7 @@ def _conditional(d: Directive, args: _Args, out: _Out, tick: Callable[[], None] 
     if n is None:
         n = args.next()
     if type(n) is not int:
-        raise LispRuntimeError(f"format ~[: expected an integer, found {prin1_to_string(n)}")
+        raise LispRuntimeError(f"format ~[: expected an integer, found {brief_string(n)}")
     if 0 <= n < len(d.clauses) and (d.default is None or n < d.default):
         _run(d.clauses[n], args, out, tick)
     elif d.default is not None:

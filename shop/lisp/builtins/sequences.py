@@ -13,7 +13,7 @@ from typing import Any
 
 from ...terms import LispString
 from ..errors import LispRuntimeError
-from ..fuel import POLL_MASK, poll
+from ..fuel import POLL_MASK, WALK_MASK, poll, spend
 from ..runtime import Runtime
 from ..values import NIL, Character, Cons, LispArray, T
 from .common import index_arg, items_of, key_of, keywords, rebuild, seq_kind, test_of, truthy, type_error
@@ -118,6 +118,7 @@ def subseq(rt: Runtime, x: Any, start: Any, end: Any = NIL) -> Any:
 def copy_seq(rt: Runtime, x: Any) -> Any:
     kind = seq_kind(x, "copy-seq")
     if kind == "string":
+        rt.fuel.charge(len(x), "copy-seq")
         return LispString(str(x))
     return rebuild(rt, kind, list(items_of(x, "copy-seq")), "copy-seq")
 
@@ -126,6 +127,7 @@ def copy_seq(rt: Runtime, x: Any) -> Any:
 def reverse(rt: Runtime, x: Any) -> Any:
     kind = seq_kind(x, "reverse")
     if kind == "string":
+        rt.fuel.charge(len(x), "reverse")
         return LispString(x[::-1])
     if kind == "list":
         out: Any = NIL
@@ -236,6 +238,7 @@ def _dedupe(rt: Runtime, x: Any, *kw: Any, who: str) -> Any:
     from_end = truthy(opts.get(":FROM-END", NIL))
     for i, e in enumerate(items):
         if start <= i < end:
+            spend(i - start if from_end else end - i)
             if from_end:
                 dup = any(test(keys[j], keys[i]) for j in range(start, i))
             else:
@@ -376,6 +379,9 @@ def reduce(rt: Runtime, fn: Any, x: Any, *kw: Any) -> Any:
     return acc
 
 
+_compared = 0  # comparisons made by sort, in every thread
+
+
 def sort_items(items: list[Any], pred: Callable[[Any, Any], Any], key: Callable[[Any], Any] | None) -> list[Any]:
     """ITEMS stably sorted by the Lisp predicate PRED (one call per comparison)."""
 
@@ -386,6 +392,10 @@ def sort_items(items: list[Any], pred: Callable[[Any, Any], Any], key: Callable[
             self.v = v
 
         def __lt__(self, other: Key) -> bool:
+            global _compared
+            _compared += 1
+            if not _compared & WALK_MASK:  # a builtin predicate counts no steps of its own
+                poll()
             return truthy(pred(self.v, other.v))
 
     if key is None:
@@ -489,6 +499,7 @@ def search(rt: Runtime, needle: Any, hay: Any, *kw: Any) -> Any:
     a, b = items_of(needle, "search"), items_of(hay, "search")
     starts = range(len(b) - len(a), -1, -1) if truthy(opts.get(":FROM-END", NIL)) else range(len(b) - len(a) + 1)
     for i in starts:
+        spend(len(a) + 1)
         if all(test(a[j], b[i + j]) for j in range(len(a))):
             return i
     return NIL
