@@ -7,6 +7,7 @@ any of it runs.  Each test that could touch the disk checks the disk.
 
 from __future__ import annotations
 
+import ast
 from pathlib import Path
 
 import pytest
@@ -142,6 +143,46 @@ def test_nothing_of_the_program_text_reaches_the_generated_python(tmp_path: Path
     value = run_.evaluate(form(f'(|{payload}| 1)'))
     assert value == (1, payload, ":" + payload)
     assert not target.exists()
+
+
+# what the compiled trees may hold besides the names the generator makes up (a letter, then digits)
+_ATTRIBUTES = {"car", "cdr", "lisp_name", "tag", "value", "get", "pop"}
+_STATEMENTS = (ast.FunctionDef, ast.Return, ast.Assign, ast.AugAssign, ast.For, ast.While, ast.If, ast.Raise,
+               ast.Try, ast.Global, ast.Expr, ast.Pass, ast.Break)
+
+
+def test_the_compiled_trees_reach_only_the_runtime_and_generated_names() -> None:
+    # a program using every family of forms: its trees are what reaches compile
+    text = ('(defvar *n* 3)\n'
+            '(defun f (x &optional (y 2) &key (z 1) &rest r) (declare (ignorable r))\n'
+            '  (let ((*n* (+ x y z)) (acc nil))\n'
+            '    (labels ((g (k) (if (zerop k) 0 (+ k (g (1- k))))))\n'
+            '      (dolist (e (list 1 2 3)) (push (g e) acc))\n'
+            '      (loop for i from 0 below *n* for j in acc collect (cons i j) into out\n'
+            '            finally (return (block b (catch :t (unwind-protect (handler-case (car out)\n'
+            '                                                              (error () (throw :t out)))\n'
+            '                                             (setq acc nil)))))))))\n'
+            '(multiple-value-bind (q rem) (floor 7 2) (list q rem (f 1) (funcall #\'f 2) (apply #\'+ 1 \'(2))))\n')
+    program = _load(text)
+    run_ = program.interpreter()
+    runtime = set(run_.ns)
+    seen_names = 0
+    for chunk in program.chunks.values():
+        for node in ast.walk(chunk.tree):
+            if isinstance(node, ast.Name):
+                seen_names += 1
+                generated = node.id[:1].isalpha() and node.id[1:].rstrip("ab").isdigit()
+                assert node.id in runtime or generated or node.id in ("_", "_krest"), node.id
+            elif isinstance(node, ast.Constant):
+                assert node.value is None or type(node.value) in (int, bool) or (
+                    type(node.value) is str and node.value[:1] == "g" and node.value[1:].isdigit()), node.value
+            elif isinstance(node, ast.Attribute):
+                assert node.attr in _ATTRIBUTES, node.attr
+            elif isinstance(node, ast.stmt):
+                assert isinstance(node, _STATEMENTS), type(node).__name__
+            elif isinstance(node, ast.arg):
+                assert node.arg[:1].isalpha() and node.arg[1:].isdigit() or node.arg == "_krest", node.arg
+    assert seen_names > 100
 
 
 def test_the_generated_code_has_no_python_builtins() -> None:
