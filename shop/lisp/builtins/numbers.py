@@ -5,7 +5,7 @@ rational, the rational is first converted to the float's format, then the
 operation is done in that format (a single-float result is rounded to 32
 bits after every operation, so sums print as SBCL's do).  Comparisons are
 exact, as the standard requires (Python compares int, Fraction and float
-exactly), and are those of :mod:`shop.lisp_eval`.  Integers are unbounded,
+exactly), and are those of :mod:`.terms`.  Integers are unbounded,
 so ``*``, ``expt`` and ``ash`` refuse a result over ``MAX_INTEGER_BITS``
 before computing it.
 """
@@ -19,12 +19,12 @@ from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
 
-from ...lisp_eval import BUILTINS as _WHITELIST
 from ...terms import SingleFloat
 from ..errors import LispMemoryLimit, LispRuntimeError
 from ..printer import prin1_to_string
 from ..values import NIL, T
 from .registry import builtin
+from .terms import COMPARISONS as _WHITELIST
 
 __all__ = ["add2", "sub2", "mul2", "div2", "lt2", "gt2", "le2", "ge2", "num_eq2", "MAX_INTEGER_BITS",
            "check_number", "check_integer", "number_name"]
