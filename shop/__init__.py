@@ -21,9 +21,9 @@ from .errors import (
     ShopSyntaxError,
     ShopUsageError,
 )
-from .lisp_eval import register_function
 from .loader import Library, read_domain, read_file, read_library, read_problems
 from .model import Axiom, Domain, Method, Operator, Problem
+from .overrides import register_function
 from .plan import Plan, PlanResult, PlanStats, TreeNode
 from .planner import find_plans
 from .printer import format_plan_steps, format_plans_lisp, format_step

@@ -23,7 +23,6 @@ from typing import IO, Any
 
 from .errors import DeadlineReached
 from .lisp import Interpreter, Limits, LispProgram, LispSandboxError, LispTimeLimit, PlannerView
-from .lisp_eval import GLOBAL_FUNCTIONS
 from .terms import FRESH_MARK, Dotted, Term, format_term
 from .unify import Env, walk
 
@@ -142,7 +141,7 @@ class Evaluation:
             run = self.program.interpreter(limits=Limits(deadline=self.deadline, cancel=self.cancel),
                                            trace=self.trace, view=self.view)
             run.register_function(EVAL_VALUE, _eval_value)
-            for name, fn in {**GLOBAL_FUNCTIONS, **self.functions}.items():
+            for name, fn in self.functions.items():
                 run.register_function(name, fn)
             self._run = run
         return self._run

@@ -27,7 +27,7 @@ from .errors import DeadlineReached, PlanningError, ShopUsageError
 from .evaluation import Evaluation, TraceSink
 from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, initial_state, method_plan, op_plan
 from .lisp import PlannerView
-from .lisp_eval import BUILTINS
+from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, TaskReduced, build_plan, build_tree
 from .prover import Prover
@@ -49,7 +49,7 @@ __all__ = ["find_plans", "Planner", "Applied", "Reduction", "WHICH_VALUES"]
 
 WHICH_VALUES = ("first", "all", "shallowest", "all-shallowest")
 
-_ADD = BUILTINS["+"]
+_ADD = lisp_add
 
 Delta = tuple[tuple[str, Term], ...]
 """Bindings of task variables that applying an operator or method made."""

@@ -41,7 +41,7 @@ from typing import Any, NamedTuple
 from .errors import DeadlineReached, PlanningError, ShopEvalError
 from .evaluation import Evaluation
 from .lisp import PlannerView
-from .lisp_eval import evaluate, lisp_equal, truthy
+from .lisp.builtins.terms import equalp, less, same_term, truthy
 from .model import Axiom, Domain
 from .state import State
 from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground
@@ -74,7 +74,7 @@ def _satisfier(variables: list[str], row: tuple[Term, ...]) -> Satisfier:
 
 def _lisp_less(a: Term, b: Term) -> bool:
     """``:sort-by``'s default order, Lisp's ``<``."""
-    return truthy(evaluate(("<", ("QUOTE", a), ("QUOTE", b))))
+    return less(a, b)
 
 
 def _stop() -> bool:
@@ -621,7 +621,7 @@ class Prover:
         val = self.eval(goal[2], env)
         if type(var) is str and var[:1] == "?":
             return self._bind_then(var, val, goals, i + 1, env, trail, first, k)
-        equal = truthy(evaluate(("EQUALP", ("QUOTE", walk(var, env)), ("QUOTE", val))))
+        equal = equalp(walk(var, env), val)
         return equal and self._prove(goals, i + 1, env, trail, first, k)
 
     def _assign_each(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
@@ -632,7 +632,7 @@ class Prover:
             if type(var) is str and var[:1] == "?":
                 if self._bind_then(var, val, goals, i + 1, env, trail, first, k):
                     return True
-            elif lisp_equal(var, val) and self._prove(goals, i + 1, env, trail, first, k):
+            elif same_term(var, val) and self._prove(goals, i + 1, env, trail, first, k):
                 return True
         return False
 

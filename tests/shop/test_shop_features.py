@@ -124,6 +124,20 @@ def test_unknown_function_is_named_and_user_functions_can_be_registered() -> Non
     assert shop.find_plans(dom, prob).plans[0].steps == (("!USE", 9),)
 
 
+def test_registered_functions_belong_to_the_domains_they_were_registered_in() -> None:
+    # no process-wide registry: a function registered for two domains is not seen by a third
+    text = "(defdomain d ((:operator (!use ?x) () () ()) (:method (m) ((assign ?y (triple 3))) ((!use ?y)))))"
+    first, second, other = (shop.read_domain(text) for _ in range(3))
+    prob = shop.read_problems("(defproblem p d () ((m)))")["P"]
+    shop.register_function("triple", lambda x: 3 * x, first, second)
+    assert shop.find_plans(first, prob).plans[0].steps == (("!USE", 9),)
+    assert shop.find_plans(second, prob).plans[0].steps == (("!USE", 9),)
+    with pytest.raises(shop.ShopEvalError, match="TRIPLE"):
+        shop.find_plans(other, prob)
+    with pytest.raises(shop.ShopUsageError, match="expected the domains to register TRIPLE in"):
+        shop.register_function("triple", lambda x: 3 * x)
+
+
 def test_symbols_are_never_evaluated_as_python() -> None:
     text = "(defdomain d ((:operator (!use ?x) () () ()) (:method (m) ((assign ?y (__import__ \"os\"))) ((!use ?y)))))"
     dom = shop.read_domain(text)
