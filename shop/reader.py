@@ -2,7 +2,8 @@
 
 Turns text into nested tuples (see :mod:`shop.terms`) and remembers where each
 list started, so later stages can report file, line and column.  It reads only
-data: nothing is evaluated.  One regular expression tokenises the whole text;
+data: nothing is evaluated.  One regular expression (:mod:`shop.tokens`, shared
+with the program reader) tokenises the whole text;
 the parser is an explicit stack, so deeply nested input does not recurse.
 """
 
@@ -17,29 +18,9 @@ from typing import Any, Literal
 
 from .errors import ShopSyntaxError, ShopUsageError
 from .terms import Dotted, LispString, SingleFloat
+from .tokens import DATA_TOKEN, feature_true, skip_block_comment
 
 __all__ = ["SourceText", "read_all", "read_form", "parse_sexpr", "Position"]
-
-_TOKEN = re.compile(
-    r"""
-    (?P<ws>\s+)
-  | (?P<comment>;[^\n]*)
-  | (?P<block>\#\|)
-  | (?P<open>\()
-  | (?P<close>\))
-  | (?P<string>"(?:[^"\\]|\\.)*")
-  | (?P<badstring>")
-  | (?P<quote>')
-  | (?P<bquote>`)
-  | (?P<unquote>,@?)
-  | (?P<function>\#')
-  | (?P<feature>\#[+-])
-  | (?P<char>\#\\(?:[A-Za-z]+|.))
-  | (?P<atom>(?:[^\s()"';`,|]|\|[^|]*\|)+)
-  | (?P<bar>\|)
-    """,
-    re.VERBOSE | re.DOTALL,
-)
 
 _INT = re.compile(r"[+-]?\d+\.?\Z")
 _RATIO = re.compile(r"[+-]?\d+/\d+\Z")
@@ -108,23 +89,6 @@ def _atom(tok: str) -> Any:
     if name == "NIL":
         return ()
     return name
-
-
-_FEATURES = {"SBCL", "COMMON-LISP", "ANSI-CL", "X86-64", "UNIX", "LINUX", "ASDF", "ASDF3", "SHOP2"}
-
-
-def _feature_true(expr: Any) -> bool:
-    if isinstance(expr, str):
-        return expr.lstrip(":") in _FEATURES
-    if isinstance(expr, tuple) and expr:
-        op = expr[0].lstrip(":") if isinstance(expr[0], str) else ""
-        if op == "AND":
-            return all(_feature_true(e) for e in expr[1:])
-        if op == "OR":
-            return any(_feature_true(e) for e in expr[1:])
-        if op == "NOT":
-            return not _feature_true(expr[1])
-    return False
 
 
 _PREFIX = {"quote": "QUOTE", "bquote": "QUASIQUOTE", "function": "FUNCTION"}
@@ -239,7 +203,7 @@ def _read(text: str, filename: str, pos: int, one: bool,
     pending: list[tuple[str, int]] = []  # reader macros waiting for their next form
     pending_depth: list[int] = []
     n = len(text)
-    match = _TOKEN.match
+    match = DATA_TOKEN.match
 
     def deliver(value: Any, offset: int) -> None:
         nonlocal n
@@ -276,7 +240,7 @@ def _read(text: str, filename: str, pos: int, one: bool,
         if feature_state and feature_state[-1][0] == len(stack):
             depth, keep, off = feature_state[-1]
             if keep is None:
-                feature_state[-1] = (depth, _feature_true(value) ^ (text[off + 1] == "-"), off)
+                feature_state[-1] = (depth, feature_true(value) ^ (text[off + 1] == "-"), off)
                 return
             feature_state.pop()
             if not keep:
@@ -295,20 +259,9 @@ def _read(text: str, filename: str, pos: int, one: bool,
         if kind == "ws" or kind == "comment":
             continue
         if kind == "block":
-            depth = 1
-            i = pos
-            while depth:
-                j = text.find("|#", i)
-                k = text.find("#|", i)
-                if j < 0:
-                    raise src.error("unterminated #| comment", default=src.position_of_offset(start))
-                if 0 <= k < j:
-                    depth += 1
-                    i = k + 2
-                else:
-                    depth -= 1
-                    i = j + 2
-            pos = i
+            pos = skip_block_comment(text, start)
+            if pos < 0:
+                raise src.error("unterminated #| comment", default=src.position_of_offset(start))
             continue
         if kind == "open":
             stack.append([])
@@ -396,7 +349,7 @@ def _unclosed_item(src: SourceText) -> ShopSyntaxError | None:
     items: list[tuple[int, int]] = []  # (depth, offset) of item openers
     open_at: int | None = None
     while pos < len(text):
-        m = _TOKEN.match(text, pos)
+        m = DATA_TOKEN.match(text, pos)
         if m is None:
             break
         kind = m.lastgroup

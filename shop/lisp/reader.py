@@ -26,36 +26,12 @@ from typing import Any
 from ..errors import ShopSyntaxError
 from ..reader import SourceText, parse_sexpr
 from ..terms import Dotted, LispString
+from ..tokens import PROGRAM_TOKEN, feature_true, skip_block_comment
 from .errors import LispReadError, LispSandboxError
 from .printer import CHAR_NAMES
 from .values import Character, VectorLiteral
 
 __all__ = ["read_program", "SYSTEM_PACKAGES", "is_system_package"]
-
-_TOKEN = re.compile(
-    r"""
-    (?P<ws>\s+)
-  | (?P<comment>;[^\n]*)
-  | (?P<block>\#\|)
-  | (?P<open>\()
-  | (?P<close>\))
-  | (?P<string>"(?:[^"\\]|\\.)*")
-  | (?P<badstring>")
-  | (?P<quote>')
-  | (?P<bquote>`)
-  | (?P<unquote>,@?)
-  | (?P<sharpquote>\#')
-  | (?P<vector>\#\()
-  | (?P<char>\#\\(?P<c1>.)(?P<c2>[^\s()"';`,]*))
-  | (?P<feature>\#[+-])
-  | (?P<radix>\#(?:[xXbBoO]|\d+[rR])(?=[^\s()"';`,]))
-  | (?P<uninterned>\#:(?=[^\s()"';`,]))
-  | (?P<sharp>\#.?)
-  | (?P<atom>(?:[^\s()"';`,|\\]|\|[^|]*\||\\.)+)
-  | (?P<bar>\|)
-    """,
-    re.VERBOSE | re.DOTALL,
-)
 
 _NUMBER = re.compile(
     r"[+-]?(?:\d+\.?|\d+/\d+|(?:\d*\.\d+|\d+\.\d*|\d+)(?:[eEsSfFdDlL][+-]?\d+)?)\Z")
@@ -64,10 +40,6 @@ SYSTEM_PACKAGES = frozenset({
     "SB", "UIOP", "ASDF", "EXT", "SYS", "SYSTEM", "SI", "CCL", "EXCL", "LW", "HCL", "MP",
     "OSI", "QUICKLISP", "QL", "QUICKLISP-CLIENT", "CFFI", "SWANK", "SLYNK", "OS",
 })
-
-_FEATURES = frozenset({"SBCL", "COMMON-LISP", "ANSI-CL", "X86-64", "64-BIT", "UNIX", "LINUX", "ASDF",
-                       "ASDF3", "SHOP2", "IEEE-FLOATING-POINT", "LITTLE-ENDIAN", "SB-UNICODE"})
-
 
 def is_system_package(name: str) -> bool:
     """A package whose symbols reach the host system (SBCL internals, UIOP, ASDF...)."""
@@ -95,7 +67,7 @@ class _Reader:
         while True:
             if pos >= self.n:
                 return "eof", None, pos  # type: ignore[return-value]
-            m = _TOKEN.match(text, pos)
+            m = PROGRAM_TOKEN.match(text, pos)
             if m is None:
                 raise self.fail(f"unreadable character {text[pos]!r}", pos)
             kind = m.lastgroup or ""
@@ -108,17 +80,10 @@ class _Reader:
             return kind, m, pos
 
     def skip_block(self, start: int) -> int:
-        depth, i = 1, start + 2
-        while depth:
-            j = self.text.find("|#", i)
-            k = self.text.find("#|", i)
-            if j < 0:
-                raise self.fail("unterminated #| comment", start)
-            if 0 <= k < j:
-                depth, i = depth + 1, k + 2
-            else:
-                depth, i = depth - 1, j + 2
-        return i
+        end = skip_block_comment(self.text, start)
+        if end < 0:
+            raise self.fail("unterminated #| comment", start)
+        return end
 
     # -- forms --------------------------------------------------------------------
     def read(self, pos: int, *, keyword: bool = False) -> tuple[Any, int]:
@@ -135,8 +100,8 @@ class _Reader:
             return LispString(re.sub(r"\\(.)", r"\1", m.group()[1:-1], flags=re.DOTALL)), end
         if kind == "badstring":
             raise self.fail("unterminated string", start)
-        if kind in ("quote", "bquote", "unquote", "sharpquote"):
-            head = {"quote": "QUOTE", "bquote": "QUASIQUOTE", "sharpquote": "FUNCTION"}.get(kind)
+        if kind in ("quote", "bquote", "unquote", "function"):
+            head = {"quote": "QUOTE", "bquote": "QUASIQUOTE", "function": "FUNCTION"}.get(kind)
             if head is None:
                 head = "UNQUOTE-SPLICING" if m.group() == ",@" else "UNQUOTE"
             value, after = self.read_after(end, start, m.group())
@@ -223,7 +188,7 @@ class _Reader:
 
     def feature(self, m: re.Match[str], pos: int, start: int) -> tuple[Any, int]:
         expr, pos = self.read_after(pos, start, m.group())
-        keep = _feature_true(expr) == (m.group() == "#+")
+        keep = feature_true(expr) == (m.group() == "#+")
         value, pos = self.read_after(pos, start, m.group() + " expression")
         if keep:
             return value, pos
@@ -308,20 +273,6 @@ class _Skip:
 
 
 _SKIP = _Skip()
-
-
-def _feature_true(expr: Any) -> bool:
-    if isinstance(expr, str):
-        return expr.lstrip(":") in _FEATURES
-    if isinstance(expr, tuple) and expr and isinstance(expr[0], str):
-        op = expr[0].lstrip(":")
-        if op == "AND":
-            return all(_feature_true(e) for e in expr[1:])
-        if op == "OR":
-            return any(_feature_true(e) for e in expr[1:])
-        if op == "NOT" and len(expr) == 2:
-            return not _feature_true(expr[1])
-    return False
 
 
 def read_program(text: str, filename: str = "<string>") -> SourceText:

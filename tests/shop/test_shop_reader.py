@@ -125,3 +125,28 @@ def test_read_form_errors_count_lines_and_columns_in_the_whole_text(
         read_form(text, len("Plans:"), "stdout")
     assert (info.value.filename, info.value.line, info.value.column) == ("stdout", line, column)
     assert words in str(info.value)
+
+
+@pytest.mark.parametrize("text, forms", [
+    ("#+64-bit (a) #-ieee-floating-point (b) #+(and sbcl (not allegro)) (c)", [("A",), ("C",)]),
+    ("#| outer #| inner |# still outer |# (d) ; done", [("D",)]),
+    ("(#'f \"s;t\" `(,x ,@y))",
+     [(("FUNCTION", "F"), "s;t", ("QUASIQUOTE", (("UNQUOTE", "X"), ("UNQUOTE-SPLICING", "Y"))))]),
+])
+def test_the_data_and_program_readers_share_one_tokenizer(text: str, forms: list[object]) -> None:
+    # shop.tokens: the same comments, strings, quotes and feature tests in both readers
+    from shop.lisp import read_program
+
+    assert read_all(text).forms == forms
+    assert read_program(text).forms == forms
+
+
+@pytest.mark.parametrize("reader", ["data", "program"])
+def test_an_unterminated_block_comment_is_reported_by_both_readers(reader: str) -> None:
+    from shop.lisp import LispReadError, read_program
+
+    text = "(a)\n  #| open #| nested |# never closed"
+    with pytest.raises((ShopSyntaxError, LispReadError)) as info:
+        read_all(text, "bad.lisp") if reader == "data" else read_program(text, "bad.lisp")
+    assert "unterminated #| comment" in str(info.value)
+    assert (info.value.line, info.value.column) == (2, 3)
