@@ -21,6 +21,8 @@ dispatch table of :mod:`.core`.
 from __future__ import annotations
 
 import ast
+import dis
+import io
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +31,7 @@ from ..errors import Where
 from . import binding, blocks, calls, control, data, loops  # noqa: F401 - each registers its rules
 from .core import Gen, Names, PyFn
 from .functions import function_def
+from .pyast import HERE
 
 __all__ = ["Chunk", "Names", "generate_toplevel", "generate_expression"]
 
@@ -39,55 +42,27 @@ class Chunk:
 
     code: Any
     entry: str
-    tree: ast.Module
     lines: dict[int, tuple[Where, Any] | None] = field(default_factory=dict)
     builtins: set[str] = field(default_factory=set)
     functions: dict[str, str] = field(default_factory=dict)  # Python def name -> Lisp description
+    tree: ast.Module | None = None  # kept only when the program's Names ask for it (keep_trees)
 
     @property
     def source(self) -> str:
-        """The tree as Python text, for reading (it is never what runs)."""
-        return ast.unparse(self.tree)
-
-
-def _locate_expressions(module: ast.Module) -> None:
-    """Give every node without a line the line of the statement holding it.
-
-    (What :func:`ast.fix_missing_locations` does, in one pass over the
-    nodes' dictionaries: its generic walk costs more than the compiling.)
-    """
-    node_type = ast.AST
-    nodes: list[ast.AST] = [module]
-    lines = [1]
-    pop, push, pop_line, push_line = nodes.pop, nodes.append, lines.pop, lines.append
-    while nodes:
-        node = pop()
-        line = pop_line()
-        fields = node.__dict__
-        held = fields.get("lineno")
-        if held is not None:
-            line = held
-        elif "lineno" in node._attributes:
-            fields["lineno"] = fields["end_lineno"] = line
-            fields["col_offset"] = fields["end_col_offset"] = 0
-        for value in fields.values():
-            if type(value) is list:
-                for x in value:
-                    if isinstance(x, node_type):
-                        push(x)
-                        push_line(line)
-            elif isinstance(value, node_type):
-                push(value)
-                push_line(line)
+        """What runs, for reading: the tree as Python text when it was kept, else the code disassembled."""
+        if self.tree is not None:
+            return ast.unparse(self.tree)
+        out = io.StringIO()
+        dis.dis(self.code, file=out, depth=None)
+        return out.getvalue()
 
 
 def _chunk(gen: Gen, entry: str, body: PyFn, filename: str) -> Chunk:
     args = ast.arguments(posonlyargs=[], args=[], vararg=None, kwonlyargs=[], kw_defaults=[], kwarg=None,
                          defaults=[])
     module = ast.Module(body=[*gen.module, function_def(gen, entry, args, body)], type_ignores=[])
-    _locate_expressions(module)
     code = compile(module, filename, "exec")
-    return Chunk(code, entry, module, gen.where, gen.builtins_used, gen.functions)
+    return Chunk(code, entry, gen.where, gen.builtins_used, gen.functions, module if gen.names.keep_trees else None)
 
 
 def generate_toplevel(node: ir.Node, names: Names, top: ir.FnInfo | None = None) -> Chunk:
@@ -97,10 +72,14 @@ def generate_toplevel(node: ir.Node, names: Names, top: ir.FnInfo | None = None)
     """
     gen = Gen(names, names.fresh("chunk"), node)
     f = PyFn(gen, fninfo=top)
-    f.pos = node.pos
-    gen.ret(node, f)
-    entry = names.fresh("E")
-    return _chunk(gen, entry, f, f"<lisp:{entry}>")
+    saved = HERE.loc
+    try:
+        HERE.loc = gen.line_of(None)
+        gen.ret(node, f)
+        entry = names.fresh("E")
+        return _chunk(gen, entry, f, f"<lisp:{entry}>")
+    finally:
+        HERE.loc = saved
 
 
 def generate_expression(node: ir.Node, names: Names, top: ir.FnInfo | None = None) -> Chunk:

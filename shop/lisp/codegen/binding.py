@@ -13,7 +13,7 @@ from typing import Any
 
 from .. import ir
 from .core import Gen, PyFn, rule
-from .pyast import assign, call, expr, if_, is_simple, is_stable, item, name, num, store, test_is, tuple_
+from .pyast import assign, attr, call, expr, if_, is_simple, is_stable, item, name, num, store, test_is, tuple_
 
 __all__ = ["let_open", "let_close", "Special"]
 
@@ -42,7 +42,7 @@ def let_open(g: Gen, node: ir.Let, f: PyFn) -> list[Special]:
 
 def _bind_special(f: PyFn, glob: str, value: ast.expr) -> Special:
     saved = f.tmp()
-    f.emit(assign(saved, call(ast.Attribute(value=name("_G"), attr="get", ctx=ast.Load()), num(glob), name("_U"))))
+    f.emit(assign(saved, call(attr(name("_G"), "get"), num(glob), name("_U"))))
     f.emit(assign(glob, value))
     guard = ast.Try(body=[], handlers=[], orelse=[], finalbody=[])
     f.emit(guard)
@@ -54,7 +54,7 @@ def let_close(g: Gen, specials: list[Special], f: PyFn) -> None:
     for glob, saved, guard in reversed(specials):
         f.pop()
         with f.into(guard.finalbody):
-            unbound = call(ast.Attribute(value=name("_G"), attr="pop", ctx=ast.Load()), num(glob), num(None))
+            unbound = call(attr(name("_G"), "pop"), num(glob), num(None))
             f.emit(if_(test_is(name(saved), name("_U")), [g.locate(expr(unbound), f.pos)],
                        [g.locate(assign(glob, name(saved)), f.pos)]))
 

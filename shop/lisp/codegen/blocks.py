@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 from .. import ir
 from .core import Gen, PyFn, rule
-from .pyast import assign, attr, call, if_, name, num, test_is_not, tuple_
+from .pyast import assign, attr, call, if_, located, name, num, test_is_not, tuple_
 
 __all__ = ["catch_exits_open", "catch_exits_close"]
 
@@ -118,7 +118,7 @@ def assign_catch(g: Gen, node: ir.Catch, f: PyFn, target: str) -> None:
     handler = g.locate(ast.ExceptHandler(type=name("_TH"), name=e, body=[]), f.pos)
     guard.handlers.append(handler)
     with f.into(handler.body):
-        mismatch = ast.UnaryOp(op=ast.Not(), operand=call("_eq", attr(name(e), "tag"), tag))
+        mismatch = located(ast.UnaryOp, op=ast.Not(), operand=call("_eq", attr(name(e), "tag"), tag))
         f.emit(if_(mismatch, [g.locate(ast.Raise(), f.pos)]))
         f.emit(assign(target, attr(name(e), "value")))
 

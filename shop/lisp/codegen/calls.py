@@ -9,7 +9,7 @@ from ..builtins import BUILTINS
 from ..errors import LispProgramError
 from .core import Gen, PyFn, rule
 from .inline import INLINE, INLINE_TEST
-from .pyast import assign, call, expr, if_, is_simple, item, name, num, test_is
+from .pyast import assign, call, expr, if_, is_simple, item, located, name, num, test_is
 
 __all__: list[str] = []
 
@@ -60,12 +60,12 @@ def _set_shadowed(g: Gen, node: ir.Call, var: ir.Var, f: PyFn) -> None:
         guard: ast.expr = _nonnegative(j)
     else:
         fast = assign(item(item(name(v + "b"), i), j, store), value)
-        guard = _nonnegative(ast.BinOp(left=i, op=ast.BitOr(), right=j))
+        guard = _nonnegative(located(ast.BinOp, left=i, op=ast.BitOr(), right=j))
     f.emit(if_(guard, [g.locate(fast, f.pos)], [g.locate(expr(call("_aset2", name(v), i, j, value)), f.pos)]))
 
 
 def _nonnegative(e: ast.expr) -> ast.expr:
-    return ast.Compare(left=e, ops=[ast.GtE()], comparators=[num(0)])
+    return located(ast.Compare, left=e, ops=[ast.GtE()], comparators=[num(0)])
 
 
 @rule("test", ir.Call)
@@ -76,7 +76,7 @@ def test_call(g: Gen, node: ir.Call, f: PyFn) -> ast.expr:
             e = inline(g, node, f)
             if e is not None:
                 return e
-    return ast.Compare(left=g.named(g.val(node, f), f), ops=[ast.IsNot()], comparators=[name("NIL")])
+    return located(ast.Compare, left=g.named(g.val(node, f), f), ops=[ast.IsNot()], comparators=[name("NIL")])
 
 
 @rule("val", ir.LCall)
@@ -96,12 +96,12 @@ def val_fcall(g: Gen, node: ir.FCall, f: PyFn) -> ast.expr:
     else:
         exprs = g.args([fn, *node.args], f)
         e = g.stable(exprs[0], f)
-        head = ast.IfExp(test=test_is(call("_type", e), name("_FT")), body=e, orelse=call("_fn", e))
+        head = located(ast.IfExp, test=test_is(call("_type", e), name("_FT")), body=e, orelse=call("_fn", e))
         args = exprs[1:]
     if node.spread:
         if not args:
             raise LispProgramError("apply: expected a list of arguments")
-        return call(head, *args[:-1], ast.Starred(value=call("_items", args[-1]), ctx=ast.Load()))
+        return call(head, *args[:-1], located(ast.Starred, value=call("_items", args[-1]), ctx=ast.Load()))
     return call(head, *args)
 
 

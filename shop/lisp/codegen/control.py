@@ -13,7 +13,7 @@ from collections.abc import Callable
 from .. import ir
 from ..values import NIL
 from .core import Gen, PyFn, Result, rule
-from .pyast import assign, expr, if_, if_exp, is_bool, is_true, name, not_, num, test_is, test_is_not
+from .pyast import assign, expr, if_, if_exp, is_bool, is_true, located, name, not_, num, test_is, test_is_not
 
 __all__: list[str] = []
 
@@ -142,7 +142,7 @@ def _parts(nodes: list[ir.Node], f: PyFn, last_kind: Kind, kind: Kind) -> list[R
 
 
 def _all(op: ast.boolop, exprs: list[ast.expr]) -> ast.expr:
-    return exprs[0] if len(exprs) == 1 else ast.BoolOp(op=op, values=exprs)
+    return exprs[0] if len(exprs) == 1 else located(ast.BoolOp, op=op, values=exprs)
 
 
 def _nested_and(f: PyFn, parts: list[Result], target: str, fail: ast.expr) -> None:
@@ -212,7 +212,7 @@ def val_or(g: Gen, node: ir.Or, f: PyFn) -> ast.expr:
         e = parts[-1].expr
         for r in reversed(parts[:-1]):
             t = f.tmp()
-            held = ast.NamedExpr(target=ast.Name(id=t, ctx=ast.Store()), value=r.expr)
+            held = located(ast.NamedExpr, target=located(ast.Name, id=t, ctx=ast.Store()), value=r.expr)
             e = if_exp(test_is_not(held, name("NIL")), name(t), e)
         return e
     t = f.tmp()

@@ -27,7 +27,23 @@ from .. import ir
 from ..builtins import BUILTINS
 from ..errors import Where
 from ..values import Cons, LispArray
-from .pyast import assign, call, if_, is_int_literal, is_simple, is_stable, item, name, num, store, test_is_not, tuple_
+from .pyast import (
+    HERE,
+    Location,
+    assign,
+    call,
+    if_,
+    is_int_literal,
+    is_simple,
+    is_stable,
+    item,
+    located,
+    name,
+    num,
+    store,
+    test_is_not,
+    tuple_,
+)
 
 __all__ = ["Names", "Result", "PyFn", "Gen", "rule", "Handler", "Pos"]
 
@@ -60,6 +76,7 @@ class Names:
         self.const_ids: dict[tuple[type, Any], int] = {}
         self.described: dict[str, str] = {}  # Python name -> what it is in Lisp (for messages)
         self.counter = itertools.count(1)
+        self.keep_trees = False  # keep each chunk's ast tree (for reading and tests; it costs memory and time)
 
     def index(self, name: str) -> int:
         i = self.symbols.get(name)
@@ -119,6 +136,9 @@ class Result:
     expr: ast.expr
 
 
+_NO_STATEMENTS: list[ast.stmt] = []  # shared, never appended to
+
+
 class PyFn:
     """The body of one Python function being generated: a stack of open statement lists."""
 
@@ -166,7 +186,7 @@ class PyFn:
         """Count a step of the run's fuel (function entries)."""
         self.globals.add("_s")
         self.emit(ast.AugAssign(target=store("_s"), op=ast.Sub(), value=num(1)))
-        self.emit(if_(ast.Compare(left=name("_s"), ops=[ast.Lt()], comparators=[num(0)]),
+        self.emit(if_(located(ast.Compare, left=name("_s"), ops=[ast.Lt()], comparators=[num(0)]),
                       [self.gen.locate(ast.Expr(value=call("_tick")), self.pos)]))
 
     def loop_counter(self) -> str:
@@ -177,7 +197,7 @@ class PyFn:
 
     def loop_tick(self, counter: str) -> None:
         self.emit(ast.AugAssign(target=store(counter), op=ast.Sub(), value=num(1)))
-        self.emit(if_(ast.Compare(left=name(counter), ops=[ast.Lt()], comparators=[num(0)]),
+        self.emit(if_(located(ast.Compare, left=name(counter), ops=[ast.Lt()], comparators=[num(0)]),
                       [self.gen.locate(assign(counter, call("_tickn")), self.pos)]))
 
 
@@ -204,23 +224,43 @@ class Gen:
         self.builtins_used: set[str] = set()
         self.functions: dict[str, str] = {}
         self.where: dict[int, Pos] = {}  # line number -> the Lisp form it came from
+        self._lines: dict[int, Location] = {}  # id of a form's position -> its line's location
         self.array_vars = array_variables(root) if root is not None else set()
         self.rows: dict[tuple[ir.Var, ir.Var], str] = {}  # (matrix, row index) -> the row held in a local
         self.exit_flag: str | None = None  # set when the loop being compiled must flag a normal exit
 
+    def line_of(self, pos: Pos) -> Location:
+        """The line standing for the form at POS (one line per form, remembered for error messages)."""
+        loc = self._lines.get(id(pos))
+        if loc is None:
+            n = len(self.where) + 1
+            self.where[n] = pos
+            loc = self._lines[id(pos)] = Location(lineno=n, col_offset=0, end_lineno=n, end_col_offset=0)
+        return loc
+
     def locate(self, stmt: ast.stmt | ast.excepthandler, pos: Pos) -> Any:
-        """Give STMT a line of its own, remembered as coming from POS (for run-time error messages)."""
-        n = len(self.where) + 1
-        self.where[n] = pos
-        stmt.lineno = stmt.end_lineno = n
+        """Put STMT on the line of the form at POS (a run-time error in it names that form)."""
+        loc = self.line_of(pos)
+        stmt.lineno = stmt.end_lineno = loc["lineno"]
         stmt.col_offset = stmt.end_col_offset = 0
         return stmt
 
+    def enter(self, f: PyFn, node: ir.Node) -> tuple[Pos, Location]:
+        """Make NODE's position the current one while it is compiled; return what to restore."""
+        saved = f.pos, HERE.loc
+        pos = node.pos
+        if pos is not None and pos is not f.pos:  # (the current line is always that of f.pos)
+            f.pos = pos
+            HERE.loc = self.line_of(pos)
+        return saved
+
+    @staticmethod
+    def leave(f: PyFn, saved: tuple[Pos, Location]) -> None:
+        f.pos, HERE.loc = saved
+
     # -- dispatch -------------------------------------------------------------------------------
     def val(self, node: ir.Node, f: PyFn) -> ast.expr:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
+        saved = self.enter(f, node)
         try:
             handler = _VAL.get(type(node))
             if handler is not None:
@@ -229,16 +269,21 @@ class Gen:
             self.assign(node, f, t)
             return name(t)
         finally:
-            f.pos = saved
+            self.leave(f, saved)
 
     def value(self, node: ir.Node, f: PyFn) -> Result:
         """NODE's :class:`Result`: its statements kept apart from the current block."""
-        return f.capture(lambda: self.val(node, f))
+        block = f.block
+        mark = len(block)
+        e = self.val(node, f)
+        if len(block) == mark:
+            return Result(_NO_STATEMENTS, e)
+        stmts = block[mark:]
+        del block[mark:]
+        return Result(stmts, e)
 
     def assign(self, node: ir.Node, f: PyFn, target: str) -> None:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
+        saved = self.enter(f, node)
         try:
             handler = _ASSIGN.get(type(node))
             if handler is not None:
@@ -248,12 +293,10 @@ class Gen:
             if not (isinstance(e, ast.Name) and e.id == target):
                 f.emit(assign(target, e))
         finally:
-            f.pos = saved
+            self.leave(f, saved)
 
     def eff(self, node: ir.Node, f: PyFn) -> None:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
+        saved = self.enter(f, node)
         try:
             cls = type(node)
             handler = _EFF.get(cls)
@@ -266,12 +309,10 @@ class Gen:
                 if not is_simple(e):
                     f.emit(ast.Expr(value=e))
         finally:
-            f.pos = saved
+            self.leave(f, saved)
 
     def ret(self, node: ir.Node, f: PyFn) -> None:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
+        saved = self.enter(f, node)
         try:
             handler = _RET.get(type(node))
             if handler is not None:
@@ -279,19 +320,17 @@ class Gen:
             else:
                 f.emit(ast.Return(value=self.mvval(node, f) if f.mv else self.val(node, f)))
         finally:
-            f.pos = saved
+            self.leave(f, saved)
 
     def test(self, node: ir.Node, f: PyFn) -> ast.expr:
-        saved = f.pos
-        if node.pos is not None:
-            f.pos = node.pos
+        saved = self.enter(f, node)
         try:
             handler = _TEST.get(type(node))
             if handler is not None:
                 return handler(self, node, f)  # type: ignore[no-any-return]
             return test_is_not(self.named(self.val(node, f), f), name("NIL"))
         finally:
-            f.pos = saved
+            self.leave(f, saved)
 
     def mvval(self, node: ir.Node, f: PyFn) -> ast.expr:
         """All the values of NODE, as a Python tuple expression."""
@@ -376,7 +415,7 @@ class Gen:
         f.emit(assign(self.var_target(var), e))
 
     def bind_var(self, var: ir.Var, e: ast.expr, f: PyFn) -> None:
-        f.emit(assign(var.py, ast.List(elts=[e], ctx=ast.Load()) if var.boxed else e))
+        f.emit(assign(var.py, located(ast.List, elts=[e], ctx=ast.Load()) if var.boxed else e))
         self.shadow(var, f)
 
     def set_global(self, lisp_name: str, e: ast.expr, f: PyFn) -> None:

@@ -6,7 +6,7 @@ import ast
 
 from .. import ir
 from .core import Gen, PyFn, rule
-from .pyast import call, item, name, num
+from .pyast import call, item, located, name, num
 
 __all__: list[str] = []
 
@@ -47,7 +47,7 @@ def val_setq(g: Gen, node: ir.Setq, f: PyFn) -> ast.expr:
     if node.var.boxed:
         g.set_var(node.var, e, f)
         return item(name(node.var.py), num(0))
-    return ast.NamedExpr(target=ast.Name(id=node.var.py, ctx=ast.Store()), value=e)
+    return located(ast.NamedExpr, target=located(ast.Name, id=node.var.py, ctx=ast.Store()), value=e)
 
 
 @rule("eff", ir.Setq)
@@ -59,11 +59,11 @@ def eff_setq(g: Gen, node: ir.Setq, f: PyFn) -> None:
 def val_gsetq(g: Gen, node: ir.GSetq, f: PyFn) -> ast.expr:
     target = g.names.global_var(node.name)
     f.globals.add(target)
-    return ast.NamedExpr(target=ast.Name(id=target, ctx=ast.Store()), value=g.val(node.value, f))
+    return located(ast.NamedExpr, target=located(ast.Name, id=target, ctx=ast.Store()), value=g.val(node.value, f))
 
 
 @rule("eff", ir.GSetq)
 def eff_gsetq(g: Gen, node: ir.GSetq, f: PyFn) -> None:
     target = g.names.global_var(node.name)
     f.globals.add(target)
-    f.emit(ast.Assign(targets=[ast.Name(id=target, ctx=ast.Store())], value=g.val(node.value, f)))
+    f.emit(ast.Assign(targets=[located(ast.Name, id=target, ctx=ast.Store())], value=g.val(node.value, f)))

@@ -12,7 +12,7 @@ import ast
 
 from .. import ir
 from .core import Gen, PyFn, rule
-from .pyast import assign, attr, call, if_, if_exp, item, name, num, store, test_is, test_is_not, tuple_
+from .pyast import HERE, assign, attr, call, if_, if_exp, item, located, name, num, store, test_is, test_is_not, tuple_
 
 __all__ = ["closure", "function_def"]
 
@@ -47,16 +47,16 @@ def _label(g: Gen, fname: str, lisp_name: str) -> ast.stmt:
 
 
 def _plain_params(names: list[str]) -> ast.arguments:
-    return ast.arguments(posonlyargs=[], args=[ast.arg(arg=n) for n in names], vararg=None, kwonlyargs=[],
+    return ast.arguments(posonlyargs=[], args=[located(ast.arg, arg=n) for n in names], vararg=None, kwonlyargs=[],
                          kw_defaults=[], kwarg=None, defaults=[])
 
 
 def params(node: ir.Lambda) -> ast.arguments:
     """Required, then optional (defaulting to the unsupplied marker), then one *rest for &rest and &key."""
-    args = [ast.arg(arg=v.py) for v in node.req] + [ast.arg(arg=v.py) for v, _, _ in node.opt]
+    args = [located(ast.arg, arg=v.py) for v in node.req] + [located(ast.arg, arg=v.py) for v, _, _ in node.opt]
     vararg = None
     if node.rest is not None or node.key_rest:
-        vararg = ast.arg(arg=node.rest.py if node.rest is not None else "_krest")
+        vararg = located(ast.arg, arg=node.rest.py if node.rest is not None else "_krest")
     return ast.arguments(posonlyargs=[], args=args, vararg=vararg, kwonlyargs=[], kw_defaults=[], kwarg=None,
                          defaults=[name("_U") for _ in node.opt])
 
@@ -91,11 +91,21 @@ def _default(g: Gen, f: PyFn, var: ir.Var, default: ir.Node | None) -> None:
 def function_body(g: Gen, node: ir.Lambda, mv: bool) -> PyFn:
     f = PyFn(g, mv, node.fn)
     f.pos = node.pos
+    saved = HERE.loc
+    HERE.loc = g.line_of(node.pos)
+    try:
+        _function_body(g, node, f)
+    finally:
+        HERE.loc = saved
+    return f
+
+
+def _function_body(g: Gen, node: ir.Lambda, f: PyFn) -> None:
     f.tick()
 
     def box(var: ir.Var) -> None:
         if var.boxed:
-            f.emit(assign(var.py, ast.List(elts=[name(var.py)], ctx=ast.Load())))
+            f.emit(assign(var.py, located(ast.List, elts=[name(var.py)], ctx=ast.Load())))
         g.shadow(var, f)
 
     for var in node.req:
@@ -127,7 +137,6 @@ def function_body(g: Gen, node: ir.Lambda, mv: bool) -> PyFn:
         g.ret(let, f)
     else:
         g.ret(node.body, f)
-    return f
 
 
 @rule("val", ir.Defun)

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 from .. import ir
 from .core import Gen, PyFn
-from .pyast import call, if_exp, item, name, not_, num, starts_lower, test_is, test_is_not
+from .pyast import attr, call, if_exp, item, located, name, not_, num, starts_lower, test_is, test_is_not
 
 __all__ = ["INLINE", "INLINE_TEST", "compare_expr"]
 
@@ -37,8 +37,8 @@ def _is_int(e: ast.expr) -> ast.expr:
 def compare_expr(test: str, a: ast.expr, b: ast.expr) -> ast.expr:
     """``a op b`` when both are fixnums, else the builtin's comparison (A and B are read twice)."""
     op, fn = _COMPARE[test]
-    both_int = ast.Compare(left=_type_of(a), ops=[ast.Is(), ast.Is()], comparators=[name("_int"), _type_of(b)])
-    return if_exp(both_int, ast.Compare(left=a, ops=[op()], comparators=[b]), call("_" + fn, a, b))
+    both_int = located(ast.Compare, left=_type_of(a), ops=[ast.Is(), ast.Is()], comparators=[name("_int"), _type_of(b)])
+    return if_exp(both_int, located(ast.Compare, left=a, ops=[op()], comparators=[b]), call("_" + fn, a, b))
 
 
 def _two(g: Gen, node: ir.Call, f: PyFn) -> tuple[ast.expr, ast.expr] | None:
@@ -51,7 +51,8 @@ def _two(g: Gen, node: ir.Call, f: PyFn) -> tuple[ast.expr, ast.expr] | None:
 def _checked(g: Gen, f: PyFn, op: type[ast.operator], fn: str, a: ast.expr, b: ast.expr) -> ast.expr:
     """``t if _type(t := a op b) is _int else _fn(a, b)``."""
     t = f.tmp()
-    held = ast.NamedExpr(target=ast.Name(id=t, ctx=ast.Store()), value=ast.BinOp(left=a, op=op(), right=b))
+    total = located(ast.BinOp, left=a, op=op(), right=b)
+    held = located(ast.NamedExpr, target=located(ast.Name, id=t, ctx=ast.Store()), value=total)
     return if_exp(test_is(_type_of(held), name("_int")), name(t), call("_" + fn, a, b))
 
 
@@ -62,9 +63,9 @@ def _inline_arith(op: str) -> Inline:
         if len(node.args) == 1 and op == "-":
             (a,) = g.args(node.args, f)
             a = g.stable(a, f)
-            negated = ast.UnaryOp(op=ast.USub(), operand=a)
-            not_float = ast.Compare(left=_type_of(a), ops=[ast.NotIn()], comparators=[name("_FLOATS")])
-            same_float = call(_type_of(a), ast.UnaryOp(op=ast.USub(), operand=a))
+            negated = located(ast.UnaryOp, op=ast.USub(), operand=a)
+            not_float = located(ast.Compare, left=_type_of(a), ops=[ast.NotIn()], comparators=[name("_FLOATS")])
+            same_float = call(_type_of(a), located(ast.UnaryOp, op=ast.USub(), operand=a))
             other = if_exp(not_float, call("_sub2", num(0), a), same_float)
             return if_exp(_is_int(a), negated, other)
         if len(node.args) < 2:
@@ -115,8 +116,8 @@ _TYPE_TESTS: dict[str, tuple[Callable[[ast.expr], ast.expr], bool]] = {
     # each test of its argument, and whether it reads the argument twice
     "CONSP": (lambda a: test_is(_type_of(a), name("Cons")), False),
     "ATOM": (lambda a: test_is_not(_type_of(a), name("Cons")), False),
-    "LISTP": (lambda a: ast.BoolOp(op=ast.Or(), values=[test_is(_type_of(a), name("Cons")), test_is(a, name("NIL"))]),
-              True),
+    "LISTP": (lambda a: located(ast.BoolOp, op=ast.Or(),
+                                values=[test_is(_type_of(a), name("Cons")), test_is(a, name("NIL"))]), True),
     "INTEGERP": (lambda a: test_is(_type_of(a), name("_int")), False),
     "STRINGP": (lambda a: test_is(_type_of(a), name("_LS")), False),
     "HASH-TABLE-P": (lambda a: test_is(_type_of(a), name("_HT")), False),
@@ -167,8 +168,7 @@ def _inline_accessor(field_name: str, fallback: str) -> Inline:
         if not starts_lower(a):
             return call(fallback, a)
         a = g.stable(a, f)
-        return if_exp(test_is(_type_of(a), name("Cons")), ast.Attribute(value=a, attr=field_name, ctx=ast.Load()),
-                      call(fallback, a))
+        return if_exp(test_is(_type_of(a), name("Cons")), attr(a, field_name), call(fallback, a))
 
     return inline
 
@@ -184,7 +184,7 @@ def _inline_direct(by_arity: dict[int, str]) -> Inline:
 
 
 def _nonnegative(e: ast.expr) -> ast.expr:
-    return ast.Compare(left=e, ops=[ast.GtE()], comparators=[num(0)])
+    return located(ast.Compare, left=e, ops=[ast.GtE()], comparators=[num(0)])
 
 
 def _inline_aref(g: Gen, node: ir.Call, f: PyFn) -> ast.expr | None:
@@ -203,7 +203,7 @@ def _inline_aref(g: Gen, node: ir.Call, f: PyFn) -> ast.expr | None:
     slow = call("_aref2", name(v), i, j)
     if row is not None:
         return if_exp(_nonnegative(j), item(name(row), j), slow)
-    both = _nonnegative(ast.BinOp(left=i, op=ast.BitOr(), right=j))
+    both = _nonnegative(located(ast.BinOp, left=i, op=ast.BitOr(), right=j))
     return if_exp(both, item(item(name(v + "b"), i), j), slow)
 
 
@@ -218,7 +218,7 @@ def _inline_zerop(g: Gen, node: ir.Call, f: PyFn) -> ast.expr | None:
         return None
     (a,) = g.args(node.args, f)
     a = g.stable(a, f)
-    return if_exp(_is_int(a), ast.Compare(left=a, ops=[ast.Eq()], comparators=[num(0)]),
+    return if_exp(_is_int(a), located(ast.Compare, left=a, ops=[ast.Eq()], comparators=[num(0)]),
                   call("_truthy", call("_zerop", a)))
 
 

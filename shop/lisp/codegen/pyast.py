@@ -7,9 +7,12 @@ generator: the tree, not a text, decides what reaches ``compile``.
 from __future__ import annotations
 
 import ast
+import threading
 from collections.abc import Sequence
+from typing import Any, TypedDict, TypeVar
 
 __all__ = [
+    "located", "HERE", "Location",
     "LOAD", "STORE", "name", "store", "num", "call", "attr", "item", "assign", "expr", "test_is", "test_is_not",
     "if_", "if_exp", "not_", "tuple_", "starts_lower", "is_stable", "is_simple", "is_int_literal", "is_true",
     "is_bool",
@@ -19,30 +22,61 @@ LOAD = ast.Load()
 STORE = ast.Store()
 
 
+
+class Location(TypedDict):
+    """Where a node is: the line standing for its Lisp form (columns are not used)."""
+
+    lineno: int
+    col_offset: int
+    end_lineno: int
+    end_col_offset: int
+
+
+N = TypeVar("N", bound=ast.AST)
+
+
+class _Here(threading.local):
+    """Where the nodes being built come from: the line of the Lisp form being compiled.
+
+    Per thread, as two programs may be compiled at once.
+    """
+
+    loc: Location = {"lineno": 1, "col_offset": 0, "end_lineno": 1, "end_col_offset": 0}
+
+
+HERE = _Here()
+_IS, _IS_NOT, _NOT = ast.Is(), ast.IsNot(), ast.Not()
+
+
+def located(cls: type[N], *args: Any, **fields: Any) -> N:
+    """A CLS node at the line of the form being compiled (see :class:`_Here`)."""
+    return cls(*args, **fields, **HERE.loc)  # type: ignore[misc]  # every node class it is given has a location
+
+
 def name(ident: str) -> ast.Name:
-    return ast.Name(id=ident, ctx=LOAD)
+    return ast.Name(id=ident, ctx=LOAD, **HERE.loc)
 
 
 def store(ident: str) -> ast.Name:
-    return ast.Name(id=ident, ctx=STORE)
+    return ast.Name(id=ident, ctx=STORE, **HERE.loc)
 
 
 def num(value: int | bool | str | None) -> ast.Constant:
     """A literal: an integer, a boolean, None, or one of the generator's own name strings."""
-    return ast.Constant(value=value)
+    return ast.Constant(**HERE.loc, value=value)
 
 
 def call(fn: str | ast.expr, *args: ast.expr) -> ast.Call:
     func = name(fn) if isinstance(fn, str) else fn
-    return ast.Call(func=func, args=list(args), keywords=[])
+    return ast.Call(**HERE.loc, func=func, args=list(args), keywords=[])
 
 
 def attr(value: ast.expr, field: str, ctx: ast.expr_context = LOAD) -> ast.Attribute:
-    return ast.Attribute(value=value, attr=field, ctx=ctx)
+    return ast.Attribute(**HERE.loc, value=value, attr=field, ctx=ctx)
 
 
 def item(value: ast.expr, index: ast.expr, ctx: ast.expr_context = LOAD) -> ast.Subscript:
-    return ast.Subscript(value=value, slice=index, ctx=ctx)
+    return ast.Subscript(**HERE.loc, value=value, slice=index, ctx=ctx)
 
 
 def assign(target: str | ast.expr, value: ast.expr) -> ast.Assign:
@@ -55,11 +89,11 @@ def expr(value: ast.expr) -> ast.Expr:
 
 
 def test_is(a: ast.expr, b: ast.expr) -> ast.Compare:
-    return ast.Compare(left=a, ops=[ast.Is()], comparators=[b])
+    return ast.Compare(**HERE.loc, left=a, ops=[_IS], comparators=[b])
 
 
 def test_is_not(a: ast.expr, b: ast.expr) -> ast.Compare:
-    return ast.Compare(left=a, ops=[ast.IsNot()], comparators=[b])
+    return ast.Compare(**HERE.loc, left=a, ops=[_IS_NOT], comparators=[b])
 
 
 def if_(test: ast.expr, body: list[ast.stmt] | None = None, orelse: list[ast.stmt] | None = None) -> ast.If:
@@ -67,15 +101,15 @@ def if_(test: ast.expr, body: list[ast.stmt] | None = None, orelse: list[ast.stm
 
 
 def if_exp(test: ast.expr, body: ast.expr, orelse: ast.expr) -> ast.IfExp:
-    return ast.IfExp(test=test, body=body, orelse=orelse)
+    return ast.IfExp(**HERE.loc, test=test, body=body, orelse=orelse)
 
 
 def not_(value: ast.expr) -> ast.UnaryOp:
-    return ast.UnaryOp(op=ast.Not(), operand=value)
+    return ast.UnaryOp(**HERE.loc, op=_NOT, operand=value)
 
 
 def tuple_(elts: Sequence[ast.expr], ctx: ast.expr_context = LOAD) -> ast.Tuple:
-    return ast.Tuple(elts=list(elts), ctx=ctx)
+    return ast.Tuple(**HERE.loc, elts=list(elts), ctx=ctx)
 
 
 def _generated(ident: str) -> bool:

@@ -315,3 +315,16 @@ def test_a_runtime_error_names_the_line_and_column_of_its_form() -> None:
         run(text)
     assert info.value.where == ("test.lisp", 5, 3)
     assert "(+ (CAR L) 1)" in str(info.value)
+
+
+@pytest.mark.parametrize(("text", "where", "form"), [
+    # every node of the compiled tree carries its own form's position: the innermost form is named
+    ("(defun f (x)\n  (let ((y (car x)))\n    (list y)))\n(f 5)", (2, 12), "(CAR X)"),
+    ("(defun f (x)\n  (list 1\n   (undefined-fn x)))\n(f 5)", (3, 4), "(UNDEFINED-FN X)"),
+    ("(defun f (l)\n  (loop for x in l\n     sum (car x)))\n(f '(1 2))", (3, 10), "(CAR X)"),
+])
+def test_a_runtime_error_names_the_innermost_form(text: str, where: tuple[int, int], form: str) -> None:
+    with pytest.raises(LispRuntimeError) as info:
+        run(text)
+    assert info.value.where == ("test.lisp", *where)
+    assert str(info.value).endswith(f" in {form}")

@@ -163,11 +163,14 @@ def test_the_compiled_trees_reach_only_the_runtime_and_generated_names() -> None
             '                                                              (error () (throw :t out)))\n'
             '                                             (setq acc nil)))))))))\n'
             '(multiple-value-bind (q rem) (floor 7 2) (list q rem (f 1) (funcall #\'f 2) (apply #\'+ 1 \'(2))))\n')
-    program = _load(text)
+    program = LispProgram()
+    program.names.keep_trees = True
+    program.load_text(text, "helpers.lisp")
     run_ = program.interpreter()
     runtime = set(run_.ns)
     seen_names = 0
     for chunk in program.chunks.values():
+        assert chunk.tree is not None
         for node in ast.walk(chunk.tree):
             if isinstance(node, ast.Name):
                 seen_names += 1
