@@ -356,20 +356,31 @@ class Defun(Node):
 
 
 def children(node: Any) -> Iterator[Any]:
-    """The nodes directly under NODE (for analyses that walk the tree)."""
+    """The nodes directly under NODE, or in the (nested) list NODE (for analyses that walk the tree)."""
+    out: list[Any] = []
     if isinstance(node, (list, tuple)):
-        for x in node:
-            yield from children(x) if isinstance(x, (list, tuple)) else ([x] if _is_node(x) else [])
-        return
-    for name in getattr(node, "__dataclass_fields__", ()):
-        if name == "pos":
-            continue
+        _collect(node, out)
+        return iter(out)
+    cls = type(node)
+    fields = _FIELDS.get(cls)
+    if fields is None:
+        fields = _FIELDS[cls] = tuple(n for n in getattr(node, "__dataclass_fields__", ()) if n != "pos")
+    for name in fields:
         value = getattr(node, name)
-        if _is_node(value):
-            yield value
+        if isinstance(value, _NODE_TYPES):
+            out.append(value)
         elif isinstance(value, (list, tuple)):
-            yield from children(value)
+            _collect(value, out)
+    return iter(out)
 
 
-def _is_node(x: Any) -> bool:
-    return isinstance(x, (Node, RangeDriver, ListDriver, VectorDriver, HashDriver, RepeatDriver, EqualsDriver))
+def _collect(items: list[Any] | tuple[Any, ...], out: list[Any]) -> None:
+    for x in items:
+        if isinstance(x, (list, tuple)):
+            _collect(x, out)
+        elif isinstance(x, _NODE_TYPES):
+            out.append(x)
+
+
+_NODE_TYPES = (Node, RangeDriver, ListDriver, VectorDriver, HashDriver, RepeatDriver, EqualsDriver)
+_FIELDS: dict[type, tuple[str, ...]] = {}  # each node class's fields, without its position
