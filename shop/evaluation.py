@@ -24,7 +24,6 @@ from typing import IO, Any
 from .errors import DeadlineReached
 from .lisp import Interpreter, Limits, LispProgram, LispSandboxError, LispTimeLimit, PlannerView
 from .lisp.fuel import DEFAULT_MEMORY_BYTES
-from .lisp_eval import GLOBAL_FUNCTIONS
 from .terms import FRESH_MARK, Dotted, Term, format_term
 from .unify import Env, walk
 
@@ -146,7 +145,7 @@ class Evaluation:
                                                          memory_bytes=self.memory_bytes),
                                            trace=self.trace, view=self.view)
             run.register_function(EVAL_VALUE, _eval_value)
-            for name, fn in {**GLOBAL_FUNCTIONS, **self.functions}.items():
+            for name, fn in self.functions.items():
                 run.register_function(name, fn)
             self._run = run
         return self._run
