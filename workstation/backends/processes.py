@@ -128,9 +128,14 @@ class StderrTail:
         return b"".join(self._chunks)[-self._keep :].decode("utf-8", "replace")
 
     async def close(self) -> None:
+        """Stop draining; the drain's own end (cancelled, or a read error) is not ours to raise.
+
+        ``gather(..., return_exceptions=True)`` collects it, while a cancellation
+        of the caller itself still propagates (a ``suppress`` around ``await``
+        would swallow that too).
+        """
         self.task.cancel()
-        with contextlib.suppress(asyncio.CancelledError, Exception):
-            await self.task
+        await asyncio.gather(self.task, return_exceptions=True)
 
 
 async def run_bounded(argv: Sequence[str], timeout_s: float, max_output_bytes: int,
