@@ -77,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lisp", action="append", default=[], type=Path, metavar="FILE",
                    help="embedded: load a Lisp file of functions and parameters before every domain, as SHOP2's "
                         "load (repeatable)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse to start with a domain file our planner's static checks find odd (undefined "
+                        "tasks, arities, odd method bodies); by default these are warnings in the log, as "
+                        "python -m shop reads files")
     p.add_argument("--quiet", action="store_true", help="do not log requests")
     sec = p.add_argument_group("security (see 'Running on a real network' in the README)")
     sec.add_argument("--tls-cert", type=Path, metavar="FILE",
@@ -107,7 +111,7 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         fork_command=tuple(shlex.split(args.fork_command)) if args.fork_command else None,
         tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca, tokens_file=args.tokens,
         max_connections_per_host=args.max_connections_per_host or None, line_deadline_s=args.line_deadline,
-        lisp_files=tuple(path.resolve() for path in args.lisp),
+        lisp_files=tuple(path.resolve() for path in args.lisp), strict_domains=args.strict,
     )
 
 

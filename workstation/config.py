@@ -63,6 +63,9 @@ class WorkstationConfig:
     fork_command: tuple[str, ...] | None = None
     #: embedded: companion Lisp files (functions, parameters) loaded before every domain, as SHOP2's load.
     lisp_files: tuple[Path, ...] = ()
+    #: Refuse a domain file our static checks find odd (``--strict``); by default they are warnings in the log,
+    #: as ``python -m shop`` reads files.
+    strict_domains: bool = False
     #: Cap on a planner's stdout for one request, bytes.
     max_planner_output_bytes: int = 16 * 1024 * 1024
     #: Name the workstation uses as :sender.

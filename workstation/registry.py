@@ -51,7 +51,7 @@ from shop.lisp.builtins import BUILTINS
 from workstation.errors import RequestError, SetupError, UnknownDomainError
 from workstation.problem import PlanRequest, Term, quoted
 
-__all__ = ["DomainRegistry", "DomainEntry", "TaskSignatures", "Structure", "LISP_OPERATORS",
+__all__ = ["DomainRegistry", "DomainEntry", "check_strictly", "TaskSignatures", "Structure", "LISP_OPERATORS",
            "default_domains_dir", "domain_names_in", "structure_in"]
 
 log = logging.getLogger(__name__)
@@ -337,6 +337,21 @@ def _read_entries(path: Path) -> list[DomainEntry]:
         log.warning("%s: registered by its defdomain names only, without the task check: %s", path, exc)
         return [DomainEntry(name, path, structure=structure, patterns=patterns) for name in domain_names_in(path)]
     return [DomainEntry(d.name.lower(), path, _signatures(d), structure, patterns) for d in library.domains.values()]
+
+
+def check_strictly(paths: Iterable[Path], lisp_files: Iterable[Path] = ()) -> None:
+    """Read every file of ``paths`` with our planner's static checks as errors (the workstation's ``--strict``).
+
+    ``lisp_files`` are the companion files (``--lisp``) read before each.
+
+    Raises :class:`SetupError` with the first finding (file, line and column).
+    """
+    for path in paths:
+        try:
+            shop.read_library([path], check=True, lisp_files=lisp_files)
+        except shop.ShopError as exc:
+            raise SetupError(f"expected domain file {path} to pass the static checks (--strict), found: {exc}") \
+                from None
 
 
 class DomainRegistry:

@@ -145,9 +145,21 @@ class Shop2Image:
     def fasl_dir(self) -> Path:
         return self.build_dir / "fasl"
 
+    @property
+    def domain_fasl_dir(self) -> Path:
+        """Where the driver keeps compiled domain files (beside the SHOP2 they were compiled for)."""
+        return self.build_dir / "domains"
+
+    def domain_env(self) -> dict[str, str]:
+        """Environment of a planning process: where its compiled domain files go (``WS_DOMAIN_FASLS``)."""
+        env = dict(os.environ)
+        env["WS_DOMAIN_FASLS"] = str(self.domain_fasl_dir) + "/"
+        env.pop("WS_SAVE_CORE", None)
+        return env
+
     def loader_env(self) -> dict[str, str]:
         """Environment the Lisp loader reads its folders from (no path is spliced into Lisp)."""
-        env = dict(os.environ)
+        env = self.domain_env()
         env.update(
             WS_SHOP2_HOME=str(self.shop2_home) + "/",
             WS_FASL_CACHE=str(self.fasl_dir) + "/",

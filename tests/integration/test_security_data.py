@@ -58,7 +58,7 @@ DATA_ROWS: dict[str, str] = {
     "task-argument-routes": "every backend",
     "pattern-argument-is-inert": "every backend",
     "sbcl-checks-every-head": "sbcl, sbcl-pool",
-    "umt2-task-argument-and-fact": "sbcl, sbcl-pool",
+    "umt2-task-argument-and-fact": "every backend",
     "program-form-is-live": "sbcl",
     "request-symbols-run-nothing": "sbcl",
 }
@@ -131,9 +131,8 @@ def ws(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory)
         ";;; structured-arguments: (busy 2) (arrival 2) (dist 3)\n"
         + fleet.replace("(defdomain fleet (", "(defdomain fleet-declared ("), encoding="utf-8")
     shutil.copy(DATA / "datatrap.lisp", domains / "datatrap.lisp")
-    if request.param.startswith("sbcl") and UMT2.is_file():
-        # Our planner's strict reading refuses UMT2 at start-up (a method calls !!do-nothing, which it
-        # never defines), so only SHOP2 itself is given it.
+    if UMT2.is_file():
+        # Read with the CLI's leniency: UMT2's call of !!do-nothing, which it never defines, is a warning.
         shutil.copy(UMT2, domains / "UMT2.lisp")
     with start_workstation_process(["--planner", request.param, "--domains", str(domains), "--quiet",
                                     "--rate", "1000", "--burst", "1000"]) as process:
@@ -274,9 +273,6 @@ def test_umt2_refuses_a_list_in_a_task_argument_and_in_a_fact(backend: str, peer
     """SHOP2's own UMT2 domain (``--domains``): ``del-exp-weight`` hands its weight and a fact's to ``call >``."""
     if not UMT2.is_file():
         pytest.skip(f"SHOP2's UMT2 example is not at {UMT2}")
-    if not backend.startswith("sbcl"):
-        pytest.skip("UMT2 is given only to SHOP2 itself: our planner's strict reading refuses it at start-up "
-                    "(a method calls !!do-nothing, which UMT2 never defines)")
     form = program_form(marker)
     refused(peer.ask(request("m1", "um-translog-2", "(expected v1 r1 5)", f"(del-exp-weight v1 r1 {form})")),
             "bad-request", "argument 3 of task 1 (del-exp-weight v1 r1 (funcall", "domain um-translog-2")

@@ -135,7 +135,7 @@ class EmbeddedBackend(Backend):
 
     def __init__(self, workers: int | None = None, preload: Sequence[Path] = (),
                  max_output_bytes: int = 16 * 1024 * 1024, inline_budget_s: float = DEFAULT_BUDGET_S,
-                 lisp_files: Sequence[Path] = ()) -> None:
+                 lisp_files: Sequence[Path] = (), strict: bool = False) -> None:
         if inline_budget_s < 0:
             raise SetupError(f"expected an in-process planning budget of 0 s or more, found {inline_budget_s:g}")
         # ``workers`` requests are planned at once; one planned in the server holds a slot too.
@@ -145,6 +145,7 @@ class EmbeddedBackend(Backend):
         self.max_output_bytes = max_output_bytes
         self.inline_budget_s = inline_budget_s
         self.lisp_files = [str(p) for p in lisp_files]
+        self.strict = strict
         self.pool: WorkerPool | None = None
         self.inline: InlinePlanner | None = None
         self._reading: set[str] = set()  # domain files being read for the in-server planner
@@ -152,7 +153,7 @@ class EmbeddedBackend(Backend):
     def _worker(self) -> WarmWorker:
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
-        lisp = [arg for path in self.lisp_files for arg in ("--lisp", path)]
+        lisp = [arg for path in self.lisp_files for arg in ("--lisp", path)] + (["--strict"] if self.strict else [])
         return WarmWorker([sys.executable, "-m", "workstation.backends.shop_worker", *lisp], env=env,
                           max_output_bytes=self.max_output_bytes)
 
@@ -166,7 +167,7 @@ class EmbeddedBackend(Backend):
                     raise SetupError(f"expected our planner to read domain file {path}, "
                                      f"found: {reply.error or reply.status}")
         if self.inline_budget_s > 0:
-            domains = DomainCache(lisp_files=self.lisp_files)
+            domains = DomainCache(lisp_files=self.lisp_files, strict=self.strict)
             for path in self.preload:  # the workers have read these files already: they are readable
                 await asyncio.to_thread(domains.get, str(path))
             self.inline = InlinePlanner(domains, self.inline_budget_s)

@@ -54,6 +54,6 @@ class SbclForkBackend(Backend):
     async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.image is not None, "start() first"
         argv = self.image.run_once_command(job.domain.path, job.problem_file, job.request.problem, self.mode)
-        env = self.image.loader_env() if self.mode == "fasl" else None
+        env = self.image.loader_env() if self.mode == "fasl" else self.image.domain_env()
         result = await run_bounded(argv, job.timeout_s, MAX_OUTPUT_BYTES, env=env, cwd=str(job.problem_file.parent))
         return interpret_run_once(result.returncode, result.stdout, result.stderr, job.request.problem)

@@ -53,7 +53,8 @@ class SbclPoolBackend(Backend):
 
     def _worker(self) -> WarmWorker:
         assert self.image is not None
-        return WarmWorker(self.image.serve_command(), max_output_bytes=self.max_output_bytes)
+        return WarmWorker(self.image.serve_command(), env=self.image.domain_env(),
+                          max_output_bytes=self.max_output_bytes)
 
     async def start(self) -> None:
         self.image = await asyncio.to_thread(prepare_image, self.settings)

@@ -12,6 +12,7 @@ its own beyond reading domain files.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import threading
 import time
@@ -26,6 +27,8 @@ from shop.observe import find_plans_observed
 
 __all__ = ["DomainCache", "ShopRun", "run_problem", "diagnose", "compact_plan_line", "printout_lines", "JSON_PREFIX",
            "STATS_PREFIX", "WHY_PREFIX", "DIAGNOSIS_CHARS"]
+
+log = logging.getLogger(__name__)
 
 JSON_PREFIX = ";;WS-JSON "
 STATS_PREFIX = ";;WS-STATS "
@@ -43,12 +46,19 @@ class DomainCache:
     Thread-safe: the in-process path reads from a planning thread while the
     event loop preloads. ``on_load`` runs after each fresh read (the worker
     uses it to move the long-lived domains out of the garbage collector's way).
+
+    A file is read with ``python -m shop``'s leniency: what SHOP2 accepts but
+    our static checks find odd (a method calling an operator no ``:operator``
+    defines, as SHOP2's own UMT2 does) goes to the log as a warning. With
+    ``strict`` (the workstation's ``--strict``) such a finding refuses the file.
     """
 
-    def __init__(self, on_load: Callable[[], None] | None = None, lisp_files: Sequence[str] = ()) -> None:
+    def __init__(self, on_load: Callable[[], None] | None = None, lisp_files: Sequence[str] = (),
+                 strict: bool = False) -> None:
         self._files: dict[str, tuple[int, shop.Library]] = {}
         #: companion Lisp files loaded before every domain file (``--lisp``)
         self.lisp_files = list(lisp_files)
+        self.strict = strict
         self._lock = threading.Lock()
         self._on_load = on_load
 
@@ -60,7 +70,8 @@ class DomainCache:
         with self._lock:
             cached = self._files.get(path)
             if cached is None or cached[0] != stamp:
-                cached = (stamp, shop.read_library([Path(path)], lisp_files=self.lisp_files))
+                warn = None if self.strict else _log_finding
+                cached = (stamp, shop.read_library([Path(path)], warn=warn, lisp_files=self.lisp_files))
                 self._files[path] = cached
                 if self._on_load is not None:
                     self._on_load()
@@ -84,6 +95,11 @@ class DomainCache:
             raise shop.ShopSyntaxError(f"expected domain {key or 'a defdomain form'} in this file, found {found}",
                                        path, 1, 1)
         return domain
+
+
+def _log_finding(finding: shop.ShopSyntaxError) -> None:
+    """A static check's finding in a domain file read leniently: SHOP2 accepts the file, so it only warns."""
+    log.warning("warning: %s", finding)
 
 
 @dataclass(frozen=True)

@@ -91,12 +91,14 @@ def serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``--lisp FILE`` (repeatable): companion Lisp files loaded before every domain."""
+    """``--lisp FILE`` (repeatable): companion Lisp files loaded before every domain; ``--strict``: static
+    checks' findings refuse a domain file instead of warning."""
     global _domains
     args = sys.argv[1:] if argv is None else argv
     lisp = [args[i + 1] for i in range(len(args) - 1) if args[i] == "--lisp"]
-    if lisp:
-        _domains = DomainCache(on_load=gc.freeze, lisp_files=lisp)
+    strict = "--strict" in args
+    if lisp or strict:
+        _domains = DomainCache(on_load=gc.freeze, lisp_files=lisp, strict=strict)
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 20000))
     import shop  # noqa: F401  (import before READY so the first request does not pay for it)
 

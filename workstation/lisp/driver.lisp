@@ -77,6 +77,45 @@ and the toplevel's own options from *POSIX-ARGV*, keeping the program name first
                                               which starts with ~(~S~), a Lisp operator"
                                          position atom found (car found)))))))))
 
+;;; A domain file is loaded as SHOP2's own example systems load theirs: compiled
+;;; first, then its compiled file loaded.  That is what runs the forms a file
+;;; keeps for load time, (eval-when (:load-toplevel) (define-the-domain)), which
+;;; a plain LOAD of the source skips; and *COMPILE-FILE-TRUENAME* is the file's
+;;; own while it is read, for the #. pathname idioms of :include.  The compiled
+;;; file goes to WS_DOMAIN_FASLS (the domain folder may be read-only), named
+;;; after the source and its write date, and is reused until the file changes;
+;;; it is written under a private name and renamed, so concurrent forks agree.
+(defun domain-fasl-directory ()
+  (let ((value (sb-ext:posix-getenv "WS_DOMAIN_FASLS")))
+    (if (and value (plusp (length value)))
+        (pathname (if (char= (char value (1- (length value))) #\/) value (concatenate 'string value "/")))
+        (error "WS_DOMAIN_FASLS is not set: the workstation names where compiled domain files go"))))
+
+(defun domain-fasl (source)
+  "Where the compiled form of SOURCE (a truename) goes: unique per path and write date."
+  (let ((stem (remove-if-not (lambda (c) (or (alphanumericp c) (char= c #\-)))
+                             (or (pathname-name source) "domain"))))
+    (merge-pathnames (format nil "~A-~36R-~D.fasl" stem (sxhash (namestring source)) (file-write-date source))
+                     (domain-fasl-directory))))
+
+(defun load-domain-file (path)
+  "Compile PATH (once per version of the file) and load the compiled file, in package SHOP2-USER."
+  (let* ((source (truename path))
+         (fasl (domain-fasl source))
+         (*package* (find-package :shop2-user)))
+    (unless (probe-file fasl)
+      (ensure-directories-exist fasl)
+      (let ((partial (make-pathname :type (format nil "~D-partial" (sb-unix:unix-getpid)) :defaults fasl)))
+        (let ((*standard-output* (make-broadcast-stream))
+              (*error-output* (make-broadcast-stream))
+              (*compile-verbose* nil) (*compile-print* nil))
+          (handler-bind ((warning #'muffle-warning))
+            (unless (compile-file source :output-file partial)
+              (error "could not compile domain file ~A" (namestring source)))))
+        (rename-file partial fasl)))
+    ;; Loading prints what SHOP2 prints for a source load (Defining domain ...): the paper's output.
+    (load fasl)))
+
 (defun load-problem-stream (stream)
   "Evaluate the DEFPROBLEM forms of STREAM with the reader's #. disabled, once their data is checked."
   (let ((*package* (find-package :shop2-user))
@@ -101,7 +140,7 @@ costs more than planning a small problem."
     (declare (ignore ignored))
     (handler-case
         (let ((*package* (find-package :shop2-user)))
-          (load domain-file)
+          (load-domain-file domain-file)
           (with-open-file (in problem-file) (load-problem-stream in))
           (let ((found (plan-and-print problem-name)))
             (finish-output)
@@ -118,8 +157,7 @@ costs more than planning a small problem."
 (defun ensure-domain (path)
   (let ((stamp (file-write-date path)))
     (unless (eql (gethash path *loaded-domains*) stamp)
-      (let ((*package* (find-package :shop2-user)))
-        (load path))
+      (load-domain-file path)
       (setf (gethash path *loaded-domains*) stamp))))
 
 (defun split-tabs (line)
