@@ -445,7 +445,7 @@ def _parse_method(item: tuple[Any, ...], src: SourceText, checks: _Checks) -> Me
             net = net[1]
         elif _contains_symbol(net, "CALL"):
             evaluate = True
-        if type(net) is not tuple:
+        if type(net) is not tuple and type(net) is not Dotted:  # Dotted: one task with a rest, (name . ?args)
             raise src.error(f"method {name}: expected a task list, found {format_term(net)}",
                             orig, cls=ShopDomainError)
         branches.append(MethodBranch(label, process_pre(pre), process_task_list(net), evaluate))

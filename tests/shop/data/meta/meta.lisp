@@ -1,0 +1,17 @@
+;;; A method whose task list is one task with a rest variable, (name . ?args), at every arity (issue 28, item 2).
+(defdomain meta
+  ((:operator (!do . ?xs) () () ())
+   (:operator (!two ?a ?b) () () ())
+   (:method (method . ?xs) () ((!do collected ?xs)))
+   (:method (pair ?a ?b) () ((!two ?a ?b)))
+   (:method (metamethod . ?args) () (method . ?args))
+   (:method (meta-pair . ?args) () (pair . ?args))
+   (:method (meta-first ?x . ?rest) () (method ?x . ?rest))
+   (:method (meta-op . ?args) () (!do . ?args))
+   (:method (meta-now . ?args) () (:immediate method . ?args))
+   (:method (meta-branches . ?args) ((no-such-fact)) ((!do never)) second () (method . ?args))
+   (:method (top) () ((metamethod) (metamethod x) (metamethod x y) (metamethod x y z)
+                      (meta-pair u v) (meta-first a) (meta-first a b c) (meta-op) (meta-op p q r) (meta-now n) (meta-branches b1 b2)))))
+(defproblem p1 meta () ((top)))
+(defproblem p2 meta () ((metamethod 1 2)))
+(defproblem p3 meta () ((meta-pair 1)))
