@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ShopDomainError, ShopSyntaxError
+from .include_paths import computed_include
 from .lisp import LispError, LispProgram, LispSandboxError
 from .model import INOP, Axiom, Domain, Method, MethodBranch, Operator, Problem, head_name, process_task_list
 from .reader import SourceText, read_all
@@ -320,6 +321,7 @@ def _expand_includes(items: tuple[Any, ...], src: SourceText, f: Any, depth: int
         if type(item) is not tuple or not item or item[0] != ":INCLUDE":
             out.append((item, src))
             continue
+        item = computed_include(item, src)  # (:include NAME #.(merge-pathnames ...)): the path it names
         if len(item) not in (2, 3) or type(item[1]) is not str or (len(item) == 3 and not isinstance(item[2], str)):
             raise src.error(f"expected (:include DOMAIN-NAME [\"file\"]), found {format_term(item)}", item,
                             cls=ShopDomainError)

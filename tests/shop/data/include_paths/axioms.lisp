@@ -1,0 +1,3 @@
+(in-package :shop2-user)
+(defdomain split-axioms
+  ((:- (route ?a ?b) ((link ?a ?b)))))
