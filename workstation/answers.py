@@ -23,6 +23,12 @@ would be the same if planned again are kept: a plan, "no plan", a timeout or
 a refusal of the request itself. A transient failure (busy, shutting down,
 a crashed planner, a work directory that could not be written) is forgotten
 once sent, so asking again plans again.
+
+With several server processes on one port (``--processes``) each process
+also writes its kept answers to a :class:`~workstation.shared_answers.SharedAnswers`
+store and looks there for requests it has not seen itself, so a resend
+that the kernel hands to another process gets the same reply (see that
+module for a request planned by two processes at once).
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import clamr
+from workstation.shared_answers import SharedAnswers
 
 __all__ = ["RecentAnswers", "Claim", "fingerprint", "KEPT_FAILURES", "DEFAULT_MAX_ANSWERS",
            "DEFAULT_MAX_BYTES", "DEFAULT_MAX_AGE_S"]
@@ -118,6 +125,8 @@ class RecentAnswers:
         self.repeated = 0
         self.joined = 0
         self.conflicts = 0
+        #: The store shared with the other server processes on the port, if any (see the module).
+        self.shared: SharedAnswers | None = None
 
     @property
     def enabled(self) -> bool:
@@ -139,6 +148,10 @@ class RecentAnswers:
         entry = self._planning.get(key)
         if entry is None:
             entry = self._kept.get(key)
+        if entry is None and self.shared is not None:
+            stored = self.shared.get(key)  # answered by another process on the port
+            if stored is not None:
+                entry = _Entry(stored[0], reply=None, line=stored[1], size=len(stored[1]), answered_at=stored[2])
         if entry is None:
             entry = _Entry(print_)
             self._planning[key] = entry
@@ -164,26 +177,36 @@ class RecentAnswers:
         """Whether another copy of a ``"new"`` claim's request waits for its reply."""
         return claim.entry.joiners > 0
 
-    def settle(self, claim: Claim, reply: clamr.AnyMessage, keep: bool) -> None:
-        """The request of a ``"new"`` claim was answered with ``reply``.
+    def settle(self, claim: Claim, reply: clamr.AnyMessage, keep: bool) -> clamr.AnyMessage:
+        """The request of a ``"new"`` claim was answered with ``reply``; returns the reply to send.
 
         Requests that joined it get the same reply; it is kept for later
         ones when ``keep`` (see :data:`KEPT_FAILURES`) and memory allows.
+        With a shared store, the reply to send is the one stored first, by
+        whichever process planned the request first (usually ``reply``).
         """
         entry = claim.entry
         if self._planning.get(claim.key) is entry:
             del self._planning[claim.key]
+        line = b""
+        if keep and self.enabled:
+            line = clamr.encode(reply)
+            if self.shared is not None:
+                stored = self.shared.put_first(claim.key, entry.fingerprint, line)
+                if stored != line:
+                    line, reply = stored, clamr.decode(stored)
         if entry.reply is not None and not entry.reply.done():
             entry.reply.set_result(reply)
-        if not keep or not self.enabled:
-            return
-        entry.line = clamr.encode(reply)
+        if not line:
+            return reply
+        entry.line = line
         entry.reply = None  # the joiners have it; later copies decode the line
         entry.size = len(entry.line) + _ENTRY_OVERHEAD_BYTES
         entry.answered_at = self.clock()
         self._kept[claim.key] = entry
         self.bytes += entry.size
         self._expire()
+        return reply
 
     def abandon(self, claim: Claim) -> None:
         """The request of a ``"new"`` claim ended without an answer (the server is stopping)."""

@@ -11,6 +11,7 @@ import argparse
 import asyncio
 import contextlib
 import errno
+import os
 import shlex
 import signal
 import socket
@@ -20,8 +21,9 @@ from typing import Any
 
 from clamr.closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from workstation.config import PLANNERS, WorkstationConfig
-from workstation.errors import WorkstationError
+from workstation.errors import SetupError, WorkstationError
 from workstation.server import WorkstationServer
+from workstation.supervisor import run_supervised
 
 __all__ = ["main", "build_parser", "config_from_args"]
 
@@ -79,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="embedded: load a Lisp file of functions and parameters before every domain, as SHOP2's "
                         "load (repeatable)")
     p.add_argument("--quiet", action="store_true", help="do not log requests")
+    _add_process_options(p)
     sec = p.add_argument_group("security (see 'Running on a real network' in the README)")
     sec.add_argument("--tls-cert", type=Path, metavar="FILE",
                      help="serve CLAMR over TLS only, with this PEM certificate")
@@ -105,6 +108,28 @@ def _add_sharing_options(group: argparse._ArgumentGroup) -> None:
                             "another robot always finds one free")
 
 
+def _add_process_options(p: argparse.ArgumentParser) -> None:
+    """``--processes``, and the options the supervisor gives each process it starts (not for users)."""
+    p.add_argument("--processes", type=int, default=1, metavar="N",
+                   help="server processes sharing the port (SO_REUSEPORT), to plan on N cores; 0: one per CPU "
+                        "(default 1; see docs/workstation.md)")
+    p.add_argument("--process-index", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--process-count", type=int, default=1, help=argparse.SUPPRESS)
+    p.add_argument("--shared-answers", type=Path, help=argparse.SUPPRESS)
+
+
+def process_count(args: argparse.Namespace) -> int:
+    """How many server processes ``--processes`` asks for (0: one per CPU)."""
+    if args.processes < 0:
+        raise SetupError(f"expected --processes to be 0 (one per CPU) or more, found {args.processes}")
+    return args.processes or os.cpu_count() or 1
+
+
+def _process_settings(args: argparse.Namespace) -> dict[str, Any]:
+    return {"reuse_port": args.process_index is not None, "shared_answers": args.shared_answers,
+            "process_index": args.process_index, "process_count": args.process_count}
+
+
 def _sharing_settings(args: argparse.Namespace) -> dict[str, Any]:
     return {"max_connections": args.max_connections, "sender_slots": args.sender_slots}
 
@@ -123,7 +148,7 @@ def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
         tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca, tokens_file=args.tokens,
         max_connections_per_host=args.max_connections_per_host or None, line_deadline_s=args.line_deadline,
         lisp_files=tuple(path.resolve() for path in args.lisp),
-        **_sharing_settings(args),
+        **_sharing_settings(args), **_process_settings(args),
     )
 
 
@@ -168,6 +193,9 @@ def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     try:
         config = config_from_args(args)
+        if (processes := process_count(args)) > 1:
+            return run_supervised(sys.argv[1:] if argv is None else argv, processes, config.host, config.port,
+                                  config.workdir, config.shutdown_grace_s)
         return asyncio.run(_serve(config, args.quiet))
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)

@@ -85,6 +85,12 @@ class WorkstationConfig:
     #: Planner slots one sender (robot) may hold at once; None: all but one (at least 1), so a robot
     #: with nothing running always finds a slot however hard another one floods.
     sender_slots: int | None = None
+    #: Set by the ``--processes`` supervisor in each server process it starts: listen with SO_REUSEPORT
+    #: beside the others, share kept answers through this store, and say which process this is.
+    reuse_port: bool = False
+    shared_answers: Path | None = None
+    process_index: int | None = None
+    process_count: int = 1
 
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:

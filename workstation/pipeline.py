@@ -344,7 +344,7 @@ class PlanPipeline:
             reply = self._reply(channel, answer, elapsed_ms)
         if claim is not None:
             keep = answer.code is None or answer.code in KEPT_FAILURES
-            self.answers.settle(claim, reply, keep)
+            reply = self.answers.settle(claim, reply, keep)
         if answer.note:
             self.stats.record_repeat()
         else:

@@ -34,6 +34,7 @@ from workstation.pipeline import PlanPipeline
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
 from workstation.security import LinkSecurity, connection_identity, link_security, sender_refusal
+from workstation.shared_answers import SharedAnswers
 from workstation.stats import Stats
 from workstation.wire import plan_to_wire, to_request_value
 
@@ -64,7 +65,7 @@ class RobotConnection:
         self.peer = f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) else str(peer)
 
     def next_id(self) -> str:
-        return f"ws-{next(self.server.message_ids)}"
+        return self.server.next_id()
 
     def sender_of(self, message: Message) -> str:
         """Who asks, for sharing the planner slots: the authenticated robot, else the request's ``:sender``.
@@ -193,6 +194,12 @@ class WorkstationServer:
         self.dispatcher = Dispatcher(concurrency, config.queue_limit, config.sender_slots)
         self.stats = Stats()
         self.answers = RecentAnswers(config.answer_cache_count, config.answer_cache_bytes, config.answer_cache_age_s)
+        if config.shared_answers is not None and self.answers.enabled:
+            self.answers.shared = SharedAnswers(config.shared_answers, config.answer_cache_count,
+                                                config.answer_cache_age_s, self.answers.clock)
+        #: Our message ids: ``ws-N``, or ``ws-pK-N`` in process K of several, so that no two processes
+        #: on the port give out the same id.
+        self._id_prefix = "ws-" if config.process_index is None else f"ws-p{config.process_index}-"
         self.log = RequestLog()
         self.message_ids = itertools.count(1)
         self._own_workdir = config.workdir is None
@@ -211,6 +218,9 @@ class WorkstationServer:
         self.shutting_down = False
         self.host = config.host
         self.port = config.port
+
+    def next_id(self) -> str:
+        return f"{self._id_prefix}{next(self.message_ids)}"
 
     def _domain_files(self) -> list[Any]:
         seen: dict[Path, Any] = {}
@@ -232,7 +242,7 @@ class WorkstationServer:
                                        ssl=self.security.ssl,
                                        max_per_host=self.config.max_connections_per_host,
                                        line_deadline_s=self.config.line_deadline_s,
-                                       name=self.config.name)
+                                       name=self.config.name, reuse_port=self.config.reuse_port)
         except BaseException:
             await self.backend.close()
             self._remove_workdir()
@@ -265,7 +275,7 @@ class WorkstationServer:
         with contextlib.suppress(clamr.ClamrConnectionClosed, TimeoutError):
             async with asyncio.timeout(2.0):
                 await stream.send(clamr.inform_failure(
-                    None, sender=self.config.name, code="limit", id=f"ws-{next(self.message_ids)}",
+                    None, sender=self.config.name, code="limit", id=self.next_id(),
                     reason=f"limit: expected at most {self.config.max_connections} connections to the workstation "
                            "at once, found more; retry later"))
 
@@ -273,7 +283,7 @@ class WorkstationServer:
         robot = None
         if self.security.tokens is not None:
             # Nothing the peer sends is read, planned or written before it has authenticated.
-            robot = await admit(stream, self.security.tokens, next_id=lambda: f"ws-{next(self.message_ids)}",
+            robot = await admit(stream, self.security.tokens, next_id=self.next_id,
                                 sender=self.config.name, timeout_s=self.config.auth_timeout_s)
             if robot is None:
                 self.unauthorized += 1
@@ -308,7 +318,17 @@ class WorkstationServer:
             "answers-joined": self.answers.joined,
             "duplicate-ids": self.answers.conflicts,
             **self.backend.status(),
+            **self._process_status(),
         }
+
+    def _process_status(self) -> dict[str, object]:
+        """With ``--processes``: which process answers; every other figure of STATUS is that process's own."""
+        if self.config.process_index is None:
+            return {}
+        shared = self.answers.shared
+        return {"process": self.config.process_index, "processes": self.config.process_count,
+                "answers-shared": len(shared) if shared is not None else 0,
+                "answers-from-others": shared.found if shared is not None else 0}
 
     def _remove_workdir(self) -> None:
         if self._own_workdir:
@@ -331,4 +351,6 @@ class WorkstationServer:
                 stream.abort()
             with contextlib.suppress(Exception):
                 await asyncio.wait_for(self._server.aclose(grace_s=3.0), 6.0)
+        if self.answers.shared is not None:
+            self.answers.shared.close()
         self._remove_workdir()

@@ -178,6 +178,7 @@ async def serve(
     max_per_host: int | None = None,
     line_deadline_s: float | None = None,
     name: str | None = None,
+    reuse_port: bool = False,
 ) -> ClamrServer:
     """Start a TCP server calling ``await handler(stream)`` once per connection.
 
@@ -190,7 +191,9 @@ async def serve(
     ``ssl_handshake_timeout_s`` is dropped before any handler sees it.
     ``max_per_host`` caps connections from one address, ``line_deadline_s``
     bounds a started line (see :class:`ClamrStream`); ``name`` is the
-    ``:sender`` of the server's own refusals.
+    ``:sender`` of the server's own refusals. ``reuse_port`` sets
+    ``SO_REUSEPORT``, so that several processes can listen on one port and
+    the kernel spreads the connections between them.
     """
     srv = ClamrServer(max_per_host=max_per_host, name=name)
 
@@ -206,6 +209,7 @@ async def serve(
     srv.server = await asyncio.start_server(
         on_connect, host, port, limit=max_line_bytes + 2, ssl=ssl,
         ssl_handshake_timeout=ssl_handshake_timeout_s if ssl is not None else None,
+        reuse_port=reuse_port or None,
     )
     return srv
 

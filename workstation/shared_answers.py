@@ -1,0 +1,120 @@
+"""The answers kept by several server processes on one port, shared through one SQLite file.
+
+With ``--processes N`` the kernel hands each new connection to any of the
+processes (``SO_REUSEPORT``), so a robot that lost its link and asks again
+on a new connection may reach another process than the one that planned
+its request. Routing by sender cannot help (the kernel chooses by the
+connection's addresses, before a line is read), so the answers are shared
+instead: every process keeps its own :class:`~workstation.answers.RecentAnswers`
+in memory, and also writes each kept answer (its encoded line and the
+request's fingerprint) to this store in the work directory; a request a
+process has not seen itself is looked up here before it is planned.
+
+Two processes may plan the same request at once (the resend arrived while
+the first copy was still being planned elsewhere). The first answer written
+wins: :meth:`SharedAnswers.put_first` returns the line already stored when
+there is one, and both processes send that line, so every copy of a
+request gets the same bytes whichever process planned it.
+
+The store is a cache, not a record: it runs without fsync (a machine crash
+may lose it, and then asking again plans again), and it is bounded by count
+and age like the in-memory answers, oldest first.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+__all__ = ["SharedAnswers", "StoredAnswer", "create_store"]
+
+#: (fingerprint, encoded reply line, when it was answered on the monotonic clock, which Linux shares
+#: between processes).
+StoredAnswer = tuple[bytes, bytes, float]
+
+_SCHEMA = ("CREATE TABLE IF NOT EXISTS answers (sender TEXT NOT NULL, id TEXT NOT NULL, fp BLOB NOT NULL, "
+           "line BLOB NOT NULL, at REAL NOT NULL, PRIMARY KEY (sender, id))")
+#: Trim the store once every this many answers written by one process.
+_TRIM_EVERY = 256
+
+
+def _connect(path: Path) -> sqlite3.Connection:
+    db = sqlite3.connect(path, timeout=5.0, isolation_level=None, check_same_thread=False)
+    db.execute("PRAGMA synchronous=OFF")
+    db.execute("PRAGMA busy_timeout=5000")
+    return db
+
+
+def create_store(path: Path) -> None:
+    """Make the store's file and table (the supervisor does, before any server process starts)."""
+    db = _connect(path)
+    try:
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute(_SCHEMA)
+    finally:
+        db.close()
+
+
+class SharedAnswers:
+    """One process's handle on the shared store (see the module)."""
+
+    def __init__(self, path: Path, max_answers: int, max_age_s: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.path = path
+        self.max_answers = max_answers
+        self.max_age_s = max_age_s
+        self.clock = clock
+        self._db = _connect(path)
+        self._db.execute(_SCHEMA)
+        self._written = 0
+        #: Answers found here that this process had not made (for STATUS).
+        self.found = 0
+
+    def get(self, key: tuple[str, str]) -> StoredAnswer | None:
+        """The answer stored for ``key`` and not yet too old, else None."""
+        row = self._db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+        if row is None or row[2] < self.clock() - self.max_age_s:
+            return None
+        self.found += 1
+        return bytes(row[0]), bytes(row[1]), float(row[2])
+
+    def put_first(self, key: tuple[str, str], print_: bytes, line: bytes) -> bytes:
+        """Store ``line`` unless an answer for ``key`` is there already; returns the line that is stored.
+
+        An older answer (past the age limit) or one for a different request
+        (another fingerprint: the id was used again after the first was
+        forgotten here) is replaced.
+        """
+        now = self.clock()
+        db = self._db
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            row = db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+            if row is not None and bytes(row[0]) == print_ and row[2] >= now - self.max_age_s:
+                winner = bytes(row[1])
+            else:
+                db.execute("INSERT OR REPLACE INTO answers (sender, id, fp, line, at) VALUES (?, ?, ?, ?, ?)",
+                           (key[0], key[1], print_, line, now))
+                winner = line
+            db.execute("COMMIT")
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+        self._written += 1
+        if self._written % _TRIM_EVERY == 0:
+            self.trim()
+        return winner
+
+    def trim(self) -> None:
+        """Forget answers past the age limit, then the oldest beyond the count."""
+        self._db.execute("DELETE FROM answers WHERE at < ?", (self.clock() - self.max_age_s,))
+        self._db.execute("DELETE FROM answers WHERE rowid IN (SELECT rowid FROM answers ORDER BY at DESC "
+                         "LIMIT -1 OFFSET ?)", (self.max_answers,))
+
+    def __len__(self) -> int:
+        return int(self._db.execute("SELECT count(*) FROM answers").fetchone()[0])
+
+    def close(self) -> None:
+        self._db.close()
