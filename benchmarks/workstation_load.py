@@ -17,6 +17,15 @@ fork-per-request SBCL path (start SBCL, load compiled SHOP2, plan, print:
     python benchmarks/workstation_load.py --duration 2    # quick
     python benchmarks/workstation_load.py --duration 60 --connections 100 --backends embedded
 
+Old against new, side by side (issue 25): ``--baseline-src DIR`` names the
+source tree of another version (for instance ``git archive REV | tar -x -C
+DIR``); the embedded backend of that tree and of this one (with
+``--processes N``) then alternate, ``--rounds`` times, on the forklift
+request at each ``--connections`` count, and the medians and their ratios
+are printed. On a machine shared with other work only the ratios mean much.
+
+    python benchmarks/workstation_load.py --baseline-src /tmp/ws-old --processes 2 --connections 100 --rounds 3
+
 Goals (issue 5): embedded p50 < 2 ms for the forklift request; sbcl-pool at
 least 50x faster than fork-per-request SBCL; no failures below the
 concurrency limit (the queue is sized above the connection count).
@@ -26,12 +35,17 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import itertools
+import os
 import shutil
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -201,6 +215,66 @@ def row(cell: Cell) -> str:
             + (f"  {dict(cell.failures)}" if failures else ""))
 
 
+@dataclass
+class Server:
+    """A ``python -m workstation`` child of some source tree, and where it listens."""
+
+    process: subprocess.Popen[bytes]
+    host: str
+    port: int
+
+
+@contextlib.contextmanager
+def server_from(src: Path, args: list[str]) -> Iterator[Server]:
+    """The workstation of the source tree ``src`` (run from there, so that its own packages are imported)."""
+    env = dict(os.environ, PYTHONPATH=str(src))
+    process = subprocess.Popen([sys.executable, "-m", "workstation", "--host", "127.0.0.1", "--port", "0", *args],
+                               cwd=src, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    try:
+        assert process.stdout is not None
+        first = process.stdout.readline().decode().strip()
+        if not first.startswith("listening on "):
+            raise RuntimeError(f"expected 'listening on H:P' from the workstation of {src}, found {first!r}")
+        host, _, port = first[len("listening on "):].rpartition(":")
+        yield Server(process, host, int(port))
+    finally:
+        process.terminate()
+        try:
+            process.wait(60)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+        if process.stdout is not None:
+            process.stdout.close()
+
+
+def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str, Any], connections: list[int],
+            duration_s: float, rounds: int, pool_size: int) -> None:
+    """Old (``baseline_src``) and new (this tree, ``--processes``) alternating; medians and ratios."""
+    common = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
+              "--timeout", "120", "--quiet", "--max-connections-per-host", "0", "--planner", "embedded",
+              "--concurrency", str(pool_size)]
+    sides = {"old": (baseline_src, common), "new": (REPO, [*common, "--processes", str(processes)])}
+    cells: dict[tuple[str, int], list[Cell]] = {}
+    for round_ in range(rounds):
+        for label, (src, args) in (sides.items() if round_ % 2 == 0 else reversed(sides.items())):
+            with server_from(src, args) as ws:
+                for n in connections:
+                    cell = Cell(f"{label} r{round_ + 1}", "forklift", n)
+                    asyncio.run(drive(ws.host, ws.port, ws.process.pid, cell, params, duration_s, None))
+                    cells.setdefault((label, n), []).append(cell)
+                    print(row(cell), flush=True)
+    print()
+    for n in connections:
+        old, new = cells[("old", n)], cells[("new", n)]
+        med = {label: (statistics.median(c.plans_per_s for c in side), statistics.median(c.p(0.99) for c in side),
+                       statistics.median(c.p(0.5) for c in side)) for label, side in (("old", old), ("new", new))}
+        (old_rate, old_p99, old_p50), (new_rate, new_p99, new_p50) = med["old"], med["new"]
+        print(f"x{n}: plans/s old {old_rate:.0f}, new {new_rate:.0f} (ratio {new_rate / old_rate:.2f}); "
+              f"p99 old {old_p99:.1f} ms, new {new_p99:.1f} ms (ratio {new_p99 / old_p99:.2f}); "
+              f"p50 old {old_p50:.1f} ms, new {new_p50:.1f} ms; medians of {rounds} rounds")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per (backend, problem, connections) cell")
@@ -210,8 +284,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pool-size", type=int, default=2, help="sbcl-pool processes / embedded workers (default 2)")
     parser.add_argument("--baseline-requests", type=int, default=20,
                         help="requests for the paper's fork-per-request baseline")
+    parser.add_argument("--baseline-src", type=Path, help="source tree of the old version: old against new, "
+                        "alternating (see above)")
+    parser.add_argument("--processes", type=int, default=2, help="with --baseline-src: the new side's --processes")
+    parser.add_argument("--rounds", type=int, default=3, help="with --baseline-src: rounds of old and new")
     args = parser.parse_args(argv)
     connections = [int(c) for c in args.connections.split(",")]
+    if args.baseline_src is not None:
+        print(f"old ({args.baseline_src}) against new (this tree, --processes {args.processes}): "
+              f"{args.duration:g} s per cell, connections {connections}, {psutil.cpu_count()} CPUs, "
+              f"load average {psutil.getloadavg()[0]:.2f}")
+        with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
+            problems = make_registry(Path(tmp))
+            print(HEADER)
+            compare(args.baseline_src.resolve(), args.processes, Path(tmp), problems["forklift"], connections,
+                    args.duration, args.rounds, args.pool_size)
+        return 0
     wanted = args.backends.split(",")
     sbcl_ok, why = sbcl_available()
     print(f"workstation load benchmark: {args.duration:g} s per cell, connections {connections}, "
