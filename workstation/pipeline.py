@@ -51,6 +51,8 @@ __all__ = ["PlanPipeline", "ReplyChannel", "RESEND_WINDOW_S"]
 
 #: How long a plan whose connection closed keeps running for a copy of its request to join it.
 RESEND_WINDOW_S = 0.5
+#: What of a request's :sender and :id may appear in its problem file's name.
+_FILE_NAME_PART = re.compile(r"[A-Za-z0-9_-]{1,40}")
 
 
 class ReplyChannel(Protocol):
@@ -167,7 +169,7 @@ class PlanPipeline:
         parts = [f"{seq:06d}"]
         for value in (message.sender, message.id):
             text = str(value) if value is not None else ""
-            if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", text):
+            if _FILE_NAME_PART.fullmatch(text):
                 parts.append(text.lower())
         return "-".join(parts)
 

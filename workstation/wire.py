@@ -49,14 +49,25 @@ def _wire_symbol(name: str) -> Symbol:
 
 
 def plan_to_wire(steps: tuple[tuple[Any, ...], ...]) -> list[tuple[Any, ...]]:
-    """Plan steps as CLAMR values: symbols lower case (as in the paper's exchange)."""
-    def convert(item: Any) -> Any:
-        if isinstance(item, tuple):
-            return tuple(convert(i) for i in item)
-        if isinstance(item, LispString):
-            return clamr.Text(item)  # sent as a CLAMR string, not taken for a symbol's name
-        if isinstance(item, str):
-            return _wire_symbol(item)
-        return item
+    """Plan steps as CLAMR values: symbols lower case (as in the paper's exchange).
 
-    return [convert(step) for step in steps]
+    A step of plain names only (nearly all of them) is converted by cache
+    look-ups alone; anything else (numbers, strings, nested lists) takes the
+    general walk, with the same result.
+    """
+    cached = _WIRE_SYMBOLS.get
+    out: list[tuple[Any, ...]] = []
+    for step in steps:
+        symbols = [cached(item) if type(item) is str else None for item in step]
+        out.append(tuple(symbols) if None not in symbols else _convert(step))
+    return out
+
+
+def _convert(item: Any) -> Any:
+    if isinstance(item, tuple):
+        return tuple(_convert(i) for i in item)
+    if isinstance(item, LispString):
+        return clamr.Text(item)  # sent as a CLAMR string, not taken for a symbol's name
+    if isinstance(item, str):
+        return _wire_symbol(item)
+    return item
