@@ -158,16 +158,27 @@ def tree_rss_mb(pid: int) -> tuple[float, float]:
 
 
 async def in_server_plans(host: str, port: int) -> int | None:
-    """The embedded backend's count of plans made in the server's thread (QUERY STATUS), else None."""
-    reader, writer = await asyncio.open_connection(host, port)
-    try:
-        writer.write(clamr.encode(clamr.query_status(id="bench-status", sender="bench")))
-        await writer.drain()
-        answer = clamr.decode(await asyncio.wait_for(reader.readline(), 30))
-        value = answer.param("in-server-plans") if isinstance(answer, clamr.Message) else None
-        return int(value) if isinstance(value, int) else None
-    finally:
-        writer.close()
+    """The embedded backend's count of plans made in the server's thread (QUERY STATUS), else None.
+
+    With several server processes on the port each STATUS is one process's: new connections are opened
+    until every process has answered once (the kernel picks the process), and their counts are added.
+    """
+    seen: dict[int, int] = {}
+    for _ in range(64):
+        reader, writer = await asyncio.open_connection(host, port)
+        try:
+            writer.write(clamr.encode(clamr.query_status(id="bench-status", sender="bench")))
+            await writer.drain()
+            answer = clamr.decode(await asyncio.wait_for(reader.readline(), 30))
+        finally:
+            writer.close()
+        if not isinstance(answer, clamr.Message) or not isinstance(answer.param("in-server-plans"), int):
+            return None
+        process, processes = answer.param("process"), answer.param("processes")
+        seen[process if isinstance(process, int) else 0] = int(answer.param("in-server-plans"))  # type: ignore[arg-type]
+        if len(seen) >= (processes if isinstance(processes, int) else 1):
+            return sum(seen.values())
+    return None
 
 
 async def drive(host: str, port: int, pid: int, cell: Cell, params: dict[str, Any], duration_s: float,
