@@ -138,7 +138,10 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
                 writer.write(data)
                 await writer.drain()
                 while True:
-                    message = clamr.decode(await reader.readline())
+                    line = await reader.readline()
+                    if line.startswith(b"(ACK-LEDGE "):
+                        continue  # the robots' side of the machine is not measured: an ACK is not decoded
+                    message = clamr.decode(line)
                     if isinstance(message, clamr.Message) and message.performative is not clamr.Performative.ACK_LEDGE:
                         break
             elapsed_ms = (time.perf_counter() - started) * 1000.0

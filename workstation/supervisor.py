@@ -72,6 +72,12 @@ def _reserve_port(host: str, port: int) -> socket.socket:
     """A bound, not listening, ``SO_REUSEPORT`` socket on host:port (the real port when 0)."""
     family, kind, proto, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM,
                                                          flags=socket.AI_PASSIVE)[0]
+    if port != 0:
+        # First without SO_REUSEPORT: another program on the port, even another workstation of this user
+        # that would share it with us, is refused here (EADDRINUSE) instead of splitting the robots with us.
+        with socket.socket(family, kind, proto) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            probe.bind(address)
     sock = socket.socket(family, kind, proto)
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)

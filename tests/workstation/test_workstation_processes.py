@@ -8,8 +8,11 @@ processes is nil), and ask every connection's process for its STATUS.
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
+import subprocess
+import sys
 from pathlib import Path
 
 import psutil
@@ -18,6 +21,7 @@ import pytest
 import clamr
 from workstation import start_workstation_process
 from workstation.shared_answers import SharedAnswers, create_store
+from workstation.testing import REPO_ROOT
 
 FORKLIFT = dict(domain="forklift", problem="example",
                 state=[("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
@@ -154,3 +158,17 @@ def test_the_first_answer_stored_wins_for_every_process(tmp_path: Path) -> None:
     finally:
         one.close()
         two.close()
+
+
+def test_a_second_workstation_cannot_share_the_port_of_a_running_one() -> None:
+    """SO_REUSEPORT would let a second workstation of the same user split the robots: it is refused."""
+    with start_workstation_process(["--planner", "embedded", "--processes", "2", "--quiet"]) as ws:
+        second = subprocess.run([sys.executable, "-m", "workstation", "--host", "127.0.0.1", "--port", str(ws.port),
+                                 "--processes", "2", "--quiet"], capture_output=True, text=True, timeout=120,
+                                env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)))
+        assert second.returncode == 2
+        assert f"cannot listen on 127.0.0.1:{ws.port}: the port is already in use" in second.stderr
+        assert "Traceback" not in second.stderr
+        link = Link(ws.port)  # the first one still serves
+        assert clamr.decode(link.ask(plan_request("still-1"))).param("steps") == 4  # type: ignore[union-attr]
+        link.close()
