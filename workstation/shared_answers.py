@@ -16,6 +16,11 @@ wins: :meth:`SharedAnswers.put_first` returns the line already stored when
 there is one, and both processes send that line, so every copy of a
 request gets the same bytes whichever process planned it.
 
+A store that fails (its file removed, the disk full, locked past the
+timeout) is logged and bypassed for that request: the process answers from
+its own memory and its own planner, as a single server does, so a robot is
+always answered, only a resend on another process may then be planned again.
+
 The store is a cache, not a record: it runs without fsync (a machine crash
 may lose it, and then asking again plans again), and it is bounded by count
 and age like the in-memory answers, oldest first.
@@ -23,6 +28,8 @@ and age like the in-memory answers, oldest first.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import sqlite3
 import time
 from collections.abc import Callable
@@ -36,6 +43,7 @@ StoredAnswer = tuple[bytes, bytes, float]
 
 _SCHEMA = ("CREATE TABLE IF NOT EXISTS answers (sender TEXT NOT NULL, id TEXT NOT NULL, fp BLOB NOT NULL, "
            "line BLOB NOT NULL, at REAL NOT NULL, PRIMARY KEY (sender, id))")
+log = logging.getLogger(__name__)
 #: Trim the store once every this many answers written by one process.
 _TRIM_EVERY = 256
 
@@ -73,8 +81,12 @@ class SharedAnswers:
         self.found = 0
 
     def get(self, key: tuple[str, str]) -> StoredAnswer | None:
-        """The answer stored for ``key`` and not yet too old, else None."""
-        row = self._db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+        """The answer stored for ``key`` and not yet too old, else None (also when the store fails)."""
+        try:
+            row = self._db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+        except sqlite3.Error as exc:
+            log.warning("the shared answer store %s could not be read (%s); planning here", self.path, exc)
+            return None
         if row is None or row[2] < self.clock() - self.max_age_s:
             return None
         self.found += 1
@@ -83,10 +95,24 @@ class SharedAnswers:
     def put_first(self, key: tuple[str, str], print_: bytes, line: bytes) -> bytes:
         """Store ``line`` unless an answer for ``key`` is there already; returns the line that is stored.
 
+        When the store fails, ``line`` itself (this process's answer is sent).
+
         An older answer (past the age limit) or one for a different request
         (another fingerprint: the id was used again after the first was
         forgotten here) is replaced.
         """
+        try:
+            winner = self._put_first(key, print_, line)
+        except sqlite3.Error as exc:
+            log.warning("the shared answer store %s could not be written (%s); answering from here", self.path, exc)
+            return line
+        self._written += 1
+        if self._written % _TRIM_EVERY == 0:
+            with contextlib.suppress(sqlite3.Error):
+                self.trim()
+        return winner
+
+    def _put_first(self, key: tuple[str, str], print_: bytes, line: bytes) -> bytes:
         now = self.clock()
         db = self._db
         db.execute("BEGIN IMMEDIATE")
@@ -100,11 +126,9 @@ class SharedAnswers:
                 winner = line
             db.execute("COMMIT")
         except BaseException:
-            db.execute("ROLLBACK")
+            if db.in_transaction:
+                db.execute("ROLLBACK")
             raise
-        self._written += 1
-        if self._written % _TRIM_EVERY == 0:
-            self.trim()
         return winner
 
     def trim(self) -> None:
@@ -114,7 +138,10 @@ class SharedAnswers:
                          "LIMIT -1 OFFSET ?)", (self.max_answers,))
 
     def __len__(self) -> int:
-        return int(self._db.execute("SELECT count(*) FROM answers").fetchone()[0])
+        try:
+            return int(self._db.execute("SELECT count(*) FROM answers").fetchone()[0])
+        except sqlite3.Error:
+            return 0
 
     def close(self) -> None:
         self._db.close()

@@ -172,3 +172,21 @@ def test_a_second_workstation_cannot_share_the_port_of_a_running_one() -> None:
         link = Link(ws.port)  # the first one still serves
         assert clamr.decode(link.ask(plan_request("still-1"))).param("steps") == 4  # type: ignore[union-attr]
         link.close()
+
+
+def test_a_failing_store_is_bypassed_so_every_request_is_still_answered(tmp_path: Path) -> None:
+    """The table gone under a process (a real SQLite error): it looks up nothing and sends its own answer."""
+    import sqlite3
+
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    store = SharedAnswers(path, 100, 600.0)
+    try:
+        assert store.put_first(("robot1", "a"), b"fp", b"first\n") == b"first\n"
+        with sqlite3.connect(path) as other:
+            other.execute("DROP TABLE answers")
+        assert store.get(("robot1", "a")) is None
+        assert store.put_first(("robot1", "b"), b"fp", b"mine\n") == b"mine\n"
+        assert len(store) == 0
+    finally:
+        store.close()
