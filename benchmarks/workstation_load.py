@@ -24,7 +24,8 @@ DIR``); the embedded backend of that tree and of this one (with
 request at each ``--connections`` count, and the medians and their ratios
 are printed. On a machine shared with other work only the ratios mean much.
 
-    python benchmarks/workstation_load.py --baseline-src /tmp/ws-old --processes 2 --connections 100 --rounds 3
+    python benchmarks/workstation_load.py --baseline-src old-src --processes 2 --connections 100 --rounds 3 \
+        --client-processes 2
 
 Goals (issue 5): embedded p50 < 2 ms for the forklift request; sbcl-pool at
 least 50x faster than fork-per-request SBCL; no failures below the
@@ -37,6 +38,7 @@ import argparse
 import asyncio
 import contextlib
 import itertools
+import multiprocessing
 import os
 import shutil
 import statistics
@@ -262,8 +264,49 @@ def server_from(src: Path, args: list[str]) -> Iterator[Server]:
             process.stdout.close()
 
 
+def _robots_part(host: str, port: int, indices: list[int], params: dict[str, Any], duration_s: float,
+                 run_base: int) -> tuple[list[float], Counter[str]]:
+    """One client process's share of the robots (``--client-processes``): their latencies and failures."""
+    global _RUNS
+    _RUNS = itertools.count(run_base)  # request ids stay unique across the client processes
+    cell = Cell("part", "forklift", len(indices))
+    deadline = time.perf_counter() + duration_s
+
+    async def go() -> None:
+        await asyncio.gather(*(robot(host, port, i, params, deadline, cell, None) for i in indices))
+
+    asyncio.run(go())
+    return cell.latencies_ms, cell.failures
+
+
+def drive_split(host: str, port: int, pid: int, cell: Cell, params: dict[str, Any], duration_s: float,
+                clients: int) -> None:
+    """:func:`drive` with the robots spread over ``clients`` client processes.
+
+    The robots' side encodes every request and decodes every plan: in one process, on a 2-core
+    machine, it can reach its one core before a server on both cores reaches its limit.
+    """
+    warm = Cell(cell.backend, cell.problem, 1)
+    asyncio.run(robot(host, port, 10_000, params, time.perf_counter() + 60, warm, max_requests=2))
+    _, cell.tree_rss_start_mb = tree_rss_mb(pid)
+    inline_before = asyncio.run(in_server_plans(host, port))
+    parts = [list(range(k, cell.connections, clients)) for k in range(clients)]
+    started = time.perf_counter()
+    with multiprocessing.get_context("fork").Pool(clients) as pool:
+        results = pool.starmap(_robots_part, [(host, port, part, params, duration_s, 1_000_000 * (k + 1) + next(_RUNS))
+                                              for k, part in enumerate(parts)])
+    cell.seconds = time.perf_counter() - started
+    for latencies, failures in results:
+        cell.latencies_ms += latencies
+        cell.failures += failures
+    cell.server_rss_mb, cell.tree_rss_mb = tree_rss_mb(pid)
+    inline_after = asyncio.run(in_server_plans(host, port))
+    if inline_before is not None and inline_after is not None and cell.latencies_ms:
+        cell.in_server_share = (inline_after - inline_before) / len(cell.latencies_ms)
+
+
 def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str, Any], connections: list[int],
-            duration_s: float, rounds: int, pool_size: int) -> None:
+            duration_s: float, rounds: int, pool_size: int, clients: int = 1) -> None:
     """Old (``baseline_src``) and new (this tree, ``--processes``) alternating; medians and ratios."""
     common = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
               "--timeout", "120", "--quiet", "--max-connections-per-host", "0", "--planner", "embedded",
@@ -275,7 +318,10 @@ def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str
             with server_from(src, args) as ws:
                 for n in connections:
                     cell = Cell(f"{label} r{round_ + 1}", "forklift", n)
-                    asyncio.run(drive(ws.host, ws.port, ws.process.pid, cell, params, duration_s, None))
+                    if clients > 1:
+                        drive_split(ws.host, ws.port, ws.process.pid, cell, params, duration_s, clients)
+                    else:
+                        asyncio.run(drive(ws.host, ws.port, ws.process.pid, cell, params, duration_s, None))
                     cells.setdefault((label, n), []).append(cell)
                     print(row(cell), flush=True)
     print()
@@ -302,17 +348,20 @@ def main(argv: list[str] | None = None) -> int:
                         "alternating (see above)")
     parser.add_argument("--processes", type=int, default=2, help="with --baseline-src: the new side's --processes")
     parser.add_argument("--rounds", type=int, default=3, help="with --baseline-src: rounds of old and new")
+    parser.add_argument("--client-processes", type=int, default=1,
+                        help="with --baseline-src: robots spread over this many client processes (default 1)")
     args = parser.parse_args(argv)
     connections = [int(c) for c in args.connections.split(",")]
     if args.baseline_src is not None:
-        print(f"old ({args.baseline_src}) against new (this tree, --processes {args.processes}): "
+        print(f"old ({args.baseline_src}) against new (this tree, --processes {args.processes}), robots in "
+              f"{args.client_processes} client processes: "
               f"{args.duration:g} s per cell, connections {connections}, {psutil.cpu_count()} CPUs, "
               f"load average {psutil.getloadavg()[0]:.2f}")
         with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
             problems = make_registry(Path(tmp))
             print(HEADER)
             compare(args.baseline_src.resolve(), args.processes, Path(tmp), problems["forklift"], connections,
-                    args.duration, args.rounds, args.pool_size)
+                    args.duration, args.rounds, args.pool_size, args.client_processes)
         return 0
     wanted = args.backends.split(",")
     sbcl_ok, why = sbcl_available()
