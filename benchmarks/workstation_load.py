@@ -110,6 +110,9 @@ class Cell:
     tree_rss_start_mb: float = 0.0
     #: embedded: share of the cell's plans made in the server's own thread (None for other backends).
     in_server_share: float | None = None
+    #: CPU time the server's process tree spent per plan during the cell (ms; with --baseline-src only):
+    #: what a plan costs whatever else the machine runs, so (cores / this) bounds plans/s on an idle machine.
+    cpu_ms_per_plan: float = 0.0
 
     @property
     def plans_per_s(self) -> float:
@@ -153,6 +156,17 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
                 cell.latencies_ms.append(elapsed_ms)
     finally:
         writer.close()
+
+
+def tree_cpu_s(pid: int) -> float:
+    """User and system CPU time of the server's process tree so far (the supervisor, servers and workers)."""
+    process = psutil.Process(pid)
+    total = 0.0
+    for p in (process, *process.children(recursive=True)):
+        with contextlib.suppress(psutil.Error):
+            times = p.cpu_times()
+            total += times.user + times.system
+    return total
 
 
 def tree_rss_mb(pid: int) -> tuple[float, float]:
@@ -318,21 +332,30 @@ def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str
             with server_from(src, args) as ws:
                 for n in connections:
                     cell = Cell(f"{label} r{round_ + 1}", "forklift", n)
+                    cpu_before = tree_cpu_s(ws.process.pid)
                     if clients > 1:
                         drive_split(ws.host, ws.port, ws.process.pid, cell, params, duration_s, clients)
                     else:
                         asyncio.run(drive(ws.host, ws.port, ws.process.pid, cell, params, duration_s, None))
+                    plans = len(cell.latencies_ms) + 4  # the warm-up requests count too
+                    cell.cpu_ms_per_plan = (tree_cpu_s(ws.process.pid) - cpu_before) * 1000.0 / plans
                     cells.setdefault((label, n), []).append(cell)
-                    print(row(cell), flush=True)
+                    print(row(cell) + f"  cpu {cell.cpu_ms_per_plan:.2f} ms/plan", flush=True)
     print()
     for n in connections:
         old, new = cells[("old", n)], cells[("new", n)]
         med = {label: (statistics.median(c.plans_per_s for c in side), statistics.median(c.p(0.99) for c in side),
                        statistics.median(c.p(0.5) for c in side)) for label, side in (("old", old), ("new", new))}
+        cpu = {label: statistics.median(c.cpu_ms_per_plan for c in side)
+               for label, side in (("old", old), ("new", new))}
         (old_rate, old_p99, old_p50), (new_rate, new_p99, new_p50) = med["old"], med["new"]
         print(f"x{n}: plans/s old {old_rate:.0f}, new {new_rate:.0f} (ratio {new_rate / old_rate:.2f}); "
               f"p99 old {old_p99:.1f} ms, new {new_p99:.1f} ms (ratio {new_p99 / old_p99:.2f}); "
               f"p50 old {old_p50:.1f} ms, new {new_p50:.1f} ms; medians of {rounds} rounds")
+        print(f"x{n}: server CPU per plan old {cpu['old']:.2f} ms, new {cpu['new']:.2f} ms (ratio "
+              f"{cpu['new'] / cpu['old']:.2f}); on an idle machine with {psutil.cpu_count()} cores that bounds "
+              f"old at {psutil.cpu_count() * 1000 / cpu['old']:.0f} plans/s on the server's side (one process: "
+              f"{1000 / cpu['old']:.0f}), new at {psutil.cpu_count() * 1000 / cpu['new']:.0f}")
 
 
 def main(argv: list[str] | None = None) -> int:
