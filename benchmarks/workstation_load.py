@@ -17,6 +17,16 @@ fork-per-request SBCL path (start SBCL, load compiled SHOP2, plan, print:
     python benchmarks/workstation_load.py --duration 2    # quick
     python benchmarks/workstation_load.py --duration 60 --connections 100 --backends embedded
 
+Old against new, side by side (issue 25): ``--baseline-src DIR`` names the
+source tree of another version (for instance ``git archive REV | tar -x -C
+DIR``); the embedded backend of that tree and of this one (with
+``--processes N``) then alternate, ``--rounds`` times, on the forklift
+request at each ``--connections`` count, and the medians and their ratios
+are printed. On a machine shared with other work only the ratios mean much.
+
+    python benchmarks/workstation_load.py --baseline-src old-src --processes 2 --connections 100 --rounds 3 \
+        --client-processes 2
+
 Goals (issue 5): embedded p50 < 2 ms for the forklift request; sbcl-pool at
 least 50x faster than fork-per-request SBCL; no failures below the
 concurrency limit (the queue is sized above the connection count).
@@ -26,12 +36,18 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import itertools
+import multiprocessing
+import os
 import shutil
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -94,6 +110,9 @@ class Cell:
     tree_rss_start_mb: float = 0.0
     #: embedded: share of the cell's plans made in the server's own thread (None for other backends).
     in_server_share: float | None = None
+    #: CPU time the server's process tree spent per plan during the cell (ms; with --baseline-src only):
+    #: what a plan costs whatever else the machine runs, so (cores / this) bounds plans/s on an idle machine.
+    cpu_ms_per_plan: float = 0.0
 
     @property
     def plans_per_s(self) -> float:
@@ -124,7 +143,10 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
                 writer.write(data)
                 await writer.drain()
                 while True:
-                    message = clamr.decode(await reader.readline())
+                    line = await reader.readline()
+                    if line.startswith(b"(ACK-LEDGE "):
+                        continue  # the robots' side of the machine is not measured: an ACK is not decoded
+                    message = clamr.decode(line)
                     if isinstance(message, clamr.Message) and message.performative is not clamr.Performative.ACK_LEDGE:
                         break
             elapsed_ms = (time.perf_counter() - started) * 1000.0
@@ -136,6 +158,17 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
         writer.close()
 
 
+def tree_cpu_s(pid: int) -> float:
+    """User and system CPU time of the server's process tree so far (the supervisor, servers and workers)."""
+    process = psutil.Process(pid)
+    total = 0.0
+    for p in (process, *process.children(recursive=True)):
+        with contextlib.suppress(psutil.Error):
+            times = p.cpu_times()
+            total += times.user + times.system
+    return total
+
+
 def tree_rss_mb(pid: int) -> tuple[float, float]:
     process = psutil.Process(pid)
     own = process.memory_info().rss
@@ -144,16 +177,27 @@ def tree_rss_mb(pid: int) -> tuple[float, float]:
 
 
 async def in_server_plans(host: str, port: int) -> int | None:
-    """The embedded backend's count of plans made in the server's thread (QUERY STATUS), else None."""
-    reader, writer = await asyncio.open_connection(host, port)
-    try:
-        writer.write(clamr.encode(clamr.query_status(id="bench-status", sender="bench")))
-        await writer.drain()
-        answer = clamr.decode(await asyncio.wait_for(reader.readline(), 30))
-        value = answer.param("in-server-plans") if isinstance(answer, clamr.Message) else None
-        return int(value) if isinstance(value, int) else None
-    finally:
-        writer.close()
+    """The embedded backend's count of plans made in the server's thread (QUERY STATUS), else None.
+
+    With several server processes on the port each STATUS is one process's: new connections are opened
+    until every process has answered once (the kernel picks the process), and their counts are added.
+    """
+    seen: dict[int, int] = {}
+    for _ in range(64):
+        reader, writer = await asyncio.open_connection(host, port)
+        try:
+            writer.write(clamr.encode(clamr.query_status(id="bench-status", sender="bench")))
+            await writer.drain()
+            answer = clamr.decode(await asyncio.wait_for(reader.readline(), 30))
+        finally:
+            writer.close()
+        if not isinstance(answer, clamr.Message) or not isinstance(answer.param("in-server-plans"), int):
+            return None
+        process, processes = answer.param("process"), answer.param("processes")
+        seen[process if isinstance(process, int) else 0] = int(answer.param("in-server-plans"))  # type: ignore[arg-type]
+        if len(seen) >= (processes if isinstance(processes, int) else 1):
+            return sum(seen.values())
+    return None
 
 
 async def drive(host: str, port: int, pid: int, cell: Cell, params: dict[str, Any], duration_s: float,
@@ -201,6 +245,119 @@ def row(cell: Cell) -> str:
             + (f"  {dict(cell.failures)}" if failures else ""))
 
 
+@dataclass
+class Server:
+    """A ``python -m workstation`` child of some source tree, and where it listens."""
+
+    process: subprocess.Popen[bytes]
+    host: str
+    port: int
+
+
+@contextlib.contextmanager
+def server_from(src: Path, args: list[str]) -> Iterator[Server]:
+    """The workstation of the source tree ``src`` (run from there, so that its own packages are imported)."""
+    env = dict(os.environ, PYTHONPATH=str(src))
+    process = subprocess.Popen([sys.executable, "-m", "workstation", "--host", "127.0.0.1", "--port", "0", *args],
+                               cwd=src, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    try:
+        assert process.stdout is not None
+        first = process.stdout.readline().decode().strip()
+        if not first.startswith("listening on "):
+            raise RuntimeError(f"expected 'listening on H:P' from the workstation of {src}, found {first!r}")
+        host, _, port = first[len("listening on "):].rpartition(":")
+        yield Server(process, host, int(port))
+    finally:
+        process.terminate()
+        try:
+            process.wait(60)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+        if process.stdout is not None:
+            process.stdout.close()
+
+
+def _robots_part(host: str, port: int, indices: list[int], params: dict[str, Any], duration_s: float,
+                 run_base: int) -> tuple[list[float], Counter[str]]:
+    """One client process's share of the robots (``--client-processes``): their latencies and failures."""
+    global _RUNS
+    _RUNS = itertools.count(run_base)  # request ids stay unique across the client processes
+    cell = Cell("part", "forklift", len(indices))
+    deadline = time.perf_counter() + duration_s
+
+    async def go() -> None:
+        await asyncio.gather(*(robot(host, port, i, params, deadline, cell, None) for i in indices))
+
+    asyncio.run(go())
+    return cell.latencies_ms, cell.failures
+
+
+def drive_split(host: str, port: int, pid: int, cell: Cell, params: dict[str, Any], duration_s: float,
+                clients: int) -> None:
+    """:func:`drive` with the robots spread over ``clients`` client processes.
+
+    The robots' side encodes every request and decodes every plan: in one process, on a 2-core
+    machine, it can reach its one core before a server on both cores reaches its limit.
+    """
+    warm = Cell(cell.backend, cell.problem, 1)
+    asyncio.run(robot(host, port, 10_000, params, time.perf_counter() + 60, warm, max_requests=2))
+    _, cell.tree_rss_start_mb = tree_rss_mb(pid)
+    inline_before = asyncio.run(in_server_plans(host, port))
+    parts = [list(range(k, cell.connections, clients)) for k in range(clients)]
+    started = time.perf_counter()
+    with multiprocessing.get_context("fork").Pool(clients) as pool:
+        results = pool.starmap(_robots_part, [(host, port, part, params, duration_s, 1_000_000 * (k + 1) + next(_RUNS))
+                                              for k, part in enumerate(parts)])
+    cell.seconds = time.perf_counter() - started
+    for latencies, failures in results:
+        cell.latencies_ms += latencies
+        cell.failures += failures
+    cell.server_rss_mb, cell.tree_rss_mb = tree_rss_mb(pid)
+    inline_after = asyncio.run(in_server_plans(host, port))
+    if inline_before is not None and inline_after is not None and cell.latencies_ms:
+        cell.in_server_share = (inline_after - inline_before) / len(cell.latencies_ms)
+
+
+def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str, Any], connections: list[int],
+            duration_s: float, rounds: int, pool_size: int, clients: int = 1) -> None:
+    """Old (``baseline_src``) and new (this tree, ``--processes``) alternating; medians and ratios."""
+    common = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
+              "--timeout", "120", "--quiet", "--max-connections-per-host", "0", "--planner", "embedded",
+              "--concurrency", str(pool_size)]
+    sides = {"old": (baseline_src, common), "new": (REPO, [*common, "--processes", str(processes)])}
+    cells: dict[tuple[str, int], list[Cell]] = {}
+    for round_ in range(rounds):
+        for label, (src, args) in (sides.items() if round_ % 2 == 0 else reversed(sides.items())):
+            with server_from(src, args) as ws:
+                for n in connections:
+                    cell = Cell(f"{label} r{round_ + 1}", "forklift", n)
+                    cpu_before = tree_cpu_s(ws.process.pid)
+                    if clients > 1:
+                        drive_split(ws.host, ws.port, ws.process.pid, cell, params, duration_s, clients)
+                    else:
+                        asyncio.run(drive(ws.host, ws.port, ws.process.pid, cell, params, duration_s, None))
+                    plans = len(cell.latencies_ms) + 4  # the warm-up requests count too
+                    cell.cpu_ms_per_plan = (tree_cpu_s(ws.process.pid) - cpu_before) * 1000.0 / plans
+                    cells.setdefault((label, n), []).append(cell)
+                    print(row(cell) + f"  cpu {cell.cpu_ms_per_plan:.2f} ms/plan", flush=True)
+    print()
+    for n in connections:
+        old, new = cells[("old", n)], cells[("new", n)]
+        med = {label: (statistics.median(c.plans_per_s for c in side), statistics.median(c.p(0.99) for c in side),
+                       statistics.median(c.p(0.5) for c in side)) for label, side in (("old", old), ("new", new))}
+        cpu = {label: statistics.median(c.cpu_ms_per_plan for c in side)
+               for label, side in (("old", old), ("new", new))}
+        (old_rate, old_p99, old_p50), (new_rate, new_p99, new_p50) = med["old"], med["new"]
+        print(f"x{n}: plans/s old {old_rate:.0f}, new {new_rate:.0f} (ratio {new_rate / old_rate:.2f}); "
+              f"p99 old {old_p99:.1f} ms, new {new_p99:.1f} ms (ratio {new_p99 / old_p99:.2f}); "
+              f"p50 old {old_p50:.1f} ms, new {new_p50:.1f} ms; medians of {rounds} rounds")
+        print(f"x{n}: server CPU per plan old {cpu['old']:.2f} ms, new {cpu['new']:.2f} ms (ratio "
+              f"{cpu['new'] / cpu['old']:.2f}); on an idle machine with {psutil.cpu_count()} cores that bounds "
+              f"old at {psutil.cpu_count() * 1000 / cpu['old']:.0f} plans/s on the server's side (one process: "
+              f"{1000 / cpu['old']:.0f}), new at {psutil.cpu_count() * 1000 / cpu['new']:.0f}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per (backend, problem, connections) cell")
@@ -210,8 +367,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pool-size", type=int, default=2, help="sbcl-pool processes / embedded workers (default 2)")
     parser.add_argument("--baseline-requests", type=int, default=20,
                         help="requests for the paper's fork-per-request baseline")
+    parser.add_argument("--baseline-src", type=Path, help="source tree of the old version: old against new, "
+                        "alternating (see above)")
+    parser.add_argument("--processes", type=int, default=2, help="with --baseline-src: the new side's --processes")
+    parser.add_argument("--rounds", type=int, default=3, help="with --baseline-src: rounds of old and new")
+    parser.add_argument("--client-processes", type=int, default=1,
+                        help="with --baseline-src: robots spread over this many client processes (default 1)")
     args = parser.parse_args(argv)
     connections = [int(c) for c in args.connections.split(",")]
+    if args.baseline_src is not None:
+        print(f"old ({args.baseline_src}) against new (this tree, --processes {args.processes}), robots in "
+              f"{args.client_processes} client processes: "
+              f"{args.duration:g} s per cell, connections {connections}, {psutil.cpu_count()} CPUs, "
+              f"load average {psutil.getloadavg()[0]:.2f}")
+        with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
+            problems = make_registry(Path(tmp))
+            print(HEADER)
+            compare(args.baseline_src.resolve(), args.processes, Path(tmp), problems["forklift"], connections,
+                    args.duration, args.rounds, args.pool_size, args.client_processes)
+        return 0
     wanted = args.backends.split(",")
     sbcl_ok, why = sbcl_available()
     print(f"workstation load benchmark: {args.duration:g} s per cell, connections {connections}, "
