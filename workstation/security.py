@@ -20,16 +20,20 @@ from __future__ import annotations
 import ipaddress
 import ssl
 from dataclasses import dataclass, field
+from typing import Final
 
 from clamr import CredentialsError, Message, Performative
-from clamr.aio import ClamrStream
-from clamr.aio.auth import peer_certificate_names
+from clamr.aio.auth import connection_identity
 from clamr.aio.tls import server_context
 from clamr.auth import TokenTable, loose_permissions
+from clamr.identity import Identity
+from clamr.identity import sender_refusal as shared_sender_refusal
 from workstation.config import WorkstationConfig
 from workstation.errors import SetupError
 
 __all__ = ["LinkSecurity", "link_security", "is_loopback", "Identity", "connection_identity", "sender_refusal"]
+
+_NEVER_ACTED_ON: Final = frozenset({Performative.INFORM, Performative.ACK_LEDGE})
 
 
 def is_loopback(host: str) -> bool:
@@ -78,42 +82,11 @@ def link_security(config: WorkstationConfig) -> LinkSecurity:
     return security
 
 
-@dataclass(frozen=True)
-class Identity:
-    """The robots a connection may speak for (lower case), and how it came by them, for the refusal's words."""
-
-    names: frozenset[str]
-    proof: str
-
-
-def connection_identity(stream: ClamrStream, robot: str | None) -> Identity | None:
-    """Who ``stream`` speaks for: ``robot`` when it authenticated (tokens on), else its certificate's names.
-
-    None when neither binds it (no tokens, no client certificate): then any
-    ``:sender`` is taken at its word, as in the paper.  A certificate naming
-    no robot binds the connection to no one, and every request is refused.
-    """
-    if robot is not None:
-        return Identity(frozenset({robot.lower()}), f"the robot this connection authenticated as is {robot}")
-    names = peer_certificate_names(stream)
-    if names is None:
-        return None
-    shown = ", ".join(sorted(names)) or "no robot"
-    return Identity(names, f"this connection's client certificate names {shown}")
-
-
 def sender_refusal(identity: Identity | None, message: Message) -> str | None:
     """Why ``message`` may not be served on a connection bound to ``identity``; None when it may.
 
     INFORMs and ACK-LEDGEs are never acted on, so they pass; every other
-    message must carry a ``:sender`` the connection speaks for.
+    message must carry a ``:sender`` the connection speaks for (the rule is
+    :func:`clamr.identity.sender_refusal`, shared with the robot's port).
     """
-    if identity is None or message.performative in (Performative.INFORM, Performative.ACK_LEDGE):
-        return None
-    sender = message.sender
-    if sender is not None and sender.name.lower() in identity.names:
-        return None
-    wanted = " or ".join(sorted(identity.names)) or "a robot named by the certificate"
-    found = f":sender {sender.name}" if sender is not None else "no :sender"
-    return (f"expected :sender {wanted} ({identity.proof}), found {found}; a connection speaks for one robot, "
-            "and nothing was planned")
+    return shared_sender_refusal(identity, message, outcome="nothing was planned", unchecked=_NEVER_ACTED_ON)

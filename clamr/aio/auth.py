@@ -6,7 +6,8 @@ says something else first, or presents a wrong token is answered
 ``INFORM FAILURE :code unauthorized`` and let go before anything it sent is
 acted on.  Over mutual TLS the token is not enough: the client certificate
 must name the robot too (:func:`clamr.auth.certificate_names`), so robot2's
-certificate cannot carry robot1's token.
+certificate cannot carry robot1's token.  :func:`connection_identity` then
+says which robots the admitted connection speaks for.
 """
 
 from __future__ import annotations
@@ -24,17 +25,35 @@ from ..auth import (
 from ..connection import ConnectionClosed
 from ..constructors import acknowledge, inform_failure
 from ..errors import ClamrConnectionClosed, ClamrError, ClamrTimeout, Unauthorized
+from ..identity import Identity
 from ..model import Message
 from .client import ClamrClient
 from .stream import ClamrStream
 
-__all__ = ["admit", "authenticate", "peer_certificate_names"]
+__all__ = ["admit", "authenticate", "peer_certificate_names", "connection_identity"]
 
 
 def peer_certificate_names(stream: ClamrStream) -> frozenset[str] | None:
     """The robots the peer's verified client certificate names; None when it showed none (no mutual TLS)."""
     certificate = stream.writer.get_extra_info("peercert")
     return certificate_names(certificate) if certificate else None
+
+
+def connection_identity(stream: ClamrStream, robot: str | None) -> Identity | None:
+    """Who ``stream`` speaks for: ``robot`` when it authenticated (tokens on), else its certificate's names.
+
+    None when neither binds it (no tokens, no client certificate): then any
+    ``:sender`` is taken at its word, as in the paper.  A certificate naming
+    no robot binds the connection to no one, and every checked message is
+    refused (:func:`clamr.identity.sender_refusal`).
+    """
+    if robot is not None:
+        return Identity(frozenset({robot.lower()}), f"the robot this connection authenticated as is {robot}")
+    names = peer_certificate_names(stream)
+    if names is None:
+        return None
+    shown = ", ".join(sorted(names)) or "no robot"
+    return Identity(names, f"this connection's client certificate names {shown}")
 
 
 async def admit(stream: ClamrStream, tokens: TokenTable, *, next_id: Callable[[], str],

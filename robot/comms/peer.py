@@ -6,6 +6,8 @@ needs on top: a name for the logs, every message in and out noted in the
 :class:`MessageLog`, unsolicited messages (requests from the peer,
 signals) put in the inbox the CPL reads together with the peer to answer,
 and the robot's error types (:class:`CommsError`, :class:`ReplyTimeoutError`).
+A peer that authenticated carries its :class:`~clamr.identity.Identity`,
+which the CPL checks every message's ``:sender`` against.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from clamr.aio import ClamrClient, ClamrStream, Direction
 from clamr.aio.stream import ByteReader
 from clamr.aio.tls import tls_failure
 from clamr.connection import Event
+from clamr.identity import Identity
 
 from ..errors import CommsError, ReplyTimeoutError
 from .log import MessageLog
@@ -92,8 +95,12 @@ class Peer:
         name: str,
         log: MessageLog,
         inbox: asyncio.Queue[Incoming] | None = None,
+        identity: Identity | None = None,
     ) -> None:
         self.name = name
+        #: The robots this peer proved it speaks for (its token or its client certificate); None: unbound,
+        #: any ``:sender`` is taken at its word.  The CPL refuses a message claiming anyone else.
+        self.identity = identity
         self.log = log
         self.inbox = inbox
         #: Messages received on this connection so far (a link that answered once was working).

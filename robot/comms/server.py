@@ -3,7 +3,9 @@
 The listening and per-connection bookkeeping are :func:`clamr.aio.serve`'s;
 each connection becomes a :class:`Peer` named ``peerN``, and every message
 it sends lands in the robot's inbox, with the peer to answer; the CPL
-decides what to do with it.
+decides what to do with it.  A peer that authenticated (a token, or a
+client certificate) speaks for that robot only: the CPL refuses what it
+sends as anyone else.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import itertools
 import ssl
 
 from clamr.aio import ClamrServer, ClamrStream, serve
-from clamr.aio.auth import admit
+from clamr.aio.auth import admit, connection_identity
 from clamr.auth import TokenTable
 
 from .log import MessageLog
@@ -48,6 +50,7 @@ class PeerServer:
 
     async def _accept(self, stream: ClamrStream) -> None:
         number = next(self._n)
+        robot: str | None = None
         if self.tokens is not None:
             # Like the workstation: a peer that does not authenticate first is answered and let go, unheard.
             ids = itertools.count(1)
@@ -55,7 +58,8 @@ class PeerServer:
                                 sender=self.name)
             if robot is None:
                 return
-        peer = Peer(stream, f"peer{number}", self.log, self.inbox)
+        # Bound to the robot it authenticated as, or to its client certificate's names (None: open port).
+        peer = Peer(stream, f"peer{number}", self.log, self.inbox, connection_identity(stream, robot))
         self.peers.append(peer)
         try:
             await peer.wait_closed()

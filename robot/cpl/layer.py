@@ -18,6 +18,10 @@ answers the speech acts a peer can send over CLAMR.
   ``GOTO``), ``SEQUENCE`` and ``CONDITIONAL``, ``STOP``, ``CANCEL`` and the
   belief queries ``QUERY :action HOLDS`` / ``BELIEFS``: :mod:`robot.cpl.commands`.
 
+A peer that authenticated on the robot's ``--listen`` port (a token, or a
+client certificate) speaks for that robot only: a message claiming another
+``:sender``, or none, is answered ``INFORM FAILURE :code unauthorized``
+before anything of it is read further (:func:`clamr.identity.sender_refusal`).
 Anything else that expects an answer gets ``INFORM FAILURE`` saying what is
 supported.  Nothing received is evaluated: a task must be a list whose head
 is a symbol naming a task of the domain and whose arguments are symbols
@@ -44,6 +48,8 @@ from clamr import (
     inform_status,
     to_plain,
 )
+from clamr.auth import UNAUTHORIZED
+from clamr.identity import sender_refusal
 from clamr.model import Message as _Message
 
 from ..comms.peer import Incoming, Peer
@@ -124,6 +130,9 @@ class CooperativePlanningLayer:
         if isinstance(message, ProtocolViolation):
             await self._refuse_line(peer, message)
             return
+        if (wrong_sender := sender_refusal(peer.identity, message, outcome="nothing was done")) is not None:
+            await self._refuse_sender(peer, message, wrong_sender)
+            return
         try:
             if await self.commands.handle(peer, message):
                 return
@@ -170,6 +179,23 @@ class CooperativePlanningLayer:
         try:
             await peer.send(inform_failure(message, reason=reason, id=self.next_id(), sender=self.robot.lower(),
                                            **extra))
+        except CommsError as exc:
+            self.notify(f"could not answer {peer.name}: {exc}")
+
+    async def _refuse_sender(self, peer: Peer, message: AnyMessage, reason: str) -> None:
+        """Answer a message that claims a robot its connection did not authenticate as; act on none of it.
+
+        Every kind is checked, INFORMs too (a SIGNAL starts waiting work, a
+        BLOCKLOC changes the beliefs).  The failure replies to the message
+        when it is owed an answer, and is unsolicited otherwise, as for a
+        bad line, so that it never breaks a conversation rule itself.
+        """
+        owed = peer.client.connection.owed
+        to = message if message.id is not None and message.id in owed else None
+        self.notify(f"refused a message from {peer.name}: {reason}")
+        try:
+            await peer.send(inform_failure(to, reason=f"{UNAUTHORIZED}: {reason}", id=self.next_id(),
+                                           sender=self.robot.lower(), code=UNAUTHORIZED))
         except CommsError as exc:
             self.notify(f"could not answer {peer.name}: {exc}")
 

@@ -54,6 +54,8 @@ class RobotSource(Pages):
         self.map = warehouse
         self.robot = robot.lower()
         self.security = security or RobotSecurity()
+        #: A secured port binds the connection to the robot it authenticates as (issue 24): speak as that robot.
+        self.sender = self.robot if self.security.listen_tokens or self.security.listen_tls else _OPERATOR
         super().__init__(scene_of(warehouse, [self.robot]))
         self.latest: Snapshot = {"time_s": 0.0, "robots": {}, "boxes": {}, "reserved": {}, "messages": [],
                                  "failures": []}
@@ -127,7 +129,7 @@ class RobotSource(Pages):
         except BadTaskError as exc:
             raise DashboardError(str(exc)) from exc
         ident = f"op-{next(self._ids)}"
-        message = Message(Performative.REQUEST, action="TASK", id=ident, sender=_OPERATOR,
+        message = Message(Performative.REQUEST, action="TASK", id=ident, sender=self.sender,
                           params={"tasks": from_plain([tuple(p.lower() for p in t) for t in tasks])})
         client = await self._connection()
         self.tasks[ident] = {"robot": self.robot, "state": "sent", "what": " ".join(
@@ -162,14 +164,14 @@ class RobotSource(Pages):
             if not isinstance(ident, str) or not ident.replace("-", "").isalnum():
                 raise DashboardError(f"expected a job id such as op-1, found {ident!r:.40}")
             params = {"id": Symbol(ident)}
-        message = Message(Performative.REQUEST, action="CANCEL", id=f"op-{next(self._ids)}", sender=_OPERATOR,
+        message = Message(Performative.REQUEST, action="CANCEL", id=f"op-{next(self._ids)}", sender=self.sender,
                           params=params or {})
         return await self._ask(message)
 
     async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
         self._check_robot(ask)
         out = await self._ask(Message(Performative.QUERY, action="BELIEFS", id=f"op-{next(self._ids)}",
-                                      sender=_OPERATOR))
+                                      sender=self.sender))
         facts = out["final"].param("facts")
         out["facts"] = [encode_value(f) for f in facts] if isinstance(facts, tuple) else []
         del out["final"]

@@ -6,7 +6,9 @@ that authenticated as robot1 cannot speak as robot2, robot2's certificate
 cannot carry robot1's token, the robot's own certificate and token are
 accepted, with client certificates but no tokens the certificate's name is
 the robot's identity, and a robot handed the fleet's tokens file refuses to
-start.  Each row is a test here; :data:`IDENTITY_ROWS` is what the table
+start.  The robot's own ``--listen`` port binds its peers the same way: a
+real ``python -m robot`` process refuses, and does nothing of, what a peer
+sends as another robot.  Each row is a test here; :data:`IDENTITY_ROWS` is what the table
 lists for them.
 """
 
@@ -18,6 +20,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -38,6 +41,7 @@ IDENTITY_ROWS = {
     "own-certificate-accepted": "link",
     "certificate-names-the-sender": "link",
     "fleet-tokens-file-to-a-robot": "link",
+    "peer-sender-impersonation": "link",
 }
 #: A task robot2 really asks for, with the same id robot1 tried to use as robot2.
 TASK2 = "(unload robot1 block1 node6)"
@@ -279,3 +283,116 @@ def test_the_deploy_script_gives_each_robot_a_certificate_naming_it_and_its_own_
         crossed = send("robot1", "robot2")
         assert crossed.returncode == 3 and "expected a client certificate naming robot1" in crossed.stderr, \
             crossed.stderr
+
+
+@contextmanager
+def listening_robot(pki: Pki, *args: str) -> Iterator[int]:
+    """A serving ``python -m robot`` (no workstation: action requests need no planner) on a TLS --listen port."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--listen", "127.0.0.1:0", "--serve", "--idle-exit", "120", "--view",
+         "plain", "--tls-ca", str(pki.ca), "--tls-cert", str(pki.client_cert), "--tls-key", str(pki.client_key),
+         *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        first = proc.stdout.readline().strip()
+        assert first.startswith("robot listening on "), (first, proc.stderr.read() if proc.stderr else "")
+        yield int(first.rsplit(":", 1)[1])
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)
+
+
+def robot_status(link: Link, sender: str, rid: str) -> dict[str, object]:
+    link.send(f"(QUERY :sender {sender} :id {rid} :action STATUS)\n".encode())
+    answer = link.answer()
+    assert answer.action == clamr.Symbol("STATUS"), clamr.encode_text(answer)
+    return {str(k): v for k, v in answer.params.items()}
+
+
+def beliefs(link: Link, rid: str) -> object:
+    link.send(f"(QUERY :sender robot1 :id {rid} :action BELIEFS)\n".encode())
+    answer = link.answer()
+    assert answer.action == clamr.Symbol("BELIEFS"), clamr.encode_text(answer)
+    return answer.param("facts")
+
+
+def refused_as_another(link: Link, text: str, rid: str | None, found: str) -> str:
+    """Send ``text``; its answer is ``unauthorized`` (in reply to ``rid``, or unsolicited), naming both senders."""
+    link.send(text.encode() + b"\n")
+    refusal = link.receive()
+    assert code_of(refusal) == "unauthorized" and refusal is not None, (text, refusal)
+    assert refusal.in_reply_to == (clamr.Symbol(rid) if rid is not None else None), clamr.encode_text(refusal)
+    reason = str(refusal.param("reason"))
+    assert found in reason and "nothing was done" in reason, reason
+    return reason
+
+
+def test_peer_sender_impersonation_on_the_robots_port_is_refused_and_nothing_moves(pki: Pki,
+                                                                                  tmp_path: Path) -> None:
+    """Row ``peer-sender-impersonation``: authenticated as robot1 on its --listen port, a peer speaks as robot2.
+
+    An action request, a SEQUENCE, a member naming robot2 inside robot1's
+    SEQUENCE, a TASK, a BLOCKLOC news item and a request with no ``:sender``
+    are each refused ``unauthorized``; the robot has not moved one encoder
+    count and believes what it did.  The same connection, as robot1, then
+    moves the robot and changes its beliefs.
+    """
+    token = private_file(tmp_path / "robot1.token", f"robot1 {TOKENS['robot1']}\n")
+    with listening_robot(pki, "--token-file", str(token)) as port:
+        link = authenticated_as_on(port, robot1_tls(pki))
+        try:
+            before, known = robot_status(link, "robot1", "s0"), beliefs(link, "b0")
+            assert before["at"] == clamr.Symbol("node1"), before
+            both = "expected :sender robot1 (the robot this connection authenticated as is robot1), found "
+            reason = refused_as_another(
+                link, "(REQUEST :sender robot2 :id p1 :action GOTO :params (:node node14))", "p1", both + ":sender robot2")
+            assert "a connection speaks for one robot" in reason
+            refused_as_another(link, "(SEQUENCE :sender robot2 :id p2 :messages ((REQUEST :action FOLLOW-LINE)))",
+                               "p2", both + ":sender robot2")
+            refused_as_another(link, "(SEQUENCE :sender robot1 :id p3 :messages ((REQUEST :action TURN :params "
+                               "(:direction right)) (REQUEST :sender robot2 :action FOLLOW-LINE)))", "p3",
+                               both + ":sender robot2 on a member")
+            refused_as_another(link, "(REQUEST :sender robot2 :id p4 :action TASK :params (:task (unload robot1 "
+                               "block1 node11)))", "p4", both + ":sender robot2")
+            refused_as_another(link, "(INFORM :sender robot2 :action BLOCKLOC :params (:block block1 :node node14))",
+                               None, both + ":sender robot2")
+            refused_as_another(link, "(REQUEST :id p5 :action FOLLOW-LINE)", "p5", both + "no :sender")
+            after = robot_status(link, "robot1", "s1")
+            # Not one control tick, not one encoder count, nothing queued, and the same beliefs.
+            assert {k: after[k] for k in ("at", "heading", "clock", "encoders", "queued", "running")} == \
+                {k: before[k] for k in ("at", "heading", "clock", "encoders", "queued", "running")}, (before, after)
+            assert beliefs(link, "b1") == known
+            # The connection serves robot1's own word: the robot moves, and believes the news.
+            link.send(b"(REQUEST :sender robot1 :id own-1 :action FOLLOW-LINE)\n")
+            done = link.answer()
+            assert not done.is_failure and done.in_reply_to == clamr.Symbol("own-1"), clamr.encode_text(done)
+            moved = robot_status(link, "robot1", "s2")
+            assert moved["at"] != clamr.Symbol("node1") and moved["encoders"] != before["encoders"], moved
+            link.send(b"(INFORM :sender robot1 :action BLOCKLOC :params (:block block1 :node node14))\n")
+            assert beliefs(link, "b2") != known
+        finally:
+            link.close()
+
+
+def test_peer_certificate_names_the_sender_on_the_robots_port_without_tokens(pki: Pki) -> None:
+    """Client certificates, no tokens, on the robot's port: robot2's certificate may speak as robot2 only."""
+    with listening_robot(pki) as port:
+        link = Link("127.0.0.1", port, robot2_tls(pki))
+        try:
+            before = robot_status(link, "robot2", "s0")
+            refused_as_another(link, "(REQUEST :sender robot1 :id c1 :action FOLLOW-LINE)", "c1",
+                               "expected :sender robot2 (this connection's client certificate names robot2), "
+                               "found :sender robot1")
+            after = robot_status(link, "robot2", "s1")
+            assert after["encoders"] == before["encoders"] and after["at"] == clamr.Symbol("node1"), after
+        finally:
+            link.close()
+
+
+def authenticated_as_on(port: int, tls: ssl.SSLContext) -> Link:
+    """A peer on the robot's port, authenticated as robot1 with the robot's own token."""
+    link = Link("127.0.0.1", port, tls)
+    link.send(clamr.encode(request_authenticate("robot1", TOKENS["robot1"], id="p-auth", sender="robot1")))
+    answer = link.answer()
+    assert answer.action == clamr.Symbol("AUTHENTICATE") and not answer.is_failure, clamr.encode_text(answer)
+    return link
