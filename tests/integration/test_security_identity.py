@@ -344,8 +344,8 @@ def test_peer_sender_impersonation_on_the_robots_port_is_refused_and_nothing_mov
             before, known = robot_status(link, "robot1", "s0"), beliefs(link, "b0")
             assert before["at"] == clamr.Symbol("node1"), before
             both = "expected :sender robot1 (the robot this connection authenticated as is robot1), found "
-            reason = refused_as_another(
-                link, "(REQUEST :sender robot2 :id p1 :action GOTO :params (:node node14))", "p1", both + ":sender robot2")
+            reason = refused_as_another(link, "(REQUEST :sender robot2 :id p1 :action GOTO :params (:node node14))",
+                                        "p1", both + ":sender robot2")
             assert "a connection speaks for one robot" in reason
             refused_as_another(link, "(SEQUENCE :sender robot2 :id p2 :messages ((REQUEST :action FOLLOW-LINE)))",
                                "p2", both + ":sender robot2")
