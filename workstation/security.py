@@ -12,7 +12,9 @@ authenticated as with its token, or, with client certificates but no
 tokens, the robot its certificate names.  :func:`sender_refusal` is the
 check every request passes before anything else looks at it, so that a
 request claiming another robot's ``:sender`` is never planned, logged or
-remembered as that robot's.
+remembered as that robot's.  The rule itself is :mod:`clamr.identity`'s,
+shared with the robot's own ``--listen`` port; this module gives it the
+workstation's words.
 """
 
 from __future__ import annotations
