@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import itertools
 import json
 import math
 import os
@@ -51,6 +52,7 @@ class StateFeed:
         self._failures: deque[dict[str, Any]] = deque(maxlen=20)
         self._task: asyncio.Task[None] | None = None
         self.dropped = 0
+        self._failure_ids = itertools.count(1)
 
     # --- what the job runner says ------------------------------------------------------
     def on_event(self, event: JobEvent) -> None:
@@ -64,9 +66,12 @@ class StateFeed:
         elif event.kind == "done" and isinstance(event.data, JobReport):
             report = event.data
             if not report.ok and not report.cancelled and report.failure:
-                self._failures.append({"time_s": round(self.agent.world.time_s, 2), "robot": self._rid(),
-                                       "task": " ".join(format_atom(t).lower() for t in report.tasks),
-                                       "reason": report.failure, "diagnosis": getattr(report, "diagnosis", None)})
+                task = " ".join(format_atom(t).lower() for t in report.tasks)
+                self._failures.append({"id": f"job-{next(self._failure_ids)}",
+                                       "kind": "failed", "time_s": round(self.agent.world.time_s, 2),
+                                       "robot": self._rid(), "task": task, "reason": report.failure,
+                                       "text": f"{task} failed at {self._rid()}: {report.failure}",
+                                       "diagnosis": getattr(report, "diagnosis", None)})
             self._plan, self._step, self._steps, self._doing, self._pob = [], 0, 0, None, None
 
     def _rid(self) -> str:

@@ -61,6 +61,8 @@ class RobotSource(Pages):
         self.hello = asyncio.Event()
         self.tasks: dict[str, dict[str, Any]] = {}
         self._events: list[str] = []
+        #: What the operator must see, beside the robot's own failures: the page's jobs that failed, refusals.
+        self._alerts: list[dict[str, Any]] = []
         self._ids = itertools.count(1)
         self._client: ClamrClient | None = None
         self._running: set[asyncio.Task[None]] = set()
@@ -88,7 +90,15 @@ class RobotSource(Pages):
         out["tasks"] = [{"id": tid, **t} for tid, t in self.tasks.items()]
         out["events"] = list(self._events[-20:])
         out.setdefault("waits", {})
+        own = list(out.get("failures") or [])
+        reasons = {f.get("reason") for f in own}
+        out["failures"] = own + [a for a in self._alerts[-20:] if not a.get("reason") or a["reason"] not in reasons]
         return out
+
+    def _alert(self, kind: str, text: str, **more: Any) -> None:
+        time_s = self.latest.get("time_s", 0.0)
+        self._alerts.append({"id": f"page-{len(self._alerts) + 1}", "kind": kind, "robot": self.robot,
+                             "time_s": time_s, "text": text, **more})
 
 
     # --- what the operator asks ----------------------------------------------------------
@@ -125,6 +135,7 @@ class RobotSource(Pages):
         try:
             tasks = [parse_atom(line) for line in text.splitlines() if line.strip()]
         except BadTaskError as exc:
+            self._alert("refused", f"dispatch to {self.robot} refused: {exc}")
             raise DashboardError(str(exc)) from exc
         ident = f"op-{next(self._ids)}"
         message = Message(Performative.REQUEST, action="TASK", id=ident, sender=_OPERATOR,
@@ -152,6 +163,9 @@ class RobotSource(Pages):
             state = str(to_plain(status)).lower() if status is not None else "done"
         self.tasks[ident]["state"] = state
         reason = final.param("reason")
+        if state == "failed":
+            why = str(to_plain(reason)) if reason is not None else "no reason given"
+            self._alert("failed", f"{ident} failed at {self.robot}: {why}", task=ident, reason=why)
         self._events.append(f"{ident} {state}" + (f": {to_plain(reason)}" if reason is not None else ""))
 
     async def cancel(self, ask: dict[str, Any]) -> dict[str, Any]:

@@ -72,8 +72,8 @@ class Assignments:
         record.current = None
         if answer.is_failure:
             reason = str(to_plain(answer.param("reason") or "no reason given"))
-            state.failures.append({"time_s": round(state.clock_s, 2), "robot": record.id, "task": task.id,
-                                   "reason": reason, "diagnosis": _diagnosis(answer)})
+            state.alert("failed", record.id, f"{task.id} failed at {record.id}: {reason}", task=task.id,
+                        reason=reason, diagnosis=_diagnosis(answer))
             state.say(f"{task.id} failed at {record.id}: {reason}")
             state.dispatcher.failed(task.id)     # back to the contract net
         elif str(to_plain(answer.param("status") or "done")).lower() == "cancelled":

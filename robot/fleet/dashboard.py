@@ -103,7 +103,8 @@ class FleetSource(Pages):
             tasks = [parse_atom(line) for line in text.splitlines() if line.strip()]
             self._check(robot, tasks)
             task = await self.coordinator.dispatch(robot, tasks)
-        except (BadTaskError, FleetError) as exc:
+        except (BadTaskError, FleetError, DashboardError) as exc:
+            self.coordinator.state.alert("refused", robot, f"dispatch to {robot} refused: {exc}")
             raise DashboardError(str(exc)) from exc
         return {"task": task.id, "robot": robot}
 
@@ -168,6 +169,9 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
         status = record.get("status", {})
         pose = poses.get(rid, {})
         doing = status.get("doing")
+        if record.get("lost_at_s") is not None:
+            robots[rid] = _lost(rid, record, pose)
+            continue
         robots[rid] = {
             "x": pose.get("x"), "y": pose.get("y"), "heading_deg": pose.get("heading_deg"),
             "holding": pose.get("load") or (status.get("holding") if status.get("holding") != "nothing" else None),
@@ -195,6 +199,18 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
         "reserved": reservations.get("held", {}), "waits": reservations.get("waiting", {}),
         "tasks": tasks, "messages": hub.get("messages", []), "events": hub.get("events", []),
         "failures": co.get("failures", []), "contacts": hub.get("contacts", 0),
+    }
+
+
+def _lost(rid: str, record: Mapping[str, Any], pose: Mapping[str, Any]) -> dict[str, Any]:
+    """A robot whose lease lapsed: where it stopped, why it counts as lost; no task, plan or step of its own."""
+    status = record.get("status", {})
+    return {
+        "x": pose.get("x"), "y": pose.get("y"), "heading_deg": pose.get("heading_deg"), "holding": None,
+        "at": status.get("at"), "task": None, "plan": [], "step": 0, "steps": 0, "doing": None, "pob": None,
+        "queue": [], "waiting": None, "done": record.get("tasks_done", 0), "failed": status.get("failed", 0),
+        "cancelled": status.get("cancelled", 0), "lost": True,
+        "lost_note": record.get("lost_note") or f"{rid} lost at {record['lost_at_s']:.1f} s",
     }
 
 

@@ -33,6 +33,8 @@ class FleetHub:
         self.world: dict[str, Any] = {"time_s": 0.0, "robots": {}, "contacts": 0}
         self.boxes: dict[str, str | None] = {}
         self.events: deque[str] = deque(maxlen=keep_events)
+        #: Where each robot the world took off the floor was last seen (its marker stays there).
+        self.last_poses: dict[str, dict[str, Any]] = {}
         self._subscribers: list[asyncio.Queue[Snapshot]] = []
 
     def on_world(self, message: dict[str, Any]) -> None:
@@ -41,6 +43,10 @@ class FleetHub:
         if kind == "snapshot":
             self.world = message
             self.publish()
+        elif kind == "robot-lost":
+            pose = self.world.get("robots", {}).get(message.get("robot"))
+            if pose is not None:
+                self.last_poses[message["robot"]] = dict(pose, load=None)
         elif kind == "box":
             self.boxes[message["box"]] = message.get("place")
 
@@ -50,7 +56,8 @@ class FleetHub:
     def snapshot(self) -> Snapshot:
         return {
             "time_s": self.world.get("time_s", 0.0),
-            "poses": self.world.get("robots", {}),
+            "poses": {**self.last_poses, **self.world.get("robots", {})},
+            "gone": sorted(self.last_poses),
             "contacts": self.world.get("contacts", 0),
             "boxes": dict(self.boxes),
             "coordinator": self._coordinator_state(),

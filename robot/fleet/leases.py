@@ -84,6 +84,11 @@ class Leases:
         state = self.state
         record.lost_at_s = state.heard_s
         held = sorted(state.table.holds(record.id))
+        where = state.locate(record.id) or record.status.get("at") or "an unknown node"
+        record.lost_note = (f"{record.id} lost at {where} (no report for "
+                            f"{state.heard_s - record.last_seen_s:.1f} s)")
+        record.status = {**record.status, "at": where}       # where it stopped, not where its last move began
+        state.alert("lost", record.id, record.lost_note, task=record.current)
         state.say(f"{record.id}'s lease lapsed at {state.heard_s:.1f} s (last heard at {record.last_seen_s:.1f} s): "
                   f"released {' '.join(held) or 'nothing'}")
         record.stop_waiting(state.clock_s)

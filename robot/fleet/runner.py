@@ -192,6 +192,7 @@ class _Run:
                                        config.scenario, self._say)
         self.hub = FleetHub(self.coordinator.snapshot,
                             lambda: [r.text for r in list(self.coordinator.log.records)[-20:]])
+        self.coordinator.state.locate = self._node_of
         title = (f"fleet of {config.robots} on {self.map.name}: {config.boxes} boxes, "
                  f"{config.planning} planning")
         self.view: FleetView = make_fleet_view(config.view, self.hub, self.map, self.robots, title)
@@ -339,7 +340,8 @@ class _Run:
             self._say(message["time_s"], f"contact between {' and '.join(message['robots'])}")
         elif kind == "robot-lost":
             back = f"; {message['returned']} goes back on the truck" if message.get("returned") else ""
-            self._say(message["time_s"], f"the operator lifted {message['robot']} off the floor{back}")
+            self._say(message["time_s"], f"the world lost {message['robot']}'s link and took it off the floor at "
+                                         f"{self._node_of(message['robot']) or 'an unknown node'}{back}")
         elif kind == "final":
             self.final = message
             if message.get("render_error"):
@@ -369,6 +371,14 @@ class _Run:
             if last is None or abs(here[0] - last[0]) + abs(here[1] - last[1]) > 0.01:
                 self._last_poses[rid] = here
                 self._progress_s = self.time_s
+
+    def _node_of(self, robot: str) -> str | None:
+        """The node nearest where the world last saw ``robot`` (the coordinator's ``locate``)."""
+        pose = self.hub.last_poses.get(robot) or self.hub.world.get("robots", {}).get(robot)
+        if not pose or pose.get("x") is None:
+            return None
+        x, y = pose["x"], pose["y"]
+        return min(self.map.nodes.values(), key=lambda n: (n.x_m - x) ** 2 + (n.y_m - y) ** 2).id
 
     def _check_scenario(self) -> None:
         if self.config.boxes == 0 and self.config.scenario:

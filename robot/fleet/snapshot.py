@@ -20,6 +20,7 @@ def fleet_state_snapshot(state: FleetState) -> dict[str, Any]:
         "failures": list(state.failures),
         "reservations": state.table.snapshot(),
         "robots": {r.id: {"status": dict(r.status), "lost_at_s": r.lost_at_s, "tasks_done": r.tasks_done,
-                          "waits": r.waits, "wait_s": round(r.wait_s, 2), "task": r.current}
+                          "waits": r.waits, "wait_s": round(r.wait_s, 2), "task": r.current,
+                          "lost_note": r.lost_note}
                    for r in state.robots.values()},
     }

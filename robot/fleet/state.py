@@ -58,6 +58,7 @@ class RobotRecord:
     reserving_task: str = ""
     joint: deque[JointTask] = field(default_factory=deque)
     current: str | None = None                 # the task id it is doing
+    lost_note: str | None = None               # why it counts as lost: "robot2 lost at n63 (no report for 5.0 s)"
 
     def stop_waiting(self, clock_s: float) -> bool:
         """Count the wait that ends now, if it was waiting; whether it was."""
@@ -100,6 +101,9 @@ class FleetState:
         self.signals: dict[str, str] = {}          # signal name -> robot waiting for it
         #: The tasks robots failed, with their reasons (and a diagnosis, where the robot sent one).
         self.failures: deque[dict[str, Any]] = deque(maxlen=50)
+        #: Where a robot is on the map, by the world's poses (the runner's); None: unknown, its STATUS decides.
+        self.locate: Callable[[str], str | None] = lambda robot: None
+        self._alert_ids = itertools.count(1)
         self._ids = itertools.count(1)
         self._tasks: set[asyncio.Task[None]] = set()
 
@@ -114,6 +118,13 @@ class FleetState:
 
     def next_id(self) -> str:
         return f"co-{self.next_number()}"
+
+    def alert(self, kind: str, robot: str, text: str, **more: Any) -> dict[str, Any]:
+        """Keep an alert for the operator (``kind``: lost, failed, refused): one sentence, its time and an id."""
+        record = {"id": next(self._alert_ids), "kind": kind, "time_s": round(self.clock_s, 2), "robot": robot,
+                  "text": text, **more}
+        self.failures.append(record)
+        return record
 
     def say(self, text: str) -> None:
         self.notify(self.clock_s, text)

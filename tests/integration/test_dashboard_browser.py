@@ -402,3 +402,101 @@ def test_labels_never_overlap_while_the_robot_carries_a_box_past_the_node_names(
     finally:
         proc.terminate()
         proc.communicate(timeout=60)
+
+
+# ------------------------------------------------------------------ alerts (issue 26)
+
+def _fleet(*extra: str) -> tuple[subprocess.Popen[str], str]:
+    """fleet-demo with a dashboard, and the page's address (its first line on stdout)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from robot.fleet.demo import main; raise SystemExit(main())", "--dashboard",
+         "127.0.0.1:0", "--view", "plain", *extra],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    line = proc.stdout.readline()
+    if not line.startswith("dashboard on http://127.0.0.1:"):
+        proc.kill()
+        raise AssertionError(line + proc.communicate(timeout=60)[1][-3000:])
+    return proc, line.split()[-1]
+
+
+def _interrupt(proc: subprocess.Popen[str]) -> tuple[str, str]:
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err, err[-3000:]
+    return out, err
+
+
+def _alerts(driver: Any) -> list[dict[str, str]]:
+    return _js(driver, "[...document.querySelectorAll('#alerts li')].map(li => ({kind: li.dataset.kind, "  # type: ignore[no-any-return]
+                       "text: li.querySelector('.alert-text').textContent}))")
+
+
+def _alert(driver: Any, kind: str, words: str) -> str | None:
+    return next((a["text"] for a in _alerts(driver) if a["kind"] == kind and words in a["text"]), None)
+
+
+def test_a_lost_robot_a_failed_task_and_a_refused_dispatch_raise_alerts_kept_until_acknowledged(
+        browser: Any) -> None:
+    import re
+
+    proc, url = _fleet("--robots", "2", "--boxes", "0", "--realtime", "2", "--kill", "robot2@3")
+    try:
+        browser.get(url)
+        _wait(browser, "robot2 lost, on the banner", lambda d: _alert(d, "lost", "robot2 lost at n60"))
+        text = _alert(browser, "lost", "robot2 lost at n60")
+        assert text is not None and re.fullmatch(r"\[\d+\.\d s\] robot2 lost at n60 \(no report for \d+\.\d s\)",
+                                                 text), text
+        # Its card says so and keeps nothing of a task; its marker stays where it stopped (its home, n60).
+        card = browser.find_element(By.ID, "card-robot2")
+        assert "lost" in (card.get_attribute("class") or "")
+        assert card.find_element(By.CSS_SELECTOR, "dd.status").text.startswith("robot2 lost at n60 (no report for")
+        assert card.find_element(By.CSS_SELECTOR, "dd.task").text == "-"
+        assert card.find_element(By.CSS_SELECTOR, "dd.at").text == "n60 (where it stopped)"
+        marker = browser.find_element(By.ID, "robot-robot2")
+        assert "lost" in (marker.get_attribute("class") or "") and marker.get_attribute("data-y") == "0.000"
+        # The event log says what happened, in the coordinator's words: no operator lifted anything.
+        events = _js(browser, "document.getElementById('events').textContent")
+        assert "robot2's lease lapsed" in events and "took it off the floor at n60" in events
+        assert "operator" not in events
+        failures = _js(browser, "document.getElementById('failures').textContent")
+        assert re.search(r"lost \[\d+\.\d s\] robot2 lost at n60", failures), failures
+
+        # A dispatch the fleet refuses, and a task that fails on the robot: each raises its own alert.
+        _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)")
+        _wait(browser, "the refusal on the banner", lambda d: _alert(d, "refused", "dispatch to robot2 refused"))
+        assert "gone" in (_alert(browser, "refused", "dispatch to robot2 refused") or "")
+        _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n99)")
+        _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", "t1 failed at robot1"))
+        _wait(browser, "t1 failed in the task list", lambda d: _task_state(d, "t1") == "failed")
+
+        # Acknowledged, the lost robot's alert leaves the banner (and stays gone on a reload); Failures keeps it.
+        browser.find_element(By.CSS_SELECTOR, "#alerts li[data-kind='lost'] button").click()
+        assert _alert(browser, "lost", "robot2 lost") is None
+        assert _alert(browser, "failed", "t1 failed at robot1") is not None
+        browser.refresh()
+        _wait(browser, "the page again", lambda d: _alert(d, "failed", "t1 failed at robot1"))
+        assert _alert(browser, "lost", "robot2 lost") is None
+        assert "robot2 lost at n60" in _js(browser, "document.getElementById('failures').textContent")
+    finally:
+        _interrupt(proc)
+
+
+def test_the_single_robot_console_shows_a_failed_task_in_failures_and_on_the_banner(browser: Any) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
+         "--view", "plain", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        browser.get(line.split()[-1])
+        _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
+        _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node99)")
+        _wait(browser, "op-1 failed", lambda d: _task_state(d, "op-1") == "failed")
+        _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", "failed at robot1"))
+        assert "failed at robot1" in _js(browser, "document.getElementById('failures').textContent")
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)

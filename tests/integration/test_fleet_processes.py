@@ -85,7 +85,9 @@ def test_three_robots_six_boxes_one_killed_midway() -> None:
     assert float(lapse.group(1)) - float(lapse.group(2)) >= 4.9      # the lease: 5 s of simulated silence
     held = lapse.group(3).split()
     assert "n60" in held and "n66" in held                            # its home and the route to box1
-    assert "the operator lifted robot2 off the floor" in view
+    # What happened, in the coordinator's words: the world lost its link (no operator lifted anything).
+    assert re.search(r"the world lost robot2's link and took it off the floor at n\d\d", view), view
+    assert "operator lifted" not in view
     # Its task is announced again, done by another robot, and every box still reaches its shelf.
     task = re.search(r"(t\d+) awarded to robot2", view)
     assert task

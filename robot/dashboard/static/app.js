@@ -15,8 +15,6 @@ let fixedRects = [];
 let shelfRects = [];
 let home = null;          // the whole map's viewBox
 let view = null;          // the part shown (zoom and pan)
-const seenFailures = new Set();
-let firstFrame = true;
 
 function el(name, attrs, parent) {
   const node = document.createElementNS(SVG, name);
@@ -297,7 +295,7 @@ function drawReservations(reserved) {
 // --- the map in words (its text alternative) -----------------------------------------------------
 
 function robotStatus(r) {
-  if (r.lost) return "lost";
+  if (r.lost) return r.lost_note || "lost";
   if (r.waiting && r.waiting.length) return `waiting for ${r.waiting.join(", ")}`;
   if (r.task) return r.steps ? `working on ${r.task}, step ${r.step} of ${r.steps}` : `working on ${r.task}`;
   return "idle";
@@ -316,12 +314,13 @@ function drawMapText(snap) {
   fillIfChanged("map-text", lines, t => html("li", t));
 }
 
-function fillIfChanged(id, texts, make) {
+function fillIfChanged(id, items, make) {
+  // Items are texts or elements (compared by their text): unchanged, a screen reader is not told it again.
   const list = document.getElementById(id);
-  const key = texts.join("\n");
-  if (list.dataset.text === key) return;       // unchanged: a screen reader is not told it again
+  const key = items.map(i => typeof i === "string" ? i : i.textContent).join("\n");
+  if (list.dataset.text === key) return;
   list.dataset.text = key;
-  list.replaceChildren(...texts.map(make));
+  list.replaceChildren(...items.map(make));
 }
 
 // --- cards and lists ------------------------------------------------------------------------------
@@ -358,7 +357,7 @@ function drawCards(robots) {
     const set = (cls, text) => { c.querySelector(`dd.${cls}`).textContent = text; };
     c.classList.toggle("lost", !!r.lost);
     set("status", robotStatus(r));
-    set("at", `${r.at || "?"}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (gone)" : ""}`);
+    set("at", `${r.at || "?"}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (where it stopped)" : ""}`);
     set("task", r.task || "-");
     set("step", r.steps ? `${r.step}/${r.steps} ${r.doing || ""}` : "-");
     set("pob", r.pob || "-");
@@ -388,26 +387,54 @@ function drawLists(snap) {
     for (const v of [t.id, t.robot || "-", t.state, t.what]) tr.appendChild(html("td", v));
     return tr;
   }));
-  fillList("failures", snap.failures.slice().reverse(), f => {
-    const li = html("li", `[${f.time_s} s] failed: ${f.task} at ${f.robot}: ${f.reason}`, "failure");
-    if (f.diagnosis) li.appendChild(html("span", `diagnosis: ${f.diagnosis}`, "diagnosis"));
-    return li;
-  });
+  fillIfChanged("failures", (snap.failures || []).slice().reverse().map(failureLine), t => t);
+  drawAlerts(snap.failures || []);
   fillList("messages", snap.messages.slice().reverse(), m => html("li", m));
   fillList("events", snap.events.slice().reverse(), e => html("li", e));
-  announceFailures(snap.failures || []);
 }
 
-function announceFailures(failures) {
-  // Each failure is announced once (role=alert), the newest shown; those of the first frame are old news.
-  const fresh = [];
-  for (const f of failures) {
-    const key = `${f.time_s}|${f.robot}|${f.task}`;
-    if (!seenFailures.has(key)) { seenFailures.add(key); fresh.push(f); }
-  }
-  if (fresh.length && !firstFrame) {
-    const f = fresh[fresh.length - 1];
-    document.getElementById("alerts").textContent = `Failure at ${f.time_s} s: ${f.task} at ${f.robot}: ${f.reason}`;
+// --- alerts: each failure, lost robot or refusal stays on the banner until the operator acknowledges it ---
+
+const ACK_KEY = "khepera-console-acknowledged";
+const acknowledged = new Set(JSON.parse(sessionStorage.getItem(ACK_KEY) || "[]"));
+
+function alertKey(f) { return `${f.id}|${f.time_s}|${alertText(f)}`; }
+function alertText(f) { return f.text || `${f.task} failed at ${f.robot}: ${f.reason}`; }
+function stamp(f) { return `[${Number(f.time_s).toFixed(1)} s]`; }
+
+function failureLine(f) {
+  // fillIfChanged compares texts: the list's entries are keyed by their words, so hand it a line per entry.
+  const li = html("li", undefined, `failure ${f.kind || "failed"}`);
+  li.appendChild(html("span", `${f.kind || "failed"} `, "kind"));
+  li.appendChild(document.createTextNode(`${stamp(f)} ${alertText(f)}`));
+  if (f.diagnosis) li.appendChild(html("span", `diagnosis: ${f.diagnosis}`, "diagnosis"));
+  return li;
+}
+
+function drawAlerts(failures) {
+  const box = document.getElementById("alerts");
+  const open = failures.filter(f => !acknowledged.has(alertKey(f)));
+  const keys = new Set(open.map(alertKey));
+  for (const li of [...box.children]) if (!keys.has(li.dataset.key)) li.remove();
+  const shown = new Set([...box.children].map(li => li.dataset.key));
+  for (const f of open) {
+    const key = alertKey(f);
+    if (shown.has(key)) continue;
+    const li = html("li", undefined, `alert ${f.kind || "failed"}`);
+    li.dataset.key = key;
+    li.dataset.kind = f.kind || "failed";
+    const text = `${stamp(f)} ${alertText(f)}`;
+    li.appendChild(html("span", text, "alert-text"));
+    const ack = html("button", "Acknowledge");
+    ack.type = "button";
+    ack.setAttribute("aria-label", `Acknowledge: ${alertText(f)}`);
+    ack.addEventListener("click", () => {
+      acknowledged.add(key);
+      sessionStorage.setItem(ACK_KEY, JSON.stringify([...acknowledged]));
+      li.remove();
+    });
+    li.appendChild(ack);
+    box.prepend(li);                           // the newest first
   }
 }
 
@@ -421,7 +448,6 @@ function apply(snap) {
   drawCards(snap.robots || {});
   drawLists(snap);
   drawMapText(snap);
-  firstFrame = false;
 }
 
 // --- the operator's requests ---------------------------------------------------------------------
