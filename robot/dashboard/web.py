@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import secrets
 from collections.abc import Awaitable, Callable, Iterable
 from importlib import resources
 from typing import Any
@@ -118,6 +119,7 @@ class DashboardServer:
         self.operators = operators
         self.hosts = HostNames(host, allow_hosts)
         self._runner: web.AppRunner | None = None
+        self.instance = secrets.token_hex(8)
         self._streams: set[asyncio.Queue[Snapshot]] = set()
         self._posts: dict[str, Callable[[dict[str, Any]], Awaitable[dict[str, Any]]]] = {
             "/api/dispatch": source.dispatch, "/api/cancel": source.cancel, "/api/beliefs": source.beliefs,
@@ -171,7 +173,8 @@ class DashboardServer:
 
     # --- the routes ------------------------------------------------------------------------
     async def _scene(self, _: web.Request) -> web.Response:
-        return _reply(200, self.source.scene())
+        # "instance": which server this is; a page that reconnects to another (a restart) reloads its scene.
+        return _reply(200, {**self.source.scene(), "instance": self.instance})
 
     async def _state(self, _: web.Request) -> web.Response:
         return _reply(200, self.source.snapshot())

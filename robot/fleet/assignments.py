@@ -76,6 +76,11 @@ class Assignments:
                         reason=reason, diagnosis=_diagnosis(answer))
             state.say(f"{task.id} failed at {record.id}: {reason}")
             state.dispatcher.failed(task.id)     # back to the contract net
+        elif (str(to_plain(answer.param("status") or "done")).lower() == "cancelled" and state.retiring
+              and not task.given and state.boxes.get(task.box) == task.target):
+            record.tasks_done += 1               # stopped at the run's end, its box already on its shelf
+            state.dispatcher.done(task.id)
+            state.say(f"{task.id} done by {record.id} ({task.box} on {task.target}; stopped as the run ended)")
         elif str(to_plain(answer.param("status") or "done")).lower() == "cancelled":
             state.say(f"{task.id} cancelled at {record.id}: "
                       f"{to_plain(answer.param('reason') or 'no reason given')}")

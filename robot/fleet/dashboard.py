@@ -42,20 +42,55 @@ def fleet_dashboard(address: str, warehouse: wm.WarehouseMap, announce: Callable
     ``announce`` gets the page's address (``http://HOST:PORT/``) once it listens; ``allow_hosts``: the
     names besides the address's that a ``Host`` header may give (``--dashboard-allow-host``).
     """
-    host, port = parse_dashboard_address(address)
+    console = FleetConsole(address, warehouse, announce, allow_hosts)
 
     async def dashboard(hub: FleetHub, coordinator: Coordinator) -> None:
-        source = FleetSource(hub, coordinator, warehouse)
-        server = DashboardServer(source, host, port, allow_hosts=allow_hosts)
-        announce(await server.start())
-        source.start()
         try:
-            await asyncio.Event().wait()      # serve until the run ends (it cancels its attachments)
+            await console.attach(hub, coordinator)
         finally:
-            await source.close()
-            await server.close()
+            await console.close()
 
     return dashboard
+
+
+class FleetConsole:
+    """fleet-demo's dashboard, which outlives the run: :meth:`attach` serves it beside the fleet (the
+    runner's attachment); when the run is over, :meth:`end` shows its result and the page stays up
+    until :meth:`close` (fleet-demo keeps serving until Ctrl-C, so the result can be read)."""
+
+    def __init__(self, address: str, warehouse: wm.WarehouseMap, announce: Callable[[str], None],
+                 allow_hosts: Sequence[str] = ()) -> None:
+        self.host, self.port = parse_dashboard_address(address)
+        self.map = warehouse
+        self.announce = announce
+        self.allow_hosts = allow_hosts
+        self.source: FleetSource | None = None
+        self.server: DashboardServer | None = None
+        self.url: str | None = None
+
+    async def attach(self, hub: FleetHub, coordinator: Coordinator) -> None:
+        """Serve until the run ends (it cancels its attachments); the server itself stays up."""
+        self.source = FleetSource(hub, coordinator, self.map)
+        self.server = DashboardServer(self.source, self.host, self.port, allow_hosts=self.allow_hosts)
+        self.url = await self.server.start()
+        self.announce(self.url)
+        self.source.start()
+        try:
+            await asyncio.Event().wait()
+        finally:
+            await self.source.stop()
+
+    def end(self, headline: str, summary: Sequence[str]) -> None:
+        """The run is over: every page shows ``headline`` and the summary, and its actions are disabled."""
+        if self.source is not None:
+            self.source.end(headline, summary)
+
+    async def close(self) -> None:
+        if self.source is not None:
+            await self.source.close()
+        if self.server is not None:
+            server, self.server = self.server, None
+            await server.close()
 
 
 class FleetSource(Pages):
@@ -68,15 +103,26 @@ class FleetSource(Pages):
         super().__init__(scene_of(warehouse, list(coordinator.robots)))
         self._pump: asyncio.Task[None] | None = None
         self._ids = itertools.count(1)
+        self.ended: dict[str, Any] | None = None
 
     def start(self) -> None:
         self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
 
-    async def close(self) -> None:
+    async def stop(self) -> None:
+        """Stop the pump (the run is over: nothing moves any more); the last picture stays."""
         if self._pump is not None:
-            self._pump.cancel()
+            pump, self._pump = self._pump, None
+            pump.cancel()
             with contextlib.suppress(asyncio.CancelledError):
-                await self._pump
+                await pump
+
+    async def close(self) -> None:
+        await self.stop()
+
+    def end(self, headline: str, summary: Sequence[str]) -> None:
+        """The run's result, on every page from now on; the operator's requests are refused."""
+        self.ended = {"text": headline, "summary": list(summary)}
+        self.publish(self.snapshot())
 
     async def _run(self) -> None:
         while True:
@@ -86,7 +132,14 @@ class FleetSource(Pages):
 
     # --- what the page reads -------------------------------------------------------------
     def snapshot(self) -> Snapshot:
-        return fleet_snapshot(self.hub.snapshot(), self.map)
+        snap = fleet_snapshot(self.hub.snapshot(), self.map)
+        if self.ended is not None:
+            snap["ended"] = self.ended
+        return snap
+
+    def _refuse_after_end(self) -> None:
+        if self.ended is not None:
+            raise DashboardError(f"expected a fleet at work, found the run over ({self.ended['text']})")
 
 
     # --- what the operator asks ----------------------------------------------------------
@@ -95,6 +148,7 @@ class FleetSource(Pages):
 
     async def dispatch(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1", "tasks": "(goto robot1 n03)\\n(goto robot1 n00)"}``: one job, via the coordinator."""
+        self._refuse_after_end()
         robot = _robot(ask)
         text = ask.get("tasks")
         if not isinstance(text, str) or not text.strip():
@@ -122,6 +176,7 @@ class FleetSource(Pages):
 
     async def cancel(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1", "id": "t3"}`` (or no id: the running job): ``REQUEST :action CANCEL``."""
+        self._refuse_after_end()
         robot = _robot(ask)
         ident = ask.get("id")
         params: dict[str, Any] = {}
@@ -135,6 +190,7 @@ class FleetSource(Pages):
 
     async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1"}``: ``QUERY :action BELIEFS``, its facts as text."""
+        self._refuse_after_end()
         robot = _robot(ask)
         out = await self._ask(robot, Message(Performative.QUERY, action="BELIEFS", id=self._id(), sender=_OPERATOR))
         facts = out.pop("final").param("facts")
@@ -191,7 +247,7 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
         elif box in carried:
             pose = poses[carried[box]]
             boxes[box] = {"x": pose["x"], "y": pose["y"], "place": None, "carried_by": carried[box]}
-    tasks = [{"id": tid, "robot": t.get("robot"), "state": t.get("state"), "what": _what(t)}
+    tasks = [{"id": tid, "robot": t.get("robot"), "state": _task_state(t, hub.get("boxes", {})), "what": _what(t)}
              for tid, t in co.get("tasks", {}).items()]
     reservations = co.get("reservations", {})
     return {
@@ -212,6 +268,14 @@ def _lost(rid: str, record: Mapping[str, Any], pose: Mapping[str, Any]) -> dict[
         "cancelled": status.get("cancelled", 0), "lost": True,
         "lost_note": record.get("lost_note") or f"{rid} lost at {record['lost_at_s']:.1f} s",
     }
+
+
+def _task_state(task: Mapping[str, Any], boxes: Mapping[str, Any]) -> str | None:
+    """The coordinator's state, but a box task whose box lies on its target is delivered, whatever its robot said."""
+    state = task.get("state")
+    if task.get("box") and not task.get("given") and boxes.get(task["box"]) == task.get("to"):
+        return "delivered"
+    return state
 
 
 def _what(task: Mapping[str, Any]) -> str:

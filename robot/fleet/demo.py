@@ -22,14 +22,19 @@ import asyncio
 import os
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..dashboard.web import DEFAULT_ADDRESS, parse_dashboard_address
 from ..errors import RobotError
 from ..world.server import DEFAULT_PERIOD_S
 from .coordinator import PLANNING_MODES
 from .runner import FleetConfig, FleetResult, run_fleet
+
+if TYPE_CHECKING:
+    from .dashboard import FleetConsole
 
 __all__ = ["main", "main_full", "build_parser", "parse_kill", "DEFAULT_PLANNING"]
 
@@ -120,21 +125,60 @@ def _config(args: argparse.Namespace, full: bool) -> FleetConfig:
                        dashboard=args.dashboard, operator=args.boxes == 0, **extra)
 
 
-async def _run(config: FleetConfig, allow_hosts: Sequence[str] = ()) -> FleetResult:
+async def _run(config: FleetConfig, allow_hosts: Sequence[str], report: Callable[[FleetResult], None],
+               name: str = "fleet-demo") -> FleetResult:
+    """Run the fleet, report its result, then (with a console) keep serving the page until Ctrl-C."""
     loop = asyncio.get_running_loop()
     task = asyncio.current_task()
     assert task is not None
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, task.cancel)
-    attach = None
-    if config.dashboard is not None:
-        import warehouse_maps as wm
+    console = _console(config, allow_hosts)
+    try:
+        result = await run_fleet(config, console.attach if console is not None else None)
+        report(result)
+        if console is not None and console.url is not None:
+            await serve_after_run(console, name, config, result)
+    finally:
+        if console is not None:
+            await console.close()
+    return result
 
-        from .dashboard import fleet_dashboard
 
-        attach = fleet_dashboard(config.dashboard, wm.load_map(config.map_name),
-                                 lambda url: print(f"dashboard on {url}", flush=True), allow_hosts)
-    return await run_fleet(config, attach)
+def _console(config: FleetConfig, allow_hosts: Sequence[str]) -> FleetConsole | None:
+    if config.dashboard is None:
+        return None
+    import warehouse_maps as wm
+
+    from .dashboard import FleetConsole
+
+    return FleetConsole(config.dashboard, wm.load_map(config.map_name),
+                        lambda url: print(f"dashboard on {url}", flush=True), allow_hosts)
+
+
+def run_ended(config: FleetConfig, result: FleetResult) -> str:
+    """``run ended: 6/6 boxes delivered in 231.7 s simulated`` (and why, when it gave up)."""
+    if config.boxes:
+        done = f"{len(result.delivered)}/{config.boxes} boxes delivered"
+    else:
+        done = "the scenario's tasks are done" if result.scenario_done else "the scenario's tasks are not all done"
+    why = f"; {result.failure}" if result.failure else ""
+    return f"run ended: {done} in {result.sim_time_s:.1f} s simulated{why}"
+
+
+async def serve_after_run(console: FleetConsole, name: str, config: FleetConfig, result: FleetResult) -> None:
+    """The run is over: the page shows its result and stays up until Ctrl-C or SIGTERM (said on stderr)."""
+    console.end(run_ended(config, result), summary_lines(name, config, result))
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    print(f"{name}: the run is over; the console stays on {console.url} until Ctrl-C", file=sys.stderr, flush=True)
+    try:
+        await stop.wait()
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
 
 
 def _main(argv: Sequence[str] | None, full: bool) -> int:
@@ -142,7 +186,7 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
     args = build_parser(full).parse_args(argv)
     try:
         config = _config(args, full)
-        result = asyncio.run(_run(config, args.dashboard_allow_host))
+        result = asyncio.run(_run(config, args.dashboard_allow_host, partial(_report, name, config), name))
     except asyncio.CancelledError:
         print(f"{name}: interrupted; every process of the fleet stopped", file=sys.stderr, flush=True)
         return 130
@@ -152,31 +196,56 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
     except Exception as exc:  # a bug of ours: one line for the user, every child already stopped
         print(f"{name}: internal error: {exc!r}; every process of the fleet stopped", file=sys.stderr)
         return 2
+    return 0 if result.ok else 1
+
+
+def summary_lines(name: str, config: FleetConfig, result: FleetResult) -> list[str]:
+    """What fleet-demo prints on stdout at the end (and its console shows): the run, memory, the figures."""
+    robots = f"{config.robots} robot{'s' * (config.robots != 1)}"
+    boxes = f"{config.boxes} box{'es' * (config.boxes != 1)}"
+    lines = [f"fleet: {robots}, {boxes} on {config.map_name}, {result.planning} planning, "
+             f"seed {config.seed}; {result.wall_time_s:.1f} s wall in all, {result.speed:.0f}x real time "
+             f"while the fleet worked"]
+    memory = memory_line(result)
+    if memory:
+        lines.append(memory)
+    lines += result.summary_lines()
+    if config.render is not None and config.render.exists():
+        lines.append(f"rendered {config.render}")
+    return lines
+
+
+def _report(name: str, config: FleetConfig, result: FleetResult) -> None:
+    """The summary on stdout, as soon as the run is over (before a console keeps serving)."""
     try:
         _print_summary(name, config, result)
     except BrokenPipeError:   # stdout closed early (`| head`): the run is over anyway, say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    return 0 if result.ok else 1
 
 
 def _print_summary(name: str, config: FleetConfig, result: FleetResult) -> None:
-    robots = f"{config.robots} robot{'s' * (config.robots != 1)}"
-    boxes = f"{config.boxes} box{'es' * (config.boxes != 1)}"
-    print(f"fleet: {robots}, {boxes} on {config.map_name}, {result.planning} planning, "
-          f"seed {config.seed}; {result.wall_time_s:.1f} s wall in all, {result.speed:.0f}x real time "
-          f"while the fleet worked", flush=True)
-    rss = [f"{rid} {line.peak_rss.split(' (')[0]}" for rid, line in result.robots.items() if line.peak_rss]
-    if rss:
-        cap = next(line.peak_rss for line in result.robots.values() if line.peak_rss).partition("(")[2].rstrip(")")
-        print(f"robots' peak RSS: {', '.join(rss)} ({cap} each)", flush=True)
-    for line in result.summary_lines():
+    for line in summary_lines(name, config, result):
         print(line, flush=True)
-    if config.render is not None and config.render.exists():
-        print(f"rendered {config.render}", flush=True)
     if not result.ok:
         print(f"{name}: FAILED: {result.failure or 'not every box was delivered'}", file=sys.stderr, flush=True)
         for line in result.events[-30:]:
             print(line, file=sys.stderr)
+
+
+def memory_line(result: FleetResult) -> str | None:
+    """``robots' peak RSS: robot1 41.0 MiB, robot2 none (killed), ...``: every robot, one that never said why."""
+    if not any(line.peak_rss for line in result.robots.values()):
+        return None
+    parts = []
+    for rid, line in result.robots.items():
+        if line.peak_rss:
+            parts.append(f"{rid} {line.peak_rss.split(' (')[0]}")
+        else:
+            why = ("killed" if line.killed_at_s is not None else "lost" if line.lost_at_s is not None
+                   else f"exit {line.exit_status}" if line.exit_status is not None else "still running")
+            parts.append(f"{rid} not reported ({why})")
+    cap = next(line.peak_rss for line in result.robots.values() if line.peak_rss).partition("(")[2].rstrip(")")
+    return f"robots' peak RSS: {', '.join(parts)} ({cap} each)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

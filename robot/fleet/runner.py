@@ -33,6 +33,7 @@ from typing import Any
 import warehouse_maps as wm
 from clamr import request
 
+from ..comms import Peer
 from ..cpl import fleet_speech as speech
 from ..cpl.fleet_layout import FleetLayout
 from ..errors import FleetError
@@ -450,13 +451,15 @@ class _Run:
         await self.done.wait()
 
     async def finish(self) -> None:
-        """The robots stop (SHUTDOWN), then the world gives its final figures and stops."""
+        """The robots stop what they do (STOP) and end (SHUTDOWN), then the world gives its final figures and stops.
+
+        SHUTDOWN alone lets a robot finish its current job first: one driving home after the last delivery
+        kept the run waiting; STOP ends that job at once, so every member exits promptly and says its
+        figures (its peak RSS among them).  ``_SHUTDOWN_WAIT_S`` only bounds a robot that never answers.
+        """
         self.coordinator.retire()
-        for record in self.coordinator.live():
-            assert record.peer is not None
-            with contextlib.suppress(Exception):
-                await record.peer.send(request("SHUTDOWN", id=self.coordinator.next_id(),
-                                               sender=speech.COORDINATOR, receiver=record.id))
+        live = self.coordinator.live()
+        await asyncio.gather(*(self._stop_member(record.id, record.peer) for record in live if record.peer))
         members = [c for name, c in self.children.items() if name in self.robots]
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(asyncio.gather(*(c.proc.wait() for c in members)), _SHUTDOWN_WAIT_S)
@@ -466,6 +469,15 @@ class _Run:
                 await self._writer.drain()
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self.final_seen.wait(), _SHUTDOWN_WAIT_S)
+
+    async def _stop_member(self, rid: str, peer: Peer) -> None:
+        """STOP (answered once the robot stands), then SHUTDOWN; a robot gone meanwhile is no matter."""
+        with contextlib.suppress(Exception):
+            await peer.request(request("STOP", id=self.coordinator.next_id(), sender=speech.COORDINATOR,
+                                       receiver=rid), _SHUTDOWN_WAIT_S)
+        with contextlib.suppress(Exception):
+            await peer.send(request("SHUTDOWN", id=self.coordinator.next_id(), sender=speech.COORDINATOR,
+                                    receiver=rid))
 
     def collect(self) -> None:
         """Fill the result in from the world's final figures and the coordinator's records."""

@@ -500,3 +500,56 @@ def test_the_single_robot_console_shows_a_failed_task_in_failures_and_on_the_ban
     finally:
         proc.terminate()
         proc.communicate(timeout=60)
+
+
+# ------------------------------------------------------------------ the end of a run, restarts (issue 26)
+
+def test_when_the_run_ends_the_page_says_so_disables_its_actions_and_fleet_demo_keeps_serving(
+        browser: Any) -> None:
+    import re
+
+    proc, url = _fleet("--robots", "2", "--boxes", "1")
+    try:
+        browser.get(url)
+        _wait(browser, "the run's end on the page", lambda d: d.find_element(By.ID, "run-end").is_displayed())
+        headline = browser.find_element(By.CSS_SELECTOR, "#run-end .run-end-text").text
+        assert re.fullmatch(r"run ended: 1/1 boxes delivered in \d+\.\d s simulated", headline), headline
+        summary = browser.find_element(By.CSS_SELECTOR, "#run-end pre").text
+        assert "boxes delivered: 1/1" in summary
+        assert re.search(r"robots' peak RSS: robot1 [\d.]+ MiB, robot2 [\d.]+ MiB", summary), summary
+        assert browser.find_element(By.ID, "link-state").text == "run ended"
+        assert all(not browser.find_element(By.ID, b).is_enabled() for b in ("op-dispatch", "op-cancel", "op-beliefs"))
+        assert _task_state(browser, "t1") == "delivered"
+        # The page stays up after the run: reloaded, it still shows the result, and fleet-demo still runs.
+        browser.refresh()
+        _wait(browser, "the result after a reload", lambda d: d.find_element(By.ID, "run-end").is_displayed())
+        assert proc.poll() is None
+    finally:
+        out, err = _interrupt(proc)
+    assert proc.returncode == 0, err[-3000:]
+    assert f"the run is over; the console stays on {url} until Ctrl-C" in err
+    assert out.startswith("fleet: 2 robots, 1 box on warehouse") and "boxes delivered: 1/1" in out
+    _wait(browser, "the page to see its server gone", lambda d: d.find_element(By.ID, "link-state").text
+          == "run ended; the console's server has stopped")
+
+
+def test_after_a_restart_on_the_same_port_the_page_reloads_the_scene(browser: Any) -> None:
+    first, url = _fleet("--robots", "3", "--boxes", "0")
+    try:
+        browser.get(url)
+        _wait(browser, "robot3 on the page", lambda d: d.find_elements(By.ID, "card-robot3"))
+    finally:
+        _interrupt(first)
+    port = url.rstrip("/").rpartition(":")[2]
+    _wait(browser, "the page to see its server gone",
+          lambda d: _js(d, "document.getElementById('link-state').textContent") == "reconnecting")
+    second, again = _fleet("--robots", "2", "--boxes", "0", "--dashboard", f"127.0.0.1:{port}")
+    try:
+        assert again == url
+        _wait(browser, "the new fleet's scene", lambda d: _js(   # one read: the page reloads under the test
+            d, "document.getElementById('link-state')?.textContent === 'live' && "
+               "!!document.getElementById('card-robot2') && !document.getElementById('card-robot3')"))
+        assert not browser.find_elements(By.ID, "robot-robot3")
+        assert [o.text for o in Select(browser.find_element(By.ID, "op-robot")).options] == ["robot1", "robot2"]
+    finally:
+        _interrupt(second)

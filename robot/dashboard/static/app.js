@@ -487,14 +487,51 @@ function wire() {
   wireMap();
 }
 
+// --- the end of a run, and a server that comes back -------------------------------------------------
+
+let ended = null;         // the run's result, once the server says the run is over
+
+function showEnded(end) {
+  if (ended && ended.text === end.text) return;
+  ended = end;
+  const box = document.getElementById("run-end");
+  box.replaceChildren(html("span", end.text, "run-end-text"));
+  if (end.summary && end.summary.length) box.appendChild(html("pre", end.summary.join("\n")));
+  box.hidden = false;
+  for (const id of ["op-dispatch", "op-cancel", "op-beliefs"]) {
+    const button = document.getElementById(id);
+    button.disabled = true;
+    button.title = "the run is over";
+  }
+  document.getElementById("link-state").textContent = "run ended";
+}
+
 async function main() {
   wire();
-  drawScene(await (await fetch("/api/scene")).json());
+  const first = await (await fetch("/api/scene")).json();
+  drawScene(first);
   const events = new EventSource("/events");
   const state = document.getElementById("link-state");
-  events.onopen = () => { state.textContent = "live"; };
-  events.onerror = () => { state.textContent = "reconnecting"; };
-  events.onmessage = (e) => apply(JSON.parse(e.data));
+  let broken = false;
+  events.onopen = async () => {
+    if (broken) {                          // back after a break: the same server, or another one (a restart)?
+      broken = false;
+      try {
+        const now = await (await fetch("/api/scene")).json();
+        if (now.instance !== first.instance) { location.reload(); return; }
+      } catch (err) { /* gone again: the next open tells */ }
+    }
+    state.textContent = ended ? "run ended" : "live";
+  };
+  events.onerror = () => {
+    broken = true;
+    state.textContent = ended ? "run ended; the console's server has stopped" : "reconnecting";
+  };
+  events.onmessage = (e) => {
+    const snap = JSON.parse(e.data);
+    apply(snap);
+    if (snap.ended) showEnded(snap.ended);
+  };
 }
 
 main();
