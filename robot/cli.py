@@ -135,7 +135,8 @@ def _main(argv: Sequence[str] | None) -> int:
         from .dashboard.child import start_dashboard
 
         try:
-            args.dashboard_pipe = start_dashboard(args).stdin
+            args.dashboard_child = start_dashboard(args)
+            args.dashboard_pipe = args.dashboard_child.stdin
         except RobotError as exc:
             print(f"robot: error: {exc}", file=sys.stderr)
             return 2
@@ -150,7 +151,7 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
     try:
-        return run_process(args, cap)
+        return _after_run(args, run_process(args, cap))
     except (MemoryError, ImportError) as exc:
         if isinstance(exc, ImportError) and not out_of_address_space(exc):
             print(f"robot: error: cannot load {exc.name or 'a module'}: {exc} (reinstall: pip install -e .)",
@@ -162,6 +163,16 @@ def _main(argv: Sequence[str] | None) -> int:
     except RobotError as exc:
         print(f"robot: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _after_run(args: argparse.Namespace, code: int) -> int:
+    """With --dashboard, its page stays up after the run until Ctrl-C (robot.dashboard.child.keep_serving)."""
+    child = getattr(args, "dashboard_child", None)
+    if child is None:
+        return code
+    from .dashboard.child import keep_serving
+
+    return keep_serving(child, code, getattr(args, "dashboard_url", None))
 
 
 def _picture_bytes(map_name: str) -> int:

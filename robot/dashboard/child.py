@@ -16,13 +16,17 @@ over TLS (docs/security.md, "The operator's dashboard").
 from __future__ import annotations
 
 import argparse
+import signal
 import subprocess
 import sys
 
 from ..errors import DashboardError
 from .web import parse_dashboard_address
 
-__all__ = ["start_dashboard"]
+__all__ = ["start_dashboard", "keep_serving"]
+
+#: Exit statuses of a robot stopped by a signal (Ctrl-C, SIGTERM): its dashboard ends with it.
+_INTERRUPTED = (130, 143)
 
 
 def start_dashboard(args: argparse.Namespace) -> subprocess.Popen[bytes]:
@@ -31,7 +35,7 @@ def start_dashboard(args: argparse.Namespace) -> subprocess.Popen[bytes]:
     if not args.listen:
         args.listen = "127.0.0.1:0"
     command = [sys.executable, "-m", "robot.dashboard.robot", "--address", args.dashboard, "--map", args.map,
-               "--robot-id", args.robot_id]
+               "--robot-id", args.robot_id, "--keep-serving"]
     for option in ("token_file", "dashboard_token_file", "tls_ca", "tls_cert", "tls_key"):
         if getattr(args, option, None) is not None:
             command += [f"--{option.replace('_', '-')}", str(getattr(args, option))]
@@ -48,4 +52,36 @@ def start_dashboard(args: argparse.Namespace) -> subprocess.Popen[bytes]:
         err = proc.stderr.read().decode("utf-8", "replace").strip().splitlines()
         raise DashboardError(err[-1] if err else f"expected the dashboard to start, found {line!r}")
     print(line, flush=True)
+    args.dashboard_url = line.split()[-1]
     return proc
+
+
+def keep_serving(proc: subprocess.Popen[bytes] | None, code: int, url: str | None = None) -> int:
+    """After the robot's run: its page shows the result and stays up until Ctrl-C (or SIGTERM); ``code`` then.
+
+    The robot has closed the pipe, which tells the dashboard the run is over.  A robot interrupted
+    (``code`` 130 or 143) stops its dashboard at once instead.
+    """
+    if proc is None:
+        return code
+    if code in _INTERRUPTED:
+        _stop(proc)
+        return code
+    print(f"robot: the run is over; the console stays on {url or 'its address'} until Ctrl-C",
+          file=sys.stderr, flush=True)
+    try:
+        proc.wait()
+    except KeyboardInterrupt:
+        _stop(proc)
+    return code
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> None:
+    """Ask the dashboard to stop (SIGINT), and wait for it; a dashboard that does not stop is killed."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

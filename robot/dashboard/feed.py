@@ -53,6 +53,8 @@ class StateFeed:
         self._task: asyncio.Task[None] | None = None
         self.dropped = 0
         self._failure_ids = itertools.count(1)
+        #: Every job's end seen, whoever sent it (a --task, a peer's REQUEST): the page's end-of-run count.
+        self.jobs = {"done": 0, "failed": 0, "cancelled": 0}
 
     # --- what the job runner says ------------------------------------------------------
     def on_event(self, event: JobEvent) -> None:
@@ -65,6 +67,8 @@ class StateFeed:
             self._pob = event.text
         elif event.kind == "done" and isinstance(event.data, JobReport):
             report = event.data
+            outcome = "cancelled" if report.cancelled else "done" if report.ok else "failed"
+            self.jobs[outcome] += 1
             if not report.ok and not report.cancelled and report.failure:
                 task = " ".join(format_atom(t).lower() for t in report.tasks)
                 self._failures.append({"id": f"job-{next(self._failure_ids)}",
@@ -89,6 +93,7 @@ class StateFeed:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await self._task
+            self._write({"type": "state", **self.state()})      # the last picture: the run as it ended
         with contextlib.suppress(OSError):
             self._pipe.close()
 
@@ -124,6 +129,7 @@ class StateFeed:
             "reserved": {},
             "messages": [r.text for r in list(agent.log.records)[-20:]],
             "failures": list(self._failures),
+            "jobs": dict(self.jobs),
         }
 
     def _write(self, frame: dict[str, Any]) -> bool:

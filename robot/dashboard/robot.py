@@ -22,6 +22,7 @@ import asyncio
 import contextlib
 import itertools
 import json
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -63,6 +64,7 @@ class RobotSource(Pages):
         self._events: list[str] = []
         #: What the operator must see, beside the robot's own failures: the page's jobs that failed, refusals.
         self._alerts: list[dict[str, Any]] = []
+        self.ended: dict[str, Any] | None = None
         self._ids = itertools.count(1)
         self._client: ClamrClient | None = None
         self._running: set[asyncio.Task[None]] = set()
@@ -86,14 +88,30 @@ class RobotSource(Pages):
 
     # --- what the page reads -------------------------------------------------------------
     def snapshot(self) -> Snapshot:
-        out = {k: v for k, v in self.latest.items() if k != "type"}
+        out = {k: v for k, v in self.latest.items() if k not in ("type", "jobs")}
         out["tasks"] = [{"id": tid, **t} for tid, t in self.tasks.items()]
         out["events"] = list(self._events[-20:])
         out.setdefault("waits", {})
+        if self.ended is not None:
+            out["ended"] = self.ended
         own = list(out.get("failures") or [])
         reasons = {f.get("reason") for f in own}
         out["failures"] = own + [a for a in self._alerts[-20:] if not a.get("reason") or a["reason"] not in reasons]
         return out
+
+    def end(self) -> None:
+        """The robot has ended: the page says what it did, and its actions are refused from now on."""
+        counts = self.latest.get("jobs") or {}
+        done, failed, cancelled = (int(counts.get(k) or 0) for k in ("done", "failed", "cancelled"))
+        jobs = done + failed + cancelled
+        self.ended = {"text": f"run ended: {self.robot} did {jobs} job{'s' * (jobs != 1)} ({done} done, {failed} "
+                              f"failed, {cancelled} cancelled) in {float(self.latest.get('time_s', 0.0)):.1f} s "
+                              f"simulated", "summary": list(self._events[-20:])}
+        self.publish(self.snapshot())
+
+    def _refuse_after_end(self) -> None:
+        if self.ended is not None:
+            raise DashboardError(f"expected {self.robot} at work, found its run over ({self.ended['text']})")
 
     def _alert(self, kind: str, text: str, **more: Any) -> None:
         time_s = self.latest.get("time_s", 0.0)
@@ -128,6 +146,7 @@ class RobotSource(Pages):
 
     async def dispatch(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``REQUEST :action TASK`` with the page's tasks as one job; answered in the task list when it ends."""
+        self._refuse_after_end()
         self._check_robot(ask)
         text = ask.get("tasks")
         if not isinstance(text, str) or not text.strip():
@@ -169,6 +188,7 @@ class RobotSource(Pages):
         self._events.append(f"{ident} {state}" + (f": {to_plain(reason)}" if reason is not None else ""))
 
     async def cancel(self, ask: dict[str, Any]) -> dict[str, Any]:
+        self._refuse_after_end()
         self._check_robot(ask)
         ident = ask.get("id")
         params: dict[str, Any] | None = None
@@ -181,6 +201,7 @@ class RobotSource(Pages):
         return await self._ask(message)
 
     async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
+        self._refuse_after_end()
         self._check_robot(ask)
         out = await self._ask(Message(Performative.QUERY, action="BELIEFS", id=f"op-{next(self._ids)}",
                                       sender=_OPERATOR))
@@ -238,10 +259,36 @@ async def serve(args: argparse.Namespace) -> int:
     try:
         while line := await reader.readline():      # until the robot closes the pipe
             source.on_line(line)
+        if args.keep_serving:
+            await serve_after_run(source)
     finally:
         await source.close()
         await server.close()
     return 0
+
+
+async def serve_after_run(source: RobotSource) -> None:
+    """The robot's run is over: the page shows so and stays up until SIGINT or SIGTERM."""
+    source.end()
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    try:
+        await stop.wait()
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+
+
+def _die_with_parent() -> None:
+    """Ask Linux for SIGTERM when the robot that started this process dies (PR_SET_PDEATHSIG); elsewhere, nothing."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -253,6 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_security_options(p)
     p.add_argument("--dashboard-token-file", type=Path, default=None, metavar="FILE",
                    help="the operators' tokens ('NAME TOKEN' lines); default: the robot's own, --token-file's")
+    p.add_argument("--keep-serving", action="store_true",
+                   help="when the robot closes the pipe, keep serving the page (its result) until SIGINT or SIGTERM")
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="a name besides the address's that the Host header may give (repeatable)")
     return p
@@ -260,6 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    _die_with_parent()
     try:
         return asyncio.run(serve(args))
     except (DashboardError, wm.MapError) as exc:

@@ -553,3 +553,33 @@ def test_after_a_restart_on_the_same_port_the_page_reloads_the_scene(browser: An
         assert [o.text for o in Select(browser.find_element(By.ID, "op-robot")).options] == ["robot1", "robot2"]
     finally:
         _interrupt(second)
+
+
+def test_the_robots_console_stays_up_after_its_run_and_says_how_it_ended(browser: Any) -> None:
+    import re
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--onboard-fallback", "--task",
+         "(unload robot1 block1 node11)", "--view", "plain", "--realtime", "4", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        url = line.split()[-1]
+        browser.get(url)
+        _wait(browser, "the run's end on the page", lambda d: _js(
+            d, "!document.getElementById('run-end').hidden"))
+        headline = browser.find_element(By.CSS_SELECTOR, "#run-end .run-end-text").text
+        assert re.fullmatch(r"run ended: robot1 did 1 job \(1 done, 0 failed, 0 cancelled\) in \d+\.\d s simulated",
+                            headline), headline
+        assert browser.find_element(By.ID, "link-state").text == "run ended"
+        assert not browser.find_element(By.ID, "op-dispatch").is_enabled()
+        assert proc.poll() is None                   # the robot's run is over, its page is not
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err[-3000:]
+    assert "Traceback" not in err
+    assert f"robot: the run is over; the console stays on {url} until Ctrl-C" in err
+    assert "robot: 1 job, 0 failed" in out
