@@ -173,6 +173,23 @@ class FleetSource(Pages):
                                      f"found {what}")
             if len(task) < 2 or task[1] != robot.upper():
                 raise DashboardError(f"expected a task for {robot} (its first argument), found {what}")
+            for argument in task[2:]:
+                self._check_argument(argument.lower(), what)
+
+    def _check_argument(self, name: str, what: str) -> None:
+        """A task's argument must be something of this fleet: a node of the map, a box, a robot."""
+        nodes = {n.lower(): n for n in self.map.nodes}
+        boxes = {b.lower() for b in self.hub.boxes} | {b.lower() for b, _place in self.coordinator.state.manifest}
+        robots = {r.lower() for r in self.coordinator.robots}
+        if name in nodes or name in boxes or name in robots:
+            return
+        looks_like = "box" if name.startswith(("box", "block")) else "node"
+        if looks_like == "box":
+            known = ", ".join(sorted(boxes)) or "none on the floor now"
+            raise DashboardError(f"expected a box of the fleet ({known}), found {name} in {what}")
+        ids = sorted(nodes)
+        raise DashboardError(f"expected a node of the map {self.map.name} ({ids[0]} ... {ids[-1]}, "
+                             f"{len(ids)} nodes), found {name} in {what}")
 
     async def cancel(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1", "id": "t3"}`` (or no id: the running job): ``REQUEST :action CANCEL``."""
@@ -183,9 +200,13 @@ class FleetSource(Pages):
         if ident not in (None, ""):
             if not isinstance(ident, str) or not ident.replace("-", "").isalnum():
                 raise DashboardError(f"expected a job or task id such as t3, found {ident!r:.40}")
+            tasks = self.coordinator.state.dispatcher.tasks
+            if ident.lower() not in tasks and ident[:1].lower() == "t" and ident[1:].isdigit():
+                known = ", ".join(tasks) or "none yet"
+                raise DashboardError(f"expected a task of the fleet ({known}), found {ident}")
             params["id"] = Symbol(ident)
         out = await self._ask(robot, request("CANCEL", params or None, id=self._id(), sender=_OPERATOR))
-        del out["final"]
+        out["words"] = _cancel_in_words(robot, ident or "the running job", out.pop("final"))
         return out
 
     async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
@@ -207,6 +228,14 @@ class FleetSource(Pages):
             raise DashboardError(f"{robot}: {to_plain(final.param('reason') or 'refused')}")
         return {"robot": robot, "sent": encode_text(message), "replies": [encode_text(r) for r in replies],
                 "final": final}
+
+
+def _cancel_in_words(robot: str, what: str, final: Message) -> str:
+    """The CANCEL's answer for a person: ``robot2 cancelled t2``."""
+    status = str(to_plain(final.param("status") or "done")).lower()
+    if status == "done":
+        return f"{robot} cancelled {what}"
+    return f"{robot} answered the cancel of {what}: {status}"
 
 
 def _robot(ask: Mapping[str, Any]) -> str:
@@ -234,6 +263,7 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
             "at": status.get("at"), "task": record.get("task"), "plan": status.get("plan") or [],
             "step": status.get("step", 0), "steps": status.get("steps", 0),
             "doing": f"({' '.join(doing)})" if doing else None, "pob": status.get("pob"),
+            "heading_to": _heading_to(doing),
             "queue": status.get("queue") or [], "waiting": status.get("waiting"),
             "done": record.get("tasks_done", 0), "failed": status.get("failed", 0),
             "cancelled": status.get("cancelled", 0), "lost": record.get("lost_at_s") is not None,
@@ -256,6 +286,13 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
         "tasks": tasks, "messages": hub.get("messages", []), "events": hub.get("events", []),
         "failures": co.get("failures", []), "contacts": hub.get("contacts", 0),
     }
+
+
+def _heading_to(doing: Sequence[str] | None) -> str | None:
+    """The node a robot's current move goes to: ``(!move robot1 n00 n01)`` -> ``n01``; None when not moving."""
+    if doing and len(doing) == 4 and str(doing[0]).lower() == "!move":
+        return str(doing[3]).lower()
+    return None
 
 
 def _lost(rid: str, record: Mapping[str, Any], pose: Mapping[str, Any]) -> dict[str, Any]:

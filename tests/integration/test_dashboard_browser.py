@@ -466,7 +466,7 @@ def test_a_lost_robot_a_failed_task_and_a_refused_dispatch_raise_alerts_kept_unt
         _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)")
         _wait(browser, "the refusal on the banner", lambda d: _alert(d, "refused", "dispatch to robot2 refused"))
         assert "gone" in (_alert(browser, "refused", "dispatch to robot2 refused") or "")
-        _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n99)")
+        _operate(browser, "robot1", "op-dispatch", tasks="(!putdown robot1 robot2 n00)")   # it holds nothing: no plan
         _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", "t1 failed at robot1"))
         _wait(browser, "t1 failed in the task list", lambda d: _task_state(d, "t1") == "failed")
 
@@ -583,3 +583,28 @@ def test_the_robots_console_stays_up_after_its_run_and_says_how_it_ended(browser
     assert "Traceback" not in err
     assert f"robot: the run is over; the console stays on {url} until Ctrl-C" in err
     assert "robot: 1 job, 0 failed" in out
+
+
+# ------------------------------------------------------------------ truthful state (issue 26)
+
+def test_a_dispatch_naming_what_the_fleet_lacks_is_refused_at_once_and_a_cancel_answers_in_words(
+        fleet_url: str, browser: Any) -> None:
+    browser.get(fleet_url)
+    _wait(browser, "both robots on the page", _both_robots_shown)
+    _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n99)")
+    _wait(browser, "the refusal", lambda d: _result(d).startswith("Refused: "))
+    assert "expected a node of the map warehouse (n00 ... n66, 28 nodes), found n99" in _result(browser)
+    assert _alert(browser, "refused", "dispatch to robot1 refused: expected a node of the map") is not None
+    _operate(browser, "robot1", "op-dispatch", tasks="(deliver robot1 box7 n06 n40)")
+    _wait(browser, "the box's refusal", lambda d: "expected a box of the fleet (none on the floor now), found box7"
+          in _result(d))
+    _operate(browser, "robot1", "op-cancel", ident="t9")
+    _wait(browser, "the cancel's refusal", lambda d: "expected a task of the fleet (none yet), found t9" in _result(d))
+    assert _fleet_state(fleet_url)["tasks"] == []                 # nothing was sent to any robot
+    # A moving robot's card says where it leaves from and where it goes; a cancel is answered in words.
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)")
+    _wait(browser, "robot2 leaving a node for the next", lambda d: _js(
+        d, "document.querySelector('#card-robot2 dd.at').textContent").startswith("leaving n6"))
+    _operate(browser, "robot2", "op-cancel", ident="t1")
+    _wait(browser, "the cancel in words", lambda d: _result(d).startswith("robot2 cancelled t1"))
+    _wait(browser, "t1 cancelled", lambda d: _task_state(d, "t1") == "cancelled")

@@ -305,7 +305,8 @@ function drawMapText(snap) {
   const lines = [];
   for (const [rid, r] of Object.entries(snap.robots || {})) {
     const held = (snap.reserved || {})[rid] || [];
-    lines.push(`${rid}: at ${r.at || "?"}, ${robotStatus(r)}${r.holding ? ", holding " + r.holding : ""}` +
+    const where = r.heading_to && r.heading_to !== r.at ? `leaving ${r.at || "?"} for ${r.heading_to}` : `at ${r.at || "?"}`;
+    lines.push(`${rid}: ${where}, ${robotStatus(r)}${r.holding ? ", holding " + r.holding : ""}` +
                (held.length ? `; holds ${held.join(", ")}` : ""));
   }
   for (const [id, b] of Object.entries(snap.boxes || {})) {
@@ -357,7 +358,8 @@ function drawCards(robots) {
     const set = (cls, text) => { c.querySelector(`dd.${cls}`).textContent = text; };
     c.classList.toggle("lost", !!r.lost);
     set("status", robotStatus(r));
-    set("at", `${r.at || "?"}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (where it stopped)" : ""}`);
+    const where = r.heading_to && r.heading_to !== r.at ? `leaving ${r.at || "?"} for ${r.heading_to}` : (r.at || "?");
+    set("at", `${where}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (where it stopped)" : ""}`);
     set("task", r.task || "-");
     set("step", r.steps ? `${r.step}/${r.steps} ${r.doing || ""}` : "-");
     set("pob", r.pob || "-");
@@ -465,7 +467,8 @@ async function operator(path, body) {
     if (!reply.ok) throw new Error(answer.error || reply.statusText);
     out.textContent = answer.facts ? answer.facts.join("\n")
       : answer.task ? `${answer.task} sent to ${answer.robot}`
-      : (answer.replies || []).join("\n");
+      : [answer.words, answer.replies && answer.replies.length ? "CLAMR:\n" + answer.replies.join("\n") : ""]
+          .filter(Boolean).join("\n\n");
     out.dataset.outcome = "ok";
   } catch (err) {
     out.className = "error";
