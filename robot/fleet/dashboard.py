@@ -30,6 +30,8 @@ __all__ = ["FleetSource", "FRAME_S", "fleet_snapshot", "fleet_dashboard"]
 
 #: Wall seconds between two snapshots sent to the pages.
 FRAME_S = 0.1
+#: The states a task ends in.
+_ENDED = ("done", "delivered", "failed", "cancelled", "abandoned")
 _OPERATOR = "operator"
 #: The planning domain of a fleet's robots (robot.fleet.member's default).
 FLEET_DOMAIN = "fleet"
@@ -104,6 +106,9 @@ class FleetSource(Pages):
         self._pump: asyncio.Task[None] | None = None
         self._ids = itertools.count(1)
         self.ended: dict[str, Any] | None = None
+        #: Each task's times (created, started, ended; simulated seconds) and when each one was delivered.
+        self.history: dict[str, dict[str, float | None]] = {}
+        self.deliveries: list[float] = []
 
     def start(self) -> None:
         self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
@@ -127,15 +132,40 @@ class FleetSource(Pages):
     async def _run(self) -> None:
         while True:
             await asyncio.sleep(FRAME_S)    # the pages' frame rate, not a wait for anything
+            snap = self.snapshot()          # taken whether watched or not: the history keeps each task's times
             if self.watched:
-                self.publish(self.snapshot())
+                self.publish(snap)
 
     # --- what the page reads -------------------------------------------------------------
     def snapshot(self) -> Snapshot:
         snap = fleet_snapshot(self.hub.snapshot(), self.map)
+        self._track(snap)
+        snap["figures"] = self._figures(snap)
         if self.ended is not None:
             snap["ended"] = self.ended
         return snap
+
+    def _track(self, snap: Snapshot) -> None:
+        """Each task's times, as first seen in each state (simulated seconds), onto the snapshot's tasks."""
+        now = float(snap.get("time_s") or 0.0)
+        for task in snap["tasks"]:
+            seen = self.history.setdefault(task["id"], {"created_s": now, "started_s": None, "ended_s": None})
+            state = task.get("state")
+            if state in ("awarded", "in progress") and seen["started_s"] is None:
+                seen["started_s"] = now
+            if state in _ENDED and seen["ended_s"] is None:
+                seen["ended_s"] = now
+                if seen["started_s"] is None:
+                    seen["started_s"] = seen["created_s"]
+                if state in ("done", "delivered"):
+                    self.deliveries.append(now)
+            task.update(seen)
+
+    def _figures(self, snap: Snapshot) -> dict[str, Any]:
+        boxes = len(self.coordinator.state.manifest)
+        delivered = sum(1 for t in snap["tasks"] if t.get("state") == "delivered")
+        return {"boxes": boxes, "delivered": delivered, "deliveries": list(self.deliveries),
+                "contacts": snap.get("contacts", 0), "deadlocks": self.coordinator.state.table.deadlocks}
 
     def _refuse_after_end(self) -> None:
         if self.ended is not None:

@@ -520,6 +520,19 @@ def test_when_the_run_ends_the_page_says_so_disables_its_actions_and_fleet_demo_
         assert browser.find_element(By.ID, "link-state").text == "run ended"
         assert all(not browser.find_element(By.ID, b).is_enabled() for b in ("op-dispatch", "op-cancel", "op-beliefs"))
         assert _task_state(browser, "t1") == "delivered"
+        # The shift's figures: the delivered count, the throughput drawn, the history to export with its times.
+        assert browser.find_element(By.ID, "delivered").text == "1/1"
+        assert re.match(r"delivered 1/1 · \d+\.\d\d per simulated minute · contacts \d+ · deadlocks 0",
+                        browser.find_element(By.ID, "shift-figures").text)
+        assert len(_js(browser, "document.getElementById('throughput-line').getAttribute('points')").split()) == 4
+        from urllib.parse import unquote
+        csv = unquote(_js(browser, "document.getElementById('export-csv').href").partition(",")[2]).splitlines()
+        assert csv[0] == "id,robot,state,what,created_s,started_s,ended_s" and len(csv) == 2, csv
+        row = csv[1].split(",")
+        assert row[0] == "t1" and row[2] == "delivered" and float(row[4]) <= float(row[5]) <= float(row[6])
+        history = json.loads(unquote(_js(browser, "document.getElementById('export-json').href").partition(",")[2]))
+        assert [(h["id"], h["state"]) for h in history] == [("t1", "delivered")]
+        assert history[0]["ended_s"] == float(row[6])
         # The page stays up after the run: reloaded, it still shows the result, and fleet-demo still runs.
         browser.refresh()
         _wait(browser, "the result after a reload", lambda d: d.find_element(By.ID, "run-end").is_displayed())

@@ -386,13 +386,64 @@ function drawLists(snap) {
   body.replaceChildren(...snap.tasks.slice().reverse().map(t => {
     const tr = html("tr", undefined, t.state);
     tr.id = `task-${t.id}`;
-    for (const v of [t.id, t.robot || "-", t.state, t.what]) tr.appendChild(html("td", v));
+    const time = (v) => (v === null || v === undefined ? "-" : Number(v).toFixed(1));
+    for (const v of [t.id, t.robot || "-", t.state, time(t.started_s), time(t.ended_s), t.what]) {
+      tr.appendChild(html("td", v));
+    }
     return tr;
   }));
+  drawShift(snap);
   fillIfChanged("failures", (snap.failures || []).slice().reverse().map(failureLine), t => t);
   drawAlerts(snap.failures || []);
   fillList("messages", snap.messages.slice().reverse(), m => html("li", m));
   fillList("events", snap.events.slice().reverse(), e => html("li", e));
+}
+
+// --- shift figures: the delivered count, throughput over time, the task history to take away ---------------
+
+function drawShift(snap) {
+  const f = snap.figures;
+  if (!f) { document.getElementById("shift").hidden = true; return; }
+  const done = (snap.tasks || []).filter(t => t.state === "done" || t.state === "delivered").length;
+  const figure = document.getElementById("delivered-figure");
+  figure.hidden = !f.boxes;
+  document.getElementById("delivered").textContent = `${f.delivered}/${f.boxes}`;
+  const minutes = snap.time_s / 60;
+  const rate = minutes > 0 ? (f.deliveries.length / minutes).toFixed(2) : "0.00";
+  document.getElementById("shift-figures").textContent =
+    (f.boxes ? `delivered ${f.delivered}/${f.boxes}` : `tasks done ${done}`) +
+    ` · ${rate} per simulated minute · contacts ${f.contacts} · deadlocks ${f.deadlocks}`;
+  drawThroughput(f.deliveries, snap.time_s);
+  const rows = (snap.tasks || []).map(t => ({id: t.id, robot: t.robot || "", state: t.state, what: t.what,
+    created_s: t.created_s ?? null, started_s: t.started_s ?? null, ended_s: t.ended_s ?? null}));
+  const cols = ["id", "robot", "state", "what", "created_s", "started_s", "ended_s"];
+  const cell = (v) => { const text = v === null ? "" : String(v); return /[",\n]/.test(text) ? `"${text.replace(/"/g, '""')}"` : text; };
+  const csv = [cols.join(","), ...rows.map(r => cols.map(c => cell(r[c])).join(","))].join("\n") + "\n";
+  document.getElementById("export-csv").href = "data:text/csv;charset=utf-8," + encodeURIComponent(csv);
+  document.getElementById("export-json").href = "data:application/json;charset=utf-8," +
+    encodeURIComponent(JSON.stringify(rows, null, 1));
+}
+
+function drawThroughput(deliveries, now) {
+  // Boxes delivered so far against simulated time: a step line, its slope the throughput.
+  const svg = document.getElementById("throughput");
+  const key = `${deliveries.length}|${Math.floor(now / 5)}`;
+  if (svg.dataset.key === key) return;
+  svg.dataset.key = key;
+  for (const node of [...svg.children]) if (node.tagName !== "title") node.remove();
+  const W = 300, H = 120, L = 28, B = 18, T = 6, R = 6;
+  const span = Math.max(now, 1), top = Math.max(deliveries.length, 1);
+  const x = (t) => L + (W - L - R) * t / span, y = (n) => H - B - (H - B - T) * n / top;
+  el("line", {class: "axis", x1: L, y1: H - B, x2: W - R, y2: H - B}, svg);
+  el("line", {class: "axis", x1: L, y1: T, x2: L, y2: H - B}, svg);
+  let points = `${x(0)},${y(0)}`;
+  deliveries.forEach((t, i) => { points += ` ${x(t)},${y(i)} ${x(t)},${y(i + 1)}`; });
+  points += ` ${x(now)},${y(deliveries.length)}`;
+  el("polyline", {class: "line", points, id: "throughput-line"}, svg);
+  el("text", {x: 2, y: T + 8}, svg).textContent = String(top);
+  el("text", {x: 2, y: H - B}, svg).textContent = "0";
+  el("text", {x: W - R, y: H - 4, "text-anchor": "end"}, svg).textContent = `${now.toFixed(0)} s simulated`;
+  el("text", {x: L + 4, y: H - 4}, svg).textContent = "boxes delivered";
 }
 
 // --- alerts: each failure, lost robot or refusal stays on the banner until the operator acknowledges it ---
