@@ -143,12 +143,7 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
           lambda d: d.find_elements(By.CSS_SELECTOR, "#card-robot2 ol.plan li.current"))
     assert browser.find_element(By.ID, "track-n65~n66").get_attribute("data-by") == "robot2"   # reserved ahead
     assert "t2" in browser.find_element(By.CSS_SELECTOR, "#card-robot2 dd.task").text
-    shot = tmp_path / "dashboard.png"
-    browser.save_screenshot(str(shot))
-    if os.environ.get("DASHBOARD_SCREENSHOT"):
-        shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
-    assert shot.stat().st_size > 10_000
-
+    # Cancelled at once, from these reads: the screenshot comes after it, so that robot2 cannot reach n66 first.
     _operate(browser, "robot2", "op-cancel", ident="t2")
     _wait(browser, "the CANCEL's answer", lambda d: ":action CANCEL :params (:status done" in _result(d))
     _wait(browser, "t2 cancelled", lambda d: _task_state(d, "t2") == "cancelled")
@@ -160,6 +155,11 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
     assert _robot_y(browser, "robot2") < 3.0 - 0.1
     held = [e.get_attribute("id") for e in browser.find_elements(By.CSS_SELECTOR, ".node.reserved[data-by='robot2']")]
     assert len(held) == 1, held
+    shot = tmp_path / "dashboard.png"
+    browser.save_screenshot(str(shot))
+    if os.environ.get("DASHBOARD_SCREENSHOT"):
+        shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
+    assert shot.stat().st_size > 10_000
 
     # Beliefs, and a refusal shown on the page rather than a broken one.
     _operate(browser, "robot1", "op-beliefs")
@@ -522,7 +522,7 @@ def test_when_the_run_ends_the_page_says_so_disables_its_actions_and_fleet_demo_
         assert _task_state(browser, "t1") == "delivered"
         # The shift's figures: the delivered count, the throughput drawn, the history to export with its times.
         assert browser.find_element(By.ID, "delivered").text == "1/1"
-        assert re.match(r"delivered 1/1 · \d+\.\d\d per simulated minute · contacts \d+ · deadlocks 0",
+        assert re.match(r"delivered 1/1 · \d+\.\d\d boxes per simulated minute · contacts \d+ · deadlocks 0",
                         browser.find_element(By.ID, "shift-figures").text)
         assert len(_js(browser, "document.getElementById('throughput-line').getAttribute('points')").split()) == 4
         from urllib.parse import unquote

@@ -412,7 +412,7 @@ function drawShift(snap) {
   const rate = minutes > 0 ? (f.deliveries.length / minutes).toFixed(2) : "0.00";
   document.getElementById("shift-figures").textContent =
     (f.boxes ? `delivered ${f.delivered}/${f.boxes}` : `tasks done ${done}`) +
-    ` · ${rate} per simulated minute · contacts ${f.contacts} · deadlocks ${f.deadlocks}`;
+    ` · ${rate} ${f.boxes ? "boxes" : "tasks"} per simulated minute · contacts ${f.contacts} · deadlocks ${f.deadlocks}`;
   drawThroughput(f.deliveries, snap.time_s);
   const rows = (snap.tasks || []).map(t => ({id: t.id, robot: t.robot || "", state: t.state, what: t.what,
     created_s: t.created_s ?? null, started_s: t.started_s ?? null, ended_s: t.ended_s ?? null}));
