@@ -198,7 +198,8 @@ class ReservationTable:
         """Plain data for views: what each robot holds and what it waits for."""
         return {
             "held": {robot: sorted(self.holds(robot)) for robot in sorted(self.standing)},
-            "waiting": {robot: {"blocked_by": sorted(self._blockers(req)[0]), "task": req.task}
+            "waiting": {robot: {"blocked_by": sorted(self._blockers(req)[0]), "task": req.task,
+                                "wants": sorted(req.resources), "disputed": sorted(self._blockers(req)[1])}
                         for robot, req in sorted(self.waiting.items())},
             "deadlocks": self.deadlocks,
         }

@@ -621,3 +621,23 @@ def test_a_dispatch_naming_what_the_fleet_lacks_is_refused_at_once_and_a_cancel_
     _operate(browser, "robot2", "op-cancel", ident="t1")
     _wait(browser, "the cancel in words", lambda d: _result(d).startswith("robot2 cancelled t1"))
     _wait(browser, "t1 cancelled", lambda d: _task_state(d, "t1") == "cancelled")
+
+
+# ------------------------------------------------------------------ blocking on the map (issue 26)
+
+def test_a_waiting_robots_wanted_route_is_drawn_with_who_holds_it(fleet_url: str, browser: Any) -> None:
+    browser.get(fleet_url)
+    _wait(browser, "both robots on the page", _both_robots_shown)
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n40)")
+    _wait(browser, "robot2 on n40", lambda d: _task_state(d, "t1") == "done")
+    _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n40)")      # robot2 stands on n40
+    _wait(browser, "robot1 waiting for robot2", lambda d: _js(
+        d, "document.querySelector('#card-robot1 dd.waiting').textContent") == "for robot2 (it holds n40)")
+    wanted = _js(browser, "[...document.querySelectorAll('#map .wanted')].map(e => e.id + '/' + "
+                          "e.dataset.wantedBy + '/' + (e.dataset.heldBy || ''))")
+    assert "node-n40/robot1/robot2" in wanted and "track-n20~n40/robot1/" in wanted, wanted
+    assert _js(browser, "document.getElementById('track-n20~n40').style.strokeDasharray") == "6, 4"
+    assert browser.find_element(By.CSS_SELECTOR, "#card-robot1 dd.step").text == "not started: waiting"
+    assert not browser.find_elements(By.CSS_SELECTOR, "#card-robot1 ol.plan li.current")
+    _operate(browser, "robot1", "op-cancel", ident="t2")
+    _wait(browser, "the wanted route gone", lambda d: not _js(d, "document.querySelectorAll('#map .wanted').length"))

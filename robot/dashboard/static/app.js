@@ -273,6 +273,32 @@ function drawBoxes(boxes, taken) {
   }
 }
 
+function drawWaits(waits, reserved) {
+  // The route a waiting robot wants, dashed in its colour; on what another holds, who holds it.
+  for (const node of document.querySelectorAll("#map .wanted")) {
+    node.classList.remove("wanted");
+    if (node.classList.contains("reserved")) node.style.removeProperty("stroke-dasharray");
+    else node.removeAttribute("style");
+    delete node.dataset.wantedBy;
+    delete node.dataset.heldBy;
+  }
+  const holder = {};
+  for (const [rid, resources] of Object.entries(reserved)) for (const r of resources) holder[r] = rid;
+  for (const [rid, wait] of Object.entries(waits || {})) {
+    for (const r of wait.wants || []) {
+      const node = document.getElementById(r.includes("~") ? `track-${r}` : `node-${r}`);
+      if (!node) continue;
+      node.classList.add("wanted");
+      node.dataset.wantedBy = rid;
+      if (holder[r] && holder[r] !== rid) node.dataset.heldBy = holder[r];
+      if (r.includes("~") && !node.classList.contains("reserved")) {
+        node.style.stroke = colourOf[rid];
+        node.style.strokeDasharray = "6 4";
+      }
+    }
+  }
+}
+
 function drawReservations(reserved) {
   // Only the map's own elements: the legend's sample keeps its look.
   for (const node of document.querySelectorAll("#map .reserved")) {
@@ -352,6 +378,15 @@ function card(rid) {
   return c;
 }
 
+let lastSnap = null;
+
+function heldFor(rid) {
+  // "for robot2 (it holds n60)": what of the wanted route the others hold.
+  const wait = ((lastSnap || {}).waits || {})[rid];
+  if (!wait || !wait.disputed || !wait.disputed.length) return "";
+  return ` (it holds ${wait.disputed.join(", ")})`;
+}
+
 function drawCards(robots) {
   for (const [rid, r] of Object.entries(robots)) {
     const c = card(rid);
@@ -361,10 +396,10 @@ function drawCards(robots) {
     const where = r.heading_to && r.heading_to !== r.at ? `leaving ${r.at || "?"} for ${r.heading_to}` : (r.at || "?");
     set("at", `${where}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (where it stopped)" : ""}`);
     set("task", r.task || "-");
-    set("step", r.steps ? `${r.step}/${r.steps} ${r.doing || ""}` : "-");
+    set("step", r.steps ? `${r.step}/${r.steps} ${r.doing || ""}` : r.waiting ? "not started: waiting" : "-");
     set("pob", r.pob || "-");
     set("queue", (r.queue || []).join(", ") || "-");
-    set("waiting", r.waiting ? `for ${r.waiting.join(", ")}` : "-");
+    set("waiting", r.waiting ? `for ${r.waiting.join(", ")}${heldFor(rid)}` : "-");
     set("jobs", `${r.done} done, ${r.failed} failed, ${r.cancelled} cancelled`);
     const plan = c.querySelector("ol.plan");
     const steps = r.plan || [];
@@ -372,7 +407,7 @@ function drawCards(robots) {
       plan.replaceChildren(...steps.map(s => html("li", s)));
       plan.dataset.text = steps.join("|");
     }
-    [...plan.children].forEach((li, i) => li.classList.toggle("current", i + 1 === r.step));
+    [...plan.children].forEach((li, i) => li.classList.toggle("current", !!r.steps && i + 1 === r.step));
   }
 }
 
@@ -493,8 +528,10 @@ function drawAlerts(failures) {
 
 function apply(snap) {
   if (!scene) return;
+  lastSnap = snap;
   document.getElementById("time").textContent = snap.time_s.toFixed(1);
   drawReservations(snap.reserved || {});
+  drawWaits(snap.waits || {}, snap.reserved || {});
   const taken = [...fixedRects];
   drawBoxes(snap.boxes || {}, taken);
   drawRobots(snap.robots || {}, [...taken, ...shelfRects]);
