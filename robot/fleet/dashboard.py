@@ -310,9 +310,11 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
     tasks = [{"id": tid, "robot": t.get("robot"), "state": _task_state(t, hub.get("boxes", {})), "what": _what(t)}
              for tid, t in co.get("tasks", {}).items()]
     reservations = co.get("reservations", {})
+    waits = {rid: {**wait, **co.get("wanted", {}).get(rid, {})}
+             for rid, wait in reservations.get("waiting", {}).items()}
     return {
         "time_s": hub.get("time_s", 0.0), "robots": robots, "boxes": boxes,
-        "reserved": reservations.get("held", {}), "waits": reservations.get("waiting", {}),
+        "reserved": reservations.get("held", {}), "waits": waits,
         "tasks": tasks, "messages": hub.get("messages", []), "events": hub.get("events", []),
         "failures": co.get("failures", []), "contacts": hub.get("contacts", 0),
     }

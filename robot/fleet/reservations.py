@@ -194,12 +194,16 @@ class ReservationTable:
             self.deadlocks += 1
             self.cycles.append(cycle)
 
+    def wanted(self) -> dict[str, dict[str, list[str]]]:
+        """For the dashboard's map: what each waiting robot wants, and which of it others hold or wait for first."""
+        return {robot: {"wants": sorted(req.resources), "disputed": sorted(self._blockers(req)[1])}
+                for robot, req in sorted(self.waiting.items())}
+
     def snapshot(self) -> dict[str, object]:
         """Plain data for views: what each robot holds and what it waits for."""
         return {
             "held": {robot: sorted(self.holds(robot)) for robot in sorted(self.standing)},
-            "waiting": {robot: {"blocked_by": sorted(self._blockers(req)[0]), "task": req.task,
-                                "wants": sorted(req.resources), "disputed": sorted(self._blockers(req)[1])}
+            "waiting": {robot: {"blocked_by": sorted(self._blockers(req)[0]), "task": req.task}
                         for robot, req in sorted(self.waiting.items())},
             "deadlocks": self.deadlocks,
         }

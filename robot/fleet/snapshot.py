@@ -19,6 +19,7 @@ def fleet_state_snapshot(state: FleetState) -> dict[str, Any]:
                   for t in state.dispatcher.tasks.values()},
         "failures": list(state.failures),
         "reservations": state.table.snapshot(),
+        "wanted": state.table.wanted(),
         "robots": {r.id: {"status": dict(r.status), "lost_at_s": r.lost_at_s, "tasks_done": r.tasks_done,
                           "waits": r.waits, "wait_s": round(r.wait_s, 2), "task": r.current,
                           "lost_note": r.lost_note}
