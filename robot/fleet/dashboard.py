@@ -30,6 +30,8 @@ __all__ = ["FleetSource", "FRAME_S", "fleet_snapshot", "fleet_dashboard"]
 
 #: Wall seconds between two snapshots sent to the pages.
 FRAME_S = 0.1
+#: The states a task ends in.
+_ENDED = ("done", "delivered", "failed", "cancelled", "abandoned")
 _OPERATOR = "operator"
 #: The planning domain of a fleet's robots (robot.fleet.member's default).
 FLEET_DOMAIN = "fleet"
@@ -42,20 +44,55 @@ def fleet_dashboard(address: str, warehouse: wm.WarehouseMap, announce: Callable
     ``announce`` gets the page's address (``http://HOST:PORT/``) once it listens; ``allow_hosts``: the
     names besides the address's that a ``Host`` header may give (``--dashboard-allow-host``).
     """
-    host, port = parse_dashboard_address(address)
+    console = FleetConsole(address, warehouse, announce, allow_hosts)
 
     async def dashboard(hub: FleetHub, coordinator: Coordinator) -> None:
-        source = FleetSource(hub, coordinator, warehouse)
-        server = DashboardServer(source, host, port, allow_hosts=allow_hosts)
-        announce(await server.start())
-        source.start()
         try:
-            await asyncio.Event().wait()      # serve until the run ends (it cancels its attachments)
+            await console.attach(hub, coordinator)
         finally:
-            await source.close()
-            await server.close()
+            await console.close()
 
     return dashboard
+
+
+class FleetConsole:
+    """fleet-demo's dashboard, which outlives the run: :meth:`attach` serves it beside the fleet (the
+    runner's attachment); when the run is over, :meth:`end` shows its result and the page stays up
+    until :meth:`close` (fleet-demo keeps serving until Ctrl-C, so the result can be read)."""
+
+    def __init__(self, address: str, warehouse: wm.WarehouseMap, announce: Callable[[str], None],
+                 allow_hosts: Sequence[str] = ()) -> None:
+        self.host, self.port = parse_dashboard_address(address)
+        self.map = warehouse
+        self.announce = announce
+        self.allow_hosts = allow_hosts
+        self.source: FleetSource | None = None
+        self.server: DashboardServer | None = None
+        self.url: str | None = None
+
+    async def attach(self, hub: FleetHub, coordinator: Coordinator) -> None:
+        """Serve until the run ends (it cancels its attachments); the server itself stays up."""
+        self.source = FleetSource(hub, coordinator, self.map)
+        self.server = DashboardServer(self.source, self.host, self.port, allow_hosts=self.allow_hosts)
+        self.url = await self.server.start()
+        self.announce(self.url)
+        self.source.start()
+        try:
+            await asyncio.Event().wait()
+        finally:
+            await self.source.stop()
+
+    def end(self, headline: str, summary: Sequence[str]) -> None:
+        """The run is over: every page shows ``headline`` and the summary, and its actions are disabled."""
+        if self.source is not None:
+            self.source.end(headline, summary)
+
+    async def close(self) -> None:
+        if self.source is not None:
+            await self.source.close()
+        if self.server is not None:
+            server, self.server = self.server, None
+            await server.close()
 
 
 class FleetSource(Pages):
@@ -68,25 +105,71 @@ class FleetSource(Pages):
         super().__init__(scene_of(warehouse, list(coordinator.robots)))
         self._pump: asyncio.Task[None] | None = None
         self._ids = itertools.count(1)
+        self.ended: dict[str, Any] | None = None
+        #: Each task's times (created, started, ended; simulated seconds) and when each one was delivered.
+        self.history: dict[str, dict[str, float | None]] = {}
+        self.deliveries: list[float] = []
 
     def start(self) -> None:
         self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
 
-    async def close(self) -> None:
+    async def stop(self) -> None:
+        """Stop the pump (the run is over: nothing moves any more); the last picture stays."""
         if self._pump is not None:
-            self._pump.cancel()
+            pump, self._pump = self._pump, None
+            pump.cancel()
             with contextlib.suppress(asyncio.CancelledError):
-                await self._pump
+                await pump
+
+    async def close(self) -> None:
+        await self.stop()
+
+    def end(self, headline: str, summary: Sequence[str]) -> None:
+        """The run's result, on every page from now on; the operator's requests are refused."""
+        self.ended = {"text": headline, "summary": list(summary)}
+        self.publish(self.snapshot())
 
     async def _run(self) -> None:
         while True:
             await asyncio.sleep(FRAME_S)    # the pages' frame rate, not a wait for anything
+            snap = self.snapshot()          # taken whether watched or not: the history keeps each task's times
             if self.watched:
-                self.publish(self.snapshot())
+                self.publish(snap)
 
     # --- what the page reads -------------------------------------------------------------
     def snapshot(self) -> Snapshot:
-        return fleet_snapshot(self.hub.snapshot(), self.map)
+        snap = fleet_snapshot(self.hub.snapshot(), self.map)
+        self._track(snap)
+        snap["figures"] = self._figures(snap)
+        if self.ended is not None:
+            snap["ended"] = self.ended
+        return snap
+
+    def _track(self, snap: Snapshot) -> None:
+        """Each task's times, as first seen in each state (simulated seconds), onto the snapshot's tasks."""
+        now = float(snap.get("time_s") or 0.0)
+        for task in snap["tasks"]:
+            seen = self.history.setdefault(task["id"], {"created_s": now, "started_s": None, "ended_s": None})
+            state = task.get("state")
+            if state in ("awarded", "in progress") and seen["started_s"] is None:
+                seen["started_s"] = now
+            if state in _ENDED and seen["ended_s"] is None:
+                seen["ended_s"] = now
+                if seen["started_s"] is None:
+                    seen["started_s"] = seen["created_s"]
+                if state in ("done", "delivered"):
+                    self.deliveries.append(now)
+            task.update(seen)
+
+    def _figures(self, snap: Snapshot) -> dict[str, Any]:
+        boxes = len(self.coordinator.state.manifest)
+        delivered = sum(1 for t in snap["tasks"] if t.get("state") == "delivered")
+        return {"boxes": boxes, "delivered": delivered, "deliveries": list(self.deliveries),
+                "contacts": snap.get("contacts", 0), "deadlocks": self.coordinator.state.table.deadlocks}
+
+    def _refuse_after_end(self) -> None:
+        if self.ended is not None:
+            raise DashboardError(f"expected a fleet at work, found the run over ({self.ended['text']})")
 
 
     # --- what the operator asks ----------------------------------------------------------
@@ -95,6 +178,7 @@ class FleetSource(Pages):
 
     async def dispatch(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1", "tasks": "(goto robot1 n03)\\n(goto robot1 n00)"}``: one job, via the coordinator."""
+        self._refuse_after_end()
         robot = _robot(ask)
         text = ask.get("tasks")
         if not isinstance(text, str) or not text.strip():
@@ -103,7 +187,8 @@ class FleetSource(Pages):
             tasks = [parse_atom(line) for line in text.splitlines() if line.strip()]
             self._check(robot, tasks)
             task = await self.coordinator.dispatch(robot, tasks)
-        except (BadTaskError, FleetError) as exc:
+        except (BadTaskError, FleetError, DashboardError) as exc:
+            self.coordinator.state.alert("refused", robot, f"dispatch to {robot} refused: {exc}")
             raise DashboardError(str(exc)) from exc
         return {"task": task.id, "robot": robot}
 
@@ -118,22 +203,45 @@ class FleetSource(Pages):
                                      f"found {what}")
             if len(task) < 2 or task[1] != robot.upper():
                 raise DashboardError(f"expected a task for {robot} (its first argument), found {what}")
+            for argument in task[2:]:
+                self._check_argument(argument.lower(), what)
+
+    def _check_argument(self, name: str, what: str) -> None:
+        """A task's argument must be something of this fleet: a node of the map, a box, a robot."""
+        nodes = {n.lower(): n for n in self.map.nodes}
+        boxes = {b.lower() for b in self.hub.boxes} | {b.lower() for b, _place in self.coordinator.state.manifest}
+        robots = {r.lower() for r in self.coordinator.robots}
+        if name in nodes or name in boxes or name in robots:
+            return
+        looks_like = "box" if name.startswith(("box", "block")) else "node"
+        if looks_like == "box":
+            known = ", ".join(sorted(boxes)) or "none on the floor now"
+            raise DashboardError(f"expected a box of the fleet ({known}), found {name} in {what}")
+        ids = sorted(nodes)
+        raise DashboardError(f"expected a node of the map {self.map.name} ({ids[0]} ... {ids[-1]}, "
+                             f"{len(ids)} nodes), found {name} in {what}")
 
     async def cancel(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1", "id": "t3"}`` (or no id: the running job): ``REQUEST :action CANCEL``."""
+        self._refuse_after_end()
         robot = _robot(ask)
         ident = ask.get("id")
         params: dict[str, Any] = {}
         if ident not in (None, ""):
             if not isinstance(ident, str) or not ident.replace("-", "").isalnum():
                 raise DashboardError(f"expected a job or task id such as t3, found {ident!r:.40}")
+            tasks = self.coordinator.state.dispatcher.tasks
+            if ident.lower() not in tasks and ident[:1].lower() == "t" and ident[1:].isdigit():
+                known = ", ".join(tasks) or "none yet"
+                raise DashboardError(f"expected a task of the fleet ({known}), found {ident}")
             params["id"] = Symbol(ident)
         out = await self._ask(robot, request("CANCEL", params or None, id=self._id(), sender=_OPERATOR))
-        del out["final"]
+        out["words"] = _cancel_in_words(robot, ident or "the running job", out.pop("final"))
         return out
 
     async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1"}``: ``QUERY :action BELIEFS``, its facts as text."""
+        self._refuse_after_end()
         robot = _robot(ask)
         out = await self._ask(robot, Message(Performative.QUERY, action="BELIEFS", id=self._id(), sender=_OPERATOR))
         facts = out.pop("final").param("facts")
@@ -152,6 +260,14 @@ class FleetSource(Pages):
                 "final": final}
 
 
+def _cancel_in_words(robot: str, what: str, final: Message) -> str:
+    """The CANCEL's answer for a person: ``robot2 cancelled t2``."""
+    status = str(to_plain(final.param("status") or "done")).lower()
+    if status == "done":
+        return f"{robot} cancelled {what}"
+    return f"{robot} answered the cancel of {what}: {status}"
+
+
 def _robot(ask: Mapping[str, Any]) -> str:
     robot = ask.get("robot")
     if not isinstance(robot, str) or not robot.isalnum():
@@ -168,12 +284,16 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
         status = record.get("status", {})
         pose = poses.get(rid, {})
         doing = status.get("doing")
+        if record.get("lost_at_s") is not None:
+            robots[rid] = _lost(rid, record, pose)
+            continue
         robots[rid] = {
             "x": pose.get("x"), "y": pose.get("y"), "heading_deg": pose.get("heading_deg"),
             "holding": pose.get("load") or (status.get("holding") if status.get("holding") != "nothing" else None),
             "at": status.get("at"), "task": record.get("task"), "plan": status.get("plan") or [],
             "step": status.get("step", 0), "steps": status.get("steps", 0),
             "doing": f"({' '.join(doing)})" if doing else None, "pob": status.get("pob"),
+            "heading_to": _heading_to(doing),
             "queue": status.get("queue") or [], "waiting": status.get("waiting"),
             "done": record.get("tasks_done", 0), "failed": status.get("failed", 0),
             "cancelled": status.get("cancelled", 0), "lost": record.get("lost_at_s") is not None,
@@ -187,15 +307,44 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
         elif box in carried:
             pose = poses[carried[box]]
             boxes[box] = {"x": pose["x"], "y": pose["y"], "place": None, "carried_by": carried[box]}
-    tasks = [{"id": tid, "robot": t.get("robot"), "state": t.get("state"), "what": _what(t)}
+    tasks = [{"id": tid, "robot": t.get("robot"), "state": _task_state(t, hub.get("boxes", {})), "what": _what(t)}
              for tid, t in co.get("tasks", {}).items()]
     reservations = co.get("reservations", {})
+    waits = {rid: {**wait, **co.get("wanted", {}).get(rid, {})}
+             for rid, wait in reservations.get("waiting", {}).items()}
     return {
         "time_s": hub.get("time_s", 0.0), "robots": robots, "boxes": boxes,
-        "reserved": reservations.get("held", {}), "waits": reservations.get("waiting", {}),
+        "reserved": reservations.get("held", {}), "waits": waits,
         "tasks": tasks, "messages": hub.get("messages", []), "events": hub.get("events", []),
         "failures": co.get("failures", []), "contacts": hub.get("contacts", 0),
     }
+
+
+def _heading_to(doing: Sequence[str] | None) -> str | None:
+    """The node a robot's current move goes to: ``(!move robot1 n00 n01)`` -> ``n01``; None when not moving."""
+    if doing and len(doing) == 4 and str(doing[0]).lower() == "!move":
+        return str(doing[3]).lower()
+    return None
+
+
+def _lost(rid: str, record: Mapping[str, Any], pose: Mapping[str, Any]) -> dict[str, Any]:
+    """A robot whose lease lapsed: where it stopped, why it counts as lost; no task, plan or step of its own."""
+    status = record.get("status", {})
+    return {
+        "x": pose.get("x"), "y": pose.get("y"), "heading_deg": pose.get("heading_deg"), "holding": None,
+        "at": status.get("at"), "task": None, "plan": [], "step": 0, "steps": 0, "doing": None, "pob": None,
+        "queue": [], "waiting": None, "done": record.get("tasks_done", 0), "failed": status.get("failed", 0),
+        "cancelled": status.get("cancelled", 0), "lost": True,
+        "lost_note": record.get("lost_note") or f"{rid} lost at {record['lost_at_s']:.1f} s",
+    }
+
+
+def _task_state(task: Mapping[str, Any], boxes: Mapping[str, Any]) -> str | None:
+    """The coordinator's state, but a box task whose box lies on its target is delivered, whatever its robot said."""
+    state = task.get("state")
+    if task.get("box") and not task.get("given") and boxes.get(task["box"]) == task.get("to"):
+        return "delivered"
+    return state
 
 
 def _what(task: Mapping[str, Any]) -> str:

@@ -194,6 +194,11 @@ class ReservationTable:
             self.deadlocks += 1
             self.cycles.append(cycle)
 
+    def wanted(self) -> dict[str, dict[str, list[str]]]:
+        """For the dashboard's map: what each waiting robot wants, and which of it others hold or wait for first."""
+        return {robot: {"wants": sorted(req.resources), "disputed": sorted(self._blockers(req)[1])}
+                for robot, req in sorted(self.waiting.items())}
+
     def snapshot(self) -> dict[str, object]:
         """Plain data for views: what each robot holds and what it waits for."""
         return {

@@ -33,6 +33,7 @@ from typing import Any
 import warehouse_maps as wm
 from clamr import request
 
+from ..comms import Peer
 from ..cpl import fleet_speech as speech
 from ..cpl.fleet_layout import FleetLayout
 from ..errors import FleetError
@@ -192,6 +193,7 @@ class _Run:
                                        config.scenario, self._say)
         self.hub = FleetHub(self.coordinator.snapshot,
                             lambda: [r.text for r in list(self.coordinator.log.records)[-20:]])
+        self.coordinator.state.locate = self._node_of
         title = (f"fleet of {config.robots} on {self.map.name}: {config.boxes} boxes, "
                  f"{config.planning} planning")
         self.view: FleetView = make_fleet_view(config.view, self.hub, self.map, self.robots, title)
@@ -339,7 +341,8 @@ class _Run:
             self._say(message["time_s"], f"contact between {' and '.join(message['robots'])}")
         elif kind == "robot-lost":
             back = f"; {message['returned']} goes back on the truck" if message.get("returned") else ""
-            self._say(message["time_s"], f"the operator lifted {message['robot']} off the floor{back}")
+            self._say(message["time_s"], f"the world lost {message['robot']}'s link and took it off the floor at "
+                                         f"{self._node_of(message['robot']) or 'an unknown node'}{back}")
         elif kind == "final":
             self.final = message
             if message.get("render_error"):
@@ -369,6 +372,14 @@ class _Run:
             if last is None or abs(here[0] - last[0]) + abs(here[1] - last[1]) > 0.01:
                 self._last_poses[rid] = here
                 self._progress_s = self.time_s
+
+    def _node_of(self, robot: str) -> str | None:
+        """The node nearest where the world last saw ``robot`` (the coordinator's ``locate``)."""
+        pose = self.hub.last_poses.get(robot) or self.hub.world.get("robots", {}).get(robot)
+        if not pose or pose.get("x") is None:
+            return None
+        x, y = pose["x"], pose["y"]
+        return min(self.map.nodes.values(), key=lambda n: (n.x_m - x) ** 2 + (n.y_m - y) ** 2).id
 
     def _check_scenario(self) -> None:
         if self.config.boxes == 0 and self.config.scenario:
@@ -440,13 +451,15 @@ class _Run:
         await self.done.wait()
 
     async def finish(self) -> None:
-        """The robots stop (SHUTDOWN), then the world gives its final figures and stops."""
+        """The robots stop what they do (STOP) and end (SHUTDOWN), then the world gives its final figures and stops.
+
+        SHUTDOWN alone lets a robot finish its current job first: one driving home after the last delivery
+        kept the run waiting; STOP ends that job at once, so every member exits promptly and says its
+        figures (its peak RSS among them).  ``_SHUTDOWN_WAIT_S`` only bounds a robot that never answers.
+        """
         self.coordinator.retire()
-        for record in self.coordinator.live():
-            assert record.peer is not None
-            with contextlib.suppress(Exception):
-                await record.peer.send(request("SHUTDOWN", id=self.coordinator.next_id(),
-                                               sender=speech.COORDINATOR, receiver=record.id))
+        live = self.coordinator.live()
+        await asyncio.gather(*(self._stop_member(record.id, record.peer) for record in live if record.peer))
         members = [c for name, c in self.children.items() if name in self.robots]
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(asyncio.gather(*(c.proc.wait() for c in members)), _SHUTDOWN_WAIT_S)
@@ -456,6 +469,15 @@ class _Run:
                 await self._writer.drain()
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self.final_seen.wait(), _SHUTDOWN_WAIT_S)
+
+    async def _stop_member(self, rid: str, peer: Peer) -> None:
+        """STOP (answered once the robot stands), then SHUTDOWN; a robot gone meanwhile is no matter."""
+        with contextlib.suppress(Exception):
+            await peer.request(request("STOP", id=self.coordinator.next_id(), sender=speech.COORDINATOR,
+                                       receiver=rid), _SHUTDOWN_WAIT_S)
+        with contextlib.suppress(Exception):
+            await peer.send(request("SHUTDOWN", id=self.coordinator.next_id(), sender=speech.COORDINATOR,
+                                    receiver=rid))
 
     def collect(self) -> None:
         """Fill the result in from the world's final figures and the coordinator's records."""

@@ -143,12 +143,7 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
           lambda d: d.find_elements(By.CSS_SELECTOR, "#card-robot2 ol.plan li.current"))
     assert browser.find_element(By.ID, "track-n65~n66").get_attribute("data-by") == "robot2"   # reserved ahead
     assert "t2" in browser.find_element(By.CSS_SELECTOR, "#card-robot2 dd.task").text
-    shot = tmp_path / "dashboard.png"
-    browser.save_screenshot(str(shot))
-    if os.environ.get("DASHBOARD_SCREENSHOT"):
-        shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
-    assert shot.stat().st_size > 10_000
-
+    # Cancelled at once, from these reads: the screenshot comes after it, so that robot2 cannot reach n66 first.
     _operate(browser, "robot2", "op-cancel", ident="t2")
     _wait(browser, "the CANCEL's answer", lambda d: ":action CANCEL :params (:status done" in _result(d))
     _wait(browser, "t2 cancelled", lambda d: _task_state(d, "t2") == "cancelled")
@@ -160,6 +155,11 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
     assert _robot_y(browser, "robot2") < 3.0 - 0.1
     held = [e.get_attribute("id") for e in browser.find_elements(By.CSS_SELECTOR, ".node.reserved[data-by='robot2']")]
     assert len(held) == 1, held
+    shot = tmp_path / "dashboard.png"
+    browser.save_screenshot(str(shot))
+    if os.environ.get("DASHBOARD_SCREENSHOT"):
+        shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
+    assert shot.stat().st_size > 10_000
 
     # Beliefs, and a refusal shown on the page rather than a broken one.
     _operate(browser, "robot1", "op-beliefs")
@@ -402,3 +402,242 @@ def test_labels_never_overlap_while_the_robot_carries_a_box_past_the_node_names(
     finally:
         proc.terminate()
         proc.communicate(timeout=60)
+
+
+# ------------------------------------------------------------------ alerts (issue 26)
+
+def _fleet(*extra: str) -> tuple[subprocess.Popen[str], str]:
+    """fleet-demo with a dashboard, and the page's address (its first line on stdout)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from robot.fleet.demo import main; raise SystemExit(main())", "--dashboard",
+         "127.0.0.1:0", "--view", "plain", *extra],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    line = proc.stdout.readline()
+    if not line.startswith("dashboard on http://127.0.0.1:"):
+        proc.kill()
+        raise AssertionError(line + proc.communicate(timeout=60)[1][-3000:])
+    return proc, line.split()[-1]
+
+
+def _interrupt(proc: subprocess.Popen[str]) -> tuple[str, str]:
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err, err[-3000:]
+    return out, err
+
+
+def _alerts(driver: Any) -> list[dict[str, str]]:
+    return _js(driver, "[...document.querySelectorAll('#alerts li')].map(li => ({kind: li.dataset.kind, "  # type: ignore[no-any-return]
+                       "text: li.querySelector('.alert-text').textContent}))")
+
+
+def _alert(driver: Any, kind: str, words: str) -> str | None:
+    return next((a["text"] for a in _alerts(driver) if a["kind"] == kind and words in a["text"]), None)
+
+
+def test_a_lost_robot_a_failed_task_and_a_refused_dispatch_raise_alerts_kept_until_acknowledged(
+        browser: Any) -> None:
+    import re
+
+    proc, url = _fleet("--robots", "2", "--boxes", "0", "--realtime", "2", "--kill", "robot2@3")
+    try:
+        browser.get(url)
+        _wait(browser, "robot2 lost, on the banner", lambda d: _alert(d, "lost", "robot2 lost at n60"))
+        text = _alert(browser, "lost", "robot2 lost at n60")
+        assert text is not None and re.fullmatch(r"\[\d+\.\d s\] robot2 lost at n60 \(no report for \d+\.\d s\)",
+                                                 text), text
+        # Its card says so and keeps nothing of a task; its marker stays where it stopped (its home, n60).
+        card = browser.find_element(By.ID, "card-robot2")
+        assert "lost" in (card.get_attribute("class") or "")
+        assert card.find_element(By.CSS_SELECTOR, "dd.status").text.startswith("robot2 lost at n60 (no report for")
+        assert card.find_element(By.CSS_SELECTOR, "dd.task").text == "-"
+        assert card.find_element(By.CSS_SELECTOR, "dd.at").text == "n60 (where it stopped)"
+        marker = browser.find_element(By.ID, "robot-robot2")
+        assert "lost" in (marker.get_attribute("class") or "") and marker.get_attribute("data-y") == "0.000"
+        # The event log says what happened, in the coordinator's words: no operator lifted anything.
+        events = _js(browser, "document.getElementById('events').textContent")
+        assert "robot2's lease lapsed" in events and "took it off the floor at n60" in events
+        assert "operator" not in events
+        failures = _js(browser, "document.getElementById('failures').textContent")
+        assert re.search(r"lost \[\d+\.\d s\] robot2 lost at n60", failures), failures
+
+        # A dispatch the fleet refuses, and a task that fails on the robot: each raises its own alert.
+        _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)")
+        _wait(browser, "the refusal on the banner", lambda d: _alert(d, "refused", "dispatch to robot2 refused"))
+        assert "gone" in (_alert(browser, "refused", "dispatch to robot2 refused") or "")
+        _operate(browser, "robot1", "op-dispatch", tasks="(!putdown robot1 robot2 n00)")   # it holds nothing: no plan
+        _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", "t1 failed at robot1"))
+        _wait(browser, "t1 failed in the task list", lambda d: _task_state(d, "t1") == "failed")
+
+        # Acknowledged, the lost robot's alert leaves the banner (and stays gone on a reload); Failures keeps it.
+        browser.find_element(By.CSS_SELECTOR, "#alerts li[data-kind='lost'] button").click()
+        assert _alert(browser, "lost", "robot2 lost") is None
+        assert _alert(browser, "failed", "t1 failed at robot1") is not None
+        browser.refresh()
+        _wait(browser, "the page again", lambda d: _alert(d, "failed", "t1 failed at robot1"))
+        assert _alert(browser, "lost", "robot2 lost") is None
+        assert "robot2 lost at n60" in _js(browser, "document.getElementById('failures').textContent")
+    finally:
+        _interrupt(proc)
+
+
+def test_the_single_robot_console_shows_a_failed_task_in_failures_and_on_the_banner(browser: Any) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
+         "--view", "plain", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        browser.get(line.split()[-1])
+        _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
+        _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node99)")
+        _wait(browser, "op-1 failed", lambda d: _task_state(d, "op-1") == "failed")
+        _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", "failed at robot1"))
+        assert "failed at robot1" in _js(browser, "document.getElementById('failures').textContent")
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)
+
+
+# ------------------------------------------------------------------ the end of a run, restarts (issue 26)
+
+def test_when_the_run_ends_the_page_says_so_disables_its_actions_and_fleet_demo_keeps_serving(
+        browser: Any) -> None:
+    import re
+
+    proc, url = _fleet("--robots", "2", "--boxes", "1")
+    try:
+        browser.get(url)
+        _wait(browser, "the run's end on the page", lambda d: d.find_element(By.ID, "run-end").is_displayed())
+        headline = browser.find_element(By.CSS_SELECTOR, "#run-end .run-end-text").text
+        assert re.fullmatch(r"run ended: 1/1 boxes delivered in \d+\.\d s simulated", headline), headline
+        summary = browser.find_element(By.CSS_SELECTOR, "#run-end pre").text
+        assert "boxes delivered: 1/1" in summary
+        assert re.search(r"robots' peak RSS: robot1 [\d.]+ MiB, robot2 [\d.]+ MiB", summary), summary
+        assert browser.find_element(By.ID, "link-state").text == "run ended"
+        assert all(not browser.find_element(By.ID, b).is_enabled() for b in ("op-dispatch", "op-cancel", "op-beliefs"))
+        assert _task_state(browser, "t1") == "delivered"
+        # The shift's figures: the delivered count, the throughput drawn, the history to export with its times.
+        assert browser.find_element(By.ID, "delivered").text == "1/1"
+        assert re.match(r"delivered 1/1 · \d+\.\d\d boxes per simulated minute · contacts \d+ · deadlocks 0",
+                        browser.find_element(By.ID, "shift-figures").text)
+        assert len(_js(browser, "document.getElementById('throughput-line').getAttribute('points')").split()) == 4
+        from urllib.parse import unquote
+        csv = unquote(_js(browser, "document.getElementById('export-csv').href").partition(",")[2]).splitlines()
+        assert csv[0] == "id,robot,state,what,created_s,started_s,ended_s" and len(csv) == 2, csv
+        row = csv[1].split(",")
+        assert row[0] == "t1" and row[2] == "delivered" and float(row[4]) <= float(row[5]) <= float(row[6])
+        history = json.loads(unquote(_js(browser, "document.getElementById('export-json').href").partition(",")[2]))
+        assert [(h["id"], h["state"]) for h in history] == [("t1", "delivered")]
+        assert history[0]["ended_s"] == float(row[6])
+        # The page stays up after the run: reloaded, it still shows the result, and fleet-demo still runs.
+        browser.refresh()
+        _wait(browser, "the result after a reload", lambda d: d.find_element(By.ID, "run-end").is_displayed())
+        assert proc.poll() is None
+    finally:
+        out, err = _interrupt(proc)
+    assert proc.returncode == 0, err[-3000:]
+    assert f"the run is over; the console stays on {url} until Ctrl-C" in err
+    assert out.startswith("fleet: 2 robots, 1 box on warehouse") and "boxes delivered: 1/1" in out
+    _wait(browser, "the page to see its server gone", lambda d: d.find_element(By.ID, "link-state").text
+          == "run ended; the console's server has stopped")
+
+
+def test_after_a_restart_on_the_same_port_the_page_reloads_the_scene(browser: Any) -> None:
+    first, url = _fleet("--robots", "3", "--boxes", "0")
+    try:
+        browser.get(url)
+        _wait(browser, "robot3 on the page", lambda d: d.find_elements(By.ID, "card-robot3"))
+    finally:
+        _interrupt(first)
+    port = url.rstrip("/").rpartition(":")[2]
+    _wait(browser, "the page to see its server gone",
+          lambda d: _js(d, "document.getElementById('link-state').textContent") == "reconnecting")
+    second, again = _fleet("--robots", "2", "--boxes", "0", "--dashboard", f"127.0.0.1:{port}")
+    try:
+        assert again == url
+        _wait(browser, "the new fleet's scene", lambda d: _js(   # one read: the page reloads under the test
+            d, "document.getElementById('link-state')?.textContent === 'live' && "
+               "!!document.getElementById('card-robot2') && !document.getElementById('card-robot3')"))
+        assert not browser.find_elements(By.ID, "robot-robot3")
+        assert [o.text for o in Select(browser.find_element(By.ID, "op-robot")).options] == ["robot1", "robot2"]
+    finally:
+        _interrupt(second)
+
+
+def test_the_robots_console_stays_up_after_its_run_and_says_how_it_ended(browser: Any) -> None:
+    import re
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--onboard-fallback", "--task",
+         "(unload robot1 block1 node11)", "--view", "plain", "--realtime", "4", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        url = line.split()[-1]
+        browser.get(url)
+        _wait(browser, "the run's end on the page", lambda d: _js(
+            d, "!document.getElementById('run-end').hidden"))
+        headline = browser.find_element(By.CSS_SELECTOR, "#run-end .run-end-text").text
+        assert re.fullmatch(r"run ended: robot1 did 1 job \(1 done, 0 failed, 0 cancelled\) in \d+\.\d s simulated",
+                            headline), headline
+        assert browser.find_element(By.ID, "link-state").text == "run ended"
+        assert not browser.find_element(By.ID, "op-dispatch").is_enabled()
+        assert proc.poll() is None                   # the robot's run is over, its page is not
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err[-3000:]
+    assert "Traceback" not in err
+    assert f"robot: the run is over; the console stays on {url} until Ctrl-C" in err
+    assert "robot: 1 job, 0 failed" in out
+
+
+# ------------------------------------------------------------------ truthful state (issue 26)
+
+def test_a_dispatch_naming_what_the_fleet_lacks_is_refused_at_once_and_a_cancel_answers_in_words(
+        fleet_url: str, browser: Any) -> None:
+    browser.get(fleet_url)
+    _wait(browser, "both robots on the page", _both_robots_shown)
+    _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n99)")
+    _wait(browser, "the refusal", lambda d: _result(d).startswith("Refused: "))
+    assert "expected a node of the map warehouse (n00 ... n66, 28 nodes), found n99" in _result(browser)
+    assert _alert(browser, "refused", "dispatch to robot1 refused: expected a node of the map") is not None
+    _operate(browser, "robot1", "op-dispatch", tasks="(deliver robot1 box7 n06 n40)")
+    _wait(browser, "the box's refusal", lambda d: "expected a box of the fleet (none on the floor now), found box7"
+          in _result(d))
+    _operate(browser, "robot1", "op-cancel", ident="t9")
+    _wait(browser, "the cancel's refusal", lambda d: "expected a task of the fleet (none yet), found t9" in _result(d))
+    assert _fleet_state(fleet_url)["tasks"] == []                 # nothing was sent to any robot
+    # A moving robot's card says where it leaves from and where it goes; a cancel is answered in words.
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)")
+    _wait(browser, "robot2 leaving a node for the next", lambda d: _js(
+        d, "document.querySelector('#card-robot2 dd.at').textContent").startswith("leaving n6"))
+    _operate(browser, "robot2", "op-cancel", ident="t1")
+    _wait(browser, "the cancel in words", lambda d: _result(d).startswith("robot2 cancelled t1"))
+    _wait(browser, "t1 cancelled", lambda d: _task_state(d, "t1") == "cancelled")
+
+
+# ------------------------------------------------------------------ blocking on the map (issue 26)
+
+def test_a_waiting_robots_wanted_route_is_drawn_with_who_holds_it(fleet_url: str, browser: Any) -> None:
+    browser.get(fleet_url)
+    _wait(browser, "both robots on the page", _both_robots_shown)
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n40)")
+    _wait(browser, "robot2 on n40", lambda d: _task_state(d, "t1") == "done")
+    _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n40)")      # robot2 stands on n40
+    _wait(browser, "robot1 waiting for robot2", lambda d: _js(
+        d, "document.querySelector('#card-robot1 dd.waiting').textContent") == "for robot2 (it holds n40)")
+    wanted = _js(browser, "[...document.querySelectorAll('#map .wanted')].map(e => e.id + '/' + "
+                          "e.dataset.wantedBy + '/' + (e.dataset.heldBy || ''))")
+    assert "node-n40/robot1/robot2" in wanted and "track-n20~n40/robot1/" in wanted, wanted
+    assert _js(browser, "document.getElementById('track-n20~n40').style.strokeDasharray") == "6, 4"
+    assert browser.find_element(By.CSS_SELECTOR, "#card-robot1 dd.step").text == "not started: waiting"
+    assert not browser.find_elements(By.CSS_SELECTOR, "#card-robot1 ol.plan li.current")
+    _operate(browser, "robot1", "op-cancel", ident="t2")
+    _wait(browser, "the wanted route gone", lambda d: not _js(d, "document.querySelectorAll('#map .wanted').length"))

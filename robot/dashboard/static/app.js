@@ -15,8 +15,6 @@ let fixedRects = [];
 let shelfRects = [];
 let home = null;          // the whole map's viewBox
 let view = null;          // the part shown (zoom and pan)
-const seenFailures = new Set();
-let firstFrame = true;
 
 function el(name, attrs, parent) {
   const node = document.createElementNS(SVG, name);
@@ -275,6 +273,32 @@ function drawBoxes(boxes, taken) {
   }
 }
 
+function drawWaits(waits, reserved) {
+  // The route a waiting robot wants, dashed in its colour; on what another holds, who holds it.
+  for (const node of document.querySelectorAll("#map .wanted")) {
+    node.classList.remove("wanted");
+    if (node.classList.contains("reserved")) node.style.removeProperty("stroke-dasharray");
+    else node.removeAttribute("style");
+    delete node.dataset.wantedBy;
+    delete node.dataset.heldBy;
+  }
+  const holder = {};
+  for (const [rid, resources] of Object.entries(reserved)) for (const r of resources) holder[r] = rid;
+  for (const [rid, wait] of Object.entries(waits || {})) {
+    for (const r of wait.wants || []) {
+      const node = document.getElementById(r.includes("~") ? `track-${r}` : `node-${r}`);
+      if (!node) continue;
+      node.classList.add("wanted");
+      node.dataset.wantedBy = rid;
+      if (holder[r] && holder[r] !== rid) node.dataset.heldBy = holder[r];
+      if (r.includes("~") && !node.classList.contains("reserved")) {
+        node.style.stroke = colourOf[rid];
+        node.style.strokeDasharray = "6 4";
+      }
+    }
+  }
+}
+
 function drawReservations(reserved) {
   // Only the map's own elements: the legend's sample keeps its look.
   for (const node of document.querySelectorAll("#map .reserved")) {
@@ -297,7 +321,7 @@ function drawReservations(reserved) {
 // --- the map in words (its text alternative) -----------------------------------------------------
 
 function robotStatus(r) {
-  if (r.lost) return "lost";
+  if (r.lost) return r.lost_note || "lost";
   if (r.waiting && r.waiting.length) return `waiting for ${r.waiting.join(", ")}`;
   if (r.task) return r.steps ? `working on ${r.task}, step ${r.step} of ${r.steps}` : `working on ${r.task}`;
   return "idle";
@@ -307,7 +331,8 @@ function drawMapText(snap) {
   const lines = [];
   for (const [rid, r] of Object.entries(snap.robots || {})) {
     const held = (snap.reserved || {})[rid] || [];
-    lines.push(`${rid}: at ${r.at || "?"}, ${robotStatus(r)}${r.holding ? ", holding " + r.holding : ""}` +
+    const where = r.heading_to && r.heading_to !== r.at ? `leaving ${r.at || "?"} for ${r.heading_to}` : `at ${r.at || "?"}`;
+    lines.push(`${rid}: ${where}, ${robotStatus(r)}${r.holding ? ", holding " + r.holding : ""}` +
                (held.length ? `; holds ${held.join(", ")}` : ""));
   }
   for (const [id, b] of Object.entries(snap.boxes || {})) {
@@ -316,12 +341,13 @@ function drawMapText(snap) {
   fillIfChanged("map-text", lines, t => html("li", t));
 }
 
-function fillIfChanged(id, texts, make) {
+function fillIfChanged(id, items, make) {
+  // Items are texts or elements (compared by their text): unchanged, a screen reader is not told it again.
   const list = document.getElementById(id);
-  const key = texts.join("\n");
-  if (list.dataset.text === key) return;       // unchanged: a screen reader is not told it again
+  const key = items.map(i => typeof i === "string" ? i : i.textContent).join("\n");
+  if (list.dataset.text === key) return;
   list.dataset.text = key;
-  list.replaceChildren(...texts.map(make));
+  list.replaceChildren(...items.map(make));
 }
 
 // --- cards and lists ------------------------------------------------------------------------------
@@ -352,18 +378,28 @@ function card(rid) {
   return c;
 }
 
+let lastSnap = null;
+
+function heldFor(rid) {
+  // "for robot2 (it holds n60)": what of the wanted route the others hold.
+  const wait = ((lastSnap || {}).waits || {})[rid];
+  if (!wait || !wait.disputed || !wait.disputed.length) return "";
+  return ` (it holds ${wait.disputed.join(", ")})`;
+}
+
 function drawCards(robots) {
   for (const [rid, r] of Object.entries(robots)) {
     const c = card(rid);
     const set = (cls, text) => { c.querySelector(`dd.${cls}`).textContent = text; };
     c.classList.toggle("lost", !!r.lost);
     set("status", robotStatus(r));
-    set("at", `${r.at || "?"}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (gone)" : ""}`);
+    const where = r.heading_to && r.heading_to !== r.at ? `leaving ${r.at || "?"} for ${r.heading_to}` : (r.at || "?");
+    set("at", `${where}${r.holding ? ", holding " + r.holding : ""}${r.lost ? " (where it stopped)" : ""}`);
     set("task", r.task || "-");
-    set("step", r.steps ? `${r.step}/${r.steps} ${r.doing || ""}` : "-");
+    set("step", r.steps ? `${r.step}/${r.steps} ${r.doing || ""}` : r.waiting ? "not started: waiting" : "-");
     set("pob", r.pob || "-");
     set("queue", (r.queue || []).join(", ") || "-");
-    set("waiting", r.waiting ? `for ${r.waiting.join(", ")}` : "-");
+    set("waiting", r.waiting ? `for ${r.waiting.join(", ")}${heldFor(rid)}` : "-");
     set("jobs", `${r.done} done, ${r.failed} failed, ${r.cancelled} cancelled`);
     const plan = c.querySelector("ol.plan");
     const steps = r.plan || [];
@@ -371,7 +407,7 @@ function drawCards(robots) {
       plan.replaceChildren(...steps.map(s => html("li", s)));
       plan.dataset.text = steps.join("|");
     }
-    [...plan.children].forEach((li, i) => li.classList.toggle("current", i + 1 === r.step));
+    [...plan.children].forEach((li, i) => li.classList.toggle("current", !!r.steps && i + 1 === r.step));
   }
 }
 
@@ -385,43 +421,123 @@ function drawLists(snap) {
   body.replaceChildren(...snap.tasks.slice().reverse().map(t => {
     const tr = html("tr", undefined, t.state);
     tr.id = `task-${t.id}`;
-    for (const v of [t.id, t.robot || "-", t.state, t.what]) tr.appendChild(html("td", v));
+    const time = (v) => (v === null || v === undefined ? "-" : Number(v).toFixed(1));
+    for (const v of [t.id, t.robot || "-", t.state, time(t.started_s), time(t.ended_s), t.what]) {
+      tr.appendChild(html("td", v));
+    }
     return tr;
   }));
-  fillList("failures", snap.failures.slice().reverse(), f => {
-    const li = html("li", `[${f.time_s} s] failed: ${f.task} at ${f.robot}: ${f.reason}`, "failure");
-    if (f.diagnosis) li.appendChild(html("span", `diagnosis: ${f.diagnosis}`, "diagnosis"));
-    return li;
-  });
+  drawShift(snap);
+  fillIfChanged("failures", (snap.failures || []).slice().reverse().map(failureLine), t => t);
+  drawAlerts(snap.failures || []);
   fillList("messages", snap.messages.slice().reverse(), m => html("li", m));
   fillList("events", snap.events.slice().reverse(), e => html("li", e));
-  announceFailures(snap.failures || []);
 }
 
-function announceFailures(failures) {
-  // Each failure is announced once (role=alert), the newest shown; those of the first frame are old news.
-  const fresh = [];
-  for (const f of failures) {
-    const key = `${f.time_s}|${f.robot}|${f.task}`;
-    if (!seenFailures.has(key)) { seenFailures.add(key); fresh.push(f); }
-  }
-  if (fresh.length && !firstFrame) {
-    const f = fresh[fresh.length - 1];
-    document.getElementById("alerts").textContent = `Failure at ${f.time_s} s: ${f.task} at ${f.robot}: ${f.reason}`;
+// --- shift figures: the delivered count, throughput over time, the task history to take away ---------------
+
+function drawShift(snap) {
+  const f = snap.figures;
+  if (!f) { document.getElementById("shift").hidden = true; return; }
+  const done = (snap.tasks || []).filter(t => t.state === "done" || t.state === "delivered").length;
+  const figure = document.getElementById("delivered-figure");
+  figure.hidden = !f.boxes;
+  document.getElementById("delivered").textContent = `${f.delivered}/${f.boxes}`;
+  const minutes = snap.time_s / 60;
+  const rate = minutes > 0 ? (f.deliveries.length / minutes).toFixed(2) : "0.00";
+  document.getElementById("shift-figures").textContent =
+    (f.boxes ? `delivered ${f.delivered}/${f.boxes}` : `tasks done ${done}`) +
+    ` · ${rate} ${f.boxes ? "boxes" : "tasks"} per simulated minute · contacts ${f.contacts} · deadlocks ${f.deadlocks}`;
+  drawThroughput(f.deliveries, snap.time_s);
+  const rows = (snap.tasks || []).map(t => ({id: t.id, robot: t.robot || "", state: t.state, what: t.what,
+    created_s: t.created_s ?? null, started_s: t.started_s ?? null, ended_s: t.ended_s ?? null}));
+  const cols = ["id", "robot", "state", "what", "created_s", "started_s", "ended_s"];
+  const cell = (v) => { const text = v === null ? "" : String(v); return /[",\n]/.test(text) ? `"${text.replace(/"/g, '""')}"` : text; };
+  const csv = [cols.join(","), ...rows.map(r => cols.map(c => cell(r[c])).join(","))].join("\n") + "\n";
+  document.getElementById("export-csv").href = "data:text/csv;charset=utf-8," + encodeURIComponent(csv);
+  document.getElementById("export-json").href = "data:application/json;charset=utf-8," +
+    encodeURIComponent(JSON.stringify(rows, null, 1));
+}
+
+function drawThroughput(deliveries, now) {
+  // Boxes delivered so far against simulated time: a step line, its slope the throughput.
+  const svg = document.getElementById("throughput");
+  const key = `${deliveries.length}|${Math.floor(now / 5)}`;
+  if (svg.dataset.key === key) return;
+  svg.dataset.key = key;
+  for (const node of [...svg.children]) if (node.tagName !== "title") node.remove();
+  const W = 300, H = 120, L = 28, B = 18, T = 6, R = 6;
+  const span = Math.max(now, 1), top = Math.max(deliveries.length, 1);
+  const x = (t) => L + (W - L - R) * t / span, y = (n) => H - B - (H - B - T) * n / top;
+  el("line", {class: "axis", x1: L, y1: H - B, x2: W - R, y2: H - B}, svg);
+  el("line", {class: "axis", x1: L, y1: T, x2: L, y2: H - B}, svg);
+  let points = `${x(0)},${y(0)}`;
+  deliveries.forEach((t, i) => { points += ` ${x(t)},${y(i)} ${x(t)},${y(i + 1)}`; });
+  points += ` ${x(now)},${y(deliveries.length)}`;
+  el("polyline", {class: "line", points, id: "throughput-line"}, svg);
+  el("text", {x: 2, y: T + 8}, svg).textContent = String(top);
+  el("text", {x: 2, y: H - B}, svg).textContent = "0";
+  el("text", {x: W - R, y: H - 4, "text-anchor": "end"}, svg).textContent = `${now.toFixed(0)} s simulated`;
+  el("text", {x: L + 4, y: H - 4}, svg).textContent = "boxes delivered";
+}
+
+// --- alerts: each failure, lost robot or refusal stays on the banner until the operator acknowledges it ---
+
+const ACK_KEY = "khepera-console-acknowledged";
+const acknowledged = new Set(JSON.parse(sessionStorage.getItem(ACK_KEY) || "[]"));
+
+function alertKey(f) { return `${f.id}|${f.time_s}|${alertText(f)}`; }
+function alertText(f) { return f.text || `${f.task} failed at ${f.robot}: ${f.reason}`; }
+function stamp(f) { return `[${Number(f.time_s).toFixed(1)} s]`; }
+
+function failureLine(f) {
+  // fillIfChanged compares texts: the list's entries are keyed by their words, so hand it a line per entry.
+  const li = html("li", undefined, `failure ${f.kind || "failed"}`);
+  li.appendChild(html("span", `${f.kind || "failed"} `, "kind"));
+  li.appendChild(document.createTextNode(`${stamp(f)} ${alertText(f)}`));
+  if (f.diagnosis) li.appendChild(html("span", `diagnosis: ${f.diagnosis}`, "diagnosis"));
+  return li;
+}
+
+function drawAlerts(failures) {
+  const box = document.getElementById("alerts");
+  const open = failures.filter(f => !acknowledged.has(alertKey(f)));
+  const keys = new Set(open.map(alertKey));
+  for (const li of [...box.children]) if (!keys.has(li.dataset.key)) li.remove();
+  const shown = new Set([...box.children].map(li => li.dataset.key));
+  for (const f of open) {
+    const key = alertKey(f);
+    if (shown.has(key)) continue;
+    const li = html("li", undefined, `alert ${f.kind || "failed"}`);
+    li.dataset.key = key;
+    li.dataset.kind = f.kind || "failed";
+    const text = `${stamp(f)} ${alertText(f)}`;
+    li.appendChild(html("span", text, "alert-text"));
+    const ack = html("button", "Acknowledge");
+    ack.type = "button";
+    ack.setAttribute("aria-label", `Acknowledge: ${alertText(f)}`);
+    ack.addEventListener("click", () => {
+      acknowledged.add(key);
+      sessionStorage.setItem(ACK_KEY, JSON.stringify([...acknowledged]));
+      li.remove();
+    });
+    li.appendChild(ack);
+    box.prepend(li);                           // the newest first
   }
 }
 
 function apply(snap) {
   if (!scene) return;
+  lastSnap = snap;
   document.getElementById("time").textContent = snap.time_s.toFixed(1);
   drawReservations(snap.reserved || {});
+  drawWaits(snap.waits || {}, snap.reserved || {});
   const taken = [...fixedRects];
   drawBoxes(snap.boxes || {}, taken);
   drawRobots(snap.robots || {}, [...taken, ...shelfRects]);
   drawCards(snap.robots || {});
   drawLists(snap);
   drawMapText(snap);
-  firstFrame = false;
 }
 
 // --- the operator's requests ---------------------------------------------------------------------
@@ -439,7 +555,8 @@ async function operator(path, body) {
     if (!reply.ok) throw new Error(answer.error || reply.statusText);
     out.textContent = answer.facts ? answer.facts.join("\n")
       : answer.task ? `${answer.task} sent to ${answer.robot}`
-      : (answer.replies || []).join("\n");
+      : [answer.words, answer.replies && answer.replies.length ? "CLAMR:\n" + answer.replies.join("\n") : ""]
+          .filter(Boolean).join("\n\n");
     out.dataset.outcome = "ok";
   } catch (err) {
     out.className = "error";
@@ -461,14 +578,51 @@ function wire() {
   wireMap();
 }
 
+// --- the end of a run, and a server that comes back -------------------------------------------------
+
+let ended = null;         // the run's result, once the server says the run is over
+
+function showEnded(end) {
+  if (ended && ended.text === end.text) return;
+  ended = end;
+  const box = document.getElementById("run-end");
+  box.replaceChildren(html("span", end.text, "run-end-text"));
+  if (end.summary && end.summary.length) box.appendChild(html("pre", end.summary.join("\n")));
+  box.hidden = false;
+  for (const id of ["op-dispatch", "op-cancel", "op-beliefs"]) {
+    const button = document.getElementById(id);
+    button.disabled = true;
+    button.title = "the run is over";
+  }
+  document.getElementById("link-state").textContent = "run ended";
+}
+
 async function main() {
   wire();
-  drawScene(await (await fetch("/api/scene")).json());
+  const first = await (await fetch("/api/scene")).json();
+  drawScene(first);
   const events = new EventSource("/events");
   const state = document.getElementById("link-state");
-  events.onopen = () => { state.textContent = "live"; };
-  events.onerror = () => { state.textContent = "reconnecting"; };
-  events.onmessage = (e) => apply(JSON.parse(e.data));
+  let broken = false;
+  events.onopen = async () => {
+    if (broken) {                          // back after a break: the same server, or another one (a restart)?
+      broken = false;
+      try {
+        const now = await (await fetch("/api/scene")).json();
+        if (now.instance !== first.instance) { location.reload(); return; }
+      } catch (err) { /* gone again: the next open tells */ }
+    }
+    state.textContent = ended ? "run ended" : "live";
+  };
+  events.onerror = () => {
+    broken = true;
+    state.textContent = ended ? "run ended; the console's server has stopped" : "reconnecting";
+  };
+  events.onmessage = (e) => {
+    const snap = JSON.parse(e.data);
+    apply(snap);
+    if (snap.ended) showEnded(snap.ended);
+  };
 }
 
 main();
