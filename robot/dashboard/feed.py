@@ -26,6 +26,7 @@ from ..lpl.layer import PlanOutcome
 from ..lpl.terms import format_atom
 from ..lpl.translate import StepPobs
 from ..lpl.world_model import NOTHING
+from ..stopping import cancel_and_wait
 
 if TYPE_CHECKING:
     from ..agent import RobotAgent
@@ -90,9 +91,7 @@ class StateFeed:
 
     async def close(self) -> None:
         if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
+            await cancel_and_wait([self._task])  # the caller's own cancellation still comes through
             self._write({"type": "state", **self.state()})      # the last picture: the run as it ended
         with contextlib.suppress(OSError):
             self._pipe.close()

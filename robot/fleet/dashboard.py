@@ -10,7 +10,6 @@ publishes hundreds a wall second at 40x real time; a page needs ten).
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import itertools
 from collections.abc import Awaitable, Callable, Mapping, Sequence
 from typing import Any
@@ -23,6 +22,7 @@ from ..dashboard.web import DashboardServer, parse_dashboard_address
 from ..errors import BadTaskError, CommsError, DashboardError, FleetError
 from ..lpl.onboard import domain_task_names
 from ..lpl.terms import Atom, format_atom, parse_atom
+from ..stopping import cancel_and_wait
 from .coordinator import Coordinator
 from .hub import FleetHub
 
@@ -117,9 +117,7 @@ class FleetSource(Pages):
         """Stop the pump (the run is over: nothing moves any more); the last picture stays."""
         if self._pump is not None:
             pump, self._pump = self._pump, None
-            pump.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await pump
+            await cancel_and_wait([pump])  # the caller's own cancellation still comes through
 
     async def close(self) -> None:
         await self.stop()
