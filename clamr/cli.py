@@ -6,7 +6,8 @@
 
 Exit codes: 0 success; 1 the peer answered with a failure (``send``) or the
 stream held violations (``watch``); 2 bad usage or a bad message; 3 the
-connection failed, timed out or the peer broke the protocol.
+connection failed, timed out or the peer broke the protocol; 130 after Ctrl-C and
+143 after SIGTERM (one line, ``clamr: interrupted``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from .connection import ConnectionClosed, ProtocolViolation
 from .constructors import acknowledge
 from .errors import ClamrError, DecodeError, LocalProtocolError, UsageError
 from .framing import DEFAULT_MAX_LINE_BYTES, LineBuffer, Overlong, TooDeep, Truncated
+from .interrupted import quiet_on_interrupt
 from .model import AnyMessage, Message
 from .pretty import pretty
 from .states import request_kind
@@ -201,8 +203,8 @@ async def _listen(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def main(argv: Seq[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (141 when stdout's reader went away)."""
-    return quiet_on_closed_stdout(lambda: _main(argv))
+    """Run the CLI; returns the exit code (141 when stdout's reader went away, 130/143 interrupted)."""
+    return quiet_on_interrupt("clamr", lambda: quiet_on_closed_stdout(lambda: _main(argv)))
 
 
 def _main(argv: Seq[str] | None) -> int:
@@ -226,5 +228,3 @@ def _main(argv: Seq[str] | None) -> int:
             raise  # our reader left (| head): main ends quietly
         err.write(f"clamr: {exc}\n")
         return EXIT_CONNECTION
-    except KeyboardInterrupt:
-        return 130

@@ -8,7 +8,8 @@ plan steps and the POBs executed, one per line, in order.  Progress goes to
 stderr (a live view on a terminal, plain lines otherwise).  Exit status: 0
 when every job is done, 1 when one failed, 2 for bad input, 3 when the
 memory cap is too small for the job (one line says about how much it needs),
-141 when stdout's reader went away (``| head``).
+141 when stdout's reader went away (``| head``), 130 after Ctrl-C and 143 after
+SIGTERM (one line, ``robot: interrupted``, once every job is stopped).
 
 The memory cap bounds the whole robot program's address space, as the
 KoreBot II's 128 MB does: the code is loaded first (it counts against the
@@ -24,6 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from clamr.closed_stdout import quiet_on_closed_stdout
+from clamr.interrupted import quiet_on_interrupt
 
 from .caps import (
     DEFAULT_MEM_LIMIT_BYTES,
@@ -109,7 +111,7 @@ def _mem_limit(text: str | None) -> int | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the robot; the exit status is documented at the top of this module."""
-    return quiet_on_closed_stdout(lambda: _main(argv))
+    return quiet_on_interrupt("robot", lambda: quiet_on_closed_stdout(lambda: _main(argv)))
 
 
 def _main(argv: Sequence[str] | None) -> int:

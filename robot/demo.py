@@ -6,12 +6,18 @@ process, capped like a KoreBot II) on the paper's task ``(unload robot1 block1 n
 REQUEST PLAN out, INFORM PLAN back, 4 plan steps translated into Fig. 9's
 19 POBs, executed in the pymunk physics.  Ends with the robot's summary and
 exit status 0 when the job is done.
+
+Both children run in sessions of their own, so that a terminal's Ctrl-C
+reaches only the demo, which then stops them in turn (the robot says
+``robot: interrupted``, the one line of an interrupted run); they also die
+with the demo (Linux parent-death signal) if it is killed outright.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -21,6 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from clamr.closed_stdout import EXIT_CLOSED_STDOUT, quiet_on_closed_stdout
+from clamr.interrupted import EXIT_SIGINT, EXIT_SIGTERM, first_signal, quiet_on_interrupt
 
 from .errors import DemoError
 
@@ -40,6 +47,8 @@ def start_workstation(planner: str, extra: Sequence[str] = ()) -> tuple[subproce
         stderr=stderr,
         text=True,
         env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        start_new_session=True,
+        preexec_fn=_die_with_parent,
     )
     stderr.close()
     first: list[str] = []
@@ -50,7 +59,11 @@ def start_workstation(planner: str, extra: Sequence[str] = ()) -> tuple[subproce
 
     reader = threading.Thread(target=read_first_line, daemon=True)
     reader.start()
-    reader.join(STARTUP_TIMEOUT_S)
+    try:
+        reader.join(STARTUP_TIMEOUT_S)
+    except BaseException:   # Ctrl-C while it starts: it must not outlive us
+        stop_workstation(proc)
+        raise
     line = first[0].strip() if first else ""
     if not line.startswith("listening on "):
         stop_workstation(proc)
@@ -61,6 +74,16 @@ def start_workstation(planner: str, extra: Sequence[str] = ()) -> tuple[subproce
     # Keep draining stdout so the child never blocks on a full pipe.
     threading.Thread(target=lambda: proc.stdout.read() if proc.stdout else None, daemon=True).start()
     return proc, line[len("listening on "):], log
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """Ask Linux to send this child SIGTERM when the demo dies (PR_SET_PDEATHSIG), even by SIGKILL."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
 
 
 def stop_workstation(proc: subprocess.Popen[str]) -> None:
@@ -93,8 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the demo; the robot's exit status (141 when stdout's reader went away, ``| head``)."""
-    return quiet_on_closed_stdout(lambda: _main(argv))
+    """Run the demo; the robot's exit status (141 when stdout's reader went away, ``| head``; 130/143 interrupted)."""
+    return quiet_on_interrupt("forklift-demo", lambda: quiet_on_closed_stdout(lambda: _main(argv)))
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -117,7 +140,9 @@ def _main(argv: Sequence[str] | None) -> int:
             robot_args += ["--library", str(args.library)]
         # The robot is its own process, capped like a KoreBot II; its
         # progress (stderr) and summary (stdout) pass straight through.
-        status = subprocess.run([sys.executable, "-m", "robot", *robot_args], check=False).returncode
+        status = _run_robot(robot_args)
+        if status in (EXIT_SIGINT, EXIT_SIGTERM):
+            return status   # the robot said 'robot: interrupted': the one line of an interrupted run
     finally:
         stop_workstation(proc)
         with_log = log.read_text() if log.exists() else ""
@@ -128,6 +153,22 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"forklift-demo: workstation log:\n{with_log[-2000:]}", file=sys.stderr)
     print(f"forklift-demo: {'done' if status == 0 else 'FAILED'} in {time.perf_counter() - t0:.2f} s", flush=True)
     return status
+
+
+def _run_robot(robot_args: list[str]) -> int:
+    """Run the robot to its end; on Ctrl-C or SIGTERM pass the signal on and wait until it has stopped."""
+    robot = subprocess.Popen([sys.executable, "-m", "robot", *robot_args],
+                             start_new_session=True, preexec_fn=_die_with_parent)
+    try:
+        return robot.wait()
+    except KeyboardInterrupt:
+        robot.send_signal(first_signal() or signal.SIGINT)
+        try:
+            return robot.wait(30)
+        except subprocess.TimeoutExpired:
+            robot.kill()
+            robot.wait()
+            raise KeyboardInterrupt from None
 
 
 if __name__ == "__main__":

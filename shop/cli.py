@@ -1,7 +1,8 @@
 """``python -m shop DOMAIN PROBLEM [PROBLEM-NAME]``: plan from SHOP2 files.
 
 Exit status: 0 a plan was found, 1 no plan (it says so on stderr), 2 bad input
-(``file:line:column: message`` on stderr) or a planning error.
+(``file:line:column: message`` on stderr) or a planning error, 130 after
+Ctrl-C and 143 after SIGTERM (one line, ``shop: interrupted``).
 """
 
 from __future__ import annotations
@@ -10,7 +11,9 @@ import argparse
 import json
 import os
 import select
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from .errors import ShopError, ShopSyntaxError
@@ -85,13 +88,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status; 141 when stdout's reader went away (``| head``)."""
     try:
         try:
-            return _main(argv)
+            return _main_interruptible(argv)
         finally:
             sys.stdout.flush()  # the last lines (or --help, before its SystemExit) may still be buffered
     except BrokenPipeError:
         if not _stdout_reader_gone():
             raise
         return 141  # 128 + SIGPIPE, as a shell reports a tool stopped by a closed pipe
+
+
+def _main_interruptible(argv: Sequence[str] | None) -> int:
+    """``_main``, ended by Ctrl-C or SIGTERM in one line with 128 + the signal's number, as a shell reports it.
+
+    (``clamr.interrupted`` does the same for the other commands.)  SIGTERM is
+    made to raise ``KeyboardInterrupt`` as Ctrl-C does, so the search stops
+    where it is either way; nothing of shop's outlives it.
+    """
+    received: list[int] = []
+
+    def on_sigterm(signum: int, _frame: object) -> None:
+        received.append(signum)
+        raise KeyboardInterrupt
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
+    try:
+        try:
+            return _main(argv)
+        except KeyboardInterrupt:
+            print("shop: interrupted", file=sys.stderr, flush=True)
+            return 128 + (received[0] if received else signal.SIGINT)
+    except KeyboardInterrupt:   # a second signal while the first was being reported
+        return 128 + (received[0] if received else signal.SIGINT)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _stdout_reader_gone() -> bool:

@@ -2,7 +2,9 @@
 
 The first line on stdout is ``listening on HOST:PORT`` (the real port when
 ``--port 0``), flushed at once so scripts can read it. Request lines go to
-stderr. Exit status 0 after a clean shutdown, 2 when it cannot start.
+stderr. Exit status 2 when it cannot start; after SIGINT (Ctrl-C) or SIGTERM
+it lets in-flight plans finish (``--shutdown-grace``), says
+``workstation: interrupted; shutting down`` and exits 130 or 143.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import sys
 from pathlib import Path
 
 from clamr.closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
+from clamr.interrupted import first_signal, interrupted_status, note_signal, quiet_on_interrupt
 from workstation.config import PLANNERS, WorkstationConfig
 from workstation.errors import WorkstationError
 from workstation.server import WorkstationServer
@@ -116,8 +119,13 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
     server.log.enabled = not quiet
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
+
+    def on_signal(signum: int) -> None:
+        note_signal(signum)
+        stop.set()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, stop.set)
+        loop.add_signal_handler(sig, on_signal, sig)
     try:
         host, port = await server.start()
     except WorkstationError as exc:
@@ -135,17 +143,20 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
             server.log.notice(f"warning: {warning}")
         await stop.wait()
     finally:
-        server.log.notice("shutting down")
+        if first_signal() is None:
+            server.log.notice("shutting down")
+        else:
+            print("workstation: interrupted; shutting down", file=sys.stderr, flush=True)
         await server.close()
         for sig in (signal.SIGINT, signal.SIGTERM):
             with contextlib.suppress(Exception):
                 loop.remove_signal_handler(sig)
-    return 0
+    return 0 if first_signal() is None else interrupted_status()
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the server; 2 when it cannot start, 141 when stdout's reader went away (``| head``)."""
-    return quiet_on_closed_stdout(lambda: _main(argv))
+    """Run the server; 2 when it cannot start, 141 when stdout's reader went away (``| head``), 130/143 stopped."""
+    return quiet_on_interrupt("workstation", lambda: quiet_on_closed_stdout(lambda: _main(argv)))
 
 
 def _main(argv: list[str] | None) -> int:

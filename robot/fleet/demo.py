@@ -7,7 +7,8 @@ starts the world, the workstation and N robot processes on loopback,
 delivers M boxes from the ramp to the shelves and ends with the summary
 (``boxes delivered: D/M``, ``robot-robot contacts: C``, ``deadlocks: K``,
 ``simulated time: S s``, then a line per robot).  Exit status 0 only when
-every box was delivered; 1 when not; 2 for bad input; 130 when interrupted.
+every box was delivered; 1 when not; 2 for bad input; 130 after Ctrl-C, 143
+after SIGTERM.
 ``--dashboard`` serves the operator's web console from this process
 (beside the capped robots); with ``--boxes 0`` the fleet waits for the
 operator's tasks and runs until it is interrupted.
@@ -24,6 +25,8 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+from clamr.interrupted import interrupted_status, note_signal, quiet_on_interrupt
 
 from ..dashboard.web import DEFAULT_ADDRESS, parse_dashboard_address
 from ..errors import RobotError
@@ -121,8 +124,13 @@ async def _run(config: FleetConfig) -> FleetResult:
     loop = asyncio.get_running_loop()
     task = asyncio.current_task()
     assert task is not None
+
+    def on_signal(signum: int) -> None:
+        note_signal(signum)   # the exit status says which: 130 for SIGINT, 143 for SIGTERM
+        task.cancel()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, task.cancel)
+        loop.add_signal_handler(sig, on_signal, sig)
     attach = None
     if config.dashboard is not None:
         import warehouse_maps as wm
@@ -142,7 +150,7 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
         result = asyncio.run(_run(config))
     except asyncio.CancelledError:
         print(f"{name}: interrupted; every process of the fleet stopped", file=sys.stderr, flush=True)
-        return 130
+        return interrupted_status()
     except (RobotError, OSError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
@@ -178,12 +186,12 @@ def _print_summary(name: str, config: FleetConfig, result: FleetResult) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``fleet-demo``: exactly the issue's options; individual planning (contract net)."""
-    return _main(argv, full=False)
+    return quiet_on_interrupt("fleet-demo", lambda: _main(argv, full=False))
 
 
 def main_full(argv: Sequence[str] | None = None) -> int:
     """``python -m robot.fleet``: every option of the runner."""
-    return _main(argv, full=True)
+    return quiet_on_interrupt("python -m robot.fleet", lambda: _main(argv, full=True))
 
 
 if __name__ == "__main__":
