@@ -5,7 +5,8 @@
     python -m clamr listen --port 7777 --ack
 
 Exit codes: 0 success; 1 the peer answered with a failure (``send``) or the
-stream held violations (``watch``); 2 bad usage or a bad message; 3 the
+stream held violations (``watch``); 2 bad usage, a bad message or a port
+``listen`` cannot listen on; 3 the
 connection failed, timed out or the peer broke the protocol; 130 after Ctrl-C and
 143 after SIGTERM (one line, ``clamr: interrupted``).
 """
@@ -21,6 +22,7 @@ from typing import BinaryIO, TextIO
 from .aio import ClamrClient, ClamrStream, serve
 from .aio.auth import authenticate
 from .aio.tls import client_context, tls_failure
+from .cannot_listen import cannot_listen, port_problem
 from .closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from .codec import decode, encode_text
 from .connection import ConnectionClosed, ProtocolViolation
@@ -73,6 +75,9 @@ def _address(text: str) -> tuple[str, int]:
     host, sep, port = text.rpartition(":")
     if not sep or not host or not port.isdigit():
         raise UsageError(f"expected HOST:PORT, found {text!r}")
+    problem = port_problem(int(port), "HOST:PORT", listening=False)
+    if problem is not None:
+        raise UsageError(problem)
     return host, int(port)
 
 
@@ -193,7 +198,16 @@ async def _listen(args: argparse.Namespace, out: TextIO) -> int:
         out.write(f";; connection from {stream.peername} closed\n")
         out.flush()
 
-    server = await serve(handler, args.host, args.port, read_timeout_s=None)
+    problem = port_problem(args.port, "--port")
+    if problem is not None:
+        raise UsageError(problem)
+    try:
+        server = await serve(handler, args.host, args.port, read_timeout_s=None)
+    except (OSError, OverflowError) as exc:
+        why = cannot_listen(args.host, args.port, exc, host_option="--host", port_option="--port", free="--port 0")
+        if why is None:
+            raise
+        raise UsageError(why) from None
     host, port = server.sockets[0].getsockname()[:2]
     out.write(f"listening on {host}:{port}\n")
     out.flush()

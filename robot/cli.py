@@ -109,6 +109,18 @@ def _mem_limit(text: str | None) -> int | None:
     return parse_size(text)
 
 
+def _number_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with a number option, or None: a pace or a wait above 0, a patience of 0 or more."""
+    for option, value in (("--realtime", args.realtime), ("--reply-timeout", args.reply_timeout)):
+        if value is not None and not value > 0:
+            what = "factor" if option == "--realtime" else "number of seconds"
+            return f"{option}: expected a positive {what}, found {value:g}"
+    for option, value in (("--give-up-after", args.give_up_after), ("--idle-exit", args.idle_exit)):
+        if value is not None and not value >= 0:
+            return f"{option}: expected a number of seconds, 0 or more, found {value:g}"
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the robot; the exit status is documented at the top of this module."""
     return quiet_on_interrupt("robot", lambda: quiet_on_closed_stdout(lambda: _main(argv)))
@@ -118,6 +130,10 @@ def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if not args.task and not args.serve:
         print("robot: error: expected at least one --task (or --serve), found none", file=sys.stderr)
+        return 2
+    problem = _number_problem(args)
+    if problem is not None:
+        print(f"robot: error: {problem}", file=sys.stderr)
         return 2
     try:
         limit = _mem_limit(args.mem_limit)

@@ -83,6 +83,16 @@ def run_process(args: argparse.Namespace, cap: CapReport) -> int:
     return status
 
 
+def _cannot_listen(listen: str, exc: OSError | OverflowError) -> str:
+    """One line for a --listen address the operating system refused."""
+    from clamr.cannot_listen import cannot_listen
+
+    host, _, port = listen.rpartition(":")
+    why = cannot_listen(host, int(port), exc, host_option="--listen", port_option="--listen port",
+                        free=f"--listen {host}:0")
+    return why or f"cannot listen on {listen} (--listen): {getattr(exc, 'strerror', None) or exc}"
+
+
 def _unwritable(path: Path) -> str | None:
     """Why a picture could not be written at ``path`` -- checked before the job, not after it."""
     if path.is_dir():
@@ -225,7 +235,11 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
 
     pipe = getattr(args, "dashboard_pipe", None)
     try:
-        bound = await agent.start()
+        try:
+            bound = await agent.start()
+        except (OSError, OverflowError) as exc:   # only the --listen socket binds at start
+            print(f"robot: error: {_cannot_listen(args.listen, exc)}", file=sys.stderr)
+            return 2
         if bound is not None:
             print(f"robot listening on {bound[0]}:{bound[1]}", flush=True)
         if agent.link is not None and (security.client_tls is not None or security.token is not None):

@@ -12,13 +12,12 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
-import errno
 import shlex
 import signal
-import socket
 import sys
 from pathlib import Path
 
+from clamr.cannot_listen import cannot_listen, port_problem
 from clamr.closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from clamr.interrupted import first_signal, interrupted_status, note_signal, quiet_on_interrupt
 from workstation.config import PLANNERS, WorkstationConfig
@@ -161,28 +160,26 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
+    problem = port_problem(args.port, "--port")
+    if problem is not None:
+        print(f"workstation: error: {problem}", file=sys.stderr, flush=True)
+        return 2
     try:
         config = config_from_args(args)
         return asyncio.run(_serve(config, args.quiet))
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)
         return 2
-    except OSError as exc:
+    except (OSError, OverflowError) as exc:
         if isinstance(exc, BrokenPipeError) and stdout_reader_gone():
             raise
         print(f"workstation: {_cannot_start(args.host, args.port, exc)}", file=sys.stderr, flush=True)
         return 2
 
 
-def _cannot_start(host: str, port: int, exc: OSError) -> str:
+def _cannot_start(host: str, port: int, exc: OSError | OverflowError) -> str:
     """One line for a start-up failure of the operating system's making (mostly: the port)."""
-    if exc.errno == errno.EADDRINUSE:
-        return (f"cannot listen on {host}:{port}: the port is already in use; stop what holds it, "
-                f"choose another --port, or give --port 0 to take a free one")
-    if isinstance(exc, socket.gaierror):
-        return f"cannot listen on {host}:{port}: cannot resolve the host name {host!r} ({exc.strerror})"
-    if exc.errno == errno.EADDRNOTAVAIL:
-        return f"cannot listen on {host}:{port}: {host} is not an address of this machine"
-    if exc.errno == errno.EACCES:
-        return f"cannot listen on {host}:{port}: permission denied (ports below 1024 need privileges)"
-    return f"cannot start: {exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
+    if isinstance(exc, OSError) and exc.filename:     # a file or folder of ours, not the socket
+        return f"cannot start: {exc.strerror or exc} ({exc.filename})"
+    listening = cannot_listen(host, port, exc, host_option="--host", port_option="--port", free="--port 0")
+    return listening or f"cannot start: {getattr(exc, 'strerror', None) or exc}"
