@@ -21,13 +21,13 @@ from typing import BinaryIO, TextIO
 
 from .aio import ClamrClient, ClamrStream, serve
 from .aio.auth import authenticate
-from .aio.tls import client_context, tls_failure
+from .aio.tls import answered_in_plain_text, client_context, speaks_tls, tls_failure
 from .cannot_listen import cannot_listen, port_problem
 from .closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
 from .codec import decode, encode_text
 from .connection import ConnectionClosed, ProtocolViolation
 from .constructors import acknowledge
-from .errors import ClamrError, DecodeError, LocalProtocolError, UsageError
+from .errors import ClamrError, ClamrTimeout, DecodeError, LocalProtocolError, UsageError
 from .framing import DEFAULT_MAX_LINE_BYTES, LineBuffer, Overlong, TooDeep, Truncated
 from .interrupted import quiet_on_interrupt
 from .model import AnyMessage, Message
@@ -103,8 +103,14 @@ async def _send(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     try:
         client = await ClamrClient.connect(host, port, keepalive_s=None, ssl=context)
     except (OSError, ClamrError) as exc:
-        err.write(f"clamr: cannot connect to {host}:{port}: {tls_failure(exc) or exc}\n")
+        if answered_in_plain_text(exc):
+            err.write(f"clamr: the peer at {host}:{port} does not speak TLS (it answered in plain text): "
+                      f"drop --tls-ca\n")
+        else:
+            err.write(f"clamr: cannot connect to {host}:{port}: {tls_failure(exc) or exc}\n")
         return EXIT_CONNECTION
+    received: list[AnyMessage] = []
+    client.stream.observer = lambda direction, event: received.append(event) if direction == "in" else None
     async with client:
         try:
             if args.token is not None:
@@ -133,9 +139,33 @@ async def _send(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         except LocalProtocolError as exc:
             err.write(f"clamr: cannot send that: {exc}\n")
             return EXIT_USAGE
-        except ClamrError as exc:
+        except ClamrTimeout as exc:
+            for came in received:       # what did come is worth seeing: an ACK-LEDGE, a partial answer
+                _print_message(came, out, args.pretty)
             err.write(f"clamr: {exc}\n")
             return EXIT_CONNECTION
+        except ClamrError as exc:
+            why = None if received else await _unanswered(client, host, port, args)
+            err.write(f"clamr: {why or exc}\n")
+            return EXIT_CONNECTION
+
+
+async def _unanswered(client: ClamrClient, host: str, port: int, args: argparse.Namespace) -> str | None:
+    """What a connection closed before any answer likely means, when it is a matter of TLS; else None."""
+    where = f"the peer at {host}:{port}"
+    error = client.stream.read_error
+    refused = tls_failure(error) if error is not None else None
+    if refused is not None:
+        return f"{where} refused the connection: {refused}; check --tls-cert and --tls-key"
+    if args.tls_ca is None:
+        if await speaks_tls(host, port):
+            return f"{where} speaks TLS: give --tls-ca"
+        return None
+    if args.tls_cert is None:
+        return (f"{where} closed the TLS connection without answering, as a server does that wants a client "
+                f"certificate: give --tls-cert and --tls-key")
+    return (f"{where} closed the TLS connection without answering, as a server does that does not accept our "
+            f"client certificate: check --tls-cert and --tls-key")
 
 
 def _watch(args: argparse.Namespace, out: TextIO) -> int:

@@ -170,6 +170,10 @@ class ClamrClient:
             self._pending.pop(message.id, None)
             if not pending.future.done():
                 pending.future.cancel()
+            elif not pending.future.cancelled():
+                # Failed while the send itself failed (the peer closed as we wrote): the send's error is the
+                # one raised; marking this one retrieved keeps asyncio from printing it at exit.
+                pending.future.exception()
         return pending.replies
 
     async def request(

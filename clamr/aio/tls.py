@@ -9,12 +9,18 @@ either side accepts.  The handshake itself is asyncio's (``ssl=`` on
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import ssl
 from pathlib import Path
 
 from ..errors import CredentialsError
 
-__all__ = ["server_context", "client_context", "tls_failure"]
+__all__ = ["server_context", "client_context", "tls_failure", "answered_in_plain_text", "speaks_tls"]
+
+#: OpenSSL's reasons for a handshake whose peer answered with bytes that are no TLS record.
+_PLAIN_REASONS = frozenset({"WRONG_VERSION_NUMBER", "PACKET_LENGTH_TOO_LONG", "RECORD_LAYER_FAILURE",
+                            "UNKNOWN_PROTOCOL", "HTTP_REQUEST", "RECORD_LENGTH_MISMATCH"})
 
 
 def _check_file(path: str | Path, what: str) -> None:
@@ -64,8 +70,40 @@ def client_context(ca: str | Path, cert: str | Path | None = None, key: str | Pa
     return context
 
 
+def answered_in_plain_text(exc: BaseException) -> bool:
+    """Whether a TLS handshake failed because the peer answered in plain text (a port without TLS)."""
+    return isinstance(exc, ssl.SSLError) and not isinstance(exc, ssl.SSLCertVerificationError) \
+        and (exc.reason or "") in _PLAIN_REASONS
+
+
+async def speaks_tls(host: str, port: int, timeout_s: float = 3.0) -> bool:
+    """Whether ``host:port`` answers a TLS handshake: asked when a plain connection was closed unanswered.
+
+    A TLS server closes a connection whose first bytes are plain text
+    without a word, which looks just like a peer that is down.  This second
+    connection checks nothing of the certificate (it is closed at once,
+    nothing is sent on it): it only tells a TLS port from a dead one.
+    """
+    probe = ssl.SSLContext(ssl.PROTOCOL_TLS_CLIENT)
+    probe.check_hostname = False
+    probe.verify_mode = ssl.CERT_NONE
+    try:
+        _reader, writer = await asyncio.wait_for(
+            asyncio.open_connection(host, port, ssl=probe, server_hostname=host), timeout_s)
+    except ssl.SSLError as exc:      # a TLS alert (a client certificate wanted, say) is TLS all the same
+        return not answered_in_plain_text(exc)
+    except (OSError, TimeoutError):
+        return False
+    writer.close()
+    with contextlib.suppress(OSError, ssl.SSLError, TimeoutError):
+        await asyncio.wait_for(writer.wait_closed(), timeout_s)
+    return True
+
+
 def tls_failure(exc: BaseException) -> str | None:
     """A person's words for a TLS failure (an untrusted certificate, a refused one), or None if ``exc`` is not one."""
+    if answered_in_plain_text(exc):
+        return "it answered in plain text: that port does not speak TLS"
     if isinstance(exc, ssl.SSLCertVerificationError):
         return f"the peer's certificate is not trusted: {exc.verify_message or exc.reason}"
     if isinstance(exc, ssl.SSLError):

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 from clamr import Message, Unauthorized
 from clamr.aio.auth import authenticate
-from clamr.aio.tls import tls_failure
+from clamr.aio.tls import answered_in_plain_text, speaks_tls, tls_failure
 
 from ..errors import AuthenticationError, CommsError, WorkstationUnreachableError
 from .backoff import Backoff
@@ -94,6 +94,8 @@ class _Outage:
         self.attempts = 0
         self.delays: Iterator[float] = config.backoff.delays()
         self.last_error = "no attempt made"
+        #: Whether a plain link closed unanswered made us ask the port if it speaks TLS.
+        self.probed = False
 
 
 class WorkstationLink:
@@ -171,6 +173,10 @@ class WorkstationLink:
                 reader, writer = await asyncio.wait_for(asyncio.open_connection(host, port, **tls),  # type: ignore[arg-type]
                                                         self.config.connect_timeout_s)
             except ssl.SSLError as exc:  # an untrusted certificate: trying again would not change it
+                if answered_in_plain_text(exc):
+                    raise AuthenticationError(f"the workstation at {name} does not speak TLS (it answered in plain "
+                                              f"text): drop --tls-ca, or give the workstation --tls-cert and "
+                                              f"--tls-key") from exc
                 raise AuthenticationError(f"workstation {name}: {tls_failure(exc)}; check --tls-ca") from exc
             except (TimeoutError, OSError) as exc:
                 self.failed_attempts += 1
@@ -245,6 +251,7 @@ class WorkstationLink:
         while True:
             peer = await self._connected(outage)
             heard = peer.messages_in
+            endpoint = self._endpoints[self._preferred]
             try:
                 return await peer.request(message, timeout)
             except LinkLostError as exc:
@@ -252,6 +259,11 @@ class WorkstationLink:
                 if peer.tls_failure is not None and peer.messages_in == 0:
                     raise AuthenticationError(f"{peer.name} refused the connection: {peer.tls_failure}; check "
                                               "--tls-cert and --tls-key") from exc
+                if peer.messages_in == 0 and self.config.ssl is None and not outage.probed:
+                    outage.probed = True     # asked once an outage: a TLS port stays one
+                    if await speaks_tls(*endpoint, timeout_s=self.config.connect_timeout_s):
+                        raise AuthenticationError(f"the workstation at {endpoint[0]}:{endpoint[1]} speaks TLS: "
+                                                  f"give --tls-ca") from exc
                 if resends >= self.config.max_resends:
                     raise CommsError(f"expected an answer to {message.id}, found the link lost "
                                      f"{resends + 1} times before it came (last: {exc})") from exc
@@ -264,6 +276,9 @@ class WorkstationLink:
                 else:
                     outage.attempts += 1
                     why = "closed the connection before answering"
+                    if self.config.ssl is not None:
+                        why = ("closed the TLS connection before answering, as a workstation does that does not "
+                               "accept our client certificate (check --tls-cert and --tls-key)")
                     outage.last_error = why if len(self.addresses) == 1 else f"{peer.name.split()[-1]} ({why})"
                     await self._wait_to_retry(outage)
 

@@ -16,7 +16,7 @@ from typing import Literal, Protocol
 
 from warehouse_maps import WarehouseMap
 
-from ..errors import CommsError, NoPlanError
+from ..errors import AuthenticationError, CommsError, NoPlanError
 from .bindings import Bindings, bundled_bindings
 from .library import LibraryEntry, PlanLibrary
 from .onboard import OnboardPlanner
@@ -103,6 +103,8 @@ class LocalPlanningLayer:
                 raise CommsError("no workstation configured")
             steps = await self.provider.plan(request)
         except CommsError as exc:
+            if self.onboard is None and isinstance(exc, AuthenticationError):   # refused, or the wrong link
+                raise NoPlanError(f"no plan for {_tasks(tasks)}: the library has none and {exc}") from exc
             if self.onboard is None:
                 raise NoPlanError(
                     f"no plan for {_tasks(tasks)}: the library has none and the workstation is "
