@@ -15,7 +15,11 @@ from ..errors import NoPlanError
 from .request import PlanRequest
 from .terms import Step, format_atom
 
-__all__ = ["WorkstationPlanner", "steps_of_reply"]
+__all__ = ["WorkstationPlanner", "steps_of_reply", "REFUSAL_CODES"]
+
+#: Failure codes by which the workstation refuses a request without planning it (the request, not the
+#: problem, is at fault: too long, too fast, too many, not ours to send); the rest say the planner's outcome.
+REFUSAL_CODES = frozenset({"limit", "busy", "unauthorized", "bad-request", "unsupported", "shutting-down"})
 
 
 def steps_of_reply(reply: Message, request: PlanRequest) -> tuple[Step, ...]:
@@ -25,6 +29,8 @@ def steps_of_reply(reply: Message, request: PlanRequest) -> tuple[Step, ...]:
         reason = reply.param("reason")
         detail = reply.param("detail")
         text = " ".join(str(x) for x in (reason, detail) if x is not None)
+        if str(reply.param("code") or "").lower() in REFUSAL_CODES:
+            raise NoPlanError(f"the workstation refused request {reply.in_reply_to}: {text or 'no reason given'}")
         raise NoPlanError(f"the workstation has no plan for {what}: {text or 'no reason given'}")
     steps = plan_steps(reply)
     if steps is None:
