@@ -15,12 +15,15 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
+from types import FrameType
 
 from .errors import ShopError, ShopSyntaxError
 from .loader import Library, load_source
+from .model import IMMEDIATE, INOP, ORDERED, TASK, UNORDERED, Domain, Problem
 from .observe import find_plans_observed
 from .planner import WHICH_VALUES, find_plans
 from .printer import format_plans_lisp, format_step, wrap_sexpr
+from .terms import Dotted, Term
 from .trace import Tracer, parse_kinds
 from .tree_format import TREE_FORMATS, print_trees
 
@@ -106,9 +109,9 @@ def _main_interruptible(argv: Sequence[str] | None) -> int:
     """
     received: list[int] = []
 
-    def on_sigterm(signum: int, _frame: object) -> None:
+    def on_sigterm(signum: int, frame: FrameType | None) -> None:
         received.append(signum)
-        raise KeyboardInterrupt
+        signal.default_int_handler(signum, frame)   # what Ctrl-C does: KeyboardInterrupt, wherever the search is
 
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
@@ -144,6 +147,48 @@ def _stdout_reader_gone() -> bool:
     return True
 
 
+def _task_names(net: Term) -> list[str]:
+    """The names of the tasks in a processed task network, in order."""
+    items: tuple[Term, ...] = net.items if type(net) is Dotted else net if type(net) is tuple else ()
+    if not items:
+        return []
+    if items[0] in (ORDERED, UNORDERED):
+        return [name for sub in items[1:] for name in _task_names(sub)]
+    if items[0] == TASK:
+        rest = items[2:] if len(items) > 2 and items[1] == IMMEDIATE else items[1:]
+        return [str(rest[0])] if rest else []
+    return []
+
+
+def _tasks_not_in_domain(domain: Domain, problem: Problem, path: str) -> str | None:
+    """A problem written for another domain, said as such (the planner would only say 'No method for task X')."""
+    missing = [name for name in dict.fromkeys(_task_names(problem.tasks))
+               if name != INOP and name not in domain.methods and name not in domain.operators]
+    if not missing:
+        return None
+    other = (f" (the problem names the domain {problem.domain_name})"
+             if problem.domain_name and problem.domain_name != domain.name else "")
+    tasks = ", ".join(domain.methods) or "none"
+    operators = ", ".join(name for name in domain.operators if name != INOP) or "none"
+    return (f"problem {problem.name}{other} asks for {', '.join(missing)}, which the domain {domain.name} loaded from "
+            f"{path} does not define; it defines the tasks {tasks} and the operators {operators}")
+
+
+def _print_no_tree(fmt: str, pname: str, timed_out: bool) -> None:
+    """Where the tree would have gone, say there is none: a picture that says so (dot), or a line.
+
+    An empty stdout would leave ``| dot -Tpng`` to fail over its input, or a
+    terminal blank, with the reason only on stderr.
+    """
+    why = f"no plan found for problem {pname}" + (" (time limit reached)" if timed_out else "") + ", so no plan tree"
+    if fmt == "dot":
+        label = why.replace("\\", "\\\\").replace('"', '\\"')
+        name = pname.replace("\\", "\\\\").replace('"', '\\"')
+        print(f'digraph "{name}" {{\n  label="{label}"; labelloc=t;\n}}')
+    else:
+        print(why)
+
+
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -168,6 +213,9 @@ def _main(argv: Sequence[str] | None) -> int:
         if dname is None:
             raise ShopSyntaxError("no domain (defdomain) found", args.domain)
         domain = lib.domains[dname]
+        mismatch = _tasks_not_in_domain(domain, problem, args.domain)
+        if mismatch is not None:
+            raise ShopError(mismatch)
         if args.explain or args.trace:
             tracer = Tracer(args.trace, sys.stderr, limit=args.trace_limit) if args.trace else None
             result = find_plans_observed(domain, problem, explain=args.explain, tracer=tracer, which=args.which,
@@ -187,7 +235,9 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"plans: {len(result.plans)}  expansions: {s.expansions}  inferences: {s.inferences}  "
               f"seconds: {s.seconds:.4f}" + ("  (time limit reached)" if result.timed_out else ""),
               file=sys.stderr)
-    if args.tree_format is not None:
+    if args.tree_format is not None and not result.plans and args.tree_format != "json":
+        _print_no_tree(args.tree_format, pname, result.timed_out)
+    elif args.tree_format is not None:
         print_trees(result.plans, args.tree_format, pname)
     elif args.format == "json":
         doc = {
