@@ -98,10 +98,8 @@ def _unwritable(path: Path) -> str | None:
     if path.is_dir():
         return "that is a folder; name a file such as run.png"
     folder = path.parent
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        return f"cannot make the folder {folder} ({exc.strerror or exc})"
+    if not folder.is_dir():   # a typo in the folder would otherwise make a tree of folders nobody asked for
+        return f"there is no folder {folder}; make it first, or name a file in a folder that exists"
     if not os.access(folder, os.W_OK):
         return f"the folder {folder} is not writable"
     return None

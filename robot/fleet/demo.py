@@ -115,6 +115,9 @@ def _config(args: argparse.Namespace, full: bool) -> FleetConfig:
         raise RobotError("expected --boxes of at least 1 (0 only with --dashboard, for an operator's fleet)")
     if args.dashboard is not None:
         parse_dashboard_address(args.dashboard)     # a bad address is refused before anything starts
+    if args.render is not None and not args.render.parent.is_dir():   # refused now, not after the run
+        raise RobotError(f"cannot write the picture --render {args.render}: there is no folder "
+                         f"{args.render.parent}; make it first, or name a file in a folder that exists")
     return FleetConfig(robots=args.robots, boxes=args.boxes, map_name=args.map, seed=args.seed,
                        kills=tuple(args.kill), realtime=args.realtime, render=args.render, view=args.view,
                        dashboard=args.dashboard, operator=args.boxes == 0, **extra)

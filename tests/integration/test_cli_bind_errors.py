@@ -9,6 +9,7 @@ import socket
 import subprocess
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -65,3 +66,15 @@ def test_a_robot_number_option_out_of_range_is_one_line(option: str, value: str,
     line = one_line_error("-m", "robot", "--serve", "--idle-exit", "0", "--view", "quiet", "--mem-limit", "none",
                           option, value)
     assert line == f"robot: error: {expected}"
+
+
+@pytest.mark.parametrize("command", [["-m", "robot", "--task", "(unload robot1 block1 node11)",
+                                      "--workstation", "127.0.0.1:1", "--view", "quiet", "--mem-limit", "none"],
+                                     ["-m", "robot.fleet.demo", "--robots", "1", "--boxes", "1", "--view", "quiet"]],
+                         ids=["robot", "fleet-demo"])
+def test_render_into_a_missing_folder_is_one_line_and_makes_no_folder(tmp_path: Path, command: list[str]) -> None:
+    target = tmp_path / "no" / "such" / "run.png"
+    line = one_line_error(*command, "--render", str(target))
+    assert line.endswith(f"error: cannot write the picture --render {target}: there is no folder {target.parent}; "
+                         f"make it first, or name a file in a folder that exists")
+    assert not (tmp_path / "no").exists()
