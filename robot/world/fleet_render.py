@@ -56,10 +56,16 @@ def robot_colour(index: int) -> tuple[str, RGB]:
     return ROBOT_COLOURS[index % len(ROBOT_COLOURS)]
 
 
-def fleet_drawing(world: FleetWorld, px_per_m: float = 200.0, margin_m: float = 0.05) -> FleetDrawing:
-    """The fleet's picture as geometry (see :mod:`robot.world.drawing` for why geometry first)."""
+def fleet_drawing(world: FleetWorld, px_per_m: float = 200.0, margin_m: float = 0.05,
+                  time_s: float | None = None) -> FleetDrawing:
+    """The fleet's picture as geometry (see :mod:`robot.world.drawing` for why geometry first).
+
+    ``time_s``: the simulated time the title gives, the run's (when its last box came to rest, as the
+    summary says) rather than the world's clock, which runs on while the robots shut down.
+    """
     names = list(world.members)
-    title = f"{world.plan.name}: {len(names)} robot{'s' if len(names) != 1 else ''}, {world.time_s:.1f} s simulated"
+    shown = world.time_s if time_s is None else time_s
+    title = f"{world.plan.name}: {len(names)} robot{'s' if len(names) != 1 else ''}, {shown:.1f} s simulated"
     base = draw_world(world, px_per_m, margin_m, title)
     px, _width, _height = scene_pixels(world, px_per_m, margin_m)
     explained = [("fill", robot_colour(i)[1], f"{rid} ({robot_colour(i)[0]})") for i, rid in enumerate(names)]
@@ -77,9 +83,10 @@ def fleet_drawing(world: FleetWorld, px_per_m: float = 200.0, margin_m: float = 
     return FleetDrawing(scene, paths)
 
 
-def render_fleet_png(world: FleetWorld, path: str | Path, px_per_m: float = 200.0, margin_m: float = 0.05) -> Path:
+def render_fleet_png(world: FleetWorld, path: str | Path, px_per_m: float = 200.0, margin_m: float = 0.05,
+                     time_s: float | None = None) -> Path:
     """Write the scene and every robot's path to ``path`` (parent folders made); returns the path."""
-    picture = fleet_drawing(world, px_per_m, margin_m)
+    picture = fleet_drawing(world, px_per_m, margin_m, time_s)
     canvas = paint(picture.scene)
     for p in picture.paths:
         canvas.polyline(p.points, p.rgb, PATH_WIDTH_PX)

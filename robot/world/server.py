@@ -188,6 +188,8 @@ class WorldServer:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._had_watcher = False
         self._finishing = False
+        #: The run's simulated time as its runner counts it (given with "finish"): the picture's title says it.
+        self._run_time_s: float | None = None
 
     def note(self, text: str) -> None:
         self.notify(text)
@@ -319,7 +321,9 @@ class WorldServer:
             from robot.world.fleet_render import render_fleet_png
 
             try:
-                summary["rendered"] = str(render_fleet_png(self.world, self.config.render))
+                summary["rendered"] = str(render_fleet_png(self.world, self.config.render, time_s=self._run_time_s))
+                summary["rendered_time_s"] = round(self._run_time_s if self._run_time_s is not None
+                                                   else self.world.time_s, 3)
             except RenderError as exc:
                 summary["render_error"] = f"could not render {self.config.render}: {exc}"
             except MemoryError:
@@ -332,6 +336,9 @@ class WorldServer:
         op = request.get("op") if isinstance(request, dict) else None
         if op == "finish":
             self._finishing = True
+            given = request.get("time_s")
+            if isinstance(given, (int, float)) and not isinstance(given, bool) and given > 0:
+                self._run_time_s = float(given)
             if self.lockstep is not None:
                 self.lockstep.finish()
             else:

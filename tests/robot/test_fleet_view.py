@@ -99,3 +99,14 @@ def test_every_robots_path_is_drawn_in_its_own_colour(tmp_path: Path) -> None:
     legend = [e.label.text for e in picture.scene.legend]
     assert legend[:2] == ["robot1 (green)", "robot2 (blue)"] and "shelf" in legend
     assert not any("path driven" in text for text in legend)    # the one-robot legend is not the fleet's
+
+
+def test_the_pictures_title_gives_the_runs_simulated_time_not_the_worlds_later_clock() -> None:
+    world = FleetWorld(WAREHOUSE, ROBOTS, WorldConfig(with_cargo=False))
+    for _ in range(50):
+        world.step()              # the world's clock runs on while the robots shut down after the last box
+    run_time = world.time_s / 2
+    titles = [label.text for label in fleet_drawing(world, px_per_m=50, time_s=run_time).scene.labels
+              if label.role == "title"]
+    assert titles == [f"{WAREHOUSE.name}: 2 robots, {run_time:.1f} s simulated"]
+    assert f"{run_time:.1f}" != f"{world.time_s:.1f}"
