@@ -450,7 +450,7 @@ class _Run:
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(asyncio.gather(*(c.proc.wait() for c in members)), _SHUTDOWN_WAIT_S)
         if self._writer is not None and not self._writer.is_closing():
-            finish = {"op": "finish", "time_s": self.result.sim_time_s or self.time_s}   # the picture says the summary's
+            finish = {"op": "finish", "time_s": self.result.sim_time_s or self.time_s}  # the picture: the summary's
             self._writer.write(json.dumps(finish).encode("utf-8") + b"\n")
             with contextlib.suppress(Exception):
                 await self._writer.drain()
