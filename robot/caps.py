@@ -31,7 +31,10 @@ EXIT_OUT_OF_MEMORY = 3
 #: validator's planner is loaded too): 0.25 MiB for the paper's forklift job,
 #: nothing measurable for four jobs on the larger warehouse
 #: (``python benchmarks/robot_memory.py``); 2 MiB is the margin quoted when a
-#: cap is too small.  A ``--render`` picture adds its canvas on top.
+#: cap is too small, and the cap advised is that need in whole MiB (no
+#: rounding to 4 MiB on top: for the paper's job the code maps 33.7 MiB, the
+#: advice is 36M, and 34M already works).  A ``--render`` picture adds its
+#: canvas on top.
 JOB_GROWTH_BYTES = 2 << 20
 _MIB = 1 << 20
 
@@ -123,7 +126,7 @@ def cap_refused_message(exc: CapTooSmallError, picture_bytes: int = 0) -> str:
     return (
         f"the memory cap of {format_mib(exc.cap_bytes)} is too small for this job: the robot's code alone "
         f"maps {format_mib(exc.mapped_bytes)}, so the job needs about {format_mib(need)}{_picture(picture_bytes)} "
-        f"(try --mem-limit {_suggest_mib(need)}M or more)"
+        f"(try --mem-limit {math.ceil(need / _MIB)}M or more)"
     )
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import sys
@@ -113,6 +114,16 @@ def test_a_cap_below_the_code_is_refused_in_one_line_with_the_need(ws_address: s
     line = the_one_line(run_capped(ws_address, cap))
     assert "the robot's code alone maps" in line
     assert needed_mib(line) > float(cap[:-1])
+
+
+def test_the_advised_cap_is_the_need_in_whole_mib_and_it_works(ws_address: str) -> None:
+    line = the_one_line(run_capped(ws_address, "16M"))
+    advice = re.search(r"try --mem-limit (\d+)M or more", line)
+    assert advice, line
+    assert int(advice.group(1)) == math.ceil(needed_mib(line)), line    # not rounded up to 4 MiB on top
+    done = run_capped(ws_address, f"{advice.group(1)}M")
+    assert done.returncode == 0, done.stderr
+    assert "=== job 1 done" in done.stdout
 
 
 def test_a_cap_that_cannot_hold_the_picture_is_refused_before_the_job_and_its_advice_works(
