@@ -58,8 +58,11 @@ def port_free(port: int) -> bool:
 @contextmanager
 def server(argv: Sequence[str], ready: str, cwd: Path = ROOT) -> Iterator[subprocess.Popen[str]]:
     """Run a README server until its first line holds ``ready``; Ctrl-C it at the end (130, one line)."""
+    # Ctrl-C as a terminal gives it: SIGINT at its default even where pytest runs as a background job (which
+    # ignores SIGINT, and a child would inherit that).
     proc = subprocess.Popen(list(argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd,
-                            stdin=subprocess.DEVNULL)
+                            stdin=subprocess.DEVNULL,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     first: list[str] = []
     reader = threading.Thread(target=lambda: first.append(proc.stdout.readline() if proc.stdout else ""),
                               daemon=True)
@@ -71,7 +74,11 @@ def server(argv: Sequence[str], ready: str, cwd: Path = ROOT) -> Iterator[subpro
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
-        _out, err = proc.communicate(timeout=60)
+        try:
+            _out, err = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()              # never left behind holding the README's port
+            _out, err = proc.communicate()
     assert proc.returncode == 130, err[-3000:]
     assert "Traceback" not in err, err[-3000:]
     assert err.splitlines()[-1] in ("workstation: interrupted; shutting down", "robot: interrupted"), err[-3000:]
