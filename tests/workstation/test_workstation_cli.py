@@ -95,7 +95,7 @@ def test_a_signal_fails_in_flight_requests_reaps_children_and_removes_temp_files
         ws.process.send_signal(sig)
         answer = client.receive()
         assert answer.is_failure and answer.param("code") == clamr.Symbol("shutting-down")
-        assert ws.process.wait(30) == 0
+        assert ws.process.wait(30) == 128 + sig   # as a shell reports a command a signal stopped (issue 27)
         client.close()
     assert not workdir.exists()
     assert eventually(lambda: not any(_alive(c) for c in children))
