@@ -8,7 +8,8 @@ plan steps and the POBs executed, one per line, in order.  Progress goes to
 stderr (a live view on a terminal, plain lines otherwise).  Exit status: 0
 when every job is done, 1 when one failed, 2 for bad input, 3 when the
 memory cap is too small for the job (one line says about how much it needs),
-141 when stdout's reader went away (``| head``).
+141 when stdout's reader went away (``| head``), 130 after Ctrl-C and 143 after
+SIGTERM (one line, ``robot: interrupted``, once every job is stopped).
 
 The memory cap bounds the whole robot program's address space, as the
 KoreBot II's 128 MB does: the code is loaded first (it counts against the
@@ -24,6 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from clamr.closed_stdout import quiet_on_closed_stdout
+from clamr.interrupted import quiet_on_interrupt
 
 from .caps import (
     DEFAULT_MEM_LIMIT_BYTES,
@@ -110,15 +112,31 @@ def _mem_limit(text: str | None) -> int | None:
     return parse_size(text)
 
 
+def _number_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with a number option, or None: a pace or a wait above 0, a patience of 0 or more."""
+    for option, value in (("--realtime", args.realtime), ("--reply-timeout", args.reply_timeout)):
+        if value is not None and not value > 0:
+            what = "factor" if option == "--realtime" else "number of seconds"
+            return f"{option}: expected a positive {what}, found {value:g}"
+    for option, value in (("--give-up-after", args.give_up_after), ("--idle-exit", args.idle_exit)):
+        if value is not None and not value >= 0:
+            return f"{option}: expected a number of seconds, 0 or more, found {value:g}"
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the robot; the exit status is documented at the top of this module."""
-    return quiet_on_closed_stdout(lambda: _main(argv))
+    return quiet_on_interrupt("robot", lambda: quiet_on_closed_stdout(lambda: _main(argv)))
 
 
 def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if not args.task and not args.serve:
         print("robot: error: expected at least one --task (or --serve), found none", file=sys.stderr)
+        return 2
+    problem = _number_problem(args)
+    if problem is not None:
+        print(f"robot: error: {problem}", file=sys.stderr)
         return 2
     try:
         limit = _mem_limit(args.mem_limit)

@@ -83,15 +83,23 @@ def run_process(args: argparse.Namespace, cap: CapReport) -> int:
     return status
 
 
+def _cannot_listen(listen: str, exc: OSError | OverflowError) -> str:
+    """One line for a --listen address the operating system refused."""
+    from clamr.cannot_listen import cannot_listen
+
+    host, _, port = listen.rpartition(":")
+    why = cannot_listen(host, int(port), exc, host_option="--listen", port_option="--listen port",
+                        free=f"--listen {host}:0")
+    return why or f"cannot listen on {listen} (--listen): {getattr(exc, 'strerror', None) or exc}"
+
+
 def _unwritable(path: Path) -> str | None:
     """Why a picture could not be written at ``path`` -- checked before the job, not after it."""
     if path.is_dir():
         return "that is a folder; name a file such as run.png"
     folder = path.parent
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        return f"cannot make the folder {folder} ({exc.strerror or exc})"
+    if not folder.is_dir():   # a typo in the folder would otherwise make a tree of folders nobody asked for
+        return f"there is no folder {folder}; make it first, or name a file in a folder that exists"
     if not os.access(folder, os.W_OK):
         return f"the folder {folder} is not writable"
     return None
@@ -225,7 +233,11 @@ async def _run(args: argparse.Namespace, cap: CapReport, warehouse: wm.Warehouse
 
     pipe = getattr(args, "dashboard_pipe", None)
     try:
-        bound = await agent.start()
+        try:
+            bound = await agent.start()
+        except (OSError, OverflowError) as exc:   # only the --listen socket binds at start
+            print(f"robot: error: {_cannot_listen(args.listen, exc)}", file=sys.stderr)
+            return 2
         if bound is not None:
             print(f"robot listening on {bound[0]}:{bound[1]}", flush=True)
         if agent.link is not None and (security.client_tls is not None or security.token is not None):

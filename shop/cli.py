@@ -1,7 +1,8 @@
 """``python -m shop DOMAIN PROBLEM [PROBLEM-NAME]``: plan from SHOP2 files.
 
 Exit status: 0 a plan was found, 1 no plan (it says so on stderr), 2 bad input
-(``file:line:column: message`` on stderr) or a planning error.
+(``file:line:column: message`` on stderr) or a planning error, 130 after
+Ctrl-C and 143 after SIGTERM (one line, ``shop: interrupted``).
 """
 
 from __future__ import annotations
@@ -11,14 +12,19 @@ import json
 import os
 import re
 import select
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from types import FrameType
 
 from .errors import ShopError, ShopSyntaxError
 from .loader import Library, load_source
+from .model import IMMEDIATE, INOP, ORDERED, TASK, UNORDERED, Domain, Problem
 from .observe import find_plans_observed
 from .planner import WHICH_VALUES, find_plans
 from .printer import format_plans_lisp, format_step, wrap_sexpr
+from .terms import Dotted, Term
 from .trace import Tracer, parse_kinds
 from .tree_format import TREE_FORMATS, print_trees
 
@@ -100,13 +106,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status; 141 when stdout's reader went away (``| head``)."""
     try:
         try:
-            return _main(argv)
+            return _main_interruptible(argv)
         finally:
             sys.stdout.flush()  # the last lines (or --help, before its SystemExit) may still be buffered
     except BrokenPipeError:
         if not _stdout_reader_gone():
             raise
         return 141  # 128 + SIGPIPE, as a shell reports a tool stopped by a closed pipe
+
+
+def _main_interruptible(argv: Sequence[str] | None) -> int:
+    """``_main``, ended by Ctrl-C or SIGTERM in one line with 128 + the signal's number, as a shell reports it.
+
+    (``clamr.interrupted`` does the same for the other commands.)  SIGTERM is
+    made to raise ``KeyboardInterrupt`` as Ctrl-C does, so the search stops
+    where it is either way; nothing of shop's outlives it.
+    """
+    received: list[int] = []
+
+    def on_sigterm(signum: int, frame: FrameType | None) -> None:
+        received.append(signum)
+        signal.default_int_handler(signum, frame)   # what Ctrl-C does: KeyboardInterrupt, wherever the search is
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
+    try:
+        try:
+            return _main(argv)
+        except KeyboardInterrupt:
+            print("shop: interrupted", file=sys.stderr, flush=True)
+            return 128 + (received[0] if received else signal.SIGINT)
+    except KeyboardInterrupt:   # a second signal while the first was being reported
+        return 128 + (received[0] if received else signal.SIGINT)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _stdout_reader_gone() -> bool:
@@ -126,6 +160,48 @@ def _stdout_reader_gone() -> bool:
     os.dup2(devnull, fd)  # the interpreter's last flush at exit goes nowhere instead of failing again
     os.close(devnull)
     return True
+
+
+def _task_names(net: Term) -> list[str]:
+    """The names of the tasks in a processed task network, in order."""
+    items: tuple[Term, ...] = net.items if type(net) is Dotted else net if type(net) is tuple else ()
+    if not items:
+        return []
+    if items[0] in (ORDERED, UNORDERED):
+        return [name for sub in items[1:] for name in _task_names(sub)]
+    if items[0] == TASK:
+        rest = items[2:] if len(items) > 2 and items[1] == IMMEDIATE else items[1:]
+        return [str(rest[0])] if rest else []
+    return []
+
+
+def _tasks_not_in_domain(domain: Domain, problem: Problem, path: str) -> str | None:
+    """A problem written for another domain, said as such (the planner would only say 'No method for task X')."""
+    missing = [name for name in dict.fromkeys(_task_names(problem.tasks))
+               if name != INOP and name not in domain.methods and name not in domain.operators]
+    if not missing:
+        return None
+    other = (f" (the problem names the domain {problem.domain_name})"
+             if problem.domain_name and problem.domain_name != domain.name else "")
+    tasks = ", ".join(domain.methods) or "none"
+    operators = ", ".join(name for name in domain.operators if name != INOP) or "none"
+    return (f"problem {problem.name}{other} asks for {', '.join(missing)}, which the domain {domain.name} loaded from "
+            f"{path} does not define; it defines the tasks {tasks} and the operators {operators}")
+
+
+def _print_no_tree(fmt: str, pname: str, timed_out: bool) -> None:
+    """Where the tree would have gone, say there is none: a picture that says so (dot), or a line.
+
+    An empty stdout would leave ``| dot -Tpng`` to fail over its input, or a
+    terminal blank, with the reason only on stderr.
+    """
+    why = f"no plan found for problem {pname}" + (" (time limit reached)" if timed_out else "") + ", so no plan tree"
+    if fmt == "dot":
+        label = why.replace("\\", "\\\\").replace('"', '\\"')
+        name = pname.replace("\\", "\\\\").replace('"', '\\"')
+        print(f'digraph "{name}" {{\n  label="{label}"; labelloc=t;\n}}')
+    else:
+        print(why)
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -152,6 +228,9 @@ def _main(argv: Sequence[str] | None) -> int:
         if dname is None:
             raise ShopSyntaxError("no domain (defdomain) found", args.domain)
         domain = lib.domains[dname]
+        mismatch = _tasks_not_in_domain(domain, problem, args.domain)
+        if mismatch is not None:
+            raise ShopError(mismatch)
         if args.explain or args.trace:
             tracer = Tracer(args.trace, sys.stderr, limit=args.trace_limit) if args.trace else None
             result = find_plans_observed(domain, problem, explain=args.explain, tracer=tracer, which=args.which,
@@ -171,7 +250,9 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"plans: {len(result.plans)}  expansions: {s.expansions}  inferences: {s.inferences}  "
               f"seconds: {s.seconds:.4f}" + ("  (time limit reached)" if result.timed_out else ""),
               file=sys.stderr)
-    if args.tree_format is not None:
+    if args.tree_format is not None and not result.plans and args.tree_format != "json":
+        _print_no_tree(args.tree_format, pname, result.timed_out)
+    elif args.tree_format is not None:
         print_trees(result.plans, args.tree_format, pname)
     elif args.format == "json":
         doc = {

@@ -2,7 +2,9 @@
 
 The first line on stdout is ``listening on HOST:PORT`` (the real port when
 ``--port 0``), flushed at once so scripts can read it. Request lines go to
-stderr. Exit status 0 after a clean shutdown, 2 when it cannot start.
+stderr. Exit status 2 when it cannot start; after SIGINT (Ctrl-C) or SIGTERM
+it lets in-flight plans finish (``--shutdown-grace``), says
+``workstation: interrupted; shutting down`` and exits 130 or 143.
 """
 
 from __future__ import annotations
@@ -10,16 +12,16 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
-import errno
 import os
 import shlex
 import signal
-import socket
 import sys
 from pathlib import Path
 from typing import Any
 
+from clamr.cannot_listen import cannot_listen, port_problem
 from clamr.closed_stdout import quiet_on_closed_stdout, stdout_reader_gone
+from clamr.interrupted import first_signal, interrupted_status, note_signal, quiet_on_interrupt
 from workstation.config import PLANNERS, WorkstationConfig
 from workstation.errors import SetupError, WorkstationError
 from workstation.server import WorkstationServer
@@ -161,8 +163,13 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
     server.log.enabled = not quiet
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
+
+    def on_signal(signum: int) -> None:
+        note_signal(signum)
+        stop.set()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, stop.set)
+        loop.add_signal_handler(sig, on_signal, sig)
     try:
         host, port = await server.start()
     except WorkstationError as exc:
@@ -180,21 +187,28 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
             server.log.notice(f"warning: {warning}")
         await stop.wait()
     finally:
-        server.log.notice("shutting down")
+        if first_signal() is None:
+            server.log.notice("shutting down")
+        else:
+            print("workstation: interrupted; shutting down", file=sys.stderr, flush=True)
         await server.close()
         for sig in (signal.SIGINT, signal.SIGTERM):
             with contextlib.suppress(Exception):
                 loop.remove_signal_handler(sig)
-    return 0
+    return 0 if first_signal() is None else interrupted_status()
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the server; 2 when it cannot start, 141 when stdout's reader went away (``| head``)."""
-    return quiet_on_closed_stdout(lambda: _main(argv))
+    """Run the server; 2 when it cannot start, 141 when stdout's reader went away (``| head``), 130/143 stopped."""
+    return quiet_on_interrupt("workstation", lambda: quiet_on_closed_stdout(lambda: _main(argv)))
 
 
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
+    problem = port_problem(args.port, "--port")
+    if problem is not None:
+        print(f"workstation: error: {problem}", file=sys.stderr, flush=True)
+        return 2
     try:
         config = config_from_args(args)
         if (processes := process_count(args)) > 1:
@@ -204,22 +218,16 @@ def _main(argv: list[str] | None) -> int:
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)
         return 2
-    except OSError as exc:
+    except (OSError, OverflowError) as exc:
         if isinstance(exc, BrokenPipeError) and stdout_reader_gone():
             raise
         print(f"workstation: {_cannot_start(args.host, args.port, exc)}", file=sys.stderr, flush=True)
         return 2
 
 
-def _cannot_start(host: str, port: int, exc: OSError) -> str:
+def _cannot_start(host: str, port: int, exc: OSError | OverflowError) -> str:
     """One line for a start-up failure of the operating system's making (mostly: the port)."""
-    if exc.errno == errno.EADDRINUSE:
-        return (f"cannot listen on {host}:{port}: the port is already in use; stop what holds it, "
-                f"choose another --port, or give --port 0 to take a free one")
-    if isinstance(exc, socket.gaierror):
-        return f"cannot listen on {host}:{port}: cannot resolve the host name {host!r} ({exc.strerror})"
-    if exc.errno == errno.EADDRNOTAVAIL:
-        return f"cannot listen on {host}:{port}: {host} is not an address of this machine"
-    if exc.errno == errno.EACCES:
-        return f"cannot listen on {host}:{port}: permission denied (ports below 1024 need privileges)"
-    return f"cannot start: {exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
+    if isinstance(exc, OSError) and exc.filename:     # a file or folder of ours, not the socket
+        return f"cannot start: {exc.strerror or exc} ({exc.filename})"
+    listening = cannot_listen(host, port, exc, host_option="--host", port_option="--port", free="--port 0")
+    return listening or f"cannot start: {getattr(exc, 'strerror', None) or exc}"

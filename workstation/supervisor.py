@@ -159,12 +159,12 @@ class Supervisor:
                              f"{line!r} (exit status {process.poll()}); its reason is above")
         return line
 
-    def watch(self) -> None:
-        """Until SIGINT or SIGTERM: start again any process that dies (see the module)."""
+    def watch(self) -> int:
+        """Until SIGINT or SIGTERM (returned): start again any process that dies (see the module)."""
         while True:
             info = signal.sigtimedwait(_SIGNALS, 1.0)
             if info is not None and info.si_signo in (signal.SIGINT, signal.SIGTERM):
-                return
+                return info.si_signo
             for index, process in enumerate(self.children):
                 if process is None or process.poll() is None:
                     continue
@@ -203,7 +203,10 @@ class Supervisor:
 
 def run_supervised(argv: Sequence[str], processes: int, host: str, port: int, workdir: Path | None,
                    grace_s: float) -> int:
-    """Run ``processes`` servers on one port until SIGINT/SIGTERM; 0 after a clean stop, 2 if one cannot start.
+    """Run ``processes`` servers on one port until SIGINT/SIGTERM; 2 if one cannot start.
+
+    Stopped by a signal it says ``interrupted`` and returns 130 (SIGINT) or
+    143 (SIGTERM), as every command of ours does (:mod:`clamr.interrupted`).
 
     The signals are blocked in the supervisor and taken with ``sigtimedwait``,
     so none is lost between the processes' start and the watch loop.
@@ -215,7 +218,8 @@ def run_supervised(argv: Sequence[str], processes: int, host: str, port: int, wo
             print(supervisor.start(), flush=True)
             print(f"workstation: {processes} server processes on port {supervisor.port} (SO_REUSEPORT), "
                   f"answers shared in {supervisor.store}", file=sys.stderr, flush=True)
-            supervisor.watch()
+            signo = supervisor.watch()
+            print("workstation: interrupted; shutting down", file=sys.stderr, flush=True)
         except SetupError as exc:
             print(f"workstation: {exc}", file=sys.stderr, flush=True)
             return 2
@@ -223,4 +227,4 @@ def run_supervised(argv: Sequence[str], processes: int, host: str, port: int, wo
             supervisor.stop()
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
-    return 0
+    return 128 + signo

@@ -7,7 +7,8 @@ starts the world, the workstation and N robot processes on loopback,
 delivers M boxes from the ramp to the shelves and ends with the summary
 (``boxes delivered: D/M``, ``robot-robot contacts: C``, ``deadlocks: K``,
 ``simulated time: S s``, then a line per robot).  Exit status 0 only when
-every box was delivered; 1 when not; 2 for bad input; 130 when interrupted.
+every box was delivered; 1 when not; 2 for bad input; 130 after Ctrl-C, 143
+after SIGTERM.
 ``--dashboard`` serves the operator's web console from this process
 (beside the capped robots); with ``--boxes 0`` the fleet waits for the
 operator's tasks and runs until it is interrupted.
@@ -26,6 +27,8 @@ from collections.abc import Callable, Sequence
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from clamr.interrupted import interrupted_status, note_signal, quiet_on_interrupt
 
 from ..dashboard.web import DEFAULT_ADDRESS, parse_dashboard_address
 from ..errors import RobotError
@@ -120,6 +123,9 @@ def _config(args: argparse.Namespace, full: bool) -> FleetConfig:
         raise RobotError("expected --boxes of at least 1 (0 only with --dashboard, for an operator's fleet)")
     if args.dashboard is not None:
         parse_dashboard_address(args.dashboard)     # a bad address is refused before anything starts
+    if args.render is not None and not args.render.parent.is_dir():   # refused now, not after the run
+        raise RobotError(f"cannot write the picture --render {args.render}: there is no folder "
+                         f"{args.render.parent}; make it first, or name a file in a folder that exists")
     return FleetConfig(robots=args.robots, boxes=args.boxes, map_name=args.map, seed=args.seed,
                        kills=tuple(args.kill), realtime=args.realtime, render=args.render, view=args.view,
                        dashboard=args.dashboard, operator=args.boxes == 0, **extra)
@@ -131,8 +137,13 @@ async def _run(config: FleetConfig, allow_hosts: Sequence[str], report: Callable
     loop = asyncio.get_running_loop()
     task = asyncio.current_task()
     assert task is not None
+
+    def on_signal(signum: int) -> None:
+        note_signal(signum)   # the exit status says which: 130 for SIGINT, 143 for SIGTERM
+        task.cancel()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, task.cancel)
+        loop.add_signal_handler(sig, on_signal, sig)
     console = _console(config, allow_hosts)
     try:
         result = await run_fleet(config, console.attach if console is not None else None)
@@ -189,7 +200,7 @@ def _main(argv: Sequence[str] | None, full: bool) -> int:
         result = asyncio.run(_run(config, args.dashboard_allow_host, partial(_report, name, config), name))
     except asyncio.CancelledError:
         print(f"{name}: interrupted; every process of the fleet stopped", file=sys.stderr, flush=True)
-        return 130
+        return interrupted_status()
     except (RobotError, OSError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
@@ -250,12 +261,12 @@ def memory_line(result: FleetResult) -> str | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``fleet-demo``: exactly the issue's options; individual planning (contract net)."""
-    return _main(argv, full=False)
+    return quiet_on_interrupt("fleet-demo", lambda: _main(argv, full=False))
 
 
 def main_full(argv: Sequence[str] | None = None) -> int:
     """``python -m robot.fleet``: every option of the runner."""
-    return _main(argv, full=True)
+    return quiet_on_interrupt("python -m robot.fleet", lambda: _main(argv, full=True))
 
 
 if __name__ == "__main__":

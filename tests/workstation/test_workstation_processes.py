@@ -114,7 +114,7 @@ def test_sigterm_stops_every_process() -> None:
         children = server_children(ws.process.pid)
         assert len(children) == 2
         workers = [w for c in children for w in c.children(recursive=True)]
-        assert ws.stop(signal.SIGTERM) == 0
+        assert ws.stop(signal.SIGTERM) == 128 + signal.SIGTERM  # 'interrupted', as every command of ours
         gone, alive = psutil.wait_procs(children + workers, timeout=30)
         assert not alive, f"left running: {alive}"
         with pytest.raises(OSError):
