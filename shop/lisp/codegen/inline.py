@@ -3,7 +3,8 @@
 Each expansion returns None when it does not apply (another number of
 arguments), and the call goes to the builtin.  Fixnum arithmetic is done
 by Python's operators and checked afterwards: only int op int gives an int,
-anything else goes to the builtin with Lisp's contagion and errors.
+and only a fixnum-sized one stays on the fast path; anything else goes to
+the builtin with Lisp's contagion, errors and memory charges.
 """
 
 from __future__ import annotations
@@ -48,12 +49,23 @@ def _two(g: Gen, node: ir.Call, f: PyFn) -> tuple[ast.expr, ast.expr] | None:
     return g.stable(a, f), g.stable(b, f)
 
 
+_FIXNUM = 1 << 62
+"""The fast path's bound (SBCL's fixnums): a bigger sum goes to the builtin, which charges a big one."""
+
+
 def _checked(g: Gen, f: PyFn, op: type[ast.operator], fn: str, a: ast.expr, b: ast.expr) -> ast.expr:
-    """``t if _type(t := a op b) is _int else _fn(a, b)``."""
+    """``t if _type(t := a op b) is _int and -2**62 <= t < 2**62 else _fn(a, b)``.
+
+    Only int op int gives an int; the bound sends a big result to the builtin
+    (computed again there), so a loop growing one integer is charged to the
+    memory cap and refused over the size limit as ``funcall`` of ``+`` is.
+    """
     t = f.tmp()
     total = located(ast.BinOp, left=a, op=op(), right=b)
     held = located(ast.NamedExpr, target=located(ast.Name, id=t, ctx=ast.Store()), value=total)
-    return if_exp(test_is(_type_of(held), name("_int")), name(t), call("_" + fn, a, b))
+    small = located(ast.Compare, left=num(-_FIXNUM), ops=[ast.LtE(), ast.Lt()], comparators=[name(t), num(_FIXNUM)])
+    fast = located(ast.BoolOp, op=ast.And(), values=[test_is(_type_of(held), name("_int")), small])
+    return if_exp(fast, name(t), call("_" + fn, a, b))
 
 
 def _inline_arith(op: str) -> Inline:

@@ -158,6 +158,19 @@ def test_big_powers_are_charged_to_the_memory_cap() -> None:
             limits=Limits.within(60, memory_bytes=16 << 20))
 
 
+@pytest.mark.parametrize("op", ["(+ x i)", "(+ i x)", "(- x i)", "(- i x)", "(- x i 1)", "(1+ x)", "(1- x)"])
+def test_compiled_sums_of_big_integers_are_charged_to_the_memory_cap(op: str) -> None:
+    with pytest.raises(LispMemoryLimit):
+        run(f"(let ((x (ash 1 500000)) (l nil)) (dotimes (i 3000) (push {op} l)) (length l))",
+            limits=Limits.within(60, memory_bytes=16 << 20))
+
+
+def test_compiled_sums_below_the_limit_still_compute() -> None:
+    assert run("(let ((x 1)) (dotimes (i 5000) (setq x (+ x x))) (integer-length x))") == "5001"
+    assert run("(let ((x (ash 1 62))) (list (- x 1) (1+ (- x)) (1- (- 0 x)) (+ x x)))") == (
+        f"({(1 << 62) - 1} {1 - (1 << 62)} {-(1 << 62) - 1} {1 << 63})")
+
+
 def test_tree_equal_and_sxhash() -> None:
     assert run("(tree-equal '(1 (2 3) . 4) '(1 (2 3) . 4))") == "T"
     assert run("(tree-equal '(1 (2 3)) '(1 (2 4)))") == "NIL"
