@@ -99,6 +99,11 @@ def _hoist_rows(g: Gen, node: ir.Loop, f: PyFn) -> dict[tuple[ir.Var, ir.Var], s
     iteration; when nothing in the loop binds or assigns I (nor M, which
     is never assigned), the row is looked up once, before the loop.
     """
+    candidates = [n for n in _walk(list(node.body))
+                  if isinstance(n, ir.Call) and n.builtin and n.name in ("AREF", "(SETF AREF)")
+                  and len(n.args) == (3 if n.name == "AREF" else 4)]
+    if not candidates:  # most loops index no matrix: skip the walk for what they change
+        return {}
     changed: set[ir.Var] = set()
     stack: list[Any] = [node]
     while stack:
@@ -115,10 +120,7 @@ def _hoist_rows(g: Gen, node: ir.Loop, f: PyFn) -> dict[tuple[ir.Var, ir.Var], s
             changed.update(v for v in n.vars if isinstance(v, ir.Var))
         stack.extend(ir.children(n))
     found: dict[tuple[ir.Var, ir.Var], str] = {}
-    for n in _walk(list(node.body)):
-        if not (isinstance(n, ir.Call) and n.builtin and n.name in ("AREF", "(SETF AREF)")
-                and len(n.args) == (3 if n.name == "AREF" else 4)):
-            continue
+    for n in candidates:
         matrix, row = g.shadowed(n.args[0], f), n.args[1]
         if matrix is None or not isinstance(row, ir.Ref) or row.var in changed or row.var.boxed:
             continue

@@ -48,35 +48,49 @@ HERE = _Here()
 _IS, _IS_NOT, _NOT = ast.Is(), ast.IsNot(), ast.Not()
 
 
+def _at(node: N) -> N:
+    """NODE, put at the current line.
+
+    Fields are given by position and the location set afterwards: about
+    twice as fast as keywords, which matters as a chunk is thousands of nodes.
+    """
+    loc = HERE.loc
+    node.lineno = loc["lineno"]  # type: ignore[attr-defined]  # every node given here has a location
+    node.col_offset = loc["col_offset"]  # type: ignore[attr-defined]
+    node.end_lineno = loc["end_lineno"]  # type: ignore[attr-defined]
+    node.end_col_offset = loc["end_col_offset"]  # type: ignore[attr-defined]
+    return node
+
+
 def located(cls: type[N], *args: Any, **fields: Any) -> N:
     """A CLS node at the line of the form being compiled (see :class:`_Here`)."""
-    return cls(*args, **fields, **HERE.loc)  # type: ignore[misc]  # every node class it is given has a location
+    return _at(cls(*args, **fields))
 
 
 def name(ident: str) -> ast.Name:
-    return ast.Name(id=ident, ctx=LOAD, **HERE.loc)
+    return _at(ast.Name(ident, LOAD))
 
 
 def store(ident: str) -> ast.Name:
-    return ast.Name(id=ident, ctx=STORE, **HERE.loc)
+    return _at(ast.Name(ident, STORE))
 
 
 def num(value: int | bool | str | None) -> ast.Constant:
     """A literal: an integer, a boolean, None, or one of the generator's own name strings."""
-    return ast.Constant(**HERE.loc, value=value)
+    return _at(ast.Constant(value))
 
 
 def call(fn: str | ast.expr, *args: ast.expr) -> ast.Call:
     func = name(fn) if isinstance(fn, str) else fn
-    return ast.Call(**HERE.loc, func=func, args=list(args), keywords=[])
+    return _at(ast.Call(func, list(args), []))
 
 
 def attr(value: ast.expr, field: str, ctx: ast.expr_context = LOAD) -> ast.Attribute:
-    return ast.Attribute(**HERE.loc, value=value, attr=field, ctx=ctx)
+    return _at(ast.Attribute(value, field, ctx))
 
 
 def item(value: ast.expr, index: ast.expr, ctx: ast.expr_context = LOAD) -> ast.Subscript:
-    return ast.Subscript(**HERE.loc, value=value, slice=index, ctx=ctx)
+    return _at(ast.Subscript(value, index, ctx))
 
 
 def assign(target: str | ast.expr, value: ast.expr) -> ast.Assign:
@@ -89,11 +103,11 @@ def expr(value: ast.expr) -> ast.Expr:
 
 
 def test_is(a: ast.expr, b: ast.expr) -> ast.Compare:
-    return ast.Compare(**HERE.loc, left=a, ops=[_IS], comparators=[b])
+    return _at(ast.Compare(a, [_IS], [b]))
 
 
 def test_is_not(a: ast.expr, b: ast.expr) -> ast.Compare:
-    return ast.Compare(**HERE.loc, left=a, ops=[_IS_NOT], comparators=[b])
+    return _at(ast.Compare(a, [_IS_NOT], [b]))
 
 
 def if_(test: ast.expr, body: list[ast.stmt] | None = None, orelse: list[ast.stmt] | None = None) -> ast.If:
@@ -101,15 +115,15 @@ def if_(test: ast.expr, body: list[ast.stmt] | None = None, orelse: list[ast.stm
 
 
 def if_exp(test: ast.expr, body: ast.expr, orelse: ast.expr) -> ast.IfExp:
-    return ast.IfExp(**HERE.loc, test=test, body=body, orelse=orelse)
+    return _at(ast.IfExp(test, body, orelse))
 
 
 def not_(value: ast.expr) -> ast.UnaryOp:
-    return ast.UnaryOp(**HERE.loc, op=_NOT, operand=value)
+    return _at(ast.UnaryOp(_NOT, value))
 
 
 def tuple_(elts: Sequence[ast.expr], ctx: ast.expr_context = LOAD) -> ast.Tuple:
-    return ast.Tuple(**HERE.loc, elts=list(elts), ctx=ctx)
+    return _at(ast.Tuple(list(elts), ctx))
 
 
 def _generated(ident: str) -> bool:
