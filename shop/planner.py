@@ -178,6 +178,8 @@ class Planner:
         self.timed_out = False
         self._counter = 0
         self.tenv: Env = {}
+        #: per protected atom: whether it holds exactly when the state has it (see Prover.is_stored_fact)
+        self._simple_protections: dict[Atom, bool] = {}
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -418,9 +420,12 @@ class Planner:
                     raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
                 state.add(a)
         if prot1:
-            prover = self.prover
+            simple = self._simple_protections
             for p, _count in prot1:
-                if not prover.satisfiable(p):
+                stored = simple.get(p)
+                if stored is None:
+                    stored = simple[p] = self.prover.is_stored_fact(p)
+                if not (p in state if stored else self.prover.satisfiable(p)):
                     state.retract(tag)
                     return None
         if not plain:

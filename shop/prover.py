@@ -211,6 +211,66 @@ def _index_keys(args: list[Any], simple: bool) -> list[tuple[Any, ...]]:
     return keys
 
 
+#: Logical keywords whose proof runs Lisp (or is not supported): an axiom reaching one is not memoized.
+_IMPURE = frozenset({"EVAL", "CALL", "ASSIGN", "ASSIGN*", "ENFORCE", ":EXTERNAL"})
+
+
+def _called_predicates(goals: Term, out: set[Any]) -> bool:
+    """Add to OUT the predicates the logical expression GOALS calls; False if it may run Lisp
+    (a Lisp keyword, or a goal held in a variable or a dotted atom, which could be anything)."""
+    if goals == ():
+        return True
+    if type(goals) is not tuple:
+        return False
+    head = goals[0]
+    if type(head) is tuple:  # a list of goals
+        return all(_called_predicates(g, out) for g in goals)
+    if type(head) is not str or head[:1] == "?":
+        return False
+    if head == ":FIRST":
+        return all(_called_predicates(g, out) for g in goals[1:])
+    if head in _IMPURE:
+        return False
+    if head in ("AND", "OR"):
+        return all(_called_predicates(g, out) for g in goals[1:])
+    if head == "NOT":
+        return all(_called_predicates(g, out) for g in goals[1:]) if len(goals) == 2 else False
+    if head == "IMPLY":
+        return len(goals) == 3 and _called_predicates(goals[1], out) and _called_predicates(goals[2], out)
+    if head in ("FORALL", "EXISTS"):
+        return len(goals) == 4 and _called_predicates(goals[2], out) and _called_predicates(goals[3], out)
+    if head in ("SETOF", "BAGOF"):
+        return len(goals) == 4 and _called_predicates(goals[2], out)
+    if any(type(a) is Dotted for a in goals):
+        return False
+    out.add(head)
+    return True
+
+
+def pure_axioms(axioms: dict[str, list[Axiom]]) -> set[int]:
+    """The ids of the axioms whose proofs run no Lisp, however deep: their bodies call
+    only facts and pure axioms.  Whether such an axiom proves a ground goal depends on
+    the state alone, so the prover may keep the answer while the state is unchanged."""
+    calls: dict[int, set[Any]] = {}
+    impure_preds: set[Any] = set()
+    for pred, axs in axioms.items():
+        for ax in axs:
+            called: set[Any] = set()
+            if not all(_called_predicates(body, called) for _label, body in ax.branches):
+                impure_preds.add(pred)
+            calls[id(ax)] = called
+    changed = True
+    while changed:
+        changed = False
+        for pred, axs in axioms.items():
+            if pred in impure_preds:
+                continue
+            if any(calls[id(ax)] & impure_preds for ax in axs):
+                impure_preds.add(pred)
+                changed = True
+    return {id(ax) for pred, axs in axioms.items() if pred not in impure_preds for ax in axs}
+
+
 _Handler = Callable[["Prover", Atom, Goals, int, Env, Trail, bool, Continuation], bool]
 
 
@@ -233,6 +293,11 @@ class Prover:
         self._rename_counter = 0
         self._specs: dict[int, GoalSpec] = {}
         self._conjuncts: dict[int, tuple[Atom, Goals]] = {}
+        #: ids of the axioms whose proofs run no Lisp (see pure_axioms), worked out on first use
+        self._pure: set[int] | None = None
+        #: whether a pure axiom proves a ground goal, for the state version _memo_version
+        self._memo: dict[tuple[int, Atom], bool] = {}
+        self._memo_version = -1
 
     # -- stopping cooperatively ---------------------------------------------------
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -304,6 +369,15 @@ class Prover:
 
     def satisfiable(self, goals: Term) -> bool:
         return self._prove(to_goal_list(goals), 0, {}, [], True, _stop)
+
+    def is_stored_fact(self, goal: Term) -> bool:
+        """Whether GOAL holds exactly when the state has it: a ground atom of a predicate
+        with no axioms (so :meth:`satisfiable` would only look it up)."""
+        if type(goal) is not tuple or not goal:
+            return False
+        pred = goal[0]
+        return (type(pred) is str and pred[:1] != "?" and pred not in _KEYWORDS and not self.axioms.get(pred)
+                and is_ground(goal))
 
     def eval(self, form: Term, env: Env) -> Term:
         """Evaluate a ``call``/``eval``/``assign`` form or a cost with ENV's bindings substituted:
@@ -480,16 +554,22 @@ class Prover:
         if is_ground(goal):
             # The goal binds nothing, so the first branch whose body holds decides,
             # and the remaining goals are solved once (their answers would repeat).
-            local: Env = {}
-            ltrail: Trail = []
-            if not unify(ax.head, goal, local, ltrail):
-                return False
-            for _label, body in ax.branches:
-                if type(body) is tuple and body and body[0] == ":FIRST":
-                    body = body[1:]
-                if self._prove((body,), 0, local, ltrail, True, _stop):
-                    return self._prove(goals, nxt, env, trail, first, k)
-            return False
+            # Whether it holds depends on the state alone when no Lisp runs in the
+            # axioms it reaches: then it is worked out once per state version.
+            if self._pure is None:
+                self._pure = pure_axioms(self.axioms)
+            if id(ax) in self._pure:
+                state_version = self.state.version
+                if state_version != self._memo_version:
+                    self._memo.clear()
+                    self._memo_version = state_version
+                key = (id(ax), goal)
+                holds = self._memo.get(key)
+                if holds is None:
+                    holds = self._memo[key] = self._axiom_holds(ax, goal)
+            else:
+                holds = self._axiom_holds(ax, goal)
+            return holds and self._prove(goals, nxt, env, trail, first, k)
         head, branches = self._rename(ax)
         mark = len(trail)
         if not unify(goal, head, env, trail):
@@ -509,6 +589,19 @@ class Prover:
             if found or cut.committed:
                 break
         undo(env, trail, mark)
+        return False
+
+    def _axiom_holds(self, ax: Axiom, goal: Atom) -> bool:
+        """Whether one of AX's branches proves the ground GOAL."""
+        local: Env = {}
+        ltrail: Trail = []
+        if not unify(ax.head, goal, local, ltrail):
+            return False
+        for _label, body in ax.branches:
+            if type(body) is tuple and body and body[0] == ":FIRST":
+                body = body[1:]
+            if self._prove((body,), 0, local, ltrail, True, _stop):
+                return True
         return False
 
     def _offer(self, glist: Goals, env: Env, trail: Trail, first: bool, only_one: bool,

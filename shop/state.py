@@ -42,12 +42,14 @@ def _keys(atom: Atom) -> list[Key]:
 class State:
     """A mutable set of ground atoms with SHOP2's enumeration order."""
 
-    __slots__ = ("by_pred", "index", "trail")
+    __slots__ = ("by_pred", "index", "trail", "version")
 
     def __init__(self, atoms: Iterable[Atom] = ()) -> None:
         self.by_pred: dict[Term, dict[Atom, None]] = {}
         self.index: dict[Key, dict[Atom, None]] = {}
         self.trail: list[tuple[int, Atom]] = []
+        #: changes whenever the facts do (what is worked out from the facts is kept per version)
+        self.version = 0
         for atom in atoms:
             self._insert(atom)
 
@@ -109,6 +111,7 @@ class State:
         if d is not None and atom in d:
             return
         self.trail.append((_ADD, atom))
+        self.version += 1
         self._insert(atom)
 
     def delete(self, atom: Atom) -> None:
@@ -117,6 +120,7 @@ class State:
         if d is None or atom not in d:
             return
         self.trail.append((_DEL, atom))
+        self.version += 1
         self._remove(atom)
 
     def tag(self) -> int:
@@ -125,6 +129,8 @@ class State:
     def retract(self, tag: int) -> None:
         """Undo every change made since TAG, most recent first."""
         trail = self.trail
+        if len(trail) > tag:
+            self.version += 1
         while len(trail) > tag:
             kind, atom = trail.pop()
             if kind == _ADD:

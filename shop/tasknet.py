@@ -83,6 +83,22 @@ def _wrap(container: Net, root: bool) -> Net:
     return container
 
 
+def _ordered_miss(net: Net, task: Atom) -> bool:
+    """Whether replacing TASK in the ``:ordered`` NET certainly finds nothing.
+
+    Only the first element of an ``:ordered`` network can be replaced, so a
+    chain of ``:ordered`` firsts ending in a task other than TASK (the usual
+    case in a wide ``:unordered`` network) is skipped without being rebuilt.
+    """
+    while net[0] == ORDERED:
+        if len(net) < 2:
+            return True
+        net = net[1]
+        if not net:
+            return True
+    return bool(net[0] == TASK and net != task)
+
+
 def replace_task_main_list(net: Net, task: Atom, reduction: Net, root: bool = True) -> tuple[Net, bool]:
     if task is None or net == () or net is None:
         return net, False
@@ -97,7 +113,7 @@ def replace_task_main_list(net: Net, task: Atom, reduction: Net, root: bool = Tr
                     continue
                 new = reduction
             else:
-                if sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK and sub[1] != task:
+                if sub[0] == ORDERED and _ordered_miss(sub, task):
                     continue
                 new, f = replace_task_main_list(sub, task, reduction, False)
                 if not f:
