@@ -28,8 +28,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "shop"))
 
-from shop_vs_sbcl import THIRD_PARTY, Case, _ours, cases  # noqa: E402
+from shop_suites import THIRD_PARTY, Case, cases  # noqa: E402
+from shop_vs_sbcl import _ours  # noqa: E402
 
 SHOP3_DIR = THIRD_PARTY / "shop3"
 SHOP3_ORACLE = SHOP3_DIR / "oracle"
