@@ -43,7 +43,7 @@ from .tasknet import (
     task_name,
 )
 from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
-from .unify import Env, unify, walk
+from .unify import Env, match, unify, walk
 
 __all__ = ["find_plans", "Planner", "Applied", "Reduction", "WHICH_VALUES"]
 
@@ -337,7 +337,7 @@ class Planner:
             head, pre, dels, adds, costf = (walk(head, ren), walk(pre, ren), walk(dels, ren), walk(adds, ren),
                                             walk(costf, ren))
         env: Env = {}
-        if not unify(head, body, env, []):
+        if not (match(head, body, env, []) if ground else unify(head, body, env, [])):
             return None
         if pre != ():
             sats = self.prover.find_satisfiers(pre, env, just_one=True)
@@ -491,7 +491,7 @@ class Planner:
             head = walk(m.head, ren)
             branches = [(b.label, walk(b.pre, ren), walk(b.tasks, ren), b.evaluate) for b in m.branches]
         env: Env = {}
-        if not unify(head, body, env, []):
+        if not (match(head, body, env, []) if ground else unify(head, body, env, [])):
             return []
         prover = self.prover
         for label, pre, tasks, evaluate_calls in branches:

@@ -44,7 +44,7 @@ from .lisp import PlannerView
 from .lisp_eval import evaluate, lisp_equal, truthy
 from .model import Axiom, Domain
 from .state import State
-from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground
+from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground, term_variables
 from .unify import Env, Trail, bind_fact, deref, match, open_variables, undo, unify, walk
 
 __all__ = ["Prover", "DeadlineReached", "GoalSpec", "goal_spec", "to_goal_list", "CHECK_EVERY"]
@@ -211,6 +211,9 @@ def _index_keys(args: list[Any], simple: bool) -> list[tuple[Any, ...]]:
     return keys
 
 
+#: The variables of a tabled goal, named by position (``?#0``, ``?#1`` ...: no reader makes such a name).
+_PLACES: list[str] = []
+
 #: Logical keywords whose proof runs Lisp (or is not supported): an axiom reaching one is not memoized.
 _IMPURE = frozenset({"EVAL", "CALL", "ASSIGN", "ASSIGN*", "ENFORCE", ":EXTERNAL"})
 
@@ -247,28 +250,54 @@ def _called_predicates(goals: Term, out: set[Any]) -> bool:
     return True
 
 
-def pure_axioms(axioms: dict[str, list[Axiom]]) -> set[int]:
-    """The ids of the axioms whose proofs run no Lisp, however deep: their bodies call
-    only facts and pure axioms.  Whether such an axiom proves a ground goal depends on
-    the state alone, so the prover may keep the answer while the state is unchanged."""
-    calls: dict[int, set[Any]] = {}
+def _keyable(term: Term) -> bool:
+    """Whether TERM is made of symbols and integers only, so that equal keys are the same
+    Lisp data (1 and 1.0, a symbol and a string of its name, are equal in Python)."""
+    for e in term:  # type: ignore[union-attr]
+        te = type(e)
+        if te is tuple:
+            if not _keyable(e):
+                return False
+        elif te is not str and te is not int:
+            return False
+    return True
+
+
+def pure_axioms(axioms: dict[str, list[Axiom]]) -> dict[int, tuple[Any, ...]]:
+    """The axioms whose proofs run no Lisp, however deep (their bodies call only facts and
+    pure axioms), by id, each with the predicates its proofs read, however deep.  Whether
+    such an axiom proves a goal depends on those predicates' facts alone, so the prover
+    may keep the answer while none of them changes."""
+    calls: dict[Any, set[Any]] = {}
     impure_preds: set[Any] = set()
     for pred, axs in axioms.items():
+        called: set[Any] = set()
         for ax in axs:
-            called: set[Any] = set()
             if not all(_called_predicates(body, called) for _label, body in ax.branches):
                 impure_preds.add(pred)
-            calls[id(ax)] = called
+        calls[pred] = called
     changed = True
     while changed:
         changed = False
-        for pred, axs in axioms.items():
-            if pred in impure_preds:
-                continue
-            if any(calls[id(ax)] & impure_preds for ax in axs):
+        for pred in axioms:
+            if pred not in impure_preds and calls[pred] & impure_preds:
                 impure_preds.add(pred)
                 changed = True
-    return {id(ax) for pred, axs in axioms.items() if pred not in impure_preds for ax in axs}
+    out: dict[int, tuple[Any, ...]] = {}
+    for pred, axs in axioms.items():
+        if pred in impure_preds:
+            continue
+        reads = {pred}
+        todo = [pred]
+        while todo:
+            for q in calls.get(todo.pop(), ()):
+                if q not in reads:
+                    reads.add(q)
+                    todo.append(q)
+        deps = tuple(sorted(reads, key=str))
+        for ax in axs:
+            out[id(ax)] = deps
+    return out
 
 
 _Handler = Callable[["Prover", Atom, Goals, int, Env, Trail, bool, Continuation], bool]
@@ -293,11 +322,13 @@ class Prover:
         self._rename_counter = 0
         self._specs: dict[int, GoalSpec] = {}
         self._conjuncts: dict[int, tuple[Atom, Goals]] = {}
-        #: ids of the axioms whose proofs run no Lisp (see pure_axioms), worked out on first use
-        self._pure: set[int] | None = None
-        #: whether a pure axiom proves a ground goal, for the state version _memo_version
-        self._memo: dict[tuple[int, Atom], bool] = {}
-        self._memo_version = -1
+        #: the axioms whose proofs run no Lisp and what they read (see pure_axioms), on first use
+        self._pure: dict[int, tuple[Any, ...]] | None = None
+        #: whether a pure axiom proves a ground goal, with the stamps of what it read then
+        self._memo: dict[tuple[int, Atom], tuple[tuple[int, ...], bool]] = {}
+        #: the rows of :meth:`_table`, with the stamps of what they were read from
+        self._tables: dict[tuple[int, Atom], tuple[tuple[int, ...], list[tuple[Term, ...]] | None]] = {}
+        self._tabled: set[int] | None = None
 
     # -- stopping cooperatively ---------------------------------------------------
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -558,18 +589,38 @@ class Prover:
             # axioms it reaches: then it is worked out once per state version.
             if self._pure is None:
                 self._pure = pure_axioms(self.axioms)
-            if id(ax) in self._pure:
-                state_version = self.state.version
-                if state_version != self._memo_version:
-                    self._memo.clear()
-                    self._memo_version = state_version
+            deps = self._pure.get(id(ax))
+            if deps is not None and _keyable(goal):
+                stamps = self.state.stamps
+                seal = tuple([stamps.get(p, 0) for p in deps])
                 key = (id(ax), goal)
-                holds = self._memo.get(key)
-                if holds is None:
-                    holds = self._memo[key] = self._axiom_holds(ax, goal)
+                kept = self._memo.get(key)
+                if kept is not None and kept[0] == seal:
+                    holds = kept[1]
+                else:
+                    holds = self._axiom_holds(ax, goal)
+                    self._memo[key] = (seal, holds)
             else:
                 holds = self._axiom_holds(ax, goal)
             return holds and self._prove(goals, nxt, env, trail, first, k)
+        if not first and id(ax) in self._tabled_axioms() and _keyable(goal):
+            rows = self._table(ax, goal)
+            if rows is not None:
+                variables = term_variables(goal)
+                for row in rows:
+                    mark = len(trail)
+                    for var, val in zip(variables, row):
+                        env[var] = val
+                        trail.append(var)
+                    if self._prove(goals, nxt, env, trail, first, k):
+                        return True
+                    undo(env, trail, mark)
+                return False
+        return self._axiom_search(ax, goal, goals, nxt, env, trail, first, k)
+
+    def _axiom_search(self, ax: Axiom, goal: Atom, goals: Goals, nxt: int, env: Env, trail: Trail,
+                      first: bool, k: Continuation) -> bool:
+        """The goal by one axiom, searched: standardized apart, its branches in order."""
         head, branches = self._rename(ax)
         mark = len(trail)
         if not unify(goal, head, env, trail):
@@ -590,6 +641,45 @@ class Prover:
                 break
         undo(env, trail, mark)
         return False
+
+    def _tabled_axioms(self) -> set[int]:
+        """The pure axioms without a ``:first`` branch: their all-satisfiers answers to a goal
+        are a list that :meth:`_table` keeps (a ``:first`` branch in all-satisfiers mode offers
+        one solution of the goals after it too, which a list cannot replay)."""
+        if self._tabled is None:
+            if self._pure is None:
+                self._pure = pure_axioms(self.axioms)
+            self._tabled = {id(ax) for axs in self.axioms.values() for ax in axs if id(ax) in self._pure
+                            and not any(type(b) is tuple and b and b[0] == ":FIRST" for _l, b in ax.branches)}
+        return self._tabled
+
+    def _table(self, ax: Axiom, goal: Atom) -> list[tuple[Term, ...]] | None:
+        """The values GOAL's variables take at each solution of GOAL by AX, in the order and
+        with the repeats that the all-satisfiers search offers them; None if one leaves a
+        variable open.  Kept per goal (its variables named by position) and state version."""
+        variables = term_variables(goal)
+        n = len(variables)
+        while len(_PLACES) < n:
+            _PLACES.append(f"?{FRESH_MARK}{len(_PLACES)}")
+        places = _PLACES[:n]
+        pattern = walk(goal, dict(zip(variables, places)))
+        stamps = self.state.stamps
+        seal = tuple([stamps.get(p, 0) for p in self._pure[id(ax)]])  # type: ignore[index]
+        key = (id(ax), pattern)
+        kept = self._tables.get(key)
+        if kept is not None and kept[0] == seal:
+            return kept[1]
+        found: list[tuple[Term, ...]] = []
+        local: Env = {}
+
+        def record() -> bool:
+            found.append(tuple([walk(v, local) for v in places]))
+            return False
+
+        self._axiom_search(ax, pattern, (), 0, local, [], False, record)
+        table = found if all(is_ground(row) for row in found) else None
+        self._tables[key] = (seal, table)
+        return table
 
     def _axiom_holds(self, ax: Axiom, goal: Atom) -> bool:
         """Whether one of AX's branches proves the ground GOAL."""

@@ -42,14 +42,16 @@ def _keys(atom: Atom) -> list[Key]:
 class State:
     """A mutable set of ground atoms with SHOP2's enumeration order."""
 
-    __slots__ = ("by_pred", "index", "trail", "version")
+    __slots__ = ("by_pred", "index", "trail", "version", "stamps")
 
     def __init__(self, atoms: Iterable[Atom] = ()) -> None:
         self.by_pred: dict[Term, dict[Atom, None]] = {}
         self.index: dict[Key, dict[Atom, None]] = {}
         self.trail: list[tuple[int, Atom]] = []
-        #: changes whenever the facts do (what is worked out from the facts is kept per version)
+        #: counts the changes of the facts; STAMPS[pred] is the count when PRED's facts last
+        #: changed (what is worked out from some predicates' facts is kept while their stamps stay)
         self.version = 0
+        self.stamps: dict[Term, int] = {}
         for atom in atoms:
             self._insert(atom)
 
@@ -112,6 +114,7 @@ class State:
             return
         self.trail.append((_ADD, atom))
         self.version += 1
+        self.stamps[atom[0]] = self.version
         self._insert(atom)
 
     def delete(self, atom: Atom) -> None:
@@ -121,6 +124,7 @@ class State:
             return
         self.trail.append((_DEL, atom))
         self.version += 1
+        self.stamps[atom[0]] = self.version
         self._remove(atom)
 
     def tag(self) -> int:
@@ -131,8 +135,11 @@ class State:
         trail = self.trail
         if len(trail) > tag:
             self.version += 1
+        version = self.version
+        stamps = self.stamps
         while len(trail) > tag:
             kind, atom = trail.pop()
+            stamps[atom[0]] = version
             if kind == _ADD:
                 self._remove(atom)
             else:

@@ -165,6 +165,48 @@ def is_var(x: Term) -> bool:
     return type(x) is str and x[:1] == "?"
 
 
+#: Long lists already found ground (or not), by identity: id -> (the list, ground?).  A
+#: long list is passed along a recursion unchanged (SHOP2's blocks domain hands its goal
+#: list down one goal at a time), so asking again would cost its length each time.
+_KNOWN: dict[int, tuple[tuple[Any, ...], bool]] = {}
+_KNOWN_MIN = 16
+_KNOWN_MAX = 4096
+
+
+def _long_ground(t: tuple[Any, ...]) -> bool:
+    """:func:`is_ground` of a long list, remembered (the entry keeps the list alive, so its id is its own)."""
+    hit = _KNOWN.get(id(t))
+    if hit is not None and hit[0] is t:
+        return hit[1]
+    ground = _scan_ground(t)
+    if len(_KNOWN) >= _KNOWN_MAX:
+        _KNOWN.clear()
+    _KNOWN[id(t)] = (t, ground)
+    return ground
+
+
+def note_ground(t: tuple[Any, ...]) -> None:
+    """Remember that the list T, a part of a ground term, is ground (a long one only)."""
+    if len(t) >= _KNOWN_MIN:
+        if len(_KNOWN) >= _KNOWN_MAX:
+            _KNOWN.clear()
+        _KNOWN[id(t)] = (t, True)
+
+
+def _scan_ground(t: tuple[Any, ...]) -> bool:
+    for e in t:
+        te = type(e)
+        if te is str:
+            if e[:1] == "?":
+                return False
+        elif te is tuple:
+            if not (_long_ground(e) if len(e) >= _KNOWN_MIN else _scan_ground(e)):
+                return False
+        elif te is Dotted and not is_ground(e):
+            return False
+    return True
+
+
 def is_ground(x: Term) -> bool:
     """Whether X holds no variable.
 
@@ -176,14 +218,7 @@ def is_ground(x: Term) -> bool:
     if tt is str:
         return bool(t[:1] != "?")
     if tt is tuple:
-        for e in t:
-            te = type(e)
-            if te is str:
-                if e[:1] == "?":
-                    return False
-            elif (te is tuple or te is Dotted) and not is_ground(e):
-                return False
-        return True
+        return _long_ground(t) if len(t) >= _KNOWN_MIN else _scan_ground(t)
     if tt is Dotted:
         return is_ground(t.items) and is_ground(t.tail)
     return True

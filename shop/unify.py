@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any, overload
 
-from .terms import Atom, Dotted, Term, is_ground, term_variables
+from .terms import Atom, Dotted, Term, is_ground, note_ground, term_variables
 
 __all__ = ["Env", "Trail", "walk", "deref", "unify", "match", "undo", "open_variables"]
 
@@ -41,6 +41,8 @@ def walk(t: Term, env: Env) -> Term:
             v = env.get(x, _MISSING)
             if v is _MISSING:
                 return x
+            if type(v) is tuple and is_ground(v):
+                return v  # a ground list is its own substitution
             return walk(v, env)
         return x
     if tt is tuple:
@@ -52,7 +54,10 @@ def walk(t: Term, env: Env) -> Term:
                     ev: Any = env.get(e, _MISSING)
                     if ev is not _MISSING:
                         tv = type(ev)
-                        if tv is tuple or tv is Dotted or (tv is str and ev[:1] == "?"):
+                        if tv is tuple:
+                            # a ground list is its own substitution: kept, not copied
+                            e = ev if is_ground(ev) else walk(ev, env)
+                        elif tv is Dotted or (tv is str and ev[:1] == "?"):
                             e = walk(ev, env)
                         else:
                             e = ev  # a constant: walking it would return it unchanged
@@ -64,7 +69,10 @@ def walk(t: Term, env: Env) -> Term:
         items = tuple([walk(e, env) for e in x.items])
         tail = walk(x.tail, env)
         if type(tail) is tuple:
-            return items + tail
+            whole = items + tail
+            if len(whole) >= 16 and is_ground(tail) and is_ground(items):
+                note_ground(whole)  # a list grown one item at a time is not scanned again each time
+            return whole
         if type(tail) is Dotted:
             return Dotted(items + tail.items, tail.tail)
         return Dotted(items, tail)
@@ -146,7 +154,10 @@ def unify(a: Term, b: Term, env: Env, trail: Trail) -> bool:
 
 
 def match(pattern: Term, value: Term, env: Env, trail: Trail) -> bool:
-    """Match PATTERN against VALUE, a fact's ground argument, extending ENV and TRAIL."""
+    """Match PATTERN against the ground VALUE (a fact's argument, a ground task), extending ENV and TRAIL.
+
+    What :func:`unify` would do, without occurs checks: a ground value holds no variable.
+    """
     p: Any = pattern
     tp = type(p)
     if tp is str:
@@ -168,7 +179,20 @@ def match(pattern: Term, value: Term, env: Env, trail: Trail) -> bool:
                 return False
         return True
     if tp is Dotted:
-        return unify(p, value, env, trail)
+        if type(value) is not tuple:
+            return unify(p, value, env, trail)
+        # what unify does with a dotted pattern and a list, without its occurs
+        # checks (VALUE is ground): the items pairwise, the tail against the rest
+        items = p.items
+        n = len(items)
+        if len(value) < n:
+            return False
+        for a, v in zip(items, value):  # noqa: SIM110 - as above
+            if not match(a, v, env, trail):
+                return False
+        rest = value[n:]
+        note_ground(rest)  # a part of a ground value: walking or testing it again is not needed
+        return match(p.tail, rest, env, trail)
     return p == value and tp is type(value)
 
 

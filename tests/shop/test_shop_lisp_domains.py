@@ -90,6 +90,12 @@ CASES = [
              why="too few arguments for the first dotted method: SHOP2 tries the next one"),
     LispCase("QOP0", "rest-few.lisp", "rest-few.lisp", None,
              why="too few arguments for a dotted operator head: no plan, no error"),
+    LispCase("P", "memo.lisp", "memo.lisp",
+             ("(!OPEN D1)", "(!WALK D1)", "(!PICK BOX1)", "(!OPEN D2)", "(!WALK D2)", "(!PICK BOX2)"),
+             why="axiom answers kept between proofs follow the facts they read (issue 25): a ground "
+                 "goal and an all-satisfiers goal asked again after operators changed those facts"),
+    LispCase("P", "memo-lisp.lisp", "memo-lisp.lisp", ("(!REPORT 3)",),
+             why="an axiom whose proof runs Lisp is proved every time, even in the same state"),
 ]
 
 
