@@ -43,7 +43,7 @@ from .tasknet import (
     task_name,
 )
 from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
-from .unify import Env, unify, walk
+from .unify import Env, match, unify, walk
 
 __all__ = ["find_plans", "Planner", "Applied", "Reduction", "WHICH_VALUES"]
 
@@ -182,6 +182,8 @@ class Planner:
         self.timed_out = False
         self._counter = 0
         self.tenv: Env = {}
+        #: per protected atom: whether it holds exactly when the state has it (see Prover.is_stored_fact)
+        self._simple_protections: dict[Atom, bool] = {}
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -339,7 +341,7 @@ class Planner:
             head, pre, dels, adds, costf = (walk(head, ren), walk(pre, ren), walk(dels, ren), walk(adds, ren),
                                             walk(costf, ren))
         env: Env = {}
-        if not unify(head, body, env, []):
+        if not (match(head, body, env, []) if ground else unify(head, body, env, [])):
             return None
         if pre != ():
             sats = self.prover.find_satisfiers(pre, env, just_one=True)
@@ -422,9 +424,12 @@ class Planner:
                     raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
                 state.add(a)
         if prot1:
-            prover = self.prover
+            simple = self._simple_protections
             for p, _count in prot1:
-                if not prover.satisfiable(p):
+                stored = simple.get(p)
+                if stored is None:
+                    stored = simple[p] = self.prover.is_stored_fact(p)
+                if not (p in state if stored else self.prover.satisfiable(p)):
                     state.retract(tag)
                     return None
         if not plain:
@@ -490,7 +495,7 @@ class Planner:
             head = walk(m.head, ren)
             branches = [(b.label, walk(b.pre, ren), walk(b.tasks, ren), b.evaluate) for b in m.branches]
         env: Env = {}
-        if not unify(head, body, env, []):
+        if not (match(head, body, env, []) if ground else unify(head, body, env, [])):
             return []
         prover = self.prover
         for label, pre, tasks, evaluate_calls in branches:

@@ -42,12 +42,16 @@ def _keys(atom: Atom) -> list[Key]:
 class State:
     """A mutable set of ground atoms with SHOP2's enumeration order."""
 
-    __slots__ = ("by_pred", "index", "trail")
+    __slots__ = ("by_pred", "index", "trail", "version", "stamps")
 
     def __init__(self, atoms: Iterable[Atom] = ()) -> None:
         self.by_pred: dict[Term, dict[Atom, None]] = {}
         self.index: dict[Key, dict[Atom, None]] = {}
         self.trail: list[tuple[int, Atom]] = []
+        #: counts the changes of the facts; STAMPS[pred] is the count when PRED's facts last
+        #: changed (what is worked out from some predicates' facts is kept while their stamps stay)
+        self.version = 0
+        self.stamps: dict[Term, int] = {}
         for atom in atoms:
             self._insert(atom)
 
@@ -109,6 +113,8 @@ class State:
         if d is not None and atom in d:
             return
         self.trail.append((_ADD, atom))
+        self.version += 1
+        self.stamps[atom[0]] = self.version
         self._insert(atom)
 
     def delete(self, atom: Atom) -> None:
@@ -117,6 +123,8 @@ class State:
         if d is None or atom not in d:
             return
         self.trail.append((_DEL, atom))
+        self.version += 1
+        self.stamps[atom[0]] = self.version
         self._remove(atom)
 
     def tag(self) -> int:
@@ -125,8 +133,13 @@ class State:
     def retract(self, tag: int) -> None:
         """Undo every change made since TAG, most recent first."""
         trail = self.trail
+        if len(trail) > tag:
+            self.version += 1
+        version = self.version
+        stamps = self.stamps
         while len(trail) > tag:
             kind, atom = trail.pop()
+            stamps[atom[0]] = version
             if kind == _ADD:
                 self._remove(atom)
             else:
