@@ -14,6 +14,8 @@ import datetime
 import ssl
 from pathlib import Path
 
+from workstation.errors import WorkstationError
+
 __all__ = ["not_after", "expiry_warning", "WARN_WITHIN_DAYS", "CertificateFormatError"]
 
 #: A certificate ending within this many days is warned about.
@@ -22,7 +24,7 @@ WARN_WITHIN_DAYS = 7
 _SEQUENCE, _UTC_TIME, _GENERALIZED_TIME, _VERSION_TAG = 0x30, 0x17, 0x18, 0xA0
 
 
-class CertificateFormatError(ValueError):
+class CertificateFormatError(WorkstationError, ValueError):
     """The file's first certificate is not the DER structure X.509 describes."""
 
 

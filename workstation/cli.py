@@ -119,9 +119,12 @@ def _add_process_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, default=1, metavar="N",
                    help="server processes sharing the port (SO_REUSEPORT), to plan on N cores; 0: one per CPU "
                         "(default 1; see docs/workstation.md)")
-    p.add_argument("--process-index", type=int, help=argparse.SUPPRESS)
-    p.add_argument("--process-count", type=int, default=1, help=argparse.SUPPRESS)
-    p.add_argument("--shared-answers", type=Path, help=argparse.SUPPRESS)
+    p.add_argument("--process-index", type=int,
+                   help="internal: which server process this is (set by the --processes supervisor)")
+    p.add_argument("--process-count", type=int, default=1,
+                   help="internal: how many server processes share the port (set by the supervisor)")
+    p.add_argument("--shared-answers", type=Path,
+                   help="internal: the answer store the server processes share (set by the supervisor)")
 
 
 def process_count(args: argparse.Namespace) -> int:

@@ -30,6 +30,8 @@ ROOTS = {
 #: Builtin exceptions a package may raise itself, and why.
 BUILTIN_RAISES_ALLOWED = {
     "SystemExit": "a console script's exit status",
+    "KeyboardInterrupt": "SIGTERM takes Ctrl-C's path (clamr.interrupted), and a demo that passed Ctrl-C on to its "
+                         "child ends as interrupted once the child has gone, so the same clean-up runs",
     "AttributeError": "a module __getattr__ must raise it for a name it does not have, and an immutable "
                       "object's __setattr__ for any name",
 }

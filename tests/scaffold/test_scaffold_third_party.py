@@ -26,10 +26,13 @@ REMEDIES = ("SHOP2_HOME", "SHOP2_THIRD_PARTY", "apt-get install")
 
 
 def lonely_copy(tmp_path: Path) -> Path:
-    """The tests and the pytest settings, in a folder with no ``shared/`` beside it."""
+    """The tests, the pytest settings and what tests read at import (README, benchmarks), with no ``shared/`` beside."""
     copy = tmp_path / "clone"
-    shutil.copytree(ROOT / "tests", copy / "tests", ignore=shutil.ignore_patterns("__pycache__", "*.fullplan"))
-    shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
+    skip = shutil.ignore_patterns("__pycache__", "*.fullplan")
+    shutil.copytree(ROOT / "tests", copy / "tests", ignore=skip)
+    shutil.copytree(ROOT / "benchmarks", copy / "benchmarks", ignore=skip)
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, copy / name)
     return copy
 
 

@@ -48,6 +48,7 @@ from typing import Any
 import shop
 from shop.terms import Dotted
 from workstation.backends.shop_run import DomainCache, ShopRun, run_problem
+from workstation.errors import WorkstationError
 
 __all__ = ["InlinePlanner", "DEFAULT_BUDGET_S", "MAX_TEXT_BYTES", "evaluates_lisp", "LISP_HEADS"]
 
@@ -68,7 +69,7 @@ LISP_HEADS = frozenset({"CALL", "EVAL", "ASSIGN", "ASSIGN*", ":SORT-BY", "FUNCAL
 WALK_IN_PLACE_NODES = 20_000
 
 
-class _TooLarge(Exception):
+class _TooLarge(WorkstationError):
     """The walk ran past its node budget (an internal signal, never seen outside this module)."""
 
 
