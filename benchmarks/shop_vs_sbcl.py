@@ -63,7 +63,7 @@ def _ours(group: list[Case], repeats: int, wall: bool) -> dict[str, tuple[float,
     return out
 
 
-_DRIVER = """
+_DRIVER_TEMPLATE = """
 (in-package :shop2-user)
 (defun bench-one (name label repeats)
   (let ((cpu nil) (real nil) (steps 0))
@@ -75,13 +75,21 @@ _DRIVER = """
         (push (/ (- c1 c0) (float internal-time-units-per-second 1d0)) cpu)
         (push (/ (- r1 r0) (float internal-time-units-per-second 1d0)) real)
         (setf steps (if plans
-                        (count-if-not (lambda (x) (or (numberp x) (shop2::internal-operator-p (car x))))
+                        (count-if-not (lambda (x) (or (numberp x) (PLANNER::internal-operator-p (car x))))
                                       (first plans))
                         0))))
     (format t "~&BENCH~a~a~a~{~,5f~^,~}~a~{~,5f~^,~}~a~d~%"
             #\\Tab label #\\Tab cpu #\\Tab real #\\Tab steps)
     (finish-output)))
 """
+
+
+def bench_driver(planner_package: str) -> str:
+    """The Lisp that times ``find-plans`` inside the image: SHOP2's package is ``shop2``, SHOP3's ``shop``."""
+    return _DRIVER_TEMPLATE.replace("PLANNER::", f"{planner_package}::")
+
+
+_DRIVER = bench_driver("shop2")
 
 
 def _shop2(group: list[Case], repeats: int, wall: bool) -> dict[str, tuple[float, int]]:

@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "tests" / "shop"))
 
 from shop_suites import THIRD_PARTY, Case, cases  # noqa: E402
-from shop_vs_sbcl import _ours  # noqa: E402
+from shop_vs_sbcl import _ours, bench_driver  # noqa: E402
 
 SHOP3_DIR = THIRD_PARTY / "shop3"
 SHOP3_ORACLE = SHOP3_DIR / "oracle"
@@ -41,25 +41,7 @@ DEFAULT_SUITES = ("blocks", "logistic", "depots")
 GOAL_EACH = 0.5
 GOAL_TOTAL = 0.35
 
-_DRIVER = """
-(in-package :shop2-user)
-(defun bench-one (name label repeats)
-  (let ((cpu nil) (real nil) (steps 0))
-    (dotimes (i repeats)
-      (sb-ext:gc :full t)
-      (let* ((c0 (get-internal-run-time)) (r0 (get-internal-real-time))
-             (plans (find-plans name :which :first :verbose 0 :gc nil))
-             (c1 (get-internal-run-time)) (r1 (get-internal-real-time)))
-        (push (/ (- c1 c0) (float internal-time-units-per-second 1d0)) cpu)
-        (push (/ (- r1 r0) (float internal-time-units-per-second 1d0)) real)
-        (setf steps (if plans
-                        (count-if-not (lambda (x) (or (numberp x) (shop::internal-operator-p (car x))))
-                                      (first plans))
-                        0))))
-    (format t "~&BENCH~a~a~a~{~,5f~^,~}~a~{~,5f~^,~}~a~d~%"
-            #\\Tab label #\\Tab cpu #\\Tab real #\\Tab steps)
-    (finish-output)))
-"""
+_DRIVER = bench_driver("shop")  # the same timing loop as against SHOP2, in SHOP3's package
 
 
 def missing_peer() -> str | None:
