@@ -21,6 +21,7 @@ from typing import Final, TypeAlias
 from .codec import DEFAULT_MAX_DEPTH, decode, encode
 from .errors import DecodeError, LocalProtocolError, ValidationError
 from .framing import DEFAULT_MAX_LINE_BYTES, LineBuffer, Overlong, TooDeep, Truncated
+from .heads import request_id_in_head
 from .model import AnyMessage, Conditional, Id, Message, Sequence
 from .states import (
     ObligationState,
@@ -46,6 +47,7 @@ __all__ = [
 #: How many past ids per direction are remembered to catch duplicates.
 DEFAULT_REMEMBERED_IDS: Final = 10_000
 _EXCERPT_BYTES: Final = 120
+_MAX_UNREAD: Final = 64
 
 
 class ViolationKind(str, Enum):
@@ -79,6 +81,9 @@ class ProtocolViolation:
     excerpt: bytes = b""
     message: AnyMessage | None = None
     column: int | None = None
+    #: A line refused unread (too long or too deep) whose start shows a request's ``:id``: that id. The
+    #: connection then allows one INFORM FAILURE in reply to it, so its sender is not left waiting.
+    request_id: Id | None = None
 
     def __post_init__(self) -> None:
         if type(self.kind) is not ViolationKind:
@@ -179,6 +184,8 @@ class Connection:
         self._ours = _Ledger(remembered_ids)  # requests we sent: the peer owes us replies
         self._theirs = _Ledger(remembered_ids)  # requests the peer sent: we owe replies
         self._lines_received = 0
+        # Ids of requests refused unread (see ProtocolViolation.request_id): each may get one FAILURE.
+        self._unread: dict[Id, None] = {}
 
     # ----------------------------------------------------------------- inspection
 
@@ -231,16 +238,18 @@ class Connection:
                 return NEED_DATA
             self._lines_received += 1
             if isinstance(item, Overlong):
-                return self._violation(
+                return self._unread_violation(
                     ViolationKind.LINE_TOO_LONG,
                     f"expected a line of at most {item.limit} bytes, found {item.seen} bytes without a "
                     "line feed; skipping to the next line",
+                    item.head,
                 )
             if isinstance(item, TooDeep):
-                return self._violation(
+                return self._unread_violation(
                     ViolationKind.TOO_DEEP,
                     f"expected nesting at most {item.limit} deep, found deeper after {item.seen} bytes; "
                     "skipping to the next line",
+                    item.head,
                 )
             if isinstance(item, Truncated):
                 return self._violation(
@@ -277,6 +286,21 @@ class Connection:
     ) -> ProtocolViolation:
         return ProtocolViolation(kind, reason, self._lines_received, bytes(line[:_EXCERPT_BYTES]), message, column)
 
+    def _unread_violation(self, kind: ViolationKind, reason: str, head: bytes) -> ProtocolViolation:
+        """A line skipped without decoding; names its request's id when its first bytes show one that is fresh."""
+        rid = request_id_in_head(head)
+        if rid is not None and (rid in self._theirs.open or self._theirs.id_used(rid)):
+            rid = None  # a reply to it would answer (or repeat) another request
+        if rid is not None:
+            self._unread[rid] = None
+            if len(self._unread) > _MAX_UNREAD:
+                del self._unread[next(iter(self._unread))]
+        violation = self._violation(kind, reason)
+        if rid is None:
+            return violation
+        return ProtocolViolation(violation.kind, violation.reason, violation.line_number, bytes(head[:_EXCERPT_BYTES]),
+                                 request_id=rid)
+
     def _accept(self, message: AnyMessage, line: bytes) -> Event:
         problem = _check(message, requests=self._theirs, replies=self._ours, peer="the peer")
         if problem is not None:
@@ -292,8 +316,18 @@ class Connection:
 
         Raises :class:`~clamr.LocalProtocolError` (state unchanged) for a
         request without an id, a duplicate id, a reply to an id the peer never
-        asked about, a reply out of order, or a line over ``max_line_bytes``.
+        asked about, a reply out of order, or a line over ``max_line_bytes`` (except the one
+        FAILURE allowed in reply to a request refused unread, see ProtocolViolation.request_id).
         """
+        target = message.in_reply_to if type(message) is Message and message.is_failure else None
+        if target is not None and target in self._unread and target not in self._theirs.open:
+            # Not held to max_line_bytes: the peer's own cap is what counts, and a small cap here must not
+            # swallow the one answer that tells the peer its line was too long.
+            data = encode(message)
+            del self._unread[target]
+            if message.id is not None:
+                self._ours.use_id(message.id)
+            return data
         problem = _check(message, requests=self._ours, replies=self._theirs, peer="we")
         if problem is not None:
             raise LocalProtocolError(problem[1])

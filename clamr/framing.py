@@ -30,6 +30,8 @@ DEFAULT_MAX_LINE_BYTES: Final = 1024 * 1024
 
 _INTERESTING: Final = re.compile(rb'[()"\\]')
 _BLOCK_BYTES: Final = 512
+#: Bytes of a refused line kept in its marker (enough for the envelope: performative, :id, :sender).
+HEAD_BYTES: Final = 256
 
 
 class Line(bytes):
@@ -39,21 +41,25 @@ class Line(bytes):
 class Overlong:
     """Marker: a line passed the byte cap and is being (or was) skipped."""
 
-    __slots__ = ("limit", "seen")
+    __slots__ = ("limit", "seen", "head")
 
-    def __init__(self, limit: int, seen: int) -> None:
+    def __init__(self, limit: int, seen: int, head: bytes = b"") -> None:
         self.limit = limit
         self.seen = seen
+        #: The line's first bytes (at most HEAD_BYTES), so the refusal can name the request's id.
+        self.head = head
 
 
 class TooDeep:
     """Marker: a line nested deeper than the depth cap and is being (or was) skipped."""
 
-    __slots__ = ("limit", "seen")
+    __slots__ = ("limit", "seen", "head")
 
-    def __init__(self, limit: int, seen: int) -> None:
+    def __init__(self, limit: int, seen: int, head: bytes = b"") -> None:
         self.limit = limit
         self.seen = seen
+        #: The line's first bytes (at most HEAD_BYTES), so the refusal can name the request's id.
+        self.head = head
 
 
 class Truncated:
@@ -188,20 +194,22 @@ class LineBuffer:
             end = nl if nl >= 0 else len(buf)
             if self._too_deep(self._scanned, end):
                 seen = end
+                head = bytes(buf[: min(end, HEAD_BYTES)])
                 if nl >= 0:
                     del buf[: nl + 1]
                 else:
                     buf.clear()
                     self._skipping = True
                 self._reset_line()
-                return TooDeep(self.max_depth or 0, seen)
+                return TooDeep(self.max_depth or 0, seen, head)
             if nl < 0:
                 if len(buf) > self.max_line_bytes:
                     seen = len(buf)
+                    head = bytes(buf[:HEAD_BYTES])
                     buf.clear()
                     self._reset_line()
                     self._skipping = True
-                    return Overlong(self.max_line_bytes, seen)
+                    return Overlong(self.max_line_bytes, seen, head)
                 self._scanned = len(buf)
                 if self._eof and buf:
                     n = len(buf)
@@ -210,9 +218,10 @@ class LineBuffer:
                     return Truncated(n)
                 return None
             if nl > self.max_line_bytes:
+                head = bytes(buf[: min(nl, HEAD_BYTES)])
                 del buf[: nl + 1]
                 self._reset_line()
-                return Overlong(self.max_line_bytes, nl)
+                return Overlong(self.max_line_bytes, nl, head)
             cut = nl - 1 if nl and buf[nl - 1] == 0x0D else nl
             line = Line(buf[:cut])
             del buf[: nl + 1]

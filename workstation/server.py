@@ -96,7 +96,7 @@ class RobotConnection:
         except clamr.ClamrConnectionClosed:
             pass
 
-    async def fail(self, to: clamr.AnyMessage | None, code: str, detail: str) -> None:
+    async def fail(self, to: clamr.AnyMessage | clamr.Id | None, code: str, detail: str) -> None:
         await self.send(clamr.inform_failure(to, reason=f"{code}: {detail}", id=self.next_id(),
                                              sender=self.config.name, code=code))
 
@@ -133,9 +133,10 @@ class RobotConnection:
         if isinstance(event, ProtocolViolation):
             to = event.message if isinstance(event.message, Message) and event.message.id is not None else None
             code = "limit" if event.kind.name in ("LINE_TOO_LONG", "TOO_DEEP") else "bad-request"
+            # A line refused unread is answered in reply to the id its first bytes show, so its robot is told.
+            target: clamr.AnyMessage | clamr.Id | None = to if to is not None and self._owes(to) else event.request_id
             with contextlib.suppress(clamr.LocalProtocolError):
-                await self.fail(to if to is not None and self._owes(to) else None, code,
-                                f"line {event.line_number}: {event.reason}")
+                await self.fail(target, code, f"line {event.line_number}: {event.reason}")
             return
         if isinstance(event, (clamr.Sequence, clamr.Conditional)):
             # Answered in reply to the complex message's id when it has one, so the peer is not left waiting.
