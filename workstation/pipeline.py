@@ -314,11 +314,19 @@ class PlanPipeline:
 
     async def _plan_with_deadline(self, job: PlanJob) -> PlanOutcome:
         # Backends enforce the time limit themselves; this outer bound is a safety net.
+        started = time.monotonic()
         try:
             async with asyncio.timeout(job.timeout_s + 10.0):  # no extra task per request, unlike wait_for
-                return await self.backend.plan(job)
+                outcome = await self.backend.plan(job)
         except TimeoutError:
             raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found none (abandoned)") from None
+        # A planner looks at its clock only now and then (ours every 32 nodes), so a limit shorter than that
+        # interval is met here: a plan that came back after the limit is a timeout, not an answer.
+        took = time.monotonic() - started
+        if took > job.timeout_s:
+            raise PlannerTimeout(f"expected a plan within {job.timeout_s:g} s, found one only after {took:.3g} s "
+                                 "(too late)")
+        return outcome
 
     def _reply(self, channel: ReplyChannel, answer: _Answer, elapsed_ms: float) -> clamr.AnyMessage:
         """The INFORM for ``answer``: its plan, or its failure (also when CLAMR cannot carry the plan)."""
