@@ -141,6 +141,8 @@ def _sharing_settings(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def config_from_args(args: argparse.Namespace) -> WorkstationConfig:
+    if args.pool_size is not None and args.pool_size < 1:    # else 0 would fall back to --concurrency unseen
+        raise SetupError(f"expected --pool-size of at least 1, found {args.pool_size}")
     return WorkstationConfig(
         host=args.host, port=args.port, planner=args.planner, domains_dir=args.domains, workdir=args.workdir,
         keep_files=args.keep_files, timeout_s=args.timeout, concurrency=args.pool_size or args.concurrency,

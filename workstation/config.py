@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,10 +99,11 @@ class WorkstationConfig:
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
             raise SetupError(f"expected --planner to be one of {', '.join(PLANNERS)}, found {self.planner!r}")
+        self._check_numbers()
         if self.timeout_s <= 0:
             raise SetupError(f"expected a positive timeout, found {self.timeout_s}")
         if self.concurrency is not None and self.concurrency < 1:
-            raise SetupError(f"expected a concurrency of at least 1, found {self.concurrency}")
+            raise SetupError(f"expected --concurrency (or --pool-size) of at least 1, found {self.concurrency}")
         if self.inline_budget_ms < 0:
             raise SetupError(f"expected --inline-ms to be 0 or more, found {self.inline_budget_ms:g}")
         if self.answer_cache_count < 0 or self.answer_cache_bytes < 0 or self.answer_cache_age_s < 0:
@@ -131,3 +133,32 @@ class WorkstationConfig:
         if self.line_deadline_s <= 0 or self.auth_timeout_s <= 0:
             raise SetupError(f"expected a positive --line-deadline and auth timeout, found "
                              f"{self.line_deadline_s:g} and {self.auth_timeout_s:g}")
+
+    def _check_numbers(self) -> None:
+        """Refuse a number that would make a knob do nothing or something odd, naming its CLI option."""
+        positive: tuple[tuple[str, float], ...] = (
+            ("--timeout", self.timeout_s), ("--rate", self.rate_per_s), ("--idle-timeout", self.idle_timeout_s),
+            ("--line-deadline", self.line_deadline_s), ("the write timeout", self.write_timeout_s),
+            ("the auth timeout", self.auth_timeout_s),
+        )
+        for option, value in positive:
+            finite = option in ("--timeout", "--rate")  # elsewhere inf means "never"
+            if not (value > 0 and (math.isfinite(value) or not finite)):  # NaN fails every comparison
+                raise SetupError(f"expected {option} to be a positive number of "
+                                 f"{'messages a second' if option == '--rate' else 'seconds'}, found {value:g}")
+        for option, value in (("--shutdown-grace", self.shutdown_grace_s), ("--inline-ms", self.inline_budget_ms),
+                              ("--answer-cache-age", self.answer_cache_age_s)):
+            if not value >= 0:
+                raise SetupError(f"expected {option} to be 0 or more, found {value:g}")
+        at_least: tuple[tuple[str, int, int, str], ...] = (
+            ("--queue", self.queue_limit, 0, "0 (no waiting) or more requests"),
+            ("--burst", self.rate_burst, 0, "0 or more messages"),
+            ("--max-line-bytes", self.max_line_bytes, 1, "at least 1 byte"),
+            ("--dynamic-space-mb", self.dynamic_space_mb, 1, "at least 1 MB"),
+            ("the in-flight cap per connection", self.max_in_flight_per_connection, 1, "at least 1 request"),
+            ("the planner output cap", self.max_planner_output_bytes, 1, "at least 1 byte"),
+            ("the process count", self.process_count, 1, "at least 1"),
+        )
+        for option, number, least, what in at_least:
+            if number < least:
+                raise SetupError(f"expected {option} to be {what}, found {number}")
