@@ -262,6 +262,8 @@ class _Run:
                       str(self.config.lag), "--period", str(self.config.period_s)]
         if self.config.realtime:
             world_args += ["--realtime", str(self.config.realtime)]
+        if self.config.operator:
+            world_args.append("--idle-realtime")   # waiting for the operator costs no CPU
         if self.config.render is not None:
             world_args += ["--render", str(self.config.render)]
         if self.config.noise_seed is not None:

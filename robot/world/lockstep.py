@@ -45,6 +45,15 @@ __all__ = ["Lockstep"]
 _FINGER_CODES = {name: i for i, name in enumerate(FINGERS)}
 
 
+#: Periods in a row with every robot's wheels stopped and its gripper still before an idle world is paced.
+IDLE_AFTER_PERIODS = 20
+
+
+def _at_rest(command: Command) -> bool:
+    """A command that turns no wheel and moves no finger."""
+    return command.left_mps == 0.0 and command.right_mps == 0.0 and command.grip == GRIP_NONE
+
+
 class Lockstep:
     """Runs a :class:`FleetWorld` in lockstep with its robots' sockets, in a thread of its own."""
 
@@ -60,8 +69,14 @@ class Lockstep:
         snapshot_periods: int = 5,
         stall_timeout_s: float = 60.0,
         final: Callable[[], dict[str, Any]] | None = None,
+        idle_realtime: bool = False,
     ) -> None:
         self.world = world
+        #: An operator's fleet waits for work with every wheel stopped: with this set, the clock then
+        #: runs no faster than the wall clock (``IDLE_AFTER_PERIODS`` resting periods in a row), so an
+        #: idle world costs next to no CPU; the first wheel that turns puts it back to full speed.
+        self.idle_realtime = idle_realtime
+        self.resting_periods = 0
         self.socks = dict(robots)
         self.publish = publish
         self.note = note
@@ -120,6 +135,7 @@ class Lockstep:
     def _loop(self) -> None:
         w = self.world
         wall0 = time.perf_counter()
+        idle_wall0 = idle_sim0 = 0.0
         for rid in list(self.socks):
             self._send(rid)
         self.publish([{"type": "started", "time_s": 0.0, "robots": list(self.socks)}, *w.drain_events(),
@@ -134,13 +150,28 @@ class Lockstep:
                 self._stop.wait()
                 break
             factor = self.realtime_factor
+            commands = {rid: self.pending[rid].popleft() for rid in self.socks}
+            if self.idle_realtime:
+                if all(_at_rest(c) for c in commands.values()):
+                    self.resting_periods += 1
+                else:
+                    if self.resting_periods >= IDLE_AFTER_PERIODS and factor:
+                        wall0 = time.perf_counter() - w.time_s / factor   # no rush to make up the idle time
+                    self.resting_periods = 0
+                if self.resting_periods >= IDLE_AFTER_PERIODS and (not factor or factor > 1.0):
+                    if self.resting_periods == IDLE_AFTER_PERIODS:
+                        idle_wall0, idle_sim0 = time.perf_counter(), w.time_s
+                    ahead = idle_wall0 + (w.time_s - idle_sim0) - time.perf_counter()
+                    if ahead > 0:
+                        self._stop.wait(ahead)
+                    factor = None   # paced above at the wall clock's rate
             if factor:
                 ahead = wall0 + w.time_s / factor - time.perf_counter()
                 if ahead > 0:
                     time.sleep(ahead)
             members = w.members
-            for rid in self.socks:
-                self._apply(members[rid], self.pending[rid].popleft())
+            for rid, command in commands.items():
+                self._apply(members[rid], command)
             for _ in range(self.substeps):
                 w.step()
             self.periods += 1

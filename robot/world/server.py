@@ -74,6 +74,8 @@ class ServerConfig:
     stall_timeout_s: float = 60.0
     render: Path | None = None
     period_s: float = DEFAULT_PERIOD_S
+    idle_realtime: bool = False
+    """While every wheel is stopped, run the clock no faster than the wall clock (an operator's idle fleet)."""
 
 
 class _Link(asyncio.Protocol):
@@ -247,7 +249,7 @@ class WorldServer:
         self.lockstep = Lockstep(
             self.world, robots, self._from_loop, self.note, self.substeps, self.config.lag,
             self.config.realtime_factor, max(1, round(self.config.snapshot_every_s / self.period_s)),
-            self.config.stall_timeout_s, self.final,
+            self.config.stall_timeout_s, self.final, idle_realtime=self.config.idle_realtime,
         )
         self.lockstep.start()
 
@@ -374,6 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--period", type=float, default=DEFAULT_PERIOD_S, metavar="S",
                    help=f"the robots' control period, whole 10 ms physics steps (default: {DEFAULT_PERIOD_S})")
     p.add_argument("--lag", type=int, default=0, choices=(0, 1), help="commands act this many periods later")
+    p.add_argument("--idle-realtime", action="store_true",
+                   help="while every robot's wheels are stopped, run no faster than the wall clock, so an idle "
+                        "world uses next to no CPU (an operator's fleet waiting for work)")
     p.add_argument("--realtime", type=float, nargs="?", const=1.0, default=None, metavar="FACTOR",
                    help="pace the simulation at FACTOR x real time (for people; default: as fast as it goes)")
     p.add_argument("--snapshot-every", type=float, default=0.1, metavar="S", help="simulated seconds between snapshots")
@@ -394,7 +399,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.realtime is not None and args.realtime <= 0:
         print(f"world: error: expected a positive --realtime factor, found {args.realtime}", file=sys.stderr)
         return 2
-    config = ServerConfig(args.lag, args.realtime, args.snapshot_every, args.stall_timeout, args.render, args.period)
+    config = ServerConfig(args.lag, args.realtime, args.snapshot_every, args.stall_timeout, args.render, args.period,
+                          idle_realtime=args.idle_realtime)
     try:
         asyncio.run(_serve(world, config, args.host, args.port))
     except KeyboardInterrupt:
