@@ -109,6 +109,8 @@ class FleetSource(Pages):
         #: Each task's times (created, started, ended; simulated seconds) and when each one was delivered.
         self.history: dict[str, dict[str, float | None]] = {}
         self.deliveries: list[float] = []
+        #: Each task's life so far: the states it went through, each with when it was first seen in it.
+        self.changes: dict[str, list[dict[str, Any]]] = {}
 
     def start(self) -> None:
         self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
@@ -149,15 +151,20 @@ class FleetSource(Pages):
         for task in snap["tasks"]:
             seen = self.history.setdefault(task["id"], {"created_s": now, "started_s": None, "ended_s": None})
             state = task.get("state")
-            if state in ("awarded", "in progress") and seen["started_s"] is None:
-                seen["started_s"] = now
+            changes = self.changes.setdefault(task["id"], [])
+            if state is not None and (not changes or changes[-1]["state"] != state):
+                changes.append({"state": state, "at_s": now})
+            if state == "in progress" and seen["started_s"] is None:
+                seen["started_s"] = now           # its robot began it (its STATUS names it)
             if state in _ENDED and seen["ended_s"] is None:
                 seen["ended_s"] = now
-                if seen["started_s"] is None:
-                    seen["started_s"] = seen["created_s"]
+                if seen["started_s"] is None:     # begun and ended between two frames: from its award
+                    seen["started_s"] = next((c["at_s"] for c in changes if c["state"] == "awarded"),
+                                             seen["created_s"])
                 if state in ("done", "delivered"):
                     self.deliveries.append(now)
             task.update(seen)
+            task["states"] = list(changes)
 
     def _figures(self, snap: Snapshot) -> dict[str, Any]:
         boxes = len(self.coordinator.state.manifest)
@@ -305,7 +312,10 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
         elif box in carried:
             pose = poses[carried[box]]
             boxes[box] = {"x": pose["x"], "y": pose["y"], "place": None, "carried_by": carried[box]}
-    tasks = [{"id": tid, "robot": t.get("robot"), "state": _task_state(t, hub.get("boxes", {})), "what": _what(t)}
+    running = {rid: (r.get("status") or {}).get("task") for rid, r in co.get("robots", {}).items()
+               if r.get("lost_at_s") is None}
+    tasks = [{"id": tid, "robot": t.get("robot"), "state": _task_state(tid, t, hub.get("boxes", {}), running),
+              "what": _what(t)}
              for tid, t in co.get("tasks", {}).items()]
     reservations = co.get("reservations", {})
     waits = {rid: {**wait, **co.get("wanted", {}).get(rid, {})}
@@ -337,11 +347,15 @@ def _lost(rid: str, record: Mapping[str, Any], pose: Mapping[str, Any]) -> dict[
     }
 
 
-def _task_state(task: Mapping[str, Any], boxes: Mapping[str, Any]) -> str | None:
-    """The coordinator's state, but a box task whose box lies on its target is delivered, whatever its robot said."""
+def _task_state(tid: str, task: Mapping[str, Any], boxes: Mapping[str, Any],
+                running: Mapping[str, Any]) -> str | None:
+    """The coordinator's state, truer: a box task whose box lies on its target is delivered, whatever its
+    robot said; an awarded task its robot reports running (its STATUS's ``task``) is in progress."""
     state = task.get("state")
     if task.get("box") and not task.get("given") and boxes.get(task["box"]) == task.get("to"):
         return "delivered"
+    if state == "awarded" and task.get("robot") and running.get(task["robot"]) == tid:
+        return "in progress"
     return state
 
 

@@ -641,3 +641,57 @@ def test_a_waiting_robots_wanted_route_is_drawn_with_who_holds_it(fleet_url: str
     assert not browser.find_elements(By.CSS_SELECTOR, "#card-robot1 ol.plan li.current")
     _operate(browser, "robot1", "op-cancel", ident="t2")
     _wait(browser, "the wanted route gone", lambda d: not _js(d, "document.querySelectorAll('#map .wanted').length"))
+
+
+# ------------------------------------------------------------------ the task life cycle (issue 26)
+
+def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_its_times(browser: Any) -> None:
+    import re
+
+    proc, url = _fleet("--robots", "2", "--boxes", "2", "--realtime", "1")
+    try:
+        browser.get(url)
+        seen: list[dict[str, Any]] = []
+
+        def delivered(d: Any) -> bool:
+            row = _js(d, "(() => { const tr = document.getElementById('task-t1'); if (!tr) return null;"
+                         " const cell = tr.querySelector('td.task-state'); const style = getComputedStyle(cell);"
+                         " return {cls: tr.className, word: cell.textContent, life: cell.title,"
+                         " weight: style.fontWeight, border: style.borderBottomStyle,"
+                         " start: tr.children[3].textContent, end: tr.children[4].textContent}; })()")
+            if row is not None and (not seen or seen[-1]["cls"] != row["cls"]):
+                seen.append(row)
+            return row is not None and row["cls"] == "delivered"
+
+        _wait(browser, "t1 delivered", delivered)
+        classes = [r["cls"] for r in seen]
+        # The robot's own STATUS naming t1 makes it "in progress", distinct from its award (the page may
+        # open after its announcement: that is in its life, below, which the console keeps unwatched too).
+        assert "in-progress" in classes and classes.index("in-progress") < classes.index("delivered"), classes
+        by = {r["cls"]: r for r in seen}
+        progress = by["in-progress"]
+        assert progress["word"] == "in progress" and progress["weight"] == "700", progress
+        assert progress["start"] != "-" and progress["end"] == "-", progress
+        done = by["delivered"]
+        assert float(done["start"]) <= float(done["end"]), done
+        # Its life, state by state with the time each began, in order, on the state cell.
+        life = [part.split(" at ")[0] for part in done["life"].split(", ")]
+        assert life[0] == "pending" or life[0] == "announced", done["life"]
+        assert life.index("announced") < life.index("in progress") < life.index("delivered"), done["life"]
+        assert all(re.fullmatch(r".+ at \d+\.\d s", part) for part in done["life"].split(", ")), done["life"]
+        # Each state of the life cycle has a look of its own (tried on a row of each, in the page's table).
+        looks = _js(browser, "['announced', 'awarded', 'in-progress', 'delivered', 'failed', 'cancelled'].map(c => {"
+                             " const tr = document.createElement('tr'); tr.className = c;"
+                             " const td = document.createElement('td'); td.className = 'task-state'; td.textContent = c;"
+                             " tr.appendChild(td); document.querySelector('#tasks tbody').appendChild(tr);"
+                             " const s = getComputedStyle(td); const look = [s.color, s.fontWeight, s.fontStyle,"
+                             " s.backgroundColor, s.borderBottomStyle, s.textDecorationLine].join(' '); tr.remove();"
+                             " return look; })")
+        assert len(set(looks)) == 6, looks
+        # The JSON export carries the same life.
+        from urllib.parse import unquote
+        exported = json.loads(unquote(_js(browser, "document.getElementById('export-json').href").partition(",")[2]))
+        t1 = next(t for t in exported if t["id"] == "t1")
+        assert [c["state"] for c in t1["states"]][-1] == "delivered", t1
+    finally:
+        _interrupt(proc)

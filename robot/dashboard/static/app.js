@@ -419,12 +419,18 @@ function fillList(id, items, make) {
 function drawLists(snap) {
   const body = document.querySelector("#tasks tbody");
   body.replaceChildren(...snap.tasks.slice().reverse().map(t => {
-    const tr = html("tr", undefined, t.state);
+    // The class is the state (one word: "in progress" is in-progress); the state cell says it in words
+    // and, on hover and to a screen reader, the task's life so far: each state with when it began.
+    const tr = html("tr", undefined, String(t.state || "").replace(/ /g, "-"));
     tr.id = `task-${t.id}`;
     const time = (v) => (v === null || v === undefined ? "-" : Number(v).toFixed(1));
+    const life = (t.states || []).map(c => `${c.state} at ${time(c.at_s)} s`).join(", ");
     for (const v of [t.id, t.robot || "-", t.state, time(t.started_s), time(t.ended_s), t.what]) {
       tr.appendChild(html("td", v));
     }
+    const cell = tr.children[2];
+    cell.className = "task-state";
+    if (life) { cell.title = life; cell.setAttribute("aria-label", `${t.state} (${life})`); }
     return tr;
   }));
   drawShift(snap);
@@ -455,8 +461,10 @@ function drawShift(snap) {
   const cell = (v) => { const text = v === null ? "" : String(v); return /[",\n]/.test(text) ? `"${text.replace(/"/g, '""')}"` : text; };
   const csv = [cols.join(","), ...rows.map(r => cols.map(c => cell(r[c])).join(","))].join("\n") + "\n";
   document.getElementById("export-csv").href = "data:text/csv;charset=utf-8," + encodeURIComponent(csv);
+  // The JSON has each task's life too (the states it went through, each with when it began); the CSV one row a task.
+  const full = rows.map((r, i) => ({...r, states: (snap.tasks[i].states || [])}));
   document.getElementById("export-json").href = "data:application/json;charset=utf-8," +
-    encodeURIComponent(JSON.stringify(rows, null, 1));
+    encodeURIComponent(JSON.stringify(full, null, 1));
 }
 
 function drawThroughput(deliveries, now) {
