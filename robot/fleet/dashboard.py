@@ -102,7 +102,9 @@ class FleetSource(Pages):
         self.hub = hub
         self.coordinator = coordinator
         self.map = warehouse
-        super().__init__(scene_of(warehouse, list(coordinator.robots)))
+        # The scene names the run's boxes too, for the page's box picker (more appear in the snapshots).
+        boxes = sorted({box.lower() for box, _place in coordinator.state.manifest})
+        super().__init__({**scene_of(warehouse, list(coordinator.robots)), "boxes": boxes})
         self._pump: asyncio.Task[None] | None = None
         self._ids = itertools.count(1)
         self.ended: dict[str, Any] | None = None

@@ -682,7 +682,8 @@ def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_it
         # Each state of the life cycle has a look of its own (tried on a row of each, in the page's table).
         looks = _js(browser, "['announced', 'awarded', 'in-progress', 'delivered', 'failed', 'cancelled'].map(c => {"
                              " const tr = document.createElement('tr'); tr.className = c;"
-                             " const td = document.createElement('td'); td.className = 'task-state'; td.textContent = c;"
+                             " const td = document.createElement('td'); td.className = 'task-state';"
+                             " td.textContent = c;"
                              " tr.appendChild(td); document.querySelector('#tasks tbody').appendChild(tr);"
                              " const s = getComputedStyle(td); const look = [s.color, s.fontWeight, s.fontStyle,"
                              " s.backgroundColor, s.borderBottomStyle, s.textDecorationLine].join(' '); tr.remove();"
@@ -693,5 +694,51 @@ def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_it
         exported = json.loads(unquote(_js(browser, "document.getElementById('export-json').href").partition(",")[2]))
         t1 = next(t for t in exported if t["id"] == "t1")
         assert [c["state"] for c in t1["states"]][-1] == "delivered", t1
+    finally:
+        _interrupt(proc)
+
+
+# ------------------------------------------------------------------ pickers from the map (issue 26)
+
+def test_the_dispatch_form_picks_nodes_and_boxes_from_the_map_and_the_server_still_checks(browser: Any) -> None:
+    proc, url = _fleet("--robots", "2", "--boxes", "1", "--realtime", "1")
+    try:
+        browser.get(url)
+        _wait(browser, "the live stream", lambda d: d.find_element(By.ID, "link-state").text == "live")
+        scene = json.loads(urllib.request.urlopen(url + "api/scene", timeout=30).read())
+        # The node picker: every node of the scene, labelled; the box picker: the run's box.
+        nodes = [o.get_attribute("value") for o in Select(browser.find_element(By.ID, "op-node")).options]
+        assert nodes == sorted(n["id"] for n in scene["nodes"]) and len(nodes) == 28
+        assert scene["boxes"] and [o.get_attribute("value") for o in
+                                   Select(browser.find_element(By.ID, "op-box")).options] == scene["boxes"]
+        for picker in ("op-node", "op-box"):
+            label = _js(browser, f"document.getElementById('{picker}').closest('label').textContent.trim()")
+            assert label.startswith(("node", "box")), label
+        # Picking writes the task: robot1 and n03 make (goto robot1 n03), a second pick its own line.
+        Select(browser.find_element(By.ID, "op-robot")).select_by_value("robot1")
+        browser.find_element(By.ID, "op-tasks").clear()
+        Select(browser.find_element(By.ID, "op-node")).select_by_value("n03")
+        browser.find_element(By.ID, "op-add-goto").click()
+        Select(browser.find_element(By.ID, "op-node")).select_by_value("n00")
+        browser.find_element(By.ID, "op-add-goto").click()
+        assert browser.find_element(By.ID, "op-tasks").get_attribute("value") == "(goto robot1 n03)\n(goto robot1 n00)"
+        # A box picked goes in where the cursor is.
+        box = scene["boxes"][0]
+        tasks = browser.find_element(By.ID, "op-tasks")
+        tasks.clear()
+        tasks.send_keys("(unload robot1  n06)")
+        browser.execute_script("document.getElementById('op-tasks').setSelectionRange(15, 15);")
+        Select(browser.find_element(By.ID, "op-box")).select_by_value(box)
+        browser.find_element(By.ID, "op-insert-box").click()
+        assert tasks.get_attribute("value") == f"(unload robot1 {box} n06)"
+        # The pickers only write; the server still checks: a picker tampered with to offer n99 is refused at once.
+        tasks.clear()
+        browser.execute_script("const o = document.querySelector('#op-node option'); o.value = 'n99';"
+                               " o.textContent = 'n99'; document.getElementById('op-node').value = 'n99';")
+        browser.find_element(By.ID, "op-add-goto").click()
+        browser.find_element(By.ID, "op-dispatch").click()
+        _wait(browser, "the refusal",
+              lambda d: d.find_element(By.ID, "op-result").get_attribute("data-outcome") == "error")
+        assert "expected a node of the map" in _result(browser) and "n99" in _result(browser), _result(browser)
     finally:
         _interrupt(proc)

@@ -130,6 +130,9 @@ function drawScene(s) {
   el("g", {id: "boxes"}, svg);
   el("g", {id: "robots-layer"}, svg);
   el("g", {id: "robot-labels"}, svg);
+  fillPicker("op-node", s.nodes.map(n => n.id).sort(), "no nodes");
+  pickerBoxes = s.boxes || [];
+  fillPicker("op-box", pickerBoxes, "no boxes yet");
   const select = document.getElementById("op-robot");
   select.replaceChildren();
   s.robots.forEach((rid, i) => {
@@ -416,7 +419,38 @@ function fillList(id, items, make) {
   list.replaceChildren(...items.map(make));
 }
 
+// --- pickers from the map: its nodes (the scene's), its boxes (the scene's and those seen since) ---------
+// They only write into the tasks box; the server still checks every name against the map and the fleet.
+let pickerBoxes = [];
+function fillPicker(id, names, none) {
+  const select = document.getElementById(id);
+  const keep = select.value;
+  select.replaceChildren(...(names.length ? names : [""]).map(name => {
+    const option = html("option", name || none);
+    option.value = name;
+    return option;
+  }));
+  if (names.includes(keep)) select.value = keep;
+}
+
+function updateBoxPicker(snap) {
+  const names = [...new Set([...pickerBoxes, ...Object.keys(snap.boxes || {})])].sort();
+  if (names.join(" ") !== pickerBoxes.join(" ")) { pickerBoxes = names; fillPicker("op-box", names, "no boxes yet"); }
+}
+
+function addToTasks(text, line) {
+  const box = document.getElementById("op-tasks");
+  if (line) {
+    box.value = box.value.trim() ? `${box.value.replace(/\s+$/, "")}\n${text}` : text;
+  } else {
+    const at = box.selectionStart ?? box.value.length;
+    box.value = box.value.slice(0, at) + text + box.value.slice(box.selectionEnd ?? at);
+  }
+  box.focus();
+}
+
 function drawLists(snap) {
+  updateBoxPicker(snap);
   const body = document.querySelector("#tasks tbody");
   body.replaceChildren(...snap.tasks.slice().reverse().map(t => {
     // The class is the state (one word: "in progress" is in-progress); the state cell says it in words
@@ -581,6 +615,14 @@ function wire() {
     operator("/api/cancel", {robot: robot(), id: document.getElementById("op-id").value.trim()}));
   document.getElementById("op-beliefs").addEventListener("click", () => operator("/api/beliefs", {robot: robot()}));
   document.getElementById("op-robot").addEventListener("change", showSelected);
+  document.getElementById("op-add-goto").addEventListener("click", () => {
+    const node = document.getElementById("op-node").value;
+    if (node) addToTasks(`(goto ${robot()} ${node})`, true);
+  });
+  document.getElementById("op-insert-box").addEventListener("click", () => {
+    const name = document.getElementById("op-box").value;
+    if (name) addToTasks(name, false);
+  });
   for (const id of ["failures", "messages", "events"]) document.getElementById(id).tabIndex = 0;
   document.getElementById("op-result").tabIndex = 0;
   wireMap();
@@ -597,7 +639,7 @@ function showEnded(end) {
   box.replaceChildren(html("span", end.text, "run-end-text"));
   if (end.summary && end.summary.length) box.appendChild(html("pre", end.summary.join("\n")));
   box.hidden = false;
-  for (const id of ["op-dispatch", "op-cancel", "op-beliefs"]) {
+  for (const id of ["op-dispatch", "op-cancel", "op-beliefs", "op-add-goto", "op-insert-box"]) {
     const button = document.getElementById(id);
     button.disabled = true;
     button.title = "the run is over";
