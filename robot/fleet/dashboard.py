@@ -113,6 +113,8 @@ class FleetSource(Pages):
         self.deliveries: list[float] = []
         #: Each task's life so far: the states it went through, each with when it was first seen in it.
         self.changes: dict[str, list[dict[str, Any]]] = {}
+        #: Each robot's waits for a route: [began, ended or None while it waits], simulated seconds.
+        self.waits: dict[str, list[list[float | None]]] = {}
 
     def start(self) -> None:
         self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
@@ -167,12 +169,19 @@ class FleetSource(Pages):
                     self.deliveries.append(now)
             task.update(seen)
             task["states"] = list(changes)
+        for rid, robot in snap["robots"].items():     # each robot's waits for a route, for the timeline
+            spans = self.waits.setdefault(rid, [])
+            if robot.get("waiting") and (not spans or spans[-1][1] is not None):
+                spans.append([now, None])
+            elif not robot.get("waiting") and spans and spans[-1][1] is None:
+                spans[-1][1] = now
 
     def _figures(self, snap: Snapshot) -> dict[str, Any]:
         boxes = len(self.coordinator.state.manifest)
         delivered = sum(1 for t in snap["tasks"] if t.get("state") == "delivered")
         return {"boxes": boxes, "delivered": delivered, "deliveries": list(self.deliveries),
-                "contacts": snap.get("contacts", 0), "deadlocks": self.coordinator.state.table.deadlocks}
+                "contacts": snap.get("contacts", 0), "deadlocks": self.coordinator.state.table.deadlocks,
+                "waits": {rid: [list(span) for span in spans] for rid, spans in self.waits.items()}}
 
     def _refuse_after_end(self) -> None:
         if self.ended is not None:

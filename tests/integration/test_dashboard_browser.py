@@ -689,6 +689,12 @@ def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_it
                              " s.backgroundColor, s.borderBottomStyle, s.textDecorationLine].join(' '); tr.remove();"
                              " return look; })")
         assert len(set(looks)) == 6, looks
+        # The per-robot timeline: t1's bar on its robot's row, from its start to its end; said in words too.
+        robot = _js(browser, "document.getElementById('task-t1').children[1].textContent")
+        _wait(browser, "t1 on the timeline", lambda d: _js(d, f"!!document.getElementById('span-{robot}-t1')"))
+        assert "delivered" in _js(browser, f"document.getElementById('span-{robot}-t1').getAttribute('class')")
+        words = [li.text for li in browser.find_elements(By.CSS_SELECTOR, "#timeline-text li")]
+        assert any(w.startswith(f"{robot}: ") and re.search(r"t1 delivered \d+\.\d-\d+\.\d s", w) for w in words), words
         # The JSON export carries the same life.
         from urllib.parse import unquote
         exported = json.loads(unquote(_js(browser, "document.getElementById('export-json').href").partition(",")[2]))

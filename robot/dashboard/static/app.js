@@ -489,6 +489,7 @@ function drawShift(snap) {
     (f.boxes ? `delivered ${f.delivered}/${f.boxes}` : `tasks done ${done}`) +
     ` · ${rate} ${f.boxes ? "boxes" : "tasks"} per simulated minute · contacts ${f.contacts} · deadlocks ${f.deadlocks}`;
   drawThroughput(f.deliveries, snap.time_s);
+  drawTimeline(snap, f.waits || {});
   const rows = (snap.tasks || []).map(t => ({id: t.id, robot: t.robot || "", state: t.state, what: t.what,
     created_s: t.created_s ?? null, started_s: t.started_s ?? null, ended_s: t.ended_s ?? null}));
   const cols = ["id", "robot", "state", "what", "created_s", "started_s", "ended_s"];
@@ -521,6 +522,43 @@ function drawThroughput(deliveries, now) {
   el("text", {x: 2, y: H - B}, svg).textContent = "0";
   el("text", {x: W - R, y: H - 4, "text-anchor": "end"}, svg).textContent = `${now.toFixed(0)} s simulated`;
   el("text", {x: L + 4, y: H - 4}, svg).textContent = "boxes delivered";
+}
+
+function drawTimeline(snap, waits) {
+  // One row a robot: its tasks as bars from start to end (or now), its waits for a route as thin red bars.
+  const svg = document.getElementById("timeline");
+  const now = Math.max(snap.time_s || 0, 1);
+  const robots = Object.keys(snap.robots || {}).sort();
+  const tasks = (snap.tasks || []).filter(t => t.robot && t.started_s !== null && t.started_s !== undefined);
+  const key = `${Math.floor(now)}|${tasks.map(t => `${t.id}${t.ended_s}`).join()}|${JSON.stringify(waits)}`;
+  if (svg.dataset.key === key) return;
+  svg.dataset.key = key;
+  for (const node of [...svg.children]) if (node.tagName !== "title") node.remove();
+  const W = 300, L = 48, R = 6, ROW = 16, H = Math.max(robots.length, 1) * ROW + 14;
+  svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
+  const x = (t) => L + (W - L - R) * t / now;
+  const words = [];
+  robots.forEach((rid, i) => {
+    const top = i * ROW + 2;
+    el("text", {x: 2, y: top + 10}, svg).textContent = rid;
+    const mine = tasks.filter(t => t.robot === rid);
+    const parts = [];
+    for (const t of mine) {
+      const end = t.ended_s ?? now;
+      const bar = el("rect", {class: `span task ${String(t.state).replace(/ /g, "-")}`, id: `span-${rid}-${t.id}`,
+                              x: x(t.started_s), y: top, width: Math.max(x(end) - x(t.started_s), 1), height: ROW - 6}, svg);
+      el("title", {}, bar).textContent = `${rid} ${t.id} ${t.state}`;
+      parts.push(`${t.id} ${t.state} ${t.started_s.toFixed(1)}-${t.ended_s === null || t.ended_s === undefined ? "now" : t.ended_s.toFixed(1)} s`);
+    }
+    for (const [began, ended] of waits[rid] || []) {
+      el("rect", {class: "span wait", x: x(began), y: top + ROW - 5, width: Math.max(x(ended ?? now) - x(began), 1),
+                  height: 3}, svg);
+      parts.push(`waited ${began.toFixed(1)}-${ended === null ? "now" : ended.toFixed(1)} s`);
+    }
+    words.push(`${rid}: ${parts.length ? parts.join("; ") : "nothing yet"}`);
+  });
+  el("text", {x: W - R, y: H - 2, "text-anchor": "end"}, svg).textContent = `${now.toFixed(0)} s simulated`;
+  document.getElementById("timeline-text").replaceChildren(...words.map(w => html("li", w)));
 }
 
 // --- alerts: each failure, lost robot or refusal stays on the banner until the operator acknowledges it ---
