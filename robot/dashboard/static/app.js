@@ -130,6 +130,9 @@ function drawScene(s) {
   el("g", {id: "boxes"}, svg);
   el("g", {id: "robots-layer"}, svg);
   el("g", {id: "robot-labels"}, svg);
+  fillPicker("op-node", s.nodes.map(n => n.id).sort(), "no nodes");
+  pickerBoxes = s.boxes || [];
+  fillPicker("op-box", pickerBoxes, "no boxes yet");
   const select = document.getElementById("op-robot");
   select.replaceChildren();
   s.robots.forEach((rid, i) => {
@@ -416,15 +419,52 @@ function fillList(id, items, make) {
   list.replaceChildren(...items.map(make));
 }
 
+// --- pickers from the map: its nodes (the scene's), its boxes (the scene's and those seen since) ---------
+// They only write into the tasks box; the server still checks every name against the map and the fleet.
+let pickerBoxes = [];
+function fillPicker(id, names, none) {
+  const select = document.getElementById(id);
+  const keep = select.value;
+  select.replaceChildren(...(names.length ? names : [""]).map(name => {
+    const option = html("option", name || none);
+    option.value = name;
+    return option;
+  }));
+  if (names.includes(keep)) select.value = keep;
+}
+
+function updateBoxPicker(snap) {
+  const names = [...new Set([...pickerBoxes, ...Object.keys(snap.boxes || {})])].sort();
+  if (names.join(" ") !== pickerBoxes.join(" ")) { pickerBoxes = names; fillPicker("op-box", names, "no boxes yet"); }
+}
+
+function addToTasks(text, line) {
+  const box = document.getElementById("op-tasks");
+  if (line) {
+    box.value = box.value.trim() ? `${box.value.replace(/\s+$/, "")}\n${text}` : text;
+  } else {
+    const at = box.selectionStart ?? box.value.length;
+    box.value = box.value.slice(0, at) + text + box.value.slice(box.selectionEnd ?? at);
+  }
+  box.focus();
+}
+
 function drawLists(snap) {
+  updateBoxPicker(snap);
   const body = document.querySelector("#tasks tbody");
   body.replaceChildren(...snap.tasks.slice().reverse().map(t => {
-    const tr = html("tr", undefined, t.state);
+    // The class is the state (one word: "in progress" is in-progress); the state cell says it in words
+    // and, on hover and to a screen reader, the task's life so far: each state with when it began.
+    const tr = html("tr", undefined, String(t.state || "").replace(/ /g, "-"));
     tr.id = `task-${t.id}`;
     const time = (v) => (v === null || v === undefined ? "-" : Number(v).toFixed(1));
+    const life = (t.states || []).map(c => `${c.state} at ${time(c.at_s)} s`).join(", ");
     for (const v of [t.id, t.robot || "-", t.state, time(t.started_s), time(t.ended_s), t.what]) {
       tr.appendChild(html("td", v));
     }
+    const cell = tr.children[2];
+    cell.className = "task-state";
+    if (life) { cell.title = life; cell.setAttribute("aria-label", `${t.state} (${life})`); }
     return tr;
   }));
   drawShift(snap);
@@ -449,14 +489,17 @@ function drawShift(snap) {
     (f.boxes ? `delivered ${f.delivered}/${f.boxes}` : `tasks done ${done}`) +
     ` · ${rate} ${f.boxes ? "boxes" : "tasks"} per simulated minute · contacts ${f.contacts} · deadlocks ${f.deadlocks}`;
   drawThroughput(f.deliveries, snap.time_s);
+  drawTimeline(snap, f.waits || {});
   const rows = (snap.tasks || []).map(t => ({id: t.id, robot: t.robot || "", state: t.state, what: t.what,
     created_s: t.created_s ?? null, started_s: t.started_s ?? null, ended_s: t.ended_s ?? null}));
   const cols = ["id", "robot", "state", "what", "created_s", "started_s", "ended_s"];
   const cell = (v) => { const text = v === null ? "" : String(v); return /[",\n]/.test(text) ? `"${text.replace(/"/g, '""')}"` : text; };
   const csv = [cols.join(","), ...rows.map(r => cols.map(c => cell(r[c])).join(","))].join("\n") + "\n";
   document.getElementById("export-csv").href = "data:text/csv;charset=utf-8," + encodeURIComponent(csv);
+  // The JSON has each task's life too (the states it went through, each with when it began); the CSV one row a task.
+  const full = rows.map((r, i) => ({...r, states: (snap.tasks[i].states || [])}));
   document.getElementById("export-json").href = "data:application/json;charset=utf-8," +
-    encodeURIComponent(JSON.stringify(rows, null, 1));
+    encodeURIComponent(JSON.stringify(full, null, 1));
 }
 
 function drawThroughput(deliveries, now) {
@@ -479,6 +522,43 @@ function drawThroughput(deliveries, now) {
   el("text", {x: 2, y: H - B}, svg).textContent = "0";
   el("text", {x: W - R, y: H - 4, "text-anchor": "end"}, svg).textContent = `${now.toFixed(0)} s simulated`;
   el("text", {x: L + 4, y: H - 4}, svg).textContent = "boxes delivered";
+}
+
+function drawTimeline(snap, waits) {
+  // One row a robot: its tasks as bars from start to end (or now), its waits for a route as thin red bars.
+  const svg = document.getElementById("timeline");
+  const now = Math.max(snap.time_s || 0, 1);
+  const robots = Object.keys(snap.robots || {}).sort();
+  const tasks = (snap.tasks || []).filter(t => t.robot && t.started_s !== null && t.started_s !== undefined);
+  const key = `${Math.floor(now)}|${tasks.map(t => `${t.id}${t.ended_s}`).join()}|${JSON.stringify(waits)}`;
+  if (svg.dataset.key === key) return;
+  svg.dataset.key = key;
+  for (const node of [...svg.children]) if (node.tagName !== "title") node.remove();
+  const W = 300, L = 48, R = 6, ROW = 16, H = Math.max(robots.length, 1) * ROW + 14;
+  svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
+  const x = (t) => L + (W - L - R) * t / now;
+  const words = [];
+  robots.forEach((rid, i) => {
+    const top = i * ROW + 2;
+    el("text", {x: 2, y: top + 10}, svg).textContent = rid;
+    const mine = tasks.filter(t => t.robot === rid);
+    const parts = [];
+    for (const t of mine) {
+      const end = t.ended_s ?? now;
+      const bar = el("rect", {class: `span task ${String(t.state).replace(/ /g, "-")}`, id: `span-${rid}-${t.id}`,
+                              x: x(t.started_s), y: top, width: Math.max(x(end) - x(t.started_s), 1), height: ROW - 6}, svg);
+      el("title", {}, bar).textContent = `${rid} ${t.id} ${t.state}`;
+      parts.push(`${t.id} ${t.state} ${t.started_s.toFixed(1)}-${t.ended_s === null || t.ended_s === undefined ? "now" : t.ended_s.toFixed(1)} s`);
+    }
+    for (const [began, ended] of waits[rid] || []) {
+      el("rect", {class: "span wait", x: x(began), y: top + ROW - 5, width: Math.max(x(ended ?? now) - x(began), 1),
+                  height: 3}, svg);
+      parts.push(`waited ${began.toFixed(1)}-${ended === null ? "now" : ended.toFixed(1)} s`);
+    }
+    words.push(`${rid}: ${parts.length ? parts.join("; ") : "nothing yet"}`);
+  });
+  el("text", {x: W - R, y: H - 2, "text-anchor": "end"}, svg).textContent = `${now.toFixed(0)} s simulated`;
+  document.getElementById("timeline-text").replaceChildren(...words.map(w => html("li", w)));
 }
 
 // --- alerts: each failure, lost robot or refusal stays on the banner until the operator acknowledges it ---
@@ -573,6 +653,14 @@ function wire() {
     operator("/api/cancel", {robot: robot(), id: document.getElementById("op-id").value.trim()}));
   document.getElementById("op-beliefs").addEventListener("click", () => operator("/api/beliefs", {robot: robot()}));
   document.getElementById("op-robot").addEventListener("change", showSelected);
+  document.getElementById("op-add-goto").addEventListener("click", () => {
+    const node = document.getElementById("op-node").value;
+    if (node) addToTasks(`(goto ${robot()} ${node})`, true);
+  });
+  document.getElementById("op-insert-box").addEventListener("click", () => {
+    const name = document.getElementById("op-box").value;
+    if (name) addToTasks(name, false);
+  });
   for (const id of ["failures", "messages", "events"]) document.getElementById(id).tabIndex = 0;
   document.getElementById("op-result").tabIndex = 0;
   wireMap();
@@ -589,7 +677,7 @@ function showEnded(end) {
   box.replaceChildren(html("span", end.text, "run-end-text"));
   if (end.summary && end.summary.length) box.appendChild(html("pre", end.summary.join("\n")));
   box.hidden = false;
-  for (const id of ["op-dispatch", "op-cancel", "op-beliefs"]) {
+  for (const id of ["op-dispatch", "op-cancel", "op-beliefs", "op-add-goto", "op-insert-box"]) {
     const button = document.getElementById(id);
     button.disabled = true;
     button.title = "the run is over";
