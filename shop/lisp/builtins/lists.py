@@ -156,10 +156,18 @@ def make_list(rt: Runtime, n: Any, *kw: Any) -> Any:
 
 
 def _copy_cells(rt: Runtime, x: Cons) -> tuple[Cons, Cons, Any]:
-    """Fresh conses for the list X: the first, the last, and X's own tail."""
+    """Fresh conses for the list X: the first, the last, and X's own tail.
+
+    The cells built so far are charged at every poll, not only at the end, so
+    a copy that would pass the memory cap stops there (``(append l l)``
+    doubling a long list used to build it all first, and the garbage
+    collector's uninterruptible passes over millions of cells then ran past
+    the deadline).
+    """
     head = last = Cons(x.car, NIL)
     x = x.cdr
     n = 1
+    charged = 0
     while type(x) is Cons:
         cell = Cons(x.car, NIL)
         last.cdr = cell
@@ -167,8 +175,10 @@ def _copy_cells(rt: Runtime, x: Cons) -> tuple[Cons, Cons, Any]:
         x = x.cdr
         n += 1
         if not n & POLL_MASK:
+            rt.charge_cells(n - charged)
+            charged = n
             poll()
-    rt.charge_cells(n)
+    rt.charge_cells(n - charged)
     return head, last, x
 
 

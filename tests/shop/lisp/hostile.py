@@ -133,7 +133,8 @@ FORMS: list[Hostile] = [
             "(let ((l nil)) (loop (push (prin1-to-string 123456789012345678901234567890) l)))",
             "(length (remove-duplicates (loop for i below 200000 collect i) :test #'equal))",
             "(length (union (loop for i below 200000 collect i) (loop for i below 200000 collect (- i))))",
-            "(search (append (make-list 100000 :initial-element 1) (list 2)) (make-list 200000 :initial-element 1))",
+            # 4e8 comparisons (about a minute unpolled), from lists small enough to build well within the deadline
+            "(search (append (make-list 20000 :initial-element 1) (list 2)) (make-list 40000 :initial-element 1))",
             "(length (sort (loop for i below 400000 collect (mod (* i 7919) 400000)) #'<))",
             "(length (stable-sort (loop for i below 400000 collect (mod (* i 7919) 400000)) #'<))",
             ("(sxhash (dag 40))", VALUE),

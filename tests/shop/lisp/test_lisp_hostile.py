@@ -12,6 +12,7 @@ plus a margin for the interpreter itself.
 
 from __future__ import annotations
 
+import gc
 import time
 import tracemalloc
 
@@ -52,6 +53,11 @@ def test_a_hostile_form_ends_within_its_limits(hostile: Hostile) -> None:
     run_ = interpreter(PRELUDE, limits=Limits.within(3600))
     f = form(hostile.text)
     run_.fuel.limits = Limits.within(SECONDS, memory_bytes=CAP)
+    # The test session's own objects (every module pytest collected) move to the permanent generation, so
+    # the collector's passes during the form are over what the form allocates, as in a planner's worker;
+    # the collector itself keeps running.
+    gc.collect()
+    gc.freeze()
     tracemalloc.start()
     cpu = time.process_time()
     outcome: object
@@ -63,6 +69,7 @@ def test_a_hostile_form_ends_within_its_limits(hostile: Hostile) -> None:
         cpu = time.process_time() - cpu
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
+        gc.unfreeze()
     if hostile.expect == VALUE:
         assert not isinstance(outcome, LispError), outcome
     else:
