@@ -33,7 +33,9 @@ CASES = {
     "equal-shared": ("(equal (dag 40) (dag 40))", 1, "time limit reached"),
     "print-shared": ("(length (prin1-to-string (dag 40)))", None, ""),
     "format-s-shared": ("(length (format nil \"~S\" (dag 40)))", None, ""),
-    "copy-tree-shared": ("(length (copy-tree (dag 40)))", None, ""),
+    # a copy, unlike a walk, grows the heap: under a smaller cap the cap comes first, before the collector's
+    # passes over half a million live conses add their own seconds
+    "copy-tree-shared": ("(length (copy-tree (dag 40)))", None, "", 16 << 20),
     "print-circular": ("(prin1-to-string (ring))", 2, "printing circular structure is refused"),
     "equal-circular": ("(equal (ring) (ring))", 1, "time limit reached"),
     "big-powers": ("(let ((l nil)) (dotimes (i 3000) (push (expt 7 150000) l)) (length l))", None, ""),
@@ -52,11 +54,12 @@ def _domain(tmp_path: Path, name: str, form: str) -> Path:
     return path
 
 
-def _run(path: Path) -> tuple[int, str, str, float, float, int]:
+def _run(path: Path, cap: int = CAP) -> tuple[int, str, str, float, float, int]:
     """Exit status, stdout, stderr, wall and CPU seconds, and peak RSS in bytes of one child."""
     t0 = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "shop", str(path), str(path), "--time-limit", str(LIMIT_S),
-                             "--mem-limit", "64M"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--mem-limit", f"{cap >> 20}M"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
     assert proc.stdout is not None and proc.stderr is not None
     out = proc.stdout.read()  # a line or two each: neither pipe can fill while the other is read
     err = proc.stderr.read()
@@ -80,15 +83,16 @@ def test_the_benign_domain_plans(benign: Path) -> None:
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_path: Path) -> None:
-    form, want_code, want_text = CASES[name]
+    form, want_code, want_text, *rest = CASES[name]
+    cap = rest[0] if rest else CAP
     hostile = _domain(tmp_path, name, form)
     _, _, _, base_wall, base_cpu, base_peak = _run(benign)
-    code, out, err, wall, cpu, peak = _run(hostile)
+    code, out, err, wall, cpu, peak = _run(hostile, cap)
     lines = err.splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err
     if want_code is None:  # the clock or the cap, whichever the machine's speed reaches first
         assert (code, lines[0]) in ((1, "no plan found for problem P (time limit reached)"),) or (
-            code == 2 and "memory cap of 67108864 bytes exceeded" in lines[0]), err
+            code == 2 and f"memory cap of {cap} bytes exceeded" in lines[0]), err
     else:
         assert code == want_code, err
         assert want_text in lines[0]
@@ -99,7 +103,7 @@ def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_pa
     waiting = max(0.0, base_wall - base_cpu)
     assert wall <= base_wall + LIMIT_S + 0.5 + waiting, \
         f"{name}: {wall:.2f} s against a benign {base_wall:.2f} s ({waiting:.2f} s of it waiting)"
-    assert peak <= base_peak + CAP + MARGIN, f"{name}: peak {peak >> 20} MiB against a benign {base_peak >> 20} MiB"
+    assert peak <= base_peak + cap + MARGIN, f"{name}: peak {peak >> 20} MiB against a benign {base_peak >> 20} MiB"
 
 
 def test_mem_limit_sets_the_cap_of_each_evaluation(tmp_path: Path) -> None:
