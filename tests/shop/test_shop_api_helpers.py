@@ -12,22 +12,15 @@ from __future__ import annotations
 
 import asyncio
 import shutil
-import subprocess
-import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
-from shared_dirs import ORACLE, needs_oracle
-
-import clamr
-from workstation import WorkstationConfig, running_workstation
-from workstation.shop2_output import read_forms
+from shared_dirs import needs_oracle
+from shop_recorded import oracle_run, recorded_steps, shop_cli, workstation_plan
 
 DATA = Path(__file__).resolve().parent / "data" / "shop_api"
 DOMAIN = DATA / "api.lisp"
 PROBLEMS = {"p1": "top", "p2": "top2"}
-REPO = Path(__file__).resolve().parents[2]
 
 
 def recorded(problem: str) -> str:
@@ -36,42 +29,22 @@ def recorded(problem: str) -> str:
 
 @pytest.mark.parametrize("problem", sorted(PROBLEMS))
 def test_python_m_shop_gives_shop2s_answers(problem: str) -> None:
-    done = subprocess.run([sys.executable, "-m", "shop", str(DOMAIN), str(DOMAIN), problem, "--format", "steps"],
-                          capture_output=True, text=True, timeout=120, check=False, cwd=REPO)
+    done = shop_cli(DOMAIN, DOMAIN, problem)
     assert done.returncode == 0, done.stderr
     assert done.stdout == recorded(problem)
-
-
-async def _embedded_plan(domains: Path, task: str) -> list[Any]:
-    config = WorkstationConfig(planner="embedded", domains_dir=domains, concurrency=1, timeout_s=60.0)
-    async with running_workstation(config) as ws:
-        reader, writer = await asyncio.open_connection(ws.host, ws.port)
-        request = clamr.request_plan(domain="api", problem="p", state=[], tasks=[(task,)], id="api-1",
-                                     sender="robot1", receiver="workstation")
-        writer.write(clamr.encode(request))
-        await writer.drain()
-        while True:
-            answer = clamr.decode(await asyncio.wait_for(reader.readline(), 120))
-            assert isinstance(answer, clamr.Message)
-            if answer.performative is not clamr.Performative.ACK_LEDGE:
-                break
-        writer.close()
-        steps = clamr.plan_steps(answer)
-        assert steps is not None, clamr.encode_text(answer)
-        return [tuple(s) for s in steps]
 
 
 @pytest.mark.parametrize("problem", sorted(PROBLEMS))
 def test_the_embedded_backend_gives_shop2s_answers(problem: str, tmp_path: Path) -> None:
     shutil.copy(DOMAIN, tmp_path / "api.lisp")
-    steps = asyncio.run(_embedded_plan(tmp_path, PROBLEMS[problem]))
-    assert steps == [tuple(s) for s in read_forms(recorded(problem))]  # type: ignore[arg-type]
+    steps = asyncio.run(workstation_plan(tmp_path, domain="api", problem="p", state=[], tasks=[(PROBLEMS[problem],)],
+                                         request_id="api-1"))
+    assert steps == recorded_steps(recorded(problem))
 
 
 @needs_oracle
 @pytest.mark.parametrize("problem", sorted(PROBLEMS))
 def test_the_recorded_answers_are_shop2s(problem: str) -> None:
-    done = subprocess.run([str(ORACLE), "--timeout", "120", str(DOMAIN), str(DOMAIN), problem],
-                          capture_output=True, text=True, timeout=180, check=False)
+    done = oracle_run(DOMAIN, DOMAIN, problem)
     assert done.returncode == 0, done.stderr
     assert done.stdout == recorded(problem)

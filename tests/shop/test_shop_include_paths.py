@@ -16,52 +16,31 @@ from __future__ import annotations
 import asyncio
 import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
+from shop_recorded import recorded_steps, shop_cli, workstation_plan
 
-import clamr
 from shop import ShopError, read_library
-from workstation import WorkstationConfig, running_workstation
 from workstation.sbcl_image import sbcl_available
-from workstation.shop2_output import read_forms
 
 DATA = Path(__file__).resolve().parent / "data" / "include_paths"
-REPO = Path(__file__).resolve().parents[2]
 SBCL_OK, SBCL_WHY = sbcl_available()
-RECORDED = [tuple(s) for s in read_forms((DATA / "p1.plan").read_text())]  # type: ignore[arg-type]
+RECORDED = recorded_steps((DATA / "p1.plan").read_text())
 
 
 def test_python_m_shop_gives_shop2s_plan() -> None:
-    done = subprocess.run([sys.executable, "-m", "shop", str(DATA / "main.lisp"), str(DATA / "problem.lisp"), "p1",
-                           "--format", "steps"], capture_output=True, text=True, timeout=120, check=False,
-                          cwd=Path("/"))
+    done = shop_cli(DATA / "main.lisp", DATA / "problem.lisp", "p1", cwd=Path("/"))
     assert done.returncode == 0, done.stderr
     assert done.stdout == (DATA / "p1.plan").read_text()
 
 
 async def _plan(planner: str, domains: Path) -> list[Any]:
-    config = WorkstationConfig(planner=planner, domains_dir=domains, concurrency=1, timeout_s=120.0)
-    async with running_workstation(config) as ws:
-        reader, writer = await asyncio.open_connection(ws.host, ws.port)
-        request = clamr.request_plan(domain="split", problem="p1", state=[("at", "box1", "dock"),
-                                                                          ("link", "dock", "shelf")],
-                                     tasks=[("deliver", "box1")], id="inc-1", sender="robot1",
-                                     receiver="workstation")
-        writer.write(clamr.encode(request))
-        await writer.drain()
-        while True:
-            answer = clamr.decode(await asyncio.wait_for(reader.readline(), 180))
-            assert isinstance(answer, clamr.Message)
-            if answer.performative is not clamr.Performative.ACK_LEDGE:
-                break
-        writer.close()
-        steps = clamr.plan_steps(answer)
-        assert steps is not None, clamr.encode_text(answer)
-        return [tuple(s) for s in steps]
+    return await workstation_plan(domains, domain="split", problem="p1",
+                                  state=[("at", "box1", "dock"), ("link", "dock", "shelf")],
+                                  tasks=[("deliver", "box1")], request_id="inc-1", planner=planner,
+                                  timeout_s=120.0, read_timeout_s=180.0)
 
 
 @pytest.mark.parametrize("planner", [
