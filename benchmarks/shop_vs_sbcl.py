@@ -15,111 +15,16 @@ from __future__ import annotations
 import argparse
 import resource
 import shutil
-import statistics
-import subprocess
 import sys
-import tempfile
-import time
+from functools import partial
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
-sys.path.insert(0, str(ROOT / "tests" / "shop"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from shop_suites import THIRD_PARTY, Case, cases  # noqa: E402
+from sbcl_side_by_side import DEFAULT_SUITES, THIRD_PARTY, side_by_side, time_in_sbcl  # noqa: E402
 
-import shop  # noqa: E402
-from shop.loader import Library, load_source  # noqa: E402
-
-ORACLE_DIR = THIRD_PARTY / "oracle"
-DEFAULT_SUITES = ("blocks", "logistic", "depots")
-
-
-def _ours(group: list[Case], repeats: int, wall: bool) -> dict[str, tuple[float, int]]:
-    out: dict[str, tuple[float, int]] = {}
-    libs: dict[tuple[Path, Path], Library] = {}
-    clock = time.perf_counter if wall else time.process_time
-    for c in group:
-        key = (c.domain_file, c.problem_file)
-        if key not in libs:
-            lib = Library()
-            load_source(c.domain_file, lib, check=False)
-            if c.problem_file != c.domain_file:
-                load_source(c.problem_file, lib, check=False)
-            libs[key] = lib
-        lib = libs[key]
-        prob = lib.problems[c.problem]
-        dom = lib.domains[prob.domain_name if prob.domain_name in lib.domains else lib.last_domain]
-        times = []
-        steps = 0
-        for _ in range(repeats):
-            t0 = clock()
-            res = shop.find_plans(dom, prob, plan_tree=False)
-            times.append(clock() - t0)
-            steps = len(res.plans[0].steps) if res.plans else 0
-        out[c.label] = (statistics.median(times), steps)
-        print(f"  ours  {c.id:40s} {out[c.label][0]:8.3f}s", file=sys.stderr, flush=True)
-    return out
-
-
-_DRIVER_TEMPLATE = """
-(in-package :shop2-user)
-(defun bench-one (name label repeats)
-  (let ((cpu nil) (real nil) (steps 0))
-    (dotimes (i repeats)
-      (sb-ext:gc :full t)
-      (let* ((c0 (get-internal-run-time)) (r0 (get-internal-real-time))
-             (plans (find-plans name :which :first :verbose 0 :gc nil))
-             (c1 (get-internal-run-time)) (r1 (get-internal-real-time)))
-        (push (/ (- c1 c0) (float internal-time-units-per-second 1d0)) cpu)
-        (push (/ (- r1 r0) (float internal-time-units-per-second 1d0)) real)
-        (setf steps (if plans
-                        (count-if-not (lambda (x) (or (numberp x) (PLANNER::internal-operator-p (car x))))
-                                      (first plans))
-                        0))))
-    (format t "~&BENCH~a~a~a~{~,5f~^,~}~a~{~,5f~^,~}~a~d~%"
-            #\\Tab label #\\Tab cpu #\\Tab real #\\Tab steps)
-    (finish-output)))
-"""
-
-
-def bench_driver(planner_package: str) -> str:
-    """The Lisp that times ``find-plans`` inside the image: SHOP2's package is ``shop2``, SHOP3's ``shop``."""
-    return _DRIVER_TEMPLATE.replace("PLANNER::", f"{planner_package}::")
-
-
-_DRIVER = bench_driver("shop2")
-
-
-def _shop2(group: list[Case], repeats: int, wall: bool) -> dict[str, tuple[float, int]]:
-    files: list[Path] = []
-    for c in group:
-        for f in (c.domain_file, c.problem_file):
-            if f not in files:
-                files.append(f)
-    with tempfile.TemporaryDirectory() as tmp:
-        driver = Path(tmp) / "driver.lisp"
-        body = [_DRIVER]
-        body += [f'(anchor-load "{f}")' for f in files]
-        body += [f'(bench-one \'{c.problem} "{c.label}" {repeats})' for c in group]
-        driver.write_text("\n".join(body) + "\n")
-        proc = subprocess.run(
-            ["sbcl", "--dynamic-space-size", "6000", "--control-stack-size", "256MB", "--noinform",
-             "--non-interactive", "--load", str(ORACLE_DIR / "load-shop2.lisp"),
-             "--eval", "(in-package :shop2-user)", "--load", str(ORACLE_DIR / "oracle-lib.lisp"),
-             "--load", str(driver)],
-            capture_output=True, text=True, cwd=str(group[0].problem_file.parent))
-    out: dict[str, tuple[float, int]] = {}
-    for line in proc.stdout.splitlines():
-        if line.startswith("BENCH\t"):
-            _, label, cpu, real, steps = line.split("\t")
-            values = [float(v) for v in (real if wall else cpu).split(",")]
-            out[label] = (statistics.median(values), int(steps))
-    if not out:
-        print(proc.stderr[-2000:], file=sys.stderr)
-        raise SystemExit("SHOP2 under SBCL produced no results")
-    return out
+_shop2 = partial(time_in_sbcl, loader=THIRD_PARTY / "oracle" / "load-shop2.lisp", planner_package="shop2",
+                 peer="SHOP2")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,18 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         print("sbcl is not installed: cannot run SHOP2 side by side", file=sys.stderr)
         return 2
     suites = tuple(args.suite or DEFAULT_SUITES)
-    rows = []
-    for suite in suites:
-        group = cases((suite,))
-        if args.quick:
-            group = group[:5]
-        print(f"suite {suite}: {len(group)} problems", file=sys.stderr, flush=True)
-        ours = _ours(group, args.repeats, args.wall)
-        theirs = _shop2(group, args.repeats, args.wall)
-        for c in group:
-            o, steps = ours[c.label]
-            s, ssteps = theirs.get(c.label, (float("nan"), -1))
-            rows.append((c, steps, ssteps, o, s))
+    rows = side_by_side(suites, quick=args.quick, repeats=args.repeats, wall=args.wall, peer=_shop2)
     unit = "wall s" if args.wall else "CPU s"
     print(f"{'problem':40s} {'steps':>6s} {'ours ' + unit:>12s} {'SHOP2 ' + unit:>13s} {'ratio':>7s}")
     for c, steps, ssteps, o, s in rows:

@@ -18,30 +18,23 @@ and stops (exit 0: nothing to compare).
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import statistics
-import subprocess
 import sys
-import tempfile
+from functools import partial
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-sys.path.insert(0, str(ROOT / "tests"))
-sys.path.insert(0, str(ROOT / "tests" / "shop"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from shop_suites import THIRD_PARTY, Case, cases  # noqa: E402
-from shop_vs_sbcl import _ours, bench_driver  # noqa: E402
+from sbcl_side_by_side import DEFAULT_SUITES, ORACLE_LIB, THIRD_PARTY, Row, side_by_side, time_in_sbcl  # noqa: E402
 
 SHOP3_DIR = THIRD_PARTY / "shop3"
 SHOP3_ORACLE = SHOP3_DIR / "oracle"
-ORACLE_LIB = THIRD_PARTY / "oracle" / "oracle-lib.lisp"
-DEFAULT_SUITES = ("blocks", "logistic", "depots")
 GOAL_EACH = 0.5
 GOAL_TOTAL = 0.35
 
-_DRIVER = bench_driver("shop")  # the same timing loop as against SHOP2, in SHOP3's package
+# the same timing loop as against SHOP2, in SHOP3's package
+_shop3 = partial(time_in_sbcl, loader=SHOP3_ORACLE / "load-shop3.lisp", planner_package="shop", peer="SHOP3")
 
 
 def missing_peer() -> str | None:
@@ -55,36 +48,7 @@ def missing_peer() -> str | None:
     return None
 
 
-def _shop3(group: list[Case], repeats: int, wall: bool) -> dict[str, tuple[float, int]]:
-    files: list[Path] = []
-    for c in group:
-        for f in (c.domain_file, c.problem_file):
-            if f not in files:
-                files.append(f)
-    with tempfile.TemporaryDirectory() as tmp:
-        driver = Path(tmp) / "driver.lisp"
-        body = [_DRIVER]
-        body += [f'(anchor-load "{f}")' for f in files]
-        body += [f'(bench-one \'{c.problem} "{c.label}" {repeats})' for c in group]
-        driver.write_text("\n".join(body) + "\n")
-        proc = subprocess.run(
-            ["sbcl", "--dynamic-space-size", "6000", "--control-stack-size", "256MB", "--noinform",
-             "--non-interactive", "--load", str(SHOP3_ORACLE / "load-shop3.lisp"),
-             "--eval", "(in-package :shop2-user)", "--load", str(ORACLE_LIB), "--load", str(driver)],
-            capture_output=True, text=True, cwd=str(group[0].problem_file.parent), env=dict(os.environ))
-    out: dict[str, tuple[float, int]] = {}
-    for line in proc.stdout.splitlines():
-        if line.startswith("BENCH\t"):
-            _, label, cpu, real, steps = line.split("\t")
-            values = [float(v) for v in (real if wall else cpu).split(",")]
-            out[label] = (statistics.median(values), int(steps))
-    if not out:
-        print(proc.stderr[-2000:], file=sys.stderr)
-        raise SystemExit("SHOP3 under SBCL produced no results")
-    return out
-
-
-def _summary(name: str, rows: list[tuple[Case, int, int, float, float]]) -> str:
+def _summary(name: str, rows: list[Row]) -> str:
     ratios = [o / s for _c, _st, _ss, o, s in rows if s > 0]
     to, ts = sum(r[3] for r in rows), sum(r[4] for r in rows)
     worst = max(ratios) if ratios else float("nan")
@@ -105,18 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"skipped: {why}", file=sys.stderr)
         return 0
     suites = tuple(args.suite or DEFAULT_SUITES)
-    rows: list[tuple[Case, int, int, float, float]] = []
-    for suite in suites:
-        group = cases((suite,))
-        if args.quick:
-            group = group[:5]
-        print(f"suite {suite}: {len(group)} problems", file=sys.stderr, flush=True)
-        ours = _ours(group, args.repeats, args.wall)
-        theirs = _shop3(group, args.repeats, args.wall)
-        for c in group:
-            o, steps = ours[c.label]
-            s, ssteps = theirs.get(c.label, (float("nan"), -1))
-            rows.append((c, steps, ssteps, o, s))
+    rows = side_by_side(suites, quick=args.quick, repeats=args.repeats, wall=args.wall, peer=_shop3)
     unit = "wall s" if args.wall else "CPU s"
     print(f"# python benchmarks/shop_vs_shop3.py {' '.join(argv if argv is not None else sys.argv[1:])}"
           f"  (medians of {args.repeats} runs per problem, {unit})")
