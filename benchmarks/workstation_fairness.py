@@ -42,15 +42,7 @@ FORKLIFT: dict[str, Any] = dict(
     state=[("free", "node11"), ("blockloc", "block1", "node6"), ("holding", "robot1", "nothing"),
            ("at", "robot1", "node1")],
     tasks=[("unload", "robot1", "block1", "node11")])
-HOSTILE_DOMAIN = """\
-(defdomain hostile
-  ((:operator (!done ?r) () () ())
-   (:method (spin ?n)
-            ((assign ?r (let ((a (list 1)) (b (list 1)))
-                          (dotimes (i ?n) (setq a (list a a)) (setq b (list b b)))
-                          (equal a b))))
-            ((!done ?r)))))
-"""
+HOSTILE_DOMAIN = REPO / "tests" / "workstation" / "data" / "hostile.lisp"  # equal over 2^N paths in one call
 ENDLESS = REPO / "tests" / "workstation" / "data" / "endless.lisp"
 
 
@@ -224,7 +216,7 @@ async def main(args: argparse.Namespace) -> None:
         domains.mkdir()
         shutil.copy(REPO / "shop" / "domains" / "forklift.lisp", domains / "forklift.lisp")
         shutil.copy(ENDLESS, domains / "endless.lisp")
-        (domains / "hostile.lisp").write_text(HOSTILE_DOMAIN, encoding="utf-8")
+        shutil.copy(HOSTILE_DOMAIN, domains / "hostile.lisp")
         print(f"options: {' '.join(sys.argv[1:]) or '(defaults)'}")
         if not args.skip_hostile:
             await hostile_part(args, domains)

@@ -41,23 +41,15 @@ NAMED_TEST_ROWS = {
     "certificate-near-its-end": "link",
 }
 
-#: ``(spin N)`` builds two lists of N levels, each level two references to the one below, and
-#: compares them: ``equal`` walks 2^N paths inside one builtin call.
-HOSTILE_DOMAIN = """\
-(defdomain hostile
-  ((:operator (!done ?r) () () ())
-   (:method (spin ?n)
-            ((assign ?r (let ((a (list 1)) (b (list 1)))
-                          (dotimes (i ?n) (setq a (list a a)) (setq b (list b b)))
-                          (equal a b))))
-            ((!done ?r)))))
-"""
+#: ``(spin N)`` makes ``equal`` walk 2^N paths inside one builtin call (the benchmark
+#: benchmarks/workstation_fairness.py plans the same file).
+HOSTILE_DOMAIN = ROOT / "tests" / "workstation" / "data" / "hostile.lisp"
 
 
 def hostile_domains(folder: Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     shutil.copy(ROOT / "shop" / "domains" / "forklift.lisp", folder / "forklift.lisp")
-    (folder / "hostile.lisp").write_text(HOSTILE_DOMAIN, encoding="utf-8")
+    shutil.copy(HOSTILE_DOMAIN, folder / "hostile.lisp")
     return folder
 
 
