@@ -36,12 +36,38 @@ def catch_exits_close(g: Gen, info: ir.BlockInfo | None, f: PyFn, guard: ast.Try
         return
     assert info.tag is not None
     f.pop()
+    tag = info.tag.py
+    _catch_tagged(g, f, guard, "_BX", lambda e: test_is_not(attr(name(e), "tag"), name(tag)), result)
+
+
+def _try(f: PyFn, body: Callable[[], None]) -> ast.Try:
+    """Emit a ``try`` holding what BODY emits; the caller adds its handlers or its ``finally``."""
+    guard = ast.Try(body=[], handlers=[], orelse=[], finalbody=[])
+    f.emit(guard)
+    with f.into(guard.body):
+        body()
+    return guard
+
+
+def _handler(g: Gen, f: PyFn, guard: ast.Try, exc_type: str) -> tuple[ast.ExceptHandler, str]:
+    """Add ``except EXC_TYPE as e`` to GUARD: the handler, for the caller to fill, and the name ``e``."""
     e = f.tmp()
-    handler = g.locate(ast.ExceptHandler(type=name("_BX"), name=e, body=[]), f.pos)
+    handler = g.locate(ast.ExceptHandler(type=name(exc_type), name=e, body=[]), f.pos)
     guard.handlers.append(handler)
+    return handler, e
+
+
+def _catch_tagged(g: Gen, f: PyFn, guard: ast.Try, exc_type: str, mismatch: Callable[[str], ast.expr],
+                  target: str) -> None:
+    """Catch an exit (``return-from`` raised, ``throw``) that carries a tag and a value, for this form only.
+
+    ``except EXC_TYPE as e: if MISMATCH(e): raise`` passes another form's
+    exit on; the one meant here sets TARGET to the value it carries.
+    """
+    handler, e = _handler(g, f, guard, exc_type)
     with f.into(handler.body):
-        f.emit(if_(test_is_not(attr(name(e), "tag"), name(info.tag.py)), [g.locate(ast.Raise(), f.pos)]))
-        f.emit(assign(result, attr(name(e), "value")))
+        f.emit(if_(mismatch(e), [g.locate(ast.Raise(), f.pos)]))
+        f.emit(assign(target, attr(name(e), "value")))
 
 
 def _block(g: Gen, info: ir.BlockInfo, f: PyFn, body: Callable[[], None]) -> None:
@@ -99,10 +125,7 @@ def eff_return_from(g: Gen, node: ir.ReturnFrom, f: PyFn) -> None:
 
 @rule("assign", ir.UnwindProtect)
 def assign_unwind_protect(g: Gen, node: ir.UnwindProtect, f: PyFn, target: str) -> None:
-    guard = ast.Try(body=[], handlers=[], orelse=[], finalbody=[])
-    f.emit(guard)
-    with f.into(guard.body):
-        g.assign(node.form, f, target)
+    guard = _try(f, lambda: g.assign(node.form, f, target))
     with f.into(guard.finalbody):
         g.eff(node.cleanup, f)
 
@@ -110,17 +133,12 @@ def assign_unwind_protect(g: Gen, node: ir.UnwindProtect, f: PyFn, target: str) 
 @rule("assign", ir.Catch)
 def assign_catch(g: Gen, node: ir.Catch, f: PyFn, target: str) -> None:
     tag = g.stable(g.val(node.tag, f), f)
-    guard = ast.Try(body=[], handlers=[], orelse=[], finalbody=[])
-    f.emit(guard)
-    with f.into(guard.body):
-        g.assign(node.body, f, target)
-    e = f.tmp()
-    handler = g.locate(ast.ExceptHandler(type=name("_TH"), name=e, body=[]), f.pos)
-    guard.handlers.append(handler)
-    with f.into(handler.body):
-        mismatch = located(ast.UnaryOp, op=ast.Not(), operand=call("_eq", attr(name(e), "tag"), tag))
-        f.emit(if_(mismatch, [g.locate(ast.Raise(), f.pos)]))
-        f.emit(assign(target, attr(name(e), "value")))
+    guard = _try(f, lambda: g.assign(node.body, f, target))
+
+    def another_tag(e: str) -> ast.expr:  # catch and throw match their tags with eq
+        return located(ast.UnaryOp, op=ast.Not(), operand=call("_eq", attr(name(e), "tag"), tag))
+
+    _catch_tagged(g, f, guard, "_TH", another_tag, target)
 
 
 @rule("val", ir.Throw)
@@ -132,13 +150,8 @@ def val_throw(g: Gen, node: ir.Throw, f: PyFn) -> ast.expr:
 
 @rule("assign", ir.HandlerCase)
 def assign_handler_case(g: Gen, node: ir.HandlerCase, f: PyFn, target: str) -> None:
-    guard = ast.Try(body=[], handlers=[], orelse=[], finalbody=[])
-    f.emit(guard)
-    with f.into(guard.body):
-        g.assign(node.form, f, target)
-    e = f.tmp()
-    handler = g.locate(ast.ExceptHandler(type=name("_ERRORS"), name=e, body=[]), f.pos)
-    guard.handlers.append(handler)
+    guard = _try(f, lambda: g.assign(node.form, f, target))
+    handler, e = _handler(g, f, guard, "_ERRORS")
     with f.into(handler.body):
         cond = f.tmp()
         f.emit(assign(cond, call("_condition", name(e))))

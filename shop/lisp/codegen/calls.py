@@ -8,20 +8,24 @@ from .. import ir
 from ..builtins import BUILTINS
 from ..errors import LispProgramError
 from .core import Gen, PyFn, rule
-from .inline import INLINE, INLINE_TEST
+from .inline import INLINE, INLINE_TEST, Inline
 from .pyast import assign, call, expr, if_, is_simple, item, located, name, num, test_is
 
 __all__: list[str] = []
 
 
+def _inlined(table: dict[str, Inline], g: Gen, node: ir.Call, f: PyFn) -> ast.expr | None:
+    """The builtin call as TABLE's inline code for it, or None where TABLE has none or its rule declines."""
+    inline = table.get(node.name)
+    return None if inline is None else inline(g, node, f)
+
+
 @rule("val", ir.Call)
 def val_call(g: Gen, node: ir.Call, f: PyFn) -> ast.expr:
     if node.builtin:
-        inline = INLINE.get(node.name)
-        if inline is not None:
-            e = inline(g, node, f)
-            if e is not None:
-                return e
+        e = _inlined(INLINE, g, node, f)
+        if e is not None:
+            return e
         args = g.args(node.args, f)
         if BUILTINS[node.name].needs_rt:
             return call(g.builtin_ref(node.name, "w"), name("_rt"), *args)
@@ -71,11 +75,9 @@ def _nonnegative(e: ast.expr) -> ast.expr:
 @rule("test", ir.Call)
 def test_call(g: Gen, node: ir.Call, f: PyFn) -> ast.expr:
     if node.builtin:
-        inline = INLINE_TEST.get(node.name)
-        if inline is not None:
-            e = inline(g, node, f)
-            if e is not None:
-                return e
+        e = _inlined(INLINE_TEST, g, node, f)
+        if e is not None:
+            return e
     return located(ast.Compare, left=g.named(g.val(node, f), f), ops=[ast.IsNot()], comparators=[name("NIL")])
 
 
