@@ -1,4 +1,4 @@
-"""Settings shared by the whole suite.
+"""Settings and fixtures shared by the whole suite.
 
 Hypothesis runs a "ci" profile under CI (more examples, no deadline: the
 machine is shared and noisy, and speed is measured in benchmarks, never in
@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
 from shared_dirs import SHOP2_HOME
+from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
 
 # The workstation (and every child process a test starts) looks for SHOP2 at
 # $SHOP2_HOME; a tree found through SHOP2_THIRD_PARTY or beside the clone is
@@ -30,3 +32,11 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
+
+
+@pytest.fixture(scope="module")
+def pki(tmp_path_factory: pytest.TempPathFactory) -> Pki:
+    """Throwaway certificates, made once per test module (:mod:`tls_certs`); without openssl its tests skip."""
+    if OPENSSL is None:
+        pytest.skip(OPENSSL_MISSING)
+    return make_pki(tmp_path_factory.mktemp("pki"))

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import pytest
-from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
+from tls_certs import Pki
 
 import clamr
 from clamr import ClamrTimeout, ConnectionClosed, CredentialsError, Message, SlowPeer, Unauthorized
@@ -39,13 +39,6 @@ def run(coro: Coroutine[Any, Any, T]) -> T:
         return await asyncio.wait_for(coro, 30.0)
 
     return asyncio.run(bounded())
-
-
-@pytest.fixture(scope="module")
-def pki(tmp_path_factory: pytest.TempPathFactory) -> Pki:
-    if OPENSSL is None:
-        pytest.skip(OPENSSL_MISSING)
-    return make_pki(tmp_path_factory.mktemp("pki"))
 
 
 async def echo_status(stream: ClamrStream) -> None:

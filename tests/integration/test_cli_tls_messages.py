@@ -14,7 +14,7 @@ import sys
 from collections.abc import Iterator
 
 import pytest
-from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
+from tls_certs import Pki
 
 from workstation import start_workstation_process
 
@@ -22,13 +22,6 @@ TASK = "(unload robot1 block1 node11)"
 REQUEST = ("(REQUEST :sender robot1 :id q1 :action PLAN :params (:domain forklift :problem p "
            ":state ((at robot1 node1)) :tasks ((unload robot1 block1 node11))))")
 NOISE = ("Traceback", "exception was never retrieved", "Task was destroyed", "Exception ignored")
-
-
-@pytest.fixture(scope="module")
-def pki(tmp_path_factory: pytest.TempPathFactory) -> Pki:
-    if OPENSSL is None:
-        pytest.skip(OPENSSL_MISSING)
-    return make_pki(tmp_path_factory.mktemp("pki"))
 
 
 @pytest.fixture(scope="module")

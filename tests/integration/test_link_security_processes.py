@@ -17,19 +17,12 @@ from pathlib import Path
 
 import pytest
 from test_robot_cli_process import FIG9, TASK, pobs_of
-from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
+from tls_certs import OPENSSL, OPENSSL_MISSING, Pki
 
 from workstation import start_workstation_process
 from workstation.testing import WorkstationProcess
 
 TOKEN = "bay2-robot1-5e1d77a0"
-
-
-@pytest.fixture(scope="module")
-def pki(tmp_path_factory: pytest.TempPathFactory) -> Pki:
-    if OPENSSL is None:
-        pytest.skip(OPENSSL_MISSING)
-    return make_pki(tmp_path_factory.mktemp("pki"))
 
 
 def tokens_file(folder: Path, *lines: str, mode: int = 0o600) -> Path:

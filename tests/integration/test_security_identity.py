@@ -27,7 +27,7 @@ import pytest
 from test_robot_cli_process import FIG9, TASK, pobs_of
 from test_security_injection import PLAN, request
 from test_security_table import Link, code_of, table_rows
-from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
+from tls_certs import OPENSSL, OPENSSL_MISSING, Pki
 
 import clamr
 from clamr.auth import request_authenticate
@@ -46,13 +46,6 @@ IDENTITY_ROWS = {
 #: A task robot2 really asks for, with the same id robot1 tried to use as robot2.
 TASK2 = "(unload robot1 block1 node6)"
 STATE2 = "(free node6) (blockloc block1 node11) (holding robot1 nothing) (at robot1 node1)"
-
-
-@pytest.fixture(scope="module")
-def pki(tmp_path_factory: pytest.TempPathFactory) -> Pki:
-    if OPENSSL is None:
-        pytest.skip(OPENSSL_MISSING)
-    return make_pki(tmp_path_factory.mktemp("pki"))
 
 
 def private_file(path: Path, text: str) -> Path:

@@ -27,7 +27,7 @@ import pytest
 from test_security_data import DATA_ROWS
 from test_security_injection import PLAN, request
 from test_workstation_never_frozen import NAMED_TEST_ROWS
-from tls_certs import OPENSSL, OPENSSL_MISSING, Pki, make_pki
+from tls_certs import Pki
 
 import clamr
 from clamr.auth import request_authenticate
@@ -221,13 +221,6 @@ def test_the_payload_is_live_sbcl_reading_it_does_create_the_file(tmp_path: Path
 
 
 # ------------------------------------------------------------------ link rows (TLS, tokens, limits)
-
-
-@pytest.fixture(scope="module")
-def pki(tmp_path_factory: pytest.TempPathFactory) -> Pki:
-    if OPENSSL is None:
-        pytest.skip(OPENSSL_MISSING)
-    return make_pki(tmp_path_factory.mktemp("pki"))
 
 
 @pytest.fixture(scope="module")
