@@ -11,6 +11,8 @@ import socket
 import subprocess
 import sys
 
+from robot_jobs import report_line, robot_job, wall_seconds
+
 from workstation import start_workstation_process
 
 JUNK = " ".join(f"(junk j{i})" for i in range(400))
@@ -68,13 +70,10 @@ def test_clamr_send_prints_the_limit_failure_and_exits() -> None:
 
 def test_the_robot_shows_the_limit_refusal_at_once() -> None:
     # The forklift request is about 250 bytes; the refusal itself is longer than the cap and still sent.
-    with start_workstation_process(["--quiet", "--max-line-bytes", "120"]) as ws:
-        done = subprocess.run([sys.executable, "-m", "robot", "--workstation", ws.address, "--task",
-                               "(unload robot1 block1 node11)", "--view", "quiet", "--reply-timeout", "60"],
-                              capture_output=True, text=True, timeout=120, check=False)
+    done = robot_job("--quiet", "--max-line-bytes", "120")
     assert done.returncode == 1, done.stderr[-3000:]
-    failure = next(line for line in done.stdout.splitlines() if line.startswith("failure: "))
+    failure = report_line(done, "failure: ")
     assert failure.startswith("failure: the workstation refused request r1-"), failure
     assert ": limit: line 1: expected a line of at most 120 bytes" in failure, failure
-    wall = next(line for line in done.stdout.splitlines() if line.startswith("time: "))
-    assert float(wall.split(", ")[1].split()[0]) < 30.0, wall    # answered, not waited out (--reply-timeout 60)
+    wall = report_line(done, "time: ")
+    assert wall_seconds(wall) < 30.0, wall    # answered, not waited out (--reply-timeout 60)
