@@ -34,39 +34,39 @@ def _fig6_with_parens_fixed() -> str:
     return text
 
 
+def _domain_error(path: Path, text: str) -> ShopDomainError:
+    """The error reading TEXT as the domain file PATH raises (the test fails if it reads)."""
+    path.write_text(text)
+    with pytest.raises(ShopDomainError) as info:
+        shop.read_domain(path)
+    return info.value
+
+
 @needs_paper
 def test_fig6_each_remaining_fault_is_reported_in_turn(tmp_path: Path) -> None:
     path = tmp_path / "fig6.lisp"
     text = _fig6_with_parens_fixed()
-    path.write_text(text)
-    with pytest.raises(ShopDomainError) as info:
-        shop.read_domain(path)
-    assert "must start with '!'" in str(info.value) and "MOVE" in str(info.value)
-    assert (info.value.line, info.value.column) == (2, 14)
+    err = _domain_error(path, text)
+    assert "must start with '!'" in str(err) and "MOVE" in str(err)
+    assert (err.line, err.column) == (2, 14)
 
     text = text.replace("(:operator (move ", "(:operator (!move ")
-    path.write_text(text)
-    with pytest.raises(ShopDomainError) as info:
-        shop.read_domain(path)
-    assert "PICKUP" in str(info.value) and "did you mean the operator !PICKUP" in str(info.value)
-    assert (info.value.line, info.value.column) == (18, 6)
+    err = _domain_error(path, text)
+    assert "PICKUP" in str(err) and "did you mean the operator !PICKUP" in str(err)
+    assert (err.line, err.column) == (18, 6)
 
     text = text.replace("((pickup ?robot ?block)", "((!pickup ?robot ?block)")
-    path.write_text(text)
-    with pytest.raises(ShopDomainError) as info:
-        shop.read_domain(path)
-    assert "!DROP" in str(info.value) and "no :operator defines" in str(info.value)
-    assert (info.value.line, info.value.column) == (20, 7)
+    err = _domain_error(path, text)
+    assert "!DROP" in str(err) and "no :operator defines" in str(err)
+    assert (err.line, err.column) == (20, 7)
 
 
 def test_operator_called_with_wrong_arity(tmp_path: Path) -> None:
     path = tmp_path / "d.lisp"
-    path.write_text("(defdomain d (\n (:operator (!go ?a ?b) () () ())\n"
-                    " (:method (m ?x)\n   ()\n   ((!go ?x)))))")
-    with pytest.raises(ShopDomainError) as info:
-        shop.read_domain(path)
-    assert "with 1 arguments; it takes 2" in str(info.value)
-    assert (info.value.filename, info.value.line, info.value.column) == (str(path), 5, 5)
+    err = _domain_error(path, "(defdomain d (\n (:operator (!go ?a ?b) () () ())\n"
+                              " (:method (m ?x)\n   ()\n   ((!go ?x)))))")
+    assert "with 1 arguments; it takes 2" in str(err)
+    assert (err.filename, err.line, err.column) == (str(path), 5, 5)
 
 
 def test_unbound_variable_in_add_list(tmp_path: Path) -> None:
