@@ -10,6 +10,7 @@ first and runs a full GC before each call (SBCL's start-up excluded).
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import subprocess
 import sys
@@ -33,8 +34,16 @@ DEFAULT_SUITES = ("blocks", "logistic", "depots")
 
 Timings = dict[str, tuple[float, int]]  # a case's label -> (median seconds, plan steps)
 Row = tuple[Case, int, int, float, float]  # case, our steps, the peer's steps, our seconds, the peer's seconds
-__all__ = ["DEFAULT_SUITES", "ORACLE_LIB", "THIRD_PARTY", "Row", "Timings", "bench_driver", "side_by_side",
-           "time_in_sbcl", "time_ours"]
+__all__ = ["DEFAULT_SUITES", "ORACLE_LIB", "THIRD_PARTY", "Row", "Timings", "add_case_options", "bench_driver",
+           "side_by_side", "time_in_sbcl", "time_ours"]
+
+
+def add_case_options(ap: argparse.ArgumentParser, repeats: int) -> None:
+    """The options both comparisons take: which problems, how many runs each, which clock."""
+    ap.add_argument("--suite", action="append", help="suite(s) to run (default: blocks, logistic, depots)")
+    ap.add_argument("--repeats", type=int, default=repeats)
+    ap.add_argument("--quick", action="store_true", help="only the first 5 problems of each suite")
+    ap.add_argument("--wall", action="store_true", help="wall-clock instead of CPU seconds")
 
 
 def time_ours(group: list[Case], repeats: int, wall: bool) -> Timings:

@@ -21,7 +21,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from sbcl_side_by_side import DEFAULT_SUITES, THIRD_PARTY, side_by_side, time_in_sbcl  # noqa: E402
+from sbcl_side_by_side import (  # noqa: E402
+    DEFAULT_SUITES,
+    THIRD_PARTY,
+    add_case_options,
+    side_by_side,
+    time_in_sbcl,
+)
 
 _shop2 = partial(time_in_sbcl, loader=THIRD_PARTY / "oracle" / "load-shop2.lisp", planner_package="shop2",
                  peer="SHOP2")
@@ -29,10 +35,7 @@ _shop2 = partial(time_in_sbcl, loader=THIRD_PARTY / "oracle" / "load-shop2.lisp"
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--suite", action="append", help="suite(s) to run (default: blocks, logistic, depots)")
-    ap.add_argument("--repeats", type=int, default=1)
-    ap.add_argument("--quick", action="store_true", help="only the first 5 problems of each suite")
-    ap.add_argument("--wall", action="store_true", help="wall-clock instead of CPU seconds")
+    add_case_options(ap, repeats=1)
     ap.add_argument("--largest", type=int, default=5, help="how many largest problems to summarise")
     args = ap.parse_args(argv)
     if shutil.which("sbcl") is None:

@@ -26,7 +26,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from sbcl_side_by_side import DEFAULT_SUITES, ORACLE_LIB, THIRD_PARTY, Row, side_by_side, time_in_sbcl  # noqa: E402
+from sbcl_side_by_side import (  # noqa: E402
+    DEFAULT_SUITES,
+    ORACLE_LIB,
+    THIRD_PARTY,
+    Row,
+    add_case_options,
+    side_by_side,
+    time_in_sbcl,
+)
 
 SHOP3_DIR = THIRD_PARTY / "shop3"
 SHOP3_ORACLE = SHOP3_DIR / "oracle"
@@ -59,10 +67,7 @@ def _summary(name: str, rows: list[Row]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--suite", action="append", help="suite(s) to run (default: blocks, logistic, depots)")
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--quick", action="store_true", help="only the first 5 problems of each suite")
-    ap.add_argument("--wall", action="store_true", help="wall-clock instead of CPU seconds")
+    add_case_options(ap, repeats=3)
     args = ap.parse_args(argv)
     why = missing_peer()
     if why is not None:
