@@ -10,6 +10,7 @@ same everywhere, so it lives here and each test keeps its own assertions.
 from __future__ import annotations
 
 import asyncio
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -22,7 +23,7 @@ from workstation import WorkstationConfig, running_workstation
 from workstation.shop2_output import read_forms
 
 REPO = Path(__file__).resolve().parents[2]
-__all__ = ["REPO", "oracle_run", "recorded_steps", "shop_cli", "workstation_plan"]
+__all__ = ["REPO", "embedded_plan", "oracle_run", "recorded_steps", "shop_cli", "workstation_plan"]
 
 
 def recorded_steps(text: str) -> list[Any]:
@@ -66,3 +67,15 @@ async def workstation_plan(domains: Path, *, domain: str, problem: str, state: l
         steps = clamr.plan_steps(answer)
         assert steps is not None, clamr.encode_text(answer)
         return [tuple(s) for s in steps]
+
+
+def embedded_plan(domain_file: Path, folder: Path, tasks: list[Any]) -> list[Any]:
+    """The steps the embedded backend answers for TASKS (no state) in the domain of DOMAIN_FILE.
+
+    The file is copied into FOLDER, which the workstation serves; the
+    domain is named after the file (``api.lisp`` defines ``api``).
+    """
+    shutil.copy(domain_file, folder / domain_file.name)
+    name = domain_file.stem
+    return asyncio.run(workstation_plan(folder, domain=name, problem="p", state=[], tasks=tasks,
+                                        request_id=f"{name}-1"))

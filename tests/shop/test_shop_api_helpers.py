@@ -10,13 +10,11 @@ embedded backend over a real socket.
 
 from __future__ import annotations
 
-import asyncio
-import shutil
 from pathlib import Path
 
 import pytest
 from shared_dirs import needs_oracle
-from shop_recorded import oracle_run, recorded_steps, shop_cli, workstation_plan
+from shop_recorded import embedded_plan, oracle_run, recorded_steps, shop_cli
 
 DATA = Path(__file__).resolve().parent / "data" / "shop_api"
 DOMAIN = DATA / "api.lisp"
@@ -36,9 +34,7 @@ def test_python_m_shop_gives_shop2s_answers(problem: str) -> None:
 
 @pytest.mark.parametrize("problem", sorted(PROBLEMS))
 def test_the_embedded_backend_gives_shop2s_answers(problem: str, tmp_path: Path) -> None:
-    shutil.copy(DOMAIN, tmp_path / "api.lisp")
-    steps = asyncio.run(workstation_plan(tmp_path, domain="api", problem="p", state=[], tasks=[(PROBLEMS[problem],)],
-                                         request_id="api-1"))
+    steps = embedded_plan(DOMAIN, tmp_path, [(PROBLEMS[problem],)])
     assert steps == recorded_steps(recorded(problem))
 
 

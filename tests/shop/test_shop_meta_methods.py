@@ -12,13 +12,11 @@ and so does our planner.
 
 from __future__ import annotations
 
-import asyncio
-import shutil
 from pathlib import Path
 
 import pytest
 from shared_dirs import needs_oracle
-from shop_recorded import oracle_run, recorded_steps, shop_cli, workstation_plan
+from shop_recorded import embedded_plan, oracle_run, recorded_steps, shop_cli
 
 DATA = Path(__file__).resolve().parent / "data" / "meta"
 DOMAIN = DATA / "meta.lisp"
@@ -45,9 +43,7 @@ def test_a_rest_of_the_wrong_arity_is_shop2s_arity_error() -> None:
 
 @pytest.mark.parametrize("problem", sorted(PROBLEMS))
 def test_the_embedded_backend_gives_shop2s_plan(problem: str, tmp_path: Path) -> None:
-    shutil.copy(DOMAIN, tmp_path / "meta.lisp")
-    steps = asyncio.run(workstation_plan(tmp_path, domain="meta", problem="p", state=[], tasks=PROBLEMS[problem],
-                                         request_id="meta-1"))
+    steps = embedded_plan(DOMAIN, tmp_path, PROBLEMS[problem])
     assert steps == recorded_steps(recorded(problem))
 
 
