@@ -368,7 +368,7 @@ class Planner:
         env: Env = dict(zip(fast.params, body[1:]))
         spec = fast.spec
         if spec is not None:
-            local = self.prover.solve_once(spec.goal_list, env)
+            local = self.prover.solve_bound(spec, fast.params, env)
             if local is None:
                 return None
             for v in fast.free:
@@ -535,7 +535,7 @@ class Planner:
         for branch in fast.branches:
             spec = branch.spec
             free = branch.free
-            rows = prover.satisfier_rows(spec, env, False, free) if spec is not None else [()]
+            rows = prover.rows_bound(spec, fast.params, env, free) if spec is not None else [()]
             if not rows:
                 continue
             reductions: list[Net] = []

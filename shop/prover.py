@@ -45,6 +45,7 @@ from .lisp.builtins.terms import equalp, less, same_term, truthy
 from .model import Axiom, Domain
 from .state import State
 from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground, term_variables
+from .compiled import Step, chains_for, compile_goals
 from .unify import Env, Trail, bind_fact, deref, match, open_variables, undo, unify, walk
 
 __all__ = ["Prover", "DeadlineReached", "GoalSpec", "goal_spec", "to_goal_list", "CHECK_EVERY"]
@@ -329,6 +330,8 @@ class Prover:
         #: the rows of :meth:`_table`, with the stamps of what they were read from
         self._tables: dict[tuple[int, Atom], tuple[tuple[int, ...], list[tuple[Term, ...]] | None]] = {}
         self._tabled: set[int] | None = None
+        #: preconditions compiled for ground tasks (see :meth:`_chain`), kept per domain
+        self._chains = chains_for(domain)
 
     # -- stopping cooperatively ---------------------------------------------------
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -397,6 +400,67 @@ class Prover:
         if self._prove(glist, 0, local, [], True, _stop):
             return local
         return None
+
+    def _chain(self, spec: GoalSpec, params: tuple[str, ...], first: bool) -> tuple[Step, bool] | None:
+        """SPEC's goals compiled (see :mod:`shop.compiled`) for PARAMS bound to ground values, in
+        mode FIRST; with whether every variable of SPEC is surely bound at a solution.
+        None when the goal list is not worth a chain (its first goal is not a fact lookup)."""
+        key = (id(spec), first)
+        kept = self._chains.get(key)
+        if kept is None or kept[0] is not spec:
+            step, surely = compile_goals(spec.goal_list, set(params), first, self.axioms)
+            direct = all(v in surely for v in spec.variables)
+            kept = (spec, step if step is not None else None, direct)
+            self._chains[key] = kept
+        step = kept[1]
+        return None if step is None else (step, kept[2])
+
+    def solve_bound(self, spec: GoalSpec, params: tuple[str, ...], env: Env) -> Env | None:
+        """:meth:`solve_once` of SPEC's goals when ENV binds exactly PARAMS, to ground values
+        (a ground task met a head of distinct variables): ENV itself extended by the first
+        solution, or None (and ENV as it was)."""
+        chain = self._chain(spec, params, True)
+        if chain is None:
+            return self.solve_once(spec.goal_list, env)
+        if chain[0](self, env, [], _stop):
+            return env
+        return None
+
+    def rows_bound(self, spec: GoalSpec, params: tuple[str, ...], env: Env,
+                   variables: list[str]) -> list[tuple[Term, ...]]:
+        """:meth:`satisfier_rows` (all satisfiers unless SPEC says ``:first``) when ENV binds
+        exactly PARAMS, to ground values, and VARIABLES are SPEC's others."""
+        first = spec.first
+        chain = self._chain(spec, params, first)
+        if chain is None:
+            return self.satisfier_rows(spec, env, False, variables)
+        step, direct = chain
+        local: Env = dict(env)
+        if first:
+            if not step(self, local, [], _stop):
+                return []
+            rows = [tuple([local[v] for v in variables] if direct else [walk(v, local) for v in variables])]
+        else:
+            rows = []
+            seen: set[tuple[Term, ...]] = set()
+            if direct:
+                def record() -> bool:
+                    row = tuple([local[v] for v in variables])
+                    if row not in seen:
+                        seen.add(row)
+                        rows.append(row)
+                    return False
+            else:
+                def record() -> bool:
+                    row = tuple([walk(v, local) for v in variables])
+                    if row not in seen:
+                        seen.add(row)
+                        rows.append(row)
+                    return False
+            step(self, local, [], record)
+        if spec.sorting and rows:
+            rows = self._sorted(rows, spec, env, variables)
+        return rows
 
     def satisfiable(self, goals: Term) -> bool:
         return self._prove(to_goal_list(goals), 0, {}, [], True, _stop)

@@ -1,0 +1,429 @@
+"""Preconditions compiled once into closures specialised on what is bound.
+
+When the planner reduces a ground task by a head of distinct variables
+(:mod:`shop.fastpath`), every parameter is bound to a ground value before the
+precondition is tried, and every fact is ground.  So for each goal of the
+precondition it is known in advance which of its variables are bound and
+which the goal will bind: a goal ``(on ?x ?y)`` with ``?x`` a parameter is
+"the facts in the index bucket ``(on 1 X)``, binding ``?y`` to their second
+argument".  :func:`compile_goals` turns a goal list into a chain of such
+steps once per precondition and mode, instead of working out the same shape
+(:func:`shop.prover._prepare`, the index keys, the matching per position)
+at every search node.
+
+Only goals whose proof is plain fact lookup are specialised: atoms of
+predicates without axioms whose arguments are variables, symbols, integers
+or one-level lists of those, and ``not`` of any goal (its inner goal is
+specialised too when it is such an atom, else proved by the general
+prover).  At the first goal of any other kind the chain hands the rest of
+the goal list, from that goal on, to the general prover (``Prover._prove``)
+with the same continuation, so axioms, ``:first`` branches, ``or``,
+``forall``, ``eval``, ``call`` and ``assign`` keep their one implementation.
+
+The chain does what the general prover does, in the same order: facts
+newest-first in one-satisfier mode and oldest-first in all-satisfiers mode,
+the same smallest index bucket, the same comparisons (equal and of the same
+type; a list compared element by element where the general prover matches
+rather than compares), one inference per goal tried and the same charge
+for long scans.  Bindings go straight into the environment without the
+trail: a step removes the bindings it made when it has no more facts to
+offer, and leaves them when the continuation stops the proof, as the
+general prover does.  The fast-path tests compare the two on generated
+domains (``tests/shop/test_shop_fast_paths.py``).
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from .terms import Term
+from .unify import Env, Trail, match, undo, walk
+
+if TYPE_CHECKING:
+    from .prover import Prover
+
+__all__ = ["Step", "compile_goals"]
+
+Step = Callable[["Prover", Env, Trail, Callable[[], bool]], bool]
+"""Solve what is left of a compiled goal list, calling the continuation at each solution."""
+
+#: Logical keywords: a goal headed by one of these is not a fact lookup.
+_KEYWORDS = frozenset({"AND", "OR", "NOT", "IMPLY", "FORALL", "EXISTS", "EVAL", "CALL", "ASSIGN", "ASSIGN*",
+                       "SETOF", "BAGOF", "ENFORCE", ":EXTERNAL"})
+
+# kinds of argument positions
+_CONST = 0  # a symbol or an integer
+_BOUND = 1  # a variable bound (to a ground value) before the goal
+_NEW = 2  # a variable the goal binds (its first occurrence)
+_SAME = 3  # a later occurrence of a variable the goal binds
+_TERM = 4  # a list with no variable open: its value under the bindings
+_PATTERN = 5  # a list with variables the goal binds
+
+
+def _is_var(a: Any) -> bool:
+    return type(a) is str and a[:1] == "?"
+
+
+def _leaf(a: Any, bound: set[str], new: list[str]) -> tuple[int, Any] | None:
+    """The kind of a symbol, integer or variable (None for anything else)."""
+    if type(a) is str:
+        if a[:1] != "?":
+            return (_CONST, a)
+        if a in bound:
+            return (_BOUND, a)
+        if a in new:
+            return (_SAME, a)
+        new.append(a)
+        return (_NEW, a)
+    if type(a) is int:
+        return (_CONST, a)
+    return None
+
+
+class _AtomShape:
+    """What matching one atomic goal against facts needs, worked out once."""
+
+    __slots__ = ("pred", "n", "args", "new", "simple", "ground")
+
+    def __init__(self, pred: str, n: int, args: list[tuple[int, Any]], new: list[str]) -> None:
+        self.pred = pred
+        self.n = n
+        self.args = args  # per position 1..n-1: (kind, value); a _PATTERN's value is its element leaves
+        self.new = new
+        self.simple = all(kind != _PATTERN for kind, _x in args)
+        self.ground = not new
+
+
+def _shape(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> _AtomShape | None:
+    """GOAL's shape when it is a fact lookup that a chain can do, else None."""
+    if not goal:
+        return None
+    pred = goal[0]
+    if type(pred) is not str or pred[:1] == "?" or pred in _KEYWORDS or axioms.get(pred):
+        return None
+    new: list[str] = []
+    args: list[tuple[int, Any]] = []
+    for a in goal[1:]:
+        if type(a) is tuple:
+            leaves: list[tuple[int, Any]] = []
+            for e in a:
+                leaf = _leaf(e, bound, new)
+                if leaf is None:
+                    return None
+                leaves.append(leaf)
+            if all(kind in (_CONST, _BOUND) for kind, _e in leaves):
+                args.append((_TERM, a))
+            else:
+                args.append((_PATTERN, tuple(leaves)))
+            continue
+        leaf = _leaf(a, bound, new)
+        if leaf is None:
+            return None
+        args.append(leaf)
+    return _AtomShape(pred, len(goal), args, new)
+
+
+def _same(x: Any, f: Any) -> bool:
+    """What matching a ground value X against a fact's ground F decides in a goal that is not
+    simple (see :func:`shop.prover._prepare`): lists element by element, the rest equal and
+    of the same type."""
+    if type(x) is tuple:
+        return match(x, f, {}, [])
+    return bool(x == f and type(x) is type(f))
+
+
+def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
+    """The step for a fact lookup (see :class:`_AtomShape`), followed by NXT."""
+    pred = shape.pred
+    n = shape.n
+    simple = shape.simple
+    if shape.ground:
+        # nothing to bind: one lookup of the substituted goal, as the general prover does
+        parts = [(kind == _BOUND, kind == _TERM, x) for kind, x in shape.args]
+        flat = not any(term for _b, term, _x in parts)
+        pairs = [(b, x) for b, _t, x in parts]
+
+        def ground_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            facts = p.state.by_pred.get(pred)
+            if facts is None:
+                return False
+            if flat:
+                wgoal = (pred, *[env[x] if b else x for b, x in pairs])
+            else:
+                wgoal = (pred, *[env[x] if b else (walk(x, env) if t else x) for b, t, x in parts])
+            if wgoal in facts:
+                return nxt(p, env, trail, k)
+            return False
+
+        return ground_step
+
+    # per position of the fact: values to compare (constants, bound variables, bound lists),
+    # variables to bind, later occurrences to compare with the first, list patterns
+    const_checks: list[tuple[int, Any]] = []
+    bound_checks: list[tuple[int, str]] = []
+    term_checks: list[tuple[int, Any]] = []
+    binds: list[tuple[int, str]] = []
+    sames: list[tuple[int, str]] = []
+    patterns: list[tuple[int, Any]] = []
+    keys_const: list[tuple[Any, ...]] = []  # index keys known in advance
+    keys_bound: list[tuple[int, int, str]] = []  # (position, element or -1, variable) of keys from bindings
+    for pos, (kind, x) in enumerate(shape.args, start=1):
+        if kind == _CONST:
+            const_checks.append((pos, x))
+            keys_const.append((pred, pos, x))
+        elif kind == _BOUND:
+            bound_checks.append((pos, x))
+            keys_bound.append((pos, -1, x))
+        elif kind == _TERM:
+            term_checks.append((pos, x))
+        elif kind == _NEW:
+            binds.append((pos, x))
+        elif kind == _SAME:
+            sames.append((pos, x))
+        else:
+            patterns.append((pos, x))
+            for j, (ekind, e) in enumerate(x):
+                if ekind == _CONST:
+                    keys_const.append((pred, pos, j, e))
+                elif ekind == _BOUND:
+                    keys_bound.append((pos, j, e))
+    new = shape.new
+    plain = not term_checks and not sames and not patterns and simple
+
+    def keys_of(env: Env) -> list[tuple[Any, ...]]:
+        """The index keys of the goal under ENV, in the general prover's order (any order
+        gives the same bucket size, and the first smallest is taken)."""
+        out: list[tuple[Any, ...]] = []
+        for pos, (kind, x) in enumerate(shape.args, start=1):
+            if kind == _CONST:
+                out.append((pred, pos, x))
+            elif kind == _BOUND:
+                out.append((pred, pos, env[x]))
+            elif kind == _TERM:
+                out.append((pred, pos, walk(x, env)))
+            elif kind == _PATTERN:
+                for j, (ekind, e) in enumerate(x):
+                    if ekind == _CONST:
+                        out.append((pred, pos, j, e))
+                    elif ekind == _BOUND:
+                        v = env[e]
+                        if type(v) is not tuple:
+                            out.append((pred, pos, j, v))
+        return out
+
+    one_key = len(keys_const) + len(keys_bound) == 1 and not term_checks
+    if one_key and keys_const:
+        fixed_key = keys_const[0]
+    else:
+        fixed_key = None
+
+    def bucket_of(p: Prover, env: Env) -> Any:
+        state = p.state
+        if fixed_key is not None:
+            b = state.index.get(fixed_key)
+            return b if b and pred in state.by_pred else None
+        if one_key:
+            pos, j, v = keys_bound[0]
+            val = env[v]
+            if j < 0:
+                key: tuple[Any, ...] = (pred, pos, val)
+            elif type(val) is tuple:
+                return state.by_pred.get(pred)
+            else:
+                key = (pred, pos, j, val)
+            b = state.index.get(key)
+            return b if b and pred in state.by_pred else None
+        if not keys_const and not keys_bound and not term_checks:
+            return state.by_pred.get(pred)
+        return state.candidates(pred, keys_of(env))
+
+    if plain:
+        def plain_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            bucket = bucket_of(p, env)
+            if not bucket:
+                return False
+            p._check_at -= len(bucket) >> 5  # a long scan is work too
+            checks = const_checks + [(pos, env[v]) for pos, v in bound_checks] if bound_checks else const_checks
+            for fact in (reversed(bucket) if first else bucket):
+                if len(fact) != n:
+                    continue
+                for pos, x in checks:
+                    f = fact[pos]
+                    if not (f == x and type(f) is type(x)):
+                        break
+                else:
+                    for pos, v in binds:
+                        env[v] = fact[pos]
+                    if nxt(p, env, trail, k):
+                        return True
+            for v in new:
+                env.pop(v, None)
+            return False
+
+        return plain_step
+
+    ops = [(pos, kind, x) for pos, (kind, x) in enumerate(shape.args, start=1)]
+
+    def matches(fact: tuple[Any, ...], env: Env, terms: dict[int, Any]) -> bool:
+        """Whether FACT matches the goal, position by position as the general prover matches;
+        binds the goal's new variables in ENV on the way (the caller removes them at the end)."""
+        for pos, kind, x in ops:
+            f = fact[pos]
+            if kind == _CONST:
+                if not (f == x and type(f) is type(x)):
+                    return False
+            elif kind == _NEW:
+                env[x] = f
+            elif kind == _SAME:  # compared with the value bound earlier in this goal
+                v = env[x]
+                if not (f == v and type(f) is type(v)):
+                    return False
+            elif kind == _PATTERN:
+                if type(f) is not tuple or len(f) != len(x):
+                    return False
+                for (ekind, e), fe in zip(x, f):
+                    if ekind == _CONST:
+                        if not (fe == e and type(fe) is type(e)):
+                            return False
+                    elif ekind == _NEW:
+                        env[e] = fe
+                    elif ekind == _SAME:
+                        v = env[e]
+                        if not (fe == v and type(fe) is type(v)):
+                            return False
+                    elif not _same(env[e], fe):
+                        return False
+            else:  # a bound variable or list: its value
+                v = env[x] if kind == _BOUND else terms[pos]
+                if simple:
+                    if not (f == v and type(f) is type(v)):
+                        return False
+                elif not _same(v, f):
+                    return False
+        return True
+
+    def general_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        bucket = bucket_of(p, env)
+        if not bucket:
+            return False
+        p._check_at -= len(bucket) >> 5
+        terms = {pos: walk(x, env) for pos, x in term_checks} if term_checks else {}
+        for fact in (reversed(bucket) if first else bucket):
+            if len(fact) != n:
+                continue
+            if matches(fact, env, terms) and nxt(p, env, trail, k):
+                return True
+        for v in new:
+            env.pop(v, None)
+        return False
+
+    return general_step
+
+
+def _stop_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+    return True
+
+
+def _end_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+    return k()
+
+
+def _not_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nxt: Step) -> Step:
+    """``(not G)``: G proved once (in one-satisfier mode), its bindings dropped."""
+    inner_goal = goal[1]
+    shape = _shape(inner_goal, bound, axioms) if type(inner_goal) is tuple else None
+    if shape is not None:
+        inner = _atom_step(shape, True, _stop_step)
+        new = shape.new
+
+        def not_atom(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            if inner(p, env, trail, k):
+                for v in new:
+                    env.pop(v, None)
+                return False
+            return nxt(p, env, trail, k)
+
+        return not_atom
+    sub = goal[1:]
+
+    def not_general(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        mark = len(trail)
+        holds = p._prove(sub, 0, env, trail, True, _stop)
+        undo(env, trail, mark)
+        return not holds and nxt(p, env, trail, k)
+
+    return not_general
+
+
+def _stop() -> bool:
+    return True
+
+
+def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms: dict[str, Any]
+                  ) -> tuple[Step, set[str]]:
+    """The chain of steps solving GOALS when the variables BOUND are bound to ground values
+    (and no other variable of GOALS is bound), in SHOP2's one-satisfier order if FIRST else
+    its all-satisfiers order; with the variables surely bound to ground values when the
+    chain reaches its continuation (the others are read through the bindings)."""
+    bound = set(bound)
+    makers: list[Callable[[Step], Step]] = []
+    stop_at = len(goals)
+    for i, goal in enumerate(goals):
+        if type(goal) is not tuple or not goal:
+            stop_at = i
+            break
+        head = goal[0]
+        if head == "NOT" and len(goal) == 2:
+            makers.append(lambda nxt, g=goal, b=frozenset(bound): _not_step(g, set(b), axioms, nxt))
+            continue
+        shape = _shape(goal, bound, axioms)
+        if shape is None:
+            stop_at = i
+            break
+        makers.append(lambda nxt, s=shape: _atom_step(s, first, nxt))
+        bound.update(shape.new)
+    if stop_at < len(goals):
+        rest_at = stop_at
+
+        def tail(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            return p._prove(goals, rest_at, env, trail, first, k)
+
+        step: Step = tail
+    else:
+        step = _end_step
+    surely = set(bound)  # what the general prover binds after them is read through the bindings
+    for make in reversed(makers):
+        step = make(step)
+    return step, surely
+
+
+_CHAINS: dict[int, dict[tuple[int, bool], tuple[Any, Step, tuple[str, ...]]]] = {}
+
+
+def chains_for(domain: object) -> dict[tuple[int, bool], tuple[Any, Step, tuple[str, ...]]]:
+    """The chains compiled for DOMAIN's preconditions, by (id of the goal spec, mode): kept
+    per domain (which predicates have axioms is the domain's) while the domain lives, so a
+    domain planned with many times compiles each precondition once."""
+    key = id(domain)
+    chains = _CHAINS.get(key)
+    if chains is None:
+        chains = _CHAINS[key] = {}
+        weakref.finalize(domain, _CHAINS.pop, key, None)
+    return chains
