@@ -427,3 +427,16 @@ def chains_for(domain: object) -> dict[tuple[int, bool], tuple[Any, Step, tuple[
         chains = _CHAINS[key] = {}
         weakref.finalize(domain, _CHAINS.pop, key, None)
     return chains
+
+
+_AXIOM_CHAINS: dict[int, dict[int, tuple[Any, Any]]] = {}
+
+
+def axiom_chains_for(domain: object) -> dict[int, tuple[Any, Any]]:
+    """The compiled branches of DOMAIN's axioms, by id of the axiom (see :func:`chains_for`)."""
+    key = id(domain)
+    chains = _AXIOM_CHAINS.get(key)
+    if chains is None:
+        chains = _AXIOM_CHAINS[key] = {}
+        weakref.finalize(domain, _AXIOM_CHAINS.pop, key, None)
+    return chains

@@ -45,7 +45,7 @@ from .lisp.builtins.terms import equalp, less, same_term, truthy
 from .model import Axiom, Domain
 from .state import State
 from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground, term_variables
-from .compiled import Step, chains_for, compile_goals
+from .compiled import Step, axiom_chains_for, chains_for, compile_goals
 from .unify import Env, Trail, bind_fact, deref, match, open_variables, undo, unify, walk
 
 __all__ = ["Prover", "DeadlineReached", "GoalSpec", "goal_spec", "to_goal_list", "CHECK_EVERY"]
@@ -301,6 +301,53 @@ def pure_axioms(axioms: dict[str, list[Axiom]]) -> dict[int, tuple[Any, ...]]:
     return out
 
 
+def _branch_chains(ax: Axiom, axioms: dict[str, list[Axiom]]) -> list[Step] | None:
+    """AX's branches as compiled chains proving a ground goal (what :meth:`Prover._axiom_holds`
+    does with each: the head's variables bound to the goal's arguments, the body proved once),
+    or None when the head is not a list of distinct variables or a body has another shape."""
+    head = ax.head
+    if type(head) is not tuple or not head or type(head[0]) is not str:
+        return None
+    params = head[1:]
+    if not all(type(v) is str and v[:1] == "?" for v in params) or len(set(params)) != len(params):
+        return None
+    bound = set(params)  # type: ignore[arg-type]
+    steps: list[Step] = []
+    for _label, body in ax.branches:
+        if type(body) is tuple and body and body[0] == ":FIRST":
+            body = body[1:]
+        if body == ():
+            steps.append(_counted_true)
+        elif type(body) is tuple and type(body[0]) is tuple:
+            # a list of goals: the general prover solves it as a conjunction, that is its
+            # satisfiers in all-satisfiers order, the first of them enough (one inference
+            # for the conjunction itself)
+            steps.append(_counted(compile_goals(body, bound, False, axioms)[0]))
+        elif type(body) is tuple and type(body[0]) is str:
+            steps.append(compile_goals((body,), bound, True, axioms)[0])
+        else:
+            return None
+    return steps
+
+
+def _counted_true(p: Prover, env: Env, trail: Trail, k: Continuation) -> bool:
+    """The empty body: one inference, true."""
+    p.inferences += 1
+    if p.inferences >= p._check_at:
+        p._checkpoint()
+    return k()
+
+
+def _counted(step: Step) -> Step:
+    def conjunction(p: Prover, env: Env, trail: Trail, k: Continuation) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        return step(p, env, trail, k)
+
+    return conjunction
+
+
 _Handler = Callable[["Prover", Atom, Goals, int, Env, Trail, bool, Continuation], bool]
 
 
@@ -332,6 +379,8 @@ class Prover:
         self._tabled: set[int] | None = None
         #: preconditions compiled for ground tasks (see :meth:`_chain`), kept per domain
         self._chains = chains_for(domain)
+        #: axiom branches compiled for ground goals (see :func:`_branch_chains`), kept per domain
+        self._axiom_chains = axiom_chains_for(domain)
 
     # -- stopping cooperatively ---------------------------------------------------
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -747,7 +796,21 @@ class Prover:
 
     def _axiom_holds(self, ax: Axiom, goal: Atom) -> bool:
         """Whether one of AX's branches proves the ground GOAL."""
-        local: Env = {}
+        chains = self._axiom_chains.get(id(ax))
+        if chains is None or chains[0] is not ax:
+            chains = (ax, _branch_chains(ax, self.axioms))
+            self._axiom_chains[id(ax)] = chains
+        steps = chains[1]
+        if steps is not None:
+            head = ax.head
+            if len(goal) != len(head) or goal[0] != head[0]:
+                return False
+            local: Env = dict(zip(head[1:], goal[1:]))  # type: ignore[arg-type]
+            for step in steps:
+                if step(self, local, [], _stop):
+                    return True
+            return False
+        local = {}
         ltrail: Trail = []
         if not unify(ax.head, goal, local, ltrail):
             return False
