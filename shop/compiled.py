@@ -85,15 +85,18 @@ def _leaf(a: Any, bound: set[str], new: list[str]) -> tuple[int, Any] | None:
 class _AtomShape:
     """What matching one atomic goal against facts needs, worked out once."""
 
-    __slots__ = ("pred", "n", "args", "new", "simple", "ground")
+    __slots__ = ("pred", "n", "args", "new", "simple", "ground", "axioms")
 
-    def __init__(self, pred: str, n: int, args: list[tuple[int, Any]], new: list[str]) -> None:
+    def __init__(self, pred: str, n: int, args: list[tuple[int, Any]], new: list[str],
+                 axioms: list[Any] | None = None) -> None:
         self.pred = pred
         self.n = n
         self.args = args  # per position 1..n-1: (kind, value); a _PATTERN's value is its element leaves
         self.new = new
         self.simple = all(kind != _PATTERN for kind, _x in args)
         self.ground = not new
+        #: the predicate's axioms (then the goal is ground): tried after the facts
+        self.axioms = axioms
 
 
 def _shape(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> _AtomShape | None:
@@ -101,8 +104,9 @@ def _shape(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> _A
     if not goal:
         return None
     pred = goal[0]
-    if type(pred) is not str or pred[:1] == "?" or pred in _KEYWORDS or axioms.get(pred):
+    if type(pred) is not str or pred[:1] == "?" or pred in _KEYWORDS:
         return None
+    rules = axioms.get(pred)
     new: list[str] = []
     args: list[tuple[int, Any]] = []
     for a in goal[1:]:
@@ -122,7 +126,9 @@ def _shape(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> _A
         if leaf is None:
             return None
         args.append(leaf)
-    return _AtomShape(pred, len(goal), args, new)
+    if rules and new:
+        return None  # an axiom binding variables: the general prover's search
+    return _AtomShape(pred, len(goal), args, new, rules or None)
 
 
 def _same(x: Any, f: Any) -> bool:
@@ -160,7 +166,29 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
                 return nxt(p, env, trail, k)
             return False
 
-        return ground_step
+        rules = shape.axioms
+        if rules is None:
+            return ground_step
+        ordered = list(rules) if first else list(reversed(rules))
+
+        def ground_axiom_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            # the facts, then each axiom in turn (the rest is solved again for each that holds)
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            if flat:
+                wgoal = (pred, *[env[x] if b else x for b, x in pairs])
+            else:
+                wgoal = (pred, *[env[x] if b else (walk(x, env) if t else x) for b, t, x in parts])
+            facts = p.state.by_pred.get(pred)
+            if facts is not None and wgoal in facts and nxt(p, env, trail, k):
+                return True
+            for ax in ordered:
+                if p.ground_holds(ax, wgoal) and nxt(p, env, trail, k):
+                    return True
+            return False
+
+        return ground_axiom_step
 
     # per position of the fact: values to compare (constants, bound variables, bound lists),
     # variables to bind, later occurrences to compare with the first, list patterns

@@ -698,24 +698,7 @@ class Prover:
         if is_ground(goal):
             # The goal binds nothing, so the first branch whose body holds decides,
             # and the remaining goals are solved once (their answers would repeat).
-            # Whether it holds depends on the state alone when no Lisp runs in the
-            # axioms it reaches: then it is worked out once per state version.
-            if self._pure is None:
-                self._pure = pure_axioms(self.axioms)
-            deps = self._pure.get(id(ax))
-            if deps is not None and _keyable(goal):
-                stamps = self.state.stamps
-                seal = tuple([stamps.get(p, 0) for p in deps])
-                key = (id(ax), goal)
-                kept = self._memo.get(key)
-                if kept is not None and kept[0] == seal:
-                    holds = kept[1]
-                else:
-                    holds = self._axiom_holds(ax, goal)
-                    self._memo[key] = (seal, holds)
-            else:
-                holds = self._axiom_holds(ax, goal)
-            return holds and self._prove(goals, nxt, env, trail, first, k)
+            return self.ground_holds(ax, goal) and self._prove(goals, nxt, env, trail, first, k)
         if not first and id(ax) in self._tabled_axioms() and _keyable(goal):
             rows = self._table(ax, goal)
             if rows is not None:
@@ -730,6 +713,24 @@ class Prover:
                     undo(env, trail, mark)
                 return False
         return self._axiom_search(ax, goal, goals, nxt, env, trail, first, k)
+
+    def ground_holds(self, ax: Axiom, goal: Atom) -> bool:
+        """Whether AX proves the ground GOAL.  It depends on the state alone when no Lisp
+        runs in the axioms it reaches: then it is worked out once per state version."""
+        if self._pure is None:
+            self._pure = pure_axioms(self.axioms)
+        deps = self._pure.get(id(ax))
+        if deps is not None and _keyable(goal):
+            stamps = self.state.stamps
+            seal = tuple([stamps.get(p, 0) for p in deps])
+            key = (id(ax), goal)
+            kept = self._memo.get(key)
+            if kept is not None and kept[0] == seal:
+                return kept[1]
+            holds = self._axiom_holds(ax, goal)
+            self._memo[key] = (seal, holds)
+            return holds
+        return self._axiom_holds(ax, goal)
 
     def _axiom_search(self, ax: Axiom, goal: Atom, goals: Goals, nxt: int, env: Env, trail: Trail,
                       first: bool, k: Continuation) -> bool:
