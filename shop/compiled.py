@@ -183,7 +183,7 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
             facts = p.state.by_pred.get(pred)
             if facts is not None and wgoal in facts and nxt(p, env, trail, k):
                 return True
-            for ax in ordered:
+            for ax in ordered:  # noqa: SIM110 - a loop costs less than any() over a generator
                 if p.ground_holds(ax, wgoal) and nxt(p, env, trail, k):
                     return True
             return False
@@ -404,6 +404,14 @@ def _stop() -> bool:
     return True
 
 
+def _not_maker(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> Callable[[Step], Step]:
+    return lambda nxt: _not_step(goal, bound, axioms, nxt)
+
+
+def _atom_maker(shape: _AtomShape, first: bool) -> Callable[[Step], Step]:
+    return lambda nxt: _atom_step(shape, first, nxt)
+
+
 def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms: dict[str, Any]
                   ) -> tuple[Step, set[str]]:
     """The chain of steps solving GOALS when the variables BOUND are bound to ground values
@@ -419,13 +427,13 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
             break
         head = goal[0]
         if head == "NOT" and len(goal) == 2:
-            makers.append(lambda nxt, g=goal, b=frozenset(bound): _not_step(g, set(b), axioms, nxt))
+            makers.append(_not_maker(goal, set(bound), axioms))
             continue
         shape = _shape(goal, bound, axioms)
         if shape is None:
             stop_at = i
             break
-        makers.append(lambda nxt, s=shape: _atom_step(s, first, nxt))
+        makers.append(_atom_maker(shape, first))
         bound.update(shape.new)
     if stop_at < len(goals):
         rest_at = stop_at
@@ -442,10 +450,10 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
     return step, surely
 
 
-_CHAINS: dict[int, dict[tuple[int, bool], tuple[Any, Step, tuple[str, ...]]]] = {}
+_CHAINS: dict[int, dict[tuple[int, bool], tuple[Any, Step, bool]]] = {}
 
 
-def chains_for(domain: object) -> dict[tuple[int, bool], tuple[Any, Step, tuple[str, ...]]]:
+def chains_for(domain: object) -> dict[tuple[int, bool], tuple[Any, Step, bool]]:
     """The chains compiled for DOMAIN's preconditions, by (id of the goal spec, mode): kept
     per domain (which predicates have axioms is the domain's) while the domain lives, so a
     domain planned with many times compiles each precondition once."""

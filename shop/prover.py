@@ -38,6 +38,7 @@ import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+from .compiled import Step, axiom_chains_for, chains_for, compile_goals
 from .errors import DeadlineReached, PlanningError, ShopEvalError
 from .evaluation import Evaluation
 from .lisp import PlannerView
@@ -45,7 +46,6 @@ from .lisp.builtins.terms import equalp, less, same_term, truthy
 from .model import Axiom, Domain
 from .state import State
 from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground, term_variables
-from .compiled import Step, axiom_chains_for, chains_for, compile_goals
 from .unify import Env, Trail, bind_fact, deref, match, open_variables, undo, unify, walk
 
 __all__ = ["Prover", "DeadlineReached", "GoalSpec", "goal_spec", "to_goal_list", "CHECK_EVERY"]
@@ -311,7 +311,7 @@ def _branch_chains(ax: Axiom, axioms: dict[str, list[Axiom]]) -> list[Step] | No
     params = head[1:]
     if not all(type(v) is str and v[:1] == "?" for v in params) or len(set(params)) != len(params):
         return None
-    bound = set(params)  # type: ignore[arg-type]
+    bound: set[str] = set(params)  # type: ignore[arg-type]
     steps: list[Step] = []
     for _label, body in ax.branches:
         if type(body) is tuple and body and body[0] == ":FIRST":
@@ -450,28 +450,22 @@ class Prover:
             return local
         return None
 
-    def _chain(self, spec: GoalSpec, params: tuple[str, ...], first: bool) -> tuple[Step, bool] | None:
+    def _chain(self, spec: GoalSpec, params: tuple[str, ...], first: bool) -> tuple[Any, Step, bool]:
         """SPEC's goals compiled (see :mod:`shop.compiled`) for PARAMS bound to ground values, in
-        mode FIRST; with whether every variable of SPEC is surely bound at a solution.
-        None when the goal list is not worth a chain (its first goal is not a fact lookup)."""
+        mode FIRST: (SPEC, the chain, whether every variable of SPEC is surely bound at a solution)."""
         key = (id(spec), first)
         kept = self._chains.get(key)
         if kept is None or kept[0] is not spec:
             step, surely = compile_goals(spec.goal_list, set(params), first, self.axioms)
-            direct = all(v in surely for v in spec.variables)
-            kept = (spec, step if step is not None else None, direct)
+            kept = (spec, step, all(v in surely for v in spec.variables))
             self._chains[key] = kept
-        step = kept[1]
-        return None if step is None else (step, kept[2])
+        return kept
 
     def solve_bound(self, spec: GoalSpec, params: tuple[str, ...], env: Env) -> Env | None:
         """:meth:`solve_once` of SPEC's goals when ENV binds exactly PARAMS, to ground values
         (a ground task met a head of distinct variables): ENV itself extended by the first
         solution, or None (and ENV as it was)."""
-        chain = self._chain(spec, params, True)
-        if chain is None:
-            return self.solve_once(spec.goal_list, env)
-        if chain[0](self, env, [], _stop):
+        if self._chain(spec, params, True)[1](self, env, [], _stop):
             return env
         return None
 
@@ -480,10 +474,7 @@ class Prover:
         """:meth:`satisfier_rows` (all satisfiers unless SPEC says ``:first``) when ENV binds
         exactly PARAMS, to ground values, and VARIABLES are SPEC's others."""
         first = spec.first
-        chain = self._chain(spec, params, first)
-        if chain is None:
-            return self.satisfier_rows(spec, env, False, variables)
-        step, direct = chain
+        _spec, step, direct = self._chain(spec, params, first)
         local: Env = dict(env)
         if first:
             if not step(self, local, [], _stop):
@@ -807,7 +798,7 @@ class Prover:
             if len(goal) != len(head) or goal[0] != head[0]:
                 return False
             local: Env = dict(zip(head[1:], goal[1:]))  # type: ignore[arg-type]
-            for step in steps:
+            for step in steps:  # noqa: SIM110 - a loop costs less than any() over a generator
                 if step(self, local, [], _stop):
                     return True
             return False

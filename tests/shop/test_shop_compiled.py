@@ -1,0 +1,101 @@
+"""Compiled preconditions (``shop.compiled``) agree with the general prover.
+
+For a ground task the planner proves a precondition by a chain compiled for
+the head's parameters being bound (``Prover.solve_bound``, ``Prover.rows_bound``);
+the general prover (``Prover.solve_once``, ``Prover.satisfier_rows``) is the
+reference.  Generated here: facts whose arguments mix symbols, integers,
+single-floats equal to them, strings spelt like symbols and lists (where
+Python's ``==`` and Lisp's matching differ), goal lists of fact atoms,
+atoms of axioms (with a ``:first`` branch and a ``not``), ``not`` and
+``:first``; each compared in both modes for the same satisfiers in the same
+order, the same solution and the same inference count.
+
+Nothing here needs SBCL or the SHOP2 sources.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import shop
+from shop.prover import Prover, goal_spec
+from shop.state import State
+from shop.unify import walk
+
+_DOMAIN = """(defdomain d (
+  (:- (h ?x ?y) ((f ?x ?y)) (:first (f ?y ?x)) ((g ?x) (g ?y)))
+  (:- (k ?x) ((not (g ?x))))
+  (:- (k ?x) ((f ?x ?x)))))"""
+
+_VALUES = ("a", "b", "1", "1.0", '"a"', "(a b)", "(a 1)", "(1.0 b)")
+_TERMS = ("?a", "?b", "?x", "?y", "?z", "a", "b", "1", "(a ?x)", "(?x ?y)", "(?a b)", "(?y 1)")
+
+
+@st.composite
+def _goal(draw: st.DrawFn) -> str:
+    term = st.sampled_from(_TERMS)
+    kind = draw(st.sampled_from(["f", "f", "g", "h", "k", "not f", "not g", "not h", "not k"]))
+    negated = kind.startswith("not ")
+    pred = kind.split()[-1]
+    arity = {"f": 2, "g": 1, "h": 2, "k": 1}[pred]
+    atom = f"({pred} {' '.join(draw(term) for _ in range(arity))})"
+    return f"(not {atom})" if negated else atom
+
+
+@st.composite
+def _cases(draw: st.DrawFn) -> tuple[list[str], str, str, str]:
+    value = st.sampled_from(_VALUES)
+    facts = draw(st.lists(st.one_of(st.tuples(value, value).map(lambda ab: f"(f {ab[0]} {ab[1]})"),
+                                    value.map(lambda a: f"(g {a})")), max_size=9, unique=True))
+    goals = " ".join(draw(st.lists(_goal(), min_size=1, max_size=4)))
+    pre = f"(:first {goals})" if draw(st.booleans()) else f"({goals})"
+    return facts, pre, draw(value), draw(value)
+
+
+def _prover(facts: list[Any]) -> Prover:
+    return Prover(shop.read_domain(_DOMAIN), State(facts))
+
+
+@settings(max_examples=400, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_cases())
+def test_compiled_chains_find_the_general_provers_satisfiers(case: tuple[list[str], str, str, str]) -> None:
+    facts = [shop.parse_sexpr(f) for f in case[0]]
+    spec = goal_spec(shop.parse_sexpr(case[1]))
+    params = ("?A", "?B")
+    env = {"?A": shop.parse_sexpr(case[2]), "?B": shop.parse_sexpr(case[3])}
+    free = [v for v in spec.variables if v not in params]
+    compiled, general = _prover(facts), _prover(facts)
+    rows = compiled.rows_bound(spec, params, dict(env), free)
+    expected = general.satisfier_rows(spec, dict(env), False, free)
+    assert rows == expected, case
+    assert [[type(x) for x in r] for r in rows] == [[type(x) for x in r] for r in expected]
+    assert compiled.inferences == general.inferences, case
+
+    compiled, general = _prover(facts), _prover(facts)
+    one = compiled.solve_bound(spec, params, dict(env))
+    ref = general.solve_once(spec.goal_list, dict(env))
+    assert (one is None) == (ref is None), case
+    if one is not None and ref is not None:
+        assert [walk(v, one) for v in free] == [walk(v, ref) for v in free], case
+    assert compiled.inferences == general.inferences, case
+
+
+def test_a_chain_keeps_lisp_types_apart_and_hands_other_goals_on() -> None:
+    """1 and 1.0, a symbol and a string of its name, are equal in Python but not matched in
+    Lisp; an ``eval`` after the fact lookups is proved by the general prover."""
+    facts = [shop.parse_sexpr(f) for f in ('(f a 1.0)', '(f "A" 2)', "(f a (1 b))", "(f a 3)", "(g 1)")]
+    spec = goal_spec(shop.parse_sexpr("((f ?a ?x) (eval (numberp '?x)))"))
+    rows = _prover(facts).rows_bound(spec, ("?A",), {"?A": "A"}, ["?X"])
+    assert rows == [(shop.parse_sexpr("1.0"),), (3,)]
+    assert type(rows[0][0]) is type(shop.parse_sexpr("1.0"))
+    spec = goal_spec(shop.parse_sexpr("((f ?a ?x))"))
+    for value, rows in ((1, []), ('"A"', [(2,)]), ("a", [(shop.parse_sexpr("1.0"),), ((1, "B"),), (3,)])):
+        assert _prover(facts).rows_bound(spec, ("?A",), {"?A": shop.parse_sexpr(str(value))}, ["?X"]) == rows
+    spec = goal_spec(shop.parse_sexpr("((f ?x (?n ?y)) (g ?n))"))
+    assert _prover(facts).rows_bound(spec, (), {}, ["?X", "?N", "?Y"]) == [("A", 1, "B")]
+    spec = goal_spec(shop.parse_sexpr("((f ?x ?n) (not (f ?n ?n)) (g ?n))"))
+    assert _prover(facts).rows_bound(spec, (), {}, ["?X", "?N"]) == _prover(facts).satisfier_rows(
+        spec, {}, False, ["?X", "?N"])
