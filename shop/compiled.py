@@ -298,6 +298,10 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
 
         return plain_step
 
+    if (len(patterns) == 1 and not term_checks and not sames and not binds
+            and all(ekind != _SAME for ekind, _e in patterns[0][1])):
+        return _pattern_step(shape, first, nxt, bucket_of, const_checks, bound_checks, patterns[0])
+
     ops = [(pos, kind, x) for pos, (kind, x) in enumerate(shape.args, start=1)]
 
     def matches(fact: tuple[Any, ...], env: Env, terms: dict[int, Any]) -> bool:
@@ -357,6 +361,54 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
         return False
 
     return general_step
+
+
+def _pattern_step(shape: _AtomShape, first: bool, nxt: Step, bucket_of: Callable[[Prover, Env], Any],
+                  const_checks: list[tuple[int, Any]], bound_checks: list[tuple[int, str]],
+                  pattern: tuple[int, Any]) -> Step:
+    """The common goal with one list pattern, as ``(goal (on ?x ?y))``: the other arguments
+    compared, the list's elements compared or bound (what the general matching decides)."""
+    n = shape.n
+    new = shape.new
+    ppos, leaves = pattern
+    width = len(leaves)
+    pconst = [(j, e) for j, (ekind, e) in enumerate(leaves) if ekind == _CONST]
+    pbound = [(j, e) for j, (ekind, e) in enumerate(leaves) if ekind == _BOUND]
+    pnew = [(j, e) for j, (ekind, e) in enumerate(leaves) if ekind == _NEW]
+
+    def pattern_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        bucket = bucket_of(p, env)
+        if not bucket:
+            return False
+        p._check_at -= len(bucket) >> 5
+        checks = const_checks + [(pos, env[v]) for pos, v in bound_checks] if bound_checks else const_checks
+        pchecks = pconst + [(j, env[v]) for j, v in pbound] if pbound else pconst
+        for fact in (reversed(bucket) if first else bucket):
+            if len(fact) != n:
+                continue
+            f = fact[ppos]
+            if type(f) is not tuple or len(f) != width:
+                continue
+            for pos, x in checks:
+                if not _same(x, fact[pos]):
+                    break
+            else:
+                for j, x in pchecks:
+                    if not _same(x, f[j]):
+                        break
+                else:
+                    for j, v in pnew:
+                        env[v] = f[j]
+                    if nxt(p, env, trail, k):
+                        return True
+        for v in new:
+            env.pop(v, None)
+        return False
+
+    return pattern_step
 
 
 def _stop_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
