@@ -475,7 +475,9 @@ class Prover:
         exactly PARAMS, to ground values, and VARIABLES are SPEC's others."""
         first = spec.first
         _spec, step, direct = self._chain(spec, params, first)
-        local: Env = dict(env)
+        # the chain leaves ENV as it found it unless it stops at a solution (one-satisfier
+        # mode), and then with just that solution's bindings, which the caller makes anyway
+        local = env
         if first:
             if not step(self, local, [], _stop):
                 return []
