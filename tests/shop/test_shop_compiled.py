@@ -99,3 +99,10 @@ def test_a_chain_keeps_lisp_types_apart_and_hands_other_goals_on() -> None:
     spec = goal_spec(shop.parse_sexpr("((f ?x ?n) (not (f ?n ?n)) (g ?n))"))
     assert _prover(facts).rows_bound(spec, (), {}, ["?X", "?N"]) == _prover(facts).satisfier_rows(
         spec, {}, False, ["?X", "?N"])
+
+
+def test_chains_know_every_logical_keyword_of_the_prover() -> None:
+    """A goal headed by a logical keyword is never taken for a fact lookup."""
+    from shop import compiled, prover
+
+    assert set(compiled._KEYWORDS) == set(prover._KEYWORDS)
