@@ -38,6 +38,7 @@ import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+from .compiled import Step, axiom_chains_for, chains_for, compile_goals
 from .errors import DeadlineReached, PlanningError, ShopEvalError
 from .evaluation import Evaluation
 from .lisp import PlannerView
@@ -300,6 +301,53 @@ def pure_axioms(axioms: dict[str, list[Axiom]]) -> dict[int, tuple[Any, ...]]:
     return out
 
 
+def _branch_chains(ax: Axiom, axioms: dict[str, list[Axiom]]) -> list[Step] | None:
+    """AX's branches as compiled chains proving a ground goal (what :meth:`Prover._axiom_holds`
+    does with each: the head's variables bound to the goal's arguments, the body proved once),
+    or None when the head is not a list of distinct variables or a body has another shape."""
+    head = ax.head
+    if type(head) is not tuple or not head or type(head[0]) is not str:
+        return None
+    params = head[1:]
+    if not all(type(v) is str and v[:1] == "?" for v in params) or len(set(params)) != len(params):
+        return None
+    bound: set[str] = set(params)  # type: ignore[arg-type]
+    steps: list[Step] = []
+    for _label, body in ax.branches:
+        if type(body) is tuple and body and body[0] == ":FIRST":
+            body = body[1:]
+        if body == ():
+            steps.append(_counted_true)
+        elif type(body) is tuple and type(body[0]) is tuple:
+            # a list of goals: the general prover solves it as a conjunction, that is its
+            # satisfiers in all-satisfiers order, the first of them enough (one inference
+            # for the conjunction itself)
+            steps.append(_counted(compile_goals(body, bound, False, axioms)[0]))
+        elif type(body) is tuple and type(body[0]) is str:
+            steps.append(compile_goals((body,), bound, True, axioms)[0])
+        else:
+            return None
+    return steps
+
+
+def _counted_true(p: Prover, env: Env, trail: Trail, k: Continuation) -> bool:
+    """The empty body: one inference, true."""
+    p.inferences += 1
+    if p.inferences >= p._check_at:
+        p._checkpoint()
+    return k()
+
+
+def _counted(step: Step) -> Step:
+    def conjunction(p: Prover, env: Env, trail: Trail, k: Continuation) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        return step(p, env, trail, k)
+
+    return conjunction
+
+
 _Handler = Callable[["Prover", Atom, Goals, int, Env, Trail, bool, Continuation], bool]
 
 
@@ -329,6 +377,10 @@ class Prover:
         #: the rows of :meth:`_table`, with the stamps of what they were read from
         self._tables: dict[tuple[int, Atom], tuple[tuple[int, ...], list[tuple[Term, ...]] | None]] = {}
         self._tabled: set[int] | None = None
+        #: preconditions compiled for ground tasks (see :meth:`_chain`), kept per domain
+        self._chains = chains_for(domain)
+        #: axiom branches compiled for ground goals (see :func:`_branch_chains`), kept per domain
+        self._axiom_chains = axiom_chains_for(domain)
 
     # -- stopping cooperatively ---------------------------------------------------
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -397,6 +449,60 @@ class Prover:
         if self._prove(glist, 0, local, [], True, _stop):
             return local
         return None
+
+    def _chain(self, spec: GoalSpec, params: tuple[str, ...], first: bool) -> tuple[Any, Step, bool]:
+        """SPEC's goals compiled (see :mod:`shop.compiled`) for PARAMS bound to ground values, in
+        mode FIRST: (SPEC, the chain, whether every variable of SPEC is surely bound at a solution)."""
+        key = (id(spec), first)
+        kept = self._chains.get(key)
+        if kept is None or kept[0] is not spec:
+            step, surely = compile_goals(spec.goal_list, set(params), first, self.axioms)
+            kept = (spec, step, all(v in surely for v in spec.variables))
+            self._chains[key] = kept
+        return kept
+
+    def solve_bound(self, spec: GoalSpec, params: tuple[str, ...], env: Env) -> Env | None:
+        """:meth:`solve_once` of SPEC's goals when ENV binds exactly PARAMS, to ground values
+        (a ground task met a head of distinct variables): ENV itself extended by the first
+        solution, or None (and ENV as it was)."""
+        if self._chain(spec, params, True)[1](self, env, [], _stop):
+            return env
+        return None
+
+    def rows_bound(self, spec: GoalSpec, params: tuple[str, ...], env: Env,
+                   variables: list[str]) -> list[tuple[Term, ...]]:
+        """:meth:`satisfier_rows` (all satisfiers unless SPEC says ``:first``) when ENV binds
+        exactly PARAMS, to ground values, and VARIABLES are SPEC's others."""
+        first = spec.first
+        _spec, step, direct = self._chain(spec, params, first)
+        # the chain leaves ENV as it found it unless it stops at a solution (one-satisfier
+        # mode), and then with just that solution's bindings, which the caller makes anyway
+        local = env
+        if first:
+            if not step(self, local, [], _stop):
+                return []
+            rows = [tuple([local[v] for v in variables] if direct else [walk(v, local) for v in variables])]
+        else:
+            rows = []
+            seen: set[tuple[Term, ...]] = set()
+            if direct:
+                def record() -> bool:
+                    row = tuple([local[v] for v in variables])
+                    if row not in seen:
+                        seen.add(row)
+                        rows.append(row)
+                    return False
+            else:
+                def record() -> bool:
+                    row = tuple([walk(v, local) for v in variables])
+                    if row not in seen:
+                        seen.add(row)
+                        rows.append(row)
+                    return False
+            step(self, local, [], record)
+        if spec.sorting and rows:
+            rows = self._sorted(rows, spec, env, variables)
+        return rows
 
     def satisfiable(self, goals: Term) -> bool:
         return self._prove(to_goal_list(goals), 0, {}, [], True, _stop)
@@ -585,24 +691,7 @@ class Prover:
         if is_ground(goal):
             # The goal binds nothing, so the first branch whose body holds decides,
             # and the remaining goals are solved once (their answers would repeat).
-            # Whether it holds depends on the state alone when no Lisp runs in the
-            # axioms it reaches: then it is worked out once per state version.
-            if self._pure is None:
-                self._pure = pure_axioms(self.axioms)
-            deps = self._pure.get(id(ax))
-            if deps is not None and _keyable(goal):
-                stamps = self.state.stamps
-                seal = tuple([stamps.get(p, 0) for p in deps])
-                key = (id(ax), goal)
-                kept = self._memo.get(key)
-                if kept is not None and kept[0] == seal:
-                    holds = kept[1]
-                else:
-                    holds = self._axiom_holds(ax, goal)
-                    self._memo[key] = (seal, holds)
-            else:
-                holds = self._axiom_holds(ax, goal)
-            return holds and self._prove(goals, nxt, env, trail, first, k)
+            return self.ground_holds(ax, goal) and self._prove(goals, nxt, env, trail, first, k)
         if not first and id(ax) in self._tabled_axioms() and _keyable(goal):
             rows = self._table(ax, goal)
             if rows is not None:
@@ -617,6 +706,24 @@ class Prover:
                     undo(env, trail, mark)
                 return False
         return self._axiom_search(ax, goal, goals, nxt, env, trail, first, k)
+
+    def ground_holds(self, ax: Axiom, goal: Atom) -> bool:
+        """Whether AX proves the ground GOAL.  It depends on the state alone when no Lisp
+        runs in the axioms it reaches: then it is worked out once per state version."""
+        if self._pure is None:
+            self._pure = pure_axioms(self.axioms)
+        deps = self._pure.get(id(ax))
+        if deps is not None and _keyable(goal):
+            stamps = self.state.stamps
+            seal = tuple([stamps.get(p, 0) for p in deps])
+            key = (id(ax), goal)
+            kept = self._memo.get(key)
+            if kept is not None and kept[0] == seal:
+                return kept[1]
+            holds = self._axiom_holds(ax, goal)
+            self._memo[key] = (seal, holds)
+            return holds
+        return self._axiom_holds(ax, goal)
 
     def _axiom_search(self, ax: Axiom, goal: Atom, goals: Goals, nxt: int, env: Env, trail: Trail,
                       first: bool, k: Continuation) -> bool:
@@ -683,7 +790,21 @@ class Prover:
 
     def _axiom_holds(self, ax: Axiom, goal: Atom) -> bool:
         """Whether one of AX's branches proves the ground GOAL."""
-        local: Env = {}
+        chains = self._axiom_chains.get(id(ax))
+        if chains is None or chains[0] is not ax:
+            chains = (ax, _branch_chains(ax, self.axioms))
+            self._axiom_chains[id(ax)] = chains
+        steps = chains[1]
+        if steps is not None:
+            head = ax.head
+            if len(goal) != len(head) or goal[0] != head[0]:
+                return False
+            local: Env = dict(zip(head[1:], goal[1:]))  # type: ignore[arg-type]
+            for step in steps:  # noqa: SIM110 - a loop costs less than any() over a generator
+                if step(self, local, [], _stop):
+                    return True
+            return False
+        local = {}
         ltrail: Trail = []
         if not unify(ax.head, goal, local, ltrail):
             return False
