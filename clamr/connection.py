@@ -311,8 +311,12 @@ class Connection:
 
     # ----------------------------------------------------------------- sending
 
-    def send(self, message: AnyMessage) -> bytes:
+    def send(self, message: AnyMessage, encoded: bytes | None = None) -> bytes:
         """The bytes to write for ``message``, after checking it is legal now.
+
+        ``encoded`` is ``encode(message)`` when the caller has it already (a
+        server that keeps its answers encodes each once): it is checked and
+        returned as it is instead of encoding the message again.
 
         Raises :class:`~clamr.LocalProtocolError` (state unchanged) for a
         request without an id, a duplicate id, a reply to an id the peer never
@@ -323,7 +327,7 @@ class Connection:
         if target is not None and target in self._unread and target not in self._theirs.open:
             # Not held to max_line_bytes: the peer's own cap is what counts, and a small cap here must not
             # swallow the one answer that tells the peer its line was too long.
-            data = encode(message)
+            data = encode(message) if encoded is None else encoded
             del self._unread[target]
             if message.id is not None:
                 self._ours.use_id(message.id)
@@ -331,7 +335,7 @@ class Connection:
         problem = _check(message, requests=self._ours, replies=self._theirs, peer="we")
         if problem is not None:
             raise LocalProtocolError(problem[1])
-        data = encode(message)
+        data = encode(message) if encoded is None else encoded
         if len(data) - 1 > self.max_line_bytes:
             raise LocalProtocolError(
                 f"expected an encoded message of at most {self.max_line_bytes} bytes, found {len(data) - 1}"

@@ -185,6 +185,14 @@ class RecentAnswers:
         With a shared store, the reply to send is the one stored first, by
         whichever process planned the request first (usually ``reply``).
         """
+        return self.settle_encoded(claim, reply, keep)[0]
+
+    def settle_encoded(self, claim: Claim, reply: clamr.AnyMessage, keep: bool) -> tuple[clamr.AnyMessage, bytes]:
+        """:meth:`settle`, also returning the reply's encoded line when it was kept (else ``b""``).
+
+        A kept reply is encoded once, here, and that line is what is written
+        to the robot too: the server never encodes the same answer twice.
+        """
         entry = claim.entry
         if self._planning.get(claim.key) is entry:
             del self._planning[claim.key]
@@ -195,18 +203,21 @@ class RecentAnswers:
                 stored = self.shared.put_first(claim.key, entry.fingerprint, line)
                 if stored != line:
                     line, reply = stored, clamr.decode(stored)
+        if not line:
+            if entry.reply is not None and not entry.reply.done():
+                entry.reply.set_result(reply)
+            return reply, line
+        # The line first: a joiner resumes after this and sends the same bytes.
+        entry.line = line
         if entry.reply is not None and not entry.reply.done():
             entry.reply.set_result(reply)
-        if not line:
-            return reply
-        entry.line = line
         entry.reply = None  # the joiners have it; later copies decode the line
         entry.size = len(entry.line) + _ENTRY_OVERHEAD_BYTES
         entry.answered_at = self.clock()
         self._kept[claim.key] = entry
         self.bytes += entry.size
         self._expire()
-        return reply
+        return reply, line
 
     def abandon(self, claim: Claim) -> None:
         """The request of a ``"new"`` claim ended without an answer (the server is stopping)."""

@@ -39,11 +39,11 @@ from workstation.backends import Backend, PlanJob, PlanOutcome
 from workstation.config import WorkstationConfig
 from workstation.errors import PlannerTimeout, ShuttingDown, WorkdirError, WorkstationError
 from workstation.limits import Dispatcher
-from workstation.problem import PlanRequest, make_plan_request, render_problem, write_problem
+from workstation.problem import PlanRequest, render_problem, write_problem
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
 from workstation.stats import Stats
-from workstation.wire import plan_to_wire, to_request_value
+from workstation.wire import plan_request_of, plan_to_wire
 
 log = logging.getLogger("workstation.server")
 
@@ -63,7 +63,7 @@ class ReplyChannel(Protocol):
 
     def next_id(self) -> str: ...
 
-    async def send(self, message: clamr.AnyMessage) -> None: ...
+    async def send(self, message: clamr.AnyMessage, encoded: bytes | None = None) -> None: ...
 
 
 class PlanPipeline:
@@ -253,13 +253,7 @@ class PlanPipeline:
                                full=exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)) from exc
 
     def _plan_request(self, message: Message) -> PlanRequest:
-        params = message.params
-        return make_plan_request(
-            to_request_value(params.get("domain")) if params.get("domain") is not None else None,
-            to_request_value(params.get("problem")) if params.get("problem") is not None else None,
-            to_request_value(params.get("state", ())),
-            to_request_value(params.get("tasks", ())),
-        )
+        return plan_request_of(message.params)
 
     async def _answer_again(self, channel: ReplyChannel, answer: _Answer, claim: Claim, started: float) -> bool:
         """A request seen before: its reply again, the reply of the run in progress, or a duplicate-id failure.
@@ -296,7 +290,7 @@ class PlanPipeline:
             reply = claim.reply
         answer.phase = "sending"
         answer.note = "answer sent again" if claim.kind == "answered" else "joined the same request in progress"
-        await self._deliver(channel, answer, started, None, reply)
+        await self._deliver(channel, answer, started, None, reply, claim.entry.line or None)
         return True
 
     async def _plan_in_slot(self, answer: _Answer, job: PlanJob) -> PlanOutcome:
@@ -347,19 +341,20 @@ class PlanPipeline:
                                     **({"diagnosis": clamr.Text(why)} if why else {}))
 
     async def _deliver(self, channel: ReplyChannel, answer: _Answer, started: float, claim: Claim | None,
-                       reply: clamr.AnyMessage | None = None) -> None:
-        """Send the reply (made now unless given), settle the claim, count it and log it."""
+                       reply: clamr.AnyMessage | None = None, encoded: bytes | None = None) -> None:
+        """Send the reply (made now unless given, with its line if known), settle the claim, count it and log it."""
         elapsed_ms = (time.perf_counter() - started) * 1000.0
         if reply is None:
             reply = self._reply(channel, answer, elapsed_ms)
         if claim is not None:
             keep = answer.code is None or answer.code in KEPT_FAILURES
-            reply = self.answers.settle(claim, reply, keep)
+            reply, line = self.answers.settle_encoded(claim, reply, keep)
+            encoded = line or None
         if answer.note:
             self.stats.record_repeat()
         else:
             self.stats.record(elapsed_ms, answer.code)
-        await channel.send(reply)  # the robot first, the log line after
+        await channel.send(reply, encoded)  # the robot first, the log line after
         if self.log.enabled:
             outcome = answer.outcome
             self.log.request(robot=str(answer.message.sender or channel.peer), request_id=str(answer.message.id),

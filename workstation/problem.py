@@ -309,13 +309,16 @@ def write_problem(request: PlanRequest, directory: Path, stem: str, text: str | 
     """
     if not _STEM_PATTERN.match(stem) or stem.startswith("."):
         raise RequestError(f"expected a plain file name for the problem file, found {stem!r}")
-    if not directory.is_dir():
-        directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{stem}.lisp"
     temporary = directory / f".{stem}.lisp.tmp"
     data = (render_problem(request) if text is None else text).encode("ascii")
-    # Plain os calls: no text-file wrapper and no fsync; the file only has to outlive the plan.
-    fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    # Plain os calls: no text-file wrapper and no fsync; the file only has to outlive the plan. The directory
+    # is made only when the file cannot be created for want of it (no stat per request).
+    try:
+        fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    except FileNotFoundError:
+        directory.mkdir(parents=True, exist_ok=True)
+        fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     try:
         view = memoryview(data)
         while view:

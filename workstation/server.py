@@ -81,11 +81,12 @@ class RobotConnection:
             return f"robot {str(message.sender).lower()}"
         return f"peer {self.peer}"
 
-    async def send(self, message: clamr.AnyMessage) -> None:
-        """Encode and write one message; a connection that is gone or stalled is dropped quietly."""
+    async def send(self, message: clamr.AnyMessage, encoded: bytes | None = None) -> None:
+        """Encode (unless ``encoded`` is its line) and write one message; a connection gone or stalled is dropped
+        quietly."""
         try:
             try:
-                await self.stream.send(message)
+                await self.stream.send(message, encoded)
             except clamr.LocalProtocolError as exc:
                 # Our own answer is illegal now (e.g. too long): say so instead.
                 await self.stream.send(clamr.inform_failure(
@@ -162,7 +163,7 @@ class RobotConnection:
                 await self._refuse(event, "busy", f"expected at most {self.config.max_in_flight_per_connection} "
                                    "requests in flight on one connection, found more; wait for answers")
                 return
-            await self.send(clamr.acknowledge(event, id=self.next_id(), sender=self.config.name))
+            await self._acknowledge(event)
             task = self.server.pipeline.submit(self, event, self.sender_of(event))
             self.tasks.add(task)
             task.add_done_callback(self.tasks.discard)
@@ -175,6 +176,22 @@ class RobotConnection:
             return  # nothing is owed for these
         await self._refuse(event, "unsupported", f"expected REQUEST PLAN or QUERY STATUS, found "
                            f"{event.performative.value} {event.action.name if event.action else ''}".rstrip())
+
+    async def _acknowledge(self, request: Message) -> None:
+        """The ACK-LEDGE, held for the plan's first step: a plan made in it leaves in the same write.
+
+        It goes out at the latest when that step ends (see
+        :meth:`clamr.aio.ClamrStream.send_soon`), so a robot whose plan goes
+        to a worker or waits for a slot has its ACK-LEDGE as soon as before,
+        but for the checks of its request.
+        """
+        ack = clamr.acknowledge(request, id=self.next_id(), sender=self.config.name)
+        try:
+            self.stream.send_soon(ack)
+        except clamr.LocalProtocolError:
+            await self.send(ack)  # says why, as for any message of ours that cannot go
+        except clamr.ClamrConnectionClosed:
+            pass
 
     def _owes(self, message: Message) -> bool:
         return message.id is not None and message.id in self.stream.connection.owed

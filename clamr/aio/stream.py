@@ -110,6 +110,11 @@ class ClamrStream:
     to its end, whatever the read timeout: a peer that trickles one byte a
     second keeps the read timeout happy but not this, and ``next_event``
     raises :class:`~clamr.SlowPeer`.
+
+    :meth:`send_soon` holds a message back for a moment so that it leaves
+    in one write with the next one (a server's ACK-LEDGE with the INFORM
+    made right after it): one system call, and one wake-up of the peer,
+    instead of two. The bytes on the wire are the same.
     """
 
     def __init__(
@@ -138,6 +143,8 @@ class ClamrStream:
         self._chunk = read_chunk_bytes
         self._write_lock = asyncio.Lock()
         self._closed = False
+        #: Bytes of messages sent with :meth:`send_soon` and not yet written.
+        self._held = b""
         self.last_write_time: float = 0.0
         _enable_tcp_keepalive(writer)
 
@@ -206,21 +213,65 @@ class ClamrStream:
                 return
             yield event
 
-    async def send(self, message: AnyMessage) -> None:
-        """Encode (checking the conversation rules) and write one message."""
+    async def send(self, message: AnyMessage, encoded: bytes | None = None) -> None:
+        """Encode (checking the conversation rules) and write one message.
+
+        ``encoded``: the message's line, when the caller has encoded it
+        already (it is not encoded again). Bytes held by :meth:`send_soon`
+        go first, in the same write.
+        """
         async with self._write_lock:
             if self._closed:
                 raise ClamrConnectionClosed("expected an open connection to send on, found it closed")
-            data = self.connection.send(message)
+            data = self.connection.send(message, encoded)
             if self.observer is not None:
                 self.observer("out", message)
+            if self._held:
+                data, self._held = self._held + data, b""
             await self._write(data)
+
+    def send_soon(self, message: AnyMessage) -> None:
+        """Check and encode ``message`` now; write it with the next :meth:`send`, or two loop passes later.
+
+        Two passes: a task started right after this call (the plan a server
+        begins on the ACK-LEDGE it just sent) runs its first step within the
+        first, so an answer ready in that step leaves with this message in
+        one write; one that is not ready lets this message go alone, after
+        that step. The order on the wire is the order of the calls, since
+        every message sent later is encoded, and written, after it.
+        Raises what :meth:`send` raises for an illegal message, at once.
+        """
+        if self._closed:
+            raise ClamrConnectionClosed("expected an open connection to send on, found it closed")
+        data = self.connection.send(message)
+        if self.observer is not None:
+            self.observer("out", message)
+        first = not self._held
+        self._held += data
+        if first:
+            asyncio.get_running_loop().call_soon(self._flush_later)
+
+    def _flush_later(self) -> None:
+        asyncio.get_running_loop().call_soon(self._flush_held)
+
+    def _flush_held(self) -> None:
+        """Write what :meth:`send_soon` held, unless a send took it (a backed-up peer: the next send drains)."""
+        if not self._held or self._closed:
+            return
+        data, self._held = self._held, b""
+        try:
+            self.writer.write(data)
+        except (ConnectionError, OSError):
+            self.abort()
+            return
+        self.last_write_time = asyncio.get_running_loop().time()
 
     async def send_keepalive(self) -> None:
         """Write an empty line (ignored by the peer, resets its read timeout)."""
         async with self._write_lock:
             if not self._closed:
-                await self._write(self.connection.send_keepalive())
+                data, self._held = self._held + self.connection.send_keepalive(), b""
+                await self._write(data)
 
     async def _write(self, data: bytes) -> None:
         try:
@@ -258,6 +309,9 @@ class ClamrStream:
         self._closed = True
         async with self._write_lock:
             with contextlib.suppress(Exception):
+                if self._held:  # held messages were sent: they go before the end
+                    data, self._held = self._held, b""
+                    self.writer.write(data)
                 if self.writer.can_write_eof():
                     self.writer.write_eof()
             self.writer.close()
