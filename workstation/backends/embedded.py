@@ -29,6 +29,7 @@ from typing import Any
 
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome, outcome_from_plans
 from workstation.backends.data import keeping_data
+from workstation.backends.direct_problem import problem_of
 from workstation.backends.inline import DEFAULT_BUDGET_S, InlinePlanner
 from workstation.backends.shop_run import (
     DIAGNOSIS_CHARS,
@@ -180,7 +181,8 @@ class EmbeddedBackend(Backend):
         timeout_s = job.timeout_s
         if self.inline is not None and self._domain_ready(str(job.domain.path)):
             started = time.monotonic()
-            run = self.inline.plan_now(str(job.domain.path), job.request.problem, job.problem_text)
+            run = self.inline.plan_now(str(job.domain.path), job.request.problem, job.problem_text,
+                                       problem_of(job.request))
             if run is not None:
                 return _run_outcome(run, job.timeout_s)
             # Not small after all: the rest of the time limit goes to a worker, which can be stopped for certain.

@@ -185,7 +185,7 @@ class InlinePlanner:
         self._lisp[domain_file] = (library, verdict)
         return verdict
 
-    def plan_now(self, domain_file: str, problem: str, text: str) -> ShopRun | None:
+    def plan_now(self, domain_file: str, problem: str, text: str, parsed: shop.Problem | None = None) -> ShopRun | None:
         """The run, or None when it did not finish in the budget (a worker must plan it).
 
         A ``TIMEOUT`` run is never returned, nor a ``NOPLAN`` without its
@@ -202,7 +202,7 @@ class InlinePlanner:
         started = time.monotonic()
         result: ShopRun | None
         try:
-            result = run_problem(self.domains, domain_file, problem, text, self.budget_s)
+            result = run_problem(self.domains, domain_file, problem, text, self.budget_s, parsed=parsed)
         except RecursionError:
             result = None  # too deep for this stack; a worker's is deeper
         held = time.monotonic() - started

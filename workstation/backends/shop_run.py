@@ -125,8 +125,11 @@ def _one_line(text: str) -> str:
 
 
 def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text: str, time_limit_s: float,
-                cancel: threading.Event | None = None) -> ShopRun:
+                cancel: threading.Event | None = None, parsed: shop.Problem | None = None) -> ShopRun:
     """Plan problem ``problem_name`` of ``text`` in the domain it names; never raises for a bad problem.
+
+    ``parsed``: the problem ``text`` reads as, when the caller has built it
+    already (:func:`workstation.backends.direct_problem.problem_of`); the text is then not read.
 
     ``time_limit_s`` counts from the call: reading the problem and indexing
     its state spend it too, so the whole run, not only the search, fits in it.
@@ -135,7 +138,7 @@ def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text:
     """
     started = time.monotonic()
     try:
-        problems = shop.read_problems(text)
+        problems = {parsed.name: parsed} if parsed is not None else shop.read_problems(text)
         problem = problems.get(problem_name.upper())
         if problem is None:
             return ShopRun("ERROR", error=f"expected problem {problem_name.upper()} in the problem file, "
