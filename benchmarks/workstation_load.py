@@ -27,6 +27,10 @@ are printed. On a machine shared with other work only the ratios mean much.
     python benchmarks/workstation_load.py --baseline-src old-src --processes 2 --connections 100 --rounds 3 \
         --client-processes 2
 
+``--simultaneous`` runs the two at the same time instead, each with its own
+client processes: on a machine whose load from other work changes from one
+second to the next, that load then weighs on both alike.
+
 Goals (issue 5): embedded p50 < 2 ms for the forklift request; sbcl-pool at
 least 50x faster than fork-per-request SBCL; no failures below the
 concurrency limit (the queue is sized above the connection count).
@@ -319,15 +323,53 @@ def drive_split(host: str, port: int, pid: int, cell: Cell, params: dict[str, An
         cell.in_server_share = (inline_after - inline_before) / len(cell.latencies_ms)
 
 
+def drive_both(servers: dict[str, Server], cells: dict[str, Cell], params: dict[str, Any], duration_s: float,
+               clients: int) -> None:
+    """Both servers at once, each with its own ``clients`` client processes (see ``--simultaneous``)."""
+    for label, ws in servers.items():
+        asyncio.run(robot(ws.host, ws.port, 10_000, params, time.perf_counter() + 60, Cell(label, "warm", 1), 2))
+    jobs, owners = [], []
+    for label, ws in servers.items():
+        n = cells[label].connections
+        for k in range(clients):
+            jobs.append((ws.host, ws.port, list(range(k, n, clients)), params, duration_s,
+                         1_000_000 * (len(jobs) + 1) + next(_RUNS)))
+            owners.append(label)
+    started = time.perf_counter()
+    with multiprocessing.get_context("fork").Pool(len(jobs)) as pool:
+        results = pool.starmap(_robots_part, jobs)
+    seconds = time.perf_counter() - started
+    for label, (latencies, failures) in zip(owners, results, strict=True):
+        cells[label].seconds = seconds
+        cells[label].latencies_ms += latencies
+        cells[label].failures += failures
+    for label, ws in servers.items():
+        cells[label].server_rss_mb, cells[label].tree_rss_mb = tree_rss_mb(ws.process.pid)
+
+
 def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str, Any], connections: list[int],
-            duration_s: float, rounds: int, pool_size: int, clients: int = 1) -> None:
-    """Old (``baseline_src``) and new (this tree, ``--processes``) alternating; medians and ratios."""
+            duration_s: float, rounds: int, pool_size: int, clients: int = 1, simultaneous: bool = False) -> None:
+    """Old (``baseline_src``) and new (this tree, ``--processes``) alternating (or at once); medians and ratios."""
     common = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
               "--timeout", "120", "--quiet", "--max-connections-per-host", "0", "--planner", "embedded",
               "--concurrency", str(pool_size)]
     sides = {"old": (baseline_src, common), "new": (REPO, [*common, "--processes", str(processes)])}
     cells: dict[tuple[str, int], list[Cell]] = {}
     for round_ in range(rounds):
+        if simultaneous:
+            with server_from(baseline_src, sides["old"][1]) as old, server_from(REPO, sides["new"][1]) as new:
+                servers = {"old": old, "new": new}
+                for n in connections:
+                    both = {label: Cell(f"{label} r{round_ + 1}", "forklift", n) for label in servers}
+                    before = {label: tree_cpu_s(ws.process.pid) for label, ws in servers.items()}
+                    drive_both(servers, both, params, duration_s, max(1, clients))
+                    for label, ws in servers.items():
+                        cell = both[label]
+                        plans = len(cell.latencies_ms) + 2  # the warm-up requests count too
+                        cell.cpu_ms_per_plan = (tree_cpu_s(ws.process.pid) - before[label]) * 1000.0 / plans
+                        cells.setdefault((label, n), []).append(cell)
+                        print(row(cell) + f"  cpu {cell.cpu_ms_per_plan:.2f} ms/plan", flush=True)
+            continue
         for label, (src, args) in (sides.items() if round_ % 2 == 0 else reversed(sides.items())):
             with server_from(src, args) as ws:
                 for n in connections:
@@ -373,18 +415,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=3, help="with --baseline-src: rounds of old and new")
     parser.add_argument("--client-processes", type=int, default=1,
                         help="with --baseline-src: robots spread over this many client processes (default 1)")
+    parser.add_argument("--simultaneous", action="store_true",
+                        help="with --baseline-src: run old and new at the same time, each with its own client "
+                             "processes, so that the machine's other work weighs on both alike (each gets about "
+                             "half of what is left: compare the ratios, not the absolute figures)")
     args = parser.parse_args(argv)
     connections = [int(c) for c in args.connections.split(",")]
     if args.baseline_src is not None:
-        print(f"old ({args.baseline_src}) against new (this tree, --processes {args.processes}), robots in "
-              f"{args.client_processes} client processes: "
+        print(f"old ({args.baseline_src}) against new (this tree, --processes {args.processes}), "
+              f"{'at the same time' if args.simultaneous else 'alternating'}, robots in "
+              f"{args.client_processes} client processes{' per side' if args.simultaneous else ''}: "
               f"{args.duration:g} s per cell, connections {connections}, {psutil.cpu_count()} CPUs, "
               f"load average {psutil.getloadavg()[0]:.2f}")
         with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
             problems = make_registry(Path(tmp))
             print(HEADER)
             compare(args.baseline_src.resolve(), args.processes, Path(tmp), problems["forklift"], connections,
-                    args.duration, args.rounds, args.pool_size, args.client_processes)
+                    args.duration, args.rounds, args.pool_size, args.client_processes, args.simultaneous)
         return 0
     wanted = args.backends.split(",")
     sbcl_ok, why = sbcl_available()
