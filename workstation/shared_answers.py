@@ -43,6 +43,10 @@ StoredAnswer = tuple[bytes, bytes, float]
 
 _SCHEMA = ("CREATE TABLE IF NOT EXISTS answers (sender TEXT NOT NULL, id TEXT NOT NULL, fp BLOB NOT NULL, "
            "line BLOB NOT NULL, at REAL NOT NULL, PRIMARY KEY (sender, id))")
+#: Store an answer unless a live one for the same request is there (see :meth:`SharedAnswers.put_first`).
+_PUT_FIRST = ("INSERT INTO answers (sender, id, fp, line, at) VALUES (?, ?, ?, ?, ?) ON CONFLICT (sender, id) "
+              "DO UPDATE SET fp = excluded.fp, line = excluded.line, at = excluded.at "
+              "WHERE answers.fp != excluded.fp OR answers.at < ?")
 log = logging.getLogger(__name__)
 #: Trim the store once every this many answers written by one process.
 _TRIM_EVERY = 256
@@ -113,23 +117,14 @@ class SharedAnswers:
         return winner
 
     def _put_first(self, key: tuple[str, str], print_: bytes, line: bytes) -> bytes:
+        # One statement, atomic on its own: insert, or replace a row that is too old or for another request;
+        # a row that is neither is left alone (another process answered first) and read back.
         now = self.clock()
-        db = self._db
-        db.execute("BEGIN IMMEDIATE")
-        try:
-            row = db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
-            if row is not None and bytes(row[0]) == print_ and row[2] >= now - self.max_age_s:
-                winner = bytes(row[1])
-            else:
-                db.execute("INSERT OR REPLACE INTO answers (sender, id, fp, line, at) VALUES (?, ?, ?, ?, ?)",
-                           (key[0], key[1], print_, line, now))
-                winner = line
-            db.execute("COMMIT")
-        except BaseException:
-            if db.in_transaction:
-                db.execute("ROLLBACK")
-            raise
-        return winner
+        written = self._db.execute(_PUT_FIRST, (key[0], key[1], print_, line, now, now - self.max_age_s)).rowcount
+        if written:
+            return line
+        row = self._db.execute("SELECT line FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+        return bytes(row[0]) if row is not None else line
 
     def trim(self) -> None:
         """Forget answers past the age limit, then the oldest beyond the count."""
