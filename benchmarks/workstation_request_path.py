@@ -26,7 +26,9 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 import clamr  # noqa: E402
+import shop  # noqa: E402
 from workstation.answers import RecentAnswers, fingerprint  # noqa: E402
+from workstation.backends.direct_problem import problem_of  # noqa: E402
 from workstation.backends.shop_run import DomainCache, run_problem  # noqa: E402
 from workstation.problem import render_problem, write_problem  # noqa: E402
 from workstation.registry import DomainRegistry  # noqa: E402
@@ -69,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     steps = run.plan.full_steps
     reply = clamr.inform_plan(message, plan_to_wire(steps), id="ws-2", sender="workstation", cost=4.0,
                               backend="embedded", elapsed_ms=1.234)
+    parsed = problem_of(plan_request)
+    library = domains.current(str(entry.path))
     answers = RecentAnswers()
     counter = iter(range(10**9))
 
@@ -88,8 +92,10 @@ def main(argv: list[str] | None = None) -> int:
             ("validate (plan_request_of, admit)", lambda: entry.admit(plan_request_of(message.params))),
             ("render the problem text", lambda: render_problem(plan_request)),
             ("write and delete the problem file", file_round_trip),
-            ("plan in the server (read_problems + find_plans)",
-             lambda: run_problem(domains, str(entry.path), plan_request.problem, text, 5.0)),
+            ("the planner's problem, built from the request (problem_of)", lambda: problem_of(plan_request)),
+            ("plan in the server (run_problem given that problem)",
+             lambda: run_problem(domains, str(entry.path), plan_request.problem, text, 5.0,
+                                 parsed=parsed, library=library)),
             ("ACK: build and encode", lambda: clamr.encode(clamr.acknowledge(message, id="ws-1",
                                                                              sender="workstation"))),
             ("answer: plan_to_wire + inform_plan", lambda: clamr.inform_plan(
@@ -105,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
             total += us
             print(f"  {name:<58} {us:8.1f} us")
         print(f"  {'sum':<58} {total:8.1f} us")
+        before = timed(lambda: shop.read_problems(text), args.repeat, args.rounds)
+        print(f"  (not in the sum: reading the problem text back instead, as before, read_problems {before:.1f} us)")
     return 0
 
 

@@ -27,6 +27,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import shop
 from workstation.backends.base import Backend, PlanJob, PlanOutcome, agreed_outcome, outcome_from_plans
 from workstation.backends.data import keeping_data
 from workstation.backends.direct_problem import problem_of
@@ -179,30 +180,32 @@ class EmbeddedBackend(Backend):
     async def _plan(self, job: PlanJob) -> PlanOutcome:
         assert self.pool is not None, "start() first"
         timeout_s = job.timeout_s
-        if self.inline is not None and self._domain_ready(str(job.domain.path)):
+        library = self._domain_ready(str(job.domain.path)) if self.inline is not None else None
+        if self.inline is not None and library is not None:
             started = time.monotonic()
             run = self.inline.plan_now(str(job.domain.path), job.request.problem, job.problem_text,
-                                       problem_of(job.request))
+                                       problem_of(job.request), library)
             if run is not None:
                 return _run_outcome(run, job.timeout_s)
             # Not small after all: the rest of the time limit goes to a worker, which can be stopped for certain.
             timeout_s = max(MIN_WORKER_TIME_S, job.timeout_s - (time.monotonic() - started))
         return await self._plan_in_worker(job, timeout_s)
 
-    def _domain_ready(self, path: str) -> bool:
-        """True if the in-server planner has ``path`` parsed; else read it in a thread, and use a worker now.
+    def _domain_ready(self, path: str) -> shop.Library | None:
+        """The library if the in-server planner has ``path`` parsed; else read it in a thread, and use a worker now.
 
         Reading a large domain file is not planning: it must not stall the
         loop or eat the budget (and be passed on, again on every request).
         """
         assert self.inline is not None
-        if self.inline.domains.fresh(path):
-            return True
+        library = self.inline.domains.current(path)
+        if library is not None:
+            return library
         if path not in self._reading:
             self._reading.add(path)
             task = asyncio.ensure_future(asyncio.to_thread(self.inline.domains.get, path))
             task.add_done_callback(lambda t: self._read_done(path, t))
-        return False
+        return None
 
     def _read_done(self, path: str, task: asyncio.Future[Any]) -> None:
         self._reading.discard(path)

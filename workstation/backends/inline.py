@@ -147,7 +147,7 @@ class InlinePlanner:
         self._classifying: set[str] = set()
         self._lock = threading.Lock()
 
-    def runs_lisp(self, domain_file: str) -> bool | None:
+    def runs_lisp(self, domain_file: str, library: Any = None) -> bool | None:
         """Whether ``domain_file`` (parsed already) runs Lisp; None while that is being found out.
 
         Found once per parsed version of the file, in place for a domain of
@@ -155,7 +155,8 @@ class InlinePlanner:
         event loop, is walked in a thread, and this answers None meanwhile
         (the caller then uses a worker, as for Lisp).
         """
-        library = self.domains._library(domain_file)  # parsed already (the caller checks): a look-up and a stat
+        if library is None:
+            library = self.domains._library(domain_file)  # parsed already (the caller checks): a look-up and a stat
         known = self._lisp.get(domain_file)
         if known is not None and known[0] is library:
             return known[1]
@@ -185,7 +186,8 @@ class InlinePlanner:
         self._lisp[domain_file] = (library, verdict)
         return verdict
 
-    def plan_now(self, domain_file: str, problem: str, text: str, parsed: shop.Problem | None = None) -> ShopRun | None:
+    def plan_now(self, domain_file: str, problem: str, text: str, parsed: shop.Problem | None = None,
+                 library: shop.Library | None = None) -> ShopRun | None:
         """The run, or None when it did not finish in the budget (a worker must plan it).
 
         A ``TIMEOUT`` run is never returned, nor a ``NOPLAN`` without its
@@ -195,14 +197,15 @@ class InlinePlanner:
         if len(text) > self.max_text_bytes:
             self.passed_on += 1
             return None
-        if self.runs_lisp(domain_file) is not False:  # Lisp, or not known yet: a worker, never the loop
+        if self.runs_lisp(domain_file, library) is not False:  # Lisp, or not known yet: a worker, never the loop
             self.kept_out += 1
             self.passed_on += 1
             return None
         started = time.monotonic()
         result: ShopRun | None
         try:
-            result = run_problem(self.domains, domain_file, problem, text, self.budget_s, parsed=parsed)
+            result = run_problem(self.domains, domain_file, problem, text, self.budget_s, parsed=parsed,
+                                 library=library)
         except RecursionError:
             result = None  # too deep for this stack; a worker's is deeper
         held = time.monotonic() - started

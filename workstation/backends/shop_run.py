@@ -79,15 +79,25 @@ class DomainCache:
 
     def fresh(self, path: str) -> bool:
         """True if ``path`` is parsed and unchanged since (a ``stat``; never reads the file)."""
+        return self.current(path) is not None
+
+    def current(self, path: str) -> shop.Library | None:
+        """The library of ``path`` if it is parsed and unchanged since (one ``stat``), else None.
+
+        The in-server planner checks once per request and hands the library
+        on (:meth:`get`'s ``library``), instead of a ``stat`` at every step.
+        """
         cached = self._files.get(path)
         try:
-            return cached is not None and cached[0] == os.stat(path).st_mtime_ns
+            return cached[1] if cached is not None and cached[0] == os.stat(path).st_mtime_ns else None
         except OSError:
-            return False
+            return None
 
-    def get(self, path: str, name: str | None = None) -> shop.Domain:
-        """Domain ``name`` of file ``path`` (the file's last domain without a name)."""
-        library = self._library(path)
+    def get(self, path: str, name: str | None = None, library: shop.Library | None = None) -> shop.Domain:
+        """Domain ``name`` of file ``path`` (the file's last domain without a name); ``library``: that file's,
+        checked already by :meth:`current`."""
+        if library is None:
+            library = self._library(path)
         key = name.upper() if name else library.last_domain
         domain = library.domains.get(key) if key else None
         if domain is None:
@@ -125,11 +135,13 @@ def _one_line(text: str) -> str:
 
 
 def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text: str, time_limit_s: float,
-                cancel: threading.Event | None = None, parsed: shop.Problem | None = None) -> ShopRun:
+                cancel: threading.Event | None = None, parsed: shop.Problem | None = None,
+                library: shop.Library | None = None) -> ShopRun:
     """Plan problem ``problem_name`` of ``text`` in the domain it names; never raises for a bad problem.
 
     ``parsed``: the problem ``text`` reads as, when the caller has built it
     already (:func:`workstation.backends.direct_problem.problem_of`); the text is then not read.
+    ``library``: the domain file's, just checked by :meth:`DomainCache.current`.
 
     ``time_limit_s`` counts from the call: reading the problem and indexing
     its state spend it too, so the whole run, not only the search, fits in it.
@@ -143,7 +155,7 @@ def run_problem(domains: DomainCache, domain_file: str, problem_name: str, text:
         if problem is None:
             return ShopRun("ERROR", error=f"expected problem {problem_name.upper()} in the problem file, "
                                           f"found {sorted(problems)}")
-        domain = domains.get(domain_file, problem.domain_name)
+        domain = domains.get(domain_file, problem.domain_name, library)
         # No plan tree: nobody asks for it, and recording it costs time on every expansion.
         left = max(0.0, time_limit_s - (time.monotonic() - started))
         result = shop.find_plans(domain, problem, which="first", time_limit_s=left, cancel=cancel, plan_tree=False)
