@@ -21,6 +21,12 @@ timeout) is logged and bypassed for that request: the process answers from
 its own memory and its own planner, as a single server does, so a robot is
 always answered, only a resend on another process may then be planned again.
 
+Writers take turns on a lock file beside the store (``flock``, blocking)
+before they write: SQLite's own wait for a busy database sleeps a whole
+millisecond or more at a time, and a server's event loop would sleep with
+it; a process waiting on the lock is woken as soon as the other's one
+statement is done.
+
 The store is a cache, not a record: it runs without fsync (a machine crash
 may lose it, and then asking again plans again), and it is bounded by count
 and age like the in-memory answers, oldest first.
@@ -29,10 +35,12 @@ and age like the in-memory answers, oldest first.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import logging
+import os
 import sqlite3
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 __all__ = ["SharedAnswers", "StoredAnswer", "create_store"]
@@ -80,6 +88,9 @@ class SharedAnswers:
         self.clock = clock
         self._db = _connect(path)
         self._db.execute(_SCHEMA)
+        self._lock_fd: int | None = None
+        with contextlib.suppress(OSError):  # no lock file: SQLite's own locking still keeps the store whole
+            self._lock_fd = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
         self._written = 0
         #: Answers found here that this process had not made (for STATUS).
         self.found = 0
@@ -106,13 +117,14 @@ class SharedAnswers:
         forgotten here) is replaced.
         """
         try:
-            winner = self._put_first(key, print_, line)
+            with self._turn():
+                winner = self._put_first(key, print_, line)
         except sqlite3.Error as exc:
             log.warning("the shared answer store %s could not be written (%s); answering from here", self.path, exc)
             return line
         self._written += 1
         if self._written % _TRIM_EVERY == 0:
-            with contextlib.suppress(sqlite3.Error):
+            with contextlib.suppress(sqlite3.Error), self._turn():
                 self.trim()
         return winner
 
@@ -126,11 +138,25 @@ class SharedAnswers:
         row = self._db.execute("SELECT line FROM answers WHERE sender = ? AND id = ?", key).fetchone()
         return bytes(row[0]) if row is not None else line
 
+    @contextlib.contextmanager
+    def _turn(self) -> Iterator[None]:
+        """This process's turn to write (see the module); without a lock file, SQLite's locking alone."""
+        fd = self._lock_fd
+        if fd is None:
+            yield
+            return
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+
     def trim(self) -> None:
         """Forget answers past the age limit, then the oldest beyond the count."""
         self._db.execute("DELETE FROM answers WHERE at < ?", (self.clock() - self.max_age_s,))
-        self._db.execute("DELETE FROM answers WHERE rowid IN (SELECT rowid FROM answers ORDER BY at DESC "
-                         "LIMIT -1 OFFSET ?)", (self.max_answers,))
+        # Oldest by when first stored (rowid), not by a sort of the whole table while every writer waits.
+        self._db.execute("DELETE FROM answers WHERE rowid <= (SELECT max(rowid) FROM answers) - ?",
+                         (self.max_answers,))
 
     def __len__(self) -> int:
         try:
@@ -140,3 +166,6 @@ class SharedAnswers:
 
     def close(self) -> None:
         self._db.close()
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
