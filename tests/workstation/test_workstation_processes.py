@@ -190,3 +190,35 @@ def test_a_failing_store_is_bypassed_so_every_request_is_still_answered(tmp_path
         assert len(store) == 0
     finally:
         store.close()
+
+
+def test_a_writer_waits_for_its_turn_on_the_lock_file_not_in_sqlites_sleeps(tmp_path: Path) -> None:
+    """While another holder has the store's lock file, an answer is not written; it is once the lock is let go."""
+    import fcntl
+    import threading
+
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    store = SharedAnswers(path, 100, 600.0)
+    holder = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    done = threading.Event()
+    winner: list[bytes] = []
+
+    def write() -> None:
+        winner.append(store.put_first(("robot1", "t-1"), b"fp", b"mine\n"))
+        done.set()
+
+    try:
+        fcntl.flock(holder, fcntl.LOCK_EX)
+        writer = threading.Thread(target=write)
+        writer.start()
+        assert not done.wait(0.3)  # held up by the lock (SQLite itself is free: nothing else writes)
+        fcntl.flock(holder, fcntl.LOCK_UN)
+        assert done.wait(30)
+        writer.join()
+        assert winner == [b"mine\n"]
+        found = store.get(("robot1", "t-1"))
+        assert found is not None and found[1] == b"mine\n"
+    finally:
+        os.close(holder)
+        store.close()
