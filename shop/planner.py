@@ -25,23 +25,25 @@ from typing import Any, NamedTuple
 
 from .errors import DeadlineReached, PlanningError, ShopUsageError
 from .evaluation import Evaluation, TraceSink
-from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, initial_state, method_plan, op_plan
+from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, PerObject, initial_state, method_plan, op_plan
 from .lisp import PlannerView
 from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, TaskReduced, build_plan, build_tree
 from .prover import Prover
 from .tasknet import (
+    Leads,
     Net,
-    delete_task_top_list,
+    delete_in_root,
     force_immediate_reduction,
     get_immediate,
     get_top_tasks,
-    replace_task_main_list,
+    replace_in_root,
     replace_task_top_list,
     task_body,
     task_name,
 )
+from .template import Subst, ground_under, net_templates, template
 from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
 from .unify import Env, match, unify, walk
 
@@ -129,11 +131,12 @@ def _task_delta(body: Atom, env: Env) -> Delta:
 class _Node:
     """A search node: what is left to do, and the path that led here."""
 
-    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events")
+    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads")
 
     def __init__(self, net: Net, top: list[Atom], plan: Link, cost: Term, depth: int,
-                 prot: Protections, events: Link) -> None:
+                 prot: Protections, events: Link, leads: Leads | None = None) -> None:
         self.net = net
+        self.leads = leads  # the leads of a wide :unordered network NET (None: not worked out)
         self.top = top
         self.plan = plan  # (step, cost) pairs, newest first
         self.cost = cost
@@ -184,6 +187,8 @@ class Planner:
         self.tenv: Env = {}
         #: per protected atom: whether it holds exactly when the state has it (see Prover.is_stored_fact)
         self._simple_protections: dict[Atom, bool] = {}
+        #: per protections tuple (by identity, the tuple kept): its atoms if all are stored facts
+        self._prot_facts: dict[int, tuple[Protections, frozenset[Atom] | None]] = {}
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -304,7 +309,7 @@ class Planner:
         if applied is None:
             return
         step, tag, prot, cost, delta = applied
-        top, net = delete_task_top_list(node.top, node.net, task)
+        top, net, leads = delete_in_root(node.top, node.net, task, node.leads)
         new_cost = _add_cost(node.cost, cost)
         if self.optimize is not False and not self._acceptable(new_cost):
             self.state.retract(tag)
@@ -313,7 +318,7 @@ class Planner:
         tenv = self.tenv
         for var, val in delta:
             tenv[var] = val
-        yield _Node(net, top, ((step, cost), node.plan), new_cost, node.depth + 1, prot, events)
+        yield _Node(net, top, ((step, cost), node.plan), new_cost, node.depth + 1, prot, events, leads)
         for var, _val in delta:
             del tenv[var]
         self.state.retract(tag)
@@ -386,9 +391,11 @@ class Planner:
             dels = [tuple(map(get, d, d)) for d in dels]
             adds = [tuple(map(get, a, a)) for a in adds]
         else:
-            step = walk(head, env)
-            dels = walk(dels, env)
-            adds = walk(adds, env)
+            # the same final values, put in by the operator's templates
+            head_t, dels_t, adds_t = _OP_TEMPLATES.get(op)
+            step = head_t(env)  # type: ignore[assignment]
+            dels = dels_t(env)
+            adds = adds_t(env)
         cost = fast.cost if fast.cost is not None else self._cost(op.cost, env)
         return self._apply_effects(step, dels, adds, cost, prot, fast.plain)
 
@@ -424,14 +431,23 @@ class Planner:
                     raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
                 state.add(a)
         if prot1:
-            simple = self._simple_protections
-            for p, _count in prot1:
-                stored = simple.get(p)
-                if stored is None:
-                    stored = simple[p] = self.prover.is_stored_fact(p)
-                if not (p in state if stored else self.prover.satisfiable(p)):
-                    state.retract(tag)
-                    return None
+            facts = self._protected_facts(prot1)
+            if facts is not None:
+                # every protected atom is a stored fact, and each held before
+                # these effects: only one they deleted can fail now
+                for d in tempdel:
+                    if d in facts and d not in state:
+                        state.retract(tag)
+                        return None
+            else:
+                simple = self._simple_protections
+                for p, _count in prot1:
+                    stored = simple.get(p)
+                    if stored is None:
+                        stored = simple[p] = self.prover.is_stored_fact(p)
+                    if not (p in state if stored else self.prover.satisfiable(p)):
+                        state.retract(tag)
+                        return None
         if not plain:
             for a in tempadd:
                 if a[0] == ":PROTECTION":
@@ -439,6 +455,33 @@ class Planner:
                         raise PlanningError(f"Adding a protection {format_term(a)} that is violated in state.")
                     prot1 = _add_protection(prot1, a[1])
         return Applied(step, tag, prot1, cost, _NO_DELTA)
+
+    def _protected_facts(self, prot: Protections) -> frozenset[Atom] | None:
+        """PROT's atoms if each is a stored fact (see :meth:`Prover.is_stored_fact`), else None.
+
+        Every protection holds in the state it is checked against before an
+        operator (it was checked when added and after every operator since),
+        and a stored fact is falsified only by deleting it; so for such
+        protections checking the atoms an operator deletes is checking all.
+        Worked out once per protections tuple (they are shared by the nodes
+        below the operator that made them).
+        """
+        kept = self._prot_facts.get(id(prot))
+        if kept is not None and kept[0] is prot:
+            return kept[1]
+        simple = self._simple_protections
+        facts: frozenset[Atom] | None = frozenset(p for p, _count in prot)
+        for p, _count in prot:
+            stored = simple.get(p)
+            if stored is None:
+                stored = simple[p] = self.prover.is_stored_fact(p)
+            if not stored:
+                facts = None
+                break
+        if len(self._prot_facts) >= 4096:
+            self._prot_facts.clear()
+        self._prot_facts[id(prot)] = (prot, facts)
+        return facts
 
     def _effects(self, effects: Term) -> list[Any]:
         """SHOP2's TEMPDEL/TEMPADD: effects de-duplicated, latest first, FORALLs expanded."""
@@ -471,11 +514,11 @@ class Planner:
         for m in methods:
             for label, reduction, delta in self.apply_method(m, body, tenv):
                 top = replace_task_top_list(node.top, task, reduction)
-                net, _ = replace_task_main_list(node.net, task, reduction)
+                net, leads = replace_in_root(node.net, task, reduction, node.leads)
                 events = (TaskReduced(task, m.name, label, reduction), node.events) if self.record_tree else None
                 for var, val in delta:
                     tenv[var] = val
-                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events)
+                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads)
                 for var, _val in delta:
                     del tenv[var]
 
@@ -485,7 +528,7 @@ class Planner:
         if ground and self.fast_paths:
             fast = method_plan(m)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
-                return self._reduce_ground(fast, body)
+                return self._reduce_ground(fast, body, m)
         head: Term
         if ground:
             head = m.head
@@ -523,16 +566,19 @@ class Planner:
             return answers
         return []
 
-    def _reduce_ground(self, fast: MethodPlan, body: Atom) -> list[Reduction]:
+    def _reduce_ground(self, fast: MethodPlan, body: Atom, m: Method) -> list[Reduction]:
         """:meth:`apply_method` for a ground task and a head of distinct variables.
 
         The same branches, satisfiers and reductions in the same order; only
         the head unification (a ``zip``) and the satisfier set-up are cheaper.
-        A ground task binds no task variable, so every delta is empty.
+        A ground task binds no task variable, so every delta is empty.  A
+        branch's networks with their first tasks :immediate are worked out
+        once, as templates (see :func:`~shop.template.net_templates`), and
+        filled in per satisfier when that makes them ground.
         """
         env: Env = dict(zip(fast.params, body[1:]))
         prover = self.prover
-        for branch in fast.branches:
+        for branch, templates in zip(fast.branches, _BRANCH_TEMPLATES.get(m)):
             spec = branch.spec
             free = branch.free
             rows = prover.satisfier_rows(spec, env, False, free) if spec is not None else [()]
@@ -544,6 +590,9 @@ class Planner:
                 for v, x in zip(free, row):
                     if x is not v:  # a variable left unbound is its own value: not a binding
                         e2[v] = x
+                if templates is not None and ground_under(templates[1], e2):
+                    reductions.extend([t(e2) for t in templates[0]])
+                    continue
                 tail = _eval_calls(branch.tasks, e2, prover) if branch.evaluate else walk(branch.tasks, e2)
                 if not is_ground(tail):
                     tail = self._rename_free(tail)
@@ -580,6 +629,19 @@ class Planner:
         if acceptable:
             tree = build_tree(self.problem.tasks, node.events, self.tenv) if self.record_tree else []
             self.plans.append(build_plan(node.plan, node.cost, node.depth, tree))
+
+
+def _branch_templates(m: Method) -> list[tuple[list[Subst], list[str]] | None]:
+    """Per branch of M (without CALL forms): the templates of its reductions, or None."""
+    return [None if b.evaluate else net_templates(b.tasks, force_immediate_reduction) for b in m.branches]
+
+
+def _op_templates(op: Operator) -> tuple[Subst, Subst, Subst]:
+    return template(op.head), template(op.dels), template(op.adds)
+
+
+_BRANCH_TEMPLATES: PerObject[Method, list[tuple[list[Subst], list[str]] | None]] = PerObject(_branch_templates)
+_OP_TEMPLATES: PerObject[Operator, tuple[Subst, Subst, Subst]] = PerObject(_op_templates)
 
 
 def _add_protection(prot: Protections, atom: Atom) -> Protections:

@@ -9,7 +9,8 @@ same task is chosen and the same successors become ready.
 
 from __future__ import annotations
 
-from typing import Any
+from operator import itemgetter
+from typing import Any, NamedTuple
 
 from .errors import PlanningError
 from .model import IMMEDIATE, INOP, ORDERED, TASK, UNORDERED
@@ -27,6 +28,9 @@ __all__ = [
     "task_body",
     "all_tasks",
     "Net",
+    "Leads",
+    "replace_in_root",
+    "delete_in_root",
 ]
 
 Net = Any
@@ -97,6 +101,107 @@ def _ordered_miss(net: Net, task: Atom) -> bool:
         if not net:
             return True
     return bool(net[0] == TASK and net != task)
+
+
+_WIDE = 8
+"""An ``:unordered`` root network of more elements than this is searched through its leads (see :class:`Leads`)."""
+
+
+class Leads(NamedTuple):
+    """What replacing and deleting need to know of a wide ``:unordered`` root network.
+
+    Replacing a task in a 60-wide network happens at every reduction; with
+    the leads, finding the first element that holds the task is one
+    ``tuple.index`` (a task compares unequal to None and False), then only
+    the complex elements before it are searched.  A search node keeps its
+    network's leads beside the network, and a child's are its parent's with
+    the one changed element's lead put in: nothing is kept anywhere else,
+    so nothing outlives the nodes.
+    """
+
+    leads: tuple[Any, ...]
+    """Per element: its one reachable task (see :func:`_lead`), False if none, None if complex."""
+    complex: tuple[int, ...]
+    """The positions of the complex elements, in order."""
+
+
+def _lead(sub: Net) -> Any:
+    """The one task of SUB that replacing can reach, False if none, None if that takes a search.
+
+    A task is its own lead; an ``:ordered`` chain of firsts ending in a task
+    leads with that task (only the first element of an ``:ordered`` network
+    can be replaced); a chain ending in an ``:unordered`` network, or
+    anything else, is *complex* and is searched as before.
+    """
+    if type(sub) is not tuple or not sub:
+        return None
+    kind = sub[0]
+    if kind == TASK:
+        return sub
+    if kind != ORDERED:
+        return None
+    while sub[0] == ORDERED:
+        if len(sub) < 2:
+            return False
+        sub = sub[1]
+        if type(sub) is not tuple:
+            return None
+        if not sub:
+            return False
+    return sub if sub[0] == TASK else None
+
+
+def _leads(net: Net, known: Leads | None) -> Leads:
+    if known is not None:
+        return known
+    leads = tuple([_lead(sub) for sub in net[1:]])
+    return Leads(leads, tuple([i for i, x in enumerate(leads) if x is None]))
+
+
+def _is_wide(net: Net) -> bool:
+    return type(net) is tuple and len(net) > _WIDE and net[0] == UNORDERED
+
+
+def _holder(net: Net, known: Leads, task: Atom, search: Any) -> int:
+    """The position (in NET's leads) of the first element of the wide ``:unordered`` NET that holds
+    TASK, searching complex elements with SEARCH(sub) -> found?; len(leads) if none."""
+    leads = known.leads
+    try:
+        i = leads.index(task)
+    except ValueError:
+        i = len(leads)
+    for c in known.complex:
+        if c > i:
+            break
+        if search(net[c + 1]):
+            return c
+    return i
+
+
+def _changed(known: Leads, i: int, lead: Any) -> Leads:
+    """KNOWN with element I's lead now LEAD."""
+    complex_ = known.complex
+    if (lead is None) != (known.leads[i] is None):
+        complex_ = tuple(sorted(set(complex_) ^ {i}))
+    return Leads(known.leads[:i] + (lead,) + known.leads[i + 1:], complex_)
+
+
+def replace_in_root(net: Net, task: Atom, reduction: Net, known: Leads | None) -> tuple[Net, Leads | None]:
+    """:func:`replace_task_main_list` of the root NET, with the root's leads KNOWN (or None):
+    the new network and its leads (None unless it is a wide ``:unordered`` network).
+
+    The same element is replaced as by scanning: the first, in order, that
+    holds TASK where replacing can reach it.
+    """
+    if task is None or not _is_wide(net):
+        return replace_task_main_list(net, task, reduction)[0], None
+    known = _leads(net, known)
+    i = _holder(net, known, task, lambda sub: replace_task_main_list(sub, task, reduction, False)[1])
+    if i == len(known.leads):
+        return net, known
+    sub = net[i + 1]
+    new = reduction if sub[0] == TASK else replace_task_main_list(sub, task, reduction, False)[0]
+    return net[:i + 1] + (new,) + net[i + 2:], _changed(known, i, _lead(new))
 
 
 def replace_task_main_list(net: Net, task: Atom, reduction: Net, root: bool = True) -> tuple[Net, bool]:
@@ -200,6 +305,66 @@ def _delete(net: Net, task: Atom, deleted: bool, root: bool = True) -> tuple[Net
     return net, None
 
 
+def _find_next_wide(task: Atom, net: Net, known: Leads) -> tuple[list[Atom], bool, bool]:
+    """:func:`_find_next` of a wide ``:unordered`` root NET: only the element holding TASK is
+    searched (searching the others finds nothing and changes nothing)."""
+    i = _holder(net, known, task, lambda sub: _find_next(task, sub)[1])
+    if i == len(net) - 1:
+        return [], False, True
+    sub = net[i + 1]
+    if sub == task:
+        return [], True, False
+    ans, _found, _go_next = _find_next(task, sub)
+    return ans, True, False
+
+
+def _delete_wide(net: Net, task: Atom, known: Leads) -> tuple[Net, Leads | None]:
+    """:func:`_delete` of a wide ``:unordered`` root NET and its new leads: the elements after
+    the one holding TASK are kept as they are without being looked at."""
+    k = _holder(net, known, task, lambda sub: _delete(sub, task, False, False)[1])
+    leads = known.leads
+    out = [UNORDERED]
+    new_leads: list[Any] = []
+    for j, sub in enumerate(net[1:k + 1]):
+        # as _delete: elements before the one holding TASK are rebuilt (and dropped if empty)
+        if sub[0] == TASK or (sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK):
+            out.append(sub)
+            new_leads.append(leads[j])
+            continue
+        new, _cur = _delete(sub, task, False, False)
+        if new is None or len(new) <= 1:
+            continue
+        out.append(new)
+        new_leads.append(_lead(new))
+    if k < len(net) - 1:
+        sub = net[k + 1]
+        if sub[0] != TASK:
+            new, cur = _delete(sub, task, False, False)
+            if not ((new is None or len(new) <= 1) or cur == TASK):
+                out.append(new)
+                new_leads.append(_lead(new))
+        out.extend(net[k + 2:])
+        new_leads.extend(leads[k + 1:])
+    result = tuple(out)
+    if not _is_wide(result):
+        return result, None
+    return result, Leads(tuple(new_leads), tuple([i for i, x in enumerate(new_leads) if x is None]))
+
+
+def delete_in_root(top: list[Atom], net: Net, task: Atom, known: Leads | None) -> tuple[list[Atom], Net, Leads | None]:
+    """:func:`delete_task_top_list` with the root's leads KNOWN (or None): the new top tasks,
+    network and its leads (see :func:`replace_in_root`)."""
+    if not _is_wide(net):
+        return (*delete_task_top_list(top, net, task), None)
+    known = _leads(net, known)
+    ready, _found, _go = _find_next_wide(task, net, known)
+    new_top = remove_first(top, task) + ready
+    new_net, new_known = _delete_wide(net, task, known)
+    if new_top and new_top[0] is None:
+        new_top = new_top[1:]
+    return new_top, new_net, new_known
+
+
 def delete_task_top_list(top: list[Atom], net: Net, task: Atom) -> tuple[list[Atom], Net]:
     ready, _found, _go = _find_next(task, net)
     new_top = remove_first(top, task) + ready
@@ -245,11 +410,27 @@ def force_immediate_reduction(r: Net) -> list[Net]:
     return []
 
 
+_SECOND = itemgetter(1)
+
+
 def get_immediate(top: list[Atom]) -> Atom | None:
-    for t in top:
-        if t[1] == IMMEDIATE or t[1] == INOP:
-            return t
-    return None
+    """The first top task that is :immediate or ``!!INOP``, or None.
+
+    Asked at every search node of a top list that may be 60 tasks long: the
+    second elements are gathered and searched by the interpreter's own loops.
+    """
+    if not top:
+        return None
+    seconds = list(map(_SECOND, top))
+    try:
+        i = seconds.index(IMMEDIATE)
+    except ValueError:
+        i = len(seconds)
+    try:
+        j = seconds.index(INOP, 0, i)
+    except ValueError:
+        j = i
+    return top[j] if j < len(seconds) else None
 
 
 def all_tasks(net: Net) -> list[Atom]:
