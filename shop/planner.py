@@ -392,10 +392,13 @@ class Planner:
             adds = [tuple(map(get, a, a)) for a in adds]
         else:
             # the same final values, put in by the operator's templates
-            head_t, dels_t, adds_t = _OP_TEMPLATES.get(op)
+            head_t, dels_t, adds_t, listed = _OP_TEMPLATES.get(op)
             step = head_t(env)  # type: ignore[assignment]
             dels = dels_t(env)
             adds = adds_t(env)
+            if listed and not fast.plain:
+                cost = fast.cost if fast.cost is not None else self._cost(op.cost, env)
+                return self._apply_effects(step, dels, adds, cost, prot, False, True)
         cost = fast.cost if fast.cost is not None else self._cost(op.cost, env)
         return self._apply_effects(step, dels, adds, cost, prot, fast.plain)
 
@@ -406,10 +409,11 @@ class Planner:
         return value if type(value) in NUMBER_TYPES else 1
 
     def _apply_effects(self, step: Atom, dels: Any, adds: Any, cost: Term, prot: Protections,
-                       plain: bool) -> Applied | None:
+                       plain: bool, listed: bool = False) -> Applied | None:
         """Change the state by an operator's substituted effects; None (and no change) if a
-        protection is violated.  PLAIN: the effects are atoms only (see :class:`OpPlan`)."""
-        if plain:
+        protection is violated.  PLAIN: the effects are atoms only (see :class:`OpPlan`);
+        LISTED: atoms and ``:protection`` entries only (see :func:`_listed_effects`)."""
+        if plain or listed:
             # SHOP2's TEMPDEL/TEMPADD of atoms: each atom once, the latest first
             tempdel: list[Any] = list(reversed(dict.fromkeys(dels))) if dels else []
             tempadd: list[Any] = list(reversed(dict.fromkeys(adds))) if adds else []
@@ -636,12 +640,31 @@ def _branch_templates(m: Method) -> list[tuple[list[Subst], list[str]] | None]:
     return [None if b.evaluate else net_templates(b.tasks, force_immediate_reduction) for b in m.branches]
 
 
-def _op_templates(op: Operator) -> tuple[Subst, Subst, Subst]:
-    return template(op.head), template(op.dels), template(op.adds)
+def _listed_effects(effects: Term) -> bool:
+    """Whether EFFECTS is a list of atoms and ``(:protection ...)`` entries, every head fixed.
+
+    Then substituted, they are what :meth:`Planner._effects` expands them to
+    (no FORALL, no FAIL), and its de-duplication (latest first) is the
+    plain effects' ``dict.fromkeys`` one.
+    """
+    if type(effects) is not tuple:
+        return False
+    for e in effects:
+        if type(e) is not tuple or not e:
+            return False
+        head = e[0]
+        if type(head) is not str or head[:1] == "?" or head in ("FORALL", "FAIL"):
+            return False
+    return True
+
+
+def _op_templates(op: Operator) -> tuple[Subst, Subst, Subst, bool]:
+    return (template(op.head), template(op.dels), template(op.adds),
+            _listed_effects(op.dels) and _listed_effects(op.adds))
 
 
 _BRANCH_TEMPLATES: PerObject[Method, list[tuple[list[Subst], list[str]] | None]] = PerObject(_branch_templates)
-_OP_TEMPLATES: PerObject[Operator, tuple[Subst, Subst, Subst]] = PerObject(_op_templates)
+_OP_TEMPLATES: PerObject[Operator, tuple[Subst, Subst, Subst, bool]] = PerObject(_op_templates)
 
 
 def _add_protection(prot: Protections, atom: Atom) -> Protections:

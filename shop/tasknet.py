@@ -193,7 +193,7 @@ def replace_in_root(net: Net, task: Atom, reduction: Net, known: Leads | None) -
     The same element is replaced as by scanning: the first, in order, that
     holds TASK where replacing can reach it.
     """
-    if task is None or not _is_wide(net):
+    if task is None or not net or len(net) <= _WIDE or net[0] != UNORDERED:
         return replace_task_main_list(net, task, reduction)[0], None
     known = _leads(net, known)
     i = _holder(net, known, task, lambda sub: replace_task_main_list(sub, task, reduction, False)[1])
@@ -354,7 +354,7 @@ def _delete_wide(net: Net, task: Atom, known: Leads) -> tuple[Net, Leads | None]
 def delete_in_root(top: list[Atom], net: Net, task: Atom, known: Leads | None) -> tuple[list[Atom], Net, Leads | None]:
     """:func:`delete_task_top_list` with the root's leads KNOWN (or None): the new top tasks,
     network and its leads (see :func:`replace_in_root`)."""
-    if not _is_wide(net):
+    if not net or len(net) <= _WIDE or net[0] != UNORDERED:
         return (*delete_task_top_list(top, net, task), None)
     known = _leads(net, known)
     ready, _found, _go = _find_next_wide(task, net, known)
