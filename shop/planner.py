@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Any, NamedTuple
 
 from .errors import DeadlineReached, PlanningError, ShopUsageError
@@ -189,6 +189,8 @@ class Planner:
         self._simple_protections: dict[Atom, bool] = {}
         #: per protections tuple (by identity, the tuple kept): its atoms if all are stored facts
         self._prot_facts: dict[int, tuple[Protections, frozenset[Atom] | None]] = {}
+        #: reductions may be made as the search asks for them, unless a subclass watches apply_method
+        self._lazy = type(self).apply_method is Planner.apply_method
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -515,8 +517,10 @@ class Planner:
             raise PlanningError(f"No method for task {format_term(name)}")
         body = task_body(task)
         tenv = self.tenv
+        lazy = self._lazy
         for m in methods:
-            for label, reduction, delta in self.apply_method(m, body, tenv):
+            reductions = self._method(m, body, tenv, True) if lazy else self.apply_method(m, body, tenv)
+            for label, reduction, delta in reductions:
                 top = replace_task_top_list(node.top, task, reduction)
                 net, leads = replace_in_root(node.net, task, reduction, node.leads)
                 events = (TaskReduced(task, m.name, label, reduction), node.events) if self.record_tree else None
@@ -528,11 +532,16 @@ class Planner:
 
     def apply_method(self, m: Method, body: Atom, tenv: Env) -> list[Reduction]:
         """The reductions of the task BODY by M's first branch whose precondition holds, in SHOP2's order."""
+        return list(self._method(m, body, tenv, False))
+
+    def _method(self, m: Method, body: Atom, tenv: Env, lazy: bool) -> Iterable[Reduction]:
+        """:meth:`apply_method`; LAZY: reductions filled in from templates may come one at a time
+        (see :meth:`_reduce_ground`)."""
         body, ground = _task_for(body, tenv, m.head, "method")
         if ground and self.fast_paths:
             fast = method_plan(m)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
-                return self._reduce_ground(fast, body, m)
+                return self._reduce_ground(fast, body, m, lazy)
         head: Term
         if ground:
             head = m.head
@@ -570,7 +579,7 @@ class Planner:
             return answers
         return []
 
-    def _reduce_ground(self, fast: MethodPlan, body: Atom, m: Method) -> list[Reduction]:
+    def _reduce_ground(self, fast: MethodPlan, body: Atom, m: Method, lazy: bool) -> Iterable[Reduction]:
         """:meth:`apply_method` for a ground task and a head of distinct variables.
 
         The same branches, satisfiers and reductions in the same order; only
@@ -579,6 +588,12 @@ class Planner:
         branch's networks with their first tasks :immediate are worked out
         once, as templates (see :func:`~shop.template.net_templates`), and
         filled in per satisfier when that makes them ground.
+
+        LAZY: when every satisfier fills the templates in, the reductions are
+        made one at a time as the search asks for them (filling in reads
+        only the satisfier, not the state), so the ones after the reduction
+        that leads to a plan are never built.  The satisfiers themselves are
+        found here, in the state of this node, as before.
         """
         env: Env = dict(zip(fast.params, body[1:]))
         prover = self.prover
@@ -588,12 +603,17 @@ class Planner:
             rows = prover.satisfier_rows(spec, env, False, free) if spec is not None else [()]
             if not rows:
                 continue
-            reductions: list[Net] = []
+            envs: list[Env] = []
             for row in rows:
                 e2 = dict(env)
                 for v, x in zip(free, row):
                     if x is not v:  # a variable left unbound is its own value: not a binding
                         e2[v] = x
+                envs.append(e2)
+            if lazy and templates is not None and all([ground_under(templates[1], e2) for e2 in envs]):
+                return _filled(branch.label, envs, templates[0])
+            reductions: list[Net] = []
+            for e2 in envs:
                 if templates is not None and ground_under(templates[1], e2):
                     reductions.extend([t(e2) for t in templates[0]])
                     continue
@@ -633,6 +653,20 @@ class Planner:
         if acceptable:
             tree = build_tree(self.problem.tasks, node.events, self.tenv) if self.record_tree else []
             self.plans.append(build_plan(node.plan, node.cost, node.depth, tree))
+
+
+def _filled(label: str, envs: list[Env], templates: list[Subst]) -> Iterator[Reduction]:
+    """The reductions TEMPLATES make with each of ENVS, in order, each once (first kept)."""
+    if len(envs) == 1 and len(templates) == 1:
+        yield Reduction(label, templates[0](envs[0]), _NO_DELTA)
+        return
+    seen: set[Net] = set()
+    for e2 in envs:
+        for t in templates:
+            red = t(e2)
+            if red not in seen:
+                seen.add(red)
+                yield Reduction(label, red, _NO_DELTA)
 
 
 def _branch_templates(m: Method) -> list[tuple[list[Subst], list[str]] | None]:
