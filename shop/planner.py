@@ -423,12 +423,34 @@ class Planner:
             tempdel = self._effects(dels)
             tempadd = self._effects(adds)
         state = self.state
-        tag = state.tag()
         prot1 = prot
+        if not plain:
+            for d in tempdel:
+                if d[0] == ":PROTECTION":
+                    prot1 = _delete_protection(prot1, d[1])
+        facts = self._protected_facts(prot1) if prot1 else None
+        if facts is not None:
+            # Every protected atom is a stored fact, and each held before these
+            # effects (it was checked when added and after every operator
+            # since): only one they delete and do not add back fails now.
+            for d in tempdel:
+                if d in facts and d not in tempadd:
+                    if not all(a[0] == ":PROTECTION" or is_ground(a) for a in tempadd):
+                        facts = None  # adding the non-ground atom raises first, as below
+                        break
+                    # Violated.  The deletions are still made and undone: undoing
+                    # one puts the fact first in its predicate's order, as SHOP2's
+                    # state does, and later satisfiers come in that order.  The
+                    # additions would be undone without a trace: they are skipped.
+                    tag = state.tag()
+                    for d1 in tempdel:
+                        if d1[0] != ":PROTECTION":
+                            state.delete(d1)
+                    state.retract(tag)
+                    return None
+        tag = state.tag()
         for d in tempdel:
-            if d[0] == ":PROTECTION":
-                prot1 = _delete_protection(prot1, d[1])
-            else:
+            if d[0] != ":PROTECTION":
                 state.delete(d)
         for a in tempadd:
             if a[0] != ":PROTECTION":
@@ -436,24 +458,15 @@ class Planner:
                     state.retract(tag)
                     raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
                 state.add(a)
-        if prot1:
-            facts = self._protected_facts(prot1)
-            if facts is not None:
-                # every protected atom is a stored fact, and each held before
-                # these effects: only one they deleted can fail now
-                for d in tempdel:
-                    if d in facts and d not in state:
-                        state.retract(tag)
-                        return None
-            else:
-                simple = self._simple_protections
-                for p, _count in prot1:
-                    stored = simple.get(p)
-                    if stored is None:
-                        stored = simple[p] = self.prover.is_stored_fact(p)
-                    if not (p in state if stored else self.prover.satisfiable(p)):
-                        state.retract(tag)
-                        return None
+        if prot1 and facts is None:
+            simple = self._simple_protections
+            for p, _count in prot1:
+                stored = simple.get(p)
+                if stored is None:
+                    stored = simple[p] = self.prover.is_stored_fact(p)
+                if not (p in state if stored else self.prover.satisfiable(p)):
+                    state.retract(tag)
+                    return None
         if not plain:
             for a in tempadd:
                 if a[0] == ":PROTECTION":
