@@ -96,6 +96,12 @@ CASES = [
                  "goal and an all-satisfiers goal asked again after operators changed those facts"),
     LispCase("P", "memo-lisp.lisp", "memo-lisp.lisp", ("(!REPORT 3)",),
              why="an axiom whose proof runs Lisp is proved every time, even in the same state"),
+    LispCase("P1", "protect-order.lisp", "protect-order.lisp",
+             ("(!PROTECT (AT A L1))", "(!PROTECT (AT B L2))", "(!REPORT A)"),
+             why="a move undone for violating a protection puts the fact it deleted first in the state's order"),
+    LispCase("P3", "protect-order.lisp", "protect-order.lisp",
+             ("(!PROTECT (AT A L1))", "(!PROTECT (AT B L2))", "(!REPORT B)"),
+             why="without the undone move, the first fact of AT is B's"),
 ]
 
 

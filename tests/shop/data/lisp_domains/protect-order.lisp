@@ -1,0 +1,21 @@
+; A move that violates a protection is undone; undoing its deletion puts the
+; fact first in its predicate's order, so the :first satisfier after it differs.
+(defdomain protect-order (
+  (:operator (!protect ?g) () () ((:protection ?g)) 0)
+  (:operator (!move ?x ?from ?to) ((at ?x ?from)) ((at ?x ?from)) ((at ?x ?to)))
+  (:operator (!report ?y) () () ())
+  (:method (top ?who)
+    ()
+    (:ordered (!protect (at a l1)) (!protect (at b l2)) (try ?who) (report)))
+  (:method (try ?x)
+    ((at ?x ?l))
+    ((!move ?x ?l l9)))
+  (:method (try ?x)
+    ()
+    ())
+  (:method (report)
+    (:first (at ?y ?m))
+    ((!report ?y)))))
+(defproblem p1 protect-order ((at a l1) (at b l2)) ((top a)))
+(defproblem p2 protect-order ((at a l1) (at b l2)) ((top b)))
+(defproblem p3 protect-order ((at a l1) (at b l2)) ((top c)))
