@@ -129,7 +129,13 @@ def main(argv: list[str] | None = None) -> int:
     for suite in suites:
         print(_summary(suite, [r for r in rows if r[0].suite == suite]))
     print(_summary("all", rows))
-    print(f"goals: every problem <= {GOAL_EACH}x SHOP3, total <= {GOAL_TOTAL}x")
+    ratios = [r[3] / r[4] for r in rows if r[4] > 0]
+    worst = max(ratios) if ratios else float("nan")
+    total = sum(r[3] for r in rows) / sum(r[4] for r in rows)
+    each = "met" if worst <= GOAL_EACH else "not met"
+    overall = "met" if total <= GOAL_TOTAL else "not met"
+    print(f"goals: every problem <= {GOAL_EACH}x SHOP3 (worst {worst:.2f}: {each}), "
+          f"total <= {GOAL_TOTAL}x (total {total:.2f}: {overall})")
     return 0
 
 
