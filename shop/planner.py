@@ -20,28 +20,30 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Any, NamedTuple
 
 from .errors import DeadlineReached, PlanningError, ShopUsageError
 from .evaluation import Evaluation, TraceSink
-from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, initial_state, method_plan, op_plan
+from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, PerObject, initial_state, method_plan, op_plan
 from .lisp import PlannerView
 from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, TaskReduced, build_plan, build_tree
 from .prover import Prover
 from .tasknet import (
+    Leads,
     Net,
-    delete_task_top_list,
+    delete_in_root,
     force_immediate_reduction,
     get_immediate,
     get_top_tasks,
-    replace_task_main_list,
+    replace_in_root,
     replace_task_top_list,
     task_body,
     task_name,
 )
+from .template import Subst, ground_under, net_templates, template
 from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
 from .unify import Env, match, unify, walk
 
@@ -129,11 +131,12 @@ def _task_delta(body: Atom, env: Env) -> Delta:
 class _Node:
     """A search node: what is left to do, and the path that led here."""
 
-    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events")
+    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads")
 
     def __init__(self, net: Net, top: list[Atom], plan: Link, cost: Term, depth: int,
-                 prot: Protections, events: Link) -> None:
+                 prot: Protections, events: Link, leads: Leads | None = None) -> None:
         self.net = net
+        self.leads = leads  # the leads of a wide :unordered network NET (None: not worked out)
         self.top = top
         self.plan = plan  # (step, cost) pairs, newest first
         self.cost = cost
@@ -184,6 +187,10 @@ class Planner:
         self.tenv: Env = {}
         #: per protected atom: whether it holds exactly when the state has it (see Prover.is_stored_fact)
         self._simple_protections: dict[Atom, bool] = {}
+        #: per protections tuple (by identity, the tuple kept): its atoms if all are stored facts
+        self._prot_facts: dict[int, tuple[Protections, frozenset[Atom] | None]] = {}
+        #: reductions may be made as the search asks for them, unless a subclass watches apply_method
+        self._lazy = type(self).apply_method is Planner.apply_method
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -304,7 +311,7 @@ class Planner:
         if applied is None:
             return
         step, tag, prot, cost, delta = applied
-        top, net = delete_task_top_list(node.top, node.net, task)
+        top, net, leads = delete_in_root(node.top, node.net, task, node.leads)
         new_cost = _add_cost(node.cost, cost)
         if self.optimize is not False and not self._acceptable(new_cost):
             self.state.retract(tag)
@@ -313,7 +320,7 @@ class Planner:
         tenv = self.tenv
         for var, val in delta:
             tenv[var] = val
-        yield _Node(net, top, ((step, cost), node.plan), new_cost, node.depth + 1, prot, events)
+        yield _Node(net, top, ((step, cost), node.plan), new_cost, node.depth + 1, prot, events, leads)
         for var, _val in delta:
             del tenv[var]
         self.state.retract(tag)
@@ -386,9 +393,14 @@ class Planner:
             dels = [tuple(map(get, d, d)) for d in dels]
             adds = [tuple(map(get, a, a)) for a in adds]
         else:
-            step = walk(head, env)
-            dels = walk(dels, env)
-            adds = walk(adds, env)
+            # the same final values, put in by the operator's templates
+            head_t, dels_t, adds_t, listed = _OP_TEMPLATES.get(op)
+            step = head_t(env)  # type: ignore[assignment]
+            dels = dels_t(env)
+            adds = adds_t(env)
+            if listed and not fast.plain:
+                cost = fast.cost if fast.cost is not None else self._cost(op.cost, env)
+                return self._apply_effects(step, dels, adds, cost, prot, False, True)
         cost = fast.cost if fast.cost is not None else self._cost(op.cost, env)
         return self._apply_effects(step, dels, adds, cost, prot, fast.plain)
 
@@ -399,10 +411,11 @@ class Planner:
         return value if type(value) in NUMBER_TYPES else 1
 
     def _apply_effects(self, step: Atom, dels: Any, adds: Any, cost: Term, prot: Protections,
-                       plain: bool) -> Applied | None:
+                       plain: bool, listed: bool = False) -> Applied | None:
         """Change the state by an operator's substituted effects; None (and no change) if a
-        protection is violated.  PLAIN: the effects are atoms only (see :class:`OpPlan`)."""
-        if plain:
+        protection is violated.  PLAIN: the effects are atoms only (see :class:`OpPlan`);
+        LISTED: atoms and ``:protection`` entries only (see :func:`_listed_effects`)."""
+        if plain or listed:
             # SHOP2's TEMPDEL/TEMPADD of atoms: each atom once, the latest first
             tempdel: list[Any] = list(reversed(dict.fromkeys(dels))) if dels else []
             tempadd: list[Any] = list(reversed(dict.fromkeys(adds))) if adds else []
@@ -410,12 +423,34 @@ class Planner:
             tempdel = self._effects(dels)
             tempadd = self._effects(adds)
         state = self.state
-        tag = state.tag()
         prot1 = prot
+        if not plain:
+            for d in tempdel:
+                if d[0] == ":PROTECTION":
+                    prot1 = _delete_protection(prot1, d[1])
+        facts = self._protected_facts(prot1) if prot1 else None
+        if facts is not None:
+            # Every protected atom is a stored fact, and each held before these
+            # effects (it was checked when added and after every operator
+            # since): only one they delete and do not add back fails now.
+            for d in tempdel:
+                if d in facts and d not in tempadd:
+                    if not all(a[0] == ":PROTECTION" or is_ground(a) for a in tempadd):
+                        facts = None  # adding the non-ground atom raises first, as below
+                        break
+                    # Violated.  The deletions are still made and undone: undoing
+                    # one puts the fact first in its predicate's order, as SHOP2's
+                    # state does, and later satisfiers come in that order.  The
+                    # additions would be undone without a trace: they are skipped.
+                    tag = state.tag()
+                    for d1 in tempdel:
+                        if d1[0] != ":PROTECTION":
+                            state.delete(d1)
+                    state.retract(tag)
+                    return None
+        tag = state.tag()
         for d in tempdel:
-            if d[0] == ":PROTECTION":
-                prot1 = _delete_protection(prot1, d[1])
-            else:
+            if d[0] != ":PROTECTION":
                 state.delete(d)
         for a in tempadd:
             if a[0] != ":PROTECTION":
@@ -423,7 +458,7 @@ class Planner:
                     state.retract(tag)
                     raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
                 state.add(a)
-        if prot1:
+        if prot1 and facts is None:
             simple = self._simple_protections
             for p, _count in prot1:
                 stored = simple.get(p)
@@ -439,6 +474,33 @@ class Planner:
                         raise PlanningError(f"Adding a protection {format_term(a)} that is violated in state.")
                     prot1 = _add_protection(prot1, a[1])
         return Applied(step, tag, prot1, cost, _NO_DELTA)
+
+    def _protected_facts(self, prot: Protections) -> frozenset[Atom] | None:
+        """PROT's atoms if each is a stored fact (see :meth:`Prover.is_stored_fact`), else None.
+
+        Every protection holds in the state it is checked against before an
+        operator (it was checked when added and after every operator since),
+        and a stored fact is falsified only by deleting it; so for such
+        protections checking the atoms an operator deletes is checking all.
+        Worked out once per protections tuple (they are shared by the nodes
+        below the operator that made them).
+        """
+        kept = self._prot_facts.get(id(prot))
+        if kept is not None and kept[0] is prot:
+            return kept[1]
+        simple = self._simple_protections
+        facts: frozenset[Atom] | None = frozenset(p for p, _count in prot)
+        for p, _count in prot:
+            stored = simple.get(p)
+            if stored is None:
+                stored = simple[p] = self.prover.is_stored_fact(p)
+            if not stored:
+                facts = None
+                break
+        if len(self._prot_facts) >= 4096:
+            self._prot_facts.clear()
+        self._prot_facts[id(prot)] = (prot, facts)
+        return facts
 
     def _effects(self, effects: Term) -> list[Any]:
         """SHOP2's TEMPDEL/TEMPADD: effects de-duplicated, latest first, FORALLs expanded."""
@@ -468,24 +530,31 @@ class Planner:
             raise PlanningError(f"No method for task {format_term(name)}")
         body = task_body(task)
         tenv = self.tenv
+        lazy = self._lazy
         for m in methods:
-            for label, reduction, delta in self.apply_method(m, body, tenv):
+            reductions = self._method(m, body, tenv, True) if lazy else self.apply_method(m, body, tenv)
+            for label, reduction, delta in reductions:
                 top = replace_task_top_list(node.top, task, reduction)
-                net, _ = replace_task_main_list(node.net, task, reduction)
+                net, leads = replace_in_root(node.net, task, reduction, node.leads)
                 events = (TaskReduced(task, m.name, label, reduction), node.events) if self.record_tree else None
                 for var, val in delta:
                     tenv[var] = val
-                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events)
+                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads)
                 for var, _val in delta:
                     del tenv[var]
 
     def apply_method(self, m: Method, body: Atom, tenv: Env) -> list[Reduction]:
         """The reductions of the task BODY by M's first branch whose precondition holds, in SHOP2's order."""
+        return list(self._method(m, body, tenv, False))
+
+    def _method(self, m: Method, body: Atom, tenv: Env, lazy: bool) -> Iterable[Reduction]:
+        """:meth:`apply_method`; LAZY: reductions filled in from templates may come one at a time
+        (see :meth:`_reduce_ground`)."""
         body, ground = _task_for(body, tenv, m.head, "method")
         if ground and self.fast_paths:
             fast = method_plan(m)
             if fast is not None and body[0] == fast.name and type(body[0]) is str:
-                return self._reduce_ground(fast, body)
+                return self._reduce_ground(fast, body, m, lazy)
         head: Term
         if ground:
             head = m.head
@@ -523,27 +592,44 @@ class Planner:
             return answers
         return []
 
-    def _reduce_ground(self, fast: MethodPlan, body: Atom) -> list[Reduction]:
+    def _reduce_ground(self, fast: MethodPlan, body: Atom, m: Method, lazy: bool) -> Iterable[Reduction]:
         """:meth:`apply_method` for a ground task and a head of distinct variables.
 
         The same branches, satisfiers and reductions in the same order; only
         the head unification (a ``zip``) and the satisfier set-up are cheaper.
-        A ground task binds no task variable, so every delta is empty.
+        A ground task binds no task variable, so every delta is empty.  A
+        branch's networks with their first tasks :immediate are worked out
+        once, as templates (see :func:`~shop.template.net_templates`), and
+        filled in per satisfier when that makes them ground.
+
+        LAZY: when every satisfier fills the templates in, the reductions are
+        made one at a time as the search asks for them (filling in reads
+        only the satisfier, not the state), so the ones after the reduction
+        that leads to a plan are never built.  The satisfiers themselves are
+        found here, in the state of this node, as before.
         """
         env: Env = dict(zip(fast.params, body[1:]))
         prover = self.prover
-        for branch in fast.branches:
+        for branch, templates in zip(fast.branches, _BRANCH_TEMPLATES.get(m)):
             spec = branch.spec
             free = branch.free
             rows = prover.rows_bound(spec, fast.params, env, free) if spec is not None else [()]
             if not rows:
                 continue
-            reductions: list[Net] = []
+            envs: list[Env] = []
             for row in rows:
                 e2 = dict(env)
                 for v, x in zip(free, row):
                     if x is not v:  # a variable left unbound is its own value: not a binding
                         e2[v] = x
+                envs.append(e2)
+            if lazy and templates is not None and all([ground_under(templates[1], e2) for e2 in envs]):
+                return _filled(branch.label, envs, templates[0])
+            reductions: list[Net] = []
+            for e2 in envs:
+                if templates is not None and ground_under(templates[1], e2):
+                    reductions.extend([t(e2) for t in templates[0]])
+                    continue
                 tail = _eval_calls(branch.tasks, e2, prover) if branch.evaluate else walk(branch.tasks, e2)
                 if not is_ground(tail):
                     tail = self._rename_free(tail)
@@ -580,6 +666,52 @@ class Planner:
         if acceptable:
             tree = build_tree(self.problem.tasks, node.events, self.tenv) if self.record_tree else []
             self.plans.append(build_plan(node.plan, node.cost, node.depth, tree))
+
+
+def _filled(label: str, envs: list[Env], templates: list[Subst]) -> Iterator[Reduction]:
+    """The reductions TEMPLATES make with each of ENVS, in order, each once (first kept)."""
+    if len(envs) == 1 and len(templates) == 1:
+        yield Reduction(label, templates[0](envs[0]), _NO_DELTA)
+        return
+    seen: set[Net] = set()
+    for e2 in envs:
+        for t in templates:
+            red = t(e2)
+            if red not in seen:
+                seen.add(red)
+                yield Reduction(label, red, _NO_DELTA)
+
+
+def _branch_templates(m: Method) -> list[tuple[list[Subst], list[str]] | None]:
+    """Per branch of M (without CALL forms): the templates of its reductions, or None."""
+    return [None if b.evaluate else net_templates(b.tasks, force_immediate_reduction) for b in m.branches]
+
+
+def _listed_effects(effects: Term) -> bool:
+    """Whether EFFECTS is a list of atoms and ``(:protection ...)`` entries, every head fixed.
+
+    Then substituted, they are what :meth:`Planner._effects` expands them to
+    (no FORALL, no FAIL), and its de-duplication (latest first) is the
+    plain effects' ``dict.fromkeys`` one.
+    """
+    if type(effects) is not tuple:
+        return False
+    for e in effects:
+        if type(e) is not tuple or not e:
+            return False
+        head = e[0]
+        if type(head) is not str or head[:1] == "?" or head in ("FORALL", "FAIL"):
+            return False
+    return True
+
+
+def _op_templates(op: Operator) -> tuple[Subst, Subst, Subst, bool]:
+    return (template(op.head), template(op.dels), template(op.adds),
+            _listed_effects(op.dels) and _listed_effects(op.adds))
+
+
+_BRANCH_TEMPLATES: PerObject[Method, list[tuple[list[Subst], list[str]] | None]] = PerObject(_branch_templates)
+_OP_TEMPLATES: PerObject[Operator, tuple[Subst, Subst, Subst, bool]] = PerObject(_op_templates)
 
 
 def _add_protection(prot: Protections, atom: Atom) -> Protections:
