@@ -44,6 +44,8 @@ from .web import DEFAULT_ADDRESS, DashboardServer, parse_dashboard_address
 __all__ = ["RobotSource", "main"]
 
 _OPERATOR = "operator"
+#: The states a job ends in (a job's life: sent, queued at the robot, in progress, then one of these).
+_ENDED = ("done", "failed", "cancelled", "lost")
 _ANSWER_TIMEOUT_S = 30.0
 _TASK_TIMEOUT_S = 3600.0
 
@@ -86,7 +88,41 @@ class RobotSource(Pages):
             self.hello.set()
         elif frame.get("type") == "state":
             self.latest = frame
+            self._track(frame)
             self.publish(self.snapshot())
+
+    def _track(self, frame: dict[str, Any]) -> None:
+        """Each job's life from the robot's own frames: queued at the robot (its place), in progress (running)."""
+        robot = (frame.get("robots") or {}).get(self.robot) or {}
+        running = robot.get("task")
+        queue = [str(q) for q in robot.get("queue") or []]
+        for ident, task in self.tasks.items():
+            if task["state"] in _ENDED:
+                continue
+            if running == ident:
+                self._move(ident, "in progress")
+                task.pop("place", None)
+            elif ident in queue:
+                self._move(ident, "queued")
+                task["place"] = queue.index(ident) + 1
+
+    def _now(self) -> float:
+        return float(self.latest.get("time_s") or 0.0)
+
+    def _move(self, ident: str, state: str) -> None:
+        """``ident``'s job is now in ``state``: its life gets the step, with the robot's simulated time."""
+        task, now = self.tasks[ident], self._now()
+        if task["state"] == state:
+            return
+        task["state"] = state
+        task["states"].append({"state": state, "at_s": now})
+        if state == "in progress" and task["started_s"] is None:
+            task["started_s"] = now
+        if state in _ENDED:
+            task["ended_s"] = now
+            task.pop("place", None)
+            if task["started_s"] is None and state in ("done", "failed"):
+                task["started_s"] = task["states"][-2]["at_s"]     # begun and ended between two frames
 
     # --- what the page reads -------------------------------------------------------------
     def snapshot(self) -> Snapshot:
@@ -162,8 +198,10 @@ class RobotSource(Pages):
         message = Message(Performative.REQUEST, action="TASK", id=ident, sender=self.sender,
                           params={"tasks": from_plain([tuple(p.lower() for p in t) for t in tasks])})
         client = await self._connection()
+        now = self._now()
         self.tasks[ident] = {"robot": self.robot, "state": "sent", "what": " ".join(
-            f"({' '.join(t).lower()})" for t in tasks)}
+            f"({' '.join(t).lower()})" for t in tasks), "created_s": now, "started_s": None, "ended_s": None,
+            "states": [{"state": "sent", "at_s": now}]}
         task = asyncio.get_running_loop().create_task(self._follow(client, ident, message))
         self._running.add(task)
         task.add_done_callback(self._running.discard)
@@ -173,7 +211,8 @@ class RobotSource(Pages):
         try:
             replies = await client.exchange(message, timeout=_TASK_TIMEOUT_S)
         except (ClamrError, OSError) as exc:
-            self.tasks[ident]["state"] = "lost"
+            self._move(ident, "lost")
+            self._alert("failed", f"{ident}: no answer from {self.robot} ({exc})", task=ident, reason=str(exc))
             self._events.append(f"{ident}: no answer ({exc})")
             return
         final = replies[-1]
@@ -182,7 +221,7 @@ class RobotSource(Pages):
             state = "failed"
         else:
             state = str(to_plain(status)).lower() if status is not None else "done"
-        self.tasks[ident]["state"] = state
+        self._move(ident, state)
         reason = final.param("reason")
         if state == "failed":
             why = str(to_plain(reason)) if reason is not None else "no reason given"

@@ -5,11 +5,18 @@ scenario or an operator; each goes to its robot as one ``REQUEST :action
 TASK`` (``REQUEST-WHEN`` for a joint task whose box is not yet where the
 plan has it) and is answered once, done, failed or cancelled.  What the
 robot does next is the coordinator's to say (``on_answered``).
+
+An operator's job for a robot that is busy is queued for it here, in the
+order given (``queued for robot2, place 2``: one job is ahead of it), and
+sent when the robot is free (:meth:`Assignments.next_queued`), before the
+contract net may award that robot anything; withdrawn before it began, it
+is taken off the queue and never reaches the robot.
 """
 
 from __future__ import annotations
 
 from collections.abc import Awaitable, Callable, Sequence
+from dataclasses import dataclass
 
 from clamr import Message, request, request_when, to_plain
 
@@ -20,10 +27,18 @@ from .dispatch import Task
 from .joint import JointTask, arrival_signal
 from .state import FleetState, RobotRecord
 
-__all__ = ["Assignments", "TASK_TIMEOUT_S"]
+__all__ = ["Assignments", "Dispatched", "TASK_TIMEOUT_S"]
 
 #: Longest a task may take, in wall seconds, before the coordinator stops waiting for its answer.
 TASK_TIMEOUT_S = 3600.0
+
+
+@dataclass(frozen=True)
+class Dispatched:
+    """An operator's job as accepted: ``place`` 0 when it was sent at once, else its place in its robot's queue."""
+
+    task: Task
+    place: int
 
 
 class Assignments:
@@ -104,20 +119,62 @@ class Assignments:
         record.current = task.id
         state.spawn(self._run_job(record, task, tasks))
 
-    def dispatch(self, robot: str, tasks: Sequence[Atom]) -> Task:
-        """An operator's tasks for ``robot`` as one job (see :meth:`robot.fleet.coordinator.Coordinator.dispatch`)."""
+    def dispatch(self, robot: str, tasks: Sequence[Atom]) -> Dispatched:
+        """An operator's tasks for ``robot`` as one job, sent now or queued behind what the robot does.
+
+        See :meth:`robot.fleet.coordinator.Coordinator.dispatch`.
+        """
         state = self.state
         record = state.connected(robot, open_link=False)
         if not tasks:
             raise FleetError("expected at least one task, found none")
-        if record.current is not None or record.id not in state.dispatcher.idle:
-            raise FleetError(f"expected {record.id} idle, found it busy with {record.current or 'a task'}")
         task = state.dispatcher.add("-", "-", "-", state.clock_s, given=tasks)
-        state.dispatcher.assign(task.id, record.id)
-        state.say(f"{task.id}: {' '.join(format_atom(t).lower() for t in tasks)} for {record.id} (operator)")
+        what = " ".join(format_atom(t).lower() for t in tasks)
+        if record.current is not None or record.id not in state.dispatcher.idle or record.queued:
+            state.dispatcher.queue(task.id, record.id)
+            record.queued.append(task.id)
+            place = len(record.queued)
+            state.say(f"{task.id}: {what} queued for {record.id} (operator), place {place}: "
+                      f"it is busy with {record.current or 'a task'}")
+            return Dispatched(task, place)
+        state.say(f"{task.id}: {what} for {record.id} (operator)")
+        self._send_job(record, task)
+        return Dispatched(task, 0)
+
+    def _send_job(self, record: RobotRecord, task: Task) -> None:
+        self.state.dispatcher.assign(task.id, record.id)
         record.current = task.id
-        state.spawn(self._run_job(record, task, tasks))
+        self.state.spawn(self._run_job(record, task, task.given))
+
+    def next_queued(self, record: RobotRecord) -> bool:
+        """``record``'s robot is free: send it the first job queued for it; whether there was one."""
+        if record.current is not None or not record.queued or record.lost_at_s is not None or self.state.retiring:
+            return False                         # (at the run's end, robots are stopped, not given more)
+        task = self.state.dispatcher.tasks[record.queued.popleft()]
+        self.state.say(f"{task.id} sent to {record.id}, its turn come (queued by the operator)")
+        self._send_job(record, task)
+        return True
+
+    def withdraw(self, robot: str, task_id: str) -> Task:
+        """Take a job queued for ``robot`` off its queue before it began: cancelled, never sent."""
+        state = self.state
+        record = state.connected(robot, open_link=False)
+        task = state.dispatcher.tasks.get(task_id.lower())
+        if task is None or task.state != "queued":
+            found = f"it {task.state}" if task is not None else "no such task"
+            raise FleetError(f"expected a task queued for {record.id}, found {found} ({task_id})")
+        if task.id not in record.queued:
+            raise FleetError(f"expected a task queued for {record.id}, found {task.id} queued for {task.robot}")
+        record.queued.remove(task.id)
+        state.dispatcher.withdraw(task.id)
+        state.say(f"{task.id} taken off {record.id}'s queue by the operator, before it began")
         return task
+
+    def drop_queue(self, record: RobotRecord) -> list[str]:
+        """A lost robot's queued jobs: they were for it alone, so they fail with it (the dispatcher says so)."""
+        dropped = list(record.queued)
+        record.queued.clear()
+        return dropped
 
     async def _run_job(self, record: RobotRecord, task: Task, tasks: Sequence[Atom]) -> None:
         state = self.state

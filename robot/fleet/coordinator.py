@@ -40,7 +40,7 @@ from ..cpl.fleet_layout import FleetLayout
 from ..errors import CommsError, FleetError
 from ..lpl.terms import Atom
 from ..stopping import cancel_and_wait
-from .assignments import Assignments
+from .assignments import Assignments, Dispatched
 from .contract_net import ContractNet
 from .dispatch import Dispatcher, Task
 from .joint import arrival_signal
@@ -176,14 +176,27 @@ class Coordinator:
         assert record.peer is not None
         return await record.peer.exchange(message, timeout_s)
 
-    async def dispatch(self, robot: str, tasks: Sequence[Atom]) -> Task:
-        """An operator's tasks for ``robot``, as one job (one plan, one route): the task, once sent.
+    async def dispatch(self, robot: str, tasks: Sequence[Atom]) -> Dispatched:
+        """An operator's tasks for ``robot``, as one job (one plan, one route): the task, sent or queued.
 
-        Refused (:class:`FleetError`) when the robot is not connected or is
-        busy: an operator's task waits for nobody.  It is answered like any
-        other; a failure does not send it to the contract net.
+        Refused (:class:`FleetError`) when the robot is not connected.  A
+        robot that is busy gets it when it is free: it waits in that robot's
+        queue, in the order given (``Dispatched.place``, 1 for the next),
+        ahead of anything the contract net could award the robot.  It is
+        answered like any other; a failure does not send it to the contract net.
         """
         return self.assignments.dispatch(robot, tasks)
+
+    async def withdraw(self, robot: str, task_id: str) -> Task:
+        """Take an operator's job off ``robot``'s queue before it began (FleetError if it is not queued there)."""
+        task = self.assignments.withdraw(robot, task_id)
+        await self._notify()
+        return task
+
+    def queued_for(self, task_id: str) -> str | None:
+        """The robot a job is queued for, not yet begun; None when it is not queued."""
+        task = self.state.dispatcher.tasks.get(task_id.lower())
+        return task.robot if task is not None and task.state == "queued" else None
 
     # --- what the runner tells it ------------------------------------------------------
     async def prepare(self) -> None:
@@ -249,12 +262,17 @@ class Coordinator:
             await self.assignments.next_scenario_task(record)
         elif record.joint:
             self.joint.next(record)
+        self.assignments.next_queued(record)      # the operator's next job for it, before the contract net's
         await self.contract_net.run()
         await self._notify()
 
     async def _lapsed(self, record: RobotRecord) -> None:
         """A robot's lease lapsed: its routes are free, its tasks go back, its joint tasks to the net."""
         await self.routes.drop(record)
+        for task_id in self.assignments.drop_queue(record):
+            self.state.alert("failed", record.id, f"{task_id} (queued for {record.id}) not run: {record.id} is lost",
+                             task=task_id, reason=f"{record.id} is lost")
+            self.state.say(f"{task_id}, queued for {record.id}, fails with it: it was for {record.id} alone")
         back = self.state.dispatcher.lost(record.id)
         self.joint.release(record)
         self.assignments.forget_signals(record)

@@ -163,8 +163,10 @@ class FleetSource(Pages):
             if state in _ENDED and seen["ended_s"] is None:
                 seen["ended_s"] = now
                 if seen["started_s"] is None:     # begun and ended between two frames: from its award
-                    seen["started_s"] = next((c["at_s"] for c in changes if c["state"] == "awarded"),
-                                             seen["created_s"])
+                    began = next((c["at_s"] for c in changes if c["state"] in ("awarded", "in progress")), None)
+                    if began is None and not any(c["state"] == "queued" for c in changes):
+                        began = seen["created_s"]
+                    seen["started_s"] = began     # None: it never began (a queued job cancelled where it waited)
                 if state in ("done", "delivered"):
                     self.deliveries.append(now)
             task.update(seen)
@@ -202,11 +204,14 @@ class FleetSource(Pages):
         try:
             tasks = [parse_atom(line) for line in text.splitlines() if line.strip()]
             self._check(robot, tasks)
-            task = await self.coordinator.dispatch(robot, tasks)
+            sent = await self.coordinator.dispatch(robot, tasks)
         except (BadTaskError, FleetError, DashboardError) as exc:
             self.coordinator.state.alert("refused", robot, f"dispatch to {robot} refused: {exc}")
             raise DashboardError(str(exc)) from exc
-        return {"task": task.id, "robot": robot}
+        if sent.place:
+            return {"task": sent.task.id, "robot": robot, "queued": sent.place,
+                    "words": f"{sent.task.id} queued for {robot}, place {sent.place}: it runs when {robot} is free"}
+        return {"task": sent.task.id, "robot": robot, "words": f"{sent.task.id} sent to {robot}"}
 
     def _check(self, robot: str, tasks: list[Atom]) -> None:
         """Refuse on the page what the robot would refuse: a task the domain lacks, another robot's task."""
@@ -250,10 +255,21 @@ class FleetSource(Pages):
             if ident.lower() not in tasks and ident[:1].lower() == "t" and ident[1:].isdigit():
                 known = ", ".join(tasks) or "none yet"
                 raise DashboardError(f"expected a task of the fleet ({known}), found {ident}")
+            if self.coordinator.queued_for(ident) is not None:     # not begun: the coordinator still has it
+                return await self._withdraw(robot, ident)
             params["id"] = Symbol(ident)
         out = await self._ask(robot, request("CANCEL", params or None, id=self._id(), sender=_OPERATOR))
         out["words"] = _cancel_in_words(robot, ident or "the running job", out.pop("final"))
         return out
+
+    async def _withdraw(self, robot: str, ident: str) -> dict[str, Any]:
+        """A queued job is cancelled where it waits, at the coordinator: its robot never hears of it."""
+        try:
+            task = await self.coordinator.withdraw(robot, ident)
+        except FleetError as exc:
+            raise DashboardError(str(exc)) from exc
+        return {"robot": robot, "task": task.id, "replies": [],
+                "words": f"{task.id} taken off {robot}'s queue: cancelled before it began"}
 
     async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1"}``: ``QUERY :action BELIEFS``, its facts as text."""
@@ -310,7 +326,7 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
             "step": status.get("step", 0), "steps": status.get("steps", 0),
             "doing": f"({' '.join(doing)})" if doing else None, "pob": status.get("pob"),
             "heading_to": _heading_to(doing),
-            "queue": status.get("queue") or [], "waiting": status.get("waiting"),
+            "queue": [*record.get("queued", []), *(status.get("queue") or [])], "waiting": status.get("waiting"),
             "done": record.get("tasks_done", 0), "failed": status.get("failed", 0),
             "cancelled": status.get("cancelled", 0), "lost": record.get("lost_at_s") is not None,
         }
@@ -326,7 +342,7 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
     running = {rid: (r.get("status") or {}).get("task") for rid, r in co.get("robots", {}).items()
                if r.get("lost_at_s") is None}
     tasks = [{"id": tid, "robot": t.get("robot"), "state": _task_state(tid, t, hub.get("boxes", {}), running),
-              "what": _what(t)}
+              "what": _what(t), **({"place": t["place"]} if "place" in t else {})}
              for tid, t in co.get("tasks", {}).items()]
     reservations = co.get("reservations", {})
     waits = {rid: {**wait, **co.get("wanted", {}).get(rid, {})}

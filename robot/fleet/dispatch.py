@@ -18,7 +18,10 @@ is in simulated seconds), so every rule can be walked in a test.
 * A task given to a robot directly (a scenario's, an operator's) is never
   announced; when it fails it is ``failed``, not pending again.
 * A robot does one task at a time: it is idle again when it reports the
-  task done, failed or cancelled.  A task a peer cancelled (``REQUEST
+  task done, failed or cancelled.  An operator's task for a robot that is
+  busy is *queued* for it (:meth:`Dispatcher.queue`): never announced, it
+  waits its turn at the coordinator, and is cancelled there if withdrawn
+  before it began.  A task a peer cancelled (``REQUEST
   :action CANCEL`` at its robot) is not announced again.
 """
 
@@ -49,7 +52,9 @@ class Task:
     box: str
     source: str
     target: str
-    state: str = "pending"          # held (box not there yet), pending, announced, awarded, done, abandoned, cancelled
+    #: held (box not there yet), pending, announced, awarded, queued (an operator's, waiting for its busy robot),
+    #: done, failed, abandoned, cancelled
+    state: str = "pending"
     robot: str | None = None
     announcements: int = 0          # how many rounds announced it
     taken_back: int = 0             # how often a robot failed it or disappeared with it (then re-announced)
@@ -172,6 +177,21 @@ class Dispatcher:
         self.idle.discard(robot)
         return task
 
+    def queue(self, task_id: str, robot: str) -> Task:
+        """Keep a given task for ``robot``, busy now, until it is free: no round, no award, the robot stays busy."""
+        task = self.tasks[task_id]
+        if not task.given:
+            raise FleetError(f"expected a task given to a robot directly to queue, found {task_id}, the contract net's")
+        task.state, task.robot = "queued", robot
+        return task
+
+    def withdraw(self, task_id: str) -> None:
+        """A queued task withdrawn before it began: cancelled, and its robot (busy with another) left as it is."""
+        task = self.tasks[task_id]
+        if task.state != "queued":
+            raise FleetError(f"expected {task_id} queued, found it {task.state}")
+        task.state = "cancelled"
+
     def done(self, task_id: str) -> None:
         task = self.tasks[task_id]
         task.state = "done"
@@ -210,15 +230,25 @@ class Dispatcher:
         task.state = "cancelled"
 
     def lost(self, robot: str) -> list[Task]:
-        """``robot`` has gone: its unfinished tasks are pending again (to be re-announced)."""
+        """``robot`` has gone: its unfinished tasks of the contract net are pending again (to be re-announced).
+
+        A task given to it directly (running or queued) is ``failed``: it was for that robot, and never
+        goes to the net (the coordinator tells the operator).
+        """
         self.robots.discard(robot)
         self.idle.discard(robot)
         if self.round is not None and robot in self.round.invited:
             self.round.invited = self.round.invited - {robot}
-        back = [t for t in self.tasks.values() if t.robot == robot and t.state not in ("done", "cancelled", "failed")]
-        for task in back:
+        unfinished = [t for t in self.tasks.values()
+                      if t.robot == robot and t.state not in ("done", "cancelled", "failed")]
+        back = []
+        for task in unfinished:
+            if task.given:
+                task.state = "failed"
+                continue
             task.state, task.robot = "pending", None
             task.taken_back += 1
+            back.append(task)
         return back
 
     def hold(self, task_id: str) -> None:

@@ -58,6 +58,7 @@ class RobotRecord:
     reserving_task: str = ""
     joint: deque[JointTask] = field(default_factory=deque)
     current: str | None = None                 # the task id it is doing
+    queued: deque[str] = field(default_factory=deque)   # the operator's jobs waiting for it, in order
     lost_note: str | None = None               # why it counts as lost: "robot2 lost at n63 (no report for 5.0 s)"
 
     def stop_waiting(self, clock_s: float) -> bool:

@@ -111,6 +111,28 @@ def _operate(driver: Any, robot: str, button: str, tasks: str = "", ident: str =
     driver.find_element(By.ID, button).click()
 
 
+#: Armed with a robot's id and a track ahead of it: the first time the page shows that robot under way (past
+#: y 0.2 m, a plan step marked), a MutationObserver notes what the page shows then and presses Cancel, in the
+#: same turn of the page's event loop as the update.  The form must already name the robot and the task.
+_CANCEL_WHEN_UNDER_WAY = """
+const [rid, ahead] = arguments;
+window.cancelSeen = null;
+let observer = null;
+const look = () => {
+  const y = parseFloat(document.getElementById(`robot-${rid}`)?.dataset.y || "-1");
+  const current = document.querySelectorAll(`#card-${rid} ol.plan li.current`).length;
+  if (window.cancelSeen || !(y > 0.2 && current)) return;
+  window.cancelSeen = {y, current, ahead_by: document.getElementById(ahead)?.dataset.by || null,
+                       task: document.querySelector(`#card-${rid} dd.task`).textContent};
+  observer.disconnect();
+  document.getElementById("op-cancel").click();
+};
+observer = new MutationObserver(look);
+observer.observe(document.body, {subtree: true, childList: true, attributes: true, characterData: true});
+look();
+"""
+
+
 def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str, browser: Any,
                                                                  tmp_path: Path) -> None:
     browser.get(fleet_url)
@@ -128,7 +150,8 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
     _wait(browser, "the dispatch's answer", lambda d: "t1 sent to robot1" in _result(d))
     _wait(browser, "robot1 to move north", lambda d: _robot_y(d, "robot1") > 0.3)
     _wait(browser, "t1 done", lambda d: _task_state(d, "t1") == "done")
-    assert _robot_y(browser, "robot1") < 0.05
+    # Home: the world's poses reach the page by another stream than the robot's "done", so wait for them.
+    _wait(browser, "robot1 home", lambda d: _robot_y(d, "robot1") < 0.05)
     # Its route is given back on the page too: only its home is drawn held, in its colour.
     _wait(browser, "robot1's route released", lambda d: _js(
         d, "[...document.querySelectorAll('#nodes rect[style*=stroke], line.track[style*=stroke]')].length") == 2)
@@ -138,13 +161,16 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
 
     # A long job for robot2, seen running with its route reserved; then cancelled from the page.
     _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)\n(goto robot2 n60)")
-    _wait(browser, "robot2 under way", lambda d: _robot_y(d, "robot2") > 0.2)
-    _wait(browser, "robot2's plan on its card",
-          lambda d: d.find_elements(By.CSS_SELECTOR, "#card-robot2 ol.plan li.current"))
-    assert browser.find_element(By.ID, "track-n65~n66").get_attribute("data-by") == "robot2"   # reserved ahead
-    assert "t2" in browser.find_element(By.CSS_SELECTOR, "#card-robot2 dd.task").text
-    # Cancelled at once, from these reads: the screenshot comes after it, so that robot2 cannot reach n66 first.
-    _operate(browser, "robot2", "op-cancel", ident="t2")
+    _wait(browser, "the dispatch's answer", lambda d: "t2 sent to robot2" in _result(d))
+    # Cancelled the moment the page shows robot2 under way (the page's own update, not the test's next poll:
+    # a test slowed by a busy machine would otherwise see robot2 reach n66 before it pressed Cancel).
+    browser.find_element(By.ID, "op-id").send_keys("t2")
+    browser.execute_script(_CANCEL_WHEN_UNDER_WAY, "robot2", "track-n65~n66")
+    seen = _wait(browser, "robot2 under way, and Cancel pressed", lambda d: _js(d, "window.cancelSeen"))
+    assert seen["y"] > 0.2, seen                                                    # robot2 under way
+    assert seen["current"], seen                                                    # its plan on its card
+    assert seen["ahead_by"] == "robot2", seen                                       # reserved ahead
+    assert "t2" in seen["task"], seen
     _wait(browser, "the CANCEL's answer", lambda d: ":action CANCEL :params (:status done" in _result(d))
     _wait(browser, "t2 cancelled", lambda d: _task_state(d, "t2") == "cancelled")
     _wait(browser, "robot2's card to count it", lambda d: "1 cancelled" in d.find_element(
@@ -152,6 +178,8 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
     # It stopped on a node short of n66 and gave its route back: it holds only the node it stands on.
     _wait(browser, "robot2's route released",
           lambda d: not d.find_elements(By.CSS_SELECTOR, "line.track.reserved[data-by='robot2']"))
+    _wait(browser, "robot2 holding one node", lambda d: len(
+        d.find_elements(By.CSS_SELECTOR, ".node.reserved[data-by='robot2']")) == 1)
     assert _robot_y(browser, "robot2") < 3.0 - 0.1
     held = [e.get_attribute("id") for e in browser.find_elements(By.CSS_SELECTOR, ".node.reserved[data-by='robot2']")]
     assert len(held) == 1, held
@@ -626,6 +654,8 @@ def test_a_dispatch_naming_what_the_fleet_lacks_is_refused_at_once_and_a_cancel_
 # ------------------------------------------------------------------ blocking on the map (issue 26)
 
 def test_a_waiting_robots_wanted_route_is_drawn_with_who_holds_it(fleet_url: str, browser: Any) -> None:
+    import re
+
     browser.get(fleet_url)
     _wait(browser, "both robots on the page", _both_robots_shown)
     _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n40)")
@@ -639,8 +669,32 @@ def test_a_waiting_robots_wanted_route_is_drawn_with_who_holds_it(fleet_url: str
     assert _js(browser, "document.getElementById('track-n20~n40').style.strokeDasharray") == "6, 4"
     assert browser.find_element(By.CSS_SELECTOR, "#card-robot1 dd.step").text == "not started: waiting"
     assert not browser.find_elements(By.CSS_SELECTOR, "#card-robot1 ol.plan li.current")
+    # Who holds what it wants, on the map itself (each wanted node's and track's title) and in the map in words.
+    assert _js(browser, "document.querySelector('#node-n40 > title.wanted-note')?.textContent") \
+        == "n40: wanted by robot1; held by robot2"
+    assert _js(browser, "document.getElementById('track-n20~n40').querySelector('title.wanted-note')?.textContent") \
+        == "n20~n40: wanted by robot1"
+    _wait(browser, "the wait in the map in words", lambda d: re.search(
+        r"robot1: at n00, waiting for robot2; holds n00; wants [^;]*n20~n40, n40 \(robot2 holds n40\)",
+        _js(d, "document.getElementById('map-text').textContent")))
+    # The per-robot timeline: robot1's wait, open while it lasts, a bar on its row and in words.
+    _wait(browser, "robot1's wait on the timeline", lambda d: _js(
+        d, "document.getElementById('wait-robot1-1')?.getAttribute('class')") == "span wait open")
+    assert not browser.find_elements(By.CSS_SELECTOR, "#timeline rect.span.wait[id^='wait-robot2']")
+    words = _js(browser, "[...document.querySelectorAll('#timeline-text li')].map(li => li.textContent)")
+    assert any(w.startswith("robot1: ") and re.search(r"waited \d+\.\d-now s", w) for w in words), words
+    began = float(re.search(r"robot1 waited for a route (\d+\.\d)-now s", _js(
+        browser, "document.querySelector('#wait-robot1-1 > title').textContent")).group(1))  # type: ignore[union-attr]
     _operate(browser, "robot1", "op-cancel", ident="t2")
     _wait(browser, "the wanted route gone", lambda d: not _js(d, "document.querySelectorAll('#map .wanted').length"))
+    # Its wait ended with the cancel: the bar stays, closed, from when it began to when it ended.
+    _wait(browser, "robot1's wait closed", lambda d: _js(
+        d, "document.getElementById('wait-robot1-1')?.getAttribute('class')") == "span wait")
+    ended = re.search(r"robot1 waited for a route (\d+\.\d)-(\d+\.\d) s", _js(
+        browser, "document.querySelector('#wait-robot1-1 > title').textContent"))
+    assert ended is not None and float(ended.group(1)) == began < float(ended.group(2)), ended
+    width = float(_js(browser, "document.getElementById('wait-robot1-1').getAttribute('width')"))
+    assert width > 1.0                                   # drawn as long as it lasted, not a dot
 
 
 # ------------------------------------------------------------------ the task life cycle (issue 26)
@@ -748,3 +802,104 @@ def test_the_dispatch_form_picks_nodes_and_boxes_from_the_map_and_the_server_sti
         assert "expected a node of the map" in _result(browser) and "n99" in _result(browser), _result(browser)
     finally:
         _interrupt(proc)
+
+
+# ------------------------------------------------------------------ a busy robot's queue (issue 26)
+
+def _task_cells(driver: Any, task: str) -> list[str] | None:
+    return _js(driver, f"(() => {{ const tr = document.getElementById('task-{task}'); "  # type: ignore[no-any-return]
+                       "return tr ? [...tr.children].map(td => td.textContent) : null; })()")
+
+
+def test_a_busy_robot_queues_the_operators_tasks_in_order_says_their_place_and_runs_them_when_free(
+        fleet_url: str, browser: Any) -> None:
+    browser.get(fleet_url)
+    _wait(browser, "both robots on the page", _both_robots_shown)
+    # robot2 is kept busy for as long as the test needs: its t2 waits for n40, where robot1 stands (no race
+    # with the robots' speed, however slow the test's own steps).
+    _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 n40)")
+    _wait(browser, "robot1 on n40", lambda d: _task_state(d, "t1") == "done")
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n40)")
+    _wait(browser, "the dispatch's answer", lambda d: _result(d) == "t2 sent to robot2")
+    _wait(browser, "robot2 waiting for robot1", lambda d: _js(
+        d, "document.querySelector('#card-robot2 dd.waiting').textContent") == "for robot1 (it holds n40)")
+    # robot2 is busy: each job is queued behind t2, in order, and the answer says its place.
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n61)")
+    _wait(browser, "the first queued", lambda d: _result(d).startswith("t3 queued for robot2, place 1"))
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n62)\n(goto robot2 n60)")
+    _wait(browser, "the second queued", lambda d: _result(d).startswith("t4 queued for robot2, place 2"))
+    assert _result(browser) == "t4 queued for robot2, place 2: it runs when robot2 is free"
+    _wait(browser, "both in the task list, with their places", lambda d: [
+        (_task_cells(d, t) or ["", "", ""])[2] for t in ("t3", "t4")] == ["queued, place 1", "queued, place 2"])
+    assert _task_state(browser, "t4") == "queued"
+    _wait(browser, "robot2's card to list its queue",
+          lambda d: d.find_element(By.CSS_SELECTOR, "#card-robot2 dd.queue").text == "t3, t4")
+    # Cancelled where it waits: t3 never reaches the robot, and t4 moves up.
+    _operate(browser, "robot2", "op-cancel", ident="t3")
+    _wait(browser, "the withdrawal in words",
+          lambda d: _result(d) == "t3 taken off robot2's queue: cancelled before it began")
+    _wait(browser, "t3 cancelled, t4 first", lambda d: _task_state(d, "t3") == "cancelled"
+          and (_task_cells(d, "t4") or ["", "", ""])[2] == "queued, place 1")
+    assert (_task_cells(browser, "t3") or [])[3] == "-"                      # it never began
+    _wait(browser, "the event log to say so", lambda d: "t3 taken off robot2's queue by the operator" in _js(
+        d, "document.getElementById('events').textContent"))
+    assert _task_state(browser, "t2") in ("awarded", "in-progress")          # robot2 still waits in t2
+    # robot2 is free once its t2 ends (cancelled at the robot, where it runs): then t4 runs, to its end.
+    _operate(browser, "robot2", "op-cancel", ident="t2")
+    _wait(browser, "t2 cancelled", lambda d: _result(d).startswith("robot2 cancelled t2"))
+    _wait(browser, "t4 done", lambda d: _task_state(d, "t4") == "done")
+    t2, t4 = _task_cells(browser, "t2") or [], _task_cells(browser, "t4") or []
+    assert t2[2] == "cancelled" and float(t2[4]) <= float(t4[3]) <= float(t4[4]), (t2, t4)
+    life = _js(browser, "document.querySelector('#task-t4 td.task-state').title")
+    assert life.startswith("queued at ") and "done at " in life, life
+    assert browser.find_element(By.CSS_SELECTOR, "#card-robot2 dd.queue").text == "-"
+    assert _task_state(browser, "t3") == "cancelled"
+    events = _js(browser, "document.getElementById('events').textContent")
+    assert "t4 sent to robot2, its turn come" in events and "t3 sent to robot2" not in events
+
+
+def test_the_single_robot_console_follows_each_jobs_life_with_times_as_the_fleets_does(browser: Any) -> None:
+    """One robot: a job sent, queued at the robot behind another (its place), in progress, done or cancelled."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
+         "--view", "plain", "--realtime", "2", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        browser.get(line.split()[-1])
+        _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
+        _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node11)")
+        _wait(browser, "op-1 in progress", lambda d: _task_state(d, "op-1") == "in-progress")
+        cells = _task_cells(browser, "op-1") or []
+        assert cells[2] == "in progress" and cells[3] != "-" and cells[4] == "-", cells
+        # While op-1 runs, two more: the robot queues them, and the console says where each waits.
+        _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 node2)")
+        _wait(browser, "op-2 sent", lambda d: _result(d) == "op-2 sent to robot1")
+        _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 node1)")
+        _wait(browser, "both queued at the robot, in order", lambda d: [
+            (_task_cells(d, t) or ["", "", ""])[2] for t in ("op-2", "op-3")] == ["queued, place 1", "queued, place 2"])
+        assert _task_state(browser, "op-1") == "in-progress"
+        # op-2 cancelled while it waits (it never began); op-3 moves up, and runs once op-1 is done.
+        _operate(browser, "robot1", "op-cancel", ident="op-2")
+        _wait(browser, "op-2 cancelled", lambda d: _task_state(d, "op-2") == "cancelled")
+        assert (_task_cells(browser, "op-2") or [])[3] == "-"
+        _wait(browser, "op-3 done", lambda d: _task_state(d, "op-3") == "done")
+        one, three = _task_cells(browser, "op-1") or [], _task_cells(browser, "op-3") or []
+        assert one[2] == "done" and float(one[3]) <= float(one[4]) <= float(three[3]) <= float(three[4]), (one, three)
+        life = _js(browser, "document.querySelector('#task-op-3 td.task-state').title")
+        parts = [part.split(" at ")[0] for part in life.split(", ")]
+        assert parts[0] == "sent" and parts.index("queued") < parts.index("in progress") < parts.index("done"), life
+        # A job the robot cannot do fails, with its times, and reaches the Failures panel and the banner.
+        _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node99)")
+        _wait(browser, "the dispatch's answer", lambda d: _result(d).endswith(" sent to robot1")
+              and not _result(d).startswith("op-3"))
+        failing = _result(browser).split()[0]            # the cancel had an id of its own
+        _wait(browser, f"{failing} failed", lambda d: _task_state(d, failing) == "failed")
+        assert (_task_cells(browser, failing) or ["", "", "", "", "-"])[4] != "-"
+        _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", f"{failing} failed at robot1"))
+        assert "failed at robot1" in _js(browser, "document.getElementById('failures').textContent")
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)

@@ -8,14 +8,18 @@ runner does from the world's snapshots.
 from __future__ import annotations
 
 import asyncio
+from collections import deque
 from collections.abc import Awaitable, Callable
 from typing import Any
+
+import pytest
 
 import warehouse_maps as wm
 from clamr import Message, Performative, Symbol, acknowledge, to_plain
 from clamr.aio import ClamrClient
 from robot.cpl import fleet_speech as speech
 from robot.cpl.fleet_layout import FleetLayout
+from robot.errors import FleetError
 from robot.fleet.coordinator import Coordinator, CoordinatorConfig
 
 WAREHOUSE = wm.load_map("warehouse")
@@ -205,5 +209,66 @@ def test_a_lost_robots_box_back_on_the_truck_is_announced_again_when_it_arrives(
         _round, _deadline, tasks = speech.read_announce(await incoming(robots["robot1"], "ANNOUNCE"))
         assert tasks == [("t1", "box1", "n66", "n65")]
         assert coordinator.dispatcher.tasks["t1"].taken_back == 1
+
+    run(body)
+
+
+async def _job(client: ClamrClient) -> Message:
+    """The next job the coordinator sends ``client``'s robot, acknowledged."""
+    task = await incoming(client, "TASK", Performative.REQUEST)
+    await client.send(acknowledge(task, id=f"a-{task.id}"))
+    return task
+
+
+async def _done(client: ClamrClient, task: Message, rid: str) -> None:
+    await client.send(Message(Performative.INFORM, action="TASK", sender=rid, id=f"d-{task.id}",
+                              in_reply_to=task.id, params={"status": Symbol("done")}))
+
+
+def test_an_operators_job_for_a_busy_robot_is_queued_in_order_sent_when_it_is_free_or_withdrawn() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        first = await coordinator.dispatch("robot1", [("GOTO", "ROBOT1", "N03")])
+        assert (first.task.id, first.place) == ("t1", 0)
+        sent = await _job(robots["robot1"])
+        assert params(sent)["task-id"] == "T1"
+        second = await coordinator.dispatch("robot1", [("GOTO", "ROBOT1", "N01")])
+        third = await coordinator.dispatch("robot1", [("GOTO", "ROBOT1", "N00")])
+        assert [(d.task.id, d.place, d.task.state) for d in (second, third)] == [("t2", 1, "queued"),
+                                                                                   ("t3", 2, "queued")]
+        assert coordinator.snapshot()["tasks"]["t3"]["place"] == 2
+        assert coordinator.snapshot()["robots"]["robot1"]["queued"] == ["t2", "t3"]
+        # robot2 is idle: its job goes at once, whatever robot1's queue holds.
+        other = await coordinator.dispatch("robot2", [("GOTO", "ROBOT2", "N61")])
+        assert other.place == 0 and params(await _job(robots["robot2"]))["task-id"] == "T4"
+        # Withdrawn before it began: cancelled at the coordinator, and t3 moves up.
+        assert coordinator.queued_for("t2") == "robot1"
+        withdrawn = await coordinator.withdraw("robot1", "t2")
+        assert withdrawn.state == "cancelled" and coordinator.queued_for("t2") is None
+        assert coordinator.snapshot()["tasks"]["t3"]["place"] == 1
+        with pytest.raises(FleetError, match=r"expected a task queued for robot2, found t3 queued for robot1"):
+            await coordinator.withdraw("robot2", "t3")
+        # robot1 ends t1: its next job is t3 (t2 never reaches it), sent before any contract net could award it.
+        await _done(robots["robot1"], sent, "robot1")
+        following = await _job(robots["robot1"])
+        assert params(following)["task-id"] == "T3" and params(following)["tasks"] == (("GOTO", "ROBOT1", "N00"),)
+        assert coordinator.dispatcher.tasks["t1"].state == "done"
+        await asyncio.wait_for(coordinator.until(lambda: coordinator.dispatcher.tasks["t3"].state == "awarded"), 10)
+        assert coordinator.robots["robot1"].current == "t3" and not coordinator.robots["robot1"].queued
+
+    run(body)
+
+
+def test_a_lost_robots_queued_jobs_fail_with_it_each_with_an_alert() -> None:
+    async def body(coordinator: Coordinator, robots: dict[str, ClamrClient]) -> None:
+        await coordinator.dispatch("robot1", [("GOTO", "ROBOT1", "N03")])
+        await _job(robots["robot1"])
+        queued = await coordinator.dispatch("robot1", [("GOTO", "ROBOT1", "N00")])
+        assert queued.place == 1
+        await robots["robot2"].send(speech.status({"time-s": 6.0, "at": "n60"}, sender="robot2"))
+        await asyncio.wait_for(coordinator.until(lambda: coordinator.robots["robot1"].lost_at_s is not None), 10)
+        assert [coordinator.dispatcher.tasks[t].state for t in ("t1", "t2")] == ["failed", "failed"]
+        alerts = [(f["kind"], f["text"]) for f in coordinator.failures]
+        assert ("failed", "t2 (queued for robot1) not run: robot1 is lost") in alerts, alerts
+        assert coordinator.robots["robot1"].queued == deque()
 
     run(body)

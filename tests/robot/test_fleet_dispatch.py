@@ -138,3 +138,32 @@ def test_a_cancelled_task_is_not_announced_again_when_its_robot_is_lost() -> Non
     d.cancelled(task.id)
     assert d.lost("robot1") == [] and d.tasks[task.id].state == "cancelled"
     assert d.open_round(0.0) is None          # nothing pending: the operator's cancel stands
+
+
+def test_a_queued_task_is_never_announced_keeps_its_robot_busy_and_is_cancelled_when_withdrawn() -> None:
+    d = Dispatcher(["robot1", "robot2"])
+    d.add("box1", "n06", "n05")
+    running = d.add("-", "-", "-", given=[("GOTO", "ROBOT1", "N03")])
+    d.assign(running.id, "robot1")
+    queued = d.add("-", "-", "-", given=[("GOTO", "ROBOT1", "N00")])
+    d.queue(queued.id, "robot1")
+    assert (queued.state, queued.robot) == ("queued", "robot1") and d.idle == {"robot2"}
+    rnd = d.open_round(0.0)
+    assert rnd is not None and rnd.tasks == ("t1",) and rnd.invited == {"robot2"}     # not t3, not robot1
+    d.withdraw(queued.id)
+    assert queued.state == "cancelled" and d.idle == {"robot2"}      # robot1 is still busy with t2
+    with pytest.raises(FleetError, match="expected t3 queued, found it cancelled"):
+        d.withdraw(queued.id)
+    with pytest.raises(FleetError, match="found t1, the contract net's"):
+        d.queue("t1", "robot1")
+
+
+def test_a_lost_robots_given_tasks_fail_with_it_and_only_the_contract_nets_go_back() -> None:
+    d = Dispatcher(["robot1", "robot2"])
+    won = d.add("box1", "n06", "n05")
+    d.assign(won.id, "robot1")
+    queued = d.add("-", "-", "-", given=[("GOTO", "ROBOT1", "N00")])
+    d.queue(queued.id, "robot1")
+    back = d.lost("robot1")
+    assert back == [won] and won.state == "pending" and won.taken_back == 1
+    assert queued.state == "failed"

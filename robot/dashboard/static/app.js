@@ -284,6 +284,7 @@ function drawWaits(waits, reserved) {
     else node.removeAttribute("style");
     delete node.dataset.wantedBy;
     delete node.dataset.heldBy;
+    node.querySelector("title.wanted-note")?.remove();
   }
   const holder = {};
   for (const [rid, resources] of Object.entries(reserved)) for (const r of resources) holder[r] = rid;
@@ -294,6 +295,9 @@ function drawWaits(waits, reserved) {
       node.classList.add("wanted");
       node.dataset.wantedBy = rid;
       if (holder[r] && holder[r] !== rid) node.dataset.heldBy = holder[r];
+      // Who wants it and who holds it, on hover (the map in words says it too).
+      el("title", {class: "wanted-note"}, node).textContent =
+        `${r}: wanted by ${rid}` + (node.dataset.heldBy ? `; held by ${node.dataset.heldBy}` : "");
       if (r.includes("~") && !node.classList.contains("reserved")) {
         node.style.stroke = colourOf[rid];
         node.style.strokeDasharray = "6 4";
@@ -335,8 +339,12 @@ function drawMapText(snap) {
   for (const [rid, r] of Object.entries(snap.robots || {})) {
     const held = (snap.reserved || {})[rid] || [];
     const where = r.heading_to && r.heading_to !== r.at ? `leaving ${r.at || "?"} for ${r.heading_to}` : `at ${r.at || "?"}`;
+    const wait = (snap.waits || {})[rid];
+    const wants = wait && wait.wants && wait.wants.length
+      ? `; wants ${wait.wants.join(", ")}` + (wait.disputed && wait.disputed.length
+        ? ` (${(r.waiting || []).join(", ") || "another robot"} holds ${wait.disputed.join(", ")})` : "") : "";
     lines.push(`${rid}: ${where}, ${robotStatus(r)}${r.holding ? ", holding " + r.holding : ""}` +
-               (held.length ? `; holds ${held.join(", ")}` : ""));
+               (held.length ? `; holds ${held.join(", ")}` : "") + wants);
   }
   for (const [id, b] of Object.entries(snap.boxes || {})) {
     lines.push(`${id}: ${b.place ? "at " + b.place : b.carried_by ? "carried by " + b.carried_by : "on the floor"}`);
@@ -459,12 +467,13 @@ function drawLists(snap) {
     tr.id = `task-${t.id}`;
     const time = (v) => (v === null || v === undefined ? "-" : Number(v).toFixed(1));
     const life = (t.states || []).map(c => `${c.state} at ${time(c.at_s)} s`).join(", ");
-    for (const v of [t.id, t.robot || "-", t.state, time(t.started_s), time(t.ended_s), t.what]) {
+    const state = t.state === "queued" && t.place ? `queued, place ${t.place}` : t.state;
+    for (const v of [t.id, t.robot || "-", state, time(t.started_s), time(t.ended_s), t.what]) {
       tr.appendChild(html("td", v));
     }
     const cell = tr.children[2];
     cell.className = "task-state";
-    if (life) { cell.title = life; cell.setAttribute("aria-label", `${t.state} (${life})`); }
+    if (life) { cell.title = life; cell.setAttribute("aria-label", `${state} (${life})`); }
     return tr;
   }));
   drawShift(snap);
@@ -550,11 +559,12 @@ function drawTimeline(snap, waits) {
       el("title", {}, bar).textContent = `${rid} ${t.id} ${t.state}`;
       parts.push(`${t.id} ${t.state} ${t.started_s.toFixed(1)}-${t.ended_s === null || t.ended_s === undefined ? "now" : t.ended_s.toFixed(1)} s`);
     }
-    for (const [began, ended] of waits[rid] || []) {
-      el("rect", {class: "span wait", x: x(began), y: top + ROW - 5, width: Math.max(x(ended ?? now) - x(began), 1),
-                  height: 3}, svg);
+    (waits[rid] || []).forEach(([began, ended], k) => {
+      const bar = el("rect", {class: `span wait${ended === null ? " open" : ""}`, id: `wait-${rid}-${k + 1}`,
+                              x: x(began), y: top + ROW - 5, width: Math.max(x(ended ?? now) - x(began), 1), height: 3}, svg);
+      el("title", {}, bar).textContent = `${rid} waited for a route ${began.toFixed(1)}-${ended === null ? "now" : ended.toFixed(1)} s`;
       parts.push(`waited ${began.toFixed(1)}-${ended === null ? "now" : ended.toFixed(1)} s`);
-    }
+    });
     words.push(`${rid}: ${parts.length ? parts.join("; ") : "nothing yet"}`);
   });
   el("text", {x: W - R, y: H - 2, "text-anchor": "end"}, svg).textContent = `${now.toFixed(0)} s simulated`;
@@ -633,10 +643,12 @@ async function operator(path, body) {
     const reply = await fetch(path, {method: "POST", headers, body: JSON.stringify(body)});
     const answer = await reply.json();
     if (!reply.ok) throw new Error(answer.error || reply.statusText);
+    // The answer in words first (sent, queued and its place, cancelled), the CLAMR exchange below it.
     out.textContent = answer.facts ? answer.facts.join("\n")
+      : answer.words ? [answer.words, answer.replies && answer.replies.length ? "CLAMR:\n" + answer.replies.join("\n") : ""]
+          .filter(Boolean).join("\n\n")
       : answer.task ? `${answer.task} sent to ${answer.robot}`
-      : [answer.words, answer.replies && answer.replies.length ? "CLAMR:\n" + answer.replies.join("\n") : ""]
-          .filter(Boolean).join("\n\n");
+      : answer.replies && answer.replies.length ? "CLAMR:\n" + answer.replies.join("\n") : "";
     out.dataset.outcome = "ok";
   } catch (err) {
     out.className = "error";
