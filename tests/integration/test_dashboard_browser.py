@@ -7,8 +7,9 @@ chromedriver (Debian's ``chromium`` and ``chromium-driver``, which
 ``.ci/run`` installs); nothing is downloaded.  Every wait is on a condition
 of the page (WebDriverWait), never a sleep.
 
-The screenshot is kept: in the test's tmp_path, and at ``$DASHBOARD_SCREENSHOT``
-when that is set (how the README's picture was taken).
+The screenshots are kept in the tests' tmp_path; the whole page as a 2-robot
+fleet delivers its first box is kept at ``$DASHBOARD_SCREENSHOT`` too when that
+is set (how the README's picture is taken).
 """
 
 from __future__ import annotations
@@ -185,8 +186,6 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
     assert len(held) == 1, held
     shot = tmp_path / "dashboard.png"
     browser.save_screenshot(str(shot))
-    if os.environ.get("DASHBOARD_SCREENSHOT"):
-        shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
     assert shot.stat().st_size > 10_000
 
     # Beliefs, and a refusal shown on the page rather than a broken one.
@@ -699,7 +698,27 @@ def test_a_waiting_robots_wanted_route_is_drawn_with_who_holds_it(fleet_url: str
 
 # ------------------------------------------------------------------ the task life cycle (issue 26)
 
-def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_its_times(browser: Any) -> None:
+def _whole_page_shot(driver: Any, shot: Path) -> None:
+    """The whole page, not only the window: the window made as tall as the page for the picture, then put back.
+
+    Kept at ``$DASHBOARD_SCREENSHOT`` too when that is set (docs/dashboard.png is taken so).
+    """
+    size = driver.get_window_size()
+    height = int(_js(driver, "document.documentElement.scrollHeight"))
+    driver.set_window_size(size["width"], height + 140)        # the window's own frame, beyond the page
+    try:
+        _wait(driver, "the page laid out at its full height",
+              lambda d: _js(d, "window.innerHeight") >= min(height, _js(d, "document.documentElement.scrollHeight")))
+        driver.save_screenshot(str(shot))
+    finally:
+        driver.set_window_size(size["width"], size["height"])
+    assert shot.stat().st_size > 10_000
+    if os.environ.get("DASHBOARD_SCREENSHOT"):
+        shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
+
+
+def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_its_times(browser: Any,
+                                                                                      tmp_path: Path) -> None:
     import re
 
     proc, url = _fleet("--robots", "2", "--boxes", "2", "--realtime", "1")
@@ -718,6 +737,7 @@ def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_it
             return row is not None and row["cls"] == "delivered"
 
         _wait(browser, "t1 delivered", delivered)
+        _whole_page_shot(browser, tmp_path / "dashboard.png")     # the README's picture, with DASHBOARD_SCREENSHOT
         classes = [r["cls"] for r in seen]
         # The robot's own STATUS naming t1 makes it "in progress", distinct from its award (the page may
         # open after its announcement: that is in its life, below, which the console keeps unwatched too).
