@@ -115,6 +115,8 @@ class FleetSource(Pages):
         self.changes: dict[str, list[dict[str, Any]]] = {}
         #: Each robot's waits for a route: [began, ended or None while it waits], simulated seconds.
         self.waits: dict[str, list[list[float | None]]] = {}
+        #: Each task's spans of work, one per robot that began it (see :meth:`_attempt`).
+        self.attempts: dict[str, list[dict[str, Any]]] = {}
 
     def start(self) -> None:
         self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
@@ -169,6 +171,7 @@ class FleetSource(Pages):
                     seen["started_s"] = began     # None: it never began (a queued job cancelled where it waited)
                 if state in ("done", "delivered"):
                     self.deliveries.append(now)
+            self._attempt(task, snap, now, seen)
             task.update(seen)
             task["states"] = list(changes)
         for rid, robot in snap["robots"].items():     # each robot's waits for a route, for the timeline
@@ -178,12 +181,36 @@ class FleetSource(Pages):
             elif not robot.get("waiting") and spans and spans[-1][1] is None:
                 spans[-1][1] = now
 
+    def _attempt(self, task: dict[str, Any], snap: Snapshot, now: float, seen: dict[str, float | None]) -> None:
+        """Who worked on the task when: a span per robot that began it, closed when it ended or was taken back.
+
+        A task a robot lost or failed goes back to the contract net and may be begun again by another: its
+        start is then the new robot's, and the first robot's span stays on that robot's row of the timeline.
+        """
+        attempts = self.attempts.setdefault(task["id"], [])
+        state, robot = task.get("state"), task.get("robot")
+        last = attempts[-1] if attempts and attempts[-1]["ended_s"] is None else None
+        if last is not None and (state in ("pending", "held", "announced") or (robot and robot != last["robot"])):
+            gone = (snap["robots"].get(last["robot"]) or {}).get("lost")
+            last.update(ended_s=now, state="lost" if gone else "failed")     # taken back from it
+            last = None
+        if state == "in progress" and last is None and robot:
+            attempts.append({"task": task["id"], "robot": robot, "state": state, "began_s": now, "ended_s": None})
+            seen["started_s"] = now               # begun (again, maybe by another robot): its start is this one
+        elif state in _ENDED and last is not None:
+            last.update(ended_s=now, state=state)
+        elif state in _ENDED and robot and not any(a["robot"] == robot for a in attempts) \
+                and seen["started_s"] is not None and seen["ended_s"] == now:
+            attempts.append({"task": task["id"], "robot": robot, "state": state, "began_s": seen["started_s"],
+                             "ended_s": now})     # begun and ended between two frames
+
     def _figures(self, snap: Snapshot) -> dict[str, Any]:
         boxes = len(self.coordinator.state.manifest)
         delivered = sum(1 for t in snap["tasks"] if t.get("state") == "delivered")
         return {"boxes": boxes, "delivered": delivered, "deliveries": list(self.deliveries),
                 "contacts": snap.get("contacts", 0), "deadlocks": self.coordinator.state.table.deadlocks,
-                "waits": {rid: [list(span) for span in spans] for rid, spans in self.waits.items()}}
+                "waits": {rid: [list(span) for span in spans] for rid, spans in self.waits.items()},
+                "spans": [dict(a) for attempts in self.attempts.values() for a in attempts]}
 
     def _refuse_after_end(self) -> None:
         if self.ended is not None:

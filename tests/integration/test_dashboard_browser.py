@@ -699,19 +699,17 @@ def test_a_waiting_robots_wanted_route_is_drawn_with_who_holds_it(fleet_url: str
 # ------------------------------------------------------------------ the task life cycle (issue 26)
 
 def _whole_page_shot(driver: Any, shot: Path) -> None:
-    """The whole page, not only the window: the window made as tall as the page for the picture, then put back.
+    """The whole page, not only the window (Chromium's DevTools capture beyond the viewport), as PNG.
 
     Kept at ``$DASHBOARD_SCREENSHOT`` too when that is set (docs/dashboard.png is taken so).
     """
-    size = driver.get_window_size()
-    height = int(_js(driver, "document.documentElement.scrollHeight"))
-    driver.set_window_size(size["width"], height + 140)        # the window's own frame, beyond the page
-    try:
-        _wait(driver, "the page laid out at its full height",
-              lambda d: _js(d, "window.innerHeight") >= min(height, _js(d, "document.documentElement.scrollHeight")))
-        driver.save_screenshot(str(shot))
-    finally:
-        driver.set_window_size(size["width"], size["height"])
+    import base64
+
+    size = driver.execute_cdp_cmd("Page.getLayoutMetrics", {})["cssContentSize"]
+    picture = driver.execute_cdp_cmd("Page.captureScreenshot", {
+        "format": "png", "captureBeyondViewport": True,
+        "clip": {"x": 0, "y": 0, "width": size["width"], "height": size["height"], "scale": 1}})
+    shot.write_bytes(base64.b64decode(picture["data"]))
     assert shot.stat().st_size > 10_000
     if os.environ.get("DASHBOARD_SCREENSHOT"):
         shutil.copyfile(shot, os.environ["DASHBOARD_SCREENSHOT"])
@@ -923,3 +921,27 @@ def test_the_single_robot_console_follows_each_jobs_life_with_times_as_the_fleet
     finally:
         proc.terminate()
         proc.communicate(timeout=60)
+
+
+def test_a_task_a_lost_robot_leaves_is_on_both_robots_rows_of_the_timeline(browser: Any) -> None:
+    """robot2 wins t1 and is killed on its way; robot1 takes t1 over: each robot's row shows its own part."""
+    import re
+
+    proc, url = _fleet("--robots", "2", "--boxes", "1", "--realtime", "4", "--kill", "robot2@8")
+    try:
+        browser.get(url)
+        _wait(browser, "the run's end", lambda d: d.find_element(By.ID, "run-end").is_displayed())
+        assert _task_state(browser, "t1") == "delivered"
+        assert _js(browser, "document.getElementById('task-t1').children[1].textContent") == "robot1"
+        classes = {r: _js(browser, f"document.getElementById('span-{r}-t1')?.getAttribute('class')")
+                   for r in ("robot1", "robot2")}
+        assert classes == {"robot1": "span task delivered", "robot2": "span task lost"}, classes
+        words = " | ".join(li.text for li in browser.find_elements(By.CSS_SELECTOR, "#timeline-text li"))
+        lost = re.search(r"robot2: t1 lost (\d+\.\d)-(\d+\.\d) s", words)
+        taken = re.search(r"robot1: t1 delivered (\d+\.\d)-(\d+\.\d) s", words)
+        assert lost is not None and taken is not None, words
+        assert float(lost.group(1)) < 8.0 <= float(lost.group(2)) <= float(taken.group(1)) < float(taken.group(2))
+        # The task's start is robot1's, who delivered it, not robot2's, who began it first.
+        assert _js(browser, "document.getElementById('task-t1').children[3].textContent") == taken.group(1)
+    finally:
+        _interrupt(proc)

@@ -538,8 +538,11 @@ function drawTimeline(snap, waits) {
   const svg = document.getElementById("timeline");
   const now = Math.max(snap.time_s || 0, 1);
   const robots = Object.keys(snap.robots || {}).sort();
-  const tasks = (snap.tasks || []).filter(t => t.robot && t.started_s !== null && t.started_s !== undefined);
-  const key = `${Math.floor(now)}|${tasks.map(t => `${t.id}${t.ended_s}`).join()}|${JSON.stringify(waits)}`;
+  // Each robot's spans of work (a task lost or failed by one robot and begun again by another is on both rows).
+  const spans = (snap.figures && snap.figures.spans) || (snap.tasks || [])
+    .filter(t => t.robot && t.started_s !== null && t.started_s !== undefined)
+    .map(t => ({task: t.id, robot: t.robot, state: t.state, began_s: t.started_s, ended_s: t.ended_s}));
+  const key = `${Math.floor(now)}|${spans.map(a => `${a.task}${a.robot}${a.state}${a.ended_s}`).join()}|${JSON.stringify(waits)}`;
   if (svg.dataset.key === key) return;
   svg.dataset.key = key;
   for (const node of [...svg.children]) if (node.tagName !== "title") node.remove();
@@ -550,14 +553,15 @@ function drawTimeline(snap, waits) {
   robots.forEach((rid, i) => {
     const top = i * ROW + 2;
     el("text", {x: 2, y: top + 10}, svg).textContent = rid;
-    const mine = tasks.filter(t => t.robot === rid);
+    const mine = spans.filter(a => a.robot === rid);
     const parts = [];
-    for (const t of mine) {
-      const end = t.ended_s ?? now;
-      const bar = el("rect", {class: `span task ${String(t.state).replace(/ /g, "-")}`, id: `span-${rid}-${t.id}`,
-                              x: x(t.started_s), y: top, width: Math.max(x(end) - x(t.started_s), 1), height: ROW - 6}, svg);
-      el("title", {}, bar).textContent = `${rid} ${t.id} ${t.state}`;
-      parts.push(`${t.id} ${t.state} ${t.started_s.toFixed(1)}-${t.ended_s === null || t.ended_s === undefined ? "now" : t.ended_s.toFixed(1)} s`);
+    for (const a of mine) {
+      const open = a.ended_s === null || a.ended_s === undefined;
+      const end = open ? now : a.ended_s;
+      const bar = el("rect", {class: `span task ${String(a.state).replace(/ /g, "-")}`, id: `span-${rid}-${a.task}`,
+                              x: x(a.began_s), y: top, width: Math.max(x(end) - x(a.began_s), 1), height: ROW - 6}, svg);
+      el("title", {}, bar).textContent = `${rid} ${a.task} ${a.state}`;
+      parts.push(`${a.task} ${a.state} ${a.began_s.toFixed(1)}-${open ? "now" : a.ended_s.toFixed(1)} s`);
     }
     (waits[rid] || []).forEach(([began, ended], k) => {
       const bar = el("rect", {class: `span wait${ended === null ? " open" : ""}`, id: `wait-${rid}-${k + 1}`,
