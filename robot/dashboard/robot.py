@@ -103,8 +103,8 @@ class RobotSource(Pages):
                 self._move(ident, "in progress")
                 task.pop("place", None)
             elif ident in queue:
-                self._move(ident, "queued")
                 task["place"] = queue.index(ident) + 1
+                self._move(ident, "queued")
 
     def _now(self) -> float:
         return float(self.latest.get("time_s") or 0.0)
@@ -115,7 +115,9 @@ class RobotSource(Pages):
         if task["state"] == state:
             return
         task["state"] = state
-        task["states"].append({"state": state, "at_s": now})
+        # The life's step names a queued job's place when it joined the queue: "queued (place 2)".
+        step = f"queued (place {task['place']})" if state == "queued" and "place" in task else state
+        task["states"].append({"state": step, "at_s": now})
         if state == "in progress" and task["started_s"] is None:
             task["started_s"] = now
         if state in _ENDED:

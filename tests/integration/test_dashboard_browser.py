@@ -876,8 +876,26 @@ def test_a_busy_robot_queues_the_operators_tasks_in_order_says_their_place_and_r
     assert "t4 sent to robot2, its turn come" in events and "t3 sent to robot2" not in events
 
 
+#: Posts each [path, body] in turn, as the page does (its origin, JSON), each after the last one's answer;
+#: calls back with the answers.
+_SEND_IN_TURN = """
+const [asks, done] = arguments;
+(async () => {
+  const answers = [];
+  for (const [path, body] of asks) {
+    const reply = await fetch(path, {method: "POST", headers: {"Content-Type": "application/json"},
+                                     body: JSON.stringify(body)});
+    answers.push(await reply.json());
+  }
+  done(answers);
+})();
+"""
+
+
 def test_the_single_robot_console_follows_each_jobs_life_with_times_as_the_fleets_does(browser: Any) -> None:
     """One robot: a job sent, queued at the robot behind another (its place), in progress, done or cancelled."""
+    import re
+
     proc = subprocess.Popen(
         [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
          "--view", "plain", "--realtime", "2", "--dashboard", "127.0.0.1:0"],
@@ -888,27 +906,30 @@ def test_the_single_robot_console_follows_each_jobs_life_with_times_as_the_fleet
         assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
         browser.get(line.split()[-1])
         _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
-        _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node11)")
-        _wait(browser, "op-1 in progress", lambda d: _task_state(d, "op-1") == "in-progress")
-        cells = _task_cells(browser, "op-1") or []
-        assert cells[2] == "in progress" and cells[3] != "-" and cells[4] == "-", cells
-        # While op-1 runs, two more: the robot queues them, and the console says where each waits.
-        _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 node2)")
-        _wait(browser, "op-2 sent", lambda d: _result(d) == "op-2 sent to robot1")
-        _operate(browser, "robot1", "op-dispatch", tasks="(goto robot1 node1)")
-        _wait(browser, "both queued at the robot, in order", lambda d: [
-            (_task_cells(d, t) or ["", "", ""])[2] for t in ("op-2", "op-3")] == ["queued, place 1", "queued, place 2"])
-        assert _task_state(browser, "op-1") == "in-progress"
-        # op-2 cancelled while it waits (it never began); op-3 moves up, and runs once op-1 is done.
-        _operate(browser, "robot1", "op-cancel", ident="op-2")
+        # Three jobs and a cancel, sent one after the other as the page sends them, in milliseconds: op-1 runs
+        # for many simulated seconds, so op-2 and op-3 wait in the robot's queue behind it (the robot's own),
+        # and op-2 is cancelled there. The console follows them from the robot's frames, watched or not.
+        browser.set_script_timeout(WAIT_S)
+        answers = browser.execute_async_script(_SEND_IN_TURN, [
+            ["/api/dispatch", {"robot": "robot1", "tasks": "(unload robot1 block1 node11)"}],
+            ["/api/dispatch", {"robot": "robot1", "tasks": "(goto robot1 node2)"}],
+            ["/api/dispatch", {"robot": "robot1", "tasks": "(goto robot1 node1)"}],
+            ["/api/cancel", {"robot": "robot1", "id": "op-2"}]])
+        assert [a.get("task") for a in answers[:3]] == ["op-1", "op-2", "op-3"], answers
+        assert "error" not in answers[3], answers
+        _wait(browser, "op-1 in progress", lambda d: _task_state(d, "op-1") in ("in-progress", "done"))
         _wait(browser, "op-2 cancelled", lambda d: _task_state(d, "op-2") == "cancelled")
-        assert (_task_cells(browser, "op-2") or [])[3] == "-"
+        assert (_task_cells(browser, "op-2") or [])[3] == "-"                 # it never began
         _wait(browser, "op-3 done", lambda d: _task_state(d, "op-3") == "done")
         one, three = _task_cells(browser, "op-1") or [], _task_cells(browser, "op-3") or []
         assert one[2] == "done" and float(one[3]) <= float(one[4]) <= float(three[3]) <= float(three[4]), (one, three)
+        life = _js(browser, "document.querySelector('#task-op-1 td.task-state').title")
+        assert [part.split(" at ")[0] for part in life.split(", ")][-2:] == ["in progress", "done"], life
         life = _js(browser, "document.querySelector('#task-op-3 td.task-state').title")
         parts = [part.split(" at ")[0] for part in life.split(", ")]
-        assert parts[0] == "sent" and parts.index("queued") < parts.index("in progress") < parts.index("done"), life
+        assert parts[0] == "sent" and parts[1].startswith("queued (place "), life
+        assert parts[-2:] == ["in progress", "done"], life
+        assert all(re.fullmatch(r".+ at \d+\.\d s", part) for part in life.split(", ")), life
         # A job the robot cannot do fails, with its times, and reaches the Failures panel and the banner.
         _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node99)")
         _wait(browser, "the dispatch's answer", lambda d: _result(d).endswith(" sent to robot1")
