@@ -222,7 +222,10 @@ class FleetSource(Pages):
         return f"op-{next(self._ids)}"
 
     async def dispatch(self, ask: dict[str, Any]) -> dict[str, Any]:
-        """``{"robot": "robot1", "tasks": "(goto robot1 n03)\\n(goto robot1 n00)"}``: one job, via the coordinator."""
+        """``{"robot": "robot1", "tasks": "(goto robot1 n03)\\n(goto robot1 n00)"}``: one job, via the coordinator.
+
+        Answered in words: sent at once, or, to a busy robot, queued with its place (``queued``: 1 is next).
+        """
         self._refuse_after_end()
         robot = _robot(ask)
         text = ask.get("tasks")
