@@ -112,11 +112,11 @@ def _operate(driver: Any, robot: str, button: str, tasks: str = "", ident: str =
     driver.find_element(By.ID, button).click()
 
 
-#: Armed with a robot's id and a track ahead of it: the first time the page shows that robot under way (past
-#: y 0.2 m, a plan step marked), a MutationObserver notes what the page shows then and presses Cancel, in the
-#: same turn of the page's event loop as the update.  The form must already name the robot and the task.
+#: Armed with a robot's id, its task's and a track ahead of it: the first time the page shows that robot under
+#: way (past y 0.2 m, a plan step marked), a MutationObserver notes what the page shows then, and fills in the
+#: form's robot and id and presses Cancel, in the same turn of the page's event loop as the update.
 _CANCEL_WHEN_UNDER_WAY = """
-const [rid, ahead] = arguments;
+const [rid, task, ahead] = arguments;
 window.cancelSeen = null;
 let observer = null;
 const look = () => {
@@ -126,6 +126,8 @@ const look = () => {
   window.cancelSeen = {y, current, ahead_by: document.getElementById(ahead)?.dataset.by || null,
                        task: document.querySelector(`#card-${rid} dd.task`).textContent};
   observer.disconnect();
+  document.getElementById("op-robot").value = rid;
+  document.getElementById("op-id").value = task;
   document.getElementById("op-cancel").click();
 };
 observer = new MutationObserver(look);
@@ -161,12 +163,11 @@ def test_the_console_shows_the_fleet_live_dispatches_and_cancels(fleet_url: str,
     assert "1 done" in card.find_element(By.CSS_SELECTOR, "dd.jobs").text
 
     # A long job for robot2, seen running with its route reserved; then cancelled from the page.
-    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)\n(goto robot2 n60)")
-    _wait(browser, "the dispatch's answer", lambda d: "t2 sent to robot2" in _result(d))
     # Cancelled the moment the page shows robot2 under way (the page's own update, not the test's next poll:
-    # a test slowed by a busy machine would otherwise see robot2 reach n66 before it pressed Cancel).
-    browser.find_element(By.ID, "op-id").send_keys("t2")
-    browser.execute_script(_CANCEL_WHEN_UNDER_WAY, "robot2", "track-n65~n66")
+    # a test slowed by a busy machine would otherwise see robot2 reach n66 before it pressed Cancel). Armed
+    # before the dispatch, so that however slow the test's next step, the page is watching already.
+    browser.execute_script(_CANCEL_WHEN_UNDER_WAY, "robot2", "t2", "track-n65~n66")
+    _operate(browser, "robot2", "op-dispatch", tasks="(goto robot2 n66)\n(goto robot2 n60)")
     seen = _wait(browser, "robot2 under way, and Cancel pressed", lambda d: _js(d, "window.cancelSeen"))
     assert seen["y"] > 0.2, seen                                                    # robot2 under way
     assert seen["current"], seen                                                    # its plan on its card
@@ -765,7 +766,7 @@ def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_it
         robot = _js(browser, "document.getElementById('task-t1').children[1].textContent")
         _wait(browser, "t1 on the timeline", lambda d: _js(d, f"!!document.getElementById('span-{robot}-t1')"))
         assert "delivered" in _js(browser, f"document.getElementById('span-{robot}-t1').getAttribute('class')")
-        words = [li.text for li in browser.find_elements(By.CSS_SELECTOR, "#timeline-text li")]
+        words = _js(browser, "[...document.querySelectorAll('#timeline-text li')].map(li => li.textContent)")
         assert any(w.startswith(f"{robot}: ") and re.search(r"t1 delivered \d+\.\d-\d+\.\d s", w) for w in words), words
         # The JSON export carries the same life.
         from urllib.parse import unquote
@@ -779,7 +780,9 @@ def test_a_task_goes_announced_in_progress_delivered_in_words_and_styles_with_it
 # ------------------------------------------------------------------ pickers from the map (issue 26)
 
 def test_the_dispatch_form_picks_nodes_and_boxes_from_the_map_and_the_server_still_checks(browser: Any) -> None:
-    proc, url = _fleet("--robots", "2", "--boxes", "1", "--realtime", "1")
+    # Six boxes at half the wall clock's pace: the run (whose end disables the pickers' buttons) lasts minutes,
+    # however slow the test's own steps.
+    proc, url = _fleet("--robots", "2", "--boxes", "6", "--realtime", "0.5")
     try:
         browser.get(url)
         _wait(browser, "the live stream", lambda d: d.find_element(By.ID, "link-state").text == "live")
