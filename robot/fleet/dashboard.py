@@ -115,6 +115,8 @@ class FleetSource(Pages):
         self.changes: dict[str, list[dict[str, Any]]] = {}
         #: Each robot's waits for a route: [began, ended or None while it waits], simulated seconds.
         self.waits: dict[str, list[list[float | None]]] = {}
+        #: Each task's spans of work, one per robot that began it (see :meth:`_attempt`).
+        self.attempts: dict[str, list[dict[str, Any]]] = {}
 
     def start(self) -> None:
         self._pump = asyncio.get_running_loop().create_task(self._run(), name="dashboard-pump")
@@ -163,10 +165,13 @@ class FleetSource(Pages):
             if state in _ENDED and seen["ended_s"] is None:
                 seen["ended_s"] = now
                 if seen["started_s"] is None:     # begun and ended between two frames: from its award
-                    seen["started_s"] = next((c["at_s"] for c in changes if c["state"] == "awarded"),
-                                             seen["created_s"])
+                    began = next((c["at_s"] for c in changes if c["state"] in ("awarded", "in progress")), None)
+                    if began is None and not any(c["state"] == "queued" for c in changes):
+                        began = seen["created_s"]
+                    seen["started_s"] = began     # None: it never began (a queued job cancelled where it waited)
                 if state in ("done", "delivered"):
                     self.deliveries.append(now)
+            self._attempt(task, snap, now, seen)
             task.update(seen)
             task["states"] = list(changes)
         for rid, robot in snap["robots"].items():     # each robot's waits for a route, for the timeline
@@ -176,12 +181,36 @@ class FleetSource(Pages):
             elif not robot.get("waiting") and spans and spans[-1][1] is None:
                 spans[-1][1] = now
 
+    def _attempt(self, task: dict[str, Any], snap: Snapshot, now: float, seen: dict[str, float | None]) -> None:
+        """Who worked on the task when: a span per robot that began it, closed when it ended or was taken back.
+
+        A task a robot lost or failed goes back to the contract net and may be begun again by another: its
+        start is then the new robot's, and the first robot's span stays on that robot's row of the timeline.
+        """
+        attempts = self.attempts.setdefault(task["id"], [])
+        state, robot = task.get("state"), task.get("robot")
+        last = attempts[-1] if attempts and attempts[-1]["ended_s"] is None else None
+        if last is not None and (state in ("pending", "held", "announced") or (robot and robot != last["robot"])):
+            gone = (snap["robots"].get(last["robot"]) or {}).get("lost")
+            last.update(ended_s=now, state="lost" if gone else "failed")     # taken back from it
+            last = None
+        if state == "in progress" and last is None and robot:
+            attempts.append({"task": task["id"], "robot": robot, "state": state, "began_s": now, "ended_s": None})
+            seen["started_s"] = now               # begun (again, maybe by another robot): its start is this one
+        elif state in _ENDED and last is not None:
+            last.update(ended_s=now, state=state)
+        elif state in _ENDED and robot and not any(a["robot"] == robot for a in attempts) \
+                and seen["started_s"] is not None and seen["ended_s"] == now:
+            attempts.append({"task": task["id"], "robot": robot, "state": state, "began_s": seen["started_s"],
+                             "ended_s": now})     # begun and ended between two frames
+
     def _figures(self, snap: Snapshot) -> dict[str, Any]:
         boxes = len(self.coordinator.state.manifest)
         delivered = sum(1 for t in snap["tasks"] if t.get("state") == "delivered")
         return {"boxes": boxes, "delivered": delivered, "deliveries": list(self.deliveries),
                 "contacts": snap.get("contacts", 0), "deadlocks": self.coordinator.state.table.deadlocks,
-                "waits": {rid: [list(span) for span in spans] for rid, spans in self.waits.items()}}
+                "waits": {rid: [list(span) for span in spans] for rid, spans in self.waits.items()},
+                "spans": [dict(a) for attempts in self.attempts.values() for a in attempts]}
 
     def _refuse_after_end(self) -> None:
         if self.ended is not None:
@@ -193,7 +222,10 @@ class FleetSource(Pages):
         return f"op-{next(self._ids)}"
 
     async def dispatch(self, ask: dict[str, Any]) -> dict[str, Any]:
-        """``{"robot": "robot1", "tasks": "(goto robot1 n03)\\n(goto robot1 n00)"}``: one job, via the coordinator."""
+        """``{"robot": "robot1", "tasks": "(goto robot1 n03)\\n(goto robot1 n00)"}``: one job, via the coordinator.
+
+        Answered in words: sent at once, or, to a busy robot, queued with its place (``queued``: 1 is next).
+        """
         self._refuse_after_end()
         robot = _robot(ask)
         text = ask.get("tasks")
@@ -202,11 +234,14 @@ class FleetSource(Pages):
         try:
             tasks = [parse_atom(line) for line in text.splitlines() if line.strip()]
             self._check(robot, tasks)
-            task = await self.coordinator.dispatch(robot, tasks)
+            sent = await self.coordinator.dispatch(robot, tasks)
         except (BadTaskError, FleetError, DashboardError) as exc:
             self.coordinator.state.alert("refused", robot, f"dispatch to {robot} refused: {exc}")
             raise DashboardError(str(exc)) from exc
-        return {"task": task.id, "robot": robot}
+        if sent.place:
+            return {"task": sent.task.id, "robot": robot, "queued": sent.place,
+                    "words": f"{sent.task.id} queued for {robot}, place {sent.place}: it runs when {robot} is free"}
+        return {"task": sent.task.id, "robot": robot, "words": f"{sent.task.id} sent to {robot}"}
 
     def _check(self, robot: str, tasks: list[Atom]) -> None:
         """Refuse on the page what the robot would refuse: a task the domain lacks, another robot's task."""
@@ -250,10 +285,21 @@ class FleetSource(Pages):
             if ident.lower() not in tasks and ident[:1].lower() == "t" and ident[1:].isdigit():
                 known = ", ".join(tasks) or "none yet"
                 raise DashboardError(f"expected a task of the fleet ({known}), found {ident}")
+            if self.coordinator.queued_for(ident) is not None:     # not begun: the coordinator still has it
+                return await self._withdraw(robot, ident)
             params["id"] = Symbol(ident)
         out = await self._ask(robot, request("CANCEL", params or None, id=self._id(), sender=_OPERATOR))
         out["words"] = _cancel_in_words(robot, ident or "the running job", out.pop("final"))
         return out
+
+    async def _withdraw(self, robot: str, ident: str) -> dict[str, Any]:
+        """A queued job is cancelled where it waits, at the coordinator: its robot never hears of it."""
+        try:
+            task = await self.coordinator.withdraw(robot, ident)
+        except FleetError as exc:
+            raise DashboardError(str(exc)) from exc
+        return {"robot": robot, "task": task.id, "replies": [],
+                "words": f"{task.id} taken off {robot}'s queue: cancelled before it began"}
 
     async def beliefs(self, ask: dict[str, Any]) -> dict[str, Any]:
         """``{"robot": "robot1"}``: ``QUERY :action BELIEFS``, its facts as text."""
@@ -310,7 +356,7 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
             "step": status.get("step", 0), "steps": status.get("steps", 0),
             "doing": f"({' '.join(doing)})" if doing else None, "pob": status.get("pob"),
             "heading_to": _heading_to(doing),
-            "queue": status.get("queue") or [], "waiting": status.get("waiting"),
+            "queue": [*record.get("queued", []), *(status.get("queue") or [])], "waiting": status.get("waiting"),
             "done": record.get("tasks_done", 0), "failed": status.get("failed", 0),
             "cancelled": status.get("cancelled", 0), "lost": record.get("lost_at_s") is not None,
         }
@@ -326,7 +372,7 @@ def fleet_snapshot(hub: Mapping[str, Any], warehouse: wm.WarehouseMap) -> Snapsh
     running = {rid: (r.get("status") or {}).get("task") for rid, r in co.get("robots", {}).items()
                if r.get("lost_at_s") is None}
     tasks = [{"id": tid, "robot": t.get("robot"), "state": _task_state(tid, t, hub.get("boxes", {}), running),
-              "what": _what(t)}
+              "what": _what(t), **({"place": t["place"]} if "place" in t else {})}
              for tid, t in co.get("tasks", {}).items()]
     reservations = co.get("reservations", {})
     waits = {rid: {**wait, **co.get("wanted", {}).get(rid, {})}
