@@ -404,9 +404,28 @@ class _Run:
             return
         if self.time_s - self._progress_s > self.config.stall_s:
             self.result.deadlocks += 1
-            self._fail(f"stalled: no robot moved and no box came to rest for {self.config.stall_s:.0f} s")
+            if self.config.operator:
+                self._stall_alert()
+            else:
+                self._fail(f"stalled: no robot moved and no box came to rest for {self.config.stall_s:.0f} s")
         elif not self.coordinator.live() and self.coordinator.began:
             self._fail("every robot is gone")
+
+    def _stall_alert(self) -> None:
+        """An operator's fleet that has stopped is the operator's to mend: alert, and keep running.
+
+        A scenario or a truck run has nobody to move the robot that blocks the others, so there a stall ends
+        the run; with an operator the waits are shown (who waits for whom, on which node) and the operator can
+        send the holder elsewhere or cancel the waiting task.  One alert per stall: the watch starts again.
+        """
+        waiting = [r for r in self.coordinator.state.robots.values()
+                   if r.waiting_since_s is not None and r.lost_at_s is None]
+        who = ", ".join(r.id for r in waiting) or "no robot"
+        text = (f"fleet stalled: no robot moved and no box came to rest for {self.config.stall_s:.0f} s "
+                f"({who} waiting); move the robot that holds the way, or cancel the waiting task")
+        self.coordinator.state.alert("stalled", waiting[0].id if waiting else "fleet", text)
+        self._say(self.time_s, text)
+        self._progress_s = self.time_s
 
     def _working(self) -> bool:
         """Whether a task is under way (awarded, announced or waiting for a robot)."""

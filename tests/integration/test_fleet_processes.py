@@ -234,3 +234,46 @@ def test_bad_input_is_refused_before_anything_starts(args: list[str], message: s
     done = fleet(*args, timeout=60)
     assert done.returncode == 2
     assert message in done.stderr and "Traceback" not in done.stderr
+
+
+def test_an_operators_stalled_fleet_raises_an_alert_and_keeps_running() -> None:
+    """robot2 waits for n40, where robot1 stands idle: no truck run would end it, but an operator can.
+
+    A truck or scenario run that stalls is ended (nobody could mend it); an operator's fleet gets a
+    ``stalled`` alert naming the robot that waits, keeps running, and the operator's cancel then frees it.
+    """
+    seen: dict[str, object] = {}
+
+    async def operator(hub: FleetHub, coordinator: Coordinator) -> None:
+        snapshots = hub.subscribe(size=64)
+        while not (coordinator.began and len(coordinator.live()) == 2):
+            await snapshots.get()                   # the world has started with both robots in
+        first = await coordinator.dispatch("robot1", [("GOTO", "ROBOT1", "N40")])
+        await coordinator.until(lambda: first.task.state == "done")
+        second = await coordinator.dispatch("robot2", [("GOTO", "ROBOT2", "N40")])
+        while not any(f["kind"] == "stalled" for f in coordinator.failures):
+            await snapshots.get()                   # each world snapshot: has the watchdog spoken?
+        seen["alert"] = next(f for f in coordinator.failures if f["kind"] == "stalled")
+        seen["state"] = second.task.state
+        replies = await coordinator.ask("robot2", request("CANCEL", id="op-1", sender="operator"))
+        seen["cancel"] = str(replies[-1].param("status")).lower()
+        await coordinator.until(lambda: second.task.state == "cancelled")
+        seen["done"] = True
+
+    async def run() -> None:
+        config = FleetConfig(robots=2, boxes=0, operator=True, view="quiet", stall_s=5.0)
+        fleet = asyncio.ensure_future(run_fleet(config, operator))
+        while "done" not in seen:
+            assert not fleet.done(), f"the operator's fleet ended: {fleet.result().events[-20:]}"
+            await asyncio.wait({fleet}, timeout=0.5)    # the run goes on; the attachment reports through seen
+        fleet.cancel()                                  # as Ctrl-C would: every child stopped on the way out
+        await asyncio.gather(fleet, return_exceptions=True)
+
+    asyncio.run(run())
+    alert = seen["alert"]
+    assert isinstance(alert, dict)
+    assert alert["robot"] == "robot2", alert
+    assert alert["text"].startswith("fleet stalled: no robot moved and no box came to rest for 5 s (robot2 "
+                                    "waiting)"), alert
+    assert seen["state"] in ("awarded", "in-progress"), seen
+    assert seen["cancel"] == "done", seen
