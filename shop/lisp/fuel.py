@@ -22,10 +22,21 @@ the walk shares, never one per call: on a list shared 24 levels deep a
 per-call counter would restart at each level and never reach its mask.
 A big charge (a kibibyte or more) also looks at the clock, so a few
 thousand big allocations cannot run for seconds between two ticks.
+
+Python's cyclic collector is the one part no tick can interrupt: a full
+(generation 2) pass visits every container object alive in the process,
+and over half a million live conses it takes a good part of a second (a
+tree of conses costs the collector about a microsecond a cell, ten times
+a chain's).  A callback (:func:`_on_collection`) times every pass; a tick
+that sees that the next full pass, taken as :data:`GC_LOOKAHEAD` times
+the last one, would end past the deadline stops the run at once, with a
+time-limit error that says so.  The collector itself is never switched
+off, frozen or retuned.
 """
 
 from __future__ import annotations
 
+import gc
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -36,7 +47,7 @@ from typing import Any
 from .errors import LispMemoryLimit, LispTimeLimit
 
 __all__ = ["Limits", "Fuel", "CONS_BYTES", "SLOT_BYTES", "ENTRY_BYTES", "DEFAULT_MEMORY_BYTES", "poll", "POLL_MASK",
-           "running", "charge", "charge_cells", "active", "WALK_MASK", "print_circle", "spend"]
+           "running", "charge", "charge_cells", "active", "WALK_MASK", "print_circle", "spend", "GC_LOOKAHEAD"]
 
 CONS_BYTES = 64
 """What a cons cell costs in CPython (a slotted object of two fields)."""
@@ -48,6 +59,15 @@ ENTRY_BYTES = 240
 """What a hash-table entry costs (its entry list, its share of the index and slots, a boxed slot number)."""
 
 DEFAULT_MEMORY_BYTES = 256 * 1024 * 1024
+
+GC_LOOKAHEAD = 2.0
+"""How many times as long as the last full collection the next one is taken to be.
+
+CPython (3.11) starts a full pass once a quarter more objects have reached
+the oldest generation since the last one, so a structure that keeps growing
+makes each pass at least 1.25 times the last; on a loaded machine the wall
+time of one pass to the next was measured at up to 1.9 times.
+"""
 
 
 @dataclass(frozen=True)
@@ -76,7 +96,7 @@ class Limits:
 class Fuel:
     """The counters of one run against its :class:`Limits`."""
 
-    __slots__ = ("limits", "cells", "bytes", "steps_checked", "globals", "circle")
+    __slots__ = ("limits", "cells", "bytes", "steps_checked", "globals", "circle", "since")
 
     def __init__(self, limits: Limits, globals_: dict[str, Any] | None = None, circle: str = "") -> None:
         self.limits = limits
@@ -86,6 +106,8 @@ class Fuel:
         self.cells = 0  # conses allocated since the evaluation began
         self.bytes = 0  # other bytes allocated since the evaluation began
         self.steps_checked = 0  # how many ticks ran (for tests and statistics)
+        # full collections from before this run are not its own: their heap may be gone since
+        self.since = time.monotonic()
 
     def reset_allocations(self) -> None:
         self.cells = 0
@@ -113,14 +135,43 @@ class Fuel:
         """The periodic check: time, cancellation, memory."""
         self.steps_checked += 1
         lim = self.limits
-        if lim.deadline is not None and time.monotonic() >= lim.deadline:
-            raise LispTimeLimit("time limit reached while running Lisp code")
+        if lim.deadline is not None:
+            now = time.monotonic()
+            if now >= lim.deadline:
+                raise LispTimeLimit("time limit reached while running Lisp code")
+            if _full_ended >= self.since and now + GC_LOOKAHEAD * _full_seconds >= lim.deadline:
+                raise LispTimeLimit(
+                    "time limit reached while running Lisp code: the collector's next full pass would end past it "
+                    f"(the last took {_full_seconds:.2f} s)")
         if lim.cancel is not None and lim.cancel.is_set():
             raise LispTimeLimit("the run was cancelled while running Lisp code")
         if lim.should_stop is not None and lim.should_stop():
             raise LispTimeLimit("the run was stopped while running Lisp code")
         if self.cells * CONS_BYTES + self.bytes > lim.memory_bytes:
             raise self._memory("conses")
+
+
+_began = 0.0  # when the collection under way started
+_full_seconds = 0.0  # how long the last full collection took (wall seconds)
+_full_ended = float("-inf")  # when it ended
+
+
+def _on_collection(phase: str, info: dict[str, int]) -> None:
+    """Time each pass of the collector (a ``gc.callbacks`` entry: never raises, never stops anything).
+
+    Passes never overlap (the collector runs one at a time, holding the
+    interpreter lock), so module globals are enough; the heap is the
+    process's, so a pass any thread ran tells every run what the next costs.
+    """
+    global _began, _full_seconds, _full_ended
+    if phase == "start":
+        _began = time.monotonic()
+    elif info.get("generation") == 2:
+        _full_ended = time.monotonic()
+        _full_seconds = _full_ended - _began
+
+
+gc.callbacks.append(_on_collection)
 
 
 POLL_MASK = 0xFFFF

@@ -9,10 +9,16 @@ refusal), one line on stderr and no traceback, and its peak RSS (from
 command peaks at (the interpreter's own size).  The wall time is compared
 with a benign run measured just before (CPU seconds strictly; wall seconds
 allowing the time the benign run waited for a CPU, nothing on an idle machine).
+
+Forms that keep what they build alive (a copied tree, a growing list) also
+run at the default memory cap in a child that times the collector's full
+passes: none may end, and the run must be over, later than 0.25 s past the
+time limit.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -25,6 +31,8 @@ LIMIT_S = 2.0
 CAP = 64 << 20
 MARGIN = 16 << 20
 """Beyond the benign run's peak: a traceback's frames, a DAG's conses, allocator slack."""
+GC_MARGIN_S = 0.25
+"""How far past its time limit a run that keeps conses alive may end: the last tick, freeing what it built."""
 
 DAG = "(defun dag (n) (let ((x (list 1 2))) (dotimes (i n) (setq x (list x x))) x))"
 RING = "(defun ring () (let ((l (list 1 2 3))) (setf (cdr (last l)) l) l))"
@@ -33,9 +41,9 @@ CASES = {
     "equal-shared": ("(equal (dag 40) (dag 40))", 1, "time limit reached"),
     "print-shared": ("(length (prin1-to-string (dag 40)))", None, ""),
     "format-s-shared": ("(length (format nil \"~S\" (dag 40)))", None, ""),
-    # a copy, unlike a walk, grows the heap: under a smaller cap the cap comes first, before the collector's
-    # passes over half a million live conses add their own seconds
-    "copy-tree-shared": ("(length (copy-tree (dag 40)))", None, "", 16 << 20),
+    # a copy, unlike a walk, keeps what it builds: the collector's full passes over it grow with it, and the
+    # run stops before one that would end past the deadline (test_the_collector_runs_no_full_pass_past_...)
+    "copy-tree-shared": ("(length (copy-tree (dag 40)))", None, ""),
     "print-circular": ("(prin1-to-string (ring))", 2, "printing circular structure is refused"),
     "equal-circular": ("(equal (ring) (ring))", 1, "time limit reached"),
     "big-powers": ("(let ((l nil)) (dotimes (i 3000) (push (expt 7 150000) l)) (length l))", None, ""),
@@ -83,8 +91,8 @@ def test_the_benign_domain_plans(benign: Path) -> None:
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_path: Path) -> None:
-    form, want_code, want_text, *rest = CASES[name]
-    cap = rest[0] if rest else CAP
+    form, want_code, want_text = CASES[name]
+    cap = CAP
     hostile = _domain(tmp_path, name, form)
     _, _, _, base_wall, base_cpu, base_peak = _run(benign)
     code, out, err, wall, cpu, peak = _run(hostile, cap)
@@ -104,6 +112,54 @@ def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_pa
     assert wall <= base_wall + LIMIT_S + 0.5 + waiting, \
         f"{name}: {wall:.2f} s against a benign {base_wall:.2f} s ({waiting:.2f} s of it waiting)"
     assert peak <= base_peak + cap + MARGIN, f"{name}: peak {peak >> 20} MiB against a benign {base_peak >> 20} MiB"
+
+
+COLLECTED = """
+import gc, json, sys, time
+passes = []
+began = [0.0]
+def watch(phase, info):
+    if phase == "start":
+        began[0] = time.monotonic()
+    elif info["generation"] == 2:
+        passes.append((began[0], time.monotonic()))
+gc.callbacks.append(watch)
+from shop.cli import main
+start = time.monotonic()
+code = main(sys.argv[1:])
+end = time.monotonic()
+gc.callbacks.remove(watch)
+print(json.dumps({"code": code, "start": start, "end": end, "passes": passes}), file=sys.stderr)
+"""
+"""``python -m shop`` with the collector's full passes timed: a real child, its own clock, nothing changed."""
+
+GROWING = {
+    # every copied cons stays alive: a tree costs the collector about a microsecond a cons, and on the code
+    # before the fix the deadline fell inside a pass that ended up to 0.8 s late
+    "copy-tree": "(length (copy-tree (dag 40)))",
+    # a million conses in one list: cheaper passes, the same look-ahead
+    "push": "(let ((l nil)) (loop (push (list 1 2) l)))",
+}
+
+
+@pytest.mark.parametrize("name", sorted(GROWING))
+def test_the_collector_runs_no_full_pass_past_the_time_limit(name: str, tmp_path: Path) -> None:
+    # at the default memory cap (256 MiB); times are the child's own, from just before main() (so a little
+    # before the planner's deadline is set): the last full pass and main's return, teardown included
+    path = _domain(tmp_path, name, GROWING[name])
+    proc = subprocess.run([sys.executable, "-c", COLLECTED, str(path), str(path), "--time-limit", str(LIMIT_S)],
+                          capture_output=True, text=True, timeout=120)
+    *lines, report = proc.stderr.splitlines()
+    assert lines == ["no plan found for problem P (time limit reached)"], proc.stderr
+    got = json.loads(report)
+    assert got["code"] == 1
+    deadline = got["start"] + LIMIT_S
+    passes = [(start - deadline, end - deadline) for start, end in got["passes"]]
+    assert passes, "the form kept too little alive to make the collector run a full pass"
+    timeline = ", ".join(f"{start:+.2f} to {end:+.2f}" for start, end in passes)
+    assert all(end <= GC_MARGIN_S for _, end in passes), f"full passes (s from the deadline): {timeline}"
+    assert got["end"] - deadline <= GC_MARGIN_S, \
+        f"main returned {got['end'] - deadline:+.2f} s from the deadline; full passes: {timeline}"
 
 
 def test_mem_limit_sets_the_cap_of_each_evaluation(tmp_path: Path) -> None:
