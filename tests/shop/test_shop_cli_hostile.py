@@ -12,8 +12,8 @@ allowing the time the benign run waited for a CPU, nothing on an idle machine).
 
 Forms that keep what they build alive (a copied tree, a growing list) also
 run at the default memory cap in a child that times the collector's full
-passes: none may end, and the run must be over, later than 0.25 s past the
-time limit.
+passes: after the first, none may begin that twice the last would end past
+the limit, and the child may spend at most 0.25 s of CPU past it.
 """
 
 from __future__ import annotations
@@ -27,12 +27,14 @@ from pathlib import Path
 
 import pytest
 
+from shop.lisp.fuel import GC_LOOKAHEAD
+
 LIMIT_S = 2.0
 CAP = 64 << 20
 MARGIN = 16 << 20
 """Beyond the benign run's peak: a traceback's frames, a DAG's conses, allocator slack."""
 GC_MARGIN_S = 0.25
-"""How far past its time limit a run that keeps conses alive may end: the last tick, freeing what it built."""
+"""The CPU seconds a run that keeps conses alive may spend past its time limit: the last tick, freeing them."""
 
 DAG = "(defun dag (n) (let ((x (list 1 2))) (dotimes (i n) (setq x (list x x))) x))"
 RING = "(defun ring () (let ((l (list 1 2 3))) (setf (cdr (last l)) l) l))"
@@ -116,22 +118,22 @@ def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_pa
 
 COLLECTED = """
 import gc, json, sys, time
-passes = []
-began = [0.0]
+import shop.cli
+log = []  # (what, wall, cpu): the collector's full passes, the planner's start, main's end
 def watch(phase, info):
-    if phase == "start":
-        began[0] = time.monotonic()
-    elif info["generation"] == 2:
-        passes.append((began[0], time.monotonic()))
+    if info["generation"] == 2:
+        log.append((phase, time.monotonic(), time.process_time()))
+def planned(*args, **kwargs):  # the real find_plans, with the moment its time limit starts noted
+    log.append(("plan", time.monotonic(), time.process_time()))
+    return find_plans(*args, **kwargs)
+find_plans, shop.cli.find_plans = shop.cli.find_plans, planned
 gc.callbacks.append(watch)
-from shop.cli import main
-start = time.monotonic()
-code = main(sys.argv[1:])
-end = time.monotonic()
+code = shop.cli.main(sys.argv[1:])
+log.append(("end", time.monotonic(), time.process_time()))
 gc.callbacks.remove(watch)
-print(json.dumps({"code": code, "start": start, "end": end, "passes": passes}), file=sys.stderr)
+print(json.dumps({"code": code, "log": log}), file=sys.stderr)
 """
-"""``python -m shop`` with the collector's full passes timed: a real child, its own clock, nothing changed."""
+"""``python -m shop`` with the collector's full passes timed, wall and CPU: a real child, nothing replaced."""
 
 GROWING = {
     # every copied cons stays alive: a tree costs the collector about a microsecond a cons, and on the code
@@ -140,12 +142,25 @@ GROWING = {
     # a million conses in one list: cheaper passes, the same look-ahead
     "push": "(let ((l nil)) (loop (push (list 1 2) l)))",
 }
+TICK_S = 0.1
+"""Between two looks at the clock (4096 steps, a few milliseconds of CPU; more when the machine is loaded)."""
+
+
+def _cpu_at(log: list[tuple[str, float, float]], when: float) -> float:
+    """The child's CPU seconds at the wall time WHEN, between the two logged moments around it."""
+    before = max((e for e in log if e[1] <= when), key=lambda e: e[1])
+    after = min((e for e in log if e[1] >= when), key=lambda e: e[1], default=None)
+    if after is None or after[1] == before[1]:
+        return before[2]
+    return before[2] + (after[2] - before[2]) * (when - before[1]) / (after[1] - before[1])
 
 
 @pytest.mark.parametrize("name", sorted(GROWING))
 def test_the_collector_runs_no_full_pass_past_the_time_limit(name: str, tmp_path: Path) -> None:
-    # at the default memory cap (256 MiB); times are the child's own, from just before main() (so a little
-    # before the planner's deadline is set): the last full pass and main's return, teardown included
+    # At the default memory cap (256 MiB).  What is checked is what the code decides, not the wall time a
+    # loaded machine stretches: after the run's first full pass (which nothing can foresee), no pass began
+    # when twice the last one would end past the deadline, and the child spent at most GC_MARGIN_S seconds
+    # of CPU past the deadline (the pass under way, the error's way out, freeing the structure).
     path = _domain(tmp_path, name, GROWING[name])
     proc = subprocess.run([sys.executable, "-c", COLLECTED, str(path), str(path), "--time-limit", str(LIMIT_S)],
                           capture_output=True, text=True, timeout=120)
@@ -153,13 +168,20 @@ def test_the_collector_runs_no_full_pass_past_the_time_limit(name: str, tmp_path
     assert lines == ["no plan found for problem P (time limit reached)"], proc.stderr
     got = json.loads(report)
     assert got["code"] == 1
-    deadline = got["start"] + LIMIT_S
-    passes = [(start - deadline, end - deadline) for start, end in got["passes"]]
-    assert passes, "the form kept too little alive to make the collector run a full pass"
-    timeline = ", ".join(f"{start:+.2f} to {end:+.2f}" for start, end in passes)
-    assert all(end <= GC_MARGIN_S for _, end in passes), f"full passes (s from the deadline): {timeline}"
-    assert got["end"] - deadline <= GC_MARGIN_S, \
-        f"main returned {got['end'] - deadline:+.2f} s from the deadline; full passes: {timeline}"
+    log = [tuple(e) for e in got["log"]]
+    (planned,) = [wall for what, wall, _ in log if what == "plan"]
+    deadline = planned + LIMIT_S
+    starts = [wall for what, wall, _ in log if what == "start" and wall >= planned]
+    ends = [wall for what, wall, _ in log if what == "stop" and wall >= planned]
+    passes = list(zip(starts, ends, strict=False))
+    assert len(passes) >= 2, "the form kept too little alive to make the collector run full passes"
+    timeline = ", ".join(f"{start - deadline:+.2f} to {end - deadline:+.2f}" for start, end in passes)
+    for (start0, end0), (start1, _) in zip(passes, passes[1:], strict=False):
+        assert start1 + GC_LOOKAHEAD * (end0 - start0) <= deadline + TICK_S, \
+            f"a full pass began that twice the last would end past the deadline: {timeline}"
+    end_wall, end_cpu = log[-1][1], log[-1][2]
+    past = end_cpu - _cpu_at(log, deadline) if end_wall > deadline else 0.0
+    assert past <= GC_MARGIN_S, f"{past:.2f} s of CPU past the deadline; full passes: {timeline}"
 
 
 def test_mem_limit_sets_the_cap_of_each_evaluation(tmp_path: Path) -> None:
