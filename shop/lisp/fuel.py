@@ -65,8 +65,12 @@ GC_LOOKAHEAD = 2.0
 
 CPython (3.11) starts a full pass once a quarter more objects have reached
 the oldest generation since the last one, so a structure that keeps growing
-makes each pass at least 1.25 times the last; on a loaded machine the wall
-time of one pass to the next was measured at up to 1.9 times.
+makes each pass at least 1.25 times the last (more while the heap is
+small: about 85,000 allocations separate two full passes).  From one
+pass to the next the wall time grew up to 1.9 times on the 2-core machine
+at a load of about 9, and up to 3.7 times when the load rose to 17 within
+the run: the wall clock cannot be foreseen exactly, only the collector's
+share of it.
 """
 
 
