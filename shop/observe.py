@@ -178,10 +178,10 @@ class ObservedPlanner(Planner):
         d.network = [clip(format_term(walk(task_body(t), tenv))) for t in tasks[:SHOWN]]
         d.network_more = max(0, len(tasks) - SHOWN)
         steps: list[str] = []
-        link = node.plan
+        cell = node.plan
         total = 0
-        while link is not None:
-            (step, _cost), link = link
+        while cell is not None:
+            step, _cost, cell = cell
             if total < SHOWN:
                 steps.append(clip(format_term(step)))
             total += 1

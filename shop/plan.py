@@ -1,10 +1,12 @@
 """Results of planning: plans, their trees and search statistics, and how the
 planner's records of a search path become them.
 
-The planner records a search path as two linked lists of cons cells
-``(item, rest)``, newest first, shared between sibling search nodes: the plan
-steps with their costs, and (for the plan tree) the :class:`StepApplied` and
-:class:`TaskReduced` events.  :func:`build_plan` and :func:`build_tree` read a
+The planner records a search path as two linked lists, newest first, shared
+between sibling search nodes: the plan steps with their costs, as cells
+``(step, cost, rest)`` (one tuple per step: every cell a search keeps alive is
+one more object for the cyclic collector to walk), and (for the plan tree) the
+:class:`StepApplied` and :class:`TaskReduced` events, as cons cells
+``(item, rest)``.  :func:`build_plan` and :func:`build_tree` read a
 path back when a plan is found.
 """
 
@@ -19,7 +21,7 @@ from .terms import Atom, Term, format_term
 from .unify import Env, walk
 
 __all__ = ["Plan", "PlanResult", "PlanStats", "TreeNode", "is_internal", "StepApplied", "TaskReduced",
-           "Event", "Link", "build_plan", "build_tree"]
+           "Event", "Link", "StepLink", "build_plan", "build_tree"]
 
 Step = tuple[Any, ...]
 """A plan step (an :data:`~shop.terms.Atom`).  Typed loosely in the results,
@@ -122,6 +124,8 @@ class TaskReduced(NamedTuple):
 Event: TypeAlias = StepApplied | TaskReduced
 Link: TypeAlias = "tuple[Any, Link] | None"
 """A cons cell ``(item, rest)`` of a linked list, newest item first; None is the empty list."""
+StepLink: TypeAlias = "tuple[Any, Any, StepLink] | None"
+"""A plan's cell ``(step, cost, rest)``, newest step first; None is the empty plan."""
 
 
 def _items(link: Link) -> list[Any]:
@@ -134,9 +138,14 @@ def _items(link: Link) -> list[Any]:
     return out
 
 
-def build_plan(steps: Link, cost: Term, depth: int, tree: list[TreeNode]) -> Plan:
-    """The plan whose ``(step, cost)`` pairs STEPS holds; ``!!INOP`` steps are left out, as SHOP2 does."""
-    kept = [(step, c) for step, c in _items(steps) if step[0] != INOP]
+def build_plan(steps: StepLink, cost: Term, depth: int, tree: list[TreeNode]) -> Plan:
+    """The plan whose ``(step, cost, rest)`` cells STEPS holds; ``!!INOP`` steps are left out, as SHOP2 does."""
+    kept: list[tuple[Any, Any]] = []
+    while steps is not None:
+        step, c, steps = steps
+        if step[0] != INOP:
+            kept.append((step, c))
+    kept.reverse()
     return Plan(tuple(s for s, _ in kept), tuple(c for _, c in kept), float(cost), tree, depth)  # type: ignore[arg-type]
 
 

@@ -29,7 +29,7 @@ from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, PerObject, initial_state
 from .lisp import PlannerView
 from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
-from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, TaskReduced, build_plan, build_tree
+from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, StepLink, TaskReduced, build_plan, build_tree
 from .prover import Prover
 from .tasknet import (
     Leads,
@@ -133,12 +133,12 @@ class _Node:
 
     __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads")
 
-    def __init__(self, net: Net, top: list[Atom], plan: Link, cost: Term, depth: int,
+    def __init__(self, net: Net, top: list[Atom], plan: StepLink, cost: Term, depth: int,
                  prot: Protections, events: Link, leads: Leads | None = None) -> None:
         self.net = net
         self.leads = leads  # the leads of a wide :unordered network NET (None: not worked out)
         self.top = top
-        self.plan = plan  # (step, cost) pairs, newest first
+        self.plan = plan  # (step, cost, rest) cells, newest first
         self.cost = cost
         self.depth = depth
         self.prot = prot
@@ -267,8 +267,8 @@ class Planner:
         steps: list[Atom] = []
         link = self._open[-1].plan if self._open else None
         while link is not None:
-            steps.append(link[0][0])
-            link = link[1]
+            steps.append(link[0])
+            link = link[2]
         return steps[::-1]
 
     def _open_tasks(self) -> Term:
@@ -320,7 +320,7 @@ class Planner:
         tenv = self.tenv
         for var, val in delta:
             tenv[var] = val
-        yield _Node(net, top, ((step, cost), node.plan), new_cost, node.depth + 1, prot, events, leads)
+        yield _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads)
         for var, _val in delta:
             del tenv[var]
         self.state.retract(tag)

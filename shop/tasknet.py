@@ -421,6 +421,9 @@ def get_immediate(top: list[Atom]) -> Atom | None:
     """
     if not top:
         return None
+    second = top[0][1]
+    if second in (IMMEDIATE, INOP):
+        return top[0]  # the common case, without gathering the list
     seconds = list(map(_SECOND, top))
     try:
         i = seconds.index(IMMEDIATE)
