@@ -38,8 +38,9 @@ import weakref
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from .eql import fact_key, same
 from .terms import Term
-from .unify import Env, Trail, match, undo, walk
+from .unify import Env, Trail, undo, walk
 
 if TYPE_CHECKING:
     from .prover import Prover
@@ -132,12 +133,12 @@ def _shape(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> _A
 
 
 def _same(x: Any, f: Any) -> bool:
-    """What matching a ground value X against a fact's ground F decides in a goal that is not
-    simple (see :func:`shop.prover._prepare`): lists element by element, the rest equal and
-    of the same type."""
-    if type(x) is tuple:
-        return match(x, f, {}, [])
-    return bool(x == f and type(x) is type(f))
+    """What matching a ground value X against a fact's ground F decides: Lisp's EQUAL (see
+    :mod:`shop.eql`), a symbol or an integer by ``==`` and type."""
+    tx = type(x)
+    if tx is str or tx is int:
+        return bool(x == f) and type(f) is tx
+    return same(x, f)
 
 
 def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
@@ -162,7 +163,7 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
                 wgoal = (pred, *[env[x] if b else x for b, x in pairs])
             else:
                 wgoal = (pred, *[env[x] if b else (walk(x, env) if t else x) for b, t, x in parts])
-            if wgoal in facts:
+            if fact_key(wgoal) in facts:
                 return nxt(p, env, trail, k)
             return False
 
@@ -181,7 +182,7 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
             else:
                 wgoal = (pred, *[env[x] if b else (walk(x, env) if t else x) for b, t, x in parts])
             facts = p.state.by_pred.get(pred)
-            if facts is not None and wgoal in facts and nxt(p, env, trail, k):
+            if facts is not None and fact_key(wgoal) in facts and nxt(p, env, trail, k):
                 return True
             for ax in ordered:  # noqa: SIM110 - a loop costs less than any() over a generator
                 if p.ground_holds(ax, wgoal) and nxt(p, env, trail, k):
@@ -280,12 +281,12 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
                 return False
             p._check_at -= len(bucket) >> 5  # a long scan is work too
             checks = const_checks + [(pos, env[v]) for pos, v in bound_checks] if bound_checks else const_checks
-            for fact in (reversed(bucket) if first else bucket):
+            for fact in (reversed(bucket.values()) if first else bucket.values()):
                 if len(fact) != n:
                     continue
                 for pos, x in checks:
                     f = fact[pos]
-                    if not (f == x and type(f) is type(x)):
+                    if not (f == x and type(f) is type(x) and (type(x) is str or type(x) is int or same(f, x))):
                         break
                 else:
                     for pos, v in binds:
@@ -316,7 +317,7 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
                 env[x] = f
             elif kind == _SAME:  # compared with the value bound earlier in this goal
                 v = env[x]
-                if not (f == v and type(f) is type(v)):
+                if not (f == v and type(f) is type(v) and (type(v) is str or type(v) is int or same(f, v))):
                     return False
             elif kind == _PATTERN:
                 if type(f) is not tuple or len(f) != len(x):
@@ -329,14 +330,15 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
                         env[e] = fe
                     elif ekind == _SAME:
                         v = env[e]
-                        if not (fe == v and type(fe) is type(v)):
+                        if not (fe == v and type(fe) is type(v) and (type(v) is str or type(v) is int
+                                                                   or same(fe, v))):
                             return False
                     elif not _same(env[e], fe):
                         return False
             else:  # a bound variable or list: its value
                 v = env[x] if kind == _BOUND else terms[pos]
                 if simple:
-                    if not (f == v and type(f) is type(v)):
+                    if not (f == v and type(f) is type(v) and (type(v) is str or type(v) is int or same(f, v))):
                         return False
                 elif not _same(v, f):
                     return False
@@ -351,7 +353,7 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
             return False
         p._check_at -= len(bucket) >> 5
         terms = {pos: walk(x, env) for pos, x in term_checks} if term_checks else {}
-        for fact in (reversed(bucket) if first else bucket):
+        for fact in (reversed(bucket.values()) if first else bucket.values()):
             if len(fact) != n:
                 continue
             if matches(fact, env, terms) and nxt(p, env, trail, k):
@@ -386,7 +388,7 @@ def _pattern_step(shape: _AtomShape, first: bool, nxt: Step, bucket_of: Callable
         p._check_at -= len(bucket) >> 5
         checks = const_checks + [(pos, env[v]) for pos, v in bound_checks] if bound_checks else const_checks
         pchecks = pconst + [(j, env[v]) for j, v in pbound] if pbound else pconst
-        for fact in (reversed(bucket) if first else bucket):
+        for fact in (reversed(bucket.values()) if first else bucket.values()):
             if len(fact) != n:
                 continue
             f = fact[ppos]

@@ -39,10 +39,11 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 from .compiled import Step, axiom_chains_for, chains_for, compile_goals
+from .eql import fact_key, plain, typed_key
 from .errors import DeadlineReached, PlanningError, ShopEvalError
 from .evaluation import Evaluation
 from .lisp import PlannerView
-from .lisp.builtins.terms import equalp, less, same_term, truthy
+from .lisp.builtins.terms import equalp, less, truthy
 from .model import Axiom, Domain
 from .state import State
 from .terms import FRESH_MARK, Atom, Dotted, Term, format_term, goal_variables, is_ground, term_variables
@@ -248,19 +249,6 @@ def _called_predicates(goals: Term, out: set[Any]) -> bool:
     if any(type(a) is Dotted for a in goals):
         return False
     out.add(head)
-    return True
-
-
-def _keyable(term: Term) -> bool:
-    """Whether TERM is made of symbols and integers only, so that equal keys are the same
-    Lisp data (1 and 1.0, a symbol and a string of its name, are equal in Python)."""
-    for e in term:  # type: ignore[union-attr]
-        te = type(e)
-        if te is tuple:
-            if not _keyable(e):
-                return False
-        elif te is not str and te is not int:
-            return False
     return True
 
 
@@ -484,19 +472,21 @@ class Prover:
             rows = [tuple([local[v] for v in variables] if direct else [walk(v, local) for v in variables])]
         else:
             rows = []
-            seen: set[tuple[Term, ...]] = set()
+            seen: set[object] = set()  # the rows' keys: SHOP2 drops a row EQUAL to an earlier one
             if direct:
                 def record() -> bool:
                     row = tuple([local[v] for v in variables])
-                    if row not in seen:
-                        seen.add(row)
+                    key = fact_key(row)
+                    if key not in seen:
+                        seen.add(key)
                         rows.append(row)
                     return False
             else:
                 def record() -> bool:
                     row = tuple([walk(v, local) for v in variables])
-                    if row not in seen:
-                        seen.add(row)
+                    key = fact_key(row)
+                    if key not in seen:
+                        seen.add(key)
                         rows.append(row)
                     return False
             step(self, local, [], record)
@@ -543,13 +533,14 @@ class Prover:
                 return [tuple([walk(v, local) for v in variables])]
             return []
         results: list[tuple[Term, ...]] = []
-        seen: set[tuple[Term, ...]] = set()
+        seen: set[object] = set()  # the rows' keys: SHOP2 drops a row EQUAL to an earlier one
 
         def record() -> bool:
-            key = tuple([walk(v, local) for v in variables])
+            row = tuple([walk(v, local) for v in variables])
+            key = fact_key(row)
             if key not in seen:
                 seen.add(key)
-                results.append(key)
+                results.append(row)
             return False
 
         self._prove(glist, 0, local, [], False, record)
@@ -582,14 +573,15 @@ class Prover:
         spec = self.spec(goals)
         local: Env = dict(env)
         variables = open_variables(spec.variables, env) if env else spec.variables
-        seen: set[tuple[Term, ...]] = set()
+        seen: set[object] = set()
 
         def found() -> bool:
-            key = tuple([walk(v, local) for v in variables])
+            row = tuple([walk(v, local) for v in variables])
+            key = fact_key(row)
             if key in seen:
                 return False
             seen.add(key)
-            return use(_satisfier(variables, key))
+            return use(_satisfier(variables, row))
 
         return self._prove(spec.goal_list, 0, local, [], False, found)
 
@@ -643,7 +635,7 @@ class Prover:
         if ground:
             facts = self.state.by_pred.get(pred)
             wgoal = tuple(args)
-            if facts is not None and wgoal in facts and self._prove(goals, nxt, env, trail, first, k):
+            if facts is not None and fact_key(wgoal) in facts and self._prove(goals, nxt, env, trail, first, k):
                 return True
             if axioms:
                 return self._axioms(axioms, wgoal, goals, nxt, env, trail, first, k)
@@ -652,7 +644,7 @@ class Prover:
         if bucket:
             self._check_at -= len(bucket) >> 5  # a long scan is work too
             n = len(goal)
-            for fact in (reversed(bucket) if first else bucket):
+            for fact in (reversed(bucket.values()) if first else bucket.values()):
                 if len(fact) != n:
                     continue
                 mark = len(trail)
@@ -692,7 +684,7 @@ class Prover:
             # The goal binds nothing, so the first branch whose body holds decides,
             # and the remaining goals are solved once (their answers would repeat).
             return self.ground_holds(ax, goal) and self._prove(goals, nxt, env, trail, first, k)
-        if not first and id(ax) in self._tabled_axioms() and _keyable(goal):
+        if not first and id(ax) in self._tabled_axioms() and plain(goal):
             rows = self._table(ax, goal)
             if rows is not None:
                 variables = term_variables(goal)
@@ -713,7 +705,7 @@ class Prover:
         if self._pure is None:
             self._pure = pure_axioms(self.axioms)
         deps = self._pure.get(id(ax))
-        if deps is not None and _keyable(goal):
+        if deps is not None and plain(goal):
             stamps = self.state.stamps
             seal = tuple([stamps.get(p, 0) for p in deps])
             key = (id(ax), goal)
@@ -936,7 +928,7 @@ class Prover:
             if type(var) is str and var[:1] == "?":
                 if self._bind_then(var, val, goals, i + 1, env, trail, first, k):
                     return True
-            elif same_term(var, val) and self._prove(goals, i + 1, env, trail, first, k):
+            elif equalp(walk(var, env), val) and self._prove(goals, i + 1, env, trail, first, k):
                 return True
         return False
 
@@ -960,10 +952,12 @@ class Prover:
             return False
         vals = [walk(var, s) for s in raw]
         if goal[0] == "SETOF":
+            # Lisp's REMOVE-DUPLICATES by EQUAL: the last of EQUAL values stays
+            keys = [typed_key(v) for v in vals]
             kept: list[Term] = []
             for idx, v in enumerate(vals):
                 self._charge((len(vals) - idx) >> 5)
-                if v not in vals[idx + 1:]:
+                if keys[idx] not in keys[idx + 1:]:
                     kept.append(v)
             vals = kept
         mark = len(trail)

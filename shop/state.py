@@ -8,12 +8,21 @@ found first, so we keep exactly that order: each predicate (and each
 SHOP2's list order is that dict read backwards.  All buckets share one notion
 of "last inserted", so a bucket read backwards lists its facts in the same
 relative order as the whole predicate.
+
+Facts are told apart as SHOP2 tells them apart, by Lisp's EQUAL: ``(g 1)``
+and ``(g 1.0)`` are two facts, and neither is ``(g 1.0d0)``.  Each dict maps
+a fact's :func:`~shop.eql.fact_key` (the fact itself when it holds only
+symbols and integers) to the fact.  The per-argument index buckets are
+keyed by the argument as Python compares it, so the bucket of ``1`` also
+holds the facts with ``1.0`` there: a bucket is a superset, and the prover
+compares each fact it reads by type as well as value.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 
+from .eql import fact_key
 from .terms import Atom, Term
 
 __all__ = ["State"]
@@ -23,6 +32,9 @@ Key = tuple[Term, ...]
 
 _ADD = 0
 _DEL = 1
+
+Bucket = dict[object, Atom]
+"""Facts by their :func:`~shop.eql.fact_key`, in insertion order (SHOP2's order read backwards)."""
 
 
 def _keys(atom: Atom) -> list[Key]:
@@ -45,87 +57,92 @@ class State:
     __slots__ = ("by_pred", "index", "trail", "version", "stamps")
 
     def __init__(self, atoms: Iterable[Atom] = ()) -> None:
-        self.by_pred: dict[Term, dict[Atom, None]] = {}
-        self.index: dict[Key, dict[Atom, None]] = {}
-        self.trail: list[tuple[int, Atom]] = []
+        self.by_pred: dict[Term, Bucket] = {}
+        self.index: dict[Key, Bucket] = {}
+        self.trail: list[tuple[int, object, Atom]] = []
         #: counts the changes of the facts; STAMPS[pred] is the count when PRED's facts last
         #: changed (what is worked out from some predicates' facts is kept while their stamps stay)
         self.version = 0
         self.stamps: dict[Term, int] = {}
         for atom in atoms:
-            self._insert(atom)
+            self._insert(atom, fact_key(atom))
 
     # -- raw operations (no trail) -------------------------------------------
-    def _insert(self, atom: Atom) -> None:
+    def _insert(self, atom: Atom, fkey: object) -> None:
         pred = atom[0]
         d = self.by_pred.get(pred)
         if d is None:
             d = self.by_pred[pred] = {}
-        elif atom in d:
+        elif fkey in d:
             # SHOP2 would push a duplicate to the front; moving it keeps the
             # first-enumerated position identical
-            del d[atom]
-        d[atom] = None
-        index: dict[Key, dict[Atom, None]] = self.index
+            del d[fkey]
+        d[fkey] = atom
+        index: dict[Key, Bucket] = self.index
         # the keys of _keys(atom), inline: this runs for every effect applied or undone
         for i in range(1, len(atom)):
             a = atom[i]
             key: Key = (pred, i, a)
             b = index.get(key)
             if b is None:
-                index[key] = {atom: None}
+                index[key] = {fkey: atom}
             else:
-                if atom in b:
-                    del b[atom]
-                b[atom] = None
+                if fkey in b:
+                    del b[fkey]
+                b[fkey] = atom
             if type(a) is tuple:
                 for j, e in enumerate(a):
                     if type(e) is not tuple:
                         key = (pred, i, j, e)
                         b = index.get(key)
                         if b is None:
-                            index[key] = {atom: None}
+                            index[key] = {fkey: atom}
                         else:
-                            if atom in b:
-                                del b[atom]
-                            b[atom] = None
+                            if fkey in b:
+                                del b[fkey]
+                            b[fkey] = atom
 
-    def _remove(self, atom: Atom) -> None:
+    def _remove(self, atom: Atom, fkey: object) -> None:
         pred = atom[0]
-        del self.by_pred[pred][atom]
-        index: dict[Key, dict[Atom, None]] = self.index
+        del self.by_pred[pred][fkey]
+        index: dict[Key, Bucket] = self.index
         for i in range(1, len(atom)):
             a = atom[i]
-            del index[(pred, i, a)][atom]
+            del index[(pred, i, a)][fkey]
             if type(a) is tuple:
                 for j, e in enumerate(a):
                     if type(e) is not tuple:
-                        del index[(pred, i, j, e)][atom]
+                        del index[(pred, i, j, e)][fkey]
 
     # -- planner operations ------------------------------------------------------
     def __contains__(self, atom: Atom) -> bool:
         d = self.by_pred.get(atom[0])
-        return d is not None and atom in d
+        return d is not None and fact_key(atom) in d
 
     def add(self, atom: Atom) -> None:
         """Add ATOM unless present, recording the change for undo."""
+        fkey = fact_key(atom)
         d = self.by_pred.get(atom[0])
-        if d is not None and atom in d:
+        if d is not None and fkey in d:
             return
-        self.trail.append((_ADD, atom))
+        self.trail.append((_ADD, fkey, atom))
         self.version += 1
         self.stamps[atom[0]] = self.version
-        self._insert(atom)
+        self._insert(atom, fkey)
 
     def delete(self, atom: Atom) -> None:
         """Delete ATOM if present, recording the change for undo."""
+        fkey = fact_key(atom)
         d = self.by_pred.get(atom[0])
-        if d is None or atom not in d:
+        if d is None:
             return
-        self.trail.append((_DEL, atom))
+        stored = d.get(fkey)
+        if stored is None:
+            return
+        self.trail.append((_DEL, fkey, stored))
         self.version += 1
         self.stamps[atom[0]] = self.version
-        self._remove(atom)
+        self._remove(stored, fkey)
 
     def tag(self) -> int:
         return len(self.trail)
@@ -138,16 +155,17 @@ class State:
         version = self.version
         stamps = self.stamps
         while len(trail) > tag:
-            kind, atom = trail.pop()
+            kind, fkey, atom = trail.pop()
             stamps[atom[0]] = version
             if kind == _ADD:
-                self._remove(atom)
+                self._remove(atom, fkey)
             else:
-                self._insert(atom)
+                self._insert(atom, fkey)
 
     # -- enumeration --------------------------------------------------------------
-    def candidates(self, pred: Term, bound: list[Key]) -> dict[Atom, None] | None:
-        """The smallest bucket holding every fact of PRED with the BOUND index keys."""
+    def candidates(self, pred: Term, bound: list[Key]) -> Bucket | None:
+        """The smallest bucket holding every fact of PRED with the BOUND index keys (and
+        perhaps others: see the module's docstring); read its values."""
         best = self.by_pred.get(pred)
         if best is None:
             return None
@@ -165,12 +183,12 @@ class State:
         """All facts, each predicate's facts in SHOP2's order."""
         out: list[Atom] = []
         for d in self.by_pred.values():
-            out.extend(reversed(list(d)))
+            out.extend(reversed(d.values()))
         return out
 
     def atoms_in_order(self, pred: Term) -> Iterator[Atom]:
         d = self.by_pred.get(pred)
-        return reversed(list(d)) if d else iter(())
+        return reversed(list(d.values())) if d else iter(())
 
     def copy(self) -> State:
         s = State()

@@ -6,13 +6,20 @@ variable or a non-variable is reached.  Every binding made during a proof is
 pushed on a trail, so that backtracking undoes exactly the bindings made
 since a mark.  There is no occurs check in matching against ground facts
 (a ground fact holds no variable); :func:`unify` has one.
+
+Constants are compared as Lisp's EQUAL compares them (SHOP2's unifier does):
+of the same type and value, lists element by element (see :mod:`shop.eql`).
+Python's ``==`` does that for symbols and integers, which is what terms
+mostly hold; anything else equal by ``==`` is checked again by
+:func:`~shop.eql.same`.
 """
 
 from __future__ import annotations
 
 from typing import Any, overload
 
-from .terms import Atom, Dotted, Term, is_ground, note_ground, term_variables
+from .eql import same
+from .terms import Atom, Dotted, Term, SingleFloat, is_ground, note_ground, term_variables
 
 __all__ = ["Env", "Trail", "walk", "deref", "unify", "match", "undo", "open_variables"]
 
@@ -150,6 +157,8 @@ def unify(a: Term, b: Term, env: Env, trail: Trail) -> bool:
         return unify(d.tail, other[len(d.items):], env, trail)
     if tx is not ty:
         return False
+    if tx is float or tx is SingleFloat:
+        return same(x, y)  # -0.0 is not 0.0
     return bool(x == y)
 
 
@@ -167,7 +176,7 @@ def match(pattern: Term, value: Term, env: Env, trail: Trail) -> bool:
                 env[p] = value
                 trail.append(p)
                 return True
-            if b == value and type(b) is type(value):
+            if b == value and type(b) is type(value) and (type(b) is str or type(b) is int or same(b, value)):
                 return True
             return unify(b, value, env, trail)
         return p == value and type(value) is str
@@ -193,25 +202,30 @@ def match(pattern: Term, value: Term, env: Env, trail: Trail) -> bool:
         rest = value[n:]
         note_ground(rest)  # a part of a ground value: walking or testing it again is not needed
         return match(p.tail, rest, env, trail)
-    return p == value and tp is type(value)
+    return p == value and tp is type(value) and (tp is int or same(p, value))
 
 
 def bind_fact(args: list[Term], fact: Atom, env: Env, trail: Trail) -> bool:
     """Match a goal's arguments ARGS (each a variable or ground) against FACT of the same length.
 
-    The common case of :func:`match`, written out: one comparison or binding per position.
+    The common case of :func:`match`, written out: one comparison or binding per position
+    (a value other than a symbol or an integer, equal by ``==``, compared again by EQUAL).
     """
     for k in range(1, len(fact)):
         a: Any = args[k]
         f = fact[k]
-        if type(a) is str and a[:1] == "?":
-            v = env.get(a, _MISSING)
-            if v is _MISSING:
-                env[a] = f
-                trail.append(a)
-            elif not (v == f and type(v) is type(f)):
+        ta = type(a)
+        if ta is str:
+            if a[:1] == "?":
+                v = env.get(a, _MISSING)
+                if v is _MISSING:
+                    env[a] = f
+                    trail.append(a)
+                elif not (v == f and type(v) is type(f) and (type(v) is str or type(v) is int or same(v, f))):
+                    return False
+            elif not (a == f and type(f) is str):
                 return False
-        elif not (a == f and type(a) is type(f)):
+        elif not (a == f and ta is type(f) and (ta is int or same(a, f))):
             return False
     return True
 
