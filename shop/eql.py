@@ -97,7 +97,7 @@ def same(a: Any, b: Any) -> bool:
     if ta is tuple:
         if len(a) != len(b):
             return False
-        for x, y in zip(a, b):
+        for x, y in zip(a, b):  # noqa: SIM110 - a loop costs less than all() over a generator
             if x is not y and not same(x, y):
                 return False
         return True

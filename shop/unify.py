@@ -19,7 +19,7 @@ from __future__ import annotations
 from typing import Any, overload
 
 from .eql import same
-from .terms import Atom, Dotted, Term, SingleFloat, is_ground, note_ground, term_variables
+from .terms import Atom, Dotted, SingleFloat, Term, is_ground, note_ground, term_variables
 
 __all__ = ["Env", "Trail", "walk", "deref", "unify", "match", "undo", "open_variables"]
 

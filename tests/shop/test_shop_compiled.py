@@ -4,8 +4,8 @@ For a ground task the planner proves a precondition by a chain compiled for
 the head's parameters being bound (``Prover.solve_bound``, ``Prover.rows_bound``);
 the general prover (``Prover.solve_once``, ``Prover.satisfier_rows``) is the
 reference.  Generated here: facts whose arguments mix symbols, integers,
-single-floats equal to them, strings spelt like symbols and lists (where
-Python's ``==`` and Lisp's matching differ), goal lists of fact atoms,
+single- and double-floats equal to them, -0.0, strings spelt like symbols and
+lists (where Python's ``==`` and Lisp's EQUAL differ), goal lists of fact atoms,
 atoms of axioms (with a ``:first`` branch and a ``not``), ``not`` and
 ``:first``; each compared in both modes for the same satisfiers in the same
 order, the same solution and the same inference count.
@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import shop
+from shop.eql import fact_key
 from shop.prover import Prover, goal_spec
 from shop.state import State
 from shop.unify import walk
@@ -30,7 +31,7 @@ _DOMAIN = """(defdomain d (
   (:- (k ?x) ((not (g ?x))))
   (:- (k ?x) ((f ?x ?x)))))"""
 
-_VALUES = ("a", "b", "1", "1.0", '"a"', "(a b)", "(a 1)", "(1.0 b)")
+_VALUES = ("a", "b", "1", "1.0", "1.0d0", "0.0", "-0.0", '"a"', '"A"', "(a b)", "(a 1)", "(1.0 b)", "(1 b)")
 _TERMS = ("?a", "?b", "?x", "?y", "?z", "a", "b", "1", "(a ?x)", "(?x ?y)", "(?a b)", "(?y 1)")
 
 
@@ -70,8 +71,7 @@ def test_compiled_chains_find_the_general_provers_satisfiers(case: tuple[list[st
     compiled, general = _prover(facts), _prover(facts)
     rows = compiled.rows_bound(spec, params, dict(env), free)
     expected = general.satisfier_rows(spec, dict(env), False, free)
-    assert rows == expected, case
-    assert [[type(x) for x in r] for r in rows] == [[type(x) for x in r] for r in expected]
+    assert [fact_key(r) for r in rows] == [fact_key(r) for r in expected], case  # EQUAL, not just ==
     assert compiled.inferences == general.inferences, case
 
     compiled, general = _prover(facts), _prover(facts)
@@ -79,7 +79,7 @@ def test_compiled_chains_find_the_general_provers_satisfiers(case: tuple[list[st
     ref = general.solve_once(spec.goal_list, dict(env))
     assert (one is None) == (ref is None), case
     if one is not None and ref is not None:
-        assert [walk(v, one) for v in free] == [walk(v, ref) for v in free], case
+        assert fact_key(tuple(walk(v, one) for v in free)) == fact_key(tuple(walk(v, ref) for v in free)), case
     assert compiled.inferences == general.inferences, case
 
 
