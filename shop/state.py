@@ -117,7 +117,15 @@ class State:
     # -- planner operations ------------------------------------------------------
     def __contains__(self, atom: Atom) -> bool:
         d = self.by_pred.get(atom[0])
-        return d is not None and fact_key(atom) in d
+        if d is None:
+            return False
+        # fact_key, inline for the common atom of symbols and integers: protections are
+        # looked up after every operator
+        for e in atom:
+            te = type(e)
+            if te is not str and te is not int:
+                return fact_key(atom) in d
+        return atom in d
 
     def add(self, atom: Atom) -> None:
         """Add ATOM unless present, recording the change for undo."""
