@@ -23,6 +23,7 @@ import time
 from collections.abc import Iterable, Iterator
 from typing import Any, NamedTuple
 
+from .eql import fact_key, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopUsageError
 from .evaluation import Evaluation, TraceSink
 from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, PerObject, initial_state, method_plan, op_plan
@@ -188,7 +189,7 @@ class Planner:
         #: per protected atom: whether it holds exactly when the state has it (see Prover.is_stored_fact)
         self._simple_protections: dict[Atom, bool] = {}
         #: per protections tuple (by identity, the tuple kept): its atoms if all are stored facts
-        self._prot_facts: dict[int, tuple[Protections, frozenset[Atom] | None]] = {}
+        self._prot_facts: dict[int, tuple[Protections, frozenset[Any] | None]] = {}
         #: reductions may be made as the search asks for them, unless a subclass watches apply_method
         self._lazy = type(self).apply_method is Planner.apply_method
 
@@ -417,8 +418,8 @@ class Planner:
         LISTED: atoms and ``:protection`` entries only (see :func:`_listed_effects`)."""
         if plain or listed:
             # SHOP2's TEMPDEL/TEMPADD of atoms: each atom once, the latest first
-            tempdel: list[Any] = list(reversed(dict.fromkeys(dels))) if dels else []
-            tempadd: list[Any] = list(reversed(dict.fromkeys(adds))) if adds else []
+            tempdel: list[Any] = _latest_first(dels) if dels else []
+            tempadd: list[Any] = _latest_first(adds) if adds else []
         else:
             tempdel = self._effects(dels)
             tempadd = self._effects(adds)
@@ -434,7 +435,7 @@ class Planner:
             # effects (it was checked when added and after every operator
             # since): only one they delete and do not add back fails now.
             for d in tempdel:
-                if d in facts and d not in tempadd:
+                if fact_key(d) in facts and not any(same(d, a) for a in tempadd):
                     if not all(a[0] == ":PROTECTION" or is_ground(a) for a in tempadd):
                         facts = None  # adding the non-ground atom raises first, as below
                         break
@@ -475,8 +476,9 @@ class Planner:
                     prot1 = _add_protection(prot1, a[1])
         return Applied(step, tag, prot1, cost, _NO_DELTA)
 
-    def _protected_facts(self, prot: Protections) -> frozenset[Atom] | None:
-        """PROT's atoms if each is a stored fact (see :meth:`Prover.is_stored_fact`), else None.
+    def _protected_facts(self, prot: Protections) -> frozenset[Any] | None:
+        """The keys (:func:`~shop.eql.fact_key`) of PROT's atoms if each is a stored fact (see
+        :meth:`Prover.is_stored_fact`), else None.
 
         Every protection holds in the state it is checked against before an
         operator (it was checked when added and after every operator since),
@@ -489,7 +491,7 @@ class Planner:
         if kept is not None and kept[0] is prot:
             return kept[1]
         simple = self._simple_protections
-        facts: frozenset[Atom] | None = frozenset(p for p, _count in prot)
+        facts: frozenset[Any] | None = frozenset(fact_key(p) for p, _count in prot)   # by EQUAL
         for p, _count in prot:
             stored = simple.get(p)
             if stored is None:
@@ -517,9 +519,9 @@ class Planner:
             if e[0] == "FORALL":
                 for sat in self.prover.find_satisfiers(e[2]):
                     for e1 in walk(e[3], sat):  # type: ignore[union-attr]
-                        if e1 not in out:
+                        if not any(same(e1, o) for o in out):
                             out.insert(0, e1)
-            elif e not in out:
+            elif not any(same(e, o) for o in out):
                 out.insert(0, e)
         return out
 
@@ -572,7 +574,7 @@ class Planner:
             if not sats:
                 continue
             answers: list[Reduction] = []
-            seen: set[tuple[str, Net]] = set()
+            seen: set[tuple[str, Any]] = set()
             for sat in sats:
                 # the satisfier binds the variables ENV leaves open, the task's among them
                 e2 = dict(env)
@@ -586,8 +588,8 @@ class Planner:
                     tail = self._rename_free(tail)
                 delta = _NO_DELTA if ground else _task_delta(body, e2)
                 for red in force_immediate_reduction(tail):
-                    if (label, red) not in seen:
-                        seen.add((label, red))
+                    if (label, typed_key(red)) not in seen:
+                        seen.add((label, typed_key(red)))
                         answers.append(Reduction(label, red, delta))
             return answers
         return []
@@ -637,7 +639,10 @@ class Planner:
             if len(reductions) > 1:
                 # each reduction once, first occurrence kept (hashing them is
                 # only worth it when there is more than one)
-                reductions = list(dict.fromkeys(reductions))
+                firsts: dict[Any, Net] = {}
+                for red in reductions:
+                    firsts.setdefault(typed_key(red), red)   # by EQUAL, as SHOP2's REMOVE-DUPLICATES
+                reductions = list(firsts.values())
             return [Reduction(branch.label, red, _NO_DELTA) for red in reductions]
         return []
 
@@ -673,12 +678,13 @@ def _filled(label: str, envs: list[Env], templates: list[Subst]) -> Iterator[Red
     if len(envs) == 1 and len(templates) == 1:
         yield Reduction(label, templates[0](envs[0]), _NO_DELTA)
         return
-    seen: set[Net] = set()
+    seen: set[Any] = set()
     for e2 in envs:
         for t in templates:
             red = t(e2)
-            if red not in seen:
-                seen.add(red)
+            key = typed_key(red)
+            if key not in seen:
+                seen.add(key)
                 yield Reduction(label, red, _NO_DELTA)
 
 
@@ -714,21 +720,32 @@ _BRANCH_TEMPLATES: PerObject[Method, list[tuple[list[Subst], list[str]] | None]]
 _OP_TEMPLATES: PerObject[Operator, tuple[Subst, Subst, Subst, bool]] = PerObject(_op_templates)
 
 
+def _latest_first(atoms: Any) -> list[Any]:
+    """SHOP2's TEMPDEL/TEMPADD of plain atoms: each once by EQUAL (1 and 1.0 are two), the latest first."""
+    firsts: dict[Any, Any] = {}
+    for a in atoms:
+        firsts.setdefault(fact_key(a), a)
+    return list(reversed(firsts.values()))
+
+
 def _add_protection(prot: Protections, atom: Atom) -> Protections:
     for i, (p, n) in enumerate(prot):
-        if p == atom:
+        if same(p, atom):
             return ((p, n + 1),) + prot[:i] + prot[i + 1:]
     return ((atom, 1),) + prot
 
 
 def _delete_protection(prot: Protections, atom: Atom) -> Protections:
+    """One count of ATOM's protection taken off.  An atom not protected at all leaves none: SHOP2's
+    DELETE-PROTECTION then returns the empty list, so every other protection is dropped too (asked of
+    SHOP2: case UNPROT-OTHER of ``tests/shop/data/lisp_domains/eql.lisp``)."""
     for i, (p, n) in enumerate(prot):
-        if p == atom:
+        if same(p, atom):
             rest = prot[:i] + prot[i + 1:]
             if n == 1:
                 return rest
             return ((p, n - 1),) + rest
-    return prot
+    return ()
 
 
 def _eval_calls(tasks: Term, env: Env, prover: Prover) -> Term:
