@@ -37,8 +37,6 @@ class LispCase:
     plan: tuple[str, ...] | None
     lisp: tuple[str, ...] = ()
     why: str = ""
-    planner: str = ""
-    """Why shop/planner.py still differs from SHOP2 here (the case is expected to fail until it does not)."""
 
 
 CASES = [
@@ -104,40 +102,36 @@ CASES = [
     LispCase("P3", "protect-order.lisp", "protect-order.lisp",
              ("(!PROTECT (AT A L1))", "(!PROTECT (AT B L2))", "(!REPORT B)"),
              why="without the undone move, the first fact of AT is B's"),
-    *[LispCase(name, "eql.lisp", "eql.lisp", plan, why=why, planner=planner) for name, plan, why, planner in [
-        ("DEDUP", ("(!FLOAT 1.0)",), "satisfiers (1) and (1.0) are two: the second is tried when the first fails",
-         ""),
-        ("DEDUP2", ("(!INT 1)",), "reductions ((!INT 1.0)) and ((!INT 1)) are two (EQUAL)", ""),
-        ("DEDUP-DOUBLE", ("(!FLOAT 1.0d0)",), "a single-float and a double-float are two facts, two satisfiers", ""),
-        ("DEDUP-STRING", ('(!STRING "A")',), 'the string "A" and the symbol A are two facts, two satisfiers', ""),
-        ("BAGOF", ('(!REPORT (1 1.0 "A" A))',), "bagof's satisfiers are told apart by EQUAL", ""),
-        ("SETOF", ('(!REPORT (1.0 1 "A" A))',), "setof's values are told apart by EQUAL", ""),
-        ("GROUND", ("(!NO 1.0)", "(!YES 1)"), "a ground goal (g 1.0) does not find the fact (g 1)", ""),
-        ("GROUND-DOUBLE", ("(!NO 1.0d0)", "(!YES 1.0)"), "", ""),
-        ("GROUND-ZERO", ("(!NO -0.0)", "(!YES 0.0)"), "-0.0 is not 0.0 (EQL)", ""),
-        ("GROUND-RATIO", ("(!NO 0.5)", "(!YES 1/2)"), "", ""),
+    *[LispCase(name, "eql.lisp", "eql.lisp", plan, why=why) for name, plan, why in [
+        ("DEDUP", ("(!FLOAT 1.0)",), "satisfiers (1) and (1.0) are two: the second is tried when the first fails"),
+        ("DEDUP2", ("(!INT 1)",), "reductions ((!INT 1.0)) and ((!INT 1)) are two (EQUAL)"),
+        ("DEDUP-DOUBLE", ("(!FLOAT 1.0d0)",), "a single-float and a double-float are two facts, two satisfiers"),
+        ("DEDUP-STRING", ('(!STRING "A")',), 'the string "A" and the symbol A are two facts, two satisfiers'),
+        ("BAGOF", ('(!REPORT (1 1.0 "A" A))',), "bagof's satisfiers are told apart by EQUAL"),
+        ("SETOF", ('(!REPORT (1.0 1 "A" A))',), "setof's values are told apart by EQUAL"),
+        ("GROUND", ("(!NO 1.0)", "(!YES 1)"), "a ground goal (g 1.0) does not find the fact (g 1)"),
+        ("GROUND-DOUBLE", ("(!NO 1.0d0)", "(!YES 1.0)"), ""),
+        ("GROUND-ZERO", ("(!NO -0.0)", "(!YES 0.0)"), "-0.0 is not 0.0 (EQL)"),
+        ("GROUND-RATIO", ("(!NO 0.5)", "(!YES 1/2)"), ""),
         ("GROUND-STRING", ('(!NO "ABC")', "(!YES ABC)", '(!YES "xyz")', "(!NO XYZ)"),
-         "strings are EQUAL by their characters, never to a symbol", ""),
-        ("GROUND2", ("(!NO 1.0)", "(!YES 1)"), "the same through the general prover (a head repeating ?v)", ""),
-        ("GROUND-LIT", ("(!NO 1.0)",), "a literal 1.0 in the precondition", ""),
-        ("INDEX", ("(!NO 1.0)", "(!NO 1.0)", "(!YES A)"), "(h ?y 1.0) does not match the fact (h a 1)", ""),
+         "strings are EQUAL by their characters, never to a symbol"),
+        ("GROUND2", ("(!NO 1.0)", "(!YES 1)"), "the same through the general prover (a head repeating ?v)"),
+        ("GROUND-LIT", ("(!NO 1.0)",), "a literal 1.0 in the precondition"),
+        ("INDEX", ("(!NO 1.0)", "(!NO 1.0)", "(!YES A)"), "(h ?y 1.0) does not match the fact (h a 1)"),
         ("LISTS", ("(!NO (1.0 2))", "(!NO (1.0 2))", "(!NO 1.0)", "(!YES (1 2))", "(!YES Z)", "(!YES 2)"),
-         "lists are EQUAL element by element: (1.0 2) is not (1 2), bound or ground", ""),
-        ("AXIOM", ("(!NO 1.0)", "(!YES 1)"), "an axiom head (one 1) does not unify with (one 1.0)", ""),
-        ("MH", ("(!NO 1.0)", "(!YES 1)"), "a method head (mh 1) does not unify with the task (mh 1.0)", ""),
+         "lists are EQUAL element by element: (1.0 2) is not (1 2), bound or ground"),
+        ("AXIOM", ("(!NO 1.0)", "(!YES 1)"), "an axiom head (one 1) does not unify with (one 1.0)"),
+        ("MH", ("(!NO 1.0)", "(!YES 1)"), "a method head (mh 1) does not unify with the task (mh 1.0)"),
         ("ASSIGN", ("(!YES 1)", "(!YES 1)", '(!YES "A")'),
-         "assign and assign* of a variable already bound compare by EQUALP: 1 is 1.0, \"A\" is \"a\"", ""),
-        ("DEL-CHECK", ("(!DEL 1.0)", "(!YES 1)"), "deleting (g 1.0) leaves the fact (g 1)", ""),
-        ("ADD-DEL", ("(!ADD 1.0)", "(!DEL 1)", "(!YES 1.0)"), "(g 1.0) is added beside (g 1), which is deleted", ""),
-        ("ADD-BOTH", ("(!ADD-BOTH)", "(!YES 1)", "(!YES 1.0)"), "an operator adding (g 1) and (g 1.0) adds both",
-         ""),
+         "assign and assign* of a variable already bound compare by EQUALP: 1 is 1.0, \"A\" is \"a\""),
+        ("DEL-CHECK", ("(!DEL 1.0)", "(!YES 1)"), "deleting (g 1.0) leaves the fact (g 1)"),
+        ("ADD-DEL", ("(!ADD 1.0)", "(!DEL 1)", "(!YES 1.0)"), "(g 1.0) is added beside (g 1), which is deleted"),
+        ("ADD-BOTH", ("(!ADD-BOTH)", "(!YES 1)", "(!YES 1.0)"), "an operator adding (g 1) and (g 1.0) adds both"),
         ("PROT", ("(!PROTECT 1)", "(!DEL 1.0)", "(!REPORT DONE)"),
-         "deleting (g 1.0) does not violate the protection of (g 1)", ""),
-        ("UNPROT", None, "protections of (g 1.0) and (g 1) are counted apart: (g 1) stays protected",
-         ""),
+         "deleting (g 1.0) does not violate the protection of (g 1)"),
+        ("UNPROT", None, "protections of (g 1.0) and (g 1) are counted apart: (g 1) stays protected"),
         ("UNPROT-OTHER", ("(!PROTECT 1)", "(!UNPROTECT 2)", "(!DEL 1)", "(!REPORT DONE)"),
-         "SHOP2 drops every protection when an operator removes a protection it does not count",
-         ""),
+         "SHOP2 drops every protection when an operator removes a protection it does not count"),
     ]],
 ]
 
@@ -168,13 +162,7 @@ def _shop(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
                           cwd=cwd, env=env, check=False)
 
 
-def _expected_to_pass(case: LispCase) -> object:
-    if not case.planner:
-        return case
-    return pytest.param(case, marks=pytest.mark.xfail(strict=True, reason=f"shop/planner.py: {case.planner}"))
-
-
-@pytest.mark.parametrize("case", [_expected_to_pass(c) for c in CASES], ids=[f"{c.domain}-{c.problem}" for c in CASES])
+@pytest.mark.parametrize("case", CASES, ids=[f"{c.domain}-{c.problem}" for c in CASES])
 def test_plan_is_shop2s(case: LispCase) -> None:
     assert _plan(_library(case), case.problem) == case.plan, case.why
 
