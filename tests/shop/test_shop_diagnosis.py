@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from shop_suites import Case, cases
+from shop_suites import SKIP_REASON, Case, available, cases
 
 import shop
 from shop.explain import Diagnosis
@@ -204,6 +204,7 @@ def _small_cases() -> list[Case]:
     return [c for group in by_suite.values() for c in sorted(group, key=lambda c: c.steps)[:2]]
 
 
+@pytest.mark.skipif(not available(), reason=SKIP_REASON)
 @pytest.mark.parametrize("case", _small_cases(), ids=lambda c: c.id)
 def test_the_watched_search_is_the_same_search(case: Case) -> None:
     # watching (and tracing) must not change a single choice: SHOP2's first plan, or its no-plan

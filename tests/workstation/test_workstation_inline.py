@@ -125,7 +125,7 @@ ANSWER_SLACK_S = 2.0
 
 
 def test_a_huge_proof_never_holds_up_another_robots_small_plans(domains: Path) -> None:
-    """One robot's 10^7-combination proof beside another robot's stream of forklift requests.
+    """One robot's 10^8-combination proof beside another robot's stream of forklift requests.
 
     The in-server attempt must stop itself at its budget (the planner's own
     check inside the proof), so the loop keeps answering the small requests
@@ -140,7 +140,7 @@ def test_a_huge_proof_never_holds_up_another_robots_small_plans(domains: Path) -
             fast = await Robot.connect(ws.host, ws.port, "fast")
             await fast.ask_plan()  # connections warm, workers started
             sent = time.monotonic()
-            await slow.send(slow.plan_request(domain="inline", state=ITEMS, tasks=[("ponder-long",)]))
+            await slow.send(slow.plan_request(domain="inline", state=ITEMS, tasks=[("ponder-huge",)]))
             assert (await slow.receive()).performative is clamr.Performative.ACK_LEDGE
 
             async def big_answer() -> tuple[clamr.Message, float]:
@@ -174,7 +174,7 @@ def test_the_time_limit_still_stops_a_plan_passed_on_to_a_worker(domains: Path) 
         async with running_workstation(config(domains, timeout_s=0.5)) as ws:
             robot = await Robot.connect(ws.host, ws.port)
             started = time.monotonic()
-            _, answer = await robot.ask_plan(domain="inline", state=ITEMS, tasks=[("ponder",)])
+            _, answer = await robot.ask_plan(domain="inline", state=ITEMS, tasks=[("ponder-long",)])
             assert failure_code(answer) == "timeout"
             assert time.monotonic() - started < 0.5 + 0.5 + 1.0  # limit, the worker's grace, slack
             assert ws.server.backend.inline.passed_on == 1

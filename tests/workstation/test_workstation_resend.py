@@ -94,10 +94,10 @@ def test_a_request_asked_again_while_it_is_planned_joins_the_first(domains: Path
 
     async def body() -> None:
         async with running_workstation(config(domains, workdir, inline_budget_ms=5.0, timeout_s=60)) as ws:
-            # A proof of 10^6 combinations: seconds in a worker, long after the second copy arrives.
+            # A proof of 10^7 combinations: seconds in a worker, long after the second copy arrives.
             runs = planner_runs(ws)
             lost = await Robot.connect(ws.host, ws.port, "robot1")
-            asked = lost.plan_request(domain="inline", state=ITEMS, tasks=[("ponder",)])
+            asked = lost.plan_request(domain="inline", state=ITEMS, tasks=[("ponder-long",)])
             await lost.send(asked)
             assert (await lost.receive()).performative is clamr.Performative.ACK_LEDGE
             await lost.close()  # the link is lost before the answer
