@@ -1,9 +1,10 @@
 """The planner stops itself at its time limit even inside one long proof.
 
 Each problem below has a single precondition (or axiom, quantifier, set
-collection, evaluation) whose proof tries about 10^6 combinations of ten
-items before it fails: a second or more of work with no search node in
-between, so the planner's node-level time check never runs meanwhile. The
+collection, evaluation) whose proof tries about 10^7 combinations of ten
+items before it fails: seconds of work with no search node in between
+(10^6 no longer sufficed: the compiled preconditions prove that many in
+about 0.25 s, close to the limit), so the planner's node-level time check never runs meanwhile. The
 prover's own countdown must notice the deadline. Without it these runs
 finish the proof (and some then find a plan), so ``timed_out`` is False.
 """
@@ -18,22 +19,23 @@ import pytest
 import shop
 
 ITEMS = " ".join(f"(item i{k})" for k in range(10))
-SIX = "(item ?a) (item ?b) (item ?c) (item ?d) (item ?e) (item ?f)"
-VARS = "(?a ?b ?c ?d ?e ?f)"
+SEVEN = "(item ?a) (item ?b) (item ?c) (item ?d) (item ?e) (item ?f) (item ?g)"
+VARS = "(?a ?b ?c ?d ?e ?f ?g)"
 
-#: Name -> (domain body, task): every one of them is about 10^6 combinations of proof.
+#: Name -> (domain body, task): every one of them is about 10^7 combinations of proof.
 CASES = {
-    "method precondition": (f"(:method (ponder) ({SIX} (never)) ((!noop)) () ((!noop)))", "(ponder)"),
-    "operator precondition": (f"(:operator (!try) ({SIX} (never)) () ())", "(!try)"),
-    "axiom": (f"(:- (combo) ({SIX} (never))) (:method (ponder) ((combo)) ((!noop)) () ((!noop)))", "(ponder)"),
-    "forall": (f"(:method (ponder) ((forall {VARS} ({SIX}) ((item ?a)))) ((!noop)))", "(ponder)"),
-    "exists": (f"(:method (ponder) ((exists {VARS} ({SIX}) ((never)))) ((!noop)) () ((!noop)))", "(ponder)"),
-    "call": (f"(:method (ponder) ({SIX} (call > 0 1)) ((!noop)) () ((!noop)))", "(ponder)"),
-    "setof": (f"(:method (ponder) ((setof ?a (and {SIX}) ?all)) ((!noop)))", "(ponder)"),
+    "method precondition": (f"(:method (ponder) ({SEVEN} (never)) ((!noop)) () ((!noop)))", "(ponder)"),
+    "operator precondition": (f"(:operator (!try) ({SEVEN} (never)) () ())", "(!try)"),
+    "axiom": (f"(:- (combo) ({SEVEN} (never))) (:method (ponder) ((combo)) ((!noop)) () ((!noop)))", "(ponder)"),
+    "forall": (f"(:method (ponder) ((forall {VARS} ({SEVEN}) ((item ?a)))) ((!noop)))", "(ponder)"),
+    "exists": (f"(:method (ponder) ((exists {VARS} ({SEVEN}) ((never)))) ((!noop)) () ((!noop)))", "(ponder)"),
+    "call": (f"(:method (ponder) ({SEVEN} (call > 0 1)) ((!noop)) () ((!noop)))", "(ponder)"),
+    "setof": (f"(:method (ponder) ((setof ?a (and {SEVEN}) ?all)) ((!noop)))", "(ponder)"),
 }
 LIMIT_S = 0.2
-#: Far below the ~1.1 million inferences each whole proof takes; the run must end well before.
-MOST_INFERENCES = 800_000
+#: Far below the ~11 million inferences each whole proof takes; the run must end well before (the
+#: fastest prover here makes about 4 million a second, so the limit allows under a million).
+MOST_INFERENCES = 5_000_000
 #: Generous: a loaded machine may be slow, but a planner that waited for the proof would take seconds.
 SLACK_S = 2.0
 
