@@ -69,19 +69,23 @@ def simple_params(head: Head) -> tuple[str, ...] | None:
     return params  # type: ignore[return-value]
 
 
-def _plain_effects(effects: Term) -> bool:
-    """True if EFFECTS is a list of atoms headed by fixed predicates (no
-    FORALL, no :PROTECTION, no FAIL), so that substituting variables keeps
-    every entry an ordinary atom."""
+def fixed_heads(effects: Term, excluded: tuple[str, ...]) -> bool:
+    """True if EFFECTS is a list of entries headed by fixed symbols, none of them in EXCLUDED, so that
+    substituting variables keeps every entry what it was (an atom, or an excluded kind left out)."""
     if type(effects) is not tuple:
         return False
     for e in effects:
         if type(e) is not tuple or not e:
             return False
         head = e[0]
-        if type(head) is not str or head[:1] == "?" or head in ("FORALL", ":PROTECTION"):
+        if type(head) is not str or head[:1] == "?" or head in excluded:
             return False
     return True
+
+
+def _plain_effects(effects: Term) -> bool:
+    """True if EFFECTS is a list of atoms headed by fixed predicates (no FORALL, no :PROTECTION)."""
+    return fixed_heads(effects, ("FORALL", ":PROTECTION"))
 
 
 def _flat(atoms: Term) -> bool:

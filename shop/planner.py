@@ -26,7 +26,16 @@ from typing import Any, NamedTuple
 from .eql import fact_key, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopUsageError
 from .evaluation import Evaluation, TraceSink
-from .fastpath import NUMBER_TYPES, MethodPlan, OpPlan, PerObject, initial_state, method_plan, op_plan
+from .fastpath import (
+    NUMBER_TYPES,
+    MethodPlan,
+    OpPlan,
+    PerObject,
+    fixed_heads,
+    initial_state,
+    method_plan,
+    op_plan,
+)
 from .lisp import PlannerView
 from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
@@ -698,17 +707,9 @@ def _listed_effects(effects: Term) -> bool:
 
     Then substituted, they are what :meth:`Planner._effects` expands them to
     (no FORALL, no FAIL), and its de-duplication (latest first) is the
-    plain effects' ``dict.fromkeys`` one.
+    plain effects' one (:func:`_latest_first`).
     """
-    if type(effects) is not tuple:
-        return False
-    for e in effects:
-        if type(e) is not tuple or not e:
-            return False
-        head = e[0]
-        if type(head) is not str or head[:1] == "?" or head in ("FORALL", "FAIL"):
-            return False
-    return True
+    return fixed_heads(effects, ("FORALL", "FAIL"))
 
 
 def _op_templates(op: Operator) -> tuple[Subst, Subst, Subst, bool]:
