@@ -10,27 +10,18 @@ write or two).
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator, Coroutine
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
-from ws_testkit import FORKLIFT_STATE, FORKLIFT_TASKS, ITEMS, make_registry
+from ws_testkit import FORKLIFT_STATE, FORKLIFT_TASKS, ITEMS, make_registry, run
 
 import clamr
 from clamr.aio import ClamrClient
 from clamr.aio.memory import memory_streams
 from workstation import WorkstationConfig, WorkstationServer
 from workstation.server import RobotConnection
-
-T = TypeVar("T")
-
-
-def run(coro: Coroutine[Any, Any, T]) -> T:
-    async def bounded() -> T:
-        return await asyncio.wait_for(coro, 60.0)
-
-    return asyncio.run(bounded())
 
 
 @asynccontextmanager

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import asyncio
 import shutil
+from collections.abc import Coroutine
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import pytest
 from shared_dirs import EXAMPLES
@@ -33,6 +34,17 @@ ITEMS = [("item", x) for x in "abcdefghij"]
 
 _SBCL_OK, _SBCL_WHY = sbcl_available()
 needs_sbcl = pytest.mark.skipif(not _SBCL_OK, reason=f"SBCL backends unavailable: {_SBCL_WHY}")
+
+
+T = TypeVar("T")
+
+
+def run(coro: Coroutine[Any, Any, T], timeout_s: float = 60.0) -> T:
+    """Run CORO to its end in a new event loop, bounded so that a hung test fails instead of hanging CI."""
+    async def bounded() -> T:
+        return await asyncio.wait_for(coro, timeout_s)
+
+    return asyncio.run(bounded())
 
 
 def make_registry(directory: Path, *extra: str) -> Path:
