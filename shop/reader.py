@@ -63,7 +63,9 @@ def _atom(tok: str) -> Any:
         if _INT.match(tok):
             return int(tok.rstrip("."))
         if _RATIO.match(tok):
-            return Fraction(tok)
+            ratio = Fraction(tok)
+            # Lisp reads a ratio in lowest terms: 4/2 is the integer 2, not a ratio equal to it
+            return int(ratio) if ratio.denominator == 1 else ratio
         m = _FLOAT.match(tok)
         if m and ("." in tok or m.group(1)):
             marker = (m.group(1) or "e").lower()

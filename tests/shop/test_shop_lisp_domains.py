@@ -132,6 +132,8 @@ CASES = [
         ("UNPROT", None, "protections of (g 1.0) and (g 1) are counted apart: (g 1) stays protected"),
         ("UNPROT-OTHER", ("(!PROTECT 1)", "(!UNPROTECT 2)", "(!DEL 1)", "(!REPORT DONE)"),
          "SHOP2 drops every protection when an operator removes a protection it does not count"),
+        ("RATIO-INT", ("(!YES 2)", "(!NO 2.0)", "(!YES 2)"),
+         "a ratio is read in lowest terms: the facts and goals 4/2 and 6/3 are the integer 2"),
     ]],
 ]
 

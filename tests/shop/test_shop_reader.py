@@ -16,13 +16,15 @@ def test_symbols_are_case_folded_and_nil_is_the_empty_list() -> None:
 
 
 def test_numbers_integers_ratios_single_and_double_floats() -> None:
-    form = parse_sexpr("(1 -7 3/4 2.5 .1 1e3 1d0 4/2)")
+    form = parse_sexpr("(1 -7 3/4 2.5 .1 1e3 1d0 4/2 -6/3 6/4)")
     assert form[:3] == (1, -7, Fraction(3, 4))
     assert type(form[3]) is SingleFloat and form[3] == 2.5
     assert type(form[4]) is SingleFloat and repr(form[4]) == "0.1"
     assert type(form[5]) is SingleFloat and form[5] == 1000.0
     assert type(form[6]) is float
-    assert form[7] == 2
+    assert form[7] == 2 and type(form[7]) is int  # Lisp reads 4/2 as the integer 2
+    assert form[8] == -2 and type(form[8]) is int
+    assert form[9] == Fraction(3, 2)
 
 
 def test_strings_keywords_quote_function_and_package_prefixes() -> None:

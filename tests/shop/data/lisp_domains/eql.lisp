@@ -79,3 +79,5 @@
 (defproblem prot eql ((g 1)) ((prot)))
 (defproblem unprot eql ((g 1) (g 1.0)) ((unprot)))
 (defproblem unprot-other eql ((g 1)) ((unprot-other)))
+;; the reader: 4/2 is the integer 2 (a ratio in lowest terms), so the fact (g 4/2) is (g 2)
+(defproblem ratio-int eql ((g 4/2)) ((ground 2) (ground 2.0) (ground 6/3)))
