@@ -14,6 +14,7 @@ is set (how the README's picture is taken).
 
 from __future__ import annotations
 
+import contextlib
 import http.server
 import json
 import os
@@ -44,6 +45,28 @@ pytestmark = pytest.mark.skipif(
            "chromium-driver)",
 )
 WAIT_S = 120.0
+
+
+_SERVED = ("--serve", "--onboard-fallback", "--idle-exit", "300")
+"""A robot that serves the console's jobs, with its own planner when no workstation answers."""
+
+
+@contextlib.contextmanager
+def _robot_console(*args: str) -> Iterator[tuple[subprocess.Popen[str], str]]:
+    """``python -m robot --map forklift ARGS --view plain --dashboard 127.0.0.1:0`` and its page's address
+    (the robot's first line on stdout); terminated afterwards unless the test has already ended it."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robot", "--map", "forklift", *args, "--view", "plain", "--dashboard", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
+        yield proc, line.split()[-1]
+    finally:
+        if proc.returncode is None:
+            proc.terminate()
+            proc.communicate(timeout=60)
 
 
 @pytest.fixture
@@ -205,25 +228,15 @@ def test_with_tokens_the_page_asks_for_the_operators_token(browser: Any, tmp_pat
     operators = tmp_path / "operators"
     operators.write_text("alice alice-secret\n")
     operators.chmod(0o600)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
-         "--view", "plain", "--token-file", str(tokens), "--dashboard-token-file", str(operators),
-         "--dashboard", "127.0.0.1:0"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stdout is not None and proc.stderr is not None
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
-        browser.get(line.split()[-1])
+    tokens_args = ("--token-file", str(tokens), "--dashboard-token-file", str(operators))
+    with _robot_console(*_SERVED, *tokens_args) as (_proc, url):
+        browser.get(url)
         _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
         _operate(browser, "robot1", "op-beliefs")
         _wait(browser, "the refusal", lambda d: "expected an operator token" in _result(d))
         browser.find_element(By.ID, "op-token").send_keys("alice-secret")
         _operate(browser, "robot1", "op-beliefs")
         _wait(browser, "robot1's beliefs", lambda d: "(at robot1 node1)" in _result(d))
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=60)
 
 
 @pytest.fixture
@@ -404,15 +417,8 @@ def test_labels_legend_click_to_select_zoom_text_alternative_and_live_regions(fl
 
 def test_labels_never_overlap_while_the_robot_carries_a_box_past_the_node_names(browser: Any) -> None:
     """The forklift map, where a box waits beside node6 and is carried to node11: checked on every poll."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
-         "--view", "plain", "--realtime", "2", "--dashboard", "127.0.0.1:0"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stdout is not None and proc.stderr is not None
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
-        browser.get(line.split()[-1])
+    with _robot_console(*_SERVED, "--realtime", "2") as (_proc, url):
+        browser.get(url)
         _wait(browser, "the box on the page", lambda d: d.find_elements(By.ID, "box-label-block1"))
         assert browser.execute_script(_OVERLAPS) == []
         _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node11)")
@@ -427,9 +433,6 @@ def test_labels_never_overlap_while_the_robot_carries_a_box_past_the_node_names(
         _wait(browser, "op-1 done", done_while_watching)
         assert seen == set() and len(set(polls)) > 5          # many positions seen, no label ever over another
         assert "block1" in _js(browser, "document.getElementById('map-text').textContent")
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=60)
 
 
 # ------------------------------------------------------------------ alerts (issue 26)
@@ -511,23 +514,13 @@ def test_a_lost_robot_a_failed_task_and_a_refused_dispatch_raise_alerts_kept_unt
 
 
 def test_the_single_robot_console_shows_a_failed_task_in_failures_and_on_the_banner(browser: Any) -> None:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
-         "--view", "plain", "--dashboard", "127.0.0.1:0"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stdout is not None and proc.stderr is not None
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
-        browser.get(line.split()[-1])
+    with _robot_console(*_SERVED) as (_proc, url):
+        browser.get(url)
         _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
         _operate(browser, "robot1", "op-dispatch", tasks="(unload robot1 block1 node99)")
         _wait(browser, "op-1 failed", lambda d: _task_state(d, "op-1") == "failed")
         _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", "failed at robot1"))
         assert "failed at robot1" in _js(browser, "document.getElementById('failures').textContent")
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=60)
 
 
 # ------------------------------------------------------------------ the end of a run, restarts (issue 26)
@@ -599,15 +592,8 @@ def test_after_a_restart_on_the_same_port_the_page_reloads_the_scene(browser: An
 def test_the_robots_console_stays_up_after_its_run_and_says_how_it_ended(browser: Any) -> None:
     import re
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "robot", "--map", "forklift", "--onboard-fallback", "--task",
-         "(unload robot1 block1 node11)", "--view", "plain", "--realtime", "4", "--dashboard", "127.0.0.1:0"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stdout is not None and proc.stderr is not None
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
-        url = line.split()[-1]
+    with _robot_console("--onboard-fallback", "--task", "(unload robot1 block1 node11)", "--realtime", "4") as (
+            proc, url):
         browser.get(url)
         _wait(browser, "the run's end on the page", lambda d: _js(
             d, "!document.getElementById('run-end').hidden"))
@@ -617,7 +603,6 @@ def test_the_robots_console_stays_up_after_its_run_and_says_how_it_ended(browser
         assert browser.find_element(By.ID, "link-state").text == "run ended"
         assert not browser.find_element(By.ID, "op-dispatch").is_enabled()
         assert proc.poll() is None                   # the robot's run is over, its page is not
-    finally:
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err[-3000:]
@@ -899,15 +884,8 @@ def test_the_single_robot_console_follows_each_jobs_life_with_times_as_the_fleet
     """One robot: a job sent, queued at the robot behind another (its place), in progress, done or cancelled."""
     import re
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "robot", "--map", "forklift", "--serve", "--onboard-fallback", "--idle-exit", "300",
-         "--view", "plain", "--realtime", "2", "--dashboard", "127.0.0.1:0"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stdout is not None and proc.stderr is not None
-    try:
-        line = proc.stdout.readline()
-        assert line.startswith("dashboard on http://127.0.0.1:"), line + proc.stderr.read()[-3000:]
-        browser.get(line.split()[-1])
+    with _robot_console(*_SERVED, "--realtime", "2") as (_proc, url):
+        browser.get(url)
         _wait(browser, "the robot on the page", lambda d: _robot_y(d, "robot1") >= 0.0)
         # Three jobs and a cancel, sent one after the other as the page sends them, in milliseconds: op-1 runs
         # for many simulated seconds, so op-2 and op-3 wait in the robot's queue behind it (the robot's own),
@@ -942,9 +920,6 @@ def test_the_single_robot_console_follows_each_jobs_life_with_times_as_the_fleet
         assert (_task_cells(browser, failing) or ["", "", "", "", "-"])[4] != "-"
         _wait(browser, "the failure on the banner", lambda d: _alert(d, "failed", f"{failing} failed at robot1"))
         assert "failed at robot1" in _js(browser, "document.getElementById('failures').textContent")
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=60)
 
 
 def test_a_task_a_lost_robot_leaves_is_on_both_robots_rows_of_the_timeline(browser: Any) -> None:
