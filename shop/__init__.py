@@ -1,4 +1,4 @@
-"""A pure-Python planner for the SHOP2 language that finds SHOP2's plans.
+"""A planner for the SHOP2 language that finds SHOP2's plans, in Python (its core optionally compiled by mypyc).
 
 Read real SHOP2 domain and problem files (:func:`read_domain`,
 :func:`read_problems`, :func:`read_file`), plan (:func:`find_plans`), check a
@@ -12,6 +12,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# First: importing shop.native decides, before any core module is imported, whether the compiled
+# build or the source is loaded (see shop/native.py).
+from . import native  # noqa: F401
 from .errors import (
     PlanningError,
     PlanValidationError,

@@ -122,10 +122,12 @@ class TaskReduced(NamedTuple):
 
 
 Event: TypeAlias = StepApplied | TaskReduced
-Link: TypeAlias = "tuple[Any, Link] | None"
-"""A cons cell ``(item, rest)`` of a linked list, newest item first; None is the empty list."""
-StepLink: TypeAlias = "tuple[Any, Any, StepLink] | None"
-"""A plan's cell ``(step, cost, rest)``, newest step first; None is the empty plan."""
+# Not written as recursive aliases ("tuple[Any, Link] | None"): mypyc, which compiles the
+# planner (see shop/native.py), does not terminate on them.
+Link: TypeAlias = "tuple[Any, Any] | None"
+"""A cons cell ``(item, rest)`` of a linked list, newest item first (REST is a Link); None is the empty list."""
+StepLink: TypeAlias = "tuple[Any, Any, Any] | None"
+"""A plan's cell ``(step, cost, rest)``, newest step first (REST is a StepLink); None is the empty plan."""
 
 
 def _items(link: Link) -> list[Any]:

@@ -23,6 +23,8 @@ import time
 from collections.abc import Iterable, Iterator
 from typing import Any, NamedTuple
 
+from mypy_extensions import mypyc_attr
+
 from .eql import fact_key, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopUsageError
 from .evaluation import Evaluation, TraceSink
@@ -155,6 +157,7 @@ class _Node:
         self.events = events  # StepApplied / TaskReduced, newest first (only with a plan tree)
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)   # shop.observe's ObservedPlanner watches it
 class Planner:
     """One run of FIND-PLANS on a domain and problem.
 
