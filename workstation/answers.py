@@ -192,17 +192,37 @@ class RecentAnswers:
 
         A kept reply is encoded once, here, and that line is what is written
         to the robot too: the server never encodes the same answer twice.
+        With a shared store this waits for its lock file (:meth:`settle_soon`
+        is the event loop's way).
         """
+        line = clamr.encode(reply) if keep and self.enabled else b""
+        if line and self.shared is not None:
+            stored = self.shared.put_first(claim.key, claim.entry.fingerprint, line)
+            if stored != line:
+                line, reply = stored, clamr.decode(stored)
+        return self._settled(claim, reply, line)
+
+    async def settle_soon(self, claim: Claim, reply: clamr.AnyMessage,
+                          keep: bool) -> tuple[clamr.AnyMessage, bytes]:
+        """:meth:`settle_encoded` without holding up the event loop for the shared store's lock.
+
+        With the lock free (or no shared store) it returns without suspending;
+        else the answer is written with the next batch (see
+        :meth:`~workstation.shared_answers.SharedAnswers.put_first_soon`), and
+        until then a copy of the request asked in this process joins it.
+        """
+        line = clamr.encode(reply) if keep and self.enabled else b""
+        if line and self.shared is not None:
+            stored = await self.shared.put_first_soon(claim.key, claim.entry.fingerprint, line)
+            if stored != line:
+                line, reply = stored, clamr.decode(stored)
+        return self._settled(claim, reply, line)
+
+    def _settled(self, claim: Claim, reply: clamr.AnyMessage, line: bytes) -> tuple[clamr.AnyMessage, bytes]:
+        """The claim's reply is ``reply`` (kept as ``line`` unless that is empty): joiners get it, later copies too."""
         entry = claim.entry
         if self._planning.get(claim.key) is entry:
             del self._planning[claim.key]
-        line = b""
-        if keep and self.enabled:
-            line = clamr.encode(reply)
-            if self.shared is not None:
-                stored = self.shared.put_first(claim.key, entry.fingerprint, line)
-                if stored != line:
-                    line, reply = stored, clamr.decode(stored)
         if not line:
             if entry.reply is not None and not entry.reply.done():
                 entry.reply.set_result(reply)

@@ -346,9 +346,15 @@ class PlanPipeline:
         elapsed_ms = (time.perf_counter() - started) * 1000.0
         if reply is None:
             reply = self._reply(channel, answer, elapsed_ms)
+        stopped = False
         if claim is not None:
             keep = answer.code is None or answer.code in KEPT_FAILURES
-            reply, line = self.answers.settle_encoded(claim, reply, keep)
+            try:
+                reply, line = await self.answers.settle_soon(claim, reply, keep)
+            except asyncio.CancelledError:
+                # Stopped while the answer waited for the shared store's lock: settled at once, and still sent.
+                reply, line = self.answers.settle_encoded(claim, reply, keep)
+                stopped = True
             encoded = line or None
         if answer.note:
             self.stats.record_repeat()
@@ -361,6 +367,8 @@ class PlanPipeline:
                              tasks=answer.request.task_summary if answer.request else "?", backend=self.backend.name,
                              steps=len(outcome.steps) if outcome is not None and answer.code is None else None,
                              elapsed_ms=elapsed_ms, failure=answer.code, detail=answer.detail, again=answer.note)
+        if stopped:
+            raise asyncio.CancelledError
 
 
 class _Answer:

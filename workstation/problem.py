@@ -26,6 +26,7 @@ checks above, and only it may be rendered into a problem file.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 from collections.abc import Iterable
@@ -305,25 +306,32 @@ def render_problem(request: PlanRequest) -> str:
 def write_problem(request: PlanRequest, directory: Path, stem: str, text: str | None = None) -> Path:
     """Write the problem file for ``request`` under ``directory`` as ``stem.lisp``.
 
-    Written to a temporary name and renamed, so a planner never sees half a file.
+    Written under its own name, whole, before any planner is given it: a
+    planner only ever learns the name once this returns, so it never sees
+    half a file, and no temporary name and rename are needed (one system
+    call fewer per request, issue 25). The name is new for every request
+    (the caller's sequence number leads it); a file that cannot be written
+    whole is removed.
     """
     if not _STEM_PATTERN.match(stem) or stem.startswith("."):
         raise RequestError(f"expected a plain file name for the problem file, found {stem!r}")
     path = directory / f"{stem}.lisp"
-    temporary = directory / f".{stem}.lisp.tmp"
     data = (render_problem(request) if text is None else text).encode("ascii")
     # Plain os calls: no text-file wrapper and no fsync; the file only has to outlive the plan. The directory
     # is made only when the file cannot be created for want of it (no stat per request).
     try:
-        fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     except FileNotFoundError:
         directory.mkdir(parents=True, exist_ok=True)
-        fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     try:
         view = memoryview(data)
         while view:
             view = view[os.write(fd, view):]
-    finally:
+    except BaseException:
         os.close(fd)
-    os.replace(temporary, path)
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        raise
+    os.close(fd)
     return path

@@ -21,11 +21,28 @@ timeout) is logged and bypassed for that request: the process answers from
 its own memory and its own planner, as a single server does, so a robot is
 always answered, only a resend on another process may then be planned again.
 
-Writers take turns on a lock file beside the store (``flock``, blocking)
-before they write: SQLite's own wait for a busy database sleeps a whole
-millisecond or more at a time, and a server's event loop would sleep with
-it; a process waiting on the lock is woken as soon as the other's one
-statement is done.
+What a request costs the store, per process (issue 25):
+
+- **Reads: one query per event-loop pass, not one per request.** Each
+  process keeps a view of which requests the store holds (their keys, not
+  their lines), brought up to date by one ``SELECT`` of the rows added since
+  it last looked, at most once per loop pass (:meth:`SharedAnswers.get`). A
+  new request whose key is not in the view costs no query at all; only a
+  key in it (a resend, or a request another process answered) reads its row.
+  A view a pass old can miss an answer stored by another process within
+  that pass: the request is then planned here, and the write below still
+  finds the stored answer and sends it, so the robot gets the same bytes.
+- **Writes: one statement per answer, one transaction for all that waited.**
+  Writers take turns on a lock file beside the store (``flock``): SQLite's
+  own wait for a busy database sleeps a whole millisecond or more at a time,
+  and a server's event loop would sleep with it. An answer is written at
+  once when the lock is free (:meth:`SharedAnswers.put_first_soon`: no loop
+  pass is lost, so a plan made in the server still leaves in one write with
+  its ``ACK-LEDGE``). When another process holds it, the answer waits
+  without holding up the loop; the other requests of that pass that finish
+  meanwhile join it, and at the next pass all of them are written in one
+  transaction (then waiting for the lock, as before), each still by the
+  same first-stored-wins statement.
 
 The store is a cache, not a record: it runs without fsync (a machine crash
 may lose it, and then asking again plans again), and it is bounded by count
@@ -34,6 +51,7 @@ and age like the in-memory answers, oldest first.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import fcntl
 import logging
@@ -58,6 +76,10 @@ _PUT_FIRST = ("INSERT INTO answers (sender, id, fp, line, at) VALUES (?, ?, ?, ?
 log = logging.getLogger(__name__)
 #: Trim the store once every this many answers written by one process.
 _TRIM_EVERY = 256
+#: The rows added since a view last looked (see :meth:`SharedAnswers.get`).
+_ADDED_SINCE = "SELECT rowid, sender, id FROM answers WHERE rowid > ? ORDER BY rowid"
+_ROW_OF = "SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?"
+Key = tuple[str, str]
 
 
 def _connect(path: Path) -> sqlite3.Connection:
@@ -92,13 +114,35 @@ class SharedAnswers:
         with contextlib.suppress(OSError):  # no lock file: SQLite's own locking still keeps the store whole
             self._lock_fd = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
         self._written = 0
+        #: The keys the store held when this process last looked, oldest row first, with their rowids.
+        self._known: dict[Key, int] = {}
+        self._last_rowid = 0
+        #: Whether the view is up to date for this loop pass (set by a look, cleared at the next pass).
+        self._fresh = False
+        #: Answers waiting for the lock, in the order they were offered, with who waits for each.
+        self._waiting: list[tuple[Key, bytes, bytes, asyncio.Future[bytes]]] = []
         #: Answers found here that this process had not made (for STATUS).
         self.found = 0
+        #: For the benchmark and the tests: looks at the rows added (one per pass at most), rows read by
+        #: key, transactions written, and the answers they held.
+        self.looks = 0
+        self.rows_read = 0
+        self.transactions = 0
+        self.answers_written = 0
 
-    def get(self, key: tuple[str, str]) -> StoredAnswer | None:
-        """The answer stored for ``key`` and not yet too old, else None (also when the store fails)."""
+    def get(self, key: Key) -> StoredAnswer | None:
+        """The answer stored for ``key`` and not yet too old, else None (also when the store fails).
+
+        A key not in this process's view of the store costs no query; the
+        view is brought up to date at most once per loop pass (see the module).
+        """
         try:
-            row = self._db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+            if not self._fresh:
+                self._look()
+            if key not in self._known:
+                return None
+            self.rows_read += 1
+            row = self._db.execute(_ROW_OF, key).fetchone()
         except sqlite3.Error as exc:
             log.warning("the shared answer store %s could not be read (%s); planning here", self.path, exc)
             return None
@@ -107,10 +151,46 @@ class SharedAnswers:
         self.found += 1
         return bytes(row[0]), bytes(row[1]), float(row[2])
 
-    def put_first(self, key: tuple[str, str], print_: bytes, line: bytes) -> bytes:
+    def _look(self) -> None:
+        """Add the rows stored since the last look to the view; forget what the store has trimmed."""
+        self.looks += 1
+        known = self._known
+        rows = self._db.execute(_ADDED_SINCE, (self._last_rowid,)).fetchall()
+        if not rows and self._last_rowid and known:
+            # Nothing new: also when the table emptied (every answer too old) and rowids began again.
+            top = self._db.execute("SELECT max(rowid) FROM answers").fetchone()[0]
+            if top is None or top < self._last_rowid:
+                known.clear()
+                self._last_rowid = 0
+                rows = self._db.execute(_ADDED_SINCE, (0,)).fetchall()
+        for rowid, sender, id_ in rows:
+            key = (sender, id_)
+            known.pop(key, None)  # a row stored again (trimmed, then re-added) moves to the end
+            known[key] = rowid
+        if rows:
+            self._last_rowid = rows[-1][0]
+        # The store keeps the newest max_answers rows by rowid (see trim): so does the view.
+        oldest = self._last_rowid - self.max_answers
+        while known:
+            first = next(iter(known))
+            if known[first] > oldest:
+                break
+            del known[first]
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            return  # called outside a loop (a tool, a test): every call looks again
+        self._fresh = True
+        loop.call_soon(self._stale)
+
+    def _stale(self) -> None:
+        self._fresh = False
+
+    def put_first(self, key: Key, print_: bytes, line: bytes) -> bytes:
         """Store ``line`` unless an answer for ``key`` is there already; returns the line that is stored.
 
         When the store fails, ``line`` itself (this process's answer is sent).
+        Waits for the lock file; :meth:`put_first_soon` is the event loop's way.
 
         An older answer (past the age limit) or one for a different request
         (another fingerprint: the id was used again after the first was
@@ -118,25 +198,117 @@ class SharedAnswers:
         """
         try:
             with self._turn():
-                winner = self._put_first(key, print_, line)
+                winners = self._write([(key, print_, line)])
         except sqlite3.Error as exc:
             log.warning("the shared answer store %s could not be written (%s); answering from here", self.path, exc)
             return line
-        self._written += 1
-        if self._written % _TRIM_EVERY == 0:
+        self._wrote(1)
+        self._trim_now_and_then()
+        return winners[0]
+
+    async def put_first_soon(self, key: Key, print_: bytes, line: bytes) -> bytes:
+        """:meth:`put_first` for the event loop: at once when the lock is free, else with the next batch.
+
+        With the lock free the answer is written before this returns, without
+        a loop pass (the coroutine does not suspend). With another process
+        holding it, the answer waits in this process's batch, and the batch is
+        written at the next loop pass in one transaction (see the module).
+        """
+        if not self._waiting and self._try_turn() is not False:
+            try:
+                winners = self._write_now([(key, print_, line)])
+            finally:
+                self._end_turn()
+            self._trim_now_and_then()
+            return winners[0]
+        loop = asyncio.get_running_loop()
+        waiter: asyncio.Future[bytes] = loop.create_future()
+        if not self._waiting:
+            loop.call_soon(self._write_waiting)
+        self._waiting.append((key, print_, line, waiter))
+        return await waiter
+
+    def _write_waiting(self) -> None:
+        """Write the batch of answers that waited for the lock, in one transaction (waiting for the lock now)."""
+        batch = [item for item in self._waiting if not item[3].done()]  # a cancelled one is not written
+        self._waiting = []
+        if not batch:
+            return
+        with self._turn():
+            winners = self._write_now([item[:3] for item in batch])
+        self._trim_now_and_then()
+        for (_, _, _, waiter), winner in zip(batch, winners, strict=True):
+            if not waiter.done():
+                waiter.set_result(winner)
+
+    def _write_now(self, items: list[tuple[Key, bytes, bytes]]) -> list[bytes]:
+        """:meth:`_write`, this process's lock already held; on a store error each item's own line."""
+        try:
+            winners = self._write(items)
+        except sqlite3.Error as exc:
+            log.warning("the shared answer store %s could not be written (%s); answering from here", self.path, exc)
+            return [line for _, _, line in items]
+        self._wrote(len(items))
+        return winners
+
+    def _write(self, items: list[tuple[Key, bytes, bytes]]) -> list[bytes]:
+        """Store each answer unless a live one for its request is there; the lines stored, in order.
+
+        One statement per answer, atomic on its own: insert, or replace a row
+        that is too old or for another request; a row that is neither is left
+        alone (another process answered first) and read back. Several answers
+        go in one transaction.
+        """
+        db = self._db
+        now = self.clock()
+        oldest = now - self.max_age_s
+        winners = []
+        several = len(items) > 1
+        if several:
+            db.execute("BEGIN IMMEDIATE")
+        try:
+            for key, print_, line in items:
+                if db.execute(_PUT_FIRST, (key[0], key[1], print_, line, now, oldest)).rowcount:
+                    winners.append(line)
+                    continue
+                row = db.execute("SELECT line FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+                winners.append(bytes(row[0]) if row is not None else line)
+            if several:
+                db.execute("COMMIT")
+        except BaseException:
+            if several:
+                with contextlib.suppress(sqlite3.Error):
+                    db.execute("ROLLBACK")
+            raise
+        self.transactions += 1
+        return winners
+
+    def _wrote(self, count: int) -> None:
+        self._written += count
+        self.answers_written += count
+
+    def _trim_now_and_then(self) -> None:
+        """Trim once every :data:`_TRIM_EVERY` answers this process wrote (its lock let go before)."""
+        if self._written >= _TRIM_EVERY:
+            self._written = 0
             with contextlib.suppress(sqlite3.Error), self._turn():
                 self.trim()
-        return winner
 
-    def _put_first(self, key: tuple[str, str], print_: bytes, line: bytes) -> bytes:
-        # One statement, atomic on its own: insert, or replace a row that is too old or for another request;
-        # a row that is neither is left alone (another process answered first) and read back.
-        now = self.clock()
-        written = self._db.execute(_PUT_FIRST, (key[0], key[1], print_, line, now, now - self.max_age_s)).rowcount
-        if written:
-            return line
-        row = self._db.execute("SELECT line FROM answers WHERE sender = ? AND id = ?", key).fetchone()
-        return bytes(row[0]) if row is not None else line
+    def _try_turn(self) -> bool | None:
+        """Take the lock file if it is free: True taken, False held by another, None no lock file."""
+        fd = self._lock_fd
+        if fd is None:
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        return True
+
+    def _end_turn(self) -> None:
+        """Let the lock file go (a no-op without one, or when it was not taken)."""
+        if self._lock_fd is not None:
+            fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
 
     @contextlib.contextmanager
     def _turn(self) -> Iterator[None]:
@@ -165,6 +337,10 @@ class SharedAnswers:
             return 0
 
     def close(self) -> None:
+        for _, _, line, waiter in self._waiting:
+            if not waiter.done():
+                waiter.set_result(line)
+        self._waiting = []
         self._db.close()
         if self._lock_fd is not None:
             os.close(self._lock_fd)

@@ -173,10 +173,10 @@ def test_an_unwritable_work_directory_is_a_clear_failure_and_the_server_stays_up
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (writes to it fail with ENOSPC)")
 def test_a_full_disk_when_the_problem_file_is_written_is_a_clear_failure(domains: Path, tmp_path: Path) -> None:
-    """The problem file's temporary name points at /dev/full: the kernel's own "no space left"."""
+    """The problem file's name points at /dev/full: the kernel's own "no space left"."""
     workdir = tmp_path / "work"
     workdir.mkdir()
-    (workdir / ".000001-robot1-robot1-1.lisp.tmp").symlink_to("/dev/full")
+    (workdir / "000001-robot1-robot1-1.lisp").symlink_to("/dev/full")
 
     async def body() -> None:
         async with running_workstation(config(domains, workdir=workdir)) as ws:
