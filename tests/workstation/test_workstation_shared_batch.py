@@ -1,0 +1,202 @@
+"""The shared answer store's batched reads and writes (issue 25), on real store files and real processes.
+
+- Reads: one look at the rows added per event-loop pass, however many new
+  requests the pass holds; a key not in the view reads no row.
+- Writes: an answer is written at once when the lock file is free; while
+  another holder has it, answers wait without holding up the loop, and all
+  that waited go in one transaction, each still "first stored wins".
+- Over real sockets with ``--processes 2``: many copies of one request sent
+  at once on new connections (so to both processes) all get the same bytes;
+  and a store that fails under the processes still answers every request.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import fcntl
+import os
+import sqlite3
+import threading
+from pathlib import Path
+
+from ws_testkit import FORKLIFT_STATE, FORKLIFT_TASKS, run
+
+import clamr
+from workstation import start_workstation_process
+from workstation.shared_answers import SharedAnswers, create_store
+
+COPIES = 24
+
+
+def plan_request(request_id: str) -> clamr.Message:
+    return clamr.request_plan(id=request_id, sender="robot1", receiver="workstation", domain="forklift",
+                              problem="example", state=FORKLIFT_STATE, tasks=FORKLIFT_TASKS)
+
+
+def test_one_look_per_loop_pass_and_no_row_read_for_a_new_request(tmp_path: Path) -> None:
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    other, mine = SharedAnswers(path, 100, 600.0), SharedAnswers(path, 100, 600.0)
+
+    async def body() -> None:
+        assert other.put_first(("robot1", "old-1"), b"fp", b"other's line\n") == b"other's line\n"
+        # One pass: ten new requests and one another process answered.
+        assert all(mine.get(("robot1", f"new-{n}")) is None for n in range(10))
+        found = mine.get(("robot1", "old-1"))
+        assert found is not None and found[1] == b"other's line\n"
+        assert mine.looks == 1 and mine.rows_read == 1
+        # Stored by the other process after this pass's look: seen at the next pass, not before.
+        other.put_first(("robot1", "later-1"), b"fp", b"later\n")
+        assert mine.get(("robot1", "later-1")) is None
+        await asyncio.sleep(0)
+        found = mine.get(("robot1", "later-1"))
+        assert found is not None and found[1] == b"later\n"
+        assert mine.looks == 2
+
+    try:
+        run(body(), 60)
+    finally:
+        other.close()
+        mine.close()
+
+
+def test_answers_that_waited_for_the_lock_go_in_one_transaction_and_the_first_stored_wins(tmp_path: Path) -> None:
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    other, mine = SharedAnswers(path, 100, 600.0), SharedAnswers(path, 100, 600.0)
+    holder = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    release = threading.Event()
+    unlocker = threading.Thread(target=lambda: (release.wait(60), fcntl.flock(holder, fcntl.LOCK_UN)))
+
+    async def body() -> None:
+        other.put_first(("robot1", "k-1"), b"fp", b"stored first by the other\n")
+        assert await mine.put_first_soon(("robot1", "free"), b"fp", b"at once\n") == b"at once\n"
+        assert mine.transactions == 1
+        fcntl.flock(holder, fcntl.LOCK_EX)  # another process's turn now
+        unlocker.start()
+        waiting = [asyncio.ensure_future(mine.put_first_soon(("robot1", f"k-{n}"), b"fp", f"mine {n}\n".encode()))
+                   for n in range(1, 6)]
+        await asyncio.sleep(0)  # one loop pass: every answer has been offered, none written, the loop not held
+        assert not any(task.done() for task in waiting)
+        assert mine.transactions == 1
+        release.set()
+        winners = await asyncio.gather(*waiting)
+        assert winners == [b"stored first by the other\n", b"mine 2\n", b"mine 3\n", b"mine 4\n", b"mine 5\n"]
+        assert mine.transactions == 2 and mine.answers_written == 6
+        for n, line in enumerate(winners, start=1):
+            found = other.get(("robot1", f"k-{n}"))
+            assert found is not None and found[1] == line
+
+    try:
+        run(body(), 60)
+    finally:
+        release.set()
+        if unlocker.is_alive():
+            unlocker.join(30)
+        os.close(holder)
+        other.close()
+        mine.close()
+
+
+def test_a_batch_whose_store_fails_gives_every_answer_its_own_line(tmp_path: Path) -> None:
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    store = SharedAnswers(path, 100, 600.0)
+    holder = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    release = threading.Event()
+    unlocker = threading.Thread(target=lambda: (release.wait(60), fcntl.flock(holder, fcntl.LOCK_UN)))
+
+    async def body() -> None:
+        with sqlite3.connect(path) as admin:
+            admin.execute("DROP TABLE answers")  # a real SQLite error for every statement from now on
+        assert await store.put_first_soon(("robot1", "a"), b"fp", b"alone\n") == b"alone\n"
+        fcntl.flock(holder, fcntl.LOCK_EX)
+        unlocker.start()
+        waiting = [asyncio.ensure_future(store.put_first_soon(("robot1", f"b-{n}"), b"fp", f"own {n}\n".encode()))
+                   for n in range(3)]
+        await asyncio.sleep(0)
+        release.set()
+        assert await asyncio.gather(*waiting) == [b"own 0\n", b"own 1\n", b"own 2\n"]
+        assert store.get(("robot1", "b-0")) is None
+
+    try:
+        run(body(), 60)
+    finally:
+        release.set()
+        if unlocker.is_alive():
+            unlocker.join(30)
+        os.close(holder)
+        store.close()
+
+
+async def _ask(port: int, request: bytes) -> tuple[bytes, int]:
+    """Send ``request`` on a new connection; its INFORM line and the process that answered (STATUS)."""
+    reader, writer = await asyncio.open_connection("127.0.0.1", port)
+    try:
+        writer.write(request)
+        await writer.drain()
+        while (line := await reader.readline()).startswith(b"(ACK-LEDGE "):
+            pass
+        assert line, "the workstation closed the connection"
+        writer.write(clamr.encode(clamr.query_status(id="st", sender="tester")))
+        await writer.drain()
+        status = clamr.decode(await reader.readline())
+        assert isinstance(status, clamr.Message) and isinstance(status.param("process"), int)
+        return line, int(status.param("process"))  # type: ignore[arg-type]
+    finally:
+        writer.close()
+
+
+def test_many_copies_of_one_request_at_once_on_both_processes_get_the_same_bytes() -> None:
+    """COPIES connections send the same request at the same moment; the kernel spreads them over both processes.
+
+    (No cap per address: every copy comes from 127.0.0.1, more than the default 16 a process lets in at once.)
+    """
+    with start_workstation_process(["--planner", "embedded", "--processes", "2", "--quiet",
+                                    "--max-connections-per-host", "0"]) as ws:
+
+        async def body() -> tuple[list[bytes], set[int]]:
+            processes: set[int] = set()
+            lines: list[bytes] = []
+            for round_ in range(8):  # until both processes have answered copies of one request
+                request = clamr.encode(plan_request(f"same-{round_}"))
+                answers = await asyncio.gather(*(_ask(ws.port, request) for _ in range(COPIES)))
+                round_lines = {line for line, _ in answers}
+                assert len(round_lines) == 1, f"expected one reply for every copy, found {len(round_lines)}"
+                lines += [line for line, _ in answers]
+                round_processes = {process for _, process in answers}
+                processes |= round_processes
+                if round_processes == {0, 1}:
+                    break
+            return lines, processes
+
+        lines, processes = run(body(), 180)
+        assert processes == {0, 1}
+        reply = clamr.decode(lines[-1])
+        assert isinstance(reply, clamr.Message) and reply.param("steps") == 4
+
+
+def test_a_store_that_fails_under_two_processes_still_answers_every_request(tmp_path: Path) -> None:
+    """The store's table dropped while both processes run: every request is planned and answered, and a
+    resend that reaches the process which answered it gets the same bytes from that process's memory."""
+    workdir = tmp_path / "work"
+    with start_workstation_process(["--planner", "embedded", "--processes", "2", "--quiet",
+                                    "--workdir", str(workdir)]) as ws:
+        with sqlite3.connect(workdir / "answers.sqlite") as admin:
+            admin.execute("DROP TABLE answers")
+
+        async def body() -> None:
+            first, planned_by = await _ask(ws.port, clamr.encode(plan_request("gone-1")))
+            for line in (first, (await _ask(ws.port, clamr.encode(plan_request("gone-2"))))[0]):
+                reply = clamr.decode(line)
+                assert isinstance(reply, clamr.Message) and reply.param("steps") == 4
+            for _ in range(200):  # new connections until one reaches the process that planned it
+                again, process = await _ask(ws.port, clamr.encode(plan_request("gone-1")))
+                assert clamr.decode(again).param("steps") == 4  # type: ignore[union-attr]
+                if process == planned_by:
+                    assert again == first
+                    return
+            raise AssertionError(f"no new connection reached process {planned_by} in 200")
+
+        run(body(), 180)
+        assert "could not be" in ws.stderr_text()
