@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import asyncio
 import socket
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
-from ws_testkit import FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_registry, steps_of
+from ws_testkit import FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_registry, run, steps_of
 
 import clamr
 from workstation import WorkstationConfig, running_workstation
@@ -24,9 +24,8 @@ from workstation.limits import Dispatcher
 
 HANG: dict[str, Any] = dict(domain="endless", state=ITEMS, tasks=[("search-forever",)])
 
-
-def run(coro: Awaitable[Any]) -> Any:
-    return asyncio.run(asyncio.wait_for(coro, 150))
+#: How long one test's event loop may run before it fails instead of hanging (ws_testkit.run).
+RUN_BOUND_S = 150.0
 
 
 @pytest.fixture
@@ -105,7 +104,7 @@ def test_one_sender_over_several_connections_holds_at_most_its_share_of_the_slot
             for robot in (*links, observer, robot2):
                 await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_robot_with_nothing_queued_is_served_before_the_flooders_backlog(domains: Path) -> None:
@@ -138,7 +137,7 @@ def test_a_robot_with_nothing_queued_is_served_before_the_flooders_backlog(domai
             for reader in readers:
                 reader.cancel()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_full_queue_makes_room_for_a_robot_with_nothing_queued(domains: Path) -> None:
@@ -183,7 +182,7 @@ def test_a_full_queue_makes_room_for_a_robot_with_nothing_queued(domains: Path) 
             for reader in readers:
                 reader.cancel()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_closing_a_connection_drops_its_queued_requests_and_frees_its_worker(domains: Path) -> None:
@@ -208,7 +207,7 @@ def test_closing_a_connection_drops_its_queued_requests_and_frees_its_worker(dom
             assert ws.server.stats.failures == 0  # nothing was sent for the dropped requests
             await observer.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_request_dropped_with_its_connection_is_planned_when_asked_again(domains: Path) -> None:
@@ -233,7 +232,7 @@ def test_a_request_dropped_with_its_connection_is_planned_when_asked_again(domai
             await again.close()
             await observer.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def _connect_from(source: str, host: str, port: int) -> socket.socket:
@@ -281,7 +280,7 @@ def test_connections_are_capped_across_all_addresses(domains: Path) -> None:
             for sock in kept:
                 sock.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 async def until_open(ws: Any, count: int) -> None:
@@ -336,7 +335,7 @@ def test_the_dispatcher_leaves_one_slot_to_other_senders_and_serves_the_one_hold
         await asyncio.gather(*tasks.values(), return_exceptions=True)
         assert dispatcher.running == 0 and dispatcher.queued == 0 and dispatcher.senders() == 0
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_the_sharing_options_have_defaults_and_are_checked() -> None:
@@ -372,4 +371,4 @@ def test_a_newcomer_with_a_free_slot_starts_at_once_even_when_the_queue_is_full(
         await asyncio.gather(newcomer, *flood)
         assert dispatcher.running == 0 and dispatcher.senders() == 0
 
-    run(body())
+    run(body(), RUN_BOUND_S)

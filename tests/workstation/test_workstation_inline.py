@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_registry, steps_of
+from ws_testkit import DATA, FORKLIFT_PLAN, ITEMS, Robot, failure_code, make_registry, run, steps_of
 
 import clamr
 from workstation import WorkstationConfig, running_workstation
@@ -24,6 +24,9 @@ from workstation.backends.embedded import EmbeddedBackend, _compact_outcome, _pr
 from workstation.backends.shop_run import JSON_PREFIX, DomainCache, run_problem
 from workstation.backends.shop_worker import answer_lines
 from workstation.errors import SetupError
+
+#: How long one test's event loop may run before it fails instead of hanging (ws_testkit.run).
+RUN_BOUND_S = 120.0
 
 
 def chain(links: int) -> list[tuple[str, str, str]]:
@@ -33,9 +36,6 @@ def chain(links: int) -> list[tuple[str, str, str]]:
 #: A problem text of about 14 KB: under the size the server tries, long enough to outrun a short budget.
 WALK = chain(700)
 
-
-def run(coro: Any) -> Any:
-    return asyncio.run(asyncio.wait_for(coro, 120))
 
 
 @pytest.fixture
@@ -72,7 +72,7 @@ def test_a_small_plan_is_made_in_the_server_without_a_worker(domains: Path) -> N
             assert served_by_workers(ws) == before  # no worker saw these requests
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> None:
@@ -92,7 +92,7 @@ def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> Non
             assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 1
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_proof_that_outruns_the_budget_stops_itself_and_goes_to_a_worker(domains: Path) -> None:
@@ -112,7 +112,7 @@ def test_a_proof_that_outruns_the_budget_stops_itself_and_goes_to_a_worker(domai
             await slow.close()
             await fast.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 #: The big request's time limit: its proof alone would take tens of seconds.
@@ -166,7 +166,7 @@ def test_a_huge_proof_never_holds_up_another_robots_small_plans(domains: Path) -
             await slow.close()
             await fast.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_the_time_limit_still_stops_a_plan_passed_on_to_a_worker(domains: Path) -> None:
@@ -182,7 +182,7 @@ def test_the_time_limit_still_stops_a_plan_passed_on_to_a_worker(domains: Path) 
             assert steps_of(answer) == FORKLIFT_PLAN
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 @pytest.fixture
@@ -207,7 +207,7 @@ def test_a_proof_too_deep_for_the_servers_stack_is_made_by_a_worker(domains: Pat
             assert ws.server.backend.inline.passed_on == 1
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_problem_text_too_large_to_read_within_the_budget_goes_straight_to_a_worker(domains: Path) -> None:
@@ -222,7 +222,7 @@ def test_a_problem_text_too_large_to_read_within_the_budget_goes_straight_to_a_w
             assert served_by_workers(ws) == before + 1
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_with_no_budget_every_request_goes_to_a_worker(domains: Path) -> None:
@@ -236,7 +236,7 @@ def test_with_no_budget_every_request_goes_to_a_worker(domains: Path) -> None:
             assert served_by_workers(ws) == before + 1
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_negative_budget_is_a_setup_error() -> None:
@@ -271,7 +271,7 @@ def test_the_robot_gets_the_same_plan_from_the_server_and_from_a_worker(tmp_path
             await robot.close()
             return answers
 
-    in_server, in_worker = run(plans(AMPLE_MS)), run(plans(0))
+    in_server, in_worker = run(plans(AMPLE_MS), RUN_BOUND_S), run(plans(0), RUN_BOUND_S)
     assert in_server == in_worker
     weigh, label, tag, _ = in_server[0][0]
     assert weigh[2] == 2.5 and label[2] == "fragile" and type(label[2]) is str  # a CLAMR string, not a symbol
@@ -300,4 +300,4 @@ def test_a_domain_file_changed_on_disk_is_read_beside_the_loop_not_in_its_budget
             assert steps_of(answer) == FORKLIFT_PLAN and backend.inline.planned == 2
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)

@@ -20,6 +20,7 @@ from ws_testkit import (
     Robot,
     failure_code,
     make_registry,
+    run,
     steps_of,
 )
 
@@ -29,9 +30,8 @@ from workstation.answers import RecentAnswers, fingerprint
 from workstation.cli import build_parser, config_from_args
 from workstation.errors import SetupError
 
-
-def run(coro: Any) -> Any:
-    return asyncio.run(asyncio.wait_for(coro, 120))
+#: How long one test's event loop may run before it fails instead of hanging (ws_testkit.run).
+RUN_BOUND_S = 120.0
 
 
 @pytest.fixture
@@ -86,7 +86,7 @@ def test_a_request_asked_again_on_a_new_connection_gets_the_identical_reply_with
             status = ws.server.status()
             assert status["answers-repeated"] == 1 and status["answers-kept"] == 1
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_request_asked_again_while_it_is_planned_joins_the_first(domains: Path, tmp_path: Path) -> None:
@@ -107,7 +107,7 @@ def test_a_request_asked_again_while_it_is_planned_joins_the_first(domains: Path
             assert ws.server.backend.inline.passed_on == 1 and planner_runs(ws) == runs + 1  # one worker run
             assert ws.server.status()["answers-joined"] == 1
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_the_same_id_for_a_different_request_is_a_duplicate_id_failure(domains: Path, tmp_path: Path) -> None:
@@ -127,7 +127,7 @@ def test_the_same_id_for_a_different_request_is_a_duplicate_id_failure(domains: 
             assert len(problem_files(workdir)) == 2
             assert ws.server.status()["duplicate-ids"] == 1
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_without_a_sender_nothing_is_kept_and_every_copy_is_planned(domains: Path, tmp_path: Path) -> None:
@@ -140,7 +140,7 @@ def test_without_a_sender_nothing_is_kept_and_every_copy_is_planned(domains: Pat
                 assert steps_of(await ask_on_a_new_connection(ws, anonymous)) == FORKLIFT_PLAN
             assert len(problem_files(workdir)) == 2
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_transient_failure_is_not_kept_so_asking_again_plans_again(domains: Path, tmp_path: Path) -> None:
@@ -156,7 +156,7 @@ def test_a_transient_failure_is_not_kept_so_asking_again_plans_again(domains: Pa
             assert steps_of(await ask_on_a_new_connection(ws, asked)) == FORKLIFT_PLAN
             assert len(problem_files(workdir)) == 1
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_an_answer_beyond_the_count_limit_is_forgotten_and_planned_again(domains: Path, tmp_path: Path) -> None:
@@ -171,7 +171,7 @@ def test_an_answer_beyond_the_count_limit_is_forgotten_and_planned_again(domains
             assert len(problem_files(workdir)) == 3
             assert ws.server.status()["answers-repeated"] == 1
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_the_cache_is_bounded_by_count_bytes_and_age() -> None:

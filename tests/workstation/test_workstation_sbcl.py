@@ -8,7 +8,6 @@ output, print garbage or signal a Lisp error.
 
 from __future__ import annotations
 
-import asyncio
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +21,7 @@ from ws_testkit import (
     failure_code,
     make_registry,
     needs_sbcl,
+    run,
     steps_of,
 )
 
@@ -32,9 +32,8 @@ from workstation.shop2_output import parse_shop2_output
 
 pytestmark = [pytest.mark.sbcl, needs_sbcl]
 
-
-def run(coro: Any) -> Any:
-    return asyncio.run(asyncio.wait_for(coro, 180))
+#: How long one test's event loop may run before it fails instead of hanging (ws_testkit.run).
+RUN_BOUND_S = 180.0
 
 
 def test_a_missing_shop2_tree_is_a_clear_setup_error(tmp_path: Path) -> None:
@@ -79,7 +78,7 @@ def test_plans_and_no_plan_through_the_server(tmp_path: Path, planner: str) -> N
             assert "deliberate failure in the domain" in str(err.param("reason"))
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 @pytest.mark.parametrize(
@@ -110,7 +109,7 @@ def test_pool_processes_that_hang_die_flood_or_babble_are_replaced(tmp_path: Pat
             await robot.close()
         assert psutil.Process().children(recursive=True) == []
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_sbcl_fork_times_out_an_endless_search(tmp_path: Path) -> None:
@@ -122,4 +121,4 @@ def test_sbcl_fork_times_out_an_endless_search(tmp_path: Path) -> None:
             await robot.close()
         assert psutil.Process().children(recursive=True) == []
 
-    run(body())
+    run(body(), RUN_BOUND_S)

@@ -9,20 +9,28 @@ from __future__ import annotations
 import asyncio
 import os
 import signal
-from collections.abc import Awaitable
 from pathlib import Path
 from typing import Any
 
 import psutil
 import pytest
-from ws_testkit import FORKLIFT_PLAN, FORKLIFT_STATE, ITEMS, Robot, failure_code, make_registry, needs_sbcl, steps_of
+from ws_testkit import (
+    FORKLIFT_PLAN,
+    FORKLIFT_STATE,
+    ITEMS,
+    Robot,
+    failure_code,
+    make_registry,
+    needs_sbcl,
+    run,
+    steps_of,
+)
 
 import clamr
 from workstation import WorkstationConfig, running_workstation
 
-
-def run(coro: Awaitable[Any]) -> Any:
-    return asyncio.run(asyncio.wait_for(coro, 120))  # type: ignore[arg-type]
+#: How long one test's event loop may run before it fails instead of hanging (ws_testkit.run).
+RUN_BOUND_S = 120.0
 
 
 @pytest.fixture
@@ -49,7 +57,7 @@ def test_the_papers_exchange_ack_then_four_step_plan(domains: Path) -> None:
             assert answer.param("elapsed-ms") > 0
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_many_robots_at_once_all_get_the_right_plan(domains: Path) -> None:
@@ -68,7 +76,7 @@ def test_many_robots_at_once_all_get_the_right_plan(domains: Path) -> None:
             assert all(plan == FORKLIFT_PLAN for plans in results for plan in plans)
             assert ws.server.stats.served == 24 and ws.server.stats.failures == 0
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_slow_plan_does_not_block_other_robots(domains: Path) -> None:
@@ -83,7 +91,7 @@ def test_a_slow_plan_does_not_block_other_robots(domains: Path) -> None:
             await slow.close()
             await fast.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def _bad(n: int, params: str) -> bytes:
@@ -114,7 +122,7 @@ def test_bad_requests_get_a_failure_and_the_connection_stays_up(domains: Path, l
             assert steps_of(answer) == FORKLIFT_PLAN
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 @pytest.mark.parametrize(
@@ -138,7 +146,7 @@ def test_lisp_reader_tricks_never_reach_a_file(domains: Path, tmp_path: Path, li
             await robot.close()
         assert not list(workdir.glob("*.lisp"))
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 async def _still_serving(robot: Robot) -> None:
@@ -168,7 +176,7 @@ def test_an_unwritable_work_directory_is_a_clear_failure_and_the_server_stays_up
             assert steps_of(answer) == FORKLIFT_PLAN
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (writes to it fail with ENOSPC)")
@@ -189,7 +197,7 @@ def test_a_full_disk_when_the_problem_file_is_written_is_a_clear_failure(domains
             assert steps_of(answer) == FORKLIFT_PLAN
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_no_plan_is_a_failure_saying_so(domains: Path) -> None:
@@ -201,7 +209,7 @@ def test_no_plan_is_a_failure_saying_so(domains: Path) -> None:
             assert "no plan for (unload robot1 block1 node11)" in str(answer.param("reason"))
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_query_status_reports_counters_and_latency(domains: Path) -> None:
@@ -224,7 +232,7 @@ def test_query_status_reports_counters_and_latency(domains: Path) -> None:
             assert status.param("in-server-plans") == 1 and status.param("passed-to-workers") == 0
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_full_queue_answers_busy_at_once(domains: Path) -> None:
@@ -248,7 +256,7 @@ def test_a_full_queue_answers_busy_at_once(domains: Path) -> None:
                 assert failure_code(reply) == "timeout"
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_a_time_limit_really_stops_the_embedded_planner(domains: Path) -> None:
@@ -262,7 +270,7 @@ def test_a_time_limit_really_stops_the_embedded_planner(domains: Path) -> None:
             assert steps_of(answer) == FORKLIFT_PLAN
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 async def worker_busy(pid: int, timeout_s: float = 60.0) -> None:
@@ -303,7 +311,7 @@ def test_a_worker_that_dies_mid_plan_is_reported_and_replaced(domains: Path) -> 
             assert not psutil.pid_exists(pid)  # killed and reaped, not a zombie
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_message_rate_is_capped_per_connection(domains: Path) -> None:
@@ -322,7 +330,7 @@ def test_message_rate_is_capped_per_connection(domains: Path) -> None:
             await robot.close()
             await other.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_an_oversized_line_is_refused_and_the_next_one_served(domains: Path) -> None:
@@ -338,7 +346,7 @@ def test_an_oversized_line_is_refused_and_the_next_one_served(domains: Path) -> 
             assert steps_of(answer) == FORKLIFT_PLAN
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_problem_files_are_named_after_the_request_and_kept_when_asked(domains: Path, tmp_path: Path) -> None:
@@ -354,7 +362,7 @@ def test_problem_files_are_named_after_the_request_and_kept_when_asked(domains: 
             await robot.ask_plan()
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
     (path,) = kept.glob("*.lisp")
     assert path.name == "000001-robot1-robot1-1.lisp"
     assert path.read_text().splitlines()[1] == "(defproblem example forklift"
@@ -371,7 +379,7 @@ def test_the_temporary_work_directory_is_removed_at_close(domains: Path) -> None
             assert workdir.is_dir()
         return workdir
 
-    assert not run(body()).exists()
+    assert not run(body(), RUN_BOUND_S).exists()
 
 
 def test_in_flight_requests_are_failed_at_shutdown_and_workers_reaped(domains: Path) -> None:
@@ -391,7 +399,7 @@ def test_in_flight_requests_are_failed_at_shutdown_and_workers_reaped(domains: P
         assert psutil.Process().children(recursive=True) == []
         await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 def test_workers_are_recycled_after_a_number_of_requests(domains: Path) -> None:
@@ -410,7 +418,7 @@ def test_workers_are_recycled_after_a_number_of_requests(domains: Path) -> None:
             await robot.close()
         assert psutil.Process().children(recursive=True) == []
 
-    run(body())
+    run(body(), RUN_BOUND_S)
 
 
 @pytest.mark.parametrize("planner", ["embedded", "fork", pytest.param("sbcl", marks=needs_sbcl),
@@ -437,4 +445,4 @@ def test_a_task_the_domain_cannot_mean_is_a_bad_request_from_every_backend(
             assert ws.server.stats.failure_reasons == {"bad-request": 1}
             await robot.close()
 
-    run(body())
+    run(body(), RUN_BOUND_S)
