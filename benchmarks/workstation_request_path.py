@@ -14,6 +14,7 @@ benchmark (``workstation_load.py``) measures those, with real robots.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import statistics
 import sys
 import tempfile
@@ -32,6 +33,7 @@ from workstation.backends.direct_problem import problem_of  # noqa: E402
 from workstation.backends.shop_run import DomainCache, run_problem  # noqa: E402
 from workstation.problem import render_problem, write_problem  # noqa: E402
 from workstation.registry import DomainRegistry  # noqa: E402
+from workstation.shared_answers import SharedAnswers, create_store  # noqa: E402
 from workstation.wire import plan_request_of, plan_to_wire  # noqa: E402
 
 FORKLIFT = dict(domain="forklift", problem="example",
@@ -49,6 +51,47 @@ def timed(fn: Callable[[], Any], repeat: int, rounds: int) -> float:
             fn()
         per.append((time.perf_counter() - started) * 1e6 / repeat)
     return statistics.median(per)
+
+
+#: Requests per event-loop pass assumed for the shared store's stage (about what one of two processes
+#: handles per pass with 100 robots).
+PER_PASS = 8
+
+
+def shared_store_us(workdir: Path, line: bytes, repeat: int, rounds: int) -> tuple[float, float]:
+    """Microseconds per new request the shared answer store costs (``--processes``): now, and as before.
+
+    Now: the view looked at once per pass of :data:`PER_PASS` requests, each answer written at once (the
+    lock free). Before (issue 25's start): a ``SELECT`` per request and a blocking write per answer.
+    """
+    path = workdir / "answers.sqlite"
+    create_store(path)
+    store = SharedAnswers(path, 10_000, 600.0)
+    counter = iter(range(10**9))
+
+    async def now(passes: int) -> None:
+        for _ in range(passes):
+            for _ in range(PER_PASS):
+                key = ("robot1", f"n{next(counter)}")
+                store.get(key)
+                await store.put_first_soon(key, b"0123456789abcdef", line)
+            await asyncio.sleep(0)
+
+    def before() -> None:
+        key = ("robot1", f"b{next(counter)}")
+        store._db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+        store.put_first(key, b"0123456789abcdef", line)
+
+    passes = max(1, repeat // PER_PASS)
+    try:
+        per_now = []
+        for _ in range(rounds):
+            started = time.perf_counter()
+            asyncio.run(now(passes))
+            per_now.append((time.perf_counter() - started) * 1e6 / (passes * PER_PASS))
+        return statistics.median(per_now), timed(before, repeat, rounds)
+    finally:
+        store.close()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,6 +156,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {'sum':<58} {total:8.1f} us")
         before = timed(lambda: shop.read_problems(text), args.repeat, args.rounds)
         print(f"  (not in the sum: reading the problem text back instead, as before, read_problems {before:.1f} us)")
+        shared_now, shared_before = shared_store_us(workdir, clamr.encode(reply), args.repeat, args.rounds)
+        print(f"  (only with --processes: the shared answer store, {PER_PASS} new requests a loop pass, "
+              f"{shared_now:.1f} us a request; a SELECT and a blocking write each, as before, {shared_before:.1f} us)")
     return 0
 
 
