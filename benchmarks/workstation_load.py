@@ -348,12 +348,15 @@ def drive_both(servers: dict[str, Server], cells: dict[str, Cell], params: dict[
 
 
 def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str, Any], connections: list[int],
-            duration_s: float, rounds: int, pool_size: int, clients: int = 1, simultaneous: bool = False) -> None:
-    """Old (``baseline_src``) and new (this tree, ``--processes``) alternating (or at once); medians and ratios."""
+            duration_s: float, rounds: int, pool_size: int, clients: int = 1, simultaneous: bool = False,
+            baseline_processes: int = 1) -> None:
+    """Old (``baseline_src``, ``--baseline-processes``) and new (this tree, ``--processes``) alternating (or at
+    once); medians and ratios."""
     common = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
               "--timeout", "120", "--quiet", "--max-connections-per-host", "0", "--planner", "embedded",
               "--concurrency", str(pool_size)]
-    sides = {"old": (baseline_src, common), "new": (REPO, [*common, "--processes", str(processes)])}
+    old_args = common if baseline_processes == 1 else [*common, "--processes", str(baseline_processes)]
+    sides = {"old": (baseline_src, old_args), "new": (REPO, [*common, "--processes", str(processes)])}
     cells: dict[tuple[str, int], list[Cell]] = {}
     for round_ in range(rounds):
         if simultaneous:
@@ -412,6 +415,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline-src", type=Path, help="source tree of the old version: old against new, "
                         "alternating (see above)")
     parser.add_argument("--processes", type=int, default=2, help="with --baseline-src: the new side's --processes")
+    parser.add_argument("--baseline-processes", type=int, default=1,
+                        help="with --baseline-src: the old side's --processes (default 1: its options as before)")
     parser.add_argument("--rounds", type=int, default=3, help="with --baseline-src: rounds of old and new")
     parser.add_argument("--client-processes", type=int, default=1,
                         help="with --baseline-src: robots spread over this many client processes (default 1)")
@@ -422,7 +427,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     connections = [int(c) for c in args.connections.split(",")]
     if args.baseline_src is not None:
-        print(f"old ({args.baseline_src}) against new (this tree, --processes {args.processes}), "
+        print(f"old ({args.baseline_src}, --processes {args.baseline_processes}) against new (this tree, "
+              f"--processes {args.processes}), "
               f"{'at the same time' if args.simultaneous else 'alternating'}, robots in "
               f"{args.client_processes} client processes{' per side' if args.simultaneous else ''}: "
               f"{args.duration:g} s per cell, connections {connections}, {psutil.cpu_count()} CPUs, "
@@ -431,7 +437,8 @@ def main(argv: list[str] | None = None) -> int:
             problems = make_registry(Path(tmp))
             print(HEADER)
             compare(args.baseline_src.resolve(), args.processes, Path(tmp), problems["forklift"], connections,
-                    args.duration, args.rounds, args.pool_size, args.client_processes, args.simultaneous)
+                    args.duration, args.rounds, args.pool_size, args.client_processes, args.simultaneous,
+                    args.baseline_processes)
         return 0
     wanted = args.backends.split(",")
     sbcl_ok, why = sbcl_available()
