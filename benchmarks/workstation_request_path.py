@@ -59,7 +59,7 @@ PER_PASS = 8
 
 
 def shared_store_us(workdir: Path, line: bytes, repeat: int, rounds: int) -> tuple[float, float]:
-    """Microseconds per new request the shared answer store costs (``--processes``): now, and as before.
+    """CPU microseconds per new request the shared answer store costs (``--processes``): now, and as before.
 
     Now: the view looked at once per pass of :data:`PER_PASS` requests, each answer written at once (the
     lock free). Before (issue 25's start): a ``SELECT`` per request and a blocking write per answer.
@@ -84,12 +84,16 @@ def shared_store_us(workdir: Path, line: bytes, repeat: int, rounds: int) -> tup
 
     passes = max(1, repeat // PER_PASS)
     try:
-        per_now = []
-        for _ in range(rounds):
-            started = time.perf_counter()
+        per_now, per_before = [], []
+        for _ in range(rounds):  # CPU time, the two alternating: what the store costs a server process
+            started = time.process_time()
             asyncio.run(now(passes))
-            per_now.append((time.perf_counter() - started) * 1e6 / (passes * PER_PASS))
-        return statistics.median(per_now), timed(before, repeat, rounds)
+            per_now.append((time.process_time() - started) * 1e6 / (passes * PER_PASS))
+            started = time.process_time()
+            for _ in range(passes * PER_PASS):
+                before()
+            per_before.append((time.process_time() - started) * 1e6 / (passes * PER_PASS))
+        return statistics.median(per_now), statistics.median(per_before)
     finally:
         store.close()
 
@@ -158,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  (not in the sum: reading the problem text back instead, as before, read_problems {before:.1f} us)")
         shared_now, shared_before = shared_store_us(workdir, clamr.encode(reply), args.repeat, args.rounds)
         print(f"  (only with --processes: the shared answer store, {PER_PASS} new requests a loop pass, "
-              f"{shared_now:.1f} us a request; a SELECT and a blocking write each, as before, {shared_before:.1f} us)")
+              f"{shared_now:.1f} us of CPU a request; a SELECT and a blocking write each, as before, "
+              f"{shared_before:.1f} us)")
     return 0
 
 
