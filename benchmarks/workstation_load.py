@@ -31,6 +31,10 @@ are printed. On a machine shared with other work only the ratios mean much.
 client processes: on a machine whose load from other work changes from one
 second to the next, that load then weighs on both alike.
 
+``--baseline-processes N`` runs the old tree with ``--processes N`` too (default
+1), so that several processes of the old tree are compared with several of
+this one.
+
 Goals (issue 5): embedded p50 < 2 ms for the forklift request; sbcl-pool at
 least 50x faster than fork-per-request SBCL; no failures below the
 concurrency limit (the queue is sized above the connection count).
