@@ -234,9 +234,13 @@ class SharedAnswers:
         self._waiting = []
         if not batch:
             return
-        with self._turn():
-            winners = self._write_now([item[:3] for item in batch])
-        self._trim_now_and_then()
+        try:
+            with self._turn():
+                winners = self._write_now([item[:3] for item in batch])
+            self._trim_now_and_then()
+        except Exception as exc:  # a callback of the loop: no waiter may be left without its line
+            log.warning("the shared answer store %s could not be written (%s); answering from here", self.path, exc)
+            winners = [line for _, _, line, _ in batch]
         for (_, _, _, waiter), winner in zip(batch, winners, strict=True):
             if not waiter.done():
                 waiter.set_result(winner)
