@@ -76,6 +76,8 @@ _PUT_FIRST = ("INSERT INTO answers (sender, id, fp, line, at) VALUES (?, ?, ?, ?
 log = logging.getLogger(__name__)
 #: Trim the store once every this many answers written by one process.
 _TRIM_EVERY = 256
+#: How many of the oldest rows a trim looks at for answers too old (more than a process writes between trims).
+_AGE_WINDOW = 4 * _TRIM_EVERY
 #: The rows added since a view last looked (see :meth:`SharedAnswers.get`).
 _ADDED_SINCE = "SELECT rowid, sender, id FROM answers WHERE rowid > ? ORDER BY rowid"
 _ROW_OF = "SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?"
@@ -328,8 +330,17 @@ class SharedAnswers:
             fcntl.flock(fd, fcntl.LOCK_UN)
 
     def trim(self) -> None:
-        """Forget answers past the age limit, then the oldest beyond the count."""
-        self._db.execute("DELETE FROM answers WHERE at < ?", (self.clock() - self.max_age_s,))
+        """Forget answers past the age limit, then the oldest beyond the count.
+
+        Too old are looked for among the oldest rows only (by rowid, the
+        order they were first stored in; a row stored again later keeps its
+        place with a newer time): a scan of the whole table, about 3 ms at
+        10,000 answers with every writer waiting, is not needed, since a row
+        too old is never answered from anyway (:meth:`get`), and the count
+        bound below holds the size.
+        """
+        self._db.execute("DELETE FROM answers WHERE rowid <= (SELECT min(rowid) FROM answers) + ? AND at < ?",
+                         (_AGE_WINDOW, self.clock() - self.max_age_s))
         # Oldest by when first stored (rowid), not by a sort of the whole table while every writer waits.
         self._db.execute("DELETE FROM answers WHERE rowid <= (SELECT max(rowid) FROM answers) - ?",
                          (self.max_answers,))

@@ -200,3 +200,30 @@ def test_a_store_that_fails_under_two_processes_still_answers_every_request(tmp_
 
         run(body(), 180)
         assert "could not be" in ws.stderr_text()
+
+
+def test_a_trim_forgets_the_answers_too_old_and_keeps_the_rest(tmp_path: Path) -> None:
+    """Age first (among the oldest rows), then count: what is left is what a resend may still be given."""
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    now = [0.0]
+    store = SharedAnswers(path, 50, 600.0, clock=lambda: now[0])
+    try:
+        for n in range(30):
+            store.put_first(("robot1", f"old-{n}"), b"fp", b"old\n")
+        now[0] = 400.0
+        for n in range(10):
+            store.put_first(("robot1", f"new-{n}"), b"fp", b"new\n")
+        now[0] = 700.0  # the first 30 are past the 600 s limit, the other 10 are not
+        store.trim()
+        assert len(store) == 10
+        assert store.get(("robot1", "old-0")) is None
+        found = store.get(("robot1", "new-9"))
+        assert found is not None and found[1] == b"new\n"
+        for n in range(60):
+            store.put_first(("robot1", f"more-{n}"), b"fp", b"more\n")
+        store.trim()
+        assert len(store) == 50  # the count bound: the oldest go
+        assert store.get(("robot1", "new-0")) is None and store.get(("robot1", "more-59")) is not None
+    finally:
+        store.close()
