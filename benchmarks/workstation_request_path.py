@@ -61,8 +61,8 @@ PER_PASS = 8
 def shared_store_us(workdir: Path, line: bytes, repeat: int, rounds: int) -> tuple[float, float]:
     """CPU microseconds per new request the shared answer store costs (``--processes``): now, and as before.
 
-    Now: the view looked at once per pass of :data:`PER_PASS` requests, each answer written at once (the
-    lock free). Before (issue 25's start): a ``SELECT`` per request and a blocking write per answer.
+    Now: a ``SELECT`` per request, each answer written at once (the lock free, tried without waiting), in
+    passes of :data:`PER_PASS` requests. Before (issue 25's start): the same ``SELECT`` and a blocking write.
     """
     path = workdir / "answers.sqlite"
     create_store(path)
@@ -77,10 +77,13 @@ def shared_store_us(workdir: Path, line: bytes, repeat: int, rounds: int) -> tup
                 await store.put_first_soon(key, b"0123456789abcdef", line)
             await asyncio.sleep(0)
 
-    def before() -> None:
-        key = ("robot1", f"b{next(counter)}")
-        store._db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
-        store.put_first(key, b"0123456789abcdef", line)
+    async def before(passes: int) -> None:  # the same passes, with the start's SELECT and blocking write
+        for _ in range(passes):
+            for _ in range(PER_PASS):
+                key = ("robot1", f"b{next(counter)}")
+                store._db.execute("SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?", key).fetchone()
+                store.put_first(key, b"0123456789abcdef", line)
+            await asyncio.sleep(0)
 
     passes = max(1, repeat // PER_PASS)
     try:
@@ -90,8 +93,7 @@ def shared_store_us(workdir: Path, line: bytes, repeat: int, rounds: int) -> tup
             asyncio.run(now(passes))
             per_now.append((time.process_time() - started) * 1e6 / (passes * PER_PASS))
             started = time.process_time()
-            for _ in range(passes * PER_PASS):
-                before()
+            asyncio.run(before(passes))
             per_before.append((time.process_time() - started) * 1e6 / (passes * PER_PASS))
         return statistics.median(per_now), statistics.median(per_before)
     finally:
@@ -162,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  (not in the sum: reading the problem text back instead, as before, read_problems {before:.1f} us)")
         shared_now, shared_before = shared_store_us(workdir, clamr.encode(reply), args.repeat, args.rounds)
         print(f"  (only with --processes: the shared answer store, {PER_PASS} new requests a loop pass, "
-              f"{shared_now:.1f} us of CPU a request; a SELECT and a blocking write each, as before, "
+              f"{shared_now:.1f} us of CPU a request; a blocking write each, as before, "
               f"{shared_before:.1f} us)")
     return 0
 

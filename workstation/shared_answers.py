@@ -23,15 +23,12 @@ always answered, only a resend on another process may then be planned again.
 
 What a request costs the store, per process (issue 25):
 
-- **Reads: one query per event-loop pass, not one per request.** Each
-  process keeps a view of which requests the store holds (their keys, not
-  their lines), brought up to date by one ``SELECT`` of the rows added since
-  it last looked, at most once per loop pass (:meth:`SharedAnswers.get`). A
-  new request whose key is not in the view costs no query at all; only a
-  key in it (a resend, or a request another process answered) reads its row.
-  A view a pass old can miss an answer stored by another process within
-  that pass: the request is then planned here, and the write below still
-  finds the stored answer and sends it, so the robot gets the same bytes.
+- **Reads: one indexed ``SELECT`` per request this process has not seen**
+  (about 5 us of CPU; one that finds nothing, the usual case, less). A view
+  of the store's keys brought up to date once per loop pass was tried and
+  measured: it cost as much CPU (the rows added since the last look read
+  into Python, this process's own among them) and could miss, for a pass,
+  an answer just stored by another process, so it is not used.
 - **Writes: one statement per answer, one transaction for all that waited.**
   Writers take turns on a lock file beside the store (``flock``): SQLite's
   own wait for a busy database sleeps a whole millisecond or more at a time,
@@ -78,8 +75,6 @@ log = logging.getLogger(__name__)
 _TRIM_EVERY = 256
 #: How many of the oldest rows a trim looks at for answers too old (more than a process writes between trims).
 _AGE_WINDOW = 4 * _TRIM_EVERY
-#: The rows added since a view last looked (see :meth:`SharedAnswers.get`).
-_ADDED_SINCE = "SELECT rowid, sender, id FROM answers WHERE rowid > ? ORDER BY rowid"
 _ROW_OF = "SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?"
 Key = tuple[str, str]
 
@@ -116,34 +111,21 @@ class SharedAnswers:
         with contextlib.suppress(OSError):  # no lock file: SQLite's own locking still keeps the store whole
             self._lock_fd = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
         self._written = 0
-        #: The keys the store held when this process last looked, oldest row first, with their rowids.
-        self._known: dict[Key, int] = {}
-        self._last_rowid = 0
-        #: Whether the view is up to date for this loop pass (set by a look, cleared at the next pass).
-        self._fresh = False
         #: Answers waiting for the lock, in the order they were offered, with who waits for each.
         self._waiting: list[tuple[Key, bytes, bytes, asyncio.Future[bytes]]] = []
         #: Answers found here that this process had not made (for STATUS).
         self.found = 0
-        #: For the benchmark and the tests: looks at the rows added (one per pass at most), rows read by
-        #: key, transactions written, and the answers they held.
-        self.looks = 0
-        self.rows_read = 0
+        #: For the benchmark and the tests: transactions written, and the answers they held.
         self.transactions = 0
         self.answers_written = 0
 
     def get(self, key: Key) -> StoredAnswer | None:
         """The answer stored for ``key`` and not yet too old, else None (also when the store fails).
 
-        A key not in this process's view of the store costs no query; the
-        view is brought up to date at most once per loop pass (see the module).
+        One indexed ``SELECT`` per request this process has not seen (see the
+        module for why not one look per loop pass).
         """
         try:
-            if not self._fresh:
-                self._look()
-            if key not in self._known:
-                return None
-            self.rows_read += 1
             row = self._db.execute(_ROW_OF, key).fetchone()
         except sqlite3.Error as exc:
             log.warning("the shared answer store %s could not be read (%s); planning here", self.path, exc)
@@ -152,41 +134,6 @@ class SharedAnswers:
             return None
         self.found += 1
         return bytes(row[0]), bytes(row[1]), float(row[2])
-
-    def _look(self) -> None:
-        """Add the rows stored since the last look to the view; forget what the store has trimmed."""
-        self.looks += 1
-        known = self._known
-        rows = self._db.execute(_ADDED_SINCE, (self._last_rowid,)).fetchall()
-        if not rows and self._last_rowid and known:
-            # Nothing new: also when the table emptied (every answer too old) and rowids began again.
-            top = self._db.execute("SELECT max(rowid) FROM answers").fetchone()[0]
-            if top is None or top < self._last_rowid:
-                known.clear()
-                self._last_rowid = 0
-                rows = self._db.execute(_ADDED_SINCE, (0,)).fetchall()
-        for rowid, sender, id_ in rows:
-            key = (sender, id_)
-            known.pop(key, None)  # a row stored again (trimmed, then re-added) moves to the end
-            known[key] = rowid
-        if rows:
-            self._last_rowid = rows[-1][0]
-        # The store keeps the newest max_answers rows by rowid (see trim): so does the view.
-        oldest = self._last_rowid - self.max_answers
-        while known:
-            first = next(iter(known))
-            if known[first] > oldest:
-                break
-            del known[first]
-        try:
-            loop = asyncio.get_running_loop()
-        except RuntimeError:
-            return  # called outside a loop (a tool, a test): every call looks again
-        self._fresh = True
-        loop.call_soon(self._stale)
-
-    def _stale(self) -> None:
-        self._fresh = False
 
     def put_first(self, key: Key, print_: bytes, line: bytes) -> bytes:
         """Store ``line`` unless an answer for ``key`` is there already; returns the line that is stored.

@@ -1,7 +1,5 @@
-"""The shared answer store's batched reads and writes (issue 25), on real store files and real processes.
+"""The shared answer store's batched writes (issue 25), on real store files and real processes.
 
-- Reads: one look at the rows added per event-loop pass, however many new
-  requests the pass holds; a key not in the view reads no row.
 - Writes: an answer is written at once when the lock file is free; while
   another holder has it, answers wait without holding up the loop, and all
   that waited go in one transaction, each still "first stored wins".
@@ -31,33 +29,6 @@ COPIES = 24
 def plan_request(request_id: str) -> clamr.Message:
     return clamr.request_plan(id=request_id, sender="robot1", receiver="workstation", domain="forklift",
                               problem="example", state=FORKLIFT_STATE, tasks=FORKLIFT_TASKS)
-
-
-def test_one_look_per_loop_pass_and_no_row_read_for_a_new_request(tmp_path: Path) -> None:
-    path = tmp_path / "answers.sqlite"
-    create_store(path)
-    other, mine = SharedAnswers(path, 100, 600.0), SharedAnswers(path, 100, 600.0)
-
-    async def body() -> None:
-        assert other.put_first(("robot1", "old-1"), b"fp", b"other's line\n") == b"other's line\n"
-        # One pass: ten new requests and one another process answered.
-        assert all(mine.get(("robot1", f"new-{n}")) is None for n in range(10))
-        found = mine.get(("robot1", "old-1"))
-        assert found is not None and found[1] == b"other's line\n"
-        assert mine.looks == 1 and mine.rows_read == 1
-        # Stored by the other process after this pass's look: seen at the next pass, not before.
-        other.put_first(("robot1", "later-1"), b"fp", b"later\n")
-        assert mine.get(("robot1", "later-1")) is None
-        await asyncio.sleep(0)
-        found = mine.get(("robot1", "later-1"))
-        assert found is not None and found[1] == b"later\n"
-        assert mine.looks == 2
-
-    try:
-        run(body(), 60)
-    finally:
-        other.close()
-        mine.close()
 
 
 def test_answers_that_waited_for_the_lock_go_in_one_transaction_and_the_first_stored_wins(tmp_path: Path) -> None:
