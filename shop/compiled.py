@@ -39,7 +39,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from .eql import fact_key, same
-from .terms import Term
+from .terms import Term, is_ground, term_variables
 from .unify import Env, Trail, undo, walk
 
 if TYPE_CHECKING:
@@ -127,8 +127,8 @@ def _shape(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> _A
         if leaf is None:
             return None
         args.append(leaf)
-    if rules and new:
-        return None  # an axiom binding variables: the general prover's search
+    if rules and new and any(kind == _PATTERN for kind, _x in args):
+        return None  # an axiom binding variables inside a list: the general prover's search
     return _AtomShape(pred, len(goal), args, new, rules or None)
 
 
@@ -425,7 +425,7 @@ def _not_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nx
     """``(not G)``: G proved once (in one-satisfier mode), its bindings dropped."""
     inner_goal = goal[1]
     shape = _shape(inner_goal, bound, axioms) if type(inner_goal) is tuple else None
-    if shape is not None:
+    if shape is not None and not (shape.axioms and shape.new):
         inner = _atom_step(shape, True, _stop_step)
         new = shape.new
 
@@ -458,12 +458,147 @@ def _stop() -> bool:
     return True
 
 
+_MISSING: Any = object()
+
+
+def _axiom_goal_step(shape: _AtomShape, first: bool, nxt: Step, goals: tuple[Term, ...], at: int) -> Step:
+    """An atom of a predicate with axioms that binds variables (its bound positions known):
+    the facts as a fact lookup does, then each axiom by the general prover's own proof of
+    one axiom (``Prover._axiom``: its table or its search, in the mode's order), with NXT as
+    the continuation.  At each solution the goal's new variables are set to their values in
+    ENV itself for NXT (the search bound them through its renamed head), and put back as
+    they were before the search goes on.  A solution that leaves one of them open or bound
+    to a list with a variable is handed to the general prover for GOALS[at + 1:] instead, as
+    the general prover would go on with it."""
+    facts = _atom_step(_AtomShape(shape.pred, shape.n, shape.args, shape.new, None), first, nxt)
+    rules = shape.axioms
+    assert rules is not None
+    ordered = list(rules) if first else list(reversed(rules))
+    pred = shape.pred
+    parts = [(kind == _BOUND, kind == _TERM, x) for kind, x in shape.args]
+    new = shape.new
+    rest = at + 1
+
+    def axiom_goal_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        if facts(p, env, trail, k):  # counts the goal's inference
+            return True
+        wgoal = (pred, *[env[x] if b else (walk(x, env) if t else x) for b, t, x in parts])
+
+        def solution() -> bool:
+            vals = [walk(v, env) for v in new]
+            for val in vals:
+                if not is_ground(val):
+                    return p._prove(goals, rest, env, trail, first, k)
+            olds = [env.get(v, _MISSING) for v in new]
+            for v, val in zip(new, vals):
+                env[v] = val
+            if nxt(p, env, trail, k):
+                return True
+            for v, old in zip(new, olds):
+                if old is _MISSING:
+                    del env[v]
+                else:
+                    env[v] = old
+            return False
+
+        for ax in ordered:  # noqa: SIM110 - a loop costs less than any() over a generator
+            if p._axiom(ax, wgoal, (), 0, env, trail, first, solution):
+                return True
+        return False
+
+    return axiom_goal_step
+
+
+def _quantifier_maker(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]
+                      ) -> Callable[[Step], Step] | None:
+    """``(forall VARS BOUNDS CONDITIONS)`` and ``(exists ...)`` as ``Prover._quantifier`` proves
+    them: each distinct satisfier of BOUNDS (all-satisfiers order) as it is found, CONDITIONS
+    proved once under it and its bindings dropped, until one decides.  BOUNDS and CONDITIONS
+    are chains of their own (CONDITIONS compiled for BOUNDS' variables bound too); None when
+    either is a ``:first`` or ``:sort-by`` expression (left to the general prover)."""
+    from .prover import goal_spec
+
+    bspec = goal_spec(goal[2])
+    cspec = goal_spec(goal[3])
+    if bspec.first or bspec.sorting or cspec.first or cspec.sorting:
+        return None
+    return lambda nxt: _quantifier_step(goal, bound, axioms, nxt)
+
+
+def _quantifier_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nxt: Step) -> Step:
+    """The step of a quantifier that :func:`_quantifier_maker` accepted."""
+    from .prover import goal_spec
+
+    bspec = goal_spec(goal[2])
+    cspec = goal_spec(goal[3])
+    every = goal[0] == "FORALL"
+    variables = [v for v in bspec.variables if v not in bound]
+    bstep = compile_goals(bspec.goal_list, bound, False, axioms)[0]
+    cbound = bound | set(variables)
+    cstep = compile_goals(cspec.goal_list, cbound, True, axioms)[0]
+    bnew = [v for v in term_variables(bspec.goal_list) if v not in bound]
+    cnew = [v for v in term_variables(cspec.goal_list) if v not in cbound]
+    cgoals = cspec.goal_list
+
+    def quantifier_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        verdict = every
+        seen: set[object] = set()
+
+        def found() -> bool:
+            nonlocal verdict
+            row = tuple([walk(v, env) for v in variables])
+            key = fact_key(row)
+            if key in seen:
+                return False
+            seen.add(key)
+            if all(is_ground(x) for x in row):
+                olds = [env.get(v, _MISSING) for v in variables]
+                for v, x in zip(variables, row):
+                    env[v] = x
+                mark = len(trail)
+                holds = cstep(p, env, trail, _stop)
+                if len(trail) > mark:
+                    undo(env, trail, mark)
+                for v in cnew:
+                    env.pop(v, None)
+                for v, old in zip(variables, olds):
+                    if old is _MISSING:
+                        del env[v]
+                    else:
+                        env[v] = old
+            else:
+                local = dict(env)
+                local.update({v: x for v, x in zip(variables, row) if x is not v})
+                holds = p._prove(cgoals, 0, local, [], True, _stop)
+            if holds != every:
+                verdict = holds
+                return True
+            return False
+
+        mark0 = len(trail)
+        if bstep(p, env, trail, found):
+            undo(env, trail, mark0)
+            for v in bnew:
+                env.pop(v, None)
+        return verdict and nxt(p, env, trail, k)
+
+    return quantifier_step
+
+
 def _not_maker(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> Callable[[Step], Step]:
     return lambda nxt: _not_step(goal, bound, axioms, nxt)
 
 
 def _atom_maker(shape: _AtomShape, first: bool) -> Callable[[Step], Step]:
     return lambda nxt: _atom_step(shape, first, nxt)
+
+
+def _axiom_goal_maker(shape: _AtomShape, first: bool, goals: tuple[Term, ...], at: int
+                      ) -> Callable[[Step], Step]:
+    return lambda nxt: _axiom_goal_step(shape, first, nxt, goals, at)
 
 
 def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms: dict[str, Any]
@@ -475,6 +610,7 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
     bound = set(bound)
     makers: list[Callable[[Step], Step]] = []
     stop_at = len(goals)
+    surely: set[str] | None = None  # fixed at the first goal whose solutions may reach the general prover
     for i, goal in enumerate(goals):
         if type(goal) is not tuple or not goal:
             stop_at = i
@@ -483,11 +619,23 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
         if head == "NOT" and len(goal) == 2:
             makers.append(_not_maker(goal, set(bound), axioms))
             continue
+        if (head == "FORALL" or head == "EXISTS") and len(goal) == 4:
+            quantifier = _quantifier_maker(goal, set(bound), axioms)
+            if quantifier is None:
+                stop_at = i
+                break
+            makers.append(quantifier)
+            continue
         shape = _shape(goal, bound, axioms)
         if shape is None:
             stop_at = i
             break
-        makers.append(_atom_maker(shape, first))
+        if shape.axioms and shape.new:
+            if surely is None:
+                surely = set(bound)
+            makers.append(_axiom_goal_maker(shape, first, goals, i))
+        else:
+            makers.append(_atom_maker(shape, first))
         bound.update(shape.new)
     if stop_at < len(goals):
         rest_at = stop_at
@@ -498,7 +646,8 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
         step: Step = tail
     else:
         step = _end_step
-    surely = set(bound)  # what the general prover binds after them is read through the bindings
+    if surely is None:
+        surely = set(bound)  # what the general prover binds after them is read through the bindings
     for make in reversed(makers):
         step = make(step)
     return step, surely

@@ -39,7 +39,7 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 from .compiled import Step, axiom_chains_for, chains_for, compile_goals
-from .eql import fact_key, plain, typed_key
+from .eql import fact_key, plain, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopEvalError
 from .evaluation import Evaluation
 from .lisp import PlannerView
@@ -289,17 +289,59 @@ def pure_axioms(axioms: dict[str, list[Axiom]]) -> dict[int, tuple[Any, ...]]:
     return out
 
 
-def _branch_chains(ax: Axiom, axioms: dict[str, list[Axiom]]) -> list[Step] | None:
+_BINDS = 0  # the head's variable takes the goal's argument
+_AS_AT = 1  # the argument is compared with the goal's argument at an earlier position
+_AS_CONST = 2  # the argument is compared with the head's symbol or integer
+
+_HeadOps = list[tuple[int, int, Any]]
+
+
+def _head_matcher(params: tuple[Any, ...]) -> _HeadOps | None:
+    """How a head whose arguments PARAMS are not distinct variables meets a ground goal, as
+    :func:`~shop.unify.unify` would: per argument position, (position, what is done, the
+    variable, the earlier position or the constant); a later occurrence of a variable is
+    compared with its first.  None for a head with a list or another value among its arguments."""
+    ops: _HeadOps = []
+    first_at: dict[str, int] = {}
+    for pos, a in enumerate(params, start=1):
+        if type(a) is str and a[:1] == "?":
+            if a in first_at:
+                ops.append((pos, _AS_AT, first_at[a]))
+            else:
+                first_at[a] = pos
+                ops.append((pos, _BINDS, a))
+        elif type(a) is str or type(a) is int:
+            ops.append((pos, _AS_CONST, a))
+        else:
+            return None
+    return ops
+
+
+def _equal(a: Any, b: Any) -> bool:
+    """What unifying two ground values decides: Lisp's EQUAL (a symbol or an integer by ``==``
+    and type)."""
+    ta = type(a)
+    if ta is str or ta is int:
+        return bool(a == b) and type(b) is ta
+    return same(a, b)
+
+
+def _branch_chains(ax: Axiom, axioms: dict[str, list[Axiom]]
+                   ) -> tuple[_HeadOps | None, list[Step]] | None:
     """AX's branches as compiled chains proving a ground goal (what :meth:`Prover._axiom_holds`
     does with each: the head's variables bound to the goal's arguments, the body proved once),
-    or None when the head is not a list of distinct variables or a body has another shape."""
+    with the head's matcher (None when its arguments are distinct variables, see
+    :func:`_head_matcher`); None when the head cannot be matched so or a body has another shape."""
     head = ax.head
     if type(head) is not tuple or not head or type(head[0]) is not str:
         return None
     params = head[1:]
+    matcher: _HeadOps | None = None
     if not all(type(v) is str and v[:1] == "?" for v in params) or len(set(params)) != len(params):
-        return None
-    bound: set[str] = set(params)  # type: ignore[arg-type]
+        matcher = _head_matcher(params)
+        if matcher is None:
+            return None
+    bound: set[str] = {v for v in params if type(v) is str and v[:1] == "?"}
     steps: list[Step] = []
     for _label, body in ax.branches:
         if type(body) is tuple and body and body[0] == ":FIRST":
@@ -315,7 +357,7 @@ def _branch_chains(ax: Axiom, axioms: dict[str, list[Axiom]]) -> list[Step] | No
             steps.append(compile_goals((body,), bound, True, axioms)[0])
         else:
             return None
-    return steps
+    return matcher, steps
 
 
 def _counted_true(p: Prover, env: Env, trail: Trail, k: Continuation) -> bool:
@@ -786,12 +828,23 @@ class Prover:
         if chains is None or chains[0] is not ax:
             chains = (ax, _branch_chains(ax, self.axioms))
             self._axiom_chains[id(ax)] = chains
-        steps = chains[1]
-        if steps is not None:
+        compiled = chains[1]
+        if compiled is not None:
             head = ax.head
             if len(goal) != len(head) or goal[0] != head[0]:
                 return False
-            local: Env = dict(zip(head[1:], goal[1:]))  # type: ignore[arg-type]
+            matcher, steps = compiled
+            local: Env
+            if matcher is None:
+                local = dict(zip(head[1:], goal[1:]))  # type: ignore[arg-type]
+            else:
+                local = {}
+                for pos, kind, x in matcher:
+                    g = goal[pos]
+                    if kind == _BINDS:
+                        local[x] = g
+                    elif not _equal(g, goal[x] if kind == _AS_AT else x):
+                        return False
             for step in steps:  # noqa: SIM110 - a loop costs less than any() over a generator
                 if step(self, local, [], _stop):
                     return True

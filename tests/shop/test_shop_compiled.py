@@ -6,8 +6,10 @@ the general prover (``Prover.solve_once``, ``Prover.satisfier_rows``) is the
 reference.  Generated here: facts whose arguments mix symbols, integers,
 single- and double-floats equal to them, -0.0, strings spelt like symbols and
 lists (where Python's ``==`` and Lisp's EQUAL differ), goal lists of fact atoms,
-atoms of axioms (with a ``:first`` branch and a ``not``), ``not`` and
-``:first``; each compared in both modes for the same satisfiers in the same
+atoms of axioms (with a ``:first`` branch and a ``not``; heads with a repeated
+variable or a constant; one whose solutions leave a variable open; bodies
+with ``forall`` and ``exists``), ground or binding variables, ``not``,
+``forall``, ``exists`` and ``:first``; each compared in both modes for the same satisfiers in the same
 order, the same solution and the same inference count.
 
 Nothing here needs SBCL or the SHOP2 sources.
@@ -29,7 +31,12 @@ from shop.unify import walk
 _DOMAIN = """(defdomain d (
   (:- (h ?x ?y) ((f ?x ?y)) (:first (f ?y ?x)) ((g ?x) (g ?y)))
   (:- (k ?x) ((not (g ?x))))
-  (:- (k ?x) ((f ?x ?x)))))"""
+  (:- (k ?x) ((f ?x ?x)))
+  (:- (s ?x ?x) nil)
+  (:- (s ?x a) ((g ?x)) ((f ?x b)))
+  (:- (o ?x ?y) ((g ?x)))
+  (:- (t ?x) ((forall (?u) (f ?x ?u) ((g ?u)))))
+  (:- (t ?x) ((g ?x) (exists (?u) ((f ?u ?x)) ((not (k ?u))))))))"""
 
 _VALUES = ("a", "b", "1", "1.0", "1.0d0", "0.0", "-0.0", '"a"', '"A"', "(a b)", "(a 1)", "(1.0 b)", "(1 b)")
 _TERMS = ("?a", "?b", "?x", "?y", "?z", "a", "b", "1", "(a ?x)", "(?x ?y)", "(?a b)", "(?y 1)")
@@ -38,10 +45,14 @@ _TERMS = ("?a", "?b", "?x", "?y", "?z", "a", "b", "1", "(a ?x)", "(?x ?y)", "(?a
 @st.composite
 def _goal(draw: st.DrawFn) -> str:
     term = st.sampled_from(_TERMS)
-    kind = draw(st.sampled_from(["f", "f", "g", "h", "k", "not f", "not g", "not h", "not k"]))
+    kind = draw(st.sampled_from(["f", "f", "g", "h", "k", "s", "o", "t", "not f", "not g", "not h", "not k",
+                                 "not s", "not t", "forall", "exists"]))
+    if kind in ("forall", "exists"):
+        inner = draw(st.sampled_from(["(g ?w)", "(not (g ?w))", "(h ?w ?z)", "(t ?w)", "(s ?w ?a)"]))
+        return f"({kind} (?w) (f {draw(term)} ?w) ({inner}))"
     negated = kind.startswith("not ")
     pred = kind.split()[-1]
-    arity = {"f": 2, "g": 1, "h": 2, "k": 1}[pred]
+    arity = {"f": 2, "g": 1, "h": 2, "k": 1, "s": 2, "o": 2, "t": 1}[pred]
     atom = f"({pred} {' '.join(draw(term) for _ in range(arity))})"
     return f"(not {atom})" if negated else atom
 
@@ -106,3 +117,38 @@ def test_chains_know_every_logical_keyword_of_the_prover() -> None:
     from shop import compiled, prover
 
     assert set(compiled._KEYWORDS) == set(prover._KEYWORDS)
+
+
+_BINDING_CASES = (
+    "((forall (?w) (f a ?w) ((f ?w ?z))) (o ?z ?y) (g ?y))",
+    "((forall (?w) (f a ?w) ((h ?w ?z))) (o ?z ?y) (g ?y))",
+    "((exists (?w) (f ?w ?a) ((o ?w ?z) (f ?z ?q))) (h ?z ?q))",
+    "((h ?a ?x) (t ?x) (s ?x ?y))",
+    "(:first (h ?x ?y) (not (t ?y)) (o ?y ?z) (f ?z ?x))",
+    "((o ?a ?z) (f ?z ?y) (s ?y ?z))",
+    "((forall (?w) (h ?a ?w) ((exists (?v) (f ?w ?v) ((t ?v))))) (t ?b))",
+)
+
+
+def test_chains_through_axioms_and_quantifiers_leave_no_binding_behind() -> None:
+    """A quantifier's conditions and an axiom's search bind variables of their own; none
+    of them may be seen by the goals after (the general prover proves the conditions in a
+    copy of the bindings, and undoes the search's)."""
+    facts = [shop.parse_sexpr(f) for f in ("(f a b)", "(f b a)", "(f a a)", "(g a)", "(g b)", "(f b 1)",
+                                           "(g 1)", "(f 1 b)")]
+    for text in _BINDING_CASES:
+        spec = goal_spec(shop.parse_sexpr(text))
+        for a, b in (("A", "B"), ("B", "A"), ("A", "A"), (1, "B")):
+            env = {"?A": a, "?B": b}
+            free = [v for v in spec.variables if v not in env]
+            compiled, general = _prover(facts), _prover(facts)
+            rows = compiled.rows_bound(spec, ("?A", "?B"), dict(env), free)
+            assert rows == general.satisfier_rows(spec, dict(env), False, free), (text, a, b)
+            assert compiled.inferences == general.inferences, (text, a, b)
+            compiled, general = _prover(facts), _prover(facts)
+            one = compiled.solve_bound(spec, ("?A", "?B"), dict(env))
+            ref = general.solve_once(spec.goal_list, dict(env))
+            assert (one is None) == (ref is None), (text, a, b)
+            if one is not None and ref is not None:
+                assert [walk(v, one) for v in free] == [walk(v, ref) for v in free], (text, a, b)
+            assert compiled.inferences == general.inferences, (text, a, b)
