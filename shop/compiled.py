@@ -141,6 +141,47 @@ def _same(x: Any, f: Any) -> bool:
     return same(x, f)
 
 
+def _ground_bound_step(pred: str, names: list[str], nxt: Step) -> Step:
+    """The ground lookup of an atom of one or two arguments, each a bound variable: the
+    general ground step without the per-position loop (it runs for most ``not`` goals)."""
+    if len(names) == 1:
+        x0 = names[0]
+
+        def ground_step1(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            facts = p.state.by_pred.get(pred)
+            if facts is None:
+                return False
+            v = env[x0]
+            wgoal = (pred, v)
+            if (wgoal if type(v) is str or type(v) is int else fact_key(wgoal)) in facts:
+                return nxt(p, env, trail, k)
+            return False
+
+        return ground_step1
+    x0, x1 = names
+
+    def ground_step2(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        facts = p.state.by_pred.get(pred)
+        if facts is None:
+            return False
+        v = env[x0]
+        w = env[x1]
+        wgoal = (pred, v, w)
+        tv = type(v)
+        tw = type(w)
+        if (wgoal if (tv is str or tv is int) and (tw is str or tw is int) else fact_key(wgoal)) in facts:
+            return nxt(p, env, trail, k)
+        return False
+
+    return ground_step2
+
+
 def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
     """The step for a fact lookup (see :class:`_AtomShape`), followed by NXT."""
     pred = shape.pred
@@ -151,6 +192,9 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
         parts = [(kind == _BOUND, kind == _TERM, x) for kind, x in shape.args]
         flat = not any(term for _b, term, _x in parts)
         pairs = [(b, x) for b, _t, x in parts]
+        names = [x for b, _t, x in parts if b]
+        if len(names) == len(parts) and 1 <= len(names) <= 2 and shape.axioms is None:
+            return _ground_bound_step(pred, names, nxt)
 
         def ground_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
             p.inferences += 1
@@ -224,27 +268,6 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
     new = shape.new
     plain = not term_checks and not sames and not patterns and simple
 
-    def keys_of(env: Env) -> list[tuple[Any, ...]]:
-        """The index keys of the goal under ENV, in the general prover's order (any order
-        gives the same bucket size, and the first smallest is taken)."""
-        out: list[tuple[Any, ...]] = []
-        for pos, (kind, x) in enumerate(shape.args, start=1):
-            if kind == _CONST:
-                out.append((pred, pos, x))
-            elif kind == _BOUND:
-                out.append((pred, pos, env[x]))
-            elif kind == _TERM:
-                out.append((pred, pos, walk(x, env)))
-            elif kind == _PATTERN:
-                for j, (ekind, e) in enumerate(x):
-                    if ekind == _CONST:
-                        out.append((pred, pos, j, e))
-                    elif ekind == _BOUND:
-                        v = env[e]
-                        if type(v) is not tuple:
-                            out.append((pred, pos, j, v))
-        return out
-
     one_key = len(keys_const) + len(keys_bound) == 1 and not term_checks
     if one_key and keys_const:
         fixed_key = keys_const[0]
@@ -269,7 +292,68 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
             return b if b and pred in state.by_pred else None
         if not keys_const and not keys_bound and not term_checks:
             return state.by_pred.get(pred)
-        return state.candidates(pred, keys_of(env))
+        # State.candidates over the goal's index keys under ENV (the general prover's), without
+        # the list: the first smallest bucket, None if one is missing or empty (which of equal
+        # buckets is taken does not matter: every bucket lists its facts in the same order)
+        best = state.by_pred.get(pred)
+        if best is None:
+            return None
+        index = state.index
+        for key in keys_const:
+            b = index.get(key)
+            if not b:
+                return None
+            if len(b) < len(best):
+                best = b
+        for pos, j, v in keys_bound:
+            val = env[v]
+            if j < 0:
+                b = index.get((pred, pos, val))
+            elif type(val) is tuple:
+                continue
+            else:
+                b = index.get((pred, pos, j, val))
+            if not b:
+                return None
+            if len(b) < len(best):
+                best = b
+        for pos, x in term_checks:
+            b = index.get((pred, pos, walk(x, env)))
+            if not b:
+                return None
+            if len(b) < len(best):
+                best = b
+        return best
+
+    if plain and one_key and keys_bound and keys_bound[0][1] < 0 and not const_checks and len(bound_checks) == 1:
+        # the common lookup: one bound variable selects the bucket, the rest is bound
+        kp, _j, kv = keys_bound[0]
+
+        def plain_key_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            x = env[kv]
+            bucket = p.state.index.get((pred, kp, x))
+            if not bucket:  # (a fact in a bucket is a fact of its predicate)
+                return False
+            p._check_at -= len(bucket) >> 5  # a long scan is work too
+            tx = type(x)
+            atomic = tx is str or tx is int
+            for fact in (reversed(bucket.values()) if first else bucket.values()):
+                if len(fact) != n:
+                    continue
+                f = fact[kp]
+                if f == x and type(f) is tx and (atomic or same(f, x)):
+                    for pos, v in binds:
+                        env[v] = fact[pos]
+                    if nxt(p, env, trail, k):
+                        return True
+            for v in new:
+                env.pop(v, None)
+            return False
+
+        return plain_key_step
 
     if plain:
         def plain_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
