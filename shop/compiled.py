@@ -478,18 +478,24 @@ def _pattern_step(shape: _AtomShape, first: bool, nxt: Step, bucket_of: Callable
             f = fact[ppos]
             if type(f) is not tuple or len(f) != width:
                 continue
-            for pos, x in checks:
-                if not _same(x, fact[pos]):
+            if checks:
+                held = True
+                for pos, x in checks:
+                    if not _same(x, fact[pos]):
+                        held = False
+                        break
+                if not held:
+                    continue
+            for j, x in pchecks:
+                fe = f[j]
+                tx = type(x)
+                if not (fe == x and type(fe) is tx and (tx is str or tx is int or same(x, fe))):
                     break
             else:
-                for j, x in pchecks:
-                    if not _same(x, f[j]):
-                        break
-                else:
-                    for j, v in pnew:
-                        env[v] = f[j]
-                    if nxt(p, env, trail, k):
-                        return True
+                for j, v in pnew:
+                    env[v] = f[j]
+                if nxt(p, env, trail, k):
+                    return True
         for v in new:
             env.pop(v, None)
         return False
