@@ -563,7 +563,11 @@ def _axiom_goal_step(shape: _AtomShape, first: bool, nxt: Step, goals: tuple[Ter
     facts = _atom_step(_AtomShape(shape.pred, shape.n, shape.args, shape.new, None), first, nxt)
     rules = shape.axioms
     assert rules is not None
-    ordered = list(rules) if first else list(reversed(rules))
+    # in all-satisfiers mode a ``:first`` branch offers the first solution of its body *and
+    # the goals after it* (only one of them all): that axiom is proved with GOALS[at + 1:]
+    # by the general prover
+    ordered = [(ax, not first and any(type(b) is tuple and b and b[0] == ":FIRST" for _l, b in ax.branches))
+               for ax in (rules if first else reversed(rules))]
     pred = shape.pred
     parts = [(kind == _BOUND, kind == _TERM, x) for kind, x in shape.args]
     new = shape.new
@@ -591,8 +595,11 @@ def _axiom_goal_step(shape: _AtomShape, first: bool, nxt: Step, goals: tuple[Ter
                     env[v] = old
             return False
 
-        for ax in ordered:  # noqa: SIM110 - a loop costs less than any() over a generator
-            if p._axiom(ax, wgoal, (), 0, env, trail, first, solution):
+        for ax, whole in ordered:
+            if whole:
+                if p._axiom(ax, wgoal, goals, rest, env, trail, first, k):
+                    return True
+            elif p._axiom(ax, wgoal, (), 0, env, trail, first, solution):
                 return True
         return False
 
@@ -768,4 +775,18 @@ def axiom_chains_for(domain: object) -> dict[int, tuple[Any, Any]]:
     if chains is None:
         chains = _AXIOM_CHAINS[key] = {}
         weakref.finalize(domain, _AXIOM_CHAINS.pop, key, None)
+    return chains
+
+
+_TABLE_CHAINS: dict[int, dict[tuple[int, tuple[bool, ...]], tuple[Any, Any]]] = {}
+
+
+def table_chains_for(domain: object) -> dict[tuple[int, tuple[bool, ...]], tuple[Any, Any]]:
+    """The compiled branches of DOMAIN's axioms for tabling a goal, by (id of the axiom, which
+    of the goal's arguments are variables), see :func:`chains_for`."""
+    key = id(domain)
+    chains = _TABLE_CHAINS.get(key)
+    if chains is None:
+        chains = _TABLE_CHAINS[key] = {}
+        weakref.finalize(domain, _TABLE_CHAINS.pop, key, None)
     return chains

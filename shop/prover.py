@@ -38,7 +38,7 @@ import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
-from .compiled import Step, axiom_chains_for, chains_for, compile_goals
+from .compiled import Step, axiom_chains_for, chains_for, compile_goals, table_chains_for
 from .eql import fact_key, plain, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopEvalError
 from .evaluation import Evaluation
@@ -220,6 +220,20 @@ _PLACES: list[str] = []
 _IMPURE = frozenset({"EVAL", "CALL", "ASSIGN", "ASSIGN*", "ENFORCE", ":EXTERNAL"})
 
 
+def _renamed(t: Any, names: dict[str, str]) -> Any:
+    """T with each variable NAMES maps replaced by its new name, one level deep (a goal met
+    inside a tabled proof may hold the places of the outer table: ``walk`` would follow
+    ``?#0`` to itself)."""
+    tt = type(t)
+    if tt is str:
+        return names.get(t, t)
+    if tt is tuple:
+        return tuple([_renamed(e, names) for e in t])
+    if tt is Dotted:
+        return Dotted(tuple([_renamed(e, names) for e in t.items]), _renamed(t.tail, names))
+    return t
+
+
 def _called_predicates(goals: Term, out: set[Any]) -> bool:
     """Add to OUT the predicates the logical expression GOALS calls; False if it may run Lisp
     (a Lisp keyword, or a goal held in a variable or a dotted atom, which could be anything)."""
@@ -360,6 +374,42 @@ def _branch_chains(ax: Axiom, axioms: dict[str, list[Axiom]]
     return matcher, steps
 
 
+_T_EMPTY = 0  # the empty body
+_T_LIST = 1  # a list of goals
+_T_ATOM = 2  # one goal
+
+
+def _table_branches(ax: Axiom, mask: tuple[bool, ...], axioms: dict[str, list[Axiom]]
+                    ) -> list[tuple[int, Step, list[str], list[Any]]] | None:
+    """AX's branches compiled for :meth:`Prover._table_compiled`, for a goal whose arguments
+    are variables where MASK says so and ground elsewhere: per branch (its kind, its chain, the
+    variables of a list body's satisfiers, what a row takes for each variable of the goal: for
+    a list body the index of the head's variable there among those variables, or the variable
+    itself when the body does not bind it, for one goal the head's variable).  None when the
+    head is not a list of distinct variables or a body has another shape."""
+    head = ax.head
+    if type(head) is not tuple or not head or type(head[0]) is not str:
+        return None
+    params = head[1:]
+    if not all(type(v) is str and v[:1] == "?" for v in params) or len(set(params)) != len(params):
+        return None
+    bound: set[str] = {v for v, m in zip(params, mask) if not m}  # type: ignore[misc]
+    opened: list[str] = [v for v, m in zip(params, mask) if m]  # type: ignore[misc]
+    out: list[tuple[int, Step, list[str], list[Any]]] = []
+    for _label, body in ax.branches:
+        if body == ():
+            out.append((_T_EMPTY, _counted_true, [], list(opened)))
+        elif type(body) is tuple and type(body[0]) is tuple:
+            variables = [v for v in goal_variables(body) if v not in bound]
+            outs = [(variables.index(v), v) if v in variables else (-1, v) for v in opened]
+            out.append((_T_LIST, compile_goals(body, bound, False, axioms)[0], variables, outs))
+        elif type(body) is tuple and type(body[0]) is str and body[0] != ":FIRST":
+            out.append((_T_ATOM, compile_goals((body,), bound, False, axioms)[0], [], list(opened)))
+        else:
+            return None
+    return out
+
+
 def _counted_true(p: Prover, env: Env, trail: Trail, k: Continuation) -> bool:
     """The empty body: one inference, true."""
     p.inferences += 1
@@ -411,6 +461,8 @@ class Prover:
         self._chains = chains_for(domain)
         #: axiom branches compiled for ground goals (see :func:`_branch_chains`), kept per domain
         self._axiom_chains = axiom_chains_for(domain)
+        #: axiom branches compiled for tabling goals (see :func:`_table_branches`), kept per domain
+        self._table_chains = table_chains_for(domain)
 
     # -- stopping cooperatively ---------------------------------------------------
     def set_deadline(self, deadline: float | None, cancel: threading.Event | None = None) -> None:
@@ -803,24 +855,101 @@ class Prover:
         while len(_PLACES) < n:
             _PLACES.append(f"?{FRESH_MARK}{len(_PLACES)}")
         places = _PLACES[:n]
-        pattern = walk(goal, dict(zip(variables, places)))
+        pattern = _renamed(goal, dict(zip(variables, places)))
         stamps = self.state.stamps
         seal = tuple([stamps.get(p, 0) for p in self._pure[id(ax)]])  # type: ignore[index]
         key = (id(ax), pattern)
         kept = self._tables.get(key)
         if kept is not None and kept[0] == seal:
             return kept[1]
-        found: list[tuple[Term, ...]] = []
-        local: Env = {}
+        found = self._table_compiled(ax, pattern)
+        if found is None:
+            found = []
+            local: Env = {}
 
-        def record() -> bool:
-            found.append(tuple([walk(v, local) for v in places]))
-            return False
+            def record() -> bool:
+                found.append(tuple([walk(v, local) for v in places]))
+                return False
 
-        self._axiom_search(ax, pattern, (), 0, local, [], False, record)
+            self._axiom_search(ax, pattern, (), 0, local, [], False, record)
         table = found if all(is_ground(row) for row in found) else None
         self._tables[key] = (seal, table)
         return table
+
+    def _table_compiled(self, ax: Axiom, pattern: Atom) -> list[tuple[Term, ...]] | None:
+        """What :meth:`_table`'s search records for PATTERN (its variables ``_PLACES``), by
+        AX's branches compiled for the pattern's ground arguments (:func:`_table_branches`):
+        the same rows in the same order, the same inferences; None (nothing done) when the
+        pattern or the axiom has another shape.  A row may hold an unbound variable."""
+        head = ax.head
+        if len(head) != len(pattern) or head[0] != pattern[0]:
+            return None
+        mask = tuple([type(a) is str and a[:1] == "?" for a in pattern[1:]])
+        kept = self._table_chains.get((id(ax), mask))
+        if kept is None or kept[0] is not ax:
+            kept = (ax, _table_branches(ax, mask, self.axioms))
+            self._table_chains[(id(ax), mask)] = kept
+        branches = kept[1]
+        if branches is None:
+            return None
+        if len({a for a, m in zip(pattern[1:], mask) if m}) != sum(mask) or not all(
+                m or is_ground(a) for a, m in zip(pattern[1:], mask)):
+            return None  # a variable twice, or inside a list: the general search unifies them
+        found: list[tuple[Term, ...]] = []
+        ground = [(v, a) for v, a, m in zip(head[1:], pattern[1:], mask) if not m]
+        for kind, step, variables, outs in branches:
+            local: Env = dict(ground)  # type: ignore[arg-type]
+            if kind == _T_EMPTY:  # the empty body, then the cut: two inferences, the head's variables open
+                self._count(2)
+                found.append(tuple(outs))
+                break
+            if kind == _T_LIST:
+                self._count(1)  # the body, a conjunction: its satisfiers first, in reverse
+                rows = self._distinct_rows(step, local, variables)
+                for row in reversed(rows):
+                    self._count(1)  # the cut
+                    found.append(tuple([row[i] if i >= 0 else v for i, v in outs]))
+                if rows:
+                    break
+                continue
+            if self._solutions_into(step, local, outs, found):
+                break
+        return found
+
+    def _distinct_rows(self, step: Step, local: Env, variables: list[str]) -> list[tuple[Term, ...]]:
+        """The distinct rows of VARIABLES' values at STEP's solutions (all-satisfiers mode)."""
+        rows: list[tuple[Term, ...]] = []
+        seen: set[object] = set()
+
+        def record() -> bool:
+            row = tuple([walk(v, local) for v in variables])
+            key = fact_key(row)
+            if key not in seen:
+                seen.add(key)
+                rows.append(row)
+            return False
+
+        step(self, local, [], record)
+        return rows
+
+    def _solutions_into(self, step: Step, local: Env, outs: list[str], found: list[tuple[Term, ...]]) -> bool:
+        """Add to FOUND the values of OUTS at each of STEP's solutions, each after the cut's
+        inference; whether there was one."""
+        before = len(found)
+
+        def record() -> bool:
+            self._count(1)  # the cut
+            found.append(tuple([walk(v, local) for v in outs]))
+            return False
+
+        step(self, local, [], record)
+        return len(found) > before
+
+    def _count(self, n: int) -> None:
+        """N inferences, with the deadline check they are due."""
+        self.inferences += n
+        if self.inferences >= self._check_at:
+            self._checkpoint()
 
     def _axiom_holds(self, ax: Axiom, goal: Atom) -> bool:
         """Whether one of AX's branches proves the ground GOAL."""

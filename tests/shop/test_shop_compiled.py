@@ -152,3 +152,64 @@ def test_chains_through_axioms_and_quantifiers_leave_no_binding_behind() -> None
             if one is not None and ref is not None:
                 assert [walk(v, one) for v in free] == [walk(v, ref) for v in free], (text, a, b)
             assert compiled.inferences == general.inferences, (text, a, b)
+
+
+_TABLED = """(defdomain d (
+  (:- (k ?x) ((not (g ?x))) ((f ?x ?x)))
+  (:- (k ?x) (g ?x))
+  (:- (r ?x ?y) ((f ?x ?z) (f ?z ?y)) ((g ?x) (g ?y)) (f ?y ?x) nil)
+  (:- (r ?x ?y) ((k ?x) (f ?x ?y)))
+  (:- (u ?x ?y) nil)
+  (:- (w ?x ?y) ((g ?x)))))"""
+
+
+@st.composite
+def _table_cases(draw: st.DrawFn) -> tuple[list[str], str]:
+    value = st.sampled_from(_VALUES)
+    facts = draw(st.lists(st.one_of(st.tuples(value, value).map(lambda ab: f"(f {ab[0]} {ab[1]})"),
+                                    value.map(lambda a: f"(g {a})")), max_size=9, unique=True))
+    arg = st.one_of(value, st.sampled_from(["?p", "?q", "?p", "(a ?p)"]))
+    pred = draw(st.sampled_from(["k", "r", "u", "w"]))
+    arity = 1 if pred == "k" else 2
+    return facts, f"({pred} {' '.join(draw(arg) for _ in range(arity))})"
+
+
+@settings(max_examples=300, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_table_cases())
+def test_compiled_tables_record_what_the_general_search_records(case: tuple[list[str], str]) -> None:
+    """A tabled goal's rows (``Prover._table``) from the compiled branches are the rows the
+    general search offers, in its order, at the same inference count."""
+    from shop.prover import _PLACES
+    from shop.terms import FRESH_MARK, term_variables
+
+    domain = shop.read_domain(_TABLED)
+    facts = [shop.parse_sexpr(f) for f in case[0]]
+    goal = shop.parse_sexpr(case[1])
+    variables = term_variables(goal)
+    if not variables:
+        return
+    while len(_PLACES) < len(variables):
+        _PLACES.append(f"?{FRESH_MARK}{len(_PLACES)}")
+    places = _PLACES[:len(variables)]
+    pattern = walk(goal, dict(zip(variables, places)))
+    for ax in domain.axioms[goal[0]]:
+        compiled, general = Prover(domain, State(facts)), Prover(domain, State(facts))
+        rows = compiled._table_compiled(ax, pattern)
+        found: list[Any] = []
+        local: dict[str, Any] = {}
+
+        def record(found: list[Any] = found, local: dict[str, Any] = local) -> bool:
+            found.append(tuple(walk(v, local) for v in places))
+            return False
+
+        general._axiom_search(ax, pattern, (), 0, local, [], False, record)
+        if rows is None:  # not compiled: only a goal with a variable twice or inside a list
+            assert len(set(variables)) < sum(1 for a in pattern[1:] if a in places) or any(
+                type(a) is tuple for a in pattern[1:]), case
+            continue
+        ground = all(not (type(x) is str and x[:1] == "?") for row in found for x in row)
+        assert ground == all(not (type(x) is str and x[:1] == "?") for row in rows for x in row), case
+        if ground:
+            assert [fact_key(r) for r in rows] == [fact_key(r) for r in found], case
+        assert len(rows) == len(found), case
+        assert compiled.inferences == general.inferences, case
