@@ -11,14 +11,16 @@ steps once per precondition and mode, instead of working out the same shape
 (:func:`shop.prover._prepare`, the index keys, the matching per position)
 at every search node.
 
-Only goals whose proof is plain fact lookup are specialised: atoms of
-predicates without axioms whose arguments are variables, symbols, integers
-or one-level lists of those, and ``not`` of any goal (its inner goal is
-specialised too when it is such an atom, else proved by the general
-prover).  At the first goal of any other kind the chain hands the rest of
-the goal list, from that goal on, to the general prover (``Prover._prove``)
-with the same continuation, so axioms, ``:first`` branches, ``or``,
-``forall``, ``eval``, ``call`` and ``assign`` keep their one implementation.
+Specialised: atoms of predicates without axioms whose arguments are
+variables, symbols, integers or one-level lists of those; ground atoms of
+axiom predicates (a lookup, then each axiom's memoized proof); atoms of
+axiom predicates that bind variables (the facts, then each axiom by the
+general prover's proof of one axiom with the rest of the chain as its
+continuation); ``not`` of any goal; ``forall`` and ``exists`` (their bounds
+and conditions chains of their own).  At the first goal of any other kind
+the chain hands the rest of the goal list, from that goal on, to the
+general prover (``Prover._prove``) with the same continuation, so ``or``,
+``eval``, ``call``, ``assign`` and the rest keep their one implementation.
 
 The chain does what the general prover does, in the same order: facts
 newest-first in one-satisfier mode and oldest-first in all-satisfiers mode,
@@ -28,8 +30,9 @@ rather than compares), one inference per goal tried and the same charge
 for long scans.  Bindings go straight into the environment without the
 trail: a step removes the bindings it made when it has no more facts to
 offer, and leaves them when the continuation stops the proof, as the
-general prover does.  The fast-path tests compare the two on generated
-domains (``tests/shop/test_shop_fast_paths.py``).
+general prover does.  ``tests/shop/test_shop_compiled.py`` compares the two
+on generated goals and facts, ``tests/shop/test_shop_fast_paths.py`` on
+generated domains.
 """
 
 from __future__ import annotations
@@ -559,7 +562,8 @@ def _axiom_goal_step(shape: _AtomShape, first: bool, nxt: Step, goals: tuple[Ter
     ENV itself for NXT (the search bound them through its renamed head), and put back as
     they were before the search goes on.  A solution that leaves one of them open or bound
     to a list with a variable is handed to the general prover for GOALS[at + 1:] instead, as
-    the general prover would go on with it."""
+    the general prover would go on with it; so is, in all-satisfiers mode, an axiom with a
+    ``:first`` branch (see below)."""
     facts = _atom_step(_AtomShape(shape.pred, shape.n, shape.args, shape.new, None), first, nxt)
     rules = shape.axioms
     assert rules is not None
