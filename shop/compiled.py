@@ -11,14 +11,16 @@ steps once per precondition and mode, instead of working out the same shape
 (:func:`shop.prover._prepare`, the index keys, the matching per position)
 at every search node.
 
-Only goals whose proof is plain fact lookup are specialised: atoms of
-predicates without axioms whose arguments are variables, symbols, integers
-or one-level lists of those, and ``not`` of any goal (its inner goal is
-specialised too when it is such an atom, else proved by the general
-prover).  At the first goal of any other kind the chain hands the rest of
-the goal list, from that goal on, to the general prover (``Prover._prove``)
-with the same continuation, so axioms, ``:first`` branches, ``or``,
-``forall``, ``eval``, ``call`` and ``assign`` keep their one implementation.
+Specialised: atoms of predicates without axioms whose arguments are
+variables, symbols, integers or one-level lists of those; ground atoms of
+axiom predicates (a lookup, then each axiom's memoized proof); atoms of
+axiom predicates that bind variables (the facts, then each axiom by the
+general prover's proof of one axiom with the rest of the chain as its
+continuation); ``not`` of any goal; ``forall`` and ``exists`` (their bounds
+and conditions chains of their own).  At the first goal of any other kind
+the chain hands the rest of the goal list, from that goal on, to the
+general prover (``Prover._prove``) with the same continuation, so ``or``,
+``eval``, ``call``, ``assign`` and the rest keep their one implementation.
 
 The chain does what the general prover does, in the same order: facts
 newest-first in one-satisfier mode and oldest-first in all-satisfiers mode,
@@ -28,8 +30,9 @@ rather than compares), one inference per goal tried and the same charge
 for long scans.  Bindings go straight into the environment without the
 trail: a step removes the bindings it made when it has no more facts to
 offer, and leaves them when the continuation stops the proof, as the
-general prover does.  The fast-path tests compare the two on generated
-domains (``tests/shop/test_shop_fast_paths.py``).
+general prover does.  ``tests/shop/test_shop_compiled.py`` compares the two
+on generated goals and facts, ``tests/shop/test_shop_fast_paths.py`` on
+generated domains.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from .eql import fact_key, same
-from .terms import Term
+from .terms import Term, is_ground, term_variables
 from .unify import Env, Trail, undo, walk
 
 if TYPE_CHECKING:
@@ -127,8 +130,8 @@ def _shape(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> _A
         if leaf is None:
             return None
         args.append(leaf)
-    if rules and new:
-        return None  # an axiom binding variables: the general prover's search
+    if rules and new and any(kind == _PATTERN for kind, _x in args):
+        return None  # an axiom binding variables inside a list: the general prover's search
     return _AtomShape(pred, len(goal), args, new, rules or None)
 
 
@@ -141,6 +144,47 @@ def _same(x: Any, f: Any) -> bool:
     return same(x, f)
 
 
+def _ground_bound_step(pred: str, names: list[str], nxt: Step) -> Step:
+    """The ground lookup of an atom of one or two arguments, each a bound variable: the
+    general ground step without the per-position loop (it runs for most ``not`` goals)."""
+    if len(names) == 1:
+        x0 = names[0]
+
+        def ground_step1(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            facts = p.state.by_pred.get(pred)
+            if facts is None:
+                return False
+            v = env[x0]
+            wgoal = (pred, v)
+            if (wgoal if type(v) is str or type(v) is int else fact_key(wgoal)) in facts:
+                return nxt(p, env, trail, k)
+            return False
+
+        return ground_step1
+    x0, x1 = names
+
+    def ground_step2(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        facts = p.state.by_pred.get(pred)
+        if facts is None:
+            return False
+        v = env[x0]
+        w = env[x1]
+        wgoal = (pred, v, w)
+        tv = type(v)
+        tw = type(w)
+        if (wgoal if (tv is str or tv is int) and (tw is str or tw is int) else fact_key(wgoal)) in facts:
+            return nxt(p, env, trail, k)
+        return False
+
+    return ground_step2
+
+
 def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
     """The step for a fact lookup (see :class:`_AtomShape`), followed by NXT."""
     pred = shape.pred
@@ -151,6 +195,9 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
         parts = [(kind == _BOUND, kind == _TERM, x) for kind, x in shape.args]
         flat = not any(term for _b, term, _x in parts)
         pairs = [(b, x) for b, _t, x in parts]
+        names = [x for b, _t, x in parts if b]
+        if len(names) == len(parts) and 1 <= len(names) <= 2 and shape.axioms is None:
+            return _ground_bound_step(pred, names, nxt)
 
         def ground_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
             p.inferences += 1
@@ -224,27 +271,6 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
     new = shape.new
     plain = not term_checks and not sames and not patterns and simple
 
-    def keys_of(env: Env) -> list[tuple[Any, ...]]:
-        """The index keys of the goal under ENV, in the general prover's order (any order
-        gives the same bucket size, and the first smallest is taken)."""
-        out: list[tuple[Any, ...]] = []
-        for pos, (kind, x) in enumerate(shape.args, start=1):
-            if kind == _CONST:
-                out.append((pred, pos, x))
-            elif kind == _BOUND:
-                out.append((pred, pos, env[x]))
-            elif kind == _TERM:
-                out.append((pred, pos, walk(x, env)))
-            elif kind == _PATTERN:
-                for j, (ekind, e) in enumerate(x):
-                    if ekind == _CONST:
-                        out.append((pred, pos, j, e))
-                    elif ekind == _BOUND:
-                        v = env[e]
-                        if type(v) is not tuple:
-                            out.append((pred, pos, j, v))
-        return out
-
     one_key = len(keys_const) + len(keys_bound) == 1 and not term_checks
     if one_key and keys_const:
         fixed_key = keys_const[0]
@@ -269,7 +295,68 @@ def _atom_step(shape: _AtomShape, first: bool, nxt: Step) -> Step:
             return b if b and pred in state.by_pred else None
         if not keys_const and not keys_bound and not term_checks:
             return state.by_pred.get(pred)
-        return state.candidates(pred, keys_of(env))
+        # State.candidates over the goal's index keys under ENV (the general prover's), without
+        # the list: the first smallest bucket, None if one is missing or empty (which of equal
+        # buckets is taken does not matter: every bucket lists its facts in the same order)
+        best = state.by_pred.get(pred)
+        if best is None:
+            return None
+        index = state.index
+        for key in keys_const:
+            b = index.get(key)
+            if not b:
+                return None
+            if len(b) < len(best):
+                best = b
+        for pos, j, v in keys_bound:
+            val = env[v]
+            if j < 0:
+                b = index.get((pred, pos, val))
+            elif type(val) is tuple:
+                continue
+            else:
+                b = index.get((pred, pos, j, val))
+            if not b:
+                return None
+            if len(b) < len(best):
+                best = b
+        for pos, x in term_checks:
+            b = index.get((pred, pos, walk(x, env)))
+            if not b:
+                return None
+            if len(b) < len(best):
+                best = b
+        return best
+
+    if plain and one_key and keys_bound and keys_bound[0][1] < 0 and not const_checks and len(bound_checks) == 1:
+        # the common lookup: one bound variable selects the bucket, the rest is bound
+        kp, _j, kv = keys_bound[0]
+
+        def plain_key_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+            p.inferences += 1
+            if p.inferences >= p._check_at:
+                p._checkpoint()
+            x = env[kv]
+            bucket = p.state.index.get((pred, kp, x))
+            if not bucket:  # (a fact in a bucket is a fact of its predicate)
+                return False
+            p._check_at -= len(bucket) >> 5  # a long scan is work too
+            tx = type(x)
+            atomic = tx is str or tx is int
+            for fact in (reversed(bucket.values()) if first else bucket.values()):
+                if len(fact) != n:
+                    continue
+                f = fact[kp]
+                if f == x and type(f) is tx and (atomic or same(f, x)):
+                    for pos, v in binds:
+                        env[v] = fact[pos]
+                    if nxt(p, env, trail, k):
+                        return True
+            for v in new:
+                env.pop(v, None)
+            return False
+
+        return plain_key_step
 
     if plain:
         def plain_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
@@ -394,18 +481,24 @@ def _pattern_step(shape: _AtomShape, first: bool, nxt: Step, bucket_of: Callable
             f = fact[ppos]
             if type(f) is not tuple or len(f) != width:
                 continue
-            for pos, x in checks:
-                if not _same(x, fact[pos]):
+            if checks:
+                held = True
+                for pos, x in checks:
+                    if not _same(x, fact[pos]):
+                        held = False
+                        break
+                if not held:
+                    continue
+            for j, x in pchecks:
+                fe = f[j]
+                tx = type(x)
+                if not (fe == x and type(fe) is tx and (tx is str or tx is int or same(x, fe))):
                     break
             else:
-                for j, x in pchecks:
-                    if not _same(x, f[j]):
-                        break
-                else:
-                    for j, v in pnew:
-                        env[v] = f[j]
-                    if nxt(p, env, trail, k):
-                        return True
+                for j, v in pnew:
+                    env[v] = f[j]
+                if nxt(p, env, trail, k):
+                    return True
         for v in new:
             env.pop(v, None)
         return False
@@ -425,7 +518,7 @@ def _not_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nx
     """``(not G)``: G proved once (in one-satisfier mode), its bindings dropped."""
     inner_goal = goal[1]
     shape = _shape(inner_goal, bound, axioms) if type(inner_goal) is tuple else None
-    if shape is not None:
+    if shape is not None and not (shape.axioms and shape.new):
         inner = _atom_step(shape, True, _stop_step)
         new = shape.new
 
@@ -458,12 +551,155 @@ def _stop() -> bool:
     return True
 
 
+_MISSING: Any = object()
+
+
+def _axiom_goal_step(shape: _AtomShape, first: bool, nxt: Step, goals: tuple[Term, ...], at: int) -> Step:
+    """An atom of a predicate with axioms that binds variables (its bound positions known):
+    the facts as a fact lookup does, then each axiom by the general prover's own proof of
+    one axiom (``Prover._axiom``: its table or its search, in the mode's order), with NXT as
+    the continuation.  At each solution the goal's new variables are set to their values in
+    ENV itself for NXT (the search bound them through its renamed head), and put back as
+    they were before the search goes on.  A solution that leaves one of them open or bound
+    to a list with a variable is handed to the general prover for GOALS[at + 1:] instead, as
+    the general prover would go on with it; so is, in all-satisfiers mode, an axiom with a
+    ``:first`` branch (see below)."""
+    facts = _atom_step(_AtomShape(shape.pred, shape.n, shape.args, shape.new, None), first, nxt)
+    rules = shape.axioms
+    assert rules is not None
+    # in all-satisfiers mode a ``:first`` branch offers the first solution of its body *and
+    # the goals after it* (only one of them all): that axiom is proved with GOALS[at + 1:]
+    # by the general prover
+    ordered = [(ax, not first and any(type(b) is tuple and b and b[0] == ":FIRST" for _l, b in ax.branches))
+               for ax in (rules if first else reversed(rules))]
+    pred = shape.pred
+    parts = [(kind == _BOUND, kind == _TERM, x) for kind, x in shape.args]
+    new = shape.new
+    rest = at + 1
+
+    def axiom_goal_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        if facts(p, env, trail, k):  # counts the goal's inference
+            return True
+        wgoal = (pred, *[env[x] if b else (walk(x, env) if t else x) for b, t, x in parts])
+
+        def solution() -> bool:
+            vals = [walk(v, env) for v in new]
+            for val in vals:
+                if not is_ground(val):
+                    return p._prove(goals, rest, env, trail, first, k)
+            olds = [env.get(v, _MISSING) for v in new]
+            for v, val in zip(new, vals):
+                env[v] = val
+            if nxt(p, env, trail, k):
+                return True
+            for v, old in zip(new, olds):
+                if old is _MISSING:
+                    del env[v]
+                else:
+                    env[v] = old
+            return False
+
+        for ax, whole in ordered:
+            if whole:
+                if p._axiom(ax, wgoal, goals, rest, env, trail, first, k):
+                    return True
+            elif p._axiom(ax, wgoal, (), 0, env, trail, first, solution):
+                return True
+        return False
+
+    return axiom_goal_step
+
+
+def _quantifier_maker(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]
+                      ) -> Callable[[Step], Step] | None:
+    """``(forall VARS BOUNDS CONDITIONS)`` and ``(exists ...)`` as ``Prover._quantifier`` proves
+    them: each distinct satisfier of BOUNDS (all-satisfiers order) as it is found, CONDITIONS
+    proved once under it and its bindings dropped, until one decides.  BOUNDS and CONDITIONS
+    are chains of their own (CONDITIONS compiled for BOUNDS' variables bound too); None when
+    either is a ``:first`` or ``:sort-by`` expression (left to the general prover)."""
+    from .prover import goal_spec
+
+    bspec = goal_spec(goal[2])
+    cspec = goal_spec(goal[3])
+    if bspec.first or bspec.sorting or cspec.first or cspec.sorting:
+        return None
+    return lambda nxt: _quantifier_step(goal, bound, axioms, nxt)
+
+
+def _quantifier_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nxt: Step) -> Step:
+    """The step of a quantifier that :func:`_quantifier_maker` accepted."""
+    from .prover import goal_spec
+
+    bspec = goal_spec(goal[2])
+    cspec = goal_spec(goal[3])
+    every = goal[0] == "FORALL"
+    variables = [v for v in bspec.variables if v not in bound]
+    bstep = compile_goals(bspec.goal_list, bound, False, axioms)[0]
+    cbound = bound | set(variables)
+    cstep = compile_goals(cspec.goal_list, cbound, True, axioms)[0]
+    bnew = [v for v in term_variables(bspec.goal_list) if v not in bound]
+    cnew = [v for v in term_variables(cspec.goal_list) if v not in cbound]
+    cgoals = cspec.goal_list
+
+    def quantifier_step(p: Prover, env: Env, trail: Trail, k: Callable[[], bool]) -> bool:
+        p.inferences += 1
+        if p.inferences >= p._check_at:
+            p._checkpoint()
+        verdict = every
+        seen: set[object] = set()
+
+        def found() -> bool:
+            nonlocal verdict
+            row = tuple([walk(v, env) for v in variables])
+            key = fact_key(row)
+            if key in seen:
+                return False
+            seen.add(key)
+            if all(is_ground(x) for x in row):
+                olds = [env.get(v, _MISSING) for v in variables]
+                for v, x in zip(variables, row):
+                    env[v] = x
+                mark = len(trail)
+                holds = cstep(p, env, trail, _stop)
+                if len(trail) > mark:
+                    undo(env, trail, mark)
+                for v in cnew:
+                    env.pop(v, None)
+                for v, old in zip(variables, olds):
+                    if old is _MISSING:
+                        del env[v]
+                    else:
+                        env[v] = old
+            else:
+                local = dict(env)
+                local.update({v: x for v, x in zip(variables, row) if x is not v})
+                holds = p._prove(cgoals, 0, local, [], True, _stop)
+            if holds != every:
+                verdict = holds
+                return True
+            return False
+
+        mark0 = len(trail)
+        if bstep(p, env, trail, found):
+            undo(env, trail, mark0)
+            for v in bnew:
+                env.pop(v, None)
+        return verdict and nxt(p, env, trail, k)
+
+    return quantifier_step
+
+
 def _not_maker(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]) -> Callable[[Step], Step]:
     return lambda nxt: _not_step(goal, bound, axioms, nxt)
 
 
 def _atom_maker(shape: _AtomShape, first: bool) -> Callable[[Step], Step]:
     return lambda nxt: _atom_step(shape, first, nxt)
+
+
+def _axiom_goal_maker(shape: _AtomShape, first: bool, goals: tuple[Term, ...], at: int
+                      ) -> Callable[[Step], Step]:
+    return lambda nxt: _axiom_goal_step(shape, first, nxt, goals, at)
 
 
 def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms: dict[str, Any]
@@ -475,6 +711,7 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
     bound = set(bound)
     makers: list[Callable[[Step], Step]] = []
     stop_at = len(goals)
+    surely: set[str] | None = None  # fixed at the first goal whose solutions may reach the general prover
     for i, goal in enumerate(goals):
         if type(goal) is not tuple or not goal:
             stop_at = i
@@ -483,11 +720,23 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
         if head == "NOT" and len(goal) == 2:
             makers.append(_not_maker(goal, set(bound), axioms))
             continue
+        if (head == "FORALL" or head == "EXISTS") and len(goal) == 4:
+            quantifier = _quantifier_maker(goal, set(bound), axioms)
+            if quantifier is None:
+                stop_at = i
+                break
+            makers.append(quantifier)
+            continue
         shape = _shape(goal, bound, axioms)
         if shape is None:
             stop_at = i
             break
-        makers.append(_atom_maker(shape, first))
+        if shape.axioms and shape.new:
+            if surely is None:
+                surely = set(bound)
+            makers.append(_axiom_goal_maker(shape, first, goals, i))
+        else:
+            makers.append(_atom_maker(shape, first))
         bound.update(shape.new)
     if stop_at < len(goals):
         rest_at = stop_at
@@ -498,7 +747,8 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
         step: Step = tail
     else:
         step = _end_step
-    surely = set(bound)  # what the general prover binds after them is read through the bindings
+    if surely is None:
+        surely = set(bound)  # what the general prover binds after them is read through the bindings
     for make in reversed(makers):
         step = make(step)
     return step, surely
@@ -529,4 +779,18 @@ def axiom_chains_for(domain: object) -> dict[int, tuple[Any, Any]]:
     if chains is None:
         chains = _AXIOM_CHAINS[key] = {}
         weakref.finalize(domain, _AXIOM_CHAINS.pop, key, None)
+    return chains
+
+
+_TABLE_CHAINS: dict[int, dict[tuple[int, tuple[bool, ...]], tuple[Any, Any]]] = {}
+
+
+def table_chains_for(domain: object) -> dict[tuple[int, tuple[bool, ...]], tuple[Any, Any]]:
+    """The compiled branches of DOMAIN's axioms for tabling a goal, by (id of the axiom, which
+    of the goal's arguments are variables), see :func:`chains_for`."""
+    key = id(domain)
+    chains = _TABLE_CHAINS.get(key)
+    if chains is None:
+        chains = _TABLE_CHAINS[key] = {}
+        weakref.finalize(domain, _TABLE_CHAINS.pop, key, None)
     return chains
