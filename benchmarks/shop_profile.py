@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         prof.disable()
         steps = len(res.plans[0].steps) if res.plans else 0
         print(f"== {name}: {steps} steps, {res.stats.expansions} expansions, {res.stats.inferences} inferences; "
-              f"planning {statistics.median(times) * 1000:.1f} ms CPU (median of {args.repeats}, no profiler)")
+              f"planning {statistics.median(times) * 1000:.1f} ms CPU (median of {args.repeats}, no profiler); "
+              f"core: {shop.native.status().reason}")
         for key in ("tottime", "cumulative"):
             out = io.StringIO()
             pstats.Stats(prof, stream=out).sort_stats(key).print_stats(args.top)

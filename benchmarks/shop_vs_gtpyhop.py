@@ -141,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     domain = shop.read_domain(EXAMPLES / "blocks" / "block2.lisp", check=False)
     print(f"# python benchmarks/shop_vs_gtpyhop.py {' '.join(argv if argv is not None else sys.argv[1:])}"
           f"  (GTPyhop strategy {gt.main._current_seek_plan.__name__}; medians of {args.repeats}, CPU ms)")
+    print(f"# our planner's core: {shop.native.status().reason}")
     print(f"{'problem':22s} {'blocks':>6s} {'steps':>6s} {'GT steps':>8s} {'ours ms':>9s} {'GTPyhop ms':>10s} "
           f"{'ratio':>6s}")
     by_size: dict[int, list[float]] = {}

@@ -29,6 +29,8 @@ from sbcl_side_by_side import (  # noqa: E402
     time_in_sbcl,
 )
 
+import shop  # noqa: E402
+
 _shop2 = partial(time_in_sbcl, loader=THIRD_PARTY / "oracle" / "load-shop2.lisp", planner_package="shop2",
                  peer="SHOP2")
 
@@ -44,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     suites = tuple(args.suite or DEFAULT_SUITES)
     rows = side_by_side(suites, quick=args.quick, repeats=args.repeats, wall=args.wall, peer=_shop2)
     unit = "wall s" if args.wall else "CPU s"
+    print(f"# our planner's core: {shop.native.status().reason}")
     print(f"{'problem':40s} {'steps':>6s} {'ours ' + unit:>12s} {'SHOP2 ' + unit:>13s} {'ratio':>7s}")
     for c, steps, ssteps, o, s in rows:
         flag = "" if steps == ssteps else f"  (SHOP2: {ssteps} steps)"

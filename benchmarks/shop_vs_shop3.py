@@ -36,6 +36,8 @@ from sbcl_side_by_side import (  # noqa: E402
     time_in_sbcl,
 )
 
+import shop  # noqa: E402
+
 SHOP3_DIR = THIRD_PARTY / "shop3"
 SHOP3_ORACLE = SHOP3_DIR / "oracle"
 GOAL_EACH = 0.5
@@ -78,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     unit = "wall s" if args.wall else "CPU s"
     print(f"# python benchmarks/shop_vs_shop3.py {' '.join(argv if argv is not None else sys.argv[1:])}"
           f"  (medians of {args.repeats} runs per problem, {unit})")
+    print(f"# our planner's core: {shop.native.status().reason}")
     print(f"{'problem':40s} {'steps':>6s} {'ours':>9s} {'SHOP3':>9s} {'ratio':>7s}")
     for c, steps, ssteps, o, s in rows:
         flag = "" if steps == ssteps else f"  (SHOP3: {ssteps} steps)"
