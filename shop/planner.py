@@ -1,10 +1,20 @@
 """SHOP2's search: ordered task decomposition with SHOP2's exact choice order.
 
-The search is iterative: a stack holds one generator per open search node,
-each yielding that node's children in SHOP2's order.  A child that applied an
-operator changes the one shared state; the generator undoes the change when it
-is resumed after the child's subtree is exhausted.  So a 10,000-step plan needs
-a 10,000-deep list, not 10,000 Python frames.
+The search is iterative.  A stack holds a *cursor* (:class:`_Cursor`) for
+each open search node that may still have children to offer: its place among
+the node's tasks, methods and reductions, in SHOP2's order, and the state's
+tag and the task bindings' trail length from when the node was reached.  A
+child that applied an operator changes the one shared state; going back to a
+cursor undoes every change made since its tag, most recent first, which is
+what undoing each child's change in turn would do.  A node with no child left
+to offer (an operator's node, a task with one method whose reductions are all
+handed out) keeps no cursor, so a deterministic search keeps a short stack
+and its nodes die young, instead of one generator and node per plan step
+that the cyclic collector walks.  A 10,000-step plan needs no Python frame
+per step.  A subclass that watches the search by overriding the per-node
+hooks (``_visit``, ``_task_children`` ...) gets the search by generators
+instead, one per open node, each yielding that node's children in the same
+order and undoing its own child's change when resumed.
 
 Bindings of the task network's variables work the same way.  Operators and
 methods are standardized apart when they reduce a task that holds variables,
@@ -155,6 +165,44 @@ class _Node:
         self.events = events  # StepApplied / TaskReduced, newest first (only with a plan tree)
 
 
+class _Cursor:
+    """An open search node's place among its children, in SHOP2's order (what a generator's frame
+    would hold): the tasks it may reduce (its immediate task, or its top tasks), the methods of
+    the task being reduced and that method's reductions; and the state's tag and the trail's
+    length from when the node was reached, to go back to before its next child."""
+
+    __slots__ = ("node", "tasks", "ti", "task", "methods", "mi", "m", "reds", "ri", "tag", "tlen")
+
+    def __init__(self, node: _Node, tasks: list[Atom], tag: int, tlen: int) -> None:
+        self.node = node
+        self.tasks = tasks
+        self.ti = 0
+        self.task: Atom = ()
+        self.methods: list[Method] | None = None
+        self.mi = 0
+        self.m: Method | None = None
+        self.reds: Any = None  # a list of reductions (read from RI on), an iterator of them, or None
+        self.ri = 0
+        self.tag = tag
+        self.tlen = tlen
+
+    def more(self) -> bool:
+        """Whether the node may have another child (False: certainly none)."""
+        if self.ti < len(self.tasks):
+            return True
+        methods = self.methods
+        if methods is not None and self.mi < len(methods):
+            return True
+        reds = self.reds
+        if reds is None:
+            return False
+        return type(reds) is not list or self.ri < len(reds)
+
+
+_HOOKS = ("_visit", "_children", "_task_children", "_primitive", "_compound")
+"""The per-node hooks a subclass may override to watch the search by generators."""
+
+
 class Planner:
     """One run of FIND-PLANS on a domain and problem.
 
@@ -181,8 +229,8 @@ class Planner:
         self.record_tree = record_tree
         self.fast_paths = fast_paths
         self.state = initial_state(problem)
-        #: the open search nodes, one per generator on the search stack (what the Lisp printers show)
-        self._open: list[_Node] = []
+        #: the search node whose children are being made (what the Lisp printers show)
+        self._expanding: _Node | None = None
         view = PlannerView(atoms_for=self.state.atoms_in_order, all_atoms=self.state.atoms,
                            plan=self._partial_plan, tasks=self._open_tasks)
         lisp = Evaluation(domain.lisp, domain.functions, view=view, trace=trace)
@@ -201,6 +249,10 @@ class Planner:
         self._prot_facts: dict[int, tuple[Protections, frozenset[Any] | None]] = {}
         #: reductions may be made as the search asks for them, unless a subclass watches apply_method
         self._lazy = type(self).apply_method is Planner.apply_method
+        #: the search by cursors, unless a subclass watches the per-node hooks (then by generators)
+        self._cursors = all(getattr(type(self), h) is getattr(Planner, h) for h in _HOOKS)
+        #: the task variables TENV binds, in the order bound (a cursor keeps the length to go back to)
+        self._trail: list[str] = []
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -232,50 +284,246 @@ class Planner:
         deadline = None if self.time_limit_s is None else time.monotonic() + self.time_limit_s
         net = self.problem.tasks
         root = _Node(net, get_top_tasks(net), None, 0, 0, (), None)
-        stack: list[Iterator[_Node]] = []
-        nodes = self._open
-        g = self._visit(root)
-        if g is not None:
-            stack.append(g)
-            nodes.append(root)
         cancel = self.cancel
         # The prover checks the deadline too, inside a proof, where one node's
         # precondition may take any time at all.
         self.prover.set_deadline(deadline, cancel)
-        check = 0
         try:
-            while stack:
-                child = next(stack[-1], None)
-                if child is None:
-                    stack.pop()
-                    nodes.pop()
-                    continue
-                check += 1
-                if check >= 32:
-                    check = 0
-                    if (deadline is not None and time.monotonic() >= deadline) or (
-                            cancel is not None and cancel.is_set()):
-                        self.timed_out = True
-                        break
-                g = self._visit(child)
-                if self.plans and self._done():
-                    break
-                if g is not None:
-                    stack.append(g)
-                    nodes.append(child)
+            if self._cursors:
+                self._search(root, deadline, cancel)
+            else:
+                self._search_generators(root, deadline, cancel)
         except DeadlineReached:
             self.timed_out = True
         finally:
             self.prover.set_deadline(None)
+            self._expanding = None
         if self.optimize is not False and self.optimize is not True:
             self.plans = [p for p in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)
         return PlanResult(self.plans, stats, self.timed_out, self.which)
 
+    def _search(self, root: _Node, deadline: float | None, cancel: threading.Event | None) -> None:
+        """The search by cursors (see the module's docstring): the nodes in the order, and with the
+        states and bindings, of :meth:`_search_generators`."""
+        state = self.state
+        trail = self._trail
+        tenv = self.tenv
+        stack: list[_Cursor] = []
+        root_tag = state.tag()
+        node: _Node | None = root if self._opens(root) else None
+        check = 0
+        while True:
+            if node is not None:
+                child = self._first(node, stack)
+            else:
+                if not stack:
+                    break
+                cur = stack.pop()
+                state.retract(cur.tag)
+                tlen = cur.tlen
+                while len(trail) > tlen:
+                    del tenv[trail.pop()]
+                self._expanding = cur.node
+                child = self._advance(cur)
+                if child is not None and cur.more():
+                    stack.append(cur)
+            if child is None:
+                node = None
+                continue
+            check += 1
+            if check >= 32:
+                check = 0
+                if (deadline is not None and time.monotonic() >= deadline) or (
+                        cancel is not None and cancel.is_set()):
+                    self.timed_out = True
+                    return
+            if self._opens(child):
+                node = child
+            else:
+                node = None
+                if self.plans and self._done():
+                    return
+        # every node searched: the state and the bindings as they were
+        state.retract(root_tag)
+        while trail:
+            del tenv[trail.pop()]
+
+    def _opens(self, node: _Node) -> bool:
+        """:meth:`_visit` for the search by cursors: count NODE, take a plan it completes, and say
+        whether it is to be expanded."""
+        self.expansions += 1
+        top = node.top
+        if not top or (len(top) == 1 and top[0] is None):
+            self._plan_found(node)
+            return False
+        return self.depth_cutoff is None or node.depth < self.depth_cutoff
+
+    def _first(self, node: _Node, stack: list[_Cursor]) -> _Node | None:
+        """NODE's first child, or None; a cursor for the rest goes on STACK if there may be more.
+
+        The common nodes make no cursor: an operator's task (one child at
+        most), and a task of one method that reduces it at most one way.
+        """
+        self._expanding = node
+        top = node.top
+        task = get_immediate(top)
+        if task is None:
+            if len(top) != 1:
+                # every top task, in order
+                cur = _Cursor(node, top, self.state.tag(), len(self._trail))
+                child = self._advance(cur)
+                if child is not None and cur.more():
+                    stack.append(cur)
+                return child
+            task = top[0]
+        # only this task may be planned next
+        name: Any = task_name(task)
+        if type(name) is str and name[:1] == "!":
+            return self._applied(node, task, name)
+        methods = self.domain.methods.get(name)
+        if not methods:
+            raise PlanningError(f"No method for task {format_term(name)}")
+        tag = self.state.tag()
+        m = methods[0]
+        body = task_body(task)
+        found = self._method(m, body, self.tenv, True) if self._lazy else self.apply_method(m, body, self.tenv)
+        if type(found) is list and len(found) <= 1 and len(methods) == 1:
+            return self._reduced(node, task, m, found[0]) if found else None
+        cur = _Cursor(node, [task], tag, len(self._trail))
+        cur.ti = 1
+        cur.task = task
+        cur.methods = methods
+        cur.mi = 1
+        cur.m = m
+        cur.reds = found if type(found) is list else iter(found)
+        child = self._advance(cur)
+        if child is not None and cur.more():
+            stack.append(cur)
+        return child
+
+    def _advance(self, cur: _Cursor) -> _Node | None:
+        """The next child of CUR's node (the state and bindings are the node's), or None."""
+        while True:
+            reds = cur.reds
+            if reds is not None:
+                if type(reds) is list:
+                    i = cur.ri
+                    if i < len(reds):
+                        cur.ri = i + 1
+                        return self._reduced(cur.node, cur.task, cur.m, reds[i])  # type: ignore[arg-type]
+                else:
+                    red = next(reds, None)
+                    if red is not None:
+                        return self._reduced(cur.node, cur.task, cur.m, red)  # type: ignore[arg-type]
+                cur.reds = None
+            methods = cur.methods
+            if methods is not None:
+                mi = cur.mi
+                if mi < len(methods):
+                    m = methods[mi]
+                    cur.mi = mi + 1
+                    cur.m = m
+                    body = task_body(cur.task)
+                    found = self._method(m, body, self.tenv, True) if self._lazy else self.apply_method(
+                        m, body, self.tenv)
+                    cur.reds = found if type(found) is list else iter(found)
+                    cur.ri = 0
+                    continue
+                cur.methods = None
+            tasks = cur.tasks
+            ti = cur.ti
+            if ti >= len(tasks):
+                return None
+            task = tasks[ti]
+            if task is None:  # the rest of the top list is not ready
+                cur.ti = len(tasks)
+                return None
+            cur.ti = ti + 1
+            name: Any = task_name(task)
+            if type(name) is str and name[:1] == "!":
+                child = self._applied(cur.node, task, name)
+                if child is not None:
+                    return child
+                continue
+            methods = self.domain.methods.get(name)
+            if not methods:
+                raise PlanningError(f"No method for task {format_term(name)}")
+            cur.task = task
+            cur.methods = methods
+            cur.mi = 0
+
+    def _applied(self, node: _Node, task: Atom, name: str) -> _Node | None:
+        """:meth:`_primitive`'s one child, or None (its change is undone by going back to a cursor)."""
+        op = self.domain.operators.get(name)
+        if op is None:
+            raise PlanningError(f"No operator for task {format_term(task[1:])}")
+        applied = self.apply_operator(op, task_body(task), self.tenv, node.prot)
+        if applied is None:
+            return None
+        step, tag, prot, cost, delta = applied
+        top, net, leads = delete_in_root(node.top, node.net, task, node.leads)
+        new_cost = _add_cost(node.cost, cost)
+        if self.optimize is not False and not self._acceptable(new_cost):
+            self.state.retract(tag)
+            return None
+        events = (StepApplied(task, step), node.events) if self.record_tree else None
+        if delta:
+            tenv = self.tenv
+            trail = self._trail
+            for var, val in delta:
+                tenv[var] = val
+                trail.append(var)
+        return _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads)
+
+    def _reduced(self, node: _Node, task: Atom, m: Method, reduction: Reduction) -> _Node:
+        """:meth:`_compound`'s child of NODE for REDUCTION of TASK by M."""
+        label, net1, delta = reduction
+        top = replace_task_top_list(node.top, task, net1)
+        net, leads = replace_in_root(node.net, task, net1, node.leads)
+        events = (TaskReduced(task, m.name, label, net1), node.events) if self.record_tree else None
+        if delta:
+            tenv = self.tenv
+            trail = self._trail
+            for var, val in delta:
+                tenv[var] = val
+                trail.append(var)
+        return _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads)
+
+    def _search_generators(self, root: _Node, deadline: float | None, cancel: threading.Event | None) -> None:
+        """The search by generators, one per open node (for subclasses watching the hooks)."""
+        stack: list[Iterator[_Node]] = []
+        nodes: list[_Node] = []
+        g = self._visit(root)
+        if g is not None:
+            stack.append(g)
+            nodes.append(root)
+        check = 0
+        while stack:
+            self._expanding = nodes[-1]
+            child = next(stack[-1], None)
+            if child is None:
+                stack.pop()
+                nodes.pop()
+                continue
+            check += 1
+            if check >= 32:
+                check = 0
+                if (deadline is not None and time.monotonic() >= deadline) or (
+                        cancel is not None and cancel.is_set()):
+                    self.timed_out = True
+                    break
+            g = self._visit(child)
+            if self.plans and self._done():
+                break
+            if g is not None:
+                stack.append(g)
+                nodes.append(child)
+
     def _partial_plan(self) -> list[Atom]:
         """The steps that led to the node being expanded, in order (``print-current-plan``)."""
         steps: list[Atom] = []
-        link = self._open[-1].plan if self._open else None
+        link = self._expanding.plan if self._expanding is not None else None
         while link is not None:
             steps.append(link[0])
             link = link[2]
@@ -283,7 +531,7 @@ class Planner:
 
     def _open_tasks(self) -> Term:
         """The task network of the node being expanded (``print-current-tasks``)."""
-        return self._open[-1].net if self._open else ()
+        return self._expanding.net if self._expanding is not None else ()
 
     def _visit(self, node: _Node) -> Iterator[_Node] | None:
         self.expansions += 1
@@ -635,6 +883,8 @@ class Planner:
                         e2[v] = x
                 envs.append(e2)
             if lazy and templates is not None and all([ground_under(templates[1], e2) for e2 in envs]):
+                if len(envs) == 1 and len(templates[0]) == 1:
+                    return [Reduction(branch.label, templates[0][0](envs[0]), _NO_DELTA)]
                 return _filled(branch.label, envs, templates[0])
             reductions: list[Net] = []
             for e2 in envs:
