@@ -58,6 +58,7 @@ from .tasknet import (
     force_immediate_reduction,
     get_immediate,
     get_top_tasks,
+    remove_first,
     replace_in_root,
     replace_task_top_list,
     task_body,
@@ -149,11 +150,28 @@ def _task_delta(body: Atom, env: Env) -> Delta:
 
 
 class _Node:
-    """A search node: what is left to do, and the path that led here."""
+    """A search node: what is left to do, and the path that led here.
 
-    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads")
+    In the search by cursors a node made by a reduction may be *pending*:
+    TOP is None and the node holds its parent (whose network and top tasks
+    are worked out), the task reduced, the reduction and the reduction's top
+    tasks, and its immediate task IMM, known from those alone.  Its network
+    and top tasks are worked out (:meth:`Planner._settle`) only when they are
+    read: most such nodes of a wide network's search end at once, their
+    operator failing, and never are.
+    """
 
-    def __init__(self, net: Net, top: list[Atom], plan: StepLink, cost: Term, depth: int,
+    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads",
+                 "imm", "parent", "rtask", "rnet", "rtops")
+    top: Any  # list[Atom], None while pending
+    # set only on a pending node (read only while TOP is None):
+    imm: Atom
+    parent: Any
+    rtask: Any
+    rnet: Net
+    rtops: Any
+
+    def __init__(self, net: Net, top: list[Atom] | None, plan: StepLink, cost: Term, depth: int,
                  prot: Protections, events: Link, leads: Leads | None = None) -> None:
         self.net = net
         self.leads = leads  # the leads of a wide :unordered network NET (None: not worked out)
@@ -171,11 +189,13 @@ class _Cursor:
     the task being reduced and that method's reductions; and the state's tag and the trail's
     length from when the node was reached, to go back to before its next child."""
 
-    __slots__ = ("node", "tasks", "ti", "task", "methods", "mi", "m", "reds", "ri", "tag", "tlen")
+    __slots__ = ("node", "tasks", "ti", "task", "methods", "mi", "m", "reds", "ri", "tag", "tlen", "last")
 
-    def __init__(self, node: _Node, tasks: list[Atom], tag: int, tlen: int) -> None:
+    def __init__(self, node: _Node, tasks: list[Atom], tag: int, tlen: int, last: bool) -> None:
         self.node = node
         self.tasks = tasks
+        #: whether no top task after the one reduced is immediate (see Planner._reduced)
+        self.last = last
         self.ti = 0
         self.task: Atom = ()
         self.methods: list[Method] | None = None
@@ -354,7 +374,7 @@ class Planner:
         whether it is to be expanded."""
         self.expansions += 1
         top = node.top
-        if not top or (len(top) == 1 and top[0] is None):
+        if top is not None and (not top or (len(top) == 1 and top[0] is None)):  # (a pending node has tasks)
             self._plan_found(node)
             return False
         return self.depth_cutoff is None or node.depth < self.depth_cutoff
@@ -367,16 +387,25 @@ class Planner:
         """
         self._expanding = node
         top = node.top
-        task = get_immediate(top)
-        if task is None:
-            if len(top) != 1:
-                # every top task, in order
-                cur = _Cursor(node, top, self.state.tag(), len(self._trail))
-                child = self._advance(cur)
-                if child is not None and cur.more():
-                    stack.append(cur)
-                return child
-            task = top[0]
+        task: Atom | None
+        if top is None:
+            task = node.imm
+            rtops = node.rtops
+            last = len(rtops) == 1 or rtops.index(task) == len(rtops) - 1
+        else:
+            task = get_immediate(top)
+            if task is None:
+                if len(top) != 1:
+                    # every top task, in order
+                    cur = _Cursor(node, top, self.state.tag(), len(self._trail), True)
+                    child = self._advance(cur)
+                    if child is not None and cur.more():
+                        stack.append(cur)
+                    return child
+                task = top[0]
+                last = True
+            else:
+                last = len(top) == 1 or top.index(task) == len(top) - 1
         # only this task may be planned next
         name: Any = task_name(task)
         if type(name) is str and name[:1] == "!":
@@ -389,8 +418,8 @@ class Planner:
         body = task_body(task)
         found = self._method(m, body, self.tenv, True) if self._lazy else self.apply_method(m, body, self.tenv)
         if type(found) is list and len(found) <= 1 and len(methods) == 1:
-            return self._reduced(node, task, m, found[0]) if found else None
-        cur = _Cursor(node, [task], tag, len(self._trail))
+            return self._reduced(node, task, m, found[0], last) if found else None
+        cur = _Cursor(node, [task], tag, len(self._trail), last)
         cur.ti = 1
         cur.task = task
         cur.methods = methods
@@ -411,11 +440,11 @@ class Planner:
                     i = cur.ri
                     if i < len(reds):
                         cur.ri = i + 1
-                        return self._reduced(cur.node, cur.task, cur.m, reds[i])  # type: ignore[arg-type]
+                        return self._reduced(cur.node, cur.task, cur.m, reds[i], cur.last)  # type: ignore[arg-type]
                 else:
                     red = next(reds, None)
                     if red is not None:
-                        return self._reduced(cur.node, cur.task, cur.m, red)  # type: ignore[arg-type]
+                        return self._reduced(cur.node, cur.task, cur.m, red, cur.last)  # type: ignore[arg-type]
                 cur.reds = None
             methods = cur.methods
             if methods is not None:
@@ -462,6 +491,8 @@ class Planner:
         if applied is None:
             return None
         step, tag, prot, cost, delta = applied
+        if node.top is None:
+            self._settle(node)
         top, net, leads = delete_in_root(node.top, node.net, task, node.leads)
         new_cost = _add_cost(node.cost, cost)
         if self.optimize is not False and not self._acceptable(new_cost):
@@ -476,11 +507,18 @@ class Planner:
                 trail.append(var)
         return _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads)
 
-    def _reduced(self, node: _Node, task: Atom, m: Method, reduction: Reduction) -> _Node:
-        """:meth:`_compound`'s child of NODE for REDUCTION of TASK by M."""
+    def _reduced(self, node: _Node, task: Atom, m: Method, reduction: Reduction, last: bool) -> _Node:
+        """:meth:`_compound`'s child of NODE for REDUCTION of TASK by M.
+
+        LAST: no top task of NODE after TASK is immediate or ``!!INOP``
+        (none before it is, or it would have been chosen), so the child's
+        immediate task is the first of the reduction's top tasks (which come
+        last in the child's): the child may be left pending (see
+        :class:`_Node`).
+        """
         label, net1, delta = reduction
-        top = replace_task_top_list(node.top, task, net1)
-        net, leads = replace_in_root(node.net, task, net1, node.leads)
+        if node.top is None:
+            self._settle(node)
         events = (TaskReduced(task, m.name, label, net1), node.events) if self.record_tree else None
         if delta:
             tenv = self.tenv
@@ -488,7 +526,28 @@ class Planner:
             for var, val in delta:
                 tenv[var] = val
                 trail.append(var)
+        rtops = get_top_tasks(net1)
+        imm = get_immediate(rtops) if last and rtops else None
+        if imm is not None:
+            child = _Node(None, None, node.plan, node.cost, node.depth + 1, node.prot, events, None)
+            child.imm = imm
+            child.parent = node
+            child.rtask = task
+            child.rnet = net1
+            child.rtops = rtops
+            return child
+        top = remove_first(node.top, task) + rtops  # replace_task_top_list
+        net, leads = replace_in_root(node.net, task, net1, node.leads)
         return _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads)
+
+    @staticmethod
+    def _settle(node: _Node) -> None:
+        """Work out the network and top tasks of the pending NODE (its parent's are)."""
+        parent = node.parent
+        task = node.rtask
+        node.top = remove_first(parent.top, task) + node.rtops
+        node.net, node.leads = replace_in_root(parent.net, task, node.rnet, parent.leads)
+        node.parent = node.rtask = node.rnet = node.rtops = None
 
     def _search_generators(self, root: _Node, deadline: float | None, cancel: threading.Event | None) -> None:
         """The search by generators, one per open node (for subclasses watching the hooks)."""
@@ -531,7 +590,13 @@ class Planner:
 
     def _open_tasks(self) -> Term:
         """The task network of the node being expanded (``print-current-tasks``)."""
-        return self._expanding.net if self._expanding is not None else ()
+        node = self._expanding
+        if node is None:
+            return ()
+        if node.top is None:
+            self._settle(node)
+        net: Term = node.net
+        return net
 
     def _visit(self, node: _Node) -> Iterator[_Node] | None:
         self.expansions += 1
@@ -569,6 +634,8 @@ class Planner:
         if applied is None:
             return
         step, tag, prot, cost, delta = applied
+        if node.top is None:
+            self._settle(node)
         top, net, leads = delete_in_root(node.top, node.net, task, node.leads)
         new_cost = _add_cost(node.cost, cost)
         if self.optimize is not False and not self._acceptable(new_cost):

@@ -104,7 +104,7 @@ _PRINTING = """(defdomain printing (
   (:operator (!step ?x) ((at ?x)) ((at ?x)) ((done ?x)))
   (:method (go ?x)
     ((eval (print-current-state)) (eval (progn (format t "going to ~a~%" '?x) t)))
-    ((!step ?x) (report))
+    ((report) (!step ?x) (report))
     ((at ?x))
     ((!step ?x)))
   (:method (report)
