@@ -318,6 +318,23 @@ def _find_next_wide(task: Atom, net: Net, known: Leads) -> tuple[list[Atom], boo
     return ans, True, False
 
 
+def _settled(chain: Net) -> bool:
+    """Whether :func:`_delete` rebuilds the ``:ordered`` chain CHAIN (one led by a task, see
+    :func:`_lead`), when the task deleted is not its lead, as an equal network.
+
+    It does unless a level holds one element (then the level is dropped
+    for its element) or the lead is not a task of a name: a wide network's
+    chains, reductions that went through a replacement, are mostly such,
+    and are kept as they are instead of being rebuilt at every deletion.
+    """
+    n = chain
+    while n[0] == ORDERED:
+        if len(n) < 3:
+            return False
+        n = n[1]
+    return len(n) >= 2
+
+
 def _delete_wide(net: Net, task: Atom, known: Leads) -> tuple[Net, Leads | None]:
     """:func:`_delete` of a wide ``:unordered`` root NET and its new leads: the elements after
     the one holding TASK are kept as they are without being looked at."""
@@ -327,7 +344,8 @@ def _delete_wide(net: Net, task: Atom, known: Leads) -> tuple[Net, Leads | None]
     new_leads: list[Any] = []
     for j, sub in enumerate(net[1:k + 1]):
         # as _delete: elements before the one holding TASK are rebuilt (and dropped if empty)
-        if sub[0] == TASK or (sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK):
+        if sub[0] == TASK or (sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK) or (
+                leads[j] and _settled(sub)):
             out.append(sub)
             new_leads.append(leads[j])
             continue
