@@ -104,3 +104,28 @@ def test_the_first_equal_task_in_network_order_is_replaced() -> None:
     assert new == expected
     assert new[4] == (UNORDERED, (TASK, "c"), (ORDERED, (TASK, "r"), (TASK, "z")))
     assert new[-1] == t
+
+
+def _chain_st(depth: int) -> st.SearchStrategy[Any]:
+    """An :ordered chain DEPTH levels deep ending in a task, each level of one to three
+    elements (a one-element level is what deleting rebuilds differently)."""
+    if depth == 0:
+        return task_st
+    return st.tuples(_chain_st(depth - 1), st.lists(task_st, min_size=0, max_size=2)).map(
+        lambda fr: (ORDERED, fr[0], *fr[1]))
+
+
+chains_st = st.lists(st.integers(0, 3).flatmap(_chain_st), min_size=tasknet._WIDE + 1,
+                     max_size=tasknet._WIDE + 8).map(lambda xs: (UNORDERED, *xs))
+
+
+@settings(max_examples=200, deadline=None)
+@given(net=chains_st, task=task_st)
+def test_deleting_behind_chains_agrees_with_scanning(net: Any, task: Any) -> None:
+    """The chains before the element holding the task are kept when rebuilding them would
+    give equal networks, and rebuilt (their one-element levels dropped) otherwise."""
+    top = get_top_tasks(net)
+    expected = delete_task_top_list(top, net, task)
+    new_top, new_net, leads = delete_in_root(top, net, task, None)
+    assert (new_top, new_net) == expected
+    assert leads == _fresh(new_net)
