@@ -219,6 +219,9 @@ class _Cursor:
         return type(reds) is not list or self.ri < len(reds)
 
 
+_PENDING_MIN = 4
+"""A reduction's child is left pending (see :class:`_Node`) only when its parent has this many top tasks."""
+
 _HOOKS = ("_visit", "_children", "_task_children", "_primitive", "_compound")
 """The per-node hooks a subclass may override to watch the search by generators."""
 
@@ -527,7 +530,8 @@ class Planner:
                 tenv[var] = val
                 trail.append(var)
         rtops = get_top_tasks(net1)
-        imm = get_immediate(rtops) if last and rtops else None
+        # (working a narrow network out at once costs no more than leaving it pending)
+        imm = get_immediate(rtops) if last and rtops and len(node.top) >= _PENDING_MIN else None
         if imm is not None:
             child = _Node(None, None, node.plan, node.cost, node.depth + 1, node.prot, events, None)
             child.imm = imm
@@ -942,6 +946,16 @@ class Planner:
             rows = prover.rows_bound(spec, fast.params, env, free) if spec is not None else [()]
             if not rows:
                 continue
+            if len(rows) == 1 and lazy and templates is not None:
+                # the common case: one satisfier (ENV is not read again, so it takes the bindings)
+                for v, x in zip(free, rows[0]):
+                    if x is not v:
+                        env[v] = x
+                if ground_under(templates[1], env):
+                    if len(templates[0]) == 1:
+                        return [Reduction(branch.label, templates[0][0](env), _NO_DELTA)]
+                    return _filled(branch.label, [env], templates[0], False)
+                rows = [tuple([env.get(v, v) for v in free])]
             envs: list[Env] = []
             for row in rows:
                 e2 = dict(env)
@@ -952,7 +966,10 @@ class Planner:
             if lazy and templates is not None and all([ground_under(templates[1], e2) for e2 in envs]):
                 if len(envs) == 1 and len(templates[0]) == 1:
                     return [Reduction(branch.label, templates[0][0](envs[0]), _NO_DELTA)]
-                return _filled(branch.label, envs, templates[0])
+                # the rows are distinct (by EQUAL): so are the reductions of one template
+                # that puts in every variable they bind
+                distinct = len(templates[0]) == 1 and set(free).issubset(templates[1])
+                return _filled(branch.label, envs, templates[0], distinct)
             reductions: list[Net] = []
             for e2 in envs:
                 if templates is not None and ground_under(templates[1], e2):
@@ -999,10 +1016,13 @@ class Planner:
             self.plans.append(build_plan(node.plan, node.cost, node.depth, tree))
 
 
-def _filled(label: str, envs: list[Env], templates: list[Subst]) -> Iterator[Reduction]:
-    """The reductions TEMPLATES make with each of ENVS, in order, each once (first kept)."""
-    if len(envs) == 1 and len(templates) == 1:
-        yield Reduction(label, templates[0](envs[0]), _NO_DELTA)
+def _filled(label: str, envs: list[Env], templates: list[Subst], distinct: bool) -> Iterator[Reduction]:
+    """The reductions TEMPLATES make with each of ENVS, in order, each once (first kept);
+    DISTINCT: they are known to be, and are not compared."""
+    if distinct or (len(envs) == 1 and len(templates) == 1):
+        for e2 in envs:
+            for t in templates:
+                yield Reduction(label, t(e2), _NO_DELTA)
         return
     seen: set[Any] = set()
     for e2 in envs:

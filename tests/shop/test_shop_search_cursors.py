@@ -110,7 +110,7 @@ _PRINTING = """(defdomain printing (
   (:method (report)
     ((eval (shop2::print-current-plan)) (eval (shop2::print-current-tasks)))
     ())))
-(defproblem p printing ((at home) (at work)) (:unordered (go home) (go work) (report)))"""
+(defproblem p printing ((at home) (at work)) (:unordered (go home) (go work) (report) (report)))"""
 
 
 def test_the_lisp_printers_see_the_node_being_expanded() -> None:
@@ -137,3 +137,34 @@ def test_the_example_suites_search_alike(suite: str) -> None:
         problem = shop.read_problems(case.problem_file)[case.problem]
         ours, reference = _both(domain, problem, which="first", time_limit_s=120)
         assert ours == reference, case.id
+
+
+_DUPLICATES = """(defdomain dups (
+  (:operator (!visit ?x) () () ((seen ?x)))
+  (:method (tour ?z)
+    ((near ?z ?y ?w))
+    (:unordered (!visit ?y) (!visit ?z)))
+  (:method (tour ?z)
+    ((near ?z ?y ?w))
+    ((!visit ?y)))
+  (:method (tour ?z)
+    ((near ?z ?y ?w) (near ?z ?v ?w))
+    ((!visit ?y) (!visit ?v) (!visit ?w)))))
+(defproblem p dups ((near a b c) (near a b d) (near a c c) (near a 1 e) (near a 1.0 e))
+  ((tour a)))"""
+
+
+@pytest.mark.parametrize("cls", [Planner, _ByGenerators])
+def test_reductions_are_made_once_each_as_by_the_general_path(cls: type[Planner]) -> None:
+    # ?w is bound but not put in by the first two methods: their rows give equal
+    # reductions, made once each; the third's rows differ in ?y, ?v or ?w, all put in
+    # (1 and 1.0 are two values, as by EQUAL)
+    lib = shop.read_library([_DUPLICATES], check=False)
+    outcomes = [_outcome(cls(lib.domains["DUPS"], lib.problems["P"], which="all", fast_paths=fast))
+                for fast in (True, False)]
+    assert outcomes[0] == outcomes[1]
+    plans = [steps for steps, *_rest in outcomes[0][0]]
+    assert plans.count((("!VISIT", "B"), ("!VISIT", "A"))) == 1  # rows (b c) and (b d), one reduction
+    assert plans.count((("!VISIT", "B"),)) == 1
+    singles = [p[0][1] for p in plans if len(p) == 1]
+    assert [type(x) for x in singles if x == 1] == [int, type(shop.parse_sexpr("1.0"))]
