@@ -393,8 +393,6 @@ class Planner:
         task: Atom | None
         if top is None:
             task = node.imm
-            rtops = node.rtops
-            last = len(rtops) == 1 or rtops.index(task) == len(rtops) - 1
         else:
             task = get_immediate(top)
             if task is None:
@@ -406,9 +404,6 @@ class Planner:
                         stack.append(cur)
                     return child
                 task = top[0]
-                last = True
-            else:
-                last = len(top) == 1 or top.index(task) == len(top) - 1
         # only this task may be planned next
         name: Any = task_name(task)
         if type(name) is str and name[:1] == "!":
@@ -420,6 +415,12 @@ class Planner:
         m = methods[0]
         body = task_body(task)
         found = self._method(m, body, self.tenv, True) if self._lazy else self.apply_method(m, body, self.tenv)
+        # whether no top task after this one is immediate (see _reduced): a pending node's top
+        # tasks end with its reduction's, and no task before the immediate one is immediate
+        tops = node.top  # (the domain's Lisp may have had a pending node worked out meanwhile)
+        if tops is None:
+            tops = node.rtops
+        last = len(tops) == 1 or tops.index(task) == len(tops) - 1
         if type(found) is list and len(found) <= 1 and len(methods) == 1:
             return self._reduced(node, task, m, found[0], last) if found else None
         cur = _Cursor(node, [task], tag, len(self._trail), last)
