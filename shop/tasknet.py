@@ -373,6 +373,10 @@ def delete_in_root(top: list[Atom], net: Net, task: Atom, known: Leads | None) -
     """:func:`delete_task_top_list` with the root's leads KNOWN (or None): the new top tasks,
     network and its leads (see :func:`replace_in_root`)."""
     if not net or len(net) <= _WIDE or net[0] != UNORDERED:
+        if net and net[0] == ORDERED and len(net) > 1:
+            inner = net[1]
+            if type(inner) is tuple and len(inner) > 1 and inner[0] == ORDERED and inner[1] == task:
+                return (*_delete_second(top, net, inner, task), None)
         return (*delete_task_top_list(top, net, task), None)
     known = _leads(net, known)
     ready, _found, _go = _find_next_wide(task, net, known)
@@ -381,6 +385,27 @@ def delete_in_root(top: list[Atom], net: Net, task: Atom, known: Leads | None) -
     if new_top and new_top[0] is None:
         new_top = new_top[1:]
     return new_top, new_net, new_known
+
+
+def _delete_second(top: list[Atom], net: Net, inner: Net, task: Atom) -> tuple[list[Atom], Net]:
+    """:func:`delete_task_top_list` of TASK, the first element of INNER, the ``:ordered`` first
+    element of the ``:ordered`` root NET: the usual shape of a network of ``:ordered`` methods
+    (SHOP2's blocks domain), done without a call per level."""
+    # FIND-NEXT: the next element of INNER, else the root's next, becomes ready
+    if len(inner) > 2:
+        ready = get_top_tasks(inner[2])
+    elif len(net) > 2:
+        ready = get_top_tasks(net[2])
+    else:
+        ready = []
+    rest = (ORDERED,) + inner[2:]
+    if len(rest) == 2:
+        rest = rest[1]  # _wrap
+    new = (ORDERED,) + net[2:] if len(rest) <= 1 else (ORDERED, rest) + net[2:]
+    new_top = remove_first(top, task) + ready
+    if new_top and new_top[0] is None:
+        new_top = new_top[1:]
+    return new_top, new
 
 
 def delete_task_top_list(top: list[Atom], net: Net, task: Atom) -> tuple[list[Atom], Net]:

@@ -129,3 +129,20 @@ def test_deleting_behind_chains_agrees_with_scanning(net: Any, task: Any) -> Non
     new_top, new_net, leads = delete_in_root(top, net, task, None)
     assert (new_top, new_net) == expected
     assert leads == _fresh(new_net)
+
+
+narrow_st = st.tuples(st.lists(st.one_of(task_st, sub_st), min_size=0, max_size=3),
+                      st.lists(sub_st, min_size=0, max_size=3)).map(
+    lambda fr: (ORDERED, (ORDERED, *fr[0]), *fr[1]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(net=narrow_st, task=task_st)
+def test_deleting_in_ordered_root_networks_agrees_with_scanning(net: Any, task: Any) -> None:
+    """An :ordered root whose first element is an :ordered network (what networks of
+    :ordered methods are), the task first in it or not, empty levels included."""
+    top = get_top_tasks(net)
+    expected = delete_task_top_list(top, net, task)
+    new_top, new_net, leads = delete_in_root(top, net, task, None)
+    assert (new_top, new_net) == expected
+    assert leads is None
