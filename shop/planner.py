@@ -1,10 +1,20 @@
 """SHOP2's search: ordered task decomposition with SHOP2's exact choice order.
 
-The search is iterative: a stack holds one generator per open search node,
-each yielding that node's children in SHOP2's order.  A child that applied an
-operator changes the one shared state; the generator undoes the change when it
-is resumed after the child's subtree is exhausted.  So a 10,000-step plan needs
-a 10,000-deep list, not 10,000 Python frames.
+The search is iterative.  A stack holds a *cursor* (:class:`_Cursor`) for
+each open search node that may still have children to offer: its place among
+the node's tasks, methods and reductions, in SHOP2's order, and the state's
+tag and the task bindings' trail length from when the node was reached.  A
+child that applied an operator changes the one shared state; going back to a
+cursor undoes every change made since its tag, most recent first, which is
+what undoing each child's change in turn would do.  A node with no child left
+to offer (an operator's node, a task with one method whose reductions are all
+handed out) keeps no cursor, so a deterministic search keeps a short stack
+and its nodes die young, instead of one generator and node per plan step
+that the cyclic collector walks.  A 10,000-step plan needs no Python frame
+per step.  A subclass that watches the search by overriding the per-node
+hooks (``_visit``, ``_task_children`` ...) gets the search by generators
+instead, one per open node, each yielding that node's children in the same
+order and undoing its own child's change when resumed.
 
 Bindings of the task network's variables work the same way.  Operators and
 methods are standardized apart when they reduce a task that holds variables,
@@ -50,6 +60,7 @@ from .tasknet import (
     force_immediate_reduction,
     get_immediate,
     get_top_tasks,
+    remove_first,
     replace_in_root,
     replace_task_top_list,
     task_body,
@@ -141,11 +152,28 @@ def _task_delta(body: Atom, env: Env) -> Delta:
 
 
 class _Node:
-    """A search node: what is left to do, and the path that led here."""
+    """A search node: what is left to do, and the path that led here.
 
-    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads")
+    In the search by cursors a node made by a reduction may be *pending*:
+    TOP is None and the node holds its parent (whose network and top tasks
+    are worked out), the task reduced, the reduction and the reduction's top
+    tasks, and its immediate task IMM, known from those alone.  Its network
+    and top tasks are worked out (:meth:`Planner._settle`) only when they are
+    read: most such nodes of a wide network's search end at once, their
+    operator failing, and never are.
+    """
 
-    def __init__(self, net: Net, top: list[Atom], plan: StepLink, cost: Term, depth: int,
+    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads",
+                 "imm", "parent", "rtask", "rnet", "rtops")
+    top: Any  # list[Atom], None while pending
+    # set only on a pending node (read only while TOP is None):
+    imm: Atom
+    parent: Any
+    rtask: Any
+    rnet: Net
+    rtops: Any
+
+    def __init__(self, net: Net, top: list[Atom] | None, plan: StepLink, cost: Term, depth: int,
                  prot: Protections, events: Link, leads: Leads | None = None) -> None:
         self.net = net
         self.leads = leads  # the leads of a wide :unordered network NET (None: not worked out)
@@ -155,6 +183,49 @@ class _Node:
         self.depth = depth
         self.prot = prot
         self.events = events  # StepApplied / TaskReduced, newest first (only with a plan tree)
+
+
+class _Cursor:
+    """An open search node's place among its children, in SHOP2's order (what a generator's frame
+    would hold): the tasks it may reduce (its immediate task, or its top tasks), the methods of
+    the task being reduced and that method's reductions; and the state's tag and the trail's
+    length from when the node was reached, to go back to before its next child."""
+
+    __slots__ = ("node", "tasks", "ti", "task", "methods", "mi", "m", "reds", "ri", "tag", "tlen", "last")
+
+    def __init__(self, node: _Node, tasks: list[Atom], tag: int, tlen: int, last: bool) -> None:
+        self.node = node
+        self.tasks = tasks
+        #: whether no top task after the one reduced is immediate (see Planner._reduced)
+        self.last = last
+        self.ti = 0
+        self.task: Atom = ()
+        self.methods: list[Method] | None = None
+        self.mi = 0
+        self.m: Method | None = None
+        self.reds: Any = None  # a list of reductions (read from RI on), an iterator of them, or None
+        self.ri = 0
+        self.tag = tag
+        self.tlen = tlen
+
+    def more(self) -> bool:
+        """Whether the node may have another child (False: certainly none)."""
+        if self.ti < len(self.tasks):
+            return True
+        methods = self.methods
+        if methods is not None and self.mi < len(methods):
+            return True
+        reds = self.reds
+        if reds is None:
+            return False
+        return type(reds) is not list or self.ri < len(reds)
+
+
+_PENDING_MIN = 4
+"""A reduction's child is left pending (see :class:`_Node`) only when its parent has this many top tasks."""
+
+_HOOKS = ("_visit", "_children", "_task_children", "_primitive", "_compound")
+"""The per-node hooks a subclass may override to watch the search by generators."""
 
 
 @mypyc_attr(allow_interpreted_subclasses=True)   # shop.observe's ObservedPlanner watches it
@@ -184,8 +255,8 @@ class Planner:
         self.record_tree = record_tree
         self.fast_paths = fast_paths
         self.state = initial_state(problem)
-        #: the open search nodes, one per generator on the search stack (what the Lisp printers show)
-        self._open: list[_Node] = []
+        #: the search node whose children are being made (what the Lisp printers show)
+        self._expanding: _Node | None = None
         view = PlannerView(atoms_for=self.state.atoms_in_order, all_atoms=self.state.atoms,
                            plan=self._partial_plan, tasks=self._open_tasks)
         lisp = Evaluation(domain.lisp, domain.functions, view=view, trace=trace)
@@ -204,6 +275,10 @@ class Planner:
         self._prot_facts: dict[int, tuple[Protections, frozenset[Any] | None]] = {}
         #: reductions may be made as the search asks for them, unless a subclass watches apply_method
         self._lazy = type(self).apply_method is Planner.apply_method
+        #: the search by cursors, unless a subclass watches the per-node hooks (then by generators)
+        self._cursors = all(getattr(type(self), h) is getattr(Planner, h) for h in _HOOKS)
+        #: the task variables TENV binds, in the order bound (a cursor keeps the length to go back to)
+        self._trail: list[str] = []
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -235,50 +310,287 @@ class Planner:
         deadline = None if self.time_limit_s is None else time.monotonic() + self.time_limit_s
         net = self.problem.tasks
         root = _Node(net, get_top_tasks(net), None, 0, 0, (), None)
-        stack: list[Iterator[_Node]] = []
-        nodes = self._open
-        g = self._visit(root)
-        if g is not None:
-            stack.append(g)
-            nodes.append(root)
         cancel = self.cancel
         # The prover checks the deadline too, inside a proof, where one node's
         # precondition may take any time at all.
         self.prover.set_deadline(deadline, cancel)
-        check = 0
         try:
-            while stack:
-                child = next(stack[-1], None)
-                if child is None:
-                    stack.pop()
-                    nodes.pop()
-                    continue
-                check += 1
-                if check >= 32:
-                    check = 0
-                    if (deadline is not None and time.monotonic() >= deadline) or (
-                            cancel is not None and cancel.is_set()):
-                        self.timed_out = True
-                        break
-                g = self._visit(child)
-                if self.plans and self._done():
-                    break
-                if g is not None:
-                    stack.append(g)
-                    nodes.append(child)
+            if self._cursors:
+                self._search(root, deadline, cancel)
+            else:
+                self._search_generators(root, deadline, cancel)
         except DeadlineReached:
             self.timed_out = True
         finally:
             self.prover.set_deadline(None)
+            self._expanding = None
         if self.optimize is not False and self.optimize is not True:
             self.plans = [p for p in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)
         return PlanResult(self.plans, stats, self.timed_out, self.which)
 
+    def _search(self, root: _Node, deadline: float | None, cancel: threading.Event | None) -> None:
+        """The search by cursors (see the module's docstring): the nodes in the order, and with the
+        states and bindings, of :meth:`_search_generators`."""
+        state = self.state
+        trail = self._trail
+        tenv = self.tenv
+        stack: list[_Cursor] = []
+        root_tag = state.tag()
+        node: _Node | None = root if self._opens(root) else None
+        check = 0
+        while True:
+            if node is not None:
+                child = self._first(node, stack)
+            else:
+                if not stack:
+                    break
+                cur = stack.pop()
+                state.retract(cur.tag)
+                tlen = cur.tlen
+                while len(trail) > tlen:
+                    del tenv[trail.pop()]
+                self._expanding = cur.node
+                child = self._advance(cur)
+                if child is not None and cur.more():
+                    stack.append(cur)
+            if child is None:
+                node = None
+                continue
+            check += 1
+            if check >= 32:
+                check = 0
+                if (deadline is not None and time.monotonic() >= deadline) or (
+                        cancel is not None and cancel.is_set()):
+                    self.timed_out = True
+                    return
+            if self._opens(child):
+                node = child
+            else:
+                node = None
+                if self.plans and self._done():
+                    return
+        # every node searched: the state and the bindings as they were
+        state.retract(root_tag)
+        while trail:
+            del tenv[trail.pop()]
+
+    def _opens(self, node: _Node) -> bool:
+        """:meth:`_visit` for the search by cursors: count NODE, take a plan it completes, and say
+        whether it is to be expanded."""
+        self.expansions += 1
+        top = node.top
+        if top is not None and (not top or (len(top) == 1 and top[0] is None)):  # (a pending node has tasks)
+            self._plan_found(node)
+            return False
+        return self.depth_cutoff is None or node.depth < self.depth_cutoff
+
+    def _first(self, node: _Node, stack: list[_Cursor]) -> _Node | None:
+        """NODE's first child, or None; a cursor for the rest goes on STACK if there may be more.
+
+        The common nodes make no cursor: an operator's task (one child at
+        most), and a task of one method that reduces it at most one way.
+        """
+        self._expanding = node
+        top = node.top
+        task: Atom | None
+        if top is None:
+            task = node.imm
+        else:
+            task = get_immediate(top)
+            if task is None:
+                if len(top) != 1:
+                    # every top task, in order
+                    cur = _Cursor(node, top, self.state.tag(), len(self._trail), True)
+                    child = self._advance(cur)
+                    if child is not None and cur.more():
+                        stack.append(cur)
+                    return child
+                task = top[0]
+        # only this task may be planned next
+        name: Any = task_name(task)
+        if type(name) is str and name[:1] == "!":
+            return self._applied(node, task, name)
+        methods = self.domain.methods.get(name)
+        if not methods:
+            raise PlanningError(f"No method for task {format_term(name)}")
+        tag = self.state.tag()
+        m = methods[0]
+        body = task_body(task)
+        found = self._method(m, body, self.tenv, True) if self._lazy else self.apply_method(m, body, self.tenv)
+        # whether no top task after this one is immediate (see _reduced): a pending node's top
+        # tasks end with its reduction's, and no task before the immediate one is immediate
+        tops = node.top  # (the domain's Lisp may have had a pending node worked out meanwhile)
+        if tops is None:
+            tops = node.rtops
+        last = len(tops) == 1 or tops.index(task) == len(tops) - 1
+        if type(found) is list and len(found) <= 1 and len(methods) == 1:
+            return self._reduced(node, task, m, found[0], last) if found else None
+        cur = _Cursor(node, [task], tag, len(self._trail), last)
+        cur.ti = 1
+        cur.task = task
+        cur.methods = methods
+        cur.mi = 1
+        cur.m = m
+        cur.reds = found if type(found) is list else iter(found)
+        child = self._advance(cur)
+        if child is not None and cur.more():
+            stack.append(cur)
+        return child
+
+    def _advance(self, cur: _Cursor) -> _Node | None:
+        """The next child of CUR's node (the state and bindings are the node's), or None."""
+        while True:
+            reds = cur.reds
+            if reds is not None:
+                if type(reds) is list:
+                    i = cur.ri
+                    if i < len(reds):
+                        cur.ri = i + 1
+                        return self._reduced(cur.node, cur.task, cur.m, reds[i], cur.last)  # type: ignore[arg-type]
+                else:
+                    red = next(reds, None)
+                    if red is not None:
+                        return self._reduced(cur.node, cur.task, cur.m, red, cur.last)  # type: ignore[arg-type]
+                cur.reds = None
+            methods = cur.methods
+            if methods is not None:
+                mi = cur.mi
+                if mi < len(methods):
+                    m = methods[mi]
+                    cur.mi = mi + 1
+                    cur.m = m
+                    body = task_body(cur.task)
+                    found = self._method(m, body, self.tenv, True) if self._lazy else self.apply_method(
+                        m, body, self.tenv)
+                    cur.reds = found if type(found) is list else iter(found)
+                    cur.ri = 0
+                    continue
+                cur.methods = None
+            tasks = cur.tasks
+            ti = cur.ti
+            if ti >= len(tasks):
+                return None
+            task = tasks[ti]
+            if task is None:  # the rest of the top list is not ready
+                cur.ti = len(tasks)
+                return None
+            cur.ti = ti + 1
+            name: Any = task_name(task)
+            if type(name) is str and name[:1] == "!":
+                child = self._applied(cur.node, task, name)
+                if child is not None:
+                    return child
+                continue
+            methods = self.domain.methods.get(name)
+            if not methods:
+                raise PlanningError(f"No method for task {format_term(name)}")
+            cur.task = task
+            cur.methods = methods
+            cur.mi = 0
+
+    def _applied(self, node: _Node, task: Atom, name: str) -> _Node | None:
+        """:meth:`_primitive`'s one child, or None (its change is undone by going back to a cursor)."""
+        op = self.domain.operators.get(name)
+        if op is None:
+            raise PlanningError(f"No operator for task {format_term(task[1:])}")
+        applied = self.apply_operator(op, task_body(task), self.tenv, node.prot)
+        if applied is None:
+            return None
+        step, tag, prot, cost, delta = applied
+        if node.top is None:
+            self._settle(node)
+        top, net, leads = delete_in_root(node.top, node.net, task, node.leads)
+        new_cost = _add_cost(node.cost, cost)
+        if self.optimize is not False and not self._acceptable(new_cost):
+            self.state.retract(tag)
+            return None
+        events = (StepApplied(task, step), node.events) if self.record_tree else None
+        if delta:
+            tenv = self.tenv
+            trail = self._trail
+            for var, val in delta:
+                tenv[var] = val
+                trail.append(var)
+        return _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads)
+
+    def _reduced(self, node: _Node, task: Atom, m: Method, reduction: Reduction, last: bool) -> _Node:
+        """:meth:`_compound`'s child of NODE for REDUCTION of TASK by M.
+
+        LAST: no top task of NODE after TASK is immediate or ``!!INOP``
+        (none before it is, or it would have been chosen), so the child's
+        immediate task is the first of the reduction's top tasks (which come
+        last in the child's): the child may be left pending (see
+        :class:`_Node`).
+        """
+        label, net1, delta = reduction
+        if node.top is None:
+            self._settle(node)
+        events = (TaskReduced(task, m.name, label, net1), node.events) if self.record_tree else None
+        if delta:
+            tenv = self.tenv
+            trail = self._trail
+            for var, val in delta:
+                tenv[var] = val
+                trail.append(var)
+        rtops = get_top_tasks(net1)
+        # (working a narrow network out at once costs no more than leaving it pending)
+        imm = get_immediate(rtops) if last and rtops and len(node.top) >= _PENDING_MIN else None
+        if imm is not None:
+            child = _Node(None, None, node.plan, node.cost, node.depth + 1, node.prot, events, None)
+            child.imm = imm
+            child.parent = node
+            child.rtask = task
+            child.rnet = net1
+            child.rtops = rtops
+            return child
+        top = remove_first(node.top, task) + rtops  # replace_task_top_list
+        net, leads = replace_in_root(node.net, task, net1, node.leads)
+        return _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads)
+
+    @staticmethod
+    def _settle(node: _Node) -> None:
+        """Work out the network and top tasks of the pending NODE (its parent's are)."""
+        parent = node.parent
+        task = node.rtask
+        node.top = remove_first(parent.top, task) + node.rtops
+        node.net, node.leads = replace_in_root(parent.net, task, node.rnet, parent.leads)
+        node.parent = node.rtask = node.rnet = node.rtops = None
+
+    def _search_generators(self, root: _Node, deadline: float | None, cancel: threading.Event | None) -> None:
+        """The search by generators, one per open node (for subclasses watching the hooks)."""
+        stack: list[Iterator[_Node]] = []
+        nodes: list[_Node] = []
+        g = self._visit(root)
+        if g is not None:
+            stack.append(g)
+            nodes.append(root)
+        check = 0
+        while stack:
+            self._expanding = nodes[-1]
+            child = next(stack[-1], None)
+            if child is None:
+                stack.pop()
+                nodes.pop()
+                continue
+            check += 1
+            if check >= 32:
+                check = 0
+                if (deadline is not None and time.monotonic() >= deadline) or (
+                        cancel is not None and cancel.is_set()):
+                    self.timed_out = True
+                    break
+            g = self._visit(child)
+            if self.plans and self._done():
+                break
+            if g is not None:
+                stack.append(g)
+                nodes.append(child)
+
     def _partial_plan(self) -> list[Atom]:
         """The steps that led to the node being expanded, in order (``print-current-plan``)."""
         steps: list[Atom] = []
-        link = self._open[-1].plan if self._open else None
+        link = self._expanding.plan if self._expanding is not None else None
         while link is not None:
             steps.append(link[0])
             link = link[2]
@@ -286,7 +598,13 @@ class Planner:
 
     def _open_tasks(self) -> Term:
         """The task network of the node being expanded (``print-current-tasks``)."""
-        return self._open[-1].net if self._open else ()
+        node = self._expanding
+        if node is None:
+            return ()
+        if node.top is None:
+            self._settle(node)
+        net: Term = node.net
+        return net
 
     def _visit(self, node: _Node) -> Iterator[_Node] | None:
         self.expansions += 1
@@ -324,6 +642,8 @@ class Planner:
         if applied is None:
             return
         step, tag, prot, cost, delta = applied
+        if node.top is None:
+            self._settle(node)
         top, net, leads = delete_in_root(node.top, node.net, task, node.leads)
         new_cost = _add_cost(node.cost, cost)
         if self.optimize is not False and not self._acceptable(new_cost):
@@ -630,6 +950,16 @@ class Planner:
             rows = prover.rows_bound(spec, fast.params, env, free) if spec is not None else [()]
             if not rows:
                 continue
+            if len(rows) == 1 and lazy and templates is not None:
+                # the common case: one satisfier (ENV is not read again, so it takes the bindings)
+                for v, x in zip(free, rows[0]):
+                    if x is not v:
+                        env[v] = x
+                if ground_under(templates[1], env):
+                    if len(templates[0]) == 1:
+                        return [Reduction(branch.label, templates[0][0](env), _NO_DELTA)]
+                    return _filled(branch.label, [env], templates[0], False)
+                rows = [tuple([env.get(v, v) for v in free])]
             envs: list[Env] = []
             for row in rows:
                 e2 = dict(env)
@@ -638,7 +968,12 @@ class Planner:
                         e2[v] = x
                 envs.append(e2)
             if lazy and templates is not None and all([ground_under(templates[1], e2) for e2 in envs]):
-                return _filled(branch.label, envs, templates[0])
+                if len(envs) == 1 and len(templates[0]) == 1:
+                    return [Reduction(branch.label, templates[0][0](envs[0]), _NO_DELTA)]
+                # the rows are distinct (by EQUAL): so are the reductions of one template
+                # that puts in every variable they bind
+                distinct = len(templates[0]) == 1 and set(free).issubset(templates[1])
+                return _filled(branch.label, envs, templates[0], distinct)
             reductions: list[Net] = []
             for e2 in envs:
                 if templates is not None and ground_under(templates[1], e2):
@@ -685,10 +1020,13 @@ class Planner:
             self.plans.append(build_plan(node.plan, node.cost, node.depth, tree))
 
 
-def _filled(label: str, envs: list[Env], templates: list[Subst]) -> Iterator[Reduction]:
-    """The reductions TEMPLATES make with each of ENVS, in order, each once (first kept)."""
-    if len(envs) == 1 and len(templates) == 1:
-        yield Reduction(label, templates[0](envs[0]), _NO_DELTA)
+def _filled(label: str, envs: list[Env], templates: list[Subst], distinct: bool) -> Iterator[Reduction]:
+    """The reductions TEMPLATES make with each of ENVS, in order, each once (first kept);
+    DISTINCT: they are known to be, and are not compared."""
+    if distinct or (len(envs) == 1 and len(templates) == 1):
+        for e2 in envs:
+            for t in templates:
+                yield Reduction(label, t(e2), _NO_DELTA)
         return
     seen: set[Any] = set()
     for e2 in envs:

@@ -318,6 +318,23 @@ def _find_next_wide(task: Atom, net: Net, known: Leads) -> tuple[list[Atom], boo
     return ans, True, False
 
 
+def _settled(chain: Net) -> bool:
+    """Whether :func:`_delete` rebuilds the ``:ordered`` chain CHAIN (one led by a task, see
+    :func:`_lead`), when the task deleted is not its lead, as an equal network.
+
+    It does unless a level holds one element (then the level is dropped
+    for its element) or the lead is not a task of a name: a wide network's
+    chains, reductions that went through a replacement, are mostly such,
+    and are kept as they are instead of being rebuilt at every deletion.
+    """
+    n = chain
+    while n[0] == ORDERED:
+        if len(n) < 3:
+            return False
+        n = n[1]
+    return len(n) >= 2
+
+
 def _delete_wide(net: Net, task: Atom, known: Leads) -> tuple[Net, Leads | None]:
     """:func:`_delete` of a wide ``:unordered`` root NET and its new leads: the elements after
     the one holding TASK are kept as they are without being looked at."""
@@ -327,7 +344,8 @@ def _delete_wide(net: Net, task: Atom, known: Leads) -> tuple[Net, Leads | None]
     new_leads: list[Any] = []
     for j, sub in enumerate(net[1:k + 1]):
         # as _delete: elements before the one holding TASK are rebuilt (and dropped if empty)
-        if sub[0] == TASK or (sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK):
+        if sub[0] == TASK or (sub[0] == ORDERED and len(sub) > 1 and sub[1][0] == TASK) or (
+                leads[j] and _settled(sub)):
             out.append(sub)
             new_leads.append(leads[j])
             continue
@@ -355,6 +373,10 @@ def delete_in_root(top: list[Atom], net: Net, task: Atom, known: Leads | None) -
     """:func:`delete_task_top_list` with the root's leads KNOWN (or None): the new top tasks,
     network and its leads (see :func:`replace_in_root`)."""
     if not net or len(net) <= _WIDE or net[0] != UNORDERED:
+        if net and net[0] == ORDERED and len(net) > 1:
+            inner = net[1]
+            if type(inner) is tuple and len(inner) > 1 and inner[0] == ORDERED and inner[1] == task:
+                return (*_delete_second(top, net, inner, task), None)
         return (*delete_task_top_list(top, net, task), None)
     known = _leads(net, known)
     ready, _found, _go = _find_next_wide(task, net, known)
@@ -363,6 +385,27 @@ def delete_in_root(top: list[Atom], net: Net, task: Atom, known: Leads | None) -
     if new_top and new_top[0] is None:
         new_top = new_top[1:]
     return new_top, new_net, new_known
+
+
+def _delete_second(top: list[Atom], net: Net, inner: Net, task: Atom) -> tuple[list[Atom], Net]:
+    """:func:`delete_task_top_list` of TASK, the first element of INNER, the ``:ordered`` first
+    element of the ``:ordered`` root NET: the usual shape of a network of ``:ordered`` methods
+    (SHOP2's blocks domain), done without a call per level."""
+    # FIND-NEXT: the next element of INNER, else the root's next, becomes ready
+    if len(inner) > 2:
+        ready = get_top_tasks(inner[2])
+    elif len(net) > 2:
+        ready = get_top_tasks(net[2])
+    else:
+        ready = []
+    rest = (ORDERED,) + inner[2:]
+    if len(rest) == 2:
+        rest = rest[1]  # _wrap
+    new = (ORDERED,) + net[2:] if len(rest) <= 1 else (ORDERED, rest) + net[2:]
+    new_top = remove_first(top, task) + ready
+    if new_top and new_top[0] is None:
+        new_top = new_top[1:]
+    return new_top, new
 
 
 def delete_task_top_list(top: list[Atom], net: Net, task: Atom) -> tuple[list[Atom], Net]:
