@@ -77,7 +77,7 @@ def test_an_exhausted_search_leaves_the_state_and_bindings_as_the_generators_do(
             planner.run()
         except shop.ShopError:
             return
-        assert sorted(planner.state.atoms()) == sorted(before)
+        assert sorted(planner.state.atoms(), key=repr) == sorted(before, key=repr)   # facts may mix symbols and numbers
         assert planner.tenv == {}
         after.append(planner.state.atoms())
     assert after[0] == after[1]
