@@ -39,6 +39,7 @@ from .fastpath import (
 from .lisp import PlannerView
 from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
+from .operators import GroundEffects, ground_effects
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, StepLink, TaskReduced, build_plan, build_tree
 from .prover import Prover
 from .tasknet import (
@@ -348,9 +349,14 @@ class Planner:
         """Apply OP to the task BODY; on success the state is changed (undo with the tag)."""
         body, ground = _task_for(body, tenv, op.head, "operator")
         if ground and self.fast_paths:
-            fast = op_plan(op)
-            if fast is not None and body[0] == fast.name and type(body[0]) is str:
-                return self._apply_ground(op, fast, body, prot)
+            compiled = ground_effects(op)
+            if compiled is not None:
+                if body[0] == compiled.fast.name and type(body[0]) is str:
+                    return self._apply_compiled(op, compiled, body, prot)
+            else:
+                fast = op_plan(op)
+                if fast is not None and body[0] == fast.name and type(body[0]) is str:
+                    return self._apply_ground(op, fast, body, prot)
         head: Term = op.head
         pre, dels, adds, costf = op.pre, op.dels, op.adds, op.cost
         if not ground:
@@ -375,6 +381,100 @@ class Planner:
             return applied
         return applied._replace(delta=_task_delta(body, env))
 
+    def _apply_compiled(self, op: Operator, compiled: GroundEffects, body: Atom,
+                        prot: Protections) -> Applied | None:
+        """:meth:`_apply_ground` for an operator whose effects are compiled (see :mod:`shop.operators`).
+
+        The same changes in the same order as :meth:`_apply_effects` makes
+        of the substituted effects: the atoms are built from one source
+        tuple, their keys are the atoms themselves when the source is
+        plain, and TEMPDEL/TEMPADD are the lists read backwards unless two
+        entries may be EQUAL.  The step is the task itself (the head's
+        arguments are distinct variables bound to the task's).
+        """
+        fast = compiled.fast
+        spec = fast.spec
+        env: Env | None = None
+        if spec is not None:
+            env = dict(zip(fast.params, body[1:]))
+            local = self.prover.solve_bound(spec, fast.params, env)
+            if local is None:
+                return None
+            if compiled.free:
+                values = tuple([walk(v, local) for v in compiled.free])
+                if not is_ground(values):
+                    return self._apply_ground_bound(op, fast, body, env, local, prot)
+                src = body + values + compiled.consts
+            else:
+                src = body + compiled.consts
+        else:
+            src = body + compiled.consts
+        if fast.cost is not None:
+            cost = fast.cost
+        else:
+            if env is None:
+                env = dict(zip(fast.params, body[1:]))
+            elif compiled.free:
+                for v, val in zip(compiled.free, src[len(body):]):
+                    if val != v:
+                        env[v] = val
+            cost = self._cost(op.cost, env)
+        keyed = fact_key(src) is src  # then every atom built from it is its own key
+        dels = [b(src) for b in compiled.del_atoms]
+        dkeys = dels if keyed else [fact_key(d) for d in dels]
+        del_prots = [b(src) for b in compiled.del_prots]
+        if compiled.dedup_dels:
+            dels, dkeys = _firsts_latest(dels, dkeys)
+            del_prots = _latest_first_terms(del_prots)
+        prot1 = prot
+        for p in del_prots:
+            prot1 = _delete_protection(prot1, p)
+        facts = self._protected_facts(prot1) if prot1 else None
+        adds: list[Any] | None = None
+        akeys: list[Any] = []
+        state = self.state
+        if facts is not None:
+            # as in _apply_effects: only a protected atom deleted and not added back fails
+            for k in dkeys:
+                if k in facts:
+                    if adds is None:
+                        adds = [b(src) for b in compiled.add_atoms]
+                        akeys = adds if keyed else [fact_key(a) for a in adds]
+                        if compiled.dedup_adds:
+                            adds, akeys = _firsts_latest(adds, akeys)
+                    if k not in akeys:   # equal keys: EQUAL atoms
+                        state.renew(dels, dkeys)
+                        return None
+        if adds is None:
+            adds = [b(src) for b in compiled.add_atoms]
+            akeys = adds if keyed else [fact_key(a) for a in adds]
+            if compiled.dedup_adds:
+                adds, akeys = _firsts_latest(adds, akeys)
+        tag = len(state.trail)
+        for d, k in zip(dels, dkeys):
+            state.delete_keyed(d, k)
+        for a, k in zip(adds, akeys):
+            state.add_keyed(a, k)
+        if prot1 and facts is None:
+            simple = self._simple_protections
+            for p, _count in prot1:
+                stored = simple.get(p)
+                if stored is None:
+                    stored = simple[p] = self.prover.is_stored_fact(p)
+                if not (p in state if stored else self.prover.satisfiable(p)):
+                    state.retract(tag)
+                    return None
+        if compiled.add_prots:
+            add_prots = [b(src) for b in compiled.add_prots]
+            if compiled.dedup_adds:
+                add_prots = _latest_first_terms(add_prots)
+            for p in add_prots:
+                if not self.prover.satisfiable(p):
+                    raise PlanningError(f"Adding a protection {format_term((':PROTECTION', p))} that is violated "
+                                        "in state.")
+                prot1 = _add_protection(prot1, p)
+        return Applied(body, tag, prot1, cost, _NO_DELTA)
+
     def _apply_ground(self, op: Operator, fast: OpPlan, body: Atom, prot: Protections) -> Applied | None:
         """:meth:`apply_operator` for a ground task and a head of distinct variables.
 
@@ -388,10 +488,20 @@ class Planner:
             local = self.prover.solve_bound(spec, fast.params, env)
             if local is None:
                 return None
-            for v in fast.free:
-                val = walk(v, local)
-                if val != v:
-                    env[v] = val
+            return self._apply_ground_bound(op, fast, body, env, local, prot)
+        return self._apply_bound(op, fast, env, prot)
+
+    def _apply_ground_bound(self, op: Operator, fast: OpPlan, body: Atom, env: Env, local: Env,
+                            prot: Protections) -> Applied | None:
+        """:meth:`_apply_ground` once the precondition's first satisfier LOCAL is found."""
+        for v in fast.free:
+            val = walk(v, local)
+            if val != v:
+                env[v] = val
+        return self._apply_bound(op, fast, env, prot)
+
+    def _apply_bound(self, op: Operator, fast: OpPlan, env: Env, prot: Protections) -> Applied | None:
+        """:meth:`_apply_ground` with ENV binding the head's and the precondition's variables."""
         head: Any = op.head  # a plain head (see simple_params)
         dels: Any = op.dels  # lists of atoms (see OpPlan.plain)
         adds: Any = op.adds
@@ -505,7 +615,9 @@ class Planner:
             stored = simple.get(p)
             if stored is None:
                 stored = simple[p] = self.prover.is_stored_fact(p)
-            if not stored:
+            if not stored or p[0] == ":PROTECTION":
+                # (an atom headed :protection is not told from a deleted protection
+                # by the compiled effects: checked after the change instead)
                 facts = None
                 break
         if len(self._prot_facts) >= 4096:
@@ -726,6 +838,22 @@ def _latest_first(atoms: Any) -> list[Any]:
     firsts: dict[Any, Any] = {}
     for a in atoms:
         firsts.setdefault(fact_key(a), a)
+    return list(reversed(firsts.values()))
+
+
+def _firsts_latest(atoms: list[Any], keys: list[Any]) -> tuple[list[Any], list[Any]]:
+    """:func:`_latest_first` of ATOMS whose keys are KEYS: the atoms and their keys."""
+    firsts: dict[Any, Any] = {}
+    for a, k in zip(atoms, keys):
+        firsts.setdefault(k, a)
+    return list(reversed(firsts.values())), list(reversed(firsts))
+
+
+def _latest_first_terms(terms: list[Any]) -> list[Any]:
+    """TERMS each once by EQUAL (the first kept), the latest first: a TEMPDEL/TEMPADD's protections."""
+    firsts: dict[Any, Any] = {}
+    for t in terms:
+        firsts.setdefault(typed_key(t), t)
     return list(reversed(firsts.values()))
 
 

@@ -152,6 +152,69 @@ class State:
         self.stamps[atom[0]] = self.version
         self._remove(stored, fkey)
 
+    def add_keyed(self, atom: Atom, fkey: object) -> None:
+        """:meth:`add` of ATOM whose :func:`~shop.eql.fact_key` is FKEY."""
+        d = self.by_pred.get(atom[0])
+        if d is not None and fkey in d:
+            return
+        self.trail.append((_ADD, fkey, atom))
+        self.version += 1
+        self.stamps[atom[0]] = self.version
+        self._insert(atom, fkey)
+
+    def delete_keyed(self, atom: Atom, fkey: object) -> None:
+        """:meth:`delete` of ATOM whose :func:`~shop.eql.fact_key` is FKEY."""
+        d = self.by_pred.get(atom[0])
+        if d is None:
+            return
+        stored = d.get(fkey)
+        if stored is None:
+            return
+        self.trail.append((_DEL, fkey, stored))
+        self.version += 1
+        self.stamps[atom[0]] = self.version
+        self._remove(stored, fkey)
+
+    def renew(self, atoms: list[Atom], keys: list[object]) -> None:
+        """What deleting ATOMS (whose keys are KEYS) in order and then undoing that does: each
+        present one is put first in SHOP2's order, the first of ATOMS foremost.
+
+        An atom that is already first (the last inserted of its predicate, so
+        of every index bucket holding it) stays, and then nothing changes:
+        no stamp moves, so nothing worked out from the facts is redone.
+        """
+        by_pred = self.by_pred
+        index = self.index
+        changed: list[Term] = []
+        for n in range(len(atoms) - 1, -1, -1):
+            atom = atoms[n]
+            fkey = keys[n]
+            pred = atom[0]
+            d = by_pred.get(pred)
+            if d is None:
+                continue
+            stored = d.get(fkey)
+            if stored is None:
+                continue
+            if next(reversed(d)) == fkey:
+                continue
+            changed.append(pred)
+            d[fkey] = d.pop(fkey)
+            for i in range(1, len(stored)):
+                a = stored[i]
+                b = index[(pred, i, a)]
+                b[fkey] = b.pop(fkey)
+                if type(a) is tuple:
+                    for j, e in enumerate(a):
+                        if type(e) is not tuple:
+                            b = index[(pred, i, j, e)]
+                            b[fkey] = b.pop(fkey)
+        if changed:
+            self.version += 1
+            version = self.version
+            for pred in changed:
+                self.stamps[pred] = version
+
     def tag(self) -> int:
         return len(self.trail)
 

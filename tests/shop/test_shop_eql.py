@@ -93,6 +93,39 @@ def test_the_state_keeps_facts_apart_by_equal(initial: list[tuple[Any, ...]],
     assert sorted(repr(fact_key(f)) for f in state.atoms()) == sorted(repr(fact_key(f)) for f in before)
 
 
+def _layout(state: State) -> Any:
+    """Everything of STATE's facts that enumeration reads: each predicate's and each index bucket's
+    facts in order."""
+    return ([(p, list(d.values())) for p, d in state.by_pred.items()],
+            sorted((repr(k), [repr(f) for f in b.values()]) for k, b in state.index.items()))
+
+
+def _indexed_atoms() -> st.SearchStrategy[tuple[Any, ...]]:
+    arg = st.one_of(st.sampled_from(_SCALARS[:8]), st.lists(st.sampled_from(_SCALARS[:4]), max_size=2).map(tuple))
+    return st.tuples(st.sampled_from(["F", "G"]), arg, arg).map(lambda t: t[:2] if t[0] == "G" else t)
+
+
+@settings(max_examples=200, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(_indexed_atoms(), max_size=8), st.lists(_indexed_atoms(), max_size=4))
+def test_renewing_facts_is_deleting_them_and_undoing_that(initial: list[tuple[Any, ...]],
+                                                          atoms: list[tuple[Any, ...]]) -> None:
+    """State.renew (a protection violated by compiled effects) leaves each predicate and index
+    bucket in the order that deleting the atoms in turn and retracting leaves."""
+    firsts: dict[Any, tuple[Any, ...]] = {}
+    for a in atoms:
+        firsts.setdefault(fact_key(a), a)
+    atoms = list(firsts.values())
+    renewed = State(initial)
+    renewed.renew(atoms, [fact_key(a) for a in atoms])
+    reference = State(initial)
+    tag = reference.tag()
+    for a in atoms:
+        reference.delete(a)
+    reference.retract(tag)
+    assert _layout(renewed) == _layout(reference)
+    assert renewed.trail == []
+
+
 _DOMAIN = shop.read_domain("(defdomain d ((:- (ax ?x) ((f ?x ?y)))))")
 
 

@@ -33,7 +33,9 @@ _OPERATOR_PRES = ["()", "((p ?x))", "((q ?x ?y))", "((not (p ?x)))", "(:first (q
                   "(:sort-by ?y (q ?x ?y))"]
 _EFFECTS = ["()", "((p ?x))", "((q ?x ?y))", "((q ?x ?x))", "((r (?x ?x)))", "((p ?x) (p ?y) (p a))",
             "((q ?x ?y) (q ?y ?x) (p ?x))", "((forall (?z) ((q ?x ?z)) ((q ?x ?z))))", "((:protection (p ?x)))",
-            "((p ?x) (p ?x))"]
+            "((p ?x) (p ?x))", "((p 1) (p 1.0) (p 1))", "((q ?x 1.0) (q ?x 1))", "((q ?x ?y) (:protection (q ?x ?y)))",
+            "((:protection (p ?x)) (p ?y) (:protection (p ?x)))", "((:protection (p ?y)) (:protection ?x))",
+            "((q ?x ?y) (q ?y ?x) (:protection (q a ?y)) (q ?x ?y))"]
 _COSTS = ["", "5", "(+ 1 2)", "0.5"]
 _METHOD_PRES = ["()", "((p ?x))", "((q ?x ?y))", "(:first (q ?x ?y))", "(:sort-by ?y #'> (q ?x ?y))",
                 "((not (q ?x ?x)))", "((r (?x ?y)))", "((setof ?y (q ?x ?y) ?y))"]
@@ -65,7 +67,8 @@ def planning_problems(draw: st.DrawFn) -> str:
             methods.append(f"(:method ({level} ?x) {' '.join(branches)})")
     facts = draw(st.lists(st.sampled_from(
         [f"(p {x})" for x in _CONSTANTS] + [f"(q {x} {y})" for x in _CONSTANTS for y in _CONSTANTS]
-        + [f"(r ({x} {y}))" for x in _CONSTANTS for y in _CONSTANTS]), max_size=8, unique=True))
+        + [f"(r ({x} {y}))" for x in _CONSTANTS for y in _CONSTANTS] + ["(p 1)", "(p 1.0)", "(q a 1.0)"]),
+        max_size=8, unique=True))
     tasks = [draw(st.sampled_from([f"(m0 {x})" for x in _CONSTANTS] + [f"(m1 {x})" for x in _CONSTANTS]
                                   + [f"(!op1 {x})" for x in _CONSTANTS]))
              for _ in range(draw(st.integers(1, 3)))]
@@ -92,26 +95,39 @@ def test_fast_paths_plan_as_the_general_path_does(text: str) -> None:
     assert _outcome(text, True) == _outcome(text, False), text
 
 
-def _applications(text: str, fast_paths: bool) -> list[Any]:
+def _protection_sets(planner: Planner) -> list[Any]:
+    """Protections to apply operators under: none, each fact of the state once (so deleting
+    one is a violation unless it is added back), every other fact twice, and an atom
+    that does not hold with a stored one."""
+    facts = planner.state.atoms()
+    return [(), tuple((f, 1) for f in facts), tuple((f, 2) for f in facts[::2]),
+            ((("P", 1.0), 1), *[(f, 1) for f in facts[-1:]])]
+
+
+def _applications(text: str, fast_paths: bool, protected: bool = False) -> list[Any]:
     """Every operator applied to every ground task of its arity, one at a time: what
-    it returned and the state's facts in SHOP2's order, after applying and after undoing."""
+    it returned and the state's facts in SHOP2's order, after applying and after undoing.
+    PROTECTED: under each of :func:`_protection_sets`, each with a planner of its own (a
+    violation reorders the state as applying and undoing does)."""
     lib = shop.read_library([text], check=False)
     domain = lib.domains["D"]
-    planner = Planner(domain, lib.problems["P"], fast_paths=fast_paths)
     out: list[Any] = []
-    for op in domain.operators.values():
-        for args in itertools.product([c.upper() for c in _CONSTANTS], repeat=op.arity):
-            try:
-                applied = planner.apply_operator(op, (op.head[0], *args), {}, ())
-            except shop.ShopError as exc:
-                out.append((type(exc).__name__, str(exc)))
-                continue
-            if applied is None:
-                out.append(None)
-                continue
-            out.append((applied.step, applied.cost, applied.protections, applied.delta, planner.state.atoms()))
-            planner.state.retract(applied.tag)
-            out.append(planner.state.atoms())
+    for n in range(4 if protected else 1):
+        planner = Planner(domain, lib.problems["P"], fast_paths=fast_paths)
+        prot = _protection_sets(planner)[n]
+        for op in domain.operators.values():
+            for args in itertools.product([c.upper() for c in _CONSTANTS] + [1, 1.0], repeat=op.arity):
+                try:
+                    applied = planner.apply_operator(op, (op.head[0], *args), {}, prot)
+                except shop.ShopError as exc:
+                    out.append((type(exc).__name__, str(exc)))
+                    continue
+                if applied is None:
+                    out.append((None, planner.state.atoms()))
+                    continue
+                out.append((applied.step, applied.cost, applied.protections, applied.delta, planner.state.atoms()))
+                planner.state.retract(applied.tag)
+                out.append(planner.state.atoms())
     return out
 
 
@@ -119,6 +135,14 @@ def _applications(text: str, fast_paths: bool) -> list[Any]:
 @given(planning_problems())
 def test_fast_paths_change_the_state_as_the_general_path_does(text: str) -> None:
     assert _applications(text, True) == _applications(text, False), text
+
+
+@settings(max_examples=100, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(planning_problems())
+def test_fast_paths_keep_protections_as_the_general_path_does(text: str) -> None:
+    """Effects applied under protections: the same violations, protections left and state order
+    (the compiled effects of shop.operators check protected deletions before changing anything)."""
+    assert _applications(text, True, True) == _applications(text, False, True), text
 
 
 # -- the prover: satisfiers against a brute-force enumeration ---------------------------
