@@ -427,9 +427,18 @@ class Planner:
             dels, dkeys = _firsts_latest(dels, dkeys)
             del_prots = _latest_first_terms(del_prots)
         prot1 = prot
+        gone: list[Atom] = []  # the atoms whose last protection is taken off
         for p in del_prots:
+            before = len(prot1)
             prot1 = _delete_protection(prot1, p)
-        facts = self._protected_facts(prot1) if prot1 else None
+            if len(prot1) < before:
+                gone.append(p)
+        if not prot1:
+            facts = None
+        elif prot1 is prot:
+            facts = self._protected_facts(prot)
+        else:
+            facts = self._facts_after_deleting(prot, prot1, gone)
         adds: list[Any] | None = None
         akeys: list[Any] = []
         state = self.state
@@ -468,12 +477,54 @@ class Planner:
             add_prots = [b(src) for b in compiled.add_prots]
             if compiled.dedup_adds:
                 add_prots = _latest_first_terms(add_prots)
+            base = prot1
             for p in add_prots:
                 if not self.prover.satisfiable(p):
                     raise PlanningError(f"Adding a protection {format_term((':PROTECTION', p))} that is violated "
                                         "in state.")
                 prot1 = _add_protection(prot1, p)
+            self._facts_after_adding(base, facts, prot1, add_prots)
         return Applied(body, tag, prot1, cost, _NO_DELTA)
+
+    def _keep_facts(self, prot: Protections, facts: frozenset[Any] | None) -> None:
+        """Remember FACTS as :meth:`_protected_facts` of PROT."""
+        if len(self._prot_facts) >= 4096:
+            self._prot_facts.clear()
+        self._prot_facts[id(prot)] = (prot, facts)
+
+    def _facts_after_deleting(self, prot: Protections, prot1: Protections,
+                              gone: list[Atom]) -> frozenset[Any] | None:
+        """:meth:`_protected_facts` of PROT1, the non-empty PROT less some counts, GONE the atoms left
+        with none: PROT's keys less GONE's when PROT's atoms are all stored facts (so are PROT1's)."""
+        kept = self._prot_facts.get(id(prot1))
+        if kept is not None and kept[0] is prot1:
+            return kept[1]
+        facts = self._protected_facts(prot)
+        if facts is None:
+            return self._protected_facts(prot1)
+        if gone:
+            facts = facts.difference([fact_key(p) for p in gone])
+        self._keep_facts(prot1, facts)
+        return facts
+
+    def _facts_after_adding(self, base: Protections, facts: frozenset[Any] | None, prot1: Protections,
+                            added: list[Any]) -> None:
+        """Remember :meth:`_protected_facts` of PROT1, which is BASE (whose protected facts are FACTS)
+        with the protections ADDED: the nodes below the operator check against it."""
+        if not base:
+            facts = frozenset()
+        if facts is not None:
+            simple = self._simple_protections
+            for p in added:
+                stored = simple.get(p)
+                if stored is None:
+                    stored = simple[p] = self.prover.is_stored_fact(p)
+                if not stored or p[0] == ":PROTECTION":
+                    facts = None
+                    break
+            else:
+                facts = facts.union([fact_key(p) for p in added])
+        self._keep_facts(prot1, facts)
 
     def _apply_ground(self, op: Operator, fast: OpPlan, body: Atom, prot: Protections) -> Applied | None:
         """:meth:`apply_operator` for a ground task and a head of distinct variables.
@@ -620,9 +671,7 @@ class Planner:
                 # by the compiled effects: checked after the change instead)
                 facts = None
                 break
-        if len(self._prot_facts) >= 4096:
-            self._prot_facts.clear()
-        self._prot_facts[id(prot)] = (prot, facts)
+        self._keep_facts(prot, facts)
         return facts
 
     def _effects(self, effects: Term) -> list[Any]:
@@ -858,8 +907,9 @@ def _latest_first_terms(terms: list[Any]) -> list[Any]:
 
 
 def _add_protection(prot: Protections, atom: Atom) -> Protections:
+    # EQUAL terms are == terms (the converse fails for 1 and 1.0): == first, in C
     for i, (p, n) in enumerate(prot):
-        if same(p, atom):
+        if p == atom and same(p, atom):
             return ((p, n + 1),) + prot[:i] + prot[i + 1:]
     return ((atom, 1),) + prot
 
@@ -869,7 +919,7 @@ def _delete_protection(prot: Protections, atom: Atom) -> Protections:
     DELETE-PROTECTION then returns the empty list, so every other protection is dropped too (asked of
     SHOP2: case UNPROT-OTHER of ``tests/shop/data/lisp_domains/eql.lisp``)."""
     for i, (p, n) in enumerate(prot):
-        if same(p, atom):
+        if p == atom and same(p, atom):   # == first, as in _add_protection
             rest = prot[:i] + prot[i + 1:]
             if n == 1:
                 return rest

@@ -236,3 +236,23 @@ def test_a_rest_variable_head_takes_the_general_path_and_plain_heads_keep_theirs
 
 _REST_DOMAIN = """(defdomain rest ((:operator (!do-it . ?args) () () ()) (:operator (!pair ?x ?y) () () ())
   (:method (relay . ?args) () ((!do-it . ?args))) (:method (go) () ((relay) (relay a)))))"""
+
+
+_PROTECT_DOMAIN = """(defdomain guard ((:operator (!protect ?x) () () ((:protection (p ?x))))
+  (:operator (!unprotect ?x) () ((:protection (p ?x))) ()) (:operator (!take ?x) () ((p ?x)) ())
+  (:operator (!mark ?x) () () ((q ?x))) (:method (m ?x) () ((!take ?x))) (:method (m ?x) () ((!mark ?x)))
+  (:method (top ?x ?y) () ((!protect ?x) (!protect ?y) (m ?x) (!unprotect ?x) (m ?x) (m ?y)))))"""
+
+
+def test_a_protection_added_by_compiled_effects_holds_below_the_operator() -> None:
+    """!protect's protection is kept with the protections it makes (shop.operators works out their
+    atoms from the ones before): the !take of (p a) under it fails, the one after !unprotect not."""
+    from shop.operators import ground_effects
+
+    dom = shop.read_domain(_PROTECT_DOMAIN)
+    assert all(ground_effects(op) is not None for op in dom.operators.values())
+    prob = shop.read_problems("(defproblem p guard ((p a) (p b)) ((top a b)))")["P"]
+    fast = Planner(dom, prob).run().plans[0].steps
+    assert fast == Planner(dom, prob, fast_paths=False).run().plans[0].steps
+    assert fast == (("!PROTECT", "A"), ("!PROTECT", "B"), ("!MARK", "A"), ("!UNPROTECT", "A"), ("!TAKE", "A"),
+                    ("!MARK", "B"))
