@@ -36,7 +36,7 @@ from .fastpath import OpPlan, PerObject, fixed_heads, op_plan
 from .model import Operator
 from .terms import is_ground
 
-__all__ = ["GroundEffects", "ground_effects"]
+__all__ = ["GroundEffects", "ground_effects", "split_entries"]
 
 Build = Callable[[tuple[Any, ...]], Any]
 """Builds one effect (an atom, or a protection's atom) from the source tuple."""
@@ -64,10 +64,15 @@ class GroundEffects:
     """An operator's compiled effects (see the module's docstring)."""
 
     __slots__ = ("fast", "free", "consts", "del_atoms", "del_prots", "add_atoms", "add_prots", "dedup_dels",
-                 "dedup_adds")
+                 "dedup_adds", "dels_from", "adds_from")
 
-    def __init__(self, fast: OpPlan, consts: tuple[Any, ...], dels: list[Shape], adds: list[Shape]) -> None:
+    def __init__(self, fast: OpPlan, consts: tuple[Any, ...], dels: list[Shape], adds: list[Shape],
+                 dels_from: int | None = None, adds_from: int | None = None) -> None:
         self.fast = fast
+        #: where the source holds the deletions (additions) when they are a variable's value, a list
+        #: known only when the task is (then DELS or ADDS is empty; see split_entries)
+        self.dels_from = dels_from
+        self.adds_from = adds_from
         #: the precondition's free variables, whose values follow the task's in the source
         self.free = fast.free
         #: the effects' constants, last in the source
@@ -172,17 +177,47 @@ class _Compiler:
         return None if shape is None else (PROTECTION, shape)
 
 
+def split_entries(value: Any) -> tuple[list[Any], list[Any]] | None:
+    """A variable's list of effects as the planner applies it: its atoms and its protections'
+    atoms, each in the list's order; None unless every entry is an atom or a ``(:protection
+    atom)`` (no FORALL, no FAIL, nothing the general path reports as an error)."""
+    if type(value) is not tuple:
+        return None
+    atoms: list[Any] = []
+    prots: list[Any] = []
+    for e in value:
+        if type(e) is not tuple or not e:
+            return None
+        head = e[0]
+        if head == PROTECTION:
+            if len(e) != 2:
+                return None
+            prots.append(e[1])
+        elif head == "FORALL":
+            return None
+        else:
+            atoms.append(e)
+    return atoms, prots
+
+
 def _make(op: Operator) -> GroundEffects | None:
     fast = op_plan(op)
-    if fast is None or not fixed_heads(op.dels, ("FORALL", "FAIL")) or not fixed_heads(op.adds, ("FORALL", "FAIL")):
+    if fast is None:
         return None
     places = {p: i + 1 for i, p in enumerate(fast.params)}
     for j, v in enumerate(fast.free):
         places[v] = len(fast.params) + 1 + j
     comp = _Compiler(places, len(fast.params) + 1 + len(fast.free))
     shapes: list[list[Shape]] = []
+    sources: list[int | None] = []
     listed: Any
     for listed in (op.dels, op.adds):
+        if type(listed) is str and listed in places:  # (!assert ?g): ?g's value is the list
+            shapes.append([])
+            sources.append(places[listed])
+            continue
+        if not fixed_heads(listed, ("FORALL", "FAIL")):
+            return None
         out: list[Shape] = []
         for e in listed:
             shape = comp.entry(e)
@@ -190,7 +225,8 @@ def _make(op: Operator) -> GroundEffects | None:
                 return None
             out.append(shape)
         shapes.append(out)
-    return GroundEffects(fast, tuple(comp.consts), shapes[0], shapes[1])
+        sources.append(None)
+    return GroundEffects(fast, tuple(comp.consts), shapes[0], shapes[1], sources[0], sources[1])
 
 
 _GROUND_EFFECTS: PerObject[Operator, GroundEffects | None] = PerObject(_make)

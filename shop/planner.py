@@ -39,7 +39,7 @@ from .fastpath import (
 from .lisp import PlannerView
 from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
-from .operators import GroundEffects, ground_effects
+from .operators import GroundEffects, ground_effects, split_entries
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, StepLink, TaskReduced, build_plan, build_tree
 from .prover import Prover
 from .tasknet import (
@@ -409,6 +409,18 @@ class Planner:
                 src = body + compiled.consts
         else:
             src = body + compiled.consts
+        listed_dels = listed_adds = None
+        if compiled.dels_from is not None or compiled.adds_from is not None:
+            # effects that are a variable's value: of the simple kind, or the general path's
+            if compiled.dels_from is not None:
+                listed_dels = split_entries(src[compiled.dels_from])
+            if compiled.adds_from is not None:
+                listed_adds = split_entries(src[compiled.adds_from])
+            if (listed_dels is None) != (compiled.dels_from is None) or (
+                    (listed_adds is None) != (compiled.adds_from is None)):
+                if env is None:
+                    return self._apply_bound(op, fast, dict(zip(fast.params, body[1:])), prot)
+                return self._apply_ground_bound(op, fast, body, env, env, prot)
         if fast.cost is not None:
             cost = fast.cost
         else:
@@ -420,10 +432,13 @@ class Planner:
                         env[v] = val
             cost = self._cost(op.cost, env)
         keyed = fact_key(src) is src  # then every atom built from it is its own key
-        dels = [b(src) for b in compiled.del_atoms]
+        if listed_dels is None:
+            dels = [b(src) for b in compiled.del_atoms]
+            del_prots = [b(src) for b in compiled.del_prots]
+        else:
+            dels, del_prots = listed_dels
         dkeys = dels if keyed else [fact_key(d) for d in dels]
-        del_prots = [b(src) for b in compiled.del_prots]
-        if compiled.dedup_dels:
+        if compiled.dedup_dels or listed_dels is not None:
             dels, dkeys = _firsts_latest(dels, dkeys)
             del_prots = _latest_first_terms(del_prots)
         prot1 = prot
@@ -447,17 +462,17 @@ class Planner:
             for k in dkeys:
                 if k in facts:
                     if adds is None:
-                        adds = [b(src) for b in compiled.add_atoms]
+                        adds = [b(src) for b in compiled.add_atoms] if listed_adds is None else listed_adds[0]
                         akeys = adds if keyed else [fact_key(a) for a in adds]
-                        if compiled.dedup_adds:
+                        if compiled.dedup_adds or listed_adds is not None:
                             adds, akeys = _firsts_latest(adds, akeys)
                     if k not in akeys:   # equal keys: EQUAL atoms
                         state.renew(dels, dkeys)
                         return None
         if adds is None:
-            adds = [b(src) for b in compiled.add_atoms]
+            adds = [b(src) for b in compiled.add_atoms] if listed_adds is None else listed_adds[0]
             akeys = adds if keyed else [fact_key(a) for a in adds]
-            if compiled.dedup_adds:
+            if compiled.dedup_adds or listed_adds is not None:
                 adds, akeys = _firsts_latest(adds, akeys)
         tag = len(state.trail)
         for d, k in zip(dels, dkeys):
@@ -473,9 +488,9 @@ class Planner:
                 if not (p in state if stored else self.prover.satisfiable(p)):
                     state.retract(tag)
                     return None
-        if compiled.add_prots:
-            add_prots = [b(src) for b in compiled.add_prots]
-            if compiled.dedup_adds:
+        add_prots = [b(src) for b in compiled.add_prots] if listed_adds is None else listed_adds[1]
+        if add_prots:
+            if compiled.dedup_adds or listed_adds is not None:
                 add_prots = _latest_first_terms(add_prots)
             base = prot1
             for p in add_prots:
@@ -681,6 +696,7 @@ class Planner:
             return out
         if type(effects) is not tuple:
             raise PlanningError(f"effect list is not a list: {format_term(effects)}")
+        seen: set[Any] = set()  # the effects' keys: equal keys are EQUAL effects
         for e in effects:
             if e == "FAIL":
                 continue
@@ -689,10 +705,16 @@ class Planner:
             if e[0] == "FORALL":
                 for sat in self.prover.find_satisfiers(e[2]):
                     for e1 in walk(e[3], sat):  # type: ignore[union-attr]
-                        if not any(same(e1, o) for o in out):
-                            out.insert(0, e1)
-            elif not any(same(e, o) for o in out):
-                out.insert(0, e)
+                        key = typed_key(e1)
+                        if key not in seen:
+                            seen.add(key)
+                            out.append(e1)
+            else:
+                key = fact_key(e)
+                if key not in seen:
+                    seen.add(key)
+                    out.append(e)
+        out.reverse()  # each pushed to the front in turn: the latest first
         return out
 
     # -- compound tasks ---------------------------------------------------------------

@@ -41,21 +41,32 @@ _METHOD_PRES = ["()", "((p ?x))", "((q ?x ?y))", "(:first (q ?x ?y))", "(:sort-b
                 "((not (q ?x ?x)))", "((r (?x ?y)))", "((setof ?y (q ?x ?y) ?y))"]
 
 
+# effect lists handed to !op4, whose deletions or additions are its argument ?g, as (!assert ?g)
+_LISTED = ["()", "((p a))", "((p a) (p a) (q a b))", "((q a 1) (q a 1.0) (:protection (p a)) (q a 1))",
+           "((:protection (p a)) (p b) (:protection (p a)))", "((:protection (p 1)) (:protection (p 1.0)))",
+           "(fail)", "(p a)", "((forall () ((p a)) ((q a a))))", "((:protection (p a) (p b)))", "a"]
+
+
 def _task(draw: st.DrawFn, variables: list[str], compound: list[str]) -> str:
-    name = draw(st.sampled_from(["!op1", "!op2", "!op3", *compound]))
+    name = draw(st.sampled_from(["!op1", "!op2", "!op3", "!op4", *compound]))
+    if name == "!op4":
+        return f"(!op4 {draw(st.sampled_from(_LISTED))})"
     arg = draw(st.sampled_from(variables + list(_CONSTANTS)))
     return f"({name} {arg})" if name != "!op2" else f"({name} {arg} {draw(st.sampled_from(variables))})"
 
 
 @st.composite
 def planning_problems(draw: st.DrawFn) -> str:
-    """Operators !op1 (one argument), !op2 (two), !op3 (one, a cost of its own);
+    """Operators !op1 (one argument), !op2 (two), !op3 (one, a cost of its own), !op4 (its argument
+    its deletions or additions, as (!assert ?g));
     methods for m1 (primitives only) and m0 (primitives and m1), with free
     variables in their networks; a state of p, q and r facts; ground tasks."""
     ops = []
     for name, params in (("!op1", "?x"), ("!op2", "?x ?y"), ("!op3", "?x")):
         pre, dels, adds = (draw(st.sampled_from(c)) for c in (_OPERATOR_PRES, _EFFECTS, _EFFECTS))
         ops.append(f"(:operator ({name} {params}) {pre} {dels} {adds} {draw(st.sampled_from(_COSTS))})")
+    dels, adds = draw(st.sampled_from([("?g", "()"), ("()", "?g"), ("?g", "((p a))"), ("((p a))", "?g")]))
+    ops.append(f"(:operator (!op4 ?g) {draw(st.sampled_from(_OPERATOR_PRES[:3]))} {dels} {adds} 0)")
     methods = []
     for level, compound in (("m1", []), ("m0", ["m1"])):
         for _ in range(draw(st.integers(1, 2))):
@@ -116,7 +127,9 @@ def _applications(text: str, fast_paths: bool, protected: bool = False) -> list[
         planner = Planner(domain, lib.problems["P"], fast_paths=fast_paths)
         prot = _protection_sets(planner)[n]
         for op in domain.operators.values():
-            for args in itertools.product([c.upper() for c in _CONSTANTS] + [1, 1.0], repeat=op.arity):
+            values = [shop.parse_sexpr(e) for e in _LISTED] if op.name == "!OP4" else [
+                c.upper() for c in _CONSTANTS] + [1, 1.0]
+            for args in itertools.product(values, repeat=op.arity):
                 try:
                     applied = planner.apply_operator(op, (op.head[0], *args), {}, prot)
                 except shop.ShopError as exc:
