@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterable, Iterator
-from typing import Any, NamedTuple
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, NamedTuple, cast
 
 from .eql import fact_key, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopUsageError
@@ -69,6 +69,8 @@ Delta = tuple[tuple[str, Term], ...]
 Protections = tuple[tuple[Atom, int], ...]
 """The protected atoms, each with how many protections it has."""
 _NO_DELTA: Delta = ()
+_NO_ATOMS: list[Any] = []
+"""An empty list of effects (never changed)."""
 
 
 class Applied(NamedTuple):
@@ -81,6 +83,10 @@ class Applied(NamedTuple):
     protections: Protections
     cost: Term
     delta: Delta
+
+
+_new_applied = cast("Callable[[type[Applied], tuple[Any, ...]], Applied]", tuple.__new__)
+"""``Applied._make`` as a plain call: Applied(...) runs a Python ``__new__`` per operator applied."""
 
 
 class Reduction(NamedTuple):
@@ -433,8 +439,9 @@ class Planner:
             cost = self._cost(op.cost, env)
         keyed = fact_key(src) is src  # then every atom built from it is its own key
         if listed_dels is None:
-            dels = [b(src) for b in compiled.del_atoms]
-            del_prots = [b(src) for b in compiled.del_prots]
+            # (each list made only when there is something to put in it: a comprehension is a call)
+            dels = [b(src) for b in compiled.del_atoms] if compiled.del_atoms else []
+            del_prots = [b(src) for b in compiled.del_prots] if compiled.del_prots else _NO_ATOMS
         else:
             dels, del_prots = listed_dels
         dkeys = dels if keyed else [fact_key(d) for d in dels]
@@ -442,12 +449,13 @@ class Planner:
             dels, dkeys = _firsts_latest(dels, dkeys)
             del_prots = _latest_first_terms(del_prots)
         prot1 = prot
-        gone: list[Atom] = []  # the atoms whose last protection is taken off
-        for p in del_prots:
-            before = len(prot1)
-            prot1 = _delete_protection(prot1, p)
-            if len(prot1) < before:
-                gone.append(p)
+        if del_prots:
+            gone: list[Atom] = []  # the atoms whose last protection is taken off
+            for p in del_prots:
+                before = len(prot1)
+                prot1 = _delete_protection(prot1, p)
+                if len(prot1) < before:
+                    gone.append(p)
         if not prot1:
             facts = None
         elif prot1 is prot:
@@ -470,7 +478,10 @@ class Planner:
                         state.renew(dels, dkeys)
                         return None
         if adds is None:
-            adds = [b(src) for b in compiled.add_atoms] if listed_adds is None else listed_adds[0]
+            if listed_adds is None:
+                adds = [b(src) for b in compiled.add_atoms] if compiled.add_atoms else _NO_ATOMS
+            else:
+                adds = listed_adds[0]
             akeys = adds if keyed else [fact_key(a) for a in adds]
             if compiled.dedup_adds or listed_adds is not None:
                 adds, akeys = _firsts_latest(adds, akeys)
@@ -488,7 +499,10 @@ class Planner:
                 if not (p in state if stored else self.prover.satisfiable(p)):
                     state.retract(tag)
                     return None
-        add_prots = [b(src) for b in compiled.add_prots] if listed_adds is None else listed_adds[1]
+        if listed_adds is None:
+            add_prots = [b(src) for b in compiled.add_prots] if compiled.add_prots else _NO_ATOMS
+        else:
+            add_prots = listed_adds[1]
         if add_prots:
             if compiled.dedup_adds or listed_adds is not None:
                 add_prots = _latest_first_terms(add_prots)
@@ -499,7 +513,7 @@ class Planner:
                                         "in state.")
                 prot1 = _add_protection(prot1, p)
             self._facts_after_adding(base, facts, prot1, add_prots)
-        return Applied(body, tag, prot1, cost, _NO_DELTA)
+        return _new_applied(Applied, (body, tag, prot1, cost, _NO_DELTA))
 
     def _keep_facts(self, prot: Protections, facts: frozenset[Any] | None) -> None:
         """Remember FACTS as :meth:`_protected_facts` of PROT."""
