@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterable, Iterator
-from typing import Any, NamedTuple
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, NamedTuple, cast
 
 from mypy_extensions import mypyc_attr
 
@@ -51,6 +51,7 @@ from .fastpath import (
 from .lisp import PlannerView
 from .lisp.builtins.terms import add as lisp_add
 from .model import Domain, Head, Method, Operator, Problem
+from .operators import GroundEffects, ground_effects, split_entries
 from .plan import Link, Plan, PlanResult, PlanStats, StepApplied, StepLink, TaskReduced, build_plan, build_tree
 from .prover import Prover
 from .tasknet import (
@@ -81,6 +82,8 @@ Delta = tuple[tuple[str, Term], ...]
 Protections = tuple[tuple[Atom, int], ...]
 """The protected atoms, each with how many protections it has."""
 _NO_DELTA: Delta = ()
+_NO_ATOMS: list[Any] = []
+"""An empty list of effects (never changed)."""
 
 
 class Applied(NamedTuple):
@@ -93,6 +96,10 @@ class Applied(NamedTuple):
     protections: Protections
     cost: Term
     delta: Delta
+
+
+_new_applied = cast("Callable[[type[Applied], tuple[Any, ...]], Applied]", tuple.__new__)
+"""``Applied._make`` as a plain call: Applied(...) runs a Python ``__new__`` per operator applied."""
 
 
 class Reduction(NamedTuple):
@@ -671,9 +678,14 @@ class Planner:
         """Apply OP to the task BODY; on success the state is changed (undo with the tag)."""
         body, ground = _task_for(body, tenv, op.head, "operator")
         if ground and self.fast_paths:
-            fast = op_plan(op)
-            if fast is not None and body[0] == fast.name and type(body[0]) is str:
-                return self._apply_ground(op, fast, body, prot)
+            compiled = ground_effects(op)
+            if compiled is not None:
+                if body[0] == compiled.fast.name and type(body[0]) is str:
+                    return self._apply_compiled(op, compiled, body, prot)
+            else:
+                fast = op_plan(op)
+                if fast is not None and body[0] == fast.name and type(body[0]) is str:
+                    return self._apply_ground(op, fast, body, prot)
         head: Term = op.head
         pre, dels, adds, costf = op.pre, op.dels, op.adds, op.cost
         if not ground:
@@ -698,6 +710,174 @@ class Planner:
             return applied
         return applied._replace(delta=_task_delta(body, env))
 
+    def _apply_compiled(self, op: Operator, compiled: GroundEffects, body: Atom,
+                        prot: Protections) -> Applied | None:
+        """:meth:`_apply_ground` for an operator whose effects are compiled (see :mod:`shop.operators`).
+
+        The same changes in the same order as :meth:`_apply_effects` makes
+        of the substituted effects: the atoms are built from one source
+        tuple, their keys are the atoms themselves when the source is
+        plain, and TEMPDEL/TEMPADD are the lists read backwards unless two
+        entries may be EQUAL.  The step is the task itself (the head's
+        arguments are distinct variables bound to the task's).
+        """
+        fast = compiled.fast
+        spec = fast.spec
+        env: Env | None = None
+        if spec is not None:
+            env = dict(zip(fast.params, body[1:]))
+            local = self.prover.solve_bound(spec, fast.params, env)
+            if local is None:
+                return None
+            if compiled.free:
+                values = tuple([walk(v, local) for v in compiled.free])
+                if not is_ground(values):
+                    return self._apply_ground_bound(op, fast, body, env, local, prot)
+                src = body + values + compiled.consts
+            else:
+                src = body + compiled.consts
+        else:
+            src = body + compiled.consts
+        listed_dels = listed_adds = None
+        if compiled.dels_from is not None or compiled.adds_from is not None:
+            # effects that are a variable's value: of the simple kind, or the general path's
+            if compiled.dels_from is not None:
+                listed_dels = split_entries(src[compiled.dels_from])
+            if compiled.adds_from is not None:
+                listed_adds = split_entries(src[compiled.adds_from])
+            if (listed_dels is None) != (compiled.dels_from is None) or (
+                    (listed_adds is None) != (compiled.adds_from is None)):
+                if env is None:
+                    return self._apply_bound(op, fast, dict(zip(fast.params, body[1:])), prot)
+                return self._apply_ground_bound(op, fast, body, env, env, prot)
+        if fast.cost is not None:
+            cost = fast.cost
+        else:
+            if env is None:
+                env = dict(zip(fast.params, body[1:]))
+            elif compiled.free:
+                for v, val in zip(compiled.free, src[len(body):]):
+                    if val != v:
+                        env[v] = val
+            cost = self._cost(op.cost, env)
+        keyed = fact_key(src) is src  # then every atom built from it is its own key
+        if listed_dels is None:
+            # (each list made only when there is something to put in it: a comprehension is a call)
+            dels = [b(src) for b in compiled.del_atoms] if compiled.del_atoms else []
+            del_prots = [b(src) for b in compiled.del_prots] if compiled.del_prots else _NO_ATOMS
+        else:
+            dels, del_prots = listed_dels
+        dkeys = dels if keyed else [fact_key(d) for d in dels]
+        if compiled.dedup_dels or listed_dels is not None:
+            dels, dkeys = _firsts_latest(dels, dkeys)
+            del_prots = _latest_first_terms(del_prots)
+        prot1 = prot
+        if del_prots:
+            gone: list[Atom] = []  # the atoms whose last protection is taken off
+            for p in del_prots:
+                before = len(prot1)
+                prot1 = _delete_protection(prot1, p)
+                if len(prot1) < before:
+                    gone.append(p)
+        if not prot1:
+            facts = None
+        elif prot1 is prot:
+            facts = self._protected_facts(prot)
+        else:
+            facts = self._facts_after_deleting(prot, prot1, gone)
+        adds: list[Any] | None = None
+        akeys: list[Any] = []
+        state = self.state
+        if facts is not None:
+            # as in _apply_effects: only a protected atom deleted and not added back fails
+            for k in dkeys:
+                if k in facts:
+                    if adds is None:
+                        adds = [b(src) for b in compiled.add_atoms] if listed_adds is None else listed_adds[0]
+                        akeys = adds if keyed else [fact_key(a) for a in adds]
+                        if compiled.dedup_adds or listed_adds is not None:
+                            adds, akeys = _firsts_latest(adds, akeys)
+                    if k not in akeys:   # equal keys: EQUAL atoms
+                        state.renew(dels, dkeys)
+                        return None
+        if adds is None:
+            if listed_adds is None:
+                adds = [b(src) for b in compiled.add_atoms] if compiled.add_atoms else _NO_ATOMS
+            else:
+                adds = listed_adds[0]
+            akeys = adds if keyed else [fact_key(a) for a in adds]
+            if compiled.dedup_adds or listed_adds is not None:
+                adds, akeys = _firsts_latest(adds, akeys)
+        tag = len(state.trail)
+        for d, k in zip(dels, dkeys):
+            state.delete_keyed(d, k)
+        for a, k in zip(adds, akeys):
+            state.add_keyed(a, k)
+        if prot1 and facts is None:
+            simple = self._simple_protections
+            for p, _count in prot1:
+                stored = simple.get(p)
+                if stored is None:
+                    stored = simple[p] = self.prover.is_stored_fact(p)
+                if not (p in state if stored else self.prover.satisfiable(p)):
+                    state.retract(tag)
+                    return None
+        if listed_adds is None:
+            add_prots = [b(src) for b in compiled.add_prots] if compiled.add_prots else _NO_ATOMS
+        else:
+            add_prots = listed_adds[1]
+        if add_prots:
+            if compiled.dedup_adds or listed_adds is not None:
+                add_prots = _latest_first_terms(add_prots)
+            base = prot1
+            for p in add_prots:
+                if not self.prover.satisfiable(p):
+                    raise PlanningError(f"Adding a protection {format_term((':PROTECTION', p))} that is violated "
+                                        "in state.")
+                prot1 = _add_protection(prot1, p)
+            self._facts_after_adding(base, facts, prot1, add_prots)
+        return _new_applied(Applied, (body, tag, prot1, cost, _NO_DELTA))
+
+    def _keep_facts(self, prot: Protections, facts: frozenset[Any] | None) -> None:
+        """Remember FACTS as :meth:`_protected_facts` of PROT."""
+        if len(self._prot_facts) >= 4096:
+            self._prot_facts.clear()
+        self._prot_facts[id(prot)] = (prot, facts)
+
+    def _facts_after_deleting(self, prot: Protections, prot1: Protections,
+                              gone: list[Atom]) -> frozenset[Any] | None:
+        """:meth:`_protected_facts` of PROT1, the non-empty PROT less some counts, GONE the atoms left
+        with none: PROT's keys less GONE's when PROT's atoms are all stored facts (so are PROT1's)."""
+        kept = self._prot_facts.get(id(prot1))
+        if kept is not None and kept[0] is prot1:
+            return kept[1]
+        facts = self._protected_facts(prot)
+        if facts is None:
+            return self._protected_facts(prot1)
+        if gone:
+            facts = facts.difference([fact_key(p) for p in gone])
+        self._keep_facts(prot1, facts)
+        return facts
+
+    def _facts_after_adding(self, base: Protections, facts: frozenset[Any] | None, prot1: Protections,
+                            added: list[Any]) -> None:
+        """Remember :meth:`_protected_facts` of PROT1, which is BASE (whose protected facts are FACTS)
+        with the protections ADDED: the nodes below the operator check against it."""
+        if not base:
+            facts = frozenset()
+        if facts is not None:
+            simple = self._simple_protections
+            for p in added:
+                stored = simple.get(p)
+                if stored is None:
+                    stored = simple[p] = self.prover.is_stored_fact(p)
+                if not stored or p[0] == ":PROTECTION":
+                    facts = None
+                    break
+            else:
+                facts = facts.union([fact_key(p) for p in added])
+        self._keep_facts(prot1, facts)
+
     def _apply_ground(self, op: Operator, fast: OpPlan, body: Atom, prot: Protections) -> Applied | None:
         """:meth:`apply_operator` for a ground task and a head of distinct variables.
 
@@ -711,10 +891,20 @@ class Planner:
             local = self.prover.solve_bound(spec, fast.params, env)
             if local is None:
                 return None
-            for v in fast.free:
-                val = walk(v, local)
-                if val != v:
-                    env[v] = val
+            return self._apply_ground_bound(op, fast, body, env, local, prot)
+        return self._apply_bound(op, fast, env, prot)
+
+    def _apply_ground_bound(self, op: Operator, fast: OpPlan, body: Atom, env: Env, local: Env,
+                            prot: Protections) -> Applied | None:
+        """:meth:`_apply_ground` once the precondition's first satisfier LOCAL is found."""
+        for v in fast.free:
+            val = walk(v, local)
+            if val != v:
+                env[v] = val
+        return self._apply_bound(op, fast, env, prot)
+
+    def _apply_bound(self, op: Operator, fast: OpPlan, env: Env, prot: Protections) -> Applied | None:
+        """:meth:`_apply_ground` with ENV binding the head's and the precondition's variables."""
         head: Any = op.head  # a plain head (see simple_params)
         dels: Any = op.dels  # lists of atoms (see OpPlan.plain)
         adds: Any = op.adds
@@ -828,12 +1018,12 @@ class Planner:
             stored = simple.get(p)
             if stored is None:
                 stored = simple[p] = self.prover.is_stored_fact(p)
-            if not stored:
+            if not stored or p[0] == ":PROTECTION":
+                # (an atom headed :protection is not told from a deleted protection
+                # by the compiled effects: checked after the change instead)
                 facts = None
                 break
-        if len(self._prot_facts) >= 4096:
-            self._prot_facts.clear()
-        self._prot_facts[id(prot)] = (prot, facts)
+        self._keep_facts(prot, facts)
         return facts
 
     def _effects(self, effects: Term) -> list[Any]:
@@ -843,6 +1033,7 @@ class Planner:
             return out
         if type(effects) is not tuple:
             raise PlanningError(f"effect list is not a list: {format_term(effects)}")
+        seen: set[Any] = set()  # the effects' keys: equal keys are EQUAL effects
         for e in effects:
             if e == "FAIL":
                 continue
@@ -851,10 +1042,16 @@ class Planner:
             if e[0] == "FORALL":
                 for sat in self.prover.find_satisfiers(e[2]):
                     for e1 in walk(e[3], sat):  # type: ignore[union-attr]
-                        if not any(same(e1, o) for o in out):
-                            out.insert(0, e1)
-            elif not any(same(e, o) for o in out):
-                out.insert(0, e)
+                        key = typed_key(e1)
+                        if key not in seen:
+                            seen.add(key)
+                            out.append(e1)
+            else:
+                key = fact_key(e)
+                if key not in seen:
+                    seen.add(key)
+                    out.append(e)
+        out.reverse()  # each pushed to the front in turn: the latest first
         return out
 
     # -- compound tasks ---------------------------------------------------------------
@@ -1070,9 +1267,26 @@ def _latest_first(atoms: Any) -> list[Any]:
     return list(reversed(firsts.values()))
 
 
+def _firsts_latest(atoms: list[Any], keys: list[Any]) -> tuple[list[Any], list[Any]]:
+    """:func:`_latest_first` of ATOMS whose keys are KEYS: the atoms and their keys."""
+    firsts: dict[Any, Any] = {}
+    for a, k in zip(atoms, keys):
+        firsts.setdefault(k, a)
+    return list(reversed(firsts.values())), list(reversed(firsts))
+
+
+def _latest_first_terms(terms: list[Any]) -> list[Any]:
+    """TERMS each once by EQUAL (the first kept), the latest first: a TEMPDEL/TEMPADD's protections."""
+    firsts: dict[Any, Any] = {}
+    for t in terms:
+        firsts.setdefault(typed_key(t), t)
+    return list(reversed(firsts.values()))
+
+
 def _add_protection(prot: Protections, atom: Atom) -> Protections:
+    # EQUAL terms are == terms (the converse fails for 1 and 1.0): == first, in C
     for i, (p, n) in enumerate(prot):
-        if same(p, atom):
+        if p == atom and same(p, atom):
             return ((p, n + 1),) + prot[:i] + prot[i + 1:]
     return ((atom, 1),) + prot
 
@@ -1082,7 +1296,7 @@ def _delete_protection(prot: Protections, atom: Atom) -> Protections:
     DELETE-PROTECTION then returns the empty list, so every other protection is dropped too (asked of
     SHOP2: case UNPROT-OTHER of ``tests/shop/data/lisp_domains/eql.lisp``)."""
     for i, (p, n) in enumerate(prot):
-        if same(p, atom):
+        if p == atom and same(p, atom):   # == first, as in _add_protection
             rest = prot[:i] + prot[i + 1:]
             if n == 1:
                 return rest

@@ -33,27 +33,40 @@ _OPERATOR_PRES = ["()", "((p ?x))", "((q ?x ?y))", "((not (p ?x)))", "(:first (q
                   "(:sort-by ?y (q ?x ?y))"]
 _EFFECTS = ["()", "((p ?x))", "((q ?x ?y))", "((q ?x ?x))", "((r (?x ?x)))", "((p ?x) (p ?y) (p a))",
             "((q ?x ?y) (q ?y ?x) (p ?x))", "((forall (?z) ((q ?x ?z)) ((q ?x ?z))))", "((:protection (p ?x)))",
-            "((p ?x) (p ?x))"]
+            "((p ?x) (p ?x))", "((p 1) (p 1.0) (p 1))", "((q ?x 1.0) (q ?x 1))", "((q ?x ?y) (:protection (q ?x ?y)))",
+            "((:protection (p ?x)) (p ?y) (:protection (p ?x)))", "((:protection (p ?y)) (:protection ?x))",
+            "((q ?x ?y) (q ?y ?x) (:protection (q a ?y)) (q ?x ?y))"]
 _COSTS = ["", "5", "(+ 1 2)", "0.5"]
 _METHOD_PRES = ["()", "((p ?x))", "((q ?x ?y))", "(:first (q ?x ?y))", "(:sort-by ?y #'> (q ?x ?y))",
                 "((not (q ?x ?x)))", "((r (?x ?y)))", "((setof ?y (q ?x ?y) ?y))"]
 
 
+# effect lists handed to !op4, whose deletions or additions are its argument ?g, as (!assert ?g)
+_LISTED = ["()", "((p a))", "((p a) (p a) (q a b))", "((q a 1) (q a 1.0) (:protection (p a)) (q a 1))",
+           "((:protection (p a)) (p b) (:protection (p a)))", "((:protection (p 1)) (:protection (p 1.0)))",
+           "(fail)", "(p a)", "((forall () ((p a)) ((q a a))))", "((:protection (p a) (p b)))", "a"]
+
+
 def _task(draw: st.DrawFn, variables: list[str], compound: list[str]) -> str:
-    name = draw(st.sampled_from(["!op1", "!op2", "!op3", *compound]))
+    name = draw(st.sampled_from(["!op1", "!op2", "!op3", "!op4", *compound]))
+    if name == "!op4":
+        return f"(!op4 {draw(st.sampled_from(_LISTED))})"
     arg = draw(st.sampled_from(variables + list(_CONSTANTS)))
     return f"({name} {arg})" if name != "!op2" else f"({name} {arg} {draw(st.sampled_from(variables))})"
 
 
 @st.composite
 def planning_problems(draw: st.DrawFn) -> str:
-    """Operators !op1 (one argument), !op2 (two), !op3 (one, a cost of its own);
+    """Operators !op1 (one argument), !op2 (two), !op3 (one, a cost of its own), !op4 (its argument
+    its deletions or additions, as (!assert ?g));
     methods for m1 (primitives only) and m0 (primitives and m1), with free
     variables in their networks; a state of p, q and r facts; ground tasks."""
     ops = []
     for name, params in (("!op1", "?x"), ("!op2", "?x ?y"), ("!op3", "?x")):
         pre, dels, adds = (draw(st.sampled_from(c)) for c in (_OPERATOR_PRES, _EFFECTS, _EFFECTS))
         ops.append(f"(:operator ({name} {params}) {pre} {dels} {adds} {draw(st.sampled_from(_COSTS))})")
+    dels, adds = draw(st.sampled_from([("?g", "()"), ("()", "?g"), ("?g", "((p a))"), ("((p a))", "?g")]))
+    ops.append(f"(:operator (!op4 ?g) {draw(st.sampled_from(_OPERATOR_PRES[:3]))} {dels} {adds} 0)")
     methods = []
     for level, compound in (("m1", []), ("m0", ["m1"])):
         for _ in range(draw(st.integers(1, 2))):
@@ -65,7 +78,8 @@ def planning_problems(draw: st.DrawFn) -> str:
             methods.append(f"(:method ({level} ?x) {' '.join(branches)})")
     facts = draw(st.lists(st.sampled_from(
         [f"(p {x})" for x in _CONSTANTS] + [f"(q {x} {y})" for x in _CONSTANTS for y in _CONSTANTS]
-        + [f"(r ({x} {y}))" for x in _CONSTANTS for y in _CONSTANTS]), max_size=8, unique=True))
+        + [f"(r ({x} {y}))" for x in _CONSTANTS for y in _CONSTANTS] + ["(p 1)", "(p 1.0)", "(q a 1.0)"]),
+        max_size=8, unique=True))
     tasks = [draw(st.sampled_from([f"(m0 {x})" for x in _CONSTANTS] + [f"(m1 {x})" for x in _CONSTANTS]
                                   + [f"(!op1 {x})" for x in _CONSTANTS]))
              for _ in range(draw(st.integers(1, 3)))]
@@ -92,26 +106,41 @@ def test_fast_paths_plan_as_the_general_path_does(text: str) -> None:
     assert _outcome(text, True) == _outcome(text, False), text
 
 
-def _applications(text: str, fast_paths: bool) -> list[Any]:
+def _protection_sets(planner: Planner) -> list[Any]:
+    """Protections to apply operators under: none, each fact of the state once (so deleting
+    one is a violation unless it is added back), every other fact twice, and an atom
+    that does not hold with a stored one."""
+    facts = planner.state.atoms()
+    return [(), tuple((f, 1) for f in facts), tuple((f, 2) for f in facts[::2]),
+            ((("P", 1.0), 1), *[(f, 1) for f in facts[-1:]])]
+
+
+def _applications(text: str, fast_paths: bool, protected: bool = False) -> list[Any]:
     """Every operator applied to every ground task of its arity, one at a time: what
-    it returned and the state's facts in SHOP2's order, after applying and after undoing."""
+    it returned and the state's facts in SHOP2's order, after applying and after undoing.
+    PROTECTED: under each of :func:`_protection_sets`, each with a planner of its own (a
+    violation reorders the state as applying and undoing does)."""
     lib = shop.read_library([text], check=False)
     domain = lib.domains["D"]
-    planner = Planner(domain, lib.problems["P"], fast_paths=fast_paths)
     out: list[Any] = []
-    for op in domain.operators.values():
-        for args in itertools.product([c.upper() for c in _CONSTANTS], repeat=op.arity):
-            try:
-                applied = planner.apply_operator(op, (op.head[0], *args), {}, ())
-            except shop.ShopError as exc:
-                out.append((type(exc).__name__, str(exc)))
-                continue
-            if applied is None:
-                out.append(None)
-                continue
-            out.append((applied.step, applied.cost, applied.protections, applied.delta, planner.state.atoms()))
-            planner.state.retract(applied.tag)
-            out.append(planner.state.atoms())
+    for n in range(4 if protected else 1):
+        planner = Planner(domain, lib.problems["P"], fast_paths=fast_paths)
+        prot = _protection_sets(planner)[n]
+        for op in domain.operators.values():
+            values = [shop.parse_sexpr(e) for e in _LISTED] if op.name == "!OP4" else [
+                c.upper() for c in _CONSTANTS] + [1, 1.0]
+            for args in itertools.product(values, repeat=op.arity):
+                try:
+                    applied = planner.apply_operator(op, (op.head[0], *args), {}, prot)
+                except shop.ShopError as exc:
+                    out.append((type(exc).__name__, str(exc)))
+                    continue
+                if applied is None:
+                    out.append((None, planner.state.atoms()))
+                    continue
+                out.append((applied.step, applied.cost, applied.protections, applied.delta, planner.state.atoms()))
+                planner.state.retract(applied.tag)
+                out.append(planner.state.atoms())
     return out
 
 
@@ -119,6 +148,14 @@ def _applications(text: str, fast_paths: bool) -> list[Any]:
 @given(planning_problems())
 def test_fast_paths_change_the_state_as_the_general_path_does(text: str) -> None:
     assert _applications(text, True) == _applications(text, False), text
+
+
+@settings(max_examples=100, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(planning_problems())
+def test_fast_paths_keep_protections_as_the_general_path_does(text: str) -> None:
+    """Effects applied under protections: the same violations, protections left and state order
+    (the compiled effects of shop.operators check protected deletions before changing anything)."""
+    assert _applications(text, True, True) == _applications(text, False, True), text
 
 
 # -- the prover: satisfiers against a brute-force enumeration ---------------------------
@@ -212,3 +249,23 @@ def test_a_rest_variable_head_takes_the_general_path_and_plain_heads_keep_theirs
 
 _REST_DOMAIN = """(defdomain rest ((:operator (!do-it . ?args) () () ()) (:operator (!pair ?x ?y) () () ())
   (:method (relay . ?args) () ((!do-it . ?args))) (:method (go) () ((relay) (relay a)))))"""
+
+
+_PROTECT_DOMAIN = """(defdomain guard ((:operator (!protect ?x) () () ((:protection (p ?x))))
+  (:operator (!unprotect ?x) () ((:protection (p ?x))) ()) (:operator (!take ?x) () ((p ?x)) ())
+  (:operator (!mark ?x) () () ((q ?x))) (:method (m ?x) () ((!take ?x))) (:method (m ?x) () ((!mark ?x)))
+  (:method (top ?x ?y) () ((!protect ?x) (!protect ?y) (m ?x) (!unprotect ?x) (m ?x) (m ?y)))))"""
+
+
+def test_a_protection_added_by_compiled_effects_holds_below_the_operator() -> None:
+    """!protect's protection is kept with the protections it makes (shop.operators works out their
+    atoms from the ones before): the !take of (p a) under it fails, the one after !unprotect not."""
+    from shop.operators import ground_effects
+
+    dom = shop.read_domain(_PROTECT_DOMAIN)
+    assert all(ground_effects(op) is not None for op in dom.operators.values())
+    prob = shop.read_problems("(defproblem p guard ((p a) (p b)) ((top a b)))")["P"]
+    fast = Planner(dom, prob).run().plans[0].steps
+    assert fast == Planner(dom, prob, fast_paths=False).run().plans[0].steps
+    assert fast == (("!PROTECT", "A"), ("!PROTECT", "B"), ("!MARK", "A"), ("!UNPROTECT", "A"), ("!TAKE", "A"),
+                    ("!MARK", "B"))
