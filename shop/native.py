@@ -41,6 +41,7 @@ CORE: tuple[str, ...] = (
     "shop.template",
     "shop.tasknet",
     "shop.fastpath",
+    "shop.operators",
     "shop.compiled",
     "shop.prover",
     "shop.planner",

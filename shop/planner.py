@@ -79,8 +79,9 @@ _ADD = lisp_add
 
 Delta = tuple[tuple[str, Term], ...]
 """Bindings of task variables that applying an operator or method made."""
-Protections = tuple[tuple[Atom, int], ...]
-"""The protected atoms, each with how many protections it has."""
+Protections = tuple[tuple[Any, int], ...]
+"""The protected atoms, each with how many protections it has.  An atom is whatever term a domain's
+``(:protection ...)`` names (a symbol too): the compiled core checks annotations, so none narrower."""
 _NO_DELTA: Delta = ()
 _NO_ATOMS: list[Any] = []
 """An empty list of effects (never changed)."""
@@ -1283,7 +1284,7 @@ def _latest_first_terms(terms: list[Any]) -> list[Any]:
     return list(reversed(firsts.values()))
 
 
-def _add_protection(prot: Protections, atom: Atom) -> Protections:
+def _add_protection(prot: Protections, atom: Any) -> Protections:
     # EQUAL terms are == terms (the converse fails for 1 and 1.0): == first, in C
     for i, (p, n) in enumerate(prot):
         if p == atom and same(p, atom):
@@ -1291,7 +1292,7 @@ def _add_protection(prot: Protections, atom: Atom) -> Protections:
     return ((atom, 1),) + prot
 
 
-def _delete_protection(prot: Protections, atom: Atom) -> Protections:
+def _delete_protection(prot: Protections, atom: Any) -> Protections:
     """One count of ATOM's protection taken off.  An atom not protected at all leaves none: SHOP2's
     DELETE-PROTECTION then returns the empty list, so every other protection is dropped too (asked of
     SHOP2: case UNPROT-OTHER of ``tests/shop/data/lisp_domains/eql.lisp``)."""

@@ -269,3 +269,16 @@ def test_a_protection_added_by_compiled_effects_holds_below_the_operator() -> No
     assert fast == Planner(dom, prob, fast_paths=False).run().plans[0].steps
     assert fast == (("!PROTECT", "A"), ("!PROTECT", "B"), ("!MARK", "A"), ("!UNPROTECT", "A"), ("!TAKE", "A"),
                     ("!MARK", "B"))
+
+
+def test_deleting_the_protection_of_a_symbol_is_deleting_a_protection_never_held() -> None:
+    # (:protection ?x) with ?x a symbol: no protection is counted for it, so SHOP2's
+    # DELETE-PROTECTION leaves none; the compiled core must take the symbol as any term
+    text = """(defdomain d ((:operator (!op2 ?x ?y) () ((:protection (p ?y)) (:protection ?x)) ())))
+              (defproblem p d () ((!op2 a b)))"""
+    lib = shop.read_library([text], check=False)
+    domain = lib.domains["D"]
+    for fast in (True, False):
+        planner = Planner(domain, lib.problems["P"], fast_paths=fast)
+        applied = planner.apply_operator(domain.operators["!OP2"], ("!OP2", "A", "B"), {}, ((("P", "C"), 1),))
+        assert applied is not None and applied.protections == () and applied.step == ("!OP2", "A", "B")
