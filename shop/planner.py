@@ -814,15 +814,9 @@ class Planner:
             state.delete_keyed(d, k)
         for a, k in zip(adds, akeys):
             state.add_keyed(a, k)
-        if prot1 and facts is None:
-            simple = self._simple_protections
-            for p, _count in prot1:
-                stored = simple.get(p)
-                if stored is None:
-                    stored = simple[p] = self.prover.is_stored_fact(p)
-                if not (p in state if stored else self.prover.satisfiable(p)):
-                    state.retract(tag)
-                    return None
+        if prot1 and facts is None and not self._protections_hold(prot1):
+            state.retract(tag)
+            return None
         if listed_adds is None:
             add_prots = [b(src) for b in compiled.add_prots] if compiled.add_prots else _NO_ATOMS
         else:
@@ -982,15 +976,9 @@ class Planner:
                     state.retract(tag)
                     raise PlanningError(f"Attempting to add non-ground literal {format_term(a)} to state.")
                 state.add(a)
-        if prot1 and facts is None:
-            simple = self._simple_protections
-            for p, _count in prot1:
-                stored = simple.get(p)
-                if stored is None:
-                    stored = simple[p] = self.prover.is_stored_fact(p)
-                if not (p in state if stored else self.prover.satisfiable(p)):
-                    state.retract(tag)
-                    return None
+        if prot1 and facts is None and not self._protections_hold(prot1):
+            state.retract(tag)
+            return None
         if not plain:
             for a in tempadd:
                 if a[0] == ":PROTECTION":
@@ -998,6 +986,18 @@ class Planner:
                         raise PlanningError(f"Adding a protection {format_term(a)} that is violated in state.")
                     prot1 = _add_protection(prot1, a[1])
         return Applied(step, tag, prot1, cost, _NO_DELTA)
+
+    def _protections_hold(self, prot: Protections) -> bool:
+        """Whether every protected atom of PROT holds in the changed state (a stored fact by one lookup)."""
+        simple = self._simple_protections
+        state = self.state
+        for p, _count in prot:
+            stored = simple.get(p)
+            if stored is None:
+                stored = simple[p] = self.prover.is_stored_fact(p)
+            if not (p in state if stored else self.prover.satisfiable(p)):
+                return False
+        return True
 
     def _protected_facts(self, prot: Protections) -> frozenset[Any] | None:
         """The keys (:func:`~shop.eql.fact_key`) of PROT's atoms if each is a stored fact (see

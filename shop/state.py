@@ -129,28 +129,11 @@ class State:
 
     def add(self, atom: Atom) -> None:
         """Add ATOM unless present, recording the change for undo."""
-        fkey = fact_key(atom)
-        d = self.by_pred.get(atom[0])
-        if d is not None and fkey in d:
-            return
-        self.trail.append((_ADD, fkey, atom))
-        self.version += 1
-        self.stamps[atom[0]] = self.version
-        self._insert(atom, fkey)
+        self.add_keyed(atom, fact_key(atom))
 
     def delete(self, atom: Atom) -> None:
         """Delete ATOM if present, recording the change for undo."""
-        fkey = fact_key(atom)
-        d = self.by_pred.get(atom[0])
-        if d is None:
-            return
-        stored = d.get(fkey)
-        if stored is None:
-            return
-        self.trail.append((_DEL, fkey, stored))
-        self.version += 1
-        self.stamps[atom[0]] = self.version
-        self._remove(stored, fkey)
+        self.delete_keyed(atom, fact_key(atom))
 
     def add_keyed(self, atom: Atom, fkey: object) -> None:
         """:meth:`add` of ATOM whose :func:`~shop.eql.fact_key` is FKEY."""
