@@ -564,26 +564,21 @@ class Prover:
             if not step(self, local, [], _stop):
                 return []
             rows = [tuple([local[v] for v in variables] if direct else [walk(v, local) for v in variables])]
-        else:
+        elif direct:
             rows = []
             seen: set[object] = set()  # the rows' keys: SHOP2 drops a row EQUAL to an earlier one
-            if direct:
-                def record() -> bool:
-                    row = tuple([local[v] for v in variables])
-                    key = fact_key(row)
-                    if key not in seen:
-                        seen.add(key)
-                        rows.append(row)
-                    return False
-            else:
-                def record() -> bool:
-                    row = tuple([walk(v, local) for v in variables])
-                    key = fact_key(row)
-                    if key not in seen:
-                        seen.add(key)
-                        rows.append(row)
-                    return False
+
+            def record() -> bool:
+                row = tuple([local[v] for v in variables])
+                key = fact_key(row)
+                if key not in seen:
+                    seen.add(key)
+                    rows.append(row)
+                return False
+
             step(self, local, [], record)
+        else:
+            rows = self._distinct_rows(step, local, variables)
         if spec.sorting and rows:
             rows = self._sorted(rows, spec, env, variables)
         return rows
