@@ -41,7 +41,7 @@ def core_extensions() -> list[Any]:
     paths = [name.replace(".", "/") + ".py" for name in NATIVE["CORE"]]
     try:
         return list(mypycify(paths, opt_level="3", group_name=NATIVE["GROUP"]))
-    except Exception as e:  # mypyc refusing the source must not fail the install
+    except (Exception, SystemExit) as e:  # mypyc refusing the source (it exits) must not fail the install
         _say(f"mypyc could not compile the core ({type(e).__name__}: {e}): it stays pure Python")
         return []
 
