@@ -42,11 +42,16 @@ CORE: tuple[str, ...] = (
     "shop.tasknet",
     "shop.fastpath",
     "shop.operators",
-    "shop.compiled",
-    "shop.prover",
     "shop.planner",
 )
-"""The modules setup.py compiles, as import names (their sources are ``shop/<name>.py``)."""
+"""The modules setup.py compiles, as import names (their sources are ``shop/<name>.py``).
+
+Not the prover (``shop.prover``, ``shop.compiled``): a proof recurses once per axiom it
+expands, as deep as a robot's facts lead it (a chain of 5,000 ``next`` facts), and compiled
+code recurses on the C stack without Python's recursion limit, so a deep proof would
+overflow the stack and kill the process instead of raising ``RecursionError``, which the
+workstation answers by passing the problem to a worker with a deeper stack.  The modules
+here recurse only along a term's or a task network's nesting."""
 
 GROUP = "shop.core"
 """mypyc's name for the compiled group: its shared library is ``shop/core__mypyc`` (plus the platform's suffix)."""

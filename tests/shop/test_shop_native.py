@@ -111,3 +111,32 @@ def test_the_build_record_names_every_core_source_it_hashed() -> None:
     if STATUS.compiled:
         record = json.loads((Path(shop.__file__).parent / native.BUILD_RECORD).read_text(encoding="utf-8"))
         assert record["sources"] == hashes
+
+
+_DEEP = """
+import shop, sys, threading
+n = int(sys.argv[1])
+dom = shop.read_library(['''(defdomain deep ((:operator (!noop) () () ())
+   (:- (reach ?x ?z) ((next ?x ?z)) ((next ?x ?y) (reach ?y ?z)))
+   (:method (check-reach ?x ?z) ((reach ?x ?z)) ((!noop)))))'''], check=False).domains["DEEP"]
+facts = " ".join(f"(next n{i} n{i + 1})" for i in range(n))
+prob = shop.read_problems(f"(defproblem p deep ({facts}) ((check-reach n0 n{n})))")["P"]
+def go():
+    try:
+        print("plans", len(shop.find_plans(dom, prob).plans))
+    except RecursionError:
+        print("RecursionError")
+t = threading.Thread(target=go)
+t.start()
+t.join()
+"""
+
+
+@pytest.mark.parametrize("links", [300, 20000])
+def test_a_proof_deeper_than_the_stack_raises_recursion_error_instead_of_killing_the_process(links: int) -> None:
+    # One axiom expansion per fact of the chain: compiled, such a recursion would run on the C stack
+    # with no limit and overflow it (a segmentation fault); the prover stays source for that reason.
+    out = subprocess.run([sys.executable, "-c", _DEEP, str(links)], cwd=HERE, capture_output=True, text=True,
+                         timeout=300, check=False)
+    assert out.returncode == 0, f"the planner's process died ({out.returncode}): {out.stderr[-2000:]}"
+    assert out.stdout.strip() == ("plans 1" if links == 300 else "RecursionError"), out.stdout + out.stderr[-2000:]
