@@ -77,7 +77,8 @@ def test_a_small_plan_is_made_in_the_server_without_a_worker(domains: Path) -> N
 
 def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> None:
     async def body() -> None:
-        async with running_workstation(config(domains, inline_budget_ms=20)) as ws:  # the walk takes >100 ms
+        # the walk takes some 15 ms with the compiled core on a quiet machine, 22 ms from source: 8x the budget
+        async with running_workstation(config(domains, inline_budget_ms=2)) as ws:
             backend = ws.server.backend
             before = served_by_workers(ws)
             robot = await Robot.connect(ws.host, ws.port)
@@ -85,7 +86,7 @@ def test_a_plan_longer_than_the_budget_is_made_by_a_worker(domains: Path) -> Non
             steps = steps_of(answer)
             assert len(steps) == 700 and steps[0] == ("!STEP", "N0", "N1") and steps[-1] == ("!STEP", "N699", "N700")
             assert backend.inline.passed_on == 1 and backend.inline.planned == 0
-            assert backend.inline.longest_s > 0.02  # it was tried in the server, for the budget
+            assert backend.inline.longest_s > 0.002  # it was tried in the server, for the budget
             assert served_by_workers(ws) == before + 1
             # The next small plan is made in the server again.
             _, answer = await robot.ask_plan()
