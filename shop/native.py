@@ -117,15 +117,28 @@ def _decide(folder: Path, environ: os._Environ[str] | dict[str, str]) -> Status:
     return Status(True, f"compiled by mypyc ({len(CORE)} core modules)")
 
 
-class _SourceFirst:
-    """A meta path finder that loads the core modules from their ``.py`` files."""
+def _strays(folder: Path) -> list[str]:
+    """Modules of FOLDER with an extension file but no longer in CORE (left by an older build): never loaded."""
+    core = {name.rpartition(".")[2] for name in CORE} | {GROUP.rpartition(".")[2] + "__mypyc"}
+    out = []
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        for path in folder.glob("*" + suffix):
+            stem = path.name[: -len(suffix)]
+            if stem not in core and (folder / (stem + ".py")).is_file():
+                out.append("shop." + stem)
+    return out
 
-    def __init__(self, folder: Path) -> None:
+
+class _SourceFirst:
+    """A meta path finder that loads the modules NAMES from their ``.py`` files."""
+
+    def __init__(self, folder: Path, names: set[str]) -> None:
         self.folder = folder
+        self.names = names
 
     def find_spec(self, fullname: str, path: Sequence[str] | None = None,
                   target: ModuleType | None = None) -> ModuleSpec | None:
-        if fullname not in CORE:
+        if fullname not in self.names:
             return None
         source = self.folder / (fullname.rpartition(".")[2] + ".py")
         return importlib.util.spec_from_file_location(fullname, source)
@@ -139,9 +152,11 @@ def install() -> Status:
     global _STATUS
     if _STATUS is None:
         _STATUS = _decide(_HERE, os.environ)
-        loaded = [name for name in CORE if name in sys.modules]
-        if not _STATUS.compiled and not loaded and any(_extension(_HERE, name) is not None for name in CORE):
-            sys.meta_path.insert(0, _SourceFirst(_HERE))
+        names = set(_strays(_HERE))
+        if not _STATUS.compiled and any(_extension(_HERE, name) is not None for name in CORE):
+            names.update(CORE)
+        if names and not any(name in sys.modules for name in names):
+            sys.meta_path.insert(0, _SourceFirst(_HERE, names))
     return _STATUS
 
 

@@ -140,3 +140,14 @@ def test_a_proof_deeper_than_the_stack_raises_recursion_error_instead_of_killing
                          timeout=300, check=False)
     assert out.returncode == 0, f"the planner's process died ({out.returncode}): {out.stderr[-2000:]}"
     assert out.stdout.strip() == ("plans 1" if links == 300 else "RecursionError"), out.stdout + out.stderr[-2000:]
+
+
+def test_an_extension_an_older_build_left_for_a_module_no_longer_compiled_is_never_loaded(tmp_path: Path) -> None:
+    # an older build compiled the prover; its extension file must not stand in for the source
+    import importlib.machinery
+
+    root = _copy_of_the_package(tmp_path)
+    stray = root / "shop" / ("prover" + importlib.machinery.EXTENSION_SUFFIXES[0])
+    stray.write_bytes(b"not an extension module")
+    out = _python("import shop, shop.prover; print(shop.prover.__file__)", root).splitlines()
+    assert out == [str(root / "shop" / "prover.py")]
