@@ -368,9 +368,7 @@ class Planner:
             check += 1
             if check >= 32:
                 check = 0
-                if (deadline is not None and time.monotonic() >= deadline) or (
-                        cancel is not None and cancel.is_set()):
-                    self.timed_out = True
+                if self._stop_asked(deadline, cancel):
                     return
             if self._opens(child):
                 node = child
@@ -584,9 +582,7 @@ class Planner:
             check += 1
             if check >= 32:
                 check = 0
-                if (deadline is not None and time.monotonic() >= deadline) or (
-                        cancel is not None and cancel.is_set()):
-                    self.timed_out = True
+                if self._stop_asked(deadline, cancel):
                     break
             g = self._visit(child)
             if self.plans and self._done():
@@ -594,6 +590,14 @@ class Planner:
             if g is not None:
                 stack.append(g)
                 nodes.append(child)
+
+    def _stop_asked(self, deadline: float | None, cancel: threading.Event | None) -> bool:
+        """Whether the deadline has passed or the run was cancelled (then it has timed out), asked
+        every 32 nodes by both searches."""
+        if (deadline is not None and time.monotonic() >= deadline) or (cancel is not None and cancel.is_set()):
+            self.timed_out = True
+            return True
+        return False
 
     def _partial_plan(self) -> list[Atom]:
         """The steps that led to the node being expanded, in order (``print-current-plan``)."""

@@ -564,21 +564,8 @@ class Prover:
             if not step(self, local, [], _stop):
                 return []
             rows = [tuple([local[v] for v in variables] if direct else [walk(v, local) for v in variables])]
-        elif direct:
-            rows = []
-            seen: set[object] = set()  # the rows' keys: SHOP2 drops a row EQUAL to an earlier one
-
-            def record() -> bool:
-                row = tuple([local[v] for v in variables])
-                key = fact_key(row)
-                if key not in seen:
-                    seen.add(key)
-                    rows.append(row)
-                return False
-
-            step(self, local, [], record)
         else:
-            rows = self._distinct_rows(step, local, variables)
+            rows = self._distinct_rows(step, local, variables, direct)
         if spec.sorting and rows:
             rows = self._sorted(rows, spec, env, variables)
         return rows
@@ -911,13 +898,15 @@ class Prover:
                 break
         return found
 
-    def _distinct_rows(self, step: Step, local: Env, variables: list[str]) -> list[tuple[Term, ...]]:
-        """The distinct rows of VARIABLES' values at STEP's solutions (all-satisfiers mode)."""
+    def _distinct_rows(self, step: Step, local: Env, variables: list[str],
+                       direct: bool = False) -> list[tuple[Term, ...]]:
+        """The distinct rows of VARIABLES' values at STEP's solutions (all-satisfiers mode); DIRECT:
+        the chain binds the variables to final values, read without walking."""
         rows: list[tuple[Term, ...]] = []
-        seen: set[object] = set()
+        seen: set[object] = set()  # the rows' keys: SHOP2 drops a row EQUAL to an earlier one
 
         def record() -> bool:
-            row = tuple([walk(v, local) for v in variables])
+            row = tuple([local[v] for v in variables] if direct else [walk(v, local) for v in variables])
             key = fact_key(row)
             if key not in seen:
                 seen.add(key)
