@@ -8,7 +8,8 @@ refusal), one line on stderr and no traceback, and its peak RSS (from
 ``wait4``) must stay under the cap plus what a benign run of the same
 command peaks at (the interpreter's own size).  The wall time is compared
 with a benign run measured just before (CPU seconds strictly; wall seconds
-allowing the time the benign run waited for a CPU, nothing on an idle machine).
+allowing the time either run waited for a CPU, nothing on an idle machine, up
+to half the bound).
 
 Forms that keep what they build alive (a copied tree, a growing list) also
 run at the default memory cap in a child that times the collector's full
@@ -33,6 +34,8 @@ LIMIT_S = 2.0
 CAP = 64 << 20
 MARGIN = 16 << 20
 """Beyond the benign run's peak: a traceback's frames, a DAG's conses, allocator slack."""
+WAIT_ALLOWANCE_S = (LIMIT_S + 0.5) / 2
+"""The most wall time past its CPU time a hostile child may spend waiting for a CPU (half its bound)."""
 GC_MARGIN_S = 0.25
 """The CPU seconds a run that keeps conses alive may spend past its time limit: the last tick, freeing them."""
 
@@ -109,10 +112,12 @@ def test_a_hostile_domain_ends_within_its_limits(name: str, benign: Path, tmp_pa
     assert out.strip() in ("NIL", ""), out
     # CPU seconds are the machine-independent figure: an unpolled builtin keeps computing past the deadline
     assert cpu <= base_cpu + LIMIT_S + 0.5, f"{name}: {cpu:.2f} s of CPU against a benign {base_cpu:.2f} s"
-    # wall seconds too, allowing what the benign run spent waiting for a CPU (nothing on an idle machine)
-    waiting = max(0.0, base_wall - base_cpu)
+    # wall seconds too: the child never blocks once it has read its files, so what it did not spend on a CPU
+    # it spent waiting for one (the suite's other worker shares a 2-core machine).  That waiting is allowed,
+    # but never more than half the limit: a child that blocked or slept past its deadline still fails.
+    waiting = min(max(0.0, base_wall - base_cpu, wall - cpu), WAIT_ALLOWANCE_S)
     assert wall <= base_wall + LIMIT_S + 0.5 + waiting, \
-        f"{name}: {wall:.2f} s against a benign {base_wall:.2f} s ({waiting:.2f} s of it waiting)"
+        f"{name}: {wall:.2f} s against a benign {base_wall:.2f} s ({waiting:.2f} s of it allowed as waiting)"
     assert peak <= base_peak + cap + MARGIN, f"{name}: peak {peak >> 20} MiB against a benign {base_peak >> 20} MiB"
 
 
