@@ -31,6 +31,7 @@ from .states import (
     request_kind,
     transition,
 )
+from .symbols import Symbol
 
 __all__ = [
     "Connection",
@@ -130,6 +131,18 @@ class Obligation:
     request: AnyMessage
 
 
+def _memory_key(key: Id) -> str | int:
+    """What the ledgers remember an id as: a symbol's canonical name, or the integer.
+
+    A plain string (or int) rather than the :class:`Symbol` itself, because a
+    connection remembers thousands of ids: strings are not tracked by the
+    cyclic garbage collector (a ``Symbol`` is), and they hash without building
+    a tuple.  Symbols start with a letter or ``!``/``?``, so no name collides
+    with an integer id.
+    """
+    return key.upper if isinstance(key, Symbol) else key
+
+
 class _Ledger:
     """The open obligations of one direction plus a bounded memory of used ids."""
 
@@ -137,18 +150,18 @@ class _Ledger:
 
     def __init__(self, limit: int) -> None:
         self.open: dict[Id, Obligation] = {}
-        self.seen: dict[Id, None] = {}
-        self.closed: dict[Id, None] = {}
+        self.seen: dict[str | int, None] = {}
+        self.closed: dict[str | int, None] = {}
         self.limit = limit
 
     @staticmethod
-    def _remember(store: dict[Id, None], key: Id, limit: int) -> None:
-        store[key] = None
+    def _remember(store: dict[str | int, None], key: Id, limit: int) -> None:
+        store[_memory_key(key)] = None
         if len(store) > limit:
             del store[next(iter(store))]
 
     def id_used(self, key: Id) -> bool:
-        return key in self.seen
+        return _memory_key(key) in self.seen
 
     def use_id(self, key: Id) -> None:
         self._remember(self.seen, key, self.limit)
@@ -156,6 +169,10 @@ class _Ledger:
     def close(self, key: Id) -> None:
         del self.open[key]
         self._remember(self.closed, key, self.limit)
+
+    def was_closed(self, key: Id) -> bool:
+        """Whether the obligation ``key`` opened was answered (within the remembered ids)."""
+        return _memory_key(key) in self.closed
 
 
 class Connection:
@@ -371,7 +388,7 @@ def _check(
         assert target is not None
         ob = replies.open.get(target)
         if ob is None:
-            if target in replies.closed:
+            if replies.was_closed(target):
                 why = f"expected a reply to an open request, found one to {target}, which is already answered"
             else:
                 asked = "we never asked" if peer == "the peer" else "the peer never asked"

@@ -6,6 +6,7 @@ each side is owed replies for, and in which state.
 
 from __future__ import annotations
 
+import gc
 import itertools
 
 import pytest
@@ -24,6 +25,7 @@ from clamr import (
     Symbol,
     ViolationKind,
 )
+from clamr.codec import _ATOM_CACHE_MAX
 from clamr.states import TRANSITIONS, ReplyKind, RequestKind
 from clamr.testing import FakeLink
 
@@ -327,6 +329,42 @@ def test_remembered_ids_are_bounded() -> None:
     assert isinstance(feed(conn, b"(INFORM :id m0)\n")[0], Message)
     dup = feed(conn, b"(INFORM :id m3)\n")[0]
     assert isinstance(dup, ProtocolViolation) and dup.kind is ViolationKind.DUPLICATE_ID
+
+
+def test_a_remembered_id_is_its_canonical_name() -> None:
+    conn = Connection()
+    assert isinstance(feed(conn, b"(INFORM :id Robot1-7)\n")[0], Message)
+    dup = feed(conn, b"(INFORM :id ROBOT1-7)\n")[0]  # the same symbol, in Lisp's case-insensitive sense
+    assert isinstance(dup, ProtocolViolation) and dup.kind is ViolationKind.DUPLICATE_ID
+    assert isinstance(feed(conn, b"(INFORM :id 7)\n")[0], Message)  # an integer id is not the symbol's name
+
+
+def test_remembered_ids_leave_nothing_for_the_cyclic_collector() -> None:
+    """A long-lived robot connection remembers up to 10,000 ids each way: as canonical names, not as
+    Symbol objects the collector would walk on every full pass."""
+    robot, ws = Connection(), Connection()
+
+    def exchange(n: int) -> None:
+        req = clamr.request_plan(domain="forklift", problem="p", state=[], tasks=[("unload", "r1", "b1", "n11")],
+                                 id=f"r1-{n}")
+        ws.receive_data(robot.send(req))
+        assert ws.next_event() == req
+        for reply in (clamr.acknowledge(req.id, id=f"ws-a{n}"), clamr.inform_plan(req, [("!unload", "r1", "b1")],
+                                                                                   id=f"ws-i{n}")):
+            robot.receive_data(ws.send(reply))
+            assert robot.next_event() == reply
+
+    exchange(0)
+    gc.collect()
+    before = len(gc.get_objects())
+    for n in range(1, 2001):
+        exchange(n)
+    gc.collect()
+    # 2,000 exchanges remember 6,000 ids at each end (12,000 Symbol objects if kept as such); what may grow
+    # is the decoder's own bounded cache of atoms
+    grown = len(gc.get_objects()) - before
+    assert grown < _ATOM_CACHE_MAX + 300, f"{grown} more objects tracked by the collector: the remembered ids"
+    assert not robot.awaiting and not ws.owed
 
 
 def test_ids_are_per_sender() -> None:
