@@ -48,6 +48,7 @@ import contextlib
 import itertools
 import multiprocessing
 import os
+import shlex
 import shutil
 import statistics
 import subprocess
@@ -121,6 +122,10 @@ class Cell:
     #: CPU time the server's process tree spent per plan during the cell (ms; with --baseline-src only):
     #: what a plan costs whatever else the machine runs, so (cores / this) bounds plans/s on an idle machine.
     cpu_ms_per_plan: float = 0.0
+    #: With --processes: each plan's latency by the server process that answered it (read from the reply's
+    #: ``:id ws-pK-N``), and how many robot connections each process was handed (SO_REUSEPORT's split).
+    by_process: dict[int, list[float]] = field(default_factory=dict)
+    connections_by_process: Counter[int] = field(default_factory=Counter)
 
     @property
     def plans_per_s(self) -> float:
@@ -128,6 +133,15 @@ class Cell:
 
     def p(self, q: float) -> float:
         return percentile(sorted(self.latencies_ms), q)
+
+
+def process_of(line: bytes) -> int:
+    """The server process that wrote a reply line: K of its ``:id ws-pK-N`` (-1 with one process)."""
+    at = line.find(b" :id ws-p")
+    if at < 0:
+        return -1
+    end = line.find(b"-", at + 9)
+    return int(line[at + 9 : end]) if end > 0 else -1
 
 
 #: Numbers the robots' runs: a request id is never used twice, so the workstation's recent answers
@@ -140,6 +154,7 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
     reader, writer = await asyncio.open_connection(host, port, limit=16 * 1024 * 1024)
     sent = 0
     run = next(_RUNS)
+    own: list[float] | None = None
     try:
         while time.perf_counter() < deadline and (max_requests is None or sent < max_requests):
             sent += 1
@@ -158,10 +173,15 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
                     if isinstance(message, clamr.Message) and message.performative is not clamr.Performative.ACK_LEDGE:
                         break
             elapsed_ms = (time.perf_counter() - started) * 1000.0
+            if own is None:  # a connection stays with the process the kernel handed it to
+                process = process_of(line)
+                cell.connections_by_process[process] += 1
+                own = cell.by_process.setdefault(process, [])
             if message.is_failure:
                 cell.failures[str(message.param("code"))] += 1
             else:
                 cell.latencies_ms.append(elapsed_ms)
+                own.append(elapsed_ms)
     finally:
         writer.close()
 
@@ -244,6 +264,18 @@ HEADER = (f"{'backend':<22} {'problem':<13} {'conns':>5} {'plans':>7} {'plans/s'
           f"{'fail':>5} {'RSS MB':>8} {'+kids MB':>9} {'(start)':>8} {'in-srv':>6}")
 
 
+def split(cell: Cell) -> str:
+    """Per server process: robot connections, plans/s, p50/p99 (empty with one process)."""
+    if len(cell.by_process) < 2 or not cell.seconds:
+        return ""
+    parts = []
+    for process in sorted(cell.by_process):
+        values = sorted(cell.by_process[process])
+        parts.append(f"p{process}: {cell.connections_by_process[process]} conns {len(values) / cell.seconds:.0f}/s "
+                     f"p50 {percentile(values, 0.5):.1f} p99 {percentile(values, 0.99):.1f}")
+    return "  [" + "; ".join(parts) + "]"
+
+
 def row(cell: Cell) -> str:
     failures = sum(cell.failures.values())
     return (f"{cell.backend:<22} {cell.problem:<13} {cell.connections:>5} {len(cell.latencies_ms):>7} "
@@ -287,7 +319,7 @@ def server_from(src: Path, args: list[str]) -> Iterator[Server]:
 
 
 def _robots_part(host: str, port: int, indices: list[int], params: dict[str, Any], duration_s: float,
-                 run_base: int) -> tuple[list[float], Counter[str]]:
+                 run_base: int) -> tuple[list[float], Counter[str], dict[int, list[float]], Counter[int]]:
     """One client process's share of the robots (``--client-processes``): their latencies and failures."""
     global _RUNS
     _RUNS = itertools.count(run_base)  # request ids stay unique across the client processes
@@ -298,7 +330,16 @@ def _robots_part(host: str, port: int, indices: list[int], params: dict[str, Any
         await asyncio.gather(*(robot(host, port, i, params, deadline, cell, None) for i in indices))
 
     asyncio.run(go())
-    return cell.latencies_ms, cell.failures
+    return cell.latencies_ms, cell.failures, cell.by_process, cell.connections_by_process
+
+
+def _merge(cell: Cell, part: tuple[list[float], Counter[str], dict[int, list[float]], Counter[int]]) -> None:
+    latencies, failures, by_process, connections = part
+    cell.latencies_ms += latencies
+    cell.failures += failures
+    for process, values in by_process.items():
+        cell.by_process.setdefault(process, []).extend(values)
+    cell.connections_by_process += connections
 
 
 def drive_split(host: str, port: int, pid: int, cell: Cell, params: dict[str, Any], duration_s: float,
@@ -318,9 +359,8 @@ def drive_split(host: str, port: int, pid: int, cell: Cell, params: dict[str, An
         results = pool.starmap(_robots_part, [(host, port, part, params, duration_s, 1_000_000 * (k + 1) + next(_RUNS))
                                               for k, part in enumerate(parts)])
     cell.seconds = time.perf_counter() - started
-    for latencies, failures in results:
-        cell.latencies_ms += latencies
-        cell.failures += failures
+    for result in results:
+        _merge(cell, result)
     cell.server_rss_mb, cell.tree_rss_mb = tree_rss_mb(pid)
     inline_after = asyncio.run(in_server_plans(host, port))
     if inline_before is not None and inline_after is not None and cell.latencies_ms:
@@ -343,24 +383,24 @@ def drive_both(servers: dict[str, Server], cells: dict[str, Cell], params: dict[
     with multiprocessing.get_context("fork").Pool(len(jobs)) as pool:
         results = pool.starmap(_robots_part, jobs)
     seconds = time.perf_counter() - started
-    for label, (latencies, failures) in zip(owners, results, strict=True):
+    for label, result in zip(owners, results, strict=True):
         cells[label].seconds = seconds
-        cells[label].latencies_ms += latencies
-        cells[label].failures += failures
+        _merge(cells[label], result)
     for label, ws in servers.items():
         cells[label].server_rss_mb, cells[label].tree_rss_mb = tree_rss_mb(ws.process.pid)
 
 
 def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str, Any], connections: list[int],
             duration_s: float, rounds: int, pool_size: int, clients: int = 1, simultaneous: bool = False,
-            baseline_processes: int = 1) -> None:
+            baseline_processes: int = 1, new_args: tuple[str, ...] = (), old_args: tuple[str, ...] = ()) -> None:
     """Old (``baseline_src``, ``--baseline-processes``) and new (this tree, ``--processes``) alternating (or at
     once); medians and ratios."""
     common = ["--domains", str(registry), "--queue", "1000", "--rate", "1000000", "--burst", "1000000",
               "--timeout", "120", "--quiet", "--max-connections-per-host", "0", "--planner", "embedded",
               "--concurrency", str(pool_size)]
-    old_args = common if baseline_processes == 1 else [*common, "--processes", str(baseline_processes)]
-    sides = {"old": (baseline_src, old_args), "new": (REPO, [*common, "--processes", str(processes)])}
+    old_side = [*common, *old_args] if baseline_processes == 1 else [*common, "--processes", str(baseline_processes),
+                                                                      *old_args]
+    sides = {"old": (baseline_src, old_side), "new": (REPO, [*common, "--processes", str(processes), *new_args])}
     cells: dict[tuple[str, int], list[Cell]] = {}
     for round_ in range(rounds):
         if simultaneous:
@@ -375,7 +415,7 @@ def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str
                         plans = len(cell.latencies_ms) + 2  # the warm-up requests count too
                         cell.cpu_ms_per_plan = (tree_cpu_s(ws.process.pid) - before[label]) * 1000.0 / plans
                         cells.setdefault((label, n), []).append(cell)
-                        print(row(cell) + f"  cpu {cell.cpu_ms_per_plan:.2f} ms/plan", flush=True)
+                        print(row(cell) + f"  cpu {cell.cpu_ms_per_plan:.2f} ms/plan" + split(cell), flush=True)
             continue
         for label, (src, args) in (sides.items() if round_ % 2 == 0 else reversed(sides.items())):
             with server_from(src, args) as ws:
@@ -389,7 +429,7 @@ def compare(baseline_src: Path, processes: int, registry: Path, params: dict[str
                     plans = len(cell.latencies_ms) + 4  # the warm-up requests count too
                     cell.cpu_ms_per_plan = (tree_cpu_s(ws.process.pid) - cpu_before) * 1000.0 / plans
                     cells.setdefault((label, n), []).append(cell)
-                    print(row(cell) + f"  cpu {cell.cpu_ms_per_plan:.2f} ms/plan", flush=True)
+                    print(row(cell) + f"  cpu {cell.cpu_ms_per_plan:.2f} ms/plan" + split(cell), flush=True)
     print()
     for n in connections:
         old, new = cells[("old", n)], cells[("new", n)]
@@ -428,6 +468,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="with --baseline-src: run old and new at the same time, each with its own client "
                              "processes, so that the machine's other work weighs on both alike (each gets about "
                              "half of what is left: compare the ratios, not the absolute figures)")
+    parser.add_argument("--new-args", default="", help="with --baseline-src: more options for the new side's "
+                        "server, for instance \"--answer-cache 0\" (split like a shell would)")
+    parser.add_argument("--old-args", default="", help="with --baseline-src: more options for the old side's server")
     args = parser.parse_args(argv)
     connections = [int(c) for c in args.connections.split(",")]
     if args.baseline_src is not None:
@@ -442,7 +485,8 @@ def main(argv: list[str] | None = None) -> int:
             print(HEADER)
             compare(args.baseline_src.resolve(), args.processes, Path(tmp), problems["forklift"], connections,
                     args.duration, args.rounds, args.pool_size, args.client_processes, args.simultaneous,
-                    args.baseline_processes)
+                    args.baseline_processes, tuple(shlex.split(args.new_args)),
+                    tuple(shlex.split(args.old_args)))
         return 0
     wanted = args.backends.split(",")
     sbcl_ok, why = sbcl_available()

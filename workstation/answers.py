@@ -55,6 +55,10 @@ KEPT_FAILURES = frozenset({"no-plan", "timeout", "bad-request", "unknown-domain"
 _ENTRY_OVERHEAD_BYTES = 256
 
 Key = tuple[str, str]
+#: One kept answer: (fingerprint, encoded reply line, size counted against the byte bound, when answered).
+#: A tuple of bytes and numbers, so the cyclic garbage collector stops tracking it after one look: ten
+#: thousand kept answers as objects were ten thousand more for every full collection to walk (issue 25).
+_Kept = tuple[bytes, bytes, int, float]
 
 
 def fingerprint(problem_text: str) -> bytes:
@@ -119,7 +123,7 @@ class RecentAnswers:
         self.max_age_s = max_age_s
         self.clock = clock
         self._planning: dict[Key, _Entry] = {}
-        self._kept: collections.OrderedDict[Key, _Entry] = collections.OrderedDict()  # oldest first
+        self._kept: collections.OrderedDict[Key, _Kept] = collections.OrderedDict()  # oldest first
         self.bytes = 0
         #: Counters for STATUS: answers sent again, requests that joined one in progress, id conflicts.
         self.repeated = 0
@@ -146,8 +150,8 @@ class RecentAnswers:
         """Look the request up; a ``"new"`` claim reserves the key until it is settled."""
         self._expire()
         entry = self._planning.get(key)
-        if entry is None:
-            entry = self._kept.get(key)
+        if entry is None and (kept := self._kept.get(key)) is not None:
+            entry = _Entry(kept[0], reply=None, line=kept[1], size=kept[2], answered_at=kept[3])
         if entry is None and self.shared is not None:
             stored = self.shared.get(key)  # answered by another process on the port
             if stored is not None:
@@ -234,7 +238,7 @@ class RecentAnswers:
         entry.reply = None  # the joiners have it; later copies decode the line
         entry.size = len(entry.line) + _ENTRY_OVERHEAD_BYTES
         entry.answered_at = self.clock()
-        self._kept[claim.key] = entry
+        self._kept[claim.key] = (entry.fingerprint, line, entry.size, entry.answered_at)
         self.bytes += entry.size
         self._expire()
         return reply, line
@@ -252,8 +256,8 @@ class RecentAnswers:
             return
         oldest = self.clock() - self.max_age_s
         while kept:
-            key, entry = next(iter(kept.items()))
-            if len(kept) <= self.max_answers and self.bytes <= self.max_bytes and entry.answered_at >= oldest:
+            key, (_, _, size, answered_at) = next(iter(kept.items()))
+            if len(kept) <= self.max_answers and self.bytes <= self.max_bytes and answered_at >= oldest:
                 return
             del kept[key]
-            self.bytes -= entry.size
+            self.bytes -= size

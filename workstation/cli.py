@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import gc
 import os
 import shlex
 import signal
@@ -180,6 +181,7 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
     except WorkstationError as exc:
         print(f"workstation: {exc}", file=sys.stderr, flush=True)
         return 2
+    settle_heap()
     try:
         print(f"listening on {host}:{port}", flush=True)
         server.log.notice(f"planner {server.backend.name}, domains {', '.join(server.registry.names()) or 'none'} "
@@ -201,6 +203,24 @@ async def _serve(config: WorkstationConfig, quiet: bool) -> int:
             with contextlib.suppress(Exception):
                 loop.remove_signal_handler(sig)
     return 0 if first_signal() is None else interrupted_status()
+
+
+def settle_heap() -> None:
+    """Once started, move what the process holds for good out of the cyclic collector's way (issue 25).
+
+    Modules, the parsed domains and the in-server planner's tables are
+    tens of thousands of objects that live as long as the process; every
+    full collection walked all of them again, 50-80 ms with the loop held
+    (measured under 100 robots; the worst of a run's pauses, inside a
+    robot's p99). Collected once, then frozen (``gc.freeze``, as the
+    planner workers do), they are never walked again; the collector itself
+    is left running, and everything made afterwards (requests, kept
+    answers, a domain read again) is collected as before. Only the server
+    process does this, not :class:`~workstation.server.WorkstationServer`,
+    which tests run inside their own process.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def main(argv: list[str] | None = None) -> int:
