@@ -11,10 +11,12 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import fcntl
 import os
 import sqlite3
 import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from ws_testkit import FORKLIFT_STATE, FORKLIFT_TASKS, run
@@ -31,20 +33,41 @@ def plan_request(request_id: str) -> clamr.Message:
                               problem="example", state=FORKLIFT_STATE, tasks=FORKLIFT_TASKS)
 
 
-def test_answers_that_waited_for_the_lock_go_in_one_transaction_and_the_first_stored_wins(tmp_path: Path) -> None:
-    path = tmp_path / "answers.sqlite"
-    create_store(path)
-    other, mine = SharedAnswers(path, 100, 600.0), SharedAnswers(path, 100, 600.0)
+@contextlib.contextmanager
+def lock_holder(path: Path) -> Iterator[tuple[Callable[[], None], threading.Event]]:
+    """Another holder of the store's lock file, as another server process would be.
+
+    Yields ``take`` (takes the lock and starts a thread that lets it go once
+    the event is set) and that event. On the way out the event is set, the
+    thread joined and the lock file closed, whatever the test did.
+    """
     holder = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
     release = threading.Event()
     unlocker = threading.Thread(target=lambda: (release.wait(60), fcntl.flock(holder, fcntl.LOCK_UN)))
 
-    async def body() -> None:
+    def take() -> None:
+        fcntl.flock(holder, fcntl.LOCK_EX)  # another process's turn now
+        unlocker.start()
+
+    try:
+        yield take, release
+    finally:
+        release.set()
+        if unlocker.is_alive():
+            unlocker.join(30)
+        os.close(holder)
+
+
+def test_answers_that_waited_for_the_lock_go_in_one_transaction_and_the_first_stored_wins(tmp_path: Path) -> None:
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    other, mine = SharedAnswers(path, 100, 600.0), SharedAnswers(path, 100, 600.0)
+
+    async def body(take: Callable[[], None], release: threading.Event) -> None:
         other.put_first(("robot1", "k-1"), b"fp", b"stored first by the other\n")
         assert await mine.put_first_soon(("robot1", "free"), b"fp", b"at once\n") == b"at once\n"
         assert mine.transactions == 1
-        fcntl.flock(holder, fcntl.LOCK_EX)  # another process's turn now
-        unlocker.start()
+        take()
         waiting = [asyncio.ensure_future(mine.put_first_soon(("robot1", f"k-{n}"), b"fp", f"mine {n}\n".encode()))
                    for n in range(1, 6)]
         await asyncio.sleep(0)  # one loop pass: every answer has been offered, none written, the loop not held
@@ -59,12 +82,9 @@ def test_answers_that_waited_for_the_lock_go_in_one_transaction_and_the_first_st
             assert found is not None and found[1] == line
 
     try:
-        run(body(), 60)
+        with lock_holder(path) as (take, release):
+            run(body(take, release), 60)
     finally:
-        release.set()
-        if unlocker.is_alive():
-            unlocker.join(30)
-        os.close(holder)
         other.close()
         mine.close()
 
@@ -73,16 +93,12 @@ def test_a_batch_whose_store_fails_gives_every_answer_its_own_line(tmp_path: Pat
     path = tmp_path / "answers.sqlite"
     create_store(path)
     store = SharedAnswers(path, 100, 600.0)
-    holder = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
-    release = threading.Event()
-    unlocker = threading.Thread(target=lambda: (release.wait(60), fcntl.flock(holder, fcntl.LOCK_UN)))
 
-    async def body() -> None:
+    async def body(take: Callable[[], None], release: threading.Event) -> None:
         with sqlite3.connect(path) as admin:
             admin.execute("DROP TABLE answers")  # a real SQLite error for every statement from now on
         assert await store.put_first_soon(("robot1", "a"), b"fp", b"alone\n") == b"alone\n"
-        fcntl.flock(holder, fcntl.LOCK_EX)
-        unlocker.start()
+        take()
         waiting = [asyncio.ensure_future(store.put_first_soon(("robot1", f"b-{n}"), b"fp", f"own {n}\n".encode()))
                    for n in range(3)]
         await asyncio.sleep(0)
@@ -91,12 +107,9 @@ def test_a_batch_whose_store_fails_gives_every_answer_its_own_line(tmp_path: Pat
         assert store.get(("robot1", "b-0")) is None
 
     try:
-        run(body(), 60)
+        with lock_holder(path) as (take, release):
+            run(body(take, release), 60)
     finally:
-        release.set()
-        if unlocker.is_alive():
-            unlocker.join(30)
-        os.close(holder)
         store.close()
 
 
