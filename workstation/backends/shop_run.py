@@ -194,6 +194,22 @@ def diagnose(domain: shop.Domain, problem: shop.Problem, time_limit_s: float,
     return str(result.diagnosis.short(DIAGNOSIS_CHARS))
 
 
+#: Names already checked by :func:`_canonical` (a plan's steps repeat the same few names); bounded.
+_CANONICAL: dict[str, bool] = {}
+_CANONICAL_MAX = 4096
+
+
+def _canonical(name: str) -> bool:
+    """:func:`clamr.symbols.is_canonical_symbol`, remembered: two pattern matches per name, once (issue 25)."""
+    known = _CANONICAL.get(name)
+    if known is None:
+        known = is_canonical_symbol(name)
+        if len(_CANONICAL) >= _CANONICAL_MAX:
+            _CANONICAL.clear()
+        _CANONICAL[name] = known
+    return known
+
+
 def _plain_term(term: Any) -> bool:
     """True if ``term`` prints and reads back unchanged as JSON (symbols, integers, non-empty lists).
 
@@ -202,7 +218,7 @@ def _plain_term(term: Any) -> bool:
     """
     kind = type(term)
     if kind is str:
-        return is_canonical_symbol(term)
+        return _canonical(term)
     if kind is int:
         return True
     if kind is tuple:
