@@ -39,15 +39,13 @@ def test_settling_the_heap_freezes_what_the_process_holds_and_leaves_the_collect
 
 def test_kept_answers_leave_nothing_for_the_collector_to_walk() -> None:
     answers = RecentAnswers()
-    replies = [_reply(f"r-{n}") for n in range(KEPT)]
 
     async def keep_all() -> None:
-        for n, reply in enumerate(replies):
+        for n in range(KEPT):
             claim = answers.claim(("robot1", f"r-{n}"), fingerprint(f"problem {n}"))
-            await answers.settle_soon(claim, reply, keep=True)
+            await answers.settle_soon(claim, _reply(f"r-{n}"), keep=True)
 
     run(keep_all())
-    del replies
     gc.collect()
     before = len(gc.get_objects())
     assert len(answers) == KEPT
