@@ -147,6 +147,23 @@ def process_of(line: bytes) -> int:
 #: Numbers the robots' runs: a request id is never used twice, so the workstation's recent answers
 #: (asked again with the same sender and id: answered without planning) never serve a measured request.
 _RUNS = itertools.count(1)
+#: ``--light-robots``: each robot builds its request once and puts each new id into the same bytes, and
+#: decodes one reply in :data:`_DECODE_EVERY` (and every one that is not a plan), checking the others by
+#: their bytes. The workstation's side is the same; the robots' own CPU, on the same cores, is less.
+LIGHT = False
+_DECODE_EVERY = 64
+_PLAN_MARK = b" :action PLAN :params (:steps "
+#: ``--client-nice N``: the client processes run at this niceness (0: as the benchmark itself).
+CLIENT_NICE = 0
+
+
+def _id_template(data: bytes, request_id: str) -> tuple[bytes, bytes]:
+    """The encoded request around its id, to put another id in (the id must appear once, as a whole value)."""
+    mark = f" :id {request_id} ".encode()
+    if data.count(mark) != 1:
+        raise RuntimeError(f"expected the id {request_id} once in the encoded request, found {data!r}")
+    head, _, tail = data.partition(mark)
+    return head + b" :id ", b" " + tail
 
 
 async def robot(host: str, port: int, index: int, params: dict[str, Any], deadline: float, cell: Cell,
@@ -155,13 +172,23 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
     sent = 0
     run = next(_RUNS)
     own: list[float] | None = None
+    template: tuple[bytes, bytes] | None = None
     try:
         while time.perf_counter() < deadline and (max_requests is None or sent < max_requests):
             sent += 1
-            request = clamr.request_plan(id=f"b{run}-{sent}", sender=f"robot{index}", receiver="workstation",
-                                         **params)
-            data = clamr.encode(request)  # building the request is the robot's work, not the workstation's
+            request_id = f"b{run}-{sent}"
+            if template is not None:
+                data = template[0] + request_id.encode() + template[1]
+            else:
+                request = clamr.request_plan(id=request_id, sender=f"robot{index}", receiver="workstation", **params)
+                data = clamr.encode(request)  # building the request is the robot's work, not the workstation's
+                if LIGHT and sent > 1:  # the second request checks that the template gives what encode gives
+                    head, tail = _id_template(data, request_id)
+                    if head + request_id.encode() + tail != data:
+                        raise RuntimeError("expected the request template to give the encoded request")
+                    template = (head, tail)
             started = time.perf_counter()
+            failed: str | None = None
             async with asyncio.timeout(300):  # one timer per request (wait_for would start a task per line)
                 writer.write(data)
                 await writer.drain()
@@ -169,16 +196,19 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
                     line = await reader.readline()
                     if line.startswith(b"(ACK-LEDGE "):
                         continue  # the robots' side of the machine is not measured: an ACK is not decoded
+                    if LIGHT and sent % _DECODE_EVERY != 1 and line.startswith(b"(INFORM ") and _PLAN_MARK in line:
+                        break
                     message = clamr.decode(line)
                     if isinstance(message, clamr.Message) and message.performative is not clamr.Performative.ACK_LEDGE:
+                        failed = str(message.param("code")) if message.is_failure else None
                         break
             elapsed_ms = (time.perf_counter() - started) * 1000.0
             if own is None:  # a connection stays with the process the kernel handed it to
                 process = process_of(line)
                 cell.connections_by_process[process] += 1
                 own = cell.by_process.setdefault(process, [])
-            if message.is_failure:
-                cell.failures[str(message.param("code"))] += 1
+            if failed is not None:
+                cell.failures[failed] += 1
             else:
                 cell.latencies_ms.append(elapsed_ms)
                 own.append(elapsed_ms)
@@ -323,6 +353,8 @@ def _robots_part(host: str, port: int, indices: list[int], params: dict[str, Any
     """One client process's share of the robots (``--client-processes``): their latencies and failures."""
     global _RUNS
     _RUNS = itertools.count(run_base)  # request ids stay unique across the client processes
+    if CLIENT_NICE:
+        os.nice(CLIENT_NICE)
     cell = Cell("part", "forklift", len(indices))
     deadline = time.perf_counter() + duration_s
 
@@ -471,13 +503,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--new-args", default="", help="with --baseline-src: more options for the new side's "
                         "server, for instance \"--answer-cache 0\" (split like a shell would)")
     parser.add_argument("--old-args", default="", help="with --baseline-src: more options for the old side's server")
+    parser.add_argument("--light-robots", action="store_true",
+                        help="robots that encode their request once and decode one reply in 64 (the others "
+                             "checked by their bytes): less of the machine's CPU for the robots' side")
+    parser.add_argument("--client-nice", type=int, default=0,
+                        help="with --client-processes: run the client processes at this niceness (analysis: "
+                             "how much the robots' side, on the same cores, takes from the servers)")
     args = parser.parse_args(argv)
+    global LIGHT, CLIENT_NICE
+    LIGHT, CLIENT_NICE = args.light_robots, args.client_nice
     connections = [int(c) for c in args.connections.split(",")]
     if args.baseline_src is not None:
         print(f"old ({args.baseline_src}, --processes {args.baseline_processes}) against new (this tree, "
               f"--processes {args.processes}), "
               f"{'at the same time' if args.simultaneous else 'alternating'}, robots in "
-              f"{args.client_processes} client processes{' per side' if args.simultaneous else ''}: "
+              f"{args.client_processes} client processes{' per side' if args.simultaneous else ''}"
+              f"{', light robots' if LIGHT else ''}{f', clients at nice {CLIENT_NICE}' if CLIENT_NICE else ''}: "
               f"{args.duration:g} s per cell, connections {connections}, {psutil.cpu_count()} CPUs, "
               f"load average {psutil.getloadavg()[0]:.2f}")
         with tempfile.TemporaryDirectory(prefix="ws-bench-") as tmp:
