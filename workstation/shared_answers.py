@@ -38,8 +38,13 @@ What a request costs the store, per process (issue 25):
   its ``ACK-LEDGE``). When another process holds it, the answer waits
   without holding up the loop; the other requests of that pass that finish
   meanwhile join it, and at the next pass all of them are written in one
-  transaction (then waiting for the lock, as before), each still by the
-  same first-stored-wins statement.
+  transaction, each still by the same first-stored-wins statement. That
+  pass takes the lock only when it is free: while the other process still
+  holds it (preempted mid-write, on a machine whose cores the robots'
+  processes share, that is milliseconds), the loop goes on serving and the
+  batch tries again a millisecond later (never waiting for the lock with
+  the loop held; after 5 s of tries the batch is answered without the
+  store, as when the store fails).
 
 The store is a cache, not a record: it runs without fsync (a machine crash
 may lose it, and then asking again plans again), and it is bounded by count
@@ -76,6 +81,11 @@ _TRIM_EVERY = 256
 #: How many of the oldest rows a trim looks at for answers too old (more than a process writes between trims).
 _AGE_WINDOW = 4 * _TRIM_EVERY
 _ROW_OF = "SELECT fp, line, at FROM answers WHERE sender = ? AND id = ?"
+#: While another process holds the lock, the waiting batch tries again this often, the loop serving meanwhile.
+_RETRY_S = 0.001
+#: After this many tries (5 s and more) the batch is answered without the store, as when the store fails: a
+#: holder that never lets go (a stopped process) must not keep the answers, nor the loop, forever.
+_TRIES = 5000
 Key = tuple[str, str]
 
 
@@ -113,6 +123,9 @@ class SharedAnswers:
         self._written = 0
         #: Answers waiting for the lock, in the order they were offered, with who waits for each.
         self._waiting: list[tuple[Key, bytes, bytes, asyncio.Future[bytes]]] = []
+        #: The batch's next try while another process holds the lock, and the tries so far.
+        self._retry: asyncio.TimerHandle | None = None
+        self._tries = 0
         #: Answers found here that this process had not made (for STATUS).
         self.found = 0
         #: For the benchmark and the tests: transactions written, and the answers they held.
@@ -178,14 +191,37 @@ class SharedAnswers:
         return await waiter
 
     def _write_waiting(self) -> None:
-        """Write the batch of answers that waited for the lock, in one transaction (waiting for the lock now)."""
-        batch = [item for item in self._waiting if not item[3].done()]  # a cancelled one is not written
-        self._waiting = []
-        if not batch:
+        """Write the batch of answers that waited for the lock, in one transaction.
+
+        The lock is taken only when it is free: while another process holds
+        it (perhaps preempted mid-write, for milliseconds on a busy machine),
+        the loop goes on serving the other robots and the batch tries again
+        a moment later, the answers finished meanwhile joining it. After
+        :data:`_TRIES` tries it gives up on the store for this batch (each
+        answer its own line, logged), as for a store that fails.
+        """
+        self._retry = None
+        if not any(not item[3].done() for item in self._waiting):
+            self._waiting, self._tries = [], 0
             return
         try:
-            with self._turn():
+            turn = self._try_turn()
+        except OSError:
+            turn = None  # the lock file failed: SQLite's own locking still keeps the store whole
+        if turn is False and self._tries < _TRIES:
+            self._tries += 1
+            self._retry = asyncio.get_running_loop().call_later(_RETRY_S, self._write_waiting)
+            return
+        batch = [item for item in self._waiting if not item[3].done()]  # a cancelled one is not written
+        self._waiting, self._tries = [], 0
+        try:
+            if turn is False:
+                raise TimeoutError(f"expected the lock file to be free within {_TRIES} tries, found it held")
+            try:
                 winners = self._write_now([item[:3] for item in batch])
+            finally:
+                if turn:
+                    self._end_turn()
             self._trim_now_and_then()
         except Exception as exc:  # a callback of the loop: no waiter may be left without its line
             log.warning("the shared answer store %s could not be written (%s); answering from here", self.path, exc)
@@ -241,11 +277,26 @@ class SharedAnswers:
         self.answers_written += count
 
     def _trim_now_and_then(self) -> None:
-        """Trim once every :data:`_TRIM_EVERY` answers this process wrote (its lock let go before)."""
-        if self._written >= _TRIM_EVERY:
-            self._written = 0
-            with contextlib.suppress(sqlite3.Error), self._turn():
+        """Trim once every :data:`_TRIM_EVERY` answers this process wrote (its lock let go before).
+
+        Only when the lock is free: with another process writing, the trim
+        waits for the next answer rather than holding up this loop.
+        """
+        if self._written < _TRIM_EVERY:
+            return
+        try:
+            turn = self._try_turn()
+        except OSError:
+            turn = None
+        if turn is False:
+            return
+        self._written = 0
+        try:
+            with contextlib.suppress(sqlite3.Error):
                 self.trim()
+        finally:
+            if turn:
+                self._end_turn()
 
     def _try_turn(self) -> bool | None:
         """Take the lock file if it is free: True taken, False held by another, None no lock file."""
@@ -299,6 +350,9 @@ class SharedAnswers:
             return 0
 
     def close(self) -> None:
+        if self._retry is not None:
+            self._retry.cancel()
+            self._retry = None
         for _, _, line, waiter in self._waiting:
             if not waiter.done():
                 waiter.set_result(line)

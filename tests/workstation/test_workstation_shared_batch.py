@@ -1,8 +1,9 @@
 """The shared answer store's batched writes (issue 25), on real store files and real processes.
 
 - Writes: an answer is written at once when the lock file is free; while
-  another holder has it, answers wait without holding up the loop, and all
-  that waited go in one transaction, each still "first stored wins".
+  another holder has it, answers wait without holding up the loop (also
+  while the holder keeps it past the next pass), and all that waited go in
+  one transaction, each still "first stored wins".
 - Over real sockets with ``--processes 2``: many copies of one request sent
   at once on new connections (so to both processes) all get the same bytes;
   and a store that fails under the processes still answers every request.
@@ -87,6 +88,35 @@ def test_answers_that_waited_for_the_lock_go_in_one_transaction_and_the_first_st
     finally:
         other.close()
         mine.close()
+
+
+def test_while_another_process_keeps_the_lock_the_loop_goes_on_and_the_batch_waits(tmp_path: Path) -> None:
+    """The batch does not wait for the lock with the loop held: other work runs, later answers join the batch."""
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    store = SharedAnswers(path, 100, 600.0)
+
+    async def body(take: Callable[[], None], release: threading.Event) -> None:
+        take()
+        waiting = [asyncio.ensure_future(store.put_first_soon(("robot1", f"w-{n}"), b"fp", f"w {n}\n".encode()))
+                   for n in range(3)]
+        for _ in range(200):  # loop passes the robots' requests would have had, the lock still held
+            await asyncio.sleep(0)
+        assert not any(task.done() for task in waiting)
+        waiting.append(asyncio.ensure_future(store.put_first_soon(("robot1", "w-3"), b"fp", b"w 3\n")))
+        await asyncio.sleep(0)
+        assert store.transactions == 0
+        release.set()
+        assert await asyncio.gather(*waiting) == [b"w 0\n", b"w 1\n", b"w 2\n", b"w 3\n"]
+        assert store.transactions == 1 and store.answers_written == 4  # the late one joined the batch
+        found = store.get(("robot1", "w-3"))
+        assert found is not None and found[1] == b"w 3\n"
+
+    try:
+        with lock_holder(path) as (take, release):
+            run(body(take, release), 60)
+    finally:
+        store.close()
 
 
 def test_a_batch_whose_store_fails_gives_every_answer_its_own_line(tmp_path: Path) -> None:
