@@ -33,7 +33,19 @@ second to the next, that load then weighs on both alike.
 
 ``--baseline-processes N`` runs the old tree with ``--processes N`` too (default
 1), so that several processes of the old tree are compared with several of
-this one.
+this one. With several processes each cell also prints, per server process,
+the robot connections the kernel handed it, its plans/s and its p50/p99 (the
+process is read from the ``ws-pK-`` of each reply's ``:id``).
+``--new-args``/``--old-args`` add server options to one side (``--new-args
+"--answer-cache 0"``: without the answer store); ``--baseline-src .`` with
+``--baseline-processes 1 --processes 2`` compares this tree's one and two
+processes.
+
+The robots run on the same cores as the servers. ``--light-robots`` makes
+their side cheaper (each request encoded once, its id put into the same
+bytes; one reply in 64 decoded, the others checked by their bytes) and
+``--client-nice N`` runs their processes niced: both to see how much of the
+machine, and of the tail, the robots' side takes.
 
 Goals (issue 5): embedded p50 < 2 ms for the forklift request; sbcl-pool at
 least 50x faster than fork-per-request SBCL; no failures below the
