@@ -210,7 +210,7 @@ def settle_heap() -> None:
 
     Modules, the parsed domains and the in-server planner's tables are
     tens of thousands of objects that live as long as the process; every
-    full collection walked all of them again, 50-80 ms with the loop held
+    full collection walked all of them again, 35-110 ms of CPU with the loop held
     (measured under 100 robots; the worst of a run's pauses, inside a
     robot's p99). Collected once, then frozen (``gc.freeze``, as the
     planner workers do), they are never walked again; the collector itself
