@@ -26,15 +26,17 @@ def _reply(request_id: str) -> clamr.Message:
 
 
 def test_settling_the_heap_freezes_what_the_process_holds_and_leaves_the_collector_on() -> None:
-    assert gc.get_freeze_count() == 0
+    frozen_before = gc.get_freeze_count()  # another test may have frozen this process's heap already
+    alive_now = [[n] for n in range(1000)]
     try:
         settle_heap()
-        assert gc.get_freeze_count() > 1000  # modules, functions, this test run's objects
+        assert gc.get_freeze_count() >= frozen_before + len(alive_now)  # what is alive now: frozen
         assert gc.isenabled()
         made_after = [[n] for n in range(10)]
         assert all(gc.is_tracked(item) for item in made_after)  # what comes later is collected as before
     finally:
-        gc.unfreeze()
+        if frozen_before == 0:
+            gc.unfreeze()  # the rest of the test run as it was
 
 
 def test_kept_answers_leave_nothing_for_the_collector_to_walk() -> None:
