@@ -48,10 +48,18 @@ from .unify import Env, Trail, undo, walk
 if TYPE_CHECKING:
     from .prover import Prover
 
-__all__ = ["Step", "compile_goals"]
+__all__ = ["Step", "compile_goals", "CHAIN_GOALS", "CHAIN_NESTING"]
 
 Step = Callable[["Prover", Env, Trail, Callable[[], bool]], bool]
 """Solve what is left of a compiled goal list, calling the continuation at each solution."""
+
+#: The most goals a chain does itself; the general prover goes on from the next.  Compiled, every step
+#: of a chain nests a C call in the one before (the continuation), and the prover counts only its own
+#: levels against the stack (:mod:`shop.stack`): this keeps what runs between two counted levels small.
+CHAIN_GOALS = 32
+#: How deep quantifiers nest in a chain: one nested deeper is left to the general prover (which
+#: counts its levels); the compilation itself recurses along that nesting too.
+CHAIN_NESTING = 2
 
 #: Logical keywords: a goal headed by one of these is not a fact lookup.
 _KEYWORDS = frozenset({"AND", "OR", "NOT", "IMPLY", "FORALL", "EXISTS", "EVAL", "CALL", "ASSIGN", "ASSIGN*",
@@ -610,23 +618,27 @@ def _axiom_goal_step(shape: _AtomShape, first: bool, nxt: Step, goals: tuple[Ter
     return axiom_goal_step
 
 
-def _quantifier_maker(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any]
+def _quantifier_maker(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nesting: int
                       ) -> Callable[[Step], Step] | None:
     """``(forall VARS BOUNDS CONDITIONS)`` and ``(exists ...)`` as ``Prover._quantifier`` proves
     them: each distinct satisfier of BOUNDS (all-satisfiers order) as it is found, CONDITIONS
     proved once under it and its bindings dropped, until one decides.  BOUNDS and CONDITIONS
     are chains of their own (CONDITIONS compiled for BOUNDS' variables bound too); None when
-    either is a ``:first`` or ``:sort-by`` expression (left to the general prover)."""
+    either is a ``:first`` or ``:sort-by`` expression, or when the quantifier is nested in
+    :data:`CHAIN_NESTING` others already (left to the general prover)."""
     from .prover import goal_spec
 
+    if nesting >= CHAIN_NESTING:
+        return None
     bspec = goal_spec(goal[2])
     cspec = goal_spec(goal[3])
     if bspec.first or bspec.sorting or cspec.first or cspec.sorting:
         return None
-    return lambda nxt: _quantifier_step(goal, bound, axioms, nxt)
+    return lambda nxt: _quantifier_step(goal, bound, axioms, nxt, nesting + 1)
 
 
-def _quantifier_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nxt: Step) -> Step:
+def _quantifier_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, Any], nxt: Step,
+                     nesting: int) -> Step:
     """The step of a quantifier that :func:`_quantifier_maker` accepted."""
     from .prover import goal_spec
 
@@ -634,9 +646,9 @@ def _quantifier_step(goal: tuple[Any, ...], bound: set[str], axioms: dict[str, A
     cspec = goal_spec(goal[3])
     every = goal[0] == "FORALL"
     variables = [v for v in bspec.variables if v not in bound]
-    bstep = compile_goals(bspec.goal_list, bound, False, axioms)[0]
+    bstep = compile_goals(bspec.goal_list, bound, False, axioms, nesting)[0]
     cbound = bound | set(variables)
-    cstep = compile_goals(cspec.goal_list, cbound, True, axioms)[0]
+    cstep = compile_goals(cspec.goal_list, cbound, True, axioms, nesting)[0]
     bnew = [v for v in term_variables(bspec.goal_list) if v not in bound]
     cnew = [v for v in term_variables(cspec.goal_list) if v not in cbound]
     cgoals = cspec.goal_list
@@ -702,18 +714,19 @@ def _axiom_goal_maker(shape: _AtomShape, first: bool, goals: tuple[Term, ...], a
     return lambda nxt: _axiom_goal_step(shape, first, nxt, goals, at)
 
 
-def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms: dict[str, Any]
-                  ) -> tuple[Step, set[str]]:
+def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms: dict[str, Any],
+                  nesting: int = 0) -> tuple[Step, set[str]]:
     """The chain of steps solving GOALS when the variables BOUND are bound to ground values
     (and no other variable of GOALS is bound), in SHOP2's one-satisfier order if FIRST else
     its all-satisfiers order; with the variables surely bound to ground values when the
-    chain reaches its continuation (the others are read through the bindings)."""
+    chain reaches its continuation (the others are read through the bindings).  NESTING: how many
+    quantifiers the goals are nested in; past :data:`CHAIN_GOALS` goals the general prover goes on."""
     bound = set(bound)
     makers: list[Callable[[Step], Step]] = []
     stop_at = len(goals)
     surely: set[str] | None = None  # fixed at the first goal whose solutions may reach the general prover
     for i, goal in enumerate(goals):
-        if type(goal) is not tuple or not goal:
+        if type(goal) is not tuple or not goal or i >= CHAIN_GOALS:
             stop_at = i
             break
         head = goal[0]
@@ -721,7 +734,7 @@ def compile_goals(goals: tuple[Term, ...], bound: set[str], first: bool, axioms:
             makers.append(_not_maker(goal, set(bound), axioms))
             continue
         if (head == "FORALL" or head == "EXISTS") and len(goal) == 4:
-            quantifier = _quantifier_maker(goal, set(bound), axioms)
+            quantifier = _quantifier_maker(goal, set(bound), axioms, nesting)
             if quantifier is None:
                 stop_at = i
                 break

@@ -43,6 +43,8 @@ CORE: tuple[str, ...] = (
     "shop.fastpath",
     "shop.operators",
     "shop.planner",
+    "shop.compiled",
+    "shop.prover",
 )
 """The modules setup.py compiles, as import names (their sources are ``shop/<name>.py``).
 

@@ -38,6 +38,7 @@ import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+from . import stack
 from .compiled import Step, axiom_chains_for, chains_for, compile_goals, table_chains_for
 from .eql import fact_key, plain, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopEvalError
@@ -234,32 +235,42 @@ def _renamed(t: Any, names: dict[str, str]) -> Any:
     return t
 
 
-def _called_predicates(goals: Term, out: set[Any]) -> bool:
+#: How deep :func:`_called_predicates` follows a logical expression's nesting: an axiom nested deeper is
+#: taken as impure (never memoized, the general proof every time), so that the walk itself, compiled,
+#: recurses on the C stack no deeper than this.
+_PURITY_NESTING = 64
+
+
+def _called_predicates(goals: Term, out: set[Any], nesting: int = 0) -> bool:
     """Add to OUT the predicates the logical expression GOALS calls; False if it may run Lisp
-    (a Lisp keyword, or a goal held in a variable or a dotted atom, which could be anything)."""
+    (a Lisp keyword, or a goal held in a variable or a dotted atom, which could be anything),
+    or nests deeper than :data:`_PURITY_NESTING`."""
     if goals == ():
         return True
-    if type(goals) is not tuple:
+    if type(goals) is not tuple or nesting > _PURITY_NESTING:
         return False
+    nesting += 1
     head = goals[0]
     if type(head) is tuple:  # a list of goals
-        return all(_called_predicates(g, out) for g in goals)
+        return all(_called_predicates(g, out, nesting) for g in goals)
     if type(head) is not str or head[:1] == "?":
         return False
     if head == ":FIRST":
-        return all(_called_predicates(g, out) for g in goals[1:])
+        return all(_called_predicates(g, out, nesting) for g in goals[1:])
     if head in _IMPURE:
         return False
     if head in ("AND", "OR"):
-        return all(_called_predicates(g, out) for g in goals[1:])
+        return all(_called_predicates(g, out, nesting) for g in goals[1:])
     if head == "NOT":
-        return all(_called_predicates(g, out) for g in goals[1:]) if len(goals) == 2 else False
+        return all(_called_predicates(g, out, nesting) for g in goals[1:]) if len(goals) == 2 else False
     if head == "IMPLY":
-        return len(goals) == 3 and _called_predicates(goals[1], out) and _called_predicates(goals[2], out)
+        return (len(goals) == 3 and _called_predicates(goals[1], out, nesting)
+                and _called_predicates(goals[2], out, nesting))
     if head in ("FORALL", "EXISTS"):
-        return len(goals) == 4 and _called_predicates(goals[2], out) and _called_predicates(goals[3], out)
+        return (len(goals) == 4 and _called_predicates(goals[2], out, nesting)
+                and _called_predicates(goals[3], out, nesting))
     if head in ("SETOF", "BAGOF"):
-        return len(goals) == 4 and _called_predicates(goals[2], out)
+        return len(goals) == 4 and _called_predicates(goals[2], out, nesting)
     if any(type(a) is Dotted for a in goals):
         return False
     out.add(head)
@@ -442,6 +453,10 @@ class Prover:
         self.lisp = lisp if lisp is not None else Evaluation(
             domain.lisp, domain.functions, view=PlannerView(atoms_for=state.atoms_in_order, all_atoms=state.atoms))
         self.inferences = 0
+        #: how many levels the running proof nests (see :mod:`shop.stack`), and how many this thread's
+        #: stack holds (worked out again at each :meth:`set_deadline`, which a plan starts with)
+        self._depth = 0
+        self._depth_limit = stack.proof_depth_limit()
         #: ``inferences`` value at which the next deadline check is due; work other than
         #: inferences (long fact scans, evaluations) brings it closer.
         self._check_at = _NEVER
@@ -470,6 +485,7 @@ class Prover:
         DEADLINE or CANCEL is set; both None: never."""
         self._deadline = deadline
         self._cancel = cancel
+        self._depth_limit = stack.proof_depth_limit()  # the thread planning may not be the one that made us
         self._check_at = _NEVER if deadline is None and cancel is None else self.inferences + CHECK_EVERY
         self.lisp.set_deadline(deadline, cancel)
 
@@ -669,32 +685,39 @@ class Prover:
         """
         if i >= len(goals):
             return k()
-        self.inferences += 1
-        if self.inferences >= self._check_at:
-            self._checkpoint()
-        goal = goals[i]
-        if type(goal) is tuple:
-            if not goal:  # the empty conjunction: true, binding nothing
+        depth = self._depth + 1
+        if depth > self._depth_limit:
+            raise stack.too_deep(self._depth_limit)
+        self._depth = depth
+        try:
+            self.inferences += 1
+            if self.inferences >= self._check_at:
+                self._checkpoint()
+            goal = goals[i]
+            if type(goal) is tuple:
+                if not goal:  # the empty conjunction: true, binding nothing
+                    return self._prove(goals, i + 1, env, trail, first, k)
+                head = goal[0]
+                if type(head) is str:
+                    handler = _KEYWORDS.get(head)
+                    if handler is not None:
+                        return handler(self, goal, goals, i, env, trail, first, k)
+                elif type(head) is tuple or type(head) is Dotted:  # a list of goals: their conjunction
+                    return self._conjunction(goal, goals, i, env, trail, first, k)
+                return self._atom(goal, goals, i, env, trail, first, k)
+            if type(goal) is _Cut:
+                goal.committed = True
                 return self._prove(goals, i + 1, env, trail, first, k)
-            head = goal[0]
-            if type(head) is str:
-                handler = _KEYWORDS.get(head)
-                if handler is not None:
-                    return handler(self, goal, goals, i, env, trail, first, k)
-            elif type(head) is tuple or type(head) is Dotted:  # a list of goals: their conjunction
-                return self._conjunction(goal, goals, i, env, trail, first, k)
-            return self._atom(goal, goals, i, env, trail, first, k)
-        if type(goal) is _Cut:
-            goal.committed = True
-            return self._prove(goals, i + 1, env, trail, first, k)
-        if (type(goal) is str and goal[:1] == "?") or type(goal) is Dotted:
-            # a variable bound to a goal, as in (and ?g (all-true ?rest)); or an atom
-            # with a rest variable, (have . ?args), that the head has bound to a list
-            value = walk(goal, env)
-            if type(value) is tuple:
-                return self._prove(goals[:i] + (value,) + goals[i + 1:], i, env, trail, first, k)
-        # SHOP2 reads the rest of a goal list that starts with a symbol as one goal
-        return self._prove(goals[:i] + (tuple(goals[i:]),), i, env, trail, first, k)
+            if (type(goal) is str and goal[:1] == "?") or type(goal) is Dotted:
+                # a variable bound to a goal, as in (and ?g (all-true ?rest)); or an atom
+                # with a rest variable, (have . ?args), that the head has bound to a list
+                value = walk(goal, env)
+                if type(value) is tuple:
+                    return self._prove(goals[:i] + (value,) + goals[i + 1:], i, env, trail, first, k)
+            # SHOP2 reads the rest of a goal list that starts with a symbol as one goal
+            return self._prove(goals[:i] + (tuple(goals[i:]),), i, env, trail, first, k)
+        finally:
+            self._depth = depth - 1
 
     def _atom(self, goal: Atom, goals: Goals, i: int, env: Env, trail: Trail, first: bool,
               k: Continuation) -> bool:
@@ -756,42 +779,56 @@ class Prover:
     def _axiom(self, ax: Axiom, goal: Atom, goals: Goals, nxt: int, env: Env, trail: Trail,
                first: bool, k: Continuation) -> bool:
         """GOAL by one axiom: its branches are tried in order, the first that holds decides."""
-        if is_ground(goal):
-            # The goal binds nothing, so the first branch whose body holds decides,
-            # and the remaining goals are solved once (their answers would repeat).
-            return self.ground_holds(ax, goal) and self._prove(goals, nxt, env, trail, first, k)
-        if not first and id(ax) in self._tabled_axioms() and plain(goal):
-            rows = self._table(ax, goal)
-            if rows is not None:
-                variables = term_variables(goal)
-                for row in rows:
-                    mark = len(trail)
-                    for var, val in zip(variables, row):
-                        env[var] = val
-                        trail.append(var)
-                    if self._prove(goals, nxt, env, trail, first, k):
-                        return True
-                    undo(env, trail, mark)
-                return False
-        return self._axiom_search(ax, goal, goals, nxt, env, trail, first, k)
+        depth = self._depth + 1
+        if depth > self._depth_limit:
+            raise stack.too_deep(self._depth_limit)
+        self._depth = depth
+        try:
+            if is_ground(goal):
+                # The goal binds nothing, so the first branch whose body holds decides,
+                # and the remaining goals are solved once (their answers would repeat).
+                return self.ground_holds(ax, goal) and self._prove(goals, nxt, env, trail, first, k)
+            if not first and id(ax) in self._tabled_axioms() and plain(goal):
+                rows = self._table(ax, goal)
+                if rows is not None:
+                    variables = term_variables(goal)
+                    for row in rows:
+                        mark = len(trail)
+                        for var, val in zip(variables, row):
+                            env[var] = val
+                            trail.append(var)
+                        if self._prove(goals, nxt, env, trail, first, k):
+                            return True
+                        undo(env, trail, mark)
+                    return False
+            return self._axiom_search(ax, goal, goals, nxt, env, trail, first, k)
+        finally:
+            self._depth = depth - 1
 
     def ground_holds(self, ax: Axiom, goal: Atom) -> bool:
         """Whether AX proves the ground GOAL.  It depends on the state alone when no Lisp
         runs in the axioms it reaches: then it is worked out once per state version."""
-        if self._pure is None:
-            self._pure = pure_axioms(self.axioms)
-        deps = self._pure.get(id(ax))
-        if deps is not None and plain(goal):
-            stamps = self.state.stamps
-            seal = tuple([stamps.get(p, 0) for p in deps])
-            key = (id(ax), goal)
-            kept = self._memo.get(key)
-            if kept is not None and kept[0] == seal:
-                return kept[1]
-            holds = self._axiom_holds(ax, goal)
-            self._memo[key] = (seal, holds)
-            return holds
-        return self._axiom_holds(ax, goal)
+        depth = self._depth + 1
+        if depth > self._depth_limit:
+            raise stack.too_deep(self._depth_limit)
+        self._depth = depth
+        try:
+            if self._pure is None:
+                self._pure = pure_axioms(self.axioms)
+            deps = self._pure.get(id(ax))
+            if deps is not None and plain(goal):
+                stamps = self.state.stamps
+                seal = tuple([stamps.get(p, 0) for p in deps])
+                key = (id(ax), goal)
+                kept = self._memo.get(key)
+                if kept is not None and kept[0] == seal:
+                    return kept[1]
+                holds = self._axiom_holds(ax, goal)
+                self._memo[key] = (seal, holds)
+                return holds
+            return self._axiom_holds(ax, goal)
+        finally:
+            self._depth = depth - 1
 
     def _axiom_search(self, ax: Axiom, goal: Atom, goals: Goals, nxt: int, env: Env, trail: Trail,
                       first: bool, k: Continuation) -> bool:

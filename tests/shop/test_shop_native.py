@@ -134,8 +134,9 @@ t.join()
 
 @pytest.mark.parametrize("links", [300, 20000])
 def test_a_proof_deeper_than_the_stack_raises_recursion_error_instead_of_killing_the_process(links: int) -> None:
-    # One axiom expansion per fact of the chain: compiled, such a recursion would run on the C stack
-    # with no limit and overflow it (a segmentation fault); the prover stays source for that reason.
+    # One axiom expansion per fact of the chain: compiled, such a recursion runs on the C stack, which
+    # Python's recursion limit does not watch; the prover counts its levels against the thread's stack
+    # (shop.stack) and raises RecursionError before it overflows (a segmentation fault).
     out = subprocess.run([sys.executable, "-c", _DEEP, str(links)], cwd=HERE, capture_output=True, text=True,
                          timeout=300, check=False)
     assert out.returncode == 0, f"the planner's process died ({out.returncode}): {out.stderr[-2000:]}"
@@ -143,11 +144,13 @@ def test_a_proof_deeper_than_the_stack_raises_recursion_error_instead_of_killing
 
 
 def test_an_extension_an_older_build_left_for_a_module_no_longer_compiled_is_never_loaded(tmp_path: Path) -> None:
-    # an older build compiled the prover; its extension file must not stand in for the source
+    # an extension file of a module not in CORE (shop.terms, never compiled: as if an older build had
+    # compiled it) must not stand in for the source
     import importlib.machinery
 
+    assert "shop.terms" not in native.CORE
     root = _copy_of_the_package(tmp_path)
-    stray = root / "shop" / ("prover" + importlib.machinery.EXTENSION_SUFFIXES[0])
+    stray = root / "shop" / ("terms" + importlib.machinery.EXTENSION_SUFFIXES[0])
     stray.write_bytes(b"not an extension module")
-    out = _python("import shop, shop.prover; print(shop.prover.__file__)", root).splitlines()
-    assert out == [str(root / "shop" / "prover.py")]
+    out = _python("import shop, shop.terms; print(shop.terms.__file__)", root).splitlines()
+    assert out == [str(root / "shop" / "terms.py")]

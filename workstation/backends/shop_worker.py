@@ -18,7 +18,11 @@ Planning runs in this separate process so that the server stays responsive
 and a plan that overruns its time limit can be stopped for certain: the
 planner is asked to stop cooperatively, and the server kills the process if
 it does not. The process also has a deeper stack than the server's threads,
-so a plan too deep for the in-process path is made here.
+so a plan too deep for the in-process path is made here: requests are served
+in a thread started with a stack of :data:`PLAN_STACK_BYTES` (virtual memory:
+a plan touches only the pages its depth needs) and Python's recursion limit
+raised to :data:`RECURSION_LIMIT`, which bound a proof run from source and,
+compiled, the prover's own count of its levels (:mod:`shop.stack`).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import sys
+import threading
 from typing import BinaryIO
 
 from workstation.backends.shop_run import (
@@ -37,7 +42,13 @@ from workstation.backends.shop_run import (
     run_problem,
 )
 
-__all__ = ["main", "serve", "answer_lines"]
+__all__ = ["main", "serve", "answer_lines", "PLAN_STACK_BYTES", "RECURSION_LIMIT"]
+
+#: The stack of the thread that plans: a proof compiled takes up to about 3 KiB of it a level.
+PLAN_STACK_BYTES = 64 * 1024 * 1024
+#: Python's recursion limit in the worker: about 7,500 links of a recursive axiom's chain from source,
+#: 10,000 levels compiled (a level counted as four frames, see shop.stack).
+RECURSION_LIMIT = 40_000
 
 #: The parsed domain lives as long as the worker: keep it out of every collection.
 _domains = DomainCache(on_load=gc.freeze)
@@ -99,12 +110,35 @@ def main(argv: list[str] | None = None) -> int:
     strict = "--strict" in args
     if lisp or strict:
         _domains = DomainCache(on_load=gc.freeze, lisp_files=lisp, strict=strict)
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 20000))
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), RECURSION_LIMIT))
     import shop  # noqa: F401  (import before READY so the first request does not pay for it)
 
     gc.freeze()  # modules and their constants: never garbage, never worth scanning
-    serve(sys.stdin.buffer, sys.stdout.buffer)
+    serve_deep(sys.stdin.buffer, sys.stdout.buffer)
     return 0
+
+
+def serve_deep(stdin: BinaryIO, stdout: BinaryIO) -> None:
+    """:func:`serve` in a thread with a stack of :data:`PLAN_STACK_BYTES`, or in this thread where such a
+    thread cannot be started (an address-space cap, a platform refusing the size)."""
+    planner = threading.Thread(target=serve, args=(stdin, stdout), name="shop-worker-plans", daemon=True)
+    try:
+        before = threading.stack_size(PLAN_STACK_BYTES)
+    except (ValueError, RuntimeError):
+        serve(stdin, stdout)
+        return
+    try:
+        planner.start()
+    except RuntimeError:  # no memory for the stack
+        started = False
+    else:
+        started = True
+    finally:
+        threading.stack_size(before)
+    if started:
+        planner.join()
+    else:
+        serve(stdin, stdout)
 
 
 if __name__ == "__main__":
