@@ -1,0 +1,110 @@
+"""Proofs nested deeper than a thread's stack end in RecursionError, never in a dead process.
+
+Compiled by mypyc, the prover's calls run on the C stack, which Python's
+recursion limit does not watch: past its end the process dies (a
+segmentation fault, returncode -11).  The prover counts its levels against
+the stack its thread has (``shop.stack``).  Every recursive path of the
+prover (tests/shop/deep_shapes.py: recursive axioms proved ground, searched,
+tabled, from operators and methods; long conjunctions, compiled or not;
+nested not, and, or, imply, forall; a deeply nested axiom body) is planned
+in child processes, in a thread with the robot's 512 KiB stack and in the
+main thread, at a size far past either.  Read on whichever build the install
+made; run with ``SHOP_PURE_PYTHON=1`` too.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+import shop.stack
+from shop import native
+
+HERE = Path(__file__).resolve().parent
+SHAPES_PY = HERE / "deep_shapes.py"
+ROBOT_THREAD_KIB = 512  # robot/cli.py and robot/fleet/member.py start their threads so
+COMPILED = native.status().compiled and "shop.prover" in native.CORE
+
+sys.path.insert(0, str(HERE))
+from deep_shapes import SHAPES  # noqa: E402
+
+
+def _outcome(shape: str, n: int, kib: int, *flags: str) -> str:
+    out = subprocess.run([sys.executable, str(SHAPES_PY), shape, str(n), str(kib), *flags], capture_output=True,
+                         text=True, timeout=600, check=False)
+    assert out.returncode == 0, f"{shape} {n} in {kib} KiB: the process died ({out.returncode}): {out.stderr[-2000:]}"
+    return out.stdout.strip()
+
+
+def _size(shape: str) -> int:
+    # as deep as the reader reads in a main thread (nested expressions), or far deeper (chains)
+    return 2500 if shape.startswith("nested") else 20000
+
+
+@pytest.mark.parametrize("where", ["robot-thread", "main-thread"])
+@pytest.mark.parametrize("shape", sorted(set(SHAPES) - {"lisp-call"}))
+def test_a_proof_too_deep_for_the_stack_raises_recursion_error(shape: str, where: str) -> None:
+    flags = ("--main",) if where == "main-thread" else ()
+    said = _outcome(shape, _size(shape), ROBOT_THREAD_KIB, *flags)
+    # the source build nests Python frames (on the heap): a (not (not ...)) 2,500 deep is within its limit
+    assert said.startswith("RecursionError ") or (not COMPILED and said == "plans 1"), said
+    if COMPILED:
+        assert "proof nested deeper than" in said, said
+
+
+@pytest.mark.parametrize(("shape", "n"), [("reach-ground", 100), ("reach-first", 100), ("conjunction", 100),
+                                          ("nested-forall", 50)])
+def test_a_proof_the_robots_thread_holds_is_still_made_there(shape: str, n: int) -> None:
+    assert _outcome(shape, n, ROBOT_THREAD_KIB) == "plans 1"
+
+
+def test_a_lisp_function_recursing_without_end_from_a_precondition_is_a_clean_error() -> None:
+    said = _outcome("lisp-call", 100000, ROBOT_THREAD_KIB)
+    assert said.startswith("ShopError LispRuntimeError") and "too deep" in said, said
+
+
+def test_a_thread_with_a_larger_stack_holds_a_deeper_proof() -> None:
+    # 1,500 links: past the robot's thread and within a 64 MiB one, in either build
+    assert _outcome("reach-ground", 1500, ROBOT_THREAD_KIB).startswith("RecursionError ")
+    assert _outcome("reach-ground", 1500, 64 * 1024) == "plans 1"
+
+
+def _in_thread(kib: int) -> tuple[int, int]:
+    """(thread_stack_bytes, proof_depth_limit) in a fresh thread started with a stack of KIB KiB."""
+    out: list[tuple[int, int]] = []
+    before = threading.stack_size(kib * 1024)
+    try:
+        t = threading.Thread(target=lambda: out.append((shop.stack.thread_stack_bytes(),
+                                                        shop.stack.proof_depth_limit())))
+        t.start()
+    finally:
+        threading.stack_size(before)
+    t.join()
+    return out[0]
+
+
+def test_the_stack_a_thread_was_started_with_is_what_the_guard_counts_on() -> None:
+    small_bytes, small = _in_thread(512)
+    large_bytes, large = _in_thread(4096)
+    assert 448 * 1024 <= small_bytes <= 512 * 1024 + 64 * 1024, small_bytes  # glibc may add its guard page
+    assert 4032 * 1024 <= large_bytes <= 4096 * 1024 + 64 * 1024, large_bytes
+    if COMPILED:
+        assert 100 < small < small_bytes // 2048 and small < large <= large_bytes // shop.stack.BYTES_PER_LEVEL
+    else:
+        assert small == large == sys.maxsize  # from source: Python's recursion limit alone
+
+
+@pytest.mark.skipif(not COMPILED, reason="the prover runs from source here: only Python's recursion limit applies")
+def test_compiled_the_guard_allows_no_more_than_pythons_recursion_limit_would() -> None:
+    before = sys.getrecursionlimit()
+    try:
+        sys.setrecursionlimit(1000)
+        assert shop.stack.proof_depth_limit() == 1000 // shop.stack.FRAMES_PER_LEVEL
+        sys.setrecursionlimit(10**6)
+        assert shop.stack.proof_depth_limit() < 10**6 // shop.stack.FRAMES_PER_LEVEL  # the stack bounds it
+    finally:
+        sys.setrecursionlimit(before)
