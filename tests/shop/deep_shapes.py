@@ -123,6 +123,12 @@ def nested_axiom_body(n: int) -> tuple[str, str]:
             "(defproblem p d ((q a)) ((go a)))")
 
 
+def nested_network(n: int) -> tuple[str, str]:
+    """A method recursing before its step: the task network nests N levels (the planner's, not a proof)."""
+    return (f"(defdomain d ({_NOOP} (:method (down ?x) ((next ?x ?y)) ((down ?y) (!noop)) ((end ?x)) ())))",
+            f"(defproblem p d ({_chain_facts(n)} (end n{n})) ((down n0)))")
+
+
 def lisp_call(n: int) -> tuple[str, str]:
     """A ``call`` of a Lisp function recursing N deep, from a precondition."""
     lisp = "(defun down (k) (if (= k 0) t (down (- k 1))))"
@@ -145,6 +151,7 @@ SHAPES: dict[str, Callable[[int], tuple[str, str]]] = {
     "nested-forall": nested_forall,
     "nested-axiom-body": nested_axiom_body,
     "lisp-call": lisp_call,
+    "nested-network": nested_network,
 }
 """Every shape, by name."""
 

@@ -46,7 +46,7 @@ def _size(shape: str) -> int:
 
 
 @pytest.mark.parametrize("where", ["robot-thread", "main-thread"])
-@pytest.mark.parametrize("shape", sorted(set(SHAPES) - {"lisp-call"}))
+@pytest.mark.parametrize("shape", sorted(set(SHAPES) - {"lisp-call", "nested-network"}))
 def test_a_proof_too_deep_for_the_stack_raises_recursion_error(shape: str, where: str) -> None:
     flags = ("--main",) if where == "main-thread" else ()
     said = _outcome(shape, _size(shape), ROBOT_THREAD_KIB, *flags)
