@@ -48,12 +48,11 @@ CORE: tuple[str, ...] = (
 )
 """The modules setup.py compiles, as import names (their sources are ``shop/<name>.py``).
 
-Not the prover (``shop.prover``, ``shop.compiled``): a proof recurses once per axiom it
-expands, as deep as a robot's facts lead it (a chain of 5,000 ``next`` facts), and compiled
-code recurses on the C stack without Python's recursion limit, so a deep proof would
-overflow the stack and kill the process instead of raising ``RecursionError``, which the
-workstation answers by passing the problem to a worker with a deeper stack.  The modules
-here recurse only along a term's or a task network's nesting."""
+The prover (``shop.prover``, ``shop.compiled``) recurses once per goal and per axiom it
+expands, as deep as the facts lead it, and compiled code recurses on the C stack without
+Python's recursion limit: it counts its own levels against the thread's stack and raises
+``RecursionError`` before the stack runs out (``shop.stack``).  The other modules recurse
+only along a term's or a task network's nesting."""
 
 GROUP = "shop.core"
 """mypyc's name for the compiled group: its shared library is ``shop/core__mypyc`` (plus the platform's suffix)."""
