@@ -67,10 +67,11 @@ def test_a_lisp_function_recursing_without_end_from_a_precondition_is_a_clean_er
     assert said.startswith("ShopError LispRuntimeError") and "too deep" in said, said
 
 
-def test_a_thread_with_a_larger_stack_holds_a_deeper_proof() -> None:
-    # 1,500 links: past the robot's thread and within a 64 MiB one, in either build
-    assert _outcome("reach-ground", 1500, ROBOT_THREAD_KIB).startswith("RecursionError ")
-    assert _outcome("reach-ground", 1500, 64 * 1024) == "plans 1"
+@pytest.mark.skipif(not COMPILED, reason="the prover runs from source here: its frames are not on the C stack")
+def test_compiled_a_thread_with_a_larger_stack_holds_a_deeper_proof() -> None:
+    # 1,200 links: past the guard's 138 levels in the robot's thread, within a 64 MiB one
+    assert _outcome("reach-ground", 1200, ROBOT_THREAD_KIB).startswith("RecursionError proof nested deeper than")
+    assert _outcome("reach-ground", 1200, 64 * 1024) == "plans 1"
 
 
 def _in_thread(kib: int) -> tuple[int, int]:
