@@ -147,7 +147,8 @@ def main() -> int:
             for kib in args.stacks:
                 n_max = survives(shape, kib)
                 rc, said = _child(shape, max(2 * n_max, 2), kib)
-                verdict = "died" if rc != 0 else ("RecErr" if said.startswith("RecursionError") else said[:8])
+                # rc < 0: killed by a signal (-11: the stack overflowed); rc > 0: an error outside the proof
+                verdict = f"rc {rc}" if rc != 0 else ("RecErr" if said.startswith("RecursionError") else said[:8])
                 cells.append(f"{n_max:>12} / {verdict:>7}")
             print(f"{shape:22} " + " ".join(f"{c:>22}" for c in cells))
     return 0
