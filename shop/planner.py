@@ -229,6 +229,41 @@ class _Cursor:
         return type(reds) is not list or self.ri < len(reds)
 
 
+class _Expanding:
+    """The search node being expanded, for what the domain's Lisp asks of the run
+    (``print-current-plan``, ``print-current-tasks``).
+
+    The Lisp view holds this object's methods rather than the planner's: the
+    planner holds the interpreter, which holds the view, and a view holding
+    the planner made every finished run a reference cycle, its state, trail
+    and caches (hundreds of objects) freed only by the cyclic collector.
+    """
+
+    __slots__ = ("node",)
+
+    def __init__(self) -> None:
+        self.node: _Node | None = None
+
+    def partial_plan(self) -> list[Atom]:
+        """The steps that led to the node being expanded, in order (``print-current-plan``)."""
+        steps: list[Atom] = []
+        link = self.node.plan if self.node is not None else None
+        while link is not None:
+            steps.append(link[0])
+            link = link[2]
+        return steps[::-1]
+
+    def open_tasks(self) -> Term:
+        """The task network of the node being expanded (``print-current-tasks``)."""
+        node = self.node
+        if node is None:
+            return ()
+        if node.top is None:
+            Planner._settle(node)
+        net: Term = node.net
+        return net
+
+
 _PENDING_MIN = 4
 """A reduction's child is left pending (see :class:`_Node`) only when its parent has this many top tasks."""
 
@@ -263,10 +298,11 @@ class Planner:
         self.record_tree = record_tree
         self.fast_paths = fast_paths
         self.state = initial_state(problem)
-        #: the search node whose children are being made (what the Lisp printers show)
-        self._expanding: _Node | None = None
+        #: the search node whose children are being made (what the Lisp printers show); the
+        #: view asks it, not the planner, so no cycle keeps a finished run alive (see _Expanding)
+        self._at = _Expanding()
         view = PlannerView(atoms_for=self.state.atoms_in_order, all_atoms=self.state.atoms,
-                           plan=self._partial_plan, tasks=self._open_tasks)
+                           plan=self._at.partial_plan, tasks=self._at.open_tasks)
         lisp = Evaluation(domain.lisp, domain.functions, view=view, trace=trace)
         if memory_bytes is not None:
             lisp.memory_bytes = memory_bytes  # the cap of each Lisp evaluation
@@ -331,7 +367,7 @@ class Planner:
             self.timed_out = True
         finally:
             self.prover.set_deadline(None)
-            self._expanding = None
+            self._at.node = None
         if self.optimize is not False and self.optimize is not True:
             self.plans = [p for p in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)
@@ -358,7 +394,7 @@ class Planner:
                 tlen = cur.tlen
                 while len(trail) > tlen:
                     del tenv[trail.pop()]
-                self._expanding = cur.node
+                self._at.node = cur.node
                 child = self._advance(cur)
                 if child is not None and cur.more():
                     stack.append(cur)
@@ -397,7 +433,7 @@ class Planner:
         The common nodes make no cursor: an operator's task (one child at
         most), and a task of one method that reduces it at most one way.
         """
-        self._expanding = node
+        self._at.node = node
         top = node.top
         task: Atom | None
         if top is None:
@@ -573,7 +609,7 @@ class Planner:
             nodes.append(root)
         check = 0
         while stack:
-            self._expanding = nodes[-1]
+            self._at.node = nodes[-1]
             child = next(stack[-1], None)
             if child is None:
                 stack.pop()
@@ -598,25 +634,6 @@ class Planner:
             self.timed_out = True
             return True
         return False
-
-    def _partial_plan(self) -> list[Atom]:
-        """The steps that led to the node being expanded, in order (``print-current-plan``)."""
-        steps: list[Atom] = []
-        link = self._expanding.plan if self._expanding is not None else None
-        while link is not None:
-            steps.append(link[0])
-            link = link[2]
-        return steps[::-1]
-
-    def _open_tasks(self) -> Term:
-        """The task network of the node being expanded (``print-current-tasks``)."""
-        node = self._expanding
-        if node is None:
-            return ()
-        if node.top is None:
-            self._settle(node)
-        net: Term = node.net
-        return net
 
     def _visit(self, node: _Node) -> Iterator[_Node] | None:
         self.expansions += 1
