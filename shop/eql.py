@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
-from typing import Any
+from typing import Any, Final
 
 from .terms import Dotted, LispString, SingleFloat, Term
 
@@ -25,12 +25,12 @@ __all__ = ["fact_key", "typed_key", "same", "plain"]
 
 # Markers heading the key of a value that Python's equality would merge with another.  They
 # are objects of their own, equal only to themselves, so no term's key can equal such a key.
-_DOUBLE: Any = object()
-_SINGLE: Any = object()
-_RATIO: Any = object()
-_STRING: Any = object()
-_DOTTED: Any = object()
-_OTHER: Any = object()
+_DOUBLE: Final[Any] = object()
+_SINGLE: Final[Any] = object()
+_RATIO: Final[Any] = object()
+_STRING: Final[Any] = object()
+_DOTTED: Final[Any] = object()
+_OTHER: Final[Any] = object()
 
 
 def plain(t: tuple[Any, ...]) -> bool:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Callable
 from fractions import Fraction
-from typing import Any, Generic, NamedTuple, TypeVar
+from typing import Any, Final, Generic, NamedTuple, TypeVar
 
 from .model import Head, Method, Operator, Problem
 from .prover import GoalSpec, goal_spec
@@ -30,7 +30,7 @@ from .terms import Atom, SingleFloat, Term
 __all__ = ["NUMBER_TYPES", "OpPlan", "MethodPlan", "FastBranch", "op_plan", "method_plan", "initial_state",
            "PerObject"]
 
-NUMBER_TYPES = (int, float, SingleFloat, Fraction)
+NUMBER_TYPES: Final = (int, float, SingleFloat, Fraction)
 
 K = TypeVar("K")
 V = TypeVar("V")
@@ -185,8 +185,8 @@ def _make_method_plan(m: Method) -> MethodPlan | None:
     return MethodPlan(m, params, branches)
 
 
-_OP_PLANS: PerObject[Operator, OpPlan | None] = PerObject(_make_op_plan)
-_METHOD_PLANS: PerObject[Method, MethodPlan | None] = PerObject(_make_method_plan)
+_OP_PLANS: Final[PerObject[Operator, OpPlan | None]] = PerObject(_make_op_plan)
+_METHOD_PLANS: Final[PerObject[Method, MethodPlan | None]] = PerObject(_make_method_plan)
 
 
 def op_plan(op: Operator) -> OpPlan | None:
@@ -203,7 +203,7 @@ def _index_state(problem: Problem) -> list[tuple[tuple[Atom, ...], State]]:
     return []
 
 
-_STATES: PerObject[Problem, list[tuple[tuple[Atom, ...], State]]] = PerObject(_index_state)
+_STATES: Final[PerObject[Problem, list[tuple[tuple[Atom, ...], State]]]] = PerObject(_index_state)
 
 
 def initial_state(problem: Problem) -> State:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 from .terms import Atom, Dotted, Term, term_variables
 
@@ -20,11 +20,11 @@ if TYPE_CHECKING:
 __all__ = ["Head", "Operator", "MethodBranch", "Method", "Axiom", "Domain", "Problem", "head_name", "head_args",
            "process_task_list"]
 
-ORDERED = ":ORDERED"
-UNORDERED = ":UNORDERED"
-TASK = ":TASK"
-IMMEDIATE = ":IMMEDIATE"
-INOP = "!!INOP"
+ORDERED: Final = ":ORDERED"
+UNORDERED: Final = ":UNORDERED"
+TASK: Final = ":TASK"
+IMMEDIATE: Final = ":IMMEDIATE"
+INOP: Final = "!!INOP"
 
 Head = Atom | Dotted
 """An operator's or method's head: ``(name ?arg ...)``, or ``(name ?arg ... . ?rest)``

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from operator import itemgetter
-from typing import Any
+from typing import Any, Final
 
 from .eql import same
 from .fastpath import OpPlan, PerObject, fixed_heads, op_plan
@@ -41,7 +41,7 @@ __all__ = ["GroundEffects", "ground_effects", "split_entries"]
 Build = Callable[[tuple[Any, ...]], Any]
 """Builds one effect (an atom, or a protection's atom) from the source tuple."""
 
-PROTECTION = ":PROTECTION"
+PROTECTION: Final = ":PROTECTION"
 
 
 class _Slot:
@@ -229,7 +229,7 @@ def _make(op: Operator) -> GroundEffects | None:
     return GroundEffects(fast, tuple(comp.consts), shapes[0], shapes[1], sources[0], sources[1])
 
 
-_GROUND_EFFECTS: PerObject[Operator, GroundEffects | None] = PerObject(_make)
+_GROUND_EFFECTS: Final[PerObject[Operator, GroundEffects | None]] = PerObject(_make)
 
 
 def ground_effects(op: Operator) -> GroundEffects | None:

@@ -31,7 +31,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any, NamedTuple, cast
+from typing import Any, Final, NamedTuple, cast
 
 from mypy_extensions import mypyc_attr
 
@@ -68,22 +68,22 @@ from .tasknet import (
     task_name,
 )
 from .template import Subst, ground_under, net_templates, template
-from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
+from .terms import FRESH_MARK, Atom, Dotted, SingleFloat, Term, format_term, is_ground, term_variables
 from .unify import Env, match, unify, walk
 
 __all__ = ["find_plans", "Planner", "Applied", "Reduction", "WHICH_VALUES"]
 
-WHICH_VALUES = ("first", "all", "shallowest", "all-shallowest")
+WHICH_VALUES: Final = ("first", "all", "shallowest", "all-shallowest")
 
-_ADD = lisp_add
+_ADD: Final = lisp_add
 
 Delta = tuple[tuple[str, Term], ...]
 """Bindings of task variables that applying an operator or method made."""
 Protections = tuple[tuple[Any, int], ...]
 """The protected atoms, each with how many protections it has.  An atom is whatever term a domain's
 ``(:protection ...)`` names (a symbol too): the compiled core checks annotations, so none narrower."""
-_NO_DELTA: Delta = ()
-_NO_ATOMS: list[Any] = []
+_NO_DELTA: Final[Delta] = ()
+_NO_ATOMS: Final[list[Any]] = []
 """An empty list of effects (never changed)."""
 
 
@@ -99,7 +99,7 @@ class Applied(NamedTuple):
     delta: Delta
 
 
-_new_applied = cast("Callable[[type[Applied], tuple[Any, ...]], Applied]", tuple.__new__)
+_new_applied: Final = cast("Callable[[type[Applied], tuple[Any, ...]], Applied]", tuple.__new__)
 """``Applied._make`` as a plain call: Applied(...) runs a Python ``__new__`` per operator applied."""
 
 
@@ -110,6 +110,15 @@ class Reduction(NamedTuple):
     net: Net
     """The task network the task becomes (its first task(s) :immediate)."""
     delta: Delta
+
+
+_new_reduction: Final = cast("Callable[[type[Reduction], tuple[str, Net, Delta]], Reduction]", tuple.__new__)
+"""``Reduction._make`` as a plain call (see :data:`_new_applied`)."""
+
+
+def _reduction(label: str, net: Net) -> Reduction:
+    """The reduction of a ground task (no delta) by LABEL's branch into NET."""
+    return _new_reduction(Reduction, (label, net, _NO_DELTA))
 
 
 def _add_cost(a: Any, b: Any) -> Any:
@@ -125,10 +134,42 @@ def _add_cost(a: Any, b: Any) -> Any:
         if tb is int:
             return a + b
         if tb is SingleFloat:
-            return SingleFloat(a + float(b))
+            return _single_sum(float(a), float(b))
     elif ta is SingleFloat and (tb is SingleFloat or tb is int):
-        return SingleFloat(float(a) + b)
+        return _single_sum(float(a), float(b))
     return _ADD(a, b)
+
+
+_SINGLE_SUMS: Final[dict[tuple[float, float], Any]] = {}
+"""Single-float sums already made, by their two values: a plan's costs are the same few sums
+(0.0 + 1.0, 1.0 + 1.0 ...) in every run, and making a single-float rounds in Python."""
+
+
+def _single_sum(x: float, y: float) -> Any:
+    """The single-float of the double sum X + Y (what ``(+ a b)`` gives for singles, or an
+    integer and a single: the integer is converted to a double first, as Python's ``a + y`` does)."""
+    if x == 0.0 or y == 0.0:
+        return SingleFloat(x + y)  # (-0.0 and 0.0 are one key, but their sums' signs differ)
+    key = (x, y)
+    total = _SINGLE_SUMS.get(key)
+    if total is None:
+        total = SingleFloat(x + y)
+        if len(_SINGLE_SUMS) >= 4096:
+            _SINGLE_SUMS.clear()
+        _SINGLE_SUMS[key] = total
+    return total
+
+
+def _ground_list(t: tuple[Any, ...]) -> bool:
+    """:func:`~shop.terms.is_ground` of the list T, its symbols tested here (compiled): a task's
+    arguments are nearly always symbols and numbers, and every task reduced is tested."""
+    for e in t:
+        if type(e) is str:
+            if e.startswith("?"):
+                return False
+        elif (type(e) is tuple or type(e) is Dotted) and not is_ground(e):
+            return False
+    return True
 
 
 def _task_for(body: Atom, tenv: Env, head: Head, what: str) -> tuple[Atom, bool]:
@@ -138,10 +179,10 @@ def _task_for(body: Atom, tenv: Env, head: Head, what: str) -> tuple[Atom, bool]
     A head with a rest variable has no arity to check: like SHOP2, a task of
     too few arguments just does not unify with it.
     """
-    ground = is_ground(body)
+    ground = _ground_list(body)
     if tenv and not ground:
         body = walk(body, tenv)
-        ground = is_ground(body)
+        ground = _ground_list(body)
     if type(head) is tuple and type(body) is tuple and len(body) != len(head):
         raise PlanningError(
             f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
@@ -264,10 +305,10 @@ class _Expanding:
         return net
 
 
-_PENDING_MIN = 4
+_PENDING_MIN: Final = 4
 """A reduction's child is left pending (see :class:`_Node`) only when its parent has this many top tasks."""
 
-_HOOKS = ("_visit", "_children", "_task_children", "_primitive", "_compound")
+_HOOKS: Final = ("_visit", "_children", "_task_children", "_primitive", "_compound")
 """The per-node hooks a subclass may override to watch the search by generators."""
 
 
@@ -300,9 +341,9 @@ class Planner:
         self.state = initial_state(problem)
         #: the search node whose children are being made (what the Lisp printers show); the
         #: view asks it, not the planner, so no cycle keeps a finished run alive (see _Expanding)
-        self._at = _Expanding()
+        self._expanding_at = _Expanding()
         view = PlannerView(atoms_for=self.state.atoms_in_order, all_atoms=self.state.atoms,
-                           plan=self._at.partial_plan, tasks=self._at.open_tasks)
+                           plan=self._expanding_at.partial_plan, tasks=self._expanding_at.open_tasks)
         lisp = Evaluation(domain.lisp, domain.functions, view=view, trace=trace)
         if memory_bytes is not None:
             lisp.memory_bytes = memory_bytes  # the cap of each Lisp evaluation
@@ -367,7 +408,7 @@ class Planner:
             self.timed_out = True
         finally:
             self.prover.set_deadline(None)
-            self._at.node = None
+            self._expanding_at.node = None
         if self.optimize is not False and self.optimize is not True:
             self.plans = [p for p in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)
@@ -394,7 +435,7 @@ class Planner:
                 tlen = cur.tlen
                 while len(trail) > tlen:
                     del tenv[trail.pop()]
-                self._at.node = cur.node
+                self._expanding_at.node = cur.node
                 child = self._advance(cur)
                 if child is not None and cur.more():
                     stack.append(cur)
@@ -433,7 +474,7 @@ class Planner:
         The common nodes make no cursor: an operator's task (one child at
         most), and a task of one method that reduces it at most one way.
         """
-        self._at.node = node
+        self._expanding_at.node = node
         top = node.top
         task: Atom | None
         if top is None:
@@ -609,7 +650,7 @@ class Planner:
             nodes.append(root)
         check = 0
         while stack:
-            self._at.node = nodes[-1]
+            self._expanding_at.node = nodes[-1]
             child = next(stack[-1], None)
             if child is None:
                 stack.pop()
@@ -753,7 +794,7 @@ class Planner:
                 return None
             if compiled.free:
                 values = tuple([walk(v, local) for v in compiled.free])
-                if not is_ground(values):
+                if not _ground_list(values):
                     return self._apply_ground_bound(op, fast, body, env, local, prot)
                 src = body + values + compiled.consts
             else:
@@ -1176,7 +1217,7 @@ class Planner:
                         env[v] = x
                 if ground_under(templates[1], env):
                     if len(templates[0]) == 1:
-                        return [Reduction(branch.label, templates[0][0](env), _NO_DELTA)]
+                        return [_reduction(branch.label, templates[0][0](env))]
                     return _filled(branch.label, [env], templates[0], False)
                 rows = [tuple([env.get(v, v) for v in free])]
             envs: list[Env] = []
@@ -1188,7 +1229,7 @@ class Planner:
                 envs.append(e2)
             if lazy and templates is not None and all([ground_under(templates[1], e2) for e2 in envs]):
                 if len(envs) == 1 and len(templates[0]) == 1:
-                    return [Reduction(branch.label, templates[0][0](envs[0]), _NO_DELTA)]
+                    return [_reduction(branch.label, templates[0][0](envs[0]))]
                 # the rows are distinct (by EQUAL): so are the reductions of one template
                 # that puts in every variable they bind
                 distinct = len(templates[0]) == 1 and set(free).issubset(templates[1])
@@ -1209,7 +1250,7 @@ class Planner:
                 for red in reductions:
                     firsts.setdefault(typed_key(red), red)   # by EQUAL, as SHOP2's REMOVE-DUPLICATES
                 reductions = list(firsts.values())
-            return [Reduction(branch.label, red, _NO_DELTA) for red in reductions]
+            return [_reduction(branch.label, red) for red in reductions]
         return []
 
     # -- plans ------------------------------------------------------------------------
@@ -1245,7 +1286,7 @@ def _filled(label: str, envs: list[Env], templates: list[Subst], distinct: bool)
     if distinct or (len(envs) == 1 and len(templates) == 1):
         for e2 in envs:
             for t in templates:
-                yield Reduction(label, t(e2), _NO_DELTA)
+                yield _reduction(label, t(e2))
         return
     seen: set[Any] = set()
     for e2 in envs:
@@ -1254,7 +1295,7 @@ def _filled(label: str, envs: list[Env], templates: list[Subst], distinct: bool)
             key = typed_key(red)
             if key not in seen:
                 seen.add(key)
-                yield Reduction(label, red, _NO_DELTA)
+                yield _reduction(label, red)
 
 
 def _branch_templates(m: Method) -> list[tuple[list[Subst], list[str]] | None]:
@@ -1277,8 +1318,9 @@ def _op_templates(op: Operator) -> tuple[Subst, Subst, Subst, bool]:
             _listed_effects(op.dels) and _listed_effects(op.adds))
 
 
-_BRANCH_TEMPLATES: PerObject[Method, list[tuple[list[Subst], list[str]] | None]] = PerObject(_branch_templates)
-_OP_TEMPLATES: PerObject[Operator, tuple[Subst, Subst, Subst, bool]] = PerObject(_op_templates)
+_BRANCH_TEMPLATES: Final[PerObject[Method, list[tuple[list[Subst], list[str]] | None]]] = PerObject(
+    _branch_templates)
+_OP_TEMPLATES: Final[PerObject[Operator, tuple[Subst, Subst, Subst, bool]]] = PerObject(_op_templates)
 
 
 def _latest_first(atoms: Any) -> list[Any]:

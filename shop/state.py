@@ -21,6 +21,7 @@ compares each fact it reads by type as well as value.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
+from typing import Any, Final
 
 from .eql import fact_key
 from .terms import Atom, Term
@@ -30,8 +31,8 @@ __all__ = ["State"]
 Key = tuple[Term, ...]
 """An index key: ``(pred, position, value)`` or, inside a list argument, ``(pred, position, index, value)``."""
 
-_ADD = 0
-_DEL = 1
+_ADD: Final = 0
+_DEL: Final = 1
 
 Bucket = dict[object, Atom]
 """Facts by their :func:`~shop.eql.fact_key`, in insertion order (SHOP2's order read backwards)."""
@@ -59,7 +60,10 @@ class State:
     def __init__(self, atoms: Iterable[Atom] = ()) -> None:
         self.by_pred: dict[Term, Bucket] = {}
         self.index: dict[Key, Bucket] = {}
-        self.trail: list[tuple[int, object, Atom]] = []
+        #: the changes since the start, oldest first, three entries each: the atom, its key and
+        #: whether it was added (_ADD) or deleted (_DEL); flat, so recording a change allocates
+        #: no tuple for the collector to track while the run lasts
+        self.trail: list[Any] = []
         #: counts the changes of the facts; STAMPS[pred] is the count when PRED's facts last
         #: changed (what is worked out from some predicates' facts is kept while their stamps stay)
         self.version = 0
@@ -140,7 +144,10 @@ class State:
         d = self.by_pred.get(atom[0])
         if d is not None and fkey in d:
             return
-        self.trail.append((_ADD, fkey, atom))
+        trail = self.trail
+        trail.append(atom)
+        trail.append(fkey)
+        trail.append(_ADD)
         self.version += 1
         self.stamps[atom[0]] = self.version
         self._insert(atom, fkey)
@@ -153,7 +160,10 @@ class State:
         stored = d.get(fkey)
         if stored is None:
             return
-        self.trail.append((_DEL, fkey, stored))
+        trail = self.trail
+        trail.append(stored)
+        trail.append(fkey)
+        trail.append(_DEL)
         self.version += 1
         self.stamps[atom[0]] = self.version
         self._remove(stored, fkey)
@@ -199,6 +209,7 @@ class State:
                 self.stamps[pred] = version
 
     def tag(self) -> int:
+        """Where the changes from now on begin (for :meth:`retract`)."""
         return len(self.trail)
 
     def retract(self, tag: int) -> None:
@@ -209,7 +220,9 @@ class State:
         version = self.version
         stamps = self.stamps
         while len(trail) > tag:
-            kind, fkey, atom = trail.pop()
+            kind: int = trail.pop()
+            fkey = trail.pop()
+            atom: Atom = trail.pop()
             stamps[atom[0]] = version
             if kind == _ADD:
                 self._remove(atom, fkey)

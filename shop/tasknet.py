@@ -10,7 +10,7 @@ same task is chosen and the same successors become ready.
 from __future__ import annotations
 
 from operator import itemgetter
-from typing import Any, NamedTuple
+from typing import Any, Final, NamedTuple
 
 from .errors import PlanningError
 from .model import IMMEDIATE, INOP, ORDERED, TASK, UNORDERED
@@ -103,7 +103,7 @@ def _ordered_miss(net: Net, task: Atom) -> bool:
     return bool(net[0] == TASK and net != task)
 
 
-_WIDE = 8
+_WIDE: Final = 8
 """An ``:unordered`` root network of more elements than this is searched through its leads (see :class:`Leads`)."""
 
 
@@ -453,7 +453,7 @@ def force_immediate_reduction(r: Net) -> list[Net]:
     return []
 
 
-_SECOND = itemgetter(1)
+_SECOND: Final = itemgetter(1)
 
 
 def get_immediate(top: list[Atom]) -> Atom | None:

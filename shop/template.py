@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from fractions import Fraction
-from typing import Any
+from typing import Any, Final
 
 from .model import ORDERED, TASK, UNORDERED
 from .terms import Dotted, SingleFloat, Term, is_ground, term_variables
@@ -29,7 +29,7 @@ __all__ = ["Subst", "template", "net_templates", "ground_under"]
 Subst = Callable[[Env], Term]
 """A compiled substitution: the term with the bindings of ENV put in."""
 
-_PLAIN = (str, int, float, SingleFloat, Fraction)
+_PLAIN: Final = (str, int, float, SingleFloat, Fraction)
 
 
 def _is_var(x: Any) -> bool:

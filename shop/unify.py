@@ -16,7 +16,7 @@ mostly hold; anything else equal by ``==`` is checked again by
 
 from __future__ import annotations
 
-from typing import Any, overload
+from typing import Any, Final, overload
 
 from .eql import same
 from .terms import Atom, Dotted, SingleFloat, Term, is_ground, note_ground, term_variables
@@ -25,7 +25,7 @@ __all__ = ["Env", "Trail", "walk", "deref", "unify", "match", "undo", "open_vari
 
 Env = dict[str, Term]
 Trail = list[str]
-_MISSING: Any = object()
+_MISSING: Final[Any] = object()
 
 
 @overload
