@@ -68,8 +68,9 @@ from .tasknet import (
     task_name,
 )
 from .template import Subst, ground_under, net_templates, template
-from .terms import FRESH_MARK, Atom, Dotted, SingleFloat, Term, format_term, is_ground, term_variables
+from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
 from .unify import Env, match, unify, walk
+from .unify import ground as grounded
 
 __all__ = ["find_plans", "Planner", "Applied", "Reduction", "WHICH_VALUES"]
 
@@ -148,8 +149,8 @@ _SINGLE_SUMS: Final[dict[tuple[float, float], Any]] = {}
 def _single_sum(x: float, y: float) -> Any:
     """The single-float of the double sum X + Y (what ``(+ a b)`` gives for singles, or an
     integer and a single: the integer is converted to a double first, as Python's ``a + y`` does)."""
-    if x == 0.0 or y == 0.0:
-        return SingleFloat(x + y)  # (-0.0 and 0.0 are one key, but their sums' signs differ)
+    if x == 0.0 and y == 0.0:
+        return SingleFloat(x + y)  # (-0.0 and 0.0 are one key; only their sum's sign depends on it)
     key = (x, y)
     total = _SINGLE_SUMS.get(key)
     if total is None:
@@ -160,18 +161,6 @@ def _single_sum(x: float, y: float) -> Any:
     return total
 
 
-def _ground_list(t: tuple[Any, ...]) -> bool:
-    """:func:`~shop.terms.is_ground` of the list T, its symbols tested here (compiled): a task's
-    arguments are nearly always symbols and numbers, and every task reduced is tested."""
-    for e in t:
-        if type(e) is str:
-            if e.startswith("?"):
-                return False
-        elif (type(e) is tuple or type(e) is Dotted) and not is_ground(e):
-            return False
-    return True
-
-
 def _task_for(body: Atom, tenv: Env, head: Head, what: str) -> tuple[Atom, bool]:
     """BODY with the task bindings TENV applied, and whether it is ground; checked against HEAD's arity.
 
@@ -179,10 +168,10 @@ def _task_for(body: Atom, tenv: Env, head: Head, what: str) -> tuple[Atom, bool]
     A head with a rest variable has no arity to check: like SHOP2, a task of
     too few arguments just does not unify with it.
     """
-    ground = _ground_list(body)
+    ground = grounded(body)
     if tenv and not ground:
         body = walk(body, tenv)
-        ground = _ground_list(body)
+        ground = grounded(body)
     if type(head) is tuple and type(body) is tuple and len(body) != len(head):
         raise PlanningError(
             f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
@@ -794,7 +783,7 @@ class Planner:
                 return None
             if compiled.free:
                 values = tuple([walk(v, local) for v in compiled.free])
-                if not _ground_list(values):
+                if not grounded(values):
                     return self._apply_ground_bound(op, fast, body, env, local, prot)
                 src = body + values + compiled.consts
             else:
@@ -1172,7 +1161,7 @@ class Planner:
                 e2 = dict(env)
                 e2.update(sat)
                 tail = _eval_calls(tasks, e2, prover) if evaluate_calls else walk(tasks, e2)
-                if ground and not is_ground(tail):
+                if ground and not grounded(tail):
                     # the method was not standardized apart for a ground task:
                     # its variables left open must be fresh for this reduction.
                     # (Otherwise they already are, and the open variables
@@ -1240,7 +1229,7 @@ class Planner:
                     reductions.extend([t(e2) for t in templates[0]])
                     continue
                 tail = _eval_calls(branch.tasks, e2, prover) if branch.evaluate else walk(branch.tasks, e2)
-                if not is_ground(tail):
+                if not grounded(tail):
                     tail = self._rename_free(tail)
                 reductions.extend(force_immediate_reduction(tail))
             if len(reductions) > 1:

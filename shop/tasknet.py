@@ -9,7 +9,6 @@ same task is chosen and the same successors become ready.
 
 from __future__ import annotations
 
-from operator import itemgetter
 from typing import Any, Final, NamedTuple
 
 from .errors import PlanningError
@@ -453,30 +452,18 @@ def force_immediate_reduction(r: Net) -> list[Net]:
     return []
 
 
-_SECOND: Final = itemgetter(1)
-
-
 def get_immediate(top: list[Atom]) -> Atom | None:
     """The first top task that is :immediate or ``!!INOP``, or None.
 
-    Asked at every search node of a top list that may be 60 tasks long: the
-    second elements are gathered and searched by the interpreter's own loops.
+    Asked at every search node of a top list that may be 60 tasks long: one
+    compiled loop over the second elements, which raises nothing when none
+    is (``list.index`` did, and a raised exception costs a traceback).
     """
-    if not top:
-        return None
-    second = top[0][1]
-    if second in (IMMEDIATE, INOP):
-        return top[0]  # the common case, without gathering the list
-    seconds = list(map(_SECOND, top))
-    try:
-        i = seconds.index(IMMEDIATE)
-    except ValueError:
-        i = len(seconds)
-    try:
-        j = seconds.index(INOP, 0, i)
-    except ValueError:
-        j = i
-    return top[j] if j < len(seconds) else None
+    for task in top:
+        second = task[1]
+        if type(second) is str and second in (IMMEDIATE, INOP):
+            return task
+    return None
 
 
 def all_tasks(net: Net) -> list[Atom]:

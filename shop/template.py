@@ -22,7 +22,7 @@ from typing import Any, Final
 
 from .model import ORDERED, TASK, UNORDERED
 from .terms import Dotted, SingleFloat, Term, is_ground, term_variables
-from .unify import Env, walk
+from .unify import Env, ground, walk
 
 __all__ = ["Subst", "template", "net_templates", "ground_under"]
 
@@ -110,6 +110,6 @@ def ground_under(variables: list[str], env: Env) -> bool:
         if tv is str:
             if val[:1] == "?":
                 return False
-        elif (tv is tuple or tv is Dotted) and not is_ground(val):
+        elif (tv is tuple or tv is Dotted) and not ground(val):
             return False
     return True

@@ -19,13 +19,55 @@ from __future__ import annotations
 from typing import Any, Final, overload
 
 from .eql import same
-from .terms import Atom, Dotted, SingleFloat, Term, is_ground, note_ground, term_variables
+from .terms import _KNOWN, _KNOWN_MIN, Atom, Dotted, SingleFloat, Term, is_ground, note_ground, term_variables
 
-__all__ = ["Env", "Trail", "walk", "deref", "unify", "match", "undo", "open_variables"]
+__all__ = ["Env", "Trail", "walk", "deref", "unify", "match", "undo", "open_variables", "ground"]
 
 Env = dict[str, Term]
 Trail = list[str]
 _MISSING: Final[Any] = object()
+
+
+_KNOWN_GROUND: Final = _KNOWN
+""":mod:`shop.terms`' long lists already found ground or not, by identity (one table for both)."""
+
+
+def ground(x: Term) -> bool:
+    """:func:`~shop.terms.is_ground`, compiled: the planner asks it of every task, step and
+    substituted network.  Nested lists are scanned from a list of pending ones, not by
+    recursion (compiled recursion has no depth limit); a long list is looked up in, and a
+    long list's verdict left to, :mod:`shop.terms`' table by identity."""
+    t: Any = x
+    tt = type(t)
+    if tt is str:
+        return not t.startswith("?")
+    if tt is not tuple:
+        return tt is not Dotted or is_ground(t)
+    pending: list[Any] | None = None
+    while True:
+        if len(t) >= _KNOWN_MIN:
+            hit = _KNOWN_GROUND.get(id(t))
+            if hit is None or hit[0] is not t:
+                if not is_ground(t):  # (which remembers it)
+                    return False
+            elif not hit[1]:
+                return False
+        else:
+            for e in t:
+                te = type(e)
+                if te is str:
+                    if e.startswith("?"):
+                        return False
+                elif te is tuple:
+                    if pending is None:
+                        pending = [e]
+                    else:
+                        pending.append(e)
+                elif te is Dotted and not is_ground(e):
+                    return False
+        if not pending:
+            return True
+        t = pending.pop()
 
 
 @overload
@@ -48,7 +90,7 @@ def walk(t: Term, env: Env) -> Term:
             v = env.get(x, _MISSING)
             if v is _MISSING:
                 return x
-            if type(v) is tuple and is_ground(v):
+            if type(v) is tuple and ground(v):
                 return v  # a ground list is its own substitution
             return walk(v, env)
         return x
@@ -63,7 +105,7 @@ def walk(t: Term, env: Env) -> Term:
                         tv = type(ev)
                         if tv is tuple:
                             # a ground list is its own substitution: kept, not copied
-                            e = ev if is_ground(ev) else walk(ev, env)
+                            e = ev if ground(ev) else walk(ev, env)
                         elif tv is Dotted or (tv is str and ev[:1] == "?"):
                             e = walk(ev, env)
                         else:
