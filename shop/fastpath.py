@@ -91,7 +91,7 @@ def _plain_effects(effects: Term) -> bool:
 def _flat(atoms: Term) -> bool:
     """True if every atom of ATOMS holds only symbols and numbers.
 
-    Substituting into such an atom is one ``map(env.get, atom, atom)``
+    Substituting into such an atom is one lookup per element (:func:`~shop.template.substituted`)
     when ENV's values are final (no value is a bound variable): ENV's keys
     are variables, so every other symbol or number maps to itself.  Strings
     are excluded: a Lisp string equal to a variable's name would be looked up.

@@ -67,7 +67,7 @@ from .tasknet import (
     task_body,
     task_name,
 )
-from .template import Subst, ground_under, net_templates, template
+from .template import Subst, ground_under, net_templates, substituted, template
 from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
 from .unify import Env, match, unify, walk
 from .unify import ground as grounded
@@ -957,10 +957,9 @@ class Planner:
         if fast.flat:
             # ENV's values are final here: the head's are the ground task's
             # arguments, the satisfier's were walked
-            get: Any = env.get
-            step: Atom = tuple(map(get, head, head))
-            dels = [tuple(map(get, d, d)) for d in dels]
-            adds = [tuple(map(get, a, a)) for a in adds]
+            step: Atom = substituted(head, env)
+            dels = [substituted(d, env) for d in dels]
+            adds = [substituted(a, env) for a in adds]
         else:
             # the same final values, put in by the operator's templates
             head_t, dels_t, adds_t, listed = _OP_TEMPLATES.get(op)

@@ -192,16 +192,21 @@ class State:
             if next(reversed(d)) == fkey:
                 continue
             changed.append(pred)
-            d[fkey] = d.pop(fkey)
+            # (each bucket maps FKEY to STORED: deleting and putting it back moves it last,
+            # by native dict operations where ``pop`` is a method call)
+            del d[fkey]
+            d[fkey] = stored
             for i in range(1, len(stored)):
                 a = stored[i]
                 b = index[(pred, i, a)]
-                b[fkey] = b.pop(fkey)
+                del b[fkey]
+                b[fkey] = stored
                 if type(a) is tuple:
                     for j, e in enumerate(a):
                         if type(e) is not tuple:
                             b = index[(pred, i, j, e)]
-                            b[fkey] = b.pop(fkey)
+                            del b[fkey]
+                            b[fkey] = stored
         if changed:
             self.version += 1
             version = self.version

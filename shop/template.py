@@ -24,7 +24,7 @@ from .model import ORDERED, TASK, UNORDERED
 from .terms import Dotted, SingleFloat, Term, is_ground, term_variables
 from .unify import Env, ground, walk
 
-__all__ = ["Subst", "template", "net_templates", "ground_under"]
+__all__ = ["Subst", "template", "net_templates", "ground_under", "substituted"]
 
 Subst = Callable[[Env], Term]
 """A compiled substitution: the term with the bindings of ENV put in."""
@@ -59,8 +59,7 @@ def _compile(t: Any) -> Subst:
         flat: tuple[Any, ...] = t
 
         def subst_flat(env: Env) -> Term:
-            get: Any = env.get
-            return tuple(map(get, flat, flat))
+            return substituted(flat, env)
         return subst_flat
     variables = tuple((i, e) for i, e in enumerate(t) if _is_var(e))
     parts = tuple((i, _compile(e)) for i, e in enumerate(t) if type(e) is tuple and not is_ground(e))
@@ -74,6 +73,14 @@ def _compile(t: Any) -> Subst:
             out[i] = f(env)
         return tuple(out)
     return subst
+
+
+def substituted(flat: tuple[Any, ...], env: Env) -> tuple[Any, ...]:
+    """The list FLAT of symbols and numbers with ENV's final bindings put in: each element's
+    value if it is a bound variable, else itself.  (A compiled loop: ``tuple(map(env.get, flat,
+    flat))`` made a map and a bound method per call and called ``get`` through Python's API.)"""
+    values: dict[Any, Any] = env
+    return tuple([values.get(e, e) for e in flat])
 
 
 def _structural(net: Any) -> bool:

@@ -37,13 +37,14 @@ def ground(x: Term) -> bool:
     substituted network.  Nested lists are scanned from a list of pending ones, not by
     recursion (compiled recursion has no depth limit); a long list is looked up in, and a
     long list's verdict left to, :mod:`shop.terms`' table by identity."""
-    t: Any = x
-    tt = type(t)
-    if tt is str:
-        return not t.startswith("?")
-    if tt is not tuple:
-        return tt is not Dotted or is_ground(t)
-    pending: list[Any] | None = None
+    if type(x) is str:
+        sym: str = x
+        return not sym.startswith("?")
+    if type(x) is not tuple:
+        return type(x) is not Dotted or is_ground(x)
+    # (typed locals: mypyc then iterates the tuple and tests the symbols natively)
+    t: tuple[Any, ...] = x
+    pending: list[tuple[Any, ...]] | None = None
     while True:
         if len(t) >= _KNOWN_MIN:
             hit = _KNOWN_GROUND.get(id(t))
@@ -54,16 +55,17 @@ def ground(x: Term) -> bool:
                 return False
         else:
             for e in t:
-                te = type(e)
-                if te is str:
-                    if e.startswith("?"):
+                if type(e) is str:
+                    name: str = e
+                    if name.startswith("?"):
                         return False
-                elif te is tuple:
+                elif type(e) is tuple:
+                    sub: tuple[Any, ...] = e
                     if pending is None:
-                        pending = [e]
+                        pending = [sub]
                     else:
-                        pending.append(e)
-                elif te is Dotted and not is_ground(e):
+                        pending.append(sub)
+                elif type(e) is Dotted and not is_ground(e):
                     return False
         if not pending:
             return True
