@@ -135,29 +135,34 @@ def _add_cost(a: Any, b: Any) -> Any:
         if tb is int:
             return a + b
         if tb is SingleFloat:
-            return _single_sum(float(a), float(b))
+            return _single_sum(a, b)
     elif ta is SingleFloat and (tb is SingleFloat or tb is int):
-        return _single_sum(float(a), float(b))
+        return _single_sum(a, b)
     return _ADD(a, b)
 
 
-_SINGLE_SUMS: Final[dict[tuple[float, float], Any]] = {}
-"""Single-float sums already made, by their two values: a plan's costs are the same few sums
+_SINGLE_SUMS: Final[dict[tuple[Any, Any], Any]] = {}
+"""Single-float sums already made, by their two operands: a plan's costs are the same few sums
 (0.0 + 1.0, 1.0 + 1.0 ...) in every run, and making a single-float rounds in Python."""
 
 
-def _single_sum(x: float, y: float) -> Any:
-    """The single-float of the double sum X + Y (what ``(+ a b)`` gives for singles, or an
-    integer and a single: the integer is converted to a double first, as Python's ``a + y`` does)."""
-    if x == 0.0 and y == 0.0:
-        return SingleFloat(x + y)  # (-0.0 and 0.0 are one key; only their sum's sign depends on it)
-    key = (x, y)
+def _single_sum(a: Any, b: Any) -> Any:
+    """The single-float of the double sum of A and B, integers or single-floats, not both integers
+    (what ``(+ a b)`` gives: an integer is converted to a double first, as Python's ``a + y`` does).
+
+    Operands equal by ``==`` have equal doubles, so equal keys have equal sums, except two zeros:
+    the sum's sign depends on theirs, and such pairs are never put in the table (so a lookup of
+    one finds nothing either)."""
+    key = (a, b)
     total = _SINGLE_SUMS.get(key)
     if total is None:
+        x = float(a)
+        y = float(b)
         total = SingleFloat(x + y)
-        if len(_SINGLE_SUMS) >= 4096:
-            _SINGLE_SUMS.clear()
-        _SINGLE_SUMS[key] = total
+        if x != 0.0 or y != 0.0:
+            if len(_SINGLE_SUMS) >= 4096:
+                _SINGLE_SUMS.clear()
+            _SINGLE_SUMS[key] = total
     return total
 
 

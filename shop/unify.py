@@ -30,6 +30,8 @@ _MISSING: Final[Any] = object()
 
 _KNOWN_GROUND: Final = _KNOWN
 """:mod:`shop.terms`' long lists already found ground or not, by identity (one table for both)."""
+_LONG: Final[int] = _KNOWN_MIN
+"""The length from which a list is in that table (a C constant here, not a name looked up)."""
 
 
 def ground(x: Term) -> bool:
@@ -46,7 +48,7 @@ def ground(x: Term) -> bool:
     t: tuple[Any, ...] = x
     pending: list[tuple[Any, ...]] | None = None
     while True:
-        if len(t) >= _KNOWN_MIN:
+        if len(t) >= _LONG:
             hit = _KNOWN_GROUND.get(id(t))
             if hit is None or hit[0] is not t:
                 if not is_ground(t):  # (which remembers it)
