@@ -1325,11 +1325,25 @@ def _latest_first(atoms: Any) -> list[Any]:
 
 
 def _firsts_latest(atoms: list[Any], keys: list[Any]) -> tuple[list[Any], list[Any]]:
-    """:func:`_latest_first` of ATOMS whose keys are KEYS: the atoms and their keys."""
-    firsts: dict[Any, Any] = {}
-    for a, k in zip(atoms, keys):
-        firsts.setdefault(k, a)
-    return list(reversed(firsts.values())), list(reversed(firsts))
+    """:func:`_latest_first` of ATOMS whose keys are KEYS: the atoms and their keys.
+
+    An operator's list is a few entries: they are compared in a loop (``in`` on a list is
+    identity, then ``==``, as a dict's keys are compared) rather than put in a dict."""
+    if len(keys) > 8:
+        firsts: dict[Any, Any] = {}
+        for a, k in zip(atoms, keys):
+            firsts.setdefault(k, a)
+        return list(reversed(firsts.values())), list(reversed(firsts))
+    out: list[Any] = []
+    out_keys: list[Any] = []
+    for i in range(len(keys)):
+        k = keys[i]
+        if k not in out_keys:
+            out_keys.append(k)
+            out.append(atoms[i])
+    out.reverse()
+    out_keys.reverse()
+    return out, out_keys
 
 
 def _latest_first_terms(terms: list[Any]) -> list[Any]:
