@@ -8,7 +8,9 @@ GTPyhop's own 19-block example (``bw_large_d``), SHOP2's problem files
 Only the planning call is timed, in CPU seconds (``time.process_time``): our
 ``find_plans`` on a domain read beforehand, GTPyhop's ``find_plan`` with the
 domain declared beforehand; the two alternate within one process (which one
-goes first alternates too), and each figure is the median over --repeats.
+goes first alternates too), each call after the collector's young generation
+is settled (so neither pays for the other's garbage), and each figure is the
+median over --repeats.
 Every plan of both sides is replayed by ``blocks_states.check_plan``, a
 simulator of the four blocks actions of its own.  Also printed: the fixed cost
 of a small problem with the domain loaded (the 19-block call, goal <= 3 ms;
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import io
 import statistics
 import sys
@@ -100,6 +103,16 @@ def _theirs_plan(gt: Any, p: BlocksProblem) -> list[tuple[str, ...]]:
 
 
 def _cpu(fn: Callable[[], Any]) -> float:
+    """FN's CPU seconds, the collector's young generation settled first (outside the clock).
+
+    The two planners alternate in one process: without this, a call pays for
+    collecting what the other side's call just left in the young generation
+    (GTPyhop's copied states left enough that the collector ran inside 38 of
+    40 of our 19-block calls that followed one of its, and only 1 in 40 of
+    ours run alone).  Collections a call's own allocations trigger still
+    fall inside its time.
+    """
+    gc.collect(0)
     t0 = time.process_time()
     fn()
     return time.process_time() - t0
@@ -140,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 20000))
     domain = shop.read_domain(EXAMPLES / "blocks" / "block2.lisp", check=False)
     print(f"# python benchmarks/shop_vs_gtpyhop.py {' '.join(argv if argv is not None else sys.argv[1:])}"
-          f"  (GTPyhop strategy {gt.main._current_seek_plan.__name__}; medians of {args.repeats}, CPU ms)")
+          f"  (GTPyhop strategy {gt.main._current_seek_plan.__name__}; medians of {args.repeats}, CPU ms, "
+          "the young generation collected before each call)")
     print(f"# our planner's core: {shop.native.status().reason}")
     print(f"{'problem':22s} {'blocks':>6s} {'steps':>6s} {'GT steps':>8s} {'ours ms':>9s} {'GTPyhop ms':>10s} "
           f"{'ratio':>6s}")
