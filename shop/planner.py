@@ -31,7 +31,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any, NamedTuple, cast
+from typing import Any, Final, NamedTuple, cast
 
 from mypy_extensions import mypyc_attr
 
@@ -67,23 +67,24 @@ from .tasknet import (
     task_body,
     task_name,
 )
-from .template import Subst, ground_under, net_templates, template
+from .template import Subst, ground_under, net_templates, substituted, template
 from .terms import FRESH_MARK, Atom, SingleFloat, Term, format_term, is_ground, term_variables
 from .unify import Env, match, unify, walk
+from .unify import ground as grounded
 
 __all__ = ["find_plans", "Planner", "Applied", "Reduction", "WHICH_VALUES"]
 
-WHICH_VALUES = ("first", "all", "shallowest", "all-shallowest")
+WHICH_VALUES: Final = ("first", "all", "shallowest", "all-shallowest")
 
-_ADD = lisp_add
+_ADD: Final = lisp_add
 
 Delta = tuple[tuple[str, Term], ...]
 """Bindings of task variables that applying an operator or method made."""
 Protections = tuple[tuple[Any, int], ...]
 """The protected atoms, each with how many protections it has.  An atom is whatever term a domain's
 ``(:protection ...)`` names (a symbol too): the compiled core checks annotations, so none narrower."""
-_NO_DELTA: Delta = ()
-_NO_ATOMS: list[Any] = []
+_NO_DELTA: Final[Delta] = ()
+_NO_ATOMS: Final[list[Any]] = []
 """An empty list of effects (never changed)."""
 
 
@@ -99,7 +100,7 @@ class Applied(NamedTuple):
     delta: Delta
 
 
-_new_applied = cast("Callable[[type[Applied], tuple[Any, ...]], Applied]", tuple.__new__)
+_new_applied: Final = cast("Callable[[type[Applied], tuple[Any, ...]], Applied]", tuple.__new__)
 """``Applied._make`` as a plain call: Applied(...) runs a Python ``__new__`` per operator applied."""
 
 
@@ -110,6 +111,15 @@ class Reduction(NamedTuple):
     net: Net
     """The task network the task becomes (its first task(s) :immediate)."""
     delta: Delta
+
+
+_new_reduction: Final = cast("Callable[[type[Reduction], tuple[str, Net, Delta]], Reduction]", tuple.__new__)
+"""``Reduction._make`` as a plain call (see :data:`_new_applied`)."""
+
+
+def _reduction(label: str, net: Net) -> Reduction:
+    """The reduction of a ground task (no delta) by LABEL's branch into NET."""
+    return _new_reduction(Reduction, (label, net, _NO_DELTA))
 
 
 def _add_cost(a: Any, b: Any) -> Any:
@@ -125,10 +135,35 @@ def _add_cost(a: Any, b: Any) -> Any:
         if tb is int:
             return a + b
         if tb is SingleFloat:
-            return SingleFloat(a + float(b))
+            return _single_sum(a, b)
     elif ta is SingleFloat and (tb is SingleFloat or tb is int):
-        return SingleFloat(float(a) + b)
+        return _single_sum(a, b)
     return _ADD(a, b)
+
+
+_SINGLE_SUMS: Final[dict[tuple[Any, Any], Any]] = {}
+"""Single-float sums already made, by their two operands: a plan's costs are the same few sums
+(0.0 + 1.0, 1.0 + 1.0 ...) in every run, and making a single-float rounds in Python."""
+
+
+def _single_sum(a: Any, b: Any) -> Any:
+    """The single-float of the double sum of A and B, integers or single-floats, not both integers
+    (what ``(+ a b)`` gives: an integer is converted to a double first, as Python's ``a + y`` does).
+
+    Operands equal by ``==`` have equal doubles, so equal keys have equal sums, except two zeros:
+    the sum's sign depends on theirs, and such pairs are never put in the table (so a lookup of
+    one finds nothing either)."""
+    key = (a, b)
+    total = _SINGLE_SUMS.get(key)
+    if total is None:
+        x = float(a)
+        y = float(b)
+        total = SingleFloat(x + y)
+        if x != 0.0 or y != 0.0:
+            if len(_SINGLE_SUMS) >= 4096:
+                _SINGLE_SUMS.clear()
+            _SINGLE_SUMS[key] = total
+    return total
 
 
 def _task_for(body: Atom, tenv: Env, head: Head, what: str) -> tuple[Atom, bool]:
@@ -138,10 +173,10 @@ def _task_for(body: Atom, tenv: Env, head: Head, what: str) -> tuple[Atom, bool]
     A head with a rest variable has no arity to check: like SHOP2, a task of
     too few arguments just does not unify with it.
     """
-    ground = is_ground(body)
+    ground = grounded(body)
     if tenv and not ground:
         body = walk(body, tenv)
-        ground = is_ground(body)
+        ground = grounded(body)
     if type(head) is tuple and type(body) is tuple and len(body) != len(head):
         raise PlanningError(
             f"arity mismatch: task {format_term(body)} has {len(body) - 1} arguments, "
@@ -229,10 +264,45 @@ class _Cursor:
         return type(reds) is not list or self.ri < len(reds)
 
 
-_PENDING_MIN = 4
+class _Expanding:
+    """The search node being expanded, for what the domain's Lisp asks of the run
+    (``print-current-plan``, ``print-current-tasks``).
+
+    The Lisp view holds this object's methods rather than the planner's: the
+    planner holds the interpreter, which holds the view, and a view holding
+    the planner made every finished run a reference cycle, its state, trail
+    and caches (hundreds of objects) freed only by the cyclic collector.
+    """
+
+    __slots__ = ("node",)
+
+    def __init__(self) -> None:
+        self.node: _Node | None = None
+
+    def partial_plan(self) -> list[Atom]:
+        """The steps that led to the node being expanded, in order (``print-current-plan``)."""
+        steps: list[Atom] = []
+        link = self.node.plan if self.node is not None else None
+        while link is not None:
+            steps.append(link[0])
+            link = link[2]
+        return steps[::-1]
+
+    def open_tasks(self) -> Term:
+        """The task network of the node being expanded (``print-current-tasks``)."""
+        node = self.node
+        if node is None:
+            return ()
+        if node.top is None:
+            Planner._settle(node)
+        net: Term = node.net
+        return net
+
+
+_PENDING_MIN: Final = 4
 """A reduction's child is left pending (see :class:`_Node`) only when its parent has this many top tasks."""
 
-_HOOKS = ("_visit", "_children", "_task_children", "_primitive", "_compound")
+_HOOKS: Final = ("_visit", "_children", "_task_children", "_primitive", "_compound")
 """The per-node hooks a subclass may override to watch the search by generators."""
 
 
@@ -263,10 +333,11 @@ class Planner:
         self.record_tree = record_tree
         self.fast_paths = fast_paths
         self.state = initial_state(problem)
-        #: the search node whose children are being made (what the Lisp printers show)
-        self._expanding: _Node | None = None
+        #: the search node whose children are being made (what the Lisp printers show); the
+        #: view asks it, not the planner, so no cycle keeps a finished run alive (see _Expanding)
+        self._expanding_at = _Expanding()
         view = PlannerView(atoms_for=self.state.atoms_in_order, all_atoms=self.state.atoms,
-                           plan=self._partial_plan, tasks=self._open_tasks)
+                           plan=self._expanding_at.partial_plan, tasks=self._expanding_at.open_tasks)
         lisp = Evaluation(domain.lisp, domain.functions, view=view, trace=trace)
         if memory_bytes is not None:
             lisp.memory_bytes = memory_bytes  # the cap of each Lisp evaluation
@@ -331,7 +402,7 @@ class Planner:
             self.timed_out = True
         finally:
             self.prover.set_deadline(None)
-            self._expanding = None
+            self._expanding_at.node = None
         if self.optimize is not False and self.optimize is not True:
             self.plans = [p for p in self.plans if p.cost <= self.optimize]
         stats = PlanStats(self.expansions, self.prover.inferences, time.perf_counter() - t0)
@@ -358,7 +429,7 @@ class Planner:
                 tlen = cur.tlen
                 while len(trail) > tlen:
                     del tenv[trail.pop()]
-                self._expanding = cur.node
+                self._expanding_at.node = cur.node
                 child = self._advance(cur)
                 if child is not None and cur.more():
                     stack.append(cur)
@@ -397,7 +468,7 @@ class Planner:
         The common nodes make no cursor: an operator's task (one child at
         most), and a task of one method that reduces it at most one way.
         """
-        self._expanding = node
+        self._expanding_at.node = node
         top = node.top
         task: Atom | None
         if top is None:
@@ -573,7 +644,7 @@ class Planner:
             nodes.append(root)
         check = 0
         while stack:
-            self._expanding = nodes[-1]
+            self._expanding_at.node = nodes[-1]
             child = next(stack[-1], None)
             if child is None:
                 stack.pop()
@@ -598,25 +669,6 @@ class Planner:
             self.timed_out = True
             return True
         return False
-
-    def _partial_plan(self) -> list[Atom]:
-        """The steps that led to the node being expanded, in order (``print-current-plan``)."""
-        steps: list[Atom] = []
-        link = self._expanding.plan if self._expanding is not None else None
-        while link is not None:
-            steps.append(link[0])
-            link = link[2]
-        return steps[::-1]
-
-    def _open_tasks(self) -> Term:
-        """The task network of the node being expanded (``print-current-tasks``)."""
-        node = self._expanding
-        if node is None:
-            return ()
-        if node.top is None:
-            self._settle(node)
-        net: Term = node.net
-        return net
 
     def _visit(self, node: _Node) -> Iterator[_Node] | None:
         self.expansions += 1
@@ -736,7 +788,7 @@ class Planner:
                 return None
             if compiled.free:
                 values = tuple([walk(v, local) for v in compiled.free])
-                if not is_ground(values):
+                if not grounded(values):
                     return self._apply_ground_bound(op, fast, body, env, local, prot)
                 src = body + values + compiled.consts
             else:
@@ -910,10 +962,9 @@ class Planner:
         if fast.flat:
             # ENV's values are final here: the head's are the ground task's
             # arguments, the satisfier's were walked
-            get: Any = env.get
-            step: Atom = tuple(map(get, head, head))
-            dels = [tuple(map(get, d, d)) for d in dels]
-            adds = [tuple(map(get, a, a)) for a in adds]
+            step: Atom = substituted(head, env)
+            dels = [substituted(d, env) for d in dels]
+            adds = [substituted(a, env) for a in adds]
         else:
             # the same final values, put in by the operator's templates
             head_t, dels_t, adds_t, listed = _OP_TEMPLATES.get(op)
@@ -1114,7 +1165,7 @@ class Planner:
                 e2 = dict(env)
                 e2.update(sat)
                 tail = _eval_calls(tasks, e2, prover) if evaluate_calls else walk(tasks, e2)
-                if ground and not is_ground(tail):
+                if ground and not grounded(tail):
                     # the method was not standardized apart for a ground task:
                     # its variables left open must be fresh for this reduction.
                     # (Otherwise they already are, and the open variables
@@ -1159,7 +1210,7 @@ class Planner:
                         env[v] = x
                 if ground_under(templates[1], env):
                     if len(templates[0]) == 1:
-                        return [Reduction(branch.label, templates[0][0](env), _NO_DELTA)]
+                        return [_reduction(branch.label, templates[0][0](env))]
                     return _filled(branch.label, [env], templates[0], False)
                 rows = [tuple([env.get(v, v) for v in free])]
             envs: list[Env] = []
@@ -1171,7 +1222,7 @@ class Planner:
                 envs.append(e2)
             if lazy and templates is not None and all([ground_under(templates[1], e2) for e2 in envs]):
                 if len(envs) == 1 and len(templates[0]) == 1:
-                    return [Reduction(branch.label, templates[0][0](envs[0]), _NO_DELTA)]
+                    return [_reduction(branch.label, templates[0][0](envs[0]))]
                 # the rows are distinct (by EQUAL): so are the reductions of one template
                 # that puts in every variable they bind
                 distinct = len(templates[0]) == 1 and set(free).issubset(templates[1])
@@ -1182,7 +1233,7 @@ class Planner:
                     reductions.extend([t(e2) for t in templates[0]])
                     continue
                 tail = _eval_calls(branch.tasks, e2, prover) if branch.evaluate else walk(branch.tasks, e2)
-                if not is_ground(tail):
+                if not grounded(tail):
                     tail = self._rename_free(tail)
                 reductions.extend(force_immediate_reduction(tail))
             if len(reductions) > 1:
@@ -1192,7 +1243,7 @@ class Planner:
                 for red in reductions:
                     firsts.setdefault(typed_key(red), red)   # by EQUAL, as SHOP2's REMOVE-DUPLICATES
                 reductions = list(firsts.values())
-            return [Reduction(branch.label, red, _NO_DELTA) for red in reductions]
+            return [_reduction(branch.label, red) for red in reductions]
         return []
 
     # -- plans ------------------------------------------------------------------------
@@ -1228,7 +1279,7 @@ def _filled(label: str, envs: list[Env], templates: list[Subst], distinct: bool)
     if distinct or (len(envs) == 1 and len(templates) == 1):
         for e2 in envs:
             for t in templates:
-                yield Reduction(label, t(e2), _NO_DELTA)
+                yield _reduction(label, t(e2))
         return
     seen: set[Any] = set()
     for e2 in envs:
@@ -1237,7 +1288,7 @@ def _filled(label: str, envs: list[Env], templates: list[Subst], distinct: bool)
             key = typed_key(red)
             if key not in seen:
                 seen.add(key)
-                yield Reduction(label, red, _NO_DELTA)
+                yield _reduction(label, red)
 
 
 def _branch_templates(m: Method) -> list[tuple[list[Subst], list[str]] | None]:
@@ -1260,8 +1311,9 @@ def _op_templates(op: Operator) -> tuple[Subst, Subst, Subst, bool]:
             _listed_effects(op.dels) and _listed_effects(op.adds))
 
 
-_BRANCH_TEMPLATES: PerObject[Method, list[tuple[list[Subst], list[str]] | None]] = PerObject(_branch_templates)
-_OP_TEMPLATES: PerObject[Operator, tuple[Subst, Subst, Subst, bool]] = PerObject(_op_templates)
+_BRANCH_TEMPLATES: Final[PerObject[Method, list[tuple[list[Subst], list[str]] | None]]] = PerObject(
+    _branch_templates)
+_OP_TEMPLATES: Final[PerObject[Operator, tuple[Subst, Subst, Subst, bool]]] = PerObject(_op_templates)
 
 
 def _latest_first(atoms: Any) -> list[Any]:
@@ -1273,11 +1325,25 @@ def _latest_first(atoms: Any) -> list[Any]:
 
 
 def _firsts_latest(atoms: list[Any], keys: list[Any]) -> tuple[list[Any], list[Any]]:
-    """:func:`_latest_first` of ATOMS whose keys are KEYS: the atoms and their keys."""
-    firsts: dict[Any, Any] = {}
-    for a, k in zip(atoms, keys):
-        firsts.setdefault(k, a)
-    return list(reversed(firsts.values())), list(reversed(firsts))
+    """:func:`_latest_first` of ATOMS whose keys are KEYS: the atoms and their keys.
+
+    An operator's list is a few entries: they are compared in a loop (``in`` on a list is
+    identity, then ``==``, as a dict's keys are compared) rather than put in a dict."""
+    if len(keys) > 8:
+        firsts: dict[Any, Any] = {}
+        for a, k in zip(atoms, keys):
+            firsts.setdefault(k, a)
+        return list(reversed(firsts.values())), list(reversed(firsts))
+    out: list[Any] = []
+    out_keys: list[Any] = []
+    for i in range(len(keys)):
+        k = keys[i]
+        if k not in out_keys:
+            out_keys.append(k)
+            out.append(atoms[i])
+    out.reverse()
+    out_keys.reverse()
+    return out, out_keys
 
 
 def _latest_first_terms(terms: list[Any]) -> list[Any]:
