@@ -71,7 +71,13 @@ def test_a_run_whose_next_full_pass_would_cross_its_deadline_stops_at_once() -> 
     with full_passes() as built:
         run.evaluate(form("(progn (setq *keep* (copy-tree (dag 17))) nil)"))
     assert built, "building half a million conses ran no full collection"
-    start, end = built[-1]
+    # One full pass now, over the kept tree, timed by the fuel as any other: what the next one will cost.  It
+    # also empties the collector's count of objects new to the oldest generation, which otherwise holds what
+    # the build left after its last pass (up to a quarter of the tree: how much depends on the heap earlier
+    # tests left), so that the next pass may come only from what this run allocates, not at its first conses.
+    with full_passes() as settled:
+        gc.collect()
+    start, end = settled[-1]
     pass_s = end - start
     deadline = time.monotonic() + pass_s / 4
     run.fuel.limits = Limits(deadline=deadline)
