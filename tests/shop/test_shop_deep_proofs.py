@@ -14,9 +14,9 @@ made; run with ``SHOP_PURE_PYTHON=1`` too.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import pytest
@@ -74,23 +74,26 @@ def test_compiled_a_thread_with_a_larger_stack_holds_a_deeper_proof() -> None:
     assert _outcome("reach-ground", 1200, 64 * 1024) == "plans 1"
 
 
-def _in_thread(kib: int) -> tuple[int, int]:
-    """(thread_stack_bytes, proof_depth_limit) in a fresh thread started with a stack of KIB KiB."""
-    out: list[tuple[int, int]] = []
-    before = threading.stack_size(kib * 1024)
-    try:
-        t = threading.Thread(target=lambda: out.append((shop.stack.thread_stack_bytes(),
-                                                        shop.stack.proof_depth_limit())))
-        t.start()
-    finally:
-        threading.stack_size(before)
+_THREADS = """
+import json, sys, threading
+import shop.stack
+out = []
+for kib in map(int, sys.argv[1:]):
+    threading.stack_size(kib * 1024)
+    t = threading.Thread(target=lambda: out.append((shop.stack.thread_stack_bytes(), shop.stack.proof_depth_limit())))
+    t.start()
     t.join()
-    return out[0]
+print(json.dumps(out))
+"""
+"""Threads started with each stack size in turn, in a fresh process: glibc gives a new thread the cached stack
+of a finished one when that is big enough (up to four times what was asked), so in this process, after other
+tests' threads, a thread asking for 4 MiB may really get 8 MiB (and the guard rightly counts on 8)."""
 
 
 def test_the_stack_a_thread_was_started_with_is_what_the_guard_counts_on() -> None:
-    small_bytes, small = _in_thread(512)
-    large_bytes, large = _in_thread(4096)
+    out = subprocess.run([sys.executable, "-c", _THREADS, "512", "4096"], capture_output=True, text=True,
+                         timeout=60, check=True)
+    (small_bytes, small), (large_bytes, large) = json.loads(out.stdout)
     assert 448 * 1024 <= small_bytes <= 512 * 1024 + 64 * 1024, small_bytes  # glibc may add its guard page
     assert 4032 * 1024 <= large_bytes <= 4096 * 1024 + 64 * 1024, large_bytes
     if COMPILED:
