@@ -214,18 +214,22 @@ class SharedAnswers:
             return
         batch = [item for item in self._waiting if not item[3].done()]  # a cancelled one is not written
         self._waiting, self._tries = [], 0
-        try:
-            if turn is False:
-                raise TimeoutError(f"expected the lock file to be free within {_TRIES} tries, found it held")
-            try:
-                winners = self._write_now([item[:3] for item in batch])
-            finally:
-                if turn:
-                    self._end_turn()
-            self._trim_now_and_then()
-        except Exception as exc:  # a callback of the loop: no waiter may be left without its line
-            log.warning("the shared answer store %s could not be written (%s); answering from here", self.path, exc)
+        if turn is False:  # held all along: a holder that never lets go (a stopped process) keeps nothing
+            log.warning("the shared answer store %s could not be written (expected its lock file to be free "
+                        "within %d tries, found it held); answering from here", self.path, _TRIES)
             winners = [line for _, _, line, _ in batch]
+        else:
+            try:
+                try:
+                    winners = self._write_now([item[:3] for item in batch])
+                finally:
+                    if turn:
+                        self._end_turn()
+                self._trim_now_and_then()
+            except Exception as exc:  # a callback of the loop: no waiter may be left without its line
+                log.warning("the shared answer store %s could not be written (%s); answering from here",
+                            self.path, exc)
+                winners = [line for _, _, line, _ in batch]
         for (_, _, _, waiter), winner in zip(batch, winners, strict=True):
             if not waiter.done():
                 waiter.set_result(winner)

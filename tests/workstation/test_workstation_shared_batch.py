@@ -20,10 +20,11 @@ import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import pytest
 from ws_testkit import FORKLIFT_STATE, FORKLIFT_TASKS, run
 
 import clamr
-from workstation import start_workstation_process
+from workstation import shared_answers, start_workstation_process
 from workstation.shared_answers import SharedAnswers, create_store
 
 COPIES = 24
@@ -135,6 +136,31 @@ def test_a_batch_whose_store_fails_gives_every_answer_its_own_line(tmp_path: Pat
         release.set()
         assert await asyncio.gather(*waiting) == [b"own 0\n", b"own 1\n", b"own 2\n"]
         assert store.get(("robot1", "b-0")) is None
+
+    try:
+        with lock_holder(path) as (take, release):
+            run(body(take, release), 60)
+    finally:
+        store.close()
+
+
+def test_a_batch_whose_lock_is_never_let_go_gives_every_answer_its_own_line(tmp_path: Path,
+                                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """A holder that keeps the lock (a stopped process) keeps no answer: after its tries the batch goes unstored."""
+    monkeypatch.setattr(shared_answers, "_TRIES", 20)  # 20 ms of tries, not the 5 s a server allows
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    store = SharedAnswers(path, 100, 600.0)
+
+    async def body(take: Callable[[], None], release: threading.Event) -> None:
+        take()
+        waiting = [store.put_first_soon(("robot1", f"h-{n}"), b"fp", f"own {n}\n".encode()) for n in range(3)]
+        assert await asyncio.gather(*waiting) == [b"own 0\n", b"own 1\n", b"own 2\n"]  # the lock still held
+        assert store.transactions == 0
+        release.set()
+        assert store.get(("robot1", "h-0")) is None
+        assert await store.put_first_soon(("robot1", "after"), b"fp", b"stored\n") == b"stored\n"
+        assert store.transactions == 1  # the store is used again once the lock is free
 
     try:
         with lock_holder(path) as (take, release):
