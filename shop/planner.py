@@ -917,12 +917,8 @@ class Planner:
         if not base:
             facts = frozenset()
         if facts is not None:
-            simple = self._simple_protections
             for p in added:
-                stored = simple.get(p)
-                if stored is None:
-                    stored = simple[p] = self.prover.is_stored_fact(p)
-                if not stored or p[0] == ":PROTECTION":
+                if not self._stored_protection(p) or p[0] == ":PROTECTION":
                     facts = None
                     break
             else:
@@ -1044,15 +1040,16 @@ class Planner:
 
     def _protections_hold(self, prot: Protections) -> bool:
         """Whether every protected atom of PROT holds in the changed state (a stored fact by one lookup)."""
-        simple = self._simple_protections
         state = self.state
-        for p, _count in prot:
-            stored = simple.get(p)
-            if stored is None:
-                stored = simple[p] = self.prover.is_stored_fact(p)
-            if not (p in state if stored else self.prover.satisfiable(p)):
-                return False
-        return True
+        return all(p in state if self._stored_protection(p) else self.prover.satisfiable(p) for p, _count in prot)
+
+    def _stored_protection(self, p: Atom) -> bool:
+        """Whether the protected atom P is a stored fact (:meth:`Prover.is_stored_fact`), asked once per atom
+        a run protects: then one lookup in the state tells whether it holds."""
+        stored = self._simple_protections.get(p)
+        if stored is None:
+            stored = self._simple_protections[p] = self.prover.is_stored_fact(p)
+        return stored
 
     def _protected_facts(self, prot: Protections) -> frozenset[Any] | None:
         """The keys (:func:`~shop.eql.fact_key`) of PROT's atoms if each is a stored fact (see
@@ -1068,13 +1065,9 @@ class Planner:
         kept = self._prot_facts.get(id(prot))
         if kept is not None and kept[0] is prot:
             return kept[1]
-        simple = self._simple_protections
         facts: frozenset[Any] | None = frozenset(fact_key(p) for p, _count in prot)   # by EQUAL
         for p, _count in prot:
-            stored = simple.get(p)
-            if stored is None:
-                stored = simple[p] = self.prover.is_stored_fact(p)
-            if not stored or p[0] == ":PROTECTION":
+            if not self._stored_protection(p) or p[0] == ":PROTECTION":
                 # (an atom headed :protection is not told from a deleted protection
                 # by the compiled effects: checked after the change instead)
                 facts = None
