@@ -121,6 +121,8 @@ class SharedAnswers:
         with contextlib.suppress(OSError):  # no lock file: SQLite's own locking still keeps the store whole
             self._lock_fd = os.open(f"{path}.lock", os.O_RDWR | os.O_CREAT, 0o644)
         self._written = 0
+        #: Whether the lock file's failure has been logged (once per handle).
+        self._lock_warned = False
         #: Answers waiting for the lock, in the order they were offered, with who waits for each.
         self._waiting: list[tuple[Key, bytes, bytes, asyncio.Future[bytes]]] = []
         #: The batch's next try while another process holds the lock, and the tries so far.
@@ -176,11 +178,12 @@ class SharedAnswers:
         holding it, the answer waits in this process's batch, and the batch is
         written at the next loop pass in one transaction (see the module).
         """
-        if not self._waiting and self._try_turn() is not False:
+        if not self._waiting and (turn := self._try_turn()) is not False:
             try:
                 winners = self._write_now([(key, print_, line)])
             finally:
-                self._end_turn()
+                if turn:
+                    self._end_turn()
             self._trim_now_and_then()
             return winners[0]
         loop = asyncio.get_running_loop()
@@ -204,10 +207,7 @@ class SharedAnswers:
         if not any(not item[3].done() for item in self._waiting):
             self._waiting, self._tries = [], 0
             return
-        try:
-            turn = self._try_turn()
-        except OSError:
-            turn = None  # the lock file failed: SQLite's own locking still keeps the store whole
+        turn = self._try_turn()
         if turn is False and self._tries < _TRIES:
             self._tries += 1
             self._retry = asyncio.get_running_loop().call_later(_RETRY_S, self._write_waiting)
@@ -288,10 +288,7 @@ class SharedAnswers:
         """
         if self._written < _TRIM_EVERY:
             return
-        try:
-            turn = self._try_turn()
-        except OSError:
-            turn = None
+        turn = self._try_turn()
         if turn is False:
             return
         self._written = 0
@@ -303,7 +300,11 @@ class SharedAnswers:
                 self._end_turn()
 
     def _try_turn(self) -> bool | None:
-        """Take the lock file if it is free: True taken, False held by another, None no lock file."""
+        """Take the lock file if it is free: True taken, False held by another, None no lock file.
+
+        A lock file that fails (``flock`` refusing it) counts as none, for this write: SQLite's own
+        locking still keeps the store whole, and the answer is still written and sent.
+        """
         fd = self._lock_fd
         if fd is None:
             return None
@@ -311,12 +312,25 @@ class SharedAnswers:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             return False
+        except OSError as exc:
+            self._lock_failed(exc)
+            return None
         return True
 
+    def _lock_failed(self, exc: OSError) -> None:
+        """Say once that the lock file fails (every write after it would say the same)."""
+        if not self._lock_warned:
+            self._lock_warned = True
+            log.warning("the shared answer store's lock file %s.lock failed (%s); writing with SQLite's own "
+                        "locking alone", self.path, exc)
+
     def _end_turn(self) -> None:
-        """Let the lock file go (a no-op without one, or when it was not taken)."""
+        """Let the lock file go (call it only after :meth:`_try_turn` said True)."""
         if self._lock_fd is not None:
-            fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
+            try:
+                fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
+            except OSError as exc:  # closing the file lets it go in the end; the store is whole either way
+                self._lock_failed(exc)
 
     @contextlib.contextmanager
     def _turn(self) -> Iterator[None]:
@@ -325,11 +339,16 @@ class SharedAnswers:
         if fd is None:
             yield
             return
-        fcntl.flock(fd, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError as exc:
+            self._lock_failed(exc)
+            yield
+            return
         try:
             yield
         finally:
-            fcntl.flock(fd, fcntl.LOCK_UN)
+            self._end_turn()
 
     def trim(self) -> None:
         """Forget answers past the age limit, then the oldest beyond the count.

@@ -169,6 +169,35 @@ def test_a_batch_whose_lock_is_never_let_go_gives_every_answer_its_own_line(tmp_
         store.close()
 
 
+def test_a_lock_file_that_fails_leaves_every_write_to_sqlites_own_locking(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``flock`` refusing the lock file is no lock file: every path still stores its answers, said once."""
+    path = tmp_path / "answers.sqlite"
+    create_store(path)
+    store, other = SharedAnswers(path, 100, 600.0), SharedAnswers(path, 100, 600.0)
+    assert store._lock_fd is not None
+    os.close(store._lock_fd)
+    store._lock_fd = os.open(f"{path}.lock", os.O_PATH)  # a real descriptor flock refuses (EBADF)
+    monkeypatch.setattr(shared_answers, "_TRIM_EVERY", 2)  # the trim's path too, after two answers
+
+    async def body() -> None:
+        assert await store.put_first_soon(("robot1", "direct"), b"fp", b"direct\n") == b"direct\n"
+        assert store.put_first(("robot1", "blocking"), b"fp", b"blocking\n") == b"blocking\n"
+        assert await store.put_first_soon(("robot1", "third"), b"fp", b"third\n") == b"third\n"
+
+    try:
+        with caplog.at_level("WARNING", logger=shared_answers.__name__):
+            run(body(), 60)
+        for key, line in (("direct", b"direct\n"), ("blocking", b"blocking\n"), ("third", b"third\n")):
+            found = other.get(("robot1", key))
+            assert found is not None and found[1] == line, (key, found)
+        warnings = [r.getMessage() for r in caplog.records if "lock file" in r.getMessage()]
+        assert len(warnings) == 1 and "SQLite's own locking" in warnings[0], warnings
+    finally:
+        store.close()
+        other.close()
+
+
 async def _ask(port: int, request: bytes) -> tuple[bytes, int]:
     """Send ``request`` on a new connection; its INFORM line and the process that answered (STATUS)."""
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
