@@ -28,6 +28,7 @@ SHOP2's passing of its unifier down the search amounts to.
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -35,6 +36,7 @@ from typing import Any, Final, NamedTuple, cast
 
 from mypy_extensions import mypyc_attr
 
+from . import stack
 from .eql import fact_key, same, typed_key
 from .errors import DeadlineReached, PlanningError, ShopUsageError
 from .evaluation import Evaluation, TraceSink
@@ -61,6 +63,7 @@ from .tasknet import (
     force_immediate_reduction,
     get_immediate,
     get_top_tasks,
+    net_depth,
     remove_first,
     replace_in_root,
     replace_task_top_list,
@@ -206,7 +209,7 @@ class _Node:
     operator failing, and never are.
     """
 
-    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads",
+    __slots__ = ("net", "top", "plan", "cost", "depth", "prot", "events", "leads", "nd",
                  "imm", "parent", "rtask", "rnet", "rtops")
     top: Any  # list[Atom], None while pending
     # set only on a pending node (read only while TOP is None):
@@ -217,9 +220,10 @@ class _Node:
     rtops: Any
 
     def __init__(self, net: Net, top: list[Atom] | None, plan: StepLink, cost: Term, depth: int,
-                 prot: Protections, events: Link, leads: Leads | None = None) -> None:
+                 prot: Protections, events: Link, leads: Leads | None, nd: int) -> None:
         self.net = net
         self.leads = leads  # the leads of a wide :unordered network NET (None: not worked out)
+        self.nd = nd  # at least as many levels as NET nests (see Planner._net_bound)
         self.top = top
         self.plan = plan  # (step, cost, rest) cells, newest first
         self.cost = cost
@@ -299,6 +303,9 @@ class _Expanding:
         return net
 
 
+_NO_NET_LIMIT: Final = sys.maxsize
+"""What ``shop.stack.network_depth_limit`` gives where the task-network functions run from source."""
+
 _PENDING_MIN: Final = 4
 """A reduction's child is left pending (see :class:`_Node`) only when its parent has this many top tasks."""
 
@@ -358,6 +365,9 @@ class Planner:
         self._cursors = all(getattr(type(self), h) is getattr(Planner, h) for h in _HOOKS)
         #: the task variables TENV binds, in the order bound (a cursor keeps the length to go back to)
         self._trail: list[str] = []
+        #: how deep a task network may nest in the thread that plans (run() works it out; guarded only
+        #: where the task-network functions run compiled, see shop.stack)
+        self._net_limit = _NO_NET_LIMIT
 
     # -- cost bookkeeping (SHOP2's branch and bound) ---------------------------------
     def _acceptable(self, cost: Any) -> bool:
@@ -388,7 +398,11 @@ class Planner:
         t0 = time.perf_counter()
         deadline = None if self.time_limit_s is None else time.monotonic() + self.time_limit_s
         net = self.problem.tasks
-        root = _Node(net, get_top_tasks(net), None, 0, 0, (), None)
+        self._net_limit = limit = stack.network_depth_limit()  # the thread planning may not be the one that made us
+        nd = net_depth(net, limit)
+        if nd > limit:
+            raise stack.too_deep_network(limit)
+        root = _Node(net, get_top_tasks(net), None, 0, 0, (), None, None, nd)
         cancel = self.cancel
         # The prover checks the deadline too, inside a proof, where one node's
         # precondition may take any time at all.
@@ -589,7 +603,7 @@ class Planner:
             for var, val in delta:
                 tenv[var] = val
                 trail.append(var)
-        return _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads)
+        return _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads, node.nd)
 
     def _reduced(self, node: _Node, task: Atom, m: Method, reduction: Reduction, last: bool) -> _Node:
         """:meth:`_compound`'s child of NODE for REDUCTION of TASK by M.
@@ -610,11 +624,12 @@ class Planner:
             for var, val in delta:
                 tenv[var] = val
                 trail.append(var)
+        nd = self._net_bound(node, task, net1)
         rtops = get_top_tasks(net1)
         # (working a narrow network out at once costs no more than leaving it pending)
         imm = get_immediate(rtops) if last and rtops and len(node.top) >= _PENDING_MIN else None
         if imm is not None:
-            child = _Node(None, None, node.plan, node.cost, node.depth + 1, node.prot, events, None)
+            child = _Node(None, None, node.plan, node.cost, node.depth + 1, node.prot, events, None, nd)
             child.imm = imm
             child.parent = node
             child.rtask = task
@@ -623,7 +638,33 @@ class Planner:
             return child
         top = remove_first(node.top, task) + rtops  # replace_task_top_list
         net, leads = replace_in_root(node.net, task, net1, node.leads)
-        return _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads)
+        return _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads, nd)
+
+    def _net_bound(self, node: _Node, task: Atom, net1: Net) -> int:
+        """A bound on the levels of the network NODE's reduction of TASK by NET1 makes (NODE worked out).
+
+        Replacing a task puts NET1 where the task was, so the new network nests at most NET1's levels
+        more than NODE's: the bound is NODE's plus NET1's, counted before any function that recurses
+        on NET1 runs.  Only when that passes the limit is the new network itself counted (a recursive
+        method whose task comes last keeps its network shallow while the bound grows), and
+        ``RecursionError`` raised if it really nests deeper: every network of the search then nests
+        no deeper than the limit, so no task-network function recurses past the thread's stack.
+        """
+        limit = self._net_limit
+        if limit == _NO_NET_LIMIT:
+            return 0
+        nd = node.nd + net_depth(net1, limit)
+        if nd <= limit:
+            return nd
+        if net_depth(net1, limit) > limit:
+            raise stack.too_deep_network(limit)
+        if node.top is None:
+            self._settle(node)
+        net, _leads = replace_in_root(node.net, task, net1, node.leads)
+        nd = net_depth(net, limit)
+        if nd > limit:
+            raise stack.too_deep_network(limit)
+        return nd
 
     @staticmethod
     def _settle(node: _Node) -> None:
@@ -717,7 +758,7 @@ class Planner:
         tenv = self.tenv
         for var, val in delta:
             tenv[var] = val
-        yield _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads)
+        yield _Node(net, top, (step, cost, node.plan), new_cost, node.depth + 1, prot, events, leads, node.nd)
         for var, _val in delta:
             del tenv[var]
         self.state.retract(tag)
@@ -1114,12 +1155,13 @@ class Planner:
         for m in methods:
             reductions = self._method(m, body, tenv, True) if lazy else self.apply_method(m, body, tenv)
             for label, reduction, delta in reductions:
+                nd = self._net_bound(node, task, reduction)
                 top = replace_task_top_list(node.top, task, reduction)
                 net, leads = replace_in_root(node.net, task, reduction, node.leads)
                 events = (TaskReduced(task, m.name, label, reduction), node.events) if self.record_tree else None
                 for var, val in delta:
                     tenv[var] = val
-                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads)
+                yield _Node(net, top, node.plan, node.cost, node.depth + 1, node.prot, events, leads, nd)
                 for var, _val in delta:
                     del tenv[var]
 

@@ -1,4 +1,4 @@
-"""How many levels a proof may nest on the stack the current thread really has.
+"""How many levels a proof, or a task network, may nest on the stack the current thread really has.
 
 The prover is written in continuation-passing style: a proof nests one call
 per goal it works through and per axiom it expands, as deep as the facts lead
@@ -14,6 +14,15 @@ the uncounted calls between two levels, and no more than Python's recursion
 limit would allow the same proof run from source.  Callers already handle
 ``RecursionError`` (the workstation passes such a problem to a worker, whose
 planning thread has a deep stack).
+
+The task-network functions (``shop.tasknet``, compiled too) recurse once per
+level of ``:ordered``/``:unordered`` nesting, and a method whose recursive
+task comes before its other steps nests the network one level deeper per
+reduction.  The planner keeps each network it makes within
+:func:`network_depth_limit` levels (a bound per search node, checked
+against the network itself only when the bound passes the limit) and
+raises ``RecursionError`` for a deeper one, before any of those functions
+could run past the stack.
 
 The stack a thread has: its real size from the C library where it says
 (``pthread_getattr_np``: glibc, musl), else the main thread's
@@ -37,12 +46,18 @@ import threading
 
 from . import native
 
-__all__ = ["BYTES_PER_LEVEL", "RESERVE", "FRAMES_PER_LEVEL", "MAX_STACK", "DEFAULT_THREAD_STACK", "thread_stack_bytes",
-           "proof_depth_limit", "too_deep"]
+__all__ = ["BYTES_PER_LEVEL", "BYTES_PER_NET_LEVEL", "RESERVE", "FRAMES_PER_LEVEL", "MAX_STACK", "DEFAULT_THREAD_STACK",
+           "thread_stack_bytes", "proof_depth_limit", "network_depth_limit", "too_deep", "too_deep_network"]
 
 BYTES_PER_LEVEL = 3072
 """C stack a level of a compiled proof may take, with a margin over the most measured (see the module's
 docstring); a level is one call of ``Prover._prove``, ``Prover._axiom`` or ``Prover.ground_holds``."""
+
+BYTES_PER_NET_LEVEL = 208
+"""C stack a level of a compiled task-network function may take (``shop.tasknet``: replacing, deleting and finding
+tasks, the top tasks, the immediate reductions recurse once per level of ``:ordered``/``:unordered`` nesting), with a
+margin over the most measured: 147 bytes for replacing a task and for the immediate reductions (a network 3,567
+levels deep fits a 512 KiB thread, 3,606 do not; see docs/shop.md, "The compiled core")."""
 
 RESERVE = 96 * 1024
 """Stack kept free below the deepest level allowed: the callers' frames, what runs between two counted
@@ -137,22 +152,36 @@ def thread_stack_bytes() -> int:
     return min(size, MAX_STACK)
 
 
-_COMPILED: list[bool] = []
+_COMPILED: dict[str, bool] = {}
 
 
-def _compiled() -> bool:
-    """Whether the prover runs compiled (its frames on the C stack); decided once per process."""
-    if not _COMPILED:
-        _COMPILED.append(native.status().compiled and "shop.prover" in native.CORE)
-    return _COMPILED[0]
+def _compiled(module: str = "shop.prover") -> bool:
+    """Whether MODULE runs compiled (its frames on the C stack); decided once per process."""
+    compiled = _COMPILED.get(module)
+    if compiled is None:
+        compiled = _COMPILED[module] = native.status().compiled and module in native.CORE
+    return compiled
+
+
+def _room() -> int:
+    """Bytes of the current thread's stack that counted levels may take: all of it less the reserve."""
+    stack = thread_stack_bytes()
+    return stack - max(RESERVE, stack // 8)
 
 
 def _stack_levels() -> int:
-    """How many levels the current thread's stack holds compiled (worked out once per thread)."""
+    """How many levels of a proof the current thread's stack holds compiled (worked out once per thread)."""
     levels: int | None = getattr(_local, "levels", None)
     if levels is None:
-        stack = thread_stack_bytes()
-        levels = _local.levels = max(16, (stack - max(RESERVE, stack // 8)) // BYTES_PER_LEVEL)
+        levels = _local.levels = max(16, _room() // BYTES_PER_LEVEL)
+    return levels
+
+
+def _net_levels() -> int:
+    """How many levels of task-network nesting the current thread's stack holds compiled (once per thread)."""
+    levels: int | None = getattr(_local, "net_levels", None)
+    if levels is None:
+        levels = _local.net_levels = max(16, _room() // BYTES_PER_NET_LEVEL)
     return levels
 
 
@@ -168,10 +197,33 @@ def proof_depth_limit() -> int:
     return max(16, min(_stack_levels(), sys.getrecursionlimit() // FRAMES_PER_LEVEL))
 
 
+def network_depth_limit() -> int:
+    """How many levels of ``:ordered``/``:unordered`` nesting a task network may have in the current thread.
+
+    The planner keeps every network it makes within this (``Planner.run``), so that the compiled
+    task-network functions, which recurse once per level, never run past the thread's stack.
+    Compiled: what the thread's stack holds at :data:`BYTES_PER_NET_LEVEL` a level, and no more than
+    three quarters of Python's recursion limit (from source a level is one frame, with the callers'
+    frames under it), so both builds give up on about the same networks.  From source: no limit of
+    its own."""
+    if not _compiled("shop.tasknet"):
+        return sys.maxsize
+    return max(16, min(_net_levels(), sys.getrecursionlimit() * 3 // 4))
+
+
+def _why(by_stack: bool) -> str:
+    return (f"as many as this thread's stack of {thread_stack_bytes() // 1024} KiB holds: plan in a thread "
+            "started with a larger threading.stack_size()" if by_stack else
+            f"as many as Python's recursion limit of {sys.getrecursionlimit()} allows")
+
+
+def too_deep_network(limit: int) -> RecursionError:
+    """The error a task network nested deeper than LIMIT levels raises."""
+    return RecursionError(f"task network nested deeper than {limit} levels, {_why(_net_levels() <= limit)} (see "
+                          "docs/shop.md, 'The compiled core')")
+
+
 def too_deep(limit: int) -> RecursionError:
     """The error a proof nested deeper than LIMIT levels raises."""
-    by_stack = _stack_levels() <= limit
-    why = (f"as many as this thread's stack of {thread_stack_bytes() // 1024} KiB holds: plan in a thread "
-           "started with a larger threading.stack_size()" if by_stack else
-           f"as many as Python's recursion limit of {sys.getrecursionlimit()} allows")
-    return RecursionError(f"proof nested deeper than {limit} levels, {why} (see docs/shop.md, 'The compiled core')")
+    return RecursionError(f"proof nested deeper than {limit} levels, {_why(_stack_levels() <= limit)} (see "
+                          "docs/shop.md, 'The compiled core')")

@@ -30,6 +30,7 @@ __all__ = [
     "Leads",
     "replace_in_root",
     "delete_in_root",
+    "net_depth",
 ]
 
 Net = Any
@@ -476,3 +477,71 @@ def all_tasks(net: Net) -> list[Atom]:
     for sub in net[1:]:
         out.extend(all_tasks(sub))
     return out
+
+
+def net_depth(net: Net, limit: int) -> int:
+    """How many levels NET nests (a task is 1, ``(:ordered task)`` 2, nothing 0), counted without recursion.
+
+    The planner bounds every network by this (see ``shop.stack.network_depth_limit``), so it must not
+    itself recurse; it counts each reduction the search makes, so a method's usual reduction (tasks,
+    or containers of tasks, in a container) is counted without allocating anything. It stops
+    counting once past LIMIT and returns what it reached (more than LIMIT).
+    """
+    if type(net) is not tuple:
+        return 0
+    t: tuple[Any, ...] = net
+    n = len(t)
+    if n == 0:
+        return 0
+    if t[0] == TASK:
+        return 1
+    deepest = 1
+    for i in range(1, n):
+        sub = t[i]
+        if type(sub) is not tuple or len(sub) == 0:
+            continue
+        if sub[0] == TASK:
+            if deepest < 2:
+                deepest = 2
+            continue
+        d = 1 + _container_depth(sub, limit)
+        if d > deepest:
+            deepest = d
+            if deepest > limit:
+                return deepest
+    return deepest
+
+
+def _container_depth(net: tuple[Any, ...], limit: int) -> int:
+    """:func:`net_depth` of the container NET (``:ordered`` or ``:unordered``), by a loop over its levels."""
+    deepest = 1
+    for i in range(1, len(net)):
+        sub = net[i]
+        if type(sub) is tuple and len(sub) > 0:
+            if sub[0] != TASK:
+                break
+            deepest = 2
+    else:
+        return deepest
+    nets: list[tuple[Any, ...]] = [net]
+    places: list[int] = [1]
+    while nets:
+        top = nets[-1]
+        at = places[-1]
+        if at >= len(top):
+            nets.pop()
+            places.pop()
+            continue
+        places[-1] = at + 1
+        sub = top[at]
+        if type(sub) is not tuple or len(sub) == 0:
+            continue
+        level = len(nets) + 1
+        if level > deepest:
+            deepest = level
+            if deepest > limit:
+                return deepest
+        if sub[0] != TASK:
+            nets.append(sub)
+            places.append(1)
+    return deepest

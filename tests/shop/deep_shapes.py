@@ -129,6 +129,26 @@ def nested_network(n: int) -> tuple[str, str]:
             f"(defproblem p d ({_chain_facts(n)} (end n{n})) ((down n0)))")
 
 
+def nested_unordered_network(n: int) -> tuple[str, str]:
+    """As :func:`nested_network` with an ``:unordered`` body: the network nests N ``:unordered`` levels."""
+    return (f"(defdomain d ({_NOOP} (:method (down ?x) ((next ?x ?y)) ((:unordered (down ?y) (!noop))) "
+            "((end ?x)) ())))",
+            f"(defproblem p d ({_chain_facts(n)} (end n{n})) ((down n0)))")
+
+
+def nested_mixed_network(n: int) -> tuple[str, str]:
+    """A body nesting ``:unordered`` in ``:ordered``: the network alternates the two, 2N levels."""
+    return (f"(defdomain d ({_NOOP} (:method (down ?x) ((next ?x ?y)) ((:ordered (:unordered (down ?y) (!noop)) "
+            f"(!noop))) ((end ?x)) ())))",
+            f"(defproblem p d ({_chain_facts(n)} (end n{n})) ((down n0)))")
+
+
+def nested_task_list(n: int) -> tuple[str, str]:
+    """A problem whose task list itself nests N ``:ordered`` levels around one task."""
+    tasks = _nested(n, lambda t: f"(:ordered {t} (!noop))", "(!noop)")
+    return f"(defdomain d ({_NOOP}))", f"(defproblem p d () {tasks})"
+
+
 def lisp_call(n: int) -> tuple[str, str]:
     """A ``call`` of a Lisp function recursing N deep, from a precondition."""
     lisp = "(defun down (k) (if (= k 0) t (down (- k 1))))"
@@ -152,6 +172,9 @@ SHAPES: dict[str, Callable[[int], tuple[str, str]]] = {
     "nested-axiom-body": nested_axiom_body,
     "lisp-call": lisp_call,
     "nested-network": nested_network,
+    "nested-unordered-network": nested_unordered_network,
+    "nested-mixed-network": nested_mixed_network,
+    "nested-task-list": nested_task_list,
 }
 """Every shape, by name."""
 
