@@ -118,14 +118,19 @@ def _add_sharing_options(group: argparse._ArgumentGroup) -> None:
 def _add_process_options(p: argparse.ArgumentParser) -> None:
     """``--processes``, and the options the supervisor gives each process it starts (not for users)."""
     p.add_argument("--processes", type=int, default=1, metavar="N",
-                   help="server processes sharing the port (SO_REUSEPORT), to plan on N cores; 0: one per CPU "
-                        "(default 1; see docs/workstation.md)")
+                   help="server processes behind the port, each new connection to the one serving the fewest, "
+                        "to plan on N cores; 0: one per CPU (default 1; see docs/workstation.md)")
     p.add_argument("--process-index", type=int,
                    help="internal: which server process this is (set by the --processes supervisor)")
     p.add_argument("--process-count", type=int, default=1,
                    help="internal: how many server processes share the port (set by the supervisor)")
     p.add_argument("--shared-answers", type=Path,
                    help="internal: the answer store the server processes share (set by the supervisor)")
+    p.add_argument("--handoff-fd", type=int,
+                   help="internal: take connections from the supervisor on this descriptor instead of listening")
+    p.add_argument("--process-loads", type=Path,
+                   help="internal: the file where each server process counts its connections (set by the "
+                        "supervisor)")
 
 
 def process_count(args: argparse.Namespace) -> int:
@@ -136,8 +141,9 @@ def process_count(args: argparse.Namespace) -> int:
 
 
 def _process_settings(args: argparse.Namespace) -> dict[str, Any]:
-    return {"reuse_port": args.process_index is not None, "shared_answers": args.shared_answers,
-            "process_index": args.process_index, "process_count": args.process_count}
+    return {"handoff_fd": args.handoff_fd, "process_loads": args.process_loads,
+            "shared_answers": args.shared_answers, "process_index": args.process_index,
+            "process_count": args.process_count}
 
 
 def _sharing_settings(args: argparse.Namespace) -> dict[str, Any]:

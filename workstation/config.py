@@ -89,9 +89,12 @@ class WorkstationConfig:
     #: Planner slots one sender (robot) may hold at once; None: all but one (at least 1), so a robot
     #: with nothing running always finds a slot however hard another one floods.
     sender_slots: int | None = None
-    #: Set by the ``--processes`` supervisor in each server process it starts: listen with SO_REUSEPORT
-    #: beside the others, share kept answers through this store, and say which process this is.
-    reuse_port: bool = False
+    #: Set by the ``--processes`` supervisor in each server process it starts: take the connections it
+    #: hands over on this descriptor (a Unix socket) instead of listening, write this process's counts
+    #: into its slot of this load file, share kept answers through this store, and say which process
+    #: this is.
+    handoff_fd: int | None = None
+    process_loads: Path | None = None
     shared_answers: Path | None = None
     process_index: int | None = None
     process_count: int = 1
@@ -130,6 +133,9 @@ class WorkstationConfig:
             raise SetupError(f"expected --max-connections of at least 1, found {self.max_connections}")
         if self.sender_slots is not None and self.sender_slots < 1:
             raise SetupError(f"expected --sender-slots of at least 1, found {self.sender_slots}")
+        if self.handoff_fd is not None and (self.process_index is None or self.process_loads is None):
+            raise SetupError("expected --process-index and --process-loads with --handoff-fd (the supervisor sets "
+                             "all three), found only --handoff-fd")
         if self.line_deadline_s <= 0 or self.auth_timeout_s <= 0:
             raise SetupError(f"expected a positive --line-deadline and auth timeout, found "
                              f"{self.line_deadline_s:g} and {self.auth_timeout_s:g}")

@@ -17,6 +17,7 @@ import contextlib
 import itertools
 import logging
 import shutil
+import socket
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ from workstation.cert_expiry import expiry_warning
 from workstation.config import WorkstationConfig
 from workstation.limits import Dispatcher, TokenBucket
 from workstation.pipeline import PlanPipeline
+from workstation.process_loads import ProcessLoads
 from workstation.registry import DomainRegistry
 from workstation.reqlog import RequestLog
 from workstation.security import LinkSecurity, connection_identity, link_security, sender_refusal
@@ -227,6 +229,7 @@ class WorkstationServer:
                                      stats=self.stats, answers=self.answers, request_log=self.log,
                                      workdir=self.workdir)
         self._server: ClamrServer | None = None
+        self._loads: ProcessLoads | None = None
         self.security = LinkSecurity()
         #: Connections refused because they did not authenticate, or presented a wrong token.
         self.unauthorized = 0
@@ -260,13 +263,39 @@ class WorkstationServer:
                                        ssl=self.security.ssl,
                                        max_per_host=self.config.max_connections_per_host,
                                        line_deadline_s=self.config.line_deadline_s,
-                                       name=self.config.name, reuse_port=self.config.reuse_port)
+                                       name=self.config.name, **self._handoff())
         except BaseException:
             await self.backend.close()
+            self._close_loads()
             self._remove_workdir()
             raise
         self.host, self.port = self._server.host, self._server.port
         return self.host, self.port
+
+    def _handoff(self) -> dict[str, Any]:
+        """With ``--processes``: take the supervisor's connections, and count them in this process's slot.
+
+        The process does not listen; the supervisor accepts and hands each
+        connection over (see :mod:`workstation.supervisor`), and from then on
+        it is served as one accepted here.
+        """
+        config = self.config
+        if config.handoff_fd is None:
+            return {}
+        assert config.process_loads is not None and config.process_index is not None
+        index = config.process_index
+        loads = self._loads = ProcessLoads(config.process_loads)
+        loads.check(index)
+        loads.write(index, 0, 0)
+        return {"handed_from": socket.socket(fileno=config.handoff_fd),
+                "on_tally": lambda handed, ended: loads.write(index, handed, ended)}
+
+    def _close_loads(self) -> None:
+        if self._server is not None:
+            self._server.on_tally = None  # a connection that ends later writes no more
+        if self._loads is not None:
+            self._loads.close()
+            self._loads = None
 
     def _certificate_warnings(self) -> list[str]:
         """A line if the TLS certificate has expired or expires within a week (shown on the log at start-up)."""
@@ -371,4 +400,5 @@ class WorkstationServer:
                 await asyncio.wait_for(self._server.aclose(grace_s=3.0), 6.0)
         if self.answers.shared is not None:
             self.answers.shared.close()
+        self._close_loads()
         self._remove_workdir()
