@@ -1,16 +1,18 @@
 """``--processes 2``: two real server processes on one port, over real sockets.
 
-The kernel chooses the process for each new connection (SO_REUSEPORT), so
-the tests open connections until each process has been seen, bounded by a
-number of attempts (the chance that 200 connections all land on one of two
-processes is nil), and ask every connection's process for its STATUS.
+The supervisor hands each new connection to the process serving the
+fewest (tests/workstation/test_workstation_balance.py tests that); these
+tests open connections until each process has been seen, bounded by a
+number of attempts, and ask every connection's process for its STATUS.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import socket
+import ssl
 import subprocess
 import sys
 from pathlib import Path
@@ -28,13 +30,17 @@ FORKLIFT = dict(domain="forklift", problem="example",
                        ("at", "robot1", "node1")],
                 tasks=[("unload", "robot1", "block1", "node11")])
 ATTEMPTS = 200
+STATUS_IDS = itertools.count(1)  # a connection may ask more than once: each time its own id
 
 
 class Link:
-    """One blocking connection: send a message, read until the answer that is not an ACK-LEDGE."""
+    """One blocking connection (over TLS with ``context``): send a message, read until the answer that is not an
+    ACK-LEDGE."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, context: ssl.SSLContext | None = None) -> None:
         self.sock = socket.create_connection(("127.0.0.1", port), timeout=60)
+        if context is not None:
+            self.sock = context.wrap_socket(self.sock, server_hostname="localhost")
         self.lines = self.sock.makefile("rb")
 
     def ask(self, message: clamr.AnyMessage) -> bytes:
@@ -46,9 +52,13 @@ class Link:
             if isinstance(answer, clamr.Message) and answer.performative is not clamr.Performative.ACK_LEDGE:
                 return line
 
-    def process(self) -> int:
-        status = clamr.decode(self.ask(clamr.query_status(id="st", sender="tester")))
+    def status(self) -> clamr.Message:
+        status = clamr.decode(self.ask(clamr.query_status(id=f"st-{next(STATUS_IDS)}", sender="tester")))
         assert isinstance(status, clamr.Message)
+        return status
+
+    def process(self) -> int:
+        status = self.status()
         assert status.param("processes") == 2
         value = status.param("process")
         assert isinstance(value, int)
