@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import asyncio
 import socket
-from collections.abc import Coroutine
-from typing import Any, TypeVar
 
+from test_clamr_aio import run
 from tls_certs import Pki
 
 import clamr
@@ -20,15 +19,6 @@ from clamr import Message
 from clamr.aio import ClamrServer, ClamrStream, serve
 from clamr.aio.server import hand_over, handoff_channel
 from clamr.aio.tls import client_context, server_context
-
-T = TypeVar("T")
-
-
-def run(coro: Coroutine[Any, Any, T]) -> T:
-    async def bounded() -> T:
-        return await asyncio.wait_for(coro, 30.0)
-
-    return asyncio.run(bounded())
 
 
 async def acknowledge_all(stream: ClamrStream) -> None:
