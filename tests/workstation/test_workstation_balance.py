@@ -9,7 +9,9 @@ waits for that process's own count in the load file it writes
 
 from __future__ import annotations
 
+import select
 import signal
+import socket
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -19,6 +21,7 @@ from test_workstation_processes import Link, plan_request, server_children
 from tls_certs import Pki
 
 import clamr
+from clamr.aio.server import hand_over, handoff_channel
 from clamr.aio.tls import client_context
 from workstation import start_workstation_process
 from workstation.process_loads import ProcessLoads
@@ -144,3 +147,60 @@ def test_a_killed_process_loses_no_new_connection_and_its_restart_takes_the_next
         assert count > 0
         next_ones = [Link(ws.port) for _ in range(count)]
         assert [link.process() for link in next_ones] == [1] * count
+
+
+def channel_capacity() -> int:
+    """How many connections one process's channel holds while nobody reads it (this kernel's buffer)."""
+    ours, theirs = handoff_channel()
+    listener = socket.create_server(("127.0.0.1", 0))
+    client = socket.create_connection(listener.getsockname()[:2])
+    connection, _ = listener.accept()
+    try:
+        count = 0
+        while hand_over(ours, connection):
+            count += 1
+        return count
+    finally:
+        for sock in (ours, theirs, listener, client, connection):
+            sock.close()
+
+
+def test_with_every_process_stopped_the_supervisor_goes_on_and_closes_what_none_can_take(tmp_path: Path) -> None:
+    """Both processes stopped (SIGSTOP): their channels fill, the rest is closed at once; resumed, none is lost."""
+    total = 2 * channel_capacity() + 60
+    with start_workstation_process([*ARGS, "--max-connections", str(total), "--workdir", str(tmp_path)]) as ws:
+        children = server_children(ws.process.pid)
+        for child in children:
+            child.suspend()
+        try:
+            socks = [socket.create_connection(("127.0.0.1", ws.port), timeout=60) for _ in range(total)]
+            # Only the supervisor can close one while both are stopped: it never waited on their channels.
+            poller = select.poll()  # not select(): the descriptors may pass 1024
+            for sock in socks:
+                poller.register(sock, select.POLLIN)
+            by_fd = {sock.fileno(): sock for sock in socks}
+            readable = [by_fd[fd] for fd, _ in poller.poll(60_000)]
+            assert readable and all(sock.recv(1) == b"" for sock in readable)
+        finally:
+            for child in children:
+                child.resume()
+        served = closed = 0
+        for sock in socks:
+            try:
+                sock.sendall(clamr.encode(clamr.query_status(id="st-1", sender="tester")))
+                line = sock.makefile("rb").readline()
+            except ConnectionError:
+                line = b""
+            if line:
+                answer = clamr.decode(line)
+                assert isinstance(answer, clamr.Message) and answer.param("processes") == 2
+                served += 1
+            else:
+                closed += 1
+            sock.close()
+        loads = ProcessLoads(tmp_path / "process-loads")
+        try:
+            assert served == loads.handed(0) + loads.handed(1)  # every connection handed over was served
+            assert served > 0 and closed >= len(readable) and served + closed == total
+        finally:
+            loads.close()
