@@ -34,7 +34,7 @@ second to the next, that load then weighs on both alike.
 ``--baseline-processes N`` runs the old tree with ``--processes N`` too (default
 1), so that several processes of the old tree are compared with several of
 this one. With several processes each cell also prints, per server process,
-the robot connections the kernel handed it, its plans/s and its p50/p99 (the
+the robot connections the supervisor handed it, its plans/s and its p50/p99 (the
 process is read from the ``ws-pK-`` of each reply's ``:id``).
 ``--new-args``/``--old-args`` add server options to one side (``--new-args
 "--answer-cache 0"``: without the answer store); ``--baseline-src .`` with
@@ -135,7 +135,7 @@ class Cell:
     #: what a plan costs whatever else the machine runs, so (cores / this) bounds plans/s on an idle machine.
     cpu_ms_per_plan: float = 0.0
     #: With --processes: each plan's latency by the server process that answered it (read from the reply's
-    #: ``:id ws-pK-N``), and how many robot connections each process was handed (SO_REUSEPORT's split).
+    #: ``:id ws-pK-N``), and how many robot connections each process was handed (the supervisor's split).
     by_process: dict[int, list[float]] = field(default_factory=dict)
     connections_by_process: Counter[int] = field(default_factory=Counter)
 
@@ -215,7 +215,7 @@ async def robot(host: str, port: int, index: int, params: dict[str, Any], deadli
                         failed = str(message.param("code")) if message.is_failure else None
                         break
             elapsed_ms = (time.perf_counter() - started) * 1000.0
-            if own is None:  # a connection stays with the process the kernel handed it to
+            if own is None:  # a connection stays with the process it was handed to
                 process = process_of(line)
                 cell.connections_by_process[process] += 1
                 own = cell.by_process.setdefault(process, [])
@@ -250,7 +250,7 @@ async def in_server_plans(host: str, port: int) -> int | None:
     """The embedded backend's count of plans made in the server's thread (QUERY STATUS), else None.
 
     With several server processes on the port each STATUS is one process's: new connections are opened
-    until every process has answered once (the kernel picks the process), and their counts are added.
+    until every process has answered once (the supervisor picks the process), and their counts are added.
     """
     seen: dict[int, int] = {}
     for _ in range(64):

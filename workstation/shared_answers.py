@@ -1,11 +1,11 @@
 """The answers kept by several server processes on one port, shared through one SQLite file.
 
-With ``--processes N`` the kernel hands each new connection to any of the
-processes (``SO_REUSEPORT``), so a robot that lost its link and asks again
-on a new connection may reach another process than the one that planned
-its request. Routing by sender cannot help (the kernel chooses by the
-connection's addresses, before a line is read), so the answers are shared
-instead: every process keeps its own :class:`~workstation.answers.RecentAnswers`
+With ``--processes N`` the supervisor hands each new connection to the
+process serving the fewest (see ``workstation.supervisor``), so a robot that
+lost its link and asks again on a new connection may reach another process
+than the one that planned its request. Routing by sender cannot help (the
+process is chosen when the connection is accepted, before a line is read),
+so the answers are shared instead: every process keeps its own :class:`~workstation.answers.RecentAnswers`
 in memory, and also writes each kept answer (its encoded line and the
 request's fingerprint) to this store in the work directory; a request a
 process has not seen itself is looked up here before it is planned.
