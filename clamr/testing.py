@@ -4,11 +4,14 @@
   ``hypothesis``; the rest of clamr does not import it).
 - :class:`FakeLink`, the h11-style helper that passes bytes between two
   connections and checks that what arrives equals what was sent.
+- :func:`fill_handoff_channel`, which fills a channel of handed-over
+  connections (``clamr.aio.server.handoff_channel``) that nobody reads.
 """
 
 from __future__ import annotations
 
 import random
+import socket
 from typing import Any
 
 from hypothesis import strategies as st
@@ -29,6 +32,7 @@ __all__ = [
     "FakeLink",
     "random_value",
     "random_message",
+    "fill_handoff_channel",
 ]
 
 _FIRST = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
@@ -199,3 +203,26 @@ class FakeLink:
         events = self.send(side, message)
         assert events == [message], f"sent {message!r}, received {events!r}"
         return message
+
+
+def fill_handoff_channel(channel: socket.socket, most: int = 100_000) -> int:
+    """Hand one loopback connection down CHANNEL until it refuses; how many it took (0: it refuses at once).
+
+    For the tests of a handing process whose reader does not read (stopped, or not started): the
+    channel holds what the kernel's buffer holds, and :func:`clamr.aio.server.hand_over` must then
+    say so at once rather than wait. Raises ``AssertionError`` if it takes MOST without refusing.
+    """
+    from .aio.server import hand_over
+
+    listener = socket.create_server(("127.0.0.1", 0))
+    client = socket.create_connection(listener.getsockname()[:2])
+    connection, _ = listener.accept()
+    try:
+        taken = 0
+        while hand_over(channel, connection):
+            taken += 1
+            assert taken < most, f"expected the channel to refuse a connection within {most}, found it took them all"
+        return taken
+    finally:
+        for sock in (listener, client, connection):
+            sock.close()

@@ -19,6 +19,7 @@ from clamr import Message
 from clamr.aio import ClamrServer, ClamrStream, serve
 from clamr.aio.server import hand_over, handoff_channel
 from clamr.aio.tls import client_context, server_context
+from clamr.testing import fill_handoff_channel
 
 
 async def acknowledge_all(stream: ClamrStream) -> None:
@@ -125,20 +126,13 @@ def test_the_end_of_the_channel_stops_the_taking_and_the_server_closes_cleanly()
 
 def test_hand_over_never_waits_for_a_full_or_closed_channel() -> None:
     ours, theirs = handoff_channel()
-    listener = socket.create_server(("127.0.0.1", 0))
-    client = socket.create_connection(listener.getsockname()[:2])
-    connection, _ = listener.accept()
     try:
-        sent = 0
-        while hand_over(ours, connection):  # nobody reads: the channel fills, and the send says so at once
-            sent += 1
-            assert sent < 100_000
-        assert sent > 0
+        assert fill_handoff_channel(ours) > 0  # nobody reads: the channel fills, and the send says so at once
         theirs.close()
-        assert not hand_over(ours, connection)  # the reader gone
+        assert fill_handoff_channel(ours) == 0  # the reader gone
     finally:
-        for sock in (ours, theirs, listener, client, connection):
-            sock.close()
+        ours.close()
+        theirs.close()
 
 
 def test_the_tls_handshake_of_a_handed_socket_happens_in_the_server(pki: Pki) -> None:

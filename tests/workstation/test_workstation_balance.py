@@ -21,8 +21,9 @@ from test_workstation_processes import Link, plan_request, server_children
 from tls_certs import Pki
 
 import clamr
-from clamr.aio.server import hand_over, handoff_channel
+from clamr.aio.server import handoff_channel
 from clamr.aio.tls import client_context
+from clamr.testing import fill_handoff_channel
 from workstation import start_workstation_process
 from workstation.process_loads import ProcessLoads
 from workstation.supervisor import RESTART_AFTER_S
@@ -152,17 +153,11 @@ def test_a_killed_process_loses_no_new_connection_and_its_restart_takes_the_next
 def channel_capacity() -> int:
     """How many connections one process's channel holds while nobody reads it (this kernel's buffer)."""
     ours, theirs = handoff_channel()
-    listener = socket.create_server(("127.0.0.1", 0))
-    client = socket.create_connection(listener.getsockname()[:2])
-    connection, _ = listener.accept()
     try:
-        count = 0
-        while hand_over(ours, connection):
-            count += 1
-        return count
+        return fill_handoff_channel(ours)
     finally:
-        for sock in (ours, theirs, listener, client, connection):
-            sock.close()
+        ours.close()
+        theirs.close()
 
 
 def test_with_every_process_stopped_the_supervisor_goes_on_and_closes_what_none_can_take(tmp_path: Path) -> None:
