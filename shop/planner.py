@@ -653,10 +653,11 @@ class Planner:
         limit = self._net_limit
         if limit == _NO_NET_LIMIT:
             return 0
-        nd = node.nd + net_depth(net1, limit)
+        own = net_depth(net1, limit)
+        nd = node.nd + own
         if nd <= limit:
             return nd
-        if net_depth(net1, limit) > limit:
+        if own > limit:
             raise stack.too_deep_network(limit)
         if node.top is None:
             self._settle(node)
